@@ -1,0 +1,404 @@
+// slampost command-line tool: parses arguments, calls the library, prints. No computation here.
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <string>
+
+#include "slampost/core/error.hpp"
+#include "slampost/core/parallel.hpp"
+#include "slampost/filters/outlier.hpp"
+#include "slampost/io/cloud_io.hpp"
+#include "slampost/io/file.hpp"
+#include "slampost/io/trajectory_io.hpp"
+#include "slampost/search/spacing.hpp"
+#include "slampost/sim/shapes.hpp"
+
+namespace fs = std::filesystem;
+using json = nlohmann::ordered_json;
+using namespace slampost;
+
+namespace {
+
+struct Globals {
+  bool json_out = false;
+  int threads = 0;
+  bool quiet = false;
+};
+
+double since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+json vec3(const Eigen::Vector3f& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+json report_json(const io::ReadReport& r) {
+  json j;
+  j["format"] = r.format;
+  j["encoding"] = r.encoding;
+  j["points_in_file"] = r.points_in_file;
+  j["dropped_non_finite"] = r.dropped_non_finite;
+  if (r.height > 1) {
+    j["width"] = r.width;
+    j["height"] = r.height;
+  }
+  if (r.faces) j["faces"] = r.faces;
+  j["notes"] = r.notes;
+  return j;
+}
+
+void print_notes(const Globals& g, const std::string& file, const std::vector<std::string>& notes) {
+  if (g.quiet) return;
+  for (const auto& n : notes) std::cerr << "note: " << file << ": " << n << "\n";
+}
+
+void emit(const Globals& g, const json& j, const std::string& human) {
+  if (g.json_out) std::cout << j.dump(2) << std::endl;
+  else if (!g.quiet) std::cerr << human;
+}
+
+io::CloudData load(const Globals& g, const fs::path& p) {
+  io::CloudData d = io::read_cloud(p);
+  print_notes(g, p.string(), d.report.notes);
+  if (d.report.dropped_non_finite && !g.quiet)
+    std::cerr << "note: " << p.string() << ": dropped " << d.report.dropped_non_finite << " non-finite points\n";
+  return d;
+}
+
+io::Encoding encoding_from_flags(bool ascii, bool binary, bool compressed, bool big_endian) {
+  if (ascii) return io::Encoding::Ascii;
+  if (compressed) return io::Encoding::BinaryCompressed;
+  if (big_endian) return io::Encoding::BinaryBigEndian;
+  if (binary) return io::Encoding::Binary;
+  return io::Encoding::Default;
+}
+
+/// Ground-truth label scoring when the cloud carries "is_outlier" (simulated maps).
+json label_scores(const PointCloud& c, const filters::FilterResult& r) {
+  const Attribute* a = c.find_attribute("is_outlier");
+  if (!a) return nullptr;
+  std::size_t total = 0, removed_out = 0;
+  for (double v : a->values) total += v != 0.0;
+  for (auto i : r.removed) removed_out += a->values[i] != 0.0;
+  json j;
+  j["labelled_outliers"] = total;
+  j["removed_labelled_outliers"] = removed_out;
+  j["precision"] = r.removed.empty() ? 1.0 : static_cast<double>(removed_out) / static_cast<double>(r.removed.size());
+  j["recall"] = total == 0 ? 1.0 : static_cast<double>(removed_out) / static_cast<double>(total);
+  return j;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Globals g;
+  CLI::App app{"slampost: post-processing of sparse visual-SLAM point-cloud maps", "slampost"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "slampost 0.1.0");
+  app.add_flag("--json", g.json_out, "Print one JSON object on stdout (human text goes to stderr)");
+  app.add_option("--threads", g.threads, "Worker threads (0 = all cores)")->check(CLI::NonNegativeNumber);
+  app.add_flag("-q,--quiet", g.quiet, "No human-readable output on stderr");
+  app.footer(
+      "Examples:\n"
+      "  slampost info scans/office1.pcd --json\n"
+      "  slampost convert map.txt map.ply --binary\n"
+      "  slampost generate sample.ply --shape planes --points 20000 --outliers 0.05\n"
+      "  slampost filter statistical sample.ply clean.ply --k 50 --std 1.0\n"
+      "Exit codes: 0 success, 1 bad input or processing error, 2 usage error.");
+
+  // Options are accepted before or after the subcommand.
+  auto globals = [&](CLI::App* sub) {
+    sub->add_flag("--json", g.json_out, "Print one JSON object on stdout");
+    sub->add_option("--threads", g.threads, "Worker threads (0 = all cores)")->check(CLI::NonNegativeNumber);
+    sub->add_flag("-q,--quiet", g.quiet, "No human-readable output on stderr");
+  };
+
+  // info
+  std::string info_file, info_as = "cloud", info_times;
+  std::string info_format = "auto";
+  bool info_no_spacing = false;
+  CLI::App* info = app.add_subcommand("info", "Describe a point cloud, mesh or trajectory file");
+  info->add_option("FILE", info_file, "Input file (.ply .pcd .xyz .txt .csv .off, or a trajectory)")->required();
+  info->add_option("--as", info_as, "Read as: cloud, mesh or trajectory")->check(CLI::IsMember({"cloud", "mesh", "trajectory"}));
+  info->add_option("--format", info_format, "Trajectory format: auto, tum, kitti, euroc")->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+  info->add_option("--times", info_times, "KITTI times file (one time in seconds per pose)");
+  info->add_flag("--no-spacing", info_no_spacing, "Skip the nearest-neighbour spacing statistics");
+  info->footer("Examples:\n  slampost info map.ply --json\n  slampost info traj.txt --as trajectory --format tum");
+  globals(info);
+
+  // convert
+  std::string conv_in, conv_out;
+  bool c_ascii = false, c_binary = false, c_comp = false, c_be = false;
+  CLI::App* conv = app.add_subcommand("convert", "Convert between cloud/mesh formats (by extension)");
+  conv->add_option("IN", conv_in, "Input file")->required();
+  conv->add_option("OUT", conv_out, "Output file (.ply .pcd .xyz .txt .csv .off)")->required();
+  auto* fa = conv->add_flag("--ascii", c_ascii, "ASCII encoding");
+  auto* fb = conv->add_flag("--binary", c_binary, "Binary encoding (default for PLY/PCD)");
+  auto* fc = conv->add_flag("--compressed", c_comp, "PCD binary_compressed (LZF)");
+  auto* fe = conv->add_flag("--big-endian", c_be, "PLY binary_big_endian");
+  fa->excludes(fb, fc, fe);
+  fb->excludes(fc, fe);
+  fc->excludes(fe);
+  conv->footer("Examples:\n  slampost convert office1.pcd office1.ply\n  slampost convert map.ply map.pcd --compressed");
+  globals(conv);
+
+  // generate
+  std::string gen_out, gen_shape = "planes";
+  sim::ShapeParams gp;
+  gp.shape = sim::Shape::Planes;
+  gp.points = 20000;
+  gp.noise = 0.002;
+  gp.outlier_fraction = 0.05;
+  bool g_ascii = false;
+  CLI::App* gen = app.add_subcommand("generate", "Write a deterministic sample of an analytic surface with labelled outliers");
+  gen->add_option("OUT", gen_out, "Output cloud file")->required();
+  gen->add_option("--shape", gen_shape, "sphere, plane, cube (volume) or planes (room corner)")->check(CLI::IsMember({"sphere", "plane", "cube", "planes"}));
+  gen->add_option("--points", gp.points, "Surface points")->check(CLI::PositiveNumber);
+  gen->add_option("--size", gp.size, "Radius or edge length (units)")->check(CLI::PositiveNumber);
+  gen->add_option("--noise", gp.noise, "Gaussian noise std along the normal (units)")->check(CLI::NonNegativeNumber);
+  gen->add_option("--outliers", gp.outlier_fraction, "Uniform outliers as a fraction of --points")->check(CLI::Range(0.0, 10.0));
+  gen->add_option("--seed", gp.seed, "Random seed");
+  gen->add_flag("--ascii", g_ascii, "ASCII encoding");
+  gen->footer("Example:\n  slampost generate sample.ply --shape sphere --points 100000 --noise 0.001 --seed 7");
+  globals(gen);
+
+  // filter
+  CLI::App* filt = app.add_subcommand("filter", "Outlier removal");
+  filt->require_subcommand(1);
+  std::string f_in, f_out, f_removed, f_radius;
+  filters::StatisticalParams sp;
+  filters::RadiusParams rp;
+  double std_mul = 1.0;
+  CLI::App* fst = filt->add_subcommand("statistical", "Statistical outlier removal (PCL semantics)");
+  fst->add_option("IN", f_in, "Input cloud")->required();
+  fst->add_option("OUT", f_out, "Output cloud (kept points)")->required();
+  fst->add_option("--k", sp.k, "Neighbours per point, the point itself excluded")->default_val(50);
+  fst->add_option("--std", std_mul, "Std-dev multiplier h: keep mean distance <= mean + h*std")->default_val(1.0);
+  fst->add_flag("--negative", sp.negative, "Keep the outliers instead");
+  fst->add_option("--removed", f_removed, "Also write the removed points here");
+  fst->footer("Example:\n  slampost filter statistical map.ply clean.ply --k 50 --std 1.0 --removed outliers.ply --json");
+  globals(fst);
+  CLI::App* frad = filt->add_subcommand("radius", "Radius outlier removal (PCL semantics)");
+  frad->add_option("IN", f_in, "Input cloud")->required();
+  frad->add_option("OUT", f_out, "Output cloud (kept points)")->required();
+  frad->add_option("--radius", f_radius, "Radius: a length (0.05) or a multiple of the median spacing (3x)")->required();
+  frad->add_option("--min-neighbors", rp.min_neighbors, "Keep points with at least this many other points within the radius")->default_val(1);
+  frad->add_flag("--negative", rp.negative, "Keep the outliers instead");
+  frad->add_option("--removed", f_removed, "Also write the removed points here");
+  frad->footer("Example:\n  slampost filter radius map.ply clean.ply --radius 3x --min-neighbors 4");
+  globals(frad);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+
+  const Parallel par{g.threads};
+  try {
+    if (*info) {
+      const auto t0 = std::chrono::steady_clock::now();
+      json j;
+      j["file"] = info_file;
+      if (info_as == "trajectory") {
+        io::TrajectoryReadOptions o;
+        o.format = io::trajectory_format_from_string(info_format);
+        o.kitti_times = info_times;
+        const io::TrajectoryData d = io::read_trajectory(info_file, o);
+        print_notes(g, info_file, d.report.notes);
+        const Trajectory& t = d.trajectory;
+        j["kind"] = "trajectory";
+        j["format"] = d.report.format;
+        j["poses"] = t.size();
+        j["poses_in_file"] = d.report.poses_in_file;
+        j["dropped_non_finite"] = d.report.dropped_non_finite;
+        j["has_stamps"] = t.has_stamps();
+        if (t.has_stamps()) {
+          j["first_stamp"] = t.stamps.front();
+          j["last_stamp"] = t.stamps.back();
+          j["duration"] = t.stamps.back() - t.stamps.front();
+        }
+        j["path_length"] = t.path_length();
+        j["notes"] = d.report.notes;
+        j["seconds"] = {{"load", since(t0)}};
+        char buf[256];
+        std::snprintf(buf, sizeof buf, "%s: %s trajectory, %zu poses, path length %.3f%s\n", info_file.c_str(), d.report.format.c_str(), t.size(),
+                      t.path_length(), t.has_stamps() ? "" : ", no timestamps");
+        emit(g, j, buf);
+        return 0;
+      }
+      const io::MeshData d = io::read_mesh(info_file);
+      print_notes(g, info_file, d.report.notes);
+      const double t_load = since(t0);
+      const PointCloud& c = d.mesh.vertices;
+      j["kind"] = d.mesh.triangles.empty() ? "cloud" : "mesh";
+      j["points"] = c.size();
+      const json rj = report_json(d.report);
+      for (auto it = rj.begin(); it != rj.end(); ++it) j[it.key()] = it.value();
+      json attrs = json::array();
+      for (const auto& a : c.attributes) attrs.push_back({{"name", a.name}, {"type", std::string(to_string(a.type))}});
+      j["has_colors"] = c.has_colors();
+      j["has_normals"] = c.has_normals();
+      j["attributes"] = attrs;
+      const BoundingBox bb = bounding_box(c);
+      j["bbox"] = {{"min", vec3(bb.min)}, {"max", vec3(bb.max)}, {"extent", vec3(bb.extent())}, {"diagonal", bb.diagonal()}};
+      double t_sp = 0;
+      search::SpacingStats s;
+      if (!info_no_spacing) {
+        const auto t1 = std::chrono::steady_clock::now();
+        s = search::compute_spacing(c, par);
+        t_sp = since(t1);
+        j["spacing"] = {{"mean", s.mean}, {"median", s.median}, {"min", s.min}, {"max", s.max}, {"exact_duplicates", s.zero_distance}};
+      }
+      j["seconds"] = {{"load", t_load}, {"spacing", t_sp}};
+      char buf[512];
+      std::snprintf(buf, sizeof buf,
+                    "%s: %s %s (%s), %zu points (%llu in file, %llu non-finite dropped)%s\n"
+                    "  bbox [%.6g %.6g %.6g] .. [%.6g %.6g %.6g], diagonal %.6g\n",
+                    info_file.c_str(), d.report.format.c_str(), d.mesh.triangles.empty() ? "cloud" : "mesh", d.report.encoding.c_str(), c.size(),
+                    static_cast<unsigned long long>(d.report.points_in_file), static_cast<unsigned long long>(d.report.dropped_non_finite),
+                    d.report.faces ? (", " + std::to_string(d.report.faces) + " triangles").c_str() : "", bb.min.x(), bb.min.y(), bb.min.z(),
+                    bb.max.x(), bb.max.y(), bb.max.z(), bb.diagonal());
+      std::string human = buf;
+      if (!info_no_spacing) {
+        std::snprintf(buf, sizeof buf, "  spacing: median %.6g, mean %.6g, max %.6g\n", s.median, s.mean, s.max);
+        human += buf;
+      }
+      emit(g, j, human);
+      return 0;
+    }
+    if (*conv) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const io::MeshData d = io::read_mesh(conv_in);
+      print_notes(g, conv_in, d.report.notes);
+      const double t_load = since(t0);
+      io::WriteOptions wo;
+      wo.encoding = encoding_from_flags(c_ascii, c_binary, c_comp, c_be);
+      wo.inputs = {conv_in};
+      const auto t1 = std::chrono::steady_clock::now();
+      if (io::format_from_extension(conv_out) == io::CloudFormat::Ply || io::format_from_extension(conv_out) == io::CloudFormat::Off)
+        io::write_mesh(conv_out, d.mesh, wo);
+      else
+        io::write_cloud(conv_out, d.mesh.vertices, wo);
+      json j;
+      j["input"] = conv_in;
+      j["output"] = conv_out;
+      j["input_points"] = d.mesh.vertices.size();
+      j["output_points"] = d.mesh.vertices.size();
+      j["dropped_non_finite"] = d.report.dropped_non_finite;
+      j["seconds"] = {{"load", t_load}, {"write", since(t1)}};
+      emit(g, j, conv_in + " -> " + conv_out + ": " + std::to_string(d.mesh.vertices.size()) + " points\n");
+      return 0;
+    }
+    if (*gen) {
+      gp.shape = gen_shape == "sphere" ? sim::Shape::Sphere : gen_shape == "plane" ? sim::Shape::Plane : gen_shape == "cube" ? sim::Shape::Cube : sim::Shape::Planes;
+      const auto t0 = std::chrono::steady_clock::now();
+      const PointCloud c = sim::sample_shape(gp);
+      io::WriteOptions wo;
+      wo.encoding = g_ascii ? io::Encoding::Ascii : io::Encoding::Default;
+      io::write_cloud(gen_out, c, wo);
+      json j;
+      j["output"] = gen_out;
+      j["shape"] = gen_shape;
+      j["output_points"] = c.size();
+      j["surface_points"] = gp.points;
+      j["outliers"] = c.size() - gp.points;
+      j["noise"] = gp.noise;
+      j["seed"] = gp.seed;
+      j["seconds"] = since(t0);
+      emit(g, j, gen_out + ": " + std::to_string(c.size()) + " points (" + std::to_string(c.size() - gp.points) + " labelled outliers)\n");
+      return 0;
+    }
+    if (*filt) {
+      const auto t0 = std::chrono::steady_clock::now();
+      if (!f_removed.empty() && fs::exists(f_removed) && fs::exists(f_out) && fs::equivalent(f_removed, f_out))
+        throw ParameterError("--removed and OUT name the same file");
+      sp.parallel = par;
+      rp.parallel = par;
+      sp.std_mul = std_mul;
+      // Validate parameters before loading anything.
+      if (*fst) {
+        if (sp.k < 1) throw ParameterError("--k must be >= 1, got " + std::to_string(sp.k));
+        if (!std::isfinite(sp.std_mul)) throw ParameterError("--std must be a finite number");
+      }
+      search::Length rlen;
+      if (*frad) {
+        rlen = search::parse_length(f_radius, "--radius");
+        if (rlen.value <= 0) throw ParameterError("--radius must be > 0");
+        if (rp.min_neighbors < 0) throw ParameterError("--min-neighbors must be >= 0");
+      }
+      const io::CloudData d = load(g, f_in);
+      const double t_load = since(t0);
+      json j;
+      j["input"] = f_in;
+      j["output"] = f_out;
+      j["input_points"] = d.cloud.size();
+      j["dropped_non_finite"] = d.report.dropped_non_finite;
+      const filters::FilterResult* res = nullptr;
+      filters::StatisticalResult sres;
+      filters::RadiusResult rres;
+      if (*fst) {
+        sres = filters::statistical_outlier_removal(d.cloud, sp);
+        res = &sres;
+        j["filter"] = "statistical";
+        j["parameters"] = {{"k", sp.k}, {"std", sp.std_mul}, {"negative", sp.negative}};
+        j["statistics"] = {{"mean", sres.mean}, {"std", sres.stddev}, {"threshold", sres.threshold}};
+      } else {
+        double median = 0;
+        if (rlen.relative) median = search::compute_spacing(d.cloud, par).median;
+        rp.radius = rlen.resolve(median);
+        if (!(rp.radius > 0)) throw InputError(f_in + ": the median spacing is 0 (duplicate points): give --radius as an absolute length");
+        rres = filters::radius_outlier_removal(d.cloud, rp);
+        res = &rres;
+        j["filter"] = "radius";
+        j["parameters"] = {{"radius", rp.radius}, {"radius_arg", f_radius}, {"min_neighbors", rp.min_neighbors}, {"negative", rp.negative}};
+        if (rlen.relative) j["parameters"]["median_spacing"] = median;
+      }
+      j["kept"] = res->kept.size();
+      j["removed"] = res->removed.size();
+      j["output_points"] = res->kept.size();
+      if (auto ls = label_scores(d.cloud, *res); !ls.is_null()) j["labels"] = ls;
+      io::WriteOptions wo;
+      wo.inputs = {f_in};
+      const auto t1 = std::chrono::steady_clock::now();
+      io::write_cloud(f_out, d.cloud.select(res->kept), wo);
+      if (!f_removed.empty()) {
+        wo.inputs.push_back(f_out);
+        io::write_cloud(f_removed, d.cloud.select(res->removed), wo);
+      }
+      j["seconds"] = {{"load", t_load}, {"filter", res->seconds}, {"write", since(t1)}, {"total", since(t0)}};
+      char buf[256];
+      std::snprintf(buf, sizeof buf, "%s filter: %zu points -> %zu kept, %zu removed (%.3f s)\n", j["filter"].get<std::string>().c_str(), d.cloud.size(),
+                    res->kept.size(), res->removed.size(), res->seconds);
+      std::string human = buf;
+      if (j.contains("labels")) {
+        std::snprintf(buf, sizeof buf, "  labelled outliers: %zu of %zu removed (precision %.3f, recall %.3f)\n", j["labels"]["removed_labelled_outliers"].get<std::size_t>(),
+                      j["labels"]["labelled_outliers"].get<std::size_t>(), j["labels"]["precision"].get<double>(), j["labels"]["recall"].get<double>());
+        human += buf;
+      }
+      emit(g, j, human);
+      return 0;
+    }
+  } catch (const ParameterError& e) {
+    std::cerr << "slampost: error: " << e.what() << "\n";
+    return 2;
+  } catch (const Error& e) {
+    std::cerr << "slampost: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "slampost: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 2;
+}

@@ -1,0 +1,54 @@
+#pragma once
+/// @file outlier.hpp
+/// Outlier removal with PCL's semantics (see docs/ALGORITHMS.md and REFERENCE.md sections 2-3).
+#include <cstdint>
+#include <vector>
+
+#include "slampost/core/parallel.hpp"
+#include "slampost/core/point_cloud.hpp"
+
+namespace slampost::filters {
+
+/// Common part of every filter result. Indices refer to the input cloud, ascending.
+struct FilterResult {
+  std::vector<std::uint32_t> kept;
+  std::vector<std::uint32_t> removed;
+  double seconds = 0.0;  ///< wall time of the call
+};
+
+struct StatisticalParams {
+  int k = 50;             ///< neighbours per point, the point itself excluded; >= 1
+  double std_mul = 1.0;   ///< h: threshold = mean + h * stddev; finite
+  bool negative = false;  ///< keep the outliers instead (exact complement)
+  Parallel parallel;
+};
+
+struct StatisticalResult : FilterResult {
+  /// Per input point: the mean of the plain (not squared) distances to its k nearest other
+  /// points (fewer when the cloud has fewer than k+1 points: those that exist).
+  std::vector<double> mean_distances;
+  double mean = 0.0;       ///< mean of mean_distances
+  double stddev = 0.0;     ///< sample standard deviation (N-1) of mean_distances
+  double threshold = 0.0;  ///< mean + std_mul * stddev; a point is an inlier iff d <= threshold
+};
+
+/// PCL StatisticalOutlierRemoval<PointXYZ>. Deterministic for any thread count.
+/// Throws ParameterError for k < 1 or a non-finite std_mul.
+StatisticalResult statistical_outlier_removal(const PointCloud& cloud, const StatisticalParams& params);
+
+struct RadiusParams {
+  double radius = 0.0;    ///< plain distance, cloud units; finite, > 0
+  int min_neighbors = 1;  ///< b: kept iff >= b OTHER points lie at distance <= radius; >= 0
+  bool negative = false;
+  Parallel parallel;
+};
+
+struct RadiusResult : FilterResult {
+  /// Per input point: min(other points within radius, min_neighbors) (counting stops at b).
+  std::vector<std::uint32_t> neighbor_counts;
+};
+
+/// PCL RadiusOutlierRemoval<PointXYZ> on a dense cloud. Deterministic for any thread count.
+RadiusResult radius_outlier_removal(const PointCloud& cloud, const RadiusParams& params);
+
+}  // namespace slampost::filters

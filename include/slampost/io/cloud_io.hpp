@@ -1,0 +1,91 @@
+#pragma once
+/// @file cloud_io.hpp
+/// Point-cloud and mesh readers/writers: PLY (ascii, binary little/big endian), PCD (v0.5-0.7:
+/// ascii, binary, binary_compressed), text clouds (.xyz/.txt/.csv/.pts) and OFF meshes.
+///
+/// Readers never crash on bad input: they throw InputError with the path, the line (text) or
+/// byte offset (binary), and what was expected. Sizes declared in headers are checked against
+/// the bytes present before anything is allocated. Non-finite points are dropped at load and
+/// counted in ReadReport::dropped_non_finite; every assumption made about an inconsistent file
+/// is listed in ReadReport::notes.
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "slampost/core/point_cloud.hpp"
+
+namespace slampost::io {
+
+enum class CloudFormat { Auto, Ply, Pcd, Text, Off };
+/// Default: binary little endian for PLY, binary for PCD, ascii otherwise.
+enum class Encoding { Default, Ascii, Binary, BinaryBigEndian, BinaryCompressed };
+
+std::string_view to_string(CloudFormat f);
+/// Format named by a file extension (.ply .pcd .off .xyz .txt .csv .pts); Auto if unknown.
+CloudFormat format_from_extension(const std::filesystem::path& path);
+/// Format identified from the first bytes (PLY/PCD/OFF magic), else from the extension hint,
+/// else Text.
+CloudFormat detect_format(std::string_view bytes, const std::filesystem::path& name_hint);
+
+struct ReadReport {
+  std::string format;    ///< "ply", "pcd", "text" or "off"
+  std::string encoding;  ///< "ascii", "binary_little_endian", "binary_big_endian", "binary",
+                         ///< "binary_compressed"
+  std::uint64_t points_in_file = 0;      ///< records present in the file, finite or not
+  std::uint64_t dropped_non_finite = 0;  ///< records dropped for a NaN/Inf position or normal
+  std::uint64_t faces = 0;               ///< triangles after fan triangulation
+  std::uint32_t width = 0, height = 0;   ///< organized PCD layout (0 if not organized)
+  std::vector<std::string> notes;        ///< assumptions made about the file
+};
+
+struct CloudData {
+  PointCloud cloud;
+  ReadReport report;
+};
+struct MeshData {
+  TriangleMesh mesh;
+  ReadReport report;
+};
+
+struct ReadOptions {
+  CloudFormat format = CloudFormat::Auto;
+};
+
+/// Reads a cloud; a mesh file yields its vertices (a note says the faces were ignored).
+CloudData read_cloud(const std::filesystem::path& path, const ReadOptions& opt = {});
+/// Reads a mesh (PLY with a face element, OFF); a cloud file yields a mesh without triangles.
+/// Triangles that reference a dropped non-finite vertex are dropped too.
+MeshData read_mesh(const std::filesystem::path& path, const ReadOptions& opt = {});
+
+/// In-memory parsers (used by the file readers and the fuzzers). `source` names the data in
+/// error messages. Non-finite points are NOT yet dropped by these (see finalize()).
+MeshData parse_ply(std::string_view bytes, std::string_view source);
+MeshData parse_pcd(std::string_view bytes, std::string_view source);
+MeshData parse_text_cloud(std::string_view bytes, std::string_view source);
+MeshData parse_off(std::string_view bytes, std::string_view source);
+/// Dispatches on `format` (Auto: detect_format), then drops non-finite vertices (and the
+/// triangles using them), filling report.dropped_non_finite.
+MeshData parse_any(std::string_view bytes, std::string_view source, CloudFormat format,
+                   const std::filesystem::path& name_hint = {});
+
+struct WriteOptions {
+  CloudFormat format = CloudFormat::Auto;  ///< Auto: from the output extension
+  Encoding encoding = Encoding::Default;
+  /// Paths that must not be overwritten (the command's inputs).
+  std::vector<std::filesystem::path> inputs;
+};
+
+/// Serialises to the bytes of a file (PLY writes faces when the mesh has triangles; PCD and
+/// text write vertices only).
+std::string serialize(const TriangleMesh& mesh, CloudFormat format, Encoding encoding);
+std::string serialize(const PointCloud& cloud, CloudFormat format, Encoding encoding);
+
+/// Writes atomically (temporary file + rename); refuses to overwrite any of opt.inputs.
+void write_cloud(const std::filesystem::path& path, const PointCloud& cloud,
+                 const WriteOptions& opt = {});
+void write_mesh(const std::filesystem::path& path, const TriangleMesh& mesh,
+                const WriteOptions& opt = {});
+
+}  // namespace slampost::io

@@ -1,0 +1,14 @@
+# slampost::core: the library. One static library; sources grouped by area.
+add_library(slampost_core STATIC
+  core/error.cpp core/parallel.cpp core/point_cloud.cpp core/trajectory.cpp
+  io/file.cpp io/cloud_io.cpp io/ply.cpp io/pcd.cpp io/text.cpp io/trajectory_io.cpp
+  search/kdtree.cpp search/spacing.cpp
+  filters/outlier.cpp
+  sim/shapes.cpp)
+add_library(slampost::core ALIAS slampost_core)
+target_include_directories(slampost_core PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+target_include_directories(slampost_core SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR})
+target_link_libraries(slampost_core PUBLIC Eigen3::Eigen PRIVATE TBB::tbb liblzf::liblzf)
+set_target_properties(slampost_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+slampost_warnings(slampost_core)

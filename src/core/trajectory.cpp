@@ -1,0 +1,32 @@
+#include "slampost/core/trajectory.hpp"
+
+#include "slampost/core/error.hpp"
+
+namespace slampost {
+
+void Trajectory::push_back(double stamp, const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
+  stamps.push_back(stamp);
+  push_back(p, q);
+}
+
+void Trajectory::push_back(const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
+  positions.push_back(p);
+  orientations.push_back(q.normalized());
+}
+
+void Trajectory::validate() const {
+  if (orientations.size() != positions.size())
+    throw InputError("trajectory: " + std::to_string(orientations.size()) + " orientations for " +
+                     std::to_string(positions.size()) + " positions");
+  if (!stamps.empty() && stamps.size() != positions.size())
+    throw InputError("trajectory: " + std::to_string(stamps.size()) + " stamps for " +
+                     std::to_string(positions.size()) + " positions");
+}
+
+double Trajectory::path_length() const {
+  double len = 0.0;
+  for (std::size_t i = 1; i < positions.size(); ++i) len += (positions[i] - positions[i - 1]).norm();
+  return len;
+}
+
+}  // namespace slampost

@@ -1,0 +1,453 @@
+// PCD reader and writer (v0.5 - v0.7; ascii, binary, binary_compressed with LZF).
+#include <lzf.h>
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "parse_util.hpp"
+#include "slampost/core/error.hpp"
+#include "slampost/io/cloud_io.hpp"
+
+namespace slampost::io {
+namespace {
+
+using detail::quote;
+
+std::optional<ScalarType> pcd_type(char type, std::uint64_t size) {
+  if (type == 'F') {
+    if (size == 4) return ScalarType::Float32;
+    if (size == 8) return ScalarType::Float64;
+  } else if (type == 'I') {
+    if (size == 1) return ScalarType::Int8;
+    if (size == 2) return ScalarType::Int16;
+    if (size == 4) return ScalarType::Int32;
+    if (size == 8) return ScalarType::Int64;
+  } else if (type == 'U') {
+    if (size == 1) return ScalarType::UInt8;
+    if (size == 2) return ScalarType::UInt16;
+    if (size == 4) return ScalarType::UInt32;
+    if (size == 8) return ScalarType::UInt64;
+  }
+  return std::nullopt;
+}
+
+char pcd_type_char(ScalarType t) {
+  switch (t) {
+    case ScalarType::Float32:
+    case ScalarType::Float64: return 'F';
+    case ScalarType::Int8:
+    case ScalarType::Int16:
+    case ScalarType::Int32:
+    case ScalarType::Int64: return 'I';
+    default: return 'U';
+  }
+}
+
+enum class Target { Skip, X, Y, Z, NX, NY, NZ, Rgb, Attr };
+
+struct Field {
+  std::string name;
+  std::uint64_t size = 4;
+  char type = 'F';
+  std::uint64_t count = 1;
+  ScalarType st = ScalarType::Float32;
+  Target target = Target::Skip;
+  int slot = -1;
+  std::uint64_t offset = 0;  // within an interleaved record
+};
+
+Color unpack_rgb(std::uint32_t v) {
+  return {static_cast<std::uint8_t>((v >> 16) & 0xff), static_cast<std::uint8_t>((v >> 8) & 0xff),
+          static_cast<std::uint8_t>(v & 0xff)};
+}
+
+std::uint32_t raw_u32(const char* p, bool swap) {
+  std::uint32_t v;
+  std::memcpy(&v, p, 4);
+  if (swap) v = ((v & 0xff) << 24) | ((v & 0xff00) << 8) | ((v >> 8) & 0xff00) | (v >> 24);
+  return v;
+}
+
+}  // namespace
+
+MeshData parse_pcd(std::string_view bytes, std::string_view source) {
+  MeshData out;
+  out.report.format = "pcd";
+  detail::LineReader lines(bytes);
+  std::string_view line;
+  std::vector<std::string_view> w;
+  std::vector<Field> fields;
+  std::vector<std::uint64_t> sizes, counts;
+  std::vector<char> types;
+  std::optional<std::uint64_t> width, height, points;
+  std::string data_kind;
+  std::uint64_t fields_line = 0;
+  std::string version;
+  while (lines.next(line)) {
+    detail::split(line, w, false);
+    if (w.empty() || w[0].front() == '#') continue;
+    const SourceLocation here{source, lines.line(), UINT64_MAX};
+    const std::string key = detail::lower(w[0]);
+    auto uint_value = [&](std::string_view what) {
+      std::uint64_t v;
+      if (w.size() < 2 || !detail::parse_uint64(w[1], v))
+        throw_input_error(here, "expected '" + std::string(what) + " <non-negative integer>'");
+      return v;
+    };
+    if (key == "version") {
+      version = w.size() > 1 ? std::string(w[1]) : "";
+    } else if (key == "fields" || key == "columns") {
+      fields_line = lines.line();
+      fields.clear();
+      for (std::size_t i = 1; i < w.size(); ++i) fields.push_back(Field{std::string(w[i])});
+    } else if (key == "size") {
+      sizes.clear();
+      for (std::size_t i = 1; i < w.size(); ++i) {
+        std::uint64_t v;
+        if (!detail::parse_uint64(w[i], v) || (v != 1 && v != 2 && v != 4 && v != 8))
+          throw_input_error(here, "SIZE entries must be 1, 2, 4 or 8, found " + quote(w[i]));
+        sizes.push_back(v);
+      }
+    } else if (key == "type") {
+      types.clear();
+      for (std::size_t i = 1; i < w.size(); ++i) {
+        if (w[i].size() != 1 || (w[i][0] != 'F' && w[i][0] != 'I' && w[i][0] != 'U'))
+          throw_input_error(here, "TYPE entries must be F, I or U, found " + quote(w[i]));
+        types.push_back(w[i][0]);
+      }
+    } else if (key == "count") {
+      counts.clear();
+      for (std::size_t i = 1; i < w.size(); ++i) {
+        std::uint64_t v;
+        if (!detail::parse_uint64(w[i], v) || v == 0 || v > (1u << 20))
+          throw_input_error(here, "COUNT entries must be integers in 1..1048576, found " + quote(w[i]));
+        counts.push_back(v);
+      }
+    } else if (key == "width") {
+      width = uint_value("WIDTH");
+    } else if (key == "height") {
+      height = uint_value("HEIGHT");
+    } else if (key == "points") {
+      points = uint_value("POINTS");
+    } else if (key == "viewpoint") {
+      // Sensor pose; not used.
+    } else if (key == "data") {
+      if (w.size() < 2) throw_input_error(here, "expected 'DATA ascii|binary|binary_compressed'");
+      data_kind = detail::lower(w[1]);
+      if (data_kind != "ascii" && data_kind != "binary" && data_kind != "binary_compressed")
+        throw_input_error(here, "unknown DATA kind " + quote(w[1]) + ", expected ascii, binary or binary_compressed");
+      break;
+    } else {
+      throw_input_error(here, "unknown PCD header key " + quote(w[0]) +
+                                  ", expected VERSION, FIELDS, SIZE, TYPE, COUNT, WIDTH, HEIGHT, VIEWPOINT, POINTS or DATA");
+    }
+  }
+  if (data_kind.empty()) throw_input_error({source, lines.line(), UINT64_MAX}, "unexpected end of file: no DATA line in the PCD header");
+  out.report.encoding = data_kind;
+  const SourceLocation fields_loc{source, fields_line, UINT64_MAX};
+  if (fields.empty()) throw_input_error(fields_loc, "no FIELDS in the PCD header");
+  if (sizes.size() != fields.size())
+    throw_input_error(fields_loc, std::to_string(fields.size()) + " FIELDS but " + std::to_string(sizes.size()) + " SIZE entries");
+  if (types.size() != fields.size())
+    throw_input_error(fields_loc, std::to_string(fields.size()) + " FIELDS but " + std::to_string(types.size()) + " TYPE entries");
+  if (counts.empty()) counts.assign(fields.size(), 1);  // COUNT is optional before v0.7
+  if (counts.size() != fields.size())
+    throw_input_error(fields_loc, std::to_string(fields.size()) + " FIELDS but " + std::to_string(counts.size()) + " COUNT entries");
+
+  PointCloud& cloud = out.mesh.vertices;
+  std::uint64_t point_size = 0;
+  bool has[9] = {};
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    Field& f = fields[i];
+    f.size = sizes[i];
+    f.type = types[i];
+    f.count = counts[i];
+    f.offset = point_size;
+    point_size += f.size * f.count;
+    auto st = pcd_type(f.type, f.size);
+    if (!st) throw_input_error(fields_loc, "field '" + f.name + "': TYPE " + std::string(1, f.type) + " with SIZE " + std::to_string(f.size) + " is not a valid PCD type");
+    f.st = *st;
+    if (f.count != 1) {
+      if (f.name != "_") out.report.notes.push_back("field '" + f.name + "' has COUNT " + std::to_string(f.count) + ": ignored");
+      continue;
+    }
+    if (f.name == "_") continue;
+    Target t = Target::Attr;
+    if (f.name == "x") t = Target::X;
+    else if (f.name == "y") t = Target::Y;
+    else if (f.name == "z") t = Target::Z;
+    else if (f.name == "normal_x") t = Target::NX;
+    else if (f.name == "normal_y") t = Target::NY;
+    else if (f.name == "normal_z") t = Target::NZ;
+    else if ((f.name == "rgb" || f.name == "rgba") && f.size == 4) t = Target::Rgb;
+    if (t != Target::Attr && has[static_cast<int>(t)]) t = Target::Attr;
+    if (t != Target::Attr) has[static_cast<int>(t)] = true;
+    f.target = t;
+  }
+  if (!has[static_cast<int>(Target::X)] || !has[static_cast<int>(Target::Y)] || !has[static_cast<int>(Target::Z)])
+    throw_input_error(fields_loc, "FIELDS lacks one of x, y, z");
+  const bool normals = has[static_cast<int>(Target::NX)] && has[static_cast<int>(Target::NY)] && has[static_cast<int>(Target::NZ)];
+  for (auto& f : fields) {
+    if (!normals && (f.target == Target::NX || f.target == Target::NY || f.target == Target::NZ)) f.target = Target::Attr;
+    if (f.target == Target::Attr) {
+      std::string name = f.name;
+      while (cloud.find_attribute(name)) name += "_";
+      cloud.attributes.push_back(Attribute{name, f.st, {}});
+      f.slot = static_cast<int>(cloud.attributes.size() - 1);
+    }
+  }
+  const bool colors = has[static_cast<int>(Target::Rgb)];
+
+  // How many points? POINTS, WIDTH*HEIGHT, and the payload must agree; when they do not, the
+  // payload size decides between the header's candidates.
+  std::optional<std::uint64_t> wh;
+  if (width && height && (*height == 0 || *width <= UINT64_MAX / *height)) wh = *width * *height;
+  else if (width && !height) wh = *width;
+  std::uint64_t declared = points ? *points : (wh ? *wh : 0);
+  if (!points && !wh) throw_input_error({source, lines.line(), UINT64_MAX}, "header has neither POINTS nor WIDTH/HEIGHT");
+  const std::size_t data_start = lines.pos() > bytes.size() ? bytes.size() : lines.pos();
+  const std::uint64_t data_line = lines.line() + 1;
+  std::uint64_t n = declared;
+
+  auto choose_by_payload = [&](std::uint64_t available_points, bool exact) {
+    // available_points: how many whole records the payload holds.
+    std::vector<std::uint64_t> cands;
+    if (points) cands.push_back(*points);
+    if (wh && (!points || *wh != *points)) cands.push_back(*wh);
+    for (auto c : cands)
+      if (c == available_points) return c;
+    if (!exact)
+      for (auto c : cands)
+        if (c <= available_points) return c;
+    return UINT64_MAX;
+  };
+
+  std::string decompressed;
+  std::string_view payload;
+  bool soa = false;
+  if (data_kind == "binary") {
+    const std::uint64_t avail = (bytes.size() - data_start) / std::max<std::uint64_t>(point_size, 1);
+    const bool consistent = !(points && wh && *points != *wh);
+    if (!consistent || declared > avail) {
+      const std::uint64_t c = choose_by_payload(avail, false);
+      if (c == UINT64_MAX)
+        throw_input_error({source, 0, data_start}, "truncated binary data: the header declares " + std::to_string(declared) + " points of " +
+                                                       std::to_string(point_size) + " bytes, but only " + std::to_string(bytes.size() - data_start) + " bytes follow");
+      if (c != declared || !consistent)
+        out.report.notes.push_back("header disagrees (POINTS " + (points ? std::to_string(*points) : "-") + ", WIDTH*HEIGHT " +
+                                   (wh ? std::to_string(*wh) : "-") + "); payload holds " + std::to_string(avail) + " records: read " + std::to_string(c));
+      n = c;
+    }
+    payload = bytes.substr(data_start, static_cast<std::size_t>(n * point_size));
+  } else if (data_kind == "binary_compressed") {
+    if (bytes.size() - data_start < 8) throw_input_error({source, 0, data_start}, "truncated binary_compressed data: expected 8 bytes of sizes");
+    const std::uint32_t csize = raw_u32(bytes.data() + data_start, std::endian::native != std::endian::little);
+    const std::uint32_t usize = raw_u32(bytes.data() + data_start + 4, std::endian::native != std::endian::little);
+    if (csize > bytes.size() - data_start - 8)
+      throw_input_error({source, 0, data_start}, "compressed size " + std::to_string(csize) + " exceeds the " + std::to_string(bytes.size() - data_start - 8) + " bytes present");
+    // LZF cannot expand data by more than ~100x: reject absurd sizes before allocating.
+    if (static_cast<std::uint64_t>(usize) > static_cast<std::uint64_t>(csize) * 128 + 1024)
+      throw_input_error({source, 0, data_start + 4}, "uncompressed size " + std::to_string(usize) + " is impossible for " + std::to_string(csize) + " compressed bytes");
+    if (point_size == 0 || usize % point_size != 0)
+      throw_input_error({source, 0, data_start + 4}, "uncompressed size " + std::to_string(usize) + " is not a multiple of the point size " + std::to_string(point_size));
+    const std::uint64_t avail = usize / point_size;
+    const std::uint64_t c = choose_by_payload(avail, true);
+    if (c == UINT64_MAX)
+      throw_input_error({source, 0, data_start + 4}, "uncompressed size " + std::to_string(usize) + " holds " + std::to_string(avail) +
+                                                         " points, but the header declares " + std::to_string(declared));
+    if (c != declared || (points && wh && *points != *wh))
+      out.report.notes.push_back("header disagrees (POINTS " + (points ? std::to_string(*points) : "-") + ", WIDTH*HEIGHT " +
+                                 (wh ? std::to_string(*wh) : "-") + "); compressed payload holds " + std::to_string(avail) + " points: read " + std::to_string(c));
+    n = c;
+    decompressed.resize(usize);
+    if (usize > 0) {
+      const unsigned got = lzf_decompress(bytes.data() + data_start + 8, csize, decompressed.data(), usize);
+      if (got != usize)
+        throw_input_error({source, 0, data_start + 8}, "LZF decompression failed: expected " + std::to_string(usize) + " bytes, got " + std::to_string(got));
+    }
+    payload = decompressed;
+    soa = true;
+  } else {
+    // ascii: count the data rows first, which bounds every allocation.
+    detail::LineReader rows(bytes, data_start, data_line);
+    std::uint64_t nrows = 0;
+    while (rows.next(line)) {
+      std::size_t k = 0;
+      while (k < line.size() && detail::is_space(line[k])) ++k;
+      if (k < line.size() && line[k] != '#') ++nrows;
+    }
+    if (!(points && wh && *points != *wh) && nrows == declared) {
+      n = declared;
+    } else {
+      const std::uint64_t c = choose_by_payload(nrows, false);
+      if (c == UINT64_MAX)
+        throw_input_error({source, rows.line(), UINT64_MAX}, "unexpected end of file: the header declares " + std::to_string(declared) +
+                                                                 " points but only " + std::to_string(nrows) + " data rows follow");
+      out.report.notes.push_back("header disagrees (POINTS " + (points ? std::to_string(*points) : "-") + ", WIDTH*HEIGHT " +
+                                 (wh ? std::to_string(*wh) : "-") + ") or with the " + std::to_string(nrows) + " data rows: read " + std::to_string(c));
+      n = c;
+    }
+  }
+  if (n > UINT32_MAX) throw_input_error({source, 0, data_start}, "more than 2^32-1 points");
+
+  const std::size_t np = static_cast<std::size_t>(n);
+  cloud.positions.resize(np);
+  if (normals) cloud.normals.resize(np);
+  if (colors) cloud.colors.resize(np);
+  for (auto& a : cloud.attributes) a.values.resize(np);
+  out.report.points_in_file = np;
+  if (wh && *wh == n && height && *height > 1 && width) {
+    out.report.width = static_cast<std::uint32_t>(std::min<std::uint64_t>(*width, UINT32_MAX));
+    out.report.height = static_cast<std::uint32_t>(std::min<std::uint64_t>(*height, UINT32_MAX));
+  }
+
+  auto put = [&](std::size_t i, const Field& f, double v) {
+    switch (f.target) {
+      case Target::X: cloud.positions[i].x() = static_cast<float>(v); break;
+      case Target::Y: cloud.positions[i].y() = static_cast<float>(v); break;
+      case Target::Z: cloud.positions[i].z() = static_cast<float>(v); break;
+      case Target::NX: cloud.normals[i].x() = static_cast<float>(v); break;
+      case Target::NY: cloud.normals[i].y() = static_cast<float>(v); break;
+      case Target::NZ: cloud.normals[i].z() = static_cast<float>(v); break;
+      case Target::Attr: cloud.attributes[static_cast<std::size_t>(f.slot)].values[i] = v; break;
+      case Target::Rgb:
+      case Target::Skip: break;
+    }
+  };
+
+  if (data_kind == "ascii") {
+    detail::LineReader rows(bytes, data_start, data_line);
+    std::size_t i = 0;
+    std::uint64_t tokens_per_row = 0;
+    for (const auto& f : fields) tokens_per_row += f.count;
+    while (i < np && rows.next(line)) {
+      detail::split(line, w, false);
+      if (w.empty() || w[0].front() == '#') continue;
+      const SourceLocation here{source, rows.line(), UINT64_MAX};
+      if (w.size() != tokens_per_row)
+        throw_input_error(here, "expected " + std::to_string(tokens_per_row) + " values per row, found " + std::to_string(w.size()));
+      std::size_t t = 0;
+      for (const auto& f : fields) {
+        if (f.count != 1 || f.target == Target::Skip) {
+          t += static_cast<std::size_t>(f.count);
+          continue;
+        }
+        const std::string_view tok = w[t++];
+        if (f.target == Target::Rgb) {
+          std::uint64_t u;
+          double d;
+          if (detail::parse_uint64(tok, u) && u <= UINT32_MAX) {
+            cloud.colors[i] = unpack_rgb(static_cast<std::uint32_t>(u));  // PCL writes packed rgb as an integer
+          } else if (detail::parse_double(tok, d)) {
+            const float fl = static_cast<float>(d);
+            cloud.colors[i] = unpack_rgb(std::bit_cast<std::uint32_t>(fl));
+          } else {
+            throw_input_error(here, "expected a packed rgb value for field '" + f.name + "', found " + quote(tok));
+          }
+          continue;
+        }
+        double v;
+        if (!detail::parse_double(tok, v))
+          throw_input_error(here, "expected a number for field '" + f.name + "', found " + quote(tok));
+        put(i, f, v);
+      }
+      ++i;
+    }
+  } else {
+    const bool swap = std::endian::native != std::endian::little;
+    for (const auto& f : fields) {
+      if (f.count != 1 || f.target == Target::Skip) continue;
+      // Field-major (binary_compressed) or interleaved (binary) layout.
+      const std::size_t base = soa ? static_cast<std::size_t>(f.offset * n) : static_cast<std::size_t>(f.offset);
+      const std::size_t stride = soa ? static_cast<std::size_t>(f.size) : static_cast<std::size_t>(point_size);
+      const char* p = payload.data() + base;
+      if (f.target == Target::Rgb) {
+        for (std::size_t i = 0; i < np; ++i) cloud.colors[i] = unpack_rgb(raw_u32(p + i * stride, swap));
+      } else {
+        for (std::size_t i = 0; i < np; ++i) put(i, f, detail::load_scalar(p + i * stride, f.st, swap));
+      }
+    }
+  }
+  (void)version;
+  return out;
+}
+
+std::string serialize_pcd(const PointCloud& c, Encoding enc) {
+  c.validate();
+  const std::string kind = enc == Encoding::Ascii ? "ascii" : (enc == Encoding::BinaryCompressed ? "binary_compressed" : "binary");
+  struct Col {
+    std::string name;
+    ScalarType t;
+    int src;  // 0..2 position, 3..5 normal, 6 rgb, 7+ attribute
+  };
+  std::vector<Col> cols = {{"x", ScalarType::Float32, 0}, {"y", ScalarType::Float32, 1}, {"z", ScalarType::Float32, 2}};
+  if (c.has_normals()) {
+    cols.push_back({"normal_x", ScalarType::Float32, 3});
+    cols.push_back({"normal_y", ScalarType::Float32, 4});
+    cols.push_back({"normal_z", ScalarType::Float32, 5});
+  }
+  if (c.has_colors()) cols.push_back({"rgb", ScalarType::Float32, 6});
+  for (std::size_t a = 0; a < c.attributes.size(); ++a) cols.push_back({c.attributes[a].name, c.attributes[a].type, static_cast<int>(7 + a)});
+  std::string s = "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS";
+  for (auto& col : cols) s += " " + col.name;
+  s += "\nSIZE";
+  for (auto& col : cols) s += " " + std::to_string(size_of(col.t));
+  s += "\nTYPE";
+  for (auto& col : cols) s += std::string(" ") + pcd_type_char(col.t);
+  s += "\nCOUNT";
+  for (std::size_t k = 0; k < cols.size(); ++k) s += " 1";
+  s += "\nWIDTH " + std::to_string(c.size()) + "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + std::to_string(c.size()) + "\nDATA " + kind + "\n";
+  auto value = [&](const Col& col, std::size_t i) -> double {
+    if (col.src < 3) return c.positions[i][col.src];
+    if (col.src < 6) return c.normals[i][col.src - 3];
+    return c.attributes[static_cast<std::size_t>(col.src - 7)].values[i];
+  };
+  auto packed = [&](std::size_t i) {
+    return (static_cast<std::uint32_t>(c.colors[i][0]) << 16) | (static_cast<std::uint32_t>(c.colors[i][1]) << 8) | c.colors[i][2];
+  };
+  const bool swap = std::endian::native != std::endian::little;
+  if (enc == Encoding::Ascii) {
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      for (std::size_t k = 0; k < cols.size(); ++k) {
+        if (k) s += ' ';
+        if (cols[k].src == 6) s += std::to_string(packed(i));
+        else detail::append_number(s, value(cols[k], i), cols[k].t);
+      }
+      s += '\n';
+    }
+    return s;
+  }
+  std::string body;
+  auto put_col = [&](const Col& col, std::size_t i) {
+    if (col.src == 6) {
+      const std::uint32_t v = packed(i);
+      detail::store_scalar(body, std::bit_cast<float>(v), ScalarType::Float32, swap);
+      // store_scalar converts through double, which keeps a float's bits exactly (NaN
+      // payloads aside, and packed rgb is never a NaN: its top byte is zero).
+    } else {
+      detail::store_scalar(body, value(col, i), col.t, swap);
+    }
+  };
+  if (enc == Encoding::BinaryCompressed) {
+    for (const auto& col : cols)
+      for (std::size_t i = 0; i < c.size(); ++i) put_col(col, i);
+    std::string comp(body.size() + body.size() / 16 + 64 + 8, '\0');
+    unsigned clen = body.empty() ? 0 : lzf_compress(body.data(), static_cast<unsigned>(body.size()), comp.data() + 8, static_cast<unsigned>(comp.size() - 8));
+    if (!body.empty() && clen == 0) throw Error("PCD writer: LZF compression failed");
+    const std::uint32_t cs = clen, us = static_cast<std::uint32_t>(body.size());
+    std::memcpy(comp.data(), &cs, 4);
+    std::memcpy(comp.data() + 4, &us, 4);
+    comp.resize(8 + clen);
+    return s + comp;
+  }
+  for (std::size_t i = 0; i < c.size(); ++i)
+    for (const auto& col : cols) put_col(col, i);
+  return s + body;
+}
+
+}  // namespace slampost::io

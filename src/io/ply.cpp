@@ -1,0 +1,372 @@
+// PLY reader and writer (ascii, binary_little_endian, binary_big_endian).
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "parse_util.hpp"
+#include "slampost/core/error.hpp"
+#include "slampost/io/cloud_io.hpp"
+
+namespace slampost::io {
+namespace {
+
+using detail::quote;
+
+std::optional<ScalarType> ply_type(std::string_view s) {
+  if (s == "char" || s == "int8") return ScalarType::Int8;
+  if (s == "uchar" || s == "uint8") return ScalarType::UInt8;
+  if (s == "short" || s == "int16") return ScalarType::Int16;
+  if (s == "ushort" || s == "uint16") return ScalarType::UInt16;
+  if (s == "int" || s == "int32") return ScalarType::Int32;
+  if (s == "uint" || s == "uint32") return ScalarType::UInt32;
+  if (s == "float" || s == "float32") return ScalarType::Float32;
+  if (s == "double" || s == "float64") return ScalarType::Float64;
+  return std::nullopt;
+}
+
+std::string_view ply_type_name(ScalarType t) {
+  switch (t) {
+    case ScalarType::Int8: return "char";
+    case ScalarType::UInt8: return "uchar";
+    case ScalarType::Int16: return "short";
+    case ScalarType::UInt16: return "ushort";
+    case ScalarType::Int32: return "int";
+    case ScalarType::UInt32: return "uint";
+    case ScalarType::Float32: return "float";
+    case ScalarType::Float64: return "double";
+    case ScalarType::Int64: return "double";  // PLY has no 64-bit integers
+    case ScalarType::UInt64: return "double";
+  }
+  return "float";
+}
+
+ScalarType ply_storage(ScalarType t) {
+  return (t == ScalarType::Int64 || t == ScalarType::UInt64) ? ScalarType::Float64 : t;
+}
+
+struct Property {
+  std::string name;
+  ScalarType type = ScalarType::Float32;
+  bool is_list = false;
+  ScalarType count_type = ScalarType::UInt8;
+};
+
+struct Element {
+  std::string name;
+  std::uint64_t count = 0;
+  std::vector<Property> props;
+  std::uint64_t header_line = 0;
+};
+
+enum class Target { Skip, X, Y, Z, NX, NY, NZ, R, G, B, Attr };
+
+Target vertex_target(std::string_view name) {
+  if (name == "x") return Target::X;
+  if (name == "y") return Target::Y;
+  if (name == "z") return Target::Z;
+  if (name == "nx" || name == "normal_x") return Target::NX;
+  if (name == "ny" || name == "normal_y") return Target::NY;
+  if (name == "nz" || name == "normal_z") return Target::NZ;
+  if (name == "red" || name == "r" || name == "diffuse_red") return Target::R;
+  if (name == "green" || name == "g" || name == "diffuse_green") return Target::G;
+  if (name == "blue" || name == "b" || name == "diffuse_blue") return Target::B;
+  return Target::Attr;
+}
+
+std::uint8_t to_color(double v, ScalarType t) {
+  if (t == ScalarType::Float32 || t == ScalarType::Float64) v *= 255.0;
+  if (!(v == v)) return 0;
+  return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
+}
+
+}  // namespace
+
+MeshData parse_ply(std::string_view bytes, std::string_view source) {
+  MeshData out;
+  out.report.format = "ply";
+  detail::LineReader lines(bytes);
+  std::string_view line;
+  if (!lines.next(line) || line != "ply")
+    throw_input_error({source, 1, UINT64_MAX}, "expected the PLY magic line 'ply'");
+
+  enum class Fmt { Ascii, LE, BE } fmt = Fmt::Ascii;
+  bool have_format = false, have_end = false;
+  std::vector<Element> elements;
+  std::vector<std::string_view> w;
+  while (lines.next(line)) {
+    detail::split(line, w, false);
+    const SourceLocation here{source, lines.line(), UINT64_MAX};
+    if (w.empty()) continue;
+    if (w[0] == "comment" || w[0] == "obj_info") continue;
+    if (w[0] == "end_header") {
+      have_end = true;
+      break;
+    }
+    if (w[0] == "format") {
+      if (w.size() < 2) throw_input_error(here, "expected 'format <ascii|binary_little_endian|binary_big_endian> 1.0'");
+      if (w[1] == "ascii") fmt = Fmt::Ascii;
+      else if (w[1] == "binary_little_endian") fmt = Fmt::LE;
+      else if (w[1] == "binary_big_endian") fmt = Fmt::BE;
+      else throw_input_error(here, "unknown PLY format " + quote(w[1]) + ", expected ascii, binary_little_endian or binary_big_endian");
+      have_format = true;
+    } else if (w[0] == "element") {
+      std::uint64_t n;
+      if (w.size() != 3 || !detail::parse_uint64(w[2], n))
+        throw_input_error(here, "expected 'element <name> <count>'");
+      elements.push_back(Element{std::string(w[1]), n, {}, lines.line()});
+    } else if (w[0] == "property") {
+      if (elements.empty()) throw_input_error(here, "'property' before any 'element'");
+      Property p;
+      if (w.size() >= 2 && w[1] == "list") {
+        if (w.size() != 5) throw_input_error(here, "expected 'property list <count type> <item type> <name>'");
+        auto ct = ply_type(w[2]);
+        auto it = ply_type(w[3]);
+        if (!ct || !it) throw_input_error(here, "unknown property type " + quote(!ct ? w[2] : w[3]) + ", expected char/uchar/short/ushort/int/uint/float/double (or int8..float64)");
+        if (*ct == ScalarType::Float32 || *ct == ScalarType::Float64)
+          throw_input_error(here, "list count type must be an integer type, found " + quote(w[2]));
+        p.is_list = true;
+        p.count_type = *ct;
+        p.type = *it;
+        p.name = std::string(w[4]);
+      } else {
+        if (w.size() != 3) throw_input_error(here, "expected 'property <type> <name>'");
+        auto t = ply_type(w[1]);
+        if (!t) throw_input_error(here, "unknown property type " + quote(w[1]) + ", expected char/uchar/short/ushort/int/uint/float/double (or int8..float64)");
+        p.type = *t;
+        p.name = std::string(w[2]);
+      }
+      elements.back().props.push_back(std::move(p));
+    } else {
+      throw_input_error(here, "unexpected header line starting with " + quote(w[0]));
+    }
+  }
+  if (!have_end) throw_input_error({source, lines.line(), UINT64_MAX}, "unexpected end of file: no 'end_header'");
+  if (!have_format) throw_input_error({source, 2, UINT64_MAX}, "missing 'format' line");
+  out.report.encoding = fmt == Fmt::Ascii ? "ascii" : (fmt == Fmt::LE ? "binary_little_endian" : "binary_big_endian");
+
+  // Size sanity before any allocation.
+  const std::size_t data_start = lines.pos() > bytes.size() ? bytes.size() : lines.pos();
+  const std::uint64_t remaining = bytes.size() - data_start;
+  for (const auto& e : elements) {
+    const SourceLocation here{source, e.header_line, UINT64_MAX};
+    if (e.count > 0 && e.props.empty())
+      throw_input_error(here, "element '" + e.name + "' has " + std::to_string(e.count) + " records but no properties");
+    std::uint64_t min_bytes = 0;
+    for (const auto& p : e.props) min_bytes += size_of(p.is_list ? p.count_type : p.type);
+    if (fmt == Fmt::Ascii) min_bytes = e.props.size();  // at least one character per value
+    if (e.count > remaining / std::max<std::uint64_t>(min_bytes, 1))
+      throw_input_error(here, "element '" + e.name + "' declares " + std::to_string(e.count) +
+                                  " records of at least " + std::to_string(min_bytes) + " bytes, but only " +
+                                  std::to_string(remaining) + " bytes of data follow the header");
+  }
+
+  const Element* vertex = nullptr;
+  for (const auto& e : elements)
+    if (e.name == "vertex") vertex = &e;
+  if (!vertex) throw_input_error({source, 0, data_start}, "no 'vertex' element in the header");
+  if (vertex->count > UINT32_MAX)
+    throw_input_error({source, vertex->header_line, UINT64_MAX}, "more than 2^32-1 vertices");
+
+  // Vertex property targets.
+  std::vector<Target> targets;
+  std::vector<int> attr_slot;
+  bool has[11] = {};
+  PointCloud& cloud = out.mesh.vertices;
+  for (const auto& p : vertex->props) {
+    Target t = p.is_list ? Target::Skip : vertex_target(p.name);
+    if (p.is_list) out.report.notes.push_back("vertex list property '" + p.name + "' ignored");
+    if (t != Target::Skip && t != Target::Attr) {
+      if (has[static_cast<int>(t)]) t = Target::Attr;  // duplicate name: keep as attribute
+      has[static_cast<int>(t)] = true;
+    }
+    int slot = -1;
+    if (t == Target::Attr) {
+      std::string name = p.name;
+      while (cloud.find_attribute(name)) name += "_";
+      cloud.attributes.push_back(Attribute{name, p.type, {}});
+      slot = static_cast<int>(cloud.attributes.size() - 1);
+    }
+    targets.push_back(t);
+    attr_slot.push_back(slot);
+  }
+  if (!has[static_cast<int>(Target::X)] || !has[static_cast<int>(Target::Y)] || !has[static_cast<int>(Target::Z)])
+    throw_input_error({source, vertex->header_line, UINT64_MAX}, "vertex element lacks one of the properties x, y, z");
+  const bool normals = has[static_cast<int>(Target::NX)] && has[static_cast<int>(Target::NY)] && has[static_cast<int>(Target::NZ)];
+  const bool colors = has[static_cast<int>(Target::R)] && has[static_cast<int>(Target::G)] && has[static_cast<int>(Target::B)];
+  if (!normals)
+    for (std::size_t i = 0; i < targets.size(); ++i)
+      if (targets[i] == Target::NX || targets[i] == Target::NY || targets[i] == Target::NZ) {
+        targets[i] = Target::Attr;
+        cloud.attributes.push_back(Attribute{vertex->props[i].name, vertex->props[i].type, {}});
+        attr_slot[i] = static_cast<int>(cloud.attributes.size() - 1);
+      }
+  if (!colors)
+    for (std::size_t i = 0; i < targets.size(); ++i)
+      if (targets[i] == Target::R || targets[i] == Target::G || targets[i] == Target::B) {
+        targets[i] = Target::Attr;
+        cloud.attributes.push_back(Attribute{vertex->props[i].name, vertex->props[i].type, {}});
+        attr_slot[i] = static_cast<int>(cloud.attributes.size() - 1);
+      }
+  const std::size_t nv = static_cast<std::size_t>(vertex->count);
+  cloud.positions.resize(nv);
+  if (normals) cloud.normals.resize(nv);
+  if (colors) cloud.colors.resize(nv);
+  for (auto& a : cloud.attributes) a.values.resize(nv);
+  out.report.points_in_file = nv;
+
+  auto put_vertex = [&](std::size_t i, std::size_t pi, double v) {
+    switch (targets[pi]) {
+      case Target::X: cloud.positions[i].x() = static_cast<float>(v); break;
+      case Target::Y: cloud.positions[i].y() = static_cast<float>(v); break;
+      case Target::Z: cloud.positions[i].z() = static_cast<float>(v); break;
+      case Target::NX: cloud.normals[i].x() = static_cast<float>(v); break;
+      case Target::NY: cloud.normals[i].y() = static_cast<float>(v); break;
+      case Target::NZ: cloud.normals[i].z() = static_cast<float>(v); break;
+      case Target::R: cloud.colors[i][0] = to_color(v, vertex->props[pi].type); break;
+      case Target::G: cloud.colors[i][1] = to_color(v, vertex->props[pi].type); break;
+      case Target::B: cloud.colors[i][2] = to_color(v, vertex->props[pi].type); break;
+      case Target::Attr: cloud.attributes[static_cast<std::size_t>(attr_slot[pi])].values[i] = v; break;
+      case Target::Skip: break;
+    }
+  };
+
+  auto add_polygon = [&](const std::vector<std::int64_t>& poly, const SourceLocation& where) {
+    for (auto idx : poly)
+      if (idx < 0 || static_cast<std::uint64_t>(idx) >= nv)
+        throw_input_error(where, "face references vertex " + std::to_string(idx) + ", expected 0.." + std::to_string(nv == 0 ? 0 : nv - 1));
+    if (poly.size() < 3) return false;
+    for (std::size_t k = 1; k + 1 < poly.size(); ++k)
+      out.mesh.triangles.push_back({static_cast<std::uint32_t>(poly[0]), static_cast<std::uint32_t>(poly[k]), static_cast<std::uint32_t>(poly[k + 1])});
+    return true;
+  };
+  std::uint64_t degenerate_faces = 0;
+  std::vector<std::int64_t> poly;
+
+  if (fmt == Fmt::Ascii) {
+    detail::TokenCursor cur(bytes, data_start, lines.line() + 1, source);
+    for (const auto& e : elements) {
+      const bool is_vertex = &e == vertex;
+      const bool is_face = e.name == "face";
+      for (std::uint64_t r = 0; r < e.count; ++r) {
+        for (std::size_t pi = 0; pi < e.props.size(); ++pi) {
+          const Property& p = e.props[pi];
+          if (p.is_list) {
+            const std::int64_t n = cur.integer("list length of '" + p.name + "' in element '" + e.name + "'");
+            if (n < 0 || static_cast<std::uint64_t>(n) > bytes.size()) cur.fail("list length " + std::to_string(n) + " out of range");
+            const bool indices = is_face && (p.name == "vertex_indices" || p.name == "vertex_index");
+            const SourceLocation where{source, cur.line(), UINT64_MAX};
+            poly.clear();
+            for (std::int64_t k = 0; k < n; ++k) {
+              if (indices) poly.push_back(cur.integer("vertex index"));
+              else cur.number("list item");
+            }
+            if (indices && !add_polygon(poly, where)) ++degenerate_faces;
+          } else {
+            const double v = (p.type == ScalarType::Float32 || p.type == ScalarType::Float64)
+                                 ? cur.number("property '" + p.name + "' of element '" + e.name + "'")
+                                 : static_cast<double>(cur.integer("integer property '" + p.name + "' of element '" + e.name + "'"));
+            if (is_vertex) put_vertex(static_cast<std::size_t>(r), pi, v);
+          }
+        }
+      }
+    }
+  } else {
+    const bool swap = (fmt == Fmt::LE) != (std::endian::native == std::endian::little);
+    std::size_t pos = data_start;
+    auto need = [&](std::size_t n, const Element& e, const Property& p) {
+      if (bytes.size() - pos < n)
+        throw_input_error({source, 0, pos}, "unexpected end of data in element '" + e.name + "', property '" + p.name + "': expected " + std::to_string(n) + " more bytes");
+    };
+    for (const auto& e : elements) {
+      const bool is_vertex = &e == vertex;
+      const bool is_face = e.name == "face";
+      for (std::uint64_t r = 0; r < e.count; ++r) {
+        for (std::size_t pi = 0; pi < e.props.size(); ++pi) {
+          const Property& p = e.props[pi];
+          if (p.is_list) {
+            const std::size_t cs = size_of(p.count_type);
+            need(cs, e, p);
+            const double nd = detail::load_scalar(bytes.data() + pos, p.count_type, swap);
+            const std::size_t list_at = pos;
+            pos += cs;
+            if (nd < 0) throw_input_error({source, 0, list_at}, "negative list length in '" + p.name + "'");
+            const auto n = static_cast<std::uint64_t>(nd);
+            const std::size_t is = size_of(p.type);
+            if (n > (bytes.size() - pos) / is)
+              throw_input_error({source, 0, list_at}, "list '" + p.name + "' declares " + std::to_string(n) + " items but only " + std::to_string(bytes.size() - pos) + " bytes remain");
+            const bool indices = is_face && (p.name == "vertex_indices" || p.name == "vertex_index");
+            if (indices) {
+              poly.clear();
+              for (std::uint64_t k = 0; k < n; ++k) {
+                const double d = detail::load_scalar(bytes.data() + pos + k * is, p.type, swap);
+                poly.push_back(d >= 0 && d < 1.8e19 ? static_cast<std::int64_t>(d) : -1);
+              }
+              if (!add_polygon(poly, {source, 0, list_at})) ++degenerate_faces;
+            }
+            pos += static_cast<std::size_t>(n * is);
+          } else {
+            const std::size_t s = size_of(p.type);
+            need(s, e, p);
+            if (is_vertex) put_vertex(static_cast<std::size_t>(r), pi, detail::load_scalar(bytes.data() + pos, p.type, swap));
+            pos += s;
+          }
+        }
+      }
+    }
+    if (pos < bytes.size()) out.report.notes.push_back(std::to_string(bytes.size() - pos) + " bytes after the last element ignored");
+  }
+  if (degenerate_faces > 0) out.report.notes.push_back(std::to_string(degenerate_faces) + " faces with fewer than 3 vertices ignored");
+  for (const auto& e : elements)
+    if (&e != vertex && e.name != "face" && e.count > 0) out.report.notes.push_back("element '" + e.name + "' ignored");
+  out.report.faces = out.mesh.triangles.size();
+  return out;
+}
+
+std::string serialize_ply(const PointCloud& c, std::span<const std::array<std::uint32_t, 3>> triangles, Encoding enc) {
+  c.validate();
+  const bool ascii = enc == Encoding::Ascii;
+  const bool be = enc == Encoding::BinaryBigEndian;
+  const bool swap = !ascii && (be != (std::endian::native == std::endian::big));
+  std::string s = "ply\nformat ";
+  s += ascii ? "ascii" : (be ? "binary_big_endian" : "binary_little_endian");
+  s += " 1.0\ncomment written by slampost\nelement vertex " + std::to_string(c.size()) + "\n";
+  s += "property float x\nproperty float y\nproperty float z\n";
+  if (c.has_normals()) s += "property float nx\nproperty float ny\nproperty float nz\n";
+  if (c.has_colors()) s += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+  for (const auto& a : c.attributes) s += "property " + std::string(ply_type_name(a.type)) + " " + a.name + "\n";
+  if (!triangles.empty())
+    s += "element face " + std::to_string(triangles.size()) + "\nproperty list uchar int vertex_indices\n";
+  s += "end_header\n";
+  std::size_t rec = 12 + (c.has_normals() ? 12 : 0) + (c.has_colors() ? 3 : 0);
+  for (const auto& a : c.attributes) rec += size_of(ply_storage(a.type));
+  s.reserve(s.size() + c.size() * (ascii ? rec * 3 : rec) + triangles.size() * 13);
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    if (ascii) {
+      for (int d = 0; d < 3; ++d) { if (d) s += ' '; detail::append_float(s, c.positions[i][d]); }
+      if (c.has_normals()) for (int d = 0; d < 3; ++d) { s += ' '; detail::append_float(s, c.normals[i][d]); }
+      if (c.has_colors()) for (int d = 0; d < 3; ++d) { s += ' '; s += std::to_string(c.colors[i][static_cast<std::size_t>(d)]); }
+      for (const auto& a : c.attributes) { s += ' '; detail::append_number(s, a.values[i], ply_storage(a.type)); }
+      s += '\n';
+    } else {
+      for (int d = 0; d < 3; ++d) detail::store_scalar(s, c.positions[i][d], ScalarType::Float32, swap);
+      if (c.has_normals()) for (int d = 0; d < 3; ++d) detail::store_scalar(s, c.normals[i][d], ScalarType::Float32, swap);
+      if (c.has_colors()) for (int d = 0; d < 3; ++d) s += static_cast<char>(c.colors[i][static_cast<std::size_t>(d)]);
+      for (const auto& a : c.attributes) detail::store_scalar(s, a.values[i], ply_storage(a.type), swap);
+    }
+  }
+  for (const auto& t : triangles) {
+    if (ascii) {
+      s += "3 " + std::to_string(t[0]) + " " + std::to_string(t[1]) + " " + std::to_string(t[2]) + "\n";
+    } else {
+      s += static_cast<char>(3);
+      for (auto v : t) detail::store_scalar(s, static_cast<double>(v), ScalarType::Int32, swap);
+    }
+  }
+  return s;
+}
+
+}  // namespace slampost::io

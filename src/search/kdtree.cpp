@@ -1,0 +1,245 @@
+#include "slampost/search/kdtree.hpp"
+
+#include <nanoflann.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "slampost/core/error.hpp"
+
+namespace slampost::search {
+namespace {
+
+/// Zero-copy dataset adaptor. Coordinates are handed to nanoflann as double so that point
+/// distances are computed from exact differences.
+struct Dataset {
+  std::span<const Eigen::Vector3f> pts;
+  std::size_t kdtree_get_point_count() const { return pts.size(); }
+  double kdtree_get_pt(std::uint32_t i, std::size_t d) const { return static_cast<double>(pts[i][static_cast<int>(d)]); }
+  template <class BBox>
+  bool kdtree_get_bbox(BBox&) const { return false; }
+};
+
+using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Dataset, double>, Dataset, 3, std::uint32_t>;
+
+/// nanoflann prunes with bounds computed partly in float; widen the pruning radius slightly so
+/// that no point at exactly the current worst distance is missed (acceptance is exact).
+inline double widen(double d) {
+  return std::nextafter(d * (1.0 + 1e-5), std::numeric_limits<double>::infinity());
+}
+
+inline bool before(double d1, std::uint32_t i1, double d2, std::uint32_t i2) {
+  return d1 < d2 || (d1 == d2 && i1 < i2);
+}
+
+/// k best by (distance, index), insertion-sorted.
+class KnnSet {
+ public:
+  KnnSet(std::size_t k, std::uint32_t* idx, double* dist) : k_(k), idx_(idx), dist_(dist) {}
+  std::size_t size() const { return n_; }
+  bool full() const { return n_ == k_; }
+  double worstDist() const { return n_ < k_ ? std::numeric_limits<double>::infinity() : widen(dist_[k_ - 1]); }
+  bool addPoint(double d, std::uint32_t i) {
+    if (n_ == k_ && !before(d, i, dist_[k_ - 1], idx_[k_ - 1])) return true;
+    std::size_t j = n_ < k_ ? n_++ : k_ - 1;
+    while (j > 0 && before(d, i, dist_[j - 1], idx_[j - 1])) {
+      dist_[j] = dist_[j - 1];
+      idx_[j] = idx_[j - 1];
+      --j;
+    }
+    dist_[j] = d;
+    idx_[j] = i;
+    return true;
+  }
+
+ private:
+  std::size_t k_;
+  std::size_t n_ = 0;
+  std::uint32_t* idx_;
+  double* dist_;
+};
+
+class RadiusSet {
+ public:
+  RadiusSet(double r2, std::vector<std::uint32_t>& idx, std::vector<double>& dist) : r2_(r2), w_(widen(r2)), idx_(idx), dist_(dist) {}
+  std::size_t size() const { return idx_.size(); }
+  bool full() const { return true; }
+  double worstDist() const { return w_; }
+  bool addPoint(double d, std::uint32_t i) {
+    if (d <= r2_) {
+      idx_.push_back(i);
+      dist_.push_back(d);
+    }
+    return true;
+  }
+
+ private:
+  double r2_, w_;
+  std::vector<std::uint32_t>& idx_;
+  std::vector<double>& dist_;
+};
+
+class CountSet {
+ public:
+  CountSet(double r2, std::size_t stop) : r2_(r2), w_(widen(r2)), stop_(stop) {}
+  std::size_t size() const { return n_; }
+  bool full() const { return true; }
+  double worstDist() const { return w_; }
+  bool addPoint(double d, std::uint32_t) {
+    if (d <= r2_ && ++n_ >= stop_) return false;
+    return true;
+  }
+
+ private:
+  double r2_, w_;
+  std::size_t stop_;
+  std::size_t n_ = 0;
+};
+
+void sort_pairs(std::vector<std::uint32_t>& idx, std::vector<double>& dist) {
+  const std::size_t n = idx.size();
+  bool sorted = true;
+  for (std::size_t i = 1; i < n && sorted; ++i) sorted = before(dist[i - 1], idx[i - 1], dist[i], idx[i]);
+  if (sorted) return;
+  std::vector<std::pair<double, std::uint32_t>> tmp(n);
+  for (std::size_t i = 0; i < n; ++i) tmp[i] = {dist[i], idx[i]};
+  std::sort(tmp.begin(), tmp.end());
+  for (std::size_t i = 0; i < n; ++i) {
+    dist[i] = tmp[i].first;
+    idx[i] = tmp[i].second;
+  }
+}
+
+void check_radius(double r) {
+  if (!(r >= 0.0) || !std::isfinite(r)) throw ParameterError("search radius must be a finite number >= 0, got " + std::to_string(r));
+}
+
+}  // namespace
+
+struct KdTree::Impl {
+  Dataset data;
+  Tree tree;
+  Impl(std::span<const Eigen::Vector3f> pts, int leaf)
+      : data{pts}, tree(3, data, nanoflann::KDTreeSingleIndexAdaptorParams(static_cast<std::size_t>(std::max(1, leaf)))) {
+    if (!pts.empty()) tree.buildIndex();
+  }
+};
+
+KdTree::KdTree(std::span<const Eigen::Vector3f> points, const KdTreeParams& params) {
+  if (points.size() > UINT32_MAX) throw ParameterError("KdTree: more than 2^32-1 points");
+  impl_ = std::make_unique<Impl>(points, params.leaf_size);
+}
+KdTree::~KdTree() = default;
+KdTree::KdTree(KdTree&&) noexcept = default;
+KdTree& KdTree::operator=(KdTree&&) noexcept = default;
+
+std::size_t KdTree::size() const { return impl_->data.pts.size(); }
+std::span<const Eigen::Vector3f> KdTree::points() const { return impl_->data.pts; }
+
+std::size_t KdTree::knn(const Eigen::Vector3f& q, std::size_t k, std::uint32_t* indices, double* sq_dists) const {
+  k = std::min(k, size());
+  if (k == 0) return 0;
+  KnnSet set(k, indices, sq_dists);
+  impl_->tree.findNeighbors(set, q.data(), nanoflann::SearchParams());
+  return set.size();
+}
+
+void KdTree::radius(const Eigen::Vector3f& q, double r, std::vector<std::uint32_t>& indices, std::vector<double>& sq_dists) const {
+  check_radius(r);
+  indices.clear();
+  sq_dists.clear();
+  if (size() == 0) return;
+  RadiusSet set(r * r, indices, sq_dists);
+  impl_->tree.findNeighbors(set, q.data(), nanoflann::SearchParams());
+  sort_pairs(indices, sq_dists);
+}
+
+std::size_t KdTree::radius_count(const Eigen::Vector3f& q, double r, std::size_t stop_at) const {
+  check_radius(r);
+  if (size() == 0 || stop_at == 0) return 0;
+  CountSet set(r * r, stop_at);
+  impl_->tree.findNeighbors(set, q.data(), nanoflann::SearchParams());
+  return set.size();
+}
+
+namespace {
+
+KnnResult knn_impl(const KdTree& tree, std::span<const Eigen::Vector3f> queries, std::size_t k, bool exclude_self, const Parallel& par) {
+  KnnResult r;
+  r.k = k;
+  const std::size_t n = queries.size();
+  r.indices.assign(n * k, UINT32_MAX);
+  r.sq_dists.assign(n * k, std::numeric_limits<double>::infinity());
+  r.counts.assign(n, 0);
+  if (k == 0) return r;
+  const std::size_t kk = exclude_self ? k + 1 : k;
+  par.for_range(n, 256, [&](std::size_t b, std::size_t e) {
+    std::vector<std::uint32_t> idx(kk);
+    std::vector<double> d(kk);
+    for (std::size_t i = b; i < e; ++i) {
+      std::size_t c = tree.knn(queries[i], kk, idx.data(), d.data());
+      std::size_t w = 0;
+      bool dropped = !exclude_self;
+      for (std::size_t j = 0; j < c && w < k; ++j) {
+        if (!dropped && idx[j] == i) {
+          dropped = true;
+          continue;
+        }
+        r.indices[i * k + w] = idx[j];
+        r.sq_dists[i * k + w] = d[j];
+        ++w;
+      }
+      r.counts[i] = static_cast<std::uint32_t>(w);
+    }
+  });
+  return r;
+}
+
+RadiusResult radius_impl(const KdTree& tree, std::span<const Eigen::Vector3f> queries, double radius, bool exclude_self, const Parallel& par) {
+  check_radius(radius);
+  const std::size_t n = queries.size();
+  std::vector<std::vector<std::uint32_t>> idx(n);
+  std::vector<std::vector<double>> dist(n);
+  par.for_range(n, 256, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      tree.radius(queries[i], radius, idx[i], dist[i]);
+      if (exclude_self) {
+        auto it = std::find(idx[i].begin(), idx[i].end(), static_cast<std::uint32_t>(i));
+        if (it != idx[i].end()) {
+          dist[i].erase(dist[i].begin() + (it - idx[i].begin()));
+          idx[i].erase(it);
+        }
+      }
+    }
+  });
+  RadiusResult r;
+  r.offsets.resize(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) r.offsets[i + 1] = r.offsets[i] + idx[i].size();
+  r.indices.resize(r.offsets[n]);
+  r.sq_dists.resize(r.offsets[n]);
+  par.for_range(n, 1024, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      std::copy(idx[i].begin(), idx[i].end(), r.indices.begin() + static_cast<std::ptrdiff_t>(r.offsets[i]));
+      std::copy(dist[i].begin(), dist[i].end(), r.sq_dists.begin() + static_cast<std::ptrdiff_t>(r.offsets[i]));
+    }
+  });
+  return r;
+}
+
+}  // namespace
+
+KnnResult knn_batch(const KdTree& tree, std::span<const Eigen::Vector3f> queries, std::size_t k, const Parallel& parallel) {
+  return knn_impl(tree, queries, k, false, parallel);
+}
+KnnResult knn_self(const KdTree& tree, std::size_t k, const SelfQueryParams& params) {
+  return knn_impl(tree, tree.points(), k, params.exclude_self, params.parallel);
+}
+RadiusResult radius_batch(const KdTree& tree, std::span<const Eigen::Vector3f> queries, double radius, const Parallel& parallel) {
+  return radius_impl(tree, queries, radius, false, parallel);
+}
+RadiusResult radius_self(const KdTree& tree, double radius, const SelfQueryParams& params) {
+  return radius_impl(tree, tree.points(), radius, params.exclude_self, params.parallel);
+}
+
+}  // namespace slampost::search
