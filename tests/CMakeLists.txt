@@ -1,1 +1,33 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+set(SLAMPOST_TESTS test_core test_io_ply test_io_pcd test_io_text test_io_trajectory test_search
+    test_filters test_cli)
+# One executable keeps link time low on 2 cores; tests are registered one by one for ctest.
+list(TRANSFORM SLAMPOST_TESTS APPEND .cpp)
+add_executable(slampost_tests ${SLAMPOST_TESTS})
+target_link_libraries(slampost_tests PRIVATE slampost::core GTest::gtest_main nlohmann_json::nlohmann_json TBB::tbb)
+target_include_directories(slampost_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(slampost_tests PRIVATE
+  SLAMPOST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  SLAMPOST_CLI="$<TARGET_FILE:slampost>")
+add_dependencies(slampost_tests slampost)
+slampost_warnings(slampost_tests)
+gtest_discover_tests(slampost_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+if(SLAMPOST_WITH_PCL)
+  find_package(PCL 1.10 QUIET COMPONENTS common kdtree search filters)
+endif()
+if(PCL_FOUND)
+  message(STATUS "PCL ${PCL_VERSION} found: PCL parity tests enabled")
+  add_executable(slampost_pcl_parity test_pcl_parity.cpp)
+  target_link_libraries(slampost_pcl_parity PRIVATE slampost::core GTest::gtest_main ${PCL_LIBRARIES})
+  target_include_directories(slampost_pcl_parity SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_include_directories(slampost_pcl_parity PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(slampost_pcl_parity PRIVATE SLAMPOST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(slampost_pcl_parity DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+else()
+  message(STATUS "PCL not found: PCL parity tests are reported as skipped")
+  add_test(NAME pcl_parity_skipped COMMAND ${CMAKE_COMMAND} -E echo "SKIPPED: PCL not installed (apt-get install libpcl-dev)")
+  set_tests_properties(pcl_parity_skipped PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED")
+endif()

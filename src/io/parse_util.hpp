@@ -120,7 +120,11 @@ class TokenCursor {
         break;
       }
     }
-    if (pos_ >= data_.size()) return false;
+    if (pos_ >= data_.size()) {
+      if (tok_line_ > 0) line_ = tok_line_;  // report EOF at the last line with data
+      return false;
+    }
+    tok_line_ = line_;
     const std::size_t b = pos_;
     while (pos_ < data_.size() && data_[pos_] != '\n' && !is_space(data_[pos_])) ++pos_;
     tok = data_.substr(b, pos_ - b);
@@ -158,6 +162,7 @@ class TokenCursor {
   std::string_view data_;
   std::size_t pos_;
   std::uint64_t line_;
+  std::uint64_t tok_line_ = 0;
   std::string_view source_;
 };
 
@@ -181,6 +186,11 @@ inline double load_scalar(const char* p, ScalarType t, bool swap) {
     case ScalarType::Float64: { double v; std::memcpy(&v, b, 8); return v; }
   }
   return 0.0;
+}
+
+/// Rounds a value parsed from text to what a field of type t holds (float32 fields: to float).
+inline double quantize(double v, ScalarType t) {
+  return t == ScalarType::Float32 ? static_cast<double>(static_cast<float>(v)) : v;
 }
 
 /// Appends `v` converted to type `t` (saturating for integers) to `out`.

@@ -314,7 +314,7 @@ MeshData parse_pcd(std::string_view bytes, std::string_view source) {
       case Target::NX: cloud.normals[i].x() = static_cast<float>(v); break;
       case Target::NY: cloud.normals[i].y() = static_cast<float>(v); break;
       case Target::NZ: cloud.normals[i].z() = static_cast<float>(v); break;
-      case Target::Attr: cloud.attributes[static_cast<std::size_t>(f.slot)].values[i] = v; break;
+      case Target::Attr: cloud.attributes[static_cast<std::size_t>(f.slot)].values[i] = detail::quantize(v, f.st); break;
       case Target::Rgb:
       case Target::Skip: break;
     }

@@ -229,7 +229,7 @@ MeshData parse_ply(std::string_view bytes, std::string_view source) {
       case Target::R: cloud.colors[i][0] = to_color(v, vertex->props[pi].type); break;
       case Target::G: cloud.colors[i][1] = to_color(v, vertex->props[pi].type); break;
       case Target::B: cloud.colors[i][2] = to_color(v, vertex->props[pi].type); break;
-      case Target::Attr: cloud.attributes[static_cast<std::size_t>(attr_slot[pi])].values[i] = v; break;
+      case Target::Attr: cloud.attributes[static_cast<std::size_t>(attr_slot[pi])].values[i] = detail::quantize(v, vertex->props[pi].type); break;
       case Target::Skip: break;
     }
   };

@@ -189,7 +189,7 @@ std::string serialize_text(const PointCloud& c) {
     for (int d = 0; d < 3; ++d) { if (d) s += ' '; detail::append_float(s, c.positions[i][d]); }
     if (c.has_normals()) for (int d = 0; d < 3; ++d) { s += ' '; detail::append_float(s, c.normals[i][d]); }
     if (c.has_colors()) for (int d = 0; d < 3; ++d) { s += ' '; s += std::to_string(c.colors[i][static_cast<std::size_t>(d)]); }
-    for (const auto& a : c.attributes) { s += ' '; detail::append_number(s, a.values[i], a.type); }
+    for (const auto& a : c.attributes) { s += ' '; detail::append_number(s, a.values[i], a.type == ScalarType::Float32 ? ScalarType::Float64 : a.type); }
     s += '\n';
   }
   return s;

@@ -46,6 +46,7 @@ struct PointCloud {
   const Attribute* find_attribute(std::string_view name) const;
   Attribute* find_attribute(std::string_view name);
   /// Adds (or returns the existing) attribute, sized to size() and filled with `fill`.
+  /// The reference is invalidated by the next add_attribute (attributes is a vector).
   Attribute& add_attribute(std::string_view name, ScalarType type, double fill = 0.0);
 
   /// Throws InputError when an attribute's length differs from size().

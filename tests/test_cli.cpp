@@ -1,0 +1,106 @@
+// End-to-end tests of the slampost executable: exit codes, JSON on stdout, errors on stderr.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <sys/wait.h>
+
+#include "test_util.hpp"
+
+namespace {
+
+struct CliRun {
+  int code = -1;
+  std::string out;
+};
+
+CliRun run(const std::string& args) {
+  const std::string cmd = std::string(SLAMPOST_CLI) + " " + args + " 2>/dev/null";
+  CliRun r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  const int st = pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+nlohmann::json json_of(const CliRun& r) { return nlohmann::json::parse(r.out); }
+
+}  // namespace
+
+TEST(Cli, HelpAndUsageErrors) {
+  EXPECT_EQ(run("--help").code, 0);
+  EXPECT_EQ(run("").code, 2);
+  EXPECT_EQ(run("nosuchcommand").code, 2);
+  EXPECT_EQ(run("info").code, 2);
+  EXPECT_EQ(run("filter statistical a.ply b.ply --k notanumber").code, 2);
+}
+
+TEST(Cli, GenerateInfoFilterConvert) {
+  const auto dir = slampost::test::temp_dir();
+  const std::string in = (dir / "s.ply").string();
+  CliRun g = run("generate " + in + " --shape planes --points 3000 --outliers 0.05 --seed 4 --json");
+  ASSERT_EQ(g.code, 0);
+  EXPECT_EQ(json_of(g)["output_points"], 3150);
+
+  CliRun i = run("info " + in + " --json");
+  ASSERT_EQ(i.code, 0);
+  const auto ij = json_of(i);
+  EXPECT_EQ(ij["points"], 3150);
+  EXPECT_EQ(ij["format"], "ply");
+  EXPECT_EQ(ij["dropped_non_finite"], 0);
+  EXPECT_TRUE(ij.contains("bbox"));
+  EXPECT_GT(ij["spacing"]["median"].get<double>(), 0.0);
+
+  const std::string out = (dir / "clean.pcd").string(), rem = (dir / "removed.ply").string();
+  CliRun f = run("filter statistical " + in + " " + out + " --k 20 --std 1.0 --removed " + rem + " --json --threads 2");
+  ASSERT_EQ(f.code, 0);
+  const auto fj = json_of(f);
+  for (const char* key : {"input_points", "kept", "removed", "seconds", "statistics", "labels", "output_points"}) EXPECT_TRUE(fj.contains(key)) << key;
+  EXPECT_EQ(fj["kept"].get<int>() + fj["removed"].get<int>(), 3150);
+  EXPECT_GT(fj["labels"]["recall"].get<double>(), 0.5);
+  EXPECT_EQ(json_of(run("info " + out + " --json"))["points"], fj["kept"]);
+  EXPECT_EQ(json_of(run("info " + rem + " --json"))["points"], fj["removed"]);
+
+  CliRun r = run("filter radius " + in + " " + (dir / "r.ply").string() + " --radius 3x --min-neighbors 2 --json");
+  ASSERT_EQ(r.code, 0);
+  EXPECT_GT(json_of(r)["parameters"]["median_spacing"].get<double>(), 0.0);
+
+  CliRun c = run("convert " + out + " " + (dir / "c.xyz").string() + " --json");
+  ASSERT_EQ(c.code, 0);
+  EXPECT_EQ(json_of(c)["output_points"], fj["kept"]);
+}
+
+TEST(Cli, BadInputAndParametersHaveDistinctExitCodes) {
+  const auto dir = slampost::test::temp_dir();
+  const std::string bad = (dir / "bad.ply").string();
+  std::ofstream(bad) << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n";
+  EXPECT_EQ(run("info " + bad).code, 1);
+  EXPECT_EQ(run("info " + (dir / "missing.pcd").string()).code, 1);
+  const std::string good = (dir / "g.ply").string();
+  ASSERT_EQ(run("generate " + good + " --points 100").code, 0);
+  EXPECT_EQ(run("filter statistical " + good + " o.ply --k 0").code, 2);
+  EXPECT_EQ(run("filter statistical " + good + " o.ply --std nan").code, 2);
+  EXPECT_EQ(run("filter radius " + good + " o.ply --radius -1").code, 2);
+  EXPECT_EQ(run("filter radius " + good + " o.ply --radius abc").code, 2);
+  // Never overwrite an input.
+  EXPECT_EQ(run("convert " + good + " " + good).code, 2);
+  EXPECT_EQ(run("filter statistical " + good + " " + good).code, 2);
+}
+
+TEST(Cli, InfoOnRealData) {
+  SLAMPOST_REQUIRE_DATA("scans/office1.pcd");
+  const auto j = json_of(run("info " + slampost::test::data_file("scans/office1.pcd").string() + " --json"));
+  EXPECT_EQ(j["points"], 254456);
+  EXPECT_EQ(j["dropped_non_finite"], 307200 - 254456);
+  const auto m = json_of(run("info " + slampost::test::data_file("euroc_v101_orbslam2_stereo/MapPoints.txt").string() + " --json"));
+  EXPECT_EQ(m["points"], 6300);
+  const auto t = json_of(run("info " + slampost::test::data_file("tum_fr2_desk/fr2_desk_groundtruth.txt").string() + " --as trajectory --json"));
+  EXPECT_EQ(t["poses"], 20957);
+}

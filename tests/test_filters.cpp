@@ -1,0 +1,188 @@
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "slampost/core/error.hpp"
+#include "slampost/filters/outlier.hpp"
+#include "slampost/io/cloud_io.hpp"
+#include "slampost/sim/shapes.hpp"
+#include "test_util.hpp"
+
+using namespace slampost;
+
+namespace {
+
+// Brute-force oracle of PCL's statistical outlier removal.
+std::vector<std::uint32_t> sor_oracle(const PointCloud& c, int k, double h, double* thr_out = nullptr) {
+  const std::size_t n = c.size();
+  std::vector<double> md(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::vector<std::pair<double, std::uint32_t>> d;
+    for (std::size_t j = 0; j < n; ++j)
+      if (j != i) d.push_back({(c.positions[i].cast<double>() - c.positions[j].cast<double>()).squaredNorm(), static_cast<std::uint32_t>(j)});
+    std::sort(d.begin(), d.end());
+    const std::size_t m = std::min<std::size_t>(static_cast<std::size_t>(k), d.size());
+    double s = 0;
+    for (std::size_t j = 0; j < m; ++j) s += std::sqrt(d[j].first);
+    md[i] = m ? s / static_cast<double>(m) : 0.0;
+  }
+  double sum = 0, sq = 0;
+  for (double x : md) {
+    sum += x;
+    sq += x * x;
+  }
+  const double mean = sum / static_cast<double>(n);
+  const double sd = std::sqrt((sq - sum * sum / static_cast<double>(n)) / (static_cast<double>(n) - 1));
+  const double thr = mean + h * sd;
+  if (thr_out) *thr_out = thr;
+  std::vector<std::uint32_t> kept;
+  for (std::size_t i = 0; i < n; ++i)
+    if (md[i] <= thr) kept.push_back(static_cast<std::uint32_t>(i));
+  return kept;
+}
+
+std::vector<std::uint32_t> ror_oracle(const PointCloud& c, double r, int b) {
+  std::vector<std::uint32_t> kept;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    int cnt = 0;
+    for (std::size_t j = 0; j < c.size(); ++j)
+      if (j != i && (c.positions[i].cast<double>() - c.positions[j].cast<double>()).squaredNorm() <= r * r) ++cnt;
+    if (cnt >= b) kept.push_back(static_cast<std::uint32_t>(i));
+  }
+  return kept;
+}
+
+}  // namespace
+
+TEST(Filters, PclUnitTestNumbersOnBunny) {
+  SLAMPOST_REQUIRE_DATA("scans/bun0.pcd");
+  const PointCloud c = io::read_cloud(test::data_file("scans/bun0.pcd")).cloud;
+  ASSERT_EQ(c.size(), 397u);
+  filters::StatisticalParams sp;
+  sp.k = 50;
+  sp.std_mul = 1.0;
+  const auto s = filters::statistical_outlier_removal(c, sp);
+  ASSERT_EQ(s.kept.size(), 352u);
+  const Eigen::Vector3f last = c.positions[s.kept.back()];
+  EXPECT_NEAR(last.x(), -0.034667, 1e-4);
+  EXPECT_NEAR(last.y(), 0.15131, 1e-4);
+  EXPECT_NEAR(last.z(), -0.00071029, 1e-4);
+  EXPECT_NEAR(s.mean, 0.02443606, 1e-8);
+  EXPECT_NEAR(s.stddev, 0.00433576, 1e-8);
+  EXPECT_NEAR(s.threshold, 0.02877182, 1e-8);
+  sp.negative = true;
+  const auto neg = filters::statistical_outlier_removal(c, sp);
+  ASSERT_EQ(neg.kept.size(), 45u);
+  EXPECT_EQ(neg.kept, s.removed);
+  const Eigen::Vector3f nl = c.positions[neg.kept.back()];
+  EXPECT_NEAR(nl.x(), -0.07793, 1e-4);
+  EXPECT_NEAR(nl.y(), 0.17516, 1e-4);
+  EXPECT_NEAR(nl.z(), -0.0444, 1e-4);
+
+  filters::RadiusParams rp;
+  rp.radius = 0.02;
+  rp.min_neighbors = 14;
+  const auto r = filters::radius_outlier_removal(c, rp);
+  ASSERT_EQ(r.kept.size(), 307u);
+  const Eigen::Vector3f rl = c.positions[r.kept.back()];
+  EXPECT_NEAR(rl.x(), -0.077893, 1e-4);
+  EXPECT_NEAR(rl.y(), 0.16039, 1e-4);
+  EXPECT_NEAR(rl.z(), -0.021299, 1e-4);
+  rp.min_neighbors = 15;
+  EXPECT_EQ(filters::radius_outlier_removal(c, rp).kept.size(), 274u);
+}
+
+TEST(Filters, MatchBruteForceAndAreThreadDeterministic) {
+  sim::ShapeParams p;
+  p.shape = sim::Shape::Planes;
+  p.points = 1500;
+  p.noise = 0.003;
+  p.outlier_fraction = 0.05;
+  p.seed = 3;
+  PointCloud c = sim::sample_shape(p);
+  for (int i = 0; i < 20; ++i) c.positions.push_back(c.positions[static_cast<std::size_t>(i * 7)]);  // exact duplicates
+  c.attributes.clear();
+  for (int k : {1, 5, 50}) {
+    for (double h : {-0.5, 0.0, 1.0, 2.5}) {
+      double thr = 0;
+      const auto want = sor_oracle(c, k, h, &thr);
+      filters::StatisticalParams sp;
+      sp.k = k;
+      sp.std_mul = h;
+      sp.parallel = Parallel{1};
+      const auto a = filters::statistical_outlier_removal(c, sp);
+      sp.parallel = Parallel{2};
+      const auto b = filters::statistical_outlier_removal(c, sp);
+      EXPECT_EQ(a.kept, want) << "k=" << k << " h=" << h;
+      EXPECT_NEAR(a.threshold, thr, 1e-12);
+      EXPECT_EQ(a.kept, b.kept);
+      EXPECT_EQ(a.mean_distances, b.mean_distances);
+      EXPECT_EQ(a.threshold, b.threshold);
+      EXPECT_EQ(a.kept.size() + a.removed.size(), c.size());
+    }
+  }
+  for (double r : {0.01, 0.03, 0.1}) {
+    for (int b : {0, 1, 4, 15}) {
+      filters::RadiusParams rp;
+      rp.radius = r;
+      rp.min_neighbors = b;
+      rp.parallel = Parallel{1};
+      const auto x = filters::radius_outlier_removal(c, rp);
+      rp.parallel = Parallel{2};
+      const auto y = filters::radius_outlier_removal(c, rp);
+      EXPECT_EQ(x.kept, ror_oracle(c, r, b)) << "r=" << r << " b=" << b;
+      EXPECT_EQ(x.kept, y.kept);
+    }
+  }
+}
+
+TEST(Filters, TinyCloudsUseTheNeighboursThatExist) {
+  PointCloud c;
+  c.positions = {{0, 0, 0}, {1, 0, 0}, {0, 3, 0}};
+  filters::StatisticalParams sp;
+  sp.k = 50;
+  const auto r = filters::statistical_outlier_removal(c, sp);
+  EXPECT_NEAR(r.mean_distances[0], (1.0 + 3.0) / 2.0, 1e-12);
+  EXPECT_EQ(r.kept, sor_oracle(c, 50, 1.0));
+  PointCloud one;
+  one.positions = {{1, 2, 3}};
+  EXPECT_EQ(filters::statistical_outlier_removal(one, sp).kept.size(), 1u);
+  EXPECT_TRUE(filters::statistical_outlier_removal(PointCloud{}, sp).kept.empty());
+}
+
+TEST(Filters, BadParameters) {
+  PointCloud c = test::random_cloud(10, 1);
+  filters::StatisticalParams sp;
+  sp.k = 0;
+  EXPECT_THROW(filters::statistical_outlier_removal(c, sp), ParameterError);
+  sp.k = 5;
+  sp.std_mul = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(filters::statistical_outlier_removal(c, sp), ParameterError);
+  filters::RadiusParams rp;
+  rp.radius = -1;
+  EXPECT_THROW(filters::radius_outlier_removal(c, rp), ParameterError);
+  rp.radius = 0.1;
+  rp.min_neighbors = -2;
+  EXPECT_THROW(filters::radius_outlier_removal(c, rp), ParameterError);
+}
+
+TEST(Shapes, DeterministicPerSeedAndLabelled) {
+  sim::ShapeParams p;
+  p.points = 1000;
+  p.noise = 0.01;
+  p.outlier_fraction = 0.1;
+  const PointCloud a = sim::sample_shape(p), b = sim::sample_shape(p);
+  EXPECT_EQ(a.positions, b.positions);
+  ASSERT_EQ(a.size(), 1100u);
+  const Attribute* lab = a.find_attribute("is_outlier");
+  ASSERT_NE(lab, nullptr);
+  double on_sphere = 0;
+  for (std::size_t i = 0; i < 1000; ++i) on_sphere = std::max(on_sphere, std::abs(a.positions[i].cast<double>().norm() - 1.0));
+  EXPECT_LT(on_sphere, 0.06);  // 6 sigma
+  EXPECT_EQ(lab->values[999], 0.0);
+  EXPECT_EQ(lab->values[1000], 1.0);
+  p.seed = 2;
+  EXPECT_NE(sim::sample_shape(p).positions, a.positions);
+}

@@ -1,0 +1,138 @@
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "slampost/core/error.hpp"
+#include "slampost/search/kdtree.hpp"
+#include "test_util.hpp"
+
+using namespace slampost;
+using search::KdTree;
+
+namespace {
+
+// The oracle: all points sorted by (squared distance computed exactly as the index does it,
+// index).
+std::vector<std::pair<double, std::uint32_t>> brute(const PointCloud& c, const Eigen::Vector3f& q) {
+  std::vector<std::pair<double, std::uint32_t>> all(c.size());
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    double d = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double diff = static_cast<double>(q[k]) - static_cast<double>(c.positions[i][k]);
+      d += diff * diff;
+    }
+    all[i] = {d, static_cast<std::uint32_t>(i)};
+  }
+  std::sort(all.begin(), all.end());
+  return all;
+}
+
+PointCloud make(const std::string& kind, std::size_t n, std::uint64_t seed) {
+  std::mt19937_64 g(seed);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  std::normal_distribution<float> nd(0.f, 0.01f);
+  PointCloud c;
+  if (kind == "uniform") return test::random_cloud(n, seed);
+  if (kind == "clustered") {
+    std::vector<Eigen::Vector3f> centres(8);
+    for (auto& ce : centres) ce = {u(g), u(g), u(g)};
+    for (std::size_t i = 0; i < n; ++i) c.positions.push_back(centres[i % 8] + Eigen::Vector3f(nd(g), nd(g), nd(g)));
+  } else if (kind == "duplicates") {
+    // Few distinct positions, many copies: exercises tie-breaking by index.
+    std::vector<Eigen::Vector3f> base(n / 20 + 1);
+    for (auto& b : base) b = {std::round(u(g) * 4) / 4, std::round(u(g) * 4) / 4, std::round(u(g) * 4) / 4};
+    for (std::size_t i = 0; i < n; ++i) c.positions.push_back(base[g() % base.size()]);
+  } else if (kind == "far_outliers") {
+    c = test::random_cloud(n, seed);
+    for (std::size_t i = 0; i < n / 50 + 1; ++i) c.positions[i * 37 % n] = {u(g) * 1e4f, -u(g) * 1e4f, 5e3f};
+  } else if (kind == "grid") {
+    // Lattice points: many exact distance ties between distinct points.
+    const int s = static_cast<int>(std::cbrt(static_cast<double>(n))) + 1;
+    for (std::size_t i = 0; i < n; ++i)
+      c.positions.emplace_back(static_cast<float>(i % s), static_cast<float>((i / s) % s), static_cast<float>(i / (s * s)));
+  }
+  return c;
+}
+
+class SearchVsBruteForce : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(SearchVsBruteForce, KnnAndRadius) {
+  for (std::size_t n : {1u, 3u, 40u, 1500u}) {
+    const PointCloud c = make(GetParam(), n, 11 + n);
+    const KdTree tree(c);
+    std::vector<Eigen::Vector3f> queries(c.positions.begin(), c.positions.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(n, 200)));
+    queries.push_back({0.5f, 0.5f, 0.5f});
+    queries.push_back({-3.f, 7.f, 1e3f});
+    for (std::size_t k : {1u, 2u, 5u, 10u, 50u}) {
+      const search::KnnResult r1 = search::knn_batch(tree, queries, k, Parallel{1});
+      const search::KnnResult r2 = search::knn_batch(tree, queries, k, Parallel{2});
+      ASSERT_EQ(r1.indices, r2.indices);
+      ASSERT_EQ(r1.sq_dists, r2.sq_dists);
+      for (std::size_t q = 0; q < queries.size(); ++q) {
+        const auto want = brute(c, queries[q]);
+        const std::size_t m = std::min(k, n);
+        ASSERT_EQ(r1.counts[q], m);
+        for (std::size_t j = 0; j < m; ++j) {
+          ASSERT_EQ(r1.indices[q * k + j], want[j].second) << GetParam() << " n=" << n << " k=" << k << " q=" << q << " j=" << j;
+          ASSERT_EQ(r1.sq_dists[q * k + j], want[j].first);
+        }
+      }
+      // Self queries exclude exactly the query index.
+      const search::KnnResult s = search::knn_self(tree, k, {true, Parallel{2}});
+      for (std::size_t q = 0; q < std::min<std::size_t>(n, 100); ++q) {
+        auto want = brute(c, c.positions[q]);
+        want.erase(std::find_if(want.begin(), want.end(), [&](auto& p) { return p.second == q; }));
+        ASSERT_EQ(s.counts[q], std::min(k, n - 1));
+        for (std::size_t j = 0; j < s.counts[q]; ++j) ASSERT_EQ(s.indices[q * k + j], want[j].second);
+      }
+    }
+    const double scale = GetParam() == "grid" ? 10.0 : 1.0;
+    for (double r : {0.0, 0.01, 0.05, 0.2}) {
+      const double rr = r * scale;
+      const search::RadiusResult a = search::radius_batch(tree, queries, rr, Parallel{1});
+      const search::RadiusResult b = search::radius_batch(tree, queries, rr, Parallel{2});
+      ASSERT_EQ(a.indices, b.indices);
+      ASSERT_EQ(a.offsets, b.offsets);
+      for (std::size_t q = 0; q < queries.size(); ++q) {
+        const auto want = brute(c, queries[q]);
+        std::vector<std::uint32_t> wi;
+        for (auto& [d, i] : want)
+          if (d <= rr * rr) wi.push_back(i);
+        const auto got = a.row_indices(q);
+        ASSERT_EQ(std::vector<std::uint32_t>(got.begin(), got.end()), wi) << GetParam() << " n=" << n << " r=" << rr;
+        ASSERT_EQ(tree.radius_count(queries[q], rr), wi.size());
+        ASSERT_EQ(tree.radius_count(queries[q], rr, 3), std::min<std::size_t>(wi.size(), 3));
+      }
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Clouds, SearchVsBruteForce, ::testing::Values("uniform", "clustered", "duplicates", "far_outliers", "grid"));
+
+}  // namespace
+
+TEST(Search, InclusiveRadiusBoundary) {
+  PointCloud c;
+  c.positions = {{0, 0, 0}, {1, 0, 0}, {0, 2, 0}};
+  const KdTree tree(c);
+  std::vector<std::uint32_t> idx;
+  std::vector<double> d;
+  tree.radius({0, 0, 0}, 1.0, idx, d);
+  EXPECT_EQ(idx, (std::vector<std::uint32_t>{0, 1}));
+  EXPECT_EQ(d, (std::vector<double>{0.0, 1.0}));
+  EXPECT_THROW(tree.radius({0, 0, 0}, -1.0, idx, d), ParameterError);
+  EXPECT_THROW(tree.radius({0, 0, 0}, std::nan(""), idx, d), ParameterError);
+}
+
+TEST(Search, EmptyCloud) {
+  PointCloud c;
+  const KdTree tree(c);
+  std::uint32_t i;
+  double d;
+  EXPECT_EQ(tree.knn({0, 0, 0}, 5, &i, &d), 0u);
+  EXPECT_EQ(tree.radius_count({0, 0, 0}, 1.0), 0u);
+  EXPECT_EQ(search::knn_self(tree, 3).queries(), 0u);
+}

@@ -1,0 +1,48 @@
+#pragma once
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <random>
+#include <string>
+#include <unistd.h>
+
+#include "slampost/core/point_cloud.hpp"
+
+namespace slampost::test {
+
+/// The shared real data: $SLAMPOST_DATA, else ../shared/data beside the checkout.
+inline std::filesystem::path data_dir() {
+  if (const char* e = std::getenv("SLAMPOST_DATA"); e && *e) return e;
+  return std::filesystem::path(SLAMPOST_SOURCE_DIR) / ".." / "shared" / "data";
+}
+
+/// Skips the test visibly when a shared data file is missing.
+#define SLAMPOST_REQUIRE_DATA(rel)                                                             \
+  const std::filesystem::path data_path_##__LINE__ = ::slampost::test::data_dir() / (rel);    \
+  if (!std::filesystem::exists(data_path_##__LINE__))                                          \
+  GTEST_SKIP() << "shared data file " << data_path_##__LINE__                                  \
+               << " not found (set SLAMPOST_DATA or place shared/data beside the checkout)"
+
+inline std::filesystem::path data_file(const std::string& rel) { return data_dir() / rel; }
+
+/// A fresh temporary directory per test.
+inline std::filesystem::path temp_dir() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  auto d = std::filesystem::temp_directory_path() /
+           ("slampost_test_" + std::string(info->test_suite_name()) + "_" + info->name() + "_" +
+            std::to_string(::getpid()));
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+inline PointCloud random_cloud(std::size_t n, std::uint64_t seed, float scale = 1.0f) {
+  std::mt19937_64 g(seed);
+  std::uniform_real_distribution<float> u(0.0f, scale);
+  PointCloud c;
+  for (std::size_t i = 0; i < n; ++i) c.positions.emplace_back(u(g), u(g), u(g));
+  return c;
+}
+
+}  // namespace slampost::test
