@@ -1,1 +1,45 @@
+# Google Benchmark executables: kd-tree search and outlier filters, against reference libraries.
+# PCL and Open3D are optional references: without them the benchmarks build and run slampost
+# (and nanoflann) alone.
+find_package(benchmark REQUIRED)
 
+set(SLAMPOST_BENCHES bench_search bench_filters)
+
+if(SLAMPOST_WITH_PCL)
+  find_package(PCL 1.10 QUIET COMPONENTS common kdtree search filters)
+endif()
+if(PCL_FOUND)
+  message(STATUS "bench: PCL ${PCL_VERSION} found, PCL reference benchmarks enabled")
+else()
+  message(STATUS "bench: PCL not found (or SLAMPOST_WITH_PCL=OFF), PCL reference benchmarks disabled")
+endif()
+
+find_package(Open3D QUIET)
+if(Open3D_FOUND)
+  message(STATUS "bench: Open3D ${Open3D_VERSION} found, Open3D reference benchmarks enabled")
+else()
+  message(STATUS "bench: Open3D not found, Open3D reference benchmarks disabled")
+endif()
+
+foreach(b IN LISTS SLAMPOST_BENCHES)
+  add_executable(${b} ${b}.cpp)
+  target_link_libraries(${b} PRIVATE slampost::core benchmark::benchmark TBB::tbb)
+  target_include_directories(${b} SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR})
+  if(PCL_FOUND)
+    # SYSTEM: PCL's (and its Boost/FLANN/VTK) headers must not fail the -Werror build.
+    target_include_directories(${b} SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+    target_link_directories(${b} PRIVATE ${PCL_LIBRARY_DIRS})
+    target_compile_definitions(${b} PRIVATE SLAMPOST_HAVE_PCL ${PCL_DEFINITIONS})
+    target_link_libraries(${b} PRIVATE ${PCL_LIBRARIES})
+  endif()
+  if(Open3D_FOUND)
+    # Imported targets' include directories are SYSTEM by default; say it explicitly anyway.
+    get_target_property(_o3d_inc Open3D::Open3D INTERFACE_INCLUDE_DIRECTORIES)
+    if(_o3d_inc)
+      target_include_directories(${b} SYSTEM PRIVATE ${_o3d_inc})
+    endif()
+    target_compile_definitions(${b} PRIVATE SLAMPOST_HAVE_OPEN3D)
+    target_link_libraries(${b} PRIVATE Open3D::Open3D)
+  endif()
+  slampost_warnings(${b})
+endforeach()

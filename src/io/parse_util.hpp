@@ -145,8 +145,8 @@ class TokenCursor {
     if (!parse_int64(tok, v)) {
       // Accept integral floats ("3.0"), as some writers emit them.
       double d;
-      if (parse_double(tok, d) && d == static_cast<double>(static_cast<std::int64_t>(d)) &&
-          d > -9.2e18 && d < 9.2e18)
+      if (parse_double(tok, d) && d > -9.2e18 && d < 9.2e18 &&
+          d == static_cast<double>(static_cast<std::int64_t>(d)))
         return static_cast<std::int64_t>(d);
       fail("expected an integer (" + std::string(what) + "), found " + quote(tok));
     }

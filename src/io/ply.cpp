@@ -80,7 +80,7 @@ Target vertex_target(std::string_view name) {
 std::uint8_t to_color(double v, ScalarType t) {
   if (t == ScalarType::Float32 || t == ScalarType::Float64) v *= 255.0;
   if (!(v == v)) return 0;
-  return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
+  return static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.0, 255.0)));
 }
 
 }  // namespace
@@ -303,7 +303,7 @@ MeshData parse_ply(std::string_view bytes, std::string_view source) {
               poly.clear();
               for (std::uint64_t k = 0; k < n; ++k) {
                 const double d = detail::load_scalar(bytes.data() + pos + k * is, p.type, swap);
-                poly.push_back(d >= 0 && d < 1.8e19 ? static_cast<std::int64_t>(d) : -1);
+                poly.push_back(d >= 0 && d < 9.2e18 ? static_cast<std::int64_t>(d) : -1);
               }
               if (!add_polygon(poly, {source, 0, list_at})) ++degenerate_faces;
             }

@@ -245,7 +245,9 @@ MeshData parse_off(std::string_view bytes, std::string_view source) {
   const std::int64_t nf = integer("face count");
   integer("edge count");
   const std::size_t per_vertex = 3 + (has_normals ? 3 : 0) + (has_colors ? 3 : 0);
-  if (nv < 0 || nf < 0 || static_cast<std::uint64_t>(nv) * per_vertex + static_cast<std::uint64_t>(nf) > all.size() - t)
+  const std::uint64_t values_left = all.size() - t;
+  if (nv < 0 || nf < 0 || static_cast<std::uint64_t>(nv) > values_left / per_vertex ||
+      static_cast<std::uint64_t>(nv) * per_vertex + static_cast<std::uint64_t>(nf) > values_left)
     throw_input_error(loc(), "counts " + std::to_string(nv) + " vertices / " + std::to_string(nf) + " faces exceed the " + std::to_string(all.size() - t) + " values in the file");
   PointCloud& c = out.mesh.vertices;
   c.positions.resize(static_cast<std::size_t>(nv));

@@ -1,0 +1,35 @@
+// libFuzzer entry point for one reader, chosen at compile time by SLAMPOST_FUZZ_READER:
+// 1 PLY, 2 PCD, 3 text cloud, 4 OFF, 5 trajectory (auto-detected, and as KITTI with a times file).
+// Every input must either parse or throw slampost::Error; anything else (crash, hang, other
+// exception, sanitizer report, out-of-memory) is a bug.
+#include <cstddef>
+#include <cstdint>
+#include <string_view>
+
+#include "slampost/core/error.hpp"
+#include "slampost/io/cloud_io.hpp"
+#include "slampost/io/trajectory_io.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const std::string_view bytes(reinterpret_cast<const char*>(data), size);
+  try {
+#if SLAMPOST_FUZZ_READER == 1
+    (void)slampost::io::parse_any(bytes, "fuzz.ply", slampost::io::CloudFormat::Ply);
+#elif SLAMPOST_FUZZ_READER == 2
+    (void)slampost::io::parse_any(bytes, "fuzz.pcd", slampost::io::CloudFormat::Pcd);
+#elif SLAMPOST_FUZZ_READER == 3
+    (void)slampost::io::parse_any(bytes, "fuzz.xyz", slampost::io::CloudFormat::Text);
+#elif SLAMPOST_FUZZ_READER == 4
+    (void)slampost::io::parse_any(bytes, "fuzz.off", slampost::io::CloudFormat::Off);
+#elif SLAMPOST_FUZZ_READER == 5
+    (void)slampost::io::parse_trajectory(bytes, "fuzz.txt", slampost::io::TrajectoryFormat::Auto);
+    // Also as KITTI with a times file made of the same bytes.
+    (void)slampost::io::parse_trajectory(bytes, "fuzz.txt", slampost::io::TrajectoryFormat::Kitti, bytes, "times.txt");
+#else
+#error "SLAMPOST_FUZZ_READER must be 1..5 (see the comment above)"
+#endif
+  } catch (const slampost::Error&) {
+    // A clear error is the expected outcome for bad input.
+  }
+  return 0;
+}
