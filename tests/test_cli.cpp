@@ -104,3 +104,21 @@ TEST(Cli, InfoOnRealData) {
   const auto t = json_of(run("info " + slampost::test::data_file("tum_fr2_desk/fr2_desk_groundtruth.txt").string() + " --as trajectory --json"));
   EXPECT_EQ(t["poses"], 20957);
 }
+
+TEST(Cli, VslamFilterCommands) {
+  SLAMPOST_REQUIRE_DATA("euroc_v101_orbslam2_stereo/MapPoints.txt");
+  const auto dir = slampost::test::temp_dir();
+  const std::string map = slampost::test::data_file("euroc_v101_orbslam2_stereo/MapPoints.txt").string();
+  const std::string kf = slampost::test::data_file("euroc_v101_orbslam2_stereo/KeyFrameTrajectory_TUM_Format.txt").string();
+  CliRun r = run("filter trajectory-distance " + map + " " + (dir / "near.ply").string() + " --trajectory " + kf + " --max-distance 3 --json");
+  ASSERT_EQ(r.code, 0);
+  const auto j = json_of(r);
+  EXPECT_EQ(j["trajectory_poses"], 74);
+  EXPECT_EQ(j["kept"].get<int>() + j["removed"].get<int>(), 6300);
+  EXPECT_GT(j["removed"].get<int>(), 0);
+  // No observation attribute in this export: a clear input error.
+  EXPECT_EQ(run("filter observations " + map + " " + (dir / "o.ply").string() + " --min 2").code, 1);
+  CliRun m = run("filter statistical " + map + " " + (dir / "s.ply").string() + " --duplicates merge --json");
+  ASSERT_EQ(m.code, 0);
+  EXPECT_EQ(json_of(m)["parameters"]["duplicates"], "merge");
+}

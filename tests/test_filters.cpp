@@ -6,6 +6,7 @@
 
 #include "slampost/core/error.hpp"
 #include "slampost/filters/outlier.hpp"
+#include "slampost/filters/vslam.hpp"
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/sim/shapes.hpp"
 #include "test_util.hpp"
@@ -185,4 +186,75 @@ TEST(Shapes, DeterministicPerSeedAndLabelled) {
   EXPECT_EQ(lab->values[1000], 1.0);
   p.seed = 2;
   EXPECT_NE(sim::sample_shape(p).positions, a.positions);
+}
+
+TEST(Filters, DuplicateMergeFiltersUniquePositions) {
+  PointCloud c = test::random_cloud(400, 9);
+  for (int i = 0; i < 60; ++i) c.positions.push_back(c.positions[static_cast<std::size_t>(i % 5)]);  // 12 copies each of 5 points
+  const auto rep = filters::duplicate_representatives(c);
+  EXPECT_EQ(rep[400], 0u);
+  EXPECT_EQ(rep[3], 3u);
+  PointCloud u;
+  u.positions.assign(c.positions.begin(), c.positions.begin() + 400);
+  filters::StatisticalParams sp;
+  sp.k = 10;
+  sp.duplicates = filters::Duplicates::Merge;
+  const auto m = filters::statistical_outlier_removal(c, sp);
+  sp.duplicates = filters::Duplicates::Keep;
+  const auto want = filters::statistical_outlier_removal(u, sp);
+  EXPECT_EQ(m.kept, want.kept);
+  EXPECT_EQ(m.merged.size(), 60u);
+  EXPECT_EQ(m.kept.size() + m.removed.size(), c.size());
+  EXPECT_EQ(m.mean_distances[400], m.mean_distances[0]);
+  EXPECT_NEAR(m.threshold, want.threshold, 0);
+  // With Keep the copies (mean distance ~0 for their first neighbours) distort the statistics.
+  const auto k = filters::statistical_outlier_removal(c, sp);
+  EXPECT_NE(k.threshold, want.threshold);
+  filters::RadiusParams rp;
+  rp.radius = 0.05;
+  rp.min_neighbors = 3;
+  rp.duplicates = filters::Duplicates::Merge;
+  const auto rm = filters::radius_outlier_removal(c, rp);
+  rp.duplicates = filters::Duplicates::Keep;
+  EXPECT_EQ(rm.kept, filters::radius_outlier_removal(u, rp).kept);
+}
+
+TEST(Filters, VslamFilters) {
+  PointCloud c = test::random_cloud(3000, 4, 10.f);
+  auto& obs = c.add_attribute("observations", ScalarType::Int32);
+  for (std::size_t i = 0; i < c.size(); ++i) obs.values[i] = static_cast<double>(i % 5);
+  filters::ObservationParams op;
+  op.min_observations = 3;
+  const auto o = filters::observation_filter(c, op);
+  EXPECT_EQ(o.kept.size(), 1200u);
+  op.attribute = "nope";
+  EXPECT_THROW(filters::observation_filter(c, op), InputError);
+
+  Trajectory t;
+  for (int i = 0; i < 30; ++i) t.push_back(i, {0.3 * i, 5.0, 5.0}, Eigen::Quaterniond::Identity());
+  filters::TrajectoryDistanceParams tp;
+  tp.max_distance = 2.0;
+  tp.parallel = Parallel{2};
+  const auto r = filters::trajectory_distance_filter(c, t, tp);
+  std::vector<std::uint32_t> want;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    double best = 1e300;
+    for (const auto& p : t.positions) best = std::min(best, (c.positions[i].cast<double>() - p.cast<float>().cast<double>()).norm());
+    EXPECT_NEAR(r.distances[i], best, 1e-12);
+    if (best <= 2.0) want.push_back(static_cast<std::uint32_t>(i));
+  }
+  EXPECT_EQ(r.kept, want);
+  EXPECT_THROW(filters::trajectory_distance_filter(c, Trajectory{}, tp), InputError);
+  tp.max_distance = -1;
+  EXPECT_THROW(filters::trajectory_distance_filter(c, t, tp), ParameterError);
+
+  auto& kf = c.add_attribute("first_keyframe", ScalarType::Int32);
+  for (std::size_t i = 0; i < c.size(); ++i) kf.values[i] = static_cast<double>(i % 30);
+  filters::ViewingDistanceParams vp;
+  vp.max_distance = 4.0;
+  const auto v = filters::viewing_distance_filter(c, t, vp);
+  for (auto i : v.kept) EXPECT_LE((c.positions[i].cast<double>() - t.positions[i % 30]).norm(), 4.0);
+  for (auto i : v.removed) EXPECT_GT((c.positions[i].cast<double>() - t.positions[i % 30]).norm(), 4.0);
+  c.find_attribute("first_keyframe")->values[7] = 30;
+  EXPECT_THROW(filters::viewing_distance_filter(c, t, vp), InputError);
 }

@@ -12,6 +12,7 @@
 #include "slampost/core/error.hpp"
 #include "slampost/core/parallel.hpp"
 #include "slampost/filters/outlier.hpp"
+#include "slampost/filters/vslam.hpp"
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/io/file.hpp"
 #include "slampost/io/trajectory_io.hpp"
@@ -191,6 +192,40 @@ int main(int argc, char** argv) {
   frad->add_option("--removed", f_removed, "Also write the removed points here");
   frad->footer("Example:\n  slampost filter radius map.ply clean.ply --radius 3x --min-neighbors 4");
   globals(frad);
+  std::string dup_mode = "keep";
+  for (CLI::App* sub : {fst, frad})
+    sub->add_option("--duplicates", dup_mode, "Exact duplicate positions: keep (PCL) or merge (collapse to the first copy before filtering)")
+        ->check(CLI::IsMember({"keep", "merge"}));
+
+  std::string f_traj, f_traj_format = "auto", f_maxdist, f_attr;
+  double f_min_obs = 2;
+  CLI::App* ftd = filt->add_subcommand("trajectory-distance", "Drop points farther than D from every camera/keyframe position");
+  ftd->add_option("IN", f_in, "Input cloud")->required();
+  ftd->add_option("OUT", f_out, "Output cloud (kept points)")->required();
+  ftd->add_option("--trajectory", f_traj, "Trajectory in the map's frame (TUM, KITTI or EuRoC)")->required();
+  ftd->add_option("--format", f_traj_format, "Trajectory format")->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+  ftd->add_option("--max-distance", f_maxdist, "D: a length, or a multiple of the map's median spacing (50x)")->required();
+  ftd->add_option("--removed", f_removed, "Also write the removed points here");
+  ftd->footer("Example:\n  slampost filter trajectory-distance MapPoints.txt near.ply --trajectory KeyFrameTrajectory.txt --max-distance 8");
+  globals(ftd);
+  CLI::App* fob = filt->add_subcommand("observations", "Keep points observed at least N times (needs a per-point observation attribute)");
+  fob->add_option("IN", f_in, "Input cloud")->required();
+  fob->add_option("OUT", f_out, "Output cloud (kept points)")->required();
+  fob->add_option("--min", f_min_obs, "Minimum observation count")->required();
+  fob->add_option("--attribute", f_attr, "Attribute holding the count (default: observations)");
+  fob->add_option("--removed", f_removed, "Also write the removed points here");
+  fob->footer("Example:\n  slampost filter observations map.ply clean.ply --min 3");
+  globals(fob);
+  CLI::App* fvd = filt->add_subcommand("viewing-distance", "Drop points farther than D from the keyframe that observed them");
+  fvd->add_option("IN", f_in, "Input cloud with a per-point keyframe index")->required();
+  fvd->add_option("OUT", f_out, "Output cloud (kept points)")->required();
+  fvd->add_option("--keyframes", f_traj, "Keyframe trajectory the indices refer to")->required();
+  fvd->add_option("--format", f_traj_format, "Trajectory format")->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+  fvd->add_option("--max-distance", f_maxdist, "D: a length, or a multiple of the map's median spacing")->required();
+  fvd->add_option("--attribute", f_attr, "Attribute holding the keyframe index (default: first_keyframe)");
+  fvd->add_option("--removed", f_removed, "Also write the removed points here");
+  fvd->footer("Example:\n  slampost filter viewing-distance map.ply clean.ply --keyframes keyframes.txt --max-distance 5");
+  globals(fvd);
 
   try {
     app.parse(argc, argv);
@@ -327,17 +362,20 @@ int main(int argc, char** argv) {
       sp.parallel = par;
       rp.parallel = par;
       sp.std_mul = std_mul;
-      // Validate parameters before loading anything.
+      sp.duplicates = rp.duplicates = dup_mode == "merge" ? filters::Duplicates::Merge : filters::Duplicates::Keep;
+      // Validate every parameter before loading anything.
       if (*fst) {
         if (sp.k < 1) throw ParameterError("--k must be >= 1, got " + std::to_string(sp.k));
         if (!std::isfinite(sp.std_mul)) throw ParameterError("--std must be a finite number");
       }
-      search::Length rlen;
+      search::Length len;
       if (*frad) {
-        rlen = search::parse_length(f_radius, "--radius");
-        if (rlen.value <= 0) throw ParameterError("--radius must be > 0");
+        len = search::parse_length(f_radius, "--radius");
+        if (len.value <= 0) throw ParameterError("--radius must be > 0");
         if (rp.min_neighbors < 0) throw ParameterError("--min-neighbors must be >= 0");
       }
+      if (*ftd || *fvd) len = search::parse_length(f_maxdist, "--max-distance");
+      if (*fob && !std::isfinite(f_min_obs)) throw ParameterError("--min must be a finite number");
       const io::CloudData d = load(g, f_in);
       const double t_load = since(t0);
       json j;
@@ -345,42 +383,79 @@ int main(int argc, char** argv) {
       j["output"] = f_out;
       j["input_points"] = d.cloud.size();
       j["dropped_non_finite"] = d.report.dropped_non_finite;
-      const filters::FilterResult* res = nullptr;
-      filters::StatisticalResult sres;
-      filters::RadiusResult rres;
-      if (*fst) {
-        sres = filters::statistical_outlier_removal(d.cloud, sp);
-        res = &sres;
-        j["filter"] = "statistical";
-        j["parameters"] = {{"k", sp.k}, {"std", sp.std_mul}, {"negative", sp.negative}};
-        j["statistics"] = {{"mean", sres.mean}, {"std", sres.stddev}, {"threshold", sres.threshold}};
-      } else {
-        double median = 0;
-        if (rlen.relative) median = search::compute_spacing(d.cloud, par).median;
-        rp.radius = rlen.resolve(median);
-        if (!(rp.radius > 0)) throw InputError(f_in + ": the median spacing is 0 (duplicate points): give --radius as an absolute length");
-        rres = filters::radius_outlier_removal(d.cloud, rp);
-        res = &rres;
-        j["filter"] = "radius";
-        j["parameters"] = {{"radius", rp.radius}, {"radius_arg", f_radius}, {"min_neighbors", rp.min_neighbors}, {"negative", rp.negative}};
-        if (rlen.relative) j["parameters"]["median_spacing"] = median;
+      double median = 0;
+      if (len.relative) {
+        median = search::compute_spacing(d.cloud, par).median;
+        if (!(median > 0)) throw InputError(f_in + ": the median spacing is 0 (duplicate points): give the length as an absolute value");
       }
-      j["kept"] = res->kept.size();
-      j["removed"] = res->removed.size();
-      j["output_points"] = res->kept.size();
-      if (auto ls = label_scores(d.cloud, *res); !ls.is_null()) j["labels"] = ls;
+      Trajectory traj;
+      if (*ftd || *fvd) {
+        io::TrajectoryReadOptions o;
+        o.format = io::trajectory_format_from_string(f_traj_format);
+        const io::TrajectoryData td = io::read_trajectory(f_traj, o);
+        print_notes(g, f_traj, td.report.notes);
+        traj = td.trajectory;
+        j["trajectory"] = f_traj;
+        j["trajectory_poses"] = traj.size();
+      }
+      filters::FilterResult res;
+      if (*fst) {
+        const filters::StatisticalResult r = filters::statistical_outlier_removal(d.cloud, sp);
+        j["filter"] = "statistical";
+        j["parameters"] = {{"k", sp.k}, {"std", sp.std_mul}, {"negative", sp.negative}, {"duplicates", dup_mode}};
+        j["statistics"] = {{"mean", r.mean}, {"std", r.stddev}, {"threshold", r.threshold}};
+        res = r;
+      } else if (*frad) {
+        rp.radius = len.resolve(median);
+        const filters::RadiusResult r = filters::radius_outlier_removal(d.cloud, rp);
+        j["filter"] = "radius";
+        j["parameters"] = {{"radius", rp.radius}, {"radius_arg", f_radius}, {"min_neighbors", rp.min_neighbors}, {"negative", rp.negative}, {"duplicates", dup_mode}};
+        res = r;
+      } else if (*ftd) {
+        filters::TrajectoryDistanceParams tp;
+        tp.max_distance = len.resolve(median);
+        tp.parallel = par;
+        const filters::TrajectoryDistanceResult r = filters::trajectory_distance_filter(d.cloud, traj, tp);
+        j["filter"] = "trajectory-distance";
+        j["parameters"] = {{"max_distance", tp.max_distance}, {"max_distance_arg", f_maxdist}};
+        double dmax = 0;
+        for (double x : r.distances) dmax = std::max(dmax, x);
+        j["statistics"] = {{"max_point_distance", dmax}};
+        res = r;
+      } else if (*fob) {
+        filters::ObservationParams op;
+        if (!f_attr.empty()) op.attribute = f_attr;
+        op.min_observations = f_min_obs;
+        res = filters::observation_filter(d.cloud, op);
+        j["filter"] = "observations";
+        j["parameters"] = {{"min", op.min_observations}, {"attribute", op.attribute}};
+      } else {
+        filters::ViewingDistanceParams vp;
+        if (!f_attr.empty()) vp.attribute = f_attr;
+        vp.max_distance = len.resolve(median);
+        res = filters::viewing_distance_filter(d.cloud, traj, vp);
+        j["filter"] = "viewing-distance";
+        j["parameters"] = {{"max_distance", vp.max_distance}, {"max_distance_arg", f_maxdist}, {"attribute", vp.attribute}};
+      }
+      if (len.relative) j["parameters"]["median_spacing"] = median;
+      j["kept"] = res.kept.size();
+      j["removed"] = res.removed.size();
+      if (!res.merged.empty()) j["merged_duplicates"] = res.merged.size();
+      j["output_points"] = res.kept.size();
+      if (auto ls = label_scores(d.cloud, res); !ls.is_null()) j["labels"] = ls;
       io::WriteOptions wo;
       wo.inputs = {f_in};
+      if (!f_traj.empty()) wo.inputs.push_back(f_traj);
       const auto t1 = std::chrono::steady_clock::now();
-      io::write_cloud(f_out, d.cloud.select(res->kept), wo);
+      io::write_cloud(f_out, d.cloud.select(res.kept), wo);
       if (!f_removed.empty()) {
         wo.inputs.push_back(f_out);
-        io::write_cloud(f_removed, d.cloud.select(res->removed), wo);
+        io::write_cloud(f_removed, d.cloud.select(res.removed), wo);
       }
-      j["seconds"] = {{"load", t_load}, {"filter", res->seconds}, {"write", since(t1)}, {"total", since(t0)}};
+      j["seconds"] = {{"load", t_load}, {"filter", res.seconds}, {"write", since(t1)}, {"total", since(t0)}};
       char buf[256];
       std::snprintf(buf, sizeof buf, "%s filter: %zu points -> %zu kept, %zu removed (%.3f s)\n", j["filter"].get<std::string>().c_str(), d.cloud.size(),
-                    res->kept.size(), res->removed.size(), res->seconds);
+                    res.kept.size(), res.removed.size(), res.seconds);
       std::string human = buf;
       if (j.contains("labels")) {
         std::snprintf(buf, sizeof buf, "  labelled outliers: %zu of %zu removed (precision %.3f, recall %.3f)\n", j["labels"]["removed_labelled_outliers"].get<std::size_t>(),

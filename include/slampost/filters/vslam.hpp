@@ -1,0 +1,49 @@
+#pragma once
+/// @file vslam.hpp
+/// Filters that use what a vSLAM map knows and a generic point cloud does not: how often a
+/// point was observed, where the cameras were, and which keyframe saw it.
+#include <string>
+#include <vector>
+
+#include "slampost/core/parallel.hpp"
+#include "slampost/core/point_cloud.hpp"
+#include "slampost/core/trajectory.hpp"
+#include "slampost/filters/outlier.hpp"
+
+namespace slampost::filters {
+
+struct ObservationParams {
+  std::string attribute = "observations";  ///< per-point observation count attribute
+  double min_observations = 2;             ///< kept iff count >= this
+};
+
+/// Keeps points observed at least min_observations times. Throws InputError when the cloud
+/// has no such attribute, ParameterError for a non-finite minimum.
+FilterResult observation_filter(const PointCloud& cloud, const ObservationParams& params);
+
+struct TrajectoryDistanceParams {
+  double max_distance = 0.0;  ///< plain distance, cloud units; finite, >= 0
+  Parallel parallel;
+};
+
+struct TrajectoryDistanceResult : FilterResult {
+  /// Per input point: plain distance to the nearest camera/keyframe position.
+  std::vector<double> distances;
+};
+
+/// Keeps points within max_distance (inclusive) of at least one position of `trajectory`
+/// (expressed in the map's frame). Throws InputError for an empty trajectory.
+TrajectoryDistanceResult trajectory_distance_filter(const PointCloud& cloud, const Trajectory& trajectory,
+                                                    const TrajectoryDistanceParams& params);
+
+struct ViewingDistanceParams {
+  std::string attribute = "first_keyframe";  ///< per-point index into the keyframe trajectory
+  double max_distance = 0.0;                 ///< plain distance, cloud units
+};
+
+/// Keeps points within max_distance of the keyframe that observed them (visibility data).
+/// Throws InputError when the attribute is missing or an index is out of range.
+TrajectoryDistanceResult viewing_distance_filter(const PointCloud& cloud, const Trajectory& keyframes,
+                                                 const ViewingDistanceParams& params);
+
+}  // namespace slampost::filters
