@@ -1,11 +1,16 @@
 #include "slampost/filters/outlier.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "slampost/core/error.hpp"
+#include "slampost/search/cell_grid.hpp"
 #include "slampost/search/kdtree.hpp"
 
 namespace slampost::filters {
@@ -54,6 +59,260 @@ R with_duplicates(const PointCloud& cloud, Duplicates mode, Run&& run, Expand&& 
   return r;
 }
 
+
+/// Exact mean distance to the k nearest other points, from the cell grid: candidates are the
+/// points of the block of cells within `ring` of the query's cell; the result is exact when the
+/// (k+1)-th smallest distance (the query itself is the first, at 0) does not exceed the block's
+/// clearance. Returns false when it does not (or the block holds too few points).
+std::atomic<long> g_ring2{0};
+const double kCellOverRadius = std::getenv("SP_H") ? std::atof(std::getenv("SP_H")) : 0.6;
+const double kHintGrow = std::getenv("SP_G") ? std::atof(std::getenv("SP_G")) : 1.2;
+const double kRetryGrow = std::getenv("SP_G2") ? std::atof(std::getenv("SP_G2")) : 2.0;
+const std::int64_t kRing = std::getenv("SP_R") ? std::atoi(std::getenv("SP_R")) : 2;
+struct GridMeanDistance {
+  const search::CellGrid& grid;
+  std::size_t k;
+  std::vector<float> fdist;          // float squared distances of all candidates
+  std::vector<std::uint32_t> slot;   // sorted-array slot of each candidate
+  std::vector<std::uint32_t> surv;   // slots under the float threshold
+  std::vector<double> sel;           // exact squared distances under the threshold
+
+  /// Ring-`ring` block around cell c. hint2: a guess of the (k+1)-th squared distance, updated
+  /// on return with the (k+1)-th squared distance among the block's points (an upper bound of
+  /// the true one) whenever the block holds k+1 points, even when the result is not exact.
+  bool operator()(const Eigen::Vector3f& q, const std::array<std::int64_t, 3>& c, std::int64_t ring, double& hint2, double& mean) {
+    std::size_t total = 0;
+    grid.for_each_run(c[0], c[1], c[2], ring, [&](std::uint32_t b, std::uint32_t e) { total += e - b; });
+    if (total < k + 1) return false;
+    if (fdist.size() < total) {
+      fdist.resize(total * 2);
+      slot.resize(total * 2);
+      sel.resize(total * 2);
+    }
+    // 1. Float distances of every candidate (4-wide SIMD), in block order.
+    float* out = fdist.data();
+    const float* X = grid.xs.data();
+    const float* Y = grid.ys.data();
+    const float* Z = grid.zs.data();
+    const float fx = q.x(), fy = q.y(), fz = q.z();
+    grid.for_each_run(c[0], c[1], c[2], ring, [&](std::uint32_t b, std::uint32_t e) {
+      const std::uint32_t m = e - b;
+      const float* x = X + b;
+      const float* y = Y + b;
+      const float* z = Z + b;
+      for (std::uint32_t j = 0; j < m; ++j) {
+        const float dx = fx - x[j], dy = fy - y[j], dz = fz - z[j];
+        out[j] = dx * dx + dy * dy + dz * dz;
+      }
+      for (std::uint32_t j = 0; j < m; ++j) slot[static_cast<std::size_t>(out - fdist.data()) + j] = b + j;
+      out += m;
+    });
+    // 2. Branch-free compaction of the candidates under a float threshold that most likely
+    //    keeps k+1 of them (the previous query's (k+1)-th distance, widened; widened further
+    //    until it does). The float threshold is padded so rounding cannot drop a point whose
+    //    exact distance is under t2.
+    double t2 = hint2 > 0 ? hint2 * kHintGrow : std::numeric_limits<double>::infinity();
+    std::size_t m = 0;
+    for (int attempt = 0;; ++attempt) {
+      const float ft = t2 == std::numeric_limits<double>::infinity() ? std::numeric_limits<float>::infinity()
+                                                                    : static_cast<float>(t2 * (1.0 + 1e-5)) + 1e-37f;
+      m = 0;
+      std::uint32_t* S = survivors_buf(total);
+      for (std::size_t j = 0; j < total; ++j) {
+        S[m] = slot[j];
+        m += fdist[j] <= ft;
+      }
+      // 3. Exact double distances of the survivors.
+      const double qx = q.x(), qy = q.y(), qz = q.z();
+      std::size_t w = 0;
+      for (std::size_t j = 0; j < m; ++j) {
+        const std::uint32_t i = S[j];
+        const double dx = qx - static_cast<double>(X[i]), dy = qy - static_cast<double>(Y[i]), dz = qz - static_cast<double>(Z[i]);
+        const double d = dx * dx + dy * dy + dz * dz;
+        sel[w] = d;
+        w += d <= t2;
+      }
+      m = w;
+      if (m >= k + 1) break;
+      t2 = attempt < 3 ? t2 * kRetryGrow : std::numeric_limits<double>::infinity();
+    }
+    return finish(q, grid.block_clearance(q, c[0], c[1], c[2], ring), m, hint2, mean);
+  }
+
+  std::uint32_t* survivors_buf(std::size_t n) {
+    if (surv.size() < n) surv.resize(n * 2);
+    return surv.data();
+  }
+
+  /// The exact result from the cells of the `ring` block that intersect the ball of squared
+  /// radius bound2, where bound2 is known to be >= the true (k+1)-th squared distance (for
+  /// example hint2 after a failed smaller ring).
+  bool pruned(const Eigen::Vector3f& q, const std::array<std::int64_t, 3>& c, std::int64_t ring, double bound2, double& hint2, double& mean) {
+    const float* X = grid.xs.data();
+    const float* Y = grid.ys.data();
+    const float* Z = grid.zs.data();
+    const double qx = q.x(), qy = q.y(), qz = q.z();
+    const auto dims = grid.dims();
+    std::size_t m = 0;
+    for (std::int64_t z = std::max<std::int64_t>(c[2] - ring, 0); z <= std::min<std::int64_t>(c[2] + ring, dims[2] - 1); ++z)
+      for (std::int64_t y = std::max<std::int64_t>(c[1] - ring, 0); y <= std::min<std::int64_t>(c[1] + ring, dims[1] - 1); ++y)
+        for (std::int64_t x = std::max<std::int64_t>(c[0] - ring, 0); x <= std::min<std::int64_t>(c[0] + ring, dims[0] - 1); ++x) {
+          if (grid.cell_min_dist2(q, x, y, z) > bound2) continue;
+          const std::size_t key = grid.key(x, y, z);
+          const std::uint32_t b = grid.start(key), e = grid.start(key + 1);
+          if (sel.size() < m + (e - b)) sel.resize(2 * (m + (e - b)) + 64);
+          double* S = sel.data();
+          for (std::uint32_t j = b; j < e; ++j) {
+            const double dx = qx - static_cast<double>(X[j]), dy = qy - static_cast<double>(Y[j]), dz = qz - static_cast<double>(Z[j]);
+            const double d = dx * dx + dy * dy + dz * dz;
+            S[m] = d;
+            m += d <= bound2;
+          }
+        }
+    if (m < k + 1) return false;
+    return finish(q, grid.block_clearance(q, c[0], c[1], c[2], ring), m, hint2, mean);
+  }
+
+  bool finish(const Eigen::Vector3f&, double clear, std::size_t m, double& hint2, double& mean) {
+    std::nth_element(sel.begin(), sel.begin() + static_cast<std::ptrdiff_t>(k), sel.begin() + static_cast<std::ptrdiff_t>(m));
+    const double kth2 = sel[k];
+    hint2 = kth2;
+    if (!(clear >= 0) || kth2 > clear * clear) return false;
+    // The k+1 smallest include the query itself at distance 0: dropping one 0 leaves exactly
+    // the k nearest other points (exact duplicates of the query are kept at 0).
+    double sum = 0.0;
+    for (std::size_t j = 0; j <= k; ++j) sum += std::sqrt(sel[j]);
+    mean = sum / static_cast<double>(k);
+    return true;
+  }
+};
+
+/// Mean k-NN distances of every point. Uses the cell grid where it is exact and the kd-tree for
+/// the rest (sparse regions, far outliers, tiny clouds). The work per point and the order of
+/// every sum depend only on the data, never on the thread count.
+std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, const Parallel& par) {
+  const std::size_t n = cloud.size();
+  std::vector<double> md(n, 0.0);
+  std::vector<char> done(n, 0);
+  if (n > 4 * (k + 1) && n >= 256) {
+    // 1. Estimate the k-NN radius on a deterministic sample with a first, coarse grid.
+    const BoundingBox bb = bounding_box(cloud);
+    const Eigen::Vector3d e = bb.extent().cast<double>();
+    const double diag = std::max(e.norm(), 1e-30);
+    const double vol = std::max(e.x() * e.y() * e.z(), std::pow(diag * 1e-3, 3));
+    const double h0 = std::cbrt(vol * static_cast<double>(k + 1) / static_cast<double>(n));
+    std::vector<double> radii;
+    {
+      const search::CellGrid g0(cloud.positions, h0, 2 * n + 64);
+      GridMeanDistance f{g0, k, {}, {}, {}, {}};
+      const std::size_t samples = std::min<std::size_t>(n, 512);
+      for (std::size_t s = 0; s < samples; ++s) {
+        const std::size_t i = s * n / samples;
+        double hint = 0, mean = 0;
+        const auto c = g0.cell_of(cloud.positions[i]);
+        for (std::int64_t ring = 1; ring <= 4; ++ring)
+          if (f(cloud.positions[i], c, ring, hint, mean)) {
+            radii.push_back(std::sqrt(hint));
+            break;
+          }
+      }
+    }
+    if (radii.size() >= 16) {
+      std::nth_element(radii.begin(), radii.begin() + static_cast<std::ptrdiff_t>(radii.size() / 2), radii.end());
+      const double r_med = radii[radii.size() / 2];
+      if (r_med > diag * 1e-9) {
+        // 2. The real grid: cells about one k-NN radius wide, so the 27-cell block around a
+        //    point usually contains its k nearest neighbours.
+        const search::CellGrid g(cloud.positions, kCellOverRadius * r_med, 4 * n + 64);
+        const std::size_t cells = g.cells();
+        par.for_range(cells, 64, [&](std::size_t cb, std::size_t ce) {
+          GridMeanDistance f{g, k, {}, {}, {}, {}};
+          const auto dims = g.dims();
+          for (std::size_t cell = cb; cell < ce; ++cell) {
+            if (g.start(cell) == g.start(cell + 1)) continue;
+            const auto ci = static_cast<std::int64_t>(cell);
+            const std::array<std::int64_t, 3> c{ci % dims[0], (ci / dims[0]) % dims[1], ci / (dims[0] * dims[1])};
+            double hint = r_med * r_med;
+            for (std::uint32_t sl = g.start(cell); sl < g.start(cell + 1); ++sl) {
+              const std::uint32_t i = g.order[sl];
+              double mean;
+              // Ring 1 usually suffices; otherwise its (k+1)-th distance bounds the true one,
+              // and only the ring-2 cells within that bound are scanned.
+              bool ok = f(cloud.positions[i], c, kRing, hint, mean);
+              if (!ok) {
+                ++g_ring2;
+                const double h1 = hint;
+                ok = f(cloud.positions[i], c, kRing + 1, hint, mean);
+                hint = h1;
+              }
+              if (ok) {
+                md[i] = mean;
+                done[i] = 1;
+              }
+            }
+          }
+        });
+      }
+    }
+  }
+  std::vector<std::uint32_t> rest;
+  for (std::size_t i = 0; i < n; ++i)
+    if (!done[i]) rest.push_back(static_cast<std::uint32_t>(i));
+  if (getenv("SP_DEBUG")) fprintf(stderr, "ring2 %ld fallback %zu\n", g_ring2.load(), rest.size());
+  if (rest.empty()) return md;
+  const search::KdTree tree(cloud);
+  par.for_range(rest.size(), 256, [&](std::size_t b, std::size_t e) {
+    std::vector<std::uint32_t> idx(k + 1);
+    std::vector<double> d(k + 1);
+    for (std::size_t r = b; r < e; ++r) {
+      const std::uint32_t i = rest[r];
+      const std::size_t c = tree.knn(cloud.positions[i], k + 1, idx.data(), d.data());
+      double sum = 0.0;
+      std::size_t used = 0;
+      bool self_skipped = false;
+      for (std::size_t j = 0; j < c && used < k; ++j) {
+        if (!self_skipped && idx[j] == i) {
+          self_skipped = true;
+          continue;
+        }
+        sum += std::sqrt(d[j]);
+        ++used;
+      }
+      md[i] = used ? sum / static_cast<double>(used) : 0.0;
+    }
+  });
+  return md;
+}
+
+/// min(number of points within r of each point, stop) including the point itself, from a grid
+/// of cells at least r wide (so the 27-cell block always holds every neighbour).
+std::vector<std::uint32_t> radius_counts(const PointCloud& cloud, double r, std::size_t stop, const Parallel& par) {
+  const std::size_t n = cloud.size();
+  std::vector<std::uint32_t> cnt(n, 0);
+  if (n == 0) return cnt;
+  const search::CellGrid g(cloud.positions, r * (1.0 + 1e-6), 4 * n + 64);
+  const double r2 = r * r;
+  par.for_range(g.cells(), 64, [&](std::size_t cb, std::size_t ce) {
+    for (std::size_t cell = cb; cell < ce; ++cell) {
+      for (std::uint32_t sl = g.start(cell); sl < g.start(cell + 1); ++sl) {
+        const std::uint32_t i = g.order[sl];
+        const Eigen::Vector3f& q = cloud.positions[i];
+        const double qx = q.x(), qy = q.y(), qz = q.z();
+        const auto c = g.cell_of(q);
+        std::size_t found = 0;
+        g.for_each_run(c[0], c[1], c[2], 1, [&](std::uint32_t b, std::uint32_t e) {
+          for (std::uint32_t j = b; j < e && found < stop; ++j) {
+            const double dx = qx - static_cast<double>(g.xs[j]), dy = qy - static_cast<double>(g.ys[j]), dz = qz - static_cast<double>(g.zs[j]);
+            found += dx * dx + dy * dy + dz * dz <= r2;
+          }
+        });
+        cnt[i] = static_cast<std::uint32_t>(std::min(found, stop));
+      }
+    }
+  });
+  return cnt;
+}
+
 }  // namespace
 
 std::vector<std::uint32_t> duplicate_representatives(const PointCloud& cloud) {
@@ -92,29 +351,8 @@ StatisticalResult statistical_outlier_removal(const PointCloud& cloud, const Sta
   const auto t0 = std::chrono::steady_clock::now();
   StatisticalResult r;
   const std::size_t n = cloud.size();
-  r.mean_distances.assign(n, 0.0);
   if (n == 0) return r;
-  const search::KdTree tree(cloud);
-  const std::size_t k = static_cast<std::size_t>(p.k);
-  p.parallel.for_range(n, 512, [&](std::size_t b, std::size_t e) {
-    std::vector<std::uint32_t> idx(k + 1);
-    std::vector<double> d(k + 1);
-    for (std::size_t i = b; i < e; ++i) {
-      const std::size_t c = tree.knn(cloud.positions[i], k + 1, idx.data(), d.data());
-      double sum = 0.0;
-      std::size_t used = 0;
-      bool self_skipped = false;
-      for (std::size_t j = 0; j < c && used < k; ++j) {
-        if (!self_skipped && idx[j] == i) {
-          self_skipped = true;
-          continue;
-        }
-        sum += std::sqrt(d[j]);
-        ++used;
-      }
-      r.mean_distances[i] = used ? sum / static_cast<double>(used) : 0.0;
-    }
-  });
+  r.mean_distances = mean_knn_distances(cloud, static_cast<std::size_t>(p.k), p.parallel);
   // Sequential sums: the same result for any thread count.
   double sum = 0.0, sq = 0.0;
   for (double d : r.mean_distances) {
@@ -152,17 +390,14 @@ RadiusResult radius_outlier_removal(const PointCloud& cloud, const RadiusParams&
   r.neighbor_counts.assign(n, 0);
   std::vector<char> inlier(n, 0);
   if (n > 0) {
-    const search::KdTree tree(cloud);
     const std::size_t b = static_cast<std::size_t>(p.min_neighbors);
-    p.parallel.for_range(n, 512, [&](std::size_t lo, std::size_t hi) {
-      for (std::size_t i = lo; i < hi; ++i) {
-        // The point itself is always within the radius: count b+1 including it.
-        const std::size_t c = tree.radius_count(cloud.positions[i], p.radius, b + 1);
-        const std::size_t others = c > 0 ? c - 1 : 0;
-        r.neighbor_counts[i] = static_cast<std::uint32_t>(others);
-        inlier[i] = others >= b;
-      }
-    });
+    // The point itself is always within the radius: count up to b+1 including it.
+    const std::vector<std::uint32_t> c = radius_counts(cloud, p.radius, b + 1, p.parallel);
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint32_t others = c[i] > 0 ? c[i] - 1 : 0;
+      r.neighbor_counts[i] = others;
+      inlier[i] = others >= b;
+    }
   }
   split_by(inlier, p.negative, r);
   r.seconds = since(t0);

@@ -1,0 +1,79 @@
+#pragma once
+/// @file cell_grid.hpp
+/// A dense uniform grid over a cloud, with the points copied in cell order (structure of
+/// arrays), for the fixed-pattern neighbour scans of the outlier filters. Every point lies in
+/// exactly one cell; points beyond the grid's extent are clamped into the border cells (so a
+/// block of cells touching the border reaches to infinity on that side).
+#include <Eigen/Core>
+#include <cstdint>
+#include <algorithm>
+#include <array>
+#include <span>
+#include <vector>
+
+namespace slampost::search {
+
+class CellGrid {
+ public:
+  /// cell_size > 0 (units). If the grid would need more than max_cells cells, the cell size is
+  /// enlarged until it fits (cell_size() tells the size used).
+  CellGrid(std::span<const Eigen::Vector3f> points, double cell_size, std::size_t max_cells);
+
+  double cell_size() const { return h_; }
+  std::array<std::int64_t, 3> dims() const { return {nx_, ny_, nz_}; }
+  std::size_t cells() const { return static_cast<std::size_t>(nx_ * ny_ * nz_); }
+
+  /// Cell coordinates of a point (clamped to the grid).
+  std::array<std::int64_t, 3> cell_of(const Eigen::Vector3f& p) const;
+  std::size_t key(std::int64_t x, std::int64_t y, std::int64_t z) const {
+    return static_cast<std::size_t>((z * ny_ + y) * nx_ + x);
+  }
+  /// Points of cell `key` are sorted positions [start(key), start(key + 1)).
+  std::uint32_t start(std::size_t key) const { return starts_[key]; }
+
+  /// Calls run(begin, end) for the contiguous runs of sorted positions covering the block of
+  /// cells within Chebyshev distance `ring` of cell (cx, cy, cz) (clamped to the grid).
+  template <class F>
+  void for_each_run(std::int64_t cx, std::int64_t cy, std::int64_t cz, std::int64_t ring, F&& run) const {
+    const std::int64_t x0 = std::max<std::int64_t>(cx - ring, 0), x1 = std::min<std::int64_t>(cx + ring, nx_ - 1);
+    const std::int64_t y0 = std::max<std::int64_t>(cy - ring, 0), y1 = std::min<std::int64_t>(cy + ring, ny_ - 1);
+    const std::int64_t z0 = std::max<std::int64_t>(cz - ring, 0), z1 = std::min<std::int64_t>(cz + ring, nz_ - 1);
+    for (std::int64_t z = z0; z <= z1; ++z)
+      for (std::int64_t y = y0; y <= y1; ++y) run(starts_[key(x0, y, z)], starts_[key(x1, y, z) + 1]);
+  }
+
+  /// Distance from p (in cell (cx,cy,cz)) to the outside of the block of `ring`: every point
+  /// outside the block is at least this far from p. Infinite on sides clamped at the border.
+  /// Shrunk by a tiny relative margin so that rounding in cell assignment cannot break it.
+  double block_clearance(const Eigen::Vector3f& p, std::int64_t cx, std::int64_t cy, std::int64_t cz, std::int64_t ring) const;
+
+  /// Squared distance from p to the box of cell (x, y, z); border cells reach to infinity
+  /// outwards (points beyond the grid are clamped into them). Shrunk like block_clearance.
+  double cell_min_dist2(const Eigen::Vector3f& p, std::int64_t x, std::int64_t y, std::int64_t z) const {
+    const std::int64_t c[3] = {x, y, z};
+    const std::int64_t n[3] = {nx_, ny_, nz_};
+    double d2 = 0;
+    for (int a = 0; a < 3; ++a) {
+      const double v = p[a];
+      const double lo = min_[a] + static_cast<double>(c[a]) * h_, hi = lo + h_;
+      double d = 0;
+      if (c[a] > 0 && v < lo) d = lo - v;
+      else if (c[a] < n[a] - 1 && v > hi) d = v - hi;
+      d = std::max(0.0, d - h_ * 1e-6);
+      d2 += d * d;
+    }
+    return d2;
+  }
+
+  /// Sorted positions (SoA) and, for each sorted slot, the original point index.
+  std::vector<float> xs, ys, zs;
+  std::vector<std::uint32_t> order;
+
+ private:
+  Eigen::Vector3d min_;
+  double h_;
+  std::int64_t nx_ = 1, ny_ = 1, nz_ = 1;
+  std::vector<std::uint32_t> starts_;
+};
+
+}  // namespace slampost::search

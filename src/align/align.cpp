@@ -1,0 +1,244 @@
+#include "slampost/align/align.hpp"
+
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "slampost/core/error.hpp"
+
+namespace slampost::align {
+
+std::string_view to_string(Method m) {
+  switch (m) {
+    case Method::Sim3: return "sim3";
+    case Method::SE3: return "se3";
+    case Method::PerAxis: return "per-axis";
+    case Method::Origin: return "origin";
+    case Method::None: return "none";
+  }
+  return "?";
+}
+
+Method method_from_string(std::string_view s) {
+  if (s == "sim3") return Method::Sim3;
+  if (s == "se3") return Method::SE3;
+  if (s == "per-axis") return Method::PerAxis;
+  if (s == "origin") return Method::Origin;
+  if (s == "none") return Method::None;
+  throw ParameterError("unknown alignment method '" + std::string(s) + "', expected sim3, se3, per-axis, origin or none");
+}
+
+Association associate(const Trajectory& ref, const Trajectory& est, const AssociationParams& p) {
+  if (!std::isfinite(p.t_max_diff) || p.t_max_diff < 0) throw ParameterError("t_max_diff must be a finite number >= 0");
+  if (!std::isfinite(p.t_offset)) throw ParameterError("t_offset must be finite");
+  Association a;
+  if (!ref.has_stamps() || !est.has_stamps()) {
+    if (ref.size() != est.size())
+      throw InputError("index association (no timestamps): the trajectories have " + std::to_string(ref.size()) + " and " +
+                       std::to_string(est.size()) + " poses, expected equal lengths");
+    a.by_index = true;
+    for (std::size_t i = 0; i < ref.size(); ++i) {
+      a.ref.push_back(static_cast<std::uint32_t>(i));
+      a.est.push_back(static_cast<std::uint32_t>(i));
+    }
+    return a;
+  }
+  // evo: the second trajectory (the estimate) is offset; the shorter one drives the search.
+  const bool est_longer = est.size() > ref.size();
+  const std::vector<double>& s_short = est_longer ? ref.stamps : est.stamps;
+  std::vector<double> s_long = est_longer ? est.stamps : ref.stamps;
+  const double off = est_longer ? p.t_offset : -p.t_offset;
+  for (auto& s : s_long) s += off;
+  const bool sorted = std::is_sorted(s_long.begin(), s_long.end());
+  std::vector<std::uint32_t> is, il;
+  for (std::size_t i = 0; i < s_short.size(); ++i) {
+    const double t = s_short[i];
+    std::size_t best = 0;
+    if (sorted) {
+      const auto it = std::lower_bound(s_long.begin(), s_long.end(), t);
+      const std::size_t hi = static_cast<std::size_t>(it - s_long.begin());
+      // Candidates hi-1 and hi, plus equal stamps before hi-1 so that the first minimum wins.
+      std::size_t lo = hi > 0 ? hi - 1 : 0;
+      while (lo > 0 && s_long[lo - 1] == s_long[lo]) --lo;
+      best = lo;
+      double bd = std::abs(s_long[lo] - t);
+      for (std::size_t j = lo + 1; j <= std::min(hi, s_long.size() - 1); ++j) {
+        const double d = std::abs(s_long[j] - t);
+        if (d < bd) {
+          bd = d;
+          best = j;
+        }
+      }
+    } else {
+      double bd = std::numeric_limits<double>::infinity();
+      for (std::size_t j = 0; j < s_long.size(); ++j) {
+        const double d = std::abs(s_long[j] - t);
+        if (d < bd) {
+          bd = d;
+          best = j;
+        }
+      }
+    }
+    if (std::abs(s_long[best] - t) <= p.t_max_diff) {
+      is.push_back(static_cast<std::uint32_t>(i));
+      il.push_back(static_cast<std::uint32_t>(best));
+    }
+  }
+  if (is.empty())
+    throw InputError("found no matching timestamps between the trajectories with t_max_diff " + std::to_string(p.t_max_diff) +
+                     " s and t_offset " + std::to_string(p.t_offset) + " s (reference " + std::to_string(ref.stamps.front()) + ".." +
+                     std::to_string(ref.stamps.back()) + ", estimate " + std::to_string(est.stamps.front()) + ".." +
+                     std::to_string(est.stamps.back()) + ")");
+  a.ref = est_longer ? is : il;
+  a.est = est_longer ? il : is;
+  return a;
+}
+
+Alignment umeyama(const std::vector<Eigen::Vector3d>& x, const std::vector<Eigen::Vector3d>& y, bool with_scale) {
+  if (x.size() != y.size()) throw ParameterError("umeyama: point sets differ in size");
+  const std::size_t n = x.size();
+  if (n < 3) throw InputError("alignment needs at least 3 associated pose pairs, got " + std::to_string(n));
+  Eigen::Vector3d mx = Eigen::Vector3d::Zero(), my = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < n; ++i) {
+    mx += x[i];
+    my += y[i];
+  }
+  mx /= static_cast<double>(n);
+  my /= static_cast<double>(n);
+  double sigma = 0;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < n; ++i) {
+    sigma += (x[i] - mx).squaredNorm();
+    cov += (y[i] - my) * (x[i] - mx).transpose();
+  }
+  sigma /= static_cast<double>(n);
+  cov /= static_cast<double>(n);
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::Vector3d d = svd.singularValues();
+  const double eps = std::numeric_limits<double>::epsilon();
+  const int rank = (d.array() > eps).count();
+  if (rank < 2 || d(1) <= 1e-12 * d(0))
+    throw InputError("degenerate trajectory configuration (singular values " + std::to_string(d(0)) + ", " + std::to_string(d(1)) + ", " +
+                     std::to_string(d(2)) + "): the motion is (nearly) collinear or static, alignment is not possible");
+  Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
+  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) S(2, 2) = -1;
+  Alignment a;
+  a.method = with_scale ? Method::Sim3 : Method::SE3;
+  a.rotation = svd.matrixU() * S * svd.matrixV().transpose();
+  a.scale = with_scale ? (d.asDiagonal() * S).trace() / sigma : 1.0;
+  if (!std::isfinite(a.scale) || a.scale <= 0) throw InputError("alignment produced a non-positive scale: degenerate estimate");
+  a.translation = my - a.scale * (a.rotation * mx);
+  return a;
+}
+
+ApeStats ape_translation(const Trajectory& ref, const Trajectory& est, const Association& as, const Alignment& al) {
+  ApeStats s;
+  s.pairs = as.size();
+  s.errors.resize(s.pairs);
+  for (std::size_t i = 0; i < s.pairs; ++i) s.errors[i] = (ref.positions[as.ref[i]] - al.apply(est.positions[as.est[i]])).norm();
+  if (s.pairs == 0) return s;
+  double sum = 0, sq = 0;
+  for (double e : s.errors) {
+    sum += e;
+    sq += e * e;
+  }
+  const double n = static_cast<double>(s.pairs);
+  s.mean = sum / n;
+  s.rmse = std::sqrt(sq / n);
+  double var = 0;
+  for (double e : s.errors) var += (e - s.mean) * (e - s.mean);
+  s.std = std::sqrt(var / n);
+  std::vector<double> sorted = s.errors;
+  std::sort(sorted.begin(), sorted.end());
+  s.min = sorted.front();
+  s.max = sorted.back();
+  s.median = s.pairs % 2 ? sorted[s.pairs / 2] : 0.5 * (sorted[s.pairs / 2 - 1] + sorted[s.pairs / 2]);
+  return s;
+}
+
+AlignResult align_trajectories(const Trajectory& ref, const Trajectory& est, const AlignParams& p) {
+  ref.validate();
+  est.validate();
+  if (ref.empty() || est.empty()) throw InputError("alignment: a trajectory has no poses");
+  AlignResult r;
+  r.association = associate(ref, est, p.association);
+  const std::size_t n = p.n_to_align == 0 ? r.association.size() : std::min(p.n_to_align, r.association.size());
+  std::vector<Eigen::Vector3d> x(n), y(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    x[i] = est.positions[r.association.est[i]];
+    y[i] = ref.positions[r.association.ref[i]];
+  }
+  switch (p.method) {
+    case Method::Sim3: r.alignment = umeyama(x, y, true); break;
+    case Method::SE3: r.alignment = umeyama(x, y, false); break;
+    case Method::PerAxis: {
+      const Alignment sim = umeyama(x, y, true);
+      // Per reference axis a: y_a - mean_y_a = s_a * (R (x - mean_x))_a, least squares.
+      Eigen::Vector3d mx = Eigen::Vector3d::Zero(), my = Eigen::Vector3d::Zero();
+      for (std::size_t i = 0; i < n; ++i) {
+        mx += x[i];
+        my += y[i];
+      }
+      mx /= static_cast<double>(n);
+      my /= static_cast<double>(n);
+      Eigen::Vector3d num = Eigen::Vector3d::Zero(), den = Eigen::Vector3d::Zero();
+      for (std::size_t i = 0; i < n; ++i) {
+        const Eigen::Vector3d u = sim.rotation * (x[i] - mx), v = y[i] - my;
+        num += u.cwiseProduct(v);
+        den += u.cwiseProduct(u);
+      }
+      Alignment a;
+      a.method = Method::PerAxis;
+      a.rotation = sim.rotation;
+      for (int k = 0; k < 3; ++k) {
+        // An axis without motion cannot be scaled on its own: use the Sim(3) scale there.
+        a.axis_scale[k] = den[k] > 1e-12 * den.sum() && num[k] / den[k] > 0 ? num[k] / den[k] : sim.scale;
+      }
+      a.scale = 1.0;
+      a.translation = my - a.axis_scale.cwiseProduct(a.rotation * mx);
+      r.alignment = a;
+      break;
+    }
+    case Method::Origin: {
+      const std::uint32_t ir = r.association.ref[0], ie = r.association.est[0];
+      Alignment a;
+      a.method = Method::Origin;
+      a.rotation = (ref.orientations[ir] * est.orientations[ie].inverse()).toRotationMatrix();
+      a.translation = ref.positions[ir] - a.rotation * est.positions[ie];
+      r.alignment = a;
+      break;
+    }
+    case Method::None: r.alignment = Alignment{}; break;
+  }
+  r.ape = ape_translation(ref, est, r.association, r.alignment);
+  return r;
+}
+
+PointCloud apply(const Alignment& al, const PointCloud& cloud) {
+  PointCloud out = cloud;
+  for (auto& p : out.positions) p = al.apply(p.cast<double>()).cast<float>();
+  if (out.has_normals()) {
+    const Eigen::Matrix3d L = al.axis_scale.asDiagonal() * al.rotation;
+    const Eigen::Matrix3d N = L.inverse().transpose();
+    for (auto& nrm : out.normals) {
+      const Eigen::Vector3d v = N * nrm.cast<double>();
+      const double len = v.norm();
+      nrm = (len > 0 ? v / len : v).cast<float>();
+    }
+  }
+  return out;
+}
+
+Trajectory apply(const Alignment& al, const Trajectory& traj) {
+  Trajectory out = traj;
+  const Eigen::Quaterniond q(al.rotation);
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    out.positions[i] = al.apply(traj.positions[i]);
+    out.orientations[i] = (q * traj.orientations[i]).normalized();
+  }
+  return out;
+}
+
+}  // namespace slampost::align

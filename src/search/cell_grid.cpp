@@ -1,0 +1,80 @@
+#include "slampost/search/cell_grid.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "slampost/core/error.hpp"
+
+namespace slampost::search {
+
+CellGrid::CellGrid(std::span<const Eigen::Vector3f> pts, double cell_size, std::size_t max_cells) : h_(cell_size) {
+  if (!(cell_size > 0) || !std::isfinite(cell_size)) throw ParameterError("CellGrid: cell size must be finite and > 0");
+  if (pts.size() > UINT32_MAX - 1) throw ParameterError("CellGrid: too many points");
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
+  if (!pts.empty()) {
+    lo = hi = pts[0].cast<double>();
+    for (const auto& p : pts) {
+      lo = lo.cwiseMin(p.cast<double>());
+      hi = hi.cwiseMax(p.cast<double>());
+    }
+  }
+  min_ = lo;
+  max_cells = std::max<std::size_t>(max_cells, 1);
+  for (;;) {
+    const Eigen::Vector3d e = (hi - lo) / h_;
+    const double cx = std::floor(e.x()) + 1, cy = std::floor(e.y()) + 1, cz = std::floor(e.z()) + 1;
+    if (cx * cy * cz <= static_cast<double>(max_cells)) {
+      nx_ = static_cast<std::int64_t>(cx);
+      ny_ = static_cast<std::int64_t>(cy);
+      nz_ = static_cast<std::int64_t>(cz);
+      break;
+    }
+    h_ *= std::max(1.01, std::cbrt(cx * cy * cz / static_cast<double>(max_cells)));
+  }
+  // Counting sort of the points by cell key.
+  const std::size_t nc = cells();
+  std::vector<std::uint32_t> keys(pts.size());
+  starts_.assign(nc + 1, 0);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const auto c = cell_of(pts[i]);
+    keys[i] = static_cast<std::uint32_t>(key(c[0], c[1], c[2]));
+    ++starts_[keys[i] + 1];
+  }
+  for (std::size_t k = 0; k < nc; ++k) starts_[k + 1] += starts_[k];
+  std::vector<std::uint32_t> fill(starts_.begin(), starts_.end() - 1);
+  order.resize(pts.size());
+  xs.resize(pts.size());
+  ys.resize(pts.size());
+  zs.resize(pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const std::uint32_t s = fill[keys[i]]++;
+    order[s] = static_cast<std::uint32_t>(i);
+    xs[s] = pts[i].x();
+    ys[s] = pts[i].y();
+    zs[s] = pts[i].z();
+  }
+}
+
+std::array<std::int64_t, 3> CellGrid::cell_of(const Eigen::Vector3f& p) const {
+  auto c = [&](double v, double m, std::int64_t n) {
+    const double f = std::floor((v - m) / h_);
+    if (!(f >= 0)) return std::int64_t{0};
+    return std::min<std::int64_t>(static_cast<std::int64_t>(std::min(f, 9e18)), n - 1);
+  };
+  return {c(p.x(), min_.x(), nx_), c(p.y(), min_.y(), ny_), c(p.z(), min_.z(), nz_)};
+}
+
+double CellGrid::block_clearance(const Eigen::Vector3f& p, std::int64_t cx, std::int64_t cy, std::int64_t cz, std::int64_t ring) const {
+  double g = std::numeric_limits<double>::infinity();
+  const std::int64_t c[3] = {cx, cy, cz};
+  const std::int64_t n[3] = {nx_, ny_, nz_};
+  for (int a = 0; a < 3; ++a) {
+    const double v = p[a];
+    if (c[a] - ring > 0) g = std::min(g, v - (min_[a] + static_cast<double>(c[a] - ring) * h_));
+    if (c[a] + ring < n[a] - 1) g = std::min(g, (min_[a] + static_cast<double>(c[a] + ring + 1) * h_) - v);
+  }
+  return g - h_ * 1e-6;
+}
+
+}  // namespace slampost::search
