@@ -122,3 +122,29 @@ TEST(Cli, VslamFilterCommands) {
   ASSERT_EQ(m.code, 0);
   EXPECT_EQ(json_of(m)["parameters"]["duplicates"], "merge");
 }
+
+TEST(Cli, AlignBringsTheRealMapIntoTheGroundTruthFrame) {
+  SLAMPOST_REQUIRE_DATA("euroc_v101_orbslam2_stereo/MapPoints.txt");
+  const auto dir = slampost::test::temp_dir();
+  const std::string e = slampost::test::data_file("euroc_v101_orbslam2_stereo").string();
+  const std::string out = (dir / "map_gt.ply").string();
+  CliRun r = run("align --est " + e + "/KeyFrameTrajectory_TUM_Format.txt --gt " + e + "/V101_leftcam_gt_tum.txt --map " + e + "/MapPoints.txt -o " + out +
+                 " --aligned-trajectory " + (dir / "kf_gt.txt").string() + " --json");
+  ASSERT_EQ(r.code, 0);
+  const auto j = json_of(r);
+  for (const char* k : {"pairs", "rmse", "mean", "median", "std", "min", "max", "scale", "rotation", "translation"}) EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_EQ(j["pairs"], 73);
+  EXPECT_NEAR(j["rmse"].get<double>(), 0.082048, 5e-7);
+  EXPECT_EQ(j["map"]["output_points"], 6300);
+  EXPECT_EQ(json_of(run("info " + out + " --json"))["points"], 6300);
+  // The aligned keyframes now match the ground truth: aligning them again gives identity.
+  CliRun again = run("align --est " + (dir / "kf_gt.txt").string() + " --gt " + e + "/V101_leftcam_gt_tum.txt --method none --json");
+  ASSERT_EQ(again.code, 0);
+  EXPECT_NEAR(json_of(again)["rmse"].get<double>(), 0.082048, 5e-7);
+  // Bad input: no overlapping stamps, and usage errors.
+  const std::string shifted = (dir / "shifted.txt").string();
+  std::ofstream(shifted) << "1 0 0 0 0 0 0 1\n2 1 0 0 0 0 0 1\n3 1 1 0 0 0 0 1\n4 0 1 1 0 0 0 1\n";
+  EXPECT_EQ(run("align --est " + shifted + " --gt " + e + "/V101_leftcam_gt_tum.txt").code, 1);
+  EXPECT_EQ(run("align --est " + shifted + " --gt " + shifted + " --method affine").code, 2);
+  EXPECT_EQ(run("align --est " + shifted + " --gt " + shifted + " -o x.ply").code, 2);
+}

@@ -9,6 +9,7 @@
 #include <iostream>
 #include <string>
 
+#include "slampost/align/align.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/core/parallel.hpp"
 #include "slampost/filters/outlier.hpp"
@@ -109,6 +110,7 @@ int main(int argc, char** argv) {
       "  slampost convert map.txt map.ply --binary\n"
       "  slampost generate sample.ply --shape planes --points 20000 --outliers 0.05\n"
       "  slampost filter statistical sample.ply clean.ply --k 50 --std 1.0\n"
+      "  slampost align --est KeyFrameTrajectory.txt --gt groundtruth.txt --map MapPoints.txt -o map_gt.ply\n"
       "Exit codes: 0 success, 1 bad input or processing error, 2 usage error.");
 
   // Options are accepted before or after the subcommand.
@@ -226,6 +228,28 @@ int main(int argc, char** argv) {
   fvd->add_option("--removed", f_removed, "Also write the removed points here");
   fvd->footer("Example:\n  slampost filter viewing-distance map.ply clean.ply --keyframes keyframes.txt --max-distance 5");
   globals(fvd);
+
+  // align
+  std::string al_est, al_gt, al_format = "auto", al_method = "sim3", al_map, al_map_out, al_traj_out, al_est_times, al_gt_times;
+  align::AlignParams ap;
+  CLI::App* alc = app.add_subcommand("align", "Align an estimated trajectory (and its map) to ground truth; APE statistics as evo_ape");
+  alc->add_option("--est", al_est, "Estimated trajectory (the map's frame)")->required();
+  alc->add_option("--gt", al_gt, "Ground-truth trajectory")->required();
+  alc->add_option("--format", al_format, "Trajectory format of both files")->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+  alc->add_option("--method", al_method, "sim3 (evo -as), se3 (evo -a), per-axis (the study's Algorithm 2), origin, none")
+      ->check(CLI::IsMember({"sim3", "se3", "per-axis", "origin", "none"}));
+  alc->add_option("--t-max-diff", ap.association.t_max_diff, "Max. time difference for associating stamps (s)")->default_val(0.01);
+  alc->add_option("--t-offset", ap.association.t_offset, "Time offset added to the estimate's stamps (s)")->default_val(0.0);
+  alc->add_option("--n-to-align", ap.n_to_align, "Align on the first N pairs only (0 = all)")->default_val(0);
+  alc->add_option("--map", al_map, "Map in the estimate's frame, brought into the ground-truth frame");
+  alc->add_option("-o,--output", al_map_out, "Where to write the aligned map (needs --map)");
+  alc->add_option("--aligned-trajectory", al_traj_out, "Write the aligned estimate here (TUM)");
+  alc->add_option("--est-times", al_est_times, "KITTI times file for --est");
+  alc->add_option("--gt-times", al_gt_times, "KITTI times file for --gt");
+  alc->footer(
+      "Examples:\n  slampost align --est KeyFrameTrajectory.txt --gt groundtruth.txt --map MapPoints.txt -o map_gt.ply --json\n"
+      "  slampost align --est KITTI_00_ORB.txt --gt KITTI_00_gt.txt --method se3");
+  globals(alc);
 
   try {
     app.parse(argc, argv);
@@ -353,6 +377,67 @@ int main(int argc, char** argv) {
       j["seed"] = gp.seed;
       j["seconds"] = since(t0);
       emit(g, j, gen_out + ": " + std::to_string(c.size()) + " points (" + std::to_string(c.size() - gp.points) + " labelled outliers)\n");
+      return 0;
+    }
+    if (*alc) {
+      const auto t0 = std::chrono::steady_clock::now();
+      if (!al_map_out.empty() && al_map.empty()) throw ParameterError("-o/--output needs --map");
+      if (!al_map.empty() && al_map_out.empty()) throw ParameterError("--map needs -o/--output for the aligned map");
+      if (!std::isfinite(ap.association.t_max_diff) || ap.association.t_max_diff < 0) throw ParameterError("--t-max-diff must be >= 0");
+      ap.method = align::method_from_string(al_method);
+      io::TrajectoryReadOptions o;
+      o.format = io::trajectory_format_from_string(al_format);
+      o.kitti_times = al_est_times;
+      const io::TrajectoryData est = io::read_trajectory(al_est, o);
+      o.kitti_times = al_gt_times;
+      const io::TrajectoryData gt = io::read_trajectory(al_gt, o);
+      print_notes(g, al_est, est.report.notes);
+      print_notes(g, al_gt, gt.report.notes);
+      const align::AlignResult r = align::align_trajectories(gt.trajectory, est.trajectory, ap);
+      json j;
+      j["est"] = al_est;
+      j["gt"] = al_gt;
+      j["est_poses"] = est.trajectory.size();
+      j["gt_poses"] = gt.trajectory.size();
+      j["method"] = al_method;
+      j["association"] = r.association.by_index ? "index" : "timestamps";
+      j["t_max_diff"] = ap.association.t_max_diff;
+      j["t_offset"] = ap.association.t_offset;
+      j["pairs"] = r.ape.pairs;
+      j["aligned_on"] = ap.n_to_align ? std::min(ap.n_to_align, r.ape.pairs) : r.ape.pairs;
+      j["rmse"] = r.ape.rmse;
+      j["mean"] = r.ape.mean;
+      j["median"] = r.ape.median;
+      j["std"] = r.ape.std;
+      j["min"] = r.ape.min;
+      j["max"] = r.ape.max;
+      j["scale"] = r.alignment.scale;
+      if (ap.method == align::Method::PerAxis) j["axis_scale"] = {r.alignment.axis_scale.x(), r.alignment.axis_scale.y(), r.alignment.axis_scale.z()};
+      json R = json::array();
+      for (int a = 0; a < 3; ++a) R.push_back({r.alignment.rotation(a, 0), r.alignment.rotation(a, 1), r.alignment.rotation(a, 2)});
+      j["rotation"] = R;
+      j["translation"] = {r.alignment.translation.x(), r.alignment.translation.y(), r.alignment.translation.z()};
+      j["notes"] = est.report.notes;
+      std::vector<fs::path> inputs{al_est, al_gt};
+      if (!al_map.empty()) {
+        inputs.push_back(al_map);
+        const io::CloudData m = load(g, al_map);
+        const PointCloud aligned = align::apply(r.alignment, m.cloud);
+        io::WriteOptions wo;
+        wo.inputs = inputs;
+        io::write_cloud(al_map_out, aligned, wo);
+        const BoundingBox bb = bounding_box(aligned);
+        j["map"] = {{"input", al_map}, {"output", al_map_out}, {"input_points", m.cloud.size()}, {"output_points", aligned.size()},
+                    {"bbox", {{"min", vec3(bb.min)}, {"max", vec3(bb.max)}, {"diagonal", bb.diagonal()}}}};
+      }
+      if (!al_traj_out.empty()) io::write_trajectory(al_traj_out, align::apply(r.alignment, est.trajectory), io::TrajectoryFormat::Tum, inputs);
+      j["seconds"] = since(t0);
+      char buf[512];
+      std::snprintf(buf, sizeof buf, "%s alignment on %zu pairs: APE rmse %.6f, mean %.6f, median %.6f, std %.6f, min %.6f, max %.6f, scale %.6f\n",
+                    al_method.c_str(), r.ape.pairs, r.ape.rmse, r.ape.mean, r.ape.median, r.ape.std, r.ape.min, r.ape.max, r.alignment.scale);
+      std::string human = buf;
+      if (!al_map.empty()) human += "aligned map written to " + al_map_out + "\n";
+      emit(g, j, human);
       return 0;
     }
     if (*filt) {

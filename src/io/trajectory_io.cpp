@@ -93,7 +93,6 @@ TrajectoryData parse_trajectory(std::string_view bytes, std::string_view source,
       else
         throw_input_error(here, "cannot tell the trajectory format from " + std::to_string(toks.size()) +
                                     " columns: expected 8 (TUM), 12 (KITTI) or >= 8 comma-separated (EuRoC)");
-      out.report.notes.push_back("format detected as " + std::string(to_string(format)));
     }
     ++rows;
     Eigen::Vector3d p = Eigen::Vector3d::Zero();
