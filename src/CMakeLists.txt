@@ -5,7 +5,8 @@ add_library(slampost_core STATIC
   search/kdtree.cpp search/spacing.cpp search/cell_grid.cpp
   filters/outlier.cpp filters/vslam.cpp
   sim/shapes.cpp
-  align/align.cpp)
+  align/align.cpp
+  metrics/metrics.cpp)
 add_library(slampost::core ALIAS slampost_core)
 target_include_directories(slampost_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)

@@ -148,3 +148,20 @@ TEST(Cli, AlignBringsTheRealMapIntoTheGroundTruthFrame) {
   EXPECT_EQ(run("align --est " + shifted + " --gt " + shifted + " --method affine").code, 2);
   EXPECT_EQ(run("align --est " + shifted + " --gt " + shifted + " -o x.ply").code, 2);
 }
+
+TEST(Cli, EvalReportsTheDocumentedKeys) {
+  const auto dir = slampost::test::temp_dir();
+  const std::string ref = (dir / "ref.ply").string(), map = (dir / "map.ply").string();
+  ASSERT_EQ(run("generate " + ref + " --shape planes --points 50000 --noise 0 --outliers 0").code, 0);
+  ASSERT_EQ(run("generate " + map + " --shape planes --points 5000 --noise 0.002 --outliers 0.05 --seed 3").code, 0);
+  CliRun r = run("eval " + map + " --reference " + ref + " --tau 0.01 --tau 0.05 --crop box --crop-margin 0.1 --json");
+  ASSERT_EQ(r.code, 0);
+  const auto j = json_of(r);
+  for (const char* k : {"map_points", "accuracy_mean", "deviation_pct", "completeness_mean", "precision", "recall", "fscore", "per_tau", "chamfer", "hausdorff", "labels"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_EQ(j["map_points"], 5250);
+  EXPECT_EQ(j["per_tau"].size(), 2u);
+  EXPECT_EQ(j["labels"]["labelled_outliers"], 250);
+  EXPECT_EQ(run("eval " + map + " --reference " + ref + " --tau -1").code, 2);
+  EXPECT_EQ(run("eval " + map + " --reference " + (dir / "none.ply").string()).code, 1);
+}

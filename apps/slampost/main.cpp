@@ -15,6 +15,7 @@
 #include "slampost/filters/outlier.hpp"
 #include "slampost/filters/vslam.hpp"
 #include "slampost/io/cloud_io.hpp"
+#include "slampost/metrics/metrics.hpp"
 #include "slampost/io/file.hpp"
 #include "slampost/io/trajectory_io.hpp"
 #include "slampost/search/spacing.hpp"
@@ -251,6 +252,24 @@ int main(int argc, char** argv) {
       "  slampost align --est KITTI_00_ORB.txt --gt KITTI_00_gt.txt --method se3");
   globals(alc);
 
+  // eval
+  std::string ev_map, ev_ref, ev_crop = "none", ev_traj, ev_traj_format = "auto";
+  std::vector<double> ev_taus;
+  double ev_margin = 0.0, ev_crop_dist = 0.0;
+  CLI::App* evc = app.add_subcommand("eval", "Score a map against a reference cloud or mesh (accuracy, completeness, F-score, ...)");
+  evc->add_option("MAP", ev_map, "Map (in the reference's frame and units: align first)")->required();
+  evc->add_option("--reference", ev_ref, "Dense reference cloud or triangle mesh (.ply/.off with faces)")->required();
+  evc->add_option("--tau", ev_taus, "Distance threshold(s) for precision/recall/F-score (repeatable; default 0.05)");
+  evc->add_option("--crop", ev_crop, "Crop the reference to what the map could see: none, box (map bbox + margin), trajectory")
+      ->check(CLI::IsMember({"none", "box", "trajectory"}));
+  evc->add_option("--crop-margin", ev_margin, "Margin for --crop box (units)");
+  evc->add_option("--trajectory", ev_traj, "Trajectory for --crop trajectory (reference frame)");
+  evc->add_option("--trajectory-format", ev_traj_format, "Its format")->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+  evc->add_option("--crop-distance", ev_crop_dist, "Keep reference points within this distance of the trajectory");
+  evc->footer("Examples:\n  slampost eval map_gt.ply --reference reference.ply --tau 0.05 --tau 0.1 --json\n"
+              "  slampost eval map_gt.ply --reference room.off --crop box --crop-margin 0.5");
+  globals(evc);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -438,6 +457,67 @@ int main(int argc, char** argv) {
       std::string human = buf;
       if (!al_map.empty()) human += "aligned map written to " + al_map_out + "\n";
       emit(g, j, human);
+      return 0;
+    }
+    if (*evc) {
+      const auto t0 = std::chrono::steady_clock::now();
+      metrics::EvalParams ep;
+      if (!ev_taus.empty()) ep.taus = ev_taus;
+      for (double t : ep.taus)
+        if (!(t > 0) || !std::isfinite(t)) throw ParameterError("--tau must be a finite number > 0");
+      ep.crop = ev_crop == "box" ? metrics::Crop::MapBox : ev_crop == "trajectory" ? metrics::Crop::Trajectory : metrics::Crop::None;
+      ep.crop_margin = ev_margin;
+      ep.crop_distance = ev_crop_dist;
+      ep.parallel = par;
+      if (ep.crop == metrics::Crop::Trajectory && (ev_traj.empty() || !(ev_crop_dist > 0)))
+        throw ParameterError("--crop trajectory needs --trajectory and --crop-distance > 0");
+      Trajectory traj;
+      if (!ev_traj.empty()) {
+        io::TrajectoryReadOptions o;
+        o.format = io::trajectory_format_from_string(ev_traj_format);
+        traj = io::read_trajectory(ev_traj, o).trajectory;
+        ep.trajectory = &traj;
+      }
+      const io::CloudData m = load(g, ev_map);
+      const io::MeshData ref = io::read_mesh(ev_ref);
+      print_notes(g, ev_ref, ref.report.notes);
+      const metrics::EvalResult r = metrics::evaluate(m.cloud, ref.mesh, ep);
+      json j;
+      j["map"] = ev_map;
+      j["reference"] = ev_ref;
+      j["map_points"] = r.map_points;
+      j["input_points"] = r.map_points;
+      j["reference_points"] = r.reference_points;
+      j["reference_triangles"] = r.reference_triangles;
+      j["crop"] = r.crop;
+      j["reference_diagonal"] = r.reference_diagonal;
+      j["accuracy_mean"] = r.accuracy_mean;
+      j["accuracy_median"] = r.accuracy_median;
+      j["accuracy_rmse"] = r.accuracy_rmse;
+      j["accuracy_max"] = r.accuracy_max;
+      j["deviation_pct"] = r.deviation_pct;
+      j["completeness_mean"] = r.completeness_mean;
+      j["completeness_median"] = r.completeness_median;
+      j["completeness_max"] = r.completeness_max;
+      j["tau"] = r.per_tau[0].tau;
+      j["precision"] = r.per_tau[0].precision;
+      j["recall"] = r.per_tau[0].recall;
+      j["fscore"] = r.per_tau[0].fscore;
+      json pt = json::array();
+      for (const auto& t : r.per_tau) pt.push_back({{"tau", t.tau}, {"precision", t.precision}, {"recall", t.recall}, {"fscore", t.fscore}});
+      j["per_tau"] = pt;
+      j["chamfer"] = r.chamfer;
+      j["hausdorff"] = r.hausdorff;
+      if (r.has_labels)
+        j["labels"] = {{"labelled_outliers", r.labelled_outliers}, {"inlier_accuracy_mean", r.inlier_accuracy_mean}, {"outlier_accuracy_mean", r.outlier_accuracy_mean}};
+      j["seconds"] = {{"evaluate", r.seconds}, {"total", since(t0)}};
+      char buf[512];
+      std::snprintf(buf, sizeof buf,
+                    "%zu map points vs %zu reference points%s: accuracy mean %.6g (deviation %.4f %%), completeness mean %.6g,\n"
+                    "  tau %.4g: precision %.4f recall %.4f F-score %.4f; Chamfer %.6g, Hausdorff %.6g\n",
+                    r.map_points, r.reference_points, r.reference_triangles ? " (mesh samples)" : "", r.accuracy_mean, r.deviation_pct, r.completeness_mean,
+                    r.per_tau[0].tau, r.per_tau[0].precision, r.per_tau[0].recall, r.per_tau[0].fscore, r.chamfer, r.hausdorff);
+      emit(g, j, buf);
       return 0;
     }
     if (*filt) {

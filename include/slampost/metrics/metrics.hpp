@@ -1,0 +1,86 @@
+#pragma once
+/// @file metrics.hpp
+/// Map quality against a reference (a dense cloud or a triangle mesh): accuracy, deviation %,
+/// completeness, precision/recall/F-score at thresholds tau (Tanks and Temples), Chamfer and
+/// Hausdorff distances. All distances are plain (not squared), in the map's units, which must
+/// be the reference's (align the map first). Definitions: docs/METRICS.md.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "slampost/core/parallel.hpp"
+#include "slampost/core/point_cloud.hpp"
+#include "slampost/core/trajectory.hpp"
+
+namespace slampost::metrics {
+
+/// Exact distance from points to a triangle mesh (bounding-volume hierarchy over triangles).
+class MeshDistance {
+ public:
+  explicit MeshDistance(const TriangleMesh& mesh);
+  ~MeshDistance();
+  MeshDistance(MeshDistance&&) noexcept;
+  MeshDistance& operator=(MeshDistance&&) noexcept;
+  /// Plain distance from p to the nearest point of any triangle (+inf for an empty mesh).
+  double distance(const Eigen::Vector3d& p) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Exact point-triangle distance (closest point by Voronoi regions).
+double point_triangle_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                               const Eigen::Vector3d& c);
+
+enum class Crop {
+  None,
+  MapBox,      ///< reference points inside the map's bounding box grown by `crop_margin`
+  Trajectory,  ///< reference points within `crop_distance` of a trajectory position
+};
+
+struct EvalParams {
+  std::vector<double> taus = {0.05};  ///< thresholds for precision/recall/F-score (> 0)
+  Crop crop = Crop::None;
+  double crop_margin = 0.0;
+  double crop_distance = 0.0;
+  const Trajectory* trajectory = nullptr;  ///< for Crop::Trajectory
+  /// Mesh references are sampled (area-uniform, deterministic) for completeness at this
+  /// spacing; 0 = min(taus) / 2. At most max_mesh_samples samples.
+  double mesh_sample_spacing = 0.0;
+  std::size_t max_mesh_samples = 2'000'000;
+  std::string label_attribute = "is_outlier";  ///< ground-truth outlier labels, if present
+  Parallel parallel;
+};
+
+struct TauScores {
+  double tau = 0, precision = 0, recall = 0, fscore = 0;
+};
+
+struct EvalResult {
+  std::size_t map_points = 0;
+  std::size_t reference_points = 0;     ///< points completeness is measured from (after crop)
+  std::size_t reference_triangles = 0;  ///< 0 for a cloud reference
+  std::string crop;                     ///< what was cropped, in words
+  double reference_diagonal = 0;        ///< of the (cropped) reference bounding box
+  double accuracy_mean = 0, accuracy_median = 0, accuracy_rmse = 0, accuracy_max = 0;
+  double deviation_pct = 0;  ///< 100 * accuracy_mean / reference_diagonal
+  double completeness_mean = 0, completeness_median = 0, completeness_max = 0;
+  std::vector<TauScores> per_tau;
+  double chamfer = 0;    ///< accuracy_mean + completeness_mean
+  double hausdorff = 0;  ///< max(accuracy_max, completeness_max)
+  /// Present when the map carries label_attribute: labelled outliers among the map points and
+  /// the mean accuracy of each class.
+  bool has_labels = false;
+  std::size_t labelled_outliers = 0;
+  double inlier_accuracy_mean = 0, outlier_accuracy_mean = 0;
+  std::vector<double> accuracy;      ///< per map point
+  std::vector<double> completeness;  ///< per reference point
+  double seconds = 0;
+};
+
+/// Throws ParameterError for bad taus/crop parameters and InputError for an empty map or
+/// reference (also after cropping).
+EvalResult evaluate(const PointCloud& map, const TriangleMesh& reference, const EvalParams& params = {});
+
+}  // namespace slampost::metrics

@@ -1,0 +1,345 @@
+#include "slampost/metrics/metrics.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "slampost/core/error.hpp"
+#include "slampost/search/kdtree.hpp"
+#include "slampost/sim/shapes.hpp"
+
+namespace slampost::metrics {
+
+double point_triangle_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  // Closest point on triangle (Ericson, Real-Time Collision Detection, 5.1.5).
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return ap.norm();
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return bp.norm();
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+    const double v = d1 / (d1 - d3);
+    return (p - (a + v * ab)).norm();
+  }
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return cp.norm();
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+    const double w = d2 / (d2 - d6);
+    return (p - (a + w * ac)).norm();
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return (p - (b + w * (c - b))).norm();
+  }
+  const double denom = va + vb + vc;
+  if (!(std::abs(denom) > 0)) {  // degenerate triangle: nearest of its edges
+    auto seg = [&](const Eigen::Vector3d& u, const Eigen::Vector3d& v) {
+      const Eigen::Vector3d d = v - u;
+      const double l2 = d.squaredNorm();
+      const double t = l2 > 0 ? std::clamp((p - u).dot(d) / l2, 0.0, 1.0) : 0.0;
+      return (p - (u + t * d)).norm();
+    };
+    return std::min({seg(a, b), seg(b, c), seg(a, c)});
+  }
+  const double v = vb / denom, w = vc / denom;
+  return (p - (a + ab * v + ac * w)).norm();
+}
+
+struct MeshDistance::Impl {
+  struct Node {
+    Eigen::Vector3d lo, hi;
+    std::uint32_t left = 0, right = 0;  // children (internal) or [first, first+count) (leaf)
+    std::uint32_t first = 0, count = 0;
+  };
+  std::vector<Eigen::Vector3d> v;
+  std::vector<std::array<std::uint32_t, 3>> tri;
+  std::vector<Node> nodes;
+
+  std::uint32_t build(std::uint32_t first, std::uint32_t count, std::vector<Eigen::Vector3d>& centroids) {
+    Node n;
+    n.lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+    n.hi = -n.lo;
+    for (std::uint32_t i = first; i < first + count; ++i)
+      for (auto k : tri[i]) {
+        n.lo = n.lo.cwiseMin(v[k]);
+        n.hi = n.hi.cwiseMax(v[k]);
+      }
+    const auto id = static_cast<std::uint32_t>(nodes.size());
+    nodes.push_back(n);
+    if (count <= 8) {
+      nodes[id].first = first;
+      nodes[id].count = count;
+      return id;
+    }
+    int axis;
+    (n.hi - n.lo).maxCoeff(&axis);
+    const std::uint32_t mid = first + count / 2;
+    // Deterministic median split on centroids (ties by index through the permutation).
+    std::vector<std::uint32_t> perm(count);
+    for (std::uint32_t i = 0; i < count; ++i) perm[i] = first + i;
+    std::nth_element(perm.begin(), perm.begin() + (mid - first), perm.end(), [&](std::uint32_t a, std::uint32_t b) {
+      return centroids[a][axis] < centroids[b][axis] || (centroids[a][axis] == centroids[b][axis] && a < b);
+    });
+    std::vector<std::array<std::uint32_t, 3>> t2(count);
+    std::vector<Eigen::Vector3d> c2(count);
+    for (std::uint32_t i = 0; i < count; ++i) {
+      t2[i] = tri[perm[i]];
+      c2[i] = centroids[perm[i]];
+    }
+    std::copy(t2.begin(), t2.end(), tri.begin() + first);
+    std::copy(c2.begin(), c2.end(), centroids.begin() + first);
+    const std::uint32_t l = build(first, mid - first, centroids);
+    const std::uint32_t r = build(mid, first + count - mid, centroids);
+    nodes[id].left = l;
+    nodes[id].right = r;
+    return id;
+  }
+
+  static double box_dist2(const Node& n, const Eigen::Vector3d& p) {
+    const Eigen::Vector3d d = (n.lo - p).cwiseMax(p - n.hi).cwiseMax(0.0);
+    return d.squaredNorm();
+  }
+
+  double query(const Eigen::Vector3d& p) const {
+    if (nodes.empty()) return std::numeric_limits<double>::infinity();
+    double best = std::numeric_limits<double>::infinity();
+    std::uint32_t stack[128];
+    int sp = 0;
+    stack[sp++] = 0;
+    while (sp > 0) {
+      const Node& n = nodes[stack[--sp]];
+      if (box_dist2(n, p) >= best * best) continue;
+      if (n.count > 0) {
+        for (std::uint32_t i = n.first; i < n.first + n.count; ++i)
+          best = std::min(best, point_triangle_distance(p, v[tri[i][0]], v[tri[i][1]], v[tri[i][2]]));
+        continue;
+      }
+      const double dl = box_dist2(nodes[n.left], p), dr = box_dist2(nodes[n.right], p);
+      // Push the farther child first so the nearer is searched first.
+      if (dl < dr) {
+        stack[sp++] = n.right;
+        stack[sp++] = n.left;
+      } else {
+        stack[sp++] = n.left;
+        stack[sp++] = n.right;
+      }
+    }
+    return best;
+  }
+};
+
+MeshDistance::MeshDistance(const TriangleMesh& mesh) : impl_(std::make_unique<Impl>()) {
+  impl_->v.reserve(mesh.vertices.size());
+  for (const auto& p : mesh.vertices.positions) impl_->v.push_back(p.cast<double>());
+  for (const auto& t : mesh.triangles) {
+    for (auto k : t)
+      if (k >= impl_->v.size()) throw InputError("mesh: triangle references vertex " + std::to_string(k) + " of " + std::to_string(impl_->v.size()));
+    impl_->tri.push_back(t);
+  }
+  if (impl_->tri.empty()) return;
+  std::vector<Eigen::Vector3d> centroids(impl_->tri.size());
+  for (std::size_t i = 0; i < impl_->tri.size(); ++i)
+    centroids[i] = (impl_->v[impl_->tri[i][0]] + impl_->v[impl_->tri[i][1]] + impl_->v[impl_->tri[i][2]]) / 3.0;
+  impl_->build(0, static_cast<std::uint32_t>(impl_->tri.size()), centroids);
+}
+MeshDistance::~MeshDistance() = default;
+MeshDistance::MeshDistance(MeshDistance&&) noexcept = default;
+MeshDistance& MeshDistance::operator=(MeshDistance&&) noexcept = default;
+double MeshDistance::distance(const Eigen::Vector3d& p) const { return impl_->query(p); }
+
+namespace {
+
+double median_of(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+/// Deterministic area-uniform samples of a mesh surface at about `spacing`.
+std::vector<Eigen::Vector3f> sample_mesh(const TriangleMesh& m, double spacing, std::size_t max_samples) {
+  double area = 0;
+  std::vector<double> areas(m.triangles.size());
+  for (std::size_t i = 0; i < m.triangles.size(); ++i) {
+    const auto& t = m.triangles[i];
+    const Eigen::Vector3d a = m.vertices.positions[t[0]].cast<double>(), b = m.vertices.positions[t[1]].cast<double>(),
+                          c = m.vertices.positions[t[2]].cast<double>();
+    areas[i] = 0.5 * (b - a).cross(c - a).norm();
+    area += areas[i];
+  }
+  double per_area = 1.0 / (spacing * spacing);
+  if (area * per_area > static_cast<double>(max_samples)) per_area = static_cast<double>(max_samples) / area;
+  sim::Rng rng(12345);
+  std::vector<Eigen::Vector3f> out;
+  double carry = 0;
+  for (std::size_t i = 0; i < m.triangles.size(); ++i) {
+    carry += areas[i] * per_area;
+    const auto k = static_cast<std::size_t>(carry);
+    carry -= static_cast<double>(k);
+    const auto& t = m.triangles[i];
+    const Eigen::Vector3d a = m.vertices.positions[t[0]].cast<double>(), b = m.vertices.positions[t[1]].cast<double>(),
+                          c = m.vertices.positions[t[2]].cast<double>();
+    for (std::size_t j = 0; j < k; ++j) {
+      double u = rng.uniform(), w = rng.uniform();
+      if (u + w > 1) {
+        u = 1 - u;
+        w = 1 - w;
+      }
+      out.push_back((a + u * (b - a) + w * (c - a)).cast<float>());
+    }
+  }
+  for (const auto& p : m.vertices.positions) out.push_back(p);  // vertices too: corners count
+  return out;
+}
+
+}  // namespace
+
+EvalResult evaluate(const PointCloud& map, const TriangleMesh& ref, const EvalParams& p) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (p.taus.empty()) throw ParameterError("evaluation: give at least one tau");
+  for (double t : p.taus)
+    if (!(t > 0) || !std::isfinite(t)) throw ParameterError("evaluation: tau must be a finite number > 0");
+  if (!std::isfinite(p.crop_margin) || p.crop_margin < 0) throw ParameterError("evaluation: crop margin must be >= 0");
+  if (p.crop == Crop::Trajectory && (!p.trajectory || p.trajectory->empty())) throw ParameterError("evaluation: trajectory crop needs a trajectory");
+  if (p.crop == Crop::Trajectory && (!std::isfinite(p.crop_distance) || p.crop_distance <= 0)) throw ParameterError("evaluation: crop distance must be > 0");
+  if (map.empty()) throw InputError("evaluation: the map has no points");
+  if (ref.vertices.empty()) throw InputError("evaluation: the reference has no points");
+  EvalResult r;
+  r.map_points = map.size();
+  r.reference_triangles = ref.triangles.size();
+  const bool mesh = !ref.triangles.empty();
+
+  // Reference points for completeness (cloud points, or mesh samples), then the crop.
+  std::vector<Eigen::Vector3f> rp;
+  if (mesh) {
+    const double sp = p.mesh_sample_spacing > 0 ? p.mesh_sample_spacing : *std::min_element(p.taus.begin(), p.taus.end()) / 2;
+    rp = sample_mesh(ref, sp, p.max_mesh_samples);
+  } else {
+    rp = ref.vertices.positions;
+  }
+  if (p.crop == Crop::MapBox) {
+    const BoundingBox bb = bounding_box(map);
+    const Eigen::Vector3f m = Eigen::Vector3f::Constant(static_cast<float>(p.crop_margin));
+    const Eigen::Vector3f lo = bb.min - m, hi = bb.max + m;
+    std::erase_if(rp, [&](const Eigen::Vector3f& x) { return (x.array() < lo.array()).any() || (x.array() > hi.array()).any(); });
+    r.crop = "reference cropped to the map's bounding box grown by " + std::to_string(p.crop_margin);
+  } else if (p.crop == Crop::Trajectory) {
+    std::vector<Eigen::Vector3f> cams;
+    for (const auto& c : p.trajectory->positions) cams.push_back(c.cast<float>());
+    const search::KdTree t(cams);
+    const double d2max = p.crop_distance * p.crop_distance;
+    std::vector<char> keep(rp.size());
+    p.parallel.for_range(rp.size(), 1024, [&](std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) {
+        std::uint32_t idx;
+        double d2;
+        t.knn(rp[i], 1, &idx, &d2);
+        keep[i] = d2 <= d2max;
+      }
+    });
+    std::vector<Eigen::Vector3f> kept;
+    for (std::size_t i = 0; i < rp.size(); ++i)
+      if (keep[i]) kept.push_back(rp[i]);
+    rp.swap(kept);
+    r.crop = "reference cropped to within " + std::to_string(p.crop_distance) + " of the trajectory";
+  } else {
+    r.crop = "none";
+  }
+  if (rp.empty()) throw InputError("evaluation: no reference points left after cropping (" + r.crop + ")");
+  r.reference_points = rp.size();
+  {
+    PointCloud rc;
+    rc.positions = rp;
+    r.reference_diagonal = bounding_box(rc).diagonal();
+  }
+
+  // Accuracy: map -> reference (mesh: exact point-triangle distance).
+  r.accuracy.assign(map.size(), 0.0);
+  if (mesh) {
+    const MeshDistance md(ref);
+    p.parallel.for_range(map.size(), 256, [&](std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) r.accuracy[i] = md.distance(map.positions[i].cast<double>());
+    });
+  } else {
+    const search::KdTree t{std::span<const Eigen::Vector3f>(rp)};
+    p.parallel.for_range(map.size(), 1024, [&](std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) {
+        std::uint32_t idx;
+        double d2;
+        t.knn(map.positions[i], 1, &idx, &d2);
+        r.accuracy[i] = std::sqrt(d2);
+      }
+    });
+  }
+  // Completeness: reference -> map.
+  r.completeness.assign(rp.size(), 0.0);
+  {
+    const search::KdTree t(map);
+    p.parallel.for_range(rp.size(), 1024, [&](std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) {
+        std::uint32_t idx;
+        double d2;
+        t.knn(rp[i], 1, &idx, &d2);
+        r.completeness[i] = std::sqrt(d2);
+      }
+    });
+  }
+  // Sequential reductions: identical for any thread count.
+  double s = 0, sq = 0;
+  for (double a : r.accuracy) {
+    s += a;
+    sq += a * a;
+    r.accuracy_max = std::max(r.accuracy_max, a);
+  }
+  r.accuracy_mean = s / static_cast<double>(map.size());
+  r.accuracy_rmse = std::sqrt(sq / static_cast<double>(map.size()));
+  r.accuracy_median = median_of(r.accuracy);
+  r.deviation_pct = r.reference_diagonal > 0 ? 100.0 * r.accuracy_mean / r.reference_diagonal : 0.0;
+  double c = 0;
+  for (double x : r.completeness) {
+    c += x;
+    r.completeness_max = std::max(r.completeness_max, x);
+  }
+  r.completeness_mean = c / static_cast<double>(rp.size());
+  r.completeness_median = median_of(r.completeness);
+  for (double tau : p.taus) {
+    TauScores ts;
+    ts.tau = tau;
+    std::size_t a = 0, b = 0;
+    for (double x : r.accuracy) a += x <= tau;
+    for (double x : r.completeness) b += x <= tau;
+    ts.precision = static_cast<double>(a) / static_cast<double>(map.size());
+    ts.recall = static_cast<double>(b) / static_cast<double>(rp.size());
+    ts.fscore = ts.precision + ts.recall > 0 ? 2 * ts.precision * ts.recall / (ts.precision + ts.recall) : 0.0;
+    r.per_tau.push_back(ts);
+  }
+  r.chamfer = r.accuracy_mean + r.completeness_mean;
+  r.hausdorff = std::max(r.accuracy_max, r.completeness_max);
+  if (const Attribute* lab = map.find_attribute(p.label_attribute)) {
+    r.has_labels = true;
+    double si = 0, so = 0;
+    std::size_t ni = 0;
+    for (std::size_t i = 0; i < map.size(); ++i) {
+      if (lab->values[i] != 0) {
+        ++r.labelled_outliers;
+        so += r.accuracy[i];
+      } else {
+        ++ni;
+        si += r.accuracy[i];
+      }
+    }
+    r.inlier_accuracy_mean = ni ? si / static_cast<double>(ni) : 0.0;
+    r.outlier_accuracy_mean = r.labelled_outliers ? so / static_cast<double>(r.labelled_outliers) : 0.0;
+  }
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+}  // namespace slampost::metrics
