@@ -1,10 +1,7 @@
 #include "slampost/filters/outlier.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
-#include <cstdio>
-#include <cstdlib>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -60,15 +57,19 @@ R with_duplicates(const PointCloud& cloud, Duplicates mode, Run&& run, Expand&& 
 }
 
 
+// Tuning of the grid k-NN kernel (measured on 1M uniform points, k = 50; docs/BENCHMARKS.md):
+// cells 1.15 median k-NN radii wide make the 27-cell block exact for ~99 % of the points; the
+// previous point's (k+1)-th distance, grown 10 %, is a threshold that usually keeps k+1
+// candidates, and is grown by 30 % while it does not.
+constexpr double kCellOverRadius = 1.15;
+constexpr std::int64_t kRing = 1;
+constexpr double kHintGrow = 1.1;
+constexpr double kRetryGrow = 1.3;
+
 /// Exact mean distance to the k nearest other points, from the cell grid: candidates are the
 /// points of the block of cells within `ring` of the query's cell; the result is exact when the
 /// (k+1)-th smallest distance (the query itself is the first, at 0) does not exceed the block's
 /// clearance. Returns false when it does not (or the block holds too few points).
-std::atomic<long> g_ring2{0};
-const double kCellOverRadius = std::getenv("SP_H") ? std::atof(std::getenv("SP_H")) : 0.6;
-const double kHintGrow = std::getenv("SP_G") ? std::atof(std::getenv("SP_G")) : 1.2;
-const double kRetryGrow = std::getenv("SP_G2") ? std::atof(std::getenv("SP_G2")) : 2.0;
-const std::int64_t kRing = std::getenv("SP_R") ? std::atoi(std::getenv("SP_R")) : 2;
 struct GridMeanDistance {
   const search::CellGrid& grid;
   std::size_t k;
@@ -144,35 +145,6 @@ struct GridMeanDistance {
     return surv.data();
   }
 
-  /// The exact result from the cells of the `ring` block that intersect the ball of squared
-  /// radius bound2, where bound2 is known to be >= the true (k+1)-th squared distance (for
-  /// example hint2 after a failed smaller ring).
-  bool pruned(const Eigen::Vector3f& q, const std::array<std::int64_t, 3>& c, std::int64_t ring, double bound2, double& hint2, double& mean) {
-    const float* X = grid.xs.data();
-    const float* Y = grid.ys.data();
-    const float* Z = grid.zs.data();
-    const double qx = q.x(), qy = q.y(), qz = q.z();
-    const auto dims = grid.dims();
-    std::size_t m = 0;
-    for (std::int64_t z = std::max<std::int64_t>(c[2] - ring, 0); z <= std::min<std::int64_t>(c[2] + ring, dims[2] - 1); ++z)
-      for (std::int64_t y = std::max<std::int64_t>(c[1] - ring, 0); y <= std::min<std::int64_t>(c[1] + ring, dims[1] - 1); ++y)
-        for (std::int64_t x = std::max<std::int64_t>(c[0] - ring, 0); x <= std::min<std::int64_t>(c[0] + ring, dims[0] - 1); ++x) {
-          if (grid.cell_min_dist2(q, x, y, z) > bound2) continue;
-          const std::size_t key = grid.key(x, y, z);
-          const std::uint32_t b = grid.start(key), e = grid.start(key + 1);
-          if (sel.size() < m + (e - b)) sel.resize(2 * (m + (e - b)) + 64);
-          double* S = sel.data();
-          for (std::uint32_t j = b; j < e; ++j) {
-            const double dx = qx - static_cast<double>(X[j]), dy = qy - static_cast<double>(Y[j]), dz = qz - static_cast<double>(Z[j]);
-            const double d = dx * dx + dy * dy + dz * dz;
-            S[m] = d;
-            m += d <= bound2;
-          }
-        }
-    if (m < k + 1) return false;
-    return finish(q, grid.block_clearance(q, c[0], c[1], c[2], ring), m, hint2, mean);
-  }
-
   bool finish(const Eigen::Vector3f&, double clear, std::size_t m, double& hint2, double& mean) {
     std::nth_element(sel.begin(), sel.begin() + static_cast<std::ptrdiff_t>(k), sel.begin() + static_cast<std::ptrdiff_t>(m));
     const double kth2 = sel[k];
@@ -240,7 +212,6 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
               // and only the ring-2 cells within that bound are scanned.
               bool ok = f(cloud.positions[i], c, kRing, hint, mean);
               if (!ok) {
-                ++g_ring2;
                 const double h1 = hint;
                 ok = f(cloud.positions[i], c, kRing + 1, hint, mean);
                 hint = h1;
@@ -258,7 +229,6 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
   std::vector<std::uint32_t> rest;
   for (std::size_t i = 0; i < n; ++i)
     if (!done[i]) rest.push_back(static_cast<std::uint32_t>(i));
-  if (getenv("SP_DEBUG")) fprintf(stderr, "ring2 %ld fallback %zu\n", g_ring2.load(), rest.size());
   if (rest.empty()) return md;
   const search::KdTree tree(cloud);
   par.for_range(rest.size(), 256, [&](std::size_t b, std::size_t e) {

@@ -47,24 +47,6 @@ class CellGrid {
   /// Shrunk by a tiny relative margin so that rounding in cell assignment cannot break it.
   double block_clearance(const Eigen::Vector3f& p, std::int64_t cx, std::int64_t cy, std::int64_t cz, std::int64_t ring) const;
 
-  /// Squared distance from p to the box of cell (x, y, z); border cells reach to infinity
-  /// outwards (points beyond the grid are clamped into them). Shrunk like block_clearance.
-  double cell_min_dist2(const Eigen::Vector3f& p, std::int64_t x, std::int64_t y, std::int64_t z) const {
-    const std::int64_t c[3] = {x, y, z};
-    const std::int64_t n[3] = {nx_, ny_, nz_};
-    double d2 = 0;
-    for (int a = 0; a < 3; ++a) {
-      const double v = p[a];
-      const double lo = min_[a] + static_cast<double>(c[a]) * h_, hi = lo + h_;
-      double d = 0;
-      if (c[a] > 0 && v < lo) d = lo - v;
-      else if (c[a] < n[a] - 1 && v > hi) d = v - hi;
-      d = std::max(0.0, d - h_ * 1e-6);
-      d2 += d * d;
-    }
-    return d2;
-  }
-
   /// Sorted positions (SoA) and, for each sorted slot, the original point index.
   std::vector<float> xs, ys, zs;
   std::vector<std::uint32_t> order;
