@@ -3,6 +3,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/info.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
@@ -28,6 +29,16 @@ void Parallel::for_range(std::size_t n, std::size_t grain,
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain),
                       [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); });
   });
+}
+
+void Parallel::invoke(const std::function<void()>& a, const std::function<void()>& b) const {
+  if (effective_threads() == 1) {
+    a();
+    b();
+    return;
+  }
+  tbb::task_arena arena(effective_threads());
+  arena.execute([&] { tbb::parallel_invoke(a, b); });
 }
 
 }  // namespace slampost

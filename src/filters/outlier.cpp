@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <optional>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -166,6 +167,8 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
   const std::size_t n = cloud.size();
   std::vector<double> md(n, 0.0);
   std::vector<char> done(n, 0);
+  std::optional<search::KdTree> tree;
+  bool speculative_tree = false;
   if (n > 4 * (k + 1) && n >= 256) {
     // 1. Estimate the k-NN radius on a deterministic sample with a first, coarse grid.
     const BoundingBox bb = bounding_box(cloud);
@@ -196,33 +199,50 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
         // 2. The real grid: cells about one k-NN radius wide, so the 27-cell block around a
         //    point usually contains its k nearest neighbours.
         const search::CellGrid g(cloud.positions, kCellOverRadius * r_med, 4 * n + 64);
-        const std::size_t cells = g.cells();
-        par.for_range(cells, 64, [&](std::size_t cb, std::size_t ce) {
+        // Points the grid cannot answer exactly go to a kd-tree. When the sample says there
+        // will be some (sparse outliers), the tree is built while the grid pass runs.
+        {
           GridMeanDistance f{g, k, {}, {}, {}, {}};
-          const auto dims = g.dims();
-          for (std::size_t cell = cb; cell < ce; ++cell) {
-            if (g.start(cell) == g.start(cell + 1)) continue;
-            const auto ci = static_cast<std::int64_t>(cell);
-            const std::array<std::int64_t, 3> c{ci % dims[0], (ci / dims[0]) % dims[1], ci / (dims[0] * dims[1])};
-            double hint = r_med * r_med;
-            for (std::uint32_t sl = g.start(cell); sl < g.start(cell + 1); ++sl) {
-              const std::uint32_t i = g.order[sl];
-              double mean;
-              // Ring 1 usually suffices; otherwise its (k+1)-th distance bounds the true one,
-              // and only the ring-2 cells within that bound are scanned.
-              bool ok = f(cloud.positions[i], c, kRing, hint, mean);
-              if (!ok) {
-                const double h1 = hint;
-                ok = f(cloud.positions[i], c, kRing + 1, hint, mean);
-                hint = h1;
-              }
-              if (ok) {
-                md[i] = mean;
-                done[i] = 1;
+          std::size_t fails = 0;
+          const std::size_t samples = std::min<std::size_t>(n, 512);
+          for (std::size_t s = 0; s < samples; ++s) {
+            const std::size_t i = s * n / samples;
+            double hint = r_med * r_med, mean = 0;
+            const auto c = g.cell_of(cloud.positions[i]);
+            fails += !(f(cloud.positions[i], c, kRing, hint, mean) || f(cloud.positions[i], c, kRing + 1, hint, mean));
+          }
+          speculative_tree = fails >= 2;
+        }
+        auto grid_pass = [&] {
+          par.for_range(g.cells(), 64, [&](std::size_t cb, std::size_t ce) {
+            GridMeanDistance f{g, k, {}, {}, {}, {}};
+            const auto dims = g.dims();
+            for (std::size_t cell = cb; cell < ce; ++cell) {
+              if (g.start(cell) == g.start(cell + 1)) continue;
+              const auto ci = static_cast<std::int64_t>(cell);
+              const std::array<std::int64_t, 3> c{ci % dims[0], (ci / dims[0]) % dims[1], ci / (dims[0] * dims[1])};
+              double hint = r_med * r_med;
+              for (std::uint32_t sl = g.start(cell); sl < g.start(cell + 1); ++sl) {
+                const std::uint32_t i = g.order[sl];
+                double mean;
+                // The block of ring kRing usually suffices; the next ring catches points near
+                // a cell face.
+                bool ok = f(cloud.positions[i], c, kRing, hint, mean);
+                if (!ok) {
+                  const double h1 = hint;
+                  ok = f(cloud.positions[i], c, kRing + 1, hint, mean);
+                  hint = h1;
+                }
+                if (ok) {
+                  md[i] = mean;
+                  done[i] = 1;
+                }
               }
             }
-          }
-        });
+          });
+        };
+        if (speculative_tree) par.invoke([&] { tree.emplace(cloud); }, grid_pass);
+        else grid_pass();
       }
     }
   }
@@ -230,13 +250,13 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
   for (std::size_t i = 0; i < n; ++i)
     if (!done[i]) rest.push_back(static_cast<std::uint32_t>(i));
   if (rest.empty()) return md;
-  const search::KdTree tree(cloud);
+  if (!tree) tree.emplace(cloud);
   par.for_range(rest.size(), 256, [&](std::size_t b, std::size_t e) {
     std::vector<std::uint32_t> idx(k + 1);
     std::vector<double> d(k + 1);
     for (std::size_t r = b; r < e; ++r) {
       const std::uint32_t i = rest[r];
-      const std::size_t c = tree.knn(cloud.positions[i], k + 1, idx.data(), d.data());
+      const std::size_t c = tree->knn(cloud.positions[i], k + 1, idx.data(), d.data());
       double sum = 0.0;
       std::size_t used = 0;
       bool self_skipped = false;

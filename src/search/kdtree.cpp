@@ -11,36 +11,46 @@
 namespace slampost::search {
 namespace {
 
-/// Zero-copy dataset adaptor. Coordinates are handed to nanoflann as double so that point
-/// distances are computed from exact differences.
+/// Zero-copy dataset adaptor. The tree is built and traversed in float (as fast as plain
+/// nanoflann); the result sets below recompute every accepted candidate's distance exactly in
+/// double, so returned distances and orders are exact.
 struct Dataset {
   std::span<const Eigen::Vector3f> pts;
   std::size_t kdtree_get_point_count() const { return pts.size(); }
-  double kdtree_get_pt(std::uint32_t i, std::size_t d) const { return static_cast<double>(pts[i][static_cast<int>(d)]); }
+  float kdtree_get_pt(std::uint32_t i, std::size_t d) const { return pts[i][static_cast<int>(d)]; }
   template <class BBox>
   bool kdtree_get_bbox(BBox&) const { return false; }
 };
 
-using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Dataset, double>, Dataset, 3, std::uint32_t>;
+using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Dataset, float>, Dataset, 3, std::uint32_t>;
 
-/// nanoflann prunes with bounds computed partly in float; widen the pruning radius slightly so
-/// that no point at exactly the current worst distance is missed (acceptance is exact).
-inline double widen(double d) {
-  return std::nextafter(d * (1.0 + 1e-5), std::numeric_limits<double>::infinity());
+/// A float distance computed by nanoflann is within a relative 5 * 2^-24 of the exact one (all
+/// terms are positive), and its pruning bounds within a few ulps more: widening the float
+/// acceptance/pruning radius by 1e-5 relative never loses a point at or inside the current
+/// exact worst distance; acceptance itself is decided on the exact distance.
+inline float widen(double d) {
+  return std::nextafter(static_cast<float>(d * (1.0 + 1e-5)), std::numeric_limits<float>::infinity());
+}
+
+inline double exact_d2(const Eigen::Vector3d& q, const Eigen::Vector3f& p) {
+  const double dx = q.x() - static_cast<double>(p.x()), dy = q.y() - static_cast<double>(p.y()), dz = q.z() - static_cast<double>(p.z());
+  return dx * dx + dy * dy + dz * dz;
 }
 
 inline bool before(double d1, std::uint32_t i1, double d2, std::uint32_t i2) {
   return d1 < d2 || (d1 == d2 && i1 < i2);
 }
 
-/// k best by (distance, index), insertion-sorted.
+/// k best by (exact distance, index), insertion-sorted.
 class KnnSet {
  public:
-  KnnSet(std::size_t k, std::uint32_t* idx, double* dist) : k_(k), idx_(idx), dist_(dist) {}
+  KnnSet(std::size_t k, std::uint32_t* idx, double* dist, const Eigen::Vector3d& q, std::span<const Eigen::Vector3f> pts)
+      : k_(k), idx_(idx), dist_(dist), q_(q), pts_(pts) {}
   std::size_t size() const { return n_; }
   bool full() const { return n_ == k_; }
-  double worstDist() const { return n_ < k_ ? std::numeric_limits<double>::infinity() : widen(dist_[k_ - 1]); }
-  bool addPoint(double d, std::uint32_t i) {
+  float worstDist() const { return worst_; }
+  bool addPoint(float, std::uint32_t i) {
+    const double d = exact_d2(q_, pts_[i]);
     if (n_ == k_ && !before(d, i, dist_[k_ - 1], idx_[k_ - 1])) return true;
     std::size_t j = n_ < k_ ? n_++ : k_ - 1;
     while (j > 0 && before(d, i, dist_[j - 1], idx_[j - 1])) {
@@ -50,6 +60,7 @@ class KnnSet {
     }
     dist_[j] = d;
     idx_[j] = i;
+    if (n_ == k_) worst_ = widen(dist_[k_ - 1]);
     return true;
   }
 
@@ -58,15 +69,20 @@ class KnnSet {
   std::size_t n_ = 0;
   std::uint32_t* idx_;
   double* dist_;
+  Eigen::Vector3d q_;
+  std::span<const Eigen::Vector3f> pts_;
+  float worst_ = std::numeric_limits<float>::infinity();
 };
 
 class RadiusSet {
  public:
-  RadiusSet(double r2, std::vector<std::uint32_t>& idx, std::vector<double>& dist) : r2_(r2), w_(widen(r2)), idx_(idx), dist_(dist) {}
+  RadiusSet(double r2, std::vector<std::uint32_t>& idx, std::vector<double>& dist, const Eigen::Vector3d& q, std::span<const Eigen::Vector3f> pts)
+      : r2_(r2), w_(widen(r2)), idx_(idx), dist_(dist), q_(q), pts_(pts) {}
   std::size_t size() const { return idx_.size(); }
   bool full() const { return true; }
-  double worstDist() const { return w_; }
-  bool addPoint(double d, std::uint32_t i) {
+  float worstDist() const { return w_; }
+  bool addPoint(float, std::uint32_t i) {
+    const double d = exact_d2(q_, pts_[i]);
     if (d <= r2_) {
       idx_.push_back(i);
       dist_.push_back(d);
@@ -75,26 +91,33 @@ class RadiusSet {
   }
 
  private:
-  double r2_, w_;
+  double r2_;
+  float w_;
   std::vector<std::uint32_t>& idx_;
   std::vector<double>& dist_;
+  Eigen::Vector3d q_;
+  std::span<const Eigen::Vector3f> pts_;
 };
 
 class CountSet {
  public:
-  CountSet(double r2, std::size_t stop) : r2_(r2), w_(widen(r2)), stop_(stop) {}
+  CountSet(double r2, std::size_t stop, const Eigen::Vector3d& q, std::span<const Eigen::Vector3f> pts)
+      : r2_(r2), w_(widen(r2)), stop_(stop), q_(q), pts_(pts) {}
   std::size_t size() const { return n_; }
   bool full() const { return true; }
-  double worstDist() const { return w_; }
-  bool addPoint(double d, std::uint32_t) {
-    if (d <= r2_ && ++n_ >= stop_) return false;
+  float worstDist() const { return w_; }
+  bool addPoint(float, std::uint32_t i) {
+    if (exact_d2(q_, pts_[i]) <= r2_ && ++n_ >= stop_) return false;
     return true;
   }
 
  private:
-  double r2_, w_;
+  double r2_;
+  float w_;
   std::size_t stop_;
   std::size_t n_ = 0;
+  Eigen::Vector3d q_;
+  std::span<const Eigen::Vector3f> pts_;
 };
 
 void sort_pairs(std::vector<std::uint32_t>& idx, std::vector<double>& dist) {
@@ -140,7 +163,7 @@ std::span<const Eigen::Vector3f> KdTree::points() const { return impl_->data.pts
 std::size_t KdTree::knn(const Eigen::Vector3f& q, std::size_t k, std::uint32_t* indices, double* sq_dists) const {
   k = std::min(k, size());
   if (k == 0) return 0;
-  KnnSet set(k, indices, sq_dists);
+  KnnSet set(k, indices, sq_dists, q.cast<double>(), impl_->data.pts);
   impl_->tree.findNeighbors(set, q.data(), nanoflann::SearchParams());
   return set.size();
 }
@@ -150,7 +173,7 @@ void KdTree::radius(const Eigen::Vector3f& q, double r, std::vector<std::uint32_
   indices.clear();
   sq_dists.clear();
   if (size() == 0) return;
-  RadiusSet set(r * r, indices, sq_dists);
+  RadiusSet set(r * r, indices, sq_dists, q.cast<double>(), impl_->data.pts);
   impl_->tree.findNeighbors(set, q.data(), nanoflann::SearchParams());
   sort_pairs(indices, sq_dists);
 }
@@ -158,7 +181,7 @@ void KdTree::radius(const Eigen::Vector3f& q, double r, std::vector<std::uint32_
 std::size_t KdTree::radius_count(const Eigen::Vector3f& q, double r, std::size_t stop_at) const {
   check_radius(r);
   if (size() == 0 || stop_at == 0) return 0;
-  CountSet set(r * r, stop_at);
+  CountSet set(r * r, stop_at, q.cast<double>(), impl_->data.pts);
   impl_->tree.findNeighbors(set, q.data(), nanoflann::SearchParams());
   return set.size();
 }

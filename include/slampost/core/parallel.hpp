@@ -16,6 +16,10 @@ struct Parallel {
   void for_range(std::size_t n, std::size_t grain,
                  const std::function<void(std::size_t, std::size_t)>& body) const;
 
+  /// Runs a() and b() concurrently (one after the other with one thread). Each may itself call
+  /// for_range; they must not write to the same data.
+  void invoke(const std::function<void()>& a, const std::function<void()>& b) const;
+
   /// Threads that for_range actually uses.
   int effective_threads() const;
 };
