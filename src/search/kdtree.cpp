@@ -144,7 +144,12 @@ struct KdTree::Impl {
   Dataset data;
   Tree tree;
   Impl(std::span<const Eigen::Vector3f> pts, int leaf)
-      : data{pts}, tree(3, data, nanoflann::KDTreeSingleIndexAdaptorParams(static_cast<std::size_t>(std::max(1, leaf)))) {
+      : data{pts},
+        tree(3, data,
+             nanoflann::KDTreeSingleIndexAdaptorParams(static_cast<std::size_t>(std::max(1, leaf)),
+                                                       nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex)) {
+    // nanoflann's constructor would build the index itself: build it once, and only when there
+    // is something to index.
     if (!pts.empty()) tree.buildIndex();
   }
 };
