@@ -30,6 +30,14 @@ Method method_from_string(std::string_view s) {
   throw ParameterError("unknown alignment method '" + std::string(s) + "', expected sim3, se3, per-axis, origin or none");
 }
 
+namespace {
+Eigen::Vector3d centroid(const std::vector<Eigen::Vector3d>& v) {
+  Eigen::Vector3d m = Eigen::Vector3d::Zero();
+  for (const auto& p : v) m += p;
+  return m / static_cast<double>(v.size());
+}
+}  // namespace
+
 Association associate(const Trajectory& ref, const Trajectory& est, const AssociationParams& p) {
   if (!std::isfinite(p.t_max_diff) || p.t_max_diff < 0) throw ParameterError("t_max_diff must be a finite number >= 0");
   if (!std::isfinite(p.t_offset)) throw ParameterError("t_offset must be finite");
@@ -100,13 +108,7 @@ Alignment umeyama(const std::vector<Eigen::Vector3d>& x, const std::vector<Eigen
   if (x.size() != y.size()) throw ParameterError("umeyama: point sets differ in size");
   const std::size_t n = x.size();
   if (n < 3) throw InputError("alignment needs at least 3 associated pose pairs, got " + std::to_string(n));
-  Eigen::Vector3d mx = Eigen::Vector3d::Zero(), my = Eigen::Vector3d::Zero();
-  for (std::size_t i = 0; i < n; ++i) {
-    mx += x[i];
-    my += y[i];
-  }
-  mx /= static_cast<double>(n);
-  my /= static_cast<double>(n);
+  const Eigen::Vector3d mx = centroid(x), my = centroid(y);
   double sigma = 0;
   Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
   for (std::size_t i = 0; i < n; ++i) {
@@ -176,13 +178,7 @@ AlignResult align_trajectories(const Trajectory& ref, const Trajectory& est, con
     case Method::PerAxis: {
       const Alignment sim = umeyama(x, y, true);
       // Per reference axis a: y_a - mean_y_a = s_a * (R (x - mean_x))_a, least squares.
-      Eigen::Vector3d mx = Eigen::Vector3d::Zero(), my = Eigen::Vector3d::Zero();
-      for (std::size_t i = 0; i < n; ++i) {
-        mx += x[i];
-        my += y[i];
-      }
-      mx /= static_cast<double>(n);
-      my /= static_cast<double>(n);
+      const Eigen::Vector3d mx = centroid(x), my = centroid(y);
       Eigen::Vector3d num = Eigen::Vector3d::Zero(), den = Eigen::Vector3d::Zero();
       for (std::size_t i = 0; i < n; ++i) {
         const Eigen::Vector3d u = sim.rotation * (x[i] - mx), v = y[i] - my;
