@@ -14,3 +14,5 @@ target_include_directories(slampost_core SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR}
 target_link_libraries(slampost_core PUBLIC Eigen3::Eigen PRIVATE TBB::tbb liblzf::liblzf)
 set_target_properties(slampost_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 slampost_warnings(slampost_core)
+# The library never reads errno from <cmath>: let sqrt & co. compile to single instructions.
+target_compile_options(slampost_core PRIVATE -fno-math-errno)

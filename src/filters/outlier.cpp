@@ -72,78 +72,83 @@ constexpr double kRetryGrow = 1.3;
 /// (k+1)-th smallest distance (the query itself is the first, at 0) does not exceed the block's
 /// clearance. Returns false when it does not (or the block holds too few points).
 struct GridMeanDistance {
+  GridMeanDistance(const search::CellGrid& g, std::size_t k_) : grid(g), k(k_) {}
   const search::CellGrid& grid;
   std::size_t k;
-  std::vector<float> fdist;          // float squared distances of all candidates
-  std::vector<std::uint32_t> slot;   // sorted-array slot of each candidate
-  std::vector<std::uint32_t> surv;   // slots under the float threshold
+  // The candidate block, copied contiguously (one vectorised distance loop per query).
+  std::vector<float> bx, by, bz;
+  std::size_t total = 0;
+  std::vector<float> fdist;          // float squared distances of the candidates
+  std::vector<std::uint32_t> surv;   // candidates under the float threshold
   std::vector<double> sel;           // exact squared distances under the threshold
+
+  /// Loads the points of the block of cells within `ring` of cell c, in run order.
+  void load(const std::array<std::int64_t, 3>& c, std::int64_t ring) {
+    total = 0;
+    grid.for_each_run(c[0], c[1], c[2], ring, [&](std::uint32_t b, std::uint32_t e) { total += e - b; });
+    if (bx.size() < total) {
+      for (auto* v : {&bx, &by, &bz, &fdist}) v->resize(total * 2);
+      surv.resize(total * 2);
+      sel.resize(total * 2);
+    }
+    std::size_t o = 0;
+    grid.for_each_run(c[0], c[1], c[2], ring, [&](std::uint32_t b, std::uint32_t e) {
+      std::copy(grid.xs.begin() + b, grid.xs.begin() + e, bx.begin() + static_cast<std::ptrdiff_t>(o));
+      std::copy(grid.ys.begin() + b, grid.ys.begin() + e, by.begin() + static_cast<std::ptrdiff_t>(o));
+      std::copy(grid.zs.begin() + b, grid.zs.begin() + e, bz.begin() + static_cast<std::ptrdiff_t>(o));
+      o += e - b;
+    });
+  }
 
   /// Ring-`ring` block around cell c. hint2: a guess of the (k+1)-th squared distance, updated
   /// on return with the (k+1)-th squared distance among the block's points (an upper bound of
   /// the true one) whenever the block holds k+1 points, even when the result is not exact.
   bool operator()(const Eigen::Vector3f& q, const std::array<std::int64_t, 3>& c, std::int64_t ring, double& hint2, double& mean) {
-    std::size_t total = 0;
-    grid.for_each_run(c[0], c[1], c[2], ring, [&](std::uint32_t b, std::uint32_t e) { total += e - b; });
+    load(c, ring);
+    return solve(q, grid.block_clearance(q, c[0], c[1], c[2], ring), hint2, mean);
+  }
+
+  /// The query against the loaded block, whose clearance around q is `clear`.
+  bool solve(const Eigen::Vector3f& q, double clear, double& hint2, double& mean) {
     if (total < k + 1) return false;
-    if (fdist.size() < total) {
-      fdist.resize(total * 2);
-      slot.resize(total * 2);
-      sel.resize(total * 2);
-    }
-    // 1. Float distances of every candidate (4-wide SIMD), in block order.
-    float* out = fdist.data();
-    const float* X = grid.xs.data();
-    const float* Y = grid.ys.data();
-    const float* Z = grid.zs.data();
+    // 1. Float distances of every candidate (SIMD).
     const float fx = q.x(), fy = q.y(), fz = q.z();
-    grid.for_each_run(c[0], c[1], c[2], ring, [&](std::uint32_t b, std::uint32_t e) {
-      const std::uint32_t m = e - b;
-      const float* x = X + b;
-      const float* y = Y + b;
-      const float* z = Z + b;
-      for (std::uint32_t j = 0; j < m; ++j) {
-        const float dx = fx - x[j], dy = fy - y[j], dz = fz - z[j];
-        out[j] = dx * dx + dy * dy + dz * dz;
-      }
-      for (std::uint32_t j = 0; j < m; ++j) slot[static_cast<std::size_t>(out - fdist.data()) + j] = b + j;
-      out += m;
-    });
+    const float* X = bx.data();
+    const float* Y = by.data();
+    const float* Z = bz.data();
+    float* F = fdist.data();
+    for (std::size_t j = 0; j < total; ++j) {
+      const float dx = fx - X[j], dy = fy - Y[j], dz = fz - Z[j];
+      F[j] = dx * dx + dy * dy + dz * dz;
+    }
     // 2. Branch-free compaction of the candidates under a float threshold that most likely
     //    keeps k+1 of them (the previous query's (k+1)-th distance, widened; widened further
     //    until it does). The float threshold is padded so rounding cannot drop a point whose
-    //    exact distance is under t2.
+    //    exact distance is under t2. 3. Exact double distances of the survivors.
     double t2 = hint2 > 0 ? hint2 * kHintGrow : std::numeric_limits<double>::infinity();
+    const double qx = q.x(), qy = q.y(), qz = q.z();
     std::size_t m = 0;
     for (int attempt = 0;; ++attempt) {
       const float ft = t2 == std::numeric_limits<double>::infinity() ? std::numeric_limits<float>::infinity()
                                                                     : static_cast<float>(t2 * (1.0 + 1e-5)) + 1e-37f;
-      m = 0;
-      std::uint32_t* S = survivors_buf(total);
+      std::size_t ns = 0;
+      std::uint32_t* S = surv.data();
       for (std::size_t j = 0; j < total; ++j) {
-        S[m] = slot[j];
-        m += fdist[j] <= ft;
+        S[ns] = static_cast<std::uint32_t>(j);
+        ns += F[j] <= ft;
       }
-      // 3. Exact double distances of the survivors.
-      const double qx = q.x(), qy = q.y(), qz = q.z();
-      std::size_t w = 0;
-      for (std::size_t j = 0; j < m; ++j) {
+      m = 0;
+      for (std::size_t j = 0; j < ns; ++j) {
         const std::uint32_t i = S[j];
         const double dx = qx - static_cast<double>(X[i]), dy = qy - static_cast<double>(Y[i]), dz = qz - static_cast<double>(Z[i]);
         const double d = dx * dx + dy * dy + dz * dz;
-        sel[w] = d;
-        w += d <= t2;
+        sel[m] = d;
+        m += d <= t2;
       }
-      m = w;
       if (m >= k + 1) break;
       t2 = attempt < 3 ? t2 * kRetryGrow : std::numeric_limits<double>::infinity();
     }
-    return finish(q, grid.block_clearance(q, c[0], c[1], c[2], ring), m, hint2, mean);
-  }
-
-  std::uint32_t* survivors_buf(std::size_t n) {
-    if (surv.size() < n) surv.resize(n * 2);
-    return surv.data();
+    return finish(q, clear, m, hint2, mean);
   }
 
   bool finish(const Eigen::Vector3f&, double clear, std::size_t m, double& hint2, double& mean) {
@@ -179,7 +184,7 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
     std::vector<double> radii;
     {
       const search::CellGrid g0(cloud.positions, h0, 2 * n + 64);
-      GridMeanDistance f{g0, k, {}, {}, {}, {}};
+      GridMeanDistance f{g0, k};
       const std::size_t samples = std::min<std::size_t>(n, 512);
       for (std::size_t s = 0; s < samples; ++s) {
         const std::size_t i = s * n / samples;
@@ -202,7 +207,7 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
         // Points the grid cannot answer exactly go to a kd-tree. When the sample says there
         // will be some (sparse outliers), the tree is built while the grid pass runs.
         {
-          GridMeanDistance f{g, k, {}, {}, {}, {}};
+          GridMeanDistance f{g, k};
           std::size_t fails = 0;
           const std::size_t samples = std::min<std::size_t>(n, 512);
           for (std::size_t s = 0; s < samples; ++s) {
@@ -215,23 +220,26 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
         }
         auto grid_pass = [&] {
           par.for_range(g.cells(), 64, [&](std::size_t cb, std::size_t ce) {
-            GridMeanDistance f{g, k, {}, {}, {}, {}};
+            GridMeanDistance f{g, k};
             const auto dims = g.dims();
             for (std::size_t cell = cb; cell < ce; ++cell) {
               if (g.start(cell) == g.start(cell + 1)) continue;
               const auto ci = static_cast<std::int64_t>(cell);
               const std::array<std::int64_t, 3> c{ci % dims[0], (ci / dims[0]) % dims[1], ci / (dims[0] * dims[1])};
               double hint = r_med * r_med;
+              f.load(c, kRing);
               for (std::uint32_t sl = g.start(cell); sl < g.start(cell + 1); ++sl) {
                 const std::uint32_t i = g.order[sl];
+                const Eigen::Vector3f& q = cloud.positions[i];
                 double mean;
-                // The block of ring kRing usually suffices; the next ring catches points near
-                // a cell face.
-                bool ok = f(cloud.positions[i], c, kRing, hint, mean);
+                // The cell's block (loaded once for all its points) usually suffices; the next
+                // ring catches points near a cell face.
+                bool ok = f.solve(q, g.block_clearance(q, c[0], c[1], c[2], kRing), hint, mean);
                 if (!ok) {
                   const double h1 = hint;
-                  ok = f(cloud.positions[i], c, kRing + 1, hint, mean);
+                  ok = f(q, c, kRing + 1, hint, mean);
                   hint = h1;
+                  f.load(c, kRing);
                 }
                 if (ok) {
                   md[i] = mean;
