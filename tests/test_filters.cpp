@@ -258,3 +258,24 @@ TEST(Filters, VslamFilters) {
   c.find_attribute("first_keyframe")->values[7] = 30;
   EXPECT_THROW(filters::viewing_distance_filter(c, t, vp), InputError);
 }
+
+TEST(Filters, FarAndHugeOutliersStayExactAndFast) {
+  PointCloud c = test::random_cloud(20000, 8, 10.f);
+  c.positions.push_back({1e5f, 0, 0});   // one far outlier must not stretch the grid's cells
+  c.positions.push_back({3e38f, 0, 0});  // and huge finite coordinates must not overflow
+  c.positions.push_back({-3e38f, 0, 0});
+  filters::StatisticalParams sp;
+  sp.k = 10;
+  const auto r = filters::statistical_outlier_removal(c, sp);
+  PointCloud u;
+  u.positions.assign(c.positions.begin(), c.positions.begin() + 300);
+  u.positions.push_back({1e5f, 0, 0});
+  u.positions.push_back({3e38f, 0, 0});
+  EXPECT_EQ(filters::statistical_outlier_removal(u, sp).kept, sor_oracle(u, 10, 1.0));
+  // The two huge points dominate the statistics (PCL semantics): they, at least, are removed.
+  for (std::size_t i = 20001; i < 20003; ++i) EXPECT_TRUE(std::binary_search(r.removed.begin(), r.removed.end(), static_cast<std::uint32_t>(i)));
+  filters::RadiusParams rp;
+  rp.radius = 0.5;
+  rp.min_neighbors = 2;
+  EXPECT_EQ(filters::radius_outlier_removal(u, rp).kept, ror_oracle(u, 0.5, 2));
+}

@@ -74,3 +74,17 @@ TEST(Off, BadInput) {
   expect_input_error([] { io::parse_off("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n", "i.off"); }, "^i\\.off:6: face references vertex 7");
   expect_input_error([] { io::parse_off("OFF\n1 0 0\n0 x 0\n", "n.off"); }, "^n\\.off:3: expected a number");
 }
+
+TEST(Off, RgbaWithoutFacesAndUnitColours) {
+  const io::MeshData d = io::parse_off("COFF\n2 0 0\n0 0 0 255 0 0 255\n1 1 1 0 255 0 255\n", "rgba.off");
+  ASSERT_EQ(d.mesh.vertices.size(), 2u);
+  EXPECT_EQ(d.mesh.vertices.positions[1], Eigen::Vector3f(1, 1, 1));
+  EXPECT_EQ(d.mesh.vertices.colors[1][1], 255);
+  const io::MeshData u = io::parse_off("COFF\n1 0 0\n0 0 0 1.0 0.5 0.0\n", "unit.off");
+  EXPECT_EQ(u.mesh.vertices.colors[0][0], 255);
+  EXPECT_EQ(u.mesh.vertices.colors[0][1], 128);
+}
+
+TEST(TextCloud, OutOfRangeTokenWithGarbageIsAnError) {
+  expect_input_error([] { io::parse_text_cloud("1 2 3\n1e999abc 2 3\n", "g.xyz"); }, "^g\\.xyz:2: expected a number in column 1");
+}

@@ -91,3 +91,10 @@ TEST(TrajectoryIo, RealFilesLoadWithExpectedCounts) {
   ASSERT_TRUE(k.trajectory.has_stamps());
   EXPECT_NEAR(k.trajectory.stamps[1], 0.1037359, 1e-12);
 }
+
+TEST(TrajectoryIo, CommaSeparatedTumIsNotTakenForEuroc) {
+  const io::TrajectoryData d = io::parse_trajectory("1.5,1,2,3,0,0,0,1\n2.5,1,2,4,0,0,0,1\n", "c.csv", io::TrajectoryFormat::Auto);
+  EXPECT_EQ(d.report.format, "tum");
+  EXPECT_DOUBLE_EQ(d.trajectory.stamps[1], 2.5);
+  EXPECT_NEAR(d.trajectory.orientations[0].w(), 1.0, 1e-12);
+}

@@ -136,3 +136,16 @@ TEST(Search, EmptyCloud) {
   EXPECT_EQ(tree.radius_count({0, 0, 0}, 1.0), 0u);
   EXPECT_EQ(search::knn_self(tree, 3).queries(), 0u);
 }
+
+TEST(Search, HugeCoordinatesAreSearchedExactly) {
+  // Squared float differences would overflow inside the tree: exhaustive search instead.
+  PointCloud c;
+  c.positions = {{0, 0, 0}, {1e20f, 0, 0}, {-3e38f, 0, 0}, {1, 0, 0}};
+  const KdTree tree(c);
+  std::uint32_t idx[4];
+  double d[4];
+  ASSERT_EQ(tree.knn({2e20f, 0, 0}, 4, idx, d), 4u);
+  EXPECT_EQ(idx[0], 1u);
+  EXPECT_EQ(idx[3], 2u);
+  EXPECT_EQ(tree.radius_count({0, 0, 0}, 1.0), 2u);
+}

@@ -438,6 +438,8 @@ int main(int argc, char** argv) {
       j["translation"] = {r.alignment.translation.x(), r.alignment.translation.y(), r.alignment.translation.z()};
       j["notes"] = est.report.notes;
       std::vector<fs::path> inputs{al_est, al_gt};
+      for (const auto& t : {al_est_times, al_gt_times})
+        if (!t.empty()) inputs.push_back(t);
       if (!al_map.empty()) {
         inputs.push_back(al_map);
         const io::CloudData m = load(g, al_map);
@@ -449,6 +451,7 @@ int main(int argc, char** argv) {
         j["map"] = {{"input", al_map}, {"output", al_map_out}, {"input_points", m.cloud.size()}, {"output_points", aligned.size()},
                     {"bbox", {{"min", vec3(bb.min)}, {"max", vec3(bb.max)}, {"diagonal", bb.diagonal()}}}};
       }
+      if (!al_map_out.empty()) inputs.push_back(al_map_out);  // the trajectory must not replace the map just written
       if (!al_traj_out.empty()) io::write_trajectory(al_traj_out, align::apply(r.alignment, est.trajectory), io::TrajectoryFormat::Tum, inputs);
       j["seconds"] = since(t0);
       char buf[512];

@@ -176,14 +176,17 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
   bool speculative_tree = false;
   if (n > 4 * (k + 1) && n >= 256) {
     // 1. Estimate the k-NN radius on a deterministic sample with a first, coarse grid.
-    const BoundingBox bb = bounding_box(cloud);
-    const Eigen::Vector3d e = bb.extent().cast<double>();
+    // The grids span a robust box (0.1 % quantiles per axis) so that far outliers, clamped into
+    // the border cells, do not stretch the cells; in double, so that huge coordinates cannot
+    // overflow.
+    const auto [blo, bhi] = search::robust_bounds(cloud.positions);
+    const Eigen::Vector3d e = bhi - blo;
     const double diag = std::max(e.norm(), 1e-30);
     const double vol = std::max(e.x() * e.y() * e.z(), std::pow(diag * 1e-3, 3));
     const double h0 = std::cbrt(vol * static_cast<double>(k + 1) / static_cast<double>(n));
     std::vector<double> radii;
-    {
-      const search::CellGrid g0(cloud.positions, h0, 2 * n + 64);
+    if (std::isfinite(h0) && h0 > 0) {
+      const search::CellGrid g0(cloud.positions, h0, 2 * n + 64, blo, bhi);
       GridMeanDistance f{g0, k};
       const std::size_t samples = std::min<std::size_t>(n, 512);
       for (std::size_t s = 0; s < samples; ++s) {
@@ -200,10 +203,10 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
     if (radii.size() >= 16) {
       std::nth_element(radii.begin(), radii.begin() + static_cast<std::ptrdiff_t>(radii.size() / 2), radii.end());
       const double r_med = radii[radii.size() / 2];
-      if (r_med > diag * 1e-9) {
+      if (r_med > diag * 1e-9 && std::isfinite(r_med)) {
         // 2. The real grid: cells about one k-NN radius wide, so the 27-cell block around a
         //    point usually contains its k nearest neighbours.
-        const search::CellGrid g(cloud.positions, kCellOverRadius * r_med, 4 * n + 64);
+        const search::CellGrid g(cloud.positions, kCellOverRadius * r_med, 4 * n + 64, blo, bhi);
         // Points the grid cannot answer exactly go to a kd-tree. When the sample says there
         // will be some (sparse outliers), the tree is built while the grid pass runs.
         {
@@ -288,7 +291,8 @@ std::vector<std::uint32_t> radius_counts(const PointCloud& cloud, double r, std:
   const std::size_t n = cloud.size();
   std::vector<std::uint32_t> cnt(n, 0);
   if (n == 0) return cnt;
-  const search::CellGrid g(cloud.positions, r * (1.0 + 1e-6), 4 * n + 64);
+  const auto [blo, bhi] = search::robust_bounds(cloud.positions);
+  const search::CellGrid g(cloud.positions, r * (1.0 + 1e-6), 4 * n + 64, blo, bhi);
   const double r2 = r * r;
   par.for_range(g.cells(), 64, [&](std::size_t cb, std::size_t ce) {
     for (std::size_t cell = cb; cell < ce; ++cell) {

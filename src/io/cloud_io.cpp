@@ -30,7 +30,7 @@ CloudFormat format_from_extension(const std::filesystem::path& path) {
   if (ext == ".ply") return CloudFormat::Ply;
   if (ext == ".pcd") return CloudFormat::Pcd;
   if (ext == ".off") return CloudFormat::Off;
-  if (ext == ".xyz" || ext == ".txt" || ext == ".csv" || ext == ".pts" || ext == ".xyzn") return CloudFormat::Text;
+  if (ext == ".xyz" || ext == ".txt" || ext == ".csv" || ext == ".xyzn") return CloudFormat::Text;
   return CloudFormat::Auto;
 }
 

@@ -22,7 +22,9 @@ inline bool parse_double(std::string_view tok, double& out) {
   if (tok.empty()) return false;
   auto [p, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), out);
   if (ec == std::errc::result_out_of_range) {
-    // Denormal/huge: fall back to strtod semantics (inf or 0), still a number.
+    // Denormal/huge: fall back to strtod semantics (inf or 0), still a number, if the whole
+    // token is one.
+    if (p != tok.data() + tok.size()) return false;
     std::string s(tok);
     out = std::strtod(s.c_str(), nullptr);
     return true;

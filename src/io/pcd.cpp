@@ -436,6 +436,7 @@ std::string serialize_pcd(const PointCloud& c, Encoding enc) {
   if (enc == Encoding::BinaryCompressed) {
     for (const auto& col : cols)
       for (std::size_t i = 0; i < c.size(); ++i) put_col(col, i);
+    if (body.size() > UINT32_MAX) throw ParameterError("PCD writer: binary_compressed holds at most 4 GiB of point data; use binary");
     std::string comp(body.size() + body.size() / 16 + 64 + 8, '\0');
     unsigned clen = body.empty() ? 0 : lzf_compress(body.data(), static_cast<unsigned>(body.size()), comp.data() + 8, static_cast<unsigned>(comp.size() - 8));
     if (!body.empty() && clen == 0) throw Error("PCD writer: LZF compression failed");

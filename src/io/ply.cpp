@@ -176,6 +176,12 @@ MeshData parse_ply(std::string_view bytes, std::string_view source) {
   std::vector<int> attr_slot;
   bool has[11] = {};
   PointCloud& cloud = out.mesh.vertices;
+  auto add_attr = [&](const Property& p) {
+    std::string name = p.name;
+    while (cloud.find_attribute(name)) name += "_";
+    cloud.attributes.push_back(Attribute{name, p.type, {}});
+    return static_cast<int>(cloud.attributes.size() - 1);
+  };
   for (const auto& p : vertex->props) {
     Target t = p.is_list ? Target::Skip : vertex_target(p.name);
     if (p.is_list) out.report.notes.push_back("vertex list property '" + p.name + "' ignored");
@@ -183,13 +189,7 @@ MeshData parse_ply(std::string_view bytes, std::string_view source) {
       if (has[static_cast<int>(t)]) t = Target::Attr;  // duplicate name: keep as attribute
       has[static_cast<int>(t)] = true;
     }
-    int slot = -1;
-    if (t == Target::Attr) {
-      std::string name = p.name;
-      while (cloud.find_attribute(name)) name += "_";
-      cloud.attributes.push_back(Attribute{name, p.type, {}});
-      slot = static_cast<int>(cloud.attributes.size() - 1);
-    }
+    const int slot = t == Target::Attr ? add_attr(p) : -1;
     targets.push_back(t);
     attr_slot.push_back(slot);
   }
@@ -201,15 +201,13 @@ MeshData parse_ply(std::string_view bytes, std::string_view source) {
     for (std::size_t i = 0; i < targets.size(); ++i)
       if (targets[i] == Target::NX || targets[i] == Target::NY || targets[i] == Target::NZ) {
         targets[i] = Target::Attr;
-        cloud.attributes.push_back(Attribute{vertex->props[i].name, vertex->props[i].type, {}});
-        attr_slot[i] = static_cast<int>(cloud.attributes.size() - 1);
+        attr_slot[i] = add_attr(vertex->props[i]);
       }
   if (!colors)
     for (std::size_t i = 0; i < targets.size(); ++i)
       if (targets[i] == Target::R || targets[i] == Target::G || targets[i] == Target::B) {
         targets[i] = Target::Attr;
-        cloud.attributes.push_back(Attribute{vertex->props[i].name, vertex->props[i].type, {}});
-        attr_slot[i] = static_cast<int>(cloud.attributes.size() - 1);
+        attr_slot[i] = add_attr(vertex->props[i]);
       }
   const std::size_t nv = static_cast<std::size_t>(vertex->count);
   cloud.positions.resize(nv);

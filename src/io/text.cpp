@@ -253,19 +253,27 @@ MeshData parse_off(std::string_view bytes, std::string_view source) {
   c.positions.resize(static_cast<std::size_t>(nv));
   if (has_normals) c.normals.resize(static_cast<std::size_t>(nv));
   if (has_colors) c.colors.resize(static_cast<std::size_t>(nv));
+  std::vector<double> colour_values;
   for (std::int64_t i = 0; i < nv; ++i) {
     const auto ii = static_cast<std::size_t>(i);
     const std::uint64_t vl = t < all.size() ? all[t].second : 0;
     for (int d = 0; d < 3; ++d) c.positions[ii][d] = static_cast<float>(num("vertex coordinate"));
     if (has_normals) for (int d = 0; d < 3; ++d) c.normals[ii][d] = static_cast<float>(num("vertex normal"));
-    if (has_colors) {
-      for (std::size_t d = 0; d < 3; ++d) {
-        double v = num("vertex colour");
-        if (v <= 1.0 && v > 0.0 && std::floor(v) != v) v *= 255.0;
-        c.colors[ii][d] = static_cast<std::uint8_t>(std::clamp(v == v ? v : 0.0, 0.0, 255.0));
-      }
+    if (has_colors)
+      for (std::size_t d = 0; d < 3; ++d) colour_values.push_back(num("vertex colour"));
+    while (t < all.size() && all[t].second == vl) ++t;  // the rest of the line, e.g. an alpha value
+  }
+  if (has_colors) {
+    // Colours are either all 0..255 integers or all 0..1 floats: decided once for the file.
+    bool unit = true;
+    for (double v : colour_values) unit = unit && v >= 0.0 && v <= 1.0;
+    bool fractional = false;
+    for (double v : colour_values) fractional = fractional || std::floor(v) != v;
+    const double scale = unit && fractional ? 255.0 : 1.0;
+    for (std::size_t i = 0; i < colour_values.size(); ++i) {
+      const double v = colour_values[i] * scale;
+      c.colors[i / 3][i % 3] = static_cast<std::uint8_t>(std::lround(std::clamp(v == v ? v : 0.0, 0.0, 255.0)));
     }
-    while (t < all.size() && all[t].second == vl && nf > 0) ++t;  // e.g. an alpha value
   }
   std::uint64_t skipped = 0;
   for (std::int64_t f = 0; f < nf; ++f) {

@@ -87,12 +87,16 @@ TrajectoryData parse_trajectory(std::string_view bytes, std::string_view source,
       throw_input_error(here, "expected a number in column " + std::to_string(bad + 1) + ", found " + quote(bad < toks.size() ? toks[bad] : ""));
     }
     if (format == TrajectoryFormat::Auto) {
-      if (commas && toks.size() >= 8) format = TrajectoryFormat::Euroc;
-      else if (toks.size() == 12) format = TrajectoryFormat::Kitti;
+      if (commas && toks.size() >= 8 && v[0] > 1e14) {
+        format = TrajectoryFormat::Euroc;
+      } else if (commas && toks.size() == 8) {
+        format = TrajectoryFormat::Tum;
+        out.report.notes.push_back("comma-separated 8 columns with stamps in seconds: read as TUM (t tx ty tz qx qy qz qw); use --format euroc for scalar-first quaternions");
+      } else if (toks.size() == 12) format = TrajectoryFormat::Kitti;
       else if (toks.size() == 8) format = TrajectoryFormat::Tum;
       else
         throw_input_error(here, "cannot tell the trajectory format from " + std::to_string(toks.size()) +
-                                    " columns: expected 8 (TUM), 12 (KITTI) or >= 8 comma-separated (EuRoC)");
+                                    " columns: expected 8 (TUM), 12 (KITTI) or >= 8 comma-separated with nanosecond stamps (EuRoC)");
     }
     ++rows;
     Eigen::Vector3d p = Eigen::Vector3d::Zero();

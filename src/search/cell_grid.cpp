@@ -8,9 +8,24 @@
 
 namespace slampost::search {
 
+std::pair<Eigen::Vector3d, Eigen::Vector3d> robust_bounds(std::span<const Eigen::Vector3f> pts, double q) {
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
+  if (pts.empty()) return {lo, hi};
+  const std::size_t n = pts.size(), m = std::min<std::size_t>(n, 200000);
+  std::vector<double> v(m);
+  for (int a = 0; a < 3; ++a) {
+    for (std::size_t s = 0; s < m; ++s) v[s] = pts[s * n / m][a];
+    const auto lo_i = static_cast<std::ptrdiff_t>(std::floor(q * static_cast<double>(m - 1)));
+    const auto hi_i = static_cast<std::ptrdiff_t>(std::ceil((1.0 - q) * static_cast<double>(m - 1)));
+    std::nth_element(v.begin(), v.begin() + lo_i, v.end());
+    lo[a] = v[static_cast<std::size_t>(lo_i)];
+    std::nth_element(v.begin(), v.begin() + hi_i, v.end());
+    hi[a] = v[static_cast<std::size_t>(hi_i)];
+  }
+  return {lo, hi};
+}
+
 CellGrid::CellGrid(std::span<const Eigen::Vector3f> pts, double cell_size, std::size_t max_cells) : h_(cell_size) {
-  if (!(cell_size > 0) || !std::isfinite(cell_size)) throw ParameterError("CellGrid: cell size must be finite and > 0");
-  if (pts.size() > UINT32_MAX - 1) throw ParameterError("CellGrid: too many points");
   Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
   if (!pts.empty()) {
     lo = hi = pts[0].cast<double>();
@@ -19,6 +34,19 @@ CellGrid::CellGrid(std::span<const Eigen::Vector3f> pts, double cell_size, std::
       hi = hi.cwiseMax(p.cast<double>());
     }
   }
+  init(pts, max_cells, lo, hi);
+}
+
+CellGrid::CellGrid(std::span<const Eigen::Vector3f> pts, double cell_size, std::size_t max_cells, const Eigen::Vector3d& lo,
+                   const Eigen::Vector3d& hi)
+    : h_(cell_size) {
+  init(pts, max_cells, lo, hi.cwiseMax(lo));
+}
+
+void CellGrid::init(std::span<const Eigen::Vector3f> pts, std::size_t max_cells, Eigen::Vector3d lo, Eigen::Vector3d hi) {
+  if (!(h_ > 0) || !std::isfinite(h_)) throw ParameterError("CellGrid: cell size must be finite and > 0");
+  if (pts.size() > UINT32_MAX - 1) throw ParameterError("CellGrid: too many points");
+  if (!lo.allFinite() || !hi.allFinite()) throw ParameterError("CellGrid: bounds must be finite");
   min_ = lo;
   max_cells = std::max<std::size_t>(max_cells, 1);
   for (;;) {

@@ -140,17 +140,38 @@ void check_radius(double r) {
 
 }  // namespace
 
+/// Coordinates beyond this make float distances overflow inside nanoflann (squared
+/// differences above FLT_MAX): such clouds are searched exhaustively instead.
+constexpr float kMaxTreeCoordinate = 1e15f;
+
+bool has_huge(std::span<const Eigen::Vector3f> pts) {
+  for (const auto& p : pts)
+    if (p.cwiseAbs().maxCoeff() > kMaxTreeCoordinate) return true;
+  return false;
+}
+
 struct KdTree::Impl {
   Dataset data;
+  bool exhaustive;
   Tree tree;
+  template <class Set>
+  void find(Set& set, const Eigen::Vector3f& q) const {
+    if (!exhaustive && q.cwiseAbs().maxCoeff() <= kMaxTreeCoordinate) {
+      tree.findNeighbors(set, q.data(), nanoflann::SearchParams());
+      return;
+    }
+    for (std::uint32_t i = 0; i < data.pts.size(); ++i)
+      if (!set.addPoint(0.0f, i)) return;
+  }
   Impl(std::span<const Eigen::Vector3f> pts, int leaf)
       : data{pts},
+        exhaustive(has_huge(pts)),
         tree(3, data,
              nanoflann::KDTreeSingleIndexAdaptorParams(static_cast<std::size_t>(std::max(1, leaf)),
                                                        nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex)) {
     // nanoflann's constructor would build the index itself: build it once, and only when there
     // is something to index.
-    if (!pts.empty()) tree.buildIndex();
+    if (!pts.empty() && !exhaustive) tree.buildIndex();
   }
 };
 
@@ -169,7 +190,7 @@ std::size_t KdTree::knn(const Eigen::Vector3f& q, std::size_t k, std::uint32_t* 
   k = std::min(k, size());
   if (k == 0) return 0;
   KnnSet set(k, indices, sq_dists, q.cast<double>(), impl_->data.pts);
-  impl_->tree.findNeighbors(set, q.data(), nanoflann::SearchParams());
+  impl_->find(set, q);
   return set.size();
 }
 
@@ -179,7 +200,7 @@ void KdTree::radius(const Eigen::Vector3f& q, double r, std::vector<std::uint32_
   sq_dists.clear();
   if (size() == 0) return;
   RadiusSet set(r * r, indices, sq_dists, q.cast<double>(), impl_->data.pts);
-  impl_->tree.findNeighbors(set, q.data(), nanoflann::SearchParams());
+  impl_->find(set, q);
   sort_pairs(indices, sq_dists);
 }
 
@@ -187,7 +208,7 @@ std::size_t KdTree::radius_count(const Eigen::Vector3f& q, double r, std::size_t
   check_radius(r);
   if (size() == 0 || stop_at == 0) return 0;
   CountSet set(r * r, stop_at, q.cast<double>(), impl_->data.pts);
-  impl_->tree.findNeighbors(set, q.data(), nanoflann::SearchParams());
+  impl_->find(set, q);
   return set.size();
 }
 

@@ -9,15 +9,23 @@
 #include <algorithm>
 #include <array>
 #include <span>
+#include <utility>
 #include <vector>
 
 namespace slampost::search {
 
+/// Per-axis quantiles [q, 1 - q] of the coordinates (of a deterministic sample of at most
+/// 200,000 points): a box that far outliers do not stretch.
+std::pair<Eigen::Vector3d, Eigen::Vector3d> robust_bounds(std::span<const Eigen::Vector3f> points, double q = 0.001);
+
 class CellGrid {
  public:
   /// cell_size > 0 (units). If the grid would need more than max_cells cells, the cell size is
-  /// enlarged until it fits (cell_size() tells the size used).
+  /// enlarged until it fits (cell_size() tells the size used). The grid spans [lo, hi]
+  /// (default: the points' bounding box); points outside are clamped into the border cells.
   CellGrid(std::span<const Eigen::Vector3f> points, double cell_size, std::size_t max_cells);
+  CellGrid(std::span<const Eigen::Vector3f> points, double cell_size, std::size_t max_cells, const Eigen::Vector3d& lo,
+           const Eigen::Vector3d& hi);
 
   double cell_size() const { return h_; }
   std::array<std::int64_t, 3> dims() const { return {nx_, ny_, nz_}; }
@@ -52,6 +60,7 @@ class CellGrid {
   std::vector<std::uint32_t> order;
 
  private:
+  void init(std::span<const Eigen::Vector3f> pts, std::size_t max_cells, Eigen::Vector3d lo, Eigen::Vector3d hi);
   Eigen::Vector3d min_;
   double h_;
   std::int64_t nx_ = 1, ny_ = 1, nz_ = 1;
