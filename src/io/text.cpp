@@ -1,4 +1,4 @@
-// Text clouds (.xyz/.txt/.csv/.pts) and OFF meshes.
+// Text clouds (.xyz/.txt/.csv) and OFF meshes.
 #include <algorithm>
 #include <cmath>
 #include <string>

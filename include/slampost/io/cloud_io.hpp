@@ -1,7 +1,7 @@
 #pragma once
 /// @file cloud_io.hpp
 /// Point-cloud and mesh readers/writers: PLY (ascii, binary little/big endian), PCD (v0.5-0.7:
-/// ascii, binary, binary_compressed), text clouds (.xyz/.txt/.csv/.pts) and OFF meshes.
+/// ascii, binary, binary_compressed), text clouds (.xyz/.txt/.csv) and OFF meshes.
 ///
 /// Readers never crash on bad input: they throw InputError with the path, the line (text) or
 /// byte offset (binary), and what was expected. Sizes declared in headers are checked against
@@ -23,7 +23,7 @@ enum class CloudFormat { Auto, Ply, Pcd, Text, Off };
 enum class Encoding { Default, Ascii, Binary, BinaryBigEndian, BinaryCompressed };
 
 std::string_view to_string(CloudFormat f);
-/// Format named by a file extension (.ply .pcd .off .xyz .txt .csv .pts); Auto if unknown.
+/// Format named by a file extension (.ply .pcd .off .xyz .txt .csv); Auto if unknown.
 CloudFormat format_from_extension(const std::filesystem::path& path);
 /// Format identified from the first bytes (PLY/PCD/OFF magic), else from the extension hint,
 /// else Text.
