@@ -1,6 +1,5 @@
 // slampost command-line tool: parses arguments, calls the library, prints. No computation here.
-#include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
+#include "cli_common.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -21,81 +20,9 @@
 #include "slampost/search/spacing.hpp"
 #include "slampost/sim/shapes.hpp"
 
-namespace fs = std::filesystem;
-using json = nlohmann::ordered_json;
 using namespace slampost;
 
-namespace {
-
-struct Globals {
-  bool json_out = false;
-  int threads = 0;
-  bool quiet = false;
-};
-
-double since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-json vec3(const Eigen::Vector3f& v) { return json::array({v.x(), v.y(), v.z()}); }
-
-json report_json(const io::ReadReport& r) {
-  json j;
-  j["format"] = r.format;
-  j["encoding"] = r.encoding;
-  j["points_in_file"] = r.points_in_file;
-  j["dropped_non_finite"] = r.dropped_non_finite;
-  if (r.height > 1) {
-    j["width"] = r.width;
-    j["height"] = r.height;
-  }
-  if (r.faces) j["faces"] = r.faces;
-  j["notes"] = r.notes;
-  return j;
-}
-
-void print_notes(const Globals& g, const std::string& file, const std::vector<std::string>& notes) {
-  if (g.quiet) return;
-  for (const auto& n : notes) std::cerr << "note: " << file << ": " << n << "\n";
-}
-
-void emit(const Globals& g, const json& j, const std::string& human) {
-  if (g.json_out) std::cout << j.dump(2) << std::endl;
-  else if (!g.quiet) std::cerr << human;
-}
-
-io::CloudData load(const Globals& g, const fs::path& p) {
-  io::CloudData d = io::read_cloud(p);
-  print_notes(g, p.string(), d.report.notes);
-  if (d.report.dropped_non_finite && !g.quiet)
-    std::cerr << "note: " << p.string() << ": dropped " << d.report.dropped_non_finite << " non-finite points\n";
-  return d;
-}
-
-io::Encoding encoding_from_flags(bool ascii, bool binary, bool compressed, bool big_endian) {
-  if (ascii) return io::Encoding::Ascii;
-  if (compressed) return io::Encoding::BinaryCompressed;
-  if (big_endian) return io::Encoding::BinaryBigEndian;
-  if (binary) return io::Encoding::Binary;
-  return io::Encoding::Default;
-}
-
-/// Ground-truth label scoring when the cloud carries "is_outlier" (simulated maps).
-json label_scores(const PointCloud& c, const filters::FilterResult& r) {
-  const Attribute* a = c.find_attribute("is_outlier");
-  if (!a) return nullptr;
-  std::size_t total = 0, removed_out = 0;
-  for (double v : a->values) total += v != 0.0;
-  for (auto i : r.removed) removed_out += a->values[i] != 0.0;
-  json j;
-  j["labelled_outliers"] = total;
-  j["removed_labelled_outliers"] = removed_out;
-  j["precision"] = r.removed.empty() ? 1.0 : static_cast<double>(removed_out) / static_cast<double>(r.removed.size());
-  j["recall"] = total == 0 ? 1.0 : static_cast<double>(removed_out) / static_cast<double>(total);
-  return j;
-}
-
-}  // namespace
+using namespace slampost::cli;
 
 int main(int argc, char** argv) {
   Globals g;
@@ -115,11 +42,7 @@ int main(int argc, char** argv) {
       "Exit codes: 0 success, 1 bad input or processing error, 2 usage error.");
 
   // Options are accepted before or after the subcommand.
-  auto globals = [&](CLI::App* sub) {
-    sub->add_flag("--json", g.json_out, "Print one JSON object on stdout");
-    sub->add_option("--threads", g.threads, "Worker threads (0 = all cores)")->check(CLI::NonNegativeNumber);
-    sub->add_flag("-q,--quiet", g.quiet, "No human-readable output on stderr");
-  };
+  auto globals = [&](CLI::App* sub) { add_globals(sub, g); };
 
   // info
   std::string info_file, info_as = "cloud", info_times;
@@ -270,6 +193,9 @@ int main(int argc, char** argv) {
               "  slampost eval map_gt.ply --reference room.off --crop box --crop-margin 0.5");
   globals(evc);
 
+  // Commands that live in their own files (cmd_*.cpp).
+  std::vector<Command> commands;
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -285,6 +211,8 @@ int main(int argc, char** argv) {
 
   const Parallel par{g.threads};
   try {
+    for (const Command& c : commands)
+      if (*c.app) return c.run();
     if (*info) {
       const auto t0 = std::chrono::steady_clock::now();
       json j;

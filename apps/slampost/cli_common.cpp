@@ -1,0 +1,75 @@
+// Shared helpers of the slampost CLI.
+#include "cli_common.hpp"
+
+namespace slampost::cli {
+
+void add_globals(CLI::App* sub, Globals& g) {
+  sub->add_flag("--json", g.json_out, "Print one JSON object on stdout");
+  sub->add_option("--threads", g.threads, "Worker threads (0 = all cores)")->check(CLI::NonNegativeNumber);
+  sub->add_flag("-q,--quiet", g.quiet, "No human-readable output on stderr");
+}
+
+
+double since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+json vec3(const Eigen::Vector3f& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+json report_json(const io::ReadReport& r) {
+  json j;
+  j["format"] = r.format;
+  j["encoding"] = r.encoding;
+  j["points_in_file"] = r.points_in_file;
+  j["dropped_non_finite"] = r.dropped_non_finite;
+  if (r.height > 1) {
+    j["width"] = r.width;
+    j["height"] = r.height;
+  }
+  if (r.faces) j["faces"] = r.faces;
+  j["notes"] = r.notes;
+  return j;
+}
+
+void print_notes(const Globals& g, const std::string& file, const std::vector<std::string>& notes) {
+  if (g.quiet) return;
+  for (const auto& n : notes) std::cerr << "note: " << file << ": " << n << "\n";
+}
+
+void emit(const Globals& g, const json& j, const std::string& human) {
+  if (g.json_out) std::cout << j.dump(2) << std::endl;
+  else if (!g.quiet) std::cerr << human;
+}
+
+io::CloudData load(const Globals& g, const fs::path& p) {
+  io::CloudData d = io::read_cloud(p);
+  print_notes(g, p.string(), d.report.notes);
+  if (d.report.dropped_non_finite && !g.quiet)
+    std::cerr << "note: " << p.string() << ": dropped " << d.report.dropped_non_finite << " non-finite points\n";
+  return d;
+}
+
+io::Encoding encoding_from_flags(bool ascii, bool binary, bool compressed, bool big_endian) {
+  if (ascii) return io::Encoding::Ascii;
+  if (compressed) return io::Encoding::BinaryCompressed;
+  if (big_endian) return io::Encoding::BinaryBigEndian;
+  if (binary) return io::Encoding::Binary;
+  return io::Encoding::Default;
+}
+
+json label_scores(const PointCloud& c, const filters::FilterResult& r) {
+  const Attribute* a = c.find_attribute("is_outlier");
+  if (!a) return nullptr;
+  std::size_t total = 0, removed_out = 0;
+  for (double v : a->values) total += v != 0.0;
+  for (auto i : r.removed) removed_out += a->values[i] != 0.0;
+  json j;
+  j["labelled_outliers"] = total;
+  j["removed_labelled_outliers"] = removed_out;
+  j["precision"] = r.removed.empty() ? 1.0 : static_cast<double>(removed_out) / static_cast<double>(r.removed.size());
+  j["recall"] = total == 0 ? 1.0 : static_cast<double>(removed_out) / static_cast<double>(total);
+  return j;
+}
+
+
+}  // namespace slampost::cli

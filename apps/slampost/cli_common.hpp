@@ -1,0 +1,50 @@
+#pragma once
+// Shared helpers of the slampost CLI (argument handling and printing only; no computation).
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "slampost/core/point_cloud.hpp"
+#include "slampost/filters/outlier.hpp"
+#include "slampost/io/cloud_io.hpp"
+
+namespace slampost::cli {
+
+namespace fs = std::filesystem;
+using json = nlohmann::ordered_json;
+
+struct Globals {
+  bool json_out = false;
+  int threads = 0;
+  bool quiet = false;
+};
+
+/// A subcommand defined in its own file: `run` is called when `app` was selected.
+struct Command {
+  CLI::App* app = nullptr;
+  std::function<int()> run;
+};
+
+/// Adds --json/--threads/--quiet to a subcommand (they are accepted before or after it).
+void add_globals(CLI::App* sub, Globals& g);
+
+double since(std::chrono::steady_clock::time_point t0);
+json vec3(const Eigen::Vector3f& v);
+json report_json(const io::ReadReport& r);
+void print_notes(const Globals& g, const std::string& file, const std::vector<std::string>& notes);
+void emit(const Globals& g, const json& j, const std::string& human);
+io::CloudData load(const Globals& g, const fs::path& p);
+io::Encoding encoding_from_flags(bool ascii, bool binary, bool compressed, bool big_endian);
+/// Ground-truth label scoring when the cloud carries "is_outlier" (simulated maps); null otherwise.
+json label_scores(const PointCloud& c, const filters::FilterResult& r);
+
+// Commands defined in their own files (cmd_*.cpp), registered in main.cpp.
+
+}  // namespace slampost::cli
