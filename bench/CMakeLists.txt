@@ -3,10 +3,10 @@
 # (and nanoflann) alone.
 find_package(benchmark REQUIRED)
 
-set(SLAMPOST_BENCHES bench_search bench_filters)
+set(SLAMPOST_BENCHES bench_search bench_filters bench_upsample)
 
 if(SLAMPOST_WITH_PCL)
-  find_package(PCL 1.10 QUIET COMPONENTS common kdtree search filters)
+  find_package(PCL 1.10 QUIET COMPONENTS common kdtree search filters surface)
 endif()
 if(PCL_FOUND)
   message(STATUS "bench: PCL ${PCL_VERSION} found, PCL reference benchmarks enabled")
@@ -41,5 +41,6 @@ foreach(b IN LISTS SLAMPOST_BENCHES)
     target_compile_definitions(${b} PRIVATE SLAMPOST_HAVE_OPEN3D)
     target_link_libraries(${b} PRIVATE Open3D::Open3D)
   endif()
+  target_compile_definitions(${b} PRIVATE SLAMPOST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   slampost_warnings(${b})
 endforeach()

@@ -1,12 +1,13 @@
 # slampost::core: the library. One static library; sources grouped by area.
 add_library(slampost_core STATIC
-  core/error.cpp core/parallel.cpp core/point_cloud.cpp core/trajectory.cpp
+  core/error.cpp core/memory.cpp core/parallel.cpp core/point_cloud.cpp core/trajectory.cpp
   io/file.cpp io/cloud_io.cpp io/ply.cpp io/pcd.cpp io/text.cpp io/trajectory_io.cpp
   search/kdtree.cpp search/spacing.cpp search/cell_grid.cpp
   filters/outlier.cpp filters/vslam.cpp
   sim/shapes.cpp
   align/align.cpp
-  metrics/metrics.cpp)
+  metrics/metrics.cpp
+  upsample/mls.cpp)
 add_library(slampost::core ALIAS slampost_core)
 target_include_directories(slampost_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)

@@ -165,3 +165,42 @@ TEST(Cli, EvalReportsTheDocumentedKeys) {
   EXPECT_EQ(run("eval " + map + " --reference " + ref + " --tau -1").code, 2);
   EXPECT_EQ(run("eval " + map + " --reference " + (dir / "none.ply").string()).code, 1);
 }
+
+TEST(Cli, Upsample) {
+  const auto dir = slampost::test::temp_dir();
+  const std::string in = (dir / "s.ply").string();
+  ASSERT_EQ(run("generate " + in + " --shape sphere --points 4000 --noise 0.002 --outliers 0 --seed 3 -q").code, 0);
+  CliRun r = run("upsample " + in + " " + (dir / "v1.ply").string() +
+                 " --method voxel-grid-dilation --search-radius 3x --voxel-size 0.5x --iterations 1 --normals --threads 1 --json");
+  ASSERT_EQ(r.code, 0);
+  const auto j = json_of(r);
+  EXPECT_EQ(j["input_points"], 4000);
+  EXPECT_GT(j["output_points"].get<int>(), 4000);
+  for (const char* k : {"unfitted_points", "seconds", "parameters", "guard_rails"}) EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_GT(j["parameters"]["median_spacing"].get<double>(), 0.0);
+  EXPECT_TRUE(j["seconds"].contains("total"));
+  // Same bytes for another thread count.
+  ASSERT_EQ(run("upsample " + in + " " + (dir / "v2.ply").string() +
+                " --method voxel-grid-dilation --search-radius 3x --voxel-size 0.5x --iterations 1 --normals --threads 2 -q")
+                .code,
+            0);
+  auto bytes = [](const std::filesystem::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(f), {});
+  };
+  EXPECT_EQ(bytes(dir / "v1.ply"), bytes(dir / "v2.ply"));
+  // Usage errors: missing / inapplicable method parameters, bad values, unknown method.
+  std::string o = " ";  // (built in two steps: GCC 12 warns falsely on " " + string)
+  o += (dir / "o.ply").string();
+  EXPECT_EQ(run("upsample " + in + o + " --method sample-local-plane --search-radius 3x --step 0.5x").code, 2);
+  EXPECT_EQ(run("upsample " + in + o + " --search-radius 3x --density 10").code, 2);
+  EXPECT_EQ(run("upsample " + in + o + " --search-radius -1").code, 2);
+  EXPECT_EQ(run("upsample " + in + o + " --search-radius 3x --order 7").code, 2);
+  EXPECT_EQ(run("upsample " + in + o + " --search-radius 3x --method magic").code, 2);
+  EXPECT_EQ(run("upsample " + in + o + " --method sample-local-plane --search-radius 3x --upsampling-radius 2x --step 0.1x --max-points 1000").code, 2);
+  EXPECT_EQ(run("upsample " + in + " " + in + " --search-radius 3x").code, 2);
+  EXPECT_EQ(run("upsample " + (dir / "missing.ply").string() + o + " --search-radius 3x").code, 1);
+  r = run("upsample " + in + o + " --method sample-local-plane --search-radius 3x --upsampling-radius 2x --step 0.1x --max-points 1000 --cap --json");
+  ASSERT_EQ(r.code, 0);
+  EXPECT_LE(json_of(r)["output_points"].get<int>(), 1000);
+}

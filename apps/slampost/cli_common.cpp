@@ -5,16 +5,18 @@ namespace slampost::cli {
 
 void add_globals(CLI::App* sub, Globals& g) {
   sub->add_flag("--json", g.json_out, "Print one JSON object on stdout");
-  sub->add_option("--threads", g.threads, "Worker threads (0 = all cores)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--threads", g.threads, "Worker threads (0 = all cores)")
+      ->check(CLI::NonNegativeNumber);
   sub->add_flag("-q,--quiet", g.quiet, "No human-readable output on stderr");
 }
-
 
 double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-json vec3(const Eigen::Vector3f& v) { return json::array({v.x(), v.y(), v.z()}); }
+json vec3(const Eigen::Vector3f& v) {
+  return json::array({v.x(), v.y(), v.z()});
+}
 
 json report_json(const io::ReadReport& r) {
   json j;
@@ -37,15 +39,18 @@ void print_notes(const Globals& g, const std::string& file, const std::vector<st
 }
 
 void emit(const Globals& g, const json& j, const std::string& human) {
-  if (g.json_out) std::cout << j.dump(2) << std::endl;
-  else if (!g.quiet) std::cerr << human;
+  if (g.json_out)
+    std::cout << j.dump(2) << std::endl;
+  else if (!g.quiet)
+    std::cerr << human;
 }
 
 io::CloudData load(const Globals& g, const fs::path& p) {
   io::CloudData d = io::read_cloud(p);
   print_notes(g, p.string(), d.report.notes);
   if (d.report.dropped_non_finite && !g.quiet)
-    std::cerr << "note: " << p.string() << ": dropped " << d.report.dropped_non_finite << " non-finite points\n";
+    std::cerr << "note: " << p.string() << ": dropped " << d.report.dropped_non_finite
+              << " non-finite points\n";
   return d;
 }
 
@@ -66,10 +71,11 @@ json label_scores(const PointCloud& c, const filters::FilterResult& r) {
   json j;
   j["labelled_outliers"] = total;
   j["removed_labelled_outliers"] = removed_out;
-  j["precision"] = r.removed.empty() ? 1.0 : static_cast<double>(removed_out) / static_cast<double>(r.removed.size());
+  j["precision"] = r.removed.empty()
+                       ? 1.0
+                       : static_cast<double>(removed_out) / static_cast<double>(r.removed.size());
   j["recall"] = total == 0 ? 1.0 : static_cast<double>(removed_out) / static_cast<double>(total);
   return j;
 }
-
 
 }  // namespace slampost::cli

@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
       "  slampost convert map.txt map.ply --binary\n"
       "  slampost generate sample.ply --shape planes --points 20000 --outliers 0.05\n"
       "  slampost filter statistical sample.ply clean.ply --k 50 --std 1.0\n"
+      "  slampost upsample clean.ply dense.ply --method voxel-grid-dilation --search-radius 3x --voxel-size 0.5x --iterations 1\n"
       "  slampost align --est KeyFrameTrajectory.txt --gt groundtruth.txt --map MapPoints.txt -o map_gt.ply\n"
       "Exit codes: 0 success, 1 bad input or processing error, 2 usage error.");
 
@@ -195,6 +196,7 @@ int main(int argc, char** argv) {
 
   // Commands that live in their own files (cmd_*.cpp).
   std::vector<Command> commands;
+  commands.push_back(add_upsample_command(app, g));
 
   try {
     app.parse(argc, argv);

@@ -5,9 +5,10 @@
 /// exactly one cell; points beyond the grid's extent are clamped into the border cells (so a
 /// block of cells touching the border reaches to infinity on that side).
 #include <Eigen/Core>
-#include <cstdint>
 #include <algorithm>
 #include <array>
+#include <cmath>
+#include <cstdint>
 #include <span>
 #include <utility>
 #include <vector>
@@ -16,7 +17,8 @@ namespace slampost::search {
 
 /// Per-axis quantiles [q, 1 - q] of the coordinates (of a deterministic sample of at most
 /// 200,000 points): a box that far outliers do not stretch.
-std::pair<Eigen::Vector3d, Eigen::Vector3d> robust_bounds(std::span<const Eigen::Vector3f> points, double q = 0.001);
+std::pair<Eigen::Vector3d, Eigen::Vector3d> robust_bounds(std::span<const Eigen::Vector3f> points,
+                                                          double q = 0.001);
 
 class CellGrid {
  public:
@@ -24,15 +26,22 @@ class CellGrid {
   /// enlarged until it fits (cell_size() tells the size used). The grid spans [lo, hi]
   /// (default: the points' bounding box); points outside are clamped into the border cells.
   CellGrid(std::span<const Eigen::Vector3f> points, double cell_size, std::size_t max_cells);
-  CellGrid(std::span<const Eigen::Vector3f> points, double cell_size, std::size_t max_cells, const Eigen::Vector3d& lo,
-           const Eigen::Vector3d& hi);
+  CellGrid(std::span<const Eigen::Vector3f> points, double cell_size, std::size_t max_cells,
+           const Eigen::Vector3d& lo, const Eigen::Vector3d& hi);
 
   double cell_size() const { return h_; }
   std::array<std::int64_t, 3> dims() const { return {nx_, ny_, nz_}; }
   std::size_t cells() const { return static_cast<std::size_t>(nx_ * ny_ * nz_); }
 
   /// Cell coordinates of a point (clamped to the grid).
-  std::array<std::int64_t, 3> cell_of(const Eigen::Vector3f& p) const;
+  std::array<std::int64_t, 3> cell_of(const Eigen::Vector3f& p) const {
+    auto c = [&](double v, double m, std::int64_t n) {
+      const double f = std::floor((v - m) / h_);
+      if (!(f >= 0)) return std::int64_t{0};
+      return std::min<std::int64_t>(static_cast<std::int64_t>(std::min(f, 9e18)), n - 1);
+    };
+    return {c(p.x(), min_.x(), nx_), c(p.y(), min_.y(), ny_), c(p.z(), min_.z(), nz_)};
+  }
   std::size_t key(std::int64_t x, std::int64_t y, std::int64_t z) const {
     return static_cast<std::size_t>((z * ny_ + y) * nx_ + x);
   }
@@ -42,25 +51,32 @@ class CellGrid {
   /// Calls run(begin, end) for the contiguous runs of sorted positions covering the block of
   /// cells within Chebyshev distance `ring` of cell (cx, cy, cz) (clamped to the grid).
   template <class F>
-  void for_each_run(std::int64_t cx, std::int64_t cy, std::int64_t cz, std::int64_t ring, F&& run) const {
-    const std::int64_t x0 = std::max<std::int64_t>(cx - ring, 0), x1 = std::min<std::int64_t>(cx + ring, nx_ - 1);
-    const std::int64_t y0 = std::max<std::int64_t>(cy - ring, 0), y1 = std::min<std::int64_t>(cy + ring, ny_ - 1);
-    const std::int64_t z0 = std::max<std::int64_t>(cz - ring, 0), z1 = std::min<std::int64_t>(cz + ring, nz_ - 1);
+  void for_each_run(std::int64_t cx, std::int64_t cy, std::int64_t cz, std::int64_t ring,
+                    F&& run) const {
+    const std::int64_t x0 = std::max<std::int64_t>(cx - ring, 0),
+                       x1 = std::min<std::int64_t>(cx + ring, nx_ - 1);
+    const std::int64_t y0 = std::max<std::int64_t>(cy - ring, 0),
+                       y1 = std::min<std::int64_t>(cy + ring, ny_ - 1);
+    const std::int64_t z0 = std::max<std::int64_t>(cz - ring, 0),
+                       z1 = std::min<std::int64_t>(cz + ring, nz_ - 1);
     for (std::int64_t z = z0; z <= z1; ++z)
-      for (std::int64_t y = y0; y <= y1; ++y) run(starts_[key(x0, y, z)], starts_[key(x1, y, z) + 1]);
+      for (std::int64_t y = y0; y <= y1; ++y)
+        run(starts_[key(x0, y, z)], starts_[key(x1, y, z) + 1]);
   }
 
   /// Distance from p (in cell (cx,cy,cz)) to the outside of the block of `ring`: every point
   /// outside the block is at least this far from p. Infinite on sides clamped at the border.
   /// Shrunk by a tiny relative margin so that rounding in cell assignment cannot break it.
-  double block_clearance(const Eigen::Vector3f& p, std::int64_t cx, std::int64_t cy, std::int64_t cz, std::int64_t ring) const;
+  double block_clearance(const Eigen::Vector3f& p, std::int64_t cx, std::int64_t cy,
+                         std::int64_t cz, std::int64_t ring) const;
 
   /// Sorted positions (SoA) and, for each sorted slot, the original point index.
   std::vector<float> xs, ys, zs;
   std::vector<std::uint32_t> order;
 
  private:
-  void init(std::span<const Eigen::Vector3f> pts, std::size_t max_cells, Eigen::Vector3d lo, Eigen::Vector3d hi);
+  void init(std::span<const Eigen::Vector3f> pts, std::size_t max_cells, Eigen::Vector3d lo,
+            Eigen::Vector3d hi);
   Eigen::Vector3d min_;
   double h_;
   std::int64_t nx_ = 1, ny_ = 1, nz_ = 1;
