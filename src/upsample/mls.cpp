@@ -64,6 +64,7 @@ MlsParams pcl_compatible(MlsParams p) {
   p.bounds_margin = std::numeric_limits<double>::infinity();
   p.max_height = std::numeric_limits<double>::infinity();
   p.unfitted = Unfitted::Drop;
+  p.radius_rule = RadiusRule::PclFloat;
   return p;
 }
 
@@ -257,7 +258,9 @@ void fit_neighbourhood(const double* dx, const double* dy, const double* dz, std
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
   es.computeDirect(cov);
   const Eigen::Vector3d n = es.eigenvectors().col(0);
-  if (!n.allFinite() || std::abs(n.squaredNorm() - 1.0) > 1e-6) {
+  // Collinear (or coincident) neighbours span no plane: PCL's eigen solver returns NaN there.
+  if (!n.allFinite() || std::abs(n.squaredNorm() - 1.0) > 1e-6 ||
+      !(es.eigenvalues()(1) > 1e-12 * trace)) {
     f.state = FitState::Degenerate;
     return;
   }
@@ -326,6 +329,8 @@ std::unique_ptr<Fit[]> fit_all(const search::CellGrid& grid, std::size_t n, cons
   advise_huge_pages(fits.get(), n * sizeof(Fit));
   if (n == 0) return fits;
   const double R = p.search_radius, R2 = R * R;
+  const auto R2f = static_cast<float>(R * R);
+  const bool pcl_rule = p.radius_rule == RadiusRule::PclFloat;
   const int nc = order > 1 ? coeff_count(order) : 1;
   p.parallel.for_range(n, 256, [&](std::size_t begin, std::size_t end) {
     std::vector<double> dx(256), dy(256), dz(256);
@@ -344,6 +349,20 @@ std::unique_ptr<Fit[]> fit_all(const search::CellGrid& grid, std::size_t n, cons
         double* X = dx.data();
         double* Y = dy.data();
         double* Z = dz.data();
+        if (pcl_rule) {
+          for (std::uint32_t j = b; j < e;
+               ++j) {  // FLANN's L2_Simple<float>, then dist < float(R^2)
+            const float fx = px - grid.xs[j], fy = py - grid.ys[j], fz = pz - grid.zs[j];
+            float d2 = fx * fx;
+            d2 += fy * fy;
+            d2 += fz * fz;
+            X[cnt] = static_cast<double>(grid.xs[j]) - px;
+            Y[cnt] = static_cast<double>(grid.ys[j]) - py;
+            Z[cnt] = static_cast<double>(grid.zs[j]) - pz;
+            cnt += d2 < R2f ? 1 : 0;
+          }
+          return;
+        }
         for (std::uint32_t j = b; j < e; ++j) {  // branch-free compaction of the hits
           const double ex = static_cast<double>(grid.xs[j]) - px,
                        ey = static_cast<double>(grid.ys[j]) - py,
@@ -543,7 +562,10 @@ MlsResult mls(const PointCloud& cloud, const MlsParams& params) {
 
   const auto pts = std::span<const Eigen::Vector3f>(cloud.positions);
   const auto [glo, ghi] = search::robust_bounds(pts);
-  const search::CellGrid grid(pts, R, std::max<std::size_t>(8 * n, std::size_t{1} << 22), glo, ghi);
+  // Cells a little wider than R: every candidate within R (under either radius rule) lies in
+  // the 27-cell block around the query's cell.
+  const search::CellGrid grid(pts, R * (1 + 1e-5),
+                              std::max<std::size_t>(8 * n, std::size_t{1} << 22), glo, ghi);
   const std::unique_ptr<Fit[]> fits = fit_all(grid, n, p, order);
   for (std::size_t i = 0; i < n; ++i) {
     const Fit& f = fits[i];

@@ -49,12 +49,19 @@ Projection projection_from_string(std::string_view s);
 /// "none", "sample-local-plane", "random-uniform-density", "voxel-grid-dilation".
 Method method_from_string(std::string_view s);
 
+/// Which points are neighbours: Exact (|q - p| <= R, in double from the float coordinates: the
+/// slampost convention) or PclFloat (PCL/FLANN: the squared distance accumulated in float,
+/// strictly below float(R^2)). They differ only for points at the radius to within float
+/// rounding, which quantised depth scans do contain.
+enum class RadiusRule { Exact, PclFloat };
+
 /// Marks a guard-rail length as "use the default" (the search radius).
 inline constexpr double kAuto = -1.0;
 
 struct MlsParams {
   double search_radius = 0.0;  ///< R (units), > 0: neighbourhood and Gaussian weight scale
-  int order = 2;               ///< polynomial order, 0..3 (0 and 1: plane only)
+  RadiusRule radius_rule = RadiusRule::Exact;
+  int order = 2;  ///< polynomial order, 0..3 (0 and 1: plane only)
   Projection projection = Projection::Simple;
   Method method = Method::None;
 
@@ -82,7 +89,7 @@ struct MlsParams {
   Parallel parallel;
 };
 
-/// Guard rails off and PCL's behaviour everywhere (for parity tests and comparisons).
+/// Guard rails off, PCL's radius rule, PCL's behaviour everywhere (parity tests, comparisons).
 MlsParams pcl_compatible(MlsParams p);
 
 struct MlsResult {
