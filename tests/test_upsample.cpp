@@ -239,6 +239,12 @@ TEST(Mls, AnalyticSurfacesResidualBelowNoise) {
                                   << noise;
       EXPECT_GT(r.cloud.size(), s.cloud.size() / 2);
     }
+    // Order 3 (its own closed-form height and gradient) on the sample-local-plane samples.
+    p.order = 3;
+    p.search_radius = 0.1;
+    p.method = Method::SampleLocalPlane;
+    const auto r3 = upsample::mls(s.cloud, p);
+    EXPECT_LT(rms_distance(r3.cloud, s.distance, interior), 0.5 * noise) << "order 3";
   }
 }
 
@@ -436,4 +442,46 @@ TEST(Mls, BadParameters) {
   MlsParams ok;
   ok.search_radius = 1.0;
   EXPECT_EQ(upsample::mls(PointCloud{}, ok).cloud.size(), 0u);
+}
+
+TEST(Mls, CubicSurfaceNeedsOrderThree) {
+  // Noise-free samples of a cubic height field: order 3 reproduces it far better than order 2
+  // (checks the order-3 height/gradient closed forms of the projections).
+  auto h = [](double x, double y) { return 0.8 * x * x * x - 0.6 * x * x * y + 0.9 * x * y * y + 0.7 * y * y * y + 0.3 * x * x; };
+  sim::Rng rng(17);
+  PointCloud c;
+  for (int i = 0; i < 20000; ++i) {
+    const double x = rng.uniform() - 0.5, y = rng.uniform() - 0.5;
+    c.positions.emplace_back(static_cast<float>(x), static_cast<float>(y), static_cast<float>(h(x, y)));
+  }
+  auto resid = [&](const PointCloud& out) {
+    double s = 0;
+    std::size_t m = 0;
+    for (const auto& q : out.positions) {
+      if (std::abs(q.x()) > 0.4 || std::abs(q.y()) > 0.4) continue;
+      const double d = q.z() - h(q.x(), q.y());
+      s += d * d;
+      ++m;
+    }
+    return std::sqrt(s / static_cast<double>(m));
+  };
+  MlsParams p;
+  p.search_radius = 0.06;
+  p.method = Method::SampleLocalPlane;
+  p.upsampling_radius = 0.03;
+  p.upsampling_step = 0.015;
+  for (Projection pr : {Projection::Simple, Projection::Orthogonal}) {
+    p.projection = pr;
+    p.order = 2;
+    const double r2 = resid(upsample::mls(c, p).cloud);
+    p.order = 3;
+    const double r3 = resid(upsample::mls(c, p).cloud);
+    EXPECT_LT(r3, 0.2 * r2) << "order 2: " << r2 << ", order 3: " << r3;
+    EXPECT_LT(r3, 2e-5);
+    // The smoothed points (NONE) too, with the projection under test.
+    p.method = Method::None;
+    p.order = 3;
+    EXPECT_LT(resid(upsample::mls(c, p).cloud), 2e-5) << upsample::to_string(pr);
+    p.method = Method::SampleLocalPlane;
+  }
 }

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "slampost/core/error.hpp"
+#include "slampost/core/memory.hpp"
 #include "slampost/search/cell_grid.hpp"
 #include "slampost/search/kdtree.hpp"
 
@@ -19,9 +20,17 @@ double since(std::chrono::steady_clock::time_point t0) {
 }
 
 void split_by(const std::vector<char>& inlier, bool negative, FilterResult& r) {
+  std::size_t kept = 0;
+  for (char c : inlier) kept += (c != 0) != negative;
+  r.kept.clear();
+  r.removed.clear();
+  resize_huge(r.kept, kept);
+  resize_huge(r.removed, inlier.size() - kept);
+  std::size_t a = 0, b = 0;
   for (std::size_t i = 0; i < inlier.size(); ++i) {
     const bool keep = (inlier[i] != 0) != negative;
-    (keep ? r.kept : r.removed).push_back(static_cast<std::uint32_t>(i));
+    if (keep) r.kept[a++] = static_cast<std::uint32_t>(i);
+    else r.removed[b++] = static_cast<std::uint32_t>(i);
   }
 }
 
@@ -170,7 +179,8 @@ struct GridMeanDistance {
 /// every sum depend only on the data, never on the thread count.
 std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, const Parallel& par) {
   const std::size_t n = cloud.size();
-  std::vector<double> md(n, 0.0);
+  std::vector<double> md;
+  resize_huge(md, n);
   std::vector<char> done(n, 0);
   std::optional<search::KdTree> tree;
   bool speculative_tree = false;
