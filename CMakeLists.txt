@@ -24,6 +24,8 @@ find_package(liblzf REQUIRED)
 find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(octomap 1.9 REQUIRED)
+find_package(yaml-cpp REQUIRED)
 
 if(SLAMPOST_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

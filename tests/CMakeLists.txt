@@ -2,12 +2,15 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 set(SLAMPOST_TESTS test_core test_io_ply test_io_pcd test_io_text test_io_trajectory test_search
-    test_filters test_cli test_align test_metrics test_upsample)
+    test_filters test_cli test_align test_metrics test_upsample test_octomap)
 # One executable keeps link time low on 2 cores; tests are registered one by one for ctest.
 list(TRANSFORM SLAMPOST_TESTS APPEND .cpp)
 add_executable(slampost_tests ${SLAMPOST_TESTS})
 target_link_libraries(slampost_tests PRIVATE slampost::core GTest::gtest_main nlohmann_json::nlohmann_json TBB::tbb)
 target_include_directories(slampost_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# The OctoMap tests generate liboctomap's own test scan with liboctomap's float rotations.
+target_include_directories(slampost_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+target_link_libraries(slampost_tests PRIVATE ${OCTOMAP_LIBRARIES})
 target_compile_definitions(slampost_tests PRIVATE
   SLAMPOST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   SLAMPOST_CLI="$<TARGET_FILE:slampost>")

@@ -1,0 +1,115 @@
+#pragma once
+/// @file occupancy.hpp
+/// OctoMap export (liboctomap, Debian's liboctomap-dev): an occupancy octree of a map, with
+/// free space carved by the rays from the keyframes that observed each point. liboctomap's own
+/// insertion does the work (insertPointCloud per keyframe: free cells along each ray, the end
+/// cell occupied, occupied wins within one scan, each cell updated once per scan), so results
+/// are liboctomap's. liboctomap stays out of this header (pimpl).
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "slampost/core/point_cloud.hpp"
+#include "slampost/core/trajectory.hpp"
+
+namespace slampost::octo {
+
+struct OccupancyParams {
+  double resolution = 0.0;  ///< leaf edge (units), > 0
+  double max_range = -1.0;  ///< rays longer than this are truncated (no end cell); < 0: unlimited
+  double prob_hit = 0.7;    ///< liboctomap's defaults
+  double prob_miss = 0.4;
+  double clamp_min = 0.1192;
+  double clamp_max = 0.971;
+  double occupancy_threshold = 0.5;
+  /// Free space from rays. Each point's ray starts at its observing keyframe (the
+  /// `keyframe_attribute`, an index into the keyframes), else at the nearest keyframe position;
+  /// one insertPointCloud per keyframe, keyframes in index order, points in input order. false:
+  /// occupied cells only (each cell updated once).
+  bool rays = true;
+  std::string keyframe_attribute = "first_keyframe";
+};
+
+struct OccupancyStats {
+  std::size_t leaves = 0, occupied_leaves = 0, free_leaves = 0;
+  std::size_t tree_nodes = 0;  ///< liboctomap's size(): all nodes, inner ones included
+  double occupied_volume = 0.0, free_volume = 0.0;  ///< units^3
+  double unknown_volume = 0.0;  ///< in the bounding box of the known cells
+  double bbox_min[3] = {0, 0, 0}, bbox_max[3] = {0, 0, 0};
+  std::size_t scans = 0;          ///< insertPointCloud calls (keyframes with points)
+  std::size_t rays = 0;           ///< points inserted as rays
+  std::size_t origin_from_attribute = 0, origin_from_nearest = 0;
+  std::size_t memory_bytes = 0;   ///< liboctomap's memoryUsage()
+  double seconds = 0.0;
+};
+
+enum class CellState { Unknown, Free, Occupied };
+
+class OccupancyMap {
+ public:
+  explicit OccupancyMap(const OccupancyParams& params);
+  ~OccupancyMap();
+  OccupancyMap(OccupancyMap&&) noexcept;
+  OccupancyMap& operator=(OccupancyMap&&) noexcept;
+
+  /// Inserts `scan` as seen from `origin` (liboctomap insertPointCloud, discretize = false).
+  void insert_scan(const std::vector<Eigen::Vector3d>& scan, const Eigen::Vector3d& origin);
+  /// Marks the cells of `points` occupied, each cell once.
+  void insert_occupied(const std::vector<Eigen::Vector3d>& points);
+
+  CellState state(const Eigen::Vector3d& p) const;
+  /// True when an occupied leaf comes within `radius` of p (leaf cubes, not centres).
+  bool occupied_within(const Eigen::Vector3d& p, double radius) const;
+  /// Keys (x, y, z at the finest depth) of every occupied finest-level cell, pruned leaves
+  /// expanded, sorted.
+  std::vector<std::array<std::uint16_t, 3>> occupied_keys() const;
+
+  OccupancyStats stats() const;
+  double resolution() const;
+
+  /// liboctomap's .bt (maximum likelihood, via the const writer: the tree is not pruned or
+  /// changed) and .ot (full log-odds) serialisations.
+  std::string serialize_bt() const;
+  std::string serialize_ot() const;
+  /// Atomic writes; refuse to overwrite any of `inputs`.
+  void write_bt(const std::filesystem::path& path, const std::vector<std::filesystem::path>& inputs = {}) const;
+  void write_ot(const std::filesystem::path& path, const std::vector<std::filesystem::path>& inputs = {}) const;
+
+  /// Reads a .bt written by liboctomap (or by write_bt) back; throws InputError.
+  static OccupancyMap read_bt(const std::filesystem::path& path);
+
+  OccupancyStats build_stats;  ///< filled by build_occupancy_map
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  double max_range_ = -1.0;
+};
+
+/// The map's octree: rays from the keyframes (params.rays) or occupied cells only. `keyframes`
+/// may be empty for occupied-only insertion; with rays and no keyframes it throws
+/// ParameterError.
+OccupancyMap build_occupancy_map(const PointCloud& map, const Trajectory& keyframes, const OccupancyParams& params);
+
+/// Planning-readiness figures.
+struct PlanningFigures {
+  std::size_t positions = 0;
+  std::size_t blocked_positions = 0;  ///< trajectory positions with an occupied cell within the radius
+  double blocked_share = 0.0;         ///< the camera flew there: should be 0
+  double robot_radius = 0.0;
+  // Against the occupied cells of a reference surface (when given; -1 otherwise).
+  double precision = -1.0, recall = -1.0, iou = -1.0;
+  std::size_t occupied_cells = 0, reference_cells = 0, common_cells = 0;
+};
+
+/// Share of `trajectory` positions whose robot-radius ball touches an occupied cell, and, when
+/// `reference` is non-empty, occupied-cell precision / recall / IoU against the cells occupied by
+/// the reference surface samples (same resolution, occupied-only insertion).
+PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& trajectory, double robot_radius,
+                                 const PointCloud* reference = nullptr);
+
+}  // namespace slampost::octo

@@ -1,0 +1,165 @@
+#include <gtest/gtest.h>
+#include <octomap/OcTree.h>
+#include <octomap/math/Utils.h>
+
+#include <cmath>
+#include <sstream>
+
+#include "slampost/core/error.hpp"
+#include "slampost/io/file.hpp"
+#include "slampost/octomap/occupancy.hpp"
+#include "test_util.hpp"
+
+using namespace slampost;
+
+namespace {
+
+// liboctomap's own InsertScan unit test: 360 x 360 rays from (0.01, 0.01, 0.02) to a sphere of
+// radius 2, points generated exactly as there (octomath's float rotations).
+std::vector<Eigen::Vector3d> octomap_test_sphere() {
+  std::vector<Eigen::Vector3d> pts;
+  const octomap::point3d origin(0.01f, 0.01f, 0.02f);
+  octomap::point3d on_surface(2.01f, 0.01f, 0.01f);
+  for (int i = 0; i < 360; ++i) {
+    for (int j = 0; j < 360; ++j) {
+      const octomap::point3d p = origin + on_surface;
+      pts.emplace_back(p.x(), p.y(), p.z());
+      on_surface.rotate_IP(0, 0, DEG2RAD(1.));
+    }
+    on_surface.rotate_IP(0, DEG2RAD(1.), 0);
+  }
+  return pts;
+}
+
+octo::OccupancyParams params(double res) {
+  octo::OccupancyParams p;
+  p.resolution = res;
+  return p;
+}
+
+// A wall of points at x = 2 (y, z in [-1, 1]) seen from keyframes on the x axis.
+PointCloud wall() {
+  PointCloud c;
+  for (int y = -20; y <= 20; ++y)
+    for (int z = -20; z <= 20; ++z) c.positions.emplace_back(2.0f, 0.05f * static_cast<float>(y), 0.05f * static_cast<float>(z));
+  return c;
+}
+
+Trajectory line_keyframes() {
+  Trajectory t;
+  for (int k = 0; k < 3; ++k) t.push_back(static_cast<double>(k), Eigen::Vector3d(0.1 * k, 0.0, 0.0), Eigen::Quaterniond::Identity());
+  return t;
+}
+
+}  // namespace
+
+TEST(OctoMap, ReproducesLiboctomapInsertScanTest) {
+  const auto pts = octomap_test_sphere();
+  octo::OccupancyMap m(params(0.05));
+  m.insert_scan(pts, Eigen::Vector3d(0.01f, 0.01f, 0.02f));
+  EXPECT_EQ(m.stats().tree_nodes, 53959u);
+  // The same scan with rays cut at 1 m (REFERENCE.md section 7).
+  auto p = params(0.05);
+  p.max_range = 1.0;
+  octo::OccupancyMap m1(p);
+  m1.insert_scan(pts, Eigen::Vector3d(0.01f, 0.01f, 0.02f));
+  EXPECT_EQ(m1.stats().tree_nodes, 6382u);
+}
+
+TEST(OctoMap, BtWrittenBySlampostReadsBackInLiboctomap) {
+  const auto dir = test::temp_dir();
+  octo::OccupancyMap m(params(0.05));
+  m.insert_scan(octomap_test_sphere(), Eigen::Vector3d(0.01f, 0.01f, 0.02f));
+  const auto before = m.stats();
+  m.write_bt(dir / "m.bt");
+  m.write_ot(dir / "m.ot");
+  const auto after = m.stats();  // the const writer does not prune or change the tree
+  EXPECT_EQ(before.tree_nodes, after.tree_nodes);
+  EXPECT_EQ(before.leaves, after.leaves);
+  // Read with liboctomap itself.
+  octomap::OcTree t(0.1);
+  ASSERT_TRUE(t.readBinary((dir / "m.bt").string()));
+  EXPECT_EQ(t.getNumLeafNodes(), before.leaves);
+  EXPECT_DOUBLE_EQ(t.getResolution(), 0.05);
+  std::size_t occ = 0;
+  for (auto it = t.begin_leafs(); it != t.end_leafs(); ++it) occ += t.isNodeOccupied(*it);
+  EXPECT_EQ(occ, before.occupied_leaves);
+  std::unique_ptr<octomap::AbstractOcTree> ot(octomap::AbstractOcTree::read((dir / "m.ot").string()));
+  ASSERT_TRUE(ot);
+  EXPECT_EQ(ot->size(), before.tree_nodes);
+  // And through our reader.
+  const auto back = octo::OccupancyMap::read_bt(dir / "m.bt");
+  EXPECT_EQ(back.stats().leaves, before.leaves);
+  EXPECT_EQ(back.stats().occupied_leaves, before.occupied_leaves);
+  // Bad file: a clear error.
+  io::write_file_atomic(dir / "bad.bt", std::string("not an octree"));
+  EXPECT_THROW(octo::OccupancyMap::read_bt(dir / "bad.bt"), InputError);
+  // Never over an input.
+  EXPECT_THROW(m.write_bt(dir / "m.ot", {dir / "m.ot"}), ParameterError);
+}
+
+TEST(OctoMap, FreeSpaceFromKeyframeRays) {
+  PointCloud c = wall();
+  const Trajectory kf = line_keyframes();
+  // Nearest-keyframe origins (no attribute).
+  octo::OccupancyMap m = octo::build_occupancy_map(c, kf, params(0.05));
+  EXPECT_EQ(m.build_stats.origin_from_nearest, c.size());
+  EXPECT_EQ(m.build_stats.scans, 1u);  // every wall point is nearest to the last keyframe
+  EXPECT_EQ(m.state({1.0, 0.0, 0.0}), octo::CellState::Free);
+  EXPECT_EQ(m.state({2.0, 0.0, 0.0}), octo::CellState::Occupied);
+  EXPECT_EQ(m.state({3.0, 0.0, 0.0}), octo::CellState::Unknown);
+  // Observing-keyframe attribute: rays from keyframe 0 for half the points.
+  Attribute& a = c.add_attribute("first_keyframe", ScalarType::Int32, 0.0);
+  for (std::size_t i = 0; i < c.size(); i += 2) a.values[i] = 2;
+  octo::OccupancyMap m2 = octo::build_occupancy_map(c, kf, params(0.05));
+  EXPECT_EQ(m2.build_stats.origin_from_attribute, c.size());
+  EXPECT_EQ(m2.build_stats.scans, 2u);
+  EXPECT_EQ(m2.build_stats.rays, c.size());
+  EXPECT_EQ(m2.state({0.05, 0.0, 0.0}), octo::CellState::Free);  // only keyframe 0's rays pass here
+  a.values[3] = 7;  // no such keyframe
+  EXPECT_THROW(octo::build_occupancy_map(c, kf, params(0.05)), InputError);
+  // Occupied only: no free cells; rays without keyframes are a usage error.
+  auto p = params(0.05);
+  p.rays = false;
+  const auto occ = octo::build_occupancy_map(c, Trajectory{}, p).stats();
+  EXPECT_EQ(occ.free_leaves, 0u);
+  EXPECT_GT(occ.occupied_leaves, 0u);
+  EXPECT_THROW(octo::build_occupancy_map(c, Trajectory{}, params(0.05)), ParameterError);
+}
+
+TEST(OctoMap, PlanningFigures) {
+  const PointCloud c = wall();
+  const Trajectory kf = line_keyframes();
+  const auto m = octo::build_occupancy_map(c, kf, params(0.05));
+  auto f = octo::planning_figures(m, kf, 0.3, &c);
+  EXPECT_EQ(f.positions, 3u);
+  EXPECT_EQ(f.blocked_positions, 0u);
+  EXPECT_DOUBLE_EQ(f.precision, 1.0);
+  EXPECT_DOUBLE_EQ(f.recall, 1.0);
+  EXPECT_DOUBLE_EQ(f.iou, 1.0);
+  // A false obstacle right on the path is counted.
+  PointCloud bad = c;
+  bad.positions.emplace_back(0.12f, 0.0f, 0.0f);
+  const auto mb = octo::build_occupancy_map(bad, kf, params(0.05));
+  f = octo::planning_figures(mb, kf, 0.1, &c);
+  EXPECT_GE(f.blocked_positions, 1u);
+  EXPECT_LT(f.precision, 1.0);
+  EXPECT_DOUBLE_EQ(f.recall, 1.0);
+  // A robot radius reaching the wall blocks the last keyframe.
+  EXPECT_EQ(octo::planning_figures(m, kf, 1.9, nullptr).blocked_positions, 1u);
+}
+
+TEST(OctoMap, BadParameters) {
+  for (double r : {0.0, -1.0, std::nan("")}) EXPECT_THROW(octo::OccupancyMap m(params(r)), ParameterError);
+  auto p = params(0.1);
+  p.prob_hit = 0.4;
+  EXPECT_THROW(octo::OccupancyMap m(p), ParameterError);
+  p = params(0.1);
+  p.prob_miss = 0.6;
+  EXPECT_THROW(octo::OccupancyMap m(p), ParameterError);
+  PointCloud far;
+  far.positions.emplace_back(1e6f, 0.f, 0.f);
+  p = params(0.01);
+  p.rays = false;
+  EXPECT_THROW(octo::build_occupancy_map(far, Trajectory{}, p), InputError);
+}
