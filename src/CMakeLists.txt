@@ -8,12 +8,13 @@ add_library(slampost_core STATIC
   align/align.cpp
   metrics/metrics.cpp
   upsample/mls.cpp
-  octomap/occupancy.cpp)
+  octomap/occupancy.cpp
+  pipeline/pipeline.cpp)
 add_library(slampost::core ALIAS slampost_core)
 target_include_directories(slampost_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_include_directories(slampost_core SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR} ${OCTOMAP_INCLUDE_DIRS})
-target_link_libraries(slampost_core PUBLIC Eigen3::Eigen PRIVATE TBB::tbb liblzf::liblzf ${OCTOMAP_LIBRARIES})
+target_link_libraries(slampost_core PUBLIC Eigen3::Eigen PRIVATE TBB::tbb liblzf::liblzf ${OCTOMAP_LIBRARIES} yaml-cpp nlohmann_json::nlohmann_json)
 set_target_properties(slampost_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 slampost_warnings(slampost_core)
 # The library never reads errno from <cmath>: let sqrt & co. compile to single instructions.

@@ -201,6 +201,10 @@ std::vector<Eigen::Vector3f> sample_mesh(const TriangleMesh& m, double spacing, 
 
 }  // namespace
 
+std::vector<Eigen::Vector3f> sample_mesh_surface(const TriangleMesh& mesh, double spacing, std::size_t max_samples) {
+  return sample_mesh(mesh, spacing, max_samples);
+}
+
 EvalResult evaluate(const PointCloud& map, const TriangleMesh& ref, const EvalParams& p) {
   const auto t0 = std::chrono::steady_clock::now();
   if (p.taus.empty()) throw ParameterError("evaluation: give at least one tau");

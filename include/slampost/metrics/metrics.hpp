@@ -83,4 +83,8 @@ struct EvalResult {
 /// reference (also after cropping).
 EvalResult evaluate(const PointCloud& map, const TriangleMesh& reference, const EvalParams& params = {});
 
+/// Deterministic area-uniform samples of a mesh's surface, about `spacing` apart (units), at
+/// most `max_samples` (the spacing grows to respect it).
+std::vector<Eigen::Vector3f> sample_mesh_surface(const TriangleMesh& mesh, double spacing, std::size_t max_samples);
+
 }  // namespace slampost::metrics
