@@ -4,14 +4,14 @@ add_library(slampost_core STATIC
   io/file.cpp io/cloud_io.cpp io/ply.cpp io/pcd.cpp io/text.cpp io/trajectory_io.cpp
   search/kdtree.cpp search/spacing.cpp search/cell_grid.cpp
   filters/outlier.cpp filters/vslam.cpp
-  sim/shapes.cpp
+  sim/shapes.cpp sim/raycast.cpp sim/scene.cpp sim/simulator.cpp
   align/align.cpp
   metrics/metrics.cpp)
 add_library(slampost::core ALIAS slampost_core)
 target_include_directories(slampost_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_include_directories(slampost_core SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR})
-target_link_libraries(slampost_core PUBLIC Eigen3::Eigen PRIVATE TBB::tbb liblzf::liblzf)
+target_link_libraries(slampost_core PUBLIC Eigen3::Eigen PRIVATE TBB::tbb liblzf::liblzf nlohmann_json::nlohmann_json)
 set_target_properties(slampost_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 slampost_warnings(slampost_core)
 # The library never reads errno from <cmath>: let sqrt & co. compile to single instructions.

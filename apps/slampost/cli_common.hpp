@@ -46,5 +46,6 @@ io::Encoding encoding_from_flags(bool ascii, bool binary, bool compressed, bool 
 json label_scores(const PointCloud& c, const filters::FilterResult& r);
 
 // Commands defined in their own files (cmd_*.cpp), registered in main.cpp.
+Command add_simulate_command(CLI::App& app, Globals& g);
 
 }  // namespace slampost::cli

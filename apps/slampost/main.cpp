@@ -195,6 +195,7 @@ int main(int argc, char** argv) {
 
   // Commands that live in their own files (cmd_*.cpp).
   std::vector<Command> commands;
+  commands.push_back(add_simulate_command(app, g));
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,859 @@
+#include "slampost/sim/simulator.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <optional>
+#include <string>
+#include <unordered_map>
+
+#include "slampost/core/error.hpp"
+#include "slampost/io/cloud_io.hpp"
+#include "slampost/io/file.hpp"
+#include "slampost/io/trajectory_io.hpp"
+#include "slampost/metrics/metrics.hpp"
+#include "slampost/search/spacing.hpp"
+#include "slampost/sim/raycast.hpp"
+#include "slampost/sim/shapes.hpp"
+
+namespace slampost::sim {
+
+using V3 = Eigen::Vector3d;
+using Quat = Eigen::Quaterniond;
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+/// Seed of an independent stream: SplitMix64 finalizer over (seed, stream, index).
+std::uint64_t mix(std::uint64_t x) {
+  x ^= x >> 30;
+  x *= 0xBF58476D1CE4E5B9ull;
+  x ^= x >> 27;
+  x *= 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+std::uint64_t stream_seed(std::uint64_t seed, std::uint64_t stream, std::uint64_t index = 0,
+                          std::uint64_t index2 = 0) {
+  std::uint64_t h = mix(seed + 0x9E3779B97F4A7C15ull);
+  h = mix(h ^ (stream * 0xD6E8FEB86659FD93ull));
+  h = mix(h ^ (index + 0x632BE59BD9B4E019ull));
+  return mix(h ^ (index2 * 0x9E3779B97F4A7C15ull + 1));
+}
+enum Stream : std::uint64_t {
+  kLayout = 1, kPath, kCandidate, kScore, kMatch, kPoint, kGross, kDrift, kFrameNoise,
+  kTransform, kReference, kEdge
+};
+
+struct Pose {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // camera -> world
+  V3 c = V3::Zero();                                // camera centre, world
+};
+
+Pose look_at(const V3& pos, const V3& target) {
+  V3 f = (target - pos).normalized();
+  V3 up(0, 0, 1);
+  if (std::abs(f.dot(up)) > 0.99) up = V3(0, 1, 0);
+  const V3 x = f.cross(up).normalized();
+  const V3 y = f.cross(x);
+  Pose p;
+  p.R.col(0) = x;
+  p.R.col(1) = y;
+  p.R.col(2) = f;
+  p.c = pos;
+  return p;
+}
+
+Eigen::Matrix3d small_rotation(const V3& w) {
+  const double a = w.norm();
+  if (a < 1e-300) return Eigen::Matrix3d::Identity();
+  return Eigen::AngleAxisd(a, w / a).toRotationMatrix();
+}
+
+V3 normal3(Rng& r) { return {r.normal(), r.normal(), r.normal()}; }
+
+/// The built-in path of a scene (world frame, camera -> world poses), at `rate` Hz.
+std::vector<Pose> builtin_path(SceneKind kind, double rate, double duration, std::uint64_t seed) {
+  Rng rng(seed);
+  const double ph1 = 2 * kPi * rng.uniform(), ph2 = 2 * kPi * rng.uniform();
+  const double ph3 = 2 * kPi * rng.uniform();
+  double T = duration;
+  if (T <= 0) {
+    switch (kind) {
+      case SceneKind::Office: T = 99.0; break;   // fr2_desk: 99 s
+      case SceneKind::Corridor: T = 10.0; break;  // 10 m at 1 m/s
+      case SceneKind::Street: T = 2.5; break;     // 10 m at 4 m/s
+      case SceneKind::Lab: T = 60.0; break;
+    }
+  }
+  const auto n = static_cast<std::size_t>(std::floor(T * rate)) + 1;
+  std::vector<Pose> out;
+  out.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = static_cast<double>(i) / rate, s = t / T;  // s in [0, 1]
+    V3 pos, target;
+    switch (kind) {
+      case SceneKind::Office: {  // around the desk block, 1.15 turns
+        const double th = ph1 + 2 * kPi * 1.15 * s;
+        const double r = 1.55 + 0.15 * std::sin(3 * th + ph2);
+        pos = {3.0 + r * std::cos(th), 2.5 + r * std::sin(th), 1.35 + 0.12 * std::sin(2.3 * th + ph3)};
+        target = {3.0 + 0.3 * std::sin(1.7 * th + ph2), 2.5 + 0.3 * std::cos(1.3 * th + ph3), 0.75};
+        break;
+      }
+      case SceneKind::Corridor: {  // walking down the corridor, looking around a little
+        const double x = 3.0 + 10.0 * s;
+        pos = {x, 1.2 + 0.15 * std::sin(2 * kPi * t / 7.0 + ph1), 1.5 + 0.03 * std::sin(2 * kPi * t / 1.1 + ph2)};
+        const double yaw = 0.35 * std::sin(2 * kPi * t / 5.0 + ph3);
+        target = pos + V3(std::cos(yaw), std::sin(yaw), -0.05);
+        break;
+      }
+      case SceneKind::Street: {  // a car in the right lane
+        const double x = 15.0 + 10.0 * s;
+        pos = {x, -1.8 + 0.05 * std::sin(2 * kPi * s + ph1), 1.6};
+        const double yaw = 0.03 * std::sin(2 * kPi * s + ph2);
+        target = pos + V3(std::cos(yaw), std::sin(yaw), -0.02);
+        break;
+      }
+      case SceneKind::Lab: {  // a quadrotor figure of eight, yawing slowly
+        const double th = ph1 + 2 * kPi * t / 30.0;
+        pos = {3.5 + 1.8 * std::sin(th), 3.0 + 1.2 * std::sin(th) * std::cos(th),
+               1.1 + 0.35 * std::sin(0.7 * th + ph2)};
+        const double yaw = th * 0.5 + 0.6 * std::sin(1.3 * th + ph3);
+        target = V3(3.5, 3.0, 0.7) + 4.0 * V3(std::cos(yaw), std::sin(yaw), 0.0);
+        break;
+      }
+    }
+    out.push_back(look_at(pos, target));
+  }
+  return out;
+}
+
+/// An orbit around a bounding box (axis = the smallest extent), looking at its centre.
+std::vector<Pose> orbit_path(const V3& lo, const V3& hi, double rate, double duration) {
+  const V3 c = (lo + hi) / 2, e = hi - lo;
+  int ax = 0;
+  for (int k = 1; k < 3; ++k)
+    if (e[k] < e[ax]) ax = k;
+  const int a1 = (ax + 1) % 3, a2 = (ax + 2) % 3;
+  const double r = std::max(0.5, 0.75 * std::hypot(e[a1], e[a2]));
+  const double T = duration > 0 ? duration : 30.0;
+  const auto n = static_cast<std::size_t>(std::floor(T * rate)) + 1;
+  std::vector<Pose> out;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double th = 2 * kPi * static_cast<double>(i) / static_cast<double>(n);
+    V3 p = c;
+    p[a1] += r * std::cos(th);
+    p[a2] += r * std::sin(th);
+    p[ax] += 0.5 * e[ax] + 0.1 * r;
+    Pose q = look_at(p, c);
+    if (ax != 2) {  // look_at assumes z up; rebuild with the orbit axis as up
+      const V3 f = (c - p).normalized();
+      V3 up = V3::Zero();
+      up[ax] = 1;
+      const V3 x = f.cross(up).normalized();
+      q.R.col(0) = x;
+      q.R.col(1) = f.cross(x);
+      q.R.col(2) = f;
+    }
+    out.push_back(q);
+  }
+  return out;
+}
+
+struct Candidate {
+  V3 p;
+  float weight;
+  std::int64_t tri;
+};
+
+struct Projection {
+  bool ok = false;
+  double u = 0, v = 0, z = 0;
+};
+
+Projection project(const Camera& cam, const Pose& pose, const V3& p, double zmin, double zmax) {
+  const V3 pc = pose.R.transpose() * (p - pose.c);
+  Projection r;
+  if (!(pc.z() >= zmin && pc.z() <= zmax)) return r;
+  r.u = cam.fx * pc.x() / pc.z() + cam.cx;
+  r.v = cam.fy * pc.y() / pc.z() + cam.cy;
+  r.z = pc.z();
+  r.ok = r.u >= 0 && r.u < cam.width && r.v >= 0 && r.v < cam.height;
+  return r;
+}
+
+/// Z-buffer of a dense cloud seen from one keyframe (cells of kZCell x kZCell pixels).
+constexpr int kZCell = 4;
+struct ZBuffer {
+  int w = 0, h = 0;
+  std::vector<float> z;
+  bool visible(const Projection& pr) const {
+    const int i = static_cast<int>(pr.u) / kZCell, j = static_cast<int>(pr.v) / kZCell;
+    const double tol = std::max(0.03, 0.02 * pr.z);
+    return pr.z <= z[static_cast<std::size_t>(j) * w + i] + tol;
+  }
+};
+
+/// Sample uniformly on triangle (a, b, c).
+V3 on_triangle(Rng& r, const V3& a, const V3& b, const V3& c) {
+  double u = r.uniform(), v = r.uniform();
+  if (u + v > 1) {
+    u = 1 - u;
+    v = 1 - v;
+  }
+  return a + u * (b - a) + v * (c - a);
+}
+
+V3 vtx(const TriangleMesh& m, std::uint32_t i) { return m.vertices.positions[i].cast<double>(); }
+
+/// Dense area-uniform samples of the mesh, `spacing` apart on average; per-triangle streams.
+std::vector<V3> dense_samples(const TriangleMesh& m, double spacing, std::uint64_t seed,
+                              std::vector<std::uint32_t>* tri_of, const Parallel& par) {
+  const std::size_t T = m.triangles.size();
+  std::vector<std::size_t> offset(T + 1, 0);
+  for (std::size_t t = 0; t < T; ++t) {
+    const auto& f = m.triangles[t];
+    const double area = 0.5 * (vtx(m, f[1]) - vtx(m, f[0])).cross(vtx(m, f[2]) - vtx(m, f[0])).norm();
+    Rng r(stream_seed(seed, kReference, t, 1));
+    offset[t + 1] = offset[t] + static_cast<std::size_t>(std::floor(area / (spacing * spacing) + r.uniform()));
+  }
+  if (offset[T] > 20'000'000) throw ParameterError("reference spacing too small: more than 20 million samples");
+  std::vector<V3> out(offset[T]);
+  if (tri_of) tri_of->resize(offset[T]);
+  par.for_range(T, 256, [&](std::size_t b, std::size_t e) {
+    for (std::size_t t = b; t < e; ++t) {
+      Rng r(stream_seed(seed, kReference, t, 2));
+      const auto& f = m.triangles[t];
+      for (std::size_t k = offset[t]; k < offset[t + 1]; ++k) {
+        out[k] = on_triangle(r, vtx(m, f[0]), vtx(m, f[1]), vtx(m, f[2]));
+        if (tri_of) (*tri_of)[k] = static_cast<std::uint32_t>(t);
+      }
+    }
+  });
+  return out;
+}
+
+/// Candidate image corners: area samples weighted by texture, plus samples along feature edges
+/// (boundary edges and edges with a dihedral angle > 30 degrees).
+std::vector<Candidate> mesh_candidates(const Scene& s, const SimParams& p, std::uint64_t seed) {
+  const TriangleMesh& m = s.mesh;
+  const std::size_t T = m.triangles.size();
+  std::vector<Candidate> out;
+  std::vector<V3> normal(T);
+  for (std::size_t t = 0; t < T; ++t) {
+    const auto& f = m.triangles[t];
+    const V3 a = vtx(m, f[0]), b = vtx(m, f[1]), c = vtx(m, f[2]);
+    const V3 n = (b - a).cross(c - a);
+    normal[t] = n.norm() > 0 ? V3(n.normalized()) : V3::Zero();
+    const double area = 0.5 * n.norm();
+    const double tex = s.texture[t];
+    Rng r(stream_seed(seed, kCandidate, t));
+    const auto k = static_cast<std::size_t>(std::floor(area * p.candidate_density * tex + r.uniform()));
+    for (std::size_t i = 0; i < k; ++i)
+      out.push_back({on_triangle(r, a, b, c), static_cast<float>(tex), static_cast<std::int64_t>(t)});
+  }
+  // edges: key (min vertex, max vertex) -> first triangle, second triangle, count
+  struct EdgeUse {
+    std::uint32_t t0 = 0, t1 = 0;
+    int count = 0;
+  };
+  std::unordered_map<std::uint64_t, EdgeUse> edges;
+  edges.reserve(T * 3);
+  auto key = [](std::uint32_t a, std::uint32_t b) {
+    return (static_cast<std::uint64_t>(std::min(a, b)) << 32) | std::max(a, b);
+  };
+  for (std::size_t t = 0; t < T; ++t)
+    for (int e = 0; e < 3; ++e) {
+      EdgeUse& u = edges[key(m.triangles[t][e], m.triangles[t][(e + 1) % 3])];
+      if (u.count == 0) u.t0 = static_cast<std::uint32_t>(t);
+      else if (u.count == 1) u.t1 = static_cast<std::uint32_t>(t);
+      ++u.count;
+    }
+  const double cos30 = std::cos(30.0 * kPi / 180.0);
+  for (std::size_t t = 0; t < T; ++t)
+    for (int e = 0; e < 3; ++e) {
+      const std::uint32_t ia = m.triangles[t][e], ib = m.triangles[t][(e + 1) % 3];
+      const EdgeUse& u = edges[key(ia, ib)];
+      if (u.t0 != t) continue;  // each edge once, from its first triangle
+      const bool feature =
+          u.count == 1 || u.count > 2 || std::abs(normal[u.t0].dot(normal[u.t1])) < cos30;
+      if (!feature) continue;
+      const V3 a = vtx(m, ia), b = vtx(m, ib);
+      const auto& f = m.triangles[t];
+      const V3 centroid = (vtx(m, f[0]) + vtx(m, f[1]) + vtx(m, f[2])) / 3.0;
+      const double tex = s.texture[t];
+      Rng r(stream_seed(seed, kEdge, t, static_cast<std::uint64_t>(e)));
+      const auto k = static_cast<std::size_t>(std::floor((b - a).norm() * p.edge_density * tex + r.uniform()));
+      for (std::size_t i = 0; i < k; ++i) {
+        const V3 q = a + r.uniform() * (b - a);
+        const V3 in = centroid - q;  // nudge 1 mm into the triangle so it lies on it
+        const V3 pt = q + in * std::min(1.0, 0.001 / std::max(in.norm(), 1e-12));
+        out.push_back({pt, static_cast<float>(tex * p.edge_weight), static_cast<std::int64_t>(t)});
+      }
+    }
+  return out;
+}
+
+void check(bool ok, const std::string& what) {
+  if (!ok) throw ParameterError(what);
+}
+
+}  // namespace
+
+std::string_view to_string(Sensor s) {
+  switch (s) {
+    case Sensor::Monocular: return "monocular";
+    case Sensor::Stereo: return "stereo";
+    case Sensor::RGBD: return "rgbd";
+  }
+  return "?";
+}
+
+std::uint64_t segment_seed(std::uint64_t seed, std::uint64_t segment) {
+  return segment == 0 ? seed : stream_seed(seed, 0x5E6u, segment);
+}
+
+std::vector<std::string> preset_names() {
+  return {"fr2-desk", "tum-indoor-10m", "malaga-10m", "lab-flight"};
+}
+
+SimParams preset(std::string_view name) {
+  SimParams p;
+  p.preset = std::string(name);
+  if (name == "fr2-desk") {  // TUM RGB-D freiburg2_desk, ORB-SLAM2 RGB-D
+    p.scene = SceneKind::Office;
+    p.sensor = Sensor::RGBD;
+    p.min_observations = 2;
+    p.disparity_sigma = 0.06;  // Kinect: sigma_z = 1.425e-3 z^2 (Khoshelham & Elberink 2012)
+    p.max_depth = 6.0;
+    p.keyframe_translation = 0.08;
+    p.keyframe_rotation = 0.15;
+  } else if (name == "tum-indoor-10m") {  // TUMindoor-like corridor, monocular
+    p.scene = SceneKind::Corridor;
+    p.sensor = Sensor::Monocular;
+    p.min_observations = 3;
+    p.max_depth = 12.0;
+    p.keyframe_translation = 0.15;
+    p.keyframe_rotation = 0.2;
+  } else if (name == "malaga-10m") {  // Malaga urban, stereo (Bumblebee, 12 cm baseline)
+    p.scene = SceneKind::Street;
+    p.sensor = Sensor::Stereo;
+    p.min_observations = 2;
+    p.baseline = 0.12;
+    p.disparity_sigma = 0.5;
+    p.frame_rate = 20.0;
+    p.max_depth = 40.0;
+    p.keyframe_translation = 0.25;
+    p.keyframe_rotation = 0.2;
+    p.reference_spacing = 0.05;
+    p.candidate_density = 60;
+    p.edge_density = 25;
+  } else if (name == "lab-flight") {  // quadrotor flight in a lab (EuRoC-like), monocular
+    p.scene = SceneKind::Lab;
+    p.sensor = Sensor::Monocular;
+    p.min_observations = 3;
+    p.max_depth = 10.0;
+    p.keyframe_translation = 0.25;
+    p.keyframe_rotation = 0.3;
+  } else {
+    std::string names;
+    for (const auto& n : preset_names()) names += (names.empty() ? "" : ", ") + n;
+    throw ParameterError("unknown preset '" + std::string(name) + "' (allowed: " + names + ")");
+  }
+  return p;
+}
+
+void validate(const SimParams& p) {
+  const Camera& c = p.camera;
+  check(c.width >= 16 && c.height >= 16 && c.width <= 10000 && c.height <= 10000,
+        "camera size must be 16..10000 pixels");
+  check(c.fx > 0 && c.fy > 0 && std::isfinite(c.fx) && std::isfinite(c.fy), "focal lengths must be > 0");
+  check(std::isfinite(c.cx) && std::isfinite(c.cy), "principal point must be finite");
+  check(p.frame_rate > 0 && p.frame_rate <= 1000, "frame rate must be in (0, 1000] Hz");
+  check(p.duration >= 0 && p.duration <= 3600, "duration must be in [0, 3600] s");
+  check(p.min_depth > 0 && p.max_depth > p.min_depth && std::isfinite(p.max_depth), "need 0 < min depth < max depth");
+  check(p.keyframe_translation > 0 && p.keyframe_rotation > 0, "keyframe thresholds must be > 0");
+  check(p.features >= 1 && p.features <= 100000, "features must be 1..100000");
+  check(p.grid_cols >= 1 && p.grid_rows >= 1 && p.grid_cols <= 64 && p.grid_rows <= 64, "grid must be 1..64 cells per side");
+  check(p.match_rate > 0 && p.match_rate <= 1, "match rate must be in (0, 1]");
+  check(p.candidate_density >= 0 && p.candidate_density <= 1e6 && p.edge_density >= 0 && p.edge_density <= 1e5, "candidate densities out of range");
+  check(p.edge_weight > 0 && p.score_jitter >= 0 && p.score_jitter <= 10, "edge weight must be > 0, score jitter in [0, 10]");
+  check(p.min_observations >= 1 && p.min_observations <= 100, "min observations must be 1..100");
+  check(p.baseline > 0 && p.pixel_sigma >= 0 && p.disparity_sigma >= 0, "baseline must be > 0, sigmas >= 0");
+  check(p.min_parallax >= 0 && p.min_parallax < 90, "min parallax must be in [0, 90) degrees");
+  check(p.outlier_rate >= 0 && p.outlier_rate <= 0.9, "outlier rate must be in [0, 0.9]");
+  check(p.gross_outlier_rate >= 0 && p.gross_outlier_rate <= 0.5, "gross outlier rate must be in [0, 0.5]");
+  check(p.outlier_depth_scale > 0 && p.outlier_dof >= 1 && p.outlier_dof <= 100, "outlier depth scale must be > 0, dof >= 1");
+  check(p.gross_distance > 1 && p.gross_distance < 1000, "gross distance must be in (1, 1000)");
+  check(p.scale >= 0 && std::isfinite(p.scale), "scale must be >= 0 (0 = random for monocular)");
+  check(p.scale_min > 0 && p.scale_max >= p.scale_min, "need 0 < scale min <= scale max");
+  check(p.translation_range >= 0 && p.drift_translation >= 0 && p.drift_rotation >= 0 && p.frame_noise >= 0, "drift and noise must be >= 0");
+  check(p.reference_spacing > 0, "reference spacing must be > 0");
+}
+
+SimResult simulate(const SimParams& params, const Parallel& par) {
+  const auto t0 = std::chrono::steady_clock::now();
+  validate(params);
+  SimResult R;
+  R.params = params;
+  SimParams& p = R.params;
+  const std::uint64_t seed = segment_seed(p.seed, p.segment);
+  const Camera& cam = p.camera;
+
+  // Scene.
+  if (!p.scene_file.empty()) R.scene = load_scene(p.scene_file, p.scene_texture);
+  else R.scene = make_scene(p.scene, stream_seed(seed, kLayout));
+  const Scene& S = R.scene;
+  const bool cloud = S.is_cloud();
+  RayCaster caster;
+  if (!cloud) caster = RayCaster(S.mesh);
+
+  // Trajectory (world, metres).
+  std::vector<Pose> frames;
+  std::vector<double> stamps;
+  if (!p.trajectory_file.empty()) {
+    io::TrajectoryReadOptions o;
+    o.format = io::TrajectoryFormat::Tum;
+    const Trajectory t = io::read_trajectory(p.trajectory_file, o).trajectory;
+    if (t.size() < 2) throw InputError(p.trajectory_file.string() + ": need at least 2 poses");
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      frames.push_back({t.orientations[i].normalized().toRotationMatrix(), t.positions[i]});
+      stamps.push_back(t.has_stamps() ? t.stamps[i] : static_cast<double>(i) / p.frame_rate);
+    }
+  } else {
+    if (!p.scene_file.empty()) {
+      const BoundingBox bb = bounding_box(cloud ? S.cloud : S.mesh.vertices);
+      frames = orbit_path(bb.min.cast<double>(), bb.max.cast<double>(), p.frame_rate, p.duration);
+    } else {
+      frames = builtin_path(p.scene, p.frame_rate, p.duration, stream_seed(seed, kPath));
+    }
+    for (std::size_t i = 0; i < frames.size(); ++i)
+      stamps.push_back(1000.0 + static_cast<double>(i) / p.frame_rate);
+  }
+  const std::size_t F = frames.size();
+
+  // Keyframes: by motion, or evenly spaced.
+  std::vector<std::size_t>& kfi = R.keyframe_frames;
+  if (p.keyframes > 0) {
+    const std::size_t n = std::min(p.keyframes, F);
+    for (std::size_t i = 0; i < n; ++i)
+      kfi.push_back(n == 1 ? 0 : (i * (F - 1) + (n - 1) / 2) / (n - 1));
+  } else {
+    kfi.push_back(0);
+    for (std::size_t f = 1; f < F; ++f) {
+      const Pose& a = frames[kfi.back()];
+      const Pose& b = frames[f];
+      const double ang = Eigen::AngleAxisd(a.R.transpose() * b.R).angle();
+      if ((b.c - a.c).norm() > p.keyframe_translation || ang > p.keyframe_rotation) kfi.push_back(f);
+    }
+  }
+  const std::size_t K = kfi.size();
+  std::vector<Pose> kp(K);
+  for (std::size_t k = 0; k < K; ++k) kp[k] = frames[kfi[k]];
+
+  // Candidate corners.
+  std::vector<Candidate> cand;
+  if (!cloud) {
+    cand = mesh_candidates(S, p, seed);
+  } else {
+    const double sp = search::compute_spacing(S.cloud, par).median;
+    const double prob = std::min(1.0, p.candidate_density * sp * sp * S.cloud_texture);
+    for (std::size_t i = 0; i < S.cloud.size(); ++i) {
+      Rng r(stream_seed(seed, kCandidate, i));
+      if (r.uniform() < prob)
+        cand.push_back({S.cloud.positions[i].cast<double>(), static_cast<float>(S.cloud_texture), -1});
+    }
+  }
+  std::vector<float> base_score(cand.size());
+  for (std::size_t i = 0; i < cand.size(); ++i) {
+    Rng r(stream_seed(seed, kScore, i));
+    base_score[i] = cand[i].weight * static_cast<float>(r.uniform());
+  }
+
+  // Z-buffers of a cloud scene, one per keyframe.
+  std::vector<ZBuffer> zb(cloud ? K : 0);
+  if (cloud) {
+    par.for_range(K, 1, [&](std::size_t b, std::size_t e) {
+      for (std::size_t k = b; k < e; ++k) {
+        ZBuffer& z = zb[k];
+        z.w = (cam.width + kZCell - 1) / kZCell;
+        z.h = (cam.height + kZCell - 1) / kZCell;
+        z.z.assign(static_cast<std::size_t>(z.w) * z.h, std::numeric_limits<float>::infinity());
+        for (const auto& q : S.cloud.positions) {
+          const Projection pr = project(cam, kp[k], q.cast<double>(), 1e-6, 1e30);
+          if (!pr.ok) continue;
+          float& d = z.z[static_cast<std::size_t>(static_cast<int>(pr.v) / kZCell) * z.w + static_cast<int>(pr.u) / kZCell];
+          d = std::min(d, static_cast<float>(pr.z));
+        }
+      }
+    });
+  }
+  auto visible = [&](std::size_t k, const V3& q, const Projection& pr) {
+    if (cloud) return zb[k].visible(pr);
+    const V3 d = q - kp[k].c;
+    const double dist = d.norm();
+    const double eps = std::max(2e-3, 1e-4 * dist);
+    return !caster.occluded(kp[k].c, d / dist, 1e-9, dist - eps);
+  };
+
+  // Feature detection per keyframe: the best-scoring visible candidates of each image cell.
+  const int cells = p.grid_cols * p.grid_rows;
+  const std::size_t quota = (p.features + static_cast<std::size_t>(cells) - 1) / static_cast<std::size_t>(cells);
+  std::vector<std::vector<std::uint32_t>> detected(K);
+  std::vector<std::size_t> n_detect(K, 0);
+  par.for_range(K, 1, [&](std::size_t b, std::size_t e) {
+    for (std::size_t k = b; k < e; ++k) {
+      std::vector<std::vector<std::pair<float, std::uint32_t>>> grid(static_cast<std::size_t>(cells));
+      for (std::size_t i = 0; i < cand.size(); ++i) {
+        const Projection pr = project(cam, kp[k], cand[i].p, p.min_depth, p.max_depth);
+        if (!pr.ok) continue;
+        Rng r(stream_seed(seed, kScore, i, k + 1));
+        const float sc = base_score[i] * static_cast<float>(std::exp(p.score_jitter * r.normal()));
+        const int cx = std::min(p.grid_cols - 1, static_cast<int>(pr.u * p.grid_cols / cam.width));
+        const int cy = std::min(p.grid_rows - 1, static_cast<int>(pr.v * p.grid_rows / cam.height));
+        grid[static_cast<std::size_t>(cy * p.grid_cols + cx)].push_back({sc, static_cast<std::uint32_t>(i)});
+      }
+      std::vector<std::uint32_t>& out = detected[k];
+      std::size_t total = 0;
+      for (auto& g : grid) {
+        std::sort(g.begin(), g.end(), [](const auto& x, const auto& y) {
+          return x.first > y.first || (x.first == y.first && x.second < y.second);
+        });
+        std::size_t got = 0, tried = 0;
+        for (const auto& [sc, i] : g) {
+          if (got >= quota || total >= p.features || tried >= 30 * quota) break;
+          ++tried;
+          const Projection pr = project(cam, kp[k], cand[i].p, p.min_depth, p.max_depth);
+          if (!visible(k, cand[i].p, pr)) continue;
+          ++got;
+          ++total;
+          Rng r(stream_seed(seed, kMatch, i, k + 1));
+          if (r.uniform() < p.match_rate) out.push_back(i);
+        }
+      }
+      std::sort(out.begin(), out.end());
+      n_detect[k] = total;
+    }
+  });
+  std::vector<std::vector<std::uint32_t>> obs(cand.size());
+  for (std::size_t k = 0; k < K; ++k)
+    for (auto i : detected[k]) obs[i].push_back(static_cast<std::uint32_t>(k));
+  for (auto n : n_detect) R.stats.detections += n;
+
+  // Map points: candidates observed often enough, ordered by creating keyframe.
+  std::vector<std::uint32_t> ids;
+  for (std::size_t i = 0; i < cand.size(); ++i)
+    if (obs[i].size() >= static_cast<std::size_t>(p.min_observations)) ids.push_back(static_cast<std::uint32_t>(i));
+  std::stable_sort(ids.begin(), ids.end(), [&](auto a, auto b) { return obs[a].front() < obs[b].front(); });
+
+  std::optional<metrics::MeshDistance> md;
+  if (!cloud) md.emplace(S.mesh);
+  struct Pt {
+    bool keep = false, outlier = false;
+    V3 world, surface;
+    double sigma = 0;
+  };
+  std::vector<Pt> pts(ids.size());
+  const double cos_parallax = std::cos(p.min_parallax * kPi / 180.0);
+  const double th_depth = 40.0 * p.baseline;  // ORB-SLAM2 ThDepth (close/far stereo points)
+  par.for_range(ids.size(), 64, [&](std::size_t b, std::size_t e) {
+    for (std::size_t j = b; j < e; ++j) {
+      const std::uint32_t i = ids[j];
+      const auto& o = obs[i];
+      const V3 X = cand[i].p;
+      const Pose& ref = kp[o.front()];
+      const V3 ray = X - ref.c;
+      const double z = (ref.R.transpose() * ray).z();
+      double b_tri = 0, min_cos = 1;
+      for (auto k : o) {
+        b_tri = std::max(b_tri, (kp[k].c - ref.c).norm());
+        min_cos = std::min(min_cos, ray.normalized().dot((X - kp[k].c).normalized()));
+      }
+      const bool needs_parallax = p.sensor == Sensor::Monocular || z > th_depth;
+      if (needs_parallax && min_cos > cos_parallax) continue;  // not triangulated
+      const double bb = p.sensor == Sensor::Monocular ? b_tri : std::max(p.baseline, needs_parallax ? b_tri : 0.0);
+      const double sd = p.sensor == Sensor::Monocular ? p.pixel_sigma : p.disparity_sigma;
+      const double sz = z * z * sd / (cam.fx * std::max(bb, 1e-9));
+      const double sl = z * p.pixel_sigma / cam.fx;
+      const V3 dir = ray.normalized();
+      V3 e1 = dir.unitOrthogonal(), e2 = dir.cross(e1);
+      Rng r(stream_seed(seed, kPoint, i));
+      Pt& q = pts[j];
+      q.keep = true;
+      q.surface = X;
+      q.sigma = std::sqrt(sz * sz + 2 * sl * sl);
+      q.world = X + dir * (r.normal() * sz) + e1 * (r.normal() * sl) + e2 * (r.normal() * sl);
+      if (r.uniform() < p.outlier_rate) {  // a false match: wrong depth along the ray
+        const double dmin = std::max({10 * q.sigma, 0.03 * z, 0.02});
+        for (int attempt = 0; attempt < 8; ++attempt) {
+          double chi2 = 0;
+          for (int d = 0; d < static_cast<int>(p.outlier_dof); ++d) chi2 += std::pow(r.normal(), 2);
+          const double t = r.normal() / std::sqrt(std::max(chi2, 1e-12) / std::floor(p.outlier_dof));
+          double delta = z * p.outlier_depth_scale * t;
+          if (std::abs(delta) < dmin) delta = std::copysign(dmin + std::abs(delta), delta);
+          if (z + delta < 0.5 * p.min_depth) delta = dmin + std::abs(delta);  // in front of the camera
+          const V3 y = q.world + dir * delta;
+          if (md && md->distance(y) < 5 * q.sigma + 0.01) continue;
+          q.world = y;
+          q.outlier = true;
+          break;
+        }
+      }
+    }
+  });
+
+  // Gross outliers: far away along random keyframe rays.
+  std::size_t n_keep = 0;
+  for (const auto& q : pts) n_keep += q.keep;
+  const auto n_gross = static_cast<std::size_t>(std::llround(p.gross_outlier_rate * static_cast<double>(n_keep)));
+  struct Entry {
+    std::uint32_t kf;
+    std::uint32_t obs;
+    bool outlier;
+    V3 world, surface;
+    double sigma;
+    std::int64_t tri;
+  };
+  std::vector<Entry> entries;
+  entries.reserve(n_keep + n_gross);
+  for (std::size_t j = 0; j < ids.size(); ++j)
+    if (pts[j].keep)
+      entries.push_back({obs[ids[j]].front(), static_cast<std::uint32_t>(obs[ids[j]].size()), pts[j].outlier,
+                         pts[j].world, pts[j].surface, pts[j].sigma, cand[ids[j]].tri});
+  for (std::size_t g = 0; g < n_gross && K > 0; ++g) {
+    Rng r(stream_seed(seed, kGross, g));
+    const auto k = std::min(K - 1, static_cast<std::size_t>(r.uniform() * static_cast<double>(K)));
+    const V3 pc((r.uniform() * cam.width - cam.cx) / cam.fx, (r.uniform() * cam.height - cam.cy) / cam.fy, 1.0);
+    const double d = p.max_depth * (1.0 + (p.gross_distance - 1.0) * r.uniform());
+    const V3 w = kp[k].c + kp[k].R * pc.normalized() * d;
+    entries.push_back({static_cast<std::uint32_t>(k),
+                       static_cast<std::uint32_t>(p.min_observations + static_cast<int>(r.uniform() * 3)), true, w,
+                       V3::Zero(), 0.0, -1});
+  }
+  std::stable_sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) { return a.kf < b.kf; });
+
+  // Drift: odometry random walk, T_est_f = T_est_{f-1} (T_{f-1}^-1 T_f) N_f.
+  std::vector<Pose> est(F);
+  est[0] = frames[0];
+  for (std::size_t f = 1; f < F; ++f) {
+    const Pose& a = frames[f - 1];
+    const Pose& b = frames[f];
+    const Eigen::Matrix3d dR = a.R.transpose() * b.R;
+    const V3 dt = a.R.transpose() * (b.c - a.c);
+    const double step = (b.c - a.c).norm() + 0.1 * Eigen::AngleAxisd(dR).angle();
+    Rng r(stream_seed(seed, kDrift, f));
+    const V3 nt = normal3(r) * (p.drift_translation * std::sqrt(step));
+    const V3 nr = normal3(r) * (p.drift_rotation * std::sqrt(step));
+    const Eigen::Matrix3d Rn = dR * small_rotation(nr);
+    const V3 tn = dt + nt;
+    est[f].R = est[f - 1].R * Rn;
+    est[f].c = est[f - 1].R * tn + est[f - 1].c;
+  }
+  // D_f = T_est_f T_f^-1 maps the world into the drifted world.
+  auto drift_apply = [&](std::size_t f, const V3& x) {
+    const Eigen::Matrix3d D = est[f].R * frames[f].R.transpose();
+    return V3(D * (x - frames[f].c) + est[f].c);
+  };
+
+  // Similarity transform of the map frame.
+  Rng tr(stream_seed(seed, kTransform));
+  Similarity& Sx = R.transform;
+  if (p.scale > 0) Sx.scale = p.scale;
+  else if (p.sensor == Sensor::Monocular)
+    Sx.scale = std::exp(std::log(p.scale_min) + tr.uniform() * (std::log(p.scale_max) - std::log(p.scale_min)));
+  else Sx.scale = 1.0;
+  if (p.random_pose) {
+    Quat q(tr.normal(), tr.normal(), tr.normal(), tr.normal());
+    Sx.rotation = q.normalized().toRotationMatrix();
+    Sx.translation = V3(tr.uniform() * 2 - 1, tr.uniform() * 2 - 1, tr.uniform() * 2 - 1) * p.translation_range;
+  }
+  p.scale = Sx.scale;
+  const Quat Rq(Sx.rotation);
+
+  // Outputs.
+  PointCloud& map = R.map;
+  map.positions.reserve(entries.size());
+  for (const Entry& e : entries) {
+    map.positions.push_back(Sx.apply(drift_apply(kfi[e.kf], e.world)).cast<float>());
+    R.map_world.push_back(e.world);
+    R.surface.push_back(e.surface);
+    R.source_triangle.push_back(e.tri);
+    R.sigma.push_back(e.sigma);
+  }
+  {
+    Attribute& a = map.add_attribute("is_outlier", ScalarType::UInt8);
+    for (std::size_t j = 0; j < entries.size(); ++j) a.values[j] = entries[j].outlier ? 1 : 0;
+  }
+  {
+    Attribute& a = map.add_attribute("observations", ScalarType::Int32);
+    for (std::size_t j = 0; j < entries.size(); ++j) a.values[j] = entries[j].obs;
+  }
+  {
+    Attribute& a = map.add_attribute("first_keyframe", ScalarType::Int32);
+    for (std::size_t j = 0; j < entries.size(); ++j) a.values[j] = entries[j].kf;
+  }
+  for (Trajectory* t : {&R.groundtruth, &R.estimated, &R.keyframes, &R.keyframes_gt}) t->source_format = "tum";
+  R.groundtruth.frame = R.keyframes_gt.frame = "world";
+  R.estimated.frame = R.keyframes.frame = "map";
+  for (std::size_t f = 0; f < F; ++f) {
+    R.groundtruth.push_back(stamps[f], frames[f].c, Quat(frames[f].R));
+    Rng r(stream_seed(seed, kFrameNoise, f));
+    const V3 c = est[f].c + normal3(r) * p.frame_noise;
+    const Eigen::Matrix3d Rf = est[f].R * small_rotation(normal3(r) * p.frame_noise);
+    R.estimated.push_back(stamps[f], Sx.apply(c), Rq * Quat(Rf));
+  }
+  for (std::size_t k = 0; k < K; ++k) {
+    const std::size_t f = kfi[k];
+    R.keyframes_gt.push_back(stamps[f], frames[f].c, Quat(frames[f].R));
+    R.keyframes.push_back(stamps[f], Sx.apply(est[f].c), Rq * Quat(est[f].R));
+    R.estimated.positions[f] = Sx.apply(est[f].c);  // keyframes carry no per-frame jitter
+    R.estimated.orientations[f] = (Rq * Quat(est[f].R)).normalized();
+  }
+
+  // Reference: dense surface samples, and those visible from at least one keyframe.
+  std::vector<V3> dense;
+  if (!cloud) dense = dense_samples(S.mesh, p.reference_spacing, seed, nullptr, par);
+  else for (const auto& q : S.cloud.positions) dense.push_back(q.cast<double>());
+  std::vector<std::uint8_t> vis(dense.size(), 0);
+  par.for_range(dense.size(), 1024, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i)
+      for (std::size_t k = 0; k < K; ++k) {
+        const Projection pr = project(cam, kp[k], dense[i], p.min_depth, p.max_depth);
+        if (pr.ok && visible(k, dense[i], pr)) {
+          vis[i] = 1;
+          break;
+        }
+      }
+  });
+  for (std::size_t i = 0; i < dense.size(); ++i) {
+    R.reference_full.positions.push_back(dense[i].cast<float>());
+    if (vis[i]) R.reference.positions.push_back(dense[i].cast<float>());
+  }
+
+  // Statistics.
+  SimStats& st = R.stats;
+  st.frames = F;
+  st.keyframes = K;
+  st.candidates = cand.size();
+  st.points = map.size();
+  double obs_sum = 0;
+  V3 lo = V3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const Entry& e : entries) {
+    st.outliers += e.outlier;
+    obs_sum += e.obs;
+    if (!e.outlier) {
+      lo = lo.cwiseMin(e.world);
+      hi = hi.cwiseMax(e.world);
+    }
+  }
+  st.gross_outliers = n_gross;
+  st.outlier_share = st.points ? static_cast<double>(st.outliers) / static_cast<double>(st.points) : 0.0;
+  st.mean_observations = st.points ? obs_sum / static_cast<double>(st.points) : 0.0;
+  st.median_spacing = search::compute_spacing(map, par).median;
+  st.median_spacing_metric = st.median_spacing / Sx.scale;
+  st.extent = bounding_box(map).extent().cast<double>();
+  if (st.points > st.outliers) st.extent_metric = hi - lo;
+  st.path_length = R.groundtruth.path_length();
+  st.reference_points = R.reference.size();
+  st.reference_points_full = R.reference_full.size();
+  st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return R;
+}
+
+std::string scenario_json(const SimResult& r) {
+  using json = nlohmann::ordered_json;
+  const SimParams& p = r.params;
+  auto v3 = [](const V3& v) { return json::array({v.x(), v.y(), v.z()}); };
+  json j;
+  j["generator"] = "slampost simulate";
+  j["preset"] = p.preset;
+  j["seed"] = p.seed;
+  j["segment"] = p.segment;
+  j["segment_seed"] = segment_seed(p.seed, p.segment);
+  j["scene"] = {{"name", r.scene.name},
+                {"file", p.scene_file.string()},
+                {"kind", p.scene_file.empty() ? std::string(to_string(p.scene)) : std::string("external")},
+                {"triangles", r.scene.mesh.triangles.size()},
+                {"cloud_points", r.scene.cloud.size()},
+                {"visibility", r.scene.is_cloud() ? "z-buffer of the dense cloud (4x4 px cells)" : "BVH ray casting"}};
+  j["trajectory"] = {{"file", p.trajectory_file.string()},
+                     {"source", p.trajectory_file.empty() ? (p.scene_file.empty() ? "built-in path" : "orbit around the scene") : "file"},
+                     {"frame_rate", p.frame_rate},
+                     {"duration", p.duration}};
+  j["camera"] = {{"width", p.camera.width}, {"height", p.camera.height}, {"fx", p.camera.fx},
+                 {"fy", p.camera.fy}, {"cx", p.camera.cx}, {"cy", p.camera.cy},
+                 {"min_depth", p.min_depth}, {"max_depth", p.max_depth}};
+  j["keyframes"] = {{"translation", p.keyframe_translation}, {"rotation", p.keyframe_rotation}, {"count", p.keyframes}};
+  j["features"] = {{"per_keyframe", p.features}, {"grid_cols", p.grid_cols}, {"grid_rows", p.grid_rows},
+                   {"match_rate", p.match_rate}, {"candidate_density", p.candidate_density},
+                   {"edge_density", p.edge_density}, {"edge_weight", p.edge_weight},
+                   {"score_jitter", p.score_jitter}, {"min_observations", p.min_observations}};
+  j["triangulation"] = {{"sensor", to_string(p.sensor)}, {"baseline", p.baseline},
+                        {"pixel_sigma", p.pixel_sigma}, {"disparity_sigma", p.disparity_sigma},
+                        {"min_parallax_deg", p.min_parallax}};
+  j["outliers"] = {{"rate", p.outlier_rate}, {"depth_scale", p.outlier_depth_scale}, {"dof", p.outlier_dof},
+                   {"gross_rate", p.gross_outlier_rate}, {"gross_distance", p.gross_distance}};
+  j["drift"] = {{"translation", p.drift_translation}, {"rotation", p.drift_rotation}, {"frame_noise", p.frame_noise}};
+  Eigen::Matrix3d Rm = r.transform.rotation;
+  json rot = json::array();
+  for (int i = 0; i < 3; ++i) rot.push_back(json::array({Rm(i, 0), Rm(i, 1), Rm(i, 2)}));
+  const Quat q(Rm);
+  j["transform"] = {{"convention", "map = scale * rotation * world + translation (before drift)"},
+                    {"scale", r.transform.scale},
+                    {"rotation", rot},
+                    {"quaternion_xyzw", json::array({q.x(), q.y(), q.z(), q.w()})},
+                    {"translation", v3(r.transform.translation)},
+                    {"random_pose", p.random_pose},
+                    {"scale_range", json::array({p.scale_min, p.scale_max})},
+                    {"translation_range", p.translation_range}};
+  j["reference"] = {{"spacing", p.reference_spacing},
+                    {"reference.ply", "samples visible from at least one keyframe (world frame, metres)"},
+                    {"reference_full.ply", "all samples of the scene surface"}};
+  const SimStats& s = r.stats;
+  j["stats"] = {{"frames", s.frames}, {"keyframes", s.keyframes}, {"candidates", s.candidates},
+                {"detections", s.detections}, {"points", s.points}, {"outliers", s.outliers},
+                {"gross_outliers", s.gross_outliers}, {"outlier_share", s.outlier_share},
+                {"mean_observations", s.mean_observations}, {"median_spacing", s.median_spacing},
+                {"median_spacing_metric", s.median_spacing_metric}, {"extent", v3(s.extent)},
+                {"extent_metric", v3(s.extent_metric)}, {"path_length", s.path_length},
+                {"reference_points", s.reference_points}, {"reference_points_full", s.reference_points_full}};
+  j["files"] = {{"map.ply", "map frame; is_outlier (uchar), observations (int), first_keyframe (int, row of keyframes.txt)"},
+                {"keyframes.txt", "keyframe poses, map frame, TUM"},
+                {"estimated_trajectory.txt", "every frame, map frame, TUM (keyframes without jitter)"},
+                {"groundtruth_trajectory.txt", "every frame, world frame, metres, TUM"},
+                {"scene.ply", "the scene mesh (or cloud), world frame"}};
+  return j.dump(2) + "\n";
+}
+
+std::vector<std::filesystem::path> write_sim_outputs(const std::filesystem::path& dir, const SimResult& r,
+                                                     const std::vector<std::filesystem::path>& inputs) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw InputError(dir.string() + ": cannot create folder: " + ec.message());
+  io::WriteOptions wo;
+  wo.inputs = inputs;
+  if (!r.params.scene_file.empty()) wo.inputs.push_back(r.params.scene_file);
+  if (!r.params.trajectory_file.empty()) wo.inputs.push_back(r.params.trajectory_file);
+  std::vector<std::filesystem::path> out;
+  auto path = [&](const char* n) {
+    out.push_back(dir / n);
+    return out.back();
+  };
+  io::write_cloud(path("map.ply"), r.map, wo);
+  io::write_trajectory(path("keyframes.txt"), r.keyframes, io::TrajectoryFormat::Tum, wo.inputs);
+  io::write_trajectory(path("estimated_trajectory.txt"), r.estimated, io::TrajectoryFormat::Tum, wo.inputs);
+  io::write_trajectory(path("groundtruth_trajectory.txt"), r.groundtruth, io::TrajectoryFormat::Tum, wo.inputs);
+  io::write_cloud(path("reference.ply"), r.reference, wo);
+  io::write_cloud(path("reference_full.ply"), r.reference_full, wo);
+  if (r.scene.is_cloud()) io::write_cloud(path("scene.ply"), r.scene.cloud, wo);
+  else io::write_mesh(path("scene.ply"), r.scene.mesh, wo);
+  const auto sj = path("scenario.json");
+  io::ensure_not_input(sj, wo.inputs);
+  io::write_file_atomic(sj, scenario_json(r));
+  return out;
+}
+
+}  // namespace slampost::sim
