@@ -17,7 +17,7 @@ struct SimulateArgs {
   std::string preset = "fr2-desk", out, scene, trajectory, keyframes;
   std::uint64_t seed = 1;
   std::size_t segments = 0, features = 0;
-  double outlier_rate = -1, gross_rate = -1, scale = -1;
+  double outlier_rate = -1, gross_rate = -1, scale = -1, ref_spacing = -1;
   bool force = false;
 };
 
@@ -30,6 +30,8 @@ json stats_json(const sim::SimResult& r) {
   j["outlier_share"] = s.outlier_share;
   j["keyframes"] = s.keyframes;
   j["frames"] = s.frames;
+  j["candidates"] = s.candidates;
+  j["detections"] = s.detections;
   j["mean_observations"] = s.mean_observations;
   j["median_spacing"] = s.median_spacing;
   j["median_spacing_metric"] = s.median_spacing_metric;
@@ -63,6 +65,8 @@ Command add_simulate_command(CLI::App& app, Globals& g) {
   sub->add_option("--keyframes", a->keyframes,
                   "Keyframes: a count (e.g. 150: evenly spaced frames) or a spacing in metres (e.g. 0.1m)");
   sub->add_option("--features", a->features, "ORB features per keyframe")->check(CLI::Range(1, 100000));
+  sub->add_option("--reference-spacing", a->ref_spacing, "Spacing of the dense reference samples (m)")
+      ->check(CLI::PositiveNumber);
   sub->add_flag("--force", a->force, "Write into a folder that already holds a map.ply");
   sub->footer(
       "Examples:\n"
@@ -84,6 +88,7 @@ Command add_simulate_command(CLI::App& app, Globals& g) {
     if (a->gross_rate >= 0) p.gross_outlier_rate = a->gross_rate;
     if (a->scale > 0) p.scale = a->scale;
     if (a->features > 0) p.features = a->features;
+    if (a->ref_spacing > 0) p.reference_spacing = a->ref_spacing;
     if (!a->keyframes.empty()) {
       const std::string& k = a->keyframes;
       try {

@@ -253,8 +253,10 @@ Scene street(std::uint64_t seed) {
     double x = -5.0;
     while (x < L + 5) {
       const double w = 6 + 6 * rng.uniform(), h = 8 + 7 * rng.uniform();
-      const double y0 = s * 8.0, y1 = s * (8.0 + 10.0);
-      b.box({x, std::min(y0, y1), 0.15}, {x + w, std::max(y0, y1), 0.15 + h}, 0.45, false);
+      // the facade and a 1 m roof ledge (the rest of the building is never seen from the road)
+      const double fy = s * 8.0, z0 = 0.15, z1 = 0.15 + h;
+      b.quad({x, fy, z0}, {x + w, fy, z0}, {x + w, fy, z1}, {x, fy, z1}, 0.45);
+      b.quad({x, fy, z1}, {x + w, fy, z1}, {x + w, fy + s, z1}, {x, fy + s, z1}, 0.3);
       const double face = s * 8.0 - s * 0.01;
       for (double wz = 1.2; wz < h - 1.0; wz += 2.8)
         for (double wx = x + 0.8; wx < x + w - 1.4; wx += 2.0)

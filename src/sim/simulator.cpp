@@ -190,9 +190,10 @@ constexpr int kZCell = 4;
 struct ZBuffer {
   int w = 0, h = 0;
   std::vector<float> z;
+  double splat = 0;  ///< world radius of a splat
   bool visible(const Projection& pr) const {
     const int i = static_cast<int>(pr.u) / kZCell, j = static_cast<int>(pr.v) / kZCell;
-    const double tol = std::max(0.03, 0.02 * pr.z);
+    const double tol = std::max(0.03, 0.02 * pr.z) + 2 * splat;
     return pr.z <= z[static_cast<std::size_t>(j) * w + i] + tol;
   }
 };
@@ -238,11 +239,23 @@ std::vector<V3> dense_samples(const TriangleMesh& m, double spacing, std::uint64
 
 /// Candidate image corners: area samples weighted by texture, plus samples along feature edges
 /// (boundary edges and edges with a dihedral angle > 30 degrees).
-std::vector<Candidate> mesh_candidates(const Scene& s, const SimParams& p, std::uint64_t seed) {
+std::vector<Candidate> mesh_candidates(const Scene& s, const SimParams& p, std::uint64_t seed,
+                                       double* density_used) {
   const TriangleMesh& m = s.mesh;
   const std::size_t T = m.triangles.size();
   std::vector<Candidate> out;
   std::vector<V3> normal(T);
+  // Small scenes (an external object scan) get at least min_candidates candidates.
+  double weighted_area = 0;
+  for (std::size_t t = 0; t < T; ++t) {
+    const auto& f = m.triangles[t];
+    weighted_area += 0.5 * (vtx(m, f[1]) - vtx(m, f[0])).cross(vtx(m, f[2]) - vtx(m, f[0])).norm() * s.texture[t];
+  }
+  const double boost =
+      weighted_area * p.candidate_density < static_cast<double>(p.min_candidates) && weighted_area > 0
+          ? static_cast<double>(p.min_candidates) / (weighted_area * p.candidate_density)
+          : 1.0;
+  *density_used = p.candidate_density * boost;
   for (std::size_t t = 0; t < T; ++t) {
     const auto& f = m.triangles[t];
     const V3 a = vtx(m, f[0]), b = vtx(m, f[1]), c = vtx(m, f[2]);
@@ -251,7 +264,7 @@ std::vector<Candidate> mesh_candidates(const Scene& s, const SimParams& p, std::
     const double area = 0.5 * n.norm();
     const double tex = s.texture[t];
     Rng r(stream_seed(seed, kCandidate, t));
-    const auto k = static_cast<std::size_t>(std::floor(area * p.candidate_density * tex + r.uniform()));
+    const auto k = static_cast<std::size_t>(std::floor(area * p.candidate_density * boost * tex + r.uniform()));
     for (std::size_t i = 0; i < k; ++i)
       out.push_back({on_triangle(r, a, b, c), static_cast<float>(tex), static_cast<std::int64_t>(t)});
   }
@@ -286,7 +299,7 @@ std::vector<Candidate> mesh_candidates(const Scene& s, const SimParams& p, std::
       const V3 centroid = (vtx(m, f[0]) + vtx(m, f[1]) + vtx(m, f[2])) / 3.0;
       const double tex = s.texture[t];
       Rng r(stream_seed(seed, kEdge, t, static_cast<std::uint64_t>(e)));
-      const auto k = static_cast<std::size_t>(std::floor((b - a).norm() * p.edge_density * tex + r.uniform()));
+      const auto k = static_cast<std::size_t>(std::floor((b - a).norm() * p.edge_density * boost * tex + r.uniform()));
       for (std::size_t i = 0; i < k; ++i) {
         const V3 q = a + r.uniform() * (b - a);
         const V3 in = centroid - q;  // nudge 1 mm into the triangle so it lies on it
@@ -456,11 +469,16 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
 
   // Candidate corners.
   std::vector<Candidate> cand;
+  double cloud_spacing = 0.0;
   if (!cloud) {
-    cand = mesh_candidates(S, p, seed);
+    cand = mesh_candidates(S, p, seed, &R.stats.candidate_density);
   } else {
     const double sp = search::compute_spacing(S.cloud, par).median;
-    const double prob = std::min(1.0, p.candidate_density * sp * sp * S.cloud_texture);
+    cloud_spacing = sp;
+    const double n = static_cast<double>(S.cloud.size());
+    const double prob = std::min(1.0, std::max(p.candidate_density * sp * sp * S.cloud_texture,
+                                               static_cast<double>(p.min_candidates) / n));
+    R.stats.candidate_density = sp > 0 ? prob / (sp * sp) : 0.0;
     for (std::size_t i = 0; i < S.cloud.size(); ++i) {
       Rng r(stream_seed(seed, kCandidate, i));
       if (r.uniform() < prob)
@@ -475,18 +493,26 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
 
   // Z-buffers of a cloud scene, one per keyframe.
   std::vector<ZBuffer> zb(cloud ? K : 0);
+  const double splat = cloud ? 2.5 * cloud_spacing : 0.0;
   if (cloud) {
     par.for_range(K, 1, [&](std::size_t b, std::size_t e) {
       for (std::size_t k = b; k < e; ++k) {
         ZBuffer& z = zb[k];
+        z.splat = splat;
         z.w = (cam.width + kZCell - 1) / kZCell;
         z.h = (cam.height + kZCell - 1) / kZCell;
         z.z.assign(static_cast<std::size_t>(z.w) * z.h, std::numeric_limits<float>::infinity());
         for (const auto& q : S.cloud.positions) {
           const Projection pr = project(cam, kp[k], q.cast<double>(), 1e-6, 1e30);
           if (!pr.ok) continue;
-          float& d = z.z[static_cast<std::size_t>(static_cast<int>(pr.v) / kZCell) * z.w + static_cast<int>(pr.u) / kZCell];
-          d = std::min(d, static_cast<float>(pr.z));
+          // each point is a splat of radius 2.5 x the cloud's median spacing (at most 8 cells)
+          const int rc = std::min(8, static_cast<int>(std::ceil(cam.fx * splat / pr.z / kZCell - 0.5)));
+          const int ci = static_cast<int>(pr.u) / kZCell, cj = static_cast<int>(pr.v) / kZCell;
+          for (int j = std::max(0, cj - rc); j <= std::min(z.h - 1, cj + rc); ++j)
+            for (int i = std::max(0, ci - rc); i <= std::min(z.w - 1, ci + rc); ++i) {
+              float& d = z.z[static_cast<std::size_t>(j) * z.w + i];
+              d = std::min(d, static_cast<float>(pr.z));
+            }
         }
       }
     });
@@ -790,7 +816,8 @@ std::string scenario_json(const SimResult& r) {
   j["features"] = {{"per_keyframe", p.features}, {"grid_cols", p.grid_cols}, {"grid_rows", p.grid_rows},
                    {"match_rate", p.match_rate}, {"candidate_density", p.candidate_density},
                    {"edge_density", p.edge_density}, {"edge_weight", p.edge_weight},
-                   {"score_jitter", p.score_jitter}, {"min_observations", p.min_observations}};
+                   {"score_jitter", p.score_jitter}, {"min_candidates", p.min_candidates},
+                   {"min_observations", p.min_observations}};
   j["triangulation"] = {{"sensor", to_string(p.sensor)}, {"baseline", p.baseline},
                         {"pixel_sigma", p.pixel_sigma}, {"disparity_sigma", p.disparity_sigma},
                         {"min_parallax_deg", p.min_parallax}};
@@ -814,7 +841,7 @@ std::string scenario_json(const SimResult& r) {
                     {"reference_full.ply", "all samples of the scene surface"}};
   const SimStats& s = r.stats;
   j["stats"] = {{"frames", s.frames}, {"keyframes", s.keyframes}, {"candidates", s.candidates},
-                {"detections", s.detections}, {"points", s.points}, {"outliers", s.outliers},
+                {"candidate_density_used", s.candidate_density}, {"detections", s.detections}, {"points", s.points}, {"outliers", s.outliers},
                 {"gross_outliers", s.gross_outliers}, {"outlier_share", s.outlier_share},
                 {"mean_observations", s.mean_observations}, {"median_spacing", s.median_spacing},
                 {"median_spacing_metric", s.median_spacing_metric}, {"extent", v3(s.extent)},

@@ -62,6 +62,7 @@ struct SimParams {
   double match_rate = 0.75;        ///< probability that a detected feature is matched
   double candidate_density = 300;  ///< candidate corners per m^2 on a texture-1 surface
   double edge_density = 60;        ///< candidate corners per m of object outline (texture 1)
+  std::size_t min_candidates = 20000;  ///< small scenes: densities raised to reach this
   double edge_weight = 2.0;        ///< detection score multiplier of outline candidates
   double score_jitter = 0.5;       ///< log-normal sigma of the per-view detection score
   int min_observations = 3;        ///< keyframes observing a point (ORB-SLAM culling)
@@ -113,6 +114,7 @@ struct Similarity {
 
 struct SimStats {
   std::size_t frames = 0, keyframes = 0, candidates = 0, detections = 0;
+  double candidate_density = 0.0;  ///< per m^2 at texture 1, as used (after min_candidates)
   std::size_t points = 0, outliers = 0, gross_outliers = 0;
   double outlier_share = 0.0;
   double mean_observations = 0.0;
