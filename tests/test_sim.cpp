@@ -2,13 +2,13 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <sys/wait.h>
 #include <Eigen/Geometry>
 #include <array>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <string>
-#include <sys/wait.h>
 
 #include "slampost/align/align.hpp"
 #include "slampost/core/error.hpp"
@@ -34,7 +34,9 @@ sim::SimParams small(const char* name, std::size_t keyframes = 20) {
   return p;
 }
 
-std::string slurp(const std::filesystem::path& p) { return io::read_file(p); }
+std::string slurp(const std::filesystem::path& p) {
+  return io::read_file(p);
+}
 
 int run_cli(const std::string& args, std::string* out = nullptr) {
   const std::string cmd = std::string(SLAMPOST_CLI) + " " + args + " 2>/dev/null";
@@ -76,10 +78,13 @@ TEST(SimRaycast, BvhMatchesBruteForce) {
   EXPECT_GT(hits, 1000);  // inside a closed room nearly every long ray hits
   // a single triangle: hit, miss, t range
   double t, u, v;
-  EXPECT_TRUE(sim::intersect_triangle({0.2, 0.2, 1}, {0, 0, -1}, {0, 0, 0}, {1, 0, 0}, {0, 1, 0}, 0, 10, t, u, v));
+  EXPECT_TRUE(sim::intersect_triangle({0.2, 0.2, 1}, {0, 0, -1}, {0, 0, 0}, {1, 0, 0}, {0, 1, 0}, 0,
+                                      10, t, u, v));
   EXPECT_NEAR(t, 1.0, 1e-12);
-  EXPECT_FALSE(sim::intersect_triangle({0.8, 0.8, 1}, {0, 0, -1}, {0, 0, 0}, {1, 0, 0}, {0, 1, 0}, 0, 10, t, u, v));
-  EXPECT_FALSE(sim::intersect_triangle({0.2, 0.2, 1}, {0, 0, -1}, {0, 0, 0}, {1, 0, 0}, {0, 1, 0}, 0, 0.5, t, u, v));
+  EXPECT_FALSE(sim::intersect_triangle({0.8, 0.8, 1}, {0, 0, -1}, {0, 0, 0}, {1, 0, 0}, {0, 1, 0},
+                                       0, 10, t, u, v));
+  EXPECT_FALSE(sim::intersect_triangle({0.2, 0.2, 1}, {0, 0, -1}, {0, 0, 0}, {1, 0, 0}, {0, 1, 0},
+                                       0, 0.5, t, u, v));
 }
 
 TEST(SimPresets, NamesAndErrors) {
@@ -157,7 +162,8 @@ TEST(SimMap, SimilarityRecoveredFromTrajectories) {
     EXPECT_NEAR(a.alignment.scale * r.transform.scale, 1.0, tol);
     const Eigen::Matrix3d dR = a.alignment.rotation * r.transform.rotation;
     EXPECT_LT(Eigen::AngleAxisd(dR).angle(), exact ? 1e-6 : 0.02);
-    const V3 t_inv = -r.transform.rotation.transpose() * r.transform.translation / r.transform.scale;
+    const V3 t_inv =
+        -r.transform.rotation.transpose() * r.transform.translation / r.transform.scale;
     EXPECT_LT((a.alignment.translation - t_inv).norm(), exact ? 1e-5 : 0.1);
     EXPECT_LT(a.ape.rmse, exact ? 1e-5 : 0.1);
     if (!exact) {
@@ -176,8 +182,8 @@ TEST(SimMap, OnlyVisibleSurfacesAreSampled) {
       sb->quad({5, 0, 0}, {5, 6, 0}, {5, 6, 3}, {5, 0, 3}, 0.5);
       sb->box({2, 2, 0.01}, {4, 4, 1.5}, 1.0);
     }
-    sb->box({2.5, 2.5, 0.2}, {3.5, 3.5, 1.0}, 1.0);   // inside the closed box
-    sb->box({5.3, 2.0, 0.0}, {5.9, 3.0, 1.2}, 1.0);   // behind the wall
+    sb->box({2.5, 2.5, 0.2}, {3.5, 3.5, 1.0}, 1.0);  // inside the closed box
+    sb->box({5.3, 2.0, 0.0}, {5.9, 3.0, 1.2}, 1.0);  // behind the wall
   }
   const sim::Scene scene = all.finish("hidden-test");
   const sim::Scene hid = hidden.finish("hidden");
@@ -214,7 +220,8 @@ TEST(SimMap, OnlyVisibleSurfacesAreSampled) {
   EXPECT_GT(on_box, 50u);  // the outer box is seen
   std::size_t ref_hidden = 0, full_hidden = 0;
   for (const auto& q : r.reference.positions) ref_hidden += hd.distance(q.cast<double>()) < 1e-3;
-  for (const auto& q : r.reference_full.positions) full_hidden += hd.distance(q.cast<double>()) < 1e-3;
+  for (const auto& q : r.reference_full.positions)
+    full_hidden += hd.distance(q.cast<double>()) < 1e-3;
   EXPECT_EQ(ref_hidden, 0u);
   EXPECT_GT(full_hidden, 500u);  // the full sample does cover the hidden faces
   EXPECT_LT(r.reference.size(), r.reference_full.size());
@@ -283,7 +290,8 @@ TEST(SimMap, DeterministicPerSeedAndThreads) {
 TEST(SimCli, SegmentsAndGuards) {
   const auto dir = test::temp_dir();
   std::string out;
-  ASSERT_EQ(run_cli("simulate --preset malaga-10m --keyframes 8 --segments 2 --seed 3 --reference-spacing 0.2 --out " +
+  ASSERT_EQ(run_cli("simulate --preset malaga-10m --keyframes 8 --segments 2 --seed 3 "
+                    "--reference-spacing 0.2 --out " +
                         (dir / "m").string() + " --json --threads 2",
                     &out),
             0);
@@ -292,12 +300,16 @@ TEST(SimCli, SegmentsAndGuards) {
   EXPECT_GT(j["points"].get<int>(), 100);
   const auto list = nlohmann::json::parse(slurp(dir / "m" / "segments.json"));
   EXPECT_EQ(list["segments"][1]["name"], "seg_001");
-  for (const char* f : {"map.ply", "keyframes.txt", "estimated_trajectory.txt", "groundtruth_trajectory.txt",
-                        "reference.ply", "scene.ply", "scenario.json"})
+  for (const char* f :
+       {"map.ply", "keyframes.txt", "estimated_trajectory.txt", "groundtruth_trajectory.txt",
+        "reference.ply", "scene.ply", "scenario.json"})
     EXPECT_TRUE(std::filesystem::exists(dir / "m" / "seg_001" / f)) << f;
   EXPECT_NE(slurp(dir / "m" / "seg_000" / "scene.ply"), slurp(dir / "m" / "seg_001" / "scene.ply"));
   // refuses to overwrite an existing map without --force; bad preset is a usage error
-  EXPECT_EQ(run_cli("simulate --preset malaga-10m --keyframes 8 --out " + (dir / "m" / "seg_000").string()), 2);
+  EXPECT_EQ(run_cli("simulate --preset malaga-10m --keyframes 8 --out " +
+                    (dir / "m" / "seg_000").string()),
+            2);
   EXPECT_EQ(run_cli("simulate --preset nope --out " + (dir / "x").string()), 2);
-  EXPECT_EQ(run_cli("simulate --preset malaga-10m --keyframes abc --out " + (dir / "x").string()), 2);
+  EXPECT_EQ(run_cli("simulate --preset malaga-10m --keyframes abc --out " + (dir / "x").string()),
+            2);
 }

@@ -41,6 +41,7 @@ json stats_json(const sim::SimResult& r) {
   j["reference_points"] = s.reference_points;
   j["scale"] = r.transform.scale;
   j["seconds"] = s.seconds;
+  j["seconds_reference"] = s.seconds_reference;
   return j;
 }
 
@@ -49,23 +50,33 @@ json stats_json(const sim::SimResult& r) {
 Command add_simulate_command(CLI::App& app, Globals& g) {
   auto a = std::make_shared<SimulateArgs>();
   CLI::App* sub = app.add_subcommand(
-      "simulate", "Generate a sparse vSLAM map with exact ground truth (labels, trajectories, surface)");
+      "simulate",
+      "Generate a sparse vSLAM map with exact ground truth (labels, trajectories, surface)");
   std::string names;
   for (const auto& n : sim::preset_names()) names += (names.empty() ? "" : ", ") + n;
   sub->add_option("--preset", a->preset, "Preset: " + names)->default_val("fr2-desk");
   sub->add_option("--seed", a->seed, "Random seed (same seed: byte-identical files)");
   sub->add_option("--out", a->out, "Output folder")->required();
-  sub->add_option("--segments", a->segments, "Write N distinct segments DIR/seg_000 ... and DIR/segments.json")
+  sub->add_option("--segments", a->segments,
+                  "Write N distinct segments DIR/seg_000 ... and DIR/segments.json")
       ->check(CLI::Range(1, 10000));
-  sub->add_option("--scene", a->scene, "External scene: mesh (PLY/OFF with faces) or dense cloud (PLY/PCD/XYZ), metres");
-  sub->add_option("--trajectory", a->trajectory, "Camera path (TUM, world frame, metres) replacing the built-in one");
-  sub->add_option("--outlier-rate", a->outlier_rate, "Share of false-match outliers")->check(CLI::Range(0.0, 0.9));
-  sub->add_option("--gross-outlier-rate", a->gross_rate, "Share of far-away gross outliers")->check(CLI::Range(0.0, 0.5));
-  sub->add_option("--scale", a->scale, "Fix the map scale s (map = s R world + t)")->check(CLI::PositiveNumber);
-  sub->add_option("--keyframes", a->keyframes,
-                  "Keyframes: a count (e.g. 150: evenly spaced frames) or a spacing in metres (e.g. 0.1m)");
-  sub->add_option("--features", a->features, "ORB features per keyframe")->check(CLI::Range(1, 100000));
-  sub->add_option("--reference-spacing", a->ref_spacing, "Spacing of the dense reference samples (m)")
+  sub->add_option("--scene", a->scene,
+                  "External scene: mesh (PLY/OFF with faces) or dense cloud (PLY/PCD/XYZ), metres");
+  sub->add_option("--trajectory", a->trajectory,
+                  "Camera path (TUM, world frame, metres) replacing the built-in one");
+  sub->add_option("--outlier-rate", a->outlier_rate, "Share of false-match outliers")
+      ->check(CLI::Range(0.0, 0.9));
+  sub->add_option("--gross-outlier-rate", a->gross_rate, "Share of far-away gross outliers")
+      ->check(CLI::Range(0.0, 0.5));
+  sub->add_option("--scale", a->scale, "Fix the map scale s (map = s R world + t)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option(
+      "--keyframes", a->keyframes,
+      "Keyframes: a count (e.g. 150: evenly spaced frames) or a spacing in metres (e.g. 0.1m)");
+  sub->add_option("--features", a->features, "ORB features per keyframe")
+      ->check(CLI::Range(1, 100000));
+  sub->add_option("--reference-spacing", a->ref_spacing,
+                  "Spacing of the dense reference samples (m)")
       ->check(CLI::PositiveNumber);
   sub->add_flag("--force", a->force, "Write into a folder that already holds a map.ply");
   sub->footer(
@@ -102,7 +113,8 @@ Command add_simulate_command(CLI::App& app, Globals& g) {
           p.keyframes = static_cast<std::size_t>(n);
         }
       } catch (const std::exception&) {
-        throw ParameterError("--keyframes '" + k + "': expected a count >= 2 or a spacing like 0.1m");
+        throw ParameterError("--keyframes '" + k +
+                             "': expected a count >= 2 or a spacing like 0.1m");
       }
     }
     const Parallel par{g.threads};
@@ -135,9 +147,11 @@ Command add_simulate_command(CLI::App& app, Globals& g) {
       std::snprintf(buf, sizeof buf,
                     "%s: %zu points (%zu outliers, %.1f %%), %zu keyframes of %zu frames, median "
                     "spacing %.4f m, extent %.2f x %.2f x %.2f m, scale %.3f (%.2f s)\n",
-                    dir.string().c_str(), r.stats.points, r.stats.outliers, 100.0 * r.stats.outlier_share,
-                    r.stats.keyframes, r.stats.frames, r.stats.median_spacing_metric, r.stats.extent_metric.x(),
-                    r.stats.extent_metric.y(), r.stats.extent_metric.z(), r.transform.scale, r.stats.seconds);
+                    dir.string().c_str(), r.stats.points, r.stats.outliers,
+                    100.0 * r.stats.outlier_share, r.stats.keyframes, r.stats.frames,
+                    r.stats.median_spacing_metric, r.stats.extent_metric.x(),
+                    r.stats.extent_metric.y(), r.stats.extent_metric.z(), r.transform.scale,
+                    r.stats.seconds);
       if (!g.json_out && !g.quiet) std::cerr << buf;
       return s;
     };
@@ -164,8 +178,11 @@ Command add_simulate_command(CLI::App& app, Globals& g) {
       list["seed"] = a->seed;
       json lst = json::array();
       for (const auto& s : segs)
-        lst.push_back({{"name", s["name"]}, {"segment_seed", s["segment_seed"]}, {"points", s["points"]},
-                       {"outliers", s["outliers"]}, {"keyframes", s["keyframes"]}});
+        lst.push_back({{"name", s["name"]},
+                       {"segment_seed", s["segment_seed"]},
+                       {"points", s["points"]},
+                       {"outliers", s["outliers"]},
+                       {"keyframes", s["keyframes"]}});
       list["segments"] = lst;
       io::ensure_not_input(out / "segments.json", inputs);
       io::write_file_atomic(out / "segments.json", list.dump(2) + "\n");

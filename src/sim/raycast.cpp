@@ -11,8 +11,8 @@ namespace slampost::sim {
 
 bool intersect_triangle(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
                         const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                        const Eigen::Vector3d& c, double t_min, double t_max, double& t,
-                        double& u, double& v) {
+                        const Eigen::Vector3d& c, double t_min, double t_max, double& t, double& u,
+                        double& v) {
   const Eigen::Vector3d e1 = b - a, e2 = c - a;
   const Eigen::Vector3d p = d.cross(e2);
   const double det = e1.dot(p);

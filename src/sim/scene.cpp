@@ -16,8 +16,7 @@ std::uint32_t SceneBuilder::vertex(const V3& p) {
   return static_cast<std::uint32_t>(mesh_.vertices.positions.size() - 1);
 }
 
-void SceneBuilder::quad(const V3& p0, const V3& p1, const V3& p2, const V3& p3,
-                        double texture) {
+void SceneBuilder::quad(const V3& p0, const V3& p1, const V3& p2, const V3& p3, double texture) {
   const auto a = vertex(p0), b = vertex(p1), c = vertex(p2), d = vertex(p3);
   mesh_.triangles.push_back({a, b, c});
   mesh_.triangles.push_back({a, c, d});
@@ -74,10 +73,14 @@ Scene SceneBuilder::finish(std::string name) {
 
 std::string_view to_string(SceneKind k) {
   switch (k) {
-    case SceneKind::Office: return "office";
-    case SceneKind::Corridor: return "corridor";
-    case SceneKind::Street: return "street";
-    case SceneKind::Lab: return "lab";
+    case SceneKind::Office:
+      return "office";
+    case SceneKind::Corridor:
+      return "corridor";
+    case SceneKind::Street:
+      return "street";
+    case SceneKind::Lab:
+      return "lab";
   }
   return "?";
 }
@@ -94,19 +97,19 @@ SceneKind scene_kind_from_string(std::string_view s) {
 namespace {
 
 /// A poster/notice board/picture: a thin textured plate in front of the wall.
-void wall_plate_x(SceneBuilder& b, double x, double dir, double y0, double y1, double z0,
-                  double z1, double tex) {
+void wall_plate_x(SceneBuilder& b, double x, double dir, double y0, double y1, double z0, double z1,
+                  double tex) {
   const double xx = x + dir * 0.01;
   b.quad({xx, y0, z0}, {xx, y1, z0}, {xx, y1, z1}, {xx, y0, z1}, tex);
 }
-void wall_plate_y(SceneBuilder& b, double y, double dir, double x0, double x1, double z0,
-                  double z1, double tex) {
+void wall_plate_y(SceneBuilder& b, double y, double dir, double x0, double x1, double z0, double z1,
+                  double tex) {
   const double yy = y + dir * 0.01;
   b.quad({x0, yy, z0}, {x1, yy, z0}, {x1, yy, z1}, {x0, yy, z1}, tex);
 }
 
-void books_row(SceneBuilder& b, Rng& rng, double x0, double x1, double y0, double depth,
-               double z0, double max_h) {
+void books_row(SceneBuilder& b, Rng& rng, double x0, double x1, double y0, double depth, double z0,
+               double max_h) {
   double x = x0;
   while (x < x1 - 0.03) {
     const double w = 0.02 + 0.04 * rng.uniform();
@@ -127,11 +130,14 @@ void desk(SceneBuilder& b, const V3& lo, const V3& hi, double top_tex) {
 
 void monitor(SceneBuilder& b, const V3& base, double facing_y, double w, double h) {
   // stand, screen (a dark screen shows some reflections and the bezel edge: texture 0.5)
-  b.box({base.x() - 0.1, base.y() - 0.08, base.z()}, {base.x() + 0.1, base.y() + 0.08, base.z() + 0.01}, 0.5);
-  b.box({base.x() - 0.02, base.y() - 0.02, base.z()}, {base.x() + 0.02, base.y() + 0.02, base.z() + 0.12}, 0.4);
+  b.box({base.x() - 0.1, base.y() - 0.08, base.z()},
+        {base.x() + 0.1, base.y() + 0.08, base.z() + 0.01}, 0.5);
+  b.box({base.x() - 0.02, base.y() - 0.02, base.z()},
+        {base.x() + 0.02, base.y() + 0.02, base.z() + 0.12}, 0.4);
   const double d = 0.04;
   const double y0 = facing_y > 0 ? base.y() - d / 2 : base.y() - d / 2;
-  b.box({base.x() - w / 2, y0, base.z() + 0.12}, {base.x() + w / 2, y0 + d, base.z() + 0.12 + h}, 0.6);
+  b.box({base.x() - w / 2, y0, base.z() + 0.12}, {base.x() + w / 2, y0 + d, base.z() + 0.12 + h},
+        0.6);
 }
 
 Scene office(std::uint64_t seed) {
@@ -161,8 +167,10 @@ Scene office(std::uint64_t seed) {
     monitor(b, {cx + 0.35, y, zt}, -s, 0.5, 0.32);
     b.box({cx - 0.25, cy + s * 0.25 - 0.07, zt}, {cx + 0.2, cy + s * 0.25 + 0.08, zt + 0.025}, 1.0);
     // papers, a book pile, a mug, a phone
-    b.quad({cx + 0.35, cy + s * 0.2 - 0.15, zt + 0.001}, {cx + 0.56, cy + s * 0.2 - 0.15, zt + 0.001},
-           {cx + 0.56, cy + s * 0.2 + 0.15, zt + 0.001}, {cx + 0.35, cy + s * 0.2 + 0.15, zt + 0.001}, 1.0);
+    b.quad({cx + 0.35, cy + s * 0.2 - 0.15, zt + 0.001},
+           {cx + 0.56, cy + s * 0.2 - 0.15, zt + 0.001},
+           {cx + 0.56, cy + s * 0.2 + 0.15, zt + 0.001},
+           {cx + 0.35, cy + s * 0.2 + 0.15, zt + 0.001}, 1.0);
     double z = zt;
     for (int k = 0; k < 2 + static_cast<int>(rng.uniform() * 3); ++k) {
       const double hh = 0.02 + 0.03 * rng.uniform();
@@ -226,7 +234,8 @@ Scene corridor(std::uint64_t seed) {
         x += w + 0.5 + rng.uniform();
       } else {  // a fire extinguisher or a bin
         const double yy = side ? y - 0.15 : y + 0.15;
-        b.cylinder({x + 0.2, yy, 0.0}, 0.1 + 0.1 * rng.uniform(), 0.4 + 0.3 * rng.uniform(), 12, 0.8);
+        b.cylinder({x + 0.2, yy, 0.0}, 0.1 + 0.1 * rng.uniform(), 0.4 + 0.3 * rng.uniform(), 12,
+                   0.8);
         x += 0.8 + rng.uniform();
       }
     }
@@ -246,7 +255,8 @@ Scene street(std::uint64_t seed) {
   b.box({-5, -8, 0}, {L + 5, -4, 0.15}, 0.5, false);
   b.box({-5, 4, 0}, {L + 5, 8, 0.15}, 0.5, false);
   // lane markings
-  for (double x = -4; x < L + 4; x += 6) b.quad({x, -0.06, 0.002}, {x + 3, -0.06, 0.002}, {x + 3, 0.06, 0.002}, {x, 0.06, 0.002}, 1.0);
+  for (double x = -4; x < L + 4; x += 6)
+    b.quad({x, -0.06, 0.002}, {x + 3, -0.06, 0.002}, {x + 3, 0.06, 0.002}, {x, 0.06, 0.002}, 1.0);
   for (int side = 0; side < 2; ++side) {
     const double s = side ? 1.0 : -1.0;
     // facades
@@ -272,7 +282,8 @@ Scene street(std::uint64_t seed) {
         const double len = 3.8 + 0.8 * rng.uniform(), wid = 1.7 + 0.2 * rng.uniform();
         const double yc = s * (4.0 - 0.2 - wid / 2 - 0.1 * rng.uniform());
         b.box({cx, yc - wid / 2, 0.3}, {cx + len, yc + wid / 2, 0.95}, 0.8);
-        b.box({cx + 0.25 * len, yc - wid / 2 + 0.1, 0.95}, {cx + 0.8 * len, yc + wid / 2 - 0.1, 1.45}, 0.9);
+        b.box({cx + 0.25 * len, yc - wid / 2 + 0.1, 0.95},
+              {cx + 0.8 * len, yc + wid / 2 - 0.1, 1.45}, 0.9);
         for (int wheel = 0; wheel < 4; ++wheel) {
           const double wx = cx + ((wheel & 1) ? len - 0.7 : 0.4);
           const double wy = yc + ((wheel & 2) ? wid / 2 - 0.25 : -wid / 2);
@@ -286,7 +297,8 @@ Scene street(std::uint64_t seed) {
     // poles (street lights, signs) on the sidewalk
     for (double px = 2.0 + 3.0 * rng.uniform(); px < L; px += 7.0 + 4.0 * rng.uniform()) {
       b.cylinder({px, s * 4.5, 0.15}, 0.07, 5.0 + 2.0 * rng.uniform(), 8, 0.7);
-      if (rng.uniform() < 0.5) b.box({px - 0.3, s * 4.5 - 0.02, 2.2}, {px + 0.3, s * 4.5 + 0.02, 2.8}, 1.0);
+      if (rng.uniform() < 0.5)
+        b.box({px - 0.3, s * 4.5 - 0.02, 2.2}, {px + 0.3, s * 4.5 + 0.02, 2.8}, 1.0);
     }
   }
   return b.finish("street");
@@ -320,7 +332,8 @@ Scene lab(std::uint64_t seed) {
     if (rng.uniform() < 0.5) b.box({x + 0.1, y + 0.1, h}, {x + 0.4, y + 0.4, h + 0.3}, 0.9);
   }
   // a safety-net frame pole and a shelf
-  for (int k = 0; k < 4; ++k) b.cylinder({1.2 + 4.6 * (k & 1), 1.2 + 3.6 * (k >> 1), 0}, 0.04, H, 8, 0.6);
+  for (int k = 0; k < 4; ++k)
+    b.cylinder({1.2 + 4.6 * (k & 1), 1.2 + 3.6 * (k >> 1), 0}, 0.04, H, 8, 0.6);
   b.box({0.05, 0.5, 0}, {0.45, 1.3, 1.8}, 0.7);
   return b.finish("lab");
 }
@@ -329,10 +342,14 @@ Scene lab(std::uint64_t seed) {
 
 Scene make_scene(SceneKind kind, std::uint64_t layout_seed) {
   switch (kind) {
-    case SceneKind::Office: return office(layout_seed);
-    case SceneKind::Corridor: return corridor(layout_seed);
-    case SceneKind::Street: return street(layout_seed);
-    case SceneKind::Lab: return lab(layout_seed);
+    case SceneKind::Office:
+      return office(layout_seed);
+    case SceneKind::Corridor:
+      return corridor(layout_seed);
+    case SceneKind::Street:
+      return street(layout_seed);
+    case SceneKind::Lab:
+      return lab(layout_seed);
   }
   throw ParameterError("unknown scene kind");
 }

@@ -44,8 +44,18 @@ std::uint64_t stream_seed(std::uint64_t seed, std::uint64_t stream, std::uint64_
   return mix(h ^ (index2 * 0x9E3779B97F4A7C15ull + 1));
 }
 enum Stream : std::uint64_t {
-  kLayout = 1, kPath, kCandidate, kScore, kMatch, kPoint, kGross, kDrift, kFrameNoise,
-  kTransform, kReference, kEdge
+  kLayout = 1,
+  kPath,
+  kCandidate,
+  kScore,
+  kMatch,
+  kPoint,
+  kGross,
+  kDrift,
+  kFrameNoise,
+  kTransform,
+  kReference,
+  kEdge
 };
 
 struct Pose {
@@ -73,7 +83,9 @@ Eigen::Matrix3d small_rotation(const V3& w) {
   return Eigen::AngleAxisd(a, w / a).toRotationMatrix();
 }
 
-V3 normal3(Rng& r) { return {r.normal(), r.normal(), r.normal()}; }
+V3 normal3(Rng& r) {
+  return {r.normal(), r.normal(), r.normal()};
+}
 
 /// The built-in path of a scene (world frame, camera -> world poses), at `rate` Hz.
 std::vector<Pose> builtin_path(SceneKind kind, double rate, double duration, std::uint64_t seed) {
@@ -83,10 +95,18 @@ std::vector<Pose> builtin_path(SceneKind kind, double rate, double duration, std
   double T = duration;
   if (T <= 0) {
     switch (kind) {
-      case SceneKind::Office: T = 99.0; break;   // fr2_desk: 99 s
-      case SceneKind::Corridor: T = 10.0; break;  // 10 m at 1 m/s
-      case SceneKind::Street: T = 2.5; break;     // 10 m at 4 m/s
-      case SceneKind::Lab: T = 60.0; break;
+      case SceneKind::Office:
+        T = 99.0;
+        break;  // fr2_desk: 99 s
+      case SceneKind::Corridor:
+        T = 10.0;
+        break;  // 10 m at 1 m/s
+      case SceneKind::Street:
+        T = 2.5;
+        break;  // 10 m at 4 m/s
+      case SceneKind::Lab:
+        T = 60.0;
+        break;
     }
   }
   const auto n = static_cast<std::size_t>(std::floor(T * rate)) + 1;
@@ -99,13 +119,15 @@ std::vector<Pose> builtin_path(SceneKind kind, double rate, double duration, std
       case SceneKind::Office: {  // around the desk block, 1.15 turns
         const double th = ph1 + 2 * kPi * 1.15 * s;
         const double r = 1.55 + 0.15 * std::sin(3 * th + ph2);
-        pos = {3.0 + r * std::cos(th), 2.5 + r * std::sin(th), 1.35 + 0.12 * std::sin(2.3 * th + ph3)};
+        pos = {3.0 + r * std::cos(th), 2.5 + r * std::sin(th),
+               1.35 + 0.12 * std::sin(2.3 * th + ph3)};
         target = {3.0 + 0.3 * std::sin(1.7 * th + ph2), 2.5 + 0.3 * std::cos(1.3 * th + ph3), 0.75};
         break;
       }
       case SceneKind::Corridor: {  // walking down the corridor, looking around a little
         const double x = 3.0 + 10.0 * s;
-        pos = {x, 1.2 + 0.15 * std::sin(2 * kPi * t / 7.0 + ph1), 1.5 + 0.03 * std::sin(2 * kPi * t / 1.1 + ph2)};
+        pos = {x, 1.2 + 0.15 * std::sin(2 * kPi * t / 7.0 + ph1),
+               1.5 + 0.03 * std::sin(2 * kPi * t / 1.1 + ph2)};
         const double yaw = 0.35 * std::sin(2 * kPi * t / 5.0 + ph3);
         target = pos + V3(std::cos(yaw), std::sin(yaw), -0.05);
         break;
@@ -208,7 +230,9 @@ V3 on_triangle(Rng& r, const V3& a, const V3& b, const V3& c) {
   return a + u * (b - a) + v * (c - a);
 }
 
-V3 vtx(const TriangleMesh& m, std::uint32_t i) { return m.vertices.positions[i].cast<double>(); }
+V3 vtx(const TriangleMesh& m, std::uint32_t i) {
+  return m.vertices.positions[i].cast<double>();
+}
 
 /// Dense area-uniform samples of the mesh, `spacing` apart on average; per-triangle streams.
 std::vector<V3> dense_samples(const TriangleMesh& m, double spacing, std::uint64_t seed,
@@ -217,11 +241,14 @@ std::vector<V3> dense_samples(const TriangleMesh& m, double spacing, std::uint64
   std::vector<std::size_t> offset(T + 1, 0);
   for (std::size_t t = 0; t < T; ++t) {
     const auto& f = m.triangles[t];
-    const double area = 0.5 * (vtx(m, f[1]) - vtx(m, f[0])).cross(vtx(m, f[2]) - vtx(m, f[0])).norm();
+    const double area =
+        0.5 * (vtx(m, f[1]) - vtx(m, f[0])).cross(vtx(m, f[2]) - vtx(m, f[0])).norm();
     Rng r(stream_seed(seed, kReference, t, 1));
-    offset[t + 1] = offset[t] + static_cast<std::size_t>(std::floor(area / (spacing * spacing) + r.uniform()));
+    offset[t + 1] =
+        offset[t] + static_cast<std::size_t>(std::floor(area / (spacing * spacing) + r.uniform()));
   }
-  if (offset[T] > 20'000'000) throw ParameterError("reference spacing too small: more than 20 million samples");
+  if (offset[T] > 20'000'000)
+    throw ParameterError("reference spacing too small: more than 20 million samples");
   std::vector<V3> out(offset[T]);
   if (tri_of) tri_of->resize(offset[T]);
   par.for_range(T, 256, [&](std::size_t b, std::size_t e) {
@@ -249,10 +276,12 @@ std::vector<Candidate> mesh_candidates(const Scene& s, const SimParams& p, std::
   double weighted_area = 0;
   for (std::size_t t = 0; t < T; ++t) {
     const auto& f = m.triangles[t];
-    weighted_area += 0.5 * (vtx(m, f[1]) - vtx(m, f[0])).cross(vtx(m, f[2]) - vtx(m, f[0])).norm() * s.texture[t];
+    weighted_area += 0.5 * (vtx(m, f[1]) - vtx(m, f[0])).cross(vtx(m, f[2]) - vtx(m, f[0])).norm() *
+                     s.texture[t];
   }
   const double boost =
-      weighted_area * p.candidate_density < static_cast<double>(p.min_candidates) && weighted_area > 0
+      weighted_area * p.candidate_density < static_cast<double>(p.min_candidates) &&
+              weighted_area > 0
           ? static_cast<double>(p.min_candidates) / (weighted_area * p.candidate_density)
           : 1.0;
   *density_used = p.candidate_density * boost;
@@ -264,9 +293,11 @@ std::vector<Candidate> mesh_candidates(const Scene& s, const SimParams& p, std::
     const double area = 0.5 * n.norm();
     const double tex = s.texture[t];
     Rng r(stream_seed(seed, kCandidate, t));
-    const auto k = static_cast<std::size_t>(std::floor(area * p.candidate_density * boost * tex + r.uniform()));
+    const auto k = static_cast<std::size_t>(
+        std::floor(area * p.candidate_density * boost * tex + r.uniform()));
     for (std::size_t i = 0; i < k; ++i)
-      out.push_back({on_triangle(r, a, b, c), static_cast<float>(tex), static_cast<std::int64_t>(t)});
+      out.push_back(
+          {on_triangle(r, a, b, c), static_cast<float>(tex), static_cast<std::int64_t>(t)});
   }
   // edges: key (min vertex, max vertex) -> first triangle, second triangle, count
   struct EdgeUse {
@@ -281,8 +312,10 @@ std::vector<Candidate> mesh_candidates(const Scene& s, const SimParams& p, std::
   for (std::size_t t = 0; t < T; ++t)
     for (int e = 0; e < 3; ++e) {
       EdgeUse& u = edges[key(m.triangles[t][e], m.triangles[t][(e + 1) % 3])];
-      if (u.count == 0) u.t0 = static_cast<std::uint32_t>(t);
-      else if (u.count == 1) u.t1 = static_cast<std::uint32_t>(t);
+      if (u.count == 0)
+        u.t0 = static_cast<std::uint32_t>(t);
+      else if (u.count == 1)
+        u.t1 = static_cast<std::uint32_t>(t);
       ++u.count;
     }
   const double cos30 = std::cos(30.0 * kPi / 180.0);
@@ -299,7 +332,8 @@ std::vector<Candidate> mesh_candidates(const Scene& s, const SimParams& p, std::
       const V3 centroid = (vtx(m, f[0]) + vtx(m, f[1]) + vtx(m, f[2])) / 3.0;
       const double tex = s.texture[t];
       Rng r(stream_seed(seed, kEdge, t, static_cast<std::uint64_t>(e)));
-      const auto k = static_cast<std::size_t>(std::floor((b - a).norm() * p.edge_density * boost * tex + r.uniform()));
+      const auto k = static_cast<std::size_t>(
+          std::floor((b - a).norm() * p.edge_density * boost * tex + r.uniform()));
       for (std::size_t i = 0; i < k; ++i) {
         const V3 q = a + r.uniform() * (b - a);
         const V3 in = centroid - q;  // nudge 1 mm into the triangle so it lies on it
@@ -318,9 +352,12 @@ void check(bool ok, const std::string& what) {
 
 std::string_view to_string(Sensor s) {
   switch (s) {
-    case Sensor::Monocular: return "monocular";
-    case Sensor::Stereo: return "stereo";
-    case Sensor::RGBD: return "rgbd";
+    case Sensor::Monocular:
+      return "monocular";
+    case Sensor::Stereo:
+      return "stereo";
+    case Sensor::RGBD:
+      return "rgbd";
   }
   return "?";
 }
@@ -383,27 +420,39 @@ void validate(const SimParams& p) {
   const Camera& c = p.camera;
   check(c.width >= 16 && c.height >= 16 && c.width <= 10000 && c.height <= 10000,
         "camera size must be 16..10000 pixels");
-  check(c.fx > 0 && c.fy > 0 && std::isfinite(c.fx) && std::isfinite(c.fy), "focal lengths must be > 0");
+  check(c.fx > 0 && c.fy > 0 && std::isfinite(c.fx) && std::isfinite(c.fy),
+        "focal lengths must be > 0");
   check(std::isfinite(c.cx) && std::isfinite(c.cy), "principal point must be finite");
   check(p.frame_rate > 0 && p.frame_rate <= 1000, "frame rate must be in (0, 1000] Hz");
   check(p.duration >= 0 && p.duration <= 3600, "duration must be in [0, 3600] s");
-  check(p.min_depth > 0 && p.max_depth > p.min_depth && std::isfinite(p.max_depth), "need 0 < min depth < max depth");
+  check(p.min_depth > 0 && p.max_depth > p.min_depth && std::isfinite(p.max_depth),
+        "need 0 < min depth < max depth");
   check(p.keyframe_translation > 0 && p.keyframe_rotation > 0, "keyframe thresholds must be > 0");
   check(p.features >= 1 && p.features <= 100000, "features must be 1..100000");
-  check(p.grid_cols >= 1 && p.grid_rows >= 1 && p.grid_cols <= 64 && p.grid_rows <= 64, "grid must be 1..64 cells per side");
+  check(p.grid_cols >= 1 && p.grid_rows >= 1 && p.grid_cols <= 64 && p.grid_rows <= 64,
+        "grid must be 1..64 cells per side");
   check(p.match_rate > 0 && p.match_rate <= 1, "match rate must be in (0, 1]");
-  check(p.candidate_density >= 0 && p.candidate_density <= 1e6 && p.edge_density >= 0 && p.edge_density <= 1e5, "candidate densities out of range");
-  check(p.edge_weight > 0 && p.score_jitter >= 0 && p.score_jitter <= 10, "edge weight must be > 0, score jitter in [0, 10]");
+  check(p.candidate_density >= 0 && p.candidate_density <= 1e6 && p.edge_density >= 0 &&
+            p.edge_density <= 1e5,
+        "candidate densities out of range");
+  check(p.edge_weight > 0 && p.score_jitter >= 0 && p.score_jitter <= 10,
+        "edge weight must be > 0, score jitter in [0, 10]");
   check(p.min_observations >= 1 && p.min_observations <= 100, "min observations must be 1..100");
-  check(p.baseline > 0 && p.pixel_sigma >= 0 && p.disparity_sigma >= 0, "baseline must be > 0, sigmas >= 0");
+  check(p.baseline > 0 && p.pixel_sigma >= 0 && p.disparity_sigma >= 0,
+        "baseline must be > 0, sigmas >= 0");
   check(p.min_parallax >= 0 && p.min_parallax < 90, "min parallax must be in [0, 90) degrees");
   check(p.outlier_rate >= 0 && p.outlier_rate <= 0.9, "outlier rate must be in [0, 0.9]");
-  check(p.gross_outlier_rate >= 0 && p.gross_outlier_rate <= 0.5, "gross outlier rate must be in [0, 0.5]");
-  check(p.outlier_depth_scale > 0 && p.outlier_dof >= 1 && p.outlier_dof <= 100, "outlier depth scale must be > 0, dof >= 1");
-  check(p.gross_distance > 1 && p.gross_distance < 1000, "gross distance must be in (1, 1000)");
+  check(p.gross_outlier_rate >= 0 && p.gross_outlier_rate <= 0.5,
+        "gross outlier rate must be in [0, 0.5]");
+  check(p.outlier_depth_scale > 0 && p.outlier_dof >= 1 && p.outlier_dof <= 100,
+        "outlier depth scale must be > 0, dof >= 1");
+  check(p.gross_distance >= 1.5 && p.gross_distance < 1000,
+        "gross distance must be in [1.5, 1000)");
   check(p.scale >= 0 && std::isfinite(p.scale), "scale must be >= 0 (0 = random for monocular)");
   check(p.scale_min > 0 && p.scale_max >= p.scale_min, "need 0 < scale min <= scale max");
-  check(p.translation_range >= 0 && p.drift_translation >= 0 && p.drift_rotation >= 0 && p.frame_noise >= 0, "drift and noise must be >= 0");
+  check(p.translation_range >= 0 && p.drift_translation >= 0 && p.drift_rotation >= 0 &&
+            p.frame_noise >= 0,
+        "drift and noise must be >= 0");
   check(p.reference_spacing > 0, "reference spacing must be > 0");
 }
 
@@ -417,8 +466,10 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
   const Camera& cam = p.camera;
 
   // Scene.
-  if (!p.scene_file.empty()) R.scene = load_scene(p.scene_file, p.scene_texture);
-  else R.scene = make_scene(p.scene, stream_seed(seed, kLayout));
+  if (!p.scene_file.empty())
+    R.scene = load_scene(p.scene_file, p.scene_texture);
+  else
+    R.scene = make_scene(p.scene, stream_seed(seed, kLayout));
   const Scene& S = R.scene;
   const bool cloud = S.is_cloud();
   RayCaster caster;
@@ -460,7 +511,8 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
       const Pose& a = frames[kfi.back()];
       const Pose& b = frames[f];
       const double ang = Eigen::AngleAxisd(a.R.transpose() * b.R).angle();
-      if ((b.c - a.c).norm() > p.keyframe_translation || ang > p.keyframe_rotation) kfi.push_back(f);
+      if ((b.c - a.c).norm() > p.keyframe_translation || ang > p.keyframe_rotation)
+        kfi.push_back(f);
     }
   }
   const std::size_t K = kfi.size();
@@ -482,7 +534,8 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
     for (std::size_t i = 0; i < S.cloud.size(); ++i) {
       Rng r(stream_seed(seed, kCandidate, i));
       if (r.uniform() < prob)
-        cand.push_back({S.cloud.positions[i].cast<double>(), static_cast<float>(S.cloud_texture), -1});
+        cand.push_back(
+            {S.cloud.positions[i].cast<double>(), static_cast<float>(S.cloud_texture), -1});
     }
   }
   std::vector<float> base_score(cand.size());
@@ -506,7 +559,8 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
           const Projection pr = project(cam, kp[k], q.cast<double>(), 1e-6, 1e30);
           if (!pr.ok) continue;
           // each point is a splat of radius 2.5 x the cloud's median spacing (at most 8 cells)
-          const int rc = std::min(8, static_cast<int>(std::ceil(cam.fx * splat / pr.z / kZCell - 0.5)));
+          const int rc =
+              std::min(8, static_cast<int>(std::ceil(cam.fx * splat / pr.z / kZCell - 0.5)));
           const int ci = static_cast<int>(pr.u) / kZCell, cj = static_cast<int>(pr.v) / kZCell;
           for (int j = std::max(0, cj - rc); j <= std::min(z.h - 1, cj + rc); ++j)
             for (int i = std::max(0, ci - rc); i <= std::min(z.w - 1, ci + rc); ++i) {
@@ -527,12 +581,14 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
 
   // Feature detection per keyframe: the best-scoring visible candidates of each image cell.
   const int cells = p.grid_cols * p.grid_rows;
-  const std::size_t quota = (p.features + static_cast<std::size_t>(cells) - 1) / static_cast<std::size_t>(cells);
+  const std::size_t quota =
+      (p.features + static_cast<std::size_t>(cells) - 1) / static_cast<std::size_t>(cells);
   std::vector<std::vector<std::uint32_t>> detected(K);
   std::vector<std::size_t> n_detect(K, 0);
   par.for_range(K, 1, [&](std::size_t b, std::size_t e) {
     for (std::size_t k = b; k < e; ++k) {
-      std::vector<std::vector<std::pair<float, std::uint32_t>>> grid(static_cast<std::size_t>(cells));
+      std::vector<std::vector<std::pair<float, std::uint32_t>>> grid(
+          static_cast<std::size_t>(cells));
       for (std::size_t i = 0; i < cand.size(); ++i) {
         const Projection pr = project(cam, kp[k], cand[i].p, p.min_depth, p.max_depth);
         if (!pr.ok) continue;
@@ -540,7 +596,8 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
         const float sc = base_score[i] * static_cast<float>(std::exp(p.score_jitter * r.normal()));
         const int cx = std::min(p.grid_cols - 1, static_cast<int>(pr.u * p.grid_cols / cam.width));
         const int cy = std::min(p.grid_rows - 1, static_cast<int>(pr.v * p.grid_rows / cam.height));
-        grid[static_cast<std::size_t>(cy * p.grid_cols + cx)].push_back({sc, static_cast<std::uint32_t>(i)});
+        grid[static_cast<std::size_t>(cy * p.grid_cols + cx)].push_back(
+            {sc, static_cast<std::uint32_t>(i)});
       }
       std::vector<std::uint32_t>& out = detected[k];
       std::size_t total = 0;
@@ -572,8 +629,10 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
   // Map points: candidates observed often enough, ordered by creating keyframe.
   std::vector<std::uint32_t> ids;
   for (std::size_t i = 0; i < cand.size(); ++i)
-    if (obs[i].size() >= static_cast<std::size_t>(p.min_observations)) ids.push_back(static_cast<std::uint32_t>(i));
-  std::stable_sort(ids.begin(), ids.end(), [&](auto a, auto b) { return obs[a].front() < obs[b].front(); });
+    if (obs[i].size() >= static_cast<std::size_t>(p.min_observations))
+      ids.push_back(static_cast<std::uint32_t>(i));
+  std::stable_sort(ids.begin(), ids.end(),
+                   [&](auto a, auto b) { return obs[a].front() < obs[b].front(); });
 
   std::optional<metrics::MeshDistance> md;
   if (!cloud) md.emplace(S.mesh);
@@ -600,7 +659,9 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
       }
       const bool needs_parallax = p.sensor == Sensor::Monocular || z > th_depth;
       if (needs_parallax && min_cos > cos_parallax) continue;  // not triangulated
-      const double bb = p.sensor == Sensor::Monocular ? b_tri : std::max(p.baseline, needs_parallax ? b_tri : 0.0);
+      const double bb = p.sensor == Sensor::Monocular
+                            ? b_tri
+                            : std::max(p.baseline, needs_parallax ? b_tri : 0.0);
       const double sd = p.sensor == Sensor::Monocular ? p.pixel_sigma : p.disparity_sigma;
       const double sz = z * z * sd / (cam.fx * std::max(bb, 1e-9));
       const double sl = z * p.pixel_sigma / cam.fx;
@@ -617,10 +678,12 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
         for (int attempt = 0; attempt < 8; ++attempt) {
           double chi2 = 0;
           for (int d = 0; d < static_cast<int>(p.outlier_dof); ++d) chi2 += std::pow(r.normal(), 2);
-          const double t = r.normal() / std::sqrt(std::max(chi2, 1e-12) / std::floor(p.outlier_dof));
+          const double t =
+              r.normal() / std::sqrt(std::max(chi2, 1e-12) / std::floor(p.outlier_dof));
           double delta = z * p.outlier_depth_scale * t;
           if (std::abs(delta) < dmin) delta = std::copysign(dmin + std::abs(delta), delta);
-          if (z + delta < 0.5 * p.min_depth) delta = dmin + std::abs(delta);  // in front of the camera
+          if (z + delta < 0.5 * p.min_depth)
+            delta = dmin + std::abs(delta);  // in front of the camera
           const V3 y = q.world + dir * delta;
           if (md && md->distance(y) < 5 * q.sigma + 0.01) continue;
           q.world = y;
@@ -634,7 +697,8 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
   // Gross outliers: far away along random keyframe rays.
   std::size_t n_keep = 0;
   for (const auto& q : pts) n_keep += q.keep;
-  const auto n_gross = static_cast<std::size_t>(std::llround(p.gross_outlier_rate * static_cast<double>(n_keep)));
+  const auto n_gross =
+      static_cast<std::size_t>(std::llround(p.gross_outlier_rate * static_cast<double>(n_keep)));
   struct Entry {
     std::uint32_t kf;
     std::uint32_t obs;
@@ -647,19 +711,33 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
   entries.reserve(n_keep + n_gross);
   for (std::size_t j = 0; j < ids.size(); ++j)
     if (pts[j].keep)
-      entries.push_back({obs[ids[j]].front(), static_cast<std::uint32_t>(obs[ids[j]].size()), pts[j].outlier,
-                         pts[j].world, pts[j].surface, pts[j].sigma, cand[ids[j]].tri});
+      entries.push_back({obs[ids[j]].front(), static_cast<std::uint32_t>(obs[ids[j]].size()),
+                         pts[j].outlier, pts[j].world, pts[j].surface, pts[j].sigma,
+                         cand[ids[j]].tri});
   for (std::size_t g = 0; g < n_gross && K > 0; ++g) {
     Rng r(stream_seed(seed, kGross, g));
     const auto k = std::min(K - 1, static_cast<std::size_t>(r.uniform() * static_cast<double>(K)));
-    const V3 pc((r.uniform() * cam.width - cam.cx) / cam.fx, (r.uniform() * cam.height - cam.cy) / cam.fy, 1.0);
-    const double d = p.max_depth * (1.0 + (p.gross_distance - 1.0) * r.uniform());
-    const V3 w = kp[k].c + kp[k].R * pc.normalized() * d;
-    entries.push_back({static_cast<std::uint32_t>(k),
-                       static_cast<std::uint32_t>(p.min_observations + static_cast<int>(r.uniform() * 3)), true, w,
-                       V3::Zero(), 0.0, -1});
+    const V3 pc((r.uniform() * cam.width - cam.cx) / cam.fx,
+                (r.uniform() * cam.height - cam.cy) / cam.fy, 1.0);
+    // beyond the surface the ray meets: 1.5 .. gross_distance x its distance
+    const V3 dir = kp[k].R * pc.normalized();
+    double base = 0.5 * p.max_depth;
+    if (!cloud) {
+      const RayHit h = caster.intersect(kp[k].c, dir, 1e-9, p.max_depth);
+      if (h.hit) base = h.t;
+    }
+    V3 w = V3::Zero();
+    for (int attempt = 0; attempt < 8; ++attempt) {
+      w = kp[k].c + dir * (base * (1.5 + (p.gross_distance - 1.5) * r.uniform()));
+      if (!md || md->distance(w) > 0.1) break;
+    }
+    entries.push_back(
+        {static_cast<std::uint32_t>(k),
+         static_cast<std::uint32_t>(p.min_observations + static_cast<int>(r.uniform() * 3)), true,
+         w, V3::Zero(), 0.0, -1});
   }
-  std::stable_sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) { return a.kf < b.kf; });
+  std::stable_sort(entries.begin(), entries.end(),
+                   [](const Entry& a, const Entry& b) { return a.kf < b.kf; });
 
   // Drift: odometry random walk, T_est_f = T_est_{f-1} (T_{f-1}^-1 T_f) N_f.
   std::vector<Pose> est(F);
@@ -687,14 +765,18 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
   // Similarity transform of the map frame.
   Rng tr(stream_seed(seed, kTransform));
   Similarity& Sx = R.transform;
-  if (p.scale > 0) Sx.scale = p.scale;
+  if (p.scale > 0)
+    Sx.scale = p.scale;
   else if (p.sensor == Sensor::Monocular)
-    Sx.scale = std::exp(std::log(p.scale_min) + tr.uniform() * (std::log(p.scale_max) - std::log(p.scale_min)));
-  else Sx.scale = 1.0;
+    Sx.scale = std::exp(std::log(p.scale_min) +
+                        tr.uniform() * (std::log(p.scale_max) - std::log(p.scale_min)));
+  else
+    Sx.scale = 1.0;
   if (p.random_pose) {
     Quat q(tr.normal(), tr.normal(), tr.normal(), tr.normal());
     Sx.rotation = q.normalized().toRotationMatrix();
-    Sx.translation = V3(tr.uniform() * 2 - 1, tr.uniform() * 2 - 1, tr.uniform() * 2 - 1) * p.translation_range;
+    Sx.translation =
+        V3(tr.uniform() * 2 - 1, tr.uniform() * 2 - 1, tr.uniform() * 2 - 1) * p.translation_range;
   }
   p.scale = Sx.scale;
   const Quat Rq(Sx.rotation);
@@ -721,7 +803,8 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
     Attribute& a = map.add_attribute("first_keyframe", ScalarType::Int32);
     for (std::size_t j = 0; j < entries.size(); ++j) a.values[j] = entries[j].kf;
   }
-  for (Trajectory* t : {&R.groundtruth, &R.estimated, &R.keyframes, &R.keyframes_gt}) t->source_format = "tum";
+  for (Trajectory* t : {&R.groundtruth, &R.estimated, &R.keyframes, &R.keyframes_gt})
+    t->source_format = "tum";
   R.groundtruth.frame = R.keyframes_gt.frame = "world";
   R.estimated.frame = R.keyframes.frame = "map";
   for (std::size_t f = 0; f < F; ++f) {
@@ -740,16 +823,23 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
   }
 
   // Reference: dense surface samples, and those visible from at least one keyframe.
+  const auto t_ref = std::chrono::steady_clock::now();
   std::vector<V3> dense;
-  if (!cloud) dense = dense_samples(S.mesh, p.reference_spacing, seed, nullptr, par);
-  else for (const auto& q : S.cloud.positions) dense.push_back(q.cast<double>());
+  if (!cloud)
+    dense = dense_samples(S.mesh, p.reference_spacing, seed, nullptr, par);
+  else
+    for (const auto& q : S.cloud.positions) dense.push_back(q.cast<double>());
   std::vector<std::uint8_t> vis(dense.size(), 0);
   par.for_range(dense.size(), 1024, [&](std::size_t b, std::size_t e) {
+    std::size_t last =
+        0;  // neighbouring samples are usually seen by the same keyframe: try it first
     for (std::size_t i = b; i < e; ++i)
-      for (std::size_t k = 0; k < K; ++k) {
+      for (std::size_t j = 0; j < K; ++j) {
+        const std::size_t k = j == 0 ? last : (j <= last ? j - 1 : j);
         const Projection pr = project(cam, kp[k], dense[i], p.min_depth, p.max_depth);
         if (pr.ok && visible(k, dense[i], pr)) {
           vis[i] = 1;
+          last = k;
           break;
         }
       }
@@ -758,6 +848,9 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
     R.reference_full.positions.push_back(dense[i].cast<float>());
     if (vis[i]) R.reference.positions.push_back(dense[i].cast<float>());
   }
+
+  R.stats.seconds_reference =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_ref).count();
 
   // Statistics.
   SimStats& st = R.stats;
@@ -776,7 +869,8 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
     }
   }
   st.gross_outliers = n_gross;
-  st.outlier_share = st.points ? static_cast<double>(st.outliers) / static_cast<double>(st.points) : 0.0;
+  st.outlier_share =
+      st.points ? static_cast<double>(st.outliers) / static_cast<double>(st.points) : 0.0;
   st.mean_observations = st.points ? obs_sum / static_cast<double>(st.points) : 0.0;
   st.median_spacing = search::compute_spacing(map, par).median;
   st.median_spacing_metric = st.median_spacing / Sx.scale;
@@ -799,31 +893,50 @@ std::string scenario_json(const SimResult& r) {
   j["seed"] = p.seed;
   j["segment"] = p.segment;
   j["segment_seed"] = segment_seed(p.seed, p.segment);
-  j["scene"] = {{"name", r.scene.name},
-                {"file", p.scene_file.string()},
-                {"kind", p.scene_file.empty() ? std::string(to_string(p.scene)) : std::string("external")},
-                {"triangles", r.scene.mesh.triangles.size()},
-                {"cloud_points", r.scene.cloud.size()},
-                {"visibility", r.scene.is_cloud() ? "z-buffer of the dense cloud (4x4 px cells)" : "BVH ray casting"}};
-  j["trajectory"] = {{"file", p.trajectory_file.string()},
-                     {"source", p.trajectory_file.empty() ? (p.scene_file.empty() ? "built-in path" : "orbit around the scene") : "file"},
-                     {"frame_rate", p.frame_rate},
-                     {"duration", p.duration}};
-  j["camera"] = {{"width", p.camera.width}, {"height", p.camera.height}, {"fx", p.camera.fx},
-                 {"fy", p.camera.fy}, {"cx", p.camera.cx}, {"cy", p.camera.cy},
+  j["scene"] = {
+      {"name", r.scene.name},
+      {"file", p.scene_file.string()},
+      {"kind", p.scene_file.empty() ? std::string(to_string(p.scene)) : std::string("external")},
+      {"triangles", r.scene.mesh.triangles.size()},
+      {"cloud_points", r.scene.cloud.size()},
+      {"visibility",
+       r.scene.is_cloud() ? "z-buffer of the dense cloud (4x4 px cells)" : "BVH ray casting"}};
+  j["trajectory"] = {
+      {"file", p.trajectory_file.string()},
+      {"source", p.trajectory_file.empty()
+                     ? (p.scene_file.empty() ? "built-in path" : "orbit around the scene")
+                     : "file"},
+      {"frame_rate", p.frame_rate},
+      {"duration", p.duration}};
+  j["camera"] = {{"width", p.camera.width},  {"height", p.camera.height}, {"fx", p.camera.fx},
+                 {"fy", p.camera.fy},        {"cx", p.camera.cx},         {"cy", p.camera.cy},
                  {"min_depth", p.min_depth}, {"max_depth", p.max_depth}};
-  j["keyframes"] = {{"translation", p.keyframe_translation}, {"rotation", p.keyframe_rotation}, {"count", p.keyframes}};
-  j["features"] = {{"per_keyframe", p.features}, {"grid_cols", p.grid_cols}, {"grid_rows", p.grid_rows},
-                   {"match_rate", p.match_rate}, {"candidate_density", p.candidate_density},
-                   {"edge_density", p.edge_density}, {"edge_weight", p.edge_weight},
-                   {"score_jitter", p.score_jitter}, {"min_candidates", p.min_candidates},
+  j["keyframes"] = {{"translation", p.keyframe_translation},
+                    {"rotation", p.keyframe_rotation},
+                    {"count", p.keyframes}};
+  j["features"] = {{"per_keyframe", p.features},
+                   {"grid_cols", p.grid_cols},
+                   {"grid_rows", p.grid_rows},
+                   {"match_rate", p.match_rate},
+                   {"candidate_density", p.candidate_density},
+                   {"edge_density", p.edge_density},
+                   {"edge_weight", p.edge_weight},
+                   {"score_jitter", p.score_jitter},
+                   {"min_candidates", p.min_candidates},
                    {"min_observations", p.min_observations}};
-  j["triangulation"] = {{"sensor", to_string(p.sensor)}, {"baseline", p.baseline},
-                        {"pixel_sigma", p.pixel_sigma}, {"disparity_sigma", p.disparity_sigma},
+  j["triangulation"] = {{"sensor", to_string(p.sensor)},
+                        {"baseline", p.baseline},
+                        {"pixel_sigma", p.pixel_sigma},
+                        {"disparity_sigma", p.disparity_sigma},
                         {"min_parallax_deg", p.min_parallax}};
-  j["outliers"] = {{"rate", p.outlier_rate}, {"depth_scale", p.outlier_depth_scale}, {"dof", p.outlier_dof},
-                   {"gross_rate", p.gross_outlier_rate}, {"gross_distance", p.gross_distance}};
-  j["drift"] = {{"translation", p.drift_translation}, {"rotation", p.drift_rotation}, {"frame_noise", p.frame_noise}};
+  j["outliers"] = {{"rate", p.outlier_rate},
+                   {"depth_scale", p.outlier_depth_scale},
+                   {"dof", p.outlier_dof},
+                   {"gross_rate", p.gross_outlier_rate},
+                   {"gross_distance", p.gross_distance}};
+  j["drift"] = {{"translation", p.drift_translation},
+                {"rotation", p.drift_rotation},
+                {"frame_noise", p.frame_noise}};
   Eigen::Matrix3d Rm = r.transform.rotation;
   json rot = json::array();
   for (int i = 0; i < 3; ++i) rot.push_back(json::array({Rm(i, 0), Rm(i, 1), Rm(i, 2)}));
@@ -836,27 +949,42 @@ std::string scenario_json(const SimResult& r) {
                     {"random_pose", p.random_pose},
                     {"scale_range", json::array({p.scale_min, p.scale_max})},
                     {"translation_range", p.translation_range}};
-  j["reference"] = {{"spacing", p.reference_spacing},
-                    {"reference.ply", "samples visible from at least one keyframe (world frame, metres)"},
-                    {"reference_full.ply", "all samples of the scene surface"}};
+  j["reference"] = {
+      {"spacing", p.reference_spacing},
+      {"reference.ply", "samples visible from at least one keyframe (world frame, metres)"},
+      {"reference_full.ply", "all samples of the scene surface"}};
   const SimStats& s = r.stats;
-  j["stats"] = {{"frames", s.frames}, {"keyframes", s.keyframes}, {"candidates", s.candidates},
-                {"candidate_density_used", s.candidate_density}, {"detections", s.detections}, {"points", s.points}, {"outliers", s.outliers},
-                {"gross_outliers", s.gross_outliers}, {"outlier_share", s.outlier_share},
-                {"mean_observations", s.mean_observations}, {"median_spacing", s.median_spacing},
-                {"median_spacing_metric", s.median_spacing_metric}, {"extent", v3(s.extent)},
-                {"extent_metric", v3(s.extent_metric)}, {"path_length", s.path_length},
-                {"reference_points", s.reference_points}, {"reference_points_full", s.reference_points_full}};
-  j["files"] = {{"map.ply", "map frame; is_outlier (uchar), observations (int), first_keyframe (int, row of keyframes.txt)"},
-                {"keyframes.txt", "keyframe poses, map frame, TUM"},
-                {"estimated_trajectory.txt", "every frame, map frame, TUM (keyframes without jitter)"},
-                {"groundtruth_trajectory.txt", "every frame, world frame, metres, TUM"},
-                {"scene.ply", "the scene mesh (or cloud), world frame"}};
+  j["stats"] = {{"frames", s.frames},
+                {"keyframes", s.keyframes},
+                {"candidates", s.candidates},
+                {"candidate_density_used", s.candidate_density},
+                {"detections", s.detections},
+                {"points", s.points},
+                {"outliers", s.outliers},
+                {"gross_outliers", s.gross_outliers},
+                {"outlier_share", s.outlier_share},
+                {"mean_observations", s.mean_observations},
+                {"median_spacing", s.median_spacing},
+                {"median_spacing_metric", s.median_spacing_metric},
+                {"extent", v3(s.extent)},
+                {"extent_metric", v3(s.extent_metric)},
+                {"path_length", s.path_length},
+                {"reference_points", s.reference_points},
+                {"reference_points_full", s.reference_points_full}};
+  j["files"] = {
+      {"map.ply",
+       "map frame; is_outlier (uchar), observations (int), first_keyframe (int, row of "
+       "keyframes.txt)"},
+      {"keyframes.txt", "keyframe poses, map frame, TUM"},
+      {"estimated_trajectory.txt", "every frame, map frame, TUM (keyframes without jitter)"},
+      {"groundtruth_trajectory.txt", "every frame, world frame, metres, TUM"},
+      {"scene.ply", "the scene mesh (or cloud), world frame"}};
   return j.dump(2) + "\n";
 }
 
-std::vector<std::filesystem::path> write_sim_outputs(const std::filesystem::path& dir, const SimResult& r,
-                                                     const std::vector<std::filesystem::path>& inputs) {
+std::vector<std::filesystem::path> write_sim_outputs(
+    const std::filesystem::path& dir, const SimResult& r,
+    const std::vector<std::filesystem::path>& inputs) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw InputError(dir.string() + ": cannot create folder: " + ec.message());
@@ -871,12 +999,16 @@ std::vector<std::filesystem::path> write_sim_outputs(const std::filesystem::path
   };
   io::write_cloud(path("map.ply"), r.map, wo);
   io::write_trajectory(path("keyframes.txt"), r.keyframes, io::TrajectoryFormat::Tum, wo.inputs);
-  io::write_trajectory(path("estimated_trajectory.txt"), r.estimated, io::TrajectoryFormat::Tum, wo.inputs);
-  io::write_trajectory(path("groundtruth_trajectory.txt"), r.groundtruth, io::TrajectoryFormat::Tum, wo.inputs);
+  io::write_trajectory(path("estimated_trajectory.txt"), r.estimated, io::TrajectoryFormat::Tum,
+                       wo.inputs);
+  io::write_trajectory(path("groundtruth_trajectory.txt"), r.groundtruth, io::TrajectoryFormat::Tum,
+                       wo.inputs);
   io::write_cloud(path("reference.ply"), r.reference, wo);
   io::write_cloud(path("reference_full.ply"), r.reference_full, wo);
-  if (r.scene.is_cloud()) io::write_cloud(path("scene.ply"), r.scene.cloud, wo);
-  else io::write_mesh(path("scene.ply"), r.scene.mesh, wo);
+  if (r.scene.is_cloud())
+    io::write_cloud(path("scene.ply"), r.scene.cloud, wo);
+  else
+    io::write_mesh(path("scene.ply"), r.scene.mesh, wo);
   const auto sj = path("scenario.json");
   io::ensure_not_input(sj, wo.inputs);
   io::write_file_atomic(sj, scenario_json(r));

@@ -17,16 +17,16 @@ namespace slampost::sim {
 struct RayHit {
   bool hit = false;
   double t = std::numeric_limits<double>::infinity();  ///< ray parameter of the hit
-  std::uint32_t triangle = 0;                           ///< index into mesh.triangles
-  double u = 0, v = 0;                                  ///< barycentric coordinates of the hit
+  std::uint32_t triangle = 0;                          ///< index into mesh.triangles
+  double u = 0, v = 0;                                 ///< barycentric coordinates of the hit
 };
 
 /// Moeller-Trumbore: true when the ray origin + t * dir meets triangle (a, b, c) with
 /// t in (t_min, t_max); fills t, u, v. Both faces count (no back-face culling).
 bool intersect_triangle(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
                         const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                        const Eigen::Vector3d& c, double t_min, double t_max, double& t,
-                        double& u, double& v);
+                        const Eigen::Vector3d& c, double t_min, double t_max, double& t, double& u,
+                        double& v);
 
 /// A BVH over the triangles of a mesh (the mesh's vertices are copied; the mesh may be freed).
 /// Queries are const and thread-safe.

@@ -57,35 +57,37 @@ struct SimParams {
   std::size_t keyframes = 0;           ///< > 0: exactly this many, evenly spaced frames
 
   // Features and map points.
-  std::size_t features = 1000;     ///< ORB features per keyframe (ORBextractor.nFeatures)
-  int grid_cols = 8, grid_rows = 6;  ///< image cells the features are spread over
-  double match_rate = 0.75;        ///< probability that a detected feature is matched
-  double candidate_density = 300;  ///< candidate corners per m^2 on a texture-1 surface
-  double edge_density = 60;        ///< candidate corners per m of object outline (texture 1)
+  std::size_t features = 1000;         ///< ORB features per keyframe (ORBextractor.nFeatures)
+  int grid_cols = 8, grid_rows = 6;    ///< image cells the features are spread over
+  double match_rate = 0.75;            ///< probability that a detected feature is matched
+  double candidate_density = 300;      ///< candidate corners per m^2 on a texture-1 surface
+  double edge_density = 60;            ///< candidate corners per m of object outline (texture 1)
   std::size_t min_candidates = 20000;  ///< small scenes: densities raised to reach this
-  double edge_weight = 2.0;        ///< detection score multiplier of outline candidates
-  double score_jitter = 0.5;       ///< log-normal sigma of the per-view detection score
-  int min_observations = 3;        ///< keyframes observing a point (ORB-SLAM culling)
+  double edge_weight = 2.0;            ///< detection score multiplier of outline candidates
+  double score_jitter = 0.5;           ///< log-normal sigma of the per-view detection score
+  int min_observations = 3;            ///< keyframes observing a point (ORB-SLAM culling)
 
   // Triangulation.
   Sensor sensor = Sensor::Monocular;
-  double baseline = 0.0768;     ///< m, stereo/RGB-D baseline (ORB-SLAM2 TUM bf 40 / fx)
-  double pixel_sigma = 1.0;     ///< px, keypoint position noise (ORB level-0 sigma)
-  double disparity_sigma = 0.5; ///< px, stereo/RGB-D disparity noise
-  double min_parallax = 1.0;    ///< degrees, monocular triangulation parallax
+  double baseline = 0.0768;      ///< m, stereo/RGB-D baseline (ORB-SLAM2 TUM bf 40 / fx)
+  double pixel_sigma = 1.0;      ///< px, keypoint position noise (ORB level-0 sigma)
+  double disparity_sigma = 0.5;  ///< px, stereo/RGB-D disparity noise
+  double min_parallax = 1.15;    ///< degrees, triangulation parallax (ORB-SLAM2: cos < 0.9998)
 
   // Outliers.
-  double outlier_rate = 0.07;       ///< share of map points from false matches
+  double outlier_rate = 0.07;         ///< share of map points from false matches
   double outlier_depth_scale = 0.15;  ///< scale of the Student-t depth error, times depth
-  double outlier_dof = 2.0;         ///< degrees of freedom of that Student-t (heavy tail)
-  double gross_outlier_rate = 0.003;  ///< share of far-away gross outliers
-  double gross_distance = 3.0;      ///< gross outliers lie 1..gross_distance x max_depth away
+  double outlier_dof = 2.0;           ///< degrees of freedom of that Student-t (heavy tail)
+  double gross_outlier_rate = 0.002;  ///< share of far-away gross outliers
+  /// A gross outlier lies on a random keyframe ray, 1.5 .. gross_distance times as far as the
+  /// surface that ray meets (max_depth / 2 for cloud scenes or when it meets nothing).
+  double gross_distance = 2.5;
 
   // Frames.
   double scale = 0.0;  ///< map scale s; 0 = random in [scale_min, scale_max] for monocular, 1 else
   double scale_min = 0.2, scale_max = 5.0;
-  bool random_pose = true;         ///< random rotation and translation of the map frame
-  double translation_range = 5.0;  ///< m, map-frame translation uniform in +-range
+  bool random_pose = true;           ///< random rotation and translation of the map frame
+  double translation_range = 5.0;    ///< m, map-frame translation uniform in +-range
   double drift_translation = 0.003;  ///< m per sqrt(m) of path, odometry random walk
   double drift_rotation = 0.001;     ///< rad per sqrt(m) of path
   double frame_noise = 0.002;        ///< m, per-frame (non-keyframe) pose jitter
@@ -118,13 +120,14 @@ struct SimStats {
   std::size_t points = 0, outliers = 0, gross_outliers = 0;
   double outlier_share = 0.0;
   double mean_observations = 0.0;
-  double median_spacing = 0.0;        ///< map frame units
-  double median_spacing_metric = 0.0; ///< metres
+  double median_spacing = 0.0;                              ///< map frame units
+  double median_spacing_metric = 0.0;                       ///< metres
   Eigen::Vector3d extent = Eigen::Vector3d::Zero();         ///< map bbox, map units
   Eigen::Vector3d extent_metric = Eigen::Vector3d::Zero();  ///< inlier bbox in the world, m
-  double path_length = 0.0;           ///< m, ground truth
+  double path_length = 0.0;                                 ///< m, ground truth
   std::size_t reference_points = 0, reference_points_full = 0;
-  double seconds = 0.0;
+  double seconds = 0.0;            ///< wall time of simulate()
+  double seconds_reference = 0.0;  ///< of which the dense visible reference
 };
 
 struct SimResult {
@@ -133,15 +136,15 @@ struct SimResult {
   /// The map in the map frame: attributes is_outlier (uint8), observations (int32),
   /// first_keyframe (int32, index into `keyframes`).
   PointCloud map;
-  std::vector<Eigen::Vector3d> map_world;  ///< each map point in the world, before drift
-  std::vector<Eigen::Vector3d> surface;    ///< the true surface point (outliers: the origin)
+  std::vector<Eigen::Vector3d> map_world;     ///< each map point in the world, before drift
+  std::vector<Eigen::Vector3d> surface;       ///< the true surface point (outliers: the origin)
   std::vector<std::int64_t> source_triangle;  ///< triangle of `surface` (-1: edge/cloud/gross)
-  std::vector<double> sigma;               ///< m, std of the inlier noise (3-D norm)
-  Trajectory groundtruth;    ///< every frame, world, metres
-  Trajectory estimated;      ///< every frame, map frame
-  Trajectory keyframes;      ///< map frame
-  Trajectory keyframes_gt;   ///< world
-  std::vector<std::size_t> keyframe_frames;  ///< frame index of each keyframe
+  std::vector<double> sigma;                  ///< m, std of the inlier noise (3-D norm)
+  Trajectory groundtruth;                     ///< every frame, world, metres
+  Trajectory estimated;                       ///< every frame, map frame
+  Trajectory keyframes;                       ///< map frame
+  Trajectory keyframes_gt;                    ///< world
+  std::vector<std::size_t> keyframe_frames;   ///< frame index of each keyframe
   PointCloud reference;       ///< dense surface samples visible from >= 1 keyframe, world
   PointCloud reference_full;  ///< all dense surface samples, world
   Similarity transform;
