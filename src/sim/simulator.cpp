@@ -498,6 +498,8 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
       stamps.push_back(1000.0 + static_cast<double>(i) / p.frame_rate);
   }
   const std::size_t F = frames.size();
+  if (p.trajectory_file.empty() && p.duration <= 0)
+    p.duration = static_cast<double>(F - 1) / p.frame_rate;  // record the path's default length
 
   // Keyframes: by motion, or evenly spaced.
   std::vector<std::size_t>& kfi = R.keyframe_frames;

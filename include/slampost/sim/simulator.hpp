@@ -47,7 +47,7 @@ struct SimParams {
   std::filesystem::path trajectory_file;  ///< TUM, world frame, metres; replaces the path
   Camera camera;
   double frame_rate = 30.0;  ///< Hz, frames of the built-in path
-  double duration = 0.0;     ///< s of the built-in path; 0 = the scene's default
+  double duration = 0.0;  ///< s of the built-in path; 0 = the scene's default (resolved in the result)
   double min_depth = 0.3;    ///< m, nearest feature depth
   double max_depth = 8.0;    ///< m, farthest feature depth
 
