@@ -47,9 +47,10 @@ struct SimParams {
   std::filesystem::path trajectory_file;  ///< TUM, world frame, metres; replaces the path
   Camera camera;
   double frame_rate = 30.0;  ///< Hz, frames of the built-in path
-  double duration = 0.0;  ///< s of the built-in path; 0 = the scene's default (resolved in the result)
-  double min_depth = 0.3;    ///< m, nearest feature depth
-  double max_depth = 8.0;    ///< m, farthest feature depth
+  double duration =
+      0.0;  ///< s of the built-in path; 0 = the scene's default (resolved in the result)
+  double min_depth = 0.3;  ///< m, nearest feature depth
+  double max_depth = 8.0;  ///< m, farthest feature depth
 
   // Keyframes.
   double keyframe_translation = 0.08;  ///< m of motion since the last keyframe
@@ -77,7 +78,7 @@ struct SimParams {
   // Outliers.
   double outlier_rate = 0.07;         ///< share of map points from false matches
   double outlier_depth_scale = 0.15;  ///< scale of the Student-t depth error, times depth
-  double outlier_dof = 2.0;           ///< degrees of freedom of that Student-t (heavy tail)
+  double outlier_dof = 2.0;           ///< Student-t degrees of freedom (integer part; heavy tail)
   double gross_outlier_rate = 0.002;  ///< share of far-away gross outliers
   /// A gross outlier lies on a random keyframe ray, 1.5 .. gross_distance times as far as the
   /// surface that ray meets (max_depth / 2 for cloud scenes or when it meets nothing).
