@@ -4,7 +4,7 @@ add_library(slampost_core STATIC
   io/file.cpp io/cloud_io.cpp io/ply.cpp io/pcd.cpp io/text.cpp io/trajectory_io.cpp
   search/kdtree.cpp search/spacing.cpp search/cell_grid.cpp
   filters/outlier.cpp filters/vslam.cpp
-  sim/shapes.cpp
+  sim/shapes.cpp sim/raycast.cpp sim/scene.cpp sim/simulator.cpp
   align/align.cpp
   metrics/metrics.cpp
   upsample/mls.cpp
