@@ -41,13 +41,16 @@ octo::OccupancyParams params(double res) {
 PointCloud wall() {
   PointCloud c;
   for (int y = -20; y <= 20; ++y)
-    for (int z = -20; z <= 20; ++z) c.positions.emplace_back(2.0f, 0.05f * static_cast<float>(y), 0.05f * static_cast<float>(z));
+    for (int z = -20; z <= 20; ++z)
+      c.positions.emplace_back(2.0f, 0.05f * static_cast<float>(y), 0.05f * static_cast<float>(z));
   return c;
 }
 
 Trajectory line_keyframes() {
   Trajectory t;
-  for (int k = 0; k < 3; ++k) t.push_back(static_cast<double>(k), Eigen::Vector3d(0.1 * k, 0.0, 0.0), Eigen::Quaterniond::Identity());
+  for (int k = 0; k < 3; ++k)
+    t.push_back(static_cast<double>(k), Eigen::Vector3d(0.1 * k, 0.0, 0.0),
+                Eigen::Quaterniond::Identity());
   return t;
 }
 
@@ -84,7 +87,8 @@ TEST(OctoMap, BtWrittenBySlampostReadsBackInLiboctomap) {
   std::size_t occ = 0;
   for (auto it = t.begin_leafs(); it != t.end_leafs(); ++it) occ += t.isNodeOccupied(*it);
   EXPECT_EQ(occ, before.occupied_leaves);
-  std::unique_ptr<octomap::AbstractOcTree> ot(octomap::AbstractOcTree::read((dir / "m.ot").string()));
+  std::unique_ptr<octomap::AbstractOcTree> ot(
+      octomap::AbstractOcTree::read((dir / "m.ot").string()));
   ASSERT_TRUE(ot);
   EXPECT_EQ(ot->size(), before.tree_nodes);
   // And through our reader.
@@ -116,7 +120,7 @@ TEST(OctoMap, FreeSpaceFromKeyframeRays) {
   EXPECT_EQ(m2.build_stats.scans, 2u);
   EXPECT_EQ(m2.build_stats.rays, c.size());
   EXPECT_EQ(m2.state({0.05, 0.0, 0.0}), octo::CellState::Free);  // only keyframe 0's rays pass here
-  a.values[3] = 7;  // no such keyframe
+  a.values[3] = 7;                                               // no such keyframe
   EXPECT_THROW(octo::build_occupancy_map(c, kf, params(0.05)), InputError);
   // Occupied only: no free cells; rays without keyframes are a usage error.
   auto p = params(0.05);
@@ -150,7 +154,8 @@ TEST(OctoMap, PlanningFigures) {
 }
 
 TEST(OctoMap, BadParameters) {
-  for (double r : {0.0, -1.0, std::nan("")}) EXPECT_THROW(octo::OccupancyMap m(params(r)), ParameterError);
+  for (double r : {0.0, -1.0, std::nan("")})
+    EXPECT_THROW(octo::OccupancyMap m(params(r)), ParameterError);
   auto p = params(0.1);
   p.prob_hit = 0.4;
   EXPECT_THROW(octo::OccupancyMap m(p), ParameterError);

@@ -48,5 +48,6 @@ json label_scores(const PointCloud& c, const filters::FilterResult& r);
 // Commands defined in their own files (cmd_*.cpp), registered in main.cpp.
 Command add_upsample_command(CLI::App& app, Globals& g);
 Command add_simulate_command(CLI::App& app, Globals& g);
+Command add_process_command(CLI::App& app, Globals& g);
 
 }  // namespace slampost::cli

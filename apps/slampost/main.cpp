@@ -198,6 +198,7 @@ int main(int argc, char** argv) {
   std::vector<Command> commands;
   commands.push_back(add_upsample_command(app, g));
   commands.push_back(add_simulate_command(app, g));
+  commands.push_back(add_process_command(app, g));
 
   try {
     app.parse(argc, argv);

@@ -23,19 +23,22 @@ namespace {
 
 void validate(const OccupancyParams& p) {
   if (!(p.resolution > 0) || !std::isfinite(p.resolution))
-    throw ParameterError("octomap resolution must be a finite length > 0 (got " + std::to_string(p.resolution) + ")");
-  if (std::isnan(p.max_range)) throw ParameterError("octomap max range must be a number (< 0: unlimited)");
+    throw ParameterError("octomap resolution must be a finite length > 0 (got " +
+                         std::to_string(p.resolution) + ")");
+  if (std::isnan(p.max_range))
+    throw ParameterError("octomap max range must be a number (< 0: unlimited)");
   auto prob = [](double v, double lo, double hi, const char* name) {
     if (!(v > lo && v < hi))
-      throw ParameterError(std::string(name) + " must be in (" + std::to_string(lo) + ", " + std::to_string(hi) + ") (got " +
-                           std::to_string(v) + ")");
+      throw ParameterError(std::string(name) + " must be in (" + std::to_string(lo) + ", " +
+                           std::to_string(hi) + ") (got " + std::to_string(v) + ")");
   };
   prob(p.prob_hit, 0.5, 1.0, "hit probability");
   prob(p.prob_miss, 0.0, 0.5, "miss probability");
   prob(p.clamp_min, 0.0, 1.0, "clamping minimum");
   prob(p.clamp_max, 0.0, 1.0, "clamping maximum");
   prob(p.occupancy_threshold, 0.0, 1.0, "occupancy threshold");
-  if (!(p.clamp_min < p.clamp_max)) throw ParameterError("clamping minimum must be below the maximum");
+  if (!(p.clamp_min < p.clamp_max))
+    throw ParameterError("clamping minimum must be below the maximum");
   // liboctomap keys are 16 bits: the map must fit in 2^16 cells per axis around the origin.
 }
 
@@ -60,15 +63,19 @@ OccupancyMap::~OccupancyMap() = default;
 OccupancyMap::OccupancyMap(OccupancyMap&&) noexcept = default;
 OccupancyMap& OccupancyMap::operator=(OccupancyMap&&) noexcept = default;
 
-double OccupancyMap::resolution() const { return impl_->tree.getResolution(); }
+double OccupancyMap::resolution() const {
+  return impl_->tree.getResolution();
+}
 
-void OccupancyMap::insert_scan(const std::vector<Eigen::Vector3d>& scan, const Eigen::Vector3d& origin) {
+void OccupancyMap::insert_scan(const std::vector<Eigen::Vector3d>& scan,
+                               const Eigen::Vector3d& origin) {
   octomap::Pointcloud pc;
   pc.reserve(scan.size());
   octomap::OcTreeKey k;
   if (!impl_->tree.coordToKeyChecked(pt(origin), k))
-    throw InputError("octomap: keyframe position (" + std::to_string(origin.x()) + ", " + std::to_string(origin.y()) + ", " +
-                     std::to_string(origin.z()) + ") is outside the octree's range at this resolution");
+    throw InputError("octomap: keyframe position (" + std::to_string(origin.x()) + ", " +
+                     std::to_string(origin.y()) + ", " + std::to_string(origin.z()) +
+                     ") is outside the octree's range at this resolution");
   for (const auto& p : scan) pc.push_back(pt(p));
   impl_->tree.insertPointCloud(pc, pt(origin), max_range_, false, false);
 }
@@ -78,17 +85,22 @@ void OccupancyMap::insert_occupied(const std::vector<Eigen::Vector3d>& points) {
   octomap::OcTreeKey k;
   std::size_t outside = 0;
   for (const auto& p : points) {
-    if (impl_->tree.coordToKeyChecked(pt(p), k)) keys.insert(k);
-    else ++outside;
+    if (impl_->tree.coordToKeyChecked(pt(p), k))
+      keys.insert(k);
+    else
+      ++outside;
   }
   if (outside)
-    throw InputError("octomap: " + std::to_string(outside) + " points are outside the octree's range at resolution " +
-                     std::to_string(resolution()) + " (2^16 cells per axis): use a coarser resolution");
+    throw InputError("octomap: " + std::to_string(outside) +
+                     " points are outside the octree's range at resolution " +
+                     std::to_string(resolution()) +
+                     " (2^16 cells per axis): use a coarser resolution");
   // A deterministic order (KeySet is a hash set).
   std::vector<octomap::OcTreeKey> sorted(keys.begin(), keys.end());
-  std::sort(sorted.begin(), sorted.end(), [](const octomap::OcTreeKey& a, const octomap::OcTreeKey& b) {
-    return std::tie(a[0], a[1], a[2]) < std::tie(b[0], b[1], b[2]);
-  });
+  std::sort(sorted.begin(), sorted.end(),
+            [](const octomap::OcTreeKey& a, const octomap::OcTreeKey& b) {
+              return std::tie(a[0], a[1], a[2]) < std::tie(b[0], b[1], b[2]);
+            });
   for (const auto& key : sorted) impl_->tree.updateNode(key, true, false);
 }
 
@@ -101,7 +113,8 @@ CellState OccupancyMap::state(const Eigen::Vector3d& p) const {
 bool OccupancyMap::occupied_within(const Eigen::Vector3d& p, double radius) const {
   const auto& t = impl_->tree;
   const double pad = radius + t.getResolution();
-  const octomap::point3d lo = pt(p - Eigen::Vector3d::Constant(pad)), hi = pt(p + Eigen::Vector3d::Constant(pad));
+  const octomap::point3d lo = pt(p - Eigen::Vector3d::Constant(pad)),
+                         hi = pt(p + Eigen::Vector3d::Constant(pad));
   for (auto it = t.begin_leafs_bbx(lo, hi), end = t.end_leafs_bbx(); it != end; ++it) {
     if (!t.isNodeOccupied(*it)) continue;
     const double h = it.getSize() / 2.0;
@@ -127,7 +140,8 @@ std::vector<std::array<std::uint16_t, 3>> OccupancyMap::occupied_keys() const {
     for (unsigned x = 0; x < span; ++x)
       for (unsigned y = 0; y < span; ++y)
         for (unsigned z = 0; z < span; ++z)
-          out.push_back({static_cast<std::uint16_t>(k[0] + x), static_cast<std::uint16_t>(k[1] + y), static_cast<std::uint16_t>(k[2] + z)});
+          out.push_back({static_cast<std::uint16_t>(k[0] + x), static_cast<std::uint16_t>(k[1] + y),
+                         static_cast<std::uint16_t>(k[2] + z)});
   }
   std::sort(out.begin(), out.end());
   return out;
@@ -157,7 +171,8 @@ OccupancyStats OccupancyMap::stats() const {
     t.getMetricMax(x1, y1, z1);
     s.bbox_min[0] = x0, s.bbox_min[1] = y0, s.bbox_min[2] = z0;
     s.bbox_max[0] = x1, s.bbox_max[1] = y1, s.bbox_max[2] = z1;
-    s.unknown_volume = std::max(0.0, (x1 - x0) * (y1 - y0) * (z1 - z0) - s.occupied_volume - s.free_volume);
+    s.unknown_volume =
+        std::max(0.0, (x1 - x0) * (y1 - y0) * (z1 - z0) - s.occupied_volume - s.free_volume);
   }
   return s;
 }
@@ -174,12 +189,14 @@ std::string OccupancyMap::serialize_ot() const {
   return os.str();
 }
 
-void OccupancyMap::write_bt(const std::filesystem::path& path, const std::vector<std::filesystem::path>& inputs) const {
+void OccupancyMap::write_bt(const std::filesystem::path& path,
+                            const std::vector<std::filesystem::path>& inputs) const {
   io::ensure_not_input(path, inputs);
   io::write_file_atomic(path, serialize_bt());
 }
 
-void OccupancyMap::write_ot(const std::filesystem::path& path, const std::vector<std::filesystem::path>& inputs) const {
+void OccupancyMap::write_ot(const std::filesystem::path& path,
+                            const std::vector<std::filesystem::path>& inputs) const {
   io::ensure_not_input(path, inputs);
   io::write_file_atomic(path, serialize_ot());
 }
@@ -190,11 +207,13 @@ OccupancyMap OccupancyMap::read_bt(const std::filesystem::path& path) {
   OccupancyParams p;
   p.resolution = 1.0;
   OccupancyMap m(p);
-  if (!m.impl_->tree.readBinary(is)) throw InputError(path.string() + ": not a readable OctoMap binary (.bt) file");
+  if (!m.impl_->tree.readBinary(is))
+    throw InputError(path.string() + ": not a readable OctoMap binary (.bt) file");
   return m;
 }
 
-OccupancyMap build_occupancy_map(const PointCloud& map, const Trajectory& keyframes, const OccupancyParams& params) {
+OccupancyMap build_occupancy_map(const PointCloud& map, const Trajectory& keyframes,
+                                 const OccupancyParams& params) {
   const auto t0 = std::chrono::steady_clock::now();
   OccupancyMap m(params);
   OccupancyStats& s = m.build_stats;
@@ -205,14 +224,17 @@ OccupancyMap build_occupancy_map(const PointCloud& map, const Trajectory& keyfra
     m.insert_occupied(pts);
   } else {
     if (keyframes.empty())
-      throw ParameterError("octomap: free space from rays needs the keyframe trajectory (or use occupied-only insertion)");
+      throw ParameterError(
+          "octomap: free space from rays needs the keyframe trajectory (or use occupied-only "
+          "insertion)");
     const std::size_t K = keyframes.size();
     std::vector<std::uint32_t> origin(n, UINT32_MAX);
     if (const Attribute* a = map.find_attribute(params.keyframe_attribute)) {
       for (std::size_t i = 0; i < n; ++i) {
         const double v = a->values[i];
         if (!(v >= 0) || v != std::floor(v) || v >= static_cast<double>(K))
-          throw InputError("octomap: point " + std::to_string(i) + " has " + params.keyframe_attribute + " = " + std::to_string(v) +
+          throw InputError("octomap: point " + std::to_string(i) + " has " +
+                           params.keyframe_attribute + " = " + std::to_string(v) +
                            ", not a keyframe index in 0.." + std::to_string(K - 1));
         origin[i] = static_cast<std::uint32_t>(v);
       }
@@ -249,14 +271,18 @@ OccupancyMap build_occupancy_map(const PointCloud& map, const Trajectory& keyfra
   return m;
 }
 
-PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& trajectory, double robot_radius,
-                                 const PointCloud* reference) {
-  if (!(robot_radius >= 0) || !std::isfinite(robot_radius)) throw ParameterError("robot radius must be a finite length >= 0");
+PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& trajectory,
+                                 double robot_radius, const PointCloud* reference) {
+  if (!(robot_radius >= 0) || !std::isfinite(robot_radius))
+    throw ParameterError("robot radius must be a finite length >= 0");
   PlanningFigures f;
   f.robot_radius = robot_radius;
   f.positions = trajectory.size();
-  for (const auto& p : trajectory.positions) f.blocked_positions += map.occupied_within(p, robot_radius);
-  f.blocked_share = f.positions ? static_cast<double>(f.blocked_positions) / static_cast<double>(f.positions) : 0.0;
+  for (const auto& p : trajectory.positions)
+    f.blocked_positions += map.occupied_within(p, robot_radius);
+  f.blocked_share =
+      f.positions ? static_cast<double>(f.blocked_positions) / static_cast<double>(f.positions)
+                  : 0.0;
   const auto ours = map.occupied_keys();
   f.occupied_cells = ours.size();
   if (reference && !reference->empty()) {
@@ -266,11 +292,15 @@ PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& traj
     const OccupancyMap ref = build_occupancy_map(*reference, Trajectory{}, rp);
     const auto theirs = ref.occupied_keys();
     std::vector<std::array<std::uint16_t, 3>> common;
-    std::set_intersection(ours.begin(), ours.end(), theirs.begin(), theirs.end(), std::back_inserter(common));
+    std::set_intersection(ours.begin(), ours.end(), theirs.begin(), theirs.end(),
+                          std::back_inserter(common));
     f.reference_cells = theirs.size();
     f.common_cells = common.size();
-    f.precision = ours.empty() ? 0.0 : static_cast<double>(common.size()) / static_cast<double>(ours.size());
-    f.recall = theirs.empty() ? 0.0 : static_cast<double>(common.size()) / static_cast<double>(theirs.size());
+    f.precision =
+        ours.empty() ? 0.0 : static_cast<double>(common.size()) / static_cast<double>(ours.size());
+    f.recall = theirs.empty()
+                   ? 0.0
+                   : static_cast<double>(common.size()) / static_cast<double>(theirs.size());
     const std::size_t uni = ours.size() + theirs.size() - common.size();
     f.iou = uni ? static_cast<double>(common.size()) / static_cast<double>(uni) : 0.0;
   }

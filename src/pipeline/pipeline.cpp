@@ -28,7 +28,9 @@ Config default_config() {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 // ---------------------------------------------------------------- configuration parsing
 
@@ -36,9 +38,12 @@ struct Ctx {
   std::string source;
   [[noreturn]] void fail(const YAML::Node& n, const std::string& what) const {
     const YAML::Mark m = n.Mark();
-    throw ParameterError(source + ":" + std::to_string(m.line + 1) + ":" + std::to_string(m.column + 1) + ": " + what);
+    throw ParameterError(source + ":" + std::to_string(m.line + 1) + ":" +
+                         std::to_string(m.column + 1) + ": " + what);
   }
-  std::string where(const YAML::Node& n) const { return source + ":" + std::to_string(n.Mark().line + 1); }
+  std::string where(const YAML::Node& n) const {
+    return source + ":" + std::to_string(n.Mark().line + 1);
+  }
 };
 
 std::string scalar(const Ctx& c, const YAML::Node& n, const std::string& key) {
@@ -56,7 +61,9 @@ double number(const Ctx& c, const YAML::Node& n, const std::string& key, double 
   } catch (const std::exception&) {
     c.fail(n, key + ": expected a number, got '" + s + "'");
   }
-  if (!(v >= lo && v <= hi)) c.fail(n, key + ": " + s + " is outside [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  if (!(v >= lo && v <= hi))
+    c.fail(n,
+           key + ": " + s + " is outside [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
   return v;
 }
 
@@ -82,7 +89,8 @@ search::Length length(const Ctx& c, const YAML::Node& n, const std::string& key)
   }
 }
 
-std::string choice(const Ctx& c, const YAML::Node& n, const std::string& key, const std::vector<std::string>& allowed) {
+std::string choice(const Ctx& c, const YAML::Node& n, const std::string& key,
+                   const std::vector<std::string>& allowed) {
   const std::string s = scalar(c, n, key);
   for (const auto& a : allowed)
     if (s == a) return s;
@@ -92,7 +100,8 @@ std::string choice(const Ctx& c, const YAML::Node& n, const std::string& key, co
 }
 
 /// Checks that a mapping has only `allowed` keys.
-void keys(const Ctx& c, const YAML::Node& m, const std::string& what, const std::vector<std::string>& allowed) {
+void keys(const Ctx& c, const YAML::Node& m, const std::string& what,
+          const std::vector<std::string>& allowed) {
   if (!m.IsMap()) c.fail(m, what + ": expected a mapping of key: value");
   for (const auto& kv : m) {
     const std::string k = kv.first.Scalar();
@@ -107,7 +116,8 @@ void keys(const Ctx& c, const YAML::Node& m, const std::string& what, const std:
 }
 
 FilterStage parse_filter(const Ctx& c, const YAML::Node& item) {
-  if (!item.IsMap() || item.size() != 1) c.fail(item, "filters: each entry is one 'name: {parameters}' mapping");
+  if (!item.IsMap() || item.size() != 1)
+    c.fail(item, "filters: each entry is one 'name: {parameters}' mapping");
   const auto kv = *item.begin();
   const std::string name = kv.first.Scalar();
   const YAML::Node p = kv.second.IsNull() ? YAML::Node(YAML::NodeType::Map) : kv.second;
@@ -115,7 +125,9 @@ FilterStage parse_filter(const Ctx& c, const YAML::Node& item) {
   f.where = c.where(kv.first);
   const std::string key = "filters." + name;
   auto dup = [&](const YAML::Node& n) {
-    return choice(c, n, key + ".duplicates", {"keep", "merge"}) == "merge" ? filters::Duplicates::Merge : filters::Duplicates::Keep;
+    return choice(c, n, key + ".duplicates", {"keep", "merge"}) == "merge"
+               ? filters::Duplicates::Merge
+               : filters::Duplicates::Keep;
   };
   if (name == "statistical") {
     f.kind = FilterStage::Kind::Statistical;
@@ -127,7 +139,8 @@ FilterStage parse_filter(const Ctx& c, const YAML::Node& item) {
     f.kind = FilterStage::Kind::Radius;
     keys(c, p, key, {"radius", "min_neighbors", "duplicates"});
     if (p["radius"]) f.radius = length(c, p["radius"], key + ".radius");
-    if (p["min_neighbors"]) f.min_neighbors = integer(c, p["min_neighbors"], key + ".min_neighbors", 0, 1000000);
+    if (p["min_neighbors"])
+      f.min_neighbors = integer(c, p["min_neighbors"], key + ".min_neighbors", 0, 1000000);
     if (p["duplicates"]) f.duplicates = dup(p["duplicates"]);
     if (f.radius.value <= 0) c.fail(p["radius"], key + ".radius must be > 0");
   } else if (name == "trajectory-distance") {
@@ -145,7 +158,9 @@ FilterStage parse_filter(const Ctx& c, const YAML::Node& item) {
     if (p["max_distance"]) f.max_distance = length(c, p["max_distance"], key + ".max_distance");
     if (p["attribute"]) f.attribute = scalar(c, p["attribute"], key + ".attribute");
   } else {
-    c.fail(kv.first, "unknown filter '" + name + "' (allowed: statistical, radius, trajectory-distance, observations, viewing-distance)");
+    c.fail(kv.first, "unknown filter '" + name +
+                         "' (allowed: statistical, radius, trajectory-distance, observations, "
+                         "viewing-distance)");
   }
   return f;
 }
@@ -158,8 +173,8 @@ Config parse_config(std::string_view yaml, std::string_view source) {
   try {
     root = YAML::Load(std::string(yaml));
   } catch (const YAML::Exception& e) {
-    throw ParameterError(c.source + ":" + std::to_string(e.mark.line + 1) + ":" + std::to_string(e.mark.column + 1) +
-                         ": YAML syntax error: " + e.msg);
+    throw ParameterError(c.source + ":" + std::to_string(e.mark.line + 1) + ":" +
+                         std::to_string(e.mark.column + 1) + ": YAML syntax error: " + e.msg);
   }
   Config cfg = default_config();
   cfg.source = c.source;
@@ -168,8 +183,10 @@ Config parse_config(std::string_view yaml, std::string_view source) {
   if (const YAML::Node a = root["align"]) {
     keys(c, a, "align", {"method", "t_max_diff", "t_offset"});
     if (a["method"])
-      cfg.align.method = align::method_from_string(choice(c, a["method"], "align.method", {"sim3", "se3", "per-axis", "origin", "none"}));
-    if (a["t_max_diff"]) cfg.align.t_max_diff = number(c, a["t_max_diff"], "align.t_max_diff", 0, 1e9);
+      cfg.align.method = align::method_from_string(
+          choice(c, a["method"], "align.method", {"sim3", "se3", "per-axis", "origin", "none"}));
+    if (a["t_max_diff"])
+      cfg.align.t_max_diff = number(c, a["t_max_diff"], "align.t_max_diff", 0, 1e9);
     if (a["t_offset"]) cfg.align.t_offset = number(c, a["t_offset"], "align.t_offset", -1e12, 1e12);
   }
   if (const YAML::Node f = root["filters"]) {
@@ -182,34 +199,43 @@ Config parse_config(std::string_view yaml, std::string_view source) {
   if (const YAML::Node u = root["upsample"]) {
     auto& s = cfg.upsample;
     keys(c, u, "upsample",
-         {"method", "search_radius", "order", "projection", "upsampling_radius", "step", "density", "voxel_size", "iterations",
-          "seed", "max_points"});
+         {"method", "search_radius", "order", "projection", "upsampling_radius", "step", "density",
+          "voxel_size", "iterations", "seed", "max_points"});
     if (u["method"]) {
-      const std::string m =
-          choice(c, u["method"], "upsample.method", {"off", "none", "sample-local-plane", "random-uniform-density", "voxel-grid-dilation"});
+      const std::string m = choice(
+          c, u["method"], "upsample.method",
+          {"off", "none", "sample-local-plane", "random-uniform-density", "voxel-grid-dilation"});
       s.enabled = m != "off";
       if (s.enabled) s.method = upsample::method_from_string(m);
     }
-    if (u["search_radius"]) s.search_radius = length(c, u["search_radius"], "upsample.search_radius");
+    if (u["search_radius"])
+      s.search_radius = length(c, u["search_radius"], "upsample.search_radius");
     if (u["order"]) s.order = integer(c, u["order"], "upsample.order", 0, 3);
     if (u["projection"])
-      s.projection = upsample::projection_from_string(choice(c, u["projection"], "upsample.projection", {"none", "simple", "orthogonal"}));
-    if (u["upsampling_radius"]) s.upsampling_radius = length(c, u["upsampling_radius"], "upsample.upsampling_radius");
+      s.projection = upsample::projection_from_string(
+          choice(c, u["projection"], "upsample.projection", {"none", "simple", "orthogonal"}));
+    if (u["upsampling_radius"])
+      s.upsampling_radius = length(c, u["upsampling_radius"], "upsample.upsampling_radius");
     if (u["step"]) s.step = length(c, u["step"], "upsample.step");
     if (u["density"]) s.density = integer(c, u["density"], "upsample.density", 1, 100000000);
     if (u["voxel_size"]) s.voxel_size = length(c, u["voxel_size"], "upsample.voxel_size");
     if (u["iterations"]) s.iterations = integer(c, u["iterations"], "upsample.iterations", 0, 1000);
-    if (u["seed"]) s.seed = static_cast<std::uint64_t>(number(c, u["seed"], "upsample.seed", 0, 9e15));
-    if (u["max_points"]) s.max_points = static_cast<std::size_t>(number(c, u["max_points"], "upsample.max_points", 1, 1e12));
+    if (u["seed"])
+      s.seed = static_cast<std::uint64_t>(number(c, u["seed"], "upsample.seed", 0, 9e15));
+    if (u["max_points"])
+      s.max_points =
+          static_cast<std::size_t>(number(c, u["max_points"], "upsample.max_points", 1, 1e12));
     for (const char* k : {"search_radius", "upsampling_radius", "step", "voxel_size"})
-      if (u[k] && !(length(c, u[k], k).value > 0)) c.fail(u[k], std::string("upsample.") + k + " must be > 0");
+      if (u[k] && !(length(c, u[k], k).value > 0))
+        c.fail(u[k], std::string("upsample.") + k + " must be > 0");
   }
   if (const YAML::Node e = root["evaluate"]) {
     keys(c, e, "evaluate", {"tau", "crop", "crop_margin"});
     if (e["tau"]) {
       cfg.evaluate.taus.clear();
       if (e["tau"].IsSequence())
-        for (const auto& t : e["tau"]) cfg.evaluate.taus.push_back(number(c, t, "evaluate.tau", 1e-12, 1e12));
+        for (const auto& t : e["tau"])
+          cfg.evaluate.taus.push_back(number(c, t, "evaluate.tau", 1e-12, 1e12));
       else
         cfg.evaluate.taus.push_back(number(c, e["tau"], "evaluate.tau", 1e-12, 1e12));
     }
@@ -217,16 +243,20 @@ Config parse_config(std::string_view yaml, std::string_view source) {
       const std::string m = choice(c, e["crop"], "evaluate.crop", {"none", "box"});
       cfg.evaluate.crop = m == "box" ? metrics::Crop::MapBox : metrics::Crop::None;
     }
-    if (e["crop_margin"]) cfg.evaluate.crop_margin = number(c, e["crop_margin"], "evaluate.crop_margin", 0, 1e12);
+    if (e["crop_margin"])
+      cfg.evaluate.crop_margin = number(c, e["crop_margin"], "evaluate.crop_margin", 0, 1e12);
   }
   if (const YAML::Node o = root["octomap"]) {
     keys(c, o, "octomap", {"enabled", "resolution", "rays", "max_range", "robot_radius"});
     if (o["enabled"]) cfg.octomap.enabled = boolean(c, o["enabled"], "octomap.enabled");
     if (o["resolution"]) cfg.octomap.resolution = length(c, o["resolution"], "octomap.resolution");
     if (o["rays"]) cfg.octomap.rays = boolean(c, o["rays"], "octomap.rays");
-    if (o["max_range"]) cfg.octomap.max_range = number(c, o["max_range"], "octomap.max_range", -1, 1e12);
-    if (o["robot_radius"]) cfg.octomap.robot_radius = length(c, o["robot_radius"], "octomap.robot_radius");
-    if (o["resolution"] && !(cfg.octomap.resolution.value > 0)) c.fail(o["resolution"], "octomap.resolution must be > 0");
+    if (o["max_range"])
+      cfg.octomap.max_range = number(c, o["max_range"], "octomap.max_range", -1, 1e12);
+    if (o["robot_radius"])
+      cfg.octomap.robot_radius = length(c, o["robot_radius"], "octomap.robot_radius");
+    if (o["resolution"] && !(cfg.octomap.resolution.value > 0))
+      c.fail(o["resolution"], "octomap.resolution must be > 0");
   }
   if (const YAML::Node o = root["outputs"]) {
     keys(c, o, "outputs", {"stages"});
@@ -235,7 +265,9 @@ Config parse_config(std::string_view yaml, std::string_view source) {
   return cfg;
 }
 
-Config read_config(const std::filesystem::path& path) { return parse_config(io::read_file(path), path.string()); }
+Config read_config(const std::filesystem::path& path) {
+  return parse_config(io::read_file(path), path.string());
+}
 
 // ---------------------------------------------------------------- running
 
@@ -249,11 +281,14 @@ std::size_t count_labelled(const PointCloud& c, std::span<const std::uint32_t> i
   return n;
 }
 
-double spacing_of(const PointCloud& c, const Parallel& par) { return search::compute_spacing(c, par).median; }
+double spacing_of(const PointCloud& c, const Parallel& par) {
+  return search::compute_spacing(c, par).median;
+}
 
-MapFigures figures(const PointCloud& map, const Config& cfg, const Inputs& in, const Trajectory& kf, const Trajectory& path,
-                   const std::vector<Eigen::Vector3f>& reference_samples, double resolution, double robot_radius,
-                   const Parallel& par, std::unique_ptr<octo::OccupancyMap>* keep) {
+MapFigures figures(const PointCloud& map, const Config& cfg, const Inputs& in, const Trajectory& kf,
+                   const Trajectory& path, const std::vector<Eigen::Vector3f>& reference_samples,
+                   double resolution, double robot_radius, const Parallel& par,
+                   std::unique_ptr<octo::OccupancyMap>* keep) {
   MapFigures f;
   f.points = map.size();
   if (in.reference && !map.empty()) {
@@ -273,7 +308,8 @@ MapFigures figures(const PointCloud& map, const Config& cfg, const Inputs& in, c
     f.octomap = m->stats();
     PointCloud ref;
     ref.positions = reference_samples;
-    f.planning = octo::planning_figures(*m, path, robot_radius, reference_samples.empty() ? nullptr : &ref);
+    f.planning =
+        octo::planning_figures(*m, path, robot_radius, reference_samples.empty() ? nullptr : &ref);
     if (keep) *keep = std::move(m);
   }
   return f;
@@ -296,7 +332,8 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
   if (in.groundtruth) {
     tick("align", 0);
     const auto ta = Clock::now();
-    if (kf.empty()) throw ParameterError("aligning to ground truth needs the keyframe trajectory (--keyframes)");
+    if (kf.empty())
+      throw ParameterError("aligning to ground truth needs the keyframe trajectory (--keyframes)");
     align::AlignParams ap;
     ap.method = cfg.align.method;
     ap.association.t_max_diff = cfg.align.t_max_diff;
@@ -308,7 +345,8 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
     s.name = "align";
     s.input_points = s.output_points = cur.size();
     s.seconds = since(ta);
-    s.parameters = {{"scale", r.alignment->alignment.scale}, {"ape_rmse", r.alignment->ape.rmse},
+    s.parameters = {{"scale", r.alignment->alignment.scale},
+                    {"ape_rmse", r.alignment->ape.rmse},
                     {"pairs", static_cast<double>(r.alignment->ape.pairs)}};
     r.stages.push_back(s);
     tick("align", 1);
@@ -355,7 +393,9 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
       }
       case FilterStage::Kind::TrajectoryDistance: {
         s.name = "trajectory-distance";
-        if (kf.empty()) throw ParameterError(f.where + ": trajectory-distance needs the keyframe trajectory (--keyframes)");
+        if (kf.empty())
+          throw ParameterError(f.where +
+                               ": trajectory-distance needs the keyframe trajectory (--keyframes)");
         filters::TrajectoryDistanceParams p;
         p.max_distance = resolve(f.max_distance);
         p.parallel = par;
@@ -374,7 +414,9 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
       }
       case FilterStage::Kind::ViewingDistance: {
         s.name = "viewing-distance";
-        if (kf.empty()) throw ParameterError(f.where + ": viewing-distance needs the keyframe trajectory (--keyframes)");
+        if (kf.empty())
+          throw ParameterError(f.where +
+                               ": viewing-distance needs the keyframe trajectory (--keyframes)");
         filters::ViewingDistanceParams p;
         if (!f.attribute.empty()) p.attribute = f.attribute;
         p.max_distance = resolve(f.max_distance);
@@ -388,16 +430,22 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
     s.removed_labelled_outliers = count_labelled(cur, fr.removed);
     PointCloud gone = cur.select(fr.removed);
     gone.add_attribute("removed_by_stage", ScalarType::UInt8, static_cast<double>(r.stages.size()));
-    if (r.removed.empty()) r.removed = std::move(gone);
+    if (r.removed.empty())
+      r.removed = std::move(gone);
     else {
       // Append (same attribute set: every stage's input descends from the same map).
       const std::size_t base = r.removed.size();
-      r.removed.positions.insert(r.removed.positions.end(), gone.positions.begin(), gone.positions.end());
-      if (r.removed.has_colors()) r.removed.colors.insert(r.removed.colors.end(), gone.colors.begin(), gone.colors.end());
-      if (r.removed.has_normals()) r.removed.normals.insert(r.removed.normals.end(), gone.normals.begin(), gone.normals.end());
+      r.removed.positions.insert(r.removed.positions.end(), gone.positions.begin(),
+                                 gone.positions.end());
+      if (r.removed.has_colors())
+        r.removed.colors.insert(r.removed.colors.end(), gone.colors.begin(), gone.colors.end());
+      if (r.removed.has_normals())
+        r.removed.normals.insert(r.removed.normals.end(), gone.normals.begin(), gone.normals.end());
       for (auto& a : r.removed.attributes)
-        if (const Attribute* b = gone.find_attribute(a.name)) a.values.insert(a.values.end(), b->values.begin(), b->values.end());
-        else a.values.resize(base + gone.size(), 0.0);
+        if (const Attribute* b = gone.find_attribute(a.name))
+          a.values.insert(a.values.end(), b->values.begin(), b->values.end());
+        else
+          a.values.resize(base + gone.size(), 0.0);
     }
     cur = cur.select(fr.kept);
     s.output_points = cur.size();
@@ -438,14 +486,19 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
     p.parallel = par;
     const auto res = upsample::mls(cur, p);
     if (!std::isnan(sp)) s.median_spacing = sp;
-    s.parameters = {{"search_radius", p.search_radius}, {"order", p.order}, {"unfitted", static_cast<double>(res.unfitted + res.degenerate)},
+    s.parameters = {{"search_radius", p.search_radius},
+                    {"order", p.order},
+                    {"unfitted", static_cast<double>(res.unfitted + res.degenerate)},
                     {"dropped_outside_bounds", static_cast<double>(res.dropped_outside_bounds)},
                     {"height_limited", static_cast<double>(res.height_limited)}};
     if (u.method == upsample::Method::VoxelGridDilation)
-      s.parameters.insert(s.parameters.end(), {{"voxel_size", p.voxel_size}, {"iterations", p.dilation_iterations}});
+      s.parameters.insert(s.parameters.end(),
+                          {{"voxel_size", p.voxel_size}, {"iterations", p.dilation_iterations}});
     if (u.method == upsample::Method::SampleLocalPlane)
-      s.parameters.insert(s.parameters.end(), {{"upsampling_radius", p.upsampling_radius}, {"step", p.upsampling_step}});
-    if (u.method == upsample::Method::RandomUniformDensity) s.parameters.push_back({"density", p.point_density});
+      s.parameters.insert(s.parameters.end(), {{"upsampling_radius", p.upsampling_radius},
+                                               {"step", p.upsampling_step}});
+    if (u.method == upsample::Method::RandomUniformDensity)
+      s.parameters.push_back({"density", p.point_density});
     cur = res.cloud;
     s.output_points = cur.size();
     s.seconds = since(ts);
@@ -458,21 +511,27 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
   // 4. Evaluation and OctoMaps of the raw and final maps (the same resolution for both).
   tick("evaluate", 0);
   const auto te = Clock::now();
+  // OctoMap lengths relative to the raw (aligned) map's spacing: the raw and final octrees share
+  // one resolution, whatever the stages did to the density.
   double res = 0, robot = 0;
   if (cfg.octomap.enabled && !r.map.empty()) {
     double sp = std::numeric_limits<double>::quiet_NaN();
     auto resolve = [&](const search::Length& l) {
-      if (l.relative && std::isnan(sp)) sp = spacing_of(r.map, par);
+      if (l.relative && std::isnan(sp)) sp = spacing_of(raw, par);
       return l.resolve(sp);
     };
     res = resolve(cfg.octomap.resolution);
     robot = resolve(cfg.octomap.robot_radius);
-    if (!(res > 0)) throw InputError("the final map's median spacing is 0: give the octomap resolution as a length");
+    if (!(res > 0))
+      throw InputError(
+          "the input map's median spacing is 0: give the octomap resolution as a length");
   }
   std::vector<Eigen::Vector3f> ref_samples;
   if (in.reference && res > 0) {
-    if (in.reference->triangles.empty()) ref_samples = in.reference->vertices.positions;
-    else ref_samples = metrics::sample_mesh_surface(*in.reference, res / 2, 20'000'000);
+    if (in.reference->triangles.empty())
+      ref_samples = in.reference->vertices.positions;
+    else
+      ref_samples = metrics::sample_mesh_surface(*in.reference, res / 2, 20'000'000);
   }
   r.raw = figures(raw, cfg, in, kf, path, ref_samples, res, robot, par, nullptr);
   r.final = figures(r.map, cfg, in, kf, path, ref_samples, res, robot, par, &r.octomap);
@@ -506,8 +565,12 @@ std::string summary_json(const Result& r, const Config& cfg) {
   for (const auto& s : r.stages) {
     json p = json::object();
     for (const auto& [k, v] : s.parameters) p[k] = v;
-    json js = {{"stage", s.name}, {"input_points", s.input_points}, {"output_points", s.output_points},
-               {"removed", s.removed}, {"seconds", s.seconds}, {"parameters", p}};
+    json js = {{"stage", s.name},
+               {"input_points", s.input_points},
+               {"output_points", s.output_points},
+               {"removed", s.removed},
+               {"seconds", s.seconds},
+               {"parameters", p}};
     if (s.median_spacing > 0) js["median_spacing"] = s.median_spacing;
     if (r.labelled_outliers) js["removed_labelled_outliers"] = s.removed_labelled_outliers;
     stages.push_back(js);
@@ -523,7 +586,11 @@ std::string summary_json(const Result& r, const Config& cfg) {
       m["completeness_mean"] = e.completeness_mean;
       m["chamfer"] = e.chamfer;
       json taus = json::array();
-      for (const auto& t : e.per_tau) taus.push_back({{"tau", t.tau}, {"precision", t.precision}, {"recall", t.recall}, {"fscore", t.fscore}});
+      for (const auto& t : e.per_tau)
+        taus.push_back({{"tau", t.tau},
+                        {"precision", t.precision},
+                        {"recall", t.recall},
+                        {"fscore", t.fscore}});
       m["per_tau"] = taus;
       if (e.has_labels) m["labelled_outliers"] = e.labelled_outliers;
     }
@@ -558,9 +625,10 @@ std::string summary_json(const Result& r, const Config& cfg) {
   if (r.labelled_outliers) {
     std::size_t removed = 0;
     for (const auto& s : r.stages) removed += s.removed_labelled_outliers;
-    j["labelled_outliers"] = {{"input", r.labelled_outliers},
-                              {"removed", removed},
-                              {"recall", static_cast<double>(removed) / static_cast<double>(r.labelled_outliers)}};
+    j["labelled_outliers"] = {
+        {"input", r.labelled_outliers},
+        {"removed", removed},
+        {"recall", static_cast<double>(removed) / static_cast<double>(r.labelled_outliers)}};
   }
   j["seconds"] = r.seconds;
   return j.dump(2);

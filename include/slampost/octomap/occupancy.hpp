@@ -38,12 +38,12 @@ struct OccupancyStats {
   std::size_t leaves = 0, occupied_leaves = 0, free_leaves = 0;
   std::size_t tree_nodes = 0;  ///< liboctomap's size(): all nodes, inner ones included
   double occupied_volume = 0.0, free_volume = 0.0;  ///< units^3
-  double unknown_volume = 0.0;  ///< in the bounding box of the known cells
+  double unknown_volume = 0.0;                      ///< in the bounding box of the known cells
   double bbox_min[3] = {0, 0, 0}, bbox_max[3] = {0, 0, 0};
-  std::size_t scans = 0;          ///< insertPointCloud calls (keyframes with points)
-  std::size_t rays = 0;           ///< points inserted as rays
+  std::size_t scans = 0;  ///< insertPointCloud calls (keyframes with points)
+  std::size_t rays = 0;   ///< points inserted as rays
   std::size_t origin_from_attribute = 0, origin_from_nearest = 0;
-  std::size_t memory_bytes = 0;   ///< liboctomap's memoryUsage()
+  std::size_t memory_bytes = 0;  ///< liboctomap's memoryUsage()
   double seconds = 0.0;
 };
 
@@ -76,8 +76,10 @@ class OccupancyMap {
   std::string serialize_bt() const;
   std::string serialize_ot() const;
   /// Atomic writes; refuse to overwrite any of `inputs`.
-  void write_bt(const std::filesystem::path& path, const std::vector<std::filesystem::path>& inputs = {}) const;
-  void write_ot(const std::filesystem::path& path, const std::vector<std::filesystem::path>& inputs = {}) const;
+  void write_bt(const std::filesystem::path& path,
+                const std::vector<std::filesystem::path>& inputs = {}) const;
+  void write_ot(const std::filesystem::path& path,
+                const std::vector<std::filesystem::path>& inputs = {}) const;
 
   /// Reads a .bt written by liboctomap (or by write_bt) back; throws InputError.
   static OccupancyMap read_bt(const std::filesystem::path& path);
@@ -93,13 +95,15 @@ class OccupancyMap {
 /// The map's octree: rays from the keyframes (params.rays) or occupied cells only. `keyframes`
 /// may be empty for occupied-only insertion; with rays and no keyframes it throws
 /// ParameterError.
-OccupancyMap build_occupancy_map(const PointCloud& map, const Trajectory& keyframes, const OccupancyParams& params);
+OccupancyMap build_occupancy_map(const PointCloud& map, const Trajectory& keyframes,
+                                 const OccupancyParams& params);
 
 /// Planning-readiness figures.
 struct PlanningFigures {
   std::size_t positions = 0;
-  std::size_t blocked_positions = 0;  ///< trajectory positions with an occupied cell within the radius
-  double blocked_share = 0.0;         ///< the camera flew there: should be 0
+  std::size_t blocked_positions =
+      0;                       ///< trajectory positions with an occupied cell within the radius
+  double blocked_share = 0.0;  ///< the camera flew there: should be 0
   double robot_radius = 0.0;
   // Against the occupied cells of a reference surface (when given; -1 otherwise).
   double precision = -1.0, recall = -1.0, iou = -1.0;
@@ -109,7 +113,7 @@ struct PlanningFigures {
 /// Share of `trajectory` positions whose robot-radius ball touches an occupied cell, and, when
 /// `reference` is non-empty, occupied-cell precision / recall / IoU against the cells occupied by
 /// the reference surface samples (same resolution, occupied-only insertion).
-PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& trajectory, double robot_radius,
-                                 const PointCloud* reference = nullptr);
+PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& trajectory,
+                                 double robot_radius, const PointCloud* reference = nullptr);
 
 }  // namespace slampost::octo

@@ -26,7 +26,13 @@ namespace slampost::pipeline {
 /// Lengths are absolute (units of the map after alignment) or multiples of the median spacing
 /// of the stage's input cloud ("3x").
 struct FilterStage {
-  enum class Kind { Statistical, Radius, TrajectoryDistance, Observations, ViewingDistance } kind = Kind::Statistical;
+  enum class Kind {
+    Statistical,
+    Radius,
+    TrajectoryDistance,
+    Observations,
+    ViewingDistance
+  } kind = Kind::Statistical;
   int k = 50;
   double std_mul = 1.0;
   search::Length radius{3.0, true};
@@ -65,7 +71,8 @@ struct EvaluateStage {
 
 struct OctomapStage {
   bool enabled = true;
-  search::Length resolution{2.0, true};  ///< of the final map's spacing
+  search::Length resolution{2.0, true};  ///< Nx: of the raw (aligned) input map's spacing
+                                         ///< (as robot_radius): raw and final share it
   bool rays = true;
   double max_range = -1.0;
   search::Length robot_radius{3.0, true};
@@ -93,8 +100,8 @@ Config parse_config(std::string_view yaml, std::string_view source);
 Config read_config(const std::filesystem::path& path);
 
 struct Inputs {
-  PointCloud map;                        ///< in the estimate's frame
-  Trajectory keyframes;                  ///< in the map's frame (may be empty)
+  PointCloud map;                         ///< in the estimate's frame
+  Trajectory keyframes;                   ///< in the map's frame (may be empty)
   std::optional<Trajectory> groundtruth;  ///< metric; the map is aligned to it when given
   std::optional<TriangleMesh> reference;  ///< dense surface (cloud or mesh) in the GT frame
 };
@@ -121,7 +128,7 @@ struct Result {
   std::vector<PointCloud> stage_clouds;  ///< with Config::write_stages
   std::vector<StageReport> stages;
   std::optional<align::AlignResult> alignment;
-  MapFigures raw, final;  ///< the input map (aligned) and the output
+  MapFigures raw, final;                        ///< the input map (aligned) and the output
   std::unique_ptr<octo::OccupancyMap> octomap;  ///< of the final map (Config::octomap.enabled)
   std::size_t labelled_outliers = 0;            ///< in the input, when it carries is_outlier
   double seconds = 0.0;
@@ -130,7 +137,8 @@ struct Result {
 /// Progress of a stage: name and fraction done in [0, 1] (called from the calling thread).
 using Progress = std::function<void(std::string_view stage, double fraction)>;
 
-Result run(const Inputs& inputs, const Config& config, const Parallel& parallel = {}, const Progress& progress = {});
+Result run(const Inputs& inputs, const Config& config, const Parallel& parallel = {},
+           const Progress& progress = {});
 
 /// The summary as JSON text (input, every stage's counts, seconds and parameters, metrics of the
 /// raw and final maps, OctoMap and planning figures).

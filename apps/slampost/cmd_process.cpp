@@ -1,0 +1,218 @@
+// slampost process: the main job, end to end (argument handling and printing only).
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "cli_common.hpp"
+#include "slampost/core/error.hpp"
+#include "slampost/io/file.hpp"
+#include "slampost/io/trajectory_io.hpp"
+#include "slampost/pipeline/pipeline.hpp"
+
+namespace slampost::cli {
+
+namespace {
+
+struct ProcessArgs {
+  std::string map, keyframes, gt, reference, out, config, format = "auto";
+  std::string upsample_method, resolution, robot_radius;
+  std::vector<double> taus;
+  bool no_filters = false, no_upsample = false, no_octomap = false, no_rays = false, stages = false;
+};
+
+std::string fmt(const char* f, double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+}  // namespace
+
+Command add_process_command(CLI::App& app, Globals& g) {
+  auto a = std::make_shared<ProcessArgs>();
+  CLI::App* c = app.add_subcommand(
+      "process", "The main job: align, filter, upsample, evaluate and export an OctoMap");
+  c->add_option("--map", a->map, "Map points (in the keyframes' frame)")->required();
+  c->add_option("--keyframes", a->keyframes,
+                "Keyframe trajectory in the map's frame (rays, alignment, trajectory filters)");
+  c->add_option("--gt", a->gt,
+                "Ground-truth trajectory: the map is aligned to it (Sim(3) by default)");
+  c->add_option("--reference", a->reference,
+                "Dense reference surface (cloud or mesh) in the ground-truth frame: metrics");
+  c->add_option("--out", a->out, "Output folder (created if missing)")->required();
+  c->add_option(
+      "--config", a->config,
+      "Pipeline YAML (docs/PIPELINE.md); default: statistical filter then voxel-grid dilation");
+  c->add_option("--format", a->format, "Trajectory format of --keyframes and --gt")
+      ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+  c->add_flag("--no-filters", a->no_filters, "Skip the outlier filters");
+  c->add_option("--upsample", a->upsample_method,
+                "Override the upsampling method: off, none, sample-local-plane, "
+                "random-uniform-density, voxel-grid-dilation")
+      ->check(CLI::IsMember(
+          {"off", "none", "sample-local-plane", "random-uniform-density", "voxel-grid-dilation"}));
+  c->add_flag("--no-upsample", a->no_upsample, "Skip upsampling");
+  c->add_flag("--no-octomap", a->no_octomap, "Skip the OctoMap");
+  c->add_flag("--no-rays", a->no_rays,
+              "OctoMap: occupied cells only, no free space from keyframe rays");
+  c->add_option("--resolution", a->resolution,
+                "OctoMap resolution: a length or a multiple of the final map's spacing (2x)");
+  c->add_option("--robot-radius", a->robot_radius, "Planning figure: robot radius (length or Nx)");
+  c->add_option("--tau", a->taus, "F-score threshold(s), ground-truth units (repeatable)");
+  c->add_flag("--stages", a->stages, "Also write every stage's cloud (stage_NN_name.ply)");
+  c->footer(
+      "Writes into --out: map.ply (final), removed.ply, map.bt, map.ot, summary.json.\n"
+      "Examples:\n"
+      "  slampost process --map sim/map.ply --keyframes sim/keyframes.txt --gt "
+      "sim/groundtruth_trajectory.txt "
+      "--reference sim/reference.ply --out result\n"
+      "  slampost process --map MapPoints.txt --keyframes KeyFrameTrajectory.txt --gt "
+      "groundtruth.txt --out result --config pipeline.yaml --json");
+  add_globals(c, g);
+
+  auto run = [a, &g]() -> int {
+    // Configuration first: every error in it is reported before any work.
+    pipeline::Config cfg =
+        a->config.empty() ? pipeline::default_config() : pipeline::read_config(a->config);
+    if (a->no_filters) cfg.filters.clear();
+    if (a->no_upsample) cfg.upsample.enabled = false;
+    if (!a->upsample_method.empty()) {
+      cfg.upsample.enabled = a->upsample_method != "off";
+      if (cfg.upsample.enabled)
+        cfg.upsample.method = upsample::method_from_string(a->upsample_method);
+    }
+    if (a->no_octomap) cfg.octomap.enabled = false;
+    if (a->no_rays) cfg.octomap.rays = false;
+    if (!a->resolution.empty())
+      cfg.octomap.resolution = search::parse_length(a->resolution, "--resolution");
+    if (!a->robot_radius.empty())
+      cfg.octomap.robot_radius = search::parse_length(a->robot_radius, "--robot-radius");
+    if (!(cfg.octomap.resolution.value > 0)) throw ParameterError("--resolution must be > 0");
+    if (!a->taus.empty()) cfg.evaluate.taus = a->taus;
+    for (double t : cfg.evaluate.taus)
+      if (!(t > 0) || !std::isfinite(t)) throw ParameterError("--tau must be > 0");
+    cfg.write_stages = cfg.write_stages || a->stages;
+
+    const fs::path out(a->out);
+    std::vector<fs::path> inputs{a->map};
+    for (const std::string* s : {&a->keyframes, &a->gt, &a->reference, &a->config})
+      if (!s->empty()) inputs.emplace_back(*s);
+    for (const char* name : {"map.ply", "removed.ply", "map.bt", "map.ot", "summary.json"})
+      io::ensure_not_input(out / name, inputs);
+
+    const auto t0 = std::chrono::steady_clock::now();
+    auto note = [&](const std::string& s) {
+      if (!g.quiet) std::cerr << s << std::flush;
+    };
+    pipeline::Inputs in;
+    note("[load] " + a->map + "\n");
+    in.map = load(g, a->map).cloud;
+    io::TrajectoryReadOptions to;
+    to.format = io::trajectory_format_from_string(a->format);
+    if (!a->keyframes.empty()) in.keyframes = io::read_trajectory(a->keyframes, to).trajectory;
+    if (!a->gt.empty()) in.groundtruth = io::read_trajectory(a->gt, to).trajectory;
+    if (!a->reference.empty()) in.reference = io::read_mesh(a->reference).mesh;
+
+    const auto progress = [&](std::string_view stage, double f) {
+      if (f >= 1.0)
+        note("[done] " + std::string(stage) + "\n");
+      else if (f <= 0.0)
+        note("[....] " + std::string(stage) + "\n");
+    };
+    const Parallel par{g.threads};
+    pipeline::Result r = pipeline::run(in, cfg, par, progress);
+
+    std::filesystem::create_directories(out);
+    io::WriteOptions wo;
+    wo.inputs = inputs;
+    io::write_cloud(out / "map.ply", r.map, wo);
+    io::write_cloud(out / "removed.ply", r.removed, wo);
+    for (std::size_t i = 0; i < r.stage_clouds.size(); ++i) {
+      char name[64];
+      std::snprintf(name, sizeof name, "stage_%02zu_%s.ply", i + 1,
+                    r.stages[i + (r.alignment ? 1 : 0)].name.c_str());
+      std::string n = name;
+      for (char& ch : n)
+        if (ch == ':') ch = '_';
+      io::write_cloud(out / n, r.stage_clouds[i], wo);
+    }
+    if (r.octomap) {
+      // liboctomap reports its writes on stderr (C stdio): keep stderr for slampost's messages.
+      std::fflush(stderr);
+      const int saved = ::dup(2);
+      const int null = ::open("/dev/null", O_WRONLY);
+      if (saved >= 0 && null >= 0) ::dup2(null, 2);
+      auto restore = [&] {
+        std::fflush(stderr);
+        if (saved >= 0) ::dup2(saved, 2), ::close(saved);
+        if (null >= 0) ::close(null);
+      };
+      try {
+        r.octomap->write_bt(out / "map.bt", inputs);
+        r.octomap->write_ot(out / "map.ot", inputs);
+      } catch (...) {
+        restore();
+        throw;
+      }
+      restore();
+    }
+    const std::string summary = pipeline::summary_json(r, cfg);
+    json j = json::parse(summary);
+    j["input"] = {{"map", a->map}, {"points", in.map.size()}, {"keyframes", in.keyframes.size()}};
+    if (in.groundtruth) j["input"]["groundtruth"] = a->gt;
+    if (in.reference) j["input"]["reference"] = a->reference;
+    j["outputs"] = {{"map", (out / "map.ply").string()},
+                    {"removed", (out / "removed.ply").string()}};
+    if (r.octomap)
+      j["outputs"]["bt"] = (out / "map.bt").string(),
+      j["outputs"]["ot"] = (out / "map.ot").string();
+    j["seconds_total"] = since(t0);
+    io::write_file_atomic(out / "summary.json", j.dump(2) + "\n");
+
+    // The before/after table.
+    std::string t = "\n                          raw map     processed\n";
+    auto row = [&](const char* label, const std::string& x, const std::string& y) {
+      char b[160];
+      std::snprintf(b, sizeof b, "  %-22s %12s  %12s\n", label, x.c_str(), y.c_str());
+      t += b;
+    };
+    row("points", std::to_string(r.raw.points), std::to_string(r.final.points));
+    if (r.raw.eval && r.final.eval) {
+      row("deviation %", fmt("%.3f", r.raw.eval->deviation_pct),
+          fmt("%.3f", r.final.eval->deviation_pct));
+      for (std::size_t k = 0; k < r.final.eval->per_tau.size(); ++k) {
+        const std::string label = "F-score @ " + fmt("%g", r.final.eval->per_tau[k].tau);
+        row(label.c_str(), fmt("%.3f", r.raw.eval->per_tau[k].fscore),
+            fmt("%.3f", r.final.eval->per_tau[k].fscore));
+      }
+      row("completeness (mean)", fmt("%.4f", r.raw.eval->completeness_mean),
+          fmt("%.4f", r.final.eval->completeness_mean));
+    }
+    if (cfg.octomap.enabled) {
+      row("occupied voxels", std::to_string(r.raw.planning.occupied_cells),
+          std::to_string(r.final.planning.occupied_cells));
+      row("false obstacles on path",
+          std::to_string(r.raw.planning.blocked_positions) + "/" +
+              std::to_string(r.raw.planning.positions),
+          std::to_string(r.final.planning.blocked_positions) + "/" +
+              std::to_string(r.final.planning.positions));
+      if (r.final.planning.precision >= 0)
+        row("occupancy IoU vs ref", fmt("%.3f", r.raw.planning.iou),
+            fmt("%.3f", r.final.planning.iou));
+    }
+    if (r.labelled_outliers) {
+      std::size_t removed = 0;
+      for (const auto& s : r.stages) removed += s.removed_labelled_outliers;
+      t += "  labelled outliers removed: " + std::to_string(removed) + " of " +
+           std::to_string(r.labelled_outliers) + "\n";
+    }
+    t += "  outputs in " + out.string() + " (" + fmt("%.2f", since(t0)) + " s)\n";
+    emit(g, j, t);
+    return 0;
+  };
+  return Command{c, run};
+}
+
+}  // namespace slampost::cli

@@ -1,0 +1,203 @@
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <sys/wait.h>
+#include <unistd.h>
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include "slampost/core/error.hpp"
+#include "slampost/io/cloud_io.hpp"
+#include "slampost/io/file.hpp"
+#include "slampost/io/trajectory_io.hpp"
+#include "slampost/pipeline/pipeline.hpp"
+#include "slampost/sim/simulator.hpp"
+#include "test_util.hpp"
+
+using namespace slampost;
+
+namespace {
+
+std::string error_of(const std::string& yaml) {
+  try {
+    pipeline::parse_config(yaml, "p.yaml");
+  } catch (const ParameterError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+const sim::SimResult& lab() {
+  static const sim::SimResult r = [] {
+    sim::SimParams p = sim::preset("lab-flight");
+    p.seed = 3;
+    return sim::simulate(p);
+  }();
+  return r;
+}
+
+pipeline::Inputs lab_inputs() {
+  pipeline::Inputs in;
+  in.map = lab().map;
+  in.keyframes = lab().keyframes;
+  in.groundtruth = lab().groundtruth;
+  TriangleMesh ref;
+  ref.vertices = lab().reference;
+  in.reference = ref;
+  return in;
+}
+
+std::string bytes(const std::filesystem::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(f), {});
+}
+
+int run_cli(const std::string& args, std::string* err = nullptr) {
+  const std::string e = (std::filesystem::temp_directory_path() /
+                         ("slampost_pipeline_stderr_" + std::to_string(::getpid())))
+                            .string();
+  const std::string cmd = std::string(SLAMPOST_CLI) + " " + args + " >/dev/null 2>" + e;
+  const int st = std::system(cmd.c_str());
+  if (err) *err = bytes(e);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+}  // namespace
+
+TEST(PipelineConfig, DefaultsAreTheStudysBestCombination) {
+  const auto c = pipeline::default_config();
+  ASSERT_EQ(c.filters.size(), 1u);
+  EXPECT_EQ(c.filters[0].kind, pipeline::FilterStage::Kind::Statistical);
+  EXPECT_DOUBLE_EQ(c.filters[0].std_mul, 1.8);
+  EXPECT_TRUE(c.upsample.enabled);
+  EXPECT_EQ(c.upsample.method, upsample::Method::VoxelGridDilation);
+  EXPECT_TRUE(c.octomap.enabled);
+  EXPECT_TRUE(c.octomap.rays);
+}
+
+TEST(PipelineConfig, ParsesEverySection) {
+  const auto c = pipeline::parse_config(R"(
+align: {method: se3, t_max_diff: 0.02}
+filters:
+  - radius: {radius: 3x, min_neighbors: 5}
+  - statistical: {k: 20, std: 1.0, duplicates: merge}
+  - trajectory-distance: {max_distance: 8}
+upsample:
+  method: sample-local-plane
+  search_radius: 0.05
+  upsampling_radius: 1.5x
+  step: 0.5x
+evaluate: {tau: [0.02, 0.05], crop: none}
+octomap: {resolution: 0.05, rays: false, robot_radius: 0.2}
+outputs: {stages: true}
+)",
+                                        "p.yaml");
+  EXPECT_EQ(c.align.method, align::Method::SE3);
+  ASSERT_EQ(c.filters.size(), 3u);
+  EXPECT_EQ(c.filters[0].kind, pipeline::FilterStage::Kind::Radius);
+  EXPECT_TRUE(c.filters[0].radius.relative);
+  EXPECT_EQ(c.filters[1].duplicates, filters::Duplicates::Merge);
+  EXPECT_EQ(c.filters[2].where, "p.yaml:6");
+  EXPECT_DOUBLE_EQ(c.filters[2].max_distance.value, 8.0);
+  EXPECT_EQ(c.upsample.method, upsample::Method::SampleLocalPlane);
+  EXPECT_EQ(c.evaluate.taus.size(), 2u);
+  EXPECT_FALSE(c.octomap.rays);
+  EXPECT_TRUE(c.write_stages);
+  EXPECT_TRUE(
+      pipeline::parse_config("filters: []\nupsample: {method: off}\n", "p").filters.empty());
+}
+
+TEST(PipelineConfig, ErrorsNameLineColumnAndAllowedValues) {
+  std::string e = error_of("filters:\n  - statistical: {k: 50}\n  - median: {size: 3}\n");
+  EXPECT_NE(e.find("p.yaml:3:5"), std::string::npos) << e;
+  EXPECT_NE(e.find("unknown filter 'median'"), std::string::npos) << e;
+  EXPECT_NE(e.find("statistical, radius"), std::string::npos) << e;
+  e = error_of("upsample:\n  method: mls\n");
+  EXPECT_NE(e.find("p.yaml:2:11"), std::string::npos) << e;
+  EXPECT_NE(e.find("voxel-grid-dilation"), std::string::npos) << e;
+  e = error_of("filters:\n  - statistical: {k: many}\n");
+  EXPECT_NE(e.find("p.yaml:2:22"), std::string::npos) << e;
+  EXPECT_NE(e.find("expected a number"), std::string::npos) << e;
+  e = error_of("filters:\n  - radius: {radius: -3x}\n");
+  EXPECT_NE(e.find("p.yaml:2:"), std::string::npos) << e;
+  e = error_of("octomap: {resolution: 0.05, colour: red}\n");
+  EXPECT_NE(e.find("unknown key 'colour'"), std::string::npos) << e;
+  e = error_of("outlier_removal: {}\n");
+  EXPECT_NE(e.find("p.yaml:1:1"), std::string::npos) << e;
+  e = error_of("filters: [statistical: {k: 5}\n");
+  EXPECT_NE(e.find("YAML syntax error"), std::string::npos) << e;
+  e = error_of("filters:\n  - statistical: {k: 0}\n");
+  EXPECT_NE(e.find("outside"), std::string::npos) << e;
+}
+
+TEST(Pipeline, SimulatedMapEndToEnd) {
+  const pipeline::Inputs in = lab_inputs();
+  pipeline::Config cfg = pipeline::default_config();
+  cfg.evaluate.taus = {0.02, 0.05};
+  const auto r = pipeline::run(in, cfg);
+  ASSERT_TRUE(r.alignment);
+  EXPECT_LT(r.alignment->ape.rmse, 0.05);
+  ASSERT_TRUE(r.raw.eval && r.final.eval);
+  // Upsampling densifies; the deviation improves; the false obstacles on the path do not grow.
+  EXPECT_GT(r.final.points, 5 * r.raw.points);
+  EXPECT_LT(r.final.eval->deviation_pct, r.raw.eval->deviation_pct);
+  EXPECT_GT(r.final.eval->per_tau[0].fscore, r.raw.eval->per_tau[0].fscore);
+  EXPECT_LE(r.final.planning.blocked_positions, r.raw.planning.blocked_positions);
+  EXPECT_GT(r.final.planning.iou, r.raw.planning.iou);
+  ASSERT_TRUE(r.octomap);
+  EXPECT_GT(r.final.octomap.free_leaves, 0u);
+  EXPECT_GT(r.labelled_outliers, 0u);
+  // Removed points carry their stage.
+  ASSERT_NE(r.removed.find_attribute("removed_by_stage"), nullptr);
+  EXPECT_EQ(r.removed.size() + r.stages[1].output_points, in.map.size());
+  const auto j = nlohmann::json::parse(pipeline::summary_json(r, cfg));
+  EXPECT_EQ(j["stages"].size(), r.stages.size());
+  EXPECT_TRUE(j["final"].contains("planning"));
+  EXPECT_TRUE(j.contains("labelled_outliers"));
+}
+
+TEST(Pipeline, SameResultForAnyThreadCountAndRun) {
+  const pipeline::Inputs in = lab_inputs();
+  pipeline::Config cfg = pipeline::default_config();
+  const auto a = pipeline::run(in, cfg, Parallel{1});
+  const auto b = pipeline::run(in, cfg, Parallel{2});
+  EXPECT_EQ(a.map.positions, b.map.positions);
+  EXPECT_EQ(a.octomap->serialize_bt(), b.octomap->serialize_bt());
+  EXPECT_EQ(a.octomap->serialize_ot(), b.octomap->serialize_ot());
+}
+
+TEST(Pipeline, CliProcessWritesEverythingAndRerunsIdentically) {
+  const auto dir = test::temp_dir();
+  const auto simdir = dir / "sim";
+  sim::write_sim_outputs(simdir, lab());
+  const std::string common = "process --map " + (simdir / "map.ply").string() + " --keyframes " +
+                             (simdir / "keyframes.txt").string() + " --gt " +
+                             (simdir / "groundtruth_trajectory.txt").string() + " --reference " +
+                             (simdir / "reference.ply").string() + " -q --out ";
+  ASSERT_EQ(run_cli(common + (dir / "a").string()), 0);
+  ASSERT_EQ(run_cli(common + (dir / "b").string() + " --threads 1"), 0);
+  for (const char* f : {"map.ply", "removed.ply", "map.bt", "map.ot"}) {
+    ASSERT_TRUE(std::filesystem::exists(dir / "a" / f)) << f;
+    EXPECT_EQ(bytes(dir / "a" / f), bytes(dir / "b" / f)) << f;
+  }
+  const auto j = nlohmann::json::parse(bytes(dir / "a" / "summary.json"));
+  for (const char* k : {"stages", "raw", "final", "alignment", "seconds_total"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  // liboctomap reads the .bt back with the leaf counts of the summary.
+  const auto back = octo::OccupancyMap::read_bt(dir / "a" / "map.bt");
+  EXPECT_EQ(back.stats().leaves, j["final"]["octomap"]["leaves"].get<std::size_t>());
+  // A bad config is a usage error naming the line, before any output is written.
+  io::write_file_atomic(dir / "bad.yaml",
+                        std::string("filters:\n  - statistical: {k: 50}\n  - median: {}\n"));
+  std::string err;
+  EXPECT_EQ(
+      run_cli(common + (dir / "c").string() + " --config " + (dir / "bad.yaml").string(), &err), 2);
+  EXPECT_NE(err.find("bad.yaml:3:5"), std::string::npos) << err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "c"));
+  // Never over an input.
+  EXPECT_EQ(run_cli("process --map " + (simdir / "map.ply").string() + " --out " + simdir.string() +
+                    " -q --no-octomap"),
+            2);
+}
