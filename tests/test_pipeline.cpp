@@ -68,9 +68,11 @@ int run_cli(const std::string& args, std::string* err = nullptr) {
 
 TEST(PipelineConfig, DefaultsAreTheStudysBestCombination) {
   const auto c = pipeline::default_config();
-  ASSERT_EQ(c.filters.size(), 1u);
+  ASSERT_EQ(c.filters.size(), 2u);
   EXPECT_EQ(c.filters[0].kind, pipeline::FilterStage::Kind::Statistical);
   EXPECT_DOUBLE_EQ(c.filters[0].std_mul, 1.8);
+  EXPECT_EQ(c.filters[1].kind, pipeline::FilterStage::Kind::Radius);
+  EXPECT_EQ(c.upsample.iterations, 3);
   EXPECT_TRUE(c.upsample.enabled);
   EXPECT_EQ(c.upsample.method, upsample::Method::VoxelGridDilation);
   EXPECT_TRUE(c.octomap.enabled);
@@ -151,7 +153,11 @@ TEST(Pipeline, SimulatedMapEndToEnd) {
   EXPECT_GT(r.labelled_outliers, 0u);
   // Removed points carry their stage.
   ASSERT_NE(r.removed.find_attribute("removed_by_stage"), nullptr);
-  EXPECT_EQ(r.removed.size() + r.stages[1].output_points, in.map.size());
+  EXPECT_EQ(r.removed.size() + r.stages[2].output_points, in.map.size());
+  // Most labelled outliers are removed.
+  std::size_t removed = 0;
+  for (const auto& s : r.stages) removed += s.removed_labelled_outliers;
+  EXPECT_GT(2 * removed, r.labelled_outliers);
   const auto j = nlohmann::json::parse(pipeline::summary_json(r, cfg));
   EXPECT_EQ(j["stages"].size(), r.stages.size());
   EXPECT_TRUE(j["final"].contains("planning"));

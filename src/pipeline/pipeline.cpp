@@ -22,6 +22,14 @@ Config default_config() {
   sor.std_mul = 1.8;  // the study's best statistical filter (table 1)
   sor.where = "defaults";
   c.filters.push_back(sor);
+  // Isolated false matches, which the statistical filter misses when far gross outliers
+  // inflate its standard deviation (measured on the simulated presets: docs/PIPELINE.md).
+  FilterStage ror;
+  ror.kind = FilterStage::Kind::Radius;
+  ror.radius = {6.0, true};
+  ror.min_neighbors = 2;
+  ror.where = "defaults";
+  c.filters.push_back(ror);
   return c;
 }
 

@@ -47,12 +47,12 @@ struct FilterStage {
 struct UpsampleStage {
   bool enabled = true;
   upsample::Method method = upsample::Method::VoxelGridDilation;
-  search::Length search_radius{4.0, true};
+  search::Length search_radius{8.0, true};
   int order = 2;
   upsample::Projection projection = upsample::Projection::Simple;
   search::Length upsampling_radius{1.5, true}, step{0.5, true}, voxel_size{1.0, true};
   int density = 100;
-  int iterations = 2;
+  int iterations = 3;  ///< the study's best voxel-grid dilation (table 1)
   std::uint64_t seed = 0;
   std::size_t max_points = 20'000'000;
 };
@@ -88,8 +88,9 @@ struct Config {
   std::string source = "defaults";
 };
 
-/// The study's best combination (statistical filter h = 1.8, then voxel-grid dilation) with
-/// scale-aware parameters.
+/// The study's best combination with scale-aware parameters: statistical filter (k 50, h 1.8),
+/// a radius filter (6x, 2 neighbours) for isolated false matches, then voxel-grid dilation
+/// (R 8x, voxel 1x, 3 iterations).
 Config default_config();
 
 /// Parses and validates a YAML configuration. Every problem (unknown section, stage or key, a
