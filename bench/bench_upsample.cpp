@@ -139,6 +139,7 @@ void bench_slampost(benchmark::State& state, const std::string& data, const std:
     const auto t0 = Clock::now();
     auto r = slampost::upsample::mls(d->cloud, p);
     run.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    state.SetIterationTime(run.seconds);
     run.peak_mib = rss_field("VmHWM:") - base;
     run.points = r.cloud.size();
     if (d->sphere) {
@@ -206,6 +207,7 @@ void bench_pcl(benchmark::State& state, const std::string& data, const std::stri
     }
     mls.process(out);
     run.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    state.SetIterationTime(run.seconds);
     run.peak_mib = rss_field("VmHWM:") - base;
     run.points = out.size();
     if (d->sphere) run.rms_sphere = rms_sphere(out.points);
@@ -221,7 +223,7 @@ void register_all() {
     for (const auto& m : kMethods)
       for (int t : {1, 2}) {
         auto cfg = [](benchmark::internal::Benchmark* b) {
-          b->Iterations(1)->UseRealTime()->Unit(benchmark::kMillisecond);
+          b->Iterations(1)->UseManualTime()->Unit(benchmark::kMillisecond);
         };
         cfg(benchmark::RegisterBenchmark(
             (data + "/" + m + "/slampost/threads:" + std::to_string(t)).c_str(),
