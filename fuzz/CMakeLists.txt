@@ -5,7 +5,7 @@ if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
 endif()
 # Coverage instrumentation for the library too.
 target_compile_options(slampost_core PRIVATE -fsanitize=fuzzer-no-link)
-set(readers ply pcd text off trajectory)
+set(readers ply pcd text off trajectory config)
 set(id 1)
 foreach(r IN LISTS readers)
   add_executable(fuzz_${r} fuzz_reader.cpp)
