@@ -92,7 +92,7 @@ upsample:
   upsampling_radius: 1.5x
   step: 0.5x
 evaluate: {tau: [0.02, 0.05], crop: none}
-octomap: {resolution: 0.05, rays: false, robot_radius: 0.2}
+octomap: {resolution: 0.05, rays: false, robot_radius: 0.2, prob_hit: 0.8, prob_miss: 0.3}
 outputs: {stages: true}
 )",
                                         "p.yaml");
@@ -106,6 +106,8 @@ outputs: {stages: true}
   EXPECT_EQ(c.upsample.method, upsample::Method::SampleLocalPlane);
   EXPECT_EQ(c.evaluate.taus.size(), 2u);
   EXPECT_FALSE(c.octomap.rays);
+  EXPECT_DOUBLE_EQ(c.octomap.prob_hit, 0.8);
+  EXPECT_DOUBLE_EQ(c.octomap.prob_miss, 0.3);
   EXPECT_TRUE(c.write_stages);
   EXPECT_TRUE(
       pipeline::parse_config("filters: []\nupsample: {method: off}\n", "p").filters.empty());
@@ -126,6 +128,8 @@ TEST(PipelineConfig, ErrorsNameLineColumnAndAllowedValues) {
   EXPECT_NE(e.find("p.yaml:2:"), std::string::npos) << e;
   e = error_of("octomap: {resolution: 0.05, colour: red}\n");
   EXPECT_NE(e.find("unknown key 'colour'"), std::string::npos) << e;
+  e = error_of("octomap: {prob_hit: 0.3}\n");
+  EXPECT_NE(e.find("octomap.prob_hit"), std::string::npos) << e;
   e = error_of("outlier_removal: {}\n");
   EXPECT_NE(e.find("p.yaml:1:1"), std::string::npos) << e;
   e = error_of("filters: [statistical: {k: 5}\n");

@@ -255,7 +255,9 @@ Config parse_config(std::string_view yaml, std::string_view source) {
       cfg.evaluate.crop_margin = number(c, e["crop_margin"], "evaluate.crop_margin", 0, 1e12);
   }
   if (const YAML::Node o = root["octomap"]) {
-    keys(c, o, "octomap", {"enabled", "resolution", "rays", "max_range", "robot_radius"});
+    keys(c, o, "octomap", {"enabled", "resolution", "rays", "max_range", "robot_radius", "prob_hit", "prob_miss"});
+    if (o["prob_hit"]) cfg.octomap.prob_hit = number(c, o["prob_hit"], "octomap.prob_hit", 0.5000001, 0.9999999);
+    if (o["prob_miss"]) cfg.octomap.prob_miss = number(c, o["prob_miss"], "octomap.prob_miss", 0.0000001, 0.4999999);
     if (o["enabled"]) cfg.octomap.enabled = boolean(c, o["enabled"], "octomap.enabled");
     if (o["resolution"]) cfg.octomap.resolution = length(c, o["resolution"], "octomap.resolution");
     if (o["rays"]) cfg.octomap.rays = boolean(c, o["rays"], "octomap.rays");
@@ -312,6 +314,8 @@ MapFigures figures(const PointCloud& map, const Config& cfg, const Inputs& in, c
     op.resolution = resolution;
     op.rays = cfg.octomap.rays && !kf.empty();
     op.max_range = cfg.octomap.max_range;
+    op.prob_hit = cfg.octomap.prob_hit;
+    op.prob_miss = cfg.octomap.prob_miss;
     auto m = std::make_unique<octo::OccupancyMap>(octo::build_occupancy_map(map, kf, op));
     f.octomap = m->stats();
     PointCloud ref;

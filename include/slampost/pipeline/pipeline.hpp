@@ -75,6 +75,7 @@ struct OctomapStage {
                                          ///< (as robot_radius): raw and final share it
   bool rays = true;
   double max_range = -1.0;
+  double prob_hit = 0.7, prob_miss = 0.4;  ///< liboctomap's sensor model (defaults as liboctomap)
   search::Length robot_radius{3.0, true};
 };
 
