@@ -356,6 +356,13 @@ TEST(Mls, OrthogonalProjectionIsClosestPoint) {
 
 TEST(Mls, UnfittedPointsDropOrKeep) {
   Surface s = noisy_plane(5000, 0.001, 2);
+  // A cloud whose attribute is shorter than its positions is bad input, not a crash.
+  PointCloud broken = s.cloud;
+  broken.positions.emplace_back(0.f, 0.f, 0.f);
+  MlsParams bp;
+  bp.search_radius = 0.05;
+  EXPECT_THROW(upsample::mls(broken, bp), InputError);
+  s.cloud.attributes.clear();
   s.cloud.positions.emplace_back(5.f, 5.f, 5.f);  // isolated: no neighbours
   s.cloud.positions.emplace_back(-5.f, 5.f, 1.f);
   for (int k = 0; k < 4; ++k)
@@ -415,6 +422,7 @@ TEST(Mls, GuardRails) {
     EXPECT_TRUE((q.array() >= bb.min.array()).all() && (q.array() <= bb.max.array()).all());
   // Tiny voxels over a huge extent: a clear error instead of an overflowing grid.
   PointCloud far = s.cloud;
+  far.attributes.clear();
   far.positions.emplace_back(1e6f, 0.f, 0.f);
   p.voxel_size = 1e-4;
   EXPECT_THROW(upsample::mls(far, p), ParameterError);
@@ -447,12 +455,15 @@ TEST(Mls, BadParameters) {
 TEST(Mls, CubicSurfaceNeedsOrderThree) {
   // Noise-free samples of a cubic height field: order 3 reproduces it far better than order 2
   // (checks the order-3 height/gradient closed forms of the projections).
-  auto h = [](double x, double y) { return 0.8 * x * x * x - 0.6 * x * x * y + 0.9 * x * y * y + 0.7 * y * y * y + 0.3 * x * x; };
+  auto h = [](double x, double y) {
+    return 0.8 * x * x * x - 0.6 * x * x * y + 0.9 * x * y * y + 0.7 * y * y * y + 0.3 * x * x;
+  };
   sim::Rng rng(17);
   PointCloud c;
   for (int i = 0; i < 20000; ++i) {
     const double x = rng.uniform() - 0.5, y = rng.uniform() - 0.5;
-    c.positions.emplace_back(static_cast<float>(x), static_cast<float>(y), static_cast<float>(h(x, y)));
+    c.positions.emplace_back(static_cast<float>(x), static_cast<float>(y),
+                             static_cast<float>(h(x, y)));
   }
   auto resid = [&](const PointCloud& out) {
     double s = 0;

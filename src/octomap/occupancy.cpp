@@ -215,6 +215,8 @@ OccupancyMap OccupancyMap::read_bt(const std::filesystem::path& path) {
 OccupancyMap build_occupancy_map(const PointCloud& map, const Trajectory& keyframes,
                                  const OccupancyParams& params) {
   const auto t0 = std::chrono::steady_clock::now();
+  map.validate();
+  keyframes.validate();
   OccupancyMap m(params);
   OccupancyStats& s = m.build_stats;
   const std::size_t n = map.size();

@@ -255,9 +255,12 @@ Config parse_config(std::string_view yaml, std::string_view source) {
       cfg.evaluate.crop_margin = number(c, e["crop_margin"], "evaluate.crop_margin", 0, 1e12);
   }
   if (const YAML::Node o = root["octomap"]) {
-    keys(c, o, "octomap", {"enabled", "resolution", "rays", "max_range", "robot_radius", "prob_hit", "prob_miss"});
-    if (o["prob_hit"]) cfg.octomap.prob_hit = number(c, o["prob_hit"], "octomap.prob_hit", 0.5000001, 0.9999999);
-    if (o["prob_miss"]) cfg.octomap.prob_miss = number(c, o["prob_miss"], "octomap.prob_miss", 0.0000001, 0.4999999);
+    keys(c, o, "octomap",
+         {"enabled", "resolution", "rays", "max_range", "robot_radius", "prob_hit", "prob_miss"});
+    if (o["prob_hit"])
+      cfg.octomap.prob_hit = number(c, o["prob_hit"], "octomap.prob_hit", 0.5000001, 0.9999999);
+    if (o["prob_miss"])
+      cfg.octomap.prob_miss = number(c, o["prob_miss"], "octomap.prob_miss", 0.0000001, 0.4999999);
     if (o["enabled"]) cfg.octomap.enabled = boolean(c, o["enabled"], "octomap.enabled");
     if (o["resolution"]) cfg.octomap.resolution = length(c, o["resolution"], "octomap.resolution");
     if (o["rays"]) cfg.octomap.rays = boolean(c, o["rays"], "octomap.rays");
@@ -335,6 +338,8 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
     if (progress) progress(s, f);
   };
   Result r;
+  in.map.validate();
+  in.keyframes.validate();
   PointCloud cur = in.map;
   Trajectory kf = in.keyframes;
   if (const Attribute* a = cur.find_attribute("is_outlier"))

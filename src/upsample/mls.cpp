@@ -549,6 +549,7 @@ std::size_t sample_local_plane_count(double upsampling_radius, double step) {
 MlsResult mls(const PointCloud& cloud, const MlsParams& params) {
   const auto t0 = Clock::now();
   validate(params);
+  cloud.validate();  // every attribute as long as the positions (InputError otherwise)
   const MlsParams& p = params;
   const double R = p.search_radius;
   MlsResult r;
