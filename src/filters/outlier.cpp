@@ -348,6 +348,7 @@ std::vector<std::uint32_t> duplicate_representatives(const PointCloud& cloud) {
 }
 
 StatisticalResult statistical_outlier_removal(const PointCloud& cloud, const StatisticalParams& p) {
+  cloud.validate();  // attributes as long as the positions (InputError otherwise)
   if (p.duplicates == Duplicates::Merge) {
     StatisticalParams q = p;
     q.duplicates = Duplicates::Keep;
@@ -384,6 +385,7 @@ StatisticalResult statistical_outlier_removal(const PointCloud& cloud, const Sta
 }
 
 RadiusResult radius_outlier_removal(const PointCloud& cloud, const RadiusParams& p) {
+  cloud.validate();  // attributes as long as the positions (InputError otherwise)
   if (p.duplicates == Duplicates::Merge) {
     RadiusParams q = p;
     q.duplicates = Duplicates::Keep;

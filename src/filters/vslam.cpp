@@ -21,6 +21,7 @@ void check_distance(double d, const char* what) {
 }  // namespace
 
 FilterResult observation_filter(const PointCloud& cloud, const ObservationParams& p) {
+  cloud.validate();  // attributes as long as the positions (InputError otherwise)
   if (!std::isfinite(p.min_observations)) throw ParameterError("observation filter: the minimum must be finite");
   const Attribute* a = cloud.find_attribute(p.attribute);
   if (!a) throw InputError("observation filter: the cloud has no '" + p.attribute + "' attribute (a per-point observation count)");
@@ -33,6 +34,7 @@ FilterResult observation_filter(const PointCloud& cloud, const ObservationParams
 }
 
 TrajectoryDistanceResult trajectory_distance_filter(const PointCloud& cloud, const Trajectory& traj, const TrajectoryDistanceParams& p) {
+  cloud.validate();  // attributes as long as the positions (InputError otherwise)
   check_distance(p.max_distance, "trajectory distance filter: max distance");
   if (traj.empty()) throw InputError("trajectory distance filter: the trajectory has no poses");
   const auto t0 = std::chrono::steady_clock::now();
@@ -56,6 +58,7 @@ TrajectoryDistanceResult trajectory_distance_filter(const PointCloud& cloud, con
 }
 
 TrajectoryDistanceResult viewing_distance_filter(const PointCloud& cloud, const Trajectory& kf, const ViewingDistanceParams& p) {
+  cloud.validate();  // attributes as long as the positions (InputError otherwise)
   check_distance(p.max_distance, "viewing distance filter: max distance");
   const Attribute* a = cloud.find_attribute(p.attribute);
   if (!a) throw InputError("viewing distance filter: the cloud has no '" + p.attribute + "' attribute (index of the observing keyframe)");

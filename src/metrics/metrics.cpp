@@ -206,6 +206,8 @@ std::vector<Eigen::Vector3f> sample_mesh_surface(const TriangleMesh& mesh, doubl
 }
 
 EvalResult evaluate(const PointCloud& map, const TriangleMesh& ref, const EvalParams& p) {
+  map.validate();  // attributes as long as the positions (InputError otherwise)
+  ref.vertices.validate();
   const auto t0 = std::chrono::steady_clock::now();
   if (p.taus.empty()) throw ParameterError("evaluation: give at least one tau");
   for (double t : p.taus)
