@@ -114,11 +114,12 @@ slampost::upsample::MlsParams params_for(const Data& d, const std::string& metho
   return slampost::upsample::pcl_compatible(p);
 }
 
-template <class V>
-double rms_sphere(const V& pts) {
+/// RMS distance to the unit sphere; `xyz` maps an element of `pts` to its position.
+template <class V, class F>
+double rms_sphere(const V& pts, F&& xyz) {
   double s = 0;
   for (const auto& p : pts) {
-    const double r = std::sqrt(double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z) - 1.0;
+    const double r = xyz(p).norm() - 1.0;
     s += r * r;
   }
   return pts.empty() ? 0.0 : std::sqrt(s / static_cast<double>(pts.size()));
@@ -142,15 +143,9 @@ void bench_slampost(benchmark::State& state, const std::string& data, const std:
     state.SetIterationTime(run.seconds);
     run.peak_mib = rss_field("VmHWM:") - base;
     run.points = r.cloud.size();
-    if (d->sphere) {
-      struct P3 {
-        float x, y, z;
-      };
-      std::vector<P3> v;
-      v.reserve(r.cloud.size());
-      for (const auto& q : r.cloud.positions) v.push_back({q.x(), q.y(), q.z()});
-      run.rms_sphere = rms_sphere(v);
-    }
+    if (d->sphere)
+      run.rms_sphere =
+          rms_sphere(r.cloud.positions, [](const Eigen::Vector3f& q) { return q.cast<double>(); });
     benchmark::DoNotOptimize(r.cloud.positions.data());
   }
   state.counters["out"] = static_cast<double>(run.points);
@@ -210,7 +205,9 @@ void bench_pcl(benchmark::State& state, const std::string& data, const std::stri
     state.SetIterationTime(run.seconds);
     run.peak_mib = rss_field("VmHWM:") - base;
     run.points = out.size();
-    if (d->sphere) run.rms_sphere = rms_sphere(out.points);
+    if (d->sphere)
+      run.rms_sphere = rms_sphere(
+          out.points, [](const pcl::PointXYZ& q) { return Eigen::Vector3d(q.x, q.y, q.z); });
     benchmark::DoNotOptimize(out.points.data());
   }
   state.counters["out"] = static_cast<double>(run.points);

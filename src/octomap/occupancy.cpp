@@ -129,9 +129,9 @@ bool OccupancyMap::occupied_within(const Eigen::Vector3d& p, double radius) cons
   return false;
 }
 
-std::vector<std::array<std::uint16_t, 3>> OccupancyMap::occupied_keys() const {
+CellKeys OccupancyMap::occupied_keys() const {
   const auto& t = impl_->tree;
-  std::vector<std::array<std::uint16_t, 3>> out;
+  CellKeys out;
   const unsigned depth = t.getTreeDepth();
   for (auto it = t.begin_leafs(), end = t.end_leafs(); it != end; ++it) {
     if (!t.isNodeOccupied(*it)) continue;
@@ -273,8 +273,22 @@ OccupancyMap build_occupancy_map(const PointCloud& map, const Trajectory& keyfra
   return m;
 }
 
+CellKeys occupied_cells(const PointCloud& points, double resolution) {
+  OccupancyParams rp;
+  rp.resolution = resolution;
+  rp.rays = false;
+  return build_occupancy_map(points, Trajectory{}, rp).occupied_keys();
+}
+
 PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& trajectory,
                                  double robot_radius, const PointCloud* reference) {
+  const CellKeys cells =
+      reference && !reference->empty() ? occupied_cells(*reference, map.resolution()) : CellKeys{};
+  return planning_figures(map, trajectory, robot_radius, cells);
+}
+
+PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& trajectory,
+                                 double robot_radius, const CellKeys& reference_cells) {
   if (!(robot_radius >= 0) || !std::isfinite(robot_radius))
     throw ParameterError("robot radius must be a finite length >= 0");
   PlanningFigures f;
@@ -285,24 +299,18 @@ PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& traj
   f.blocked_share =
       f.positions ? static_cast<double>(f.blocked_positions) / static_cast<double>(f.positions)
                   : 0.0;
-  const auto ours = map.occupied_keys();
+  const CellKeys ours = map.occupied_keys();
   f.occupied_cells = ours.size();
-  if (reference && !reference->empty()) {
-    OccupancyParams rp;
-    rp.resolution = map.resolution();
-    rp.rays = false;
-    const OccupancyMap ref = build_occupancy_map(*reference, Trajectory{}, rp);
-    const auto theirs = ref.occupied_keys();
-    std::vector<std::array<std::uint16_t, 3>> common;
+  if (!reference_cells.empty()) {  // no reference: precision / recall / IoU stay -1
+    const CellKeys& theirs = reference_cells;
+    CellKeys common;
     std::set_intersection(ours.begin(), ours.end(), theirs.begin(), theirs.end(),
                           std::back_inserter(common));
     f.reference_cells = theirs.size();
     f.common_cells = common.size();
     f.precision =
         ours.empty() ? 0.0 : static_cast<double>(common.size()) / static_cast<double>(ours.size());
-    f.recall = theirs.empty()
-                   ? 0.0
-                   : static_cast<double>(common.size()) / static_cast<double>(theirs.size());
+    f.recall = static_cast<double>(common.size()) / static_cast<double>(theirs.size());
     const std::size_t uni = ours.size() + theirs.size() - common.size();
     f.iou = uni ? static_cast<double>(common.size()) / static_cast<double>(uni) : 0.0;
   }

@@ -294,13 +294,23 @@ std::size_t count_labelled(const PointCloud& c, std::span<const std::uint32_t> i
   return n;
 }
 
-double spacing_of(const PointCloud& c, const Parallel& par) {
-  return search::compute_spacing(c, par).median;
-}
+/// Lengths of one stage: "Nx" resolves against the median spacing of `cloud`, computed once, on
+/// first need.
+struct LazySpacing {
+  const PointCloud& cloud;
+  const Parallel& par;
+  double sp = std::numeric_limits<double>::quiet_NaN();
+  double resolve(const search::Length& l) {
+    if (l.relative && std::isnan(sp)) sp = search::compute_spacing(cloud, par).median;
+    return l.resolve(sp);
+  }
+  /// The spacing when a length needed it, else 0.
+  double used() const { return std::isnan(sp) ? 0.0 : sp; }
+};
 
 MapFigures figures(const PointCloud& map, const Config& cfg, const Inputs& in, const Trajectory& kf,
-                   const Trajectory& path, const std::vector<Eigen::Vector3f>& reference_samples,
-                   double resolution, double robot_radius, const Parallel& par,
+                   const Trajectory& path, const octo::CellKeys* reference_cells, double resolution,
+                   double robot_radius, const Parallel& par,
                    std::unique_ptr<octo::OccupancyMap>* keep) {
   MapFigures f;
   f.points = map.size();
@@ -321,10 +331,8 @@ MapFigures figures(const PointCloud& map, const Config& cfg, const Inputs& in, c
     op.prob_miss = cfg.octomap.prob_miss;
     auto m = std::make_unique<octo::OccupancyMap>(octo::build_occupancy_map(map, kf, op));
     f.octomap = m->stats();
-    PointCloud ref;
-    ref.positions = reference_samples;
-    f.planning =
-        octo::planning_figures(*m, path, robot_radius, reference_samples.empty() ? nullptr : &ref);
+    f.planning = octo::planning_figures(*m, path, robot_radius,
+                                        reference_cells ? *reference_cells : octo::CellKeys{});
     if (keep) *keep = std::move(m);
   }
   return f;
@@ -372,18 +380,14 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
   const PointCloud raw = cur;
 
   // 2. Outlier filters, in order. Removed points keep their attributes plus the stage index.
-  std::vector<std::uint32_t> removed_stage;
   for (std::size_t si = 0; si < cfg.filters.size(); ++si) {
     const FilterStage& f = cfg.filters[si];
     const auto ts = Clock::now();
     StageReport s;
     s.input_points = cur.size();
     filters::FilterResult fr;
-    double sp = std::numeric_limits<double>::quiet_NaN();
-    auto resolve = [&](const search::Length& l) {
-      if (l.relative && std::isnan(sp)) sp = spacing_of(cur, par);
-      return l.resolve(sp);
-    };
+    LazySpacing len{cur, par};
+    auto resolve = [&](const search::Length& l) { return len.resolve(l); };
     switch (f.kind) {
       case FilterStage::Kind::Statistical: {
         s.name = "statistical";
@@ -442,7 +446,7 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
         break;
       }
     }
-    if (!std::isnan(sp)) s.median_spacing = sp;
+    s.median_spacing = len.used();
     s.removed = fr.removed.size();
     s.removed_labelled_outliers = count_labelled(cur, fr.removed);
     PointCloud gone = cur.select(fr.removed);
@@ -479,11 +483,8 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
     StageReport s;
     s.name = "upsample:" + std::string(upsample::to_string(u.method));
     s.input_points = cur.size();
-    double sp = std::numeric_limits<double>::quiet_NaN();
-    auto resolve = [&](const search::Length& l) {
-      if (l.relative && std::isnan(sp)) sp = spacing_of(cur, par);
-      return l.resolve(sp);
-    };
+    LazySpacing len{cur, par};
+    auto resolve = [&](const search::Length& l) { return len.resolve(l); };
     upsample::MlsParams p;
     p.method = u.method;
     p.search_radius = resolve(u.search_radius);
@@ -502,7 +503,7 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
     p.max_output_points = u.max_points;
     p.parallel = par;
     const auto res = upsample::mls(cur, p);
-    if (!std::isnan(sp)) s.median_spacing = sp;
+    s.median_spacing = len.used();
     s.parameters = {{"search_radius", p.search_radius},
                     {"order", p.order},
                     {"unfitted", static_cast<double>(res.unfitted + res.degenerate)},
@@ -532,26 +533,27 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
   // one resolution, whatever the stages did to the density.
   double res = 0, robot = 0;
   if (cfg.octomap.enabled && !r.map.empty()) {
-    double sp = std::numeric_limits<double>::quiet_NaN();
-    auto resolve = [&](const search::Length& l) {
-      if (l.relative && std::isnan(sp)) sp = spacing_of(raw, par);
-      return l.resolve(sp);
-    };
-    res = resolve(cfg.octomap.resolution);
-    robot = resolve(cfg.octomap.robot_radius);
+    LazySpacing len{raw, par};
+    res = len.resolve(cfg.octomap.resolution);
+    robot = len.resolve(cfg.octomap.robot_radius);
     if (!(res > 0))
       throw InputError(
           "the input map's median spacing is 0: give the octomap resolution as a length");
   }
-  std::vector<Eigen::Vector3f> ref_samples;
+  // The reference surface's occupied cells, once for both maps.
+  std::optional<octo::CellKeys> ref_cells;
   if (in.reference && res > 0) {
-    if (in.reference->triangles.empty())
-      ref_samples = in.reference->vertices.positions;
-    else
-      ref_samples = metrics::sample_mesh_surface(*in.reference, res / 2, 20'000'000);
+    if (in.reference->triangles.empty()) {
+      ref_cells = octo::occupied_cells(in.reference->vertices, res);
+    } else {
+      PointCloud samples;
+      samples.positions = metrics::sample_mesh_surface(*in.reference, res / 2, 20'000'000);
+      ref_cells = octo::occupied_cells(samples, res);
+    }
   }
-  r.raw = figures(raw, cfg, in, kf, path, ref_samples, res, robot, par, nullptr);
-  r.final = figures(r.map, cfg, in, kf, path, ref_samples, res, robot, par, &r.octomap);
+  const octo::CellKeys* rc = ref_cells ? &*ref_cells : nullptr;
+  r.raw = figures(raw, cfg, in, kf, path, rc, res, robot, par, nullptr);
+  r.final = figures(r.map, cfg, in, kf, path, rc, res, robot, par, &r.octomap);
   {
     StageReport s;
     s.name = "evaluate+octomap";

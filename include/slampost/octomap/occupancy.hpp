@@ -49,6 +49,9 @@ struct OccupancyStats {
 
 enum class CellState { Unknown, Free, Occupied };
 
+/// Finest-level cell keys (x, y, z), sorted.
+using CellKeys = std::vector<std::array<std::uint16_t, 3>>;
+
 class OccupancyMap {
  public:
   explicit OccupancyMap(const OccupancyParams& params);
@@ -66,7 +69,7 @@ class OccupancyMap {
   bool occupied_within(const Eigen::Vector3d& p, double radius) const;
   /// Keys (x, y, z at the finest depth) of every occupied finest-level cell, pruned leaves
   /// expanded, sorted.
-  std::vector<std::array<std::uint16_t, 3>> occupied_keys() const;
+  CellKeys occupied_keys() const;
 
   OccupancyStats stats() const;
   double resolution() const;
@@ -115,5 +118,13 @@ struct PlanningFigures {
 /// the reference surface samples (same resolution, occupied-only insertion).
 PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& trajectory,
                                  double robot_radius, const PointCloud* reference = nullptr);
+/// The same with the reference's occupied cells already computed (occupied_cells), so that
+/// several maps are compared with one reference without rebuilding its octree. Empty cells:
+/// no reference comparison.
+PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& trajectory,
+                                 double robot_radius, const CellKeys& reference_cells);
+
+/// The cells that `points` occupy at `resolution` (occupied-only insertion), sorted.
+CellKeys occupied_cells(const PointCloud& points, double resolution);
 
 }  // namespace slampost::octo
