@@ -116,6 +116,13 @@ TEST(Cli, VslamFilterCommands) {
   EXPECT_EQ(j["trajectory_poses"], 74);
   EXPECT_EQ(j["kept"].get<int>() + j["removed"].get<int>(), 6300);
   EXPECT_GT(j["removed"].get<int>(), 0);
+  CliRun c = run("filter trajectory-clearance " + map + " " + (dir / "clear.ply").string() + " --trajectory " + kf + " --clearance 10x --json");
+  ASSERT_EQ(c.code, 0);
+  const auto jc = json_of(c);
+  EXPECT_EQ(jc["filter"], "trajectory-clearance");
+  EXPECT_EQ(jc["kept"].get<int>() + jc["removed"].get<int>(), 6300);
+  EXPECT_GT(jc["parameters"]["clearance"].get<double>(), 0.0);
+  EXPECT_EQ(run("filter trajectory-clearance " + map + " " + (dir / "c2.ply").string() + " --trajectory " + kf + " --clearance -1").code, 2);
   // No observation attribute in this export: a clear input error.
   EXPECT_EQ(run("filter observations " + map + " " + (dir / "o.ply").string() + " --min 2").code, 1);
   CliRun m = run("filter statistical " + map + " " + (dir / "s.ply").string() + " --duplicates merge --json");

@@ -259,6 +259,65 @@ TEST(Filters, VslamFilters) {
   EXPECT_THROW(filters::viewing_distance_filter(c, t, vp), InputError);
 }
 
+/// Brute force: plain distance from q to the polyline through `t` (a point for one pose).
+static double polyline_distance(const Eigen::Vector3d& q, const Trajectory& t) {
+  double best = std::numeric_limits<double>::infinity();
+  if (t.size() == 1) return (q - t.positions[0]).norm();
+  for (std::size_t s = 0; s + 1 < t.size(); ++s) {
+    const Eigen::Vector3d a = t.positions[s], ab = t.positions[s + 1] - a;
+    const double L2 = ab.squaredNorm();
+    const double u = L2 > 0 ? std::clamp((q - a).dot(ab) / L2, 0.0, 1.0) : 0.0;
+    best = std::min(best, (q - (a + u * ab)).norm());
+  }
+  return best;
+}
+
+TEST(Filters, TrajectoryClearanceMatchesBruteForce) {
+  PointCloud c = test::random_cloud(6000, 9, 10.f);
+  // A winding path with one repeated pose (a zero-length segment) and one long jump.
+  Trajectory t;
+  for (int i = 0; i < 40; ++i)
+    t.push_back(i, {0.25 * i, 5.0 + 2.0 * std::sin(0.3 * i), 5.0 + std::cos(0.2 * i)},
+                Eigen::Quaterniond::Identity());
+  t.push_back(40, t.positions.back(), Eigen::Quaterniond::Identity());
+  t.push_back(41, {9.5, 9.5, 1.0}, Eigen::Quaterniond::Identity());
+  for (const double clearance : {0.0, 0.4, 1.5}) {
+    for (int threads : {1, 2}) {
+      filters::TrajectoryClearanceParams p;
+      p.clearance = clearance;
+      p.parallel = Parallel{threads};
+      const auto r = filters::trajectory_clearance_filter(c, t, p);
+      std::vector<std::uint32_t> want;
+      for (std::size_t i = 0; i < c.size(); ++i) {
+        const double d = polyline_distance(c.positions[i].cast<double>(), t);
+        if (d < clearance) {
+          EXPECT_NEAR(r.distances[i], d, 1e-9);
+        } else {
+          EXPECT_TRUE(std::isinf(r.distances[i]));
+        }
+        if (d < clearance) want.push_back(static_cast<std::uint32_t>(i));
+      }
+      EXPECT_EQ(r.removed, want) << "clearance " << clearance;
+      EXPECT_EQ(r.kept.size() + r.removed.size(), c.size());
+      if (clearance == 1.5) {
+        EXPECT_GT(want.size(), 100u);
+      }
+    }
+  }
+  // One pose: a ball.
+  Trajectory one;
+  one.push_back(0, {5, 5, 5}, Eigen::Quaterniond::Identity());
+  filters::TrajectoryClearanceParams p;
+  p.clearance = 2.0;
+  for (const auto i : filters::trajectory_clearance_filter(c, one, p).removed)
+    EXPECT_LT((c.positions[i].cast<double>() - Eigen::Vector3d(5, 5, 5)).norm(), 2.0);
+  EXPECT_THROW(filters::trajectory_clearance_filter(c, Trajectory{}, p), InputError);
+  p.clearance = -1;
+  EXPECT_THROW(filters::trajectory_clearance_filter(c, t, p), ParameterError);
+  p.clearance = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(filters::trajectory_clearance_filter(c, t, p), ParameterError);
+}
+
 TEST(Filters, FarAndHugeOutliersStayExactAndFast) {
   PointCloud c = test::random_cloud(20000, 8, 10.f);
   c.positions.push_back({1e5f, 0, 0});   // one far outlier must not stretch the grid's cells

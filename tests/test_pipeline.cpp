@@ -3,6 +3,7 @@
 
 #include <sys/wait.h>
 #include <unistd.h>
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <fstream>
@@ -68,10 +69,13 @@ int run_cli(const std::string& args, std::string* err = nullptr) {
 
 TEST(PipelineConfig, DefaultsAreTheStudysBestCombination) {
   const auto c = pipeline::default_config();
-  ASSERT_EQ(c.filters.size(), 2u);
+  ASSERT_EQ(c.filters.size(), 3u);
   EXPECT_EQ(c.filters[0].kind, pipeline::FilterStage::Kind::Statistical);
   EXPECT_DOUBLE_EQ(c.filters[0].std_mul, 1.8);
   EXPECT_EQ(c.filters[1].kind, pipeline::FilterStage::Kind::Radius);
+  EXPECT_EQ(c.filters[2].kind, pipeline::FilterStage::Kind::TrajectoryClearance);
+  EXPECT_TRUE(c.filters[2].after_upsampling);
+  EXPECT_TRUE(c.filters[2].skip_without_keyframes);
   EXPECT_EQ(c.upsample.iterations, 3);
   EXPECT_TRUE(c.upsample.enabled);
   EXPECT_EQ(c.upsample.method, upsample::Method::VoxelGridDilation);
@@ -86,6 +90,7 @@ filters:
   - radius: {radius: 3x, min_neighbors: 5}
   - statistical: {k: 20, std: 1.0, duplicates: merge}
   - trajectory-distance: {max_distance: 8}
+  - trajectory-clearance: {clearance: 0.3, after_upsampling: false}
 upsample:
   method: sample-local-plane
   search_radius: 0.05
@@ -97,12 +102,16 @@ outputs: {stages: true}
 )",
                                         "p.yaml");
   EXPECT_EQ(c.align.method, align::Method::SE3);
-  ASSERT_EQ(c.filters.size(), 3u);
+  ASSERT_EQ(c.filters.size(), 4u);
   EXPECT_EQ(c.filters[0].kind, pipeline::FilterStage::Kind::Radius);
   EXPECT_TRUE(c.filters[0].radius.relative);
   EXPECT_EQ(c.filters[1].duplicates, filters::Duplicates::Merge);
   EXPECT_EQ(c.filters[2].where, "p.yaml:6");
   EXPECT_DOUBLE_EQ(c.filters[2].max_distance.value, 8.0);
+  EXPECT_EQ(c.filters[3].kind, pipeline::FilterStage::Kind::TrajectoryClearance);
+  EXPECT_DOUBLE_EQ(c.filters[3].clearance.value, 0.3);
+  EXPECT_FALSE(c.filters[3].clearance.relative);
+  EXPECT_FALSE(c.filters[3].after_upsampling);
   EXPECT_EQ(c.upsample.method, upsample::Method::SampleLocalPlane);
   EXPECT_EQ(c.evaluate.taus.size(), 2u);
   EXPECT_FALSE(c.octomap.rays);
@@ -157,7 +166,22 @@ TEST(Pipeline, SimulatedMapEndToEnd) {
   EXPECT_GT(r.labelled_outliers, 0u);
   // Removed points carry their stage.
   ASSERT_NE(r.removed.find_attribute("removed_by_stage"), nullptr);
-  EXPECT_EQ(r.removed.size() + r.stages[2].output_points, in.map.size());
+  EXPECT_EQ(r.removed.size() + r.stages[3].output_points, in.map.size());
+  // The clearance tube around the (aligned) keyframe path is empty in the final map.
+  ASSERT_EQ(r.stages[3].name, "trajectory-clearance");
+  ASSERT_EQ(r.stages[5].name, "trajectory-clearance-after-upsampling");
+  const double clearance = r.stages[3].parameters.at(0).second;
+  EXPECT_GT(clearance, 0.0);
+  const Trajectory kf = align::apply(r.alignment->alignment, in.keyframes);
+  for (const auto& q : r.map.positions) {
+    double best = 1e300;
+    for (std::size_t s = 0; s + 1 < kf.size(); ++s) {
+      const Eigen::Vector3d a = kf.positions[s], ab = kf.positions[s + 1] - a;
+      const double u = std::clamp((q.cast<double>() - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+      best = std::min(best, (q.cast<double>() - (a + u * ab)).norm());
+    }
+    ASSERT_GE(best, clearance);
+  }
   // Most labelled outliers are removed.
   std::size_t removed = 0;
   for (const auto& s : r.stages) removed += s.removed_labelled_outliers;
@@ -166,6 +190,23 @@ TEST(Pipeline, SimulatedMapEndToEnd) {
   EXPECT_EQ(j["stages"].size(), r.stages.size());
   EXPECT_TRUE(j["final"].contains("planning"));
   EXPECT_TRUE(j.contains("labelled_outliers"));
+}
+
+TEST(Pipeline, ClearanceStageIsSkippedAndReportedWithoutKeyframes) {
+  pipeline::Inputs in;
+  in.map = lab_inputs().map;
+  pipeline::Config cfg = pipeline::default_config();
+  cfg.upsample.enabled = false;
+  cfg.octomap.enabled = false;
+  const auto r = pipeline::run(in, cfg);
+  ASSERT_EQ(r.stages.size(), 4u);
+  EXPECT_EQ(r.stages[2].name, "trajectory-clearance");
+  EXPECT_EQ(r.stages[2].removed, 0u);
+  ASSERT_EQ(r.stages[2].parameters.size(), 1u);
+  EXPECT_EQ(r.stages[2].parameters[0].first, "skipped_no_keyframes");
+  // Asked for explicitly (skip_without_keyframes off), a missing trajectory is an error.
+  cfg.filters[2].skip_without_keyframes = false;
+  EXPECT_THROW(pipeline::run(in, cfg), ParameterError);
 }
 
 TEST(Pipeline, SameResultForAnyThreadCountAndRun) {

@@ -1,6 +1,10 @@
 // Shared helpers of the slampost CLI.
 #include "cli_common.hpp"
 
+#include <unistd.h>
+
+#include <algorithm>
+
 namespace slampost::cli {
 
 void add_globals(CLI::App* sub, Globals& g) {
@@ -31,6 +35,42 @@ json report_json(const io::ReadReport& r) {
   if (r.faces) j["faces"] = r.faces;
   j["notes"] = r.notes;
   return j;
+}
+
+ProgressBar::ProgressBar(const Globals& g, std::size_t total)
+    : on_(!g.quiet && !g.json_out),
+      tty_(isatty(STDERR_FILENO) != 0),
+      total_(std::max<std::size_t>(total, 1)),
+      t0_(std::chrono::steady_clock::now()) {}
+
+ProgressBar::~ProgressBar() {
+  if (open_) std::cerr << "\n" << std::flush;
+}
+
+void ProgressBar::update(std::size_t done, const std::string& label) {
+  if (!on_) return;
+  done = std::min(done, total_);
+  char line[160];
+  if (!tty_) {
+    std::snprintf(line, sizeof line, "[%zu/%zu] %s (%.1f s)\n", done, total_, label.c_str(),
+                  since(t0_));
+    std::cerr << line << std::flush;
+    return;
+  }
+  constexpr std::size_t kWidth = 24;
+  const std::size_t fill = done * kWidth / total_;
+  const std::string bar = std::string(fill, '#') + std::string(kWidth - fill, '.');
+  std::snprintf(line, sizeof line, "\r[%s] %zu/%zu %-40.40s %6.1f s", bar.c_str(), done, total_,
+                label.c_str(), since(t0_));
+  std::cerr << line << std::flush;
+  open_ = true;
+}
+
+void ProgressBar::finish(const std::string& label) {
+  update(total_, label);
+  if (open_) std::cerr << "\n" << std::flush;
+  open_ = false;
+  on_ = false;
 }
 
 void print_notes(const Globals& g, const std::string& file, const std::vector<std::string>& notes) {

@@ -45,6 +45,26 @@ io::Encoding encoding_from_flags(bool ascii, bool binary, bool compressed, bool 
 /// Ground-truth label scoring when the cloud carries "is_outlier" (simulated maps); null otherwise.
 json label_scores(const PointCloud& c, const filters::FilterResult& r);
 
+/// A progress bar on stderr for work in `total` steps: redrawn in place on a terminal
+/// ("[#####.....] 3/6 upsample  1.2 s"), one line per step otherwise (logs), nothing with
+/// --quiet or --json.
+class ProgressBar {
+ public:
+  ProgressBar(const Globals& g, std::size_t total);
+  ~ProgressBar();
+  ProgressBar(const ProgressBar&) = delete;
+  ProgressBar& operator=(const ProgressBar&) = delete;
+  /// `done` steps of `total` are complete; `label` names the one in progress.
+  void update(std::size_t done, const std::string& label);
+  /// Completes the bar (and ends its line on a terminal).
+  void finish(const std::string& label = "done");
+
+ private:
+  bool on_ = false, tty_ = false, open_ = false;
+  std::size_t total_ = 0;
+  std::chrono::steady_clock::time_point t0_;
+};
+
 // Commands defined in their own files (cmd_*.cpp), registered in main.cpp.
 Command add_upsample_command(CLI::App& app, Globals& g);
 Command add_simulate_command(CLI::App& app, Globals& g);

@@ -115,14 +115,17 @@ Command add_process_command(CLI::App& app, Globals& g) {
     if (!a->gt.empty()) in.groundtruth = io::read_trajectory(a->gt, to).trajectory;
     if (!a->reference.empty()) in.reference = io::read_mesh(a->reference).mesh;
 
+    const std::vector<std::string> names = pipeline::stage_names(in, cfg);
+    ProgressBar bar(g, names.size());
+    std::size_t done = 0;
     const auto progress = [&](std::string_view stage, double f) {
-      if (f >= 1.0)
-        note("[done] " + std::string(stage) + "\n");
-      else if (f <= 0.0)
-        note("[....] " + std::string(stage) + "\n");
+      if (f >= 1.0) ++done;
+      if (f <= 0.0) bar.update(done, std::string(stage));
     };
     const Parallel par{g.threads};
     pipeline::Result r = pipeline::run(in, cfg, par, progress);
+    bar.finish("processed in " + std::to_string(since(t0)).substr(0, 5) + " s, writing " +
+               out.string());
 
     std::filesystem::create_directories(out);
     io::WriteOptions wo;

@@ -135,6 +135,16 @@ int main(int argc, char** argv) {
   ftd->add_option("--removed", f_removed, "Also write the removed points here");
   ftd->footer("Example:\n  slampost filter trajectory-distance MapPoints.txt near.ply --trajectory KeyFrameTrajectory.txt --max-distance 8");
   globals(ftd);
+  std::string f_clear;
+  CLI::App* ftc = filt->add_subcommand("trajectory-clearance", "Drop points closer than C to the camera path (the polyline through the poses)");
+  ftc->add_option("IN", f_in, "Input cloud")->required();
+  ftc->add_option("OUT", f_out, "Output cloud (kept points)")->required();
+  ftc->add_option("--trajectory", f_traj, "Trajectory in the map's frame (TUM, KITTI or EuRoC)")->required();
+  ftc->add_option("--format", f_traj_format, "Trajectory format")->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+  ftc->add_option("--clearance", f_clear, "C: a length, or a multiple of the map's median spacing (6.5x)")->required();
+  ftc->add_option("--removed", f_removed, "Also write the removed points here");
+  ftc->footer("Example:\n  slampost filter trajectory-clearance map.ply clear.ply --trajectory keyframes.txt --clearance 0.5");
+  globals(ftc);
   CLI::App* fob = filt->add_subcommand("observations", "Keep points observed at least N times (needs a per-point observation attribute)");
   fob->add_option("IN", f_in, "Input cloud")->required();
   fob->add_option("OUT", f_out, "Output cloud (kept points)")->required();
@@ -475,6 +485,10 @@ int main(int argc, char** argv) {
         if (rp.min_neighbors < 0) throw ParameterError("--min-neighbors must be >= 0");
       }
       if (*ftd || *fvd) len = search::parse_length(f_maxdist, "--max-distance");
+      if (*ftc) {
+        len = search::parse_length(f_clear, "--clearance");
+        if (!(len.value >= 0)) throw ParameterError("--clearance must be >= 0, got " + f_clear);
+      }
       if (*fob && !std::isfinite(f_min_obs)) throw ParameterError("--min must be a finite number");
       const io::CloudData d = load(g, f_in);
       const double t_load = since(t0);
@@ -489,7 +503,7 @@ int main(int argc, char** argv) {
         if (!(median > 0)) throw InputError(f_in + ": the median spacing is 0 (duplicate points): give the length as an absolute value");
       }
       Trajectory traj;
-      if (*ftd || *fvd) {
+      if (*ftd || *fvd || *ftc) {
         io::TrajectoryReadOptions o;
         o.format = io::trajectory_format_from_string(f_traj_format);
         const io::TrajectoryData td = io::read_trajectory(f_traj, o);
@@ -522,6 +536,13 @@ int main(int argc, char** argv) {
         for (double x : r.distances) dmax = std::max(dmax, x);
         j["statistics"] = {{"max_point_distance", dmax}};
         res = r;
+      } else if (*ftc) {
+        filters::TrajectoryClearanceParams tp;
+        tp.clearance = len.resolve(median);
+        tp.parallel = par;
+        res = filters::trajectory_clearance_filter(d.cloud, traj, tp);
+        j["filter"] = "trajectory-clearance";
+        j["parameters"] = {{"clearance", tp.clearance}, {"clearance_arg", f_clear}};
       } else if (*fob) {
         filters::ObservationParams op;
         if (!f_attr.empty()) op.attribute = f_attr;

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -30,6 +31,16 @@ Config default_config() {
   ror.min_neighbors = 2;
   ror.where = "defaults";
   c.filters.push_back(ror);
+  // Nothing solid can be where the camera moved: an empty tube around the keyframe path,
+  // before and after upsampling. 6.5x = the default robot radius (3x) plus the diagonal of a
+  // default OctoMap cell (2x * sqrt 3), so no occupied cell of the default octree comes within
+  // the robot radius of the path. Skipped (and reported) without keyframes.
+  FilterStage tube;
+  tube.kind = FilterStage::Kind::TrajectoryClearance;
+  tube.clearance = {6.5, true};
+  tube.skip_without_keyframes = true;
+  tube.where = "defaults";
+  c.filters.push_back(tube);
   return c;
 }
 
@@ -165,10 +176,19 @@ FilterStage parse_filter(const Ctx& c, const YAML::Node& item) {
     keys(c, p, key, {"max_distance", "attribute"});
     if (p["max_distance"]) f.max_distance = length(c, p["max_distance"], key + ".max_distance");
     if (p["attribute"]) f.attribute = scalar(c, p["attribute"], key + ".attribute");
+  } else if (name == "trajectory-clearance") {
+    f.kind = FilterStage::Kind::TrajectoryClearance;
+    keys(c, p, key, {"clearance", "after_upsampling", "skip_without_keyframes"});
+    if (p["clearance"]) f.clearance = length(c, p["clearance"], key + ".clearance");
+    if (p["skip_without_keyframes"])
+      f.skip_without_keyframes =
+          boolean(c, p["skip_without_keyframes"], key + ".skip_without_keyframes");
+    if (p["after_upsampling"])
+      f.after_upsampling = boolean(c, p["after_upsampling"], key + ".after_upsampling");
   } else {
     c.fail(kv.first, "unknown filter '" + name +
                          "' (allowed: statistical, radius, trajectory-distance, observations, "
-                         "viewing-distance)");
+                         "viewing-distance, trajectory-clearance)");
   }
   return f;
 }
@@ -340,6 +360,45 @@ MapFigures figures(const PointCloud& map, const Config& cfg, const Inputs& in, c
 
 }  // namespace
 
+namespace {
+std::string filter_name(FilterStage::Kind k) {
+  switch (k) {
+    case FilterStage::Kind::Statistical:
+      return "statistical";
+    case FilterStage::Kind::Radius:
+      return "radius";
+    case FilterStage::Kind::TrajectoryDistance:
+      return "trajectory-distance";
+    case FilterStage::Kind::Observations:
+      return "observations";
+    case FilterStage::Kind::ViewingDistance:
+      return "viewing-distance";
+    case FilterStage::Kind::TrajectoryClearance:
+      return "trajectory-clearance";
+  }
+  return "?";
+}
+}  // namespace
+
+std::vector<std::string> stage_names(const Inputs& in, const Config& cfg) {
+  std::vector<std::string> v;
+  if (in.groundtruth) v.emplace_back("align");
+  bool tube = false;
+  for (const auto& f : cfg.filters) {
+    v.push_back(filter_name(f.kind));
+    tube |= f.kind == FilterStage::Kind::TrajectoryClearance && f.after_upsampling &&
+            !(in.keyframes.empty() && f.skip_without_keyframes);
+  }
+  if (cfg.upsample.enabled) {
+    v.push_back("upsample:" + std::string(upsample::to_string(cfg.upsample.method)));
+    for (const auto& f : cfg.filters)
+      if (tube && f.kind == FilterStage::Kind::TrajectoryClearance && f.after_upsampling)
+        v.emplace_back("trajectory-clearance-after-upsampling");
+  }
+  v.emplace_back("evaluate+octomap");
+  return v;
+}
+
 Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progress& progress) {
   const auto t0 = Clock::now();
   auto tick = [&](std::string_view s, double f) {
@@ -380,8 +439,10 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
   const PointCloud raw = cur;
 
   // 2. Outlier filters, in order. Removed points keep their attributes plus the stage index.
+  std::vector<double> clearances;  // trajectory-clearance stages to repeat after upsampling
   for (std::size_t si = 0; si < cfg.filters.size(); ++si) {
     const FilterStage& f = cfg.filters[si];
+    tick(filter_name(f.kind), 0);
     const auto ts = Clock::now();
     StageReport s;
     s.input_points = cur.size();
@@ -390,7 +451,7 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
     auto resolve = [&](const search::Length& l) { return len.resolve(l); };
     switch (f.kind) {
       case FilterStage::Kind::Statistical: {
-        s.name = "statistical";
+        s.name = filter_name(f.kind);
         filters::StatisticalParams p;
         p.k = f.k;
         p.std_mul = f.std_mul;
@@ -402,7 +463,7 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
         break;
       }
       case FilterStage::Kind::Radius: {
-        s.name = "radius";
+        s.name = filter_name(f.kind);
         filters::RadiusParams p;
         p.radius = resolve(f.radius);
         p.min_neighbors = f.min_neighbors;
@@ -413,7 +474,7 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
         break;
       }
       case FilterStage::Kind::TrajectoryDistance: {
-        s.name = "trajectory-distance";
+        s.name = filter_name(f.kind);
         if (kf.empty())
           throw ParameterError(f.where +
                                ": trajectory-distance needs the keyframe trajectory (--keyframes)");
@@ -424,8 +485,27 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
         s.parameters = {{"max_distance", p.max_distance}};
         break;
       }
+      case FilterStage::Kind::TrajectoryClearance: {
+        s.name = filter_name(f.kind);
+        if (kf.empty() && f.skip_without_keyframes) {
+          fr.kept.resize(cur.size());
+          std::iota(fr.kept.begin(), fr.kept.end(), 0u);
+          s.parameters = {{"skipped_no_keyframes", 1}};
+          break;
+        }
+        if (kf.empty())
+          throw ParameterError(
+              f.where + ": trajectory-clearance needs the keyframe trajectory (--keyframes)");
+        filters::TrajectoryClearanceParams p;
+        p.clearance = resolve(f.clearance);
+        p.parallel = par;
+        fr = filters::trajectory_clearance_filter(cur, kf, p);
+        s.parameters = {{"clearance", p.clearance}};
+        if (f.after_upsampling) clearances.push_back(p.clearance);
+        break;
+      }
       case FilterStage::Kind::Observations: {
-        s.name = "observations";
+        s.name = filter_name(f.kind);
         filters::ObservationParams p;
         if (!f.attribute.empty()) p.attribute = f.attribute;
         p.min_observations = f.min_observations;
@@ -434,7 +514,7 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
         break;
       }
       case FilterStage::Kind::ViewingDistance: {
-        s.name = "viewing-distance";
+        s.name = filter_name(f.kind);
         if (kf.empty())
           throw ParameterError(f.where +
                                ": viewing-distance needs the keyframe trajectory (--keyframes)");
@@ -482,6 +562,7 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
     const UpsampleStage& u = cfg.upsample;
     StageReport s;
     s.name = "upsample:" + std::string(upsample::to_string(u.method));
+    tick(s.name, 0);
     s.input_points = cur.size();
     LazySpacing len{cur, par};
     auto resolve = [&](const search::Length& l) { return len.resolve(l); };
@@ -523,11 +604,35 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
     r.stages.push_back(s);
     if (cfg.write_stages) r.stage_clouds.push_back(cur);
     tick(s.name, 1);
+    // The clearance tube stays empty: upsampled points inside it are dropped (they are not
+    // map points, so they do not go to `removed`).
+    for (const double cl : clearances) {
+      tick("trajectory-clearance-after-upsampling", 0);
+      const auto tc = Clock::now();
+      StageReport c;
+      c.name = "trajectory-clearance-after-upsampling";
+      c.input_points = cur.size();
+      filters::TrajectoryClearanceParams cp;
+      cp.clearance = cl;
+      cp.parallel = par;
+      const auto fr = filters::trajectory_clearance_filter(cur, kf, cp);
+      c.parameters = {{"clearance", cl}};
+      c.removed = fr.removed.size();
+      // Upsampled points are not map points: reported apart from the labelled-outlier recall.
+      c.parameters.push_back(
+          {"removed_with_labelled_source", static_cast<double>(count_labelled(cur, fr.removed))});
+      if (!fr.removed.empty()) cur = cur.select(fr.kept);
+      c.output_points = cur.size();
+      c.seconds = since(tc);
+      r.stages.push_back(c);
+      if (cfg.write_stages) r.stage_clouds.push_back(cur);
+      tick(c.name, 1);
+    }
   }
   r.map = std::move(cur);
 
   // 4. Evaluation and OctoMaps of the raw and final maps (the same resolution for both).
-  tick("evaluate", 0);
+  tick("evaluate+octomap", 0);
   const auto te = Clock::now();
   // OctoMap lengths relative to the raw (aligned) map's spacing: the raw and final octrees share
   // one resolution, whatever the stages did to the density.
@@ -562,7 +667,7 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
     s.parameters = {{"resolution", res}, {"robot_radius", robot}};
     r.stages.push_back(s);
   }
-  tick("evaluate", 1);
+  tick("evaluate+octomap", 1);
   r.seconds = since(t0);
   return r;
 }

@@ -132,9 +132,11 @@ std::vector<Pose> builtin_path(SceneKind kind, double rate, double duration, std
         target = pos + V3(std::cos(yaw), std::sin(yaw), -0.05);
         break;
       }
-      case SceneKind::Street: {  // a car in the right lane
+      case SceneKind::Street: {  // a car in the middle of the right lane
+        // The lane between the centre line (y = 0) and the parked cars (y < -2.0): the roof
+        // camera on the car's centre line keeps the car's half-width (~0.9 m) from them.
         const double x = 15.0 + 10.0 * s;
-        pos = {x, -1.8 + 0.05 * std::sin(2 * kPi * s + ph1), 1.6};
+        pos = {x, -1.0 + 0.05 * std::sin(2 * kPi * s + ph1), 1.6};
         const double yaw = 0.03 * std::sin(2 * kPi * s + ph2);
         target = pos + V3(std::cos(yaw), std::sin(yaw), -0.02);
         break;

@@ -233,9 +233,112 @@ Projected project_point(const Fit& f, int order, Projection m, std::uint32_t req
 }
 
 /// Fits the surface of one neighbourhood. d = neighbour - query (exact, double), N entries.
+/// Order 2: the 6x6 normal equations from the 15 weighted moments M(i, j) = sum w u^i v^j
+/// (i + j <= 4) and the 6 sums w f phi_a. The weights, exp's calls, come first in their own
+/// pass, so the accumulation loop keeps its 21 sums in registers.
+void accumulate_order2(const double* dx, const double* dy, const double* dz, std::size_t N,
+                       const Eigen::Vector3d& mean_rel, const Eigen::Vector3d& n,
+                       const Eigen::Vector3d& u, const Eigen::Vector3d& v, double sq_radius,
+                       double* scratch, double (&A)[21], double (&b)[6]) {
+  double* W = scratch;
+  double* U = scratch + N;
+  double* V = scratch + 2 * N;
+  double* F = scratch + 3 * N;
+  for (std::size_t j = 0; j < N; ++j) {
+    const double ex = dx[j] - mean_rel.x(), ey = dy[j] - mean_rel.y(), ez = dz[j] - mean_rel.z();
+    U[j] = ex * u.x() + ey * u.y() + ez * u.z();
+    V[j] = ex * v.x() + ey * v.y() + ez * v.z();
+    F[j] = ex * n.x() + ey * n.y() + ez * n.z();
+    W[j] = -(ex * ex + ey * ey + ez * ez) / sq_radius;
+  }
+  for (std::size_t j = 0; j < N; ++j) W[j] = std::exp(W[j]);
+  double m00 = 0, m01 = 0, m02 = 0, m03 = 0, m04 = 0, m10 = 0, m11 = 0, m12 = 0, m13 = 0;
+  double m20 = 0, m21 = 0, m22 = 0, m30 = 0, m31 = 0, m40 = 0;
+  double b0 = 0, b1 = 0, b2 = 0, b3 = 0, b4 = 0, b5 = 0;
+  for (std::size_t j = 0; j < N; ++j) {
+    const double w = W[j], uu = U[j], vv = V[j], wf = w * F[j];
+    const double wv = w * vv, wv2 = wv * vv, wv3 = wv2 * vv;
+    const double wu = w * uu, wuv = wu * vv, wuv2 = wuv * vv;
+    const double wu2 = wu * uu, wu2v = wu2 * vv, wu3 = wu2 * uu;
+    m00 += w;
+    m01 += wv;
+    m02 += wv2;
+    m03 += wv3;
+    m04 += wv3 * vv;
+    m10 += wu;
+    m11 += wuv;
+    m12 += wuv2;
+    m13 += wuv2 * vv;
+    m20 += wu2;
+    m21 += wu2v;
+    m22 += wu2v * vv;
+    m30 += wu3;
+    m31 += wu3 * vv;
+    m40 += wu3 * uu;
+    b0 += wf;
+    b1 += wf * vv;
+    b2 += wf * vv * vv;
+    b3 += wf * uu;
+    b4 += wf * uu * vv;
+    b5 += wf * uu * uu;
+  }
+  // phi = [1, v, v^2, u, uv, u^2] (PCL's order); A(a, c) = M(ia + ic, ja + jc), lower triangle
+  // packed row by row.
+  const double packed[21] = {m00,                                    // (0,0)
+                             m01, m02,                               // (1,0) (1,1)
+                             m02, m03, m04,                          // (2,*)
+                             m10, m11, m12, m20,                     // (3,*)
+                             m11, m12, m13, m21, m22,                // (4,*)
+                             m20, m21, m22, m30, m31, m40};          // (5,*)
+  for (int t = 0; t < 21; ++t) A[t] = packed[t];
+  b[0] = b0;
+  b[1] = b1;
+  b[2] = b2;
+  b[3] = b3;
+  b[4] = b4;
+  b[5] = b5;
+}
+
+/// Solves A x = b for the symmetric positive definite NC x NC matrix A (lower triangle packed
+/// row by row) by Cholesky factorisation, fully unrolled for the fixed size. False when A is
+/// not positive definite (a pivot <= 0 or NaN) or the solution is not finite.
+template <int NC>
+bool cholesky_solve(const double* A, const double* b, double* x) {
+  double L[NC][NC];
+  for (int i = 0, t = 0; i < NC; ++i)
+    for (int j = 0; j <= i; ++j, ++t) L[i][j] = A[t];
+  for (int k = 0; k < NC; ++k) {
+    double d = L[k][k];
+    for (int p = 0; p < k; ++p) d -= L[k][p] * L[k][p];
+    if (!(d > 0)) return false;
+    d = std::sqrt(d);
+    L[k][k] = d;
+    for (int i = k + 1; i < NC; ++i) {
+      double t = L[i][k];
+      for (int p = 0; p < k; ++p) t -= L[i][p] * L[k][p];
+      L[i][k] = t / d;
+    }
+  }
+  double y[NC];
+  for (int i = 0; i < NC; ++i) {
+    double t = b[i];
+    for (int p = 0; p < i; ++p) t -= L[i][p] * y[p];
+    y[i] = t / L[i][i];
+  }
+  bool finite = true;
+  for (int i = NC - 1; i >= 0; --i) {
+    double t = y[i];
+    for (int p = i + 1; p < NC; ++p) t -= L[p][i] * x[p];
+    x[i] = t / L[i][i];
+    finite &= std::isfinite(x[i]);
+  }
+  return finite;
+}
+
 template <int NC>
 void fit_neighbourhood(const double* dx, const double* dy, const double* dz, std::size_t N,
-                       const Eigen::Vector3d& q, int order, double sq_radius, Fit& f) {
+                       const Eigen::Vector3d& q, int order, double sq_radius, double* scratch,
+                       Fit& f) {
   f.neighbors = static_cast<std::uint32_t>(N);
   f.poly_failed = false;
   if (N < 3) {
@@ -277,7 +380,9 @@ void fit_neighbourhood(const double* dx, const double* dy, const double* dz, std
     double A[NC * (NC + 1) / 2] = {};
     double b[NC] = {};
     double phi[NC];
-    for (std::size_t j = 0; j < N; ++j) {
+    if constexpr (NC == 6)
+      accumulate_order2(dx, dy, dz, N, mean_rel, n, f.u, f.v, sq_radius, scratch, A, b);
+    for (std::size_t j = 0; NC != 6 && j < N; ++j) {
       const double ex = dx[j] - mean_rel.x(), ey = dy[j] - mean_rel.y(), ez = dz[j] - mean_rel.z();
       const double w = std::exp(-(ex * ex + ey * ey + ez * ez) / sq_radius);
       const double uc = ex * f.u.x() + ey * f.u.y() + ez * f.u.z();
@@ -300,23 +405,12 @@ void fit_neighbourhood(const double* dx, const double* dy, const double* dz, std
         for (int c2 = 0; c2 <= a; ++c2) A[t++] += wa * phi[c2];
       }
     }
-    Eigen::Matrix<double, NC, NC> M;
-    Eigen::Matrix<double, NC, 1> rhs;
-    for (int a = 0, t = 0; a < NC; ++a) {
-      rhs(a) = b[a];
-      for (int c2 = 0; c2 <= a; ++c2, ++t) M(a, c2) = A[t];
-    }
-    Eigen::LLT<Eigen::Matrix<double, NC, NC>, Eigen::Lower> llt(M);
-    if (llt.info() != Eigen::Success) {
+    double sol[NC];
+    if (!cholesky_solve<NC>(A, b, sol)) {
       f.poly_failed = true;
       return;
     }
-    const Eigen::Matrix<double, NC, 1> sol = llt.solve(rhs);
-    if (!sol.allFinite()) {
-      f.poly_failed = true;
-      return;
-    }
-    for (int k = 0; k < NC; ++k) f.c[static_cast<std::size_t>(k)] = sol(k);
+    for (int k = 0; k < NC; ++k) f.c[static_cast<std::size_t>(k)] = sol[k];
     f.state = FitState::Polynomial;
   }
 }
@@ -333,22 +427,18 @@ std::unique_ptr<Fit[]> fit_all(const search::CellGrid& grid, std::size_t n, cons
   const bool pcl_rule = p.radius_rule == RadiusRule::PclFloat;
   const int nc = order > 1 ? coeff_count(order) : 1;
   p.parallel.for_range(n, 256, [&](std::size_t begin, std::size_t end) {
-    std::vector<double> dx(256), dy(256), dz(256);
+    std::vector<double> dx(256), dy(256), dz(256), scratch;
+    std::vector<std::uint32_t> hit(256);
     for (std::size_t s = begin; s < end; ++s) {
       const float px = grid.xs[s], py = grid.ys[s], pz = grid.zs[s];
       const Eigen::Vector3f pf(px, py, pz);
       const auto cell = grid.cell_of(pf);
       std::size_t cnt = 0;
+      // Pass 1: the candidates' slots that pass the radius test (branch-free compaction, in
+      // candidate order). Pass 2: their exact double offsets.
       grid.for_each_run(cell[0], cell[1], cell[2], 1, [&](std::uint32_t b, std::uint32_t e) {
-        if (cnt + (e - b) > dx.size()) {
-          const std::size_t m = 2 * (cnt + (e - b));
-          dx.resize(m);
-          dy.resize(m);
-          dz.resize(m);
-        }
-        double* X = dx.data();
-        double* Y = dy.data();
-        double* Z = dz.data();
+        if (cnt + (e - b) > hit.size()) hit.resize(2 * (cnt + (e - b)));
+        std::uint32_t* H = hit.data();
         if (pcl_rule) {
           for (std::uint32_t j = b; j < e;
                ++j) {  // FLANN's L2_Simple<float>, then dist < float(R^2)
@@ -356,34 +446,45 @@ std::unique_ptr<Fit[]> fit_all(const search::CellGrid& grid, std::size_t n, cons
             float d2 = fx * fx;
             d2 += fy * fy;
             d2 += fz * fz;
-            X[cnt] = static_cast<double>(grid.xs[j]) - px;
-            Y[cnt] = static_cast<double>(grid.ys[j]) - py;
-            Z[cnt] = static_cast<double>(grid.zs[j]) - pz;
+            H[cnt] = j;
             cnt += d2 < R2f ? 1 : 0;
           }
           return;
         }
-        for (std::uint32_t j = b; j < e; ++j) {  // branch-free compaction of the hits
+        for (std::uint32_t j = b; j < e; ++j) {
           const double ex = static_cast<double>(grid.xs[j]) - px,
                        ey = static_cast<double>(grid.ys[j]) - py,
                        ez = static_cast<double>(grid.zs[j]) - pz;
-          X[cnt] = ex;
-          Y[cnt] = ey;
-          Z[cnt] = ez;
+          H[cnt] = j;
           cnt += (ex * ex + ey * ey + ez * ez <= R2) ? 1 : 0;
         }
       });
+      if (cnt > dx.size()) {
+        dx.resize(hit.size());
+        dy.resize(hit.size());
+        dz.resize(hit.size());
+      }
+      for (std::size_t k = 0; k < cnt; ++k) {
+        const std::uint32_t j = hit[k];
+        dx[k] = static_cast<double>(grid.xs[j]) - px;
+        dy[k] = static_cast<double>(grid.ys[j]) - py;
+        dz[k] = static_cast<double>(grid.zs[j]) - pz;
+      }
       Fit& f = fits[grid.order[s]];
       const Eigen::Vector3d q = pf.cast<double>();
+      if (scratch.size() < 4 * cnt) scratch.resize(4 * dx.size());
       switch (nc) {
         case 6:
-          fit_neighbourhood<6>(dx.data(), dy.data(), dz.data(), cnt, q, order, R2, f);
+          fit_neighbourhood<6>(dx.data(), dy.data(), dz.data(), cnt, q, order, R2,
+                                 scratch.data(), f);
           break;
         case 10:
-          fit_neighbourhood<10>(dx.data(), dy.data(), dz.data(), cnt, q, order, R2, f);
+          fit_neighbourhood<10>(dx.data(), dy.data(), dz.data(), cnt, q, order, R2,
+                                 scratch.data(), f);
           break;
         default:
-          fit_neighbourhood<1>(dx.data(), dy.data(), dz.data(), cnt, q, order, R2, f);
+          fit_neighbourhood<1>(dx.data(), dy.data(), dz.data(), cnt, q, order, R2,
+                                 scratch.data(), f);
           break;
       }
     }

@@ -36,6 +36,21 @@ struct TrajectoryDistanceResult : FilterResult {
 TrajectoryDistanceResult trajectory_distance_filter(const PointCloud& cloud, const Trajectory& trajectory,
                                                     const TrajectoryDistanceParams& params);
 
+struct TrajectoryClearanceParams {
+  double clearance = 0.0;  ///< plain distance, cloud units; finite, >= 0
+  Parallel parallel;
+};
+
+/// Removes points closer than `clearance` (strictly) to the camera path: the polyline through
+/// the trajectory's positions in their order (a single pose is a point). The camera (or the
+/// robot carrying it) moved through that tube, so nothing solid can be inside it; vSLAM false
+/// matches there become obstacles on the path a planner must follow again. `distances` holds
+/// the plain distance to the polyline of every removed point, and +infinity for the kept ones
+/// (at or beyond the clearance). Throws InputError for an empty trajectory, ParameterError for
+/// a negative or non-finite clearance.
+TrajectoryDistanceResult trajectory_clearance_filter(const PointCloud& cloud, const Trajectory& trajectory,
+                                                     const TrajectoryClearanceParams& params);
+
 struct ViewingDistanceParams {
   std::string attribute = "first_keyframe";  ///< per-point index into the keyframe trajectory
   double max_distance = 0.0;                 ///< plain distance, cloud units

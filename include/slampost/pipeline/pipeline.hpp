@@ -31,13 +31,20 @@ struct FilterStage {
     Radius,
     TrajectoryDistance,
     Observations,
-    ViewingDistance
+    ViewingDistance,
+    TrajectoryClearance
   } kind = Kind::Statistical;
   int k = 50;
   double std_mul = 1.0;
   search::Length radius{3.0, true};
   int min_neighbors = 4;
   search::Length max_distance{50.0, true};
+  /// trajectory-clearance: points closer than this to the keyframe path are removed; with
+  /// after_upsampling, the same (resolved) clearance is applied to the upsampled cloud too, so
+  /// the upsampler cannot grow surfaces back into the tube.
+  search::Length clearance{3.0, true};
+  bool after_upsampling = true;
+  bool skip_without_keyframes = false;  ///< else a missing trajectory is a ParameterError
   double min_observations = 2;
   std::string attribute;  ///< observations / viewing-distance attribute ("" = the default)
   filters::Duplicates duplicates = filters::Duplicates::Keep;
@@ -90,7 +97,8 @@ struct Config {
 };
 
 /// The study's best combination with scale-aware parameters: statistical filter (k 50, h 1.8),
-/// a radius filter (6x, 2 neighbours) for isolated false matches, then voxel-grid dilation
+/// a radius filter (6x, 2 neighbours) for isolated false matches, a trajectory clearance
+/// (6.5x, before and after upsampling; skipped without keyframes), then voxel-grid dilation
 /// (R 8x, voxel 1x, 3 iterations).
 Config default_config();
 
@@ -136,7 +144,14 @@ struct Result {
   double seconds = 0.0;
 };
 
-/// Progress of a stage: name and fraction done in [0, 1] (called from the calling thread).
+/// The names of the stages `run` will report, in order (as StageReport::name and Progress's
+/// `stage`): align (with ground truth), each filter, the upsampler, the clearance re-applied
+/// after upsampling, evaluate+octomap. A stage can still be skipped at run time (an empty cloud
+/// is not upsampled).
+std::vector<std::string> stage_names(const Inputs& inputs, const Config& config);
+
+/// Progress of a stage: name and fraction done in [0, 1]; every stage reports 0 when it starts
+/// and 1 when it ends (called from the calling thread).
 using Progress = std::function<void(std::string_view stage, double fraction)>;
 
 Result run(const Inputs& inputs, const Config& config, const Parallel& parallel = {},
