@@ -26,6 +26,18 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(octomap 1.9 REQUIRED)
 find_package(yaml-cpp REQUIRED)
+# MPI for distributed sweeps (`mpirun -np N slampost sweep ...`): optional, ON when found. Off by
+# default in sanitizer builds (LeakSanitizer reports OpenMPI's own allocations at exit).
+find_package(MPI COMPONENTS CXX QUIET)
+set(_mpi_default OFF)
+if(MPI_CXX_FOUND AND NOT SLAMPOST_SANITIZE)
+  set(_mpi_default ON)
+endif()
+option(SLAMPOST_WITH_MPI "Build slampost sweep with MPI (needs libopenmpi-dev)" ${_mpi_default})
+if(SLAMPOST_WITH_MPI AND NOT MPI_CXX_FOUND)
+  message(FATAL_ERROR "SLAMPOST_WITH_MPI=ON but MPI (C++) was not found: apt-get install libopenmpi-dev openmpi-bin")
+endif()
+message(STATUS "slampost sweep with MPI: ${SLAMPOST_WITH_MPI}")
 
 if(SLAMPOST_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 set(SLAMPOST_TESTS test_core test_io_ply test_io_pcd test_io_text test_io_trajectory test_search
-    test_filters test_cli test_align test_metrics test_upsample test_octomap test_sim test_pipeline)
+    test_filters test_cli test_align test_metrics test_upsample test_octomap test_sim test_pipeline test_sweep)
 # One executable keeps link time low on 2 cores; tests are registered one by one for ctest.
 list(TRANSFORM SLAMPOST_TESTS APPEND .cpp)
 add_executable(slampost_tests ${SLAMPOST_TESTS})
@@ -33,4 +33,17 @@ else()
   message(STATUS "PCL not found: PCL parity tests are reported as skipped")
   add_test(NAME pcl_parity_skipped COMMAND ${CMAKE_COMMAND} -E echo "SKIPPED: PCL not installed (apt-get install libpcl-dev)")
   set_tests_properties(pcl_parity_skipped PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED")
+endif()
+
+# `slampost sweep` end to end: kill -9 + --resume, and (with MPI) 2 ranks vs 1 process.
+add_test(NAME sweep_cli_resume
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_cli_test.sh resume $<TARGET_FILE:slampost>
+          ${CMAKE_CURRENT_BINARY_DIR}/sweep_cli_resume)
+set_tests_properties(sweep_cli_resume PROPERTIES TIMEOUT 600)
+if(SLAMPOST_WITH_MPI)
+  find_program(SLAMPOST_MPIRUN NAMES mpirun mpiexec HINTS ${MPI_HOME}/bin REQUIRED)
+  add_test(NAME sweep_cli_mpi
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_cli_test.sh mpi $<TARGET_FILE:slampost>
+            ${CMAKE_CURRENT_BINARY_DIR}/sweep_cli_mpi ${SLAMPOST_MPIRUN})
+  set_tests_properties(sweep_cli_mpi PROPERTIES TIMEOUT 600)
 endif()

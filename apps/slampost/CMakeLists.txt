@@ -1,3 +1,9 @@
-add_executable(slampost main.cpp cli_common.cpp cmd_upsample.cpp cmd_simulate.cpp cmd_process.cpp)
+add_executable(slampost main.cpp cli_common.cpp cmd_upsample.cpp cmd_simulate.cpp cmd_process.cpp cmd_sweep.cpp)
 target_link_libraries(slampost PRIVATE slampost::core CLI11::CLI11 nlohmann_json::nlohmann_json)
 slampost_warnings(slampost)
+if(SLAMPOST_WITH_MPI)
+  # The only MPI code: the message passing of distributed sweeps.
+  target_sources(slampost PRIVATE sweep_mpi.cpp)
+  target_link_libraries(slampost PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(slampost PRIVATE SLAMPOST_WITH_MPI=1)
+endif()

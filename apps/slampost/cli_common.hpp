@@ -49,5 +49,6 @@ json label_scores(const PointCloud& c, const filters::FilterResult& r);
 Command add_upsample_command(CLI::App& app, Globals& g);
 Command add_simulate_command(CLI::App& app, Globals& g);
 Command add_process_command(CLI::App& app, Globals& g);
+Command add_sweep_command(CLI::App& app, Globals& g);
 
 }  // namespace slampost::cli

@@ -199,6 +199,7 @@ int main(int argc, char** argv) {
   commands.push_back(add_upsample_command(app, g));
   commands.push_back(add_simulate_command(app, g));
   commands.push_back(add_process_command(app, g));
+  commands.push_back(add_sweep_command(app, g));
 
   try {
     app.parse(argc, argv);

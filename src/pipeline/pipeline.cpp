@@ -11,6 +11,7 @@
 #include "slampost/core/error.hpp"
 #include "slampost/filters/vslam.hpp"
 #include "slampost/io/file.hpp"
+#include "yaml_util.hpp"
 
 namespace slampost::pipeline {
 
@@ -40,88 +41,7 @@ double since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-// ---------------------------------------------------------------- configuration parsing
-
-struct Ctx {
-  std::string source;
-  [[noreturn]] void fail(const YAML::Node& n, const std::string& what) const {
-    const YAML::Mark m = n.Mark();
-    throw ParameterError(source + ":" + std::to_string(m.line + 1) + ":" +
-                         std::to_string(m.column + 1) + ": " + what);
-  }
-  std::string where(const YAML::Node& n) const {
-    return source + ":" + std::to_string(n.Mark().line + 1);
-  }
-};
-
-std::string scalar(const Ctx& c, const YAML::Node& n, const std::string& key) {
-  if (!n.IsScalar()) c.fail(n, key + ": expected a single value");
-  return n.Scalar();
-}
-
-double number(const Ctx& c, const YAML::Node& n, const std::string& key, double lo, double hi) {
-  const std::string s = scalar(c, n, key);
-  double v = 0;
-  try {
-    std::size_t used = 0;
-    v = std::stod(s, &used);
-    if (used != s.size()) throw std::invalid_argument(s);
-  } catch (const std::exception&) {
-    c.fail(n, key + ": expected a number, got '" + s + "'");
-  }
-  if (!(v >= lo && v <= hi))
-    c.fail(n,
-           key + ": " + s + " is outside [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-  return v;
-}
-
-int integer(const Ctx& c, const YAML::Node& n, const std::string& key, int lo, int hi) {
-  const double v = number(c, n, key, lo, hi);
-  if (v != std::floor(v)) c.fail(n, key + ": expected an integer, got '" + n.Scalar() + "'");
-  return static_cast<int>(v);
-}
-
-bool boolean(const Ctx& c, const YAML::Node& n, const std::string& key) {
-  const std::string s = scalar(c, n, key);
-  if (s == "true" || s == "yes" || s == "on") return true;
-  if (s == "false" || s == "no" || s == "off") return false;
-  c.fail(n, key + ": expected true or false, got '" + s + "'");
-}
-
-search::Length length(const Ctx& c, const YAML::Node& n, const std::string& key) {
-  const std::string s = scalar(c, n, key);
-  try {
-    return search::parse_length(s, key.c_str());
-  } catch (const ParameterError& e) {
-    c.fail(n, e.what());
-  }
-}
-
-std::string choice(const Ctx& c, const YAML::Node& n, const std::string& key,
-                   const std::vector<std::string>& allowed) {
-  const std::string s = scalar(c, n, key);
-  for (const auto& a : allowed)
-    if (s == a) return s;
-  std::string list;
-  for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-  c.fail(n, key + ": '" + s + "' is not one of: " + list);
-}
-
-/// Checks that a mapping has only `allowed` keys.
-void keys(const Ctx& c, const YAML::Node& m, const std::string& what,
-          const std::vector<std::string>& allowed) {
-  if (!m.IsMap()) c.fail(m, what + ": expected a mapping of key: value");
-  for (const auto& kv : m) {
-    const std::string k = kv.first.Scalar();
-    bool ok = false;
-    for (const auto& a : allowed) ok |= k == a;
-    if (!ok) {
-      std::string list;
-      for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-      c.fail(kv.first, what + ": unknown key '" + k + "' (allowed: " + list + ")");
-    }
-  }
-}
+using namespace detail;
 
 FilterStage parse_filter(const Ctx& c, const YAML::Node& item) {
   if (!item.IsMap() || item.size() != 1)

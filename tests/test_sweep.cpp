@@ -1,0 +1,411 @@
+// Parameter sweeps: the shared-computation primitives against the filters (the oracle), the
+// configuration parser, the runner against pipeline::run, the resumable log.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <set>
+
+#include "slampost/core/error.hpp"
+#include "slampost/filters/outlier.hpp"
+#include "slampost/io/cloud_io.hpp"
+#include "slampost/io/file.hpp"
+#include "slampost/pipeline/sweep.hpp"
+#include "slampost/sim/shapes.hpp"
+#include "test_util.hpp"
+
+using namespace slampost;
+using namespace slampost::pipeline;
+
+namespace {
+
+/// A room corner with noise and 8 % uniform outliers, plus exact duplicates and points on an
+/// integer lattice (exact distance ties at the radii tested).
+PointCloud cloud_with_outliers(std::size_t n, std::uint64_t seed) {
+  sim::ShapeParams sp;
+  sp.shape = sim::Shape::Planes;
+  sp.points = n;
+  sp.noise = 0.004;
+  sp.outlier_fraction = 0.08;
+  sp.seed = seed;
+  PointCloud c = sim::sample_shape(sp);
+  PointCloud out;
+  out.positions = c.positions;
+  for (std::size_t i = 0; i < 40; ++i) out.positions.push_back(out.positions[i * 7]);  // duplicates
+  for (int x = 0; x < 6; ++x)
+    for (int y = 0; y < 6; ++y)
+      out.positions.emplace_back(2.0f + 0.0625f * static_cast<float>(x),
+                                 2.0f + 0.0625f * static_cast<float>(y), 2.0f);
+  return out;
+}
+
+}  // namespace
+
+TEST(SweepPrimitives, StatisticalEqualsFilterForEveryH) {
+  const PointCloud c = cloud_with_outliers(4000, 3);
+  for (int k : {1, 4, 16, 40}) {
+    StatisticalSweepParams sp;
+    sp.k = k;
+    sp.parallel.threads = 2;
+    const StatisticalSweep s = statistical_sweep(c, sp);
+    for (double h : {-1.0, -0.3, 0.0, 0.25, 0.5, 1.0, 1.8, 2.5, 4.0, 10.0}) {
+      filters::StatisticalParams p;
+      p.k = k;
+      p.std_mul = h;
+      p.parallel.threads = 1;
+      const auto ref = filters::statistical_outlier_removal(c, p);
+      EXPECT_EQ(s.kept(h), ref.kept) << "k " << k << " h " << h;
+      EXPECT_EQ(s.threshold(h), ref.threshold);
+    }
+  }
+  // Thread count does not change the shared pass.
+  StatisticalSweepParams a, b;
+  a.k = b.k = 10;
+  a.parallel.threads = 1;
+  b.parallel.threads = 2;
+  EXPECT_EQ(statistical_sweep(c, a).mean_distances, statistical_sweep(c, b).mean_distances);
+}
+
+TEST(SweepPrimitives, RadiusEqualsFilterForEveryRadiusAndB) {
+  const PointCloud c = cloud_with_outliers(4000, 5);
+  // 0.0625 and its multiples are exact lattice distances: ties at the radius are inclusive.
+  const std::vector<double> radii = {0.01, 0.02, 0.0625, 0.0884, 0.125, 0.2};
+  RadiusSweepParams rp;
+  rp.max_radius = 0.2;
+  rp.max_neighbors = 12;
+  rp.parallel.threads = 2;
+  const RadiusSweep s = radius_sweep(c, rp);
+  std::size_t differing = 0;
+  std::vector<std::uint32_t> prev;
+  for (double r : radii)
+    for (int b = 0; b <= 12; ++b) {
+      filters::RadiusParams p;
+      p.radius = r;
+      p.min_neighbors = b;
+      p.parallel.threads = 1;
+      const auto ref = filters::radius_outlier_removal(c, p);
+      const auto got = s.kept(r, b);
+      EXPECT_EQ(got, ref.kept) << "r " << r << " b " << b;
+      differing += got != prev;
+      prev = got;
+      for (std::size_t i = 0; i < c.size(); i += 97)
+        EXPECT_EQ(std::min<std::size_t>(s.neighbors(i, r), static_cast<std::size_t>(b)),
+                  ref.neighbor_counts[i])
+            << i;
+    }
+  EXPECT_GT(differing, 40u);  // the grid really exercises different sets
+  EXPECT_THROW(s.kept(0.3, 2), ParameterError);
+  EXPECT_THROW(s.kept(0.1, 13), ParameterError);
+  RadiusSweepParams one = rp;
+  one.parallel.threads = 1;
+  const RadiusSweep s1 = radius_sweep(c, one);
+  EXPECT_EQ(s1.sq_dists, s.sq_dists);
+  EXPECT_EQ(s1.offsets, s.offsets);
+}
+
+TEST(SweepPrimitives, IndexSetHashSeparatesSets) {
+  EXPECT_EQ(index_set_hash({1, 2, 3}), index_set_hash({1, 2, 3}));
+  EXPECT_NE(index_set_hash({1, 2, 3}), index_set_hash({1, 2, 4}));
+  EXPECT_NE(index_set_hash({}), index_set_hash({0}));
+}
+
+TEST(SweepConfig, ExpandsGridsAndRanges) {
+  const SweepConfig c = parse_sweep_config(R"(
+datasets:
+  - preset: fr2-desk
+    segments: {from: 0, to: 2, step: 1}
+filters:
+  statistical: {k: [10, 50], std: {from: 0.5, to: 2.0, step: 0.5}}
+  radius: {radius: [3x, 6x], min_neighbors: [1, 2, 3]}
+upsample:
+  sample-local-plane: {search_radius: 4x, upsampling_radius: [1x, 1.5x], step: 0.5x}
+  random-uniform-density: {density: [10, 20, 40]}
+  voxel-grid-dilation: {voxel_size: {from: 1x, to: 2x, step: 0.5x}, iterations: [1, 3]}
+evaluate: {tau: [0.02, 0.05]}
+objective: deviation
+)",
+                                           "t.yaml");
+  ASSERT_EQ(c.datasets.size(), 1u);
+  EXPECT_EQ(c.datasets[0].segments, (std::vector<std::uint64_t>{0, 1, 2}));
+  EXPECT_EQ(c.filters.size(), 1u + 2 * 4 + 2 * 3);
+  EXPECT_EQ(c.upsamplers.size(), 1u + 2 + 3 + 3 * 2);
+  EXPECT_EQ(c.filters[0].kind, FilterSetting::Kind::None);
+  EXPECT_EQ(c.filters[4].label(), "k=10;h=2");
+  EXPECT_EQ(c.upsamplers.back().label(), "R=8x;s_vs=2x;d_i=3");
+  EXPECT_EQ(c.objective, Objective::Deviation);
+  const SweepPlan p = make_plan(c);
+  EXPECT_EQ(p.combinations(), 3u * 15 * 12);
+  EXPECT_EQ(p.id(0), "fr2-desk/seed1/seg0|none(-)|none(-)");
+  const std::size_t last = p.combinations() - 1;
+  EXPECT_EQ(p.dataset_of(last), 2u);
+  EXPECT_EQ(p.filter_of(last), 14u);
+  EXPECT_EQ(p.upsampler_of(last), 11u);
+  EXPECT_EQ(config_fingerprint(c), config_fingerprint(parse_sweep_config(
+                                       R"(
+datasets: [{preset: fr2-desk, segments: [0, 1, 2]}]
+filters:
+  statistical: {k: [10, 50], std: [0.5, 1.0, 1.5, 2.0]}
+  radius: {radius: [3x, 6x], min_neighbors: {from: 1, to: 3, step: 1}}
+upsample:
+  sample-local-plane: {search_radius: 4x, upsampling_radius: [1x, 1.5x], step: 0.5x}
+  random-uniform-density: {density: [10, 20, 40]}
+  voxel-grid-dilation: {voxel_size: [1x, 1.5x, 2x], iterations: [1, 3]}
+evaluate: {tau: [0.02, 0.05]}
+)",
+                                       "u.yaml")));
+}
+
+TEST(SweepConfig, ErrorsNameFileLineColumnAndAllowedValues) {
+  auto msg = [](const std::string& y) {
+    try {
+      parse_sweep_config(y, "s.yaml");
+    } catch (const ParameterError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(msg("datasets:\n  - preset: fr2\n"),
+            "s.yaml:2:13: datasets.preset: 'fr2' is not one of: fr2-desk, tum-indoor-10m, "
+            "malaga-10m, lab-flight");
+  EXPECT_EQ(msg("datasets: [{preset: fr2-desk}]\nfilters:\n  median: {k: 3}\n"),
+            "s.yaml:3:3: filters: unknown key 'median' (allowed: statistical, radius)");
+  EXPECT_EQ(msg("datasets: [{preset: fr2-desk}]\nupsample:\n  mls: {}\n"),
+            "s.yaml:3:3: upsample: unknown key 'mls' (allowed: sample-local-plane, "
+            "random-uniform-density, voxel-grid-dilation, max_points)");
+  EXPECT_EQ(
+      msg("datasets: [{preset: fr2-desk}]\nfilters:\n  statistical: {k: [5, many], std: 1}\n"),
+      "s.yaml:3:24: filters.statistical.k: expected a number, got 'many'");
+  EXPECT_NE(msg("datasets: [{preset: fr2-desk}]\nfilters:\n  statistical: {std: {from: 2, to: 1, "
+                "step: 0.1}}\n")
+                .find("s.yaml:3:36: filters.statistical.std: to must be >= from"),
+            std::string::npos);
+  EXPECT_EQ(msg("datasets: []\n"), "s.yaml:1:11: sweep: 'datasets' must be a non-empty list");
+  EXPECT_EQ(msg("datasets: [{preset: fr2-desk}]\nobjective: speed\n"),
+            "s.yaml:2:12: objective: 'speed' is not one of: fscore, deviation, chamfer");
+  EXPECT_NE(
+      msg("datasets: [{preset: fr2-desk}]\nfilters: {radius: {radius: -1, min_neighbors: 2}}\n")
+          .find("s.yaml:2:"),
+      std::string::npos);
+  EXPECT_NE(msg("datasets: [{map: a.ply, gt: g.txt}]\n").find("'gt' needs 'keyframes'"),
+            std::string::npos);
+}
+
+TEST(SweepPlan, UnitsAreAssignedOnceAndBalanced) {
+  SweepConfig c = parse_sweep_config(R"(
+datasets: [{preset: fr2-desk, segments: [0, 1]}]
+upsample:
+  voxel-grid-dilation: {voxel_size: [1x, 2x], iterations: [1, 2, 3]}
+  random-uniform-density: {density: [10, 20]}
+)",
+                                     "t.yaml");
+  const SweepPlan p = make_plan(c);
+  for (int procs : {1, 2, 3}) {
+    const auto units = work_units(p, procs);
+    EXPECT_EQ(units.size(), 2u * c.upsamplers.size());  // few datasets: per (dataset, upsampler)
+    const auto a = assign_units(units, procs);
+    ASSERT_EQ(a.size(), static_cast<std::size_t>(procs));
+    std::multiset<std::size_t> all;
+    std::vector<double> load;
+    for (const auto& v : a) {
+      double l = 0;
+      for (auto u : v) all.insert(u), l += units[u].cost;
+      load.push_back(l);
+    }
+    EXPECT_EQ(all.size(), units.size());
+    EXPECT_EQ(std::set<std::size_t>(all.begin(), all.end()).size(), units.size());
+    double mx = 0, tot = 0, big = 0;
+    for (double l : load) mx = std::max(mx, l), tot += l;
+    for (const auto& u : units) big = std::max(big, u.cost);
+    EXPECT_LE(mx, tot / procs + big);  // greedy bound
+    EXPECT_EQ(a, assign_units(units, procs));
+  }
+  c.datasets[0].segments = {0, 1, 2, 3, 4, 5, 6, 7};
+  EXPECT_EQ(work_units(make_plan(c), 2).size(), 8u);  // many datasets: one unit each
+}
+
+namespace {
+
+/// A small file dataset: a noisy room corner with outliers and a dense exact reference.
+struct FileDataset {
+  std::filesystem::path dir, map, ref;
+  explicit FileDataset(const std::filesystem::path& d)
+      : dir(d), map(d / "map.ply"), ref(d / "ref.ply") {
+    sim::ShapeParams sp;
+    sp.shape = sim::Shape::Planes;
+    sp.points = 1500;
+    sp.noise = 0.01;
+    sp.outlier_fraction = 0.06;
+    sp.seed = 11;
+    io::write_cloud(map, sim::sample_shape(sp));
+    sp.points = 12000;
+    sp.noise = 0;
+    sp.outlier_fraction = 0;
+    sp.seed = 12;
+    io::write_cloud(ref, sim::sample_shape(sp));
+  }
+  std::string yaml(const std::string& rest) const {
+    return "datasets:\n  - {map: " + map.string() + ", reference: " + ref.string() + "}\n" + rest;
+  }
+};
+
+std::vector<Row> run_all(const SweepPlan& plan, int threads, SweepCounts* counts = nullptr) {
+  SweepRunner runner(plan, Parallel{threads});
+  std::vector<Row> rows;
+  for (const auto& u : work_units(plan, 1))
+    runner.run_unit(
+        u, [](std::size_t) { return false; },
+        [&](std::vector<Row>&& b) {
+          for (auto& r : b) rows.push_back(std::move(r));
+        });
+  if (counts) *counts = runner.counts();
+  return final_table(std::move(rows), plan.combinations());
+}
+
+}  // namespace
+
+TEST(SweepRunner, RowsEqualPipelineRunAndShareWork) {
+  const FileDataset ds(test::temp_dir());
+  const SweepConfig cfg = parse_sweep_config(ds.yaml(R"(
+filters:
+  statistical: {k: [8, 20], std: [0.5, 1.0, 30, 31, 32]}
+  radius: {radius: [3x, 5x], min_neighbors: [0, 2, 4]}
+upsample:
+  voxel-grid-dilation: {search_radius: 6x, voxel_size: 1.5x, iterations: [1]}
+  random-uniform-density: {search_radius: 4x, density: [30]}
+  sample-local-plane: {search_radius: 4x, upsampling_radius: 1.2x, step: 0.6x}
+evaluate: {tau: [0.02, 0.05]}
+)"),
+                                             "t.yaml");
+  const SweepPlan plan = make_plan(cfg);
+  SweepCounts counts;
+  const std::vector<Row> rows = run_all(plan, 2, &counts);
+  ASSERT_EQ(rows.size(), plan.combinations());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(rows[i].combination, i);
+    EXPECT_EQ(rows[i].id, plan.id(i));
+    EXPECT_TRUE(rows[i].evaluated);
+  }
+  // Sharing: h 30/31/32 keep every point (the same set as no filter), b = 0 too.
+  EXPECT_EQ(counts.knn_passes, 2u);
+  EXPECT_EQ(counts.radius_passes, 1u);
+  EXPECT_EQ(counts.filter_settings, cfg.filters.size());
+  EXPECT_LT(counts.distinct_filter_sets, cfg.filters.size() - 6);
+  EXPECT_EQ(counts.upsample_runs, counts.distinct_filter_sets * 3);
+  EXPECT_EQ(counts.upsample_naive, cfg.filters.size() * 3);
+  EXPECT_LE(counts.evaluations, counts.distinct_filter_sets * 4);
+  EXPECT_EQ(counts.evaluation_naive, plan.combinations());
+
+  // Every row equals pipeline::run with the same single filter and upsampler.
+  Inputs in;
+  in.map = io::read_cloud(ds.map).cloud;
+  in.reference = io::read_mesh(ds.ref).mesh;
+  for (std::size_t ci : {std::size_t{0}, plan.combinations() - 1, std::size_t{4 * 4 + 1},
+                         std::size_t{12 * 4 + 3}, std::size_t{15 * 4 + 2}}) {
+    const FilterSetting& f = cfg.filters[plan.filter_of(ci)];
+    const UpsampleSetting& u = cfg.upsamplers[plan.upsampler_of(ci)];
+    Config pc;
+    pc.filters.clear();
+    if (f.kind != FilterSetting::Kind::None) {
+      FilterStage st;
+      st.kind = f.kind == FilterSetting::Kind::Statistical ? FilterStage::Kind::Statistical
+                                                           : FilterStage::Kind::Radius;
+      st.k = f.k;
+      st.std_mul = f.std_mul;
+      st.radius = f.radius;
+      st.min_neighbors = f.min_neighbors;
+      pc.filters.push_back(st);
+    }
+    pc.upsample.enabled = u.enabled;
+    pc.upsample.method = u.method;
+    pc.upsample.search_radius = u.search_radius;
+    pc.upsample.voxel_size = u.voxel_size;
+    pc.upsample.iterations = u.iterations;
+    pc.upsample.density = u.density;
+    pc.upsample.upsampling_radius = u.upsampling_radius;
+    pc.upsample.step = u.step;
+    pc.evaluate = cfg.evaluate;
+    pc.octomap.enabled = false;
+    const Result r = run(in, pc, Parallel{1});
+    ASSERT_TRUE(r.final.eval) << ci;
+    const Row& row = rows[ci];
+    EXPECT_EQ(row.points, r.final.points) << plan.id(ci);
+    EXPECT_EQ(row.deviation_pct, r.final.eval->deviation_pct) << plan.id(ci);
+    EXPECT_EQ(row.chamfer, r.final.eval->chamfer) << plan.id(ci);
+    ASSERT_EQ(row.per_tau.size(), 2u);
+    EXPECT_EQ(row.per_tau[1].fscore, r.final.eval->per_tau[1].fscore) << plan.id(ci);
+  }
+
+  // Deterministic for any thread count (timings aside).
+  const std::vector<Row> one = run_all(plan, 1);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(one[i].points, rows[i].points);
+    EXPECT_EQ(one[i].deviation_pct, rows[i].deviation_pct);
+    EXPECT_EQ(one[i].per_tau[0].fscore, rows[i].per_tau[0].fscore);
+  }
+
+  // The summary: best per method and a Pareto front that no row dominates.
+  const SweepSummary s = summarize(rows, plan, counts);
+  ASSERT_GE(s.best.size(), 6u);
+  EXPECT_EQ(s.best.front().method, "raw map");
+  EXPECT_EQ(s.best.back().method, "best combination");
+  double best_f = 0;
+  for (const auto& r : rows) best_f = std::max(best_f, r.per_tau[0].fscore);
+  EXPECT_EQ(s.best.back().fscore, best_f);
+  ASSERT_FALSE(s.pareto.empty());
+  for (const auto& e : s.pareto)
+    for (const auto& r : rows)
+      EXPECT_FALSE(r.deviation_pct<e.deviation_pct&& static_cast<double>(r.points)> e.points);
+  const std::string md = summary_markdown(s);
+  EXPECT_NE(md.find("| algorithm | parameters | deviation % | time s | map points |"),
+            std::string::npos);
+}
+
+TEST(SweepLog, RoundTripAndResumeAfterPartialLine) {
+  const auto dir = test::temp_dir();
+  Row r;
+  r.combination = 7;
+  r.id = "d|statistical(k=5;h=1)|none(-)";
+  r.dataset = "d";
+  r.filter = "statistical";
+  r.filter_params = "k=5;h=1";
+  r.upsampler = "none";
+  r.upsample_params = "-";
+  r.points = 123;
+  r.evaluated = true;
+  r.deviation_pct = 0.1 + 0.2;  // not exactly representable in short decimal
+  r.per_tau = {{0.02, 1.0 / 3, 2.0 / 3, 4.0 / 9}};
+  r.seconds_eval = 0.5;
+  const Row back = row_from_json(row_to_json(r));
+  EXPECT_EQ(back.deviation_pct, r.deviation_pct);
+  EXPECT_EQ(back.per_tau[0].fscore, r.per_tau[0].fscore);
+  EXPECT_EQ(row_to_json(back), row_to_json(r));
+  EXPECT_THROW(row_from_json("{\"combination\": 1"), InputError);
+
+  const auto path = dir / "rows.jsonl";
+  {
+    RowLog log(path, "fp", false);
+    Row a = r, b = r;
+    b.combination = 8;
+    log.append({a, b});
+  }
+  EXPECT_THROW(RowLog(path, "fp", false), ParameterError);  // exists, no --resume
+  EXPECT_THROW(RowLog(path, "other", true), ParameterError);
+  {
+    std::ofstream f(path, std::ios::app);
+    f << row_to_json(r).substr(0, 40);  // a crash in the middle of a line
+  }
+  const auto size_before = std::filesystem::file_size(path);
+  {
+    RowLog log(path, "fp", true);
+    EXPECT_EQ(log.existing().size(), 2u);
+    EXPECT_EQ(log.dropped_partial_bytes(), 40u);
+    Row c = r;
+    c.combination = 9;
+    log.append({c});
+  }
+  EXPECT_GT(std::filesystem::file_size(path), size_before - 40);
+  const auto rows = read_row_log(path, "fp");
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[2].combination, 9u);
+  EXPECT_EQ(final_table(rows, 10).size(), 3u);
+  EXPECT_THROW(final_table(rows, 9), InputError);
+}
