@@ -1,6 +1,6 @@
 // libFuzzer entry point for one reader, chosen at compile time by SLAMPOST_FUZZ_READER:
 // 1 PLY, 2 PCD, 3 text cloud, 4 OFF, 5 trajectory (auto-detected, and as KITTI with a times file),
-// 6 pipeline YAML configuration.
+// 6 pipeline and sweep YAML configurations.
 // Every input must either parse or throw slampost::Error; anything else (crash, hang, other
 // exception, sanitizer report, out-of-memory) is a bug.
 #include <cstddef>
@@ -11,6 +11,7 @@
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/io/trajectory_io.hpp"
 #include "slampost/pipeline/pipeline.hpp"
+#include "slampost/pipeline/sweep.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view bytes(reinterpret_cast<const char*>(data), size);
@@ -26,9 +27,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 #elif SLAMPOST_FUZZ_READER == 5
     (void)slampost::io::parse_trajectory(bytes, "fuzz.txt", slampost::io::TrajectoryFormat::Auto);
     // Also as KITTI with a times file made of the same bytes.
-    (void)slampost::io::parse_trajectory(bytes, "fuzz.txt", slampost::io::TrajectoryFormat::Kitti, bytes, "times.txt");
+    (void)slampost::io::parse_trajectory(bytes, "fuzz.txt", slampost::io::TrajectoryFormat::Kitti,
+                                         bytes, "times.txt");
 #elif SLAMPOST_FUZZ_READER == 6
-    (void)slampost::pipeline::parse_config(bytes, "fuzz.yaml");
+    try {
+      (void)slampost::pipeline::parse_config(bytes, "fuzz.yaml");
+    } catch (const slampost::Error&) {
+    }
+    (void)slampost::pipeline::parse_sweep_config(bytes, "fuzz.yaml");
 #else
 #error "SLAMPOST_FUZZ_READER must be 1..6 (see the comment above)"
 #endif

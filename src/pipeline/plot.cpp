@@ -47,7 +47,7 @@ struct Image {
   }
   /// Text with stb_easy_font (quads), scaled by `s`; (x, y) = top left.
   void text(int x, int y, const std::string& s, int scale, std::array<std::uint8_t, 3> c) {
-    std::vector<char> buf(s.size() * 300 + 64);
+    std::vector<char> buf(s.size() * 2000 + 2000);  // up to ~30 quads of 64 bytes a glyph
     char* str = const_cast<char*>(s.c_str());
     const int quads =
         stb_easy_font_print(0, 0, str, nullptr, buf.data(), static_cast<int>(buf.size()));
@@ -81,7 +81,7 @@ void write_deviation_plot(const std::filesystem::path& path, const SweepSummary&
 #else
   if (s.per_dataset.empty())
     throw ParameterError("plot: no dataset has both a raw-map and a best-combination row");
-  const int W = 1200, H = 560, L = 90, R = 30, T = 60, B = 80;
+  const int W = 1200, H = 600, L = 90, R = 30, T = 90, B = 80;
   Image im(W, H);
   const std::size_t n = s.per_dataset.size();
   double ymax = 0;
@@ -119,7 +119,7 @@ void write_deviation_plot(const std::filesystem::path& path, const SweepSummary&
   im.text(W / 2 - Image::text_width("dataset (segment) index", 2) / 2, H - 35,
           "dataset (segment) index", 2, black);
   im.text(8, T - 40, "deviation %", 2, black);
-  im.text(W / 2 - Image::text_width(title, 3) / 2, 10, title, 3, black);
+  im.text(W / 2 - Image::text_width(title, 2) / 2, 12, title, 2, black);
   auto series = [&](auto get, std::array<std::uint8_t, 3> c) {
     for (std::size_t i = 0; i < n; ++i) {
       const double x = X(static_cast<double>(i)), y = Y(get(s.per_dataset[i]));
@@ -131,10 +131,10 @@ void write_deviation_plot(const std::filesystem::path& path, const SweepSummary&
   series([](const SweepSummary::PerDataset& p) { return p.raw_deviation; }, red);
   series([](const SweepSummary::PerDataset& p) { return p.best_deviation; }, blue);
   // Legend.
-  im.rect(W - R - 330, T - 45, W - R - 310, T - 35, red);
-  im.text(W - R - 300, T - 48, "raw map", 2, black);
-  im.rect(W - R - 190, T - 45, W - R - 170, T - 35, blue);
-  im.text(W - R - 160, T - 48, "processed", 2, black);
+  im.rect(W - R - 330, T - 37, W - R - 310, T - 27, red);
+  im.text(W - R - 300, T - 40, "raw map", 2, black);
+  im.rect(W - R - 190, T - 37, W - R - 170, T - 27, blue);
+  im.text(W - R - 160, T - 40, "processed", 2, black);
   // Atomic: a temporary file beside the target, renamed over it.
   const std::filesystem::path tmp = path.string() + ".tmp";
   if (!stbi_write_png(tmp.string().c_str(), W, H, 3, im.px.data(), W * 3))

@@ -352,6 +352,8 @@ void parse_filters(const Ctx& c, const YAML::Node& f, SweepConfig& cfg) {
                : std::vector<double>{50};
     const std::vector<double> hs =
         numbers(c, s["std"], "filters.statistical.std", -1e6, 1e6, false);
+    if (static_cast<double>(ks.size()) * static_cast<double>(hs.size()) > 1e7)
+      c.fail(s, "filters.statistical: more than 10,000,000 settings");
     for (double k : ks)
       for (double h : hs) {
         FilterSetting x;
@@ -367,6 +369,8 @@ void parse_filters(const Ctx& c, const YAML::Node& f, SweepConfig& cfg) {
       if (!r[k]) c.fail(r, std::string("filters.radius: needs '") + k + "'");
     const auto rs = lengths(c, r["radius"], "filters.radius.radius");
     const auto bs = numbers(c, r["min_neighbors"], "filters.radius.min_neighbors", 0, 1000, true);
+    if (static_cast<double>(rs.size()) * static_cast<double>(bs.size()) > 1e7)
+      c.fail(r, "filters.radius: more than 10,000,000 settings");
     bool rel = rs[0].relative;
     for (const auto& x : rs)
       if (x.relative != rel)
@@ -428,6 +432,7 @@ void parse_upsamplers(const Ctx& c, const YAML::Node& u, SweepConfig& cfg) {
           for (const auto& b : st) {
             s.upsampling_radius = a;
             s.step = b;
+            if (out.size() >= 10'000'000) c.fail(m, key + ": more than 10,000,000 settings");
             out.push_back(s);
           }
       } else if (method == upsample::Method::RandomUniformDensity) {
@@ -435,6 +440,7 @@ void parse_upsamplers(const Ctx& c, const YAML::Node& u, SweepConfig& cfg) {
                                      : std::vector<double>{100};
         for (double d : ds) {
           s.density = static_cast<int>(d);
+          if (out.size() >= 10'000'000) c.fail(m, key + ": more than 10,000,000 settings");
           out.push_back(s);
         }
       } else {
@@ -447,6 +453,7 @@ void parse_upsamplers(const Ctx& c, const YAML::Node& u, SweepConfig& cfg) {
           for (double i : is) {
             s.voxel_size = v;
             s.iterations = static_cast<int>(i);
+            if (out.size() >= 10'000'000) c.fail(m, key + ": more than 10,000,000 settings");
             out.push_back(s);
           }
       }
@@ -861,8 +868,8 @@ void SweepRunner::run_unit(const WorkUnit& unit, const std::function<bool(std::s
     std::map<std::size_t, std::vector<std::size_t>> needed;  // set -> filter settings
     for (std::size_t f = 0; f < F; ++f)
       if (!skip(combo(f, u))) needed[S.set_of[f]].push_back(f);
-    std::vector<Row> rows;
     for (const auto& [set, fs] : needed) {
+      std::vector<Row> rows;  // one batch per distinct kept set
       const PointCloud filtered = map.select(S.sets[set]);
       PointCloud out;
       double up_seconds = 0;
@@ -926,11 +933,9 @@ void SweepRunner::run_unit(const WorkUnit& unit, const std::function<bool(std::s
         r.seconds_eval = e.seconds;
         rows.push_back(std::move(r));
       }
+      counts_.combinations += rows.size();
+      on_rows(std::move(rows));
     }
-    std::sort(rows.begin(), rows.end(),
-              [](const Row& a, const Row& b) { return a.combination < b.combination; });
-    counts_.combinations += rows.size();
-    if (!rows.empty()) on_rows(std::move(rows));
   }
 }
 
