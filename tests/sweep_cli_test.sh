@@ -78,7 +78,9 @@ if [ "$mode" = resume ]; then
   grep -q "\"resumed\": $logged" resumed.json || { echo "FAIL: resume did not keep $logged rows"; exit 1; }
   same full/results.csv crash2/results.csv
 elif [ "$mode" = mpi ]; then
-  MPIRUN=$4
+  # By name from PATH: OpenMPI takes an absolute /bin/mpirun as --prefix / and refuses it.
+  PATH="$(dirname "$4"):$PATH"
+  MPIRUN=$(basename "$4")
   "$MPIRUN" --oversubscribe --allow-run-as-root -np 2 "$S" sweep sweep.yaml --out mpi --threads 1 -q --json > mpi.json
   grep -q '"processes": 2' mpi.json || { echo "FAIL: not 2 processes"; cat mpi.json; exit 1; }
   same full/results.csv mpi/results.csv

@@ -265,7 +265,7 @@ std::vector<double> numbers(const Ctx& c, const YAML::Node& n, const std::string
     const double s = number(c, n["step"], key + ".step", 1e-12, 1e12);
     if (b < a) c.fail(n["to"], key + ": to must be >= from");
     const double count = std::floor((b - a) / s + 1e-9) + 1;
-    if (count > 1e6) c.fail(n, key + ": more than 1,000,000 values");
+    if (!(count <= 1e6)) c.fail(n, key + ": more than 1,000,000 values");
     for (std::size_t i = 0; i < static_cast<std::size_t>(count); ++i) {
       const double x = a + static_cast<double>(i) * s;
       v.push_back(integral ? std::round(x) : std::round(x * 1e10) / 1e10);
@@ -296,7 +296,7 @@ std::vector<search::Length> lengths(const Ctx& c, const YAML::Node& n, const std
     if (!(s.value > 0)) c.fail(n["step"], key + ".step must be > 0");
     if (b.value < a.value) c.fail(n["to"], key + ": to must be >= from");
     const double count = std::floor((b.value - a.value) / s.value + 1e-9) + 1;
-    if (count > 1e6) c.fail(n, key + ": more than 1,000,000 values");
+    if (!(count <= 1e6)) c.fail(n, key + ": more than 1,000,000 values");
     for (std::size_t i = 0; i < static_cast<std::size_t>(count); ++i)
       v.push_back(
           {std::round((a.value + static_cast<double>(i) * s.value) * 1e10) / 1e10, a.relative});
