@@ -34,6 +34,14 @@ same() {
   fi
   echo "ok: $2 equals $1 ($(($(wc -l < "$1") - 1)) rows)"
 }
+# A config error is reported with file:line:column before any work (exit 2, nothing written).
+printf 'datasets:\n  - {map: map.ply}\nupsample:\n  voxel-grid-dilation: {iterations: [1, lots]}\n' > bad.yaml
+set +e
+"$S" sweep bad.yaml --out bad 2> bad.txt
+rc=$?
+set -e
+grep -q "bad.yaml:4:41: upsample.voxel-grid-dilation.iterations: expected a number, got 'lots'" bad.txt &&
+  [ "$rc" = 2 ] && [ ! -e bad ] || { echo "FAIL: config error: rc $rc, $(cat bad.txt)"; exit 1; }
 "$S" sweep sweep.yaml --out full --threads 1 -q
 total=$(($(wc -l < full/results.csv) - 1))
 [ "$total" = $((2 * 17 * 5)) ] || { echo "FAIL: $total rows"; exit 1; }

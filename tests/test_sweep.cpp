@@ -409,3 +409,23 @@ TEST(SweepLog, RoundTripAndResumeAfterPartialLine) {
   EXPECT_EQ(final_table(rows, 10).size(), 3u);
   EXPECT_THROW(final_table(rows, 9), InputError);
 }
+
+TEST(SweepPlot, WritesAPngAtomically) {
+  const auto dir = test::temp_dir();
+  SweepSummary s;
+  EXPECT_THROW(write_deviation_plot(dir / "empty.png", s, "t"), ParameterError);
+  for (int i = 0; i < 12; ++i) {
+    SweepSummary::PerDataset p;
+    p.dataset = "dataset";
+    p.raw_deviation = 0.5 + 0.01 * i;
+    p.best_deviation = 0.4 + 0.02 * (i % 3);
+    s.per_dataset.push_back(p);
+  }
+  const auto png = dir / "plot.png";
+  write_deviation_plot(png, s, "deviation per dataset");
+  const std::string bytes = io::read_file(png);
+  ASSERT_GT(bytes.size(), 1000u);
+  EXPECT_EQ(static_cast<unsigned char>(bytes[0]), 0x89u);
+  EXPECT_EQ(bytes.compare(1, 3, "PNG"), 0);
+  EXPECT_FALSE(std::filesystem::exists(dir / "plot.png.tmp"));
+}
