@@ -72,7 +72,8 @@ if [ "$mode" = resume ]; then
   "$S" sweep sweep.yaml --out crash2 --threads 1 -q &
   pid=$!
   for _ in $(seq 1 6000); do
-    n=$(($(wc -l < crash2/rows.jsonl 2>/dev/null || echo 1) - 1))
+    n=0
+    [ -f crash2/rows.jsonl ] && n=$(($(wc -l < crash2/rows.jsonl) - 1))
     [ "$n" -ge $((total / 3)) ] && break
     sleep 0.01
   done
