@@ -868,7 +868,9 @@ void SweepRunner::run_unit(const WorkUnit& unit, const std::function<bool(std::s
     std::map<std::size_t, std::vector<std::size_t>> needed;  // set -> filter settings
     for (std::size_t f = 0; f < F; ++f)
       if (!skip(combo(f, u))) needed[S.set_of[f]].push_back(f);
-    for (const auto& [set, fs] : needed) {
+    for (const auto& entry : needed) {
+      const std::size_t set = entry.first;  // (a lambda below uses it: no structured binding)
+      const std::vector<std::size_t>& fs = entry.second;
       std::vector<Row> rows;  // one batch per distinct kept set
       const PointCloud filtered = map.select(S.sets[set]);
       PointCloud out;
