@@ -69,5 +69,6 @@ class ProgressBar {
 Command add_upsample_command(CLI::App& app, Globals& g);
 Command add_simulate_command(CLI::App& app, Globals& g);
 Command add_process_command(CLI::App& app, Globals& g);
+Command add_sweep_command(CLI::App& app, Globals& g);
 
 }  // namespace slampost::cli
