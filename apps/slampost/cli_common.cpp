@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 
 namespace slampost::cli {
 
@@ -37,9 +38,10 @@ json report_json(const io::ReadReport& r) {
   return j;
 }
 
-ProgressBar::ProgressBar(const Globals& g, std::size_t total)
-    : on_(!g.quiet && !g.json_out),
+ProgressBar::ProgressBar(bool enabled, std::size_t total, bool eta)
+    : on_(enabled),
       tty_(isatty(STDERR_FILENO) != 0),
+      eta_(eta),
       total_(std::max<std::size_t>(total, 1)),
       t0_(std::chrono::steady_clock::now()) {}
 
@@ -47,21 +49,47 @@ ProgressBar::~ProgressBar() {
   if (open_) std::cerr << "\n" << std::flush;
 }
 
+std::string duration_text(double s) {
+  char b[32];
+  if (!std::isfinite(s) || s < 0) return "?";
+  if (s < 60)
+    std::snprintf(b, sizeof b, "%.0fs", s);
+  else if (s < 3600)
+    std::snprintf(b, sizeof b, "%dm%02ds", static_cast<int>(s) / 60, static_cast<int>(s) % 60);
+  else
+    std::snprintf(b, sizeof b, "%dh%02dm", static_cast<int>(s) / 3600,
+                  (static_cast<int>(s) % 3600) / 60);
+  return b;
+}
+
 void ProgressBar::update(std::size_t done, const std::string& label) {
+  done_ = std::min(done, total_);
+  const bool new_label = label != label_ || !shown_;
+  label_ = label;
   if (!on_) return;
-  done = std::min(done, total_);
-  char line[160];
+  const auto now = std::chrono::steady_clock::now();
+  const double gap = std::chrono::duration<double>(now - last_).count();
+  if (!new_label && done_ < total_ && gap < (tty_ ? 0.5 : 10.0)) return;
+  last_ = now;
+  shown_ = true;
+  const double el = since(t0_);
+  std::string tail;
+  if (eta_) {
+    const double f = static_cast<double>(done_) / static_cast<double>(total_);
+    tail = ", ETA " + (f > 0 ? duration_text(el * (1 - f) / f) : std::string("?"));
+  }
+  char line[256];
   if (!tty_) {
-    std::snprintf(line, sizeof line, "[%zu/%zu] %s (%.1f s)\n", done, total_, label.c_str(),
-                  since(t0_));
+    std::snprintf(line, sizeof line, "[%zu/%zu] %s (%s elapsed%s)\n", done_, total_, label_.c_str(),
+                  duration_text(el).c_str(), tail.c_str());
     std::cerr << line << std::flush;
     return;
   }
   constexpr std::size_t kWidth = 24;
-  const std::size_t fill = done * kWidth / total_;
+  const std::size_t fill = done_ * kWidth / total_;
   const std::string bar = std::string(fill, '#') + std::string(kWidth - fill, '.');
-  std::snprintf(line, sizeof line, "\r[%s] %zu/%zu %-40.40s %6.1f s", bar.c_str(), done, total_,
-                label.c_str(), since(t0_));
+  std::snprintf(line, sizeof line, "\r[%s] %zu/%zu %-38.38s %6.1f s%s   ", bar.c_str(), done_, total_,
+                label_.c_str(), el, tail.c_str());
   std::cerr << line << std::flush;
   open_ = true;
 }

@@ -46,24 +46,34 @@ io::Encoding encoding_from_flags(bool ascii, bool binary, bool compressed, bool 
 json label_scores(const PointCloud& c, const filters::FilterResult& r);
 
 /// A progress bar on stderr for work in `total` steps: redrawn in place on a terminal
-/// ("[#####.....] 3/6 upsample  1.2 s"), one line per step otherwise (logs), nothing with
-/// --quiet or --json.
+/// ("[#####.....] 3/6 upsample  1.2 s", with the ETA when asked), lines otherwise (logs).
+/// A step with a new label is always shown; with an unchanged label the bar is redrawn at most
+/// twice a second on a terminal and every 10 s in a log. Silent when disabled.
 class ProgressBar {
  public:
-  ProgressBar(const Globals& g, std::size_t total);
+  ProgressBar(bool enabled, std::size_t total, bool eta = false);
+  /// Enabled unless --quiet or --json.
+  ProgressBar(const Globals& g, std::size_t total, bool eta = false)
+      : ProgressBar(!g.quiet && !g.json_out, total, eta) {}
   ~ProgressBar();
   ProgressBar(const ProgressBar&) = delete;
   ProgressBar& operator=(const ProgressBar&) = delete;
   /// `done` steps of `total` are complete; `label` names the one in progress.
-  void update(std::size_t done, const std::string& label);
+  void update(std::size_t done, const std::string& label = "");
+  /// `n` more steps are complete.
+  void add(std::size_t n) { update(done_ + n, label_); }
   /// Completes the bar (and ends its line on a terminal).
   void finish(const std::string& label = "done");
 
  private:
-  bool on_ = false, tty_ = false, open_ = false;
-  std::size_t total_ = 0;
-  std::chrono::steady_clock::time_point t0_;
+  bool on_ = false, tty_ = false, eta_ = false, open_ = false, shown_ = false;
+  std::size_t total_ = 0, done_ = 0;
+  std::string label_;
+  std::chrono::steady_clock::time_point t0_, last_;
 };
+
+/// "12s", "3m05s", "1h02m"; "?" when not finite.
+std::string duration_text(double seconds);
 
 // Commands defined in their own files (cmd_*.cpp), registered in main.cpp.
 Command add_upsample_command(CLI::App& app, Globals& g);

@@ -23,49 +23,6 @@ struct SweepArgs {
   std::size_t stop_after = 0;  ///< tests: exit abruptly (code 3) after this many rows
 };
 
-std::string duration(double s) {
-  char b[32];
-  if (!std::isfinite(s) || s < 0) return "?";
-  if (s < 60)
-    std::snprintf(b, sizeof b, "%.0fs", s);
-  else if (s < 3600)
-    std::snprintf(b, sizeof b, "%dm%02ds", static_cast<int>(s) / 60, static_cast<int>(s) % 60);
-  else
-    std::snprintf(b, sizeof b, "%dh%02dm", static_cast<int>(s) / 3600,
-                  (static_cast<int>(s) % 3600) / 60);
-  return b;
-}
-
-/// A progress bar with ETA on stderr (rank 0), at most twice a second (a line every 10 s when
-/// stderr is not a terminal).
-struct ProgressBar {
-  bool enabled = true;
-  std::size_t total = 0, done = 0;
-  std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now(), last{};
-  bool tty = ::isatty(2) != 0;
-  void add(std::size_t n) {
-    done += n;
-    if (!enabled) return;
-    const auto now = std::chrono::steady_clock::now();
-    const double gap = std::chrono::duration<double>(now - last).count();
-    if (done < total && gap < (tty ? 0.5 : 10.0)) return;
-    last = now;
-    const double el = since(t0);
-    const double frac = total ? static_cast<double>(done) / static_cast<double>(total) : 1.0;
-    const double eta = frac > 0 ? el * (1 - frac) / frac : NAN;
-    std::string bar(30, ' ');
-    for (std::size_t i = 0; i < static_cast<std::size_t>(frac * 30); ++i) bar[i] = '=';
-    char b[256];
-    std::snprintf(b, sizeof b, "%s[%s] %zu/%zu %5.1f%%  %s elapsed, ETA %s%s", tty ? "\r" : "",
-                  bar.c_str(), done, total, 100 * frac, duration(el).c_str(), duration(eta).c_str(),
-                  tty ? "   " : "\n");
-    std::cerr << b << std::flush;
-  }
-  void finish() {
-    if (enabled && tty && total) std::cerr << "\n";
-  }
-};
-
 std::string counts_text(const pipeline::SweepCounts& c) {
   nlohmann::json j = {{"combinations", c.combinations},
                       {"knn_passes", c.knn_passes},
@@ -202,9 +159,7 @@ Command add_sweep_command(CLI::App& app, Globals& g) {
       std::cerr << "\n";
     }
 
-    ProgressBar bar;
-    bar.enabled = talk;
-    bar.total = plan.combinations() - already;
+    ProgressBar bar(talk, plan.combinations() - already, /*eta=*/true);
     std::size_t logged = 0;
     auto store = [&](std::vector<pipeline::Row>&& batch) {
       log->append(batch);
@@ -265,7 +220,7 @@ Command add_sweep_command(CLI::App& app, Globals& g) {
       dist::abort(1);
     }
     dist::finalize();
-    bar.finish();
+    bar.finish("combinations done");
 
     // The final table, in combination order, and the summary: written atomically.
     const std::vector<pipeline::Row> table =
