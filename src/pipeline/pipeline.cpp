@@ -12,6 +12,7 @@
 #include "slampost/core/error.hpp"
 #include "slampost/filters/vslam.hpp"
 #include "slampost/io/file.hpp"
+#include "mls_params.hpp"
 #include "yaml_util.hpp"
 
 namespace slampost::pipeline {
@@ -486,21 +487,7 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
     s.input_points = cur.size();
     LazySpacing len{cur, par};
     auto resolve = [&](const search::Length& l) { return len.resolve(l); };
-    upsample::MlsParams p;
-    p.method = u.method;
-    p.search_radius = resolve(u.search_radius);
-    p.order = u.order;
-    p.projection = u.projection;
-    if (u.method == upsample::Method::SampleLocalPlane) {
-      p.upsampling_radius = resolve(u.upsampling_radius);
-      p.upsampling_step = resolve(u.step);
-    }
-    if (u.method == upsample::Method::RandomUniformDensity) p.point_density = u.density;
-    if (u.method == upsample::Method::VoxelGridDilation) {
-      p.voxel_size = resolve(u.voxel_size);
-      p.dilation_iterations = u.iterations;
-    }
-    p.seed = u.seed;
+    upsample::MlsParams p = detail::mls_params(u, resolve);
     p.max_output_points = u.max_points;
     p.parallel = par;
     const auto res = upsample::mls(cur, p);

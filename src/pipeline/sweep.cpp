@@ -26,6 +26,7 @@
 #include "slampost/io/trajectory_io.hpp"
 #include "slampost/search/cell_grid.hpp"
 #include "slampost/sim/simulator.hpp"
+#include "mls_params.hpp"
 #include "yaml_util.hpp"
 
 namespace slampost::pipeline {
@@ -884,21 +885,7 @@ void SweepRunner::run_unit(const WorkUnit& unit, const std::function<bool(std::s
             S.set_spacing[set] = search::compute_spacing(filtered, par_).median;
           return l.resolve(S.set_spacing[set]);
         };
-        upsample::MlsParams p;
-        p.method = us.method;
-        p.search_radius = resolve(us.search_radius);
-        p.order = us.order;
-        p.projection = us.projection;
-        if (us.method == upsample::Method::SampleLocalPlane) {
-          p.upsampling_radius = resolve(us.upsampling_radius);
-          p.upsampling_step = resolve(us.step);
-        }
-        if (us.method == upsample::Method::RandomUniformDensity) p.point_density = us.density;
-        if (us.method == upsample::Method::VoxelGridDilation) {
-          p.voxel_size = resolve(us.voxel_size);
-          p.dilation_iterations = us.iterations;
-        }
-        p.seed = us.seed;
+        upsample::MlsParams p = detail::mls_params(us, resolve);
         p.max_output_points = cfg.max_points;
         p.output_limit = upsample::OutputLimit::Cap;
         p.parallel = par_;
