@@ -8,6 +8,7 @@
 #include "slampost/filters/outlier.hpp"
 #include "slampost/filters/vslam.hpp"
 #include "slampost/io/cloud_io.hpp"
+#include "slampost/search/kdtree.hpp"
 #include "slampost/sim/shapes.hpp"
 #include "test_util.hpp"
 
@@ -337,4 +338,61 @@ TEST(Filters, FarAndHugeOutliersStayExactAndFast) {
   rp.radius = 0.5;
   rp.min_neighbors = 2;
   EXPECT_EQ(filters::radius_outlier_removal(u, rp).kept, ror_oracle(u, 0.5, 2));
+}
+
+// Clouds large enough for every stage of the statistical filter: the k-NN radius estimated on
+// a hashed subsample, the cell-grid kernel, and the kd-tree fallback for sparse outliers (over
+// the grid's sorted copy), or the plain kd-tree path when coordinates are huge. The mean
+// distances must match an independent kd-tree oracle; the summation order may differ, so to
+// within 1e-12 relative.
+TEST(Filters, LargeCloudsMatchKdTreeOracleOnEveryPath) {
+  sim::ShapeParams p;
+  p.shape = sim::Shape::Planes;
+  p.points = 38000;
+  p.noise = 0.002;
+  p.outlier_fraction = 0.05;
+  p.seed = 11;
+  PointCloud c = sim::sample_shape(p);
+  c.attributes.clear();
+  for (int i = 0; i < 200; ++i) c.positions.push_back(c.positions[static_cast<std::size_t>(i * 31)]);
+  const search::KdTree tree(c);
+  for (int k : {8, 30, 50}) {
+    std::vector<double> want(c.size());
+    std::vector<std::uint32_t> idx(static_cast<std::size_t>(k) + 1);
+    std::vector<double> d(static_cast<std::size_t>(k) + 1);
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      const std::size_t m = tree.knn(c.positions[i], idx.size(), idx.data(), d.data());
+      double s = 0;
+      for (std::size_t j = 0; j < m; ++j) s += std::sqrt(d[j]);  // includes one 0: itself
+      want[i] = s / static_cast<double>(k);
+    }
+    for (int variant = 0; variant < 2; ++variant) {
+      PointCloud v = c;
+      std::vector<double> w = want;
+      if (variant == 1) {
+        // A point at 2e20 forces the plain path; it changes no other point's neighbours.
+        const Eigen::Vector3f far(2e20f, 0.f, 0.f);
+        std::vector<double> all;
+        for (const auto& q : c.positions) all.push_back(std::sqrt((far.cast<double>() - q.cast<double>()).squaredNorm()));
+        std::sort(all.begin(), all.end());
+        double s = 0;
+        for (int j = 0; j < k; ++j) s += all[static_cast<std::size_t>(j)];
+        v.positions.push_back(far);
+        w.push_back(s / static_cast<double>(k));
+      }
+      filters::StatisticalParams sp;
+      sp.k = k;
+      sp.parallel = Parallel{1};
+      const auto a = filters::statistical_outlier_removal(v, sp);
+      sp.parallel = Parallel{2};
+      const auto b = filters::statistical_outlier_removal(v, sp);
+      ASSERT_EQ(a.mean_distances.size(), v.size());
+      std::size_t bad = 0;
+      for (std::size_t i = 0; i < v.size(); ++i)
+        bad += !(std::abs(a.mean_distances[i] - w[i]) <= 1e-12 * std::max(1.0, w[i]));
+      EXPECT_EQ(bad, 0u) << "variant " << variant << " k=" << k;
+      EXPECT_EQ(a.mean_distances, b.mean_distances);
+      EXPECT_EQ(a.kept, b.kept);
+    }
+  }
 }

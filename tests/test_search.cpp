@@ -1,11 +1,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <random>
 #include <vector>
 
 #include "slampost/core/error.hpp"
+#include "slampost/search/cell_grid.hpp"
 #include "slampost/search/kdtree.hpp"
 #include "test_util.hpp"
 
@@ -148,4 +150,49 @@ TEST(Search, HugeCoordinatesAreSearchedExactly) {
   EXPECT_EQ(idx[0], 1u);
   EXPECT_EQ(idx[3], 2u);
   EXPECT_EQ(tree.radius_count({0, 0, 0}, 1.0), 2u);
+}
+
+// The cell grid's two-pass parallel sort: every point in the cell cell_of gives it, input order
+// kept within a cell, and the same grid for any thread count. 200,000 points make several
+// input chunks and buckets; a few far points are clamped into the border cells.
+TEST(CellGrid, StableSortByCellForAnyThreadCount) {
+  PointCloud c = test::random_cloud(200000, 21, 2.0f);
+  for (int i = 0; i < 50; ++i) c.positions.push_back(c.positions[static_cast<std::size_t>(i * 13)]);
+  c.positions.push_back({-50.f, 1.f, 1.f});
+  c.positions.push_back({1.f, 80.f, -40.f});
+  const Eigen::Vector3d lo(0, 0, 0), hi(2, 2, 2);
+  const search::CellGrid a(c.positions, 0.021, 4 * c.size(), lo, hi, Parallel{1});
+  const search::CellGrid b(c.positions, 0.021, 4 * c.size(), lo, hi, Parallel{2});
+  ASSERT_EQ(a.cells(), b.cells());
+  EXPECT_TRUE(std::equal(a.order.begin(), a.order.end(), b.order.begin(), b.order.end()));
+  EXPECT_TRUE(std::equal(a.xs.begin(), a.xs.end(), b.xs.begin(), b.xs.end()));
+  const auto d = a.dims();
+  std::vector<char> seen(c.size(), 0);
+  std::size_t total = 0;
+  for (std::size_t cell = 0; cell < a.cells(); ++cell) {
+    ASSERT_EQ(a.start(cell), b.start(cell));
+    ASSERT_LE(a.start(cell), a.start(cell + 1));
+    const auto ci = static_cast<std::int64_t>(cell);
+    const std::array<std::int64_t, 3> want{ci % d[0], (ci / d[0]) % d[1], ci / (d[0] * d[1])};
+    for (std::uint32_t s = a.start(cell); s < a.start(cell + 1); ++s) {
+      const std::uint32_t i = a.order[s];
+      ASSERT_LT(i, c.size());
+      EXPECT_EQ(a.cell_of(c.positions[i]), want);
+      EXPECT_EQ(Eigen::Vector3f(a.xs[s], a.ys[s], a.zs[s]), c.positions[i]);
+      if (s > a.start(cell)) {
+        EXPECT_LT(a.order[s - 1], i);
+      }
+      seen[i] = 1;
+      ++total;
+    }
+  }
+  EXPECT_EQ(total, c.size());
+  EXPECT_EQ(std::count(seen.begin(), seen.end(), 1), static_cast<std::ptrdiff_t>(c.size()));
+  // The block box gives the same clearance as block_clearance.
+  const std::array<std::int64_t, 3> cc{40, 50, 60};
+  const auto box = a.block_box(cc[0], cc[1], cc[2], 1);
+  for (std::size_t i = 0; i < 2000; ++i) {
+    const Eigen::Vector3f& p = c.positions[i * 97];
+    EXPECT_EQ(box.clearance(p), a.block_clearance(p, cc[0], cc[1], cc[2], 1));
+  }
 }

@@ -3,6 +3,8 @@
 #include <sys/mman.h>
 
 #include <cstdint>
+#include <cstdlib>
+#include <new>
 
 namespace slampost {
 
@@ -16,5 +18,24 @@ void advise_huge_pages(void* p, std::size_t bytes) {
   (void)madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
 #endif
 }
+
+void* allocate_huge(std::size_t bytes) {
+  constexpr std::size_t kHuge = std::size_t{2} << 20;
+  void* p = nullptr;
+  if (bytes >= (std::size_t{1} << 20)) {
+    if (bytes > SIZE_MAX - kHuge) throw std::bad_alloc();
+    const std::size_t size = (bytes + kHuge - 1) & ~(kHuge - 1);
+    p = std::aligned_alloc(kHuge, size);
+#ifdef MADV_HUGEPAGE
+    if (p) (void)madvise(p, size, MADV_HUGEPAGE);
+#endif
+  } else {
+    p = std::malloc(bytes == 0 ? 1 : bytes);
+  }
+  if (!p) throw std::bad_alloc();
+  return p;
+}
+
+void deallocate_huge(void* p) noexcept { std::free(p); }
 
 }  // namespace slampost

@@ -1,11 +1,17 @@
 #include "slampost/filters/outlier.hpp"
 
+#include <nanoflann.hpp>
+
 #include <algorithm>
 #include <chrono>
-#include <optional>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "slampost/core/error.hpp"
 #include "slampost/core/memory.hpp"
@@ -67,6 +73,85 @@ R with_duplicates(const PointCloud& cloud, Duplicates mode, Run&& run, Expand&& 
 }
 
 
+/// Writes the indices j < n with f[j] <= t, ascending, to out (which must have room for n + 3:
+/// the SIMD path stores 4 lanes at a time); returns their count. NaNs are never below t.
+std::size_t compact_below(const float* f, std::size_t n, float t, std::uint32_t* out) {
+  std::size_t c = 0, j = 0;
+#if defined(__SSE2__)
+  // Per 4-lane comparison mask: the lanes that pass, packed first, and how many there are.
+  struct Lut {
+    alignas(16) std::uint32_t lane[16][4];
+    std::uint8_t count[16];
+  };
+  static constexpr Lut lut = [] {
+    Lut l{};
+    for (int mask = 0; mask < 16; ++mask) {
+      int c4 = 0;
+      for (int b = 0; b < 4; ++b)
+        if (mask & (1 << b)) l.lane[mask][c4++] = static_cast<std::uint32_t>(b);
+      l.count[mask] = static_cast<std::uint8_t>(c4);
+    }
+    return l;
+  }();
+  const __m128 tv = _mm_set1_ps(t);
+  for (; j + 4 <= n; j += 4) {
+    const int mask = _mm_movemask_ps(_mm_cmple_ps(_mm_loadu_ps(f + j), tv));
+    const __m128i idx = _mm_add_epi32(_mm_set1_epi32(static_cast<int>(j)),
+                                      _mm_load_si128(reinterpret_cast<const __m128i*>(lut.lane[mask])));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + c), idx);
+    c += lut.count[mask];
+  }
+#endif
+  for (; j < n; ++j) {
+    out[c] = static_cast<std::uint32_t>(j);
+    c += f[j] <= t;
+  }
+  return c;
+}
+
+/// Rearranges a[0, m) so that a[k] is the (k+1)-th smallest value and a[0, k] hold the k+1
+/// smallest (in an order that depends only on the input): a quickselect whose partitions are
+/// branch-free (the comparisons are data-dependent coin flips that a branchy partition, as in
+/// std::nth_element, mispredicts half the time). k < m; no NaNs.
+void select_smallest(double* a, std::size_t m, std::size_t k) {
+  std::size_t lo = 0, hi = m;
+  while (hi - lo > 12) {
+    // Median of three (branch-free min/max) as the pivot; it is an element of [lo, hi).
+    const double x = a[lo], y = a[lo + (hi - lo) / 2], z = a[hi - 1];
+    const double p = std::max(std::min(x, y), std::min(std::max(x, y), z));
+    // Lomuto partition, branch-free: [lo, s) < p <= [s, i).
+    std::size_t s = lo;
+    for (std::size_t i = lo; i < hi; ++i) {
+      const double v = a[i];
+      a[i] = a[s];
+      a[s] = v;
+      s += v < p;
+    }
+    if (k < s) {
+      hi = s;  // s < hi: p itself is not below p
+    } else if (s > lo) {
+      lo = s;
+    } else {
+      // p is the minimum of the range: split off the values equal to it.
+      for (std::size_t i = lo; i < hi; ++i) {
+        const double v = a[i];
+        a[i] = a[s];
+        a[s] = v;
+        s += v <= p;
+      }
+      if (k < s) return;  // a[lo, s) all equal p, and a[k] is one of them
+      lo = s;
+    }
+  }
+  // Insertion sort of the last few.
+  for (std::size_t i = lo + 1; i < hi; ++i) {
+    const double v = a[i];
+    std::size_t j = i;
+    for (; j > lo && a[j - 1] > v; --j) a[j] = a[j - 1];
+    a[j] = v;
+  }
+}
+
 // Tuning of the grid k-NN kernel (measured on 1M uniform points, k = 50; docs/BENCHMARKS.md):
 // cells 1.15 median k-NN radii wide make the 27-cell block exact for ~99 % of the points; the
 // previous point's (k+1)-th distance, grown 10 %, is a threshold that usually keeps k+1
@@ -97,7 +182,7 @@ struct GridMeanDistance {
     grid.for_each_run(c[0], c[1], c[2], ring, [&](std::uint32_t b, std::uint32_t e) { total += e - b; });
     if (bx.size() < total) {
       for (auto* v : {&bx, &by, &bz, &fdist}) v->resize(total * 2);
-      surv.resize(total * 2);
+      surv.resize(total * 2 + 4);  // compact_below writes up to 3 slots past its count
       sel.resize(total * 2);
     }
     std::size_t o = 0;
@@ -140,12 +225,8 @@ struct GridMeanDistance {
     for (int attempt = 0;; ++attempt) {
       const float ft = t2 == std::numeric_limits<double>::infinity() ? std::numeric_limits<float>::infinity()
                                                                     : static_cast<float>(t2 * (1.0 + 1e-5)) + 1e-37f;
-      std::size_t ns = 0;
-      std::uint32_t* S = surv.data();
-      for (std::size_t j = 0; j < total; ++j) {
-        S[ns] = static_cast<std::uint32_t>(j);
-        ns += F[j] <= ft;
-      }
+      const std::uint32_t* S = surv.data();
+      const std::size_t ns = compact_below(F, total, ft, surv.data());
       m = 0;
       for (std::size_t j = 0; j < ns; ++j) {
         const std::uint32_t i = S[j];
@@ -161,7 +242,7 @@ struct GridMeanDistance {
   }
 
   bool finish(const Eigen::Vector3f&, double clear, std::size_t m, double& hint2, double& mean) {
-    std::nth_element(sel.begin(), sel.begin() + static_cast<std::ptrdiff_t>(k), sel.begin() + static_cast<std::ptrdiff_t>(m));
+    select_smallest(sel.data(), m, k);
     const double kth2 = sel[k];
     hint2 = kth2;
     if (!(clear >= 0) || kth2 > clear * clear) return false;
@@ -174,6 +255,60 @@ struct GridMeanDistance {
   }
 };
 
+/// The kd-tree fallback of the statistical filter, built over the cell grid's sorted copy of
+/// the points (structure of arrays, zero-copy): points close in space are close in memory, so
+/// the tree's build and its searches touch few cache lines (over the input order, which is
+/// often random, every visited point was a cache miss).
+struct SoaDataset {
+  const float* x;
+  const float* y;
+  const float* z;
+  std::size_t n;
+  std::size_t kdtree_get_point_count() const { return n; }
+  float kdtree_get_pt(std::uint32_t i, std::size_t d) const { return d == 0 ? x[i] : d == 1 ? y[i] : z[i]; }
+  template <class BBox>
+  bool kdtree_get_bbox(BBox&) const { return false; }
+};
+using SoaTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, SoaDataset, float>, SoaDataset, 3, std::uint32_t>;
+
+/// The k+1 smallest exact (double) squared distances to q, as a max-heap. nanoflann prunes and
+/// pre-filters in float; the float bound is widened by 1e-5 relative (a float squared distance
+/// is within 5 * 2^-24 of the exact one), so no point at or inside the exact worst distance is
+/// lost; acceptance is decided on the exact distance. Indices are not kept: the filter needs
+/// only the distances (ties at equal distance contribute equal terms).
+class HeapKnn {
+ public:
+  HeapKnn(std::size_t k1, double* heap, const SoaDataset& d, const Eigen::Vector3f& q)
+      : k1_(k1), h_(heap), d_(d), qx_(q.x()), qy_(q.y()), qz_(q.z()) {}
+  std::size_t size() const { return n_; }
+  bool full() const { return n_ == k1_; }
+  float worstDist() const { return worst_; }
+  bool addPoint(float, std::uint32_t i) {
+    const double dx = qx_ - static_cast<double>(d_.x[i]), dy = qy_ - static_cast<double>(d_.y[i]), dz = qz_ - static_cast<double>(d_.z[i]);
+    const double d = dx * dx + dy * dy + dz * dz;
+    if (n_ < k1_) {
+      h_[n_++] = d;
+      std::push_heap(h_, h_ + n_);
+    } else if (d < h_[0]) {
+      std::pop_heap(h_, h_ + n_);
+      h_[n_ - 1] = d;
+      std::push_heap(h_, h_ + n_);
+    } else {
+      return true;
+    }
+    if (n_ == k1_) worst_ = std::nextafter(static_cast<float>(h_[0] * (1.0 + 1e-5)), std::numeric_limits<float>::infinity());
+    return true;
+  }
+
+ private:
+  std::size_t k1_;
+  std::size_t n_ = 0;
+  double* h_;
+  const SoaDataset& d_;
+  double qx_, qy_, qz_;
+  float worst_ = std::numeric_limits<float>::infinity();
+};
+
 /// Mean k-NN distances of every point. Uses the cell grid where it is exact and the kd-tree for
 /// the rest (sparse regions, far outliers, tiny clouds). The work per point and the order of
 /// every sum depend only on the data, never on the thread count.
@@ -181,30 +316,54 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
   const std::size_t n = cloud.size();
   std::vector<double> md;
   resize_huge(md, n);
-  std::vector<char> done(n, 0);
-  std::optional<search::KdTree> tree;
-  bool speculative_tree = false;
+  std::optional<search::CellGrid> grid;  // the real grid, when the cloud has one
+  std::vector<char> done;                // per sorted slot of the grid: answered by it
+  std::optional<SoaTree> soa_tree;       // the fallback over the grid's sorted copy
+  std::optional<SoaDataset> soa;
+  // nanoflann works in float: coordinates beyond 1e15 would overflow its squared distances.
+  // search::KdTree searches such clouds exhaustively; they take the plain path below.
+  bool huge = false;
+  for (const auto& p : cloud.positions) huge |= p.cwiseAbs().maxCoeff() > 1e15f;
   if (n > 4 * (k + 1) && n >= 256) {
-    // 1. Estimate the k-NN radius on a deterministic sample with a first, coarse grid.
+    // 1. Estimate the k-NN radius with a first, coarse grid over a subsample: on a random
+    //    1/s of the points, the radius that holds k/s other points is, in expectation, the one
+    //    that holds k of all the points, whatever the local dimension (surface or volume). The
+    //    subsample is picked by a hash of the index (deterministic; no pattern of the input
+    //    order, such as scan lines, can bias it), and 512 of its points are queried.
     // The grids span a robust box (0.1 % quantiles per axis) so that far outliers, clamped into
     // the border cells, do not stretch the cells; in double, so that huge coordinates cannot
     // overflow.
-    const auto [blo, bhi] = search::robust_bounds(cloud.positions);
+    const auto [blo, bhi] = search::robust_bounds(cloud.positions, 0.001, par);
     const Eigen::Vector3d e = bhi - blo;
     const double diag = std::max(e.norm(), 1e-30);
     const double vol = std::max(e.x() * e.y() * e.z(), std::pow(diag * 1e-3, 3));
-    const double h0 = std::cbrt(vol * static_cast<double>(k + 1) / static_cast<double>(n));
+    const std::size_t sub = std::clamp<std::size_t>((k + 1) / 6, 1, std::max<std::size_t>(1, n / 4096));
+    const std::size_t k_sub = std::max<std::size_t>(1, (k + sub / 2) / sub);
+    std::vector<Eigen::Vector3f> sample;
+    if (sub > 1) {
+      sample.reserve(n / sub + n / (4 * sub) + 16);
+      for (std::size_t i = 0; i < n; ++i) {
+        std::uint64_t z = (static_cast<std::uint64_t>(i) + 1) * 0x9E3779B97F4A7C15ull;  // splitmix64
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        z ^= z >> 31;
+        if (z % sub == 0) sample.push_back(cloud.positions[i]);
+      }
+    }
+    const std::span<const Eigen::Vector3f> est = sub > 1 ? std::span<const Eigen::Vector3f>(sample) : std::span<const Eigen::Vector3f>(cloud.positions);
+    const std::size_t m = est.size();
+    const double h0 = std::cbrt(vol * static_cast<double>(k_sub + 1) / static_cast<double>(m));
     std::vector<double> radii;
-    if (std::isfinite(h0) && h0 > 0) {
-      const search::CellGrid g0(cloud.positions, h0, 2 * n + 64, blo, bhi);
-      GridMeanDistance f{g0, k};
-      const std::size_t samples = std::min<std::size_t>(n, 512);
+    if (std::isfinite(h0) && h0 > 0 && m > 4 * (k_sub + 1)) {
+      const search::CellGrid g0(est, h0, 2 * m + 64, blo, bhi, par);
+      GridMeanDistance f{g0, k_sub};
+      const std::size_t samples = std::min<std::size_t>(m, 512);
       for (std::size_t s = 0; s < samples; ++s) {
-        const std::size_t i = s * n / samples;
+        const std::size_t i = s * m / samples;
         double hint = 0, mean = 0;
-        const auto c = g0.cell_of(cloud.positions[i]);
+        const auto c = g0.cell_of(est[i]);
         for (std::int64_t ring = 1; ring <= 4; ++ring)
-          if (f(cloud.positions[i], c, ring, hint, mean)) {
+          if (f(est[i], c, ring, hint, mean)) {
             radii.push_back(std::sqrt(hint));
             break;
           }
@@ -216,9 +375,13 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
       if (r_med > diag * 1e-9 && std::isfinite(r_med)) {
         // 2. The real grid: cells about one k-NN radius wide, so the 27-cell block around a
         //    point usually contains its k nearest neighbours.
-        const search::CellGrid g(cloud.positions, kCellOverRadius * r_med, 4 * n + 64, blo, bhi);
+        grid.emplace(cloud.positions, kCellOverRadius * r_med, 4 * n + 64, blo, bhi, par);
+        const search::CellGrid& g = *grid;
+        done.assign(n, 0);
+        if (!huge) soa.emplace(SoaDataset{g.xs.data(), g.ys.data(), g.zs.data(), n});
         // Points the grid cannot answer exactly go to a kd-tree. When the sample says there
         // will be some (sparse outliers), the tree is built while the grid pass runs.
+        bool speculative_tree = false;
         {
           GridMeanDistance f{g, k};
           std::size_t fails = 0;
@@ -229,7 +392,7 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
             const auto c = g.cell_of(cloud.positions[i]);
             fails += !(f(cloud.positions[i], c, kRing, hint, mean) || f(cloud.positions[i], c, kRing + 1, hint, mean));
           }
-          speculative_tree = fails >= 2;
+          speculative_tree = fails >= 2 && soa;
         }
         auto grid_pass = [&] {
           par.for_range(g.cells(), 64, [&](std::size_t cb, std::size_t ce) {
@@ -241,13 +404,14 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
               const std::array<std::int64_t, 3> c{ci % dims[0], (ci / dims[0]) % dims[1], ci / (dims[0] * dims[1])};
               double hint = r_med * r_med;
               f.load(c, kRing);
+              const search::CellGrid::BlockBox box = g.block_box(c[0], c[1], c[2], kRing);
               for (std::uint32_t sl = g.start(cell); sl < g.start(cell + 1); ++sl) {
-                const std::uint32_t i = g.order[sl];
-                const Eigen::Vector3f& q = cloud.positions[i];
+                // The query from the grid's sorted copy (the input order may be random).
+                const Eigen::Vector3f q(g.xs[sl], g.ys[sl], g.zs[sl]);
                 double mean;
                 // The cell's block (loaded once for all its points) usually suffices; the next
                 // ring catches points near a cell face.
-                bool ok = f.solve(q, g.block_clearance(q, c[0], c[1], c[2], kRing), hint, mean);
+                bool ok = f.solve(q, box.clearance(q), hint, mean);
                 if (!ok) {
                   const double h1 = hint;
                   ok = f(q, c, kRing + 1, hint, mean);
@@ -255,29 +419,64 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
                   f.load(c, kRing);
                 }
                 if (ok) {
-                  md[i] = mean;
-                  done[i] = 1;
+                  md[g.order[sl]] = mean;
+                  done[sl] = 1;
                 }
               }
             }
           });
         };
-        if (speculative_tree) par.invoke([&] { tree.emplace(cloud); }, grid_pass);
+        auto build_tree = [&] {
+          soa_tree.emplace(3, *soa, nanoflann::KDTreeSingleIndexAdaptorParams(16, nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex));
+          soa_tree->buildIndex();
+        };
+        if (speculative_tree) par.invoke(build_tree, grid_pass);
         else grid_pass();
+        // 3. The rest, in sorted-slot order (neighbouring queries visit the same tree nodes).
+        std::vector<std::uint32_t> rest;
+        for (std::uint32_t sl = 0; sl < n; ++sl)
+          if (!done[sl]) rest.push_back(sl);
+        if (rest.empty()) return md;
+        if (soa) {
+          if (!soa_tree) build_tree();
+          par.for_range(rest.size(), 256, [&](std::size_t b, std::size_t e) {
+            std::vector<double> heap(k + 1);
+            for (std::size_t r = b; r < e; ++r) {
+              const std::uint32_t sl = rest[r];
+              const Eigen::Vector3f q(g.xs[sl], g.ys[sl], g.zs[sl]);
+              HeapKnn set(k + 1, heap.data(), *soa, q);
+              soa_tree->findNeighbors(set, q.data(), nanoflann::SearchParams());
+              // Ascending, as the kd-tree path below sums them; the query itself is one of
+              // the zeros (n > k + 1 here, so the heap is full).
+              std::sort_heap(heap.begin(), heap.end());
+              double sum = 0.0;
+              for (std::size_t j = 0; j <= k; ++j) sum += std::sqrt(heap[j]);
+              md[g.order[sl]] = sum / static_cast<double>(k);
+            }
+          });
+          return md;
+        }
       }
     }
   }
+  // The plain path: tiny or degenerate clouds, huge coordinates; every point not answered yet.
   std::vector<std::uint32_t> rest;
-  for (std::size_t i = 0; i < n; ++i)
-    if (!done[i]) rest.push_back(static_cast<std::uint32_t>(i));
+  if (grid) {
+    for (std::uint32_t sl = 0; sl < n; ++sl)
+      if (!done[sl]) rest.push_back(grid->order[sl]);
+    std::sort(rest.begin(), rest.end());
+  } else {
+    rest.resize(n);
+    for (std::size_t i = 0; i < n; ++i) rest[i] = static_cast<std::uint32_t>(i);
+  }
   if (rest.empty()) return md;
-  if (!tree) tree.emplace(cloud);
+  const search::KdTree tree(cloud);
   par.for_range(rest.size(), 256, [&](std::size_t b, std::size_t e) {
     std::vector<std::uint32_t> idx(k + 1);
     std::vector<double> d(k + 1);
     for (std::size_t r = b; r < e; ++r) {
       const std::uint32_t i = rest[r];
-      const std::size_t c = tree->knn(cloud.positions[i], k + 1, idx.data(), d.data());
+      const std::size_t c = tree.knn(cloud.positions[i], k + 1, idx.data(), d.data());
       double sum = 0.0;
       std::size_t used = 0;
       bool self_skipped = false;
@@ -301,14 +500,14 @@ std::vector<std::uint32_t> radius_counts(const PointCloud& cloud, double r, std:
   const std::size_t n = cloud.size();
   std::vector<std::uint32_t> cnt(n, 0);
   if (n == 0) return cnt;
-  const auto [blo, bhi] = search::robust_bounds(cloud.positions);
-  const search::CellGrid g(cloud.positions, r * (1.0 + 1e-6), 4 * n + 64, blo, bhi);
+  const auto [blo, bhi] = search::robust_bounds(cloud.positions, 0.001, par);
+  const search::CellGrid g(cloud.positions, r * (1.0 + 1e-6), 4 * n + 64, blo, bhi, par);
   const double r2 = r * r;
   par.for_range(g.cells(), 64, [&](std::size_t cb, std::size_t ce) {
     for (std::size_t cell = cb; cell < ce; ++cell) {
       for (std::uint32_t sl = g.start(cell); sl < g.start(cell + 1); ++sl) {
         const std::uint32_t i = g.order[sl];
-        const Eigen::Vector3f& q = cloud.positions[i];
+        const Eigen::Vector3f q(g.xs[sl], g.ys[sl], g.zs[sl]);  // sorted copy: no cache miss
         const double qx = q.x(), qy = q.y(), qz = q.z();
         const auto c = g.cell_of(q);
         std::size_t found = 0;

@@ -130,8 +130,8 @@ RadiusSweep radius_sweep(const PointCloud& cloud, const RadiusSweepParams& p) {
   // every neighbour), keeping the w smallest squared distances of each point, sorted.
   std::vector<double> slots(n * w);
   std::vector<std::uint32_t> lens(n, 0);
-  const auto [blo, bhi] = search::robust_bounds(cloud.positions);
-  const search::CellGrid g(cloud.positions, p.max_radius * (1.0 + 1e-6), 4 * n + 64, blo, bhi);
+  const auto [blo, bhi] = search::robust_bounds(cloud.positions, 0.001, p.parallel);
+  const search::CellGrid g(cloud.positions, p.max_radius * (1.0 + 1e-6), 4 * n + 64, blo, bhi, p.parallel);
   const double r2 = p.max_radius * p.max_radius;
   p.parallel.for_range(g.cells(), 64, [&](std::size_t cb, std::size_t ce) {
     std::vector<double> cand;

@@ -10,25 +10,28 @@
 namespace slampost::search {
 
 std::pair<Eigen::Vector3d, Eigen::Vector3d> robust_bounds(std::span<const Eigen::Vector3f> pts,
-                                                          double q) {
+                                                          double q, const Parallel& par) {
   Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
   if (pts.empty()) return {lo, hi};
   const std::size_t n = pts.size(), m = std::min<std::size_t>(n, 200000);
-  std::vector<double> v(m);
-  for (int a = 0; a < 3; ++a) {
-    for (std::size_t s = 0; s < m; ++s) v[s] = pts[s * n / m][a];
-    const auto lo_i = static_cast<std::ptrdiff_t>(std::floor(q * static_cast<double>(m - 1)));
-    const auto hi_i =
-        static_cast<std::ptrdiff_t>(std::ceil((1.0 - q) * static_cast<double>(m - 1)));
-    std::nth_element(v.begin(), v.begin() + lo_i, v.end());
-    lo[a] = v[static_cast<std::size_t>(lo_i)];
-    std::nth_element(v.begin(), v.begin() + hi_i, v.end());
-    hi[a] = v[static_cast<std::size_t>(hi_i)];
-  }
+  const auto lo_i = static_cast<std::ptrdiff_t>(std::floor(q * static_cast<double>(m - 1)));
+  const auto hi_i = static_cast<std::ptrdiff_t>(std::ceil((1.0 - q) * static_cast<double>(m - 1)));
+  par.for_range(3, 1, [&](std::size_t a0, std::size_t a1) {
+    std::vector<float> v(m);  // the coordinates are floats: selecting them in float is exact
+    for (std::size_t a = a0; a < a1; ++a) {
+      const int ax = static_cast<int>(a);
+      for (std::size_t s = 0; s < m; ++s) v[s] = pts[s * n / m][ax];
+      std::nth_element(v.begin(), v.begin() + lo_i, v.end());
+      lo[ax] = v[static_cast<std::size_t>(lo_i)];
+      std::nth_element(v.begin() + lo_i, v.begin() + hi_i, v.end());
+      hi[ax] = v[static_cast<std::size_t>(hi_i)];
+    }
+  });
   return {lo, hi};
 }
 
-CellGrid::CellGrid(std::span<const Eigen::Vector3f> pts, double cell_size, std::size_t max_cells)
+CellGrid::CellGrid(std::span<const Eigen::Vector3f> pts, double cell_size, std::size_t max_cells,
+                   const Parallel& par)
     : h_(cell_size) {
   Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
   if (!pts.empty()) {
@@ -38,17 +41,17 @@ CellGrid::CellGrid(std::span<const Eigen::Vector3f> pts, double cell_size, std::
       hi = hi.cwiseMax(p.cast<double>());
     }
   }
-  init(pts, max_cells, lo, hi);
+  init(pts, max_cells, lo, hi, par);
 }
 
 CellGrid::CellGrid(std::span<const Eigen::Vector3f> pts, double cell_size, std::size_t max_cells,
-                   const Eigen::Vector3d& lo, const Eigen::Vector3d& hi)
+                   const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, const Parallel& par)
     : h_(cell_size) {
-  init(pts, max_cells, lo, hi.cwiseMax(lo));
+  init(pts, max_cells, lo, hi.cwiseMax(lo), par);
 }
 
 void CellGrid::init(std::span<const Eigen::Vector3f> pts, std::size_t max_cells, Eigen::Vector3d lo,
-                    Eigen::Vector3d hi) {
+                    Eigen::Vector3d hi, const Parallel& par) {
   if (!(h_ > 0) || !std::isfinite(h_))
     throw ParameterError("CellGrid: cell size must be finite and > 0");
   if (pts.size() > UINT32_MAX - 1) throw ParameterError("CellGrid: too many points");
@@ -66,47 +69,111 @@ void CellGrid::init(std::span<const Eigen::Vector3f> pts, std::size_t max_cells,
     }
     h_ *= std::max(1.01, std::cbrt(cx * cy * cz / static_cast<double>(max_cells)));
   }
-  // Counting sort of the points by cell key (large arrays advised to use huge pages: their
-  // first-touch page faults otherwise cost more than the sort).
+  // A stable sort of the points by cell key in two cache-friendly passes (one counting sort
+  // over all the cells would increment and read a cell counter at a random place per point,
+  // a cache miss each on large grids):
+  //  1. fixed chunks of the input (in parallel) count, then scatter, their points into
+  //     buckets of consecutive cells, chunk after chunk, so each bucket keeps input order;
+  //  2. each bucket (in parallel) is counting-sorted by cell, with its counters in cache.
+  // The result does not depend on the thread count: chunks and buckets are fixed by the sizes.
+  // The arrays are huge_vectors: whole huge pages, not zeroed (their first-touch page faults
+  // would otherwise cost more than the sort).
   const std::size_t nc = cells();
   const std::size_t n = pts.size();
-  std::vector<std::uint32_t> keys;
-  resize_huge(keys, n);
-  starts_.clear();
-  resize_huge(starts_, nc + 1);
-  for (std::size_t i = 0; i < n; ++i) {
+  // Every element of these is written below.
+  starts_.resize(nc + 1);
+  order.resize(n);
+  xs.resize(n);
+  ys.resize(n);
+  zs.resize(n);
+  int shift = 0;
+  while ((nc >> shift) >= 256) ++shift;
+  const std::size_t buckets = (nc >> shift) + 1;
+  const std::size_t chunk = 1 << 16;
+  const std::size_t chunks = std::max<std::size_t>(1, (n + chunk - 1) / chunk);
+  auto key_of = [&](std::size_t i) {
     const auto c = cell_of(pts[i]);
-    keys[i] = static_cast<std::uint32_t>(key(c[0], c[1], c[2]));
-    ++starts_[keys[i] + 1];
+    return static_cast<std::uint32_t>(key(c[0], c[1], c[2]));
+  };
+  std::vector<std::uint32_t> offset(chunks * buckets, 0);  // per (chunk, bucket): count, then start
+  par.for_range(chunks, 1, [&](std::size_t cb, std::size_t ce) {
+    for (std::size_t t = cb; t < ce; ++t)
+      for (std::size_t i = t * chunk; i < std::min(n, (t + 1) * chunk); ++i)
+        ++offset[t * buckets + (key_of(i) >> shift)];
+  });
+  std::vector<std::uint32_t> bucket_start(buckets + 1, 0);
+  {
+    std::uint32_t run = 0;
+    for (std::size_t b = 0; b < buckets; ++b) {
+      bucket_start[b] = run;
+      for (std::size_t t = 0; t < chunks; ++t) {
+        const std::uint32_t c = offset[t * buckets + b];
+        offset[t * buckets + b] = run;
+        run += c;
+      }
+    }
+    bucket_start[buckets] = run;
   }
-  for (std::size_t k = 0; k < nc; ++k) starts_[k + 1] += starts_[k];
-  resize_huge(order, n);
-  resize_huge(xs, n);
-  resize_huge(ys, n);
-  resize_huge(zs, n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint32_t s = starts_[keys[i]]++;  // starts_[k] runs to the end of cell k
-    order[s] = static_cast<std::uint32_t>(i);
-    xs[s] = pts[i].x();
-    ys[s] = pts[i].y();
-    zs[s] = pts[i].z();
-  }
-  for (std::size_t k = nc; k > 0; --k) starts_[k] = starts_[k - 1];
-  starts_[0] = 0;
+  // Pass 1 writes the final arrays in bucket order; pass 2 sorts each bucket's slice in place
+  // through a small copy (the cell is recomputed from the same coordinates, so it is the same).
+  par.for_range(chunks, 1, [&](std::size_t cb, std::size_t ce) {
+    for (std::size_t t = cb; t < ce; ++t)
+      for (std::size_t i = t * chunk; i < std::min(n, (t + 1) * chunk); ++i) {
+        const std::uint32_t s = offset[t * buckets + (key_of(i) >> shift)]++;
+        order[s] = static_cast<std::uint32_t>(i);
+        xs[s] = pts[i].x();
+        ys[s] = pts[i].y();
+        zs[s] = pts[i].z();
+      }
+  });
+  par.for_range(buckets, 4, [&](std::size_t bb, std::size_t be) {
+    std::vector<std::uint32_t> count(std::size_t{1} << shift), key_tmp, order_tmp;
+    std::vector<Eigen::Vector3f> p_tmp;
+    for (std::size_t b = bb; b < be; ++b) {
+      const std::size_t c0 = b << shift, c1 = std::min(nc, (b + 1) << shift);
+      if (c0 >= c1) continue;
+      std::fill(count.begin(), count.begin() + static_cast<std::ptrdiff_t>(c1 - c0), 0u);
+      const std::uint32_t r0 = bucket_start[b], r1 = bucket_start[b + 1], m = r1 - r0;
+      key_tmp.resize(m);
+      order_tmp.assign(order.begin() + r0, order.begin() + r1);
+      p_tmp.resize(m);
+      for (std::uint32_t r = 0; r < m; ++r) {
+        p_tmp[r] = Eigen::Vector3f(xs[r0 + r], ys[r0 + r], zs[r0 + r]);
+        const auto c = cell_of(p_tmp[r]);
+        key_tmp[r] = static_cast<std::uint32_t>(key(c[0], c[1], c[2]) - c0);
+        ++count[key_tmp[r]];
+      }
+      std::uint32_t run = r0;
+      for (std::size_t c = c0; c < c1; ++c) {
+        starts_[c] = run;
+        const std::uint32_t cnt = count[c - c0];
+        count[c - c0] = run;
+        run += cnt;
+      }
+      for (std::uint32_t r = 0; r < m; ++r) {
+        const std::uint32_t s = count[key_tmp[r]]++;
+        order[s] = order_tmp[r];
+        xs[s] = p_tmp[r].x();
+        ys[s] = p_tmp[r].y();
+        zs[s] = p_tmp[r].z();
+      }
+    }
+  });
+  starts_[nc] = static_cast<std::uint32_t>(n);
 }
 
-double CellGrid::block_clearance(const Eigen::Vector3f& p, std::int64_t cx, std::int64_t cy,
-                                 std::int64_t cz, std::int64_t ring) const {
-  double g = std::numeric_limits<double>::infinity();
+CellGrid::BlockBox CellGrid::block_box(std::int64_t cx, std::int64_t cy, std::int64_t cz,
+                                      std::int64_t ring) const {
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  BlockBox b{};
   const std::int64_t c[3] = {cx, cy, cz};
   const std::int64_t n[3] = {nx_, ny_, nz_};
   for (int a = 0; a < 3; ++a) {
-    const double v = p[a];
-    if (c[a] - ring > 0) g = std::min(g, v - (min_[a] + static_cast<double>(c[a] - ring) * h_));
-    if (c[a] + ring < n[a] - 1)
-      g = std::min(g, (min_[a] + static_cast<double>(c[a] + ring + 1) * h_) - v);
+    b.lo[a] = c[a] - ring > 0 ? min_[a] + static_cast<double>(c[a] - ring) * h_ : -inf;
+    b.hi[a] = c[a] + ring < n[a] - 1 ? min_[a] + static_cast<double>(c[a] + ring + 1) * h_ : inf;
   }
-  return g - h_ * 1e-6;
+  b.margin = h_ * 1e-6;
+  return b;
 }
 
 }  // namespace slampost::search

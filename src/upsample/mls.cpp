@@ -16,6 +16,10 @@
 #include "slampost/search/kdtree.hpp"
 #include "slampost/sim/shapes.hpp"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace slampost::upsample {
 
 std::string_view to_string(Projection p) {
@@ -417,10 +421,27 @@ void fit_neighbourhood(const double* dx, const double* dy, const double* dz, std
 
 /// Fits every input point; fits[i] belongs to input point i. Points are visited in the grid's
 /// cell order (neighbouring queries share their candidates in cache).
-std::unique_ptr<Fit[]> fit_all(const search::CellGrid& grid, std::size_t n, const MlsParams& p,
-                               int order) {
-  auto fits = std::make_unique_for_overwrite<Fit[]>(n);  // not zero-filled: every entry is written
-  advise_huge_pages(fits.get(), n * sizeof(Fit));
+#if defined(__SSE2__)
+/// For a 4-lane comparison mask: the passing lanes packed first, and how many there are.
+struct LaneTable {
+  alignas(16) std::uint32_t lane[16][4];
+  std::uint8_t count[16];
+};
+constexpr LaneTable kLanes = [] {
+  LaneTable t{};
+  for (int mask = 0; mask < 16; ++mask) {
+    int c = 0;
+    for (int b = 0; b < 4; ++b)
+      if (mask & (1 << b)) t.lane[mask][c++] = static_cast<std::uint32_t>(b);
+    t.count[mask] = static_cast<std::uint8_t>(c);
+  }
+  return t;
+}();
+#endif
+
+huge_vector<Fit> fit_all(const search::CellGrid& grid, std::size_t n, const MlsParams& p,
+                         int order) {
+  huge_vector<Fit> fits(n);  // whole huge pages, not zero-filled: every entry is written
   if (n == 0) return fits;
   const double R = p.search_radius, R2 = R * R;
   const auto R2f = static_cast<float>(R * R);
@@ -437,11 +458,30 @@ std::unique_ptr<Fit[]> fit_all(const search::CellGrid& grid, std::size_t n, cons
       // Pass 1: the candidates' slots that pass the radius test (branch-free compaction, in
       // candidate order). Pass 2: their exact double offsets.
       grid.for_each_run(cell[0], cell[1], cell[2], 1, [&](std::uint32_t b, std::uint32_t e) {
-        if (cnt + (e - b) > hit.size()) hit.resize(2 * (cnt + (e - b)));
+        if (cnt + (e - b) + 4 > hit.size()) hit.resize(2 * (cnt + (e - b)) + 4);  // SIMD: 3 spare
         std::uint32_t* H = hit.data();
         if (pcl_rule) {
-          for (std::uint32_t j = b; j < e;
-               ++j) {  // FLANN's L2_Simple<float>, then dist < float(R^2)
+          std::uint32_t j = b;
+#if defined(__SSE2__)
+          // Four candidates at a time, the same float operations in the same order as the
+          // scalar loop below (so the same bits), compacted with a mask lookup.
+          const __m128 vx = _mm_set1_ps(px), vy = _mm_set1_ps(py), vz = _mm_set1_ps(pz);
+          const __m128 vr = _mm_set1_ps(R2f);
+          for (; j + 4 <= e; j += 4) {
+            const __m128 fx = _mm_sub_ps(vx, _mm_loadu_ps(grid.xs.data() + j));
+            const __m128 fy = _mm_sub_ps(vy, _mm_loadu_ps(grid.ys.data() + j));
+            const __m128 fz = _mm_sub_ps(vz, _mm_loadu_ps(grid.zs.data() + j));
+            __m128 d2 = _mm_mul_ps(fx, fx);
+            d2 = _mm_add_ps(d2, _mm_mul_ps(fy, fy));
+            d2 = _mm_add_ps(d2, _mm_mul_ps(fz, fz));
+            const int mask = _mm_movemask_ps(_mm_cmplt_ps(d2, vr));
+            _mm_storeu_si128(reinterpret_cast<__m128i*>(H + cnt),
+                             _mm_add_epi32(_mm_set1_epi32(static_cast<int>(j)),
+                                           _mm_load_si128(reinterpret_cast<const __m128i*>(kLanes.lane[mask]))));
+            cnt += kLanes.count[mask];
+          }
+#endif
+          for (; j < e; ++j) {  // FLANN's L2_Simple<float>, then dist < float(R^2)
             const float fx = px - grid.xs[j], fy = py - grid.ys[j], fz = pz - grid.zs[j];
             float d2 = fx * fx;
             d2 += fy * fy;
@@ -663,12 +703,13 @@ MlsResult mls(const PointCloud& cloud, const MlsParams& params) {
   if (n > UINT32_MAX - 1) throw ParameterError("mls: more than 2^32 - 2 input points");
 
   const auto pts = std::span<const Eigen::Vector3f>(cloud.positions);
-  const auto [glo, ghi] = search::robust_bounds(pts);
+  const auto [glo, ghi] = search::robust_bounds(pts, 0.001, p.parallel);
   // Cells a little wider than R: every candidate within R (under either radius rule) lies in
   // the 27-cell block around the query's cell.
   const search::CellGrid grid(pts, R * (1 + 1e-5),
-                              std::max<std::size_t>(8 * n, std::size_t{1} << 22), glo, ghi);
-  const std::unique_ptr<Fit[]> fits = fit_all(grid, n, p, order);
+                              std::max<std::size_t>(8 * n, std::size_t{1} << 22), glo, ghi,
+                              p.parallel);
+  const huge_vector<Fit> fits = fit_all(grid, n, p, order);
   for (std::size_t i = 0; i < n; ++i) {
     const Fit& f = fits[i];
     r.fitted += f.valid();
@@ -917,7 +958,7 @@ MlsResult mls(const PointCloud& cloud, const MlsParams& params) {
     const double h =
         std::max(p.voxel_size * (p.dilation_iterations + 1), 1e-9 * (ghi - glo).norm());
     const search::CellGrid near_grid(pts, h, std::max<std::size_t>(8 * n, std::size_t{1} << 22),
-                                     glo, ghi);
+                                     glo, ghi, p.parallel);
     p.parallel.for_range(blocks, 1, [&](std::size_t b0, std::size_t b1) {
       for (std::size_t blk = b0; blk < b1; ++blk)
         for (std::size_t k = blk * kBlock; k < std::min(nv, (blk + 1) * kBlock); ++k)

@@ -5,6 +5,8 @@
 /// the buffer. Buffers of several MiB are therefore advised to use transparent huge pages
 /// (madvise(MADV_HUGEPAGE); a no-op where THP is disabled, harmless everywhere).
 #include <cstddef>
+#include <new>
+#include <utility>
 #include <vector>
 
 namespace slampost {
@@ -25,5 +27,41 @@ void resize_huge(std::vector<T>& v, std::size_t n) {
   }
   v.resize(n);
 }
+
+/// Storage for HugeAllocator: blocks of 1 MiB or more are aligned to 2 MiB, rounded up to whole
+/// 2 MiB pages and advised to use huge pages (so none of their pages is a 4 KiB one); smaller
+/// blocks come from malloc. Throws std::bad_alloc.
+void* allocate_huge(std::size_t bytes);
+void deallocate_huge(void* p) noexcept;
+
+/// An allocator for large working buffers that are written before they are read: every block
+/// of 1 MiB or more is backed by whole huge pages, and elements are default-initialised (a
+/// resize does not zero what the caller is about to overwrite).
+template <class T>
+struct HugeAllocator {
+  using value_type = T;
+  HugeAllocator() = default;
+  template <class U>
+  HugeAllocator(const HugeAllocator<U>&) noexcept {}
+  T* allocate(std::size_t n) { return static_cast<T*>(allocate_huge(n * sizeof(T))); }
+  void deallocate(T* p, std::size_t) noexcept { deallocate_huge(p); }
+  template <class U>
+  void construct(U* p) noexcept(noexcept(::new (static_cast<void*>(p)) U)) {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... A>
+  void construct(U* p, A&&... a) {
+    ::new (static_cast<void*>(p)) U(std::forward<A>(a)...);
+  }
+  template <class U>
+  bool operator==(const HugeAllocator<U>&) const noexcept {
+    return true;
+  }
+};
+
+/// A vector for large working buffers (see HugeAllocator): resize leaves new elements
+/// uninitialised for trivial types.
+template <class T>
+using huge_vector = std::vector<T, HugeAllocator<T>>;
 
 }  // namespace slampost

@@ -9,25 +9,34 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <utility>
 #include <vector>
 
+#include "slampost/core/memory.hpp"
+#include "slampost/core/parallel.hpp"
+
 namespace slampost::search {
 
 /// Per-axis quantiles [q, 1 - q] of the coordinates (of a deterministic sample of at most
-/// 200,000 points): a box that far outliers do not stretch.
+/// 200,000 points): a box that far outliers do not stretch. The axes run in parallel; the
+/// result does not depend on the thread count.
 std::pair<Eigen::Vector3d, Eigen::Vector3d> robust_bounds(std::span<const Eigen::Vector3f> points,
-                                                          double q = 0.001);
+                                                          double q = 0.001,
+                                                          const Parallel& parallel = Parallel{1});
 
 class CellGrid {
  public:
   /// cell_size > 0 (units). If the grid would need more than max_cells cells, the cell size is
   /// enlarged until it fits (cell_size() tells the size used). The grid spans [lo, hi]
   /// (default: the points' bounding box); points outside are clamped into the border cells.
-  CellGrid(std::span<const Eigen::Vector3f> points, double cell_size, std::size_t max_cells);
+  /// Within a cell, points keep their input order; the grid is the same for any `parallel`.
   CellGrid(std::span<const Eigen::Vector3f> points, double cell_size, std::size_t max_cells,
-           const Eigen::Vector3d& lo, const Eigen::Vector3d& hi);
+           const Parallel& parallel = Parallel{1});
+  CellGrid(std::span<const Eigen::Vector3f> points, double cell_size, std::size_t max_cells,
+           const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
+           const Parallel& parallel = Parallel{1});
 
   double cell_size() const { return h_; }
   std::array<std::int64_t, 3> dims() const { return {nx_, ny_, nz_}; }
@@ -68,19 +77,38 @@ class CellGrid {
   /// outside the block is at least this far from p. Infinite on sides clamped at the border.
   /// Shrunk by a tiny relative margin so that rounding in cell assignment cannot break it.
   double block_clearance(const Eigen::Vector3f& p, std::int64_t cx, std::int64_t cy,
-                         std::int64_t cz, std::int64_t ring) const;
+                         std::int64_t cz, std::int64_t ring) const {
+    return block_box(cx, cy, cz, ring).clearance(p);
+  }
+
+  /// The faces of a block of cells, for many clearance queries against the same block.
+  struct BlockBox {
+    double lo[3], hi[3];  ///< face coordinates; -inf / +inf on sides clamped at the border
+    double margin;        ///< the tiny safety margin subtracted from every clearance
+    /// Same value as block_clearance(p, ...) for the block this box was made for.
+    double clearance(const Eigen::Vector3f& p) const {
+      double g = std::numeric_limits<double>::infinity();
+      for (int a = 0; a < 3; ++a) {
+        const double v = p[a];
+        g = std::min(g, v - lo[a]);
+        g = std::min(g, hi[a] - v);
+      }
+      return g - margin;
+    }
+  };
+  BlockBox block_box(std::int64_t cx, std::int64_t cy, std::int64_t cz, std::int64_t ring) const;
 
   /// Sorted positions (SoA) and, for each sorted slot, the original point index.
-  std::vector<float> xs, ys, zs;
-  std::vector<std::uint32_t> order;
+  huge_vector<float> xs, ys, zs;
+  huge_vector<std::uint32_t> order;
 
  private:
   void init(std::span<const Eigen::Vector3f> pts, std::size_t max_cells, Eigen::Vector3d lo,
-            Eigen::Vector3d hi);
+            Eigen::Vector3d hi, const Parallel& par);
   Eigen::Vector3d min_;
   double h_;
   std::int64_t nx_ = 1, ny_ = 1, nz_ = 1;
-  std::vector<std::uint32_t> starts_;
+  huge_vector<std::uint32_t> starts_;
 };
 
 }  // namespace slampost::search
