@@ -248,7 +248,32 @@ void accumulate_order2(const double* dx, const double* dy, const double* dz, std
   double* U = scratch + N;
   double* V = scratch + 2 * N;
   double* F = scratch + 3 * N;
-  for (std::size_t j = 0; j < N; ++j) {
+  std::size_t j0 = 0;
+#if defined(__SSE2__)
+  // Two neighbours at a time: each lane does exactly the scalar loop's operations, in its
+  // order (no FMA contraction in SSE2), so the values are the same bits.
+  {
+    const __m128d mx = _mm_set1_pd(mean_rel.x()), my = _mm_set1_pd(mean_rel.y()),
+                  mz = _mm_set1_pd(mean_rel.z());
+    const __m128d ux = _mm_set1_pd(u.x()), uy = _mm_set1_pd(u.y()), uz = _mm_set1_pd(u.z());
+    const __m128d vx = _mm_set1_pd(v.x()), vy = _mm_set1_pd(v.y()), vz = _mm_set1_pd(v.z());
+    const __m128d nx = _mm_set1_pd(n.x()), ny = _mm_set1_pd(n.y()), nz = _mm_set1_pd(n.z());
+    const __m128d sr = _mm_set1_pd(sq_radius), sign = _mm_set1_pd(-0.0);
+    for (; j0 + 2 <= N; j0 += 2) {
+      const __m128d ex = _mm_sub_pd(_mm_loadu_pd(dx + j0), mx);
+      const __m128d ey = _mm_sub_pd(_mm_loadu_pd(dy + j0), my);
+      const __m128d ez = _mm_sub_pd(_mm_loadu_pd(dz + j0), mz);
+      auto dot = [&](__m128d a, __m128d b, __m128d c) {
+        return _mm_add_pd(_mm_add_pd(_mm_mul_pd(ex, a), _mm_mul_pd(ey, b)), _mm_mul_pd(ez, c));
+      };
+      _mm_storeu_pd(U + j0, dot(ux, uy, uz));
+      _mm_storeu_pd(V + j0, dot(vx, vy, vz));
+      _mm_storeu_pd(F + j0, dot(nx, ny, nz));
+      _mm_storeu_pd(W + j0, _mm_div_pd(_mm_xor_pd(dot(ex, ey, ez), sign), sr));  // -(d2) / R2
+    }
+  }
+#endif
+  for (std::size_t j = j0; j < N; ++j) {
     const double ex = dx[j] - mean_rel.x(), ey = dy[j] - mean_rel.y(), ez = dz[j] - mean_rel.z();
     U[j] = ex * u.x() + ey * u.y() + ez * u.z();
     V[j] = ex * v.x() + ey * v.y() + ez * v.z();
@@ -259,6 +284,51 @@ void accumulate_order2(const double* dx, const double* dy, const double* dz, std
   double m00 = 0, m01 = 0, m02 = 0, m03 = 0, m04 = 0, m10 = 0, m11 = 0, m12 = 0, m13 = 0;
   double m20 = 0, m21 = 0, m22 = 0, m30 = 0, m31 = 0, m40 = 0;
   double b0 = 0, b1 = 0, b2 = 0, b3 = 0, b4 = 0, b5 = 0;
+#if defined(__SSE2__)
+  {
+    // The same products and sums as the scalar loop below, two sums per register: every lane
+    // accumulates one sum over the neighbours in order, with the scalar loop's operations.
+    __m128d a_v1_u1 = _mm_setzero_pd(), a_v2_uv = _mm_setzero_pd(), a_v3_uv2 = _mm_setzero_pd();
+    __m128d a_v4_uv3 = _mm_setzero_pd(), a_u2_b0 = _mm_setzero_pd(), a_u2v_u3 = _mm_setzero_pd();
+    __m128d a_u2v2_u3v = _mm_setzero_pd(), a_u4_b5 = _mm_setzero_pd(), a_b1_b3 = _mm_setzero_pd();
+    __m128d a_b2_b4 = _mm_setzero_pd();
+    for (std::size_t j = 0; j < N; ++j) {
+      const double w = W[j];
+      m00 += w;
+      const __m128d ww = _mm_set1_pd(w), uu = _mm_set1_pd(U[j]), vv = _mm_set1_pd(V[j]);
+      const __m128d vu = _mm_set_pd(U[j], V[j]);                   // (v, u)
+      const __m128d p1 = _mm_mul_pd(ww, vu);                        // (wv, wu)
+      const __m128d p2 = _mm_mul_pd(p1, vv);                        // (wv2, wuv)
+      const __m128d p3 = _mm_mul_pd(p2, vv);                        // (wv3, wuv2)
+      const __m128d q1 = _mm_mul_pd(_mm_unpackhi_pd(p1, ww), _mm_set_pd(F[j], U[j]));  // (wu2, wf)
+      const __m128d q2 = _mm_mul_pd(_mm_unpacklo_pd(q1, q1), _mm_set_pd(U[j], V[j]));  // (wu2v, wu3)
+      const __m128d wf = _mm_unpackhi_pd(q1, q1);
+      const __m128d t1 = _mm_mul_pd(wf, vu);                        // (wf v, wf u)
+      a_v1_u1 = _mm_add_pd(a_v1_u1, p1);
+      a_v2_uv = _mm_add_pd(a_v2_uv, p2);
+      a_v3_uv2 = _mm_add_pd(a_v3_uv2, p3);
+      a_v4_uv3 = _mm_add_pd(a_v4_uv3, _mm_mul_pd(p3, vv));          // (wv3 v, wuv2 v)
+      a_u2_b0 = _mm_add_pd(a_u2_b0, q1);
+      a_u2v_u3 = _mm_add_pd(a_u2v_u3, q2);
+      a_u2v2_u3v = _mm_add_pd(a_u2v2_u3v, _mm_mul_pd(q2, vv));      // (wu2v v, wu3 v)
+      a_u4_b5 = _mm_add_pd(a_u4_b5, _mm_mul_pd(_mm_unpackhi_pd(q2, t1), uu));  // (wu3 u, wf u u)
+      a_b1_b3 = _mm_add_pd(a_b1_b3, t1);
+      a_b2_b4 = _mm_add_pd(a_b2_b4, _mm_mul_pd(t1, vv));            // (wf v v, wf u v)
+    }
+    auto lo = [](__m128d x) { return _mm_cvtsd_f64(x); };
+    auto hi = [](__m128d x) { return _mm_cvtsd_f64(_mm_unpackhi_pd(x, x)); };
+    m01 = lo(a_v1_u1), m10 = hi(a_v1_u1);
+    m02 = lo(a_v2_uv), m11 = hi(a_v2_uv);
+    m03 = lo(a_v3_uv2), m12 = hi(a_v3_uv2);
+    m04 = lo(a_v4_uv3), m13 = hi(a_v4_uv3);
+    m20 = lo(a_u2_b0), b0 = hi(a_u2_b0);
+    m21 = lo(a_u2v_u3), m30 = hi(a_u2v_u3);
+    m22 = lo(a_u2v2_u3v), m31 = hi(a_u2v2_u3v);
+    m40 = lo(a_u4_b5), b5 = hi(a_u4_b5);
+    b1 = lo(a_b1_b3), b3 = hi(a_b1_b3);
+    b2 = lo(a_b2_b4), b4 = hi(a_b2_b4);
+  }
+#else
   for (std::size_t j = 0; j < N; ++j) {
     const double w = W[j], uu = U[j], vv = V[j], wf = w * F[j];
     const double wv = w * vv, wv2 = wv * vv, wv3 = wv2 * vv;
@@ -286,6 +356,7 @@ void accumulate_order2(const double* dx, const double* dy, const double* dz, std
     b4 += wf * uu * vv;
     b5 += wf * uu * uu;
   }
+#endif
   // phi = [1, v, v^2, u, uv, u^2] (PCL's order); A(a, c) = M(ia + ic, ja + jc), lower triangle
   // packed row by row.
   const double packed[21] = {m00,                                    // (0,0)
