@@ -25,6 +25,7 @@
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <string>
 #include <vector>
@@ -99,12 +100,20 @@ void record(benchmark::State& state, const Case& c, const std::string& impl, dou
   g_results[c.name][impl] = Run{seconds, std::move(kept)};
 }
 
+/// Iterations per case: SLAMPOST_BENCH_REPEAT (default 1). The tables report the best
+/// (shortest) iteration of slampost and of each reference alike; the first is cold.
+int bench_repeat() {
+  const char* e = std::getenv("SLAMPOST_BENCH_REPEAT");
+  const int n = e ? std::atoi(e) : 1;
+  return std::clamp(n, 1, 20);
+}
+
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 void bench_slampost(benchmark::State& state, const Case& c, int threads) {
   const PointCloud& cloud = dataset(c.data);
   std::vector<std::uint32_t> kept;
-  double secs = 0.0;
+  double secs = 1e300;  // the best of the iterations
   for (auto _ : state) {
     const auto t0 = Clock::now();
     if (c.filter == Filter::Statistical) {
@@ -113,7 +122,7 @@ void bench_slampost(benchmark::State& state, const Case& c, int threads) {
       p.std_mul = c.h;
       p.parallel = slampost::Parallel{threads};
       auto r = slampost::filters::statistical_outlier_removal(cloud, p);
-      secs = since(t0);
+      secs = std::min(secs, since(t0));
       kept = std::move(r.kept);
     } else {
       slampost::filters::RadiusParams p;
@@ -121,7 +130,7 @@ void bench_slampost(benchmark::State& state, const Case& c, int threads) {
       p.min_neighbors = c.b;
       p.parallel = slampost::Parallel{threads};
       auto r = slampost::filters::radius_outlier_removal(cloud, p);
-      secs = since(t0);
+      secs = std::min(secs, since(t0));
       kept = std::move(r.kept);
     }
     benchmark::DoNotOptimize(kept.data());
@@ -139,7 +148,7 @@ void bench_pcl(benchmark::State& state, const Case& c) {
     (*pc)[i] = pcl::PointXYZ(p.x(), p.y(), p.z());
   }
   pcl::Indices out;
-  double secs = 0.0;
+  double secs = 1e300;  // the best of the iterations
   for (auto _ : state) {
     const auto t0 = Clock::now();
     if (c.filter == Filter::Statistical) {
@@ -155,7 +164,7 @@ void bench_pcl(benchmark::State& state, const Case& c) {
       f.setMinNeighborsInRadius(c.b);
       f.filter(out);
     }
-    secs = since(t0);
+    secs = std::min(secs, since(t0));
     benchmark::DoNotOptimize(out.data());
   }
   std::vector<std::uint32_t> kept(out.begin(), out.end());
@@ -170,7 +179,7 @@ void bench_open3d(benchmark::State& state, const Case& c) {
   pc.points_.reserve(cloud.size());
   for (const auto& p : cloud.positions) pc.points_.push_back(p.cast<double>());
   std::vector<std::size_t> out;
-  double secs = 0.0;
+  double secs = 1e300;  // the best of the iterations
   for (auto _ : state) {
     const auto t0 = Clock::now();
     if (c.filter == Filter::Statistical) {
@@ -180,7 +189,7 @@ void bench_open3d(benchmark::State& state, const Case& c) {
       auto res = pc.RemoveRadiusOutliers(static_cast<std::size_t>(c.b), c.r);
       out = std::move(std::get<1>(res));
     }
-    secs = since(t0);
+    secs = std::min(secs, since(t0));
     benchmark::DoNotOptimize(out.data());
   }
   std::vector<std::uint32_t> kept(out.begin(), out.end());
@@ -200,7 +209,7 @@ std::vector<Case> cases() {
 void register_all() {
   for (const Case& c : cases()) {
     auto cfg = [](benchmark::internal::Benchmark* b) {
-      b->Iterations(1)->UseRealTime()->Unit(benchmark::kMillisecond);
+      b->Iterations(bench_repeat())->UseRealTime()->Unit(benchmark::kMillisecond);
     };
     for (int t : {1, 2})
       cfg(benchmark::RegisterBenchmark((c.name + "/slampost/threads:" + std::to_string(t)).c_str(),

@@ -17,9 +17,11 @@
 // ratios and memory is printed.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -125,6 +127,14 @@ double rms_sphere(const V& pts, F&& xyz) {
   return pts.empty() ? 0.0 : std::sqrt(s / static_cast<double>(pts.size()));
 }
 
+/// Iterations per case: SLAMPOST_BENCH_REPEAT (default 1). The table reports the best
+/// (shortest) iteration of slampost and of PCL alike; the first is cold.
+int bench_repeat() {
+  const char* e = std::getenv("SLAMPOST_BENCH_REPEAT");
+  const int n = e ? std::atoi(e) : 1;
+  return std::clamp(n, 1, 20);
+}
+
 void bench_slampost(benchmark::State& state, const std::string& data, const std::string& method,
                     int threads) {
   const Data* d = dataset(data);
@@ -139,9 +149,10 @@ void bench_slampost(benchmark::State& state, const std::string& data, const std:
     const double base = rss_field("VmRSS:");
     const auto t0 = Clock::now();
     auto r = slampost::upsample::mls(d->cloud, p);
-    run.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-    state.SetIterationTime(run.seconds);
-    run.peak_mib = rss_field("VmHWM:") - base;
+    const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
+    state.SetIterationTime(secs);
+    run.seconds = run.seconds > 0 ? std::min(run.seconds, secs) : secs;  // the best iteration
+    run.peak_mib = std::max(run.peak_mib, rss_field("VmHWM:") - base);
     run.points = r.cloud.size();
     if (d->sphere)
       run.rms_sphere =
@@ -201,9 +212,10 @@ void bench_pcl(benchmark::State& state, const std::string& data, const std::stri
         break;
     }
     mls.process(out);
-    run.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-    state.SetIterationTime(run.seconds);
-    run.peak_mib = rss_field("VmHWM:") - base;
+    const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
+    state.SetIterationTime(secs);
+    run.seconds = run.seconds > 0 ? std::min(run.seconds, secs) : secs;  // the best iteration
+    run.peak_mib = std::max(run.peak_mib, rss_field("VmHWM:") - base);
     run.points = out.size();
     if (d->sphere)
       run.rms_sphere = rms_sphere(
@@ -220,7 +232,7 @@ void register_all() {
     for (const auto& m : kMethods)
       for (int t : {1, 2}) {
         auto cfg = [](benchmark::internal::Benchmark* b) {
-          b->Iterations(1)->UseManualTime()->Unit(benchmark::kMillisecond);
+          b->Iterations(bench_repeat())->UseManualTime()->Unit(benchmark::kMillisecond);
         };
         cfg(benchmark::RegisterBenchmark(
             (data + "/" + m + "/slampost/threads:" + std::to_string(t)).c_str(),

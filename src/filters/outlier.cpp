@@ -397,6 +397,7 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
         auto grid_pass = [&] {
           par.for_range(g.cells(), 64, [&](std::size_t cb, std::size_t ce) {
             GridMeanDistance f{g, k};
+            GridMeanDistance f2{g, k};  // the next ring, so that f keeps the cell's block
             const auto dims = g.dims();
             for (std::size_t cell = cb; cell < ce; ++cell) {
               if (g.start(cell) == g.start(cell + 1)) continue;
@@ -405,6 +406,8 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
               double hint = r_med * r_med;
               f.load(c, kRing);
               const search::CellGrid::BlockBox box = g.block_box(c[0], c[1], c[2], kRing);
+              bool next_known = false, next_loaded = false;
+              std::size_t next_total = 0;
               for (std::uint32_t sl = g.start(cell); sl < g.start(cell + 1); ++sl) {
                 // The query from the grid's sorted copy (the input order may be random).
                 const Eigen::Vector3f q(g.xs[sl], g.ys[sl], g.zs[sl]);
@@ -413,10 +416,22 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
                 // ring catches points near a cell face.
                 bool ok = f.solve(q, box.clearance(q), hint, mean);
                 if (!ok) {
-                  const double h1 = hint;
-                  ok = f(q, c, kRing + 1, hint, mean);
-                  hint = h1;
-                  f.load(c, kRing);
+                  // The next ring's block, loaded once per cell. Sparse points (outliers) have
+                  // fewer than k+1 points even there: counting them is cheaper than loading
+                  // the block to fail in solve().
+                  if (!next_known) {
+                    next_total = 0;
+                    g.for_each_run(c[0], c[1], c[2], kRing + 1, [&](std::uint32_t b, std::uint32_t e) { next_total += e - b; });
+                    next_known = true;
+                  }
+                  if (next_total >= k + 1) {
+                    if (!next_loaded) {
+                      f2.load(c, kRing + 1);
+                      next_loaded = true;
+                    }
+                    double h1 = hint;
+                    ok = f2.solve(q, g.block_clearance(q, c[0], c[1], c[2], kRing + 1), h1, mean);
+                  }
                 }
                 if (ok) {
                   md[g.order[sl]] = mean;
