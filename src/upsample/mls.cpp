@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <memory>
@@ -781,13 +782,30 @@ MlsResult mls(const PointCloud& cloud, const MlsParams& params) {
                               std::max<std::size_t>(8 * n, std::size_t{1} << 22), glo, ghi,
                               p.parallel);
   const huge_vector<Fit> fits = fit_all(grid, n, p, order);
-  for (std::size_t i = 0; i < n; ++i) {
-    const Fit& f = fits[i];
-    r.fitted += f.valid();
-    r.polynomial_fits += f.state == FitState::Polynomial;
-    r.unfitted += f.state == FitState::Unfitted;
-    r.degenerate += f.state == FitState::Degenerate;
-    r.failed_polynomials += f.poly_failed;
+  {
+    // Counts (integer sums: the same for any thread count and chunking).
+    std::atomic<std::size_t> fitted{0}, poly{0}, unfitted{0}, degenerate{0}, failed{0};
+    p.parallel.for_range(n, 8192, [&](std::size_t b, std::size_t e) {
+      std::size_t c[5] = {};
+      for (std::size_t i = b; i < e; ++i) {
+        const Fit& f = fits[i];
+        c[0] += f.valid();
+        c[1] += f.state == FitState::Polynomial;
+        c[2] += f.state == FitState::Unfitted;
+        c[3] += f.state == FitState::Degenerate;
+        c[4] += f.poly_failed;
+      }
+      fitted += c[0];
+      poly += c[1];
+      unfitted += c[2];
+      degenerate += c[3];
+      failed += c[4];
+    });
+    r.fitted += fitted;
+    r.polynomial_fits += poly;
+    r.unfitted += unfitted;
+    r.degenerate += degenerate;
+    r.failed_polynomials += failed;
   }
   r.seconds.fit = since(t0);
   const auto t1 = Clock::now();
@@ -806,19 +824,22 @@ MlsResult mls(const PointCloud& cloud, const MlsParams& params) {
   std::size_t total = 0;
   if (p.method != Method::VoxelGridDilation) {
     offsets.assign(n + 1, 0);
-    for (std::size_t i = 0; i < n; ++i) {
-      const Fit& f = fits[i];
-      std::uint64_t c = 0;
-      if (!f.valid())
-        c = keep_unfitted ? 1 : 0;
-      else if (p.method == Method::None)
-        c = 1;
-      else if (p.method == Method::SampleLocalPlane)
-        c = plane_grid.size();
-      else
-        c = static_cast<std::uint64_t>(std::max(1LL, rud_count(f)));
-      offsets[i + 1] = offsets[i] + c;
-    }
+    p.parallel.for_range(n, 8192, [&](std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) {
+        const Fit& f = fits[i];
+        std::uint64_t c = 0;
+        if (!f.valid())
+          c = keep_unfitted ? 1 : 0;
+        else if (p.method == Method::None)
+          c = 1;
+        else if (p.method == Method::SampleLocalPlane)
+          c = plane_grid.size();
+        else
+          c = static_cast<std::uint64_t>(std::max(1LL, rud_count(f)));
+        offsets[i + 1] = c;
+      }
+    });
+    for (std::size_t i = 0; i < n; ++i) offsets[i + 1] += offsets[i];
     total = offsets[n];
   } else if (n > 0) {
     // PCL's MLSVoxelGrid, in float as PCL computes it.
