@@ -9,14 +9,12 @@
 #include <optional>
 #include <string>
 
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
 
 #include "slampost/core/error.hpp"
 #include "slampost/core/memory.hpp"
 #include "slampost/search/cell_grid.hpp"
 #include "slampost/search/kdtree.hpp"
+#include "../search/lane_table.hpp"
 
 namespace slampost::filters {
 namespace {
@@ -78,28 +76,10 @@ R with_duplicates(const PointCloud& cloud, Duplicates mode, Run&& run, Expand&& 
 std::size_t compact_below(const float* f, std::size_t n, float t, std::uint32_t* out) {
   std::size_t c = 0, j = 0;
 #if defined(__SSE2__)
-  // Per 4-lane comparison mask: the lanes that pass, packed first, and how many there are.
-  struct Lut {
-    alignas(16) std::uint32_t lane[16][4];
-    std::uint8_t count[16];
-  };
-  static constexpr Lut lut = [] {
-    Lut l{};
-    for (int mask = 0; mask < 16; ++mask) {
-      int c4 = 0;
-      for (int b = 0; b < 4; ++b)
-        if (mask & (1 << b)) l.lane[mask][c4++] = static_cast<std::uint32_t>(b);
-      l.count[mask] = static_cast<std::uint8_t>(c4);
-    }
-    return l;
-  }();
   const __m128 tv = _mm_set1_ps(t);
   for (; j + 4 <= n; j += 4) {
     const int mask = _mm_movemask_ps(_mm_cmple_ps(_mm_loadu_ps(f + j), tv));
-    const __m128i idx = _mm_add_epi32(_mm_set1_epi32(static_cast<int>(j)),
-                                      _mm_load_si128(reinterpret_cast<const __m128i*>(lut.lane[mask])));
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + c), idx);
-    c += lut.count[mask];
+    c = search::detail::append_lanes(out, c, static_cast<std::uint32_t>(j), mask);
   }
 #endif
   for (; j < n; ++j) {

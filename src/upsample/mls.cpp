@@ -16,6 +16,7 @@
 #include "slampost/search/cell_grid.hpp"
 #include "slampost/search/kdtree.hpp"
 #include "slampost/sim/shapes.hpp"
+#include "../search/lane_table.hpp"
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -493,23 +494,6 @@ void fit_neighbourhood(const double* dx, const double* dy, const double* dz, std
 
 /// Fits every input point; fits[i] belongs to input point i. Points are visited in the grid's
 /// cell order (neighbouring queries share their candidates in cache).
-#if defined(__SSE2__)
-/// For a 4-lane comparison mask: the passing lanes packed first, and how many there are.
-struct LaneTable {
-  alignas(16) std::uint32_t lane[16][4];
-  std::uint8_t count[16];
-};
-constexpr LaneTable kLanes = [] {
-  LaneTable t{};
-  for (int mask = 0; mask < 16; ++mask) {
-    int c = 0;
-    for (int b = 0; b < 4; ++b)
-      if (mask & (1 << b)) t.lane[mask][c++] = static_cast<std::uint32_t>(b);
-    t.count[mask] = static_cast<std::uint8_t>(c);
-  }
-  return t;
-}();
-#endif
 
 huge_vector<Fit> fit_all(const search::CellGrid& grid, std::size_t n, const MlsParams& p,
                          int order) {
@@ -546,11 +530,7 @@ huge_vector<Fit> fit_all(const search::CellGrid& grid, std::size_t n, const MlsP
             __m128 d2 = _mm_mul_ps(fx, fx);
             d2 = _mm_add_ps(d2, _mm_mul_ps(fy, fy));
             d2 = _mm_add_ps(d2, _mm_mul_ps(fz, fz));
-            const int mask = _mm_movemask_ps(_mm_cmplt_ps(d2, vr));
-            _mm_storeu_si128(reinterpret_cast<__m128i*>(H + cnt),
-                             _mm_add_epi32(_mm_set1_epi32(static_cast<int>(j)),
-                                           _mm_load_si128(reinterpret_cast<const __m128i*>(kLanes.lane[mask]))));
-            cnt += kLanes.count[mask];
+            cnt = search::detail::append_lanes(H, cnt, j, _mm_movemask_ps(_mm_cmplt_ps(d2, vr)));
           }
 #endif
           for (; j < e; ++j) {  // FLANN's L2_Simple<float>, then dist < float(R^2)
