@@ -396,3 +396,17 @@ TEST(Filters, LargeCloudsMatchKdTreeOracleOnEveryPath) {
     }
   }
 }
+
+// Many exact duplicates: blocks full of equal distances (the selection's equal-values split)
+// and a kernel threshold of 0 must still give PCL's semantics, as the brute-force oracle.
+TEST(Filters, HeavyDuplicatesMatchBruteForce) {
+  PointCloud c = test::random_cloud(1500, 5, 1.0f);
+  for (int i = 0; i < 3000; ++i) c.positions.push_back({0.5f, 0.5f, 0.5f});
+  for (int i = 0; i < 300; ++i) c.positions.push_back(c.positions[static_cast<std::size_t>(i)]);
+  for (int k : {10, 50}) {
+    filters::StatisticalParams sp;
+    sp.k = k;
+    sp.parallel = Parallel{2};
+    EXPECT_EQ(filters::statistical_outlier_removal(c, sp).kept, sor_oracle(c, k, 1.0)) << "k=" << k;
+  }
+}

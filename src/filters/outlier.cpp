@@ -95,7 +95,15 @@ std::size_t compact_below(const float* f, std::size_t n, float t, std::uint32_t*
 /// std::nth_element, mispredicts half the time). k < m; no NaNs.
 void select_smallest(double* a, std::size_t m, std::size_t k) {
   std::size_t lo = 0, hi = m;
+  // Median-of-3 quickselect can be driven quadratic by rare patterns: after more rounds than
+  // a balanced run needs, finish with introselect (O(m log m) at worst).
+  int rounds = 16;
+  for (std::size_t r = m; r > 1; r >>= 1) rounds += 2;
   while (hi - lo > 12) {
+    if (--rounds < 0) {
+      std::nth_element(a + lo, a + k, a + hi);
+      return;
+    }
     // Median of three (branch-free min/max) as the pivot; it is an element of [lo, hi).
     const double x = a[lo], y = a[lo + (hi - lo) / 2], z = a[hi - 1];
     const double p = std::max(std::min(x, y), std::min(std::max(x, y), z));
