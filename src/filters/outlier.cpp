@@ -435,12 +435,12 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
         };
         if (speculative_tree) par.invoke(build_tree, grid_pass);
         else grid_pass();
-        // 3. The rest, in sorted-slot order (neighbouring queries visit the same tree nodes).
-        std::vector<std::uint32_t> rest;
-        for (std::uint32_t sl = 0; sl < n; ++sl)
-          if (!done[sl]) rest.push_back(sl);
-        if (rest.empty()) return md;
         if (soa) {
+          // 3. The rest, in sorted-slot order (neighbouring queries visit the same tree nodes).
+          std::vector<std::uint32_t> rest;
+          for (std::uint32_t sl = 0; sl < n; ++sl)
+            if (!done[sl]) rest.push_back(sl);
+          if (rest.empty()) return md;
           if (!soa_tree) build_tree();
           par.for_range(rest.size(), 256, [&](std::size_t b, std::size_t e) {
             std::vector<double> heap(k + 1);
