@@ -256,46 +256,76 @@ struct SoaDataset {
   float kdtree_get_pt(std::uint32_t i, std::size_t d) const { return d == 0 ? x[i] : d == 1 ? y[i] : z[i]; }
   template <class BBox>
   bool kdtree_get_bbox(BBox&) const { return false; }
+  /// Exact (double) squared distance from (qx, qy, qz) to point i.
+  double sq_dist(double qx, double qy, double qz, std::uint32_t i) const {
+    const double dx = qx - static_cast<double>(x[i]), dy = qy - static_cast<double>(y[i]), dz = qz - static_cast<double>(z[i]);
+    return dx * dx + dy * dy + dz * dz;
+  }
+  double sq_dist(const Eigen::Vector3f& q, std::uint32_t i) const { return sq_dist(q.x(), q.y(), q.z(), i); }
 };
 using SoaTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, SoaDataset, float>, SoaDataset, 3, std::uint32_t>;
 
-/// The k+1 smallest exact (double) squared distances to q, as a max-heap. nanoflann prunes and
-/// pre-filters in float; the float bound is widened by 1e-5 relative (a float squared distance
-/// is within 5 * 2^-24 of the exact one), so no point at or inside the exact worst distance is
-/// lost; acceptance is decided on the exact distance. Indices are not kept: the filter needs
-/// only the distances (ties at equal distance contribute equal terms).
-class HeapKnn {
+/// The k+1 smallest exact (double) squared distances to q, ascending, with their points.
+/// nanoflann prunes and pre-filters in float; the float bound is widened by 1e-5 relative (a
+/// float squared distance is within 5 * 2^-24 of the exact one), so no point at or inside the
+/// exact worst distance is lost; acceptance is decided on the exact distance. Sorted insertion
+/// (one unpredictable branch per accepted point) rather than a heap (several per point).
+/// `bound2`, when finite, is an exact squared distance within which at least k+1 points are
+/// known to lie: the search prunes with it from the start.
+class KnnSet {
  public:
-  HeapKnn(std::size_t k1, double* heap, const SoaDataset& d, const Eigen::Vector3f& q)
-      : k1_(k1), h_(heap), d_(d), qx_(q.x()), qy_(q.y()), qz_(q.z()) {}
+  KnnSet(std::size_t k1, double* d2, std::uint32_t* idx, const SoaDataset& d, const Eigen::Vector3f& q,
+         double bound2 = std::numeric_limits<double>::infinity())
+      : k1_(k1), d2_(d2), idx_(idx), d_(&d), qx_(q.x()), qy_(q.y()), qz_(q.z()), worst_(widen(bound2)) {}
   std::size_t size() const { return n_; }
   bool full() const { return n_ == k1_; }
   float worstDist() const { return worst_; }
   bool addPoint(float, std::uint32_t i) {
-    const double dx = qx_ - static_cast<double>(d_.x[i]), dy = qy_ - static_cast<double>(d_.y[i]), dz = qz_ - static_cast<double>(d_.z[i]);
-    const double d = dx * dx + dy * dy + dz * dz;
-    if (n_ < k1_) {
-      h_[n_++] = d;
-      std::push_heap(h_, h_ + n_);
-    } else if (d < h_[0]) {
-      std::pop_heap(h_, h_ + n_);
-      h_[n_ - 1] = d;
-      std::push_heap(h_, h_ + n_);
+    const double d = d_->sq_dist(qx_, qy_, qz_, i);
+    std::size_t j = n_;
+    if (j == k1_) {
+      if (!(d < d2_[j - 1])) return true;
+      --j;
     } else {
-      return true;
+      ++n_;
     }
-    if (n_ == k1_) worst_ = std::nextafter(static_cast<float>(h_[0] * (1.0 + 1e-5)), std::numeric_limits<float>::infinity());
+    for (; j > 0 && d2_[j - 1] > d; --j) {
+      d2_[j] = d2_[j - 1];
+      idx_[j] = idx_[j - 1];
+    }
+    d2_[j] = d;
+    idx_[j] = i;
+    if (n_ == k1_) worst_ = std::min(worst_, widen(d2_[k1_ - 1]));
     return true;
   }
 
  private:
+  static float widen(double d2) {
+    if (!(d2 < std::numeric_limits<double>::infinity())) return std::numeric_limits<float>::infinity();
+    return std::nextafter(static_cast<float>(d2 * (1.0 + 1e-5)), std::numeric_limits<float>::infinity());
+  }
   std::size_t k1_;
   std::size_t n_ = 0;
-  double* h_;
-  const SoaDataset& d_;
+  double* d2_;
+  std::uint32_t* idx_;
+  const SoaDataset* d_;
   double qx_, qy_, qz_;
-  float worst_ = std::numeric_limits<float>::infinity();
+  float worst_;
 };
+
+/// Interleaves the low 21 bits of x, y, z (Morton order).
+std::uint64_t morton3(std::uint64_t x, std::uint64_t y, std::uint64_t z) {
+  auto spread = [](std::uint64_t v) {
+    v &= 0x1fffff;
+    v = (v | v << 32) & 0x1f00000000ffffull;
+    v = (v | v << 16) & 0x1f0000ff0000ffull;
+    v = (v | v << 8) & 0x100f00f00f00f00full;
+    v = (v | v << 4) & 0x10c30c30c30c30c3ull;
+    v = (v | v << 2) & 0x1249249249249249ull;
+    return v;
+  };
+  return spread(x) | spread(y) << 1 | spread(z) << 2;
+}
 
 /// Mean k-NN distances of every point. Uses the cell grid where it is exact and the kd-tree for
 /// the rest (sparse regions, far outliers, tiny clouds). The work per point and the order of
@@ -436,25 +466,43 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
         if (speculative_tree) par.invoke(build_tree, grid_pass);
         else grid_pass();
         if (soa) {
-          // 3. The rest, in sorted-slot order (neighbouring queries visit the same tree nodes).
-          std::vector<std::uint32_t> rest;
+          // 3. The rest, in Morton order of their cells: consecutive queries are close, so the
+          //    previous query's k+1 neighbours give the next one a tight starting bound.
+          std::vector<std::pair<std::uint64_t, std::uint32_t>> rest;
           for (std::uint32_t sl = 0; sl < n; ++sl)
-            if (!done[sl]) rest.push_back(sl);
+            if (!done[sl]) {
+              const auto c = g.cell_of(Eigen::Vector3f(g.xs[sl], g.ys[sl], g.zs[sl]));
+              rest.emplace_back(morton3(static_cast<std::uint64_t>(c[0]), static_cast<std::uint64_t>(c[1]), static_cast<std::uint64_t>(c[2])), sl);
+            }
           if (rest.empty()) return md;
+          std::sort(rest.begin(), rest.end());
           if (!soa_tree) build_tree();
           par.for_range(rest.size(), 256, [&](std::size_t b, std::size_t e) {
-            std::vector<double> heap(k + 1);
+            std::vector<double> d2(k + 1);
+            std::vector<std::uint32_t> idx(k + 1), prev;
             for (std::size_t r = b; r < e; ++r) {
-              const std::uint32_t sl = rest[r];
+              const std::uint32_t sl = rest[r].second;
               const Eigen::Vector3f q(g.xs[sl], g.ys[sl], g.zs[sl]);
-              HeapKnn set(k + 1, heap.data(), *soa, q);
+              // The previous query's k+1 neighbours are k+1 points within the farthest of them.
+              double bound2 = std::numeric_limits<double>::infinity();
+              if (!prev.empty()) {
+                bound2 = 0.0;
+                for (const std::uint32_t i : prev) bound2 = std::max(bound2, soa->sq_dist(q, i));
+              }
+              KnnSet set(k + 1, d2.data(), idx.data(), *soa, q, bound2);
               soa_tree->findNeighbors(set, q.data(), nanoflann::SearchParams());
+              if (!set.full()) {
+                // Only when float rounding of denormal distances defeats the widened bound.
+                set = KnnSet(k + 1, d2.data(), idx.data(), *soa, q);
+                soa_tree->findNeighbors(set, q.data(), nanoflann::SearchParams());
+              }
               // Ascending, as the kd-tree path below sums them; the query itself is one of
-              // the zeros (n > k + 1 here, so the heap is full).
-              std::sort_heap(heap.begin(), heap.end());
+              // the zeros (n > k + 1 here, so the set is full).
               double sum = 0.0;
-              for (std::size_t j = 0; j <= k; ++j) sum += std::sqrt(heap[j]);
+              for (std::size_t j = 0; j <= k; ++j) sum += std::sqrt(d2[j]);
               md[g.order[sl]] = sum / static_cast<double>(k);
+              prev.swap(idx);
+              if (idx.size() != k + 1) idx.resize(k + 1);
             }
           });
           return md;
