@@ -196,3 +196,52 @@ TEST(CellGrid, StableSortByCellForAnyThreadCount) {
     EXPECT_EQ(box.clearance(p), a.block_clearance(p, cc[0], cc[1], cc[2], 1));
   }
 }
+
+// robust_bounds against sorting: the floor(q (m-1))-th and ceil((1-q)(m-1))-th smallest of
+// each axis over the strided sample, on clouds where the fast path's subsample threshold holds
+// (random), misleads (sorted coordinates, a few huge outliers, heavy ties) or is skipped (small).
+TEST(CellGrid, RobustBoundsAreExactQuantiles) {
+  auto oracle = [](const std::vector<Eigen::Vector3f>& p, double q) {
+    const std::size_t n = p.size(), m = std::min<std::size_t>(n, 200000);
+    const auto lo_i = static_cast<std::size_t>(std::floor(q * static_cast<double>(m - 1)));
+    const auto hi_i = static_cast<std::size_t>(std::ceil((1.0 - q) * static_cast<double>(m - 1)));
+    Eigen::Vector3d lo, hi;
+    for (int a = 0; a < 3; ++a) {
+      std::vector<float> v(m);
+      for (std::size_t s = 0; s < m; ++s) v[s] = p[s * n / m][a];
+      std::sort(v.begin(), v.end());
+      lo[a] = v[lo_i];
+      hi[a] = v[hi_i];
+    }
+    return std::pair{lo, hi};
+  };
+  std::vector<std::vector<Eigen::Vector3f>> clouds;
+  clouds.push_back(test::random_cloud(300000, 5, 3.0f).positions);   // subsampled to 200k
+  clouds.push_back(test::random_cloud(50000, 6, 1.0f).positions);
+  clouds.push_back(test::random_cloud(1000, 7, 1.0f).positions);     // below the fast path
+  std::vector<Eigen::Vector3f> sorted(100000);                        // strided sample = order
+  for (std::size_t i = 0; i < sorted.size(); ++i)
+    sorted[i] = Eigen::Vector3f(static_cast<float>(i), static_cast<float>(i % 7), -static_cast<float>(i));
+  clouds.push_back(sorted);
+  std::vector<Eigen::Vector3f> far = test::random_cloud(80000, 8, 1.0f).positions;
+  for (std::size_t i = 0; i < far.size(); i += 500) far[i] = Eigen::Vector3f(1e9f, -1e9f, 1e9f);
+  clouds.push_back(far);
+  std::vector<Eigen::Vector3f> ties(90000, Eigen::Vector3f(1, 2, 3));  // all equal, then a few
+  for (std::size_t i = 0; i < 30; ++i) ties[i * 3000] = Eigen::Vector3f(0, 5, 3);
+  clouds.push_back(ties);
+  // Extremes planted exactly where the subsample looks: its threshold then lies below the
+  // wanted rank on both sides and the full selection must take over.
+  std::vector<Eigen::Vector3f> planted = test::random_cloud(100000, 9, 1.0f).positions;
+  for (std::size_t s = 0; s < 60; ++s) planted[s * planted.size() / 4096] = Eigen::Vector3f(-5.f - s, 5.f + s, 0.5f);
+  for (std::size_t s = 60; s < 120; ++s) planted[s * planted.size() / 4096] = Eigen::Vector3f(5.f + s, -5.f - s, 0.5f);
+  clouds.push_back(planted);
+  for (const auto& p : clouds)
+    for (const double q : {0.001, 0.0, 0.01, 0.2}) {
+      const auto want = oracle(p, q);
+      for (const int t : {1, 2}) {
+        const auto got = search::robust_bounds(p, q, Parallel{t});
+        EXPECT_EQ(got.first, want.first) << p.size() << " q " << q;
+        EXPECT_EQ(got.second, want.second) << p.size() << " q " << q;
+      }
+    }
+}

@@ -9,22 +9,76 @@
 
 namespace slampost::search {
 
+namespace {
+
+/// The lo-th and hi-th smallest of v (0-based, lo <= hi < v.size()), exactly; v is reordered.
+/// For ranks near the ends (robust bounds: the 0.1 % quantiles), a threshold from a small
+/// strided subsample picks the candidates beyond it in one branch-free pass, and only those
+/// are selected; when the subsample misleads (the candidates do not contain the rank), the
+/// whole array is selected instead. Same values either way.
+std::pair<float, float> select_two(std::vector<float>& v, std::size_t lo, std::size_t hi,
+                                   std::vector<float>& buf) {
+  const std::size_t m = v.size();
+  auto full = [&] {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(lo), v.end());
+    const float a = v[lo];
+    std::nth_element(v.begin() + static_cast<std::ptrdiff_t>(lo),
+                     v.begin() + static_cast<std::ptrdiff_t>(hi), v.end());
+    return std::pair<float, float>{a, v[hi]};
+  };
+  constexpr std::size_t kSub = 4096;
+  const std::size_t below = lo + 1, above = m - hi;  // values at or below v[lo] / at or above v[hi]
+  if (m < 8 * kSub || below > m / 64 || above > m / 64) return full();
+  // Ranks in the subsample comfortably past the expected ones.
+  auto past = [&](std::size_t count) {
+    const double e = static_cast<double>(count) * static_cast<double>(kSub) / static_cast<double>(m);
+    return std::min<std::size_t>(kSub - 1, static_cast<std::size_t>(1.5 * e + 3.0 * std::sqrt(e) + 4.0));
+  };
+  std::vector<float> sub(kSub);
+  for (std::size_t s = 0; s < kSub; ++s) sub[s] = v[s * m / kSub];
+  const std::size_t r_lo = past(below), r_hi = kSub - 1 - past(above);
+  std::nth_element(sub.begin(), sub.begin() + static_cast<std::ptrdiff_t>(r_lo), sub.end());
+  const float t_lo = sub[r_lo];
+  std::nth_element(sub.begin(), sub.begin() + static_cast<std::ptrdiff_t>(r_hi), sub.end());
+  const float t_hi = sub[r_hi];
+  if (!(t_lo < t_hi)) return full();
+  buf.resize(2 * m + 2);
+  float* L = buf.data();
+  float* H = buf.data() + m + 1;
+  std::size_t nl = 0, nh = 0;
+  for (std::size_t i = 0; i < m; ++i) {
+    const float x = v[i];
+    L[nl] = x;
+    H[nh] = x;
+    nl += x <= t_lo;
+    nh += x >= t_hi;
+  }
+  // v[lo] is among L when at least lo+1 values are <= t_lo; v[hi] among H when at least m-hi
+  // values are >= t_hi (then its rank within H is hi - (m - nh)).
+  if (nl < below || nh < above) return full();
+  std::nth_element(L, L + lo, L + nl);
+  const std::size_t h = hi - (m - nh);
+  std::nth_element(H, H + h, H + nh);
+  return {L[lo], H[h]};
+}
+
+}  // namespace
+
 std::pair<Eigen::Vector3d, Eigen::Vector3d> robust_bounds(std::span<const Eigen::Vector3f> pts,
                                                           double q, const Parallel& par) {
   Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
   if (pts.empty()) return {lo, hi};
   const std::size_t n = pts.size(), m = std::min<std::size_t>(n, 200000);
-  const auto lo_i = static_cast<std::ptrdiff_t>(std::floor(q * static_cast<double>(m - 1)));
-  const auto hi_i = static_cast<std::ptrdiff_t>(std::ceil((1.0 - q) * static_cast<double>(m - 1)));
+  const auto lo_i = static_cast<std::size_t>(std::floor(q * static_cast<double>(m - 1)));
+  const auto hi_i = static_cast<std::size_t>(std::ceil((1.0 - q) * static_cast<double>(m - 1)));
   par.for_range(3, 1, [&](std::size_t a0, std::size_t a1) {
-    std::vector<float> v(m);  // the coordinates are floats: selecting them in float is exact
+    std::vector<float> v(m), buf;  // the coordinates are floats: selecting them in float is exact
     for (std::size_t a = a0; a < a1; ++a) {
       const int ax = static_cast<int>(a);
       for (std::size_t s = 0; s < m; ++s) v[s] = pts[s * n / m][ax];
-      std::nth_element(v.begin(), v.begin() + lo_i, v.end());
-      lo[ax] = v[static_cast<std::size_t>(lo_i)];
-      std::nth_element(v.begin() + lo_i, v.begin() + hi_i, v.end());
-      hi[ax] = v[static_cast<std::size_t>(hi_i)];
+      const auto [l, h] = select_two(v, lo_i, std::max(lo_i, hi_i), buf);
+      lo[ax] = l;
+      hi[ax] = h;
     }
   });
   return {lo, hi};
