@@ -412,6 +412,40 @@ bool cholesky_solve(const double* A, const double* b, double* x) {
   return finite;
 }
 
+/// The eigenvalues (ascending) of the symmetric 3x3 `cov` and the eigenvector of the smallest:
+/// bit for bit what Eigen's SelfAdjointEigenSolver::computeDirect gives (its own root and
+/// kernel steps are called), without the two other eigenvectors in the usual case. Where
+/// computeDirect takes one of its special branches (equal eigenvalues), it is called.
+void smallest_eigenpair(const Eigen::Matrix3d& cov, Eigen::Vector3d& evals, Eigen::Vector3d& n) {
+  using Solver = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>;
+  using Direct = Eigen::internal::direct_selfadjoint_eigenvalues<Solver, 3, false>;
+  static_assert(EIGEN_VERSION_AT_LEAST(3, 3, 0), "the direct 3x3 solver's steps are Eigen 3.3+");
+  // The steps of Direct::run, in its order.
+  const double shift = cov.trace() / 3.0;
+  Eigen::Matrix3d scaled = cov.selfadjointView<Eigen::Lower>();
+  scaled.diagonal().array() -= shift;
+  const double scale = scaled.cwiseAbs().maxCoeff();
+  if (scale > 0) scaled /= scale;
+  Eigen::Vector3d ev;
+  Direct::computeRoots(scaled, ev);
+  const double d0 = ev(2) - ev(1), d1 = ev(1) - ev(0);
+  if (!((ev(2) - ev(0)) > Eigen::NumTraits<double>::epsilon()) || (d0 > d1 && !(d1 > 0))) {
+    Solver es;
+    es.computeDirect(cov);
+    evals = es.eigenvalues();
+    n = es.eigenvectors().col(0);
+    return;
+  }
+  // Column 0 is the kernel of (scaled - ev(0) I) whichever eigenvector run() computes first.
+  Eigen::Matrix3d tmp = scaled;
+  tmp.diagonal().array() -= ev(0);
+  Eigen::Vector3d representative;
+  Direct::extract_kernel(tmp, n, representative);
+  ev *= scale;
+  ev.array() += shift;
+  evals = ev;
+}
+
 template <int NC>
 void fit_neighbourhood(const double* dx, const double* dy, const double* dz, std::size_t N,
                        const Eigen::Vector3d& q, int order, double sq_radius, double* scratch,
@@ -435,16 +469,14 @@ void fit_neighbourhood(const double* dx, const double* dy, const double* dz, std
     f.state = FitState::Degenerate;
     return;
   }
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-  es.computeDirect(cov);
-  const Eigen::Vector3d n = es.eigenvectors().col(0);
+  Eigen::Vector3d evals, n;
+  smallest_eigenpair(cov, evals, n);
   // Collinear (or coincident) neighbours span no plane: PCL's eigen solver returns NaN there.
-  if (!n.allFinite() || std::abs(n.squaredNorm() - 1.0) > 1e-6 ||
-      !(es.eigenvalues()(1) > 1e-12 * trace)) {
+  if (!n.allFinite() || std::abs(n.squaredNorm() - 1.0) > 1e-6 || !(evals(1) > 1e-12 * trace)) {
     f.state = FitState::Degenerate;
     return;
   }
-  f.curvature = std::abs(es.eigenvalues()(0) / trace);
+  f.curvature = std::abs(evals(0) / trace);
   const Eigen::Vector3d mean_rel = c.dot(n) * n;  // the query (origin) projected onto the plane
   f.mean = q + mean_rel;
   f.n = n;
