@@ -377,36 +377,37 @@ void accumulate_order2(const double* dx, const double* dy, const double* dz, std
 }
 
 /// Solves A x = b for the symmetric positive definite NC x NC matrix A (lower triangle packed
-/// row by row) by Cholesky factorisation, fully unrolled for the fixed size. False when A is
-/// not positive definite (a pivot <= 0 or NaN) or the solution is not finite.
+/// row by row) by an L D L^T factorisation (unit lower L, diagonal D), fully unrolled for the
+/// fixed size. One division per pivot and no square root: the Cholesky form this replaced had
+/// 6 square roots and 27 divisions on its dependency chain, about a fifth of the fit's time.
+/// False when A is not positive definite (a pivot <= 0 or NaN) or the solution is not finite.
 template <int NC>
 bool cholesky_solve(const double* A, const double* b, double* x) {
-  double L[NC][NC];
-  for (int i = 0, t = 0; i < NC; ++i)
-    for (int j = 0; j <= i; ++j, ++t) L[i][j] = A[t];
-  for (int k = 0; k < NC; ++k) {
-    double d = L[k][k];
-    for (int p = 0; p < k; ++p) d -= L[k][p] * L[k][p];
-    if (!(d > 0)) return false;
-    d = std::sqrt(d);
-    L[k][k] = d;
-    for (int i = k + 1; i < NC; ++i) {
-      double t = L[i][k];
-      for (int p = 0; p < k; ++p) t -= L[i][p] * L[k][p];
-      L[i][k] = t / d;
+  double L[NC][NC];  // below the diagonal: L; W[i][j] = L[i][j] * D[j] is kept in the upper part
+  double inv[NC];    // 1 / D
+  for (int i = 0, t = 0; i < NC; ++i) {
+    for (int j = 0; j < i; ++j, ++t) {
+      double w = A[t];
+      for (int p = 0; p < j; ++p) w -= L[p][i] * L[j][p];
+      L[j][i] = w;
+      L[i][j] = w * inv[j];
     }
+    double d = A[t++];
+    for (int p = 0; p < i; ++p) d -= L[p][i] * L[i][p];
+    if (!(d > 0)) return false;
+    inv[i] = 1.0 / d;
   }
   double y[NC];
   for (int i = 0; i < NC; ++i) {
     double t = b[i];
     for (int p = 0; p < i; ++p) t -= L[i][p] * y[p];
-    y[i] = t / L[i][i];
+    y[i] = t;
   }
   bool finite = true;
   for (int i = NC - 1; i >= 0; --i) {
-    double t = y[i];
+    double t = y[i] * inv[i];
     for (int p = i + 1; p < NC; ++p) t -= L[p][i] * x[p];
-    x[i] = t / L[i][i];
+    x[i] = t;
     finite &= std::isfinite(x[i]);
   }
   return finite;
