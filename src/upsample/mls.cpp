@@ -417,6 +417,12 @@ bool cholesky_solve(const double* A, const double* b, double* x) {
 /// bit for bit what Eigen's SelfAdjointEigenSolver::computeDirect gives (its own root and
 /// kernel steps are called), without the two other eigenvectors in the usual case. Where
 /// computeDirect takes one of its special branches (equal eigenvalues), it is called.
+/// Why Eigen's internal steps rather than a copy of the method: which near-collinear
+/// neighbourhoods count as degenerate depends on the last bits of this solve, and PCL parity
+/// on the real scans depends on that (a re-implementation with reciprocal multiplications
+/// fitted 187 more office1 points than PCL and failed PclParityMls.RealScans). Skipping the
+/// two other eigenvectors (their square roots and divisions) made the office1 fit about 5 %
+/// faster (1 thread, best of 12, four alternations).
 void smallest_eigenpair(const Eigen::Matrix3d& cov, Eigen::Vector3d& evals, Eigen::Vector3d& n) {
   using Solver = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>;
   using Direct = Eigen::internal::direct_selfadjoint_eigenvalues<Solver, 3, false>;
