@@ -397,6 +397,36 @@ TEST(Filters, LargeCloudsMatchKdTreeOracleOnEveryPath) {
   }
 }
 
+// Scale invariance down to denormal float distances: the planes cloud scaled by 2^-70 (exact in
+// float) has squared distances around 1e-46, below the smallest float, where the kd-tree's
+// float pruning and the kernels' float pre-filters see zeros. Exact double distances scale by
+// 2^-70 exactly, so every mean distance must be 2^-70 times the unscaled one (up to the order
+// of its sum, which the pre-filters may change) and the kept sets must be the same.
+TEST(Filters, StatisticalIsExactAtDenormalScales) {
+  sim::ShapeParams p;
+  p.shape = sim::Shape::Planes;
+  p.points = 20000;
+  p.noise = 0.002;
+  p.outlier_fraction = 0.05;
+  p.seed = 13;
+  PointCloud c = sim::sample_shape(p);
+  c.attributes.clear();
+  PointCloud tiny = c;
+  const float s = std::ldexp(1.0f, -70);
+  for (auto& q : tiny.positions) q *= s;
+  filters::StatisticalParams sp;
+  sp.k = 30;
+  sp.parallel = Parallel{2};
+  const auto a = filters::statistical_outlier_removal(c, sp);
+  const auto b = filters::statistical_outlier_removal(tiny, sp);
+  ASSERT_EQ(a.mean_distances.size(), b.mean_distances.size());
+  std::size_t bad = 0;
+  for (std::size_t i = 0; i < a.mean_distances.size(); ++i)
+    bad += !(std::abs(std::ldexp(b.mean_distances[i], 70) - a.mean_distances[i]) <= 1e-12 * a.mean_distances[i]);
+  EXPECT_EQ(bad, 0u);
+  EXPECT_EQ(a.kept, b.kept);
+}
+
 // Many exact duplicates: blocks full of equal distances (the selection's equal-values split)
 // and a kernel threshold of 0 must still give PCL's semantics, as the brute-force oracle.
 TEST(Filters, HeavyDuplicatesMatchBruteForce) {

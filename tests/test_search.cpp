@@ -245,3 +245,24 @@ TEST(CellGrid, RobustBoundsAreExactQuantiles) {
       }
     }
 }
+
+// Scale invariance down to denormal float distances: a cloud scaled by 2^-70 (exact in float)
+// has squared distances around 1e-44, where float rounding is absolute and nanoflann's float
+// bounds see zeros or a few denormal steps. The exact answers scale exactly: the same
+// neighbours in the same order, squared distances times 2^-140, the same radius counts.
+TEST(KdTree, ExactAtDenormalScales) {
+  const PointCloud c = test::random_cloud(3000, 17, 1.0f);
+  PointCloud tiny = c;
+  for (auto& p : tiny.positions) p *= std::ldexp(1.0f, -70);
+  const KdTree a(c), b(tiny);
+  std::vector<std::uint32_t> ia(12), ib(12);
+  std::vector<double> da(12), db(12);
+  for (std::size_t i = 0; i < 300; ++i) {
+    const std::size_t q = i * 10;
+    ASSERT_EQ(a.knn(c.positions[q], 12, ia.data(), da.data()), 12u);
+    ASSERT_EQ(b.knn(tiny.positions[q], 12, ib.data(), db.data()), 12u);
+    EXPECT_EQ(ia, ib) << q;
+    for (std::size_t j = 0; j < 12; ++j) EXPECT_EQ(db[j], std::ldexp(da[j], -140)) << q;
+    EXPECT_EQ(a.radius_count(c.positions[q], 0.05), b.radius_count(tiny.positions[q], std::ldexp(0.05, -70))) << q;
+  }
+}

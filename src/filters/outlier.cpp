@@ -300,9 +300,11 @@ class KnnSet {
   }
 
  private:
+  /// Also never below 1e-38: under float's normal range its rounding is absolute (see
+  /// search/kdtree.cpp), so there every candidate goes to the exact test.
   static float widen(double d2) {
     if (!(d2 < std::numeric_limits<double>::infinity())) return std::numeric_limits<float>::infinity();
-    return std::nextafter(static_cast<float>(d2 * (1.0 + 1e-5)), std::numeric_limits<float>::infinity());
+    return std::max(std::nextafter(static_cast<float>(d2 * (1.0 + 1e-5)), std::numeric_limits<float>::infinity()), 1e-38f);
   }
   std::size_t k1_;
   std::size_t n_ = 0;

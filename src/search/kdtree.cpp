@@ -27,9 +27,12 @@ using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<fl
 /// A float distance computed by nanoflann is within a relative 5 * 2^-24 of the exact one (all
 /// terms are positive), and its pruning bounds within a few ulps more: widening the float
 /// acceptance/pruning radius by 1e-5 relative never loses a point at or inside the current
-/// exact worst distance; acceptance itself is decided on the exact distance.
+/// exact worst distance; acceptance itself is decided on the exact distance. Below float's
+/// normal range (squared distances under 1e-38, coordinates differing by under 1e-19) float
+/// rounding is absolute, not relative: the bound never drops below 1e-38, so there every
+/// candidate goes to the exact test.
 inline float widen(double d) {
-  return std::nextafter(static_cast<float>(d * (1.0 + 1e-5)), std::numeric_limits<float>::infinity());
+  return std::max(std::nextafter(static_cast<float>(d * (1.0 + 1e-5)), std::numeric_limits<float>::infinity()), 1e-38f);
 }
 
 inline double exact_d2(const Eigen::Vector3d& q, const Eigen::Vector3f& p) {
