@@ -494,7 +494,8 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
               KnnSet set(k + 1, d2.data(), idx.data(), *soa, q, bound2);
               soa_tree->findNeighbors(set, q.data(), nanoflann::SearchParams());
               if (!set.full()) {
-                // Only when float rounding of denormal distances defeats the widened bound.
+                // Defensive: k+1 points lie within a valid bound and widen() keeps float
+                // rounding from hiding them, so the set is full; a wrong mean would be silent.
                 set = KnnSet(k + 1, d2.data(), idx.data(), *soa, q);
                 soa_tree->findNeighbors(set, q.data(), nanoflann::SearchParams());
               }

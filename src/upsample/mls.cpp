@@ -379,10 +379,10 @@ void accumulate_order2(const double* dx, const double* dy, const double* dz, std
 /// Solves A x = b for the symmetric positive definite NC x NC matrix A (lower triangle packed
 /// row by row) by an L D L^T factorisation (unit lower L, diagonal D), fully unrolled for the
 /// fixed size. One division per pivot and no square root: the Cholesky form this replaced had
-/// 6 square roots and 27 divisions on its dependency chain, about a fifth of the fit's time.
+/// 6 square roots and 27 divisions on the fit's dependency chain (office1 fit 5 % faster).
 /// False when A is not positive definite (a pivot <= 0 or NaN) or the solution is not finite.
 template <int NC>
-bool cholesky_solve(const double* A, const double* b, double* x) {
+bool ldlt_solve(const double* A, const double* b, double* x) {
   double L[NC][NC];  // below the diagonal: L; W[i][j] = L[i][j] * D[j] is kept in the upper part
   double inv[NC];    // 1 / D
   for (int i = 0, t = 0; i < NC; ++i) {
@@ -522,7 +522,7 @@ void fit_neighbourhood(const double* dx, const double* dy, const double* dz, std
       }
     }
     double sol[NC];
-    if (!cholesky_solve<NC>(A, b, sol)) {
+    if (!ldlt_solve<NC>(A, b, sol)) {
       f.poly_failed = true;
       return;
     }
