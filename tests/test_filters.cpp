@@ -56,6 +56,20 @@ std::vector<std::uint32_t> ror_oracle(const PointCloud& c, double r, int b) {
   return kept;
 }
 
+// A sparse-map-like room corner (three walls, 2 mm noise) with 5 % uniform outliers, positions
+// only.
+PointCloud planes_with_outliers(std::size_t points, std::uint64_t seed) {
+  sim::ShapeParams p;
+  p.shape = sim::Shape::Planes;
+  p.points = points;
+  p.noise = 0.002;
+  p.outlier_fraction = 0.05;
+  p.seed = seed;
+  PointCloud c = sim::sample_shape(p);
+  c.attributes.clear();
+  return c;
+}
+
 }  // namespace
 
 TEST(Filters, PclUnitTestNumbersOnBunny) {
@@ -346,14 +360,7 @@ TEST(Filters, FarAndHugeOutliersStayExactAndFast) {
 // distances must match an independent kd-tree oracle; the summation order may differ, so to
 // within 1e-12 relative.
 TEST(Filters, LargeCloudsMatchKdTreeOracleOnEveryPath) {
-  sim::ShapeParams p;
-  p.shape = sim::Shape::Planes;
-  p.points = 38000;
-  p.noise = 0.002;
-  p.outlier_fraction = 0.05;
-  p.seed = 11;
-  PointCloud c = sim::sample_shape(p);
-  c.attributes.clear();
+  PointCloud c = planes_with_outliers(38000, 11);
   for (int i = 0; i < 200; ++i) c.positions.push_back(c.positions[static_cast<std::size_t>(i * 31)]);
   const search::KdTree tree(c);
   for (int k : {8, 30, 50}) {
@@ -403,14 +410,7 @@ TEST(Filters, LargeCloudsMatchKdTreeOracleOnEveryPath) {
 // 2^-70 exactly, so every mean distance must be 2^-70 times the unscaled one (up to the order
 // of its sum, which the pre-filters may change) and the kept sets must be the same.
 TEST(Filters, StatisticalIsExactAtDenormalScales) {
-  sim::ShapeParams p;
-  p.shape = sim::Shape::Planes;
-  p.points = 20000;
-  p.noise = 0.002;
-  p.outlier_fraction = 0.05;
-  p.seed = 13;
-  PointCloud c = sim::sample_shape(p);
-  c.attributes.clear();
+  const PointCloud c = planes_with_outliers(20000, 13);
   PointCloud tiny = c;
   const float s = std::ldexp(1.0f, -70);
   for (auto& q : tiny.positions) q *= s;

@@ -14,6 +14,7 @@
 #include "slampost/core/memory.hpp"
 #include "slampost/search/cell_grid.hpp"
 #include "slampost/search/kdtree.hpp"
+#include "../search/float_bound.hpp"
 #include "../search/lane_table.hpp"
 
 namespace slampost::filters {
@@ -266,9 +267,9 @@ struct SoaDataset {
 using SoaTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, SoaDataset, float>, SoaDataset, 3, std::uint32_t>;
 
 /// The k+1 smallest exact (double) squared distances to q, ascending, with their points.
-/// nanoflann prunes and pre-filters in float; the float bound is widened by 1e-5 relative (a
-/// float squared distance is within 5 * 2^-24 of the exact one), so no point at or inside the
-/// exact worst distance is lost; acceptance is decided on the exact distance. Sorted insertion
+/// nanoflann prunes and pre-filters in float, against search::detail::widen_float_bound of the
+/// exact worst distance, so no point at or inside it is lost; acceptance is decided on the
+/// exact distance. Sorted insertion
 /// (one unpredictable branch per accepted point) rather than a heap (several per point).
 /// `bound2`, when finite, is an exact squared distance within which at least k+1 points are
 /// known to lie: the search prunes with it from the start.
@@ -276,7 +277,7 @@ class KnnSet {
  public:
   KnnSet(std::size_t k1, double* d2, std::uint32_t* idx, const SoaDataset& d, const Eigen::Vector3f& q,
          double bound2 = std::numeric_limits<double>::infinity())
-      : k1_(k1), d2_(d2), idx_(idx), d_(&d), qx_(q.x()), qy_(q.y()), qz_(q.z()), worst_(widen(bound2)) {}
+      : k1_(k1), d2_(d2), idx_(idx), d_(&d), qx_(q.x()), qy_(q.y()), qz_(q.z()), worst_(search::detail::widen_float_bound(bound2)) {}
   std::size_t size() const { return n_; }
   bool full() const { return n_ == k1_; }
   float worstDist() const { return worst_; }
@@ -295,17 +296,11 @@ class KnnSet {
     }
     d2_[j] = d;
     idx_[j] = i;
-    if (n_ == k1_) worst_ = std::min(worst_, widen(d2_[k1_ - 1]));
+    if (n_ == k1_) worst_ = std::min(worst_, search::detail::widen_float_bound(d2_[k1_ - 1]));
     return true;
   }
 
  private:
-  /// Also never below 1e-38: under float's normal range its rounding is absolute (see
-  /// search/kdtree.cpp), so there every candidate goes to the exact test.
-  static float widen(double d2) {
-    if (!(d2 < std::numeric_limits<double>::infinity())) return std::numeric_limits<float>::infinity();
-    return std::max(std::nextafter(static_cast<float>(d2 * (1.0 + 1e-5)), std::numeric_limits<float>::infinity()), 1e-38f);
-  }
   std::size_t k1_;
   std::size_t n_ = 0;
   double* d2_;
@@ -494,7 +489,7 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
               KnnSet set(k + 1, d2.data(), idx.data(), *soa, q, bound2);
               soa_tree->findNeighbors(set, q.data(), nanoflann::SearchParams());
               if (!set.full()) {
-                // Defensive: k+1 points lie within a valid bound and widen() keeps float
+                // Defensive: k+1 points lie within a valid bound and widen_float_bound keeps float
                 // rounding from hiding them, so the set is full; a wrong mean would be silent.
                 set = KnnSet(k + 1, d2.data(), idx.data(), *soa, q);
                 soa_tree->findNeighbors(set, q.data(), nanoflann::SearchParams());

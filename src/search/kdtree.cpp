@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "slampost/core/error.hpp"
+#include "float_bound.hpp"
 
 namespace slampost::search {
 namespace {
@@ -24,16 +25,7 @@ struct Dataset {
 
 using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Dataset, float>, Dataset, 3, std::uint32_t>;
 
-/// A float distance computed by nanoflann is within a relative 5 * 2^-24 of the exact one (all
-/// terms are positive), and its pruning bounds within a few ulps more: widening the float
-/// acceptance/pruning radius by 1e-5 relative never loses a point at or inside the current
-/// exact worst distance; acceptance itself is decided on the exact distance. Below float's
-/// normal range (squared distances under 1e-38, coordinates differing by under 1e-19) float
-/// rounding is absolute, not relative: the bound never drops below 1e-38, so there every
-/// candidate goes to the exact test.
-inline float widen(double d) {
-  return std::max(std::nextafter(static_cast<float>(d * (1.0 + 1e-5)), std::numeric_limits<float>::infinity()), 1e-38f);
-}
+using detail::widen_float_bound;
 
 inline double exact_d2(const Eigen::Vector3d& q, const Eigen::Vector3f& p) {
   const double dx = q.x() - static_cast<double>(p.x()), dy = q.y() - static_cast<double>(p.y()), dz = q.z() - static_cast<double>(p.z());
@@ -63,7 +55,7 @@ class KnnSet {
     }
     dist_[j] = d;
     idx_[j] = i;
-    if (n_ == k_) worst_ = widen(dist_[k_ - 1]);
+    if (n_ == k_) worst_ = widen_float_bound(dist_[k_ - 1]);
     return true;
   }
 
@@ -80,7 +72,7 @@ class KnnSet {
 class RadiusSet {
  public:
   RadiusSet(double r2, std::vector<std::uint32_t>& idx, std::vector<double>& dist, const Eigen::Vector3d& q, std::span<const Eigen::Vector3f> pts)
-      : r2_(r2), w_(widen(r2)), idx_(idx), dist_(dist), q_(q), pts_(pts) {}
+      : r2_(r2), w_(widen_float_bound(r2)), idx_(idx), dist_(dist), q_(q), pts_(pts) {}
   std::size_t size() const { return idx_.size(); }
   bool full() const { return true; }
   float worstDist() const { return w_; }
@@ -105,7 +97,7 @@ class RadiusSet {
 class CountSet {
  public:
   CountSet(double r2, std::size_t stop, const Eigen::Vector3d& q, std::span<const Eigen::Vector3f> pts)
-      : r2_(r2), w_(widen(r2)), stop_(stop), q_(q), pts_(pts) {}
+      : r2_(r2), w_(widen_float_bound(r2)), stop_(stop), q_(q), pts_(pts) {}
   std::size_t size() const { return n_; }
   bool full() const { return true; }
   float worstDist() const { return w_; }

@@ -533,7 +533,6 @@ void fit_neighbourhood(const double* dx, const double* dy, const double* dz, std
 
 /// Fits every input point; fits[i] belongs to input point i. Points are visited in the grid's
 /// cell order (neighbouring queries share their candidates in cache).
-
 huge_vector<Fit> fit_all(const search::CellGrid& grid, std::size_t n, const MlsParams& p,
                          int order) {
   huge_vector<Fit> fits(n);  // whole huge pages, not zero-filled: every entry is written
