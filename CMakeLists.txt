@@ -47,6 +47,24 @@ endif()
 add_subdirectory(src)
 add_subdirectory(apps/slampost)
 
+# Installation: headers, the area libraries, the CLI and a CMake package, so that another project
+# does find_package(slampost CONFIG) and links slampost::slampost (or one area, slampost::io, ...).
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+set(SLAMPOST_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/slampost)
+install(TARGETS ${SLAMPOST_AREA_TARGETS} slampost_all EXPORT slampostTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/slampost DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS slampost RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(EXPORT slampostTargets NAMESPACE slampost:: DESTINATION ${SLAMPOST_CMAKE_DIR})
+configure_package_config_file(cmake/slampostConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/slampostConfig.cmake INSTALL_DESTINATION ${SLAMPOST_CMAKE_DIR})
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/slampostConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/slampostConfig.cmake ${PROJECT_BINARY_DIR}/slampostConfigVersion.cmake
+        DESTINATION ${SLAMPOST_CMAKE_DIR})
+install(FILES LICENSE DESTINATION ${CMAKE_INSTALL_DATAROOTDIR}/doc/slampost)
+
 if(SLAMPOST_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -23,7 +23,7 @@ endif()
 
 foreach(b IN LISTS SLAMPOST_BENCHES)
   add_executable(${b} ${b}.cpp)
-  target_link_libraries(${b} PRIVATE slampost::core benchmark::benchmark TBB::tbb)
+  target_link_libraries(${b} PRIVATE slampost::slampost benchmark::benchmark TBB::tbb)
   target_include_directories(${b} SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR})
   if(PCL_FOUND)
     # SYSTEM: PCL's (and its Boost/FLANN/VTK) headers must not fail the -Werror build.

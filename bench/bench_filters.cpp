@@ -7,12 +7,12 @@
 //            952,381 surface points with Gaussian noise 0.002 along the normal, plus 5 %
 //            (47,619) uniform outliers in the box grown by 20 % -> 1,000,000 points (seed 7).
 // Parameters: SOR k = 50, h = 1.0 on both. ROR b = 5 with r = 0.015 (cube, the parameters of
-// REFERENCE.md section 3) and r = 0.01 (planes: about 100 neighbours on a wall, about 0.07
+// docs/STUDY.md, section 3) and r = 0.01 (planes: about 100 neighbours on a wall, about 0.07
 // around an outlier).
 //
 // Every filter call includes its own kd-tree build. Conversions into PCL/Open3D clouds are
 // outside the timed region. One iteration each (PCL's SOR on 1M points takes ~15 s).
-// Reference parameter mapping (REFERENCE.md sections 2-3):
+// Reference parameter mapping (docs/STUDY.md, sections 2-3):
 //   PCL    SOR setMeanK(k), setStddevMulThresh(h);  ROR setRadiusSearch(r), setMinNeighborsInRadius(b)
 //   Open3D RemoveStatisticalOutliers(k + 1, h) (its k counts the point itself);
 //          RemoveRadiusOutliers(b, r) (its count includes the point, kept iff count > b).

@@ -5,7 +5,7 @@
 //   sphere  : 100,000 points on the unit sphere with Gaussian noise 0.002 along the normal
 //             (slampost::sim::sample_shape, seed 3).
 //   office1 : ../shared/data/scans/office1.pcd (254,456 finite points), when present.
-// Parameters, in multiples of the median nearest-neighbour spacing sp (REFERENCE.md section 4):
+// Parameters, in multiples of the median nearest-neighbour spacing sp (docs/STUDY.md, section 4):
 //   R = 3 sp, order 2, SIMPLE projection, normals off;
 //   SAMPLE_LOCAL_PLANE a = 1.5 sp, s = 0.5 sp; RANDOM_UNIFORM_DENSITY density 100;
 //   VOXEL_GRID_DILATION voxel 0.5 sp, 1 iteration.

@@ -1,29 +1,86 @@
-# slampost::core: the library. One static library; sources grouped by area.
-add_library(slampost_core STATIC
-  core/error.cpp core/memory.cpp core/parallel.cpp core/point_cloud.cpp core/trajectory.cpp
-  io/file.cpp io/cloud_io.cpp io/ply.cpp io/pcd.cpp io/text.cpp io/trajectory_io.cpp
-  search/kdtree.cpp search/spacing.cpp search/cell_grid.cpp
-  filters/outlier.cpp filters/vslam.cpp
-  sim/shapes.cpp sim/raycast.cpp sim/scene.cpp sim/simulator.cpp
-  align/align.cpp
-  metrics/metrics.cpp
-  upsample/mls.cpp
-  octomap/occupancy.cpp
-  pipeline/pipeline.cpp pipeline/sweep.cpp pipeline/plot.cpp)
-add_library(slampost::core ALIAS slampost_core)
-target_include_directories(slampost_core PUBLIC
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
-target_include_directories(slampost_core SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR} ${OCTOMAP_INCLUDE_DIRS})
-target_link_libraries(slampost_core PUBLIC Eigen3::Eigen PRIVATE TBB::tbb liblzf::liblzf ${OCTOMAP_LIBRARIES} yaml-cpp nlohmann_json::nlohmann_json)
-set_target_properties(slampost_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
-slampost_warnings(slampost_core)
-# The library never reads errno from <cmath>: let sqrt & co. compile to single instructions.
-target_compile_options(slampost_core PRIVATE -fno-math-errno)
+# The library: one static library per area, with its dependencies declared (docs/DESIGN.md,
+# "Areas and layers"). Each area compiles against a staged include tree that holds only its own
+# public headers (build/area-include/<area>/slampost/<area> -> include/slampost/<area>); the
+# headers of the areas it depends on arrive through their targets. An include of an area that is
+# not a declared dependency (an upward include) therefore fails to build.
+#
+#   core                      cloud, trajectory, errors, parallel backend, memory, random
+#   io, search                -> core
+#   filters, metrics,
+#   upsample                  -> search
+#   align                     -> core
+#   octomap, sim              -> io, search
+#   pipeline                  -> all of the above
+#
+# slampost::slampost is the umbrella target for users (every area).
+include(GNUInstallDirs)
+
+set(SLAMPOST_AREA_TARGETS "")
+function(slampost_area name)
+  cmake_parse_arguments(A "" "" "SOURCES;DEPENDS;PUBLIC_LIBS;PRIVATE_LIBS;PRIVATE_SYSTEM_INCLUDES" ${ARGN})
+  set(tgt slampost_${name})
+  add_library(${tgt} STATIC ${A_SOURCES})
+  add_library(slampost::${name} ALIAS ${tgt})
+  set_target_properties(${tgt} PROPERTIES EXPORT_NAME ${name} OUTPUT_NAME slampost_${name}
+                                          POSITION_INDEPENDENT_CODE ON)
+  set(stage ${PROJECT_BINARY_DIR}/area-include/${name})
+  file(MAKE_DIRECTORY ${stage}/slampost)
+  if(NOT EXISTS ${stage}/slampost/${name})
+    file(CREATE_LINK ${PROJECT_SOURCE_DIR}/include/slampost/${name} ${stage}/slampost/${name} SYMBOLIC)
+  endif()
+  target_include_directories(${tgt} PUBLIC $<BUILD_INTERFACE:${stage}>
+                                           $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  foreach(dep IN LISTS A_DEPENDS)
+    target_link_libraries(${tgt} PUBLIC slampost_${dep})
+  endforeach()
+  target_link_libraries(${tgt} PUBLIC ${A_PUBLIC_LIBS} PRIVATE ${A_PRIVATE_LIBS})
+  if(A_PRIVATE_SYSTEM_INCLUDES)
+    target_include_directories(${tgt} SYSTEM PRIVATE ${A_PRIVATE_SYSTEM_INCLUDES})
+  endif()
+  slampost_warnings(${tgt})
+  # The library never reads errno from <cmath>: let sqrt & co. compile to single instructions.
+  target_compile_options(${tgt} PRIVATE -fno-math-errno)
+  set(SLAMPOST_AREA_TARGETS ${SLAMPOST_AREA_TARGETS} ${tgt} PARENT_SCOPE)
+endfunction()
+
+slampost_area(core
+  SOURCES core/error.cpp core/memory.cpp core/parallel.cpp core/point_cloud.cpp core/random.cpp
+          core/trajectory.cpp
+  PUBLIC_LIBS Eigen3::Eigen PRIVATE_LIBS TBB::tbb)
+slampost_area(io
+  SOURCES io/file.cpp io/cloud_io.cpp io/ply.cpp io/pcd.cpp io/text.cpp io/trajectory_io.cpp
+  DEPENDS core PRIVATE_LIBS liblzf::liblzf)
+slampost_area(search
+  SOURCES search/kdtree.cpp search/spacing.cpp search/cell_grid.cpp search/mesh_distance.cpp
+  DEPENDS core PRIVATE_SYSTEM_INCLUDES ${NANOFLANN_INCLUDE_DIR})
+slampost_area(filters
+  SOURCES filters/outlier.cpp filters/vslam.cpp
+  DEPENDS search PRIVATE_SYSTEM_INCLUDES ${NANOFLANN_INCLUDE_DIR})
+slampost_area(align SOURCES align/align.cpp DEPENDS core)
+slampost_area(metrics SOURCES metrics/metrics.cpp DEPENDS search PUBLIC_LIBS nlohmann_json::nlohmann_json)
+slampost_area(upsample SOURCES upsample/mls.cpp DEPENDS search)
+slampost_area(octomap
+  SOURCES octomap/occupancy.cpp
+  DEPENDS io search PRIVATE_LIBS octomap PRIVATE_SYSTEM_INCLUDES ${OCTOMAP_INCLUDE_DIRS})
+slampost_area(sim
+  SOURCES sim/shapes.cpp sim/raycast.cpp sim/scene.cpp sim/simulator.cpp
+  DEPENDS io search PRIVATE_LIBS nlohmann_json::nlohmann_json)
+slampost_area(pipeline
+  SOURCES pipeline/pipeline.cpp pipeline/sweep.cpp pipeline/plot.cpp
+  DEPENDS align filters io metrics octomap search sim upsample
+  PRIVATE_LIBS yaml-cpp nlohmann_json::nlohmann_json)
 # PNG plots of the sweep (stb_image_write from Debian's libstb-dev; optional).
 find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb)
 if(STB_INCLUDE_DIR)
-  target_include_directories(slampost_core SYSTEM PRIVATE ${STB_INCLUDE_DIR})
-  target_compile_definitions(slampost_core PRIVATE SLAMPOST_HAVE_STB=1)
+  target_include_directories(slampost_pipeline SYSTEM PRIVATE ${STB_INCLUDE_DIR})
+  target_compile_definitions(slampost_pipeline PRIVATE SLAMPOST_HAVE_STB=1)
 else()
   message(STATUS "stb_image_write.h not found: sweep plots disabled (apt-get install libstb-dev)")
 endif()
+
+# The umbrella target for users: every area.
+add_library(slampost_all INTERFACE)
+add_library(slampost::slampost ALIAS slampost_all)
+set_target_properties(slampost_all PROPERTIES EXPORT_NAME slampost)
+target_link_libraries(slampost_all INTERFACE ${SLAMPOST_AREA_TARGETS})
+set(SLAMPOST_AREA_TARGETS ${SLAMPOST_AREA_TARGETS} PARENT_SCOPE)

@@ -6,7 +6,7 @@ set(SLAMPOST_TESTS test_core test_io_ply test_io_pcd test_io_text test_io_trajec
 # One executable keeps link time low on 2 cores; tests are registered one by one for ctest.
 list(TRANSFORM SLAMPOST_TESTS APPEND .cpp)
 add_executable(slampost_tests ${SLAMPOST_TESTS})
-target_link_libraries(slampost_tests PRIVATE slampost::core GTest::gtest_main nlohmann_json::nlohmann_json TBB::tbb)
+target_link_libraries(slampost_tests PRIVATE slampost::slampost GTest::gtest_main nlohmann_json::nlohmann_json TBB::tbb)
 target_include_directories(slampost_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # The OctoMap tests generate liboctomap's own test scan with liboctomap's float rotations.
 target_include_directories(slampost_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
@@ -24,7 +24,7 @@ endif()
 if(PCL_FOUND)
   message(STATUS "PCL ${PCL_VERSION} found: PCL parity tests enabled")
   add_executable(slampost_pcl_parity test_pcl_parity.cpp test_pcl_parity_mls.cpp)
-  target_link_libraries(slampost_pcl_parity PRIVATE slampost::core GTest::gtest_main ${PCL_LIBRARIES})
+  target_link_libraries(slampost_pcl_parity PRIVATE slampost::slampost GTest::gtest_main ${PCL_LIBRARIES})
   target_include_directories(slampost_pcl_parity SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
   target_include_directories(slampost_pcl_parity PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(slampost_pcl_parity PRIVATE SLAMPOST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -46,4 +46,13 @@ if(SLAMPOST_WITH_MPI)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_cli_test.sh mpi $<TARGET_FILE:slampost>
             ${CMAKE_CURRENT_BINARY_DIR}/sweep_cli_mpi ${SLAMPOST_MPIRUN})
   set_tests_properties(sweep_cli_mpi PROPERTIES TIMEOUT 600)
+endif()
+
+# The installed package from a clean consumer project (find_package(slampost CONFIG)). Not in
+# sanitizer builds: the consumer is built without the sanitizer runtime.
+if(NOT SLAMPOST_SANITIZE)
+  add_test(NAME install_consumer
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
+            ${CMAKE_CURRENT_BINARY_DIR}/install_consumer)
+  set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
 endif()

@@ -5,6 +5,7 @@
 
 #include "slampost/core/error.hpp"
 #include "slampost/metrics/metrics.hpp"
+#include "slampost/search/mesh_distance.hpp"
 #include "slampost/sim/shapes.hpp"
 #include "test_util.hpp"
 
@@ -42,11 +43,11 @@ TriangleMesh uv_sphere(int nu, int nv) {
 
 TEST(Metrics, PointTriangleDistanceRegions) {
   const Eigen::Vector3d a(0, 0, 0), b(1, 0, 0), c(0, 1, 0);
-  EXPECT_DOUBLE_EQ(metrics::point_triangle_distance({0.2, 0.2, 0.7}, a, b, c), 0.7);    // face
-  EXPECT_DOUBLE_EQ(metrics::point_triangle_distance({-3, -4, 0}, a, b, c), 5.0);        // vertex a
-  EXPECT_DOUBLE_EQ(metrics::point_triangle_distance({0.5, -2, 0}, a, b, c), 2.0);       // edge ab
-  EXPECT_NEAR(metrics::point_triangle_distance({1, 1, 0}, a, b, c), std::sqrt(0.5), 1e-15);  // edge bc
-  EXPECT_DOUBLE_EQ(metrics::point_triangle_distance({2, 0, 0}, a, b, c), 1.0);          // vertex b
+  EXPECT_DOUBLE_EQ(search::point_triangle_distance({0.2, 0.2, 0.7}, a, b, c), 0.7);    // face
+  EXPECT_DOUBLE_EQ(search::point_triangle_distance({-3, -4, 0}, a, b, c), 5.0);        // vertex a
+  EXPECT_DOUBLE_EQ(search::point_triangle_distance({0.5, -2, 0}, a, b, c), 2.0);       // edge ab
+  EXPECT_NEAR(search::point_triangle_distance({1, 1, 0}, a, b, c), std::sqrt(0.5), 1e-15);  // edge bc
+  EXPECT_DOUBLE_EQ(search::point_triangle_distance({2, 0, 0}, a, b, c), 1.0);          // vertex b
   // Against a dense barycentric sampling of the triangle (an upper bound, close to exact).
   std::mt19937 g(3);
   std::uniform_real_distribution<double> u(-2, 2);
@@ -55,7 +56,7 @@ TEST(Metrics, PointTriangleDistanceRegions) {
     double best = 1e300;
     for (int i = 0; i <= 200; ++i)
       for (int j = 0; i + j <= 200; ++j) best = std::min(best, (p - (a + (b2 - a) * (i / 200.0) + (c2 - a) * (j / 200.0))).norm());
-    const double d = metrics::point_triangle_distance(p, a, b2, c2);
+    const double d = search::point_triangle_distance(p, a, b2, c2);
     EXPECT_LE(d, best + 1e-12);
     EXPECT_GE(d, best - 0.03);
   }
@@ -63,14 +64,14 @@ TEST(Metrics, PointTriangleDistanceRegions) {
 
 TEST(Metrics, MeshDistanceEqualsBruteForce) {
   const TriangleMesh m = uv_sphere(24, 12);
-  const metrics::MeshDistance md(m);
+  const search::MeshDistance md(m);
   std::mt19937 g(5);
   std::uniform_real_distribution<double> u(-1.6, 1.6);
   for (int t = 0; t < 500; ++t) {
     const Eigen::Vector3d p(u(g), u(g), u(g));
     double best = 1e300;
     for (const auto& tr : m.triangles)
-      best = std::min(best, metrics::point_triangle_distance(p, m.vertices.positions[tr[0]].cast<double>(), m.vertices.positions[tr[1]].cast<double>(),
+      best = std::min(best, search::point_triangle_distance(p, m.vertices.positions[tr[0]].cast<double>(), m.vertices.positions[tr[1]].cast<double>(),
                                                              m.vertices.positions[tr[2]].cast<double>()));
     ASSERT_EQ(md.distance(p), best);
   }

@@ -61,7 +61,7 @@ TEST(OctoMap, ReproducesLiboctomapInsertScanTest) {
   octo::OccupancyMap m(params(0.05));
   m.insert_scan(pts, Eigen::Vector3d(0.01f, 0.01f, 0.02f));
   EXPECT_EQ(m.stats().tree_nodes, 53959u);
-  // The same scan with rays cut at 1 m (REFERENCE.md section 7).
+  // The same scan with rays cut at 1 m (docs/STUDY.md, section 5).
   auto p = params(0.05);
   p.max_range = 1.0;
   octo::OccupancyMap m1(p);

@@ -16,6 +16,7 @@
 #include "slampost/io/file.hpp"
 #include "slampost/io/trajectory_io.hpp"
 #include "slampost/metrics/metrics.hpp"
+#include "slampost/search/mesh_distance.hpp"
 #include "slampost/sim/raycast.hpp"
 #include "slampost/sim/scene.hpp"
 #include "slampost/sim/shapes.hpp"
@@ -58,7 +59,7 @@ TEST(SimRaycast, BvhMatchesBruteForce) {
   ASSERT_GT(s.mesh.triangles.size(), 500u);
   const sim::RayCaster rc(s.mesh);
   EXPECT_EQ(rc.triangles(), s.mesh.triangles.size());
-  sim::Rng r(11);
+  Rng r(11);
   int hits = 0;
   for (int i = 0; i < 1500; ++i) {
     const V3 o(0.2 + 5.6 * r.uniform(), 0.2 + 4.6 * r.uniform(), 0.1 + 2.6 * r.uniform());
@@ -114,7 +115,7 @@ TEST(SimMap, LabelsMatchTheSurface) {
   ASSERT_TRUE(lab && obs && fk);
   EXPECT_EQ(lab->type, ScalarType::UInt8);
   EXPECT_EQ(obs->type, ScalarType::Int32);
-  const metrics::MeshDistance md(r.scene.mesh);
+  const search::MeshDistance md(r.scene.mesh);
   const double s = r.transform.scale;
   std::size_t outliers = 0, far_outliers = 0;
   for (std::size_t i = 0; i < r.map.size(); ++i) {
@@ -209,7 +210,7 @@ TEST(SimMap, OnlyVisibleSurfacesAreSampled) {
   const sim::SimResult r = sim::simulate(p, Parallel{2});
   EXPECT_EQ(r.keyframes.size(), 40u);
   ASSERT_GT(r.map.size(), 500u);
-  const metrics::MeshDistance hd(hid.mesh);
+  const search::MeshDistance hd(hid.mesh);
   std::size_t on_box = 0;
   for (std::size_t i = 0; i < r.map.size(); ++i) {
     if (r.source_triangle[i] < 0) continue;

@@ -112,7 +112,7 @@ Surface noisy_plane(std::size_t n, double noise, std::uint64_t seed) {
           [](const Eigen::Vector3d& q) { return std::abs(q.x()) < 0.4 && std::abs(q.y()) < 0.4; }};
 }
 Surface noisy_cylinder(std::size_t n, double noise, std::uint64_t seed) {
-  sim::Rng rng(seed);
+  Rng rng(seed);
   PointCloud c;
   for (std::size_t i = 0; i < n; ++i) {
     const double a = 2 * M_PI * rng.uniform(), h = 2.0 * rng.uniform() - 1.0,
@@ -458,7 +458,7 @@ TEST(Mls, CubicSurfaceNeedsOrderThree) {
   auto h = [](double x, double y) {
     return 0.8 * x * x * x - 0.6 * x * x * y + 0.9 * x * y * y + 0.7 * y * y * y + 0.3 * x * x;
   };
-  sim::Rng rng(17);
+  Rng rng(17);
   PointCloud c;
   for (int i = 0; i < 20000; ++i) {
     const double x = rng.uniform() - 0.5, y = rng.uniform() - 0.5;

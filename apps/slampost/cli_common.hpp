@@ -76,6 +76,12 @@ class ProgressBar {
 std::string duration_text(double seconds);
 
 // Commands defined in their own files (cmd_*.cpp), registered in main.cpp.
+Command add_info_command(CLI::App& app, Globals& g);
+Command add_convert_command(CLI::App& app, Globals& g);
+Command add_generate_command(CLI::App& app, Globals& g);
+Command add_filter_command(CLI::App& app, Globals& g);
+Command add_align_command(CLI::App& app, Globals& g);
+Command add_eval_command(CLI::App& app, Globals& g);
 Command add_upsample_command(CLI::App& app, Globals& g);
 Command add_simulate_command(CLI::App& app, Globals& g);
 Command add_process_command(CLI::App& app, Globals& g);

@@ -12,6 +12,7 @@
 
 #include "slampost/core/error.hpp"
 #include "slampost/core/memory.hpp"
+#include "slampost/core/random.hpp"
 #include "slampost/search/cell_grid.hpp"
 #include "slampost/search/kdtree.hpp"
 #include "../search/float_bound.hpp"
@@ -358,10 +359,7 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
     if (sub > 1) {
       sample.reserve(n / sub + n / (4 * sub) + 16);
       for (std::size_t i = 0; i < n; ++i) {
-        std::uint64_t z = (static_cast<std::uint64_t>(i) + 1) * 0x9E3779B97F4A7C15ull;  // splitmix64
-        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-        z ^= z >> 31;
+        const std::uint64_t z = mix64((static_cast<std::uint64_t>(i) + 1) * Rng::kGolden);
         if (z % sub == 0) sample.push_back(cloud.positions[i]);
       }
     }

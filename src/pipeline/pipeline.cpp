@@ -616,13 +616,7 @@ std::string summary_json(const Result& r, const Config& cfg) {
       m["accuracy_mean"] = e.accuracy_mean;
       m["completeness_mean"] = e.completeness_mean;
       m["chamfer"] = e.chamfer;
-      json taus = json::array();
-      for (const auto& t : e.per_tau)
-        taus.push_back({{"tau", t.tau},
-                        {"precision", t.precision},
-                        {"recall", t.recall},
-                        {"fscore", t.fscore}});
-      m["per_tau"] = taus;
+      m["per_tau"] = e.per_tau;
       if (e.has_labels) m["labelled_outliers"] = e.labelled_outliers;
     }
     if (cfg.octomap.enabled) {

@@ -947,11 +947,7 @@ std::string row_to_json(const Row& r) {
   j["accuracy_mean"] = r.accuracy_mean;
   j["completeness_mean"] = r.completeness_mean;
   j["chamfer"] = r.chamfer;
-  nlohmann::ordered_json t = nlohmann::ordered_json::array();
-  for (const auto& s : r.per_tau)
-    t.push_back(
-        {{"tau", s.tau}, {"precision", s.precision}, {"recall", s.recall}, {"fscore", s.fscore}});
-  j["per_tau"] = t;
+  j["per_tau"] = r.per_tau;
   j["removed_labelled_outliers"] = r.removed_labelled_outliers;
   j["seconds_filter"] = r.seconds_filter;
   j["seconds_upsample"] = r.seconds_upsample;
@@ -978,9 +974,7 @@ Row row_from_json(std::string_view line) {
     r.accuracy_mean = j.at("accuracy_mean").get<double>();
     r.completeness_mean = j.at("completeness_mean").get<double>();
     r.chamfer = j.at("chamfer").get<double>();
-    for (const auto& t : j.at("per_tau"))
-      r.per_tau.push_back({t.at("tau").get<double>(), t.at("precision").get<double>(),
-                           t.at("recall").get<double>(), t.at("fscore").get<double>()});
+    r.per_tau = j.at("per_tau").get<std::vector<metrics::TauScores>>();
     r.removed_labelled_outliers = j.at("removed_labelled_outliers").get<std::size_t>();
     r.seconds_filter = j.at("seconds_filter").get<double>();
     r.seconds_upsample = j.at("seconds_upsample").get<double>();

@@ -7,13 +7,6 @@
 
 namespace slampost::sim {
 
-double Rng::normal() {
-  double u1 = uniform();
-  while (u1 <= 0.0) u1 = uniform();
-  const double u2 = uniform();
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
-}
-
 PointCloud sample_shape(const ShapeParams& p) {
   if (!(p.size > 0) || !std::isfinite(p.size)) throw ParameterError("shape size must be > 0");
   if (!(p.noise >= 0) || !std::isfinite(p.noise)) throw ParameterError("noise must be >= 0");

@@ -14,7 +14,7 @@
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/io/file.hpp"
 #include "slampost/io/trajectory_io.hpp"
-#include "slampost/metrics/metrics.hpp"
+#include "slampost/search/mesh_distance.hpp"
 #include "slampost/search/spacing.hpp"
 #include "slampost/sim/raycast.hpp"
 #include "slampost/sim/shapes.hpp"
@@ -638,7 +638,7 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
   std::stable_sort(ids.begin(), ids.end(),
                    [&](auto a, auto b) { return obs[a].front() < obs[b].front(); });
 
-  std::optional<metrics::MeshDistance> md;
+  std::optional<search::MeshDistance> md;
   if (!cloud) md.emplace(S.mesh);
   struct Pt {
     bool keep = false, outlier = false;

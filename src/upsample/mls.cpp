@@ -15,7 +15,7 @@
 #include "slampost/core/memory.hpp"
 #include "slampost/search/cell_grid.hpp"
 #include "slampost/search/kdtree.hpp"
-#include "slampost/sim/shapes.hpp"
+#include "slampost/core/random.hpp"
 #include "../search/lane_table.hpp"
 
 #if defined(__SSE2__)
@@ -1034,8 +1034,7 @@ MlsResult mls(const PointCloud& cloud, const MlsParams& params) {
               t.limited += lim;
               continue;
             }
-            sim::Rng rng(sim::Rng(p.seed ^ 0x5DEECE66Dull).next() +
-                         0x9E3779B97F4A7C15ull * (i + 1));
+            Rng rng(Rng(p.seed ^ 0x5DEECE66Dull).next() + Rng::kGolden * (i + 1));
             const double half = R / 2.0, lim2 = R * R / 4.0;
             const bool poly = order > 1 && f.state == FitState::Polynomial && f.neighbors >= 5 * nc;
             for (long long added = 0; added < want;) {

@@ -1,6 +1,6 @@
 #pragma once
 /// @file outlier.hpp
-/// Outlier removal with PCL's semantics (see docs/ALGORITHMS.md and REFERENCE.md sections 2-3).
+/// Outlier removal with PCL's semantics (docs/STUDY.md, sections 2-3; docs/DESIGN.md for how it is computed).
 #include <cstdint>
 #include <vector>
 

@@ -5,6 +5,7 @@
 /// Hausdorff distances. All distances are plain (not squared), in the map's units, which must
 /// be the reference's (align the map first). Definitions: docs/METRICS.md.
 #include <memory>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
 
@@ -13,25 +14,6 @@
 #include "slampost/core/trajectory.hpp"
 
 namespace slampost::metrics {
-
-/// Exact distance from points to a triangle mesh (bounding-volume hierarchy over triangles).
-class MeshDistance {
- public:
-  explicit MeshDistance(const TriangleMesh& mesh);
-  ~MeshDistance();
-  MeshDistance(MeshDistance&&) noexcept;
-  MeshDistance& operator=(MeshDistance&&) noexcept;
-  /// Plain distance from p to the nearest point of any triangle (+inf for an empty mesh).
-  double distance(const Eigen::Vector3d& p) const;
-
- private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
-};
-
-/// Exact point-triangle distance (closest point by Voronoi regions).
-double point_triangle_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                               const Eigen::Vector3d& c);
 
 enum class Crop {
   None,
@@ -56,6 +38,11 @@ struct EvalParams {
 struct TauScores {
   double tau = 0, precision = 0, recall = 0, fscore = 0;
 };
+/// {"tau", "precision", "recall", "fscore"}: the one serialisation of TauScores (eval, process'
+/// summary, the sweep's rows). A vector of them converts to a JSON array.
+void to_json(nlohmann::ordered_json& j, const TauScores& t);
+/// The inverse (throws nlohmann::json's exceptions for a missing key or a wrong type).
+void from_json(const nlohmann::json& j, TauScores& t);
 
 struct EvalResult {
   std::size_t map_points = 0;

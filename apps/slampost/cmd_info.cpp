@@ -1,0 +1,126 @@
+// slampost info: describe a cloud, mesh or trajectory file (argument handling and printing only).
+#include <cstdio>
+
+#include "cli_common.hpp"
+#include "slampost/io/trajectory_io.hpp"
+#include "slampost/search/spacing.hpp"
+
+namespace slampost::cli {
+
+namespace {
+
+struct InfoArgs {
+  std::string file, as = "cloud", times, format = "auto";
+  bool no_spacing = false;
+};
+
+int info_trajectory(const Globals& g, const InfoArgs& a) {
+  const auto t0 = std::chrono::steady_clock::now();
+  json j;
+  j["file"] = a.file;
+  io::TrajectoryReadOptions o;
+  o.format = io::trajectory_format_from_string(a.format);
+  o.kitti_times = a.times;
+  const io::TrajectoryData d = io::read_trajectory(a.file, o);
+  print_notes(g, a.file, d.report.notes);
+  const Trajectory& t = d.trajectory;
+  j["kind"] = "trajectory";
+  j["format"] = d.report.format;
+  j["poses"] = t.size();
+  j["poses_in_file"] = d.report.poses_in_file;
+  j["dropped_non_finite"] = d.report.dropped_non_finite;
+  j["has_stamps"] = t.has_stamps();
+  if (t.has_stamps()) {
+    j["first_stamp"] = t.stamps.front();
+    j["last_stamp"] = t.stamps.back();
+    j["duration"] = t.stamps.back() - t.stamps.front();
+  }
+  j["path_length"] = t.path_length();
+  j["notes"] = d.report.notes;
+  j["seconds"] = {{"load", since(t0)}};
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%s: %s trajectory, %zu poses, path length %.3f%s\n",
+                a.file.c_str(), d.report.format.c_str(), t.size(), t.path_length(),
+                t.has_stamps() ? "" : ", no timestamps");
+  emit(g, j, buf);
+  return 0;
+}
+
+int info_cloud(const Globals& g, const InfoArgs& a) {
+  const auto t0 = std::chrono::steady_clock::now();
+  json j;
+  j["file"] = a.file;
+  const io::MeshData d = io::read_mesh(a.file);
+  print_notes(g, a.file, d.report.notes);
+  const double t_load = since(t0);
+  const PointCloud& c = d.mesh.vertices;
+  j["kind"] = d.mesh.triangles.empty() ? "cloud" : "mesh";
+  j["points"] = c.size();
+  const json rj = report_json(d.report);
+  for (auto it = rj.begin(); it != rj.end(); ++it) j[it.key()] = it.value();
+  json attrs = json::array();
+  for (const auto& at : c.attributes)
+    attrs.push_back({{"name", at.name}, {"type", std::string(to_string(at.type))}});
+  j["has_colors"] = c.has_colors();
+  j["has_normals"] = c.has_normals();
+  j["attributes"] = attrs;
+  const BoundingBox bb = bounding_box(c);
+  j["bbox"] = {{"min", vec3(bb.min)},
+               {"max", vec3(bb.max)},
+               {"extent", vec3(bb.extent())},
+               {"diagonal", bb.diagonal()}};
+  double t_sp = 0;
+  search::SpacingStats s;
+  if (!a.no_spacing) {
+    const auto t1 = std::chrono::steady_clock::now();
+    s = search::compute_spacing(c, Parallel{g.threads});
+    t_sp = since(t1);
+    j["spacing"] = {{"mean", s.mean},
+                    {"median", s.median},
+                    {"min", s.min},
+                    {"max", s.max},
+                    {"exact_duplicates", s.zero_distance}};
+  }
+  j["seconds"] = {{"load", t_load}, {"spacing", t_sp}};
+  char buf[512];
+  std::snprintf(
+      buf, sizeof buf,
+      "%s: %s %s (%s), %zu points (%llu in file, %llu non-finite dropped)%s\n"
+      "  bbox [%.6g %.6g %.6g] .. [%.6g %.6g %.6g], diagonal %.6g\n",
+      a.file.c_str(), d.report.format.c_str(), d.mesh.triangles.empty() ? "cloud" : "mesh",
+      d.report.encoding.c_str(), c.size(), static_cast<unsigned long long>(d.report.points_in_file),
+      static_cast<unsigned long long>(d.report.dropped_non_finite),
+      d.report.faces ? (", " + std::to_string(d.report.faces) + " triangles").c_str() : "",
+      bb.min.x(), bb.min.y(), bb.min.z(), bb.max.x(), bb.max.y(), bb.max.z(), bb.diagonal());
+  std::string human = buf;
+  if (!a.no_spacing) {
+    std::snprintf(buf, sizeof buf, "  spacing: median %.6g, mean %.6g, max %.6g\n", s.median,
+                  s.mean, s.max);
+    human += buf;
+  }
+  emit(g, j, human);
+  return 0;
+}
+
+}  // namespace
+
+Command add_info_command(CLI::App& app, Globals& g) {
+  auto a = std::make_shared<InfoArgs>();
+  CLI::App* c = app.add_subcommand("info", "Describe a point cloud, mesh or trajectory file");
+  c->add_option("FILE", a->file, "Input file (.ply .pcd .xyz .txt .csv .off, or a trajectory)")
+      ->required();
+  c->add_option("--as", a->as, "Read as: cloud, mesh or trajectory")
+      ->check(CLI::IsMember({"cloud", "mesh", "trajectory"}));
+  c->add_option("--format", a->format, "Trajectory format: auto, tum, kitti, euroc")
+      ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+  c->add_option("--times", a->times, "KITTI times file (one time in seconds per pose)");
+  c->add_flag("--no-spacing", a->no_spacing, "Skip the nearest-neighbour spacing statistics");
+  c->footer(
+      "Examples:\n  slampost info map.ply --json\n  slampost info traj.txt --as trajectory "
+      "--format tum");
+  add_globals(c, g);
+  return {c,
+          [a, &g] { return a->as == "trajectory" ? info_trajectory(g, *a) : info_cloud(g, *a); }};
+}
+
+}  // namespace slampost::cli
