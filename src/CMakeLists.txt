@@ -66,9 +66,10 @@ slampost_area(sim
   SOURCES sim/shapes.cpp sim/raycast.cpp sim/scene.cpp sim/simulator.cpp
   DEPENDS io search PRIVATE_LIBS nlohmann_json::nlohmann_json)
 slampost_area(pipeline
-  SOURCES pipeline/pipeline.cpp pipeline/sweep.cpp pipeline/plot.cpp
+  SOURCES pipeline/stage.cpp pipeline/stage_run.cpp pipeline/config.cpp pipeline/pipeline.cpp
+          pipeline/sweep.cpp pipeline/plot.cpp
   DEPENDS align filters io metrics octomap search sim upsample
-  PRIVATE_LIBS yaml-cpp nlohmann_json::nlohmann_json)
+  PUBLIC_LIBS nlohmann_json::nlohmann_json PRIVATE_LIBS yaml-cpp)
 # PNG plots of the sweep (stb_image_write from Debian's libstb-dev; optional).
 find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb)
 if(STB_INCLUDE_DIR)

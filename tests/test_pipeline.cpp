@@ -69,16 +69,16 @@ int run_cli(const std::string& args, std::string* err = nullptr) {
 
 TEST(PipelineConfig, DefaultsAreTheStudysBestCombination) {
   const auto c = pipeline::default_config();
-  ASSERT_EQ(c.filters.size(), 3u);
-  EXPECT_EQ(c.filters[0].kind, pipeline::FilterStage::Kind::Statistical);
-  EXPECT_DOUBLE_EQ(c.filters[0].std_mul, 1.8);
-  EXPECT_EQ(c.filters[1].kind, pipeline::FilterStage::Kind::Radius);
-  EXPECT_EQ(c.filters[2].kind, pipeline::FilterStage::Kind::TrajectoryClearance);
-  EXPECT_TRUE(c.filters[2].after_upsampling);
-  EXPECT_TRUE(c.filters[2].skip_without_keyframes);
-  EXPECT_EQ(c.upsample.iterations, 3);
-  EXPECT_TRUE(c.upsample.enabled);
-  EXPECT_EQ(c.upsample.method, upsample::Method::VoxelGridDilation);
+  ASSERT_EQ(c.chain.size(), 4u);
+  EXPECT_EQ(c.chain[0].type, "statistical");
+  EXPECT_DOUBLE_EQ(c.chain[0].number("std"), 1.8);
+  EXPECT_EQ(c.chain[1].type, "radius");
+  EXPECT_EQ(c.chain[2].type, "trajectory-clearance");
+  EXPECT_TRUE(c.chain[2].flag("after_upsampling"));
+  EXPECT_TRUE(c.chain[2].flag("skip_without_keyframes"));
+  EXPECT_EQ(c.chain[3].integer("iterations"), 3);
+  EXPECT_EQ(c.chain[3].role(), pipeline::StageRole::Upsampler);
+  EXPECT_EQ(c.chain[3].type, "voxel-grid-dilation");
   EXPECT_TRUE(c.octomap.enabled);
   EXPECT_TRUE(c.octomap.rays);
 }
@@ -102,24 +102,25 @@ outputs: {stages: true}
 )",
                                         "p.yaml");
   EXPECT_EQ(c.align.method, align::Method::SE3);
-  ASSERT_EQ(c.filters.size(), 4u);
-  EXPECT_EQ(c.filters[0].kind, pipeline::FilterStage::Kind::Radius);
-  EXPECT_TRUE(c.filters[0].radius.relative);
-  EXPECT_EQ(c.filters[1].duplicates, filters::Duplicates::Merge);
-  EXPECT_EQ(c.filters[2].where, "p.yaml:6");
-  EXPECT_DOUBLE_EQ(c.filters[2].max_distance.value, 8.0);
-  EXPECT_EQ(c.filters[3].kind, pipeline::FilterStage::Kind::TrajectoryClearance);
-  EXPECT_DOUBLE_EQ(c.filters[3].clearance.value, 0.3);
-  EXPECT_FALSE(c.filters[3].clearance.relative);
-  EXPECT_FALSE(c.filters[3].after_upsampling);
-  EXPECT_EQ(c.upsample.method, upsample::Method::SampleLocalPlane);
+  ASSERT_EQ(c.chain.size(), 5u);
+  EXPECT_EQ(c.chain[0].type, "radius");
+  EXPECT_TRUE(c.chain[0].length("radius").relative);
+  EXPECT_EQ(c.chain[1].text("duplicates"), "merge");
+  EXPECT_EQ(c.chain[2].where, "p.yaml:6");
+  EXPECT_DOUBLE_EQ(c.chain[2].length("max_distance").value, 8.0);
+  EXPECT_EQ(c.chain[3].type, "trajectory-clearance");
+  EXPECT_DOUBLE_EQ(c.chain[3].length("clearance").value, 0.3);
+  EXPECT_FALSE(c.chain[3].length("clearance").relative);
+  EXPECT_FALSE(c.chain[3].flag("after_upsampling"));
+  EXPECT_EQ(c.chain[4].type, "sample-local-plane");
+  EXPECT_DOUBLE_EQ(c.chain[4].length("search_radius").value, 0.05);
   EXPECT_EQ(c.evaluate.taus.size(), 2u);
   EXPECT_FALSE(c.octomap.rays);
   EXPECT_DOUBLE_EQ(c.octomap.prob_hit, 0.8);
   EXPECT_DOUBLE_EQ(c.octomap.prob_miss, 0.3);
   EXPECT_TRUE(c.write_stages);
   EXPECT_TRUE(
-      pipeline::parse_config("filters: []\nupsample: {method: off}\n", "p").filters.empty());
+      pipeline::parse_config("filters: []\nupsample: {method: off}\n", "p").chain.empty());
 }
 
 TEST(PipelineConfig, ErrorsNameLineColumnAndAllowedValues) {
@@ -186,7 +187,7 @@ TEST(Pipeline, SimulatedMapEndToEnd) {
   std::size_t removed = 0;
   for (const auto& s : r.stages) removed += s.removed_labelled_outliers;
   EXPECT_GT(2 * removed, r.labelled_outliers);
-  const auto j = nlohmann::json::parse(pipeline::summary_json(r, cfg));
+  const auto j = pipeline::summary_json(r, cfg);
   EXPECT_EQ(j["stages"].size(), r.stages.size());
   EXPECT_TRUE(j["final"].contains("planning"));
   EXPECT_TRUE(j.contains("labelled_outliers"));
@@ -196,7 +197,7 @@ TEST(Pipeline, ClearanceStageIsSkippedAndReportedWithoutKeyframes) {
   pipeline::Inputs in;
   in.map = lab_inputs().map;
   pipeline::Config cfg = pipeline::default_config();
-  cfg.upsample.enabled = false;
+  pipeline::remove_stages(cfg, pipeline::StageRole::Upsampler);
   cfg.octomap.enabled = false;
   const auto r = pipeline::run(in, cfg);
   ASSERT_EQ(r.stages.size(), 4u);
@@ -205,7 +206,7 @@ TEST(Pipeline, ClearanceStageIsSkippedAndReportedWithoutKeyframes) {
   ASSERT_EQ(r.stages[2].parameters.size(), 1u);
   EXPECT_EQ(r.stages[2].parameters[0].first, "skipped_no_keyframes");
   // Asked for explicitly (skip_without_keyframes off), a missing trajectory is an error.
-  cfg.filters[2].skip_without_keyframes = false;
+  cfg.chain[2].set("skip_without_keyframes", false);
   EXPECT_THROW(pipeline::run(in, cfg), ParameterError);
 }
 

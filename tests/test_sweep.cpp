@@ -303,25 +303,33 @@ evaluate: {tau: [0.02, 0.05]}
     const FilterSetting& f = cfg.filters[plan.filter_of(ci)];
     const UpsampleSetting& u = cfg.upsamplers[plan.upsampler_of(ci)];
     Config pc;
-    pc.filters.clear();
     if (f.kind != FilterSetting::Kind::None) {
-      FilterStage st;
-      st.kind = f.kind == FilterSetting::Kind::Statistical ? FilterStage::Kind::Statistical
-                                                           : FilterStage::Kind::Radius;
-      st.k = f.k;
-      st.std_mul = f.std_mul;
-      st.radius = f.radius;
-      st.min_neighbors = f.min_neighbors;
-      pc.filters.push_back(st);
+      Stage st = make_stage(f.method());
+      if (f.kind == FilterSetting::Kind::Statistical) {
+        st.set("k", static_cast<double>(f.k));
+        st.set("std", f.std_mul);
+      } else {
+        st.set("radius", f.radius);
+        st.set("min_neighbors", static_cast<double>(f.min_neighbors));
+      }
+      pc.chain.push_back(st);
     }
-    pc.upsample.enabled = u.enabled;
-    pc.upsample.method = u.method;
-    pc.upsample.search_radius = u.search_radius;
-    pc.upsample.voxel_size = u.voxel_size;
-    pc.upsample.iterations = u.iterations;
-    pc.upsample.density = u.density;
-    pc.upsample.upsampling_radius = u.upsampling_radius;
-    pc.upsample.step = u.step;
+    if (u.enabled) {
+      Stage st = make_stage(u.method == upsample::Method::None ? "mls-smoothing"
+                                                                : u.method_name());
+      st.set("search_radius", u.search_radius);
+      if (u.method == upsample::Method::VoxelGridDilation) {
+        st.set("voxel_size", u.voxel_size);
+        st.set("iterations", static_cast<double>(u.iterations));
+      }
+      if (u.method == upsample::Method::RandomUniformDensity)
+        st.set("density", static_cast<double>(u.density));
+      if (u.method == upsample::Method::SampleLocalPlane) {
+        st.set("upsampling_radius", u.upsampling_radius);
+        st.set("step", u.step);
+      }
+      pc.chain.push_back(st);
+    }
     pc.evaluate = cfg.evaluate;
     pc.octomap.enabled = false;
     const Result r = run(in, pc, Parallel{1});

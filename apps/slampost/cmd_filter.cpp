@@ -1,13 +1,16 @@
 // slampost filter ...: outlier removal (argument handling and printing only).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <type_traits>
+#include <variant>
 
 #include "cli_common.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/filters/outlier.hpp"
-#include "slampost/filters/vslam.hpp"
 #include "slampost/io/file.hpp"
 #include "slampost/io/trajectory_io.hpp"
+#include "slampost/pipeline/stage.hpp"
 #include "slampost/search/spacing.hpp"
 
 namespace slampost::cli {
@@ -25,104 +28,87 @@ struct FilterArgs {
   bool needs_trajectory() const { return *traj_distance || *viewing_distance || *traj_clearance; }
 };
 
-/// Validates every parameter before anything is loaded; returns the length argument, if any.
-search::Length validate(FilterArgs& a) {
+/// The selected filter as a stage of the registry, every value checked before anything is
+/// loaded. `length_param` / `length_arg`: the stage's length parameter and the text given.
+pipeline::Stage stage_of(const FilterArgs& a, std::string& length_param, std::string& length_arg) {
   if (!a.removed.empty() && fs::exists(a.removed) && fs::exists(a.out) &&
       fs::equivalent(a.removed, a.out))
     throw ParameterError("--removed and OUT name the same file");
+  const CLI::App* sel = nullptr;
+  for (const CLI::App* c : {a.statistical, a.radius_cmd, a.traj_distance, a.traj_clearance,
+                            a.observations, a.viewing_distance})
+    if (*c) sel = c;
+  pipeline::Stage s = pipeline::make_stage(sel->get_name(), "command line");
+  // Each value under its option's name in messages ("--k: 0 is outside [1, 100000]").
+  auto set = [&](const char* param, const char* flag, pipeline::ParamValue v) {
+    const pipeline::ParamSpec& spec =
+        *std::find_if(s.spec().params.begin(), s.spec().params.end(),
+                      [&](const pipeline::ParamSpec& p) { return p.name == param; });
+    const std::string problem = pipeline::check_value(spec, v);
+    if (!problem.empty()) throw ParameterError(std::string(flag) + ": " + problem);
+    s.set(param, std::move(v));
+  };
+  auto len = [&](const char* param, const char* flag, const std::string& text) {
+    set(param, flag, search::parse_length(text, flag));
+    length_param = param;
+    length_arg = text;
+  };
+  if (*a.statistical || *a.radius_cmd) set("duplicates", "--duplicates", a.duplicates);
   if (*a.statistical) {
-    if (a.sp.k < 1) throw ParameterError("--k must be >= 1, got " + std::to_string(a.sp.k));
-    if (!std::isfinite(a.sp.std_mul)) throw ParameterError("--std must be a finite number");
+    set("k", "--k", static_cast<double>(a.sp.k));
+    set("std", "--std", a.std_mul);
+    set("negative", "--negative", a.sp.negative);
   }
-  search::Length len;
   if (*a.radius_cmd) {
-    len = search::parse_length(a.radius, "--radius");
-    if (len.value <= 0) throw ParameterError("--radius must be > 0");
-    if (a.rp.min_neighbors < 0) throw ParameterError("--min-neighbors must be >= 0");
+    len("radius", "--radius", a.radius);
+    set("min_neighbors", "--min-neighbors", static_cast<double>(a.rp.min_neighbors));
+    set("negative", "--negative", a.rp.negative);
   }
   if (*a.traj_distance || *a.viewing_distance)
-    len = search::parse_length(a.max_distance, "--max-distance");
-  if (*a.traj_clearance) {
-    len = search::parse_length(a.clearance, "--clearance");
-    if (!(len.value >= 0)) throw ParameterError("--clearance must be >= 0, got " + a.clearance);
-  }
-  if (*a.observations && !std::isfinite(a.min_observations))
-    throw ParameterError("--min must be a finite number");
-  return len;
+    len("max_distance", "--max-distance", a.max_distance);
+  if (*a.traj_clearance) len("clearance", "--clearance", a.clearance);
+  if (*a.observations) set("min", "--min", a.min_observations);
+  if (*a.observations || *a.viewing_distance) set("attribute", "--attribute", a.attribute);
+  pipeline::validate(s);
+  return s;
 }
 
-/// Runs the selected filter with `length` resolved; fills j's filter, parameters, statistics.
-filters::FilterResult dispatch(FilterArgs& a, const PointCloud& cloud, const Trajectory& traj,
-                               double length, const Parallel& par, json& j) {
-  if (*a.statistical) {
-    const filters::StatisticalResult r = filters::statistical_outlier_removal(cloud, a.sp);
-    j["filter"] = "statistical";
-    j["parameters"] = {{"k", a.sp.k},
-                       {"std", a.sp.std_mul},
-                       {"negative", a.sp.negative},
-                       {"duplicates", a.duplicates}};
-    j["statistics"] = {{"mean", r.mean}, {"std", r.stddev}, {"threshold", r.threshold}};
-    return r;
+/// Every parameter value of the stage as the command reports it: lengths in map units, with the
+/// text given under NAME_arg.
+json parameters_json(const pipeline::Stage& s, const pipeline::StageResult& r,
+                     const std::string& length_param, const std::string& length_arg) {
+  json j;
+  const auto& params = s.spec().params;
+  for (std::size_t i = 0; i < params.size(); ++i) {
+    const std::string& n = params[i].name;
+    if (n == "after_upsampling" || n == "skip_without_keyframes") continue;
+    std::visit(
+        [&](const auto& v) {
+          using T = std::decay_t<decltype(v)>;
+          if constexpr (std::is_same_v<T, search::Length>) {
+            for (const auto& [k, x] : r.parameters)
+              if (k == n) j[n] = x;
+          } else if constexpr (std::is_same_v<T, double>) {
+            if (params[i].type == pipeline::ParamType::Integer)
+              j[n] = static_cast<long long>(v);
+            else
+              j[n] = v;
+          } else {
+            j[n] = v;
+          }
+        },
+        s.values[i]);
+    if (n == length_param) j[n + "_arg"] = length_arg;
   }
-  if (*a.radius_cmd) {
-    a.rp.radius = length;
-    const filters::RadiusResult r = filters::radius_outlier_removal(cloud, a.rp);
-    j["filter"] = "radius";
-    j["parameters"] = {{"radius", a.rp.radius},
-                       {"radius_arg", a.radius},
-                       {"min_neighbors", a.rp.min_neighbors},
-                       {"negative", a.rp.negative},
-                       {"duplicates", a.duplicates}};
-    return r;
-  }
-  if (*a.traj_distance) {
-    filters::TrajectoryDistanceParams tp;
-    tp.max_distance = length;
-    tp.parallel = par;
-    const filters::TrajectoryDistanceResult r =
-        filters::trajectory_distance_filter(cloud, traj, tp);
-    j["filter"] = "trajectory-distance";
-    j["parameters"] = {{"max_distance", tp.max_distance}, {"max_distance_arg", a.max_distance}};
-    double dmax = 0;
-    for (double x : r.distances) dmax = std::max(dmax, x);
-    j["statistics"] = {{"max_point_distance", dmax}};
-    return r;
-  }
-  if (*a.traj_clearance) {
-    filters::TrajectoryClearanceParams tp;
-    tp.clearance = length;
-    tp.parallel = par;
-    j["filter"] = "trajectory-clearance";
-    j["parameters"] = {{"clearance", tp.clearance}, {"clearance_arg", a.clearance}};
-    return filters::trajectory_clearance_filter(cloud, traj, tp);
-  }
-  if (*a.observations) {
-    filters::ObservationParams op;
-    if (!a.attribute.empty()) op.attribute = a.attribute;
-    op.min_observations = a.min_observations;
-    j["filter"] = "observations";
-    j["parameters"] = {{"min", op.min_observations}, {"attribute", op.attribute}};
-    return filters::observation_filter(cloud, op);
-  }
-  filters::ViewingDistanceParams vp;
-  if (!a.attribute.empty()) vp.attribute = a.attribute;
-  vp.max_distance = length;
-  j["filter"] = "viewing-distance";
-  j["parameters"] = {{"max_distance", vp.max_distance},
-                     {"max_distance_arg", a.max_distance},
-                     {"attribute", vp.attribute}};
-  return filters::viewing_distance_filter(cloud, traj, vp);
+  if (r.median_spacing > 0) j["median_spacing"] = r.median_spacing;
+  return j;
 }
 
 int run_filter(const Globals& g, FilterArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   const Parallel par{g.threads};
-  a.sp.parallel = par;
-  a.rp.parallel = par;
-  a.sp.std_mul = a.std_mul;
-  a.sp.duplicates = a.rp.duplicates =
-      a.duplicates == "merge" ? filters::Duplicates::Merge : filters::Duplicates::Keep;
-  const search::Length len = validate(a);
+  std::string length_param, length_arg;
+  const pipeline::Stage stage = stage_of(a, length_param, length_arg);
   const io::CloudData d = load(g, a.in);
   const double t_load = since(t0);
   json j;
@@ -130,14 +116,6 @@ int run_filter(const Globals& g, FilterArgs& a) {
   j["output"] = a.out;
   j["input_points"] = d.cloud.size();
   j["dropped_non_finite"] = d.report.dropped_non_finite;
-  double median = 0;
-  if (len.relative) {
-    median = search::compute_spacing(d.cloud, par).median;
-    if (!(median > 0))
-      throw InputError(a.in +
-                       ": the median spacing is 0 (duplicate points): give the length as an "
-                       "absolute value");
-  }
   Trajectory traj;
   if (a.needs_trajectory()) {
     io::TrajectoryReadOptions o;
@@ -148,8 +126,15 @@ int run_filter(const Globals& g, FilterArgs& a) {
     j["trajectory"] = a.traj;
     j["trajectory_poses"] = traj.size();
   }
-  const filters::FilterResult res = dispatch(a, d.cloud, traj, len.resolve(median), par, j);
-  if (len.relative) j["parameters"]["median_spacing"] = median;
+  const pipeline::StageResult sr = pipeline::run_stage(stage, d.cloud, {&traj, par});
+  const filters::FilterResult& res = sr.filter;
+  j["filter"] = sr.name;
+  j["parameters"] = parameters_json(stage, sr, length_param, length_arg);
+  if (!sr.statistics.empty()) {
+    json st;
+    for (const auto& [k, v] : sr.statistics) st[k] = v;
+    j["statistics"] = st;
+  }
   j["kept"] = res.kept.size();
   j["removed"] = res.removed.size();
   if (!res.merged.empty()) j["merged_duplicates"] = res.merged.size();

@@ -76,24 +76,18 @@ Command add_process_command(CLI::App& app, Globals& g) {
     // Configuration first: every error in it is reported before any work.
     pipeline::Config cfg =
         a->config.empty() ? pipeline::default_config() : pipeline::read_config(a->config);
-    if (a->no_filters) cfg.filters.clear();
-    if (a->no_upsample) cfg.upsample.enabled = false;
-    if (!a->upsample_method.empty()) {
-      cfg.upsample.enabled = a->upsample_method != "off";
-      if (cfg.upsample.enabled)
-        cfg.upsample.method = upsample::method_from_string(a->upsample_method);
-    }
+    if (a->no_filters) pipeline::remove_stages(cfg, pipeline::StageRole::Filter);
+    if (a->no_upsample) pipeline::remove_stages(cfg, pipeline::StageRole::Upsampler);
+    if (!a->upsample_method.empty()) pipeline::replace_upsampler(cfg, a->upsample_method);
     if (a->no_octomap) cfg.octomap.enabled = false;
     if (a->no_rays) cfg.octomap.rays = false;
     if (!a->resolution.empty())
       cfg.octomap.resolution = search::parse_length(a->resolution, "--resolution");
     if (!a->robot_radius.empty())
       cfg.octomap.robot_radius = search::parse_length(a->robot_radius, "--robot-radius");
-    if (!(cfg.octomap.resolution.value > 0)) throw ParameterError("--resolution must be > 0");
     if (!a->taus.empty()) cfg.evaluate.taus = a->taus;
-    for (double t : cfg.evaluate.taus)
-      if (!(t > 0) || !std::isfinite(t)) throw ParameterError("--tau must be > 0");
     cfg.write_stages = cfg.write_stages || a->stages;
+    pipeline::validate(cfg);
 
     const fs::path out(a->out);
     std::vector<fs::path> inputs{a->map};
@@ -161,8 +155,7 @@ Command add_process_command(CLI::App& app, Globals& g) {
       }
       restore();
     }
-    const std::string summary = pipeline::summary_json(r, cfg);
-    json j = json::parse(summary);
+    json j = pipeline::summary_json(r, cfg);
     j["input"] = {{"map", a->map}, {"points", in.map.size()}, {"keyframes", in.keyframes.size()}};
     if (in.groundtruth) j["input"]["groundtruth"] = a->gt;
     if (in.reference) j["input"]["reference"] = a->reference;

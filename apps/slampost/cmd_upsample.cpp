@@ -1,12 +1,12 @@
 // slampost upsample: MLS smoothing and upsampling (argument handling and printing only).
+#include <algorithm>
 #include <cmath>
-#include <limits>
 
 #include "cli_common.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/io/file.hpp"
+#include "slampost/pipeline/stage.hpp"
 #include "slampost/search/spacing.hpp"
-#include "slampost/upsample/mls.hpp"
 
 namespace slampost::cli {
 
@@ -22,16 +22,6 @@ struct UpsampleArgs {
   std::size_t max_points = 50'000'000;
   bool cap = false, normals = false, ascii = false;
 };
-
-/// A guard-rail length: "auto" (the search radius), "off" (disabled), a length or "Nx".
-double guard_length(const std::string& text, const char* what, double median_spacing_or_nan,
-                    bool& needs_spacing) {
-  if (text == "auto") return upsample::kAuto;
-  if (text == "off") return std::numeric_limits<double>::infinity();
-  const search::Length l = search::parse_length(text, what);
-  if (l.relative && std::isnan(median_spacing_or_nan)) needs_spacing = true;
-  return l.resolve(median_spacing_or_nan);
-}
 
 }  // namespace
 
@@ -90,19 +80,6 @@ Command add_upsample_command(CLI::App& app, Globals& g) {
 
   auto run = [a, &g]() -> int {
     const auto t0 = std::chrono::steady_clock::now();
-    upsample::MlsParams p;
-    p.method = upsample::method_from_string(a->method);
-    p.projection = upsample::projection_from_string(a->projection);
-    p.order = a->order;
-    p.point_density = a->density;
-    p.dilation_iterations = a->iterations;
-    p.seed = a->seed;
-    p.max_output_points = a->max_points;
-    p.output_limit = a->cap ? upsample::OutputLimit::Cap : upsample::OutputLimit::Fail;
-    p.unfitted = a->unfitted == "keep" ? upsample::Unfitted::Keep : upsample::Unfitted::Drop;
-    p.compute_normals = a->normals;
-    p.parallel = Parallel{g.threads};
-
     // Method-specific parameters are required for their method, refused for the others.
     auto check = [&](bool applies, bool given, const char* flag) {
       if (applies && !given)
@@ -110,46 +87,56 @@ Command add_upsample_command(CLI::App& app, Globals& g) {
       if (!applies && given)
         throw ParameterError(std::string(flag) + " does not apply to --method " + a->method);
     };
-    const bool slp = p.method == upsample::Method::SampleLocalPlane,
-               rud = p.method == upsample::Method::RandomUniformDensity,
-               vgd = p.method == upsample::Method::VoxelGridDilation;
+    const bool slp = a->method == "sample-local-plane", rud = a->method == "random-uniform-density",
+               vgd = a->method == "voxel-grid-dilation";
     check(slp, !a->upsampling_radius.empty(), "--upsampling-radius");
     check(slp, !a->step.empty(), "--step");
     check(rud, a->density > 0, "--density");
     check(vgd, !a->voxel_size.empty(), "--voxel-size");
 
-    const search::Length R = search::parse_length(a->search_radius, "--search-radius");
-    std::vector<search::Length> lens{R};
-    search::Length A{}, S{}, V{};
-    if (slp) lens.push_back(A = search::parse_length(a->upsampling_radius, "--upsampling-radius"));
-    if (slp) lens.push_back(S = search::parse_length(a->step, "--step"));
-    if (vgd) lens.push_back(V = search::parse_length(a->voxel_size, "--voxel-size"));
-    bool need_spacing = false;
-    for (const auto& l : lens) need_spacing |= l.relative;
-    for (const std::string* t : {&a->margin, &a->max_height})
-      need_spacing |= !t->empty() && t->back() == 'x';
+    // The upsampler as a stage of the registry, every value checked before anything is loaded.
+    pipeline::Stage s =
+        pipeline::make_stage(a->method == "none" ? "mls-smoothing" : a->method, "command line");
+    auto set = [&](const char* param, const char* flag, pipeline::ParamValue v) {
+      const auto& params = s.spec().params;
+      const auto it = std::find_if(params.begin(), params.end(),
+                                   [&](const pipeline::ParamSpec& p) { return p.name == param; });
+      const std::string problem = pipeline::check_value(*it, v);
+      if (!problem.empty()) throw ParameterError(std::string(flag) + ": " + problem);
+      s.set(param, std::move(v));
+    };
+    auto len = [&](const char* param, const char* flag, const std::string& text) {
+      set(param, flag, search::parse_length(text, flag));
+    };
+    len("search_radius", "--search-radius", a->search_radius);
+    set("order", "--order", static_cast<double>(a->order));
+    set("projection", "--projection", a->projection);
+    if (slp) len("upsampling_radius", "--upsampling-radius", a->upsampling_radius);
+    if (slp) len("step", "--step", a->step);
+    if (rud) set("density", "--density", static_cast<double>(a->density));
+    if (rud) set("seed", "--seed", static_cast<double>(a->seed));
+    if (vgd) len("voxel_size", "--voxel-size", a->voxel_size);
+    if (vgd) set("iterations", "--iterations", static_cast<double>(a->iterations));
+    set("max_points", "--max-points", static_cast<double>(a->max_points));
+    set("cap", "--cap", a->cap);
+    set("unfitted", "--unfitted", a->unfitted);
+    set("margin", "--margin", a->margin);
+    set("max_height", "--max-height", a->max_height);
+    set("normals", "--normals", a->normals);
+    pipeline::validate(s);
 
     const std::vector<std::filesystem::path> inputs{a->in};
     io::ensure_not_input(a->out, inputs);
     io::CloudData d = load(g, a->in);
     const double t_load = since(t0);
-    double median = std::numeric_limits<double>::quiet_NaN();
-    if (need_spacing) median = search::compute_spacing(d.cloud, p.parallel).median;
-    if (need_spacing && !(median > 0))
-      throw InputError(
-          a->in +
-          ": the median point spacing is 0 (too few or coincident points): give absolute lengths");
-    p.search_radius = R.resolve(median);
-    if (slp) {
-      p.upsampling_radius = A.resolve(median);
-      p.upsampling_step = S.resolve(median);
-    }
-    if (vgd) p.voxel_size = V.resolve(median);
-    bool unused = false;
-    p.bounds_margin = guard_length(a->margin, "--margin", median, unused);
-    p.max_height = guard_length(a->max_height, "--max-height", median, unused);
-
-    const upsample::MlsResult r = upsample::mls(d.cloud, p);
+    const Parallel par{g.threads};
+    const pipeline::StageResult sr = pipeline::run_stage(s, d.cloud, {nullptr, par});
+    const upsample::MlsResult& r = sr.mls;
+    auto resolved = [&](const char* name) {
+      for (const auto& [k, v] : sr.parameters)
+        if (k == name) return v;
+      return 0.0;
+    };
     const auto t1 = std::chrono::steady_clock::now();
     io::WriteOptions wo;
     wo.inputs = {a->in};
@@ -171,19 +158,19 @@ Command add_upsample_command(CLI::App& app, Globals& g) {
                  {"kept_unfitted", r.kept_unfitted}};
     json pj;
     pj["method"] = a->method;
-    pj["search_radius"] = p.search_radius;
+    pj["search_radius"] = resolved("search_radius");
     pj["search_radius_arg"] = a->search_radius;
-    pj["order"] = p.order;
+    pj["order"] = a->order;
     pj["projection"] = a->projection;
-    if (slp) pj["upsampling_radius"] = p.upsampling_radius, pj["step"] = p.upsampling_step;
-    if (rud) pj["density"] = p.point_density, pj["seed"] = p.seed;
-    if (vgd) pj["voxel_size"] = p.voxel_size, pj["iterations"] = p.dilation_iterations;
+    if (slp) pj["upsampling_radius"] = resolved("upsampling_radius"), pj["step"] = resolved("step");
+    if (rud) pj["density"] = a->density, pj["seed"] = a->seed;
+    if (vgd) pj["voxel_size"] = resolved("voxel_size"), pj["iterations"] = a->iterations;
     pj["unfitted"] = a->unfitted;
-    pj["normals"] = p.compute_normals;
-    if (need_spacing) pj["median_spacing"] = median;
+    pj["normals"] = a->normals;
+    if (sr.median_spacing > 0) pj["median_spacing"] = sr.median_spacing;
     j["parameters"] = pj;
     json gj;
-    gj["max_points"] = p.max_output_points;
+    gj["max_points"] = a->max_points;
     gj["cap"] = a->cap;
     gj["capped"] = r.capped;
     gj["bounds_margin"] = std::isfinite(r.bounds_margin) ? json(r.bounds_margin) : json("off");

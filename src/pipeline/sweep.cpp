@@ -680,8 +680,6 @@ PreparedDataset prepare_dataset(const SweepPlan& plan, std::size_t dataset, cons
   // The pipeline's alignment (no filters, no upsampling, no evaluation, no OctoMap).
   Config c;
   c.align = plan.config.align;
-  c.filters.clear();
-  c.upsample.enabled = false;
   c.octomap.enabled = false;
   std::optional<TriangleMesh> ref = std::move(in.reference);
   in.reference.reset();

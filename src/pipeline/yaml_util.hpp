@@ -4,6 +4,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -41,9 +42,11 @@ inline double number(const Ctx& c, const YAML::Node& n, const std::string& key, 
   } catch (const std::exception&) {
     c.fail(n, key + ": expected a number, got '" + s + "'");
   }
-  if (!(v >= lo && v <= hi))
-    c.fail(n,
-           key + ": " + s + " is outside [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  if (!(v >= lo && v <= hi)) {
+    std::ostringstream range;
+    range << "[" << lo << ", " << hi << "]";
+    c.fail(n, key + ": " + s + " is outside " + range.str());
+  }
   return v;
 }
 

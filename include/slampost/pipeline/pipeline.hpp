@@ -6,6 +6,7 @@
 /// YAML schema.
 #include <functional>
 #include <memory>
+#include <nlohmann/json_fwd.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -18,51 +19,11 @@
 #include "slampost/filters/outlier.hpp"
 #include "slampost/metrics/metrics.hpp"
 #include "slampost/octomap/occupancy.hpp"
+#include "slampost/pipeline/stage.hpp"
 #include "slampost/search/spacing.hpp"
 #include "slampost/upsample/mls.hpp"
 
 namespace slampost::pipeline {
-
-/// Lengths are absolute (units of the map after alignment) or multiples of the median spacing
-/// of the stage's input cloud ("3x").
-struct FilterStage {
-  enum class Kind {
-    Statistical,
-    Radius,
-    TrajectoryDistance,
-    Observations,
-    ViewingDistance,
-    TrajectoryClearance
-  } kind = Kind::Statistical;
-  int k = 50;
-  double std_mul = 1.0;
-  search::Length radius{3.0, true};
-  int min_neighbors = 4;
-  search::Length max_distance{50.0, true};
-  /// trajectory-clearance: points closer than this to the keyframe path are removed; with
-  /// after_upsampling, the same (resolved) clearance is applied to the upsampled cloud too, so
-  /// the upsampler cannot grow surfaces back into the tube.
-  search::Length clearance{3.0, true};
-  bool after_upsampling = true;
-  bool skip_without_keyframes = false;  ///< else a missing trajectory is a ParameterError
-  double min_observations = 2;
-  std::string attribute;  ///< observations / viewing-distance attribute ("" = the default)
-  filters::Duplicates duplicates = filters::Duplicates::Keep;
-  std::string where;  ///< "file:line" of the stage in the config, for messages
-};
-
-struct UpsampleStage {
-  bool enabled = true;
-  upsample::Method method = upsample::Method::VoxelGridDilation;
-  search::Length search_radius{8.0, true};
-  int order = 2;
-  upsample::Projection projection = upsample::Projection::Simple;
-  search::Length upsampling_radius{1.5, true}, step{0.5, true}, voxel_size{1.0, true};
-  int density = 100;
-  int iterations = 3;  ///< the study's best voxel-grid dilation (table 1)
-  std::uint64_t seed = 0;
-  std::size_t max_points = 20'000'000;
-};
 
 struct AlignStage {
   align::Method method = align::Method::Sim3;
@@ -88,8 +49,10 @@ struct OctomapStage {
 
 struct Config {
   AlignStage align;
-  std::vector<FilterStage> filters;
-  UpsampleStage upsample;
+  /// The stages (stage.hpp), run in order: filters keep a subset of their input, upsamplers make
+  /// a new cloud. A trajectory-clearance stage with after_upsampling is applied again, with the
+  /// same resolved clearance, after every later upsampler.
+  std::vector<Stage> chain;
   EvaluateStage evaluate;
   OctomapStage octomap;
   bool write_stages = false;  ///< keep every stage's cloud in the result
@@ -102,10 +65,24 @@ struct Config {
 /// (R 8x, voxel 1x, 3 iterations).
 Config default_config();
 
+/// Every stage (as pipeline::validate(Stage)) and every section of the configuration; throws a
+/// ParameterError naming where the bad value came from. `run` calls it first; so can a front
+/// end after changing a parsed configuration.
+void validate(const Config& config);
+
+/// Removes every stage of `role` from the chain (`process --no-filters`, `--no-upsample`).
+void remove_stages(Config& config, StageRole role);
+
+/// Replaces the chain's upsamplers by one stage of type `type` (appended when the chain has
+/// none); the parameters both types have keep their values. `type` "off" removes them.
+void replace_upsampler(Config& config, std::string_view type);
+
 /// Parses and validates a YAML configuration. Every problem (unknown section, stage or key, a
 /// value of the wrong type or out of range) is a ParameterError naming `source:line:column`
 /// and the allowed values, before any work starts. Sections left out keep their defaults; a
-/// `filters:` list replaces the default filters.
+/// `chain:` list replaces the default chain. The older form, a `filters:` list and an
+/// `upsample:` section, is still read: the filters replace the chain's filters, the section
+/// its upsampler.
 Config parse_config(std::string_view yaml, std::string_view source);
 Config read_config(const std::filesystem::path& path);
 
@@ -157,8 +134,8 @@ using Progress = std::function<void(std::string_view stage, double fraction)>;
 Result run(const Inputs& inputs, const Config& config, const Parallel& parallel = {},
            const Progress& progress = {});
 
-/// The summary as JSON text (input, every stage's counts, seconds and parameters, metrics of the
-/// raw and final maps, OctoMap and planning figures).
-std::string summary_json(const Result& result, const Config& config);
+/// The summary (every stage's counts, seconds and parameters, metrics of the raw and final maps,
+/// OctoMap and planning figures); the CLI adds the input and output paths.
+nlohmann::ordered_json summary_json(const Result& result, const Config& config);
 
 }  // namespace slampost::pipeline

@@ -29,6 +29,7 @@ struct Length {
   double value = 0.0;
   bool relative = false;  ///< value is a multiple of the median spacing
   double resolve(double median_spacing) const { return relative ? value * median_spacing : value; }
+  bool operator==(const Length&) const = default;
 };
 Length parse_length(const std::string& text, const char* what);
 

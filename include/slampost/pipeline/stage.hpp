@@ -1,0 +1,155 @@
+#pragma once
+/// @file stage.hpp
+/// The stage engine. Every map-processing step (the outlier filters, the vSLAM-aware filters and
+/// the MLS upsamplers) is a *stage*: a registered type and a value for each of its parameters.
+/// One registry serves `slampost process` (a chain of stages from YAML), every `slampost filter
+/// ...` and `slampost upsample` command (a chain of one stage) and the bindings: it lists the
+/// parameters with their types, defaults and ranges, validates values, resolves lengths, runs a
+/// stage and reports what it did. docs/PIPELINE.md lists the stages and their parameters.
+///
+/// Lengths ("Nx" or absolute, in map units) resolve through one function, `LengthBase::resolve`,
+/// against one base: the median nearest-neighbour spacing of the stage's input cloud.
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <variant>
+#include <vector>
+
+#include "slampost/core/parallel.hpp"
+#include "slampost/core/point_cloud.hpp"
+#include "slampost/core/trajectory.hpp"
+#include "slampost/filters/outlier.hpp"
+#include "slampost/search/spacing.hpp"
+#include "slampost/upsample/mls.hpp"
+
+namespace slampost::pipeline {
+
+enum class ParamType {
+  Integer,  ///< a whole number (stored as double, exact to 2^53)
+  Number,   ///< a finite number
+  Length,   ///< map units or "Nx" (N times the base spacing)
+  Flag,     ///< true / false
+  Choice,   ///< one word of ParamSpec::choices
+  Text,     ///< free text (an attribute name; a guard-rail length: auto, off, a length or Nx)
+};
+
+/// A parameter value: double (Integer, Number), Length, bool (Flag) or string (Choice, Text).
+using ParamValue = std::variant<double, search::Length, bool, std::string>;
+
+struct ParamSpec {
+  std::string name;  ///< the YAML key, e.g. "min_neighbors"
+  ParamType type = ParamType::Number;
+  ParamValue fallback;  ///< the default
+  /// Allowed range of a number, an integer or a length's value (inclusive; `above_min`: > min).
+  double min = -std::numeric_limits<double>::max(), max = std::numeric_limits<double>::max();
+  bool above_min = false;
+  std::vector<std::string> choices;  ///< Choice
+  std::string help;                  ///< meaning and units
+};
+
+enum class StageRole {
+  Filter,     ///< keeps a subset of its input (kept / removed indices)
+  Upsampler,  ///< makes a new cloud from its input
+};
+
+struct StageType {
+  std::string name;  ///< "statistical", ..., "voxel-grid-dilation"
+  StageRole role = StageRole::Filter;
+  std::string summary;
+  std::vector<ParamSpec> params;
+  bool needs_keyframes = false;  ///< the keyframe trajectory (in the map's frame) is required
+};
+
+/// Every stage type, in documentation order (filters first, then upsamplers).
+const std::vector<StageType>& stage_types();
+/// The type called `name`; a ParameterError lists the allowed names otherwise.
+const StageType& stage_type(std::string_view name);
+
+/// One stage of a chain: a type and a value for every parameter of the type.
+struct Stage {
+  std::string type;
+  std::vector<ParamValue> values;  ///< in the order of StageType::params
+  std::string where = "defaults";  ///< "file:line" of the stage in its YAML, for messages
+
+  const StageType& spec() const { return stage_type(type); }
+  StageRole role() const { return spec().role; }
+  /// The value of a parameter (a ParameterError for a name the type does not have).
+  const ParamValue& value(std::string_view name) const;
+  double number(std::string_view name) const;  ///< Integer or Number
+  int integer(std::string_view name) const;
+  search::Length length(std::string_view name) const;
+  bool flag(std::string_view name) const;
+  const std::string& text(std::string_view name) const;  ///< Choice or Text
+  /// Sets a parameter, checked against its spec (type, range, choices): a ParameterError names
+  /// `where`, the stage, the parameter and what is allowed.
+  void set(std::string_view name, ParamValue v);
+};
+
+/// A stage of type `type` with every parameter at its default.
+Stage make_stage(std::string_view type, std::string where = "defaults");
+
+/// "" when `value` is a valid value of `param`, else what is wrong (no location, no name).
+std::string check_value(const ParamSpec& param, const ParamValue& value);
+
+/// Every value of `stage` against its spec (as Stage::set checks), plus the rules that involve
+/// several parameters. Throws ParameterError naming stage.where.
+void validate(const Stage& stage);
+
+/// "mean k-NN distance, k 50, std 1.8", a short text of the stage's values for tables and ids.
+std::string describe(const Stage& stage);
+
+/// The base "Nx" lengths resolve against: the median nearest-neighbour spacing of `cloud`,
+/// computed on first need (once).
+class LengthBase {
+ public:
+  LengthBase(const PointCloud& cloud, const Parallel& parallel) : cloud_(&cloud), par_(parallel) {}
+  /// A base known in advance (`spacing` > 0).
+  explicit LengthBase(double spacing) : sp_(spacing) {}
+  /// The length in map units. A relative length over a base that is not > 0 (coincident
+  /// points) is an InputError naming `what`.
+  double resolve(const search::Length& length, std::string_view what);
+  /// The base when a relative length needed it, else 0.
+  double used() const { return std::isnan(sp_) ? 0.0 : sp_; }
+
+ private:
+  const PointCloud* cloud_ = nullptr;
+  Parallel par_;
+  double sp_ = std::numeric_limits<double>::quiet_NaN();
+};
+
+/// What a stage may use besides its input cloud.
+struct StageContext {
+  const Trajectory* keyframes = nullptr;  ///< in the map's frame; null or empty: none
+  Parallel parallel;
+};
+
+/// What a stage did.
+struct StageResult {
+  std::string name;  ///< as reported: the type, or "upsample:<method>" for an upsampler
+  StageRole role = StageRole::Filter;
+  bool skipped = false;          ///< e.g. trajectory-clearance without keyframes
+  filters::FilterResult filter;  ///< Filter: kept / removed / merged indices of the input
+  upsample::MlsResult mls;       ///< Upsampler: the output cloud and the fit counts
+  double median_spacing = 0;     ///< the base of the "Nx" lengths (0: none was relative)
+  /// Resolved parameters (lengths in map units) and derived values such as the statistical
+  /// filter's threshold, as `process` reports them.
+  std::vector<std::pair<std::string, double>> parameters;
+  /// Statistics of the run (the statistical filter's mean / std / threshold, the farthest point
+  /// of trajectory-distance).
+  std::vector<std::pair<std::string, double>> statistics;
+  double seconds = 0;
+};
+
+/// Runs one stage on `cloud`. Validates the stage first; a stage that needs keyframes and gets
+/// none is a ParameterError naming stage.where (trajectory-clearance with skip_without_keyframes
+/// is skipped instead: every point kept, `skipped` set).
+StageResult run_stage(const Stage& stage, const PointCloud& cloud, const StageContext& context);
+
+/// The MLS parameters of an upsampler stage, every length resolved through `base`.
+upsample::MlsParams mls_params(const Stage& stage, LengthBase& base, const Parallel& parallel);
+
+}  // namespace slampost::pipeline

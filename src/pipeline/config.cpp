@@ -1,0 +1,302 @@
+// The pipeline configuration: defaults, the YAML form (docs/PIPELINE.md), validation and the
+// chain edits front ends make (`process --no-filters`, `--upsample-method`).
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+
+#include "slampost/core/error.hpp"
+#include "slampost/io/file.hpp"
+#include "slampost/pipeline/pipeline.hpp"
+#include "stage_detail.hpp"
+#include "yaml_util.hpp"
+
+namespace slampost::pipeline {
+
+Config default_config() {
+  Config c;
+  // The study's best statistical filter (table 1).
+  Stage sor = make_stage("statistical");
+  sor.set("std", 1.8);
+  c.chain.push_back(sor);
+  // Isolated false matches, which the statistical filter misses when far gross outliers
+  // inflate its standard deviation (measured on the simulated presets: docs/PIPELINE.md).
+  Stage ror = make_stage("radius");
+  ror.set("radius", search::Length{6.0, true});
+  ror.set("min_neighbors", 2.0);
+  c.chain.push_back(ror);
+  // Nothing solid can be where the camera moved: an empty tube around the keyframe path,
+  // before and after upsampling. 6.5x = the default robot radius (3x) plus the diagonal of a
+  // default OctoMap cell (2x * sqrt 3), so no occupied cell of the default octree comes within
+  // the robot radius of the path. Skipped (and reported) without keyframes.
+  Stage tube = make_stage("trajectory-clearance");
+  tube.set("clearance", search::Length{6.5, true});
+  tube.set("skip_without_keyframes", true);
+  c.chain.push_back(tube);
+  // The study's best upsampler: voxel-grid dilation, 3 iterations (table 1).
+  c.chain.push_back(make_stage("voxel-grid-dilation"));
+  return c;
+}
+
+namespace detail {
+
+ParamValue parse_value(const Ctx& c, const YAML::Node& n, const ParamSpec& p,
+                       const std::string& key) {
+  ParamValue v;
+  switch (p.type) {
+    case ParamType::Integer: {
+      const double x = number(c, n, key, p.min, p.max);
+      if (x != std::floor(x)) c.fail(n, key + ": expected an integer, got '" + n.Scalar() + "'");
+      v = x;
+      break;
+    }
+    case ParamType::Number:
+      v = number(c, n, key, p.min, p.max);
+      break;
+    case ParamType::Length:
+      v = length(c, n, key);
+      break;
+    case ParamType::Flag:
+      v = boolean(c, n, key);
+      break;
+    case ParamType::Choice:
+      v = choice(c, n, key, p.choices);
+      break;
+    case ParamType::Text:
+      v = scalar(c, n, key);
+      break;
+  }
+  const std::string problem = check_value(p, v);
+  if (!problem.empty()) {
+    if (p.above_min && problem.rfind("must be", 0) == 0)
+      c.fail(n, key + " must be > " + std::to_string(static_cast<long long>(p.min)));
+    c.fail(n, key + ": " + problem);
+  }
+  return v;
+}
+
+Stage parse_stage(const Ctx& c, const YAML::Node& item, const std::string& prefix) {
+  YAML::Node name_node = item, params(YAML::NodeType::Map);
+  if (item.IsMap()) {
+    if (item.size() != 1) c.fail(item, prefix + ": each entry is one 'name: {parameters}' mapping");
+    const auto kv = *item.begin();
+    name_node = kv.first;
+    if (!kv.second.IsNull()) params = kv.second;
+  } else if (!item.IsScalar()) {
+    c.fail(item, prefix + ": each entry is one 'name: {parameters}' mapping");
+  }
+  const std::string name = name_node.Scalar();
+  const StageType* type = nullptr;
+  for (const auto& t : stage_types())
+    if (t.name == name && (prefix != "filters" || t.role == StageRole::Filter)) type = &t;
+  if (!type) {
+    std::string allowed;
+    for (const auto& t : stage_types())
+      if (prefix != "filters" || t.role == StageRole::Filter)
+        allowed += (allowed.empty() ? "" : ", ") + t.name;
+    c.fail(name_node, std::string(prefix == "filters" ? "unknown filter '" : "unknown stage '") +
+                          name + "' (allowed: " + allowed + ")");
+  }
+  Stage s = make_stage(name, c.where(name_node));
+  const std::string key = prefix + "." + name;
+  std::vector<std::string> allowed;
+  for (const auto& p : type->params) allowed.push_back(p.name);
+  keys(c, params, key, allowed);
+  for (const auto& kv : params) {
+    const std::string k = kv.first.Scalar();
+    const ParamSpec& p = type->params[param_index(*type, k)];
+    s.values[param_index(*type, k)] = parse_value(c, kv.second, p, key + "." + k);
+  }
+  return s;
+}
+
+}  // namespace detail
+
+namespace {
+
+using namespace detail;
+
+/// The older `upsample:` section: `method` names the stage (off: none); every other key is any
+/// upsampler's parameter, applied where the method has it.
+void parse_upsample_section(const Ctx& c, const YAML::Node& u, Config& cfg) {
+  std::vector<std::string> allowed{"method"};
+  for (const auto& t : stage_types())
+    if (t.role == StageRole::Upsampler)
+      for (const auto& p : t.params)
+        if (std::find(allowed.begin(), allowed.end(), p.name) == allowed.end())
+          allowed.push_back(p.name);
+  keys(c, u, "upsample", allowed);
+  std::string type = "voxel-grid-dilation";
+  for (const auto& s : cfg.chain)
+    if (s.role() == StageRole::Upsampler) type = s.type;
+  if (u["method"]) {
+    const std::string m = choice(
+        c, u["method"], "upsample.method",
+        {"off", "none", "sample-local-plane", "random-uniform-density", "voxel-grid-dilation"});
+    type = m == "none" ? "mls-smoothing" : m;
+  }
+  replace_upsampler(cfg, type);
+  Stage* up = nullptr;
+  for (auto& s : cfg.chain)
+    if (s.role() == StageRole::Upsampler) up = &s;
+  for (const auto& kv : u) {
+    const std::string k = kv.first.Scalar();
+    if (k == "method") continue;
+    // Checked against the first upsampler that has the key, applied where this one has it.
+    for (const auto& t : stage_types()) {
+      if (t.role != StageRole::Upsampler) continue;
+      const auto it = std::find_if(t.params.begin(), t.params.end(),
+                                   [&](const ParamSpec& p) { return p.name == k; });
+      if (it == t.params.end()) continue;
+      const ParamValue v = parse_value(c, kv.second, *it, "upsample." + k);
+      if (up)
+        for (std::size_t i = 0; i < up->spec().params.size(); ++i)
+          if (up->spec().params[i].name == k) up->values[i] = v;
+      break;
+    }
+  }
+  if (up) up->where = c.where(u);
+}
+
+void parse_evaluate(const Ctx& c, const YAML::Node& e, EvaluateStage& ev) {
+  keys(c, e, "evaluate", {"tau", "crop", "crop_margin"});
+  if (e["tau"]) {
+    ev.taus.clear();
+    if (e["tau"].IsSequence())
+      for (const auto& t : e["tau"]) ev.taus.push_back(number(c, t, "evaluate.tau", 1e-12, 1e12));
+    else
+      ev.taus.push_back(number(c, e["tau"], "evaluate.tau", 1e-12, 1e12));
+  }
+  if (e["crop"]) {
+    const std::string m = choice(c, e["crop"], "evaluate.crop", {"none", "box"});
+    ev.crop = m == "box" ? metrics::Crop::MapBox : metrics::Crop::None;
+  }
+  if (e["crop_margin"])
+    ev.crop_margin = number(c, e["crop_margin"], "evaluate.crop_margin", 0, 1e12);
+}
+
+void parse_octomap(const Ctx& c, const YAML::Node& o, OctomapStage& om) {
+  keys(c, o, "octomap",
+       {"enabled", "resolution", "rays", "max_range", "robot_radius", "prob_hit", "prob_miss"});
+  if (o["prob_hit"])
+    om.prob_hit = number(c, o["prob_hit"], "octomap.prob_hit", 0.5000001, 0.9999999);
+  if (o["prob_miss"])
+    om.prob_miss = number(c, o["prob_miss"], "octomap.prob_miss", 0.0000001, 0.4999999);
+  if (o["enabled"]) om.enabled = boolean(c, o["enabled"], "octomap.enabled");
+  if (o["resolution"]) om.resolution = length(c, o["resolution"], "octomap.resolution");
+  if (o["rays"]) om.rays = boolean(c, o["rays"], "octomap.rays");
+  if (o["max_range"]) om.max_range = number(c, o["max_range"], "octomap.max_range", -1, 1e12);
+  if (o["robot_radius"]) om.robot_radius = length(c, o["robot_radius"], "octomap.robot_radius");
+  if (o["resolution"] && !(om.resolution.value > 0))
+    c.fail(o["resolution"], "octomap.resolution must be > 0");
+}
+
+}  // namespace
+
+Config parse_config(std::string_view yaml, std::string_view source) {
+  Ctx c{std::string(source)};
+  YAML::Node root;
+  try {
+    root = YAML::Load(std::string(yaml));
+  } catch (const YAML::Exception& e) {
+    throw ParameterError(c.source + ":" + std::to_string(e.mark.line + 1) + ":" +
+                         std::to_string(e.mark.column + 1) + ": YAML syntax error: " + e.msg);
+  }
+  Config cfg = default_config();
+  cfg.source = c.source;
+  if (root.IsNull()) return cfg;
+  keys(c, root, "pipeline",
+       {"align", "chain", "filters", "upsample", "evaluate", "octomap", "outputs"});
+  if (const YAML::Node a = root["align"]) {
+    keys(c, a, "align", {"method", "t_max_diff", "t_offset"});
+    if (a["method"])
+      cfg.align.method = align::method_from_string(
+          choice(c, a["method"], "align.method", {"sim3", "se3", "per-axis", "origin", "none"}));
+    if (a["t_max_diff"])
+      cfg.align.t_max_diff = number(c, a["t_max_diff"], "align.t_max_diff", 0, 1e9);
+    if (a["t_offset"]) cfg.align.t_offset = number(c, a["t_offset"], "align.t_offset", -1e12, 1e12);
+  }
+  if (const YAML::Node ch = root["chain"]) {
+    for (const char* old : {"filters", "upsample"})
+      if (root[old])
+        c.fail(root[old],
+               std::string(old) + ": the chain replaces filters and upsample: give one form");
+    cfg.chain.clear();
+    if (!ch.IsNull()) {
+      if (!ch.IsSequence()) c.fail(ch, "chain: expected a list (- statistical: {k: 50, std: 1.8})");
+      for (const auto& item : ch) cfg.chain.push_back(parse_stage(c, item, "chain"));
+    }
+  }
+  if (const YAML::Node f = root["filters"]) {
+    remove_stages(cfg, StageRole::Filter);
+    std::vector<Stage> filters;
+    if (!f.IsNull()) {
+      if (!f.IsSequence()) c.fail(f, "filters: expected a list (- statistical: {k: 50, std: 1.8})");
+      for (const auto& item : f) filters.push_back(parse_stage(c, item, "filters"));
+    }
+    cfg.chain.insert(cfg.chain.begin(), filters.begin(), filters.end());
+  }
+  if (const YAML::Node u = root["upsample"]) parse_upsample_section(c, u, cfg);
+  if (const YAML::Node e = root["evaluate"]) parse_evaluate(c, e, cfg.evaluate);
+  if (const YAML::Node o = root["octomap"]) parse_octomap(c, o, cfg.octomap);
+  if (const YAML::Node o = root["outputs"]) {
+    keys(c, o, "outputs", {"stages"});
+    if (o["stages"]) cfg.write_stages = boolean(c, o["stages"], "outputs.stages");
+  }
+  return cfg;
+}
+
+Config read_config(const std::filesystem::path& path) {
+  return parse_config(io::read_file(path), path.string());
+}
+
+void validate(const Config& cfg) {
+  for (const Stage& s : cfg.chain) validate(s);
+  const std::string src = cfg.source + ": ";
+  if (!std::isfinite(cfg.align.t_max_diff) || cfg.align.t_max_diff < 0)
+    throw ParameterError(src + "align.t_max_diff must be a finite number >= 0");
+  if (!std::isfinite(cfg.align.t_offset))
+    throw ParameterError(src + "align.t_offset must be a finite number");
+  if (cfg.evaluate.taus.empty()) throw ParameterError(src + "evaluate.tau: give at least one");
+  for (double t : cfg.evaluate.taus)
+    if (!(t > 0) || !std::isfinite(t))
+      throw ParameterError(src + "evaluate.tau must be a finite number > 0, got " +
+                           std::to_string(t));
+  if (!(cfg.evaluate.crop_margin >= 0) || !std::isfinite(cfg.evaluate.crop_margin))
+    throw ParameterError(src + "evaluate.crop_margin must be >= 0");
+  const OctomapStage& o = cfg.octomap;
+  if (!(o.resolution.value > 0) || !std::isfinite(o.resolution.value))
+    throw ParameterError(src + "octomap.resolution must be > 0");
+  if (!(o.robot_radius.value >= 0) || !std::isfinite(o.robot_radius.value))
+    throw ParameterError(src + "octomap.robot_radius must be >= 0");
+  if (!(o.prob_hit > 0.5 && o.prob_hit < 1))
+    throw ParameterError(src + "octomap.prob_hit must be in (0.5, 1)");
+  if (!(o.prob_miss > 0 && o.prob_miss < 0.5))
+    throw ParameterError(src + "octomap.prob_miss must be in (0, 0.5)");
+}
+
+void remove_stages(Config& cfg, StageRole role) {
+  std::erase_if(cfg.chain, [&](const Stage& s) { return s.role() == role; });
+}
+
+void replace_upsampler(Config& cfg, std::string_view type) {
+  std::optional<Stage> old;
+  for (const auto& s : cfg.chain)
+    if (s.role() == StageRole::Upsampler && !old) old = s;
+  remove_stages(cfg, StageRole::Upsampler);
+  if (type == "off") return;
+  Stage s = make_stage(type == "none" ? "mls-smoothing" : type, old ? old->where : "defaults");
+  if (s.role() != StageRole::Upsampler)
+    throw ParameterError(std::string(type) + " is not an upsampler");
+  if (old) {
+    const auto& from = old->spec().params;
+    const auto& to = s.spec().params;
+    for (std::size_t i = 0; i < to.size(); ++i)
+      for (std::size_t j = 0; j < from.size(); ++j)
+        if (to[i].name == from[j].name) s.values[i] = old->values[j];
+  }
+  cfg.chain.push_back(std::move(s));
+}
+
+}  // namespace slampost::pipeline

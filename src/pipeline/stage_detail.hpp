@@ -1,0 +1,24 @@
+#pragma once
+// Internal to src/pipeline: the stage registry's checks and the YAML form of a stage, shared by
+// the pipeline configuration and the sweep.
+#include <string>
+#include <string_view>
+
+#include "slampost/pipeline/stage.hpp"
+#include "yaml_util.hpp"
+
+namespace slampost::pipeline::detail {
+
+/// The index of parameter `name` in `t.params`; a ParameterError lists the allowed names.
+std::size_t param_index(const StageType& t, std::string_view name);
+
+/// The value of YAML scalar `n` for parameter `p`, checked; errors name source:line:column and
+/// `key` (e.g. "filters.statistical.k").
+ParamValue parse_value(const Ctx& c, const YAML::Node& n, const ParamSpec& p,
+                       const std::string& key);
+
+/// A stage from its YAML form `name: {parameter: value, ...}` (a single-key mapping, or a bare
+/// name for all defaults). `prefix` starts every key in messages ("filters", "chain").
+Stage parse_stage(const Ctx& c, const YAML::Node& item, const std::string& prefix);
+
+}  // namespace slampost::pipeline::detail

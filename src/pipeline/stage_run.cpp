@@ -1,0 +1,176 @@
+// Running one stage of the registry (stage.cpp): the filter or upsampler call with every length
+// resolved against the stage's input spacing, and the report of what it did.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include "slampost/core/error.hpp"
+#include "slampost/filters/vslam.hpp"
+#include "slampost/pipeline/stage.hpp"
+
+namespace slampost::pipeline {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+filters::Duplicates duplicates_of(const Stage& s) {
+  return s.text("duplicates") == "merge" ? filters::Duplicates::Merge : filters::Duplicates::Keep;
+}
+
+const Trajectory& keyframes_of(const Stage& s, const StageContext& ctx) {
+  static const Trajectory none;
+  if (s.spec().needs_keyframes && (!ctx.keyframes || ctx.keyframes->empty()))
+    throw ParameterError(s.where + ": " + s.type + " needs the keyframe trajectory (--keyframes)");
+  return ctx.keyframes ? *ctx.keyframes : none;
+}
+
+/// A guard-rail length: "auto" (the search radius), "off" (disabled), a length or Nx.
+double guard_length(const Stage& s, const char* name, LengthBase& base) {
+  const std::string& t = s.text(name);
+  if (t == "auto") return upsample::kAuto;
+  if (t == "off") return std::numeric_limits<double>::infinity();
+  return base.resolve(search::parse_length(t, name), s.type + "." + name);
+}
+
+void run_filter(const Stage& s, const PointCloud& cloud, const StageContext& ctx, LengthBase& base,
+                StageResult& r) {
+  auto len = [&](const char* name) { return base.resolve(s.length(name), s.type + "." + name); };
+  const std::string& t = s.type;
+  if (t == "statistical") {
+    filters::StatisticalParams p;
+    p.k = s.integer("k");
+    p.std_mul = s.number("std");
+    p.duplicates = duplicates_of(s);
+    p.negative = s.flag("negative");
+    p.parallel = ctx.parallel;
+    auto res = filters::statistical_outlier_removal(cloud, p);
+    r.parameters = {{"k", p.k}, {"std", p.std_mul}, {"threshold", res.threshold}};
+    r.statistics = {{"mean", res.mean}, {"std", res.stddev}, {"threshold", res.threshold}};
+    r.filter = std::move(res);
+  } else if (t == "radius") {
+    filters::RadiusParams p;
+    p.radius = len("radius");
+    p.min_neighbors = s.integer("min_neighbors");
+    p.duplicates = duplicates_of(s);
+    p.negative = s.flag("negative");
+    p.parallel = ctx.parallel;
+    r.filter = filters::radius_outlier_removal(cloud, p);
+    r.parameters = {{"radius", p.radius}, {"min_neighbors", p.min_neighbors}};
+  } else if (t == "trajectory-distance") {
+    const Trajectory& kf = keyframes_of(s, ctx);
+    filters::TrajectoryDistanceParams p;
+    p.max_distance = len("max_distance");
+    p.parallel = ctx.parallel;
+    auto res = filters::trajectory_distance_filter(cloud, kf, p);
+    r.parameters = {{"max_distance", p.max_distance}};
+    double dmax = 0;
+    for (double x : res.distances) dmax = std::max(dmax, x);
+    r.statistics = {{"max_point_distance", dmax}};
+    r.filter = std::move(res);
+  } else if (t == "trajectory-clearance") {
+    if ((!ctx.keyframes || ctx.keyframes->empty()) && s.flag("skip_without_keyframes")) {
+      r.skipped = true;
+      r.filter.kept.resize(cloud.size());
+      std::iota(r.filter.kept.begin(), r.filter.kept.end(), 0u);
+      r.parameters = {{"skipped_no_keyframes", 1}};
+      return;
+    }
+    const Trajectory& kf = keyframes_of(s, ctx);
+    filters::TrajectoryClearanceParams p;
+    p.clearance = len("clearance");
+    p.parallel = ctx.parallel;
+    r.filter = filters::trajectory_clearance_filter(cloud, kf, p);
+    r.parameters = {{"clearance", p.clearance}};
+  } else if (t == "observations") {
+    filters::ObservationParams p;
+    if (!s.text("attribute").empty()) p.attribute = s.text("attribute");
+    p.min_observations = s.number("min");
+    r.filter = filters::observation_filter(cloud, p);
+    r.parameters = {{"min", p.min_observations}};
+  } else if (t == "viewing-distance") {
+    const Trajectory& kf = keyframes_of(s, ctx);
+    filters::ViewingDistanceParams p;
+    if (!s.text("attribute").empty()) p.attribute = s.text("attribute");
+    p.max_distance = len("max_distance");
+    r.filter = filters::viewing_distance_filter(cloud, kf, p);
+    r.parameters = {{"max_distance", p.max_distance}};
+  } else {
+    throw ParameterError(s.where + ": " + t + " is not a filter");
+  }
+}
+
+upsample::Method method_of(const std::string& type) {
+  if (type == "mls-smoothing") return upsample::Method::None;
+  return upsample::method_from_string(type);
+}
+
+}  // namespace
+
+upsample::MlsParams mls_params(const Stage& s, LengthBase& base, const Parallel& parallel) {
+  if (s.role() != StageRole::Upsampler)
+    throw ParameterError(s.where + ": " + s.type + " is not an upsampler");
+  auto len = [&](const char* name) { return base.resolve(s.length(name), s.type + "." + name); };
+  upsample::MlsParams p;
+  p.method = method_of(s.type);
+  p.search_radius = len("search_radius");
+  p.order = s.integer("order");
+  p.projection = upsample::projection_from_string(s.text("projection"));
+  if (p.method == upsample::Method::SampleLocalPlane) {
+    p.upsampling_radius = len("upsampling_radius");
+    p.upsampling_step = len("step");
+  }
+  if (p.method == upsample::Method::RandomUniformDensity) {
+    p.point_density = s.integer("density");
+    p.seed = static_cast<std::uint64_t>(s.number("seed"));
+  }
+  if (p.method == upsample::Method::VoxelGridDilation) {
+    p.voxel_size = len("voxel_size");
+    p.dilation_iterations = s.integer("iterations");
+  }
+  p.max_output_points = static_cast<std::size_t>(s.number("max_points"));
+  p.output_limit = s.flag("cap") ? upsample::OutputLimit::Cap : upsample::OutputLimit::Fail;
+  p.unfitted = s.text("unfitted") == "keep" ? upsample::Unfitted::Keep : upsample::Unfitted::Drop;
+  p.bounds_margin = guard_length(s, "margin", base);
+  p.max_height = guard_length(s, "max_height", base);
+  p.compute_normals = s.flag("normals");
+  p.parallel = parallel;
+  return p;
+}
+
+StageResult run_stage(const Stage& s, const PointCloud& cloud, const StageContext& ctx) {
+  validate(s);
+  const auto t0 = Clock::now();
+  StageResult r;
+  r.role = s.role();
+  LengthBase base(cloud, ctx.parallel);
+  if (r.role == StageRole::Filter) {
+    r.name = s.type;
+    run_filter(s, cloud, ctx, base, r);
+  } else {
+    const upsample::MlsParams p = mls_params(s, base, ctx.parallel);
+    r.name = "upsample:" + std::string(upsample::to_string(p.method));
+    r.mls = upsample::mls(cloud, p);
+    const upsample::MlsResult& m = r.mls;
+    r.parameters = {{"search_radius", p.search_radius},
+                    {"order", p.order},
+                    {"unfitted", static_cast<double>(m.unfitted + m.degenerate)},
+                    {"dropped_outside_bounds", static_cast<double>(m.dropped_outside_bounds)},
+                    {"height_limited", static_cast<double>(m.height_limited)}};
+    if (p.method == upsample::Method::VoxelGridDilation)
+      r.parameters.insert(r.parameters.end(),
+                          {{"voxel_size", p.voxel_size}, {"iterations", p.dilation_iterations}});
+    if (p.method == upsample::Method::SampleLocalPlane)
+      r.parameters.insert(r.parameters.end(), {{"upsampling_radius", p.upsampling_radius},
+                                               {"step", p.upsampling_step}});
+    if (p.method == upsample::Method::RandomUniformDensity)
+      r.parameters.push_back({"density", p.point_density});
+  }
+  r.median_spacing = base.used();
+  r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  return r;
+}
+
+}  // namespace slampost::pipeline
