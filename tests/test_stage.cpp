@@ -1,0 +1,223 @@
+// The stage engine (pipeline/stage.hpp): the registry, checked values, lengths, and run_stage
+// against the filter and MLS functions called directly (the oracle).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <set>
+#include <string>
+
+#include "slampost/core/error.hpp"
+#include "slampost/filters/outlier.hpp"
+#include "slampost/filters/vslam.hpp"
+#include "slampost/pipeline/pipeline.hpp"
+#include "slampost/pipeline/stage.hpp"
+#include "slampost/search/spacing.hpp"
+#include "slampost/sim/shapes.hpp"
+#include "slampost/upsample/mls.hpp"
+
+using namespace slampost;
+using namespace slampost::pipeline;
+
+namespace {
+
+PointCloud planes(std::size_t n = 6000) {
+  sim::ShapeParams p;
+  p.shape = sim::Shape::Planes;
+  p.points = n;
+  p.noise = 0.002;
+  p.outlier_fraction = 0.05;
+  p.seed = 9;
+  return sim::sample_shape(p);
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(Stage, RegistryHasEveryStageWithValidDefaults) {
+  std::set<std::string> names;
+  for (const StageType& t : stage_types()) {
+    EXPECT_TRUE(names.insert(t.name).second) << t.name;
+    EXPECT_FALSE(t.summary.empty()) << t.name;
+    const Stage s = make_stage(t.name);
+    EXPECT_NO_THROW(validate(s)) << t.name;  // every default is a valid value
+    for (const ParamSpec& p : t.params) EXPECT_FALSE(p.help.empty()) << t.name << "." << p.name;
+  }
+  for (const char* n : {"statistical", "radius", "trajectory-distance", "observations",
+                        "viewing-distance", "trajectory-clearance", "mls-smoothing",
+                        "sample-local-plane", "random-uniform-density", "voxel-grid-dilation"})
+    EXPECT_TRUE(names.count(n)) << n;
+  const std::string e = error_of([] { stage_type("median"); });
+  EXPECT_NE(e.find("unknown stage 'median'"), std::string::npos) << e;
+  EXPECT_NE(e.find("voxel-grid-dilation"), std::string::npos) << e;
+}
+
+TEST(Stage, SetChecksTypeRangeAndChoicesAndNamesWhere) {
+  Stage s = make_stage("radius", "p.yaml:4");
+  EXPECT_THROW(s.set("radius", search::Length{0.0, false}), ParameterError);  // > 0
+  EXPECT_THROW(s.set("radius", 3.0), ParameterError);                         // not a length
+  EXPECT_THROW(s.set("min_neighbors", 2.5), ParameterError);                  // not an integer
+  EXPECT_THROW(s.set("min_neighbors", -1.0), ParameterError);
+  EXPECT_THROW(s.set("duplicates", std::string("drop")), ParameterError);
+  EXPECT_THROW(s.set("k", 5.0), ParameterError);  // a parameter radius does not have
+  const std::string e = error_of([&] { s.set("min_neighbors", -1.0); });
+  EXPECT_EQ(e.rfind("p.yaml:4: radius.min_neighbors: ", 0), 0u) << e;
+  s.set("min_neighbors", 7.0);
+  EXPECT_EQ(s.integer("min_neighbors"), 7);
+  // validate() catches what was written around set().
+  s.values[0] = search::Length{std::nan(""), false};
+  EXPECT_THROW(validate(s), ParameterError);
+  Stage u = make_stage("voxel-grid-dilation");
+  EXPECT_THROW(u.set("margin", std::string("wide")), ParameterError);
+  EXPECT_NO_THROW(u.set("margin", std::string("2x")));
+  EXPECT_NO_THROW(u.set("margin", std::string("off")));
+}
+
+TEST(Stage, FiltersEqualTheFilterFunctions) {
+  const PointCloud c = planes();
+  const Parallel par{2};
+  Stage st = make_stage("statistical");
+  st.set("k", 20.0);
+  st.set("std", 1.5);
+  const StageResult a = run_stage(st, c, {nullptr, par});
+  filters::StatisticalParams sp;
+  sp.k = 20;
+  sp.std_mul = 1.5;
+  const auto oa = filters::statistical_outlier_removal(c, sp);
+  EXPECT_EQ(a.filter.kept, oa.kept);
+  EXPECT_EQ(a.filter.removed, oa.removed);
+  EXPECT_EQ(a.median_spacing, 0.0);  // no relative length
+  ASSERT_EQ(a.statistics.size(), 3u);
+  EXPECT_EQ(a.statistics[2].second, oa.threshold);
+
+  Stage rd = make_stage("radius");
+  rd.set("radius", search::Length{4.0, true});
+  rd.set("min_neighbors", 3.0);
+  const StageResult b = run_stage(rd, c, {nullptr, par});
+  const double sp_median = search::compute_spacing(c, par).median;
+  EXPECT_EQ(b.median_spacing, sp_median);
+  filters::RadiusParams rp;
+  rp.radius = 4.0 * sp_median;
+  rp.min_neighbors = 3;
+  EXPECT_EQ(b.filter.kept, filters::radius_outlier_removal(c, rp).kept);
+  EXPECT_EQ(b.parameters[0].second, rp.radius);
+}
+
+TEST(Stage, UpsamplerEqualsMlsAndKeyframesAreRequired) {
+  const PointCloud c = planes(3000);
+  const Parallel par{1};
+  Stage v = make_stage("voxel-grid-dilation");
+  v.set("search_radius", search::Length{3.0, true});
+  v.set("iterations", 1.0);
+  const StageResult r = run_stage(v, c, {nullptr, par});
+  EXPECT_EQ(r.name, "upsample:voxel-grid-dilation");
+  const double m = search::compute_spacing(c, par).median;
+  upsample::MlsParams p;
+  p.method = upsample::Method::VoxelGridDilation;
+  p.search_radius = 3 * m;
+  p.voxel_size = m;
+  p.dilation_iterations = 1;
+  p.max_output_points = 20'000'000;
+  const auto o = upsample::mls(c, p);
+  EXPECT_EQ(r.mls.cloud.positions, o.cloud.positions);
+
+  // Keyframes: required, or skipped when asked.
+  Stage tc = make_stage("trajectory-clearance", "here");
+  const std::string e = error_of([&] { run_stage(tc, c, {nullptr, par}); });
+  EXPECT_NE(e.find("here: trajectory-clearance needs the keyframe trajectory"), std::string::npos)
+      << e;
+  tc.set("skip_without_keyframes", true);
+  const StageResult s = run_stage(tc, c, {nullptr, par});
+  EXPECT_TRUE(s.skipped);
+  EXPECT_EQ(s.filter.kept.size(), c.size());
+}
+
+TEST(Stage, RelativeLengthOverCoincidentPointsIsAnInputError) {
+  PointCloud c;
+  c.positions.assign(100, Eigen::Vector3f(1, 2, 3));
+  Stage rd = make_stage("radius");
+  const std::string e = error_of([&] { run_stage(rd, c, {nullptr, Parallel{1}}); });
+  EXPECT_NE(e.find("radius.radius: the median spacing of the input is 0"), std::string::npos) << e;
+  rd.set("radius", search::Length{0.5, false});
+  EXPECT_EQ(run_stage(rd, c, {nullptr, Parallel{1}}).filter.kept.size(), 100u);
+}
+
+TEST(StageConfig, ChainYamlAndTheOlderFormGiveTheSameChain) {
+  const Config a = parse_config(R"(
+chain:
+  - statistical: {k: 30, std: 2}
+  - radius: {radius: 5x, min_neighbors: 1}
+  - sample-local-plane: {search_radius: 4x, step: 0.25x}
+)",
+                                "a.yaml");
+  const Config b = parse_config(R"(
+filters:
+  - statistical: {k: 30, std: 2}
+  - radius: {radius: 5x, min_neighbors: 1}
+upsample: {method: sample-local-plane, search_radius: 4x, step: 0.25x, voxel_size: 3x}
+)",
+                                "b.yaml");
+  ASSERT_EQ(a.chain.size(), 3u);
+  ASSERT_EQ(b.chain.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(a.chain[i].type, b.chain[i].type);
+    EXPECT_EQ(a.chain[i].values, b.chain[i].values) << i;
+  }
+  EXPECT_EQ(a.chain[2].length("step"), (search::Length{0.25, true}));
+  // A bare name is the stage with its defaults; an empty chain has no stages.
+  EXPECT_EQ(parse_config("chain: [radius]\n", "c").chain[0].values, make_stage("radius").values);
+  EXPECT_TRUE(parse_config("chain: []\n", "c").chain.empty());
+}
+
+TEST(StageConfig, ErrorsNameLineColumn) {
+  auto err = [](const char* yaml) {
+    return error_of([&] { parse_config(yaml, "p.yaml"); });
+  };
+  std::string e = err("chain:\n  - radius: {radius: 3x}\n  - median: {}\n");
+  EXPECT_NE(e.find("p.yaml:3:5: unknown stage 'median'"), std::string::npos) << e;
+  e = err("chain:\n  - radius: {min_neighbors: -1}\n");
+  EXPECT_NE(e.find("p.yaml:2:29: chain.radius.min_neighbors: -1 is outside [0, 1e+06]"),
+            std::string::npos)
+      << e;
+  e = err("chain:\n  - voxel-grid-dilation: {step: 1x}\n");
+  EXPECT_NE(e.find("chain.voxel-grid-dilation: unknown key 'step'"), std::string::npos) << e;
+  e = err("chain: [radius]\nfilters: []\n");
+  EXPECT_NE(e.find("p.yaml:2:"), std::string::npos) << e;
+  EXPECT_NE(e.find("give one form"), std::string::npos) << e;
+}
+
+TEST(StageConfig, EditsAndValidation) {
+  Config c = default_config();
+  c.chain[3].set("search_radius", search::Length{5.0, true});
+  replace_upsampler(c, "random-uniform-density");
+  ASSERT_EQ(c.chain.back().type, "random-uniform-density");
+  EXPECT_EQ(c.chain.back().length("search_radius"), (search::Length{5.0, true}));  // kept
+  EXPECT_EQ(c.chain.back().integer("density"), 100);                             // default
+  remove_stages(c, StageRole::Filter);
+  ASSERT_EQ(c.chain.size(), 1u);
+  replace_upsampler(c, "off");
+  EXPECT_TRUE(c.chain.empty());
+  Config d = default_config();
+  EXPECT_NO_THROW(validate(d));
+  d.evaluate.taus = {-1};
+  EXPECT_THROW(validate(d), ParameterError);
+  d = default_config();
+  d.octomap.resolution = {0.0, false};
+  EXPECT_THROW(validate(d), ParameterError);
+  // The default chain's names, as run() reports them.
+  Inputs in;
+  in.keyframes.positions.push_back(Eigen::Vector3d::Zero());
+  in.keyframes.orientations.push_back(Eigen::Quaterniond::Identity());
+  const auto names = stage_names(in, default_config());
+  const std::vector<std::string> want{"statistical", "radius", "trajectory-clearance",
+                                      "upsample:voxel-grid-dilation",
+                                      "trajectory-clearance-after-upsampling", "evaluate+octomap"};
+  EXPECT_EQ(names, want);
+}
