@@ -172,3 +172,109 @@ TEST(Metrics, BadInput) {
   map.positions = {{5, 5, 5}};
   EXPECT_THROW(metrics::evaluate(map, unit_square(), p), InputError);  // nothing left after the crop
 }
+
+// A Reference built once gives exactly what evaluate(map, mesh) gives, for every crop, for a
+// cloud and a mesh reference, for several maps (the sweep evaluates many against one).
+TEST(Metrics, SharedReferenceEqualsPerCallEvaluation) {
+  sim::ShapeParams sp;
+  sp.shape = sim::Shape::Planes;
+  sp.points = 30000;
+  sp.seed = 4;
+  TriangleMesh cloud_ref_m;
+  cloud_ref_m.vertices = sim::sample_shape(sp);
+  const TriangleMesh& cloud_ref = cloud_ref_m;
+  const TriangleMesh mesh_ref = uv_sphere(24, 12);
+  Trajectory traj;
+  for (int i = 0; i < 5; ++i) {
+    traj.positions.emplace_back(0.1 * i, 0.2, 0.3);
+    traj.orientations.push_back(Eigen::Quaterniond::Identity());
+  }
+  for (const TriangleMesh* ref : {&cloud_ref, &mesh_ref}) {
+    for (metrics::Crop crop : {metrics::Crop::None, metrics::Crop::MapBox, metrics::Crop::Trajectory}) {
+      metrics::EvalParams ep;
+      ep.taus = {0.01, 0.05};
+      ep.crop = crop;
+      ep.crop_margin = 0.02;
+      ep.crop_distance = 0.6;
+      ep.trajectory = &traj;
+      ep.parallel = Parallel{2};
+      const metrics::Reference shared(*ref, ep);
+      for (std::uint64_t seed : {11u, 12u}) {
+        sim::ShapeParams mp;
+        mp.shape = ref == &cloud_ref ? sim::Shape::Planes : sim::Shape::Sphere;
+        mp.points = 3000;
+        mp.size = ref == &cloud_ref ? 0.6 : 1.0;  // a part of the planes: the box crop bites
+        mp.noise = 0.01;
+        mp.outlier_fraction = 0.1;  // far points: their nearest kept point is not the nearest
+        mp.seed = seed;
+        const PointCloud map = sim::sample_shape(mp);
+        const metrics::EvalResult a = metrics::evaluate(map, *ref, ep);
+        const metrics::EvalResult b = metrics::evaluate(map, shared, ep);
+        EXPECT_EQ(a.accuracy, b.accuracy);
+        if (ref == &cloud_ref) {
+          // Oracle: brute force over the reference points the crop keeps.
+          const BoundingBox bb = bounding_box(map);
+          const Eigen::Vector3f m = Eigen::Vector3f::Constant(static_cast<float>(ep.crop_margin));
+          auto d2 = [](const Eigen::Vector3f& x, const Eigen::Vector3f& y) {
+            const double dx = double(x.x()) - double(y.x()), dy = double(x.y()) - double(y.y()),
+                         dz = double(x.z()) - double(y.z());
+            return dx * dx + dy * dy + dz * dz;
+          };
+          std::vector<Eigen::Vector3f> kept;
+          for (const auto& r : cloud_ref.vertices.positions) {
+            bool keep = true;
+            if (crop == metrics::Crop::MapBox)
+              keep = !((r.array() < (bb.min - m).array()).any() || (r.array() > (bb.max + m).array()).any());
+            if (crop == metrics::Crop::Trajectory) {
+              double best = 1e300;
+              for (const auto& c : traj.positions) best = std::min(best, d2(r, c.cast<float>()));
+              keep = best <= ep.crop_distance * ep.crop_distance;
+            }
+            if (keep) kept.push_back(r);
+          }
+          ASSERT_EQ(kept.size(), a.reference_points);
+          std::size_t wrong = 0;
+          for (std::size_t i = 0; i < map.size(); ++i) {
+            double best = 1e300;
+            for (const auto& r : kept) best = std::min(best, d2(map.positions[i], r));
+            wrong += std::sqrt(best) != a.accuracy[i];
+          }
+          EXPECT_EQ(wrong, 0u);
+        }
+        EXPECT_EQ(a.completeness, b.completeness);
+        EXPECT_EQ(a.reference_points, b.reference_points);
+        EXPECT_EQ(a.accuracy_median, b.accuracy_median);
+        EXPECT_EQ(a.completeness_median, b.completeness_median);
+        EXPECT_EQ(a.per_tau[1].fscore, b.per_tau[1].fscore);
+        if (crop == metrics::Crop::MapBox && ref == &cloud_ref) {
+          EXPECT_LT(a.reference_points, cloud_ref.vertices.size());  // the crop did crop
+        }
+      }
+    }
+  }
+  // Other taus would sample a mesh differently: refused.
+  metrics::EvalParams ep;
+  const metrics::Reference shared(mesh_ref, ep);
+  ep.taus = {0.2};
+  EXPECT_THROW(metrics::evaluate(mesh_ref.vertices, shared, ep), ParameterError);
+}
+
+// The median by selection equals the median by sorting (odd and even counts, ties).
+TEST(Metrics, MedianBySelectionEqualsSorting) {
+  TriangleMesh ref;
+  for (int i = 0; i < 7; ++i) ref.vertices.positions.emplace_back(static_cast<float>(i * i), 0, 0);
+  for (std::size_t n : {1u, 2u, 5u, 6u}) {
+    PointCloud map;
+    for (std::size_t i = 0; i < n; ++i) map.positions.emplace_back(static_cast<float>(3 * i) + 0.25f, 1, 0);
+    const auto r = metrics::evaluate(map, ref);
+    std::vector<double> a = r.accuracy, c = r.completeness;
+    std::sort(a.begin(), a.end());
+    std::sort(c.begin(), c.end());
+    auto med = [](const std::vector<double>& v) {
+      const std::size_t m = v.size();
+      return m % 2 ? v[m / 2] : 0.5 * (v[m / 2 - 1] + v[m / 2]);
+    };
+    EXPECT_EQ(r.accuracy_median, med(a)) << n;
+    EXPECT_EQ(r.completeness_median, med(c)) << n;
+  }
+}

@@ -177,9 +177,7 @@ upsample: {method: sample-local-plane, search_radius: 4x, step: 0.25x, voxel_siz
 }
 
 TEST(StageConfig, ErrorsNameLineColumn) {
-  auto err = [](const char* yaml) {
-    return error_of([&] { parse_config(yaml, "p.yaml"); });
-  };
+  auto err = [](const char* yaml) { return error_of([&] { parse_config(yaml, "p.yaml"); }); };
   std::string e = err("chain:\n  - radius: {radius: 3x}\n  - median: {}\n");
   EXPECT_NE(e.find("p.yaml:3:5: unknown stage 'median'"), std::string::npos) << e;
   e = err("chain:\n  - radius: {min_neighbors: -1}\n");
@@ -199,7 +197,7 @@ TEST(StageConfig, EditsAndValidation) {
   replace_upsampler(c, "random-uniform-density");
   ASSERT_EQ(c.chain.back().type, "random-uniform-density");
   EXPECT_EQ(c.chain.back().length("search_radius"), (search::Length{5.0, true}));  // kept
-  EXPECT_EQ(c.chain.back().integer("density"), 100);                             // default
+  EXPECT_EQ(c.chain.back().integer("density"), 100);                               // default
   remove_stages(c, StageRole::Filter);
   ASSERT_EQ(c.chain.size(), 1u);
   replace_upsampler(c, "off");
@@ -216,8 +214,11 @@ TEST(StageConfig, EditsAndValidation) {
   in.keyframes.positions.push_back(Eigen::Vector3d::Zero());
   in.keyframes.orientations.push_back(Eigen::Quaterniond::Identity());
   const auto names = stage_names(in, default_config());
-  const std::vector<std::string> want{"statistical", "radius", "trajectory-clearance",
+  const std::vector<std::string> want{"statistical",
+                                      "radius",
+                                      "trajectory-clearance",
                                       "upsample:voxel-grid-dilation",
-                                      "trajectory-clearance-after-upsampling", "evaluate+octomap"};
+                                      "trajectory-clearance-after-upsampling",
+                                      "evaluate+octomap"};
   EXPECT_EQ(names, want);
 }

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -27,11 +28,17 @@ void from_json(const nlohmann::json& j, TauScores& t) {
 
 namespace {
 
+/// The median (the mean of the two middle values for an even count), by selection: the same
+/// value a full sort gives.
 double median_of(std::vector<double> v) {
   if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
   const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(n / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  if (n % 2) return *mid;
+  const double upper = *mid;
+  const double lower = *std::max_element(v.begin(), mid);
+  return 0.5 * (lower + upper);
 }
 
 /// Deterministic area-uniform samples of a mesh surface at about `spacing`.
@@ -76,43 +83,78 @@ std::vector<Eigen::Vector3f> sample_mesh_surface(const TriangleMesh& mesh, doubl
   return sample_mesh(mesh, spacing, max_samples);
 }
 
-EvalResult evaluate(const PointCloud& map, const TriangleMesh& ref, const EvalParams& p) {
-  map.validate();  // attributes as long as the positions (InputError otherwise)
-  ref.vertices.validate();
-  const auto t0 = std::chrono::steady_clock::now();
+namespace {
+
+double mesh_spacing(const EvalParams& p) {
+  return p.mesh_sample_spacing > 0 ? p.mesh_sample_spacing
+                                   : *std::min_element(p.taus.begin(), p.taus.end()) / 2;
+}
+
+void check_params(const EvalParams& p) {
   if (p.taus.empty()) throw ParameterError("evaluation: give at least one tau");
   for (double t : p.taus)
-    if (!(t > 0) || !std::isfinite(t)) throw ParameterError("evaluation: tau must be a finite number > 0");
-  if (!std::isfinite(p.crop_margin) || p.crop_margin < 0) throw ParameterError("evaluation: crop margin must be >= 0");
-  if (p.crop == Crop::Trajectory && (!p.trajectory || p.trajectory->empty())) throw ParameterError("evaluation: trajectory crop needs a trajectory");
-  if (p.crop == Crop::Trajectory && (!std::isfinite(p.crop_distance) || p.crop_distance <= 0)) throw ParameterError("evaluation: crop distance must be > 0");
-  if (map.empty()) throw InputError("evaluation: the map has no points");
-  if (ref.vertices.empty()) throw InputError("evaluation: the reference has no points");
-  EvalResult r;
-  r.map_points = map.size();
-  r.reference_triangles = ref.triangles.size();
-  const bool mesh = !ref.triangles.empty();
+    if (!(t > 0) || !std::isfinite(t))
+      throw ParameterError("evaluation: tau must be a finite number > 0");
+  if (!std::isfinite(p.crop_margin) || p.crop_margin < 0)
+    throw ParameterError("evaluation: crop margin must be >= 0");
+  if (p.crop == Crop::Trajectory && (!p.trajectory || p.trajectory->empty()))
+    throw ParameterError("evaluation: trajectory crop needs a trajectory");
+  if (p.crop == Crop::Trajectory && (!std::isfinite(p.crop_distance) || p.crop_distance <= 0))
+    throw ParameterError("evaluation: crop distance must be > 0");
+}
 
-  // Reference points for completeness (cloud points, or mesh samples), then the crop.
-  std::vector<Eigen::Vector3f> rp;
-  if (mesh) {
-    const double sp = p.mesh_sample_spacing > 0 ? p.mesh_sample_spacing : *std::min_element(p.taus.begin(), p.taus.end()) / 2;
-    rp = sample_mesh(ref, sp, p.max_mesh_samples);
+}  // namespace
+
+struct Reference::Impl {
+  const TriangleMesh* mesh = nullptr;
+  bool is_mesh = false;
+  double sample_spacing = 0;
+  std::size_t max_samples = 0;
+  std::vector<Eigen::Vector3f> points;  ///< completeness is measured from these (before cropping)
+  std::optional<search::MeshDistance> triangles;
+  std::optional<search::KdTree> tree;  ///< over `points` (a cloud reference)
+};
+
+Reference::Reference(const TriangleMesh& mesh, const EvalParams& p) : impl_(std::make_unique<Impl>()) {
+  mesh.vertices.validate();
+  check_params(p);
+  if (mesh.vertices.empty()) throw InputError("evaluation: the reference has no points");
+  Impl& r = *impl_;
+  r.mesh = &mesh;
+  r.is_mesh = !mesh.triangles.empty();
+  if (r.is_mesh) {
+    r.sample_spacing = mesh_spacing(p);
+    r.max_samples = p.max_mesh_samples;
+    r.points = sample_mesh(mesh, r.sample_spacing, r.max_samples);
+    r.triangles.emplace(mesh);
   } else {
-    rp = ref.vertices.positions;
+    r.points = mesh.vertices.positions;
+    r.tree.emplace(std::span<const Eigen::Vector3f>(r.points));
   }
+}
+Reference::~Reference() = default;
+Reference::Reference(Reference&&) noexcept = default;
+Reference& Reference::operator=(Reference&&) noexcept = default;
+std::size_t Reference::points() const { return impl_->points.size(); }
+
+namespace {
+
+/// Which reference points the crop keeps (every one without a crop), in words in r.crop.
+std::vector<char> crop_mask(const PointCloud& map, const std::vector<Eigen::Vector3f>& rp,
+                            const EvalParams& p, EvalResult& r) {
+  std::vector<char> keep(rp.size(), 1);
   if (p.crop == Crop::MapBox) {
     const BoundingBox bb = bounding_box(map);
     const Eigen::Vector3f m = Eigen::Vector3f::Constant(static_cast<float>(p.crop_margin));
     const Eigen::Vector3f lo = bb.min - m, hi = bb.max + m;
-    std::erase_if(rp, [&](const Eigen::Vector3f& x) { return (x.array() < lo.array()).any() || (x.array() > hi.array()).any(); });
+    for (std::size_t i = 0; i < rp.size(); ++i)
+      keep[i] = !((rp[i].array() < lo.array()).any() || (rp[i].array() > hi.array()).any());
     r.crop = "reference cropped to the map's bounding box grown by " + std::to_string(p.crop_margin);
   } else if (p.crop == Crop::Trajectory) {
     std::vector<Eigen::Vector3f> cams;
     for (const auto& c : p.trajectory->positions) cams.push_back(c.cast<float>());
     const search::KdTree t(cams);
     const double d2max = p.crop_distance * p.crop_distance;
-    std::vector<char> keep(rp.size());
     p.parallel.for_range(rp.size(), 1024, [&](std::size_t b, std::size_t e) {
       for (std::size_t i = b; i < e; ++i) {
         std::uint32_t idx;
@@ -121,54 +163,43 @@ EvalResult evaluate(const PointCloud& map, const TriangleMesh& ref, const EvalPa
         keep[i] = d2 <= d2max;
       }
     });
-    std::vector<Eigen::Vector3f> kept;
-    for (std::size_t i = 0; i < rp.size(); ++i)
-      if (keep[i]) kept.push_back(rp[i]);
-    rp.swap(kept);
     r.crop = "reference cropped to within " + std::to_string(p.crop_distance) + " of the trajectory";
   } else {
     r.crop = "none";
   }
-  if (rp.empty()) throw InputError("evaluation: no reference points left after cropping (" + r.crop + ")");
-  r.reference_points = rp.size();
-  {
-    PointCloud rc;
-    rc.positions = rp;
-    r.reference_diagonal = bounding_box(rc).diagonal();
-  }
+  return keep;
+}
 
-  // Accuracy: map -> reference (mesh: exact point-triangle distance).
+/// Accuracy (map -> reference) of every map point: the exact point-triangle distance to the
+/// whole mesh, or the distance to the nearest *kept* reference point of a cloud (the full tree
+/// searched with the crop's mask: the same value as a tree over the cropped points).
+void accuracy_phase(const PointCloud& map, const Reference::Impl& ref,
+                    const std::vector<char>& keep, bool cropped, const EvalParams& p,
+                    EvalResult& r) {
   r.accuracy.assign(map.size(), 0.0);
-  if (mesh) {
-    const search::MeshDistance md(ref);
+  if (ref.is_mesh) {
     p.parallel.for_range(map.size(), 256, [&](std::size_t b, std::size_t e) {
-      for (std::size_t i = b; i < e; ++i) r.accuracy[i] = md.distance(map.positions[i].cast<double>());
+      for (std::size_t i = b; i < e; ++i)
+        r.accuracy[i] = ref.triangles->distance(map.positions[i].cast<double>());
     });
-  } else {
-    const search::KdTree t{std::span<const Eigen::Vector3f>(rp)};
-    p.parallel.for_range(map.size(), 1024, [&](std::size_t b, std::size_t e) {
-      for (std::size_t i = b; i < e; ++i) {
-        std::uint32_t idx;
-        double d2;
-        t.knn(map.positions[i], 1, &idx, &d2);
-        r.accuracy[i] = std::sqrt(d2);
-      }
-    });
+    return;
   }
-  // Completeness: reference -> map.
-  r.completeness.assign(rp.size(), 0.0);
-  {
-    const search::KdTree t(map);
-    p.parallel.for_range(rp.size(), 1024, [&](std::size_t b, std::size_t e) {
-      for (std::size_t i = b; i < e; ++i) {
-        std::uint32_t idx;
-        double d2;
-        t.knn(rp[i], 1, &idx, &d2);
-        r.completeness[i] = std::sqrt(d2);
-      }
-    });
-  }
-  // Sequential reductions: identical for any thread count.
+  p.parallel.for_range(map.size(), 1024, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      std::uint32_t idx;
+      double d2 = 0;
+      if (cropped)
+        ref.tree->nearest_where(map.positions[i], keep, &idx, &d2);
+      else
+        ref.tree->knn(map.positions[i], 1, &idx, &d2);
+      r.accuracy[i] = std::sqrt(d2);
+    }
+  });
+}
+
+/// The means, medians, maxima, per-tau scores and labels from the per-point distances
+/// (sequential reductions: identical for any thread count).
+void summarize(const PointCloud& map, const EvalParams& p, EvalResult& r) {
   double s = 0, sq = 0;
   for (double a : r.accuracy) {
     s += a;
@@ -184,7 +215,8 @@ EvalResult evaluate(const PointCloud& map, const TriangleMesh& ref, const EvalPa
     c += x;
     r.completeness_max = std::max(r.completeness_max, x);
   }
-  r.completeness_mean = c / static_cast<double>(rp.size());
+  const std::size_t nref = r.completeness.size();
+  r.completeness_mean = c / static_cast<double>(nref);
   r.completeness_median = median_of(r.completeness);
   for (double tau : p.taus) {
     TauScores ts;
@@ -193,7 +225,7 @@ EvalResult evaluate(const PointCloud& map, const TriangleMesh& ref, const EvalPa
     for (double x : r.accuracy) a += x <= tau;
     for (double x : r.completeness) b += x <= tau;
     ts.precision = static_cast<double>(a) / static_cast<double>(map.size());
-    ts.recall = static_cast<double>(b) / static_cast<double>(rp.size());
+    ts.recall = static_cast<double>(b) / static_cast<double>(nref);
     ts.fscore = ts.precision + ts.recall > 0 ? 2 * ts.precision * ts.recall / (ts.precision + ts.recall) : 0.0;
     r.per_tau.push_back(ts);
   }
@@ -215,6 +247,62 @@ EvalResult evaluate(const PointCloud& map, const TriangleMesh& ref, const EvalPa
     r.inlier_accuracy_mean = ni ? si / static_cast<double>(ni) : 0.0;
     r.outlier_accuracy_mean = r.labelled_outliers ? so / static_cast<double>(r.labelled_outliers) : 0.0;
   }
+}
+
+}  // namespace
+
+EvalResult evaluate(const PointCloud& map, const Reference& reference, const EvalParams& p) {
+  map.validate();  // attributes as long as the positions (InputError otherwise)
+  const auto t0 = std::chrono::steady_clock::now();
+  check_params(p);
+  const Reference::Impl& ref = *reference.impl_;
+  if (ref.is_mesh && (mesh_spacing(p) != ref.sample_spacing || p.max_mesh_samples != ref.max_samples))
+    throw ParameterError("evaluation: the reference was sampled for other parameters (taus or mesh sample spacing)");
+  if (map.empty()) throw InputError("evaluation: the map has no points");
+  EvalResult r;
+  r.map_points = map.size();
+  r.reference_triangles = ref.mesh->triangles.size();
+
+  // Reference points for completeness (cloud points, or mesh samples), then the crop.
+  const std::vector<char> keep = crop_mask(map, ref.points, p, r);
+  std::vector<Eigen::Vector3f> rp;
+  rp.reserve(ref.points.size());
+  for (std::size_t i = 0; i < ref.points.size(); ++i)
+    if (keep[i]) rp.push_back(ref.points[i]);
+  if (rp.empty()) throw InputError("evaluation: no reference points left after cropping (" + r.crop + ")");
+  r.reference_points = rp.size();
+  {
+    PointCloud rc;
+    rc.positions = rp;
+    r.reference_diagonal = bounding_box(rc).diagonal();
+  }
+  accuracy_phase(map, ref, keep, rp.size() != ref.points.size(), p, r);
+  // Completeness: reference -> map.
+  r.completeness.assign(rp.size(), 0.0);
+  {
+    const search::KdTree t(map);
+    p.parallel.for_range(rp.size(), 1024, [&](std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) {
+        std::uint32_t idx;
+        double d2;
+        t.knn(rp[i], 1, &idx, &d2);
+        r.completeness[i] = std::sqrt(d2);
+      }
+    });
+  }
+  summarize(map, p, r);
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+EvalResult evaluate(const PointCloud& map, const TriangleMesh& ref, const EvalParams& p) {
+  const auto t0 = std::chrono::steady_clock::now();
+  check_params(p);
+  if (map.empty()) {
+    map.validate();
+    throw InputError("evaluation: the map has no points");
+  }
+  EvalResult r = evaluate(map, Reference(ref, p), p);
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
 }

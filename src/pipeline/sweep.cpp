@@ -726,6 +726,7 @@ struct SweepRunner::DatasetState {
   std::vector<std::size_t> set_labelled_removed;  ///< labelled outliers removed
   std::vector<double> set_spacing;                ///< median spacing (NaN until needed)
   std::map<std::pair<std::uint64_t, std::size_t>, EvalSummary> evals;  ///< by output cloud
+  std::optional<metrics::Reference> reference;  ///< the reference's search structure, once
 };
 
 SweepRunner::SweepRunner(const SweepPlan& plan, const Parallel& parallel)
@@ -846,7 +847,8 @@ void SweepRunner::run_unit(const WorkUnit& unit, const std::function<bool(std::s
     ep.crop = cfg.evaluate.crop;
     ep.crop_margin = cfg.evaluate.crop_margin;
     ep.parallel = par_;
-    const metrics::EvalResult e = metrics::evaluate(out, *S.data.reference, ep);
+    if (!S.reference) S.reference.emplace(*S.data.reference, ep);
+    const metrics::EvalResult e = metrics::evaluate(out, *S.reference, ep);
     EvalSummary s;
     s.evaluated = true;
     s.deviation_pct = e.deviation_pct;

@@ -69,6 +69,39 @@ class KnnSet {
   float worst_ = std::numeric_limits<float>::infinity();
 };
 
+/// The nearest point among those with keep[i] != 0, by (exact distance, index). Points not
+/// kept are ignored, so the pruning bound is always that of a kept point: the search is exact.
+class MaskedNearestSet {
+ public:
+  MaskedNearestSet(std::span<const char> keep, const Eigen::Vector3d& q,
+                   std::span<const Eigen::Vector3f> pts)
+      : keep_(keep), q_(q), pts_(pts) {}
+  std::size_t size() const { return found_ ? 1 : 0; }
+  bool full() const { return found_; }
+  float worstDist() const { return worst_; }
+  bool addPoint(float, std::uint32_t i) {
+    if (!keep_[i]) return true;
+    const double d = exact_d2(q_, pts_[i]);
+    if (found_ && !before(d, i, dist_, idx_)) return true;
+    found_ = true;
+    dist_ = d;
+    idx_ = i;
+    worst_ = widen_float_bound(d);
+    return true;
+  }
+  std::uint32_t index() const { return idx_; }
+  double dist() const { return dist_; }
+
+ private:
+  std::span<const char> keep_;
+  Eigen::Vector3d q_;
+  std::span<const Eigen::Vector3f> pts_;
+  bool found_ = false;
+  std::uint32_t idx_ = 0;
+  double dist_ = 0;
+  float worst_ = std::numeric_limits<float>::infinity();
+};
+
 class RadiusSet {
  public:
   RadiusSet(double r2, std::vector<std::uint32_t>& idx, std::vector<double>& dist, const Eigen::Vector3d& q, std::span<const Eigen::Vector3f> pts)
@@ -187,6 +220,17 @@ std::size_t KdTree::knn(const Eigen::Vector3f& q, std::size_t k, std::uint32_t* 
   KnnSet set(k, indices, sq_dists, q.cast<double>(), impl_->data.pts);
   impl_->find(set, q);
   return set.size();
+}
+
+bool KdTree::nearest_where(const Eigen::Vector3f& q, std::span<const char> keep, std::uint32_t* index, double* sq_dist) const {
+  if (keep.size() != size()) throw ParameterError("KdTree::nearest_where: the mask has " + std::to_string(keep.size()) + " entries for " + std::to_string(size()) + " points");
+  if (size() == 0) return false;
+  MaskedNearestSet set(keep, q.cast<double>(), impl_->data.pts);
+  impl_->find(set, q);
+  if (!set.full()) return false;
+  *index = set.index();
+  *sq_dist = set.dist();
+  return true;
 }
 
 void KdTree::radius(const Eigen::Vector3f& q, double r, std::vector<std::uint32_t>& indices, std::vector<double>& sq_dists) const {

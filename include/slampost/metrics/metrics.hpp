@@ -66,9 +66,32 @@ struct EvalResult {
   double seconds = 0;
 };
 
+/// A reference prepared once for many evaluations (the sweep, the raw and final maps of
+/// `process`): its search structure (a kd-tree over the points, or the triangles' bounding-volume
+/// hierarchy) and, for a mesh, the surface samples completeness is measured from.
+/// evaluate(map, Reference(mesh, params), params) gives exactly evaluate(map, mesh, params):
+/// with a crop, a cloud's accuracy searches the full tree for the nearest *kept* point (tested).
+/// The mesh must outlive the Reference.
+class Reference {
+ public:
+  /// `params` sets the mesh sample spacing (mesh_sample_spacing, else min(taus) / 2) and limit;
+  /// evaluations must use the same. Throws InputError for an empty reference.
+  Reference(const TriangleMesh& mesh, const EvalParams& params);
+  ~Reference();
+  Reference(Reference&&) noexcept;
+  Reference& operator=(Reference&&) noexcept;
+  std::size_t points() const;  ///< reference points (cloud points or mesh samples), before crops
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+  friend EvalResult evaluate(const PointCloud&, const Reference&, const EvalParams&);
+};
+
 /// Throws ParameterError for bad taus/crop parameters and InputError for an empty map or
 /// reference (also after cropping).
 EvalResult evaluate(const PointCloud& map, const TriangleMesh& reference, const EvalParams& params = {});
+EvalResult evaluate(const PointCloud& map, const Reference& reference, const EvalParams& params);
 
 /// Deterministic area-uniform samples of a mesh's surface, about `spacing` apart (units), at
 /// most `max_samples` (the spacing grows to respect it).

@@ -46,6 +46,12 @@ class KdTree {
   std::size_t knn(const Eigen::Vector3f& q, std::size_t k, std::uint32_t* indices,
                   double* sq_dists) const;
 
+  /// The nearest indexed point i with keep[i] != 0 (keep has size() entries): exactly what knn(q,
+  /// 1) on a tree of only those points would find (the same exact squared distance), without
+  /// building that tree. Returns false when no point is kept.
+  bool nearest_where(const Eigen::Vector3f& q, std::span<const char> keep, std::uint32_t* index,
+                     double* sq_dist) const;
+
   /// All points within `radius` of q (inclusive). Replaces the contents of the outputs.
   void radius(const Eigen::Vector3f& q, double radius, std::vector<std::uint32_t>& indices,
               std::vector<double>& sq_dists) const;
