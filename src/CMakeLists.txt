@@ -67,9 +67,15 @@ slampost_area(sim
   DEPENDS io search PRIVATE_LIBS nlohmann_json::nlohmann_json)
 slampost_area(pipeline
   SOURCES pipeline/stage.cpp pipeline/stage_run.cpp pipeline/config.cpp pipeline/pipeline.cpp
-          pipeline/sweep.cpp pipeline/plot.cpp
+          pipeline/sweep.cpp pipeline/distributed.cpp pipeline/plot.cpp
   DEPENDS align filters io metrics octomap search sim upsample
   PUBLIC_LIBS nlohmann_json::nlohmann_json PRIVATE_LIBS yaml-cpp)
+# Distributed sweeps over MPI (`mpirun -np N slampost sweep ...`): the only MPI code.
+if(SLAMPOST_WITH_MPI)
+  target_sources(slampost_pipeline PRIVATE pipeline/transport_mpi.cpp)
+  target_link_libraries(slampost_pipeline PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(slampost_pipeline PRIVATE SLAMPOST_WITH_MPI=1)
+endif()
 # PNG plots of the sweep (stb_image_write from Debian's libstb-dev; optional).
 find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb)
 if(STB_INCLUDE_DIR)

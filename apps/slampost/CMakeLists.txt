@@ -3,9 +3,3 @@ add_executable(slampost main.cpp cli_common.cpp cmd_info.cpp cmd_convert.cpp cmd
   cmd_sweep.cpp)
 target_link_libraries(slampost PRIVATE slampost::slampost CLI11::CLI11 nlohmann_json::nlohmann_json)
 slampost_warnings(slampost)
-if(SLAMPOST_WITH_MPI)
-  # The only MPI code: the message passing of distributed sweeps.
-  target_sources(slampost PRIVATE sweep_mpi.cpp)
-  target_link_libraries(slampost PRIVATE MPI::MPI_CXX)
-  target_compile_definitions(slampost PRIVATE SLAMPOST_WITH_MPI=1)
-endif()

@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "slampost/core/error.hpp"
+
 namespace slampost::cli {
 
 void add_globals(CLI::App* sub, Globals& g) {
@@ -88,8 +90,8 @@ void ProgressBar::update(std::size_t done, const std::string& label) {
   constexpr std::size_t kWidth = 24;
   const std::size_t fill = done_ * kWidth / total_;
   const std::string bar = std::string(fill, '#') + std::string(kWidth - fill, '.');
-  std::snprintf(line, sizeof line, "\r[%s] %zu/%zu %-38.38s %6.1f s%s   ", bar.c_str(), done_, total_,
-                label_.c_str(), el, tail.c_str());
+  std::snprintf(line, sizeof line, "\r[%s] %zu/%zu %-38.38s %6.1f s%s   ", bar.c_str(), done_,
+                total_, label_.c_str(), el, tail.c_str());
   std::cerr << line << std::flush;
   open_ = true;
 }
@@ -128,6 +130,16 @@ io::Encoding encoding_from_flags(bool ascii, bool binary, bool compressed, bool 
   if (big_endian) return io::Encoding::BinaryBigEndian;
   if (binary) return io::Encoding::Binary;
   return io::Encoding::Default;
+}
+
+void set_stage_option(pipeline::Stage& s, const char* param, const char* flag,
+                      pipeline::ParamValue v) {
+  for (const pipeline::ParamSpec& p : s.spec().params)
+    if (p.name == param) {
+      const std::string problem = pipeline::check_value(p, v);
+      if (!problem.empty()) throw ParameterError(std::string(flag) + ": " + problem);
+    }
+  s.set(param, std::move(v));
 }
 
 json label_scores(const PointCloud& c, const filters::FilterResult& r) {

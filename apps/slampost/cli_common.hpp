@@ -14,6 +14,7 @@
 #include "slampost/core/point_cloud.hpp"
 #include "slampost/filters/outlier.hpp"
 #include "slampost/io/cloud_io.hpp"
+#include "slampost/pipeline/stage.hpp"
 
 namespace slampost::cli {
 
@@ -42,6 +43,10 @@ void print_notes(const Globals& g, const std::string& file, const std::vector<st
 void emit(const Globals& g, const json& j, const std::string& human);
 io::CloudData load(const Globals& g, const fs::path& p);
 io::Encoding encoding_from_flags(bool ascii, bool binary, bool compressed, bool big_endian);
+/// Sets a stage parameter from a command-line option; a bad value is a ParameterError that
+/// names the option ("--k: 0 is outside [1, 100000]").
+void set_stage_option(pipeline::Stage& s, const char* param, const char* flag, pipeline::ParamValue v);
+
 /// Ground-truth label scoring when the cloud carries "is_outlier" (simulated maps); null otherwise.
 json label_scores(const PointCloud& c, const filters::FilterResult& r);
 

@@ -41,12 +41,7 @@ pipeline::Stage stage_of(const FilterArgs& a, std::string& length_param, std::st
   pipeline::Stage s = pipeline::make_stage(sel->get_name(), "command line");
   // Each value under its option's name in messages ("--k: 0 is outside [1, 100000]").
   auto set = [&](const char* param, const char* flag, pipeline::ParamValue v) {
-    const pipeline::ParamSpec& spec =
-        *std::find_if(s.spec().params.begin(), s.spec().params.end(),
-                      [&](const pipeline::ParamSpec& p) { return p.name == param; });
-    const std::string problem = pipeline::check_value(spec, v);
-    if (!problem.empty()) throw ParameterError(std::string(flag) + ": " + problem);
-    s.set(param, std::move(v));
+    set_stage_option(s, param, flag, std::move(v));
   };
   auto len = [&](const char* param, const char* flag, const std::string& text) {
     set(param, flag, search::parse_length(text, flag));

@@ -28,6 +28,141 @@ std::string fmt(const char* f, double v) {
   return b;
 }
 
+int run_process(const Globals& g, ProcessArgs& a) {
+  // Configuration first: every error in it is reported before any work.
+  pipeline::Config cfg =
+      a.config.empty() ? pipeline::default_config() : pipeline::read_config(a.config);
+  if (a.no_filters) pipeline::remove_stages(cfg, pipeline::StageRole::Filter);
+  if (a.no_upsample) pipeline::remove_stages(cfg, pipeline::StageRole::Upsampler);
+  if (!a.upsample_method.empty()) pipeline::replace_upsampler(cfg, a.upsample_method);
+  if (a.no_octomap) cfg.octomap.enabled = false;
+  if (a.no_rays) cfg.octomap.rays = false;
+  if (!a.resolution.empty())
+    cfg.octomap.resolution = search::parse_length(a.resolution, "--resolution");
+  if (!a.robot_radius.empty())
+    cfg.octomap.robot_radius = search::parse_length(a.robot_radius, "--robot-radius");
+  if (!a.taus.empty()) cfg.evaluate.taus = a.taus;
+  cfg.write_stages = cfg.write_stages || a.stages;
+  pipeline::validate(cfg);
+
+  const fs::path out(a.out);
+  std::vector<fs::path> inputs{a.map};
+  for (const std::string* s : {&a.keyframes, &a.gt, &a.reference, &a.config})
+    if (!s->empty()) inputs.emplace_back(*s);
+  for (const char* name : {"map.ply", "removed.ply", "map.bt", "map.ot", "summary.json"})
+    io::ensure_not_input(out / name, inputs);
+
+  const auto t0 = std::chrono::steady_clock::now();
+  auto note = [&](const std::string& s) {
+    if (!g.quiet) std::cerr << s << std::flush;
+  };
+  pipeline::Inputs in;
+  note("[load] " + a.map + "\n");
+  in.map = load(g, a.map).cloud;
+  io::TrajectoryReadOptions to;
+  to.format = io::trajectory_format_from_string(a.format);
+  if (!a.keyframes.empty()) in.keyframes = io::read_trajectory(a.keyframes, to).trajectory;
+  if (!a.gt.empty()) in.groundtruth = io::read_trajectory(a.gt, to).trajectory;
+  if (!a.reference.empty()) in.reference = io::read_mesh(a.reference).mesh;
+
+  const std::vector<std::string> names = pipeline::stage_names(in, cfg);
+  ProgressBar bar(g, names.size());
+  std::size_t done = 0;
+  const auto progress = [&](std::string_view stage, double f) {
+    if (f >= 1.0) ++done;
+    if (f <= 0.0) bar.update(done, std::string(stage));
+  };
+  const Parallel par{g.threads};
+  pipeline::Result r = pipeline::run(in, cfg, par, progress);
+  bar.finish("processed in " + std::to_string(since(t0)).substr(0, 5) + " s, writing " +
+             out.string());
+
+  std::filesystem::create_directories(out);
+  io::WriteOptions wo;
+  wo.inputs = inputs;
+  io::write_cloud(out / "map.ply", r.map, wo);
+  io::write_cloud(out / "removed.ply", r.removed, wo);
+  for (std::size_t i = 0; i < r.stage_clouds.size(); ++i) {
+    char name[64];
+    std::snprintf(name, sizeof name, "stage_%02zu_%s.ply", i + 1,
+                  r.stages[i + (r.alignment ? 1 : 0)].name.c_str());
+    std::string n = name;
+    for (char& ch : n)
+      if (ch == ':') ch = '_';
+    io::write_cloud(out / n, r.stage_clouds[i], wo);
+  }
+  if (r.octomap) {
+    // liboctomap reports its writes on stderr (C stdio): keep stderr for slampost's messages.
+    std::fflush(stderr);
+    const int saved = ::dup(2);
+    const int null = ::open("/dev/null", O_WRONLY);
+    if (saved >= 0 && null >= 0) ::dup2(null, 2);
+    auto restore = [&] {
+      std::fflush(stderr);
+      if (saved >= 0) ::dup2(saved, 2), ::close(saved);
+      if (null >= 0) ::close(null);
+    };
+    try {
+      r.octomap->write_bt(out / "map.bt", inputs);
+      r.octomap->write_ot(out / "map.ot", inputs);
+    } catch (...) {
+      restore();
+      throw;
+    }
+    restore();
+  }
+  json j = pipeline::summary_json(r, cfg);
+  j["input"] = {{"map", a.map}, {"points", in.map.size()}, {"keyframes", in.keyframes.size()}};
+  if (in.groundtruth) j["input"]["groundtruth"] = a.gt;
+  if (in.reference) j["input"]["reference"] = a.reference;
+  j["outputs"] = {{"map", (out / "map.ply").string()}, {"removed", (out / "removed.ply").string()}};
+  if (r.octomap)
+    j["outputs"]["bt"] = (out / "map.bt").string(), j["outputs"]["ot"] = (out / "map.ot").string();
+  j["seconds_total"] = since(t0);
+  io::write_file_atomic(out / "summary.json", j.dump(2) + "\n");
+
+  // The before/after table.
+  std::string t = "\n                          raw map     processed\n";
+  auto row = [&](const char* label, const std::string& x, const std::string& y) {
+    char b[160];
+    std::snprintf(b, sizeof b, "  %-22s %12s  %12s\n", label, x.c_str(), y.c_str());
+    t += b;
+  };
+  row("points", std::to_string(r.raw.points), std::to_string(r.final.points));
+  if (r.raw.eval && r.final.eval) {
+    row("deviation %", fmt("%.3f", r.raw.eval->deviation_pct),
+        fmt("%.3f", r.final.eval->deviation_pct));
+    for (std::size_t k = 0; k < r.final.eval->per_tau.size(); ++k) {
+      const std::string label = "F-score @ " + fmt("%g", r.final.eval->per_tau[k].tau);
+      row(label.c_str(), fmt("%.3f", r.raw.eval->per_tau[k].fscore),
+          fmt("%.3f", r.final.eval->per_tau[k].fscore));
+    }
+    row("completeness (mean)", fmt("%.4f", r.raw.eval->completeness_mean),
+        fmt("%.4f", r.final.eval->completeness_mean));
+  }
+  if (cfg.octomap.enabled) {
+    row("occupied voxels", std::to_string(r.raw.planning.occupied_cells),
+        std::to_string(r.final.planning.occupied_cells));
+    row("false obstacles on path",
+        std::to_string(r.raw.planning.blocked_positions) + "/" +
+            std::to_string(r.raw.planning.positions),
+        std::to_string(r.final.planning.blocked_positions) + "/" +
+            std::to_string(r.final.planning.positions));
+    if (r.final.planning.precision >= 0)
+      row("occupancy IoU vs ref", fmt("%.3f", r.raw.planning.iou),
+          fmt("%.3f", r.final.planning.iou));
+  }
+  if (r.labelled_outliers) {
+    std::size_t removed = 0;
+    for (const auto& s : r.stages) removed += s.removed_labelled_outliers;
+    t += "  labelled outliers removed: " + std::to_string(removed) + " of " +
+         std::to_string(r.labelled_outliers) + "\n";
+  }
+  t += "  outputs in " + out.string() + " (" + fmt("%.2f", since(t0)) + " s)\n";
+  emit(g, j, t);
+  return 0;
+}
+
 }  // namespace
 
 Command add_process_command(CLI::App& app, Globals& g) {
@@ -72,143 +207,7 @@ Command add_process_command(CLI::App& app, Globals& g) {
       "groundtruth.txt --out result --config pipeline.yaml --json");
   add_globals(c, g);
 
-  auto run = [a, &g]() -> int {
-    // Configuration first: every error in it is reported before any work.
-    pipeline::Config cfg =
-        a->config.empty() ? pipeline::default_config() : pipeline::read_config(a->config);
-    if (a->no_filters) pipeline::remove_stages(cfg, pipeline::StageRole::Filter);
-    if (a->no_upsample) pipeline::remove_stages(cfg, pipeline::StageRole::Upsampler);
-    if (!a->upsample_method.empty()) pipeline::replace_upsampler(cfg, a->upsample_method);
-    if (a->no_octomap) cfg.octomap.enabled = false;
-    if (a->no_rays) cfg.octomap.rays = false;
-    if (!a->resolution.empty())
-      cfg.octomap.resolution = search::parse_length(a->resolution, "--resolution");
-    if (!a->robot_radius.empty())
-      cfg.octomap.robot_radius = search::parse_length(a->robot_radius, "--robot-radius");
-    if (!a->taus.empty()) cfg.evaluate.taus = a->taus;
-    cfg.write_stages = cfg.write_stages || a->stages;
-    pipeline::validate(cfg);
-
-    const fs::path out(a->out);
-    std::vector<fs::path> inputs{a->map};
-    for (const std::string* s : {&a->keyframes, &a->gt, &a->reference, &a->config})
-      if (!s->empty()) inputs.emplace_back(*s);
-    for (const char* name : {"map.ply", "removed.ply", "map.bt", "map.ot", "summary.json"})
-      io::ensure_not_input(out / name, inputs);
-
-    const auto t0 = std::chrono::steady_clock::now();
-    auto note = [&](const std::string& s) {
-      if (!g.quiet) std::cerr << s << std::flush;
-    };
-    pipeline::Inputs in;
-    note("[load] " + a->map + "\n");
-    in.map = load(g, a->map).cloud;
-    io::TrajectoryReadOptions to;
-    to.format = io::trajectory_format_from_string(a->format);
-    if (!a->keyframes.empty()) in.keyframes = io::read_trajectory(a->keyframes, to).trajectory;
-    if (!a->gt.empty()) in.groundtruth = io::read_trajectory(a->gt, to).trajectory;
-    if (!a->reference.empty()) in.reference = io::read_mesh(a->reference).mesh;
-
-    const std::vector<std::string> names = pipeline::stage_names(in, cfg);
-    ProgressBar bar(g, names.size());
-    std::size_t done = 0;
-    const auto progress = [&](std::string_view stage, double f) {
-      if (f >= 1.0) ++done;
-      if (f <= 0.0) bar.update(done, std::string(stage));
-    };
-    const Parallel par{g.threads};
-    pipeline::Result r = pipeline::run(in, cfg, par, progress);
-    bar.finish("processed in " + std::to_string(since(t0)).substr(0, 5) + " s, writing " +
-               out.string());
-
-    std::filesystem::create_directories(out);
-    io::WriteOptions wo;
-    wo.inputs = inputs;
-    io::write_cloud(out / "map.ply", r.map, wo);
-    io::write_cloud(out / "removed.ply", r.removed, wo);
-    for (std::size_t i = 0; i < r.stage_clouds.size(); ++i) {
-      char name[64];
-      std::snprintf(name, sizeof name, "stage_%02zu_%s.ply", i + 1,
-                    r.stages[i + (r.alignment ? 1 : 0)].name.c_str());
-      std::string n = name;
-      for (char& ch : n)
-        if (ch == ':') ch = '_';
-      io::write_cloud(out / n, r.stage_clouds[i], wo);
-    }
-    if (r.octomap) {
-      // liboctomap reports its writes on stderr (C stdio): keep stderr for slampost's messages.
-      std::fflush(stderr);
-      const int saved = ::dup(2);
-      const int null = ::open("/dev/null", O_WRONLY);
-      if (saved >= 0 && null >= 0) ::dup2(null, 2);
-      auto restore = [&] {
-        std::fflush(stderr);
-        if (saved >= 0) ::dup2(saved, 2), ::close(saved);
-        if (null >= 0) ::close(null);
-      };
-      try {
-        r.octomap->write_bt(out / "map.bt", inputs);
-        r.octomap->write_ot(out / "map.ot", inputs);
-      } catch (...) {
-        restore();
-        throw;
-      }
-      restore();
-    }
-    json j = pipeline::summary_json(r, cfg);
-    j["input"] = {{"map", a->map}, {"points", in.map.size()}, {"keyframes", in.keyframes.size()}};
-    if (in.groundtruth) j["input"]["groundtruth"] = a->gt;
-    if (in.reference) j["input"]["reference"] = a->reference;
-    j["outputs"] = {{"map", (out / "map.ply").string()},
-                    {"removed", (out / "removed.ply").string()}};
-    if (r.octomap)
-      j["outputs"]["bt"] = (out / "map.bt").string(),
-      j["outputs"]["ot"] = (out / "map.ot").string();
-    j["seconds_total"] = since(t0);
-    io::write_file_atomic(out / "summary.json", j.dump(2) + "\n");
-
-    // The before/after table.
-    std::string t = "\n                          raw map     processed\n";
-    auto row = [&](const char* label, const std::string& x, const std::string& y) {
-      char b[160];
-      std::snprintf(b, sizeof b, "  %-22s %12s  %12s\n", label, x.c_str(), y.c_str());
-      t += b;
-    };
-    row("points", std::to_string(r.raw.points), std::to_string(r.final.points));
-    if (r.raw.eval && r.final.eval) {
-      row("deviation %", fmt("%.3f", r.raw.eval->deviation_pct),
-          fmt("%.3f", r.final.eval->deviation_pct));
-      for (std::size_t k = 0; k < r.final.eval->per_tau.size(); ++k) {
-        const std::string label = "F-score @ " + fmt("%g", r.final.eval->per_tau[k].tau);
-        row(label.c_str(), fmt("%.3f", r.raw.eval->per_tau[k].fscore),
-            fmt("%.3f", r.final.eval->per_tau[k].fscore));
-      }
-      row("completeness (mean)", fmt("%.4f", r.raw.eval->completeness_mean),
-          fmt("%.4f", r.final.eval->completeness_mean));
-    }
-    if (cfg.octomap.enabled) {
-      row("occupied voxels", std::to_string(r.raw.planning.occupied_cells),
-          std::to_string(r.final.planning.occupied_cells));
-      row("false obstacles on path",
-          std::to_string(r.raw.planning.blocked_positions) + "/" +
-              std::to_string(r.raw.planning.positions),
-          std::to_string(r.final.planning.blocked_positions) + "/" +
-              std::to_string(r.final.planning.positions));
-      if (r.final.planning.precision >= 0)
-        row("occupancy IoU vs ref", fmt("%.3f", r.raw.planning.iou),
-            fmt("%.3f", r.final.planning.iou));
-    }
-    if (r.labelled_outliers) {
-      std::size_t removed = 0;
-      for (const auto& s : r.stages) removed += s.removed_labelled_outliers;
-      t += "  labelled outliers removed: " + std::to_string(removed) + " of " +
-           std::to_string(r.labelled_outliers) + "\n";
-    }
-    t += "  outputs in " + out.string() + " (" + fmt("%.2f", since(t0)) + " s)\n";
-    emit(g, j, t);
-    return 0;
-  };
-  return Command{c, run};
+  return Command{c, [a, &g] { return run_process(g, *a); }};
 }
 
 }  // namespace slampost::cli

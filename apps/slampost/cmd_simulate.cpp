@@ -45,6 +45,113 @@ json stats_json(const sim::SimResult& r) {
   return j;
 }
 
+int run_simulate(const Globals& g, SimulateArgs& a) {
+  const auto t0 = std::chrono::steady_clock::now();
+  sim::SimParams p = sim::preset(a.preset);
+  p.seed = a.seed;
+  if (!a.scene.empty()) p.scene_file = a.scene;
+  if (!a.trajectory.empty()) p.trajectory_file = a.trajectory;
+  if (a.outlier_rate >= 0) p.outlier_rate = a.outlier_rate;
+  if (a.gross_rate >= 0) p.gross_outlier_rate = a.gross_rate;
+  if (a.scale > 0) p.scale = a.scale;
+  if (a.features > 0) p.features = a.features;
+  if (a.ref_spacing > 0) p.reference_spacing = a.ref_spacing;
+  if (!a.keyframes.empty()) {
+    const std::string& k = a.keyframes;
+    try {
+      std::size_t used = 0;
+      if (k.back() == 'm') {
+        p.keyframe_translation = std::stod(k.substr(0, k.size() - 1), &used);
+        if (used != k.size() - 1 || !(p.keyframe_translation > 0)) throw ParameterError("");
+      } else {
+        const long long n = std::stoll(k, &used);
+        if (used != k.size() || n < 2) throw ParameterError("");
+        p.keyframes = static_cast<std::size_t>(n);
+      }
+    } catch (const std::exception&) {
+      throw ParameterError("--keyframes '" + k + "': expected a count >= 2 or a spacing like 0.1m");
+    }
+  }
+  const Parallel par{g.threads};
+  const fs::path out = a.out;
+  const std::size_t nseg = a.segments;
+  std::vector<fs::path> inputs;
+  if (!p.scene_file.empty()) inputs.push_back(p.scene_file);
+  if (!p.trajectory_file.empty()) inputs.push_back(p.trajectory_file);
+  auto guard = [&](const fs::path& dir) {
+    if (!a.force && fs::exists(dir / "map.ply"))
+      throw ParameterError(dir.string() + " already holds a map.ply (use --force to overwrite)");
+  };
+  json j;
+  j["command"] = "simulate";
+  j["preset"] = a.preset;
+  j["seed"] = a.seed;
+  j["out"] = out.string();
+  std::string human;
+  char buf[512];
+  auto one = [&](const fs::path& dir, std::uint64_t segment) {
+    sim::SimParams q = p;
+    q.segment = segment;
+    const sim::SimResult r = sim::simulate(q, par);
+    const auto files = sim::write_sim_outputs(dir, r, inputs);
+    json s = stats_json(r);
+    s["dir"] = dir.string();
+    json f = json::array();
+    for (const auto& x : files) f.push_back(x.string());
+    s["files"] = f;
+    std::snprintf(
+        buf, sizeof buf,
+        "%s: %zu points (%zu outliers, %.1f %%), %zu keyframes of %zu frames, median "
+        "spacing %.4f m, extent %.2f x %.2f x %.2f m, scale %.3f (%.2f s)\n",
+        dir.string().c_str(), r.stats.points, r.stats.outliers, 100.0 * r.stats.outlier_share,
+        r.stats.keyframes, r.stats.frames, r.stats.median_spacing_metric, r.stats.extent_metric.x(),
+        r.stats.extent_metric.y(), r.stats.extent_metric.z(), r.transform.scale, r.stats.seconds);
+    if (!g.json_out && !g.quiet) std::cerr << buf;
+    return s;
+  };
+  if (nseg == 0) {
+    guard(out);
+    json s = one(out, 0);
+    for (auto it = s.begin(); it != s.end(); ++it) j[it.key()] = it.value();
+  } else {
+    json segs = json::array();
+    std::size_t total = 0, outl = 0;
+    for (std::size_t i = 0; i < nseg; ++i) {
+      char name[32];
+      std::snprintf(name, sizeof name, "seg_%03zu", i);
+      guard(out / name);
+      json s = one(out / name, i);
+      total += s["points"].get<std::size_t>();
+      outl += s["outliers"].get<std::size_t>();
+      s["name"] = name;
+      s["segment_seed"] = sim::segment_seed(a.seed, i);
+      segs.push_back(s);
+    }
+    json list;
+    list["preset"] = a.preset;
+    list["seed"] = a.seed;
+    json lst = json::array();
+    for (const auto& s : segs)
+      lst.push_back({{"name", s["name"]},
+                     {"segment_seed", s["segment_seed"]},
+                     {"points", s["points"]},
+                     {"outliers", s["outliers"]},
+                     {"keyframes", s["keyframes"]}});
+    list["segments"] = lst;
+    io::ensure_not_input(out / "segments.json", inputs);
+    io::write_file_atomic(out / "segments.json", list.dump(2) + "\n");
+    j["segments"] = segs;
+    j["points"] = total;
+    j["outliers"] = outl;
+    std::snprintf(buf, sizeof buf, "%zu segments, %zu points in all; list in %s\n", nseg, total,
+                  (out / "segments.json").string().c_str());
+    human += buf;
+  }
+  j["seconds_total"] = since(t0);
+  emit(g, j, human);
+  return 0;
+}
+
 }  // namespace
 
 Command add_simulate_command(CLI::App& app, Globals& g) {
@@ -89,115 +196,7 @@ Command add_simulate_command(CLI::App& app, Globals& g) {
       "  (visible surface samples), reference_full.ply, scene.ply, scenario.json.");
   add_globals(sub, g);
 
-  auto run = [a, &g]() -> int {
-    const auto t0 = std::chrono::steady_clock::now();
-    sim::SimParams p = sim::preset(a->preset);
-    p.seed = a->seed;
-    if (!a->scene.empty()) p.scene_file = a->scene;
-    if (!a->trajectory.empty()) p.trajectory_file = a->trajectory;
-    if (a->outlier_rate >= 0) p.outlier_rate = a->outlier_rate;
-    if (a->gross_rate >= 0) p.gross_outlier_rate = a->gross_rate;
-    if (a->scale > 0) p.scale = a->scale;
-    if (a->features > 0) p.features = a->features;
-    if (a->ref_spacing > 0) p.reference_spacing = a->ref_spacing;
-    if (!a->keyframes.empty()) {
-      const std::string& k = a->keyframes;
-      try {
-        std::size_t used = 0;
-        if (k.back() == 'm') {
-          p.keyframe_translation = std::stod(k.substr(0, k.size() - 1), &used);
-          if (used != k.size() - 1 || !(p.keyframe_translation > 0)) throw ParameterError("");
-        } else {
-          const long long n = std::stoll(k, &used);
-          if (used != k.size() || n < 2) throw ParameterError("");
-          p.keyframes = static_cast<std::size_t>(n);
-        }
-      } catch (const std::exception&) {
-        throw ParameterError("--keyframes '" + k +
-                             "': expected a count >= 2 or a spacing like 0.1m");
-      }
-    }
-    const Parallel par{g.threads};
-    const fs::path out = a->out;
-    const std::size_t nseg = a->segments;
-    std::vector<fs::path> inputs;
-    if (!p.scene_file.empty()) inputs.push_back(p.scene_file);
-    if (!p.trajectory_file.empty()) inputs.push_back(p.trajectory_file);
-    auto guard = [&](const fs::path& dir) {
-      if (!a->force && fs::exists(dir / "map.ply"))
-        throw ParameterError(dir.string() + " already holds a map.ply (use --force to overwrite)");
-    };
-    json j;
-    j["command"] = "simulate";
-    j["preset"] = a->preset;
-    j["seed"] = a->seed;
-    j["out"] = out.string();
-    std::string human;
-    char buf[512];
-    auto one = [&](const fs::path& dir, std::uint64_t segment) {
-      sim::SimParams q = p;
-      q.segment = segment;
-      const sim::SimResult r = sim::simulate(q, par);
-      const auto files = sim::write_sim_outputs(dir, r, inputs);
-      json s = stats_json(r);
-      s["dir"] = dir.string();
-      json f = json::array();
-      for (const auto& x : files) f.push_back(x.string());
-      s["files"] = f;
-      std::snprintf(buf, sizeof buf,
-                    "%s: %zu points (%zu outliers, %.1f %%), %zu keyframes of %zu frames, median "
-                    "spacing %.4f m, extent %.2f x %.2f x %.2f m, scale %.3f (%.2f s)\n",
-                    dir.string().c_str(), r.stats.points, r.stats.outliers,
-                    100.0 * r.stats.outlier_share, r.stats.keyframes, r.stats.frames,
-                    r.stats.median_spacing_metric, r.stats.extent_metric.x(),
-                    r.stats.extent_metric.y(), r.stats.extent_metric.z(), r.transform.scale,
-                    r.stats.seconds);
-      if (!g.json_out && !g.quiet) std::cerr << buf;
-      return s;
-    };
-    if (nseg == 0) {
-      guard(out);
-      json s = one(out, 0);
-      for (auto it = s.begin(); it != s.end(); ++it) j[it.key()] = it.value();
-    } else {
-      json segs = json::array();
-      std::size_t total = 0, outl = 0;
-      for (std::size_t i = 0; i < nseg; ++i) {
-        char name[32];
-        std::snprintf(name, sizeof name, "seg_%03zu", i);
-        guard(out / name);
-        json s = one(out / name, i);
-        total += s["points"].get<std::size_t>();
-        outl += s["outliers"].get<std::size_t>();
-        s["name"] = name;
-        s["segment_seed"] = sim::segment_seed(a->seed, i);
-        segs.push_back(s);
-      }
-      json list;
-      list["preset"] = a->preset;
-      list["seed"] = a->seed;
-      json lst = json::array();
-      for (const auto& s : segs)
-        lst.push_back({{"name", s["name"]},
-                       {"segment_seed", s["segment_seed"]},
-                       {"points", s["points"]},
-                       {"outliers", s["outliers"]},
-                       {"keyframes", s["keyframes"]}});
-      list["segments"] = lst;
-      io::ensure_not_input(out / "segments.json", inputs);
-      io::write_file_atomic(out / "segments.json", list.dump(2) + "\n");
-      j["segments"] = segs;
-      j["points"] = total;
-      j["outliers"] = outl;
-      std::snprintf(buf, sizeof buf, "%zu segments, %zu points in all; list in %s\n", nseg, total,
-                    (out / "segments.json").string().c_str());
-      human += buf;
-    }
-    j["seconds_total"] = since(t0);
-    emit(g, j, human);
-    return 0;
-  };
-  return Command{sub, run};
+  return Command{sub, [a, &g] { return run_simulate(g, *a); }};
 }
 
 }  // namespace slampost::cli

@@ -23,6 +23,126 @@ struct UpsampleArgs {
   bool cap = false, normals = false, ascii = false;
 };
 
+/// The upsampler as a stage of the registry, every value checked before anything is loaded.
+pipeline::Stage stage_of(const UpsampleArgs& a) {
+  // Method-specific parameters are required for their method, refused for the others.
+  auto check = [&](bool applies, bool given, const char* flag) {
+    if (applies && !given)
+      throw ParameterError(std::string("--method ") + a.method + " needs " + flag);
+    if (!applies && given)
+      throw ParameterError(std::string(flag) + " does not apply to --method " + a.method);
+  };
+  const bool slp = a.method == "sample-local-plane", rud = a.method == "random-uniform-density",
+             vgd = a.method == "voxel-grid-dilation";
+  check(slp, !a.upsampling_radius.empty(), "--upsampling-radius");
+  check(slp, !a.step.empty(), "--step");
+  check(rud, a.density > 0, "--density");
+  check(vgd, !a.voxel_size.empty(), "--voxel-size");
+
+  pipeline::Stage s =
+      pipeline::make_stage(a.method == "none" ? "mls-smoothing" : a.method, "command line");
+  auto set = [&](const char* param, const char* flag, pipeline::ParamValue v) {
+    set_stage_option(s, param, flag, std::move(v));
+  };
+  auto len = [&](const char* param, const char* flag, const std::string& text) {
+    set(param, flag, search::parse_length(text, flag));
+  };
+  len("search_radius", "--search-radius", a.search_radius);
+  set("order", "--order", static_cast<double>(a.order));
+  set("projection", "--projection", a.projection);
+  if (slp) len("upsampling_radius", "--upsampling-radius", a.upsampling_radius);
+  if (slp) len("step", "--step", a.step);
+  if (rud) set("density", "--density", static_cast<double>(a.density));
+  if (rud) set("seed", "--seed", static_cast<double>(a.seed));
+  if (vgd) len("voxel_size", "--voxel-size", a.voxel_size);
+  if (vgd) set("iterations", "--iterations", static_cast<double>(a.iterations));
+  set("max_points", "--max-points", static_cast<double>(a.max_points));
+  set("cap", "--cap", a.cap);
+  set("unfitted", "--unfitted", a.unfitted);
+  set("margin", "--margin", a.margin);
+  set("max_height", "--max-height", a.max_height);
+  set("normals", "--normals", a.normals);
+  pipeline::validate(s);
+
+  return s;
+}
+
+int run_upsample(const Globals& g, const UpsampleArgs& a) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const pipeline::Stage s = stage_of(a);
+  const bool slp = a.method == "sample-local-plane", rud = a.method == "random-uniform-density",
+             vgd = a.method == "voxel-grid-dilation";
+  const std::vector<std::filesystem::path> inputs{a.in};
+  io::ensure_not_input(a.out, inputs);
+  io::CloudData d = load(g, a.in);
+  const double t_load = since(t0);
+  const Parallel par{g.threads};
+  const pipeline::StageResult sr = pipeline::run_stage(s, d.cloud, {nullptr, par});
+  const upsample::MlsResult& r = sr.mls;
+  auto resolved = [&](const char* name) {
+    for (const auto& [k, v] : sr.parameters)
+      if (k == name) return v;
+    return 0.0;
+  };
+  const auto t1 = std::chrono::steady_clock::now();
+  io::WriteOptions wo;
+  wo.inputs = {a.in};
+  if (a.ascii) wo.encoding = io::Encoding::Ascii;
+  io::write_cloud(a.out, r.cloud, wo);
+
+  json j;
+  j["command"] = "upsample";
+  j["input"] = a.in;
+  j["output"] = a.out;
+  j["input_points"] = r.input_points;
+  j["output_points"] = r.cloud.size();
+  j["unfitted_points"] = r.unfitted + r.degenerate;
+  j["fits"] = {{"fitted", r.fitted},
+               {"polynomial", r.polynomial_fits},
+               {"unfitted", r.unfitted},
+               {"degenerate", r.degenerate},
+               {"failed_polynomials", r.failed_polynomials},
+               {"kept_unfitted", r.kept_unfitted}};
+  json pj;
+  pj["method"] = a.method;
+  pj["search_radius"] = resolved("search_radius");
+  pj["search_radius_arg"] = a.search_radius;
+  pj["order"] = a.order;
+  pj["projection"] = a.projection;
+  if (slp) pj["upsampling_radius"] = resolved("upsampling_radius"), pj["step"] = resolved("step");
+  if (rud) pj["density"] = a.density, pj["seed"] = a.seed;
+  if (vgd) pj["voxel_size"] = resolved("voxel_size"), pj["iterations"] = a.iterations;
+  pj["unfitted"] = a.unfitted;
+  pj["normals"] = a.normals;
+  if (sr.median_spacing > 0) pj["median_spacing"] = sr.median_spacing;
+  j["parameters"] = pj;
+  json gj;
+  gj["max_points"] = a.max_points;
+  gj["cap"] = a.cap;
+  gj["capped"] = r.capped;
+  gj["bounds_margin"] = std::isfinite(r.bounds_margin) ? json(r.bounds_margin) : json("off");
+  gj["dropped_outside_bounds"] = r.dropped_outside_bounds;
+  gj["max_height"] = std::isfinite(r.max_height) ? json(r.max_height) : json("off");
+  gj["height_limited"] = r.height_limited;
+  if (vgd) gj["voxels"] = r.voxels, gj["iterations_done"] = r.dilation_iterations_done;
+  j["guard_rails"] = gj;
+  j["seconds"] = {{"load", t_load},
+                  {"fit", r.seconds.fit},
+                  {"upsample", r.seconds.upsample},
+                  {"write", since(t1)},
+                  {"total", since(t0)}};
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "upsample %s: %zu points -> %zu (%zu unfitted, %zu dropped outside the bounds, "
+                "%zu heights limited%s) in %.3f s\n",
+                a.method.c_str(), r.input_points, r.cloud.size(), r.unfitted + r.degenerate,
+                r.dropped_outside_bounds, r.height_limited,
+                r.capped ? (", " + std::to_string(r.capped) + " capped").c_str() : "",
+                r.seconds.total);
+  emit(g, j, buf);
+  return 0;
+}
+
 }  // namespace
 
 Command add_upsample_command(CLI::App& app, Globals& g) {
@@ -78,124 +198,7 @@ Command add_upsample_command(CLI::App& app, Globals& g) {
       "--density 100 --seed 7 --json");
   add_globals(c, g);
 
-  auto run = [a, &g]() -> int {
-    const auto t0 = std::chrono::steady_clock::now();
-    // Method-specific parameters are required for their method, refused for the others.
-    auto check = [&](bool applies, bool given, const char* flag) {
-      if (applies && !given)
-        throw ParameterError(std::string("--method ") + a->method + " needs " + flag);
-      if (!applies && given)
-        throw ParameterError(std::string(flag) + " does not apply to --method " + a->method);
-    };
-    const bool slp = a->method == "sample-local-plane", rud = a->method == "random-uniform-density",
-               vgd = a->method == "voxel-grid-dilation";
-    check(slp, !a->upsampling_radius.empty(), "--upsampling-radius");
-    check(slp, !a->step.empty(), "--step");
-    check(rud, a->density > 0, "--density");
-    check(vgd, !a->voxel_size.empty(), "--voxel-size");
-
-    // The upsampler as a stage of the registry, every value checked before anything is loaded.
-    pipeline::Stage s =
-        pipeline::make_stage(a->method == "none" ? "mls-smoothing" : a->method, "command line");
-    auto set = [&](const char* param, const char* flag, pipeline::ParamValue v) {
-      const auto& params = s.spec().params;
-      const auto it = std::find_if(params.begin(), params.end(),
-                                   [&](const pipeline::ParamSpec& p) { return p.name == param; });
-      const std::string problem = pipeline::check_value(*it, v);
-      if (!problem.empty()) throw ParameterError(std::string(flag) + ": " + problem);
-      s.set(param, std::move(v));
-    };
-    auto len = [&](const char* param, const char* flag, const std::string& text) {
-      set(param, flag, search::parse_length(text, flag));
-    };
-    len("search_radius", "--search-radius", a->search_radius);
-    set("order", "--order", static_cast<double>(a->order));
-    set("projection", "--projection", a->projection);
-    if (slp) len("upsampling_radius", "--upsampling-radius", a->upsampling_radius);
-    if (slp) len("step", "--step", a->step);
-    if (rud) set("density", "--density", static_cast<double>(a->density));
-    if (rud) set("seed", "--seed", static_cast<double>(a->seed));
-    if (vgd) len("voxel_size", "--voxel-size", a->voxel_size);
-    if (vgd) set("iterations", "--iterations", static_cast<double>(a->iterations));
-    set("max_points", "--max-points", static_cast<double>(a->max_points));
-    set("cap", "--cap", a->cap);
-    set("unfitted", "--unfitted", a->unfitted);
-    set("margin", "--margin", a->margin);
-    set("max_height", "--max-height", a->max_height);
-    set("normals", "--normals", a->normals);
-    pipeline::validate(s);
-
-    const std::vector<std::filesystem::path> inputs{a->in};
-    io::ensure_not_input(a->out, inputs);
-    io::CloudData d = load(g, a->in);
-    const double t_load = since(t0);
-    const Parallel par{g.threads};
-    const pipeline::StageResult sr = pipeline::run_stage(s, d.cloud, {nullptr, par});
-    const upsample::MlsResult& r = sr.mls;
-    auto resolved = [&](const char* name) {
-      for (const auto& [k, v] : sr.parameters)
-        if (k == name) return v;
-      return 0.0;
-    };
-    const auto t1 = std::chrono::steady_clock::now();
-    io::WriteOptions wo;
-    wo.inputs = {a->in};
-    if (a->ascii) wo.encoding = io::Encoding::Ascii;
-    io::write_cloud(a->out, r.cloud, wo);
-
-    json j;
-    j["command"] = "upsample";
-    j["input"] = a->in;
-    j["output"] = a->out;
-    j["input_points"] = r.input_points;
-    j["output_points"] = r.cloud.size();
-    j["unfitted_points"] = r.unfitted + r.degenerate;
-    j["fits"] = {{"fitted", r.fitted},
-                 {"polynomial", r.polynomial_fits},
-                 {"unfitted", r.unfitted},
-                 {"degenerate", r.degenerate},
-                 {"failed_polynomials", r.failed_polynomials},
-                 {"kept_unfitted", r.kept_unfitted}};
-    json pj;
-    pj["method"] = a->method;
-    pj["search_radius"] = resolved("search_radius");
-    pj["search_radius_arg"] = a->search_radius;
-    pj["order"] = a->order;
-    pj["projection"] = a->projection;
-    if (slp) pj["upsampling_radius"] = resolved("upsampling_radius"), pj["step"] = resolved("step");
-    if (rud) pj["density"] = a->density, pj["seed"] = a->seed;
-    if (vgd) pj["voxel_size"] = resolved("voxel_size"), pj["iterations"] = a->iterations;
-    pj["unfitted"] = a->unfitted;
-    pj["normals"] = a->normals;
-    if (sr.median_spacing > 0) pj["median_spacing"] = sr.median_spacing;
-    j["parameters"] = pj;
-    json gj;
-    gj["max_points"] = a->max_points;
-    gj["cap"] = a->cap;
-    gj["capped"] = r.capped;
-    gj["bounds_margin"] = std::isfinite(r.bounds_margin) ? json(r.bounds_margin) : json("off");
-    gj["dropped_outside_bounds"] = r.dropped_outside_bounds;
-    gj["max_height"] = std::isfinite(r.max_height) ? json(r.max_height) : json("off");
-    gj["height_limited"] = r.height_limited;
-    if (vgd) gj["voxels"] = r.voxels, gj["iterations_done"] = r.dilation_iterations_done;
-    j["guard_rails"] = gj;
-    j["seconds"] = {{"load", t_load},
-                    {"fit", r.seconds.fit},
-                    {"upsample", r.seconds.upsample},
-                    {"write", since(t1)},
-                    {"total", since(t0)}};
-    char buf[512];
-    std::snprintf(buf, sizeof buf,
-                  "upsample %s: %zu points -> %zu (%zu unfitted, %zu dropped outside the bounds, "
-                  "%zu heights limited%s) in %.3f s\n",
-                  a->method.c_str(), r.input_points, r.cloud.size(), r.unfitted + r.degenerate,
-                  r.dropped_outside_bounds, r.height_limited,
-                  r.capped ? (", " + std::to_string(r.capped) + " capped").c_str() : "",
-                  r.seconds.total);
-    emit(g, j, buf);
-    return 0;
-  };
-  return Command{c, run};
+  return Command{c, [a, &g] { return run_upsample(g, *a); }};
 }
 
 }  // namespace slampost::cli
