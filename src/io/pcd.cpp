@@ -75,19 +75,22 @@ std::uint32_t raw_u32(const char* p, bool swap) {
 
 }  // namespace
 
-MeshData parse_pcd(std::string_view bytes, std::string_view source) {
-  MeshData out;
-  out.report.format = "pcd";
-  detail::LineReader lines(bytes);
-  std::string_view line;
-  std::vector<std::string_view> w;
+namespace {
+
+/// The PCD header up to its DATA line.
+struct PcdHeader {
   std::vector<Field> fields;
   std::vector<std::uint64_t> sizes, counts;
   std::vector<char> types;
   std::optional<std::uint64_t> width, height, points;
   std::string data_kind;
   std::uint64_t fields_line = 0;
-  std::string version;
+};
+
+PcdHeader read_header(detail::LineReader& lines, std::string_view source) {
+  PcdHeader h;
+  std::string_view line;
+  std::vector<std::string_view> w;
   while (lines.next(line)) {
     detail::split(line, w, false);
     if (w.empty() || w[0].front() == '#') continue;
@@ -99,81 +102,82 @@ MeshData parse_pcd(std::string_view bytes, std::string_view source) {
         throw_input_error(here, "expected '" + std::string(what) + " <non-negative integer>'");
       return v;
     };
-    if (key == "version") {
-      version = w.size() > 1 ? std::string(w[1]) : "";
+    if (key == "version" || key == "viewpoint") {
+      // The version and the sensor pose are not used.
     } else if (key == "fields" || key == "columns") {
-      fields_line = lines.line();
-      fields.clear();
-      for (std::size_t i = 1; i < w.size(); ++i) fields.push_back(Field{std::string(w[i])});
+      h.fields_line = lines.line();
+      h.fields.clear();
+      for (std::size_t i = 1; i < w.size(); ++i) h.fields.push_back(Field{std::string(w[i])});
     } else if (key == "size") {
-      sizes.clear();
+      h.sizes.clear();
       for (std::size_t i = 1; i < w.size(); ++i) {
         std::uint64_t v;
         if (!detail::parse_uint64(w[i], v) || (v != 1 && v != 2 && v != 4 && v != 8))
           throw_input_error(here, "SIZE entries must be 1, 2, 4 or 8, found " + quote(w[i]));
-        sizes.push_back(v);
+        h.sizes.push_back(v);
       }
     } else if (key == "type") {
-      types.clear();
+      h.types.clear();
       for (std::size_t i = 1; i < w.size(); ++i) {
         if (w[i].size() != 1 || (w[i][0] != 'F' && w[i][0] != 'I' && w[i][0] != 'U'))
           throw_input_error(here, "TYPE entries must be F, I or U, found " + quote(w[i]));
-        types.push_back(w[i][0]);
+        h.types.push_back(w[i][0]);
       }
     } else if (key == "count") {
-      counts.clear();
+      h.counts.clear();
       for (std::size_t i = 1; i < w.size(); ++i) {
         std::uint64_t v;
         if (!detail::parse_uint64(w[i], v) || v == 0 || v > (1u << 20))
           throw_input_error(here, "COUNT entries must be integers in 1..1048576, found " + quote(w[i]));
-        counts.push_back(v);
+        h.counts.push_back(v);
       }
     } else if (key == "width") {
-      width = uint_value("WIDTH");
+      h.width = uint_value("WIDTH");
     } else if (key == "height") {
-      height = uint_value("HEIGHT");
+      h.height = uint_value("HEIGHT");
     } else if (key == "points") {
-      points = uint_value("POINTS");
-    } else if (key == "viewpoint") {
-      // Sensor pose; not used.
+      h.points = uint_value("POINTS");
     } else if (key == "data") {
       if (w.size() < 2) throw_input_error(here, "expected 'DATA ascii|binary|binary_compressed'");
-      data_kind = detail::lower(w[1]);
-      if (data_kind != "ascii" && data_kind != "binary" && data_kind != "binary_compressed")
+      h.data_kind = detail::lower(w[1]);
+      if (h.data_kind != "ascii" && h.data_kind != "binary" && h.data_kind != "binary_compressed")
         throw_input_error(here, "unknown DATA kind " + quote(w[1]) + ", expected ascii, binary or binary_compressed");
-      break;
+      return h;
     } else {
       throw_input_error(here, "unknown PCD header key " + quote(w[0]) +
                                   ", expected VERSION, FIELDS, SIZE, TYPE, COUNT, WIDTH, HEIGHT, VIEWPOINT, POINTS or DATA");
     }
   }
-  if (data_kind.empty()) throw_input_error({source, lines.line(), UINT64_MAX}, "unexpected end of file: no DATA line in the PCD header");
-  out.report.encoding = data_kind;
-  const SourceLocation fields_loc{source, fields_line, UINT64_MAX};
-  if (fields.empty()) throw_input_error(fields_loc, "no FIELDS in the PCD header");
-  if (sizes.size() != fields.size())
-    throw_input_error(fields_loc, std::to_string(fields.size()) + " FIELDS but " + std::to_string(sizes.size()) + " SIZE entries");
-  if (types.size() != fields.size())
-    throw_input_error(fields_loc, std::to_string(fields.size()) + " FIELDS but " + std::to_string(types.size()) + " TYPE entries");
-  if (counts.empty()) counts.assign(fields.size(), 1);  // COUNT is optional before v0.7
-  if (counts.size() != fields.size())
-    throw_input_error(fields_loc, std::to_string(fields.size()) + " FIELDS but " + std::to_string(counts.size()) + " COUNT entries");
+  throw_input_error({source, lines.line(), UINT64_MAX}, "unexpected end of file: no DATA line in the PCD header");
+}
 
-  PointCloud& cloud = out.mesh.vertices;
+/// Where each field goes (position, normal, colour, attribute), its offset in a record, and the
+/// cloud's attributes. Returns the record size; sets `normals` and `colors`.
+std::uint64_t layout_fields(PcdHeader& h, const SourceLocation& fields_loc, PointCloud& cloud,
+                            ReadReport& report, bool& normals, bool& colors) {
+  if (h.fields.empty()) throw_input_error(fields_loc, "no FIELDS in the PCD header");
+  const std::string n = std::to_string(h.fields.size());
+  if (h.sizes.size() != h.fields.size())
+    throw_input_error(fields_loc, n + " FIELDS but " + std::to_string(h.sizes.size()) + " SIZE entries");
+  if (h.types.size() != h.fields.size())
+    throw_input_error(fields_loc, n + " FIELDS but " + std::to_string(h.types.size()) + " TYPE entries");
+  if (h.counts.empty()) h.counts.assign(h.fields.size(), 1);  // COUNT is optional before v0.7
+  if (h.counts.size() != h.fields.size())
+    throw_input_error(fields_loc, n + " FIELDS but " + std::to_string(h.counts.size()) + " COUNT entries");
   std::uint64_t point_size = 0;
   bool has[9] = {};
-  for (std::size_t i = 0; i < fields.size(); ++i) {
-    Field& f = fields[i];
-    f.size = sizes[i];
-    f.type = types[i];
-    f.count = counts[i];
+  for (std::size_t i = 0; i < h.fields.size(); ++i) {
+    Field& f = h.fields[i];
+    f.size = h.sizes[i];
+    f.type = h.types[i];
+    f.count = h.counts[i];
     f.offset = point_size;
     point_size += f.size * f.count;
     auto st = pcd_type(f.type, f.size);
     if (!st) throw_input_error(fields_loc, "field '" + f.name + "': TYPE " + std::string(1, f.type) + " with SIZE " + std::to_string(f.size) + " is not a valid PCD type");
     f.st = *st;
     if (f.count != 1) {
-      if (f.name != "_") out.report.notes.push_back("field '" + f.name + "' has COUNT " + std::to_string(f.count) + ": ignored");
+      if (f.name != "_") report.notes.push_back("field '" + f.name + "' has COUNT " + std::to_string(f.count) + ": ignored");
       continue;
     }
     if (f.name == "_") continue;
@@ -191,8 +195,8 @@ MeshData parse_pcd(std::string_view bytes, std::string_view source) {
   }
   if (!has[static_cast<int>(Target::X)] || !has[static_cast<int>(Target::Y)] || !has[static_cast<int>(Target::Z)])
     throw_input_error(fields_loc, "FIELDS lacks one of x, y, z");
-  const bool normals = has[static_cast<int>(Target::NX)] && has[static_cast<int>(Target::NY)] && has[static_cast<int>(Target::NZ)];
-  for (auto& f : fields) {
+  normals = has[static_cast<int>(Target::NX)] && has[static_cast<int>(Target::NY)] && has[static_cast<int>(Target::NZ)];
+  for (auto& f : h.fields) {
     if (!normals && (f.target == Target::NX || f.target == Target::NY || f.target == Target::NZ)) f.target = Target::Attr;
     if (f.target == Target::Attr) {
       std::string name = f.name;
@@ -201,19 +205,29 @@ MeshData parse_pcd(std::string_view bytes, std::string_view source) {
       f.slot = static_cast<int>(cloud.attributes.size() - 1);
     }
   }
-  const bool colors = has[static_cast<int>(Target::Rgb)];
+  colors = has[static_cast<int>(Target::Rgb)];
+  return point_size;
+}
 
-  // How many points? POINTS, WIDTH*HEIGHT, and the payload must agree; when they do not, the
-  // payload size decides between the header's candidates.
+/// The point count and the payload. POINTS, WIDTH*HEIGHT and the payload must agree; when they
+/// do not, the payload size decides between the header's candidates (said in a note).
+struct Payload {
+  std::uint64_t n = 0;
+  std::string decompressed;
+  std::string_view bytes;
+  bool soa = false;  ///< field-major (binary_compressed) rather than interleaved records
+};
+
+Payload resolve_payload(const PcdHeader& h, std::string_view bytes, std::size_t data_start,
+                        std::uint64_t data_line, std::uint64_t point_size, std::string_view source,
+                        ReadReport& report) {
   std::optional<std::uint64_t> wh;
-  if (width && height && (*height == 0 || *width <= UINT64_MAX / *height)) wh = *width * *height;
-  else if (width && !height) wh = *width;
-  std::uint64_t declared = points ? *points : (wh ? *wh : 0);
-  if (!points && !wh) throw_input_error({source, lines.line(), UINT64_MAX}, "header has neither POINTS nor WIDTH/HEIGHT");
-  const std::size_t data_start = lines.pos() > bytes.size() ? bytes.size() : lines.pos();
-  const std::uint64_t data_line = lines.line() + 1;
-  std::uint64_t n = declared;
-
+  if (h.width && h.height && (*h.height == 0 || *h.width <= UINT64_MAX / *h.height)) wh = *h.width * *h.height;
+  else if (h.width && !h.height) wh = *h.width;
+  const std::optional<std::uint64_t>& points = h.points;
+  if (!points && !wh) throw_input_error({source, data_line - 1, UINT64_MAX}, "header has neither POINTS nor WIDTH/HEIGHT");
+  const std::uint64_t declared = points ? *points : *wh;
+  const bool consistent = !(points && wh && *points != *wh);
   auto choose_by_payload = [&](std::uint64_t available_points, bool exact) {
     // available_points: how many whole records the payload holds.
     std::vector<std::uint64_t> cands;
@@ -226,25 +240,25 @@ MeshData parse_pcd(std::string_view bytes, std::string_view source) {
         if (c <= available_points) return c;
     return UINT64_MAX;
   };
-
-  std::string decompressed;
-  std::string_view payload;
-  bool soa = false;
-  if (data_kind == "binary") {
+  auto disagreement = [&](const std::string& what) {
+    return "header disagrees (POINTS " + (points ? std::to_string(*points) : "-") + ", WIDTH*HEIGHT " +
+           (wh ? std::to_string(*wh) : "-") + ")" + what;
+  };
+  Payload pl;
+  pl.n = declared;
+  if (h.data_kind == "binary") {
     const std::uint64_t avail = (bytes.size() - data_start) / std::max<std::uint64_t>(point_size, 1);
-    const bool consistent = !(points && wh && *points != *wh);
     if (!consistent || declared > avail) {
       const std::uint64_t c = choose_by_payload(avail, false);
       if (c == UINT64_MAX)
         throw_input_error({source, 0, data_start}, "truncated binary data: the header declares " + std::to_string(declared) + " points of " +
                                                        std::to_string(point_size) + " bytes, but only " + std::to_string(bytes.size() - data_start) + " bytes follow");
       if (c != declared || !consistent)
-        out.report.notes.push_back("header disagrees (POINTS " + (points ? std::to_string(*points) : "-") + ", WIDTH*HEIGHT " +
-                                   (wh ? std::to_string(*wh) : "-") + "); payload holds " + std::to_string(avail) + " records: read " + std::to_string(c));
-      n = c;
+        report.notes.push_back(disagreement("; payload holds " + std::to_string(avail) + " records: read " + std::to_string(c)));
+      pl.n = c;
     }
-    payload = bytes.substr(data_start, static_cast<std::size_t>(n * point_size));
-  } else if (data_kind == "binary_compressed") {
+    pl.bytes = bytes.substr(data_start, static_cast<std::size_t>(pl.n * point_size));
+  } else if (h.data_kind == "binary_compressed") {
     if (bytes.size() - data_start < 8) throw_input_error({source, 0, data_start}, "truncated binary_compressed data: expected 8 bytes of sizes");
     const std::uint32_t csize = raw_u32(bytes.data() + data_start, std::endian::native != std::endian::little);
     const std::uint32_t usize = raw_u32(bytes.data() + data_start + 4, std::endian::native != std::endian::little);
@@ -260,120 +274,143 @@ MeshData parse_pcd(std::string_view bytes, std::string_view source) {
     if (c == UINT64_MAX)
       throw_input_error({source, 0, data_start + 4}, "uncompressed size " + std::to_string(usize) + " holds " + std::to_string(avail) +
                                                          " points, but the header declares " + std::to_string(declared));
-    if (c != declared || (points && wh && *points != *wh))
-      out.report.notes.push_back("header disagrees (POINTS " + (points ? std::to_string(*points) : "-") + ", WIDTH*HEIGHT " +
-                                 (wh ? std::to_string(*wh) : "-") + "); compressed payload holds " + std::to_string(avail) + " points: read " + std::to_string(c));
-    n = c;
-    decompressed.resize(usize);
+    if (c != declared || !consistent)
+      report.notes.push_back(disagreement("; compressed payload holds " + std::to_string(avail) + " points: read " + std::to_string(c)));
+    pl.n = c;
+    pl.decompressed.resize(usize);
     if (usize > 0) {
-      const unsigned got = lzf_decompress(bytes.data() + data_start + 8, csize, decompressed.data(), usize);
+      const unsigned got = lzf_decompress(bytes.data() + data_start + 8, csize, pl.decompressed.data(), usize);
       if (got != usize)
         throw_input_error({source, 0, data_start + 8}, "LZF decompression failed: expected " + std::to_string(usize) + " bytes, got " + std::to_string(got));
     }
-    payload = decompressed;
-    soa = true;
+    pl.bytes = pl.decompressed;
+    pl.soa = true;
   } else {
     // ascii: count the data rows first, which bounds every allocation.
     detail::LineReader rows(bytes, data_start, data_line);
+    std::string_view line;
     std::uint64_t nrows = 0;
     while (rows.next(line)) {
       std::size_t k = 0;
       while (k < line.size() && detail::is_space(line[k])) ++k;
       if (k < line.size() && line[k] != '#') ++nrows;
     }
-    if (!(points && wh && *points != *wh) && nrows == declared) {
-      n = declared;
-    } else {
+    if (!(consistent && nrows == declared)) {
       const std::uint64_t c = choose_by_payload(nrows, false);
       if (c == UINT64_MAX)
         throw_input_error({source, rows.line(), UINT64_MAX}, "unexpected end of file: the header declares " + std::to_string(declared) +
                                                                  " points but only " + std::to_string(nrows) + " data rows follow");
-      out.report.notes.push_back("header disagrees (POINTS " + (points ? std::to_string(*points) : "-") + ", WIDTH*HEIGHT " +
-                                 (wh ? std::to_string(*wh) : "-") + ") or with the " + std::to_string(nrows) + " data rows: read " + std::to_string(c));
-      n = c;
+      report.notes.push_back(disagreement(" or with the " + std::to_string(nrows) + " data rows: read " + std::to_string(c)));
+      pl.n = c;
     }
   }
-  if (n > UINT32_MAX) throw_input_error({source, 0, data_start}, "more than 2^32-1 points");
+  if (pl.n > UINT32_MAX) throw_input_error({source, 0, data_start}, "more than 2^32-1 points");
+  if (wh && *wh == pl.n && h.height && *h.height > 1 && h.width) {
+    report.width = static_cast<std::uint32_t>(std::min<std::uint64_t>(*h.width, UINT32_MAX));
+    report.height = static_cast<std::uint32_t>(std::min<std::uint64_t>(*h.height, UINT32_MAX));
+  }
+  return pl;
+}
 
-  const std::size_t np = static_cast<std::size_t>(n);
+void put(PointCloud& cloud, std::size_t i, const Field& f, double v) {
+  switch (f.target) {
+    case Target::X: cloud.positions[i].x() = static_cast<float>(v); break;
+    case Target::Y: cloud.positions[i].y() = static_cast<float>(v); break;
+    case Target::Z: cloud.positions[i].z() = static_cast<float>(v); break;
+    case Target::NX: cloud.normals[i].x() = static_cast<float>(v); break;
+    case Target::NY: cloud.normals[i].y() = static_cast<float>(v); break;
+    case Target::NZ: cloud.normals[i].z() = static_cast<float>(v); break;
+    case Target::Attr: cloud.attributes[static_cast<std::size_t>(f.slot)].values[i] = detail::quantize(v, f.st); break;
+    case Target::Rgb:
+    case Target::Skip: break;
+  }
+}
+
+void read_ascii_rows(const std::vector<Field>& fields, std::string_view bytes, std::size_t data_start,
+                     std::uint64_t data_line, std::size_t np, std::string_view source, PointCloud& cloud) {
+  detail::LineReader rows(bytes, data_start, data_line);
+  std::string_view line;
+  std::vector<std::string_view> w;
+  std::size_t i = 0;
+  std::uint64_t tokens_per_row = 0;
+  for (const auto& f : fields) tokens_per_row += f.count;
+  while (i < np && rows.next(line)) {
+    detail::split(line, w, false);
+    if (w.empty() || w[0].front() == '#') continue;
+    const SourceLocation here{source, rows.line(), UINT64_MAX};
+    if (w.size() != tokens_per_row)
+      throw_input_error(here, "expected " + std::to_string(tokens_per_row) + " values per row, found " + std::to_string(w.size()));
+    std::size_t t = 0;
+    for (const auto& f : fields) {
+      if (f.count != 1 || f.target == Target::Skip) {
+        t += static_cast<std::size_t>(f.count);
+        continue;
+      }
+      const std::string_view tok = w[t++];
+      if (f.target == Target::Rgb) {
+        std::uint64_t u;
+        double d;
+        if (detail::parse_uint64(tok, u) && u <= UINT32_MAX) {
+          cloud.colors[i] = unpack_rgb(static_cast<std::uint32_t>(u));  // PCL writes packed rgb as an integer
+        } else if (detail::parse_double(tok, d)) {
+          const float fl = static_cast<float>(d);
+          cloud.colors[i] = unpack_rgb(std::bit_cast<std::uint32_t>(fl));
+        } else {
+          throw_input_error(here, "expected a packed rgb value for field '" + f.name + "', found " + quote(tok));
+        }
+        continue;
+      }
+      double v;
+      if (!detail::parse_double(tok, v))
+        throw_input_error(here, "expected a number for field '" + f.name + "', found " + quote(tok));
+      put(cloud, i, f, v);
+    }
+    ++i;
+  }
+}
+
+void read_binary_fields(const std::vector<Field>& fields, const Payload& pl, std::uint64_t point_size,
+                        std::size_t np, PointCloud& cloud) {
+  const bool swap = std::endian::native != std::endian::little;
+  for (const auto& f : fields) {
+    if (f.count != 1 || f.target == Target::Skip) continue;
+    // Field-major (binary_compressed) or interleaved (binary) layout.
+    const std::size_t base = pl.soa ? static_cast<std::size_t>(f.offset * pl.n) : static_cast<std::size_t>(f.offset);
+    const std::size_t stride = pl.soa ? static_cast<std::size_t>(f.size) : static_cast<std::size_t>(point_size);
+    const char* p = pl.bytes.data() + base;
+    if (f.target == Target::Rgb) {
+      for (std::size_t i = 0; i < np; ++i) cloud.colors[i] = unpack_rgb(raw_u32(p + i * stride, swap));
+    } else {
+      for (std::size_t i = 0; i < np; ++i) put(cloud, i, f, detail::load_scalar(p + i * stride, f.st, swap));
+    }
+  }
+}
+
+}  // namespace
+
+MeshData parse_pcd(std::string_view bytes, std::string_view source) {
+  MeshData out;
+  out.report.format = "pcd";
+  detail::LineReader lines(bytes);
+  PcdHeader h = read_header(lines, source);
+  out.report.encoding = h.data_kind;
+  PointCloud& cloud = out.mesh.vertices;
+  bool normals = false, colors = false;
+  const SourceLocation fields_loc{source, h.fields_line, UINT64_MAX};
+  const std::uint64_t point_size = layout_fields(h, fields_loc, cloud, out.report, normals, colors);
+  const std::size_t data_start = lines.pos() > bytes.size() ? bytes.size() : lines.pos();
+  const std::uint64_t data_line = lines.line() + 1;
+  const Payload pl = resolve_payload(h, bytes, data_start, data_line, point_size, source, out.report);
+  const std::size_t np = static_cast<std::size_t>(pl.n);
   cloud.positions.resize(np);
   if (normals) cloud.normals.resize(np);
   if (colors) cloud.colors.resize(np);
   for (auto& a : cloud.attributes) a.values.resize(np);
   out.report.points_in_file = np;
-  if (wh && *wh == n && height && *height > 1 && width) {
-    out.report.width = static_cast<std::uint32_t>(std::min<std::uint64_t>(*width, UINT32_MAX));
-    out.report.height = static_cast<std::uint32_t>(std::min<std::uint64_t>(*height, UINT32_MAX));
-  }
-
-  auto put = [&](std::size_t i, const Field& f, double v) {
-    switch (f.target) {
-      case Target::X: cloud.positions[i].x() = static_cast<float>(v); break;
-      case Target::Y: cloud.positions[i].y() = static_cast<float>(v); break;
-      case Target::Z: cloud.positions[i].z() = static_cast<float>(v); break;
-      case Target::NX: cloud.normals[i].x() = static_cast<float>(v); break;
-      case Target::NY: cloud.normals[i].y() = static_cast<float>(v); break;
-      case Target::NZ: cloud.normals[i].z() = static_cast<float>(v); break;
-      case Target::Attr: cloud.attributes[static_cast<std::size_t>(f.slot)].values[i] = detail::quantize(v, f.st); break;
-      case Target::Rgb:
-      case Target::Skip: break;
-    }
-  };
-
-  if (data_kind == "ascii") {
-    detail::LineReader rows(bytes, data_start, data_line);
-    std::size_t i = 0;
-    std::uint64_t tokens_per_row = 0;
-    for (const auto& f : fields) tokens_per_row += f.count;
-    while (i < np && rows.next(line)) {
-      detail::split(line, w, false);
-      if (w.empty() || w[0].front() == '#') continue;
-      const SourceLocation here{source, rows.line(), UINT64_MAX};
-      if (w.size() != tokens_per_row)
-        throw_input_error(here, "expected " + std::to_string(tokens_per_row) + " values per row, found " + std::to_string(w.size()));
-      std::size_t t = 0;
-      for (const auto& f : fields) {
-        if (f.count != 1 || f.target == Target::Skip) {
-          t += static_cast<std::size_t>(f.count);
-          continue;
-        }
-        const std::string_view tok = w[t++];
-        if (f.target == Target::Rgb) {
-          std::uint64_t u;
-          double d;
-          if (detail::parse_uint64(tok, u) && u <= UINT32_MAX) {
-            cloud.colors[i] = unpack_rgb(static_cast<std::uint32_t>(u));  // PCL writes packed rgb as an integer
-          } else if (detail::parse_double(tok, d)) {
-            const float fl = static_cast<float>(d);
-            cloud.colors[i] = unpack_rgb(std::bit_cast<std::uint32_t>(fl));
-          } else {
-            throw_input_error(here, "expected a packed rgb value for field '" + f.name + "', found " + quote(tok));
-          }
-          continue;
-        }
-        double v;
-        if (!detail::parse_double(tok, v))
-          throw_input_error(here, "expected a number for field '" + f.name + "', found " + quote(tok));
-        put(i, f, v);
-      }
-      ++i;
-    }
-  } else {
-    const bool swap = std::endian::native != std::endian::little;
-    for (const auto& f : fields) {
-      if (f.count != 1 || f.target == Target::Skip) continue;
-      // Field-major (binary_compressed) or interleaved (binary) layout.
-      const std::size_t base = soa ? static_cast<std::size_t>(f.offset * n) : static_cast<std::size_t>(f.offset);
-      const std::size_t stride = soa ? static_cast<std::size_t>(f.size) : static_cast<std::size_t>(point_size);
-      const char* p = payload.data() + base;
-      if (f.target == Target::Rgb) {
-        for (std::size_t i = 0; i < np; ++i) cloud.colors[i] = unpack_rgb(raw_u32(p + i * stride, swap));
-      } else {
-        for (std::size_t i = 0; i < np; ++i) put(i, f, detail::load_scalar(p + i * stride, f.st, swap));
-      }
-    }
-  }
-  (void)version;
+  if (h.data_kind == "ascii")
+    read_ascii_rows(h.fields, bytes, data_start, data_line, np, source, cloud);
+  else
+    read_binary_fields(h.fields, pl, point_size, np, cloud);
   return out;
 }
 
