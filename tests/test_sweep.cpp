@@ -437,3 +437,15 @@ TEST(SweepPlot, WritesAPngAtomically) {
   EXPECT_EQ(bytes.compare(1, 3, "PNG"), 0);
   EXPECT_FALSE(std::filesystem::exists(dir / "plot.png.tmp"));
 }
+
+// The sweep reads the align section with the pipeline's parser: t_offset (which the fingerprint
+// hashes) is accepted, and a different offset is a different configuration.
+TEST(SweepConfigParse, AlignSectionIsThePipelines) {
+  const std::string base = "datasets:\n  - preset: fr2-desk\nalign: {method: se3, t_max_diff: 0.02";
+  const SweepConfig a = parse_sweep_config(base + ", t_offset: 0.5}\n", "s.yaml");
+  EXPECT_EQ(a.align.method, align::Method::SE3);
+  EXPECT_DOUBLE_EQ(a.align.t_offset, 0.5);
+  const SweepConfig b = parse_sweep_config(base + "}\n", "s.yaml");
+  EXPECT_NE(config_fingerprint(a), config_fingerprint(b));
+  EXPECT_THROW(parse_sweep_config(base + ", offset: 1}\n", "s.yaml"), ParameterError);
+}

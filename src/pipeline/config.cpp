@@ -76,6 +76,15 @@ ParamValue parse_value(const Ctx& c, const YAML::Node& n, const ParamSpec& p,
   return v;
 }
 
+void parse_align(const Ctx& c, const YAML::Node& a, AlignStage& out) {
+  keys(c, a, "align", {"method", "t_max_diff", "t_offset"});
+  if (a["method"])
+    out.method = align::method_from_string(
+        choice(c, a["method"], "align.method", {"sim3", "se3", "per-axis", "origin", "none"}));
+  if (a["t_max_diff"]) out.t_max_diff = number(c, a["t_max_diff"], "align.t_max_diff", 0, 1e9);
+  if (a["t_offset"]) out.t_offset = number(c, a["t_offset"], "align.t_offset", -1e12, 1e12);
+}
+
 Stage parse_stage(const Ctx& c, const YAML::Node& item, const std::string& prefix) {
   YAML::Node name_node = item, params(YAML::NodeType::Map);
   if (item.IsMap()) {
@@ -208,15 +217,7 @@ Config parse_config(std::string_view yaml, std::string_view source) {
   if (root.IsNull()) return cfg;
   keys(c, root, "pipeline",
        {"align", "chain", "filters", "upsample", "evaluate", "octomap", "outputs"});
-  if (const YAML::Node a = root["align"]) {
-    keys(c, a, "align", {"method", "t_max_diff", "t_offset"});
-    if (a["method"])
-      cfg.align.method = align::method_from_string(
-          choice(c, a["method"], "align.method", {"sim3", "se3", "per-axis", "origin", "none"}));
-    if (a["t_max_diff"])
-      cfg.align.t_max_diff = number(c, a["t_max_diff"], "align.t_max_diff", 0, 1e9);
-    if (a["t_offset"]) cfg.align.t_offset = number(c, a["t_offset"], "align.t_offset", -1e12, 1e12);
-  }
+  if (const YAML::Node a = root["align"]) parse_align(c, a, cfg.align);
   if (const YAML::Node ch = root["chain"]) {
     for (const char* old : {"filters", "upsample"})
       if (root[old])

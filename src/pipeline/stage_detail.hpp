@@ -1,9 +1,10 @@
 #pragma once
-// Internal to src/pipeline: the stage registry's checks and the YAML form of a stage, shared by
-// the pipeline configuration and the sweep.
+// Internal to src/pipeline: the YAML forms shared by the pipeline configuration and the sweep
+// (a stage, the align section).
 #include <string>
 #include <string_view>
 
+#include "slampost/pipeline/pipeline.hpp"
 #include "slampost/pipeline/stage.hpp"
 #include "yaml_util.hpp"
 
@@ -20,5 +21,8 @@ ParamValue parse_value(const Ctx& c, const YAML::Node& n, const ParamSpec& p,
 /// A stage from its YAML form `name: {parameter: value, ...}` (a single-key mapping, or a bare
 /// name for all defaults). `prefix` starts every key in messages ("filters", "chain").
 Stage parse_stage(const Ctx& c, const YAML::Node& item, const std::string& prefix);
+
+/// The `align:` section (method, t_max_diff, t_offset) into `a`.
+void parse_align(const Ctx& c, const YAML::Node& n, AlignStage& a);
 
 }  // namespace slampost::pipeline::detail

@@ -27,6 +27,7 @@
 #include "slampost/search/cell_grid.hpp"
 #include "slampost/sim/simulator.hpp"
 #include "mls_params.hpp"
+#include "stage_detail.hpp"
 #include "yaml_util.hpp"
 
 namespace slampost::pipeline {
@@ -501,14 +502,7 @@ SweepConfig parse_sweep_config(std::string_view yaml, std::string_view source) {
     if (e["crop_margin"])
       cfg.evaluate.crop_margin = number(c, e["crop_margin"], "evaluate.crop_margin", 0, 1e12);
   }
-  if (const YAML::Node a = root["align"]) {
-    keys(c, a, "align", {"method", "t_max_diff"});
-    if (a["method"])
-      cfg.align.method = align::method_from_string(
-          choice(c, a["method"], "align.method", {"sim3", "se3", "per-axis", "origin", "none"}));
-    if (a["t_max_diff"])
-      cfg.align.t_max_diff = number(c, a["t_max_diff"], "align.t_max_diff", 0, 1e9);
-  }
+  if (const YAML::Node a = root["align"]) parse_align(c, a, cfg.align);  // as the pipeline's
   if (const YAML::Node o = root["objective"]) {
     const std::string s = choice(c, o, "objective", {"fscore", "deviation", "chamfer"});
     cfg.objective = s == "fscore"      ? Objective::FScore
