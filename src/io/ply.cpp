@@ -85,17 +85,17 @@ std::uint8_t to_color(double v, ScalarType t) {
 
 }  // namespace
 
-MeshData parse_ply(std::string_view bytes, std::string_view source) {
-  MeshData out;
-  out.report.format = "ply";
-  detail::LineReader lines(bytes);
+namespace {
+
+enum class Fmt { Ascii, LE, BE };
+
+/// The header up to end_header: the format and the elements with their properties.
+Fmt read_header(detail::LineReader& lines, std::string_view source, std::vector<Element>& elements) {
   std::string_view line;
   if (!lines.next(line) || line != "ply")
     throw_input_error({source, 1, UINT64_MAX}, "expected the PLY magic line 'ply'");
-
-  enum class Fmt { Ascii, LE, BE } fmt = Fmt::Ascii;
+  Fmt fmt = Fmt::Ascii;
   bool have_format = false, have_end = false;
-  std::vector<Element> elements;
   std::vector<std::string_view> w;
   while (lines.next(line)) {
     detail::split(line, w, false);
@@ -146,11 +146,12 @@ MeshData parse_ply(std::string_view bytes, std::string_view source) {
   }
   if (!have_end) throw_input_error({source, lines.line(), UINT64_MAX}, "unexpected end of file: no 'end_header'");
   if (!have_format) throw_input_error({source, 2, UINT64_MAX}, "missing 'format' line");
-  out.report.encoding = fmt == Fmt::Ascii ? "ascii" : (fmt == Fmt::LE ? "binary_little_endian" : "binary_big_endian");
+  return fmt;
+}
 
-  // Size sanity before any allocation.
-  const std::size_t data_start = lines.pos() > bytes.size() ? bytes.size() : lines.pos();
-  const std::uint64_t remaining = bytes.size() - data_start;
+/// Size sanity before any allocation: every element's records fit in the bytes that follow.
+void check_sizes(const std::vector<Element>& elements, Fmt fmt, std::uint64_t remaining,
+                 std::string_view source) {
   for (const auto& e : elements) {
     const SourceLocation here{source, e.header_line, UINT64_MAX};
     if (e.count > 0 && e.props.empty())
@@ -163,161 +164,210 @@ MeshData parse_ply(std::string_view bytes, std::string_view source) {
                                   " records of at least " + std::to_string(min_bytes) + " bytes, but only " +
                                   std::to_string(remaining) + " bytes of data follow the header");
   }
+}
 
+/// Where each vertex property goes, and the cloud sized for the vertices.
+struct VertexLayout {
   const Element* vertex = nullptr;
-  for (const auto& e : elements)
-    if (e.name == "vertex") vertex = &e;
-  if (!vertex) throw_input_error({source, 0, data_start}, "no 'vertex' element in the header");
-  if (vertex->count > UINT32_MAX)
-    throw_input_error({source, vertex->header_line, UINT64_MAX}, "more than 2^32-1 vertices");
-
-  // Vertex property targets.
   std::vector<Target> targets;
   std::vector<int> attr_slot;
+};
+
+VertexLayout layout_vertices(const Element& vertex, std::string_view source, PointCloud& cloud,
+                             ReadReport& report) {
+  VertexLayout L;
+  L.vertex = &vertex;
   bool has[11] = {};
-  PointCloud& cloud = out.mesh.vertices;
   auto add_attr = [&](const Property& p) {
     std::string name = p.name;
     while (cloud.find_attribute(name)) name += "_";
     cloud.attributes.push_back(Attribute{name, p.type, {}});
     return static_cast<int>(cloud.attributes.size() - 1);
   };
-  for (const auto& p : vertex->props) {
+  for (const auto& p : vertex.props) {
     Target t = p.is_list ? Target::Skip : vertex_target(p.name);
-    if (p.is_list) out.report.notes.push_back("vertex list property '" + p.name + "' ignored");
+    if (p.is_list) report.notes.push_back("vertex list property '" + p.name + "' ignored");
     if (t != Target::Skip && t != Target::Attr) {
       if (has[static_cast<int>(t)]) t = Target::Attr;  // duplicate name: keep as attribute
       has[static_cast<int>(t)] = true;
     }
     const int slot = t == Target::Attr ? add_attr(p) : -1;
-    targets.push_back(t);
-    attr_slot.push_back(slot);
+    L.targets.push_back(t);
+    L.attr_slot.push_back(slot);
   }
   if (!has[static_cast<int>(Target::X)] || !has[static_cast<int>(Target::Y)] || !has[static_cast<int>(Target::Z)])
-    throw_input_error({source, vertex->header_line, UINT64_MAX}, "vertex element lacks one of the properties x, y, z");
+    throw_input_error({source, vertex.header_line, UINT64_MAX}, "vertex element lacks one of the properties x, y, z");
   const bool normals = has[static_cast<int>(Target::NX)] && has[static_cast<int>(Target::NY)] && has[static_cast<int>(Target::NZ)];
   const bool colors = has[static_cast<int>(Target::R)] && has[static_cast<int>(Target::G)] && has[static_cast<int>(Target::B)];
   if (!normals)
-    for (std::size_t i = 0; i < targets.size(); ++i)
-      if (targets[i] == Target::NX || targets[i] == Target::NY || targets[i] == Target::NZ) {
-        targets[i] = Target::Attr;
-        attr_slot[i] = add_attr(vertex->props[i]);
+    for (std::size_t i = 0; i < L.targets.size(); ++i)
+      if (L.targets[i] == Target::NX || L.targets[i] == Target::NY || L.targets[i] == Target::NZ) {
+        L.targets[i] = Target::Attr;
+        L.attr_slot[i] = add_attr(vertex.props[i]);
       }
   if (!colors)
-    for (std::size_t i = 0; i < targets.size(); ++i)
-      if (targets[i] == Target::R || targets[i] == Target::G || targets[i] == Target::B) {
-        targets[i] = Target::Attr;
-        attr_slot[i] = add_attr(vertex->props[i]);
+    for (std::size_t i = 0; i < L.targets.size(); ++i)
+      if (L.targets[i] == Target::R || L.targets[i] == Target::G || L.targets[i] == Target::B) {
+        L.targets[i] = Target::Attr;
+        L.attr_slot[i] = add_attr(vertex.props[i]);
       }
-  const std::size_t nv = static_cast<std::size_t>(vertex->count);
+  const std::size_t nv = static_cast<std::size_t>(vertex.count);
   cloud.positions.resize(nv);
   if (normals) cloud.normals.resize(nv);
   if (colors) cloud.colors.resize(nv);
   for (auto& a : cloud.attributes) a.values.resize(nv);
-  out.report.points_in_file = nv;
+  report.points_in_file = nv;
+  return L;
+}
 
-  auto put_vertex = [&](std::size_t i, std::size_t pi, double v) {
-    switch (targets[pi]) {
+/// The values of the body go into the mesh: vertex properties by the layout, faces
+/// fan-triangulated; counts what was ignored.
+struct BodySink {
+  const VertexLayout& L;
+  TriangleMesh& mesh;
+  std::uint64_t degenerate_faces = 0;
+  std::vector<std::int64_t> poly;
+
+  void vertex(std::size_t i, std::size_t pi, double v) {
+    PointCloud& cloud = mesh.vertices;
+    const ScalarType t = L.vertex->props[pi].type;
+    switch (L.targets[pi]) {
       case Target::X: cloud.positions[i].x() = static_cast<float>(v); break;
       case Target::Y: cloud.positions[i].y() = static_cast<float>(v); break;
       case Target::Z: cloud.positions[i].z() = static_cast<float>(v); break;
       case Target::NX: cloud.normals[i].x() = static_cast<float>(v); break;
       case Target::NY: cloud.normals[i].y() = static_cast<float>(v); break;
       case Target::NZ: cloud.normals[i].z() = static_cast<float>(v); break;
-      case Target::R: cloud.colors[i][0] = to_color(v, vertex->props[pi].type); break;
-      case Target::G: cloud.colors[i][1] = to_color(v, vertex->props[pi].type); break;
-      case Target::B: cloud.colors[i][2] = to_color(v, vertex->props[pi].type); break;
-      case Target::Attr: cloud.attributes[static_cast<std::size_t>(attr_slot[pi])].values[i] = detail::quantize(v, vertex->props[pi].type); break;
+      case Target::R: cloud.colors[i][0] = to_color(v, t); break;
+      case Target::G: cloud.colors[i][1] = to_color(v, t); break;
+      case Target::B: cloud.colors[i][2] = to_color(v, t); break;
+      case Target::Attr: cloud.attributes[static_cast<std::size_t>(L.attr_slot[pi])].values[i] = detail::quantize(v, t); break;
       case Target::Skip: break;
     }
-  };
-
-  auto add_polygon = [&](const std::vector<std::int64_t>& poly, const SourceLocation& where) {
+  }
+  /// The polygon in `poly`, checked against the vertex count.
+  void polygon(const SourceLocation& where) {
+    const std::size_t nv = mesh.vertices.size();
     for (auto idx : poly)
       if (idx < 0 || static_cast<std::uint64_t>(idx) >= nv)
         throw_input_error(where, "face references vertex " + std::to_string(idx) + ", expected 0.." + std::to_string(nv == 0 ? 0 : nv - 1));
-    if (poly.size() < 3) return false;
+    if (poly.size() < 3) {
+      ++degenerate_faces;
+      return;
+    }
     for (std::size_t k = 1; k + 1 < poly.size(); ++k)
-      out.mesh.triangles.push_back({static_cast<std::uint32_t>(poly[0]), static_cast<std::uint32_t>(poly[k]), static_cast<std::uint32_t>(poly[k + 1])});
-    return true;
-  };
-  std::uint64_t degenerate_faces = 0;
-  std::vector<std::int64_t> poly;
+      mesh.triangles.push_back({static_cast<std::uint32_t>(poly[0]), static_cast<std::uint32_t>(poly[k]), static_cast<std::uint32_t>(poly[k + 1])});
+  }
+};
 
-  if (fmt == Fmt::Ascii) {
-    detail::TokenCursor cur(bytes, data_start, lines.line() + 1, source);
-    for (const auto& e : elements) {
-      const bool is_vertex = &e == vertex;
-      const bool is_face = e.name == "face";
-      for (std::uint64_t r = 0; r < e.count; ++r) {
-        for (std::size_t pi = 0; pi < e.props.size(); ++pi) {
-          const Property& p = e.props[pi];
-          if (p.is_list) {
-            const std::int64_t n = cur.integer("list length of '" + p.name + "' in element '" + e.name + "'");
-            if (n < 0 || static_cast<std::uint64_t>(n) > bytes.size()) cur.fail("list length " + std::to_string(n) + " out of range");
-            const bool indices = is_face && (p.name == "vertex_indices" || p.name == "vertex_index");
-            const SourceLocation where{source, cur.line(), UINT64_MAX};
-            poly.clear();
-            for (std::int64_t k = 0; k < n; ++k) {
-              if (indices) poly.push_back(cur.integer("vertex index"));
-              else cur.number("list item");
-            }
-            if (indices && !add_polygon(poly, where)) ++degenerate_faces;
-          } else {
-            const double v = (p.type == ScalarType::Float32 || p.type == ScalarType::Float64)
-                                 ? cur.number("property '" + p.name + "' of element '" + e.name + "'")
-                                 : static_cast<double>(cur.integer("integer property '" + p.name + "' of element '" + e.name + "'"));
-            if (is_vertex) put_vertex(static_cast<std::size_t>(r), pi, v);
+bool is_index_list(const Element& e, const Property& p) {
+  return e.name == "face" && (p.name == "vertex_indices" || p.name == "vertex_index");
+}
+
+void read_ascii_body(const std::vector<Element>& elements, std::string_view bytes,
+                     std::size_t data_start, std::uint64_t first_line, std::string_view source,
+                     BodySink& sink) {
+  detail::TokenCursor cur(bytes, data_start, first_line, source);
+  for (const auto& e : elements) {
+    const bool is_vertex = &e == sink.L.vertex;
+    for (std::uint64_t r = 0; r < e.count; ++r) {
+      for (std::size_t pi = 0; pi < e.props.size(); ++pi) {
+        const Property& p = e.props[pi];
+        if (p.is_list) {
+          const std::int64_t n = cur.integer("list length of '" + p.name + "' in element '" + e.name + "'");
+          if (n < 0 || static_cast<std::uint64_t>(n) > bytes.size()) cur.fail("list length " + std::to_string(n) + " out of range");
+          const bool indices = is_index_list(e, p);
+          const SourceLocation where{source, cur.line(), UINT64_MAX};
+          sink.poly.clear();
+          for (std::int64_t k = 0; k < n; ++k) {
+            if (indices) sink.poly.push_back(cur.integer("vertex index"));
+            else cur.number("list item");
           }
+          if (indices) sink.polygon(where);
+        } else {
+          const double v = (p.type == ScalarType::Float32 || p.type == ScalarType::Float64)
+                               ? cur.number("property '" + p.name + "' of element '" + e.name + "'")
+                               : static_cast<double>(cur.integer("integer property '" + p.name + "' of element '" + e.name + "'"));
+          if (is_vertex) sink.vertex(static_cast<std::size_t>(r), pi, v);
         }
       }
     }
+  }
+}
+
+/// Returns the offset after the last element.
+std::size_t read_binary_body(const std::vector<Element>& elements, std::string_view bytes,
+                             std::size_t data_start, bool swap, std::string_view source,
+                             BodySink& sink) {
+  std::size_t pos = data_start;
+  auto need = [&](std::size_t n, const Element& e, const Property& p) {
+    if (bytes.size() - pos < n)
+      throw_input_error({source, 0, pos}, "unexpected end of data in element '" + e.name + "', property '" + p.name + "': expected " + std::to_string(n) + " more bytes");
+  };
+  for (const auto& e : elements) {
+    const bool is_vertex = &e == sink.L.vertex;
+    for (std::uint64_t r = 0; r < e.count; ++r) {
+      for (std::size_t pi = 0; pi < e.props.size(); ++pi) {
+        const Property& p = e.props[pi];
+        if (!p.is_list) {
+          const std::size_t s = size_of(p.type);
+          need(s, e, p);
+          if (is_vertex) sink.vertex(static_cast<std::size_t>(r), pi, detail::load_scalar(bytes.data() + pos, p.type, swap));
+          pos += s;
+          continue;
+        }
+        const std::size_t cs = size_of(p.count_type);
+        need(cs, e, p);
+        const double nd = detail::load_scalar(bytes.data() + pos, p.count_type, swap);
+        const std::size_t list_at = pos;
+        pos += cs;
+        if (nd < 0) throw_input_error({source, 0, list_at}, "negative list length in '" + p.name + "'");
+        const auto n = static_cast<std::uint64_t>(nd);
+        const std::size_t is = size_of(p.type);
+        if (n > (bytes.size() - pos) / is)
+          throw_input_error({source, 0, list_at}, "list '" + p.name + "' declares " + std::to_string(n) + " items but only " + std::to_string(bytes.size() - pos) + " bytes remain");
+        if (is_index_list(e, p)) {
+          sink.poly.clear();
+          for (std::uint64_t k = 0; k < n; ++k) {
+            const double d = detail::load_scalar(bytes.data() + pos + k * is, p.type, swap);
+            sink.poly.push_back(d >= 0 && d < 9.2e18 ? static_cast<std::int64_t>(d) : -1);
+          }
+          sink.polygon({source, 0, list_at});
+        }
+        pos += static_cast<std::size_t>(n * is);
+      }
+    }
+  }
+  return pos;
+}
+
+}  // namespace
+
+MeshData parse_ply(std::string_view bytes, std::string_view source) {
+  MeshData out;
+  out.report.format = "ply";
+  detail::LineReader lines(bytes);
+  std::vector<Element> elements;
+  const Fmt fmt = read_header(lines, source, elements);
+  out.report.encoding = fmt == Fmt::Ascii ? "ascii" : (fmt == Fmt::LE ? "binary_little_endian" : "binary_big_endian");
+  const std::size_t data_start = lines.pos() > bytes.size() ? bytes.size() : lines.pos();
+  check_sizes(elements, fmt, bytes.size() - data_start, source);
+  const Element* vertex = nullptr;
+  for (const auto& e : elements)
+    if (e.name == "vertex") vertex = &e;
+  if (!vertex) throw_input_error({source, 0, data_start}, "no 'vertex' element in the header");
+  if (vertex->count > UINT32_MAX)
+    throw_input_error({source, vertex->header_line, UINT64_MAX}, "more than 2^32-1 vertices");
+  const VertexLayout layout = layout_vertices(*vertex, source, out.mesh.vertices, out.report);
+  BodySink sink{layout, out.mesh, 0, {}};
+  if (fmt == Fmt::Ascii) {
+    read_ascii_body(elements, bytes, data_start, lines.line() + 1, source, sink);
   } else {
     const bool swap = (fmt == Fmt::LE) != (std::endian::native == std::endian::little);
-    std::size_t pos = data_start;
-    auto need = [&](std::size_t n, const Element& e, const Property& p) {
-      if (bytes.size() - pos < n)
-        throw_input_error({source, 0, pos}, "unexpected end of data in element '" + e.name + "', property '" + p.name + "': expected " + std::to_string(n) + " more bytes");
-    };
-    for (const auto& e : elements) {
-      const bool is_vertex = &e == vertex;
-      const bool is_face = e.name == "face";
-      for (std::uint64_t r = 0; r < e.count; ++r) {
-        for (std::size_t pi = 0; pi < e.props.size(); ++pi) {
-          const Property& p = e.props[pi];
-          if (p.is_list) {
-            const std::size_t cs = size_of(p.count_type);
-            need(cs, e, p);
-            const double nd = detail::load_scalar(bytes.data() + pos, p.count_type, swap);
-            const std::size_t list_at = pos;
-            pos += cs;
-            if (nd < 0) throw_input_error({source, 0, list_at}, "negative list length in '" + p.name + "'");
-            const auto n = static_cast<std::uint64_t>(nd);
-            const std::size_t is = size_of(p.type);
-            if (n > (bytes.size() - pos) / is)
-              throw_input_error({source, 0, list_at}, "list '" + p.name + "' declares " + std::to_string(n) + " items but only " + std::to_string(bytes.size() - pos) + " bytes remain");
-            const bool indices = is_face && (p.name == "vertex_indices" || p.name == "vertex_index");
-            if (indices) {
-              poly.clear();
-              for (std::uint64_t k = 0; k < n; ++k) {
-                const double d = detail::load_scalar(bytes.data() + pos + k * is, p.type, swap);
-                poly.push_back(d >= 0 && d < 9.2e18 ? static_cast<std::int64_t>(d) : -1);
-              }
-              if (!add_polygon(poly, {source, 0, list_at})) ++degenerate_faces;
-            }
-            pos += static_cast<std::size_t>(n * is);
-          } else {
-            const std::size_t s = size_of(p.type);
-            need(s, e, p);
-            if (is_vertex) put_vertex(static_cast<std::size_t>(r), pi, detail::load_scalar(bytes.data() + pos, p.type, swap));
-            pos += s;
-          }
-        }
-      }
-    }
+    const std::size_t pos = read_binary_body(elements, bytes, data_start, swap, source, sink);
     if (pos < bytes.size()) out.report.notes.push_back(std::to_string(bytes.size() - pos) + " bytes after the last element ignored");
   }
-  if (degenerate_faces > 0) out.report.notes.push_back(std::to_string(degenerate_faces) + " faces with fewer than 3 vertices ignored");
+  if (sink.degenerate_faces > 0) out.report.notes.push_back(std::to_string(sink.degenerate_faces) + " faces with fewer than 3 vertices ignored");
   for (const auto& e : elements)
     if (&e != vertex && e.name != "face" && e.count > 0) out.report.notes.push_back("element '" + e.name + "' ignored");
   out.report.faces = out.mesh.triangles.size();
