@@ -205,13 +205,7 @@ void parse_octomap(const Ctx& c, const YAML::Node& o, OctomapStage& om) {
 
 Config parse_config(std::string_view yaml, std::string_view source) {
   Ctx c{std::string(source)};
-  YAML::Node root;
-  try {
-    root = YAML::Load(std::string(yaml));
-  } catch (const YAML::Exception& e) {
-    throw ParameterError(c.source + ":" + std::to_string(e.mark.line + 1) + ":" +
-                         std::to_string(e.mark.column + 1) + ": YAML syntax error: " + e.msg);
-  }
+  const YAML::Node root = load(c, yaml);
   Config cfg = default_config();
   cfg.source = c.source;
   if (root.IsNull()) return cfg;

@@ -468,13 +468,7 @@ void parse_upsamplers(const Ctx& c, const YAML::Node& u, SweepConfig& cfg) {
 
 SweepConfig parse_sweep_config(std::string_view yaml, std::string_view source) {
   Ctx c{std::string(source)};
-  YAML::Node root;
-  try {
-    root = YAML::Load(std::string(yaml));
-  } catch (const YAML::Exception& e) {
-    throw ParameterError(c.source + ":" + std::to_string(e.mark.line + 1) + ":" +
-                         std::to_string(e.mark.column + 1) + ": YAML syntax error: " + e.msg);
-  }
+  const YAML::Node root = load(c, yaml);
   SweepConfig cfg;
   cfg.source = c.source;
   cfg.filters.push_back(FilterSetting{});       // none

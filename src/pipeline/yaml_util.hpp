@@ -7,6 +7,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "slampost/core/error.hpp"
@@ -25,6 +26,16 @@ struct Ctx {
     return source + ":" + std::to_string(n.Mark().line + 1);
   }
 };
+
+/// The YAML document; a syntax error names source:line:column.
+inline YAML::Node load(const Ctx& c, std::string_view yaml) {
+  try {
+    return YAML::Load(std::string(yaml));
+  } catch (const YAML::Exception& e) {
+    throw ParameterError(c.source + ":" + std::to_string(e.mark.line + 1) + ":" +
+                         std::to_string(e.mark.column + 1) + ": YAML syntax error: " + e.msg);
+  }
+}
 
 inline std::string scalar(const Ctx& c, const YAML::Node& n, const std::string& key) {
   if (!n.IsScalar()) c.fail(n, key + ": expected a single value");
