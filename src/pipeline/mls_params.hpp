@@ -1,6 +1,7 @@
 #pragma once
-// Internal to src/pipeline: the MLS parameters of an upsampling stage (pipeline::UpsampleStage or
-// the sweep's UpsampleSetting, which name their fields alike), lengths resolved by `resolve`.
+// Internal to src/pipeline: the MLS parameters of a sweep upsampling setting (UpsampleSetting).
+// The pipeline's stages use pipeline::mls_params (stage.hpp); this goes when the sweep runs
+// through the stage engine.
 #include "slampost/search/spacing.hpp"
 #include "slampost/upsample/mls.hpp"
 
