@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "slampost/core/error.hpp"
+#include "slampost/filters/labels.hpp"
 #include "slampost/filters/outlier.hpp"
 #include "slampost/filters/vslam.hpp"
 #include "slampost/io/cloud_io.hpp"
@@ -439,4 +440,26 @@ TEST(Filters, HeavyDuplicatesMatchBruteForce) {
     sp.parallel = Parallel{2};
     EXPECT_EQ(filters::statistical_outlier_removal(c, sp).kept, sor_oracle(c, k, 1.0)) << "k=" << k;
   }
+}
+
+// Label scores against a hand count (the filter commands, process and the sweep share them).
+TEST(Filters, LabelScoresCountTheRemovedLabelledOutliers) {
+  PointCloud c;
+  for (int i = 0; i < 10; ++i) c.positions.emplace_back(static_cast<float>(i), 0.f, 0.f);
+  EXPECT_FALSE(filters::score_removal(c, std::vector<std::uint32_t>{1, 2}).labelled);
+  EXPECT_EQ(filters::count_labelled(c), 0u);
+  Attribute& a = c.add_attribute("is_outlier", ScalarType::UInt8);
+  for (int i : {1, 4, 7}) a.values[static_cast<std::size_t>(i)] = 1;
+  const std::vector<std::uint32_t> removed{1, 2, 7, 9};
+  const filters::LabelScores s = filters::score_removal(c, removed);
+  EXPECT_TRUE(s.labelled);
+  EXPECT_EQ(s.outliers, 3u);
+  EXPECT_EQ(s.removed, 4u);
+  EXPECT_EQ(s.removed_outliers, 2u);
+  EXPECT_DOUBLE_EQ(s.precision, 0.5);
+  EXPECT_DOUBLE_EQ(s.recall, 2.0 / 3.0);
+  const filters::LabelScores none = filters::score_removal(c, std::vector<std::uint32_t>{});
+  EXPECT_DOUBLE_EQ(none.precision, 1.0);
+  EXPECT_DOUBLE_EQ(none.recall, 0.0);
+  EXPECT_EQ(filters::count_labelled(c, removed), 2u);
 }

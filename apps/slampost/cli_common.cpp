@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "slampost/core/error.hpp"
+#include "slampost/filters/labels.hpp"
 
 namespace slampost::cli {
 
@@ -143,18 +144,13 @@ void set_stage_option(pipeline::Stage& s, const char* param, const char* flag,
 }
 
 json label_scores(const PointCloud& c, const filters::FilterResult& r) {
-  const Attribute* a = c.find_attribute("is_outlier");
-  if (!a) return nullptr;
-  std::size_t total = 0, removed_out = 0;
-  for (double v : a->values) total += v != 0.0;
-  for (auto i : r.removed) removed_out += a->values[i] != 0.0;
+  const filters::LabelScores l = filters::score_removal(c, r.removed);
+  if (!l.labelled) return nullptr;
   json j;
-  j["labelled_outliers"] = total;
-  j["removed_labelled_outliers"] = removed_out;
-  j["precision"] = r.removed.empty()
-                       ? 1.0
-                       : static_cast<double>(removed_out) / static_cast<double>(r.removed.size());
-  j["recall"] = total == 0 ? 1.0 : static_cast<double>(removed_out) / static_cast<double>(total);
+  j["labelled_outliers"] = l.outliers;
+  j["removed_labelled_outliers"] = l.removed_outliers;
+  j["precision"] = l.precision;
+  j["recall"] = l.recall;
   return j;
 }
 

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "slampost/core/error.hpp"
+#include "slampost/filters/labels.hpp"
 
 namespace slampost::pipeline {
 
@@ -16,13 +17,6 @@ double since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-std::size_t count_labelled(const PointCloud& c, std::span<const std::uint32_t> idx) {
-  const Attribute* a = c.find_attribute("is_outlier");
-  if (!a) return 0;
-  std::size_t n = 0;
-  for (auto i : idx) n += a->values[i] != 0.0;
-  return n;
-}
 
 /// The name a stage reports (StageResult::name) before it runs.
 std::string report_name(const Stage& s) {
@@ -130,7 +124,7 @@ void filter_phase(ChainState& st, const Stage& stage, const StageContext& ctx) {
   const StageResult res = run_stage(stage, st.cur, ctx);
   StageReport s = report_of(res, st.cur.size());
   s.removed = res.filter.removed.size();
-  s.removed_labelled_outliers = count_labelled(st.cur, res.filter.removed);
+  s.removed_labelled_outliers = filters::count_labelled(st.cur, res.filter.removed);
   collect_removed(st.r, st.cur, res.filter.removed);
   st.cur = st.cur.select(res.filter.kept);
   if (!res.skipped && repeats_after_upsampling(stage, st.kf))
@@ -159,7 +153,7 @@ void upsample_phase(ChainState& st, const Stage& stage, const StageContext& ctx)
     c.removed = cr.filter.removed.size();
     // Upsampled points are not map points: reported apart from the labelled-outlier recall.
     c.parameters.push_back({"removed_with_labelled_source",
-                            static_cast<double>(count_labelled(st.cur, cr.filter.removed))});
+                            static_cast<double>(filters::count_labelled(st.cur, cr.filter.removed))});
     if (!cr.filter.removed.empty()) st.cur = st.cur.select(cr.filter.kept);
     finish_stage(st, c, tc);
   }
@@ -256,8 +250,7 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
   in.keyframes.validate();
   PointCloud cur = in.map;
   Trajectory kf = in.keyframes;
-  if (const Attribute* a = cur.find_attribute("is_outlier"))
-    for (double v : a->values) r.labelled_outliers += v != 0.0;
+  r.labelled_outliers = filters::count_labelled(cur);
 
   align_phase(in, cfg, cur, kf, r, tick);
   const Trajectory& path = in.groundtruth ? *in.groundtruth : kf;

@@ -20,6 +20,7 @@
 #include <unordered_map>
 
 #include "slampost/core/error.hpp"
+#include "slampost/filters/labels.hpp"
 #include "slampost/filters/outlier.hpp"
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/io/file.hpp"
@@ -777,7 +778,7 @@ void SweepRunner::run_unit(const WorkUnit& unit, const std::function<bool(std::s
     }
     // Every setting's kept set; equal sets share one id (hash, then a full comparison).
     std::unordered_map<std::uint64_t, std::vector<std::size_t>> by_hash;
-    const Attribute* lab = map.find_attribute("is_outlier");
+    const std::size_t labelled = filters::count_labelled(map);
     S.set_of.resize(F);
     S.filter_seconds.resize(F, 0.0);
     for (std::size_t f = 0; f < F; ++f) {
@@ -803,13 +804,7 @@ void SweepRunner::run_unit(const WorkUnit& unit, const std::function<bool(std::s
       if (id == SIZE_MAX) {
         id = S.sets.size();
         by_hash[h].push_back(id);
-        std::size_t removed_lab = 0;
-        if (lab) {
-          std::size_t total = 0, in_kept = 0;
-          for (double v : lab->values) total += v != 0.0;
-          for (auto i : kept) in_kept += lab->values[i] != 0.0;
-          removed_lab = total - in_kept;
-        }
+        const std::size_t removed_lab = labelled - filters::count_labelled(map, kept);
         S.sets.push_back(std::move(kept));
         S.set_labelled_removed.push_back(removed_lab);
       }
