@@ -67,7 +67,9 @@ slampost_area(sim
   DEPENDS io search PRIVATE_LIBS nlohmann_json::nlohmann_json)
 slampost_area(pipeline
   SOURCES pipeline/stage.cpp pipeline/stage_run.cpp pipeline/config.cpp pipeline/pipeline.cpp
-          pipeline/sweep.cpp pipeline/distributed.cpp pipeline/plot.cpp
+          pipeline/sweep/primitives.cpp pipeline/sweep/config.cpp pipeline/sweep/plan.cpp
+          pipeline/sweep/runner.cpp pipeline/sweep/log.cpp pipeline/sweep/report.cpp
+          pipeline/distributed.cpp pipeline/plot.cpp
   DEPENDS align filters io metrics octomap search sim upsample
   PUBLIC_LIBS nlohmann_json::nlohmann_json PRIVATE_LIBS yaml-cpp)
 # Distributed sweeps over MPI (`mpirun -np N slampost sweep ...`): the only MPI code.

@@ -11,6 +11,7 @@
 #include "slampost/io/file.hpp"
 #include "slampost/pipeline/sweep.hpp"
 #include "slampost/sim/shapes.hpp"
+#include "slampost/sim/simulator.hpp"
 #include "test_util.hpp"
 
 using namespace slampost;
@@ -126,19 +127,26 @@ objective: deviation
                                            "t.yaml");
   ASSERT_EQ(c.datasets.size(), 1u);
   EXPECT_EQ(c.datasets[0].segments, (std::vector<std::uint64_t>{0, 1, 2}));
-  EXPECT_EQ(c.filters.size(), 1u + 2 * 4 + 2 * 3);
-  EXPECT_EQ(c.upsamplers.size(), 1u + 2 + 3 + 3 * 2);
-  EXPECT_EQ(c.filters[0].kind, FilterSetting::Kind::None);
-  EXPECT_EQ(c.filters[4].label(), "k=10;h=2");
-  EXPECT_EQ(c.upsamplers.back().label(), "R=8x;s_vs=2x;d_i=3");
+  ASSERT_EQ(c.chain.size(), 2u);
+  EXPECT_EQ(c.chain[0].choices.size(), 1u + 2 * 4 + 2 * 3);
+  EXPECT_EQ(c.chain[1].choices.size(), 1u + 2 + 3 + 3 * 2);
+  EXPECT_FALSE(c.chain[0].choices[0].stage);  // none first
+  EXPECT_EQ(c.chain[0].choices[4].label(), "k=10;h=2");
+  EXPECT_EQ(c.chain[0].choices[9].label(), "r=3x;b=1");
+  EXPECT_EQ(c.chain[1].choices[1].label(), "R=4x;u_r=1x;u_sz=0.5x");
+  EXPECT_EQ(c.chain[1].choices[3].label(), "R=8x;d=10");
+  EXPECT_EQ(c.chain[1].choices.back().label(), "R=8x;s_vs=2x;d_i=3");
+  EXPECT_EQ(c.chain[0].column + "," + c.chain[0].params_column + "," + c.chain[1].column + "," +
+                c.chain[1].params_column,
+            "filter,filter_params,upsampler,upsample_params");
   EXPECT_EQ(c.objective, Objective::Deviation);
   const SweepPlan p = make_plan(c);
   EXPECT_EQ(p.combinations(), 3u * 15 * 12);
   EXPECT_EQ(p.id(0), "fr2-desk/seed1/seg0|none(-)|none(-)");
   const std::size_t last = p.combinations() - 1;
   EXPECT_EQ(p.dataset_of(last), 2u);
-  EXPECT_EQ(p.filter_of(last), 14u);
-  EXPECT_EQ(p.upsampler_of(last), 11u);
+  EXPECT_EQ(p.choice_of(last, 0), 14u);
+  EXPECT_EQ(p.choice_of(last, 1), 11u);
   EXPECT_EQ(config_fingerprint(c), config_fingerprint(parse_sweep_config(
                                        R"(
 datasets: [{preset: fr2-desk, segments: [0, 1, 2]}]
@@ -200,7 +208,7 @@ upsample:
   const SweepPlan p = make_plan(c);
   for (int procs : {1, 2, 3}) {
     const auto units = work_units(p, procs);
-    EXPECT_EQ(units.size(), 2u * c.upsamplers.size());  // few datasets: per (dataset, upsampler)
+    EXPECT_EQ(units.size(), 2u * c.chain[1].choices.size());  // few datasets: per (dataset, choice)
     const auto a = assign_units(units, procs);
     ASSERT_EQ(a.size(), static_cast<std::size_t>(procs));
     std::multiset<std::size_t> all;
@@ -287,10 +295,11 @@ evaluate: {tau: [0.02, 0.05]}
   // Sharing: h 30/31/32 keep every point (the same set as no filter), b = 0 too.
   EXPECT_EQ(counts.knn_passes, 2u);
   EXPECT_EQ(counts.radius_passes, 1u);
-  EXPECT_EQ(counts.filter_settings, cfg.filters.size());
-  EXPECT_LT(counts.distinct_filter_sets, cfg.filters.size() - 6);
+  const std::size_t F = cfg.chain[0].choices.size();
+  EXPECT_EQ(counts.filter_settings, F);
+  EXPECT_LT(counts.distinct_filter_sets, F - 6);
   EXPECT_EQ(counts.upsample_runs, counts.distinct_filter_sets * 3);
-  EXPECT_EQ(counts.upsample_naive, cfg.filters.size() * 3);
+  EXPECT_EQ(counts.upsample_naive, F * 3);
   EXPECT_LE(counts.evaluations, counts.distinct_filter_sets * 4);
   EXPECT_EQ(counts.evaluation_naive, plan.combinations());
 
@@ -300,36 +309,11 @@ evaluate: {tau: [0.02, 0.05]}
   in.reference = io::read_mesh(ds.ref).mesh;
   for (std::size_t ci : {std::size_t{0}, plan.combinations() - 1, std::size_t{4 * 4 + 1},
                          std::size_t{12 * 4 + 3}, std::size_t{15 * 4 + 2}}) {
-    const FilterSetting& f = cfg.filters[plan.filter_of(ci)];
-    const UpsampleSetting& u = cfg.upsamplers[plan.upsampler_of(ci)];
     Config pc;
-    if (f.kind != FilterSetting::Kind::None) {
-      Stage st = make_stage(f.method());
-      if (f.kind == FilterSetting::Kind::Statistical) {
-        st.set("k", static_cast<double>(f.k));
-        st.set("std", f.std_mul);
-      } else {
-        st.set("radius", f.radius);
-        st.set("min_neighbors", static_cast<double>(f.min_neighbors));
-      }
-      pc.chain.push_back(st);
-    }
-    if (u.enabled) {
-      Stage st = make_stage(u.method == upsample::Method::None ? "mls-smoothing"
-                                                                : u.method_name());
-      st.set("search_radius", u.search_radius);
-      if (u.method == upsample::Method::VoxelGridDilation) {
-        st.set("voxel_size", u.voxel_size);
-        st.set("iterations", static_cast<double>(u.iterations));
-      }
-      if (u.method == upsample::Method::RandomUniformDensity)
-        st.set("density", static_cast<double>(u.density));
-      if (u.method == upsample::Method::SampleLocalPlane) {
-        st.set("upsampling_radius", u.upsampling_radius);
-        st.set("step", u.step);
-      }
-      pc.chain.push_back(st);
-    }
+    pc.chain.clear();
+    for (std::size_t slot = 0; slot < 2; ++slot)
+      if (const auto& st = cfg.chain[slot].choices[plan.choice_of(ci, slot)].stage)
+        pc.chain.push_back(*st);
     pc.evaluate = cfg.evaluate;
     pc.octomap.enabled = false;
     const Result r = run(in, pc, Parallel{1});
@@ -373,10 +357,7 @@ TEST(SweepLog, RoundTripAndResumeAfterPartialLine) {
   r.combination = 7;
   r.id = "d|statistical(k=5;h=1)|none(-)";
   r.dataset = "d";
-  r.filter = "statistical";
-  r.filter_params = "k=5;h=1";
-  r.upsampler = "none";
-  r.upsample_params = "-";
+  r.chain = {{"statistical", "k=5;h=1"}, {"none", "-"}};
   r.points = 123;
   r.evaluated = true;
   r.deviation_pct = 0.1 + 0.2;  // not exactly representable in short decimal
@@ -448,4 +429,136 @@ TEST(SweepConfigParse, AlignSectionIsThePipelines) {
   const SweepConfig b = parse_sweep_config(base + "}\n", "s.yaml");
   EXPECT_NE(config_fingerprint(a), config_fingerprint(b));
   EXPECT_THROW(parse_sweep_config(base + ", offset: 1}\n", "s.yaml"), ParameterError);
+}
+
+// A sweep over a 3-slot chain: 2 x 1 x 3 = 6 rows, and the row with std 1.8 and 3 iterations
+// equals pipeline::run (what `slampost process` runs) with that chain.
+TEST(SweepChain, ThreeSlotChainRowEqualsProcess) {
+  const FileDataset ds(test::temp_dir());
+  const SweepConfig cfg = parse_sweep_config(ds.yaml(R"(
+chain:
+  - statistical: {k: 50, std: [1.0, 1.8]}
+  - radius: {radius: 6x, min_neighbors: 2}
+  - one-of: [none, {voxel-grid-dilation: {search_radius: 8x, voxel_size: 1x, iterations: [1, 3]}}]
+evaluate: {tau: [0.02, 0.05]}
+)"),
+                                             "c.yaml");
+  ASSERT_EQ(cfg.chain.size(), 3u);
+  const SweepPlan plan = make_plan(cfg);
+  ASSERT_EQ(plan.combinations(), 6u);
+  const std::vector<Row> rows = run_all(plan, 2);
+  ASSERT_EQ(rows.size(), 6u);
+  const Row& row = rows[5];  // std 1.8 (choice 1), radius (0), iterations 3 (choice 2)
+  EXPECT_EQ(row.id, ds.map.string() +
+                        "|statistical(k=50;h=1.8)|radius(r=6x;b=2)|voxel-grid-dilation(R=8x;s_vs=1x;"
+                        "d_i=3)");
+  const std::string csv = rows_csv(rows, cfg);
+  EXPECT_EQ(csv.substr(0, csv.find(",input_points")),
+            "combination,id,dataset,filter,filter_params,filter2,filter2_params,upsampler,"
+            "upsample_params");
+
+  Config pc = parse_config(R"(
+chain:
+  - statistical: {k: 50, std: 1.8}
+  - radius: {radius: 6x, min_neighbors: 2}
+  - voxel-grid-dilation: {search_radius: 8x, voxel_size: 1x, iterations: 3}
+)",
+                           "p.yaml");
+  pc.evaluate = cfg.evaluate;
+  pc.octomap.enabled = false;
+  Inputs in;
+  in.map = io::read_cloud(ds.map).cloud;
+  in.reference = io::read_mesh(ds.ref).mesh;
+  const Result r = run(in, pc, Parallel{1});
+  ASSERT_TRUE(r.final.eval);
+  ASSERT_EQ(r.stages.size(), 4u);  // 3 stages + evaluate
+  EXPECT_EQ(row.filtered_points, r.stages[1].output_points);
+  EXPECT_EQ(row.points, r.final.points);
+  EXPECT_EQ(row.deviation_pct, r.final.eval->deviation_pct);
+  EXPECT_EQ(row.completeness_mean, r.final.eval->completeness_mean);
+  EXPECT_EQ(row.chamfer, r.final.eval->chamfer);
+  ASSERT_EQ(row.per_tau.size(), 2u);
+  EXPECT_EQ(row.per_tau[0].fscore, r.final.eval->per_tau[0].fscore);
+  EXPECT_EQ(row.per_tau[1].fscore, r.final.eval->per_tau[1].fscore);
+  // The rows without dilation: the radius filter's output.
+  EXPECT_EQ(rows[3].points, rows[3].filtered_points);
+  EXPECT_EQ(rows[3].points, r.stages[1].output_points);
+}
+
+// The shipped default chain's stages (statistical + radius + trajectory clearance + dilation) as
+// a sweep on a simulated preset, with a wider tube and coarser voxels so that dilation reaches
+// into it: the clearance is applied again after dilation, as in `process`.
+TEST(SweepChain, ShippedDefaultChainEqualsProcessOnAPreset) {
+  const SweepConfig cfg = parse_sweep_config(R"(
+datasets: [{preset: fr2-desk, seed: 3}]
+chain:
+  - statistical: {k: 50, std: 1.8}
+  - radius: {radius: 6x, min_neighbors: 2}
+  - trajectory-clearance: {clearance: 50x, skip_without_keyframes: true}
+  - one-of: [none, {voxel-grid-dilation: {voxel_size: 3x}}]
+evaluate: {tau: [0.05]}
+)",
+                                             "d.yaml");
+  EXPECT_EQ(cfg.chain[2].choices[0].label(), "clearance=50x;skip_without_keyframes=true");
+  EXPECT_EQ(cfg.chain[3].choices[1].label(), "R=8x;s_vs=3x;d_i=3");
+  const SweepPlan plan = make_plan(cfg);
+  const std::vector<Row> rows = run_all(plan, 2);
+  ASSERT_EQ(rows.size(), 2u);
+
+  sim::SimParams sp = sim::preset("fr2-desk");
+  sp.seed = 3;
+  sim::SimResult s = sim::simulate(sp, Parallel{2});
+  Inputs in;
+  in.map = std::move(s.map);
+  in.keyframes = std::move(s.keyframes);
+  in.groundtruth = std::move(s.groundtruth);
+  TriangleMesh ref;
+  ref.vertices = std::move(s.reference);
+  in.reference = std::move(ref);
+  Config pc = default_config();
+  pc.chain[2].set("clearance", search::Length{50.0, true});
+  pc.chain[3].set("voxel_size", search::Length{3.0, true});
+  pc.evaluate = cfg.evaluate;
+  pc.octomap.enabled = false;
+  const Result r = run(in, pc, Parallel{2});
+  ASSERT_TRUE(r.final.eval);
+  std::size_t tube_points = 0, again_removed = 0;
+  for (const auto& st : r.stages) {
+    if (st.name == "trajectory-clearance") tube_points = st.output_points;
+    if (st.name == "trajectory-clearance-after-upsampling") again_removed = st.removed;
+  }
+  EXPECT_GT(again_removed, 0u);  // the tube is carved again after dilation
+  EXPECT_EQ(rows[0].points, tube_points);
+  EXPECT_EQ(rows[1].filtered_points, tube_points);
+  EXPECT_EQ(rows[1].points, r.final.points);
+  EXPECT_EQ(rows[1].deviation_pct, r.final.eval->deviation_pct);
+  EXPECT_EQ(rows[1].per_tau[0].fscore, r.final.eval->per_tau[0].fscore);
+}
+
+TEST(SweepChain, ParseErrorsNameTheSlot) {
+  auto msg = [](const std::string& y) {
+    try {
+      parse_sweep_config("datasets: [{preset: fr2-desk}]\n" + y, "s.yaml");
+    } catch (const ParameterError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(msg("chain:\n  - median: {k: 3}\n"),
+            "s.yaml:3:5: chain[1]: 'median' is not one of: statistical, radius, "
+            "trajectory-distance, observations, viewing-distance, trajectory-clearance, "
+            "mls-smoothing, sample-local-plane, random-uniform-density, voxel-grid-dilation");
+  EXPECT_EQ(msg("chain:\n  - radius: {radius: 6x, min_neighbors: [1, x]}\n"),
+            "s.yaml:3:45: chain[1].radius.min_neighbors: expected a number, got 'x'");
+  EXPECT_EQ(msg("chain:\n  - one-of: [none, {radius: {radius: 6x, b: 2}}]\n"),
+            "s.yaml:3:42: chain[1].one-of.radius: unknown key 'b' (allowed: radius, "
+            "min_neighbors, duplicates, negative)");
+  EXPECT_EQ(msg("chain: []\n"),
+            "s.yaml:2:8: chain: expected a non-empty list of slots (a stage or {one-of: [...]})");
+  EXPECT_EQ(msg("chain: [radius]\nfilters: {}\n"),
+            "s.yaml:3:10: sweep: 'filters' is the older form of 'chain': give one of them");
+  EXPECT_EQ(msg("chain:\n  - statistical: {k: {from: 1, to: 3, step: 1}, duplicates: [keep, "
+                "merge]}\n")
+                .substr(0, 8),
+            "no error");
 }

@@ -58,9 +58,10 @@ int run_sweep(const Globals& g, SweepArgs& a) {
   };
   dp.on_start = [&](std::size_t already) {
     if (talk) {
-      std::cerr << "sweep: " << plan.datasets.size() << " dataset(s) x " << cfg.filters.size()
-                << " filter settings x " << cfg.upsamplers.size()
-                << " upsampling settings = " << plan.combinations() << " combinations";
+      std::cerr << "sweep: " << plan.datasets.size() << " dataset(s)";
+      for (const auto& slot : cfg.chain)
+        std::cerr << " x " << slot.choices.size() << " " << slot.column << " choices";
+      std::cerr << " = " << plan.combinations() << " combinations";
       if (already) std::cerr << ", " << already << " already done";
       if (transport->size() > 1) std::cerr << ", " << transport->size() << " processes";
       std::cerr << "\n";
@@ -89,7 +90,7 @@ int run_sweep(const Globals& g, SweepArgs& a) {
   // The final table, in combination order, and the summary: written atomically.
   const std::vector<pipeline::Row>& table = run.table;
   const pipeline::SweepSummary summary = pipeline::summarize(table, plan, run.counts);
-  io::write_file_atomic(out / "results.csv", pipeline::rows_csv(table, cfg.evaluate.taus));
+  io::write_file_atomic(out / "results.csv", pipeline::rows_csv(table, cfg));
   io::write_file_atomic(out / "results.json", pipeline::rows_json(table));
   const std::string md = pipeline::summary_markdown(summary);
   io::write_file_atomic(out / "summary.md", md);
@@ -125,7 +126,7 @@ int run_sweep(const Globals& g, SweepArgs& a) {
 Command add_sweep_command(CLI::App& app, Globals& g) {
   auto a = std::make_shared<SweepArgs>();
   CLI::App* c = app.add_subcommand(
-      "sweep", "Parameter sweep: every filter x upsampler combination, scored and timed");
+      "sweep", "Parameter sweep: every combination of a chain's slot choices, scored and timed");
   c->add_option("CONFIG", a->config, "Sweep YAML (docs/SWEEP.md)")->required();
   c->add_option("--out", a->out, "Output folder (default: <CONFIG stem>-sweep)");
   c->add_flag("--resume", a->resume,

@@ -266,6 +266,7 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
   }
   r.map = std::move(st.cur);
 
+  r.keyframes = kf;
   evaluate_phase(in, cfg, raw, kf, path, r, par, tick);
   r.seconds = since(t0);
   return r;

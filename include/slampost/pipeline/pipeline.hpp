@@ -115,6 +115,7 @@ struct Result {
   std::vector<PointCloud> stage_clouds;  ///< with Config::write_stages
   std::vector<StageReport> stages;
   std::optional<align::AlignResult> alignment;
+  Trajectory keyframes;  ///< the input keyframes in the final map's frame (aligned with the map)
   MapFigures raw, final;                        ///< the input map (aligned) and the output
   std::unique_ptr<octo::OccupancyMap> octomap;  ///< of the final map (Config::octomap.enabled)
   std::size_t labelled_outliers = 0;            ///< in the input, when it carries is_outlier

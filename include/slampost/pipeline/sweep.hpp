@@ -1,15 +1,18 @@
 #pragma once
 /// @file sweep.hpp
-/// Parameter sweeps (`slampost sweep`, docs/SWEEP.md): every combination of an outlier filter
-/// setting (or none) and an upsampling setting (or none), on one or more datasets, scored with
-/// metrics::evaluate and timed.
+/// Parameter sweeps (`slampost sweep`, docs/SWEEP.md): a chain of slots, each slot a set of
+/// alternatives (a stage of the registry with one value per parameter, or none), on one or more
+/// datasets. Every combination (one alternative per slot) is run as `slampost process` would run
+/// that chain, scored with metrics::evaluate and timed.
 ///
-/// Work that combinations share is done once:
-///  - statistical filter: one k-NN pass per k (the mean distances); each h is a threshold;
-///  - radius filter: one pass collecting each point's sorted neighbour distances up to the
-///    largest radius; each (r, b) is a lookup;
-///  - upsampling: once per distinct kept index set (many settings keep the same points);
-///  - evaluation: once per distinct output cloud.
+/// Work that combinations share is done once, through caches the runner consults for any slot:
+///  - the statistical filter: one k-NN pass per (input, k); each h is a threshold;
+///  - the radius filter: one pass per input collecting each point's sorted neighbour distances
+///    up to the slot's largest radius; each (r, b) is a lookup;
+///  - a filter's output is a subset of the dataset's map: equal subsets are one node (hash, then
+///    a full comparison), so everything after it runs once per distinct subset;
+///  - evaluation: once per distinct output cloud; the reference's search structure once per
+///    dataset.
 /// The shared primitives give exactly the kept sets of filters::statistical_outlier_removal and
 /// filters::radius_outlier_removal (tested). Everything is deterministic for any thread count.
 /// The library never prints; progress is reported through callbacks.
@@ -98,40 +101,41 @@ struct DatasetInstance {
   std::uint64_t segment = 0;
 };
 
-struct FilterSetting {
-  enum class Kind { None, Statistical, Radius } kind = Kind::None;
-  int k = 50;
-  double std_mul = 1.0;
-  search::Length radius{3.0, true};
-  int min_neighbors = 4;
-  std::string method() const;  ///< "none", "statistical", "radius"
-  std::string label() const;   ///< e.g. "k=50;h=1.8", "r=3x;b=4", "-"
+/// The short text that names a stage's values in rows, ids and tables: the type's main
+/// parameters always ("k=50;h=1.8" statistical, "r=3x;b=4" radius, "R=8x;s_vs=1x;d_i=3"
+/// voxel-grid-dilation, "R=4x;u_r=1.5x;u_sz=0.5x" sample-local-plane, "R=4x;d=50"
+/// random-uniform-density, "R=8x" mls-smoothing; other types: their first parameter, as
+/// "clearance=6.5x"), then every other parameter that differs from its default ("o=3", "p=none",
+/// "seed=5", "duplicates=merge", ...). docs/SWEEP.md lists the short names.
+std::string sweep_label(const Stage& stage);
+
+/// One alternative of a chain slot: a stage, or none (the slot passes its input on unchanged).
+struct SweepChoice {
+  std::optional<Stage> stage;
+  std::string method() const;  ///< "none" or the stage type
+  std::string label() const;   ///< "-" or sweep_label(*stage)
 };
 
-struct UpsampleSetting {
-  bool enabled = false;  ///< false: no upsampling
-  upsample::Method method = upsample::Method::VoxelGridDilation;
-  search::Length search_radius{8.0, true};
-  int order = 2;
-  upsample::Projection projection = upsample::Projection::Simple;
-  search::Length upsampling_radius{1.5, true}, step{0.5, true}, voxel_size{1.0, true};
-  int density = 100;
-  int iterations = 3;
-  std::uint64_t seed = 0;
-  std::string method_name() const;  ///< "none" or upsample::to_string(method)
-  std::string label() const;        ///< e.g. "R=8x;v=1x;i=3", "-"
+/// One slot of the sweep's chain: its alternatives, in table order.
+struct SweepSlot {
+  std::vector<SweepChoice> choices;
+  /// The CSV columns of the slot: "filter"/"filter_params" for a slot of filters (and none),
+  /// "upsampler"/"upsample_params" for upsamplers, "stage"/"stage_params" for a mix; a name
+  /// used by an earlier slot gets the slot's number ("filter2").
+  std::string column, params_column;
+  std::string where;  ///< "file:line"
 };
 
 enum class Objective { FScore, Deviation, Chamfer };
 
 struct SweepConfig {
   std::vector<DatasetSpec> datasets;
-  std::vector<FilterSetting> filters;       ///< every filter setting, in order ("none" first)
-  std::vector<UpsampleSetting> upsamplers;  ///< every upsampling setting ("none" first)
+  /// The slots, in order. The older form of the file (`filters:` + `upsample:`) gives two slots:
+  /// none + every filter setting, then none + every upsampling setting.
+  std::vector<SweepSlot> chain;
   EvaluateStage evaluate;
   AlignStage align;
   Objective objective = Objective::FScore;
-  std::size_t max_points = 20'000'000;  ///< upsampling output limit (capped evenly beyond)
   std::string source = "defaults";
 };
 
@@ -146,31 +150,30 @@ std::string config_fingerprint(const SweepConfig& config);
 
 // ---------------------------------------------------------------- plan
 
-/// The combinations, in table order: dataset-major, then filter setting, then upsampler.
-/// Combination c = (dataset * filters + filter) * upsamplers + upsampler.
+/// The combinations, in table order: dataset-major, then the first slot's choice, then the
+/// second's, ...: combination c = ((dataset * n1 + choice1) * n2 + choice2) * ... (mixed radix).
 struct SweepPlan {
   SweepConfig config;
   std::vector<DatasetInstance> datasets;
-  std::size_t combinations() const {
-    return datasets.size() * config.filters.size() * config.upsamplers.size();
-  }
-  std::size_t dataset_of(std::size_t c) const;
-  std::size_t filter_of(std::size_t c) const;
-  std::size_t upsampler_of(std::size_t c) const;
-  /// Stable combination id: "dataset|filter(label)|upsampler(label)".
+  std::size_t per_dataset() const;  ///< the product of the slots' sizes (1 for no slot)
+  std::size_t combinations() const { return datasets.size() * per_dataset(); }
+  std::size_t dataset_of(std::size_t c) const { return c / per_dataset(); }
+  /// The choice of `slot` in combination c.
+  std::size_t choice_of(std::size_t c, std::size_t slot) const;
+  /// Stable combination id: "dataset|method(label)|method(label)..." (one per slot).
   std::string id(std::size_t c) const;
 };
 SweepPlan make_plan(const SweepConfig& config);
 
-/// A unit of work: one dataset and a set of upsampling settings, over every filter setting.
-/// Every unit's rows depend only on the plan (never on which process runs it).
+/// A unit of work: one dataset and some choices of the chain's last slot, over every choice of
+/// the other slots. Every unit's rows depend only on the plan (never on which process runs it).
 struct WorkUnit {
   std::size_t dataset = 0;
-  std::vector<std::size_t> upsamplers;
-  double cost = 0.0;  ///< estimate, arbitrary units
+  std::vector<std::size_t> last;  ///< choices of the last slot (empty for a chain of no slot)
+  double cost = 0.0;              ///< estimate, arbitrary units
 };
-/// The units: one per (dataset, upsampler) when there are few datasets, one per dataset when
-/// there are at least 4 per process (so a process prepares each of its datasets once).
+/// The units: one per (dataset, last-slot choice) when there are few datasets, one per dataset
+/// when there are at least 4 per process (so a process prepares each of its datasets once).
 std::vector<WorkUnit> work_units(const SweepPlan& plan, int processes);
 /// Greedy largest-first assignment to `processes` (ties by index): unit indices per process,
 /// ascending. Deterministic.
@@ -182,7 +185,8 @@ std::vector<std::vector<std::size_t>> assign_units(const std::vector<WorkUnit>& 
 /// One dataset loaded (or simulated) and aligned to its ground truth, with its reference.
 struct PreparedDataset {
   std::string name;
-  PointCloud map;  ///< aligned (ground-truth frame) when a ground truth is given
+  PointCloud map;        ///< aligned (ground-truth frame) when a ground truth is given
+  Trajectory keyframes;  ///< in the map's frame (may be empty)
   std::optional<TriangleMesh> reference;
   std::size_t labelled_outliers = 0;
   double seconds = 0.0;
@@ -190,16 +194,26 @@ struct PreparedDataset {
 PreparedDataset prepare_dataset(const SweepPlan& plan, std::size_t dataset,
                                 const Parallel& parallel = {});
 
+/// A slot's choice in a row: "none" / "-" or the stage type and sweep_label.
+struct RowStage {
+  std::string method, params;
+  bool operator==(const RowStage& o) const { return method == o.method && params == o.params; }
+};
+
 /// One result row.
 struct Row {
   std::size_t combination = 0;
-  std::string id, dataset, filter, filter_params, upsampler, upsample_params;
+  std::string id, dataset;
+  std::vector<RowStage> chain;  ///< one per slot
+  /// The map's points, the points the first upsampler got (the final points when the row has no
+  /// upsampler), the final points.
   std::size_t input_points = 0, filtered_points = 0, points = 0;
   bool evaluated = false;  ///< false when the dataset has no reference
   double deviation_pct = 0, accuracy_mean = 0, completeness_mean = 0, chamfer = 0;
   std::vector<metrics::TauScores> per_tau;
   std::size_t removed_labelled_outliers = 0;
-  /// Seconds of the (possibly shared) computation that produced this row's stage result.
+  /// Seconds of the (possibly shared) computations that produced this row: its filters, its
+  /// upsamplers (with the clearance applied again after them), its evaluation.
   double seconds_filter = 0, seconds_upsample = 0, seconds_eval = 0;
 };
 
@@ -207,6 +221,7 @@ struct Row {
 struct SweepCounts {
   std::size_t combinations = 0;
   std::size_t knn_passes = 0, radius_passes = 0;  ///< shared filter passes
+  /// Filter choices (and none) applied to a subset of the map, and the distinct subsets they gave.
   std::size_t filter_settings = 0, distinct_filter_sets = 0;
   std::size_t upsample_runs = 0, upsample_naive = 0;
   std::size_t evaluations = 0, evaluation_naive = 0;
@@ -230,7 +245,8 @@ class SweepRunner {
   struct DatasetState;
   const SweepPlan& plan_;
   Parallel par_;
-  std::unique_ptr<DatasetState> state_;  ///< the current dataset and its shared filter passes
+  struct UnitRun;
+  std::unique_ptr<DatasetState> state_;  ///< the current dataset, its subsets and evaluations
   SweepCounts counts_;
 };
 
@@ -267,20 +283,24 @@ std::vector<Row> read_row_log(const std::filesystem::path& path, const std::stri
 /// Rows sorted by combination, one per combination (a duplicate is an InputError).
 std::vector<Row> final_table(std::vector<Row> rows, std::size_t combinations);
 
-std::string rows_csv(const std::vector<Row>& rows, const std::vector<double>& taus);
+/// The table as CSV: combination, id, dataset, two columns per slot (SweepSlot::column and
+/// params_column), the point counts, the metrics per tau, the labelled outliers, the seconds.
+std::string rows_csv(const std::vector<Row>& rows, const SweepConfig& config);
 std::string rows_json(const std::vector<Row>& rows);
 
-/// Summary over the combinations (each filter x upsampler setting averaged over datasets).
+/// Summary over the combinations (each combination of slot choices averaged over datasets).
 struct SummaryEntry {
-  std::string method;  ///< "raw map", a filter or an upsampler name, "best combination"
-  std::string filter, filter_params, upsampler, upsample_params;
+  /// "raw map" (every slot none), "<filter> filter" / "<upsampler>" (the best combination whose
+  /// slot chose that stage type and every later slot none), "best combination", "pareto".
+  std::string method;
+  std::vector<RowStage> chain;  ///< the combination's choice per slot
   double objective = 0, deviation_pct = 0, fscore = 0, chamfer = 0, seconds = 0, points = 0;
   std::size_t datasets = 0;
 };
 struct SweepSummary {
   std::string objective;             ///< in words
   double tau = 0;                    ///< the F-score threshold the objective uses
-  std::vector<SummaryEntry> best;    ///< raw map, best per filter, per upsampler, best overall
+  std::vector<SummaryEntry> best;    ///< raw map, best per stage type, best overall
   std::vector<SummaryEntry> pareto;  ///< deviation % (lower) vs points (higher), by points
   /// Per dataset: the raw map's and the best combination's deviation % and F-score.
   struct PerDataset {

@@ -1,0 +1,244 @@
+// The sweep's rows: JSON lines, the resumable log (append + fsync, a partial last line cut on
+// resume), the final table and its CSV / JSON forms.
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <nlohmann/json.hpp>
+
+#include "common.hpp"
+#include "slampost/core/error.hpp"
+#include "slampost/io/file.hpp"
+#include "slampost/pipeline/sweep.hpp"
+
+namespace slampost::pipeline {
+
+using detail::fnv;
+using detail::hex64;
+using detail::kFnvBasis;
+using detail::num;
+
+std::string row_to_json(const Row& r) {
+  nlohmann::ordered_json j;
+  j["combination"] = r.combination;
+  j["id"] = r.id;
+  j["dataset"] = r.dataset;
+  j["chain"] = nlohmann::ordered_json::array();
+  for (const auto& c : r.chain) j["chain"].push_back({{"method", c.method}, {"params", c.params}});
+  j["input_points"] = r.input_points;
+  j["filtered_points"] = r.filtered_points;
+  j["points"] = r.points;
+  j["evaluated"] = r.evaluated;
+  j["deviation_pct"] = r.deviation_pct;
+  j["accuracy_mean"] = r.accuracy_mean;
+  j["completeness_mean"] = r.completeness_mean;
+  j["chamfer"] = r.chamfer;
+  j["per_tau"] = r.per_tau;
+  j["removed_labelled_outliers"] = r.removed_labelled_outliers;
+  j["seconds_filter"] = r.seconds_filter;
+  j["seconds_upsample"] = r.seconds_upsample;
+  j["seconds_eval"] = r.seconds_eval;
+  return j.dump();
+}
+
+Row row_from_json(std::string_view line) {
+  Row r;
+  try {
+    const auto j = nlohmann::json::parse(line);
+    r.combination = j.at("combination").get<std::size_t>();
+    r.id = j.at("id").get<std::string>();
+    r.dataset = j.at("dataset").get<std::string>();
+    for (const auto& c : j.at("chain"))
+      r.chain.push_back({c.at("method").get<std::string>(), c.at("params").get<std::string>()});
+    r.input_points = j.at("input_points").get<std::size_t>();
+    r.filtered_points = j.at("filtered_points").get<std::size_t>();
+    r.points = j.at("points").get<std::size_t>();
+    r.evaluated = j.at("evaluated").get<bool>();
+    r.deviation_pct = j.at("deviation_pct").get<double>();
+    r.accuracy_mean = j.at("accuracy_mean").get<double>();
+    r.completeness_mean = j.at("completeness_mean").get<double>();
+    r.chamfer = j.at("chamfer").get<double>();
+    r.per_tau = j.at("per_tau").get<std::vector<metrics::TauScores>>();
+    r.removed_labelled_outliers = j.at("removed_labelled_outliers").get<std::size_t>();
+    r.seconds_filter = j.at("seconds_filter").get<double>();
+    r.seconds_upsample = j.at("seconds_upsample").get<double>();
+    r.seconds_eval = j.at("seconds_eval").get<double>();
+  } catch (const std::exception& e) {
+    throw InputError(std::string("not a sweep row: ") + e.what());
+  }
+  return r;
+}
+
+namespace {
+std::string header_line(const std::string& fingerprint) {
+  nlohmann::ordered_json j;
+  j["slampost_sweep"] = 1;
+  j["fingerprint"] = hex64(fnv(kFnvBasis, fingerprint.data(), fingerprint.size()));
+  return j.dump() + "\n";
+}
+
+/// Parses a log's text: rows of its complete lines; `complete` = bytes up to the last newline.
+std::vector<Row> parse_log(const std::string& text, const std::string& path,
+                           const std::string& fingerprint, std::size_t& complete) {
+  const std::size_t last = text.rfind('\n');
+  complete = last == std::string::npos ? 0 : last + 1;
+  std::vector<Row> rows;
+  std::size_t pos = 0, line = 0;
+  while (pos < complete) {
+    const std::size_t e = text.find('\n', pos);
+    const std::string_view l(text.data() + pos, e - pos);
+    ++line;
+    if (line == 1) {
+      if (!fingerprint.empty() && std::string(l) + "\n" != header_line(fingerprint))
+        throw ParameterError(path +
+                             ": this log was written by another sweep configuration (remove it or "
+                             "choose another --out)");
+    } else {
+      try {
+        rows.push_back(row_from_json(l));
+      } catch (const InputError& err) {
+        throw InputError(path + ":" + std::to_string(line) + ": " + err.what());
+      }
+    }
+    pos = e + 1;
+  }
+  if (line == 0 && complete == 0 && !text.empty() && !fingerprint.empty())
+    return rows;  // only a partial header: treated as empty
+  return rows;
+}
+
+void write_all(int fd, const std::string& s, const std::string& what) {
+  std::size_t done = 0;
+  while (done < s.size()) {
+    const ssize_t w = ::write(fd, s.data() + done, s.size() - done);
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      throw InputError(what + ": write failed: " + std::strerror(errno));
+    }
+    done += static_cast<std::size_t>(w);
+  }
+  if (::fsync(fd) != 0) throw InputError(what + ": fsync failed: " + std::strerror(errno));
+}
+}  // namespace
+
+RowLog::RowLog(const std::filesystem::path& path, const std::string& fingerprint, bool resume) {
+  const std::string p = path.string();
+  const bool exists = std::filesystem::exists(path);
+  if (exists && !resume)
+    throw ParameterError(p +
+                         " already exists: use --resume to continue that sweep, or another --out");
+  if (exists) {
+    const std::string text = io::read_file(path);
+    std::size_t complete = 0;
+    existing_ = parse_log(text, p, fingerprint, complete);
+    dropped_ = text.size() - complete;
+    fd_ = ::open(p.c_str(), O_WRONLY | O_CLOEXEC);
+    if (fd_ < 0) throw InputError(p + ": cannot open for appending: " + std::strerror(errno));
+    if (::ftruncate(fd_, static_cast<off_t>(complete)) != 0 || ::lseek(fd_, 0, SEEK_END) < 0)
+      throw InputError(p + ": cannot cut the partial last line: " + std::strerror(errno));
+    if (complete == 0) write_all(fd_, header_line(fingerprint), p);
+  } else {
+    fd_ = ::open(p.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw InputError(p + ": cannot create: " + std::strerror(errno));
+    write_all(fd_, header_line(fingerprint), p);
+  }
+}
+
+RowLog::~RowLog() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void RowLog::append(const std::vector<Row>& rows) {
+  std::string s;
+  for (const auto& r : rows) s += row_to_json(r) + "\n";
+  write_all(fd_, s, "sweep log");
+}
+
+std::vector<Row> read_row_log(const std::filesystem::path& path, const std::string& fingerprint) {
+  std::size_t complete = 0;
+  return parse_log(io::read_file(path), path.string(), fingerprint, complete);
+}
+
+std::vector<Row> final_table(std::vector<Row> rows, std::size_t combinations) {
+  std::stable_sort(rows.begin(), rows.end(),
+                   [](const Row& a, const Row& b) { return a.combination < b.combination; });
+  std::vector<Row> out;
+  for (auto& r : rows) {
+    if (r.combination >= combinations)
+      throw InputError("sweep row " + std::to_string(r.combination) + " is not in this plan");
+    if (!out.empty() && out.back().combination == r.combination) {
+      if (out.back().id != r.id)
+        throw InputError("two different rows for combination " + std::to_string(r.combination));
+      continue;  // the same combination twice (cannot happen with --resume; keep the first)
+    }
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+std::string rows_csv(const std::vector<Row>& rows, const SweepConfig& config) {
+  const std::vector<double>& taus = config.evaluate.taus;
+  std::string s = "combination,id,dataset";
+  for (const auto& slot : config.chain) {
+    s += ',';
+    s += slot.column;
+    s += ',';
+    s += slot.params_column;
+  }
+  s += ",input_points,filtered_points,points,deviation_pct,accuracy_mean,completeness_mean,chamfer";
+  for (double t : taus) {
+    const std::string n = num(t);
+    s += ",precision@" + n + ",recall@" + n + ",fscore@" + n;
+  }
+  s += ",removed_labelled_outliers,seconds_filter,seconds_upsample,seconds_eval\n";
+  char b[64];
+  auto g = [&](double v) {
+    std::snprintf(b, sizeof b, ",%.9g", v);
+    s += b;
+  };
+  for (const auto& r : rows) {
+    s += std::to_string(r.combination) + ",\"" + r.id + "\"," + r.dataset;
+    for (const auto& c : r.chain) {
+      s += ',';
+      s += c.method;
+      s += ',';
+      s += c.params;
+    }
+    for (std::size_t v : {r.input_points, r.filtered_points, r.points}) {
+      s += ',';
+      s += std::to_string(v);
+    }
+    if (r.evaluated) {
+      for (double v : {r.deviation_pct, r.accuracy_mean, r.completeness_mean, r.chamfer}) g(v);
+      for (std::size_t i = 0; i < taus.size(); ++i) {
+        if (i < r.per_tau.size()) {
+          g(r.per_tau[i].precision);
+          g(r.per_tau[i].recall);
+          g(r.per_tau[i].fscore);
+        } else {
+          s += ",,,";
+        }
+      }
+    } else {
+      s += ",,,,";
+      for (std::size_t i = 0; i < taus.size(); ++i) s += ",,,";
+    }
+    s += ',';
+    s += std::to_string(r.removed_labelled_outliers);
+    for (double v : {r.seconds_filter, r.seconds_upsample, r.seconds_eval}) g(v);
+    s += "\n";
+  }
+  return s;
+}
+
+std::string rows_json(const std::vector<Row>& rows) {
+  std::string s = "[\n";
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    s += "  " + row_to_json(rows[i]) + (i + 1 < rows.size() ? ",\n" : "\n");
+  return s + "]\n";
+}
+
+}  // namespace slampost::pipeline
