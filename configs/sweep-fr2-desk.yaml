@@ -7,13 +7,16 @@
 datasets:
   - preset: fr2-desk
     seed: 1
-filters:
-  statistical: {k: [10, 20, 30, 50, 80], std: {from: 0.1, to: 100, step: 0.1}}
-  radius: {radius: [3x, 4x, 6x, 8x, 10x], min_neighbors: [1, 2, 3, 4, 5, 6]}
-upsample:
-  sample-local-plane: {search_radius: 4x, upsampling_radius: 1.5x, step: 0.75x}
-  random-uniform-density: {search_radius: 4x, density: 50}
-  voxel-grid-dilation: {search_radius: 8x, voxel_size: 2x, iterations: [1, 3]}
+chain:
+  - one-of:                     # the outlier filter, or none
+      - none
+      - statistical: {k: [10, 20, 30, 50, 80], std: {from: 0.1, to: 100, step: 0.1}}
+      - radius: {radius: [3x, 4x, 6x, 8x, 10x], min_neighbors: [1, 2, 3, 4, 5, 6]}
+  - one-of:                     # the upsampler, or none
+      - none
+      - sample-local-plane: {search_radius: 4x, upsampling_radius: 1.5x, step: 0.75x}
+      - random-uniform-density: {search_radius: 4x, density: 50}
+      - voxel-grid-dilation: {search_radius: 8x, voxel_size: 2x, iterations: [1, 3]}
 evaluate:
   tau: [0.02, 0.05]
   crop: box

@@ -9,10 +9,9 @@ datasets:
   - preset: malaga-10m
     seed: 1
     segments: {from: 0, to: 44, step: 1}
-filters:
-  statistical: {k: 10, std: 1.7}
-upsample:
-  voxel-grid-dilation: {search_radius: 8x, voxel_size: 2x, iterations: 3}
+chain:
+  - one-of: [none, {statistical: {k: 10, std: 1.7}}]
+  - one-of: [none, {voxel-grid-dilation: {search_radius: 8x, voxel_size: 2x, iterations: 3}}]
 evaluate:
   tau: [0.02, 0.05]
   crop: box

@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
 # CLI tests of `slampost sweep` on a small file dataset (registered in ctest):
+# The sweep is a 3-slot chain (filter or none, a second radius filter or none, an upsampler or
+# none) over two file datasets.
 #   resume SLAMPOST WORKDIR      a --stop-after crash plus a torn line, and a real kill -9
 #                                halfway, each then --resume: the same final table as an
 #                                uninterrupted run
@@ -18,13 +20,17 @@ cat > sweep.yaml <<'YAML'
 datasets:
   - {map: map.ply, reference: ref.ply}
   - {map: map2.ply, reference: ref2.ply}
-filters:
-  statistical: {k: [8, 20], std: {from: 0.5, to: 3.0, step: 0.5}}
-  radius: {radius: [3x, 5x], min_neighbors: [1, 3]}
-upsample:
-  voxel-grid-dilation: {search_radius: 6x, voxel_size: [1x, 1.5x], iterations: 1}
-  random-uniform-density: {search_radius: 4x, density: 20}
-  sample-local-plane: {search_radius: 4x, upsampling_radius: 1.2x, step: 0.6x}
+chain:
+  - one-of:
+      - none
+      - statistical: {k: [8, 20], std: {from: 0.5, to: 3.0, step: 0.5}}
+      - radius: {radius: [3x, 5x], min_neighbors: [1, 3]}
+  - one-of: [none, {radius: {radius: 4x, min_neighbors: 2}}]
+  - one-of:
+      - none
+      - voxel-grid-dilation: {search_radius: 6x, voxel_size: [1x, 1.5x], iterations: 1}
+      - random-uniform-density: {search_radius: 4x, density: 20}
+      - sample-local-plane: {search_radius: 4x, upsampling_radius: 1.2x, step: 0.6x}
 evaluate: {tau: [0.02, 0.05]}
 YAML
 strip() { awk -F, -v OFS=, '{NF -= 3; print}' "$1"; }
@@ -35,16 +41,16 @@ same() {
   echo "ok: $2 equals $1 ($(($(wc -l < "$1") - 1)) rows)"
 }
 # A config error is reported with file:line:column before any work (exit 2, nothing written).
-printf 'datasets:\n  - {map: map.ply}\nupsample:\n  voxel-grid-dilation: {iterations: [1, lots]}\n' > bad.yaml
+printf 'datasets:\n  - {map: map.ply}\nchain:\n  - voxel-grid-dilation: {iterations: [1, lots]}\n' > bad.yaml
 set +e
 "$S" sweep bad.yaml --out bad 2> bad.txt
 rc=$?
 set -e
-grep -q "bad.yaml:4:41: upsample.voxel-grid-dilation.iterations: expected a number, got 'lots'" bad.txt &&
+grep -q "bad.yaml:4:43: chain\[1\].voxel-grid-dilation.iterations: expected a number, got 'lots'" bad.txt &&
   [ "$rc" = 2 ] && [ ! -e bad ] || { echo "FAIL: config error: rc $rc, $(cat bad.txt)"; exit 1; }
 "$S" sweep sweep.yaml --out full --threads 1 -q
 total=$(($(wc -l < full/results.csv) - 1))
-[ "$total" = $((2 * 17 * 5)) ] || { echo "FAIL: $total rows"; exit 1; }
+[ "$total" = $((2 * 17 * 2 * 5)) ] || { echo "FAIL: $total rows"; exit 1; }
 
 if [ "$mode" = resume ]; then
   # 1. A simulated crash (exit 3 right after logging 40 rows, no final outputs), then a torn line.
