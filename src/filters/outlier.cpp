@@ -5,18 +5,18 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <optional>
 #include <string>
 
-
+#include "../search/float_bound.hpp"
+#include "../search/lane_table.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/core/memory.hpp"
 #include "slampost/core/random.hpp"
 #include "slampost/search/cell_grid.hpp"
 #include "slampost/search/kdtree.hpp"
-#include "../search/float_bound.hpp"
-#include "../search/lane_table.hpp"
 
 namespace slampost::filters {
 namespace {
@@ -35,8 +35,10 @@ void split_by(const std::vector<char>& inlier, bool negative, FilterResult& r) {
   std::size_t a = 0, b = 0;
   for (std::size_t i = 0; i < inlier.size(); ++i) {
     const bool keep = (inlier[i] != 0) != negative;
-    if (keep) r.kept[a++] = static_cast<std::uint32_t>(i);
-    else r.removed[b++] = static_cast<std::uint32_t>(i);
+    if (keep)
+      r.kept[a++] = static_cast<std::uint32_t>(i);
+    else
+      r.removed[b++] = static_cast<std::uint32_t>(i);
   }
 }
 
@@ -67,11 +69,11 @@ R with_duplicates(const PointCloud& cloud, Duplicates mode, Run&& run, Expand&& 
     if (rep[i] != i) r.merged.push_back(static_cast<std::uint32_t>(i));
     (keep[i] ? r.kept : r.removed).push_back(static_cast<std::uint32_t>(i));
   }
-  expand(ru, r, [&](std::size_t i) { return slot[rep[i]]; }, n);
+  expand(
+      ru, r, [&](std::size_t i) { return slot[rep[i]]; }, n);
   r.seconds = since(t0);
   return r;
 }
-
 
 /// Writes the indices j < n with f[j] <= t, ascending, to out (which must have room for n + 3:
 /// the SIMD path stores 4 lanes at a time); returns their count. NaNs are never below t.
@@ -162,14 +164,15 @@ struct GridMeanDistance {
   // The candidate block, copied contiguously (one vectorised distance loop per query).
   std::vector<float> bx, by, bz;
   std::size_t total = 0;
-  std::vector<float> fdist;          // float squared distances of the candidates
-  std::vector<std::uint32_t> surv;   // candidates under the float threshold
-  std::vector<double> sel;           // exact squared distances under the threshold
+  std::vector<float> fdist;         // float squared distances of the candidates
+  std::vector<std::uint32_t> surv;  // candidates under the float threshold
+  std::vector<double> sel;          // exact squared distances under the threshold
 
   /// Loads the points of the block of cells within `ring` of cell c, in run order.
   void load(const std::array<std::int64_t, 3>& c, std::int64_t ring) {
     total = 0;
-    grid.for_each_run(c[0], c[1], c[2], ring, [&](std::uint32_t b, std::uint32_t e) { total += e - b; });
+    grid.for_each_run(c[0], c[1], c[2], ring,
+                      [&](std::uint32_t b, std::uint32_t e) { total += e - b; });
     if (bx.size() < total) {
       for (auto* v : {&bx, &by, &bz, &fdist}) v->resize(total * 2);
       surv.resize(total * 2 + 4);  // compact_below writes up to 3 slots past its count
@@ -177,9 +180,12 @@ struct GridMeanDistance {
     }
     std::size_t o = 0;
     grid.for_each_run(c[0], c[1], c[2], ring, [&](std::uint32_t b, std::uint32_t e) {
-      std::copy(grid.xs.begin() + b, grid.xs.begin() + e, bx.begin() + static_cast<std::ptrdiff_t>(o));
-      std::copy(grid.ys.begin() + b, grid.ys.begin() + e, by.begin() + static_cast<std::ptrdiff_t>(o));
-      std::copy(grid.zs.begin() + b, grid.zs.begin() + e, bz.begin() + static_cast<std::ptrdiff_t>(o));
+      std::copy(grid.xs.begin() + b, grid.xs.begin() + e,
+                bx.begin() + static_cast<std::ptrdiff_t>(o));
+      std::copy(grid.ys.begin() + b, grid.ys.begin() + e,
+                by.begin() + static_cast<std::ptrdiff_t>(o));
+      std::copy(grid.zs.begin() + b, grid.zs.begin() + e,
+                bz.begin() + static_cast<std::ptrdiff_t>(o));
       o += e - b;
     });
   }
@@ -187,7 +193,8 @@ struct GridMeanDistance {
   /// Ring-`ring` block around cell c. hint2: a guess of the (k+1)-th squared distance, updated
   /// on return with the (k+1)-th squared distance among the block's points (an upper bound of
   /// the true one) whenever the block holds k+1 points, even when the result is not exact.
-  bool operator()(const Eigen::Vector3f& q, const std::array<std::int64_t, 3>& c, std::int64_t ring, double& hint2, double& mean) {
+  bool operator()(const Eigen::Vector3f& q, const std::array<std::int64_t, 3>& c, std::int64_t ring,
+                  double& hint2, double& mean) {
     load(c, ring);
     return solve(q, grid.block_clearance(q, c[0], c[1], c[2], ring), hint2, mean);
   }
@@ -213,14 +220,16 @@ struct GridMeanDistance {
     const double qx = q.x(), qy = q.y(), qz = q.z();
     std::size_t m = 0;
     for (int attempt = 0;; ++attempt) {
-      const float ft = t2 == std::numeric_limits<double>::infinity() ? std::numeric_limits<float>::infinity()
-                                                                    : static_cast<float>(t2 * (1.0 + 1e-5)) + 1e-37f;
+      const float ft = t2 == std::numeric_limits<double>::infinity()
+                           ? std::numeric_limits<float>::infinity()
+                           : static_cast<float>(t2 * (1.0 + 1e-5)) + 1e-37f;
       const std::uint32_t* S = surv.data();
       const std::size_t ns = compact_below(F, total, ft, surv.data());
       m = 0;
       for (std::size_t j = 0; j < ns; ++j) {
         const std::uint32_t i = S[j];
-        const double dx = qx - static_cast<double>(X[i]), dy = qy - static_cast<double>(Y[i]), dz = qz - static_cast<double>(Z[i]);
+        const double dx = qx - static_cast<double>(X[i]), dy = qy - static_cast<double>(Y[i]),
+                     dz = qz - static_cast<double>(Z[i]);
         const double d = dx * dx + dy * dy + dz * dz;
         sel[m] = d;
         m += d <= t2;
@@ -255,17 +264,26 @@ struct SoaDataset {
   const float* z;
   std::size_t n;
   std::size_t kdtree_get_point_count() const { return n; }
-  float kdtree_get_pt(std::uint32_t i, std::size_t d) const { return d == 0 ? x[i] : d == 1 ? y[i] : z[i]; }
+  float kdtree_get_pt(std::uint32_t i, std::size_t d) const {
+    return d == 0 ? x[i] : d == 1 ? y[i] : z[i];
+  }
   template <class BBox>
-  bool kdtree_get_bbox(BBox&) const { return false; }
+  bool kdtree_get_bbox(BBox&) const {
+    return false;
+  }
   /// Exact (double) squared distance from (qx, qy, qz) to point i.
   double sq_dist(double qx, double qy, double qz, std::uint32_t i) const {
-    const double dx = qx - static_cast<double>(x[i]), dy = qy - static_cast<double>(y[i]), dz = qz - static_cast<double>(z[i]);
+    const double dx = qx - static_cast<double>(x[i]), dy = qy - static_cast<double>(y[i]),
+                 dz = qz - static_cast<double>(z[i]);
     return dx * dx + dy * dy + dz * dz;
   }
-  double sq_dist(const Eigen::Vector3f& q, std::uint32_t i) const { return sq_dist(q.x(), q.y(), q.z(), i); }
+  double sq_dist(const Eigen::Vector3f& q, std::uint32_t i) const {
+    return sq_dist(q.x(), q.y(), q.z(), i);
+  }
 };
-using SoaTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, SoaDataset, float>, SoaDataset, 3, std::uint32_t>;
+using SoaTree =
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, SoaDataset, float>,
+                                        SoaDataset, 3, std::uint32_t>;
 
 /// The k+1 smallest exact (double) squared distances to q, ascending, with their points.
 /// nanoflann prunes and pre-filters in float, against search::detail::widen_float_bound of the
@@ -276,9 +294,16 @@ using SoaTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor
 /// known to lie: the search prunes with it from the start.
 class KnnSet {
  public:
-  KnnSet(std::size_t k1, double* d2, std::uint32_t* idx, const SoaDataset& d, const Eigen::Vector3f& q,
-         double bound2 = std::numeric_limits<double>::infinity())
-      : k1_(k1), d2_(d2), idx_(idx), d_(&d), qx_(q.x()), qy_(q.y()), qz_(q.z()), worst_(search::detail::widen_float_bound(bound2)) {}
+  KnnSet(std::size_t k1, double* d2, std::uint32_t* idx, const SoaDataset& d,
+         const Eigen::Vector3f& q, double bound2 = std::numeric_limits<double>::infinity())
+      : k1_(k1),
+        d2_(d2),
+        idx_(idx),
+        d_(&d),
+        qx_(q.x()),
+        qy_(q.y()),
+        qz_(q.z()),
+        worst_(search::detail::widen_float_bound(bound2)) {}
   std::size_t size() const { return n_; }
   bool full() const { return n_ == k1_; }
   float worstDist() const { return worst_; }
@@ -328,195 +353,183 @@ std::uint64_t morton3(std::uint64_t x, std::uint64_t y, std::uint64_t z) {
 /// Mean k-NN distances of every point. Uses the cell grid where it is exact and the kd-tree for
 /// the rest (sparse regions, far outliers, tiny clouds). The work per point and the order of
 /// every sum depend only on the data, never on the thread count.
-std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, const Parallel& par) {
+/// Phase 1 of mean_knn_distances: the k-NN radius, estimated with a coarse grid over a
+/// subsample: on a random 1/s of the points, the radius that holds k/s other points is, in
+/// expectation, the one that holds k of all the points, whatever the local dimension (surface or
+/// volume). The subsample is picked by a hash of the index (deterministic; no pattern of the
+/// input order, such as scan lines, can bias it), and 512 of its points are queried. 0 when the
+/// estimate is unusable (too few answers, a degenerate cloud).
+double estimate_knn_radius(const PointCloud& cloud, std::size_t k, const Eigen::Vector3d& blo,
+                           const Eigen::Vector3d& bhi, const Parallel& par) {
   const std::size_t n = cloud.size();
-  std::vector<double> md;
-  resize_huge(md, n);
-  std::optional<search::CellGrid> grid;  // the real grid, when the cloud has one
-  std::vector<char> done;                // per sorted slot of the grid: answered by it
-  std::optional<SoaTree> soa_tree;       // the fallback over the grid's sorted copy
-  std::optional<SoaDataset> soa;
-  // nanoflann works in float: coordinates beyond 1e15 would overflow its squared distances.
-  // search::KdTree searches such clouds exhaustively; they take the plain path below.
-  bool huge = false;
-  for (const auto& p : cloud.positions) huge |= p.cwiseAbs().maxCoeff() > 1e15f;
-  if (n > 4 * (k + 1) && n >= 256) {
-    // 1. Estimate the k-NN radius with a first, coarse grid over a subsample: on a random
-    //    1/s of the points, the radius that holds k/s other points is, in expectation, the one
-    //    that holds k of all the points, whatever the local dimension (surface or volume). The
-    //    subsample is picked by a hash of the index (deterministic; no pattern of the input
-    //    order, such as scan lines, can bias it), and 512 of its points are queried.
-    // The grids span a robust box (0.1 % quantiles per axis) so that far outliers, clamped into
-    // the border cells, do not stretch the cells; in double, so that huge coordinates cannot
-    // overflow.
-    const auto [blo, bhi] = search::robust_bounds(cloud.positions, 0.001, par);
-    const Eigen::Vector3d e = bhi - blo;
-    const double diag = std::max(e.norm(), 1e-30);
-    const double vol = std::max(e.x() * e.y() * e.z(), std::pow(diag * 1e-3, 3));
-    const std::size_t sub = std::clamp<std::size_t>((k + 1) / 6, 1, std::max<std::size_t>(1, n / 4096));
-    const std::size_t k_sub = std::max<std::size_t>(1, (k + sub / 2) / sub);
-    std::vector<Eigen::Vector3f> sample;
-    if (sub > 1) {
-      sample.reserve(n / sub + n / (4 * sub) + 16);
-      for (std::size_t i = 0; i < n; ++i) {
-        const std::uint64_t z = mix64((static_cast<std::uint64_t>(i) + 1) * Rng::kGolden);
-        if (z % sub == 0) sample.push_back(cloud.positions[i]);
-      }
+  const Eigen::Vector3d e = bhi - blo;
+  const double diag = std::max(e.norm(), 1e-30);
+  const double vol = std::max(e.x() * e.y() * e.z(), std::pow(diag * 1e-3, 3));
+  const std::size_t sub =
+      std::clamp<std::size_t>((k + 1) / 6, 1, std::max<std::size_t>(1, n / 4096));
+  const std::size_t k_sub = std::max<std::size_t>(1, (k + sub / 2) / sub);
+  std::vector<Eigen::Vector3f> sample;
+  if (sub > 1) {
+    sample.reserve(n / sub + n / (4 * sub) + 16);
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint64_t z = mix64((static_cast<std::uint64_t>(i) + 1) * Rng::kGolden);
+      if (z % sub == 0) sample.push_back(cloud.positions[i]);
     }
-    const std::span<const Eigen::Vector3f> est = sub > 1 ? std::span<const Eigen::Vector3f>(sample) : std::span<const Eigen::Vector3f>(cloud.positions);
-    const std::size_t m = est.size();
-    const double h0 = std::cbrt(vol * static_cast<double>(k_sub + 1) / static_cast<double>(m));
-    std::vector<double> radii;
-    if (std::isfinite(h0) && h0 > 0 && m > 4 * (k_sub + 1)) {
-      const search::CellGrid g0(est, h0, 2 * m + 64, blo, bhi, par);
-      GridMeanDistance f{g0, k_sub};
-      const std::size_t samples = std::min<std::size_t>(m, 512);
-      for (std::size_t s = 0; s < samples; ++s) {
-        const std::size_t i = s * m / samples;
-        double hint = 0, mean = 0;
-        const auto c = g0.cell_of(est[i]);
-        for (std::int64_t ring = 1; ring <= 4; ++ring)
-          if (f(est[i], c, ring, hint, mean)) {
-            radii.push_back(std::sqrt(hint));
-            break;
-          }
-      }
-    }
-    if (radii.size() >= 16) {
-      std::nth_element(radii.begin(), radii.begin() + static_cast<std::ptrdiff_t>(radii.size() / 2), radii.end());
-      const double r_med = radii[radii.size() / 2];
-      if (r_med > diag * 1e-9 && std::isfinite(r_med)) {
-        // 2. The real grid: cells about one k-NN radius wide, so the 27-cell block around a
-        //    point usually contains its k nearest neighbours.
-        grid.emplace(cloud.positions, kCellOverRadius * r_med, 4 * n + 64, blo, bhi, par);
-        const search::CellGrid& g = *grid;
-        done.assign(n, 0);
-        if (!huge) soa.emplace(SoaDataset{g.xs.data(), g.ys.data(), g.zs.data(), n});
-        // Points the grid cannot answer exactly go to a kd-tree. When the sample says there
-        // will be some (sparse outliers), the tree is built while the grid pass runs.
-        bool speculative_tree = false;
-        {
-          GridMeanDistance f{g, k};
-          std::size_t fails = 0;
-          const std::size_t samples = std::min<std::size_t>(n, 512);
-          for (std::size_t s = 0; s < samples; ++s) {
-            const std::size_t i = s * n / samples;
-            double hint = r_med * r_med, mean = 0;
-            const auto c = g.cell_of(cloud.positions[i]);
-            fails += !(f(cloud.positions[i], c, kRing, hint, mean) || f(cloud.positions[i], c, kRing + 1, hint, mean));
-          }
-          speculative_tree = fails >= 2 && soa;
+  }
+  const std::span<const Eigen::Vector3f> est =
+      sub > 1 ? std::span<const Eigen::Vector3f>(sample)
+              : std::span<const Eigen::Vector3f>(cloud.positions);
+  const std::size_t m = est.size();
+  const double h0 = std::cbrt(vol * static_cast<double>(k_sub + 1) / static_cast<double>(m));
+  std::vector<double> radii;
+  if (std::isfinite(h0) && h0 > 0 && m > 4 * (k_sub + 1)) {
+    const search::CellGrid g0(est, h0, 2 * m + 64, blo, bhi, par);
+    GridMeanDistance f{g0, k_sub};
+    const std::size_t samples = std::min<std::size_t>(m, 512);
+    for (std::size_t s = 0; s < samples; ++s) {
+      const std::size_t i = s * m / samples;
+      double hint = 0, mean = 0;
+      const auto c = g0.cell_of(est[i]);
+      for (std::int64_t ring = 1; ring <= 4; ++ring)
+        if (f(est[i], c, ring, hint, mean)) {
+          radii.push_back(std::sqrt(hint));
+          break;
         }
-        auto grid_pass = [&] {
-          par.for_range(g.cells(), 64, [&](std::size_t cb, std::size_t ce) {
-            GridMeanDistance f{g, k};
-            GridMeanDistance f2{g, k};  // the next ring, so that f keeps the cell's block
-            const auto dims = g.dims();
-            for (std::size_t cell = cb; cell < ce; ++cell) {
-              if (g.start(cell) == g.start(cell + 1)) continue;
-              const auto ci = static_cast<std::int64_t>(cell);
-              const std::array<std::int64_t, 3> c{ci % dims[0], (ci / dims[0]) % dims[1], ci / (dims[0] * dims[1])};
-              double hint = r_med * r_med;
-              f.load(c, kRing);
-              const search::CellGrid::BlockBox box = g.block_box(c[0], c[1], c[2], kRing);
-              bool next_known = false, next_loaded = false;
-              std::size_t next_total = 0;
-              for (std::uint32_t sl = g.start(cell); sl < g.start(cell + 1); ++sl) {
-                // The query from the grid's sorted copy (the input order may be random).
-                const Eigen::Vector3f q(g.xs[sl], g.ys[sl], g.zs[sl]);
-                double mean;
-                // The cell's block (loaded once for all its points) usually suffices; the next
-                // ring catches points near a cell face.
-                bool ok = f.solve(q, box.clearance(q), hint, mean);
-                if (!ok) {
-                  // The next ring's block, loaded once per cell. Sparse points (outliers) have
-                  // fewer than k+1 points even there: counting them is cheaper than loading
-                  // the block to fail in solve().
-                  if (!next_known) {
-                    next_total = 0;
-                    g.for_each_run(c[0], c[1], c[2], kRing + 1, [&](std::uint32_t b, std::uint32_t e) { next_total += e - b; });
-                    next_known = true;
-                  }
-                  if (next_total >= k + 1) {
-                    if (!next_loaded) {
-                      f2.load(c, kRing + 1);
-                      next_loaded = true;
-                    }
-                    double h1 = hint;
-                    ok = f2.solve(q, g.block_clearance(q, c[0], c[1], c[2], kRing + 1), h1, mean);
-                  }
-                }
-                if (ok) {
-                  md[g.order[sl]] = mean;
-                  done[sl] = 1;
-                }
-              }
+    }
+  }
+  if (radii.size() < 16) return 0.0;
+  std::nth_element(radii.begin(), radii.begin() + static_cast<std::ptrdiff_t>(radii.size() / 2),
+                   radii.end());
+  const double r_med = radii[radii.size() / 2];
+  return r_med > diag * 1e-9 && std::isfinite(r_med) ? r_med : 0.0;
+}
+
+/// Whether some of 512 sample points need more than the grid's two rings (sparse outliers):
+/// then the kd-tree for them is worth building while the grid pass runs.
+bool expect_grid_misses(const search::CellGrid& g, const PointCloud& cloud, std::size_t k,
+                        double r_med) {
+  const std::size_t n = cloud.size();
+  GridMeanDistance f{g, k};
+  std::size_t fails = 0;
+  const std::size_t samples = std::min<std::size_t>(n, 512);
+  for (std::size_t s = 0; s < samples; ++s) {
+    const std::size_t i = s * n / samples;
+    double hint = r_med * r_med, mean = 0;
+    const auto c = g.cell_of(cloud.positions[i]);
+    fails += !(f(cloud.positions[i], c, kRing, hint, mean) ||
+               f(cloud.positions[i], c, kRing + 1, hint, mean));
+  }
+  return fails >= 2;
+}
+
+/// Phase 2: every point whose k nearest neighbours the cell's block (or the next ring) proves;
+/// md by input index, done by sorted slot.
+void grid_pass(const search::CellGrid& g, std::size_t k, double r_med, const Parallel& par,
+               std::vector<double>& md, std::vector<char>& done) {
+  par.for_range(g.cells(), 64, [&](std::size_t cb, std::size_t ce) {
+    GridMeanDistance f{g, k};
+    GridMeanDistance f2{g, k};  // the next ring, so that f keeps the cell's block
+    const auto dims = g.dims();
+    for (std::size_t cell = cb; cell < ce; ++cell) {
+      if (g.start(cell) == g.start(cell + 1)) continue;
+      const auto ci = static_cast<std::int64_t>(cell);
+      const std::array<std::int64_t, 3> c{ci % dims[0], (ci / dims[0]) % dims[1],
+                                          ci / (dims[0] * dims[1])};
+      double hint = r_med * r_med;
+      f.load(c, kRing);
+      const search::CellGrid::BlockBox box = g.block_box(c[0], c[1], c[2], kRing);
+      bool next_known = false, next_loaded = false;
+      std::size_t next_total = 0;
+      for (std::uint32_t sl = g.start(cell); sl < g.start(cell + 1); ++sl) {
+        // The query from the grid's sorted copy (the input order may be random).
+        const Eigen::Vector3f q(g.xs[sl], g.ys[sl], g.zs[sl]);
+        double mean;
+        // The cell's block (loaded once for all its points) usually suffices; the next
+        // ring catches points near a cell face.
+        bool ok = f.solve(q, box.clearance(q), hint, mean);
+        if (!ok) {
+          // The next ring's block, loaded once per cell. Sparse points (outliers) have
+          // fewer than k+1 points even there: counting them is cheaper than loading
+          // the block to fail in solve().
+          if (!next_known) {
+            next_total = 0;
+            g.for_each_run(c[0], c[1], c[2], kRing + 1,
+                           [&](std::uint32_t b, std::uint32_t e) { next_total += e - b; });
+            next_known = true;
+          }
+          if (next_total >= k + 1) {
+            if (!next_loaded) {
+              f2.load(c, kRing + 1);
+              next_loaded = true;
             }
-          });
-        };
-        auto build_tree = [&] {
-          soa_tree.emplace(3, *soa, nanoflann::KDTreeSingleIndexAdaptorParams(16, nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex));
-          soa_tree->buildIndex();
-        };
-        if (speculative_tree) par.invoke(build_tree, grid_pass);
-        else grid_pass();
-        if (soa) {
-          // 3. The rest, in Morton order of their cells: consecutive queries are close, so the
-          //    previous query's k+1 neighbours give the next one a tight starting bound.
-          std::vector<std::pair<std::uint64_t, std::uint32_t>> rest;
-          for (std::uint32_t sl = 0; sl < n; ++sl)
-            if (!done[sl]) {
-              const auto c = g.cell_of(Eigen::Vector3f(g.xs[sl], g.ys[sl], g.zs[sl]));
-              rest.emplace_back(morton3(static_cast<std::uint64_t>(c[0]), static_cast<std::uint64_t>(c[1]), static_cast<std::uint64_t>(c[2])), sl);
-            }
-          if (rest.empty()) return md;
-          std::sort(rest.begin(), rest.end());
-          if (!soa_tree) build_tree();
-          par.for_range(rest.size(), 256, [&](std::size_t b, std::size_t e) {
-            std::vector<double> d2(k + 1);
-            std::vector<std::uint32_t> idx(k + 1), prev;
-            for (std::size_t r = b; r < e; ++r) {
-              const std::uint32_t sl = rest[r].second;
-              const Eigen::Vector3f q(g.xs[sl], g.ys[sl], g.zs[sl]);
-              // The previous query's k+1 neighbours are k+1 points within the farthest of them.
-              double bound2 = std::numeric_limits<double>::infinity();
-              if (!prev.empty()) {
-                bound2 = 0.0;
-                for (const std::uint32_t i : prev) bound2 = std::max(bound2, soa->sq_dist(q, i));
-              }
-              KnnSet set(k + 1, d2.data(), idx.data(), *soa, q, bound2);
-              soa_tree->findNeighbors(set, q.data(), nanoflann::SearchParams());
-              if (!set.full()) {
-                // Defensive: k+1 points lie within a valid bound and widen_float_bound keeps float
-                // rounding from hiding them, so the set is full; a wrong mean would be silent.
-                set = KnnSet(k + 1, d2.data(), idx.data(), *soa, q);
-                soa_tree->findNeighbors(set, q.data(), nanoflann::SearchParams());
-              }
-              // Ascending, as the kd-tree path below sums them; the query itself is one of
-              // the zeros (n > k + 1 here, so the set is full).
-              double sum = 0.0;
-              for (std::size_t j = 0; j <= k; ++j) sum += std::sqrt(d2[j]);
-              md[g.order[sl]] = sum / static_cast<double>(k);
-              prev.swap(idx);
-              if (idx.size() != k + 1) idx.resize(k + 1);
-            }
-          });
-          return md;
+            double h1 = hint;
+            ok = f2.solve(q, g.block_clearance(q, c[0], c[1], c[2], kRing + 1), h1, mean);
+          }
+        }
+        if (ok) {
+          md[g.order[sl]] = mean;
+          done[sl] = 1;
         }
       }
     }
-  }
-  // The plain path: tiny or degenerate clouds, huge coordinates; every point not answered yet.
-  std::vector<std::uint32_t> rest;
-  if (grid) {
-    for (std::uint32_t sl = 0; sl < n; ++sl)
-      if (!done[sl]) rest.push_back(grid->order[sl]);
-    std::sort(rest.begin(), rest.end());
-  } else {
-    rest.resize(n);
-    for (std::size_t i = 0; i < n; ++i) rest[i] = static_cast<std::uint32_t>(i);
-  }
-  if (rest.empty()) return md;
+  });
+}
+
+/// Phase 3: the points the grid could not answer, from the kd-tree over the grid's sorted copy
+/// (built here when the grid pass did not build it), in Morton order of their cells:
+/// consecutive queries are close, so the previous query's k+1 neighbours give the next one a
+/// tight starting bound.
+void tree_pass(const search::CellGrid& g, std::size_t k, const SoaDataset& soa_data,
+               std::optional<SoaTree>& soa_tree, const std::function<void()>& build_tree,
+               const std::vector<char>& done, const Parallel& par, std::vector<double>& md) {
+  const std::size_t n = done.size();
+  const SoaDataset* soa = &soa_data;
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> rest;
+  for (std::uint32_t sl = 0; sl < n; ++sl)
+    if (!done[sl]) {
+      const auto c = g.cell_of(Eigen::Vector3f(g.xs[sl], g.ys[sl], g.zs[sl]));
+      rest.emplace_back(morton3(static_cast<std::uint64_t>(c[0]), static_cast<std::uint64_t>(c[1]),
+                                static_cast<std::uint64_t>(c[2])),
+                        sl);
+    }
+  if (rest.empty()) return;
+  std::sort(rest.begin(), rest.end());
+  if (!soa_tree) build_tree();
+  par.for_range(rest.size(), 256, [&](std::size_t b, std::size_t e) {
+    std::vector<double> d2(k + 1);
+    std::vector<std::uint32_t> idx(k + 1), prev;
+    for (std::size_t r = b; r < e; ++r) {
+      const std::uint32_t sl = rest[r].second;
+      const Eigen::Vector3f q(g.xs[sl], g.ys[sl], g.zs[sl]);
+      // The previous query's k+1 neighbours are k+1 points within the farthest of them.
+      double bound2 = std::numeric_limits<double>::infinity();
+      if (!prev.empty()) {
+        bound2 = 0.0;
+        for (const std::uint32_t i : prev) bound2 = std::max(bound2, soa->sq_dist(q, i));
+      }
+      KnnSet set(k + 1, d2.data(), idx.data(), *soa, q, bound2);
+      soa_tree->findNeighbors(set, q.data(), nanoflann::SearchParams());
+      if (!set.full()) {
+        // Defensive: k+1 points lie within a valid bound and widen_float_bound keeps float
+        // rounding from hiding them, so the set is full; a wrong mean would be silent.
+        set = KnnSet(k + 1, d2.data(), idx.data(), *soa, q);
+        soa_tree->findNeighbors(set, q.data(), nanoflann::SearchParams());
+      }
+      // Ascending, as the kd-tree path below sums them; the query itself is one of
+      // the zeros (n > k + 1 here, so the set is full).
+      double sum = 0.0;
+      for (std::size_t j = 0; j <= k; ++j) sum += std::sqrt(d2[j]);
+      md[g.order[sl]] = sum / static_cast<double>(k);
+      prev.swap(idx);
+      if (idx.size() != k + 1) idx.resize(k + 1);
+    }
+  });
+}
+
+/// The plain path: tiny or degenerate clouds, huge coordinates; the points `rest` (input
+/// indices) by kd-tree k-NN.
+void plain_pass(const PointCloud& cloud, std::size_t k, const std::vector<std::uint32_t>& rest,
+                const Parallel& par, std::vector<double>& md) {
   const search::KdTree tree(cloud);
   par.for_range(rest.size(), 256, [&](std::size_t b, std::size_t e) {
     std::vector<std::uint32_t> idx(k + 1);
@@ -538,12 +551,71 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k, c
       md[i] = used ? sum / static_cast<double>(used) : 0.0;
     }
   });
+}
+
+std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k,
+                                       const Parallel& par) {
+  const std::size_t n = cloud.size();
+  std::vector<double> md;
+  resize_huge(md, n);
+  std::optional<search::CellGrid> grid;  // the real grid, when the cloud has one
+  std::vector<char> done;                // per sorted slot of the grid: answered by it
+  // nanoflann works in float: coordinates beyond 1e15 would overflow its squared distances.
+  // search::KdTree searches such clouds exhaustively; they take the plain path below.
+  bool huge = false;
+  for (const auto& p : cloud.positions) huge |= p.cwiseAbs().maxCoeff() > 1e15f;
+  if (n > 4 * (k + 1) && n >= 256) {
+    // The grids span a robust box (0.1 % quantiles per axis) so that far outliers, clamped into
+    // the border cells, do not stretch the cells; in double, so that huge coordinates cannot
+    // overflow.
+    const auto [blo, bhi] = search::robust_bounds(cloud.positions, 0.001, par);
+    const double r_med = estimate_knn_radius(cloud, k, blo, bhi, par);
+    if (r_med > 0) {
+      // The real grid: cells about one k-NN radius wide, so the 27-cell block around a point
+      // usually contains its k nearest neighbours.
+      grid.emplace(cloud.positions, kCellOverRadius * r_med, 4 * n + 64, blo, bhi, par);
+      const search::CellGrid& g = *grid;
+      done.assign(n, 0);
+      std::optional<SoaDataset> soa;  // the fallback kd-tree over the grid's sorted copy
+      std::optional<SoaTree> soa_tree;
+      if (!huge) soa.emplace(SoaDataset{g.xs.data(), g.ys.data(), g.zs.data(), n});
+      const std::function<void()> build_tree = [&] {
+        soa_tree.emplace(3, *soa,
+                         nanoflann::KDTreeSingleIndexAdaptorParams(
+                             16, nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex));
+        soa_tree->buildIndex();
+      };
+      // When the sample says some points will need the tree, it is built while the grid pass
+      // runs.
+      const bool speculative_tree = expect_grid_misses(g, cloud, k, r_med) && soa;
+      auto pass = [&] { grid_pass(g, k, r_med, par, md, done); };
+      if (speculative_tree)
+        par.invoke(build_tree, pass);
+      else
+        pass();
+      if (soa) {
+        tree_pass(g, k, *soa, soa_tree, build_tree, done, par, md);
+        return md;
+      }
+    }
+  }
+  std::vector<std::uint32_t> rest;
+  if (grid) {
+    for (std::uint32_t sl = 0; sl < n; ++sl)
+      if (!done[sl]) rest.push_back(grid->order[sl]);
+    std::sort(rest.begin(), rest.end());
+  } else {
+    rest.resize(n);
+    for (std::size_t i = 0; i < n; ++i) rest[i] = static_cast<std::uint32_t>(i);
+  }
+  if (!rest.empty()) plain_pass(cloud, k, rest, par, md);
   return md;
 }
 
 /// min(number of points within r of each point, stop) including the point itself, from a grid
 /// of cells at least r wide (so the 27-cell block always holds every neighbour).
-std::vector<std::uint32_t> radius_counts(const PointCloud& cloud, double r, std::size_t stop, const Parallel& par) {
+std::vector<std::uint32_t> radius_counts(const PointCloud& cloud, double r, std::size_t stop,
+                                         const Parallel& par) {
   const std::size_t n = cloud.size();
   std::vector<std::uint32_t> cnt(n, 0);
   if (n == 0) return cnt;
@@ -560,7 +632,9 @@ std::vector<std::uint32_t> radius_counts(const PointCloud& cloud, double r, std:
         std::size_t found = 0;
         g.for_each_run(c[0], c[1], c[2], 1, [&](std::uint32_t b, std::uint32_t e) {
           for (std::uint32_t j = b; j < e && found < stop; ++j) {
-            const double dx = qx - static_cast<double>(g.xs[j]), dy = qy - static_cast<double>(g.ys[j]), dz = qz - static_cast<double>(g.zs[j]);
+            const double dx = qx - static_cast<double>(g.xs[j]),
+                         dy = qy - static_cast<double>(g.ys[j]),
+                         dz = qz - static_cast<double>(g.zs[j]);
             found += dx * dx + dy * dy + dz * dz <= r2;
           }
         });
@@ -605,8 +679,10 @@ StatisticalResult statistical_outlier_removal(const PointCloud& cloud, const Sta
           for (std::size_t i = 0; i < n; ++i) r.mean_distances[i] = ru.mean_distances[slot_of(i)];
         });
   }
-  if (p.k < 1) throw ParameterError("statistical filter: k must be >= 1, got " + std::to_string(p.k));
-  if (!std::isfinite(p.std_mul)) throw ParameterError("statistical filter: std multiplier must be finite");
+  if (p.k < 1)
+    throw ParameterError("statistical filter: k must be >= 1, got " + std::to_string(p.k));
+  if (!std::isfinite(p.std_mul))
+    throw ParameterError("statistical filter: std multiplier must be finite");
   const auto t0 = std::chrono::steady_clock::now();
   StatisticalResult r;
   const std::size_t n = cloud.size();
@@ -642,8 +718,11 @@ RadiusResult radius_outlier_removal(const PointCloud& cloud, const RadiusParams&
           for (std::size_t i = 0; i < n; ++i) r.neighbor_counts[i] = ru.neighbor_counts[slot_of(i)];
         });
   }
-  if (!(p.radius > 0.0) || !std::isfinite(p.radius)) throw ParameterError("radius filter: radius must be a finite number > 0");
-  if (p.min_neighbors < 0) throw ParameterError("radius filter: min neighbours must be >= 0, got " + std::to_string(p.min_neighbors));
+  if (!(p.radius > 0.0) || !std::isfinite(p.radius))
+    throw ParameterError("radius filter: radius must be a finite number > 0");
+  if (p.min_neighbors < 0)
+    throw ParameterError("radius filter: min neighbours must be >= 0, got " +
+                         std::to_string(p.min_neighbors));
   const auto t0 = std::chrono::steady_clock::now();
   RadiusResult r;
   const std::size_t n = cloud.size();

@@ -1,0 +1,86 @@
+#pragma once
+// Internal to src/sim: the simulator's shared pieces (independent random streams, camera poses,
+// the built-in and orbit paths in paths.cpp).
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+#include <vector>
+
+#include "slampost/core/random.hpp"
+#include "slampost/sim/scene.hpp"
+
+namespace slampost::sim::detail {
+
+using V3 = Eigen::Vector3d;
+using Quat = Eigen::Quaterniond;
+
+inline constexpr double kPi = std::numbers::pi;
+
+/// Seed of an independent stream: SplitMix64 finalizer over (seed, stream, index).
+inline std::uint64_t mix(std::uint64_t x) {
+  x ^= x >> 30;
+  x *= 0xBF58476D1CE4E5B9ull;
+  x ^= x >> 27;
+  x *= 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+inline std::uint64_t stream_seed(std::uint64_t seed, std::uint64_t stream, std::uint64_t index = 0,
+                          std::uint64_t index2 = 0) {
+  std::uint64_t h = mix(seed + 0x9E3779B97F4A7C15ull);
+  h = mix(h ^ (stream * 0xD6E8FEB86659FD93ull));
+  h = mix(h ^ (index + 0x632BE59BD9B4E019ull));
+  return mix(h ^ (index2 * 0x9E3779B97F4A7C15ull + 1));
+}
+enum Stream : std::uint64_t {
+  kLayout = 1,
+  kPath,
+  kCandidate,
+  kScore,
+  kMatch,
+  kPoint,
+  kGross,
+  kDrift,
+  kFrameNoise,
+  kTransform,
+  kReference,
+  kEdge
+};
+
+struct Pose {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // camera -> world
+  V3 c = V3::Zero();                                // camera centre, world
+};
+
+inline Pose look_at(const V3& pos, const V3& target) {
+  V3 f = (target - pos).normalized();
+  V3 up(0, 0, 1);
+  if (std::abs(f.dot(up)) > 0.99) up = V3(0, 1, 0);
+  const V3 x = f.cross(up).normalized();
+  const V3 y = f.cross(x);
+  Pose p;
+  p.R.col(0) = x;
+  p.R.col(1) = y;
+  p.R.col(2) = f;
+  p.c = pos;
+  return p;
+}
+
+inline Eigen::Matrix3d small_rotation(const V3& w) {
+  const double a = w.norm();
+  if (a < 1e-300) return Eigen::Matrix3d::Identity();
+  return Eigen::AngleAxisd(a, w / a).toRotationMatrix();
+}
+
+inline V3 normal3(Rng& r) {
+  return {r.normal(), r.normal(), r.normal()};
+}
+
+/// The built-in path of a scene (world frame, camera -> world poses), at `rate` Hz.
+std::vector<Pose> builtin_path(SceneKind kind, double rate, double duration, std::uint64_t seed);
+
+/// An orbit around a bounding box (axis = the smallest extent), looking at its centre.
+std::vector<Pose> orbit_path(const V3& lo, const V3& hi, double rate, double duration);
+
+}  // namespace slampost::sim::detail

@@ -1,0 +1,151 @@
+// The simulator's outputs: scenario.json (every parameter and figure of a run) and the files
+// of `slampost simulate`.
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <system_error>
+
+#include "sim_detail.hpp"
+#include "slampost/core/error.hpp"
+#include "slampost/io/cloud_io.hpp"
+#include "slampost/io/file.hpp"
+#include "slampost/io/trajectory_io.hpp"
+#include "slampost/sim/simulator.hpp"
+
+namespace slampost::sim {
+
+using namespace detail;
+
+std::string scenario_json(const SimResult& r) {
+  using json = nlohmann::ordered_json;
+  const SimParams& p = r.params;
+  auto v3 = [](const V3& v) { return json::array({v.x(), v.y(), v.z()}); };
+  json j;
+  j["generator"] = "slampost simulate";
+  j["preset"] = p.preset;
+  j["seed"] = p.seed;
+  j["segment"] = p.segment;
+  j["segment_seed"] = segment_seed(p.seed, p.segment);
+  j["scene"] = {
+      {"name", r.scene.name},
+      {"file", p.scene_file.string()},
+      {"kind", p.scene_file.empty() ? std::string(to_string(p.scene)) : std::string("external")},
+      {"triangles", r.scene.mesh.triangles.size()},
+      {"cloud_points", r.scene.cloud.size()},
+      {"visibility",
+       r.scene.is_cloud() ? "z-buffer of the dense cloud (4x4 px cells)" : "BVH ray casting"}};
+  j["trajectory"] = {
+      {"file", p.trajectory_file.string()},
+      {"source", p.trajectory_file.empty()
+                     ? (p.scene_file.empty() ? "built-in path" : "orbit around the scene")
+                     : "file"},
+      {"frame_rate", p.frame_rate},
+      {"duration", p.duration}};
+  j["camera"] = {{"width", p.camera.width},  {"height", p.camera.height}, {"fx", p.camera.fx},
+                 {"fy", p.camera.fy},        {"cx", p.camera.cx},         {"cy", p.camera.cy},
+                 {"min_depth", p.min_depth}, {"max_depth", p.max_depth}};
+  j["keyframes"] = {{"translation", p.keyframe_translation},
+                    {"rotation", p.keyframe_rotation},
+                    {"count", p.keyframes}};
+  j["features"] = {{"per_keyframe", p.features},
+                   {"grid_cols", p.grid_cols},
+                   {"grid_rows", p.grid_rows},
+                   {"match_rate", p.match_rate},
+                   {"candidate_density", p.candidate_density},
+                   {"edge_density", p.edge_density},
+                   {"edge_weight", p.edge_weight},
+                   {"score_jitter", p.score_jitter},
+                   {"min_candidates", p.min_candidates},
+                   {"min_observations", p.min_observations}};
+  j["triangulation"] = {{"sensor", to_string(p.sensor)},
+                        {"baseline", p.baseline},
+                        {"pixel_sigma", p.pixel_sigma},
+                        {"disparity_sigma", p.disparity_sigma},
+                        {"min_parallax_deg", p.min_parallax}};
+  j["outliers"] = {{"rate", p.outlier_rate},
+                   {"depth_scale", p.outlier_depth_scale},
+                   {"dof", p.outlier_dof},
+                   {"gross_rate", p.gross_outlier_rate},
+                   {"gross_distance", p.gross_distance}};
+  j["drift"] = {{"translation", p.drift_translation},
+                {"rotation", p.drift_rotation},
+                {"frame_noise", p.frame_noise}};
+  Eigen::Matrix3d Rm = r.transform.rotation;
+  json rot = json::array();
+  for (int i = 0; i < 3; ++i) rot.push_back(json::array({Rm(i, 0), Rm(i, 1), Rm(i, 2)}));
+  const Quat q(Rm);
+  j["transform"] = {{"convention", "map = scale * rotation * world + translation (before drift)"},
+                    {"scale", r.transform.scale},
+                    {"rotation", rot},
+                    {"quaternion_xyzw", json::array({q.x(), q.y(), q.z(), q.w()})},
+                    {"translation", v3(r.transform.translation)},
+                    {"random_pose", p.random_pose},
+                    {"scale_range", json::array({p.scale_min, p.scale_max})},
+                    {"translation_range", p.translation_range}};
+  j["reference"] = {
+      {"spacing", p.reference_spacing},
+      {"reference.ply", "samples visible from at least one keyframe (world frame, metres)"},
+      {"reference_full.ply", "all samples of the scene surface"}};
+  const SimStats& s = r.stats;
+  j["stats"] = {{"frames", s.frames},
+                {"keyframes", s.keyframes},
+                {"candidates", s.candidates},
+                {"candidate_density_used", s.candidate_density},
+                {"detections", s.detections},
+                {"points", s.points},
+                {"outliers", s.outliers},
+                {"gross_outliers", s.gross_outliers},
+                {"outlier_share", s.outlier_share},
+                {"mean_observations", s.mean_observations},
+                {"median_spacing", s.median_spacing},
+                {"median_spacing_metric", s.median_spacing_metric},
+                {"extent", v3(s.extent)},
+                {"extent_metric", v3(s.extent_metric)},
+                {"path_length", s.path_length},
+                {"reference_points", s.reference_points},
+                {"reference_points_full", s.reference_points_full}};
+  j["files"] = {
+      {"map.ply",
+       "map frame; is_outlier (uchar), observations (int), first_keyframe (int, row of "
+       "keyframes.txt)"},
+      {"keyframes.txt", "keyframe poses, map frame, TUM"},
+      {"estimated_trajectory.txt", "every frame, map frame, TUM (keyframes without jitter)"},
+      {"groundtruth_trajectory.txt", "every frame, world frame, metres, TUM"},
+      {"scene.ply", "the scene mesh (or cloud), world frame"}};
+  return j.dump(2) + "\n";
+}
+
+std::vector<std::filesystem::path> write_sim_outputs(
+    const std::filesystem::path& dir, const SimResult& r,
+    const std::vector<std::filesystem::path>& inputs) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw InputError(dir.string() + ": cannot create folder: " + ec.message());
+  io::WriteOptions wo;
+  wo.inputs = inputs;
+  if (!r.params.scene_file.empty()) wo.inputs.push_back(r.params.scene_file);
+  if (!r.params.trajectory_file.empty()) wo.inputs.push_back(r.params.trajectory_file);
+  std::vector<std::filesystem::path> out;
+  auto path = [&](const char* n) {
+    out.push_back(dir / n);
+    return out.back();
+  };
+  io::write_cloud(path("map.ply"), r.map, wo);
+  io::write_trajectory(path("keyframes.txt"), r.keyframes, io::TrajectoryFormat::Tum, wo.inputs);
+  io::write_trajectory(path("estimated_trajectory.txt"), r.estimated, io::TrajectoryFormat::Tum,
+                       wo.inputs);
+  io::write_trajectory(path("groundtruth_trajectory.txt"), r.groundtruth, io::TrajectoryFormat::Tum,
+                       wo.inputs);
+  io::write_cloud(path("reference.ply"), r.reference, wo);
+  io::write_cloud(path("reference_full.ply"), r.reference_full, wo);
+  if (r.scene.is_cloud())
+    io::write_cloud(path("scene.ply"), r.scene.cloud, wo);
+  else
+    io::write_mesh(path("scene.ply"), r.scene.mesh, wo);
+  const auto sj = path("scenario.json");
+  io::ensure_not_input(sj, wo.inputs);
+  io::write_file_atomic(sj, scenario_json(r));
+  return out;
+}
+
+}  // namespace slampost::sim
