@@ -56,9 +56,10 @@ slampost_area(search
 slampost_area(filters
   SOURCES filters/outlier.cpp filters/knn_mean.cpp filters/vslam.cpp filters/labels.cpp
   DEPENDS search PRIVATE_SYSTEM_INCLUDES ${NANOFLANN_INCLUDE_DIR})
-slampost_area(align SOURCES align/align.cpp DEPENDS core)
+slampost_area(align SOURCES align/align.cpp DEPENDS core PUBLIC_LIBS nlohmann_json::nlohmann_json)
 slampost_area(metrics SOURCES metrics/metrics.cpp DEPENDS search PUBLIC_LIBS nlohmann_json::nlohmann_json)
-slampost_area(upsample SOURCES upsample/mls.cpp upsample/fit.cpp DEPENDS search)
+slampost_area(upsample SOURCES upsample/mls.cpp upsample/fit.cpp DEPENDS search
+  PUBLIC_LIBS nlohmann_json::nlohmann_json)
 slampost_area(octomap
   SOURCES octomap/occupancy.cpp
   DEPENDS io search PRIVATE_LIBS octomap PRIVATE_SYSTEM_INCLUDES ${OCTOMAP_INCLUDE_DIRS})

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 
 #include "slampost/align/align.hpp"
 #include "slampost/core/error.hpp"
@@ -106,6 +107,18 @@ TEST(Align, RecoversAKnownSimilarity) {
   align::AlignParams pn;
   pn.n_to_align = 10;
   EXPECT_EQ(align::align_trajectories(ref, est, pn).ape.pairs, 50u);
+  // The result serialises itself (what `slampost align --json` prints).
+  const nlohmann::ordered_json j = a;
+  EXPECT_EQ(j["method"], "sim3");
+  EXPECT_EQ(j["association"], "timestamps");
+  EXPECT_EQ(j["pairs"].get<std::size_t>(), 50u);
+  EXPECT_EQ(j["rmse"].get<double>(), a.ape.rmse);
+  EXPECT_EQ(j["scale"].get<double>(), a.alignment.scale);
+  EXPECT_EQ(j["rotation"][1][2].get<double>(), a.alignment.rotation(1, 2));
+  EXPECT_EQ(j["translation"][0].get<double>(), a.alignment.translation.x());
+  EXPECT_FALSE(j.contains("axis_scale"));
+  const nlohmann::ordered_json jb = b;
+  EXPECT_EQ(jb["axis_scale"][1].get<double>(), b.alignment.axis_scale.y());
 }
 
 TEST(Align, BadInputIsAClearError) {

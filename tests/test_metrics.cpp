@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <random>
 
 #include "slampost/core/error.hpp"
@@ -143,6 +144,16 @@ TEST(Metrics, ConstructedFScoreChamferHausdorff) {
   EXPECT_EQ(l.labelled_outliers, 50u);
   EXPECT_DOUBLE_EQ(l.inlier_accuracy_mean, 0.0);
   EXPECT_DOUBLE_EQ(l.outlier_accuracy_mean, 10.0);
+  // The result serialises itself (what `slampost eval --json` prints); distances are exact.
+  const nlohmann::ordered_json j = l;
+  EXPECT_EQ(j["map_points"].get<std::size_t>(), 100u);
+  EXPECT_EQ(j["accuracy_mean"].get<double>(), 5.0);
+  EXPECT_EQ(j["completeness_mean"].get<double>(), comp / 100.0);
+  EXPECT_EQ(j["hausdorff"].get<double>(), 50.0);
+  EXPECT_EQ(j["fscore"].get<double>(), 0.5);
+  EXPECT_EQ(j["per_tau"][0]["tau"].get<double>(), 0.5);
+  EXPECT_EQ(j["labels"]["labelled_outliers"].get<std::size_t>(), 50u);
+  EXPECT_FALSE(nlohmann::ordered_json(r).contains("labels"));
   // Crop to the map's box: reference points beyond x = 49 + margin are not counted.
   p.crop = metrics::Crop::MapBox;
   p.crop_margin = 0.5;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <string>
 
@@ -221,4 +222,43 @@ TEST(StageConfig, EditsAndValidation) {
                                       "trajectory-clearance-after-upsampling",
                                       "evaluate+octomap"};
   EXPECT_EQ(names, want);
+}
+
+// Results serialise themselves: the JSON of a stage result carries its counts, resolved
+// parameters and statistics, and an upsampler's MLS figures (upsample::to_json), the same
+// numbers as the structs.
+TEST(Stage, ResultsSerialiseThemselves) {
+  const PointCloud c = planes(3000);
+  const Parallel par{1};
+  Stage s = make_stage("statistical");
+  s.set("k", 20.0);
+  const StageResult f = run_stage(s, c, {nullptr, par});
+  const nlohmann::ordered_json jf = f;
+  EXPECT_EQ(jf["name"], "statistical");
+  EXPECT_EQ(jf["role"], "filter");
+  EXPECT_EQ(jf["kept"].get<std::size_t>(), f.filter.kept.size());
+  EXPECT_EQ(jf["removed"].get<std::size_t>(), f.filter.removed.size());
+  EXPECT_EQ(jf["kept"].get<std::size_t>() + jf["removed"].get<std::size_t>(), c.size());
+  EXPECT_EQ(jf["parameters"]["k"].get<double>(), 20.0);
+  EXPECT_EQ(jf["statistics"]["threshold"].get<double>(), f.statistics.back().second);
+  EXPECT_FALSE(jf.contains("mls"));
+
+  Stage v = make_stage("voxel-grid-dilation");
+  v.set("search_radius", search::Length{3.0, true});
+  v.set("iterations", 1.0);
+  const StageResult u = run_stage(v, c, {nullptr, par});
+  const nlohmann::ordered_json ju = u;
+  EXPECT_EQ(ju["role"], "upsampler");
+  EXPECT_EQ(ju["output_points"].get<std::size_t>(), u.mls.cloud.size());
+  EXPECT_EQ(ju["median_spacing"].get<double>(), u.median_spacing);
+  EXPECT_GT(u.median_spacing, 0.0);
+  const auto& m = ju["mls"];
+  EXPECT_EQ(m["input_points"].get<std::size_t>(), c.size());
+  EXPECT_EQ(m["fits"]["fitted"].get<std::size_t>(), u.mls.fitted);
+  EXPECT_EQ(m["guard_rails"]["voxels"].get<std::size_t>(), u.mls.voxels);
+  EXPECT_EQ(m["guard_rails"]["iterations_done"].get<int>(), 1);
+  EXPECT_EQ(m["guard_rails"]["bounds_margin"].get<double>(), u.mls.bounds_margin);
+  EXPECT_EQ(m["seconds"]["total"].get<double>(), u.mls.seconds.total);
+  // Round trip through text: the numbers are exact.
+  EXPECT_EQ(nlohmann::ordered_json::parse(ju.dump()), ju);
 }

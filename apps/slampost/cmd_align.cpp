@@ -19,31 +19,13 @@ struct AlignArgs {
   align::AlignParams p;
 };
 
+/// The library's JSON of the alignment, with the association parameters this run used.
 json alignment_json(const AlignArgs& a, const align::AlignResult& r) {
-  json j;
+  json j = r;
   j["method"] = a.method;
-  j["association"] = r.association.by_index ? "index" : "timestamps";
   j["t_max_diff"] = a.p.association.t_max_diff;
   j["t_offset"] = a.p.association.t_offset;
-  j["pairs"] = r.ape.pairs;
   j["aligned_on"] = a.p.n_to_align ? std::min(a.p.n_to_align, r.ape.pairs) : r.ape.pairs;
-  j["rmse"] = r.ape.rmse;
-  j["mean"] = r.ape.mean;
-  j["median"] = r.ape.median;
-  j["std"] = r.ape.std;
-  j["min"] = r.ape.min;
-  j["max"] = r.ape.max;
-  j["scale"] = r.alignment.scale;
-  if (a.p.method == align::Method::PerAxis)
-    j["axis_scale"] = {r.alignment.axis_scale.x(), r.alignment.axis_scale.y(),
-                       r.alignment.axis_scale.z()};
-  json R = json::array();
-  for (int i = 0; i < 3; ++i)
-    R.push_back(
-        {r.alignment.rotation(i, 0), r.alignment.rotation(i, 1), r.alignment.rotation(i, 2)});
-  j["rotation"] = R;
-  j["translation"] = {r.alignment.translation.x(), r.alignment.translation.y(),
-                      r.alignment.translation.z()};
   return j;
 }
 

@@ -18,36 +18,6 @@ struct EvalArgs {
   double margin = 0.0, crop_distance = 0.0;
 };
 
-json eval_json(const metrics::EvalResult& r) {
-  json j;
-  j["map_points"] = r.map_points;
-  j["input_points"] = r.map_points;
-  j["reference_points"] = r.reference_points;
-  j["reference_triangles"] = r.reference_triangles;
-  j["crop"] = r.crop;
-  j["reference_diagonal"] = r.reference_diagonal;
-  j["accuracy_mean"] = r.accuracy_mean;
-  j["accuracy_median"] = r.accuracy_median;
-  j["accuracy_rmse"] = r.accuracy_rmse;
-  j["accuracy_max"] = r.accuracy_max;
-  j["deviation_pct"] = r.deviation_pct;
-  j["completeness_mean"] = r.completeness_mean;
-  j["completeness_median"] = r.completeness_median;
-  j["completeness_max"] = r.completeness_max;
-  j["tau"] = r.per_tau[0].tau;
-  j["precision"] = r.per_tau[0].precision;
-  j["recall"] = r.per_tau[0].recall;
-  j["fscore"] = r.per_tau[0].fscore;
-  j["per_tau"] = r.per_tau;
-  j["chamfer"] = r.chamfer;
-  j["hausdorff"] = r.hausdorff;
-  if (r.has_labels)
-    j["labels"] = {{"labelled_outliers", r.labelled_outliers},
-                   {"inlier_accuracy_mean", r.inlier_accuracy_mean},
-                   {"outlier_accuracy_mean", r.outlier_accuracy_mean}};
-  return j;
-}
-
 int run_eval(const Globals& g, const EvalArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   metrics::EvalParams ep;
@@ -76,7 +46,7 @@ int run_eval(const Globals& g, const EvalArgs& a) {
   json j;
   j["map"] = a.map;
   j["reference"] = a.ref;
-  j.update(eval_json(r));
+  j.update(json(r));
   j["seconds"] = {{"evaluate", r.seconds}, {"total", since(t0)}};
   char buf[512];
   std::snprintf(buf, sizeof buf,

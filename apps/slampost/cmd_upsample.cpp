@@ -94,15 +94,8 @@ int run_upsample(const Globals& g, const UpsampleArgs& a) {
   j["command"] = "upsample";
   j["input"] = a.in;
   j["output"] = a.out;
-  j["input_points"] = r.input_points;
-  j["output_points"] = r.cloud.size();
-  j["unfitted_points"] = r.unfitted + r.degenerate;
-  j["fits"] = {{"fitted", r.fitted},
-               {"polynomial", r.polynomial_fits},
-               {"unfitted", r.unfitted},
-               {"degenerate", r.degenerate},
-               {"failed_polynomials", r.failed_polynomials},
-               {"kept_unfitted", r.kept_unfitted}};
+  const json m = r;  // the library's figures of the run
+  for (const char* k : {"input_points", "output_points", "unfitted_points", "fits"}) j[k] = m[k];
   json pj;
   pj["method"] = a.method;
   pj["search_radius"] = resolved("search_radius");
@@ -119,12 +112,7 @@ int run_upsample(const Globals& g, const UpsampleArgs& a) {
   json gj;
   gj["max_points"] = a.max_points;
   gj["cap"] = a.cap;
-  gj["capped"] = r.capped;
-  gj["bounds_margin"] = std::isfinite(r.bounds_margin) ? json(r.bounds_margin) : json("off");
-  gj["dropped_outside_bounds"] = r.dropped_outside_bounds;
-  gj["max_height"] = std::isfinite(r.max_height) ? json(r.max_height) : json("off");
-  gj["height_limited"] = r.height_limited;
-  if (vgd) gj["voxels"] = r.voxels, gj["iterations_done"] = r.dilation_iterations_done;
+  gj.update(m["guard_rails"]);
   j["guard_rails"] = gj;
   j["seconds"] = {{"load", t_load},
                   {"fit", r.seconds.fit},

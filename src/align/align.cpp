@@ -1,5 +1,7 @@
 #include "slampost/align/align.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
@@ -235,6 +237,27 @@ Trajectory apply(const Alignment& al, const Trajectory& traj) {
     out.orientations[i] = (q * traj.orientations[i]).normalized();
   }
   return out;
+}
+
+void to_json(nlohmann::ordered_json& j, const AlignResult& r) {
+  const Alignment& al = r.alignment;
+  j = nlohmann::ordered_json::object();
+  j["method"] = std::string(to_string(al.method));
+  j["association"] = r.association.by_index ? "index" : "timestamps";
+  j["pairs"] = r.ape.pairs;
+  j["rmse"] = r.ape.rmse;
+  j["mean"] = r.ape.mean;
+  j["median"] = r.ape.median;
+  j["std"] = r.ape.std;
+  j["min"] = r.ape.min;
+  j["max"] = r.ape.max;
+  j["scale"] = al.scale;
+  if (al.method == Method::PerAxis)
+    j["axis_scale"] = {al.axis_scale.x(), al.axis_scale.y(), al.axis_scale.z()};
+  nlohmann::ordered_json R = nlohmann::ordered_json::array();
+  for (int i = 0; i < 3; ++i) R.push_back({al.rotation(i, 0), al.rotation(i, 1), al.rotation(i, 2)});
+  j["rotation"] = R;
+  j["translation"] = {al.translation.x(), al.translation.y(), al.translation.z()};
 }
 
 }  // namespace slampost::align

@@ -19,6 +19,37 @@ void to_json(nlohmann::ordered_json& j, const TauScores& t) {
   j = {{"tau", t.tau}, {"precision", t.precision}, {"recall", t.recall}, {"fscore", t.fscore}};
 }
 
+void to_json(nlohmann::ordered_json& j, const EvalResult& r) {
+  j = nlohmann::ordered_json::object();
+  j["map_points"] = r.map_points;
+  j["input_points"] = r.map_points;
+  j["reference_points"] = r.reference_points;
+  j["reference_triangles"] = r.reference_triangles;
+  j["crop"] = r.crop;
+  j["reference_diagonal"] = r.reference_diagonal;
+  j["accuracy_mean"] = r.accuracy_mean;
+  j["accuracy_median"] = r.accuracy_median;
+  j["accuracy_rmse"] = r.accuracy_rmse;
+  j["accuracy_max"] = r.accuracy_max;
+  j["deviation_pct"] = r.deviation_pct;
+  j["completeness_mean"] = r.completeness_mean;
+  j["completeness_median"] = r.completeness_median;
+  j["completeness_max"] = r.completeness_max;
+  if (!r.per_tau.empty()) {
+    j["tau"] = r.per_tau[0].tau;
+    j["precision"] = r.per_tau[0].precision;
+    j["recall"] = r.per_tau[0].recall;
+    j["fscore"] = r.per_tau[0].fscore;
+  }
+  j["per_tau"] = r.per_tau;
+  j["chamfer"] = r.chamfer;
+  j["hausdorff"] = r.hausdorff;
+  if (r.has_labels)
+    j["labels"] = {{"labelled_outliers", r.labelled_outliers},
+                   {"inlier_accuracy_mean", r.inlier_accuracy_mean},
+                   {"outlier_accuracy_mean", r.outlier_accuracy_mean}};
+}
+
 void from_json(const nlohmann::json& j, TauScores& t) {
   t.tau = j.at("tau").get<double>();
   t.precision = j.at("precision").get<double>();

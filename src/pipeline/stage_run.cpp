@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <numeric>
 
 #include "slampost/core/error.hpp"
@@ -171,6 +172,29 @@ StageResult run_stage(const Stage& s, const PointCloud& cloud, const StageContex
   r.median_spacing = base.used();
   r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return r;
+}
+
+void to_json(nlohmann::ordered_json& j, const StageResult& r) {
+  using json = nlohmann::ordered_json;
+  j = json::object();
+  j["name"] = r.name;
+  j["role"] = r.role == StageRole::Filter ? "filter" : "upsampler";
+  j["skipped"] = r.skipped;
+  if (r.role == StageRole::Filter) {
+    j["kept"] = r.filter.kept.size();
+    j["removed"] = r.filter.removed.size();
+    j["merged"] = r.filter.merged.size();
+  } else {
+    j["output_points"] = r.mls.cloud.size();
+    j["mls"] = r.mls;
+  }
+  j["median_spacing"] = r.median_spacing;
+  json p = json::object(), st = json::object();
+  for (const auto& [k, v] : r.parameters) p[k] = v;
+  for (const auto& [k, v] : r.statistics) st[k] = v;
+  j["parameters"] = p;
+  j["statistics"] = st;
+  j["seconds"] = r.seconds;
 }
 
 }  // namespace slampost::pipeline

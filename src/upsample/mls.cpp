@@ -1,5 +1,7 @@
 #include "slampost/upsample/mls.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
@@ -650,6 +652,30 @@ void build_cloud(const PointCloud& cloud, Slots& out, std::size_t m, MlsResult& 
 
 std::size_t sample_local_plane_count(double upsampling_radius, double step) {
   return local_plane_grid(upsampling_radius, step).size();
+}
+
+void to_json(nlohmann::ordered_json& j, const MlsResult& r) {
+  using json = nlohmann::ordered_json;
+  j = json::object();
+  j["input_points"] = r.input_points;
+  j["output_points"] = r.cloud.size();
+  j["unfitted_points"] = r.unfitted + r.degenerate;
+  j["fits"] = {{"fitted", r.fitted},
+               {"polynomial", r.polynomial_fits},
+               {"unfitted", r.unfitted},
+               {"degenerate", r.degenerate},
+               {"failed_polynomials", r.failed_polynomials},
+               {"kept_unfitted", r.kept_unfitted}};
+  json g;
+  g["capped"] = r.capped;
+  g["bounds_margin"] = std::isfinite(r.bounds_margin) ? json(r.bounds_margin) : json("off");
+  g["dropped_outside_bounds"] = r.dropped_outside_bounds;
+  g["max_height"] = std::isfinite(r.max_height) ? json(r.max_height) : json("off");
+  g["height_limited"] = r.height_limited;
+  if (r.voxels > 0) g["voxels"] = r.voxels, g["iterations_done"] = r.dilation_iterations_done;
+  j["guard_rails"] = g;
+  j["seconds"] = {
+      {"fit", r.seconds.fit}, {"upsample", r.seconds.upsample}, {"total", r.seconds.total}};
 }
 
 MlsResult mls(const PointCloud& cloud, const MlsParams& params) {

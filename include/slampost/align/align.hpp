@@ -7,6 +7,7 @@
 /// y = diag(axis_scale) * (scale * R * x) + t. Distances are plain, in reference units.
 #include <Eigen/Core>
 #include <cstdint>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -81,6 +82,12 @@ struct AlignResult {
 };
 
 AlignResult align_trajectories(const Trajectory& ref, const Trajectory& est, const AlignParams& params = {});
+
+/// The alignment and its error as JSON (what `slampost align --json` prints): the method, the
+/// association (index / timestamps), the APE statistics (pairs, rmse, mean, median, std, min,
+/// max; metres of the reference), the scale (and per-axis scales for PerAxis), the rotation as
+/// three rows and the translation. Per-pair errors are left out.
+void to_json(nlohmann::ordered_json& j, const AlignResult& r);
 
 /// Statistics of |ref - A(est)| over the associated pairs (numpy conventions: population std,
 /// median of an even count = mean of the two middle values).

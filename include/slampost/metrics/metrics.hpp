@@ -72,6 +72,12 @@ struct EvalResult {
 /// evaluate(map, Reference(mesh, params), params) gives exactly evaluate(map, mesh, params):
 /// with a crop, a cloud's accuracy searches the full tree for the nearest *kept* point (tested).
 /// The mesh must outlive the Reference.
+/// The figures of an evaluation as JSON (what `slampost eval --json` prints): counts, the crop,
+/// accuracy and completeness (mean, median, max; accuracy RMSE), deviation %, the first tau's
+/// precision / recall / F-score and every tau's, Chamfer, Hausdorff, and the labelled-outlier
+/// figures when the map has labels. Per-point distances are left out.
+void to_json(nlohmann::ordered_json& j, const EvalResult& r);
+
 class Reference {
  public:
   /// `params` sets the mesh sample spacing (mesh_sample_spacing, else min(taus) / 2) and limit;

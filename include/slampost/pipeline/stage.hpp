@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <nlohmann/json_fwd.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -148,6 +149,13 @@ struct StageResult {
 /// none is a ParameterError naming stage.where (trajectory-clearance with skip_without_keyframes
 /// is skipped instead: every point kept, `skipped` set).
 StageResult run_stage(const Stage& stage, const PointCloud& cloud, const StageContext& context);
+
+/// What a stage did, as JSON: name, role ("filter" / "upsampler"), skipped; a filter's kept,
+/// removed and merged counts, an upsampler's output_points and its MLS figures under "mls"
+/// (upsample::to_json); median_spacing (the base of its Nx lengths, 0 when none was relative);
+/// the resolved parameters and the statistics as objects; seconds. Index lists and the cloud are
+/// left out.
+void to_json(nlohmann::ordered_json& j, const StageResult& r);
 
 /// The MLS parameters of an upsampler stage, every length resolved through `base`.
 upsample::MlsParams mls_params(const Stage& stage, LengthBase& base, const Parallel& parallel);

@@ -23,6 +23,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <nlohmann/json_fwd.hpp>
 #include <string_view>
 #include <vector>
 
@@ -125,6 +126,13 @@ struct MlsResult {
 /// ParameterError for invalid parameters (with the parameter's name and the allowed range) or
 /// when the output would exceed max_output_points with OutputLimit::Fail.
 MlsResult mls(const PointCloud& cloud, const MlsParams& params);
+
+/// What an MLS run did, as JSON (the figures `slampost upsample --json` prints): input_points,
+/// output_points, unfitted_points; "fits" (fitted, polynomial, unfitted, degenerate,
+/// failed_polynomials, kept_unfitted); "guard_rails" (capped, bounds_margin and max_height in
+/// units or "off", dropped_outside_bounds, height_limited; voxels and iterations_done after a
+/// voxel-grid dilation); "seconds" (fit, upsample, total). The cloud is left out.
+void to_json(nlohmann::ordered_json& j, const MlsResult& r);
 
 /// The number of (u, v) samples SampleLocalPlane makes per fitted point, exactly as PCL's loop
 /// `for (float u = -a; u <= a; u += s)` (float accumulation) with u^2 + v^2 < a^2.
