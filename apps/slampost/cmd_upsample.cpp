@@ -40,7 +40,7 @@ pipeline::Stage stage_of(const UpsampleArgs& a) {
   check(vgd, !a.voxel_size.empty(), "--voxel-size");
 
   pipeline::Stage s =
-      pipeline::make_stage(a.method == "none" ? "mls-smoothing" : a.method, "command line");
+      pipeline::make_stage(pipeline::upsampler_type(a.method), "command line");
   auto set = [&](const char* param, const char* flag, pipeline::ParamValue v) {
     set_stage_option(s, param, flag, std::move(v));
   };

@@ -143,7 +143,7 @@ void parse_upsample_section(const Ctx& c, const YAML::Node& u, Config& cfg) {
     const std::string m = choice(
         c, u["method"], "upsample.method",
         {"off", "none", "sample-local-plane", "random-uniform-density", "voxel-grid-dilation"});
-    type = m == "none" ? "mls-smoothing" : m;
+    type = m == "off" ? m : upsampler_type(m);
   }
   replace_upsampler(cfg, type);
   Stage* up = nullptr;
@@ -281,7 +281,7 @@ void replace_upsampler(Config& cfg, std::string_view type) {
     if (s.role() == StageRole::Upsampler && !old) old = s;
   remove_stages(cfg, StageRole::Upsampler);
   if (type == "off") return;
-  Stage s = make_stage(type == "none" ? "mls-smoothing" : type, old ? old->where : "defaults");
+  Stage s = make_stage(upsampler_type(type), old ? old->where : "defaults");
   if (s.role() != StageRole::Upsampler)
     throw ParameterError(std::string(type) + " is not an upsampler");
   if (old) {

@@ -177,6 +177,16 @@ const std::vector<StageType>& stage_types() {
   return registry;
 }
 
+std::string upsampler_type(std::string_view method) {
+  return method == "none" ? std::string("mls-smoothing") : std::string(method);
+}
+
+upsample::Method upsampler_method(std::string_view type) {
+  if (stage_type(type).role != StageRole::Upsampler)
+    throw ParameterError(std::string(type) + " is not an upsampler");
+  return type == "mls-smoothing" ? upsample::Method::None : upsample::method_from_string(type);
+}
+
 const StageType& stage_type(std::string_view name) {
   for (const auto& t : stage_types())
     if (t.name == name) return t;

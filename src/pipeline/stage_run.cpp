@@ -103,11 +103,6 @@ void run_filter(const Stage& s, const PointCloud& cloud, const StageContext& ctx
   }
 }
 
-upsample::Method method_of(const std::string& type) {
-  if (type == "mls-smoothing") return upsample::Method::None;
-  return upsample::method_from_string(type);
-}
-
 }  // namespace
 
 upsample::MlsParams mls_params(const Stage& s, LengthBase& base, const Parallel& parallel) {
@@ -115,7 +110,7 @@ upsample::MlsParams mls_params(const Stage& s, LengthBase& base, const Parallel&
     throw ParameterError(s.where + ": " + s.type + " is not an upsampler");
   auto len = [&](const char* name) { return base.resolve(s.length(name), s.type + "." + name); };
   upsample::MlsParams p;
-  p.method = method_of(s.type);
+  p.method = upsampler_method(s.type);
   p.search_radius = len("search_radius");
   p.order = s.integer("order");
   p.projection = upsample::projection_from_string(s.text("projection"));

@@ -90,6 +90,13 @@ struct Stage {
   void set(std::string_view name, ParamValue v);
 };
 
+/// The upsampler stage type of an MLS method as PCL and `slampost upsample --method` name it:
+/// "none" (PCL's NONE: smoothing only) is the stage "mls-smoothing", every other method is the
+/// stage of the same name. The inverse is upsampler_method.
+std::string upsampler_type(std::string_view method);
+/// The MLS method of an upsampler stage type (a ParameterError for a type that is not one).
+upsample::Method upsampler_method(std::string_view type);
+
 /// A stage of type `type` with every parameter at its default.
 Stage make_stage(std::string_view type, std::string where = "defaults");
 
