@@ -11,13 +11,12 @@
 #include <memory>
 #include <string>
 
+#include "fit.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/core/memory.hpp"
+#include "slampost/core/random.hpp"
 #include "slampost/search/cell_grid.hpp"
 #include "slampost/search/kdtree.hpp"
-#include "slampost/core/random.hpp"
-#include "fit.hpp"
-
 
 namespace slampost::upsample {
 
@@ -78,7 +77,6 @@ using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
-
 
 /// Nearest input point to q from the grid's 27-cell block (ties: smaller index); false when the
 /// block cannot prove it (the caller then asks the kd-tree).
@@ -257,7 +255,8 @@ void count_fits(const huge_vector<Fit>& fits, const Parallel& par, MlsResult& r)
 
 /// Random-uniform-density: the samples one fit asks for (PCL's count, may be <= 0).
 long long rud_count(const MlsParams& p, const Fit& f) {
-  return static_cast<long long>(std::floor(p.point_density / 2.0 / static_cast<double>(f.neighbors)));
+  return static_cast<long long>(
+      std::floor(p.point_density / 2.0 / static_cast<double>(f.neighbors)));
 }
 
 /// How many outputs there will be, before thinning: per input point (offsets, a prefix sum), or
@@ -451,47 +450,40 @@ void sample_point(const MlsParams& p, const OutputPlan& o, const Fit& f, std::si
   std::size_t j = o.offsets[i];
   const auto source = static_cast<std::uint32_t>(i);
   const bool normals = out.normals;
-  bool lim = false;
-  if (p.method == Method::None) {
+  // The point itself projected onto its fit (method none; random-uniform-density when the
+  // density asks for no sample), or a sample (u, v) of the fit's plane.
+  auto at_self = [&] {
+    bool lim = false;
     out.put(t, j,
-            project_query(f, order, p.projection, nc, cloud.positions[i].cast<double>(),
-                          max_height, lim),
+            project_query(f, order, p.projection, nc, cloud.positions[i].cast<double>(), max_height,
+                          lim),
             source, f.curvature);
     t.limited += lim;
-  } else if (p.method == Method::SampleLocalPlane) {
+  };
+  auto at = [&](double u, double v, bool poly) {
+    bool lim = false;
+    const Projected pr = poly
+                             ? limit(f, simple_poly(f, order, u, v, normals), u, v, max_height, lim)
+                             : onto_plane(f, u, v);
+    t.limited += lim;
+    out.put(t, j++, pr, source, f.curvature);
+  };
+  if (p.method == Method::None) return at_self();
+  if (p.method == Method::SampleLocalPlane) {
     const bool poly = f.state == FitState::Polynomial;
-    for (const auto& [u, v] : o.plane_grid) {
-      lim = false;
-      const Projected pr = poly ? limit(f, simple_poly(f, order, u, v, normals), u, v, max_height,
-                                        lim)
-                                : onto_plane(f, u, v);
-      t.limited += lim;
-      out.put(t, j++, pr, source, f.curvature);
-    }
-  } else {
-    const long long want = rud_count(p, f);
-    if (want <= 0) {
-      out.put(t, j,
-              project_query(f, order, p.projection, nc, cloud.positions[i].cast<double>(),
-                            max_height, lim),
-              source, f.curvature);
-      t.limited += lim;
-      return;
-    }
-    Rng rng(Rng(p.seed ^ 0x5DEECE66Dull).next() + Rng::kGolden * (i + 1));
-    const double R = p.search_radius, half = R / 2.0, lim2 = R * R / 4.0;
-    const bool poly = order > 1 && f.state == FitState::Polynomial && f.neighbors >= 5 * nc;
-    for (long long added = 0; added < want;) {
-      const double u = (2.0 * rng.uniform() - 1.0) * half, v = (2.0 * rng.uniform() - 1.0) * half;
-      if (u * u + v * v > lim2) continue;
-      lim = false;
-      const Projected pr = poly ? limit(f, simple_poly(f, order, u, v, normals), u, v, max_height,
-                                        lim)
-                                : onto_plane(f, u, v);
-      t.limited += lim;
-      out.put(t, j++, pr, source, f.curvature);
-      ++added;
-    }
+    for (const auto& [u, v] : o.plane_grid) at(u, v, poly);
+    return;
+  }
+  const long long want = rud_count(p, f);
+  if (want <= 0) return at_self();
+  Rng rng(Rng(p.seed ^ 0x5DEECE66Dull).next() + Rng::kGolden * (i + 1));
+  const double R = p.search_radius, half = R / 2.0, lim2 = R * R / 4.0;
+  const bool poly = order > 1 && f.state == FitState::Polynomial && f.neighbors >= 5 * nc;
+  for (long long added = 0; added < want;) {
+    const double u = (2.0 * rng.uniform() - 1.0) * half, v = (2.0 * rng.uniform() - 1.0) * half;
+    if (u * u + v * v > lim2) continue;
+    at(u, v, poly);
+    ++added;
   }
 }
 
@@ -536,8 +528,7 @@ std::vector<Tally> sample_voxels(const huge_vector<Fit>& fits, const MlsParams& 
   // Corners lie within about (iterations + 1) voxels of a point: cells of that size keep
   // the 27-cell candidate block small and prove most nearest points.
   const auto& [glo, ghi] = bounds;
-  const double h =
-      std::max(p.voxel_size * (p.dilation_iterations + 1), 1e-9 * (ghi - glo).norm());
+  const double h = std::max(p.voxel_size * (p.dilation_iterations + 1), 1e-9 * (ghi - glo).norm());
   const search::CellGrid near_grid(std::span<const Eigen::Vector3f>(cloud.positions), h,
                                    std::max<std::size_t>(8 * n, std::size_t{1} << 22), glo, ghi,
                                    p.parallel);
@@ -576,8 +567,8 @@ std::vector<Tally> sample_voxels(const huge_vector<Fit>& fits, const MlsParams& 
         }
         bool lim = false;
         out.put(t, k,
-                project_point(f, order, p.projection, 5 * nc,
-                              vg.corner(vg.keys[k]).cast<double>(), max_height, lim),
+                project_point(f, order, p.projection, 5 * nc, vg.corner(vg.keys[k]).cast<double>(),
+                              max_height, lim),
                 nn, f.curvature);
         t.limited += lim;
       }
@@ -593,8 +584,7 @@ std::vector<Tally> sample_voxels(const huge_vector<Fit>& fits, const MlsParams& 
 }
 
 /// The tallies into r; the dead slots compacted away. Returns the number of outputs.
-std::size_t compact(const std::vector<Tally>& tallies, std::size_t kept, Slots& out,
-                    MlsResult& r) {
+std::size_t compact(const std::vector<Tally>& tallies, std::size_t kept, Slots& out, MlsResult& r) {
   std::size_t dead = 0;
   for (const Tally& t : tallies) {
     r.height_limited += t.limited;
