@@ -58,7 +58,7 @@ slampost_area(filters
   DEPENDS search PRIVATE_SYSTEM_INCLUDES ${NANOFLANN_INCLUDE_DIR})
 slampost_area(align SOURCES align/align.cpp DEPENDS core PUBLIC_LIBS nlohmann_json::nlohmann_json)
 slampost_area(metrics SOURCES metrics/metrics.cpp DEPENDS search PUBLIC_LIBS nlohmann_json::nlohmann_json)
-slampost_area(upsample SOURCES upsample/mls.cpp upsample/fit.cpp DEPENDS search
+slampost_area(upsample SOURCES upsample/mls.cpp upsample/fit.cpp upsample/mls_names.cpp DEPENDS search
   PUBLIC_LIBS nlohmann_json::nlohmann_json)
 slampost_area(octomap
   SOURCES octomap/occupancy.cpp
