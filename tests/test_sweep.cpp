@@ -195,6 +195,11 @@ TEST(SweepConfig, ErrorsNameFileLineColumnAndAllowedValues) {
       std::string::npos);
   EXPECT_NE(msg("datasets: [{map: a.ply, gt: g.txt}]\n").find("'gt' needs 'keyframes'"),
             std::string::npos);
+  // Found by fuzz_config: a scalar where a filter's mapping belongs.
+  EXPECT_EQ(msg("datasets: [{preset: fr2-desk}]\nfilters:\n  statistical: 3}\n"),
+            "s.yaml:3:16: filters.statistical: expected a mapping of key: value");
+  EXPECT_EQ(msg("datasets: [{preset: fr2-desk}]\nfilters:\n  radius: [1]\n"),
+            "s.yaml:3:11: filters.radius: expected a mapping of key: value");
 }
 
 TEST(SweepPlan, UnitsAreAssignedOnceAndBalanced) {

@@ -246,9 +246,10 @@ void parse_legacy(const Ctx& c, const YAML::Node& root, SweepConfig& cfg) {
   if (const YAML::Node fs = root["filters"]) {
     f.where = c.where(fs);
     keys(c, fs, "filters", {"statistical", "radius"});
-    if (const YAML::Node s = fs["statistical"]; s && !s["std"])
+    // (each must be a mapping: expand_stage says so for anything else)
+    if (const YAML::Node s = fs["statistical"]; s && s.IsMap() && !s["std"])
       c.fail(s, "filters.statistical: needs 'std' (the values of h)");
-    if (const YAML::Node r = fs["radius"])
+    if (const YAML::Node r = fs["radius"]; r && r.IsMap())
       for (const char* k : {"radius", "min_neighbors"})
         if (!r[k]) c.fail(r, std::string("filters.radius: needs '") + k + "'");
     for (const char* name : {"statistical", "radius"})
