@@ -85,7 +85,8 @@ void parse_align(const Ctx& c, const YAML::Node& a, AlignStage& out) {
   if (a["t_offset"]) out.t_offset = number(c, a["t_offset"], "align.t_offset", -1e12, 1e12);
 }
 
-Stage parse_stage(const Ctx& c, const YAML::Node& item, const std::string& prefix) {
+std::pair<YAML::Node, YAML::Node> stage_item(const Ctx& c, const YAML::Node& item,
+                                             const std::string& prefix) {
   YAML::Node name_node = item, params(YAML::NodeType::Map);
   if (item.IsMap()) {
     if (item.size() != 1) c.fail(item, prefix + ": each entry is one 'name: {parameters}' mapping");
@@ -95,6 +96,11 @@ Stage parse_stage(const Ctx& c, const YAML::Node& item, const std::string& prefi
   } else if (!item.IsScalar()) {
     c.fail(item, prefix + ": each entry is one 'name: {parameters}' mapping");
   }
+  return {name_node, params};
+}
+
+Stage parse_stage(const Ctx& c, const YAML::Node& item, const std::string& prefix) {
+  const auto [name_node, params] = stage_item(c, item, prefix);
   const std::string name = name_node.Scalar();
   const StageType* type = nullptr;
   for (const auto& t : stage_types())

@@ -2,6 +2,7 @@
 // Internal to src/pipeline: the YAML forms shared by the pipeline configuration and the sweep
 // (a stage, the align section).
 #include <string>
+#include <utility>
 #include <string_view>
 
 #include "slampost/pipeline/pipeline.hpp"
@@ -17,6 +18,12 @@ std::size_t param_index(const StageType& t, std::string_view name);
 /// `key` (e.g. "filters.statistical.k").
 ParamValue parse_value(const Ctx& c, const YAML::Node& n, const ParamSpec& p,
                        const std::string& key);
+
+/// The name node and the parameter mapping of a stage's YAML form: `name: {parameter: value,
+/// ...}` (a single-key mapping) or a bare name (no parameters). Anything else fails, naming
+/// `prefix`.
+std::pair<YAML::Node, YAML::Node> stage_item(const Ctx& c, const YAML::Node& item,
+                                             const std::string& prefix);
 
 /// A stage from its YAML form `name: {parameter: value, ...}` (a single-key mapping, or a bare
 /// name for all defaults). `prefix` starts every key in messages ("filters", "chain").

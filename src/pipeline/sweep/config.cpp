@@ -165,15 +165,7 @@ std::vector<ParamValue> values_of(const Ctx& c, const YAML::Node& n, const Param
 /// the axes, the type's first parameter outermost (docs/SWEEP.md). `only` limits the role.
 std::vector<Stage> expand_stage(const Ctx& c, const YAML::Node& item, const std::string& prefix,
                                 const std::optional<StageRole>& only = std::nullopt) {
-  YAML::Node name_node = item, params(YAML::NodeType::Map);
-  if (item.IsMap()) {
-    if (item.size() != 1) c.fail(item, prefix + ": each stage is one 'name: {parameters}' mapping");
-    const auto kv = *item.begin();
-    name_node = kv.first;
-    if (!kv.second.IsNull()) params = kv.second;
-  } else if (!item.IsScalar()) {
-    c.fail(item, prefix + ": each stage is one 'name: {parameters}' mapping");
-  }
+  const auto [name_node, params] = stage_item(c, item, prefix);
   const std::string name = name_node.Scalar();
   std::vector<std::string> names;
   for (const auto& t : stage_types())
