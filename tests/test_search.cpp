@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
+#include <limits>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -10,6 +12,7 @@
 #include "slampost/search/cell_grid.hpp"
 #include "slampost/search/kdtree.hpp"
 #include "test_util.hpp"
+#include "../src/search/float_bound.hpp"
 
 using namespace slampost;
 using search::KdTree;
@@ -115,6 +118,24 @@ TEST_P(SearchVsBruteForce, KnnAndRadius) {
 INSTANTIATE_TEST_SUITE_P(Clouds, SearchVsBruteForce, ::testing::Values("uniform", "clustered", "duplicates", "far_outliers", "grid"));
 
 }  // namespace
+
+// The pruning bound steps one float up by its bit pattern: the same float std::nextafter gives,
+// at zero, in the subnormal and normal ranges, at the top of the finite range and at infinity.
+TEST(Search, WidenedFloatBoundIsTheNextFloatUp) {
+  auto reference = [](double d2) {
+    return std::max(std::nextafter(static_cast<float>(d2 * (1.0 + 1e-5)), std::numeric_limits<float>::infinity()), 1e-38f);
+  };
+  std::vector<double> values = {0.0, 1e-320, 1e-45, 1e-40, 1e-38, 1e-30, 1.0, 2.0, 3.0e38, 3.4028234e38,
+                                1e39, 1e300, std::numeric_limits<double>::max(),
+                                std::numeric_limits<double>::infinity()};
+  std::mt19937_64 g(7);
+  std::uniform_real_distribution<double> e(-60.0, 60.0);
+  for (int i = 0; i < 100000; ++i) values.push_back(std::pow(10.0, e(g)));
+  for (double v : values) {
+    const float got = slampost::search::detail::widen_float_bound(v), want = reference(v);
+    ASSERT_EQ(std::bit_cast<std::uint32_t>(got), std::bit_cast<std::uint32_t>(want)) << v;
+  }
+}
 
 TEST(Search, InclusiveRadiusBoundary) {
   PointCloud c;

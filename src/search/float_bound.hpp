@@ -4,6 +4,8 @@
 /// and the statistical filter's fallback), which prune and pre-filter in float but accept on
 /// exact double distances.
 #include <algorithm>
+#include <bit>
+#include <cstdint>
 #include <cmath>
 #include <limits>
 
@@ -16,7 +18,12 @@ namespace slampost::search::detail {
 /// differing by under 1e-19) float rounding is absolute, not relative: the bound never drops
 /// below 1e-38, so there every candidate goes to the exact test. Infinity stays infinity.
 inline float widen_float_bound(double d2) {
-  return std::max(std::nextafter(static_cast<float>(d2 * (1.0 + 1e-5)), std::numeric_limits<float>::infinity()), 1e-38f);
+  // The next float up: for a float >= 0 (never NaN here), its bit pattern plus one (the
+  // largest finite float becomes infinity; infinity stays). Equal to std::nextafter toward
+  // infinity, without the library call.
+  const float f = static_cast<float>(d2 * (1.0 + 1e-5));
+  const float up = f == std::numeric_limits<float>::infinity() ? f : std::bit_cast<float>(std::bit_cast<std::uint32_t>(f) + 1u);
+  return std::max(up, 1e-38f);
 }
 
 }  // namespace slampost::search::detail
