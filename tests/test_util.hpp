@@ -1,11 +1,13 @@
 #pragma once
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <cstdlib>
 #include <filesystem>
 #include <random>
 #include <string>
-#include <unistd.h>
+#include <system_error>
+#include <vector>
 
 #include "slampost/core/point_cloud.hpp"
 
@@ -18,22 +20,37 @@ inline std::filesystem::path data_dir() {
 }
 
 /// Skips the test visibly when a shared data file is missing.
-#define SLAMPOST_REQUIRE_DATA(rel)                                                             \
-  const std::filesystem::path data_path_##__LINE__ = ::slampost::test::data_dir() / (rel);    \
-  if (!std::filesystem::exists(data_path_##__LINE__))                                          \
-  GTEST_SKIP() << "shared data file " << data_path_##__LINE__                                  \
+#define SLAMPOST_REQUIRE_DATA(rel)                                                         \
+  const std::filesystem::path data_path_##__LINE__ = ::slampost::test::data_dir() / (rel); \
+  if (!std::filesystem::exists(data_path_##__LINE__))                                      \
+  GTEST_SKIP() << "shared data file " << data_path_##__LINE__                              \
                << " not found (set SLAMPOST_DATA or place shared/data beside the checkout)"
 
-inline std::filesystem::path data_file(const std::string& rel) { return data_dir() / rel; }
+inline std::filesystem::path data_file(const std::string& rel) {
+  return data_dir() / rel;
+}
+
+/// The temporary directories this test process made: removed when it exits, unless
+/// SLAMPOST_KEEP_TEST_DIRS is set (to look at a failed test's files).
+struct TempDirs {
+  std::vector<std::filesystem::path> dirs;
+  ~TempDirs() {
+    if (std::getenv("SLAMPOST_KEEP_TEST_DIRS")) return;
+    std::error_code ec;
+    for (const auto& d : dirs) std::filesystem::remove_all(d, ec);
+  }
+};
 
 /// A fresh temporary directory per test.
 inline std::filesystem::path temp_dir() {
+  static TempDirs made;
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
   auto d = std::filesystem::temp_directory_path() /
            ("slampost_test_" + std::string(info->test_suite_name()) + "_" + info->name() + "_" +
             std::to_string(::getpid()));
   std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
+  made.dirs.push_back(d);
   return d;
 }
 

@@ -37,6 +37,12 @@ int run_align(const Globals& g, AlignArgs& a) {
   if (!std::isfinite(a.p.association.t_max_diff) || a.p.association.t_max_diff < 0)
     throw ParameterError("--t-max-diff must be >= 0");
   a.p.method = align::method_from_string(a.method);
+  {
+    std::vector<fs::path> ins{a.est, a.gt};
+    for (const auto& t : {a.est_times, a.gt_times, a.map})
+      if (!t.empty()) ins.push_back(t);
+    io::check_outputs(std::vector<fs::path>{a.map_out, a.traj_out}, ins);
+  }
   io::TrajectoryReadOptions o;
   o.format = io::trajectory_format_from_string(a.format);
   o.kitti_times = a.est_times;

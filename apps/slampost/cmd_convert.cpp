@@ -13,6 +13,7 @@ struct ConvertArgs {
 
 int run_convert(const Globals& g, const ConvertArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
+  io::check_outputs(std::vector<fs::path>{a.out}, std::vector<fs::path>{a.in});
   const io::MeshData d = io::read_mesh(a.in);
   print_notes(g, a.in, d.report.notes);
   const double t_load = since(t0);

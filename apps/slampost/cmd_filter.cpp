@@ -31,9 +31,6 @@ struct FilterArgs {
 /// The selected filter as a stage of the registry, every value checked before anything is
 /// loaded. `length_param` / `length_arg`: the stage's length parameter and the text given.
 pipeline::Stage stage_of(const FilterArgs& a, std::string& length_param, std::string& length_arg) {
-  if (!a.removed.empty() && fs::exists(a.removed) && fs::exists(a.out) &&
-      fs::equivalent(a.removed, a.out))
-    throw ParameterError("--removed and OUT name the same file");
   const CLI::App* sel = nullptr;
   for (const CLI::App* c : {a.statistical, a.radius_cmd, a.traj_distance, a.traj_clearance,
                             a.observations, a.viewing_distance})
@@ -104,6 +101,11 @@ int run_filter(const Globals& g, FilterArgs& a) {
   const Parallel par{g.threads};
   std::string length_param, length_arg;
   const pipeline::Stage stage = stage_of(a, length_param, length_arg);
+  {
+    std::vector<fs::path> ins{a.in};
+    if (!a.traj.empty()) ins.push_back(a.traj);
+    io::check_outputs(std::vector<fs::path>{a.out, a.removed}, ins);
+  }
   const io::CloudData d = load(g, a.in);
   const double t_load = since(t0);
   json j;

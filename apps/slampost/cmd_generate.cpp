@@ -27,6 +27,7 @@ int run_generate(const Globals& g, GenerateArgs& a) {
              : a.shape == "cube"  ? sim::Shape::Cube
                                   : sim::Shape::Planes;
   const auto t0 = std::chrono::steady_clock::now();
+  io::check_outputs(std::vector<fs::path>{a.out}, {});
   const PointCloud c = sim::sample_shape(gp);
   io::WriteOptions wo;
   wo.encoding = a.ascii ? io::Encoding::Ascii : io::Encoding::Default;

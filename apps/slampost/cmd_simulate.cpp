@@ -74,6 +74,9 @@ int run_simulate(const Globals& g, SimulateArgs& a) {
   }
   const Parallel par{g.threads};
   const fs::path out = a.out;
+  if (fs::exists(out) && !fs::is_directory(out))
+    throw ParameterError("--out " + out.string() +
+                         ": is a file, expected a folder for the simulated map");
   const std::size_t nseg = a.segments;
   std::vector<fs::path> inputs;
   if (!p.scene_file.empty()) inputs.push_back(p.scene_file);

@@ -39,7 +39,10 @@ int run_sweep(const Globals& g, SweepArgs& a) {
   for (const char* name :
        {"rows.jsonl", "results.csv", "results.json", "summary.md", "summary.json"})
     io::ensure_not_input(out / name, inputs);
-  if (!a.plot.empty()) io::ensure_not_input(a.plot, inputs);
+  io::check_outputs(std::vector<fs::path>{a.plot}, inputs);
+  if (fs::exists(out) && !fs::is_directory(out))
+    throw ParameterError("--out " + out.string() +
+                         ": is a file, expected a folder for the sweep's outputs");
 
   const std::unique_ptr<pipeline::Transport> transport = pipeline::default_transport();
   const bool root = transport->rank() == 0;

@@ -39,8 +39,7 @@ pipeline::Stage stage_of(const UpsampleArgs& a) {
   check(rud, a.density > 0, "--density");
   check(vgd, !a.voxel_size.empty(), "--voxel-size");
 
-  pipeline::Stage s =
-      pipeline::make_stage(pipeline::upsampler_type(a.method), "command line");
+  pipeline::Stage s = pipeline::make_stage(pipeline::upsampler_type(a.method), "command line");
   auto set = [&](const char* param, const char* flag, pipeline::ParamValue v) {
     set_stage_option(s, param, flag, std::move(v));
   };
@@ -73,7 +72,7 @@ int run_upsample(const Globals& g, const UpsampleArgs& a) {
   const bool slp = a.method == "sample-local-plane", rud = a.method == "random-uniform-density",
              vgd = a.method == "voxel-grid-dilation";
   const std::vector<std::filesystem::path> inputs{a.in};
-  io::ensure_not_input(a.out, inputs);
+  io::check_outputs(std::vector<fs::path>{a.out}, inputs);
   io::CloudData d = load(g, a.in);
   const double t_load = since(t0);
   const Parallel par{g.threads};

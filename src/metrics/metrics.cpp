@@ -4,14 +4,14 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 
 #include "slampost/core/error.hpp"
+#include "slampost/core/random.hpp"
 #include "slampost/search/kdtree.hpp"
 #include "slampost/search/mesh_distance.hpp"
-#include "slampost/core/random.hpp"
 
 namespace slampost::metrics {
 
@@ -73,18 +73,21 @@ double median_of(std::vector<double> v) {
 }
 
 /// Deterministic area-uniform samples of a mesh surface at about `spacing`.
-std::vector<Eigen::Vector3f> sample_mesh(const TriangleMesh& m, double spacing, std::size_t max_samples) {
+std::vector<Eigen::Vector3f> sample_mesh(const TriangleMesh& m, double spacing,
+                                         std::size_t max_samples) {
   double area = 0;
   std::vector<double> areas(m.triangles.size());
   for (std::size_t i = 0; i < m.triangles.size(); ++i) {
     const auto& t = m.triangles[i];
-    const Eigen::Vector3d a = m.vertices.positions[t[0]].cast<double>(), b = m.vertices.positions[t[1]].cast<double>(),
+    const Eigen::Vector3d a = m.vertices.positions[t[0]].cast<double>(),
+                          b = m.vertices.positions[t[1]].cast<double>(),
                           c = m.vertices.positions[t[2]].cast<double>();
     areas[i] = 0.5 * (b - a).cross(c - a).norm();
     area += areas[i];
   }
   double per_area = 1.0 / (spacing * spacing);
-  if (area * per_area > static_cast<double>(max_samples)) per_area = static_cast<double>(max_samples) / area;
+  if (area * per_area > static_cast<double>(max_samples))
+    per_area = static_cast<double>(max_samples) / area;
   Rng rng(12345);
   std::vector<Eigen::Vector3f> out;
   double carry = 0;
@@ -93,7 +96,8 @@ std::vector<Eigen::Vector3f> sample_mesh(const TriangleMesh& m, double spacing, 
     const auto k = static_cast<std::size_t>(carry);
     carry -= static_cast<double>(k);
     const auto& t = m.triangles[i];
-    const Eigen::Vector3d a = m.vertices.positions[t[0]].cast<double>(), b = m.vertices.positions[t[1]].cast<double>(),
+    const Eigen::Vector3d a = m.vertices.positions[t[0]].cast<double>(),
+                          b = m.vertices.positions[t[1]].cast<double>(),
                           c = m.vertices.positions[t[2]].cast<double>();
     for (std::size_t j = 0; j < k; ++j) {
       double u = rng.uniform(), w = rng.uniform();
@@ -110,7 +114,8 @@ std::vector<Eigen::Vector3f> sample_mesh(const TriangleMesh& m, double spacing, 
 
 }  // namespace
 
-std::vector<Eigen::Vector3f> sample_mesh_surface(const TriangleMesh& mesh, double spacing, std::size_t max_samples) {
+std::vector<Eigen::Vector3f> sample_mesh_surface(const TriangleMesh& mesh, double spacing,
+                                                 std::size_t max_samples) {
   return sample_mesh(mesh, spacing, max_samples);
 }
 
@@ -146,7 +151,8 @@ struct Reference::Impl {
   std::optional<search::KdTree> tree;  ///< over `points` (a cloud reference)
 };
 
-Reference::Reference(const TriangleMesh& mesh, const EvalParams& p) : impl_(std::make_unique<Impl>()) {
+Reference::Reference(const TriangleMesh& mesh, const EvalParams& p)
+    : impl_(std::make_unique<Impl>()) {
   mesh.vertices.validate();
   check_params(p);
   if (mesh.vertices.empty()) throw InputError("evaluation: the reference has no points");
@@ -166,7 +172,9 @@ Reference::Reference(const TriangleMesh& mesh, const EvalParams& p) : impl_(std:
 Reference::~Reference() = default;
 Reference::Reference(Reference&&) noexcept = default;
 Reference& Reference::operator=(Reference&&) noexcept = default;
-std::size_t Reference::points() const { return impl_->points.size(); }
+std::size_t Reference::points() const {
+  return impl_->points.size();
+}
 
 namespace {
 
@@ -180,7 +188,8 @@ std::vector<char> crop_mask(const PointCloud& map, const std::vector<Eigen::Vect
     const Eigen::Vector3f lo = bb.min - m, hi = bb.max + m;
     for (std::size_t i = 0; i < rp.size(); ++i)
       keep[i] = !((rp[i].array() < lo.array()).any() || (rp[i].array() > hi.array()).any());
-    r.crop = "reference cropped to the map's bounding box grown by " + std::to_string(p.crop_margin);
+    r.crop =
+        "reference cropped to the map's bounding box grown by " + std::to_string(p.crop_margin);
   } else if (p.crop == Crop::Trajectory) {
     std::vector<Eigen::Vector3f> cams;
     for (const auto& c : p.trajectory->positions) cams.push_back(c.cast<float>());
@@ -194,7 +203,8 @@ std::vector<char> crop_mask(const PointCloud& map, const std::vector<Eigen::Vect
         keep[i] = d2 <= d2max;
       }
     });
-    r.crop = "reference cropped to within " + std::to_string(p.crop_distance) + " of the trajectory";
+    r.crop =
+        "reference cropped to within " + std::to_string(p.crop_distance) + " of the trajectory";
   } else {
     r.crop = "none";
   }
@@ -257,7 +267,9 @@ void summarize(const PointCloud& map, const EvalParams& p, EvalResult& r) {
     for (double x : r.completeness) b += x <= tau;
     ts.precision = static_cast<double>(a) / static_cast<double>(map.size());
     ts.recall = static_cast<double>(b) / static_cast<double>(nref);
-    ts.fscore = ts.precision + ts.recall > 0 ? 2 * ts.precision * ts.recall / (ts.precision + ts.recall) : 0.0;
+    ts.fscore = ts.precision + ts.recall > 0
+                    ? 2 * ts.precision * ts.recall / (ts.precision + ts.recall)
+                    : 0.0;
     r.per_tau.push_back(ts);
   }
   r.chamfer = r.accuracy_mean + r.completeness_mean;
@@ -276,7 +288,8 @@ void summarize(const PointCloud& map, const EvalParams& p, EvalResult& r) {
       }
     }
     r.inlier_accuracy_mean = ni ? si / static_cast<double>(ni) : 0.0;
-    r.outlier_accuracy_mean = r.labelled_outliers ? so / static_cast<double>(r.labelled_outliers) : 0.0;
+    r.outlier_accuracy_mean =
+        r.labelled_outliers ? so / static_cast<double>(r.labelled_outliers) : 0.0;
   }
 }
 
@@ -287,8 +300,10 @@ EvalResult evaluate(const PointCloud& map, const Reference& reference, const Eva
   const auto t0 = std::chrono::steady_clock::now();
   check_params(p);
   const Reference::Impl& ref = *reference.impl_;
-  if (ref.is_mesh && (mesh_spacing(p) != ref.sample_spacing || p.max_mesh_samples != ref.max_samples))
-    throw ParameterError("evaluation: the reference was sampled for other parameters (taus or mesh sample spacing)");
+  if (ref.is_mesh &&
+      (mesh_spacing(p) != ref.sample_spacing || p.max_mesh_samples != ref.max_samples))
+    throw ParameterError(
+        "evaluation: the reference was sampled for other parameters (taus or mesh sample spacing)");
   if (map.empty()) throw InputError("evaluation: the map has no points");
   EvalResult r;
   r.map_points = map.size();
@@ -300,13 +315,19 @@ EvalResult evaluate(const PointCloud& map, const Reference& reference, const Eva
   rp.reserve(ref.points.size());
   for (std::size_t i = 0; i < ref.points.size(); ++i)
     if (keep[i]) rp.push_back(ref.points[i]);
-  if (rp.empty()) throw InputError("evaluation: no reference points left after cropping (" + r.crop + ")");
+  if (rp.empty())
+    throw InputError("evaluation: no reference points left after cropping (" + r.crop + ")");
   r.reference_points = rp.size();
   {
     PointCloud rc;
     rc.positions = rp;
     r.reference_diagonal = bounding_box(rc).diagonal();
   }
+  if (!(r.reference_diagonal > 0))
+    throw InputError("evaluation: every reference point (" + std::to_string(rp.size()) + ", " +
+                     r.crop +
+                     ") lies at one position: its bounding-box diagonal is 0, so deviation % "
+                     "(accuracy over the diagonal) is undefined");
   accuracy_phase(map, ref, keep, rp.size() != ref.points.size(), p, r);
   // Completeness: reference -> map.
   r.completeness.assign(rp.size(), 0.0);

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "slampost/core/error.hpp"
+#include "slampost/io/file.hpp"
 #include "slampost/pipeline/sweep.hpp"
 
 #ifdef SLAMPOST_HAVE_STB
@@ -136,7 +137,7 @@ void write_deviation_plot(const std::filesystem::path& path, const SweepSummary&
   im.rect(W - R - 190, T - 37, W - R - 170, T - 27, blue);
   im.text(W - R - 160, T - 40, "processed", 2, black);
   // Atomic: a temporary file beside the target, renamed over it.
-  const std::filesystem::path tmp = path.string() + ".tmp";
+  const std::filesystem::path tmp = io::temp_path_beside(path);
   if (!stbi_write_png(tmp.string().c_str(), W, H, 3, im.px.data(), W * 3))
     throw InputError(path.string() + ": cannot write the PNG");
   std::error_code ec;

@@ -98,7 +98,7 @@ std::vector<StageType> make_registry() {
                StageRole::Filter,
                "statistical outlier removal (PCL semantics): drop points whose mean distance to "
                "their k nearest neighbours exceeds mean + std * sigma",
-               {integer("k", 50, 1, 100000, "neighbours per point, the point itself excluded"),
+               {integer("k", 50, 1, 1000, "neighbours per point, the point itself excluded"),
                 number("std", 1.0, -1e6, 1e6, "std-dev multiplier h"), duplicates(),
                 flag("negative", false, "keep the outliers instead")},
                false});

@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <unordered_map>
 #include <vector>
 
 #include "slampost/core/error.hpp"
@@ -27,14 +28,52 @@ struct Ctx {
   }
 };
 
-/// The YAML document; a syntax error names source:line:column.
+/// The most values (scalars, sequences, mappings, counted through aliases) a configuration
+/// document may hold: far above any real pipeline or sweep file.
+inline constexpr std::size_t kMaxYamlNodes = 1'000'000;
+
+/// Refuses a mapping anywhere in the document that has the same key twice (yaml-cpp keeps both
+/// and a lookup would silently see only the first): the error names the second one's place and
+/// the first one's line.
+inline void refuse_duplicate_keys(const Ctx& c, const YAML::Node& root) {
+  std::vector<YAML::Node> todo{root};  // a stack, not recursion: depth cannot overflow it
+  std::size_t visited = 0;
+  while (!todo.empty()) {
+    const YAML::Node n = todo.back();
+    todo.pop_back();
+    // Aliases can make a small file name a huge tree ("billion laughs"): bounded.
+    if (++visited > kMaxYamlNodes)
+      c.fail(n, "the document expands to more than " + std::to_string(kMaxYamlNodes) +
+                    " values (nested aliases?)");
+    if (n.IsSequence()) {
+      for (const auto& e : n) todo.push_back(e);
+    } else if (n.IsMap()) {
+      std::unordered_map<std::string, int> seen;
+      for (const auto& kv : n) {
+        if (kv.first.IsScalar()) {
+          const std::string& k = kv.first.Scalar();
+          const auto [it, fresh] = seen.emplace(k, kv.first.Mark().line + 1);
+          if (!fresh)
+            c.fail(kv.first, "duplicate key '" + k + "' (first given at line " +
+                                 std::to_string(it->second) + ")");
+        }
+        todo.push_back(kv.second);
+      }
+    }
+  }
+}
+
+/// The YAML document; a syntax error names source:line:column, and so does a duplicate key.
 inline YAML::Node load(const Ctx& c, std::string_view yaml) {
+  YAML::Node root;
   try {
-    return YAML::Load(std::string(yaml));
+    root = YAML::Load(std::string(yaml));
   } catch (const YAML::Exception& e) {
     throw ParameterError(c.source + ":" + std::to_string(e.mark.line + 1) + ":" +
                          std::to_string(e.mark.column + 1) + ": YAML syntax error: " + e.msg);
   }
+  refuse_duplicate_keys(c, root);
+  return root;
 }
 
 inline std::string scalar(const Ctx& c, const YAML::Node& n, const std::string& key) {

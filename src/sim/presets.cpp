@@ -115,8 +115,11 @@ void validate(const SimParams& p) {
         "outlier depth scale must be > 0, dof >= 1");
   check(p.gross_distance >= 1.5 && p.gross_distance < 1000,
         "gross distance must be in [1.5, 1000)");
-  check(p.scale >= 0 && std::isfinite(p.scale), "scale must be >= 0 (0 = random for monocular)");
-  check(p.scale_min > 0 && p.scale_max >= p.scale_min, "need 0 < scale min <= scale max");
+  // Bounded so that map coordinates stay finite and float keeps sub-spacing precision.
+  check(p.scale == 0 || (p.scale >= kMinScale && p.scale <= kMaxScale),
+        "scale must be 0 (random for monocular) or within [1e-4, 1e4]");
+  check(p.scale_min >= kMinScale && p.scale_max <= kMaxScale && p.scale_max >= p.scale_min,
+        "need 1e-4 <= scale min <= scale max <= 1e4");
   check(p.translation_range >= 0 && p.drift_translation >= 0 && p.drift_rotation >= 0 &&
             p.frame_noise >= 0,
         "drift and noise must be >= 0");

@@ -8,12 +8,26 @@
 
 namespace slampost::io {
 
-/// Reads a whole file; throws InputError naming the path when it cannot be read.
+/// The longest file name (one path component) that Linux file systems take, in bytes.
+inline constexpr std::size_t kMaxFileName = 255;
+
+/// Reads a whole regular file; throws InputError naming the path when it cannot be read, or is
+/// a folder, a FIFO, a socket or a device (which could block or never end).
 std::string read_file(const std::filesystem::path& path);
+
+/// A new temporary file name in path's folder: path's name (shortened when needed, so that the
+/// result fits kMaxFileName) with ".tmp.<pid>.<counter>".
+std::filesystem::path temp_path_beside(const std::filesystem::path& path);
 
 /// Writes `contents` to a temporary file beside `path` and renames it over `path`, so readers
 /// never see a partial file. Throws InputError on failure (the temporary file is removed).
 void write_file_atomic(const std::filesystem::path& path, std::string_view contents);
+
+/// Checks every path a command will write, before any work: none is an input (or the same file
+/// as another output), a folder or a name over kMaxFileName bytes, and each one's folder exists
+/// and is writable. Empty paths are skipped. Throws ParameterError naming the output.
+void check_outputs(std::span<const std::filesystem::path> outputs,
+                   std::span<const std::filesystem::path> inputs);
 
 /// Throws ParameterError when `out` names the same file as one of `inputs` (slampost never
 /// overwrites an input).

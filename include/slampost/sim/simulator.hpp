@@ -34,6 +34,10 @@ struct Camera {
   double fx = 520.9, fy = 521.0, cx = 325.1, cy = 249.7;
 };
 
+/// The map scales simulate() accepts: beyond them float map coordinates lose the precision of
+/// the map spacing (or overflow).
+inline constexpr double kMinScale = 1e-4, kMaxScale = 1e4;
+
 struct SimParams {
   std::string preset = "custom";
   std::uint64_t seed = 1;
@@ -85,7 +89,8 @@ struct SimParams {
   double gross_distance = 2.5;
 
   // Frames.
-  double scale = 0.0;  ///< map scale s; 0 = random in [scale_min, scale_max] for monocular, 1 else
+  double scale = 0.0;  ///< map scale s in [kMinScale, kMaxScale]; 0 = random in [scale_min,
+                       ///< scale_max] for monocular, 1 else
   double scale_min = 0.2, scale_max = 5.0;
   bool random_pose = true;           ///< random rotation and translation of the map frame
   double translation_range = 5.0;    ///< m, map-frame translation uniform in +-range

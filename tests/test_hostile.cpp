@@ -1,0 +1,194 @@
+// Hostile and degenerate inputs (issue 21): each case asserts the exit code, what the message
+// names, that nothing was written, and that the command finishes (a timeout guards the run).
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <functional>
+#include <string>
+
+#include "slampost/core/error.hpp"
+#include "slampost/pipeline/pipeline.hpp"
+#include "slampost/pipeline/sweep.hpp"
+#include "test_util.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct CliResult {
+  int code = -1;
+  std::string text;  ///< stdout and stderr
+  double seconds = 0;
+};
+
+/// The CLI with a 30 s guard: a command that blocks or explodes fails the test instead of CI.
+CliResult cli(const std::string& args) {
+  const std::string cmd = "timeout 30 " + std::string(SLAMPOST_CLI) + " " + args + " 2>&1";
+  CliResult r;
+  const auto t0 = std::chrono::steady_clock::now();
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.text.append(buf.data(), n);
+  const int st = pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
+
+std::size_t files_in(const fs::path& dir) {
+  std::size_t n = 0;
+  for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir)) ++n;
+  return n;
+}
+
+std::string message_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const slampost::ParameterError& e) {
+    return e.what();
+  }
+  return "(no ParameterError)";
+}
+
+}  // namespace
+
+TEST(Hostile, FifoIsRefusedNotRead) {
+  const auto dir = slampost::test::temp_dir();
+  const fs::path f = dir / "f.ply";
+  ASSERT_EQ(::mkfifo(f.c_str(), 0600), 0);
+  const CliResult r = cli("info " + f.string());
+  EXPECT_EQ(r.code, 1) << r.text;
+  EXPECT_TRUE(contains(r.text, f.string() + ": is not a regular file")) << r.text;
+}
+
+TEST(Hostile, EveryOutputIsCheckedBeforeAnyWork) {
+  const auto dir = slampost::test::temp_dir();
+  const std::string a = (dir / "a.ply").string();
+  ASSERT_EQ(cli("generate " + a + " --points 2000").code, 0);
+  const std::size_t before = files_in(dir);
+  // --removed names the input: refused, and OUT is not written either.
+  CliResult r =
+      cli("filter statistical " + a + " " + (dir / "o1.ply").string() + " --removed " + a);
+  EXPECT_EQ(r.code, 2) << r.text;
+  EXPECT_TRUE(contains(r.text, "refusing to overwrite the input file")) << r.text;
+  // --removed equal to OUT.
+  const std::string o2 = (dir / "o2.ply").string();
+  r = cli("filter statistical " + a + " " + o2 + " --removed " + o2);
+  EXPECT_EQ(r.code, 2) << r.text;
+  EXPECT_TRUE(contains(r.text, "two outputs name the same file")) << r.text;
+  // An output in a folder that does not exist, or that is a folder.
+  r = cli("upsample " + a + " " + (dir / "no" / "u.ply").string() + " --search-radius 4x");
+  EXPECT_EQ(r.code, 2) << r.text;
+  EXPECT_TRUE(contains(r.text, "does not exist")) << r.text;
+  r = cli("convert " + a + " " + dir.string());
+  EXPECT_EQ(r.code, 2) << r.text;
+  EXPECT_TRUE(contains(r.text, "is a folder")) << r.text;
+  EXPECT_EQ(files_in(dir), before);  // nothing written, no temporary file left
+
+  // The sweep's plot folder is checked before the sweep runs; so is simulate's --out.
+  const fs::path cfg = dir / "s.yaml";
+  std::ofstream(cfg)
+      << "datasets: [{preset: fr2-desk, seed: 1}]\nchain: [{statistical: {k: 10, std: 1.0}}]\n";
+  const fs::path sweep_out = dir / "sw";
+  r = cli("sweep " + cfg.string() + " --out " + sweep_out.string() +
+          " --plot /nonexistent/p.png -q");
+  EXPECT_EQ(r.code, 2) << r.text;
+  EXPECT_TRUE(contains(r.text, "/nonexistent/p.png: the folder /nonexistent does not exist"))
+      << r.text;
+  EXPECT_FALSE(fs::exists(sweep_out));
+  EXPECT_LT(r.seconds, 5.0);
+  r = cli("simulate --preset fr2-desk --out " + a);
+  EXPECT_EQ(r.code, 2) << r.text;
+  EXPECT_TRUE(contains(r.text, "is a file, expected a folder")) << r.text;
+  EXPECT_LT(r.seconds, 5.0);
+}
+
+TEST(Hostile, LongOutputNamesFitTheTemporaryName) {
+  const auto dir = slampost::test::temp_dir();
+  const std::string a = (dir / "a.ply").string();
+  ASSERT_EQ(cli("generate " + a + " --points 500").code, 0);
+  const fs::path long_name = dir / (std::string(240, 'n') + ".ply");  // 244 bytes
+  CliResult r = cli("convert " + a + " " + long_name.string());
+  EXPECT_EQ(r.code, 0) << r.text;
+  EXPECT_TRUE(fs::exists(long_name));
+  EXPECT_EQ(files_in(dir), 2u);  // no temporary file left
+  r = cli("convert " + a + " " + (dir / (std::string(252, 'n') + ".ply")).string());
+  EXPECT_EQ(r.code, 2) << r.text;
+  EXPECT_TRUE(contains(r.text, "longer than 255 bytes")) << r.text;
+}
+
+TEST(Hostile, DuplicateYamlKeysAreErrorsWithBothLines) {
+  const std::string pipe =
+      "stages:\n  - statistical: {k: 10, std: 1.0}\nupsample:\n  method: none\nupsample:\n  "
+      "method: voxel-grid-dilation\n";
+  std::string m = message_of([&] { slampost::pipeline::parse_config(pipe, "p.yaml"); });
+  EXPECT_TRUE(contains(m, "p.yaml:5:1: duplicate key 'upsample' (first given at line 3)")) << m;
+  // Inside a stage's parameters too, and in a sweep file.
+  m = message_of([&] {
+    slampost::pipeline::parse_config("stages:\n  - statistical: {k: 10, k: 20}\n", "q.yaml");
+  });
+  EXPECT_TRUE(contains(m, "q.yaml:2:") && contains(m, "duplicate key 'k'")) << m;
+  m = message_of([&] {
+    slampost::pipeline::parse_sweep_config(
+        "datasets: [{preset: fr2-desk}]\nobjective: fscore\nobjective: deviation\n", "s.yaml");
+  });
+  EXPECT_TRUE(contains(m, "s.yaml:3:1: duplicate key 'objective' (first given at line 2)")) << m;
+  // Nested aliases that expand to a huge document are refused, not walked.
+  std::string laughs = "a0: &a0 [x, x, x, x, x, x, x, x, x, x]\n";
+  for (int i = 1; i < 9; ++i) {
+    const std::string prev = "*a" + std::to_string(i - 1);
+    laughs += "a";
+    laughs += std::to_string(i);
+    laughs += ": &a";
+    laughs += std::to_string(i);
+    laughs += " [";
+    for (int j = 0; j < 10; ++j) {
+      if (j) laughs += ", ";
+      laughs += prev;
+    }
+    laughs += "]\n";
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  m = message_of([&] { slampost::pipeline::parse_config(laughs, "l.yaml"); });
+  EXPECT_TRUE(contains(m, "expands to more than")) << m;
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5.0);
+}
+
+TEST(Hostile, UnboundedParametersAreRefused) {
+  const auto dir = slampost::test::temp_dir();
+  const std::string a = (dir / "a.ply").string();
+  ASSERT_EQ(cli("generate " + a + " --points 5000").code, 0);
+  CliResult r = cli("filter statistical " + a + " " + (dir / "o.ply").string() + " --k 49999");
+  EXPECT_EQ(r.code, 2) << r.text;
+  EXPECT_TRUE(contains(r.text, "--k: 49999 is outside [1, 1000]")) << r.text;
+  EXPECT_FALSE(fs::exists(dir / "o.ply"));
+  r = cli("simulate --preset fr2-desk --scale 1e300 --out " + (dir / "sim").string());
+  EXPECT_EQ(r.code, 2) << r.text;
+  EXPECT_TRUE(contains(r.text, "scale must be 0 (random for monocular) or within [1e-4, 1e4]"))
+      << r.text;
+  EXPECT_FALSE(fs::exists(dir / "sim" / "map.ply"));
+}
+
+TEST(Hostile, EvaluationAgainstAOnePositionReferenceIsAnError) {
+  const auto dir = slampost::test::temp_dir();
+  const fs::path ref = dir / "ref.xyz", map = dir / "map.xyz";
+  {
+    std::ofstream r(ref), m(map);
+    for (int i = 0; i < 50; ++i) r << "1 2 3\n";
+    for (int i = 0; i < 50; ++i) m << i * 0.1 << " 2 3\n";
+  }
+  const CliResult r = cli("eval " + map.string() + " --reference " + ref.string());
+  EXPECT_EQ(r.code, 1) << r.text;
+  EXPECT_TRUE(contains(r.text, "bounding-box diagonal is 0")) << r.text;
+}
