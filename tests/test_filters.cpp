@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <chrono>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -18,13 +20,16 @@ using namespace slampost;
 namespace {
 
 // Brute-force oracle of PCL's statistical outlier removal.
-std::vector<std::uint32_t> sor_oracle(const PointCloud& c, int k, double h, double* thr_out = nullptr) {
+std::vector<std::uint32_t> sor_oracle(const PointCloud& c, int k, double h,
+                                      double* thr_out = nullptr) {
   const std::size_t n = c.size();
   std::vector<double> md(n);
   for (std::size_t i = 0; i < n; ++i) {
     std::vector<std::pair<double, std::uint32_t>> d;
     for (std::size_t j = 0; j < n; ++j)
-      if (j != i) d.push_back({(c.positions[i].cast<double>() - c.positions[j].cast<double>()).squaredNorm(), static_cast<std::uint32_t>(j)});
+      if (j != i)
+        d.push_back({(c.positions[i].cast<double>() - c.positions[j].cast<double>()).squaredNorm(),
+                     static_cast<std::uint32_t>(j)});
     std::sort(d.begin(), d.end());
     const std::size_t m = std::min<std::size_t>(static_cast<std::size_t>(k), d.size());
     double s = 0;
@@ -37,7 +42,8 @@ std::vector<std::uint32_t> sor_oracle(const PointCloud& c, int k, double h, doub
     sq += x * x;
   }
   const double mean = sum / static_cast<double>(n);
-  const double sd = std::sqrt((sq - sum * sum / static_cast<double>(n)) / (static_cast<double>(n) - 1));
+  const double sd =
+      std::sqrt((sq - sum * sum / static_cast<double>(n)) / (static_cast<double>(n) - 1));
   const double thr = mean + h * sd;
   if (thr_out) *thr_out = thr;
   std::vector<std::uint32_t> kept;
@@ -51,7 +57,9 @@ std::vector<std::uint32_t> ror_oracle(const PointCloud& c, double r, int b) {
   for (std::size_t i = 0; i < c.size(); ++i) {
     int cnt = 0;
     for (std::size_t j = 0; j < c.size(); ++j)
-      if (j != i && (c.positions[i].cast<double>() - c.positions[j].cast<double>()).squaredNorm() <= r * r) ++cnt;
+      if (j != i &&
+          (c.positions[i].cast<double>() - c.positions[j].cast<double>()).squaredNorm() <= r * r)
+        ++cnt;
     if (cnt >= b) kept.push_back(static_cast<std::uint32_t>(i));
   }
   return kept;
@@ -119,7 +127,8 @@ TEST(Filters, MatchBruteForceAndAreThreadDeterministic) {
   p.outlier_fraction = 0.05;
   p.seed = 3;
   PointCloud c = sim::sample_shape(p);
-  for (int i = 0; i < 20; ++i) c.positions.push_back(c.positions[static_cast<std::size_t>(i * 7)]);  // exact duplicates
+  for (int i = 0; i < 20; ++i)
+    c.positions.push_back(c.positions[static_cast<std::size_t>(i * 7)]);  // exact duplicates
   c.attributes.clear();
   for (int k : {1, 5, 50}) {
     for (double h : {-0.5, 0.0, 1.0, 2.5}) {
@@ -196,7 +205,8 @@ TEST(Shapes, DeterministicPerSeedAndLabelled) {
   const Attribute* lab = a.find_attribute("is_outlier");
   ASSERT_NE(lab, nullptr);
   double on_sphere = 0;
-  for (std::size_t i = 0; i < 1000; ++i) on_sphere = std::max(on_sphere, std::abs(a.positions[i].cast<double>().norm() - 1.0));
+  for (std::size_t i = 0; i < 1000; ++i)
+    on_sphere = std::max(on_sphere, std::abs(a.positions[i].cast<double>().norm() - 1.0));
   EXPECT_LT(on_sphere, 0.06);  // 6 sigma
   EXPECT_EQ(lab->values[999], 0.0);
   EXPECT_EQ(lab->values[1000], 1.0);
@@ -206,7 +216,9 @@ TEST(Shapes, DeterministicPerSeedAndLabelled) {
 
 TEST(Filters, DuplicateMergeFiltersUniquePositions) {
   PointCloud c = test::random_cloud(400, 9);
-  for (int i = 0; i < 60; ++i) c.positions.push_back(c.positions[static_cast<std::size_t>(i % 5)]);  // 12 copies each of 5 points
+  for (int i = 0; i < 60; ++i)
+    c.positions.push_back(
+        c.positions[static_cast<std::size_t>(i % 5)]);  // 12 copies each of 5 points
   const auto rep = filters::duplicate_representatives(c);
   EXPECT_EQ(rep[400], 0u);
   EXPECT_EQ(rep[3], 3u);
@@ -255,7 +267,9 @@ TEST(Filters, VslamFilters) {
   std::vector<std::uint32_t> want;
   for (std::size_t i = 0; i < c.size(); ++i) {
     double best = 1e300;
-    for (const auto& p : t.positions) best = std::min(best, (c.positions[i].cast<double>() - p.cast<float>().cast<double>()).norm());
+    for (const auto& p : t.positions)
+      best =
+          std::min(best, (c.positions[i].cast<double>() - p.cast<float>().cast<double>()).norm());
     EXPECT_NEAR(r.distances[i], best, 1e-12);
     if (best <= 2.0) want.push_back(static_cast<std::uint32_t>(i));
   }
@@ -269,8 +283,10 @@ TEST(Filters, VslamFilters) {
   filters::ViewingDistanceParams vp;
   vp.max_distance = 4.0;
   const auto v = filters::viewing_distance_filter(c, t, vp);
-  for (auto i : v.kept) EXPECT_LE((c.positions[i].cast<double>() - t.positions[i % 30]).norm(), 4.0);
-  for (auto i : v.removed) EXPECT_GT((c.positions[i].cast<double>() - t.positions[i % 30]).norm(), 4.0);
+  for (auto i : v.kept)
+    EXPECT_LE((c.positions[i].cast<double>() - t.positions[i % 30]).norm(), 4.0);
+  for (auto i : v.removed)
+    EXPECT_GT((c.positions[i].cast<double>() - t.positions[i % 30]).norm(), 4.0);
   c.find_attribute("first_keyframe")->values[7] = 30;
   EXPECT_THROW(filters::viewing_distance_filter(c, t, vp), InputError);
 }
@@ -348,7 +364,9 @@ TEST(Filters, FarAndHugeOutliersStayExactAndFast) {
   u.positions.push_back({3e38f, 0, 0});
   EXPECT_EQ(filters::statistical_outlier_removal(u, sp).kept, sor_oracle(u, 10, 1.0));
   // The two huge points dominate the statistics (PCL semantics): they, at least, are removed.
-  for (std::size_t i = 20001; i < 20003; ++i) EXPECT_TRUE(std::binary_search(r.removed.begin(), r.removed.end(), static_cast<std::uint32_t>(i)));
+  for (std::size_t i = 20001; i < 20003; ++i)
+    EXPECT_TRUE(
+        std::binary_search(r.removed.begin(), r.removed.end(), static_cast<std::uint32_t>(i)));
   filters::RadiusParams rp;
   rp.radius = 0.5;
   rp.min_neighbors = 2;
@@ -362,7 +380,8 @@ TEST(Filters, FarAndHugeOutliersStayExactAndFast) {
 // within 1e-12 relative.
 TEST(Filters, LargeCloudsMatchKdTreeOracleOnEveryPath) {
   PointCloud c = planes_with_outliers(38000, 11);
-  for (int i = 0; i < 200; ++i) c.positions.push_back(c.positions[static_cast<std::size_t>(i * 31)]);
+  for (int i = 0; i < 200; ++i)
+    c.positions.push_back(c.positions[static_cast<std::size_t>(i * 31)]);
   const search::KdTree tree(c);
   for (int k : {8, 30, 50}) {
     std::vector<double> want(c.size());
@@ -381,7 +400,8 @@ TEST(Filters, LargeCloudsMatchKdTreeOracleOnEveryPath) {
         // A point at 2e20 forces the plain path; it changes no other point's neighbours.
         const Eigen::Vector3f far(2e20f, 0.f, 0.f);
         std::vector<double> all;
-        for (const auto& q : c.positions) all.push_back(std::sqrt((far.cast<double>() - q.cast<double>()).squaredNorm()));
+        for (const auto& q : c.positions)
+          all.push_back(std::sqrt((far.cast<double>() - q.cast<double>()).squaredNorm()));
         std::sort(all.begin(), all.end());
         double s = 0;
         for (int j = 0; j < k; ++j) s += all[static_cast<std::size_t>(j)];
@@ -423,7 +443,8 @@ TEST(Filters, StatisticalIsExactAtDenormalScales) {
   ASSERT_EQ(a.mean_distances.size(), b.mean_distances.size());
   std::size_t bad = 0;
   for (std::size_t i = 0; i < a.mean_distances.size(); ++i)
-    bad += !(std::abs(std::ldexp(b.mean_distances[i], 70) - a.mean_distances[i]) <= 1e-12 * a.mean_distances[i]);
+    bad += !(std::abs(std::ldexp(b.mean_distances[i], 70) - a.mean_distances[i]) <=
+             1e-12 * a.mean_distances[i]);
   EXPECT_EQ(bad, 0u);
   EXPECT_EQ(a.kept, b.kept);
 }
@@ -439,6 +460,31 @@ TEST(Filters, HeavyDuplicatesMatchBruteForce) {
     sp.k = k;
     sp.parallel = Parallel{2};
     EXPECT_EQ(filters::statistical_outlier_removal(c, sp).kept, sor_oracle(c, k, 1.0)) << "k=" << k;
+  }
+}
+
+// The issue-21 case: a real-size cloud plus 52,744 copies of one point (vSLAM maps have such
+// clusters). The grid's cells would make the pass quadratic (8 s on office1 + zeros); the filter
+// takes the kd-tree path, which indexes each position once. Checked against brute force on a
+// sample of points, in and out of the cluster.
+TEST(Filters, LargeIdenticalClusterIsFastAndExact) {
+  PointCloud c = planes_with_outliers(100000, 21);
+  c.positions.resize(c.size() + 52744, Eigen::Vector3f::Zero());
+  filters::StatisticalParams sp;
+  sp.k = 50;
+  sp.parallel = Parallel{2};
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto r = filters::statistical_outlier_removal(c, sp);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 20.0);
+  for (std::size_t i : {0u, 777u, 99999u, 105000u, 110000u, 152743u}) {
+    std::vector<double> d;
+    for (std::size_t j = 0; j < c.size(); ++j)
+      if (j != i)
+        d.push_back((c.positions[i].cast<double>() - c.positions[j].cast<double>()).squaredNorm());
+    std::partial_sort(d.begin(), d.begin() + 50, d.end());
+    double s = 0;
+    for (int j = 0; j < 50; ++j) s += std::sqrt(d[static_cast<std::size_t>(j)]);
+    EXPECT_NEAR(r.mean_distances[i], s / 50.0, 1e-12 * std::max(1.0, s / 50.0)) << i;
   }
 }
 

@@ -192,3 +192,24 @@ TEST(Hostile, EvaluationAgainstAOnePositionReferenceIsAnError) {
   EXPECT_EQ(r.code, 1) << r.text;
   EXPECT_TRUE(contains(r.text, "bounding-box diagonal is 0")) << r.text;
 }
+
+// Clusters of identical points (vSLAM maps have them) used to make the default path quadratic:
+// 40,000 copies took over a minute in `filter statistical`, 300,000 in `info` too.
+TEST(Hostile, IdenticalPointClustersFinish) {
+  const auto dir = slampost::test::temp_dir();
+  const fs::path a = dir / "i.xyz", b = dir / "j.xyz";
+  {
+    std::ofstream f(a), g(b);
+    for (int i = 0; i < 40000; ++i) f << "1 2 3\n";
+    for (int i = 0; i < 300000; ++i) g << "1 2 3\n";
+  }
+  CliResult r =
+      cli("filter statistical " + a.string() + " " + (dir / "o.ply").string() + " --json");
+  EXPECT_EQ(r.code, 0) << r.text;
+  EXPECT_TRUE(contains(r.text, "\"kept\": 40000")) << r.text;
+  EXPECT_LT(r.seconds, 20.0);
+  r = cli("info " + b.string());
+  EXPECT_EQ(r.code, 0) << r.text;
+  EXPECT_TRUE(contains(r.text, "300000 points")) << r.text;
+  EXPECT_LT(r.seconds, 20.0);
+}

@@ -20,7 +20,8 @@ namespace {
 pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const PointCloud& c) {
   auto p = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   p->resize(c.size());
-  for (std::size_t i = 0; i < c.size(); ++i) (*p)[i] = pcl::PointXYZ(c.positions[i].x(), c.positions[i].y(), c.positions[i].z());
+  for (std::size_t i = 0; i < c.size(); ++i)
+    (*p)[i] = pcl::PointXYZ(c.positions[i].x(), c.positions[i].y(), c.positions[i].z());
   p->width = static_cast<std::uint32_t>(c.size());
   p->height = 1;
   p->is_dense = true;
@@ -60,7 +61,8 @@ void compare(const PointCloud& c, const std::string& name, double radius) {
     sp.std_mul = h;
     const auto ours = filters::statistical_outlier_removal(c, sp).kept;
     const auto theirs = pcl_sor(c, k, h);
-    EXPECT_EQ(sym_diff(ours, theirs), 0u) << name << " statistical k=" << k << " h=" << h << ": " << ours.size() << " vs PCL " << theirs.size();
+    EXPECT_EQ(sym_diff(ours, theirs), 0u) << name << " statistical k=" << k << " h=" << h << ": "
+                                          << ours.size() << " vs PCL " << theirs.size();
   }
   for (int b : {1, 5, 15}) {
     filters::RadiusParams rp;
@@ -68,7 +70,8 @@ void compare(const PointCloud& c, const std::string& name, double radius) {
     rp.min_neighbors = b;
     const auto ours = filters::radius_outlier_removal(c, rp).kept;
     const auto theirs = pcl_ror(c, radius, b);
-    EXPECT_EQ(sym_diff(ours, theirs), 0u) << name << " radius r=" << radius << " b=" << b << ": " << ours.size() << " vs PCL " << theirs.size();
+    EXPECT_EQ(sym_diff(ours, theirs), 0u) << name << " radius r=" << radius << " b=" << b << ": "
+                                          << ours.size() << " vs PCL " << theirs.size();
   }
 }
 
@@ -76,7 +79,8 @@ void compare(const PointCloud& c, const std::string& name, double radius) {
 
 TEST(PclParity, RealScans) {
   SLAMPOST_REQUIRE_DATA("scans/bun0.pcd");
-  for (auto [file, r] : {std::pair{"scans/bun0.pcd", 0.02}, std::pair{"scans/milk.pcd", 0.005}, std::pair{"scans/office1.pcd", 0.03},
+  for (auto [file, r] : {std::pair{"scans/bun0.pcd", 0.02}, std::pair{"scans/milk.pcd", 0.005},
+                         std::pair{"scans/office1.pcd", 0.03},
                          std::pair{"scans/table_scene_mug_stereo_textured.pcd", 0.01}}) {
     const PointCloud c = io::read_cloud(test::data_file(file)).cloud;
     compare(c, file, r);
@@ -93,4 +97,23 @@ TEST(PclParity, RandomCloudsWithOutliers) {
     p.seed = seed;
     compare(sim::sample_shape(p), "random seed " + std::to_string(seed), 0.03);
   }
+}
+
+// vSLAM maps hold clusters of identical points; slampost's search indexes each position once
+// (and its statistical filter takes the kd-tree path when the grid's cells would be quadratic):
+// the kept sets stay PCL's.
+TEST(PclParity, CloudsWithDuplicateClusters) {
+  sim::ShapeParams p;
+  p.shape = sim::Shape::Planes;
+  p.points = 20000;
+  p.noise = 0.003;
+  p.outlier_fraction = 0.05;
+  p.seed = 9;
+  PointCloud c;
+  c.positions = sim::sample_shape(p).positions;
+  const Eigen::Vector3f on_surface = c.positions[100], far_point = c.positions.back() * 3.0f;
+  c.positions.resize(c.size() + 3000, on_surface);      // a cluster larger than the grid's cells
+  c.positions.resize(c.size() + 500, far_point);        // an isolated cluster
+  c.positions.resize(c.size() + 60, c.positions[200]);  // just above k
+  compare(c, "planes with duplicate clusters", 0.03);
 }

@@ -3,16 +3,17 @@
 #include <algorithm>
 #include <array>
 #include <bit>
-#include <limits>
+#include <chrono>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <vector>
 
+#include "../src/search/float_bound.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/search/cell_grid.hpp"
 #include "slampost/search/kdtree.hpp"
 #include "test_util.hpp"
-#include "../src/search/float_bound.hpp"
 
 using namespace slampost;
 using search::KdTree;
@@ -44,20 +45,35 @@ PointCloud make(const std::string& kind, std::size_t n, std::uint64_t seed) {
   if (kind == "clustered") {
     std::vector<Eigen::Vector3f> centres(8);
     for (auto& ce : centres) ce = {u(g), u(g), u(g)};
-    for (std::size_t i = 0; i < n; ++i) c.positions.push_back(centres[i % 8] + Eigen::Vector3f(nd(g), nd(g), nd(g)));
+    for (std::size_t i = 0; i < n; ++i)
+      c.positions.push_back(centres[i % 8] + Eigen::Vector3f(nd(g), nd(g), nd(g)));
   } else if (kind == "duplicates") {
     // Few distinct positions, many copies: exercises tie-breaking by index.
     std::vector<Eigen::Vector3f> base(n / 20 + 1);
-    for (auto& b : base) b = {std::round(u(g) * 4) / 4, std::round(u(g) * 4) / 4, std::round(u(g) * 4) / 4};
+    for (auto& b : base)
+      b = {std::round(u(g) * 4) / 4, std::round(u(g) * 4) / 4, std::round(u(g) * 4) / 4};
     for (std::size_t i = 0; i < n; ++i) c.positions.push_back(base[g() % base.size()]);
+  } else if (kind == "big_clusters") {
+    // vSLAM maps: a few positions repeated hundreds of times among ordinary points (the tree
+    // indexes each position once and expands its members).
+    c = test::random_cloud(n, seed);
+    for (std::size_t i = 0; i < n; ++i)
+      if (i % 3 == 0)
+        c.positions[i] =
+            (i % 2) ? Eigen::Vector3f(0.25f, 0.25f, 0.25f) : Eigen::Vector3f(0.5f, 0.5f, 0.5f);
+    if (n > 1) c.positions[n - 1] = {0.25f, 0.25f, 0.25f};
+  } else if (kind == "one_position") {
+    c.positions.assign(n, Eigen::Vector3f(1.f, 2.f, 3.f));
   } else if (kind == "far_outliers") {
     c = test::random_cloud(n, seed);
-    for (std::size_t i = 0; i < n / 50 + 1; ++i) c.positions[i * 37 % n] = {u(g) * 1e4f, -u(g) * 1e4f, 5e3f};
+    for (std::size_t i = 0; i < n / 50 + 1; ++i)
+      c.positions[i * 37 % n] = {u(g) * 1e4f, -u(g) * 1e4f, 5e3f};
   } else if (kind == "grid") {
     // Lattice points: many exact distance ties between distinct points.
     const int s = static_cast<int>(std::cbrt(static_cast<double>(n))) + 1;
     for (std::size_t i = 0; i < n; ++i)
-      c.positions.emplace_back(static_cast<float>(i % s), static_cast<float>((i / s) % s), static_cast<float>(i / (s * s)));
+      c.positions.emplace_back(static_cast<float>(i % s), static_cast<float>((i / s) % s),
+                               static_cast<float>(i / (s * s)));
   }
   return c;
 }
@@ -68,7 +84,9 @@ TEST_P(SearchVsBruteForce, KnnAndRadius) {
   for (std::size_t n : {1u, 3u, 40u, 1500u}) {
     const PointCloud c = make(GetParam(), n, 11 + n);
     const KdTree tree(c);
-    std::vector<Eigen::Vector3f> queries(c.positions.begin(), c.positions.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(n, 200)));
+    std::vector<Eigen::Vector3f> queries(
+        c.positions.begin(),
+        c.positions.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(n, 200)));
     queries.push_back({0.5f, 0.5f, 0.5f});
     queries.push_back({-3.f, 7.f, 1e3f});
     for (std::size_t k : {1u, 2u, 5u, 10u, 50u}) {
@@ -81,7 +99,8 @@ TEST_P(SearchVsBruteForce, KnnAndRadius) {
         const std::size_t m = std::min(k, n);
         ASSERT_EQ(r1.counts[q], m);
         for (std::size_t j = 0; j < m; ++j) {
-          ASSERT_EQ(r1.indices[q * k + j], want[j].second) << GetParam() << " n=" << n << " k=" << k << " q=" << q << " j=" << j;
+          ASSERT_EQ(r1.indices[q * k + j], want[j].second)
+              << GetParam() << " n=" << n << " k=" << k << " q=" << q << " j=" << j;
           ASSERT_EQ(r1.sq_dists[q * k + j], want[j].first);
         }
       }
@@ -91,7 +110,8 @@ TEST_P(SearchVsBruteForce, KnnAndRadius) {
         auto want = brute(c, c.positions[q]);
         want.erase(std::find_if(want.begin(), want.end(), [&](auto& p) { return p.second == q; }));
         ASSERT_EQ(s.counts[q], std::min(k, n - 1));
-        for (std::size_t j = 0; j < s.counts[q]; ++j) ASSERT_EQ(s.indices[q * k + j], want[j].second);
+        for (std::size_t j = 0; j < s.counts[q]; ++j)
+          ASSERT_EQ(s.indices[q * k + j], want[j].second);
       }
     }
     const double scale = GetParam() == "grid" ? 10.0 : 1.0;
@@ -107,7 +127,8 @@ TEST_P(SearchVsBruteForce, KnnAndRadius) {
         for (auto& [d, i] : want)
           if (d <= rr * rr) wi.push_back(i);
         const auto got = a.row_indices(q);
-        ASSERT_EQ(std::vector<std::uint32_t>(got.begin(), got.end()), wi) << GetParam() << " n=" << n << " r=" << rr;
+        ASSERT_EQ(std::vector<std::uint32_t>(got.begin(), got.end()), wi)
+            << GetParam() << " n=" << n << " r=" << rr;
         ASSERT_EQ(tree.radius_count(queries[q], rr), wi.size());
         ASSERT_EQ(tree.radius_count(queries[q], rr, 3), std::min<std::size_t>(wi.size(), 3));
       }
@@ -115,7 +136,58 @@ TEST_P(SearchVsBruteForce, KnnAndRadius) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Clouds, SearchVsBruteForce, ::testing::Values("uniform", "clustered", "duplicates", "far_outliers", "grid"));
+TEST_P(SearchVsBruteForce, NearestWhereWithMasks) {
+  for (std::size_t n : {1u, 40u, 1500u}) {
+    const PointCloud c = make(GetParam(), n, 5 + n);
+    const KdTree tree(c);
+    std::mt19937_64 g(n);
+    for (int pattern = 0; pattern < 3; ++pattern) {
+      std::vector<char> keep(n);
+      for (std::size_t i = 0; i < n; ++i)
+        keep[i] = pattern == 0 ? 1 : pattern == 1 ? (g() % 4 == 0) : (i % 2);
+      for (std::size_t q = 0; q < std::min<std::size_t>(n, 150); ++q) {
+        std::uint32_t idx = 0;
+        double d2 = 0;
+        const bool found = tree.nearest_where(c.positions[q], keep, &idx, &d2);
+        const auto all = brute(c, c.positions[q]);
+        const auto want =
+            std::find_if(all.begin(), all.end(), [&](auto& p) { return keep[p.second] != 0; });
+        ASSERT_EQ(found, want != all.end());
+        if (found) {
+          ASSERT_EQ(idx, want->second) << GetParam() << " n=" << n << " q=" << q;
+          ASSERT_EQ(d2, want->first);
+        }
+      }
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Clouds, SearchVsBruteForce,
+                         ::testing::Values("uniform", "clustered", "duplicates", "big_clusters",
+                                           "one_position", "far_outliers", "grid"));
+
+// Clusters of identical points used to make every search visit the whole cluster (all tie at
+// one distance): 40,000 copies took minutes. Now each position is indexed once; the results are
+// the brute force's (checked on a sample) and the self k-NN of 60,000 points finishes at once.
+TEST(Search, LargeClustersOfIdenticalPointsAreLinear) {
+  PointCloud c = test::random_cloud(20000, 3);
+  c.positions.resize(60000, Eigen::Vector3f(0.5f, 0.5f, 0.5f));
+  const KdTree tree(c);
+  const auto t0 = std::chrono::steady_clock::now();
+  const search::KnnResult s = search::knn_self(tree, 10, {true, Parallel{2}});
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 20.0);
+  for (std::size_t q : {0u, 19999u, 20000u, 45000u, 59999u}) {
+    auto want = brute(c, c.positions[q]);
+    want.erase(std::find_if(want.begin(), want.end(), [&](auto& p) { return p.second == q; }));
+    ASSERT_EQ(s.counts[q], 10u);
+    for (std::size_t j = 0; j < 10; ++j) {
+      ASSERT_EQ(s.indices[q * 10 + j], want[j].second) << q;
+      ASSERT_EQ(s.sq_dists[q * 10 + j], want[j].first);
+    }
+  }
+  EXPECT_EQ(tree.radius_count(c.positions[30000], 0.0), 40000u);
+  EXPECT_EQ(tree.radius_count(c.positions[30000], 0.0, 7), 7u);
+}
 
 }  // namespace
 
@@ -123,10 +195,23 @@ INSTANTIATE_TEST_SUITE_P(Clouds, SearchVsBruteForce, ::testing::Values("uniform"
 // at zero, in the subnormal and normal ranges, at the top of the finite range and at infinity.
 TEST(Search, WidenedFloatBoundIsTheNextFloatUp) {
   auto reference = [](double d2) {
-    return std::max(std::nextafter(static_cast<float>(d2 * (1.0 + 1e-5)), std::numeric_limits<float>::infinity()), 1e-38f);
+    return std::max(std::nextafter(static_cast<float>(d2 * (1.0 + 1e-5)),
+                                   std::numeric_limits<float>::infinity()),
+                    1e-38f);
   };
-  std::vector<double> values = {0.0, 1e-320, 1e-45, 1e-40, 1e-38, 1e-30, 1.0, 2.0, 3.0e38, 3.4028234e38,
-                                1e39, 1e300, std::numeric_limits<double>::max(),
+  std::vector<double> values = {0.0,
+                                1e-320,
+                                1e-45,
+                                1e-40,
+                                1e-38,
+                                1e-30,
+                                1.0,
+                                2.0,
+                                3.0e38,
+                                3.4028234e38,
+                                1e39,
+                                1e300,
+                                std::numeric_limits<double>::max(),
                                 std::numeric_limits<double>::infinity()};
   std::mt19937_64 g(7);
   std::uniform_real_distribution<double> e(-60.0, 60.0);
@@ -237,12 +322,13 @@ TEST(CellGrid, RobustBoundsAreExactQuantiles) {
     return std::pair{lo, hi};
   };
   std::vector<std::vector<Eigen::Vector3f>> clouds;
-  clouds.push_back(test::random_cloud(300000, 5, 3.0f).positions);   // subsampled to 200k
+  clouds.push_back(test::random_cloud(300000, 5, 3.0f).positions);  // subsampled to 200k
   clouds.push_back(test::random_cloud(50000, 6, 1.0f).positions);
-  clouds.push_back(test::random_cloud(1000, 7, 1.0f).positions);     // below the fast path
-  std::vector<Eigen::Vector3f> sorted(100000);                        // strided sample = order
+  clouds.push_back(test::random_cloud(1000, 7, 1.0f).positions);  // below the fast path
+  std::vector<Eigen::Vector3f> sorted(100000);                    // strided sample = order
   for (std::size_t i = 0; i < sorted.size(); ++i)
-    sorted[i] = Eigen::Vector3f(static_cast<float>(i), static_cast<float>(i % 7), -static_cast<float>(i));
+    sorted[i] =
+        Eigen::Vector3f(static_cast<float>(i), static_cast<float>(i % 7), -static_cast<float>(i));
   clouds.push_back(sorted);
   std::vector<Eigen::Vector3f> far = test::random_cloud(80000, 8, 1.0f).positions;
   for (std::size_t i = 0; i < far.size(); i += 500) far[i] = Eigen::Vector3f(1e9f, -1e9f, 1e9f);
@@ -253,8 +339,10 @@ TEST(CellGrid, RobustBoundsAreExactQuantiles) {
   // Extremes planted exactly where the subsample looks: its threshold then lies below the
   // wanted rank on both sides and the full selection must take over.
   std::vector<Eigen::Vector3f> planted = test::random_cloud(100000, 9, 1.0f).positions;
-  for (std::size_t s = 0; s < 60; ++s) planted[s * planted.size() / 4096] = Eigen::Vector3f(-5.f - s, 5.f + s, 0.5f);
-  for (std::size_t s = 60; s < 120; ++s) planted[s * planted.size() / 4096] = Eigen::Vector3f(5.f + s, -5.f - s, 0.5f);
+  for (std::size_t s = 0; s < 60; ++s)
+    planted[s * planted.size() / 4096] = Eigen::Vector3f(-5.f - s, 5.f + s, 0.5f);
+  for (std::size_t s = 60; s < 120; ++s)
+    planted[s * planted.size() / 4096] = Eigen::Vector3f(5.f + s, -5.f - s, 0.5f);
   clouds.push_back(planted);
   for (const auto& p : clouds)
     for (const double q : {0.001, 0.0, 0.01, 0.2}) {
@@ -284,6 +372,8 @@ TEST(KdTree, ExactAtDenormalScales) {
     ASSERT_EQ(b.knn(tiny.positions[q], 12, ib.data(), db.data()), 12u);
     EXPECT_EQ(ia, ib) << q;
     for (std::size_t j = 0; j < 12; ++j) EXPECT_EQ(db[j], std::ldexp(da[j], -140)) << q;
-    EXPECT_EQ(a.radius_count(c.positions[q], 0.05), b.radius_count(tiny.positions[q], std::ldexp(0.05, -70))) << q;
+    EXPECT_EQ(a.radius_count(c.positions[q], 0.05),
+              b.radius_count(tiny.positions[q], std::ldexp(0.05, -70)))
+        << q;
   }
 }

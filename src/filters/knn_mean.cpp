@@ -355,6 +355,19 @@ double estimate_knn_radius(const PointCloud& cloud, std::size_t k, const Eigen::
   return r_med > diag * 1e-9 && std::isfinite(r_med) ? r_med : 0.0;
 }
 
+/// Whether the grid pass would be quadratic: each point scans its cell's block, so the work
+/// grows with the sum of squared cell counts, which a cluster of identical points (vSLAM maps
+/// have them) makes huge. Such clouds take the plain path, whose kd-tree indexes each position
+/// once (the same distances).
+bool quadratic_cells(const search::CellGrid& g, std::size_t n, std::size_t k) {
+  double sq = 0;
+  for (std::size_t c = 0; c < g.cells(); ++c) {
+    const double m = g.start(c + 1) - g.start(c);
+    sq += m * m;
+  }
+  return sq > 16.0 * static_cast<double>(n) * static_cast<double>(k + 1);
+}
+
 /// Whether some of 512 sample points need more than the grid's two rings (sparse outliers):
 /// then the kd-tree for them is worth building while the grid pass runs.
 bool expect_grid_misses(const search::CellGrid& g, const PointCloud& cloud, std::size_t k,
@@ -527,6 +540,9 @@ std::vector<double> mean_knn_distances(const PointCloud& cloud, std::size_t k,
       // The real grid: cells about one k-NN radius wide, so the 27-cell block around a point
       // usually contains its k nearest neighbours.
       grid.emplace(cloud.positions, kCellOverRadius * r_med, 4 * n + 64, blo, bhi, par);
+      if (quadratic_cells(*grid, n, k)) grid.reset();
+    }
+    if (grid) {
       const search::CellGrid& g = *grid;
       done.assign(n, 0);
       std::optional<SoaDataset> soa;  // the fallback kd-tree over the grid's sorted copy

@@ -3,11 +3,13 @@
 #include <nanoflann.hpp>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
+#include <unordered_map>
 
-#include "slampost/core/error.hpp"
 #include "float_bound.hpp"
+#include "slampost/core/error.hpp"
 
 namespace slampost::search {
 namespace {
@@ -20,15 +22,20 @@ struct Dataset {
   std::size_t kdtree_get_point_count() const { return pts.size(); }
   float kdtree_get_pt(std::uint32_t i, std::size_t d) const { return pts[i][static_cast<int>(d)]; }
   template <class BBox>
-  bool kdtree_get_bbox(BBox&) const { return false; }
+  bool kdtree_get_bbox(BBox&) const {
+    return false;
+  }
 };
 
-using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Dataset, float>, Dataset, 3, std::uint32_t>;
+using Tree =
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Dataset, float>,
+                                        Dataset, 3, std::uint32_t>;
 
 using detail::widen_float_bound;
 
 inline double exact_d2(const Eigen::Vector3d& q, const Eigen::Vector3f& p) {
-  const double dx = q.x() - static_cast<double>(p.x()), dy = q.y() - static_cast<double>(p.y()), dz = q.z() - static_cast<double>(p.z());
+  const double dx = q.x() - static_cast<double>(p.x()), dy = q.y() - static_cast<double>(p.y()),
+               dz = q.z() - static_cast<double>(p.z());
   return dx * dx + dy * dy + dz * dz;
 }
 
@@ -39,7 +46,8 @@ inline bool before(double d1, std::uint32_t i1, double d2, std::uint32_t i2) {
 /// k best by (exact distance, index), insertion-sorted.
 class KnnSet {
  public:
-  KnnSet(std::size_t k, std::uint32_t* idx, double* dist, const Eigen::Vector3d& q, std::span<const Eigen::Vector3f> pts)
+  KnnSet(std::size_t k, std::uint32_t* idx, double* dist, const Eigen::Vector3d& q,
+         std::span<const Eigen::Vector3f> pts)
       : k_(k), idx_(idx), dist_(dist), q_(q), pts_(pts) {}
   std::size_t size() const { return n_; }
   bool full() const { return n_ == k_; }
@@ -104,7 +112,8 @@ class MaskedNearestSet {
 
 class RadiusSet {
  public:
-  RadiusSet(double r2, std::vector<std::uint32_t>& idx, std::vector<double>& dist, const Eigen::Vector3d& q, std::span<const Eigen::Vector3f> pts)
+  RadiusSet(double r2, std::vector<std::uint32_t>& idx, std::vector<double>& dist,
+            const Eigen::Vector3d& q, std::span<const Eigen::Vector3f> pts)
       : r2_(r2), w_(widen_float_bound(r2)), idx_(idx), dist_(dist), q_(q), pts_(pts) {}
   std::size_t size() const { return idx_.size(); }
   bool full() const { return true; }
@@ -129,7 +138,8 @@ class RadiusSet {
 
 class CountSet {
  public:
-  CountSet(double r2, std::size_t stop, const Eigen::Vector3d& q, std::span<const Eigen::Vector3f> pts)
+  CountSet(double r2, std::size_t stop, const Eigen::Vector3d& q,
+           std::span<const Eigen::Vector3f> pts)
       : r2_(r2), w_(widen_float_bound(r2)), stop_(stop), q_(q), pts_(pts) {}
   std::size_t size() const { return n_; }
   bool full() const { return true; }
@@ -148,10 +158,179 @@ class CountSet {
   std::span<const Eigen::Vector3f> pts_;
 };
 
+/// Identical positions indexed once (KdTree's grouped mode): unique point u stands for the
+/// points members(u), ascending. Empty (`active` false) for clouds without large duplicates.
+struct Groups {
+  bool active = false;
+  std::vector<Eigen::Vector3f> unique;
+  std::vector<std::uint32_t> offsets;  ///< unique.size() + 1
+  std::vector<std::uint32_t> members;
+  std::span<const std::uint32_t> of(std::uint32_t u) const {
+    return {members.data() + offsets[u], offsets[u + 1] - offsets[u]};
+  }
+};
+
+/// knn over groups: the k nearest *points* by (exact distance, index). Candidate groups are kept
+/// by distance while fewer than k points lie strictly before them; the k points are then taken
+/// group by group, the groups at one distance merged by index.
+class GroupKnnSet {
+ public:
+  GroupKnnSet(std::size_t k, const Eigen::Vector3d& q, const Groups& g) : k_(k), q_(q), g_(g) {}
+  std::size_t size() const { return std::min(k_, count_); }
+  bool full() const { return count_ >= k_; }
+  float worstDist() const { return worst_; }
+  bool addPoint(float, std::uint32_t u) {
+    const double d = exact_d2(q_, g_.unique[u]);
+    if (count_ >= k_ && d > dk_) return true;
+    auto at = std::upper_bound(cand_.begin(), cand_.end(), d,
+                               [](double x, const Cand& c) { return x < c.d; });
+    cand_.insert(at, Cand{d, u});
+    // The distance of the k-th point; groups beyond it are dropped (groups at it are kept:
+    // their members may have smaller indices).
+    std::size_t c = 0, j = 0;
+    for (; j < cand_.size(); ++j) {
+      c += g_.of(cand_[j].u).size();
+      if (c >= k_) break;
+    }
+    if (j < cand_.size()) {
+      dk_ = cand_[j].d;
+      std::size_t e = j + 1;
+      while (e < cand_.size() && cand_[e].d == dk_) c += g_.of(cand_[e++].u).size();
+      cand_.resize(e);
+      worst_ = widen_float_bound(dk_);
+    }
+    count_ = c;
+    return true;
+  }
+  /// Writes the min(k, points) nearest points, sorted by (distance, index); returns the count.
+  std::size_t write(std::uint32_t* idx, double* dist) const {
+    std::size_t w = 0;
+    std::vector<std::uint32_t> tie;
+    for (std::size_t j = 0; j < cand_.size() && w < k_;) {
+      std::size_t e = j;
+      tie.clear();
+      const std::size_t need = k_ - w;
+      for (; e < cand_.size() && cand_[e].d == cand_[j].d; ++e) {
+        const auto m = g_.of(cand_[e].u);
+        tie.insert(tie.end(), m.begin(),
+                   m.begin() + static_cast<std::ptrdiff_t>(std::min(need, m.size())));
+      }
+      if (e - j > 1) std::sort(tie.begin(), tie.end());
+      for (std::size_t t = 0; t < tie.size() && w < k_; ++t) {
+        idx[w] = tie[t];
+        dist[w++] = cand_[j].d;
+      }
+      j = e;
+    }
+    return w;
+  }
+
+ private:
+  struct Cand {
+    double d;
+    std::uint32_t u;
+  };
+  std::size_t k_;
+  Eigen::Vector3d q_;
+  const Groups& g_;
+  std::vector<Cand> cand_;
+  std::size_t count_ = 0;
+  double dk_ = std::numeric_limits<double>::infinity();
+  float worst_ = std::numeric_limits<float>::infinity();
+};
+
+/// The nearest kept point over groups: a group's first kept member (the members are ascending).
+class GroupMaskedNearestSet {
+ public:
+  GroupMaskedNearestSet(std::span<const char> keep, const Eigen::Vector3d& q, const Groups& g)
+      : keep_(keep), q_(q), g_(g) {}
+  std::size_t size() const { return found_ ? 1 : 0; }
+  bool full() const { return found_; }
+  float worstDist() const { return worst_; }
+  bool addPoint(float, std::uint32_t u) {
+    std::uint32_t i = UINT32_MAX;
+    for (std::uint32_t m : g_.of(u))
+      if (keep_[m]) {
+        i = m;
+        break;
+      }
+    if (i == UINT32_MAX) return true;
+    const double d = exact_d2(q_, g_.unique[u]);
+    if (found_ && !before(d, i, dist_, idx_)) return true;
+    found_ = true;
+    dist_ = d;
+    idx_ = i;
+    worst_ = widen_float_bound(d);
+    return true;
+  }
+  std::uint32_t index() const { return idx_; }
+  double dist() const { return dist_; }
+
+ private:
+  std::span<const char> keep_;
+  Eigen::Vector3d q_;
+  const Groups& g_;
+  bool found_ = false;
+  std::uint32_t idx_ = 0;
+  double dist_ = 0;
+  float worst_ = std::numeric_limits<float>::infinity();
+};
+
+/// Radius search over groups: every member of a group within the radius.
+class GroupRadiusSet {
+ public:
+  GroupRadiusSet(double r2, std::vector<std::uint32_t>& idx, std::vector<double>& dist,
+                 const Eigen::Vector3d& q, const Groups& g)
+      : r2_(r2), w_(widen_float_bound(r2)), idx_(idx), dist_(dist), q_(q), g_(g) {}
+  std::size_t size() const { return idx_.size(); }
+  bool full() const { return true; }
+  float worstDist() const { return w_; }
+  bool addPoint(float, std::uint32_t u) {
+    const double d = exact_d2(q_, g_.unique[u]);
+    if (d <= r2_)
+      for (std::uint32_t m : g_.of(u)) {
+        idx_.push_back(m);
+        dist_.push_back(d);
+      }
+    return true;
+  }
+
+ private:
+  double r2_;
+  float w_;
+  std::vector<std::uint32_t>& idx_;
+  std::vector<double>& dist_;
+  Eigen::Vector3d q_;
+  const Groups& g_;
+};
+
+/// Radius count over groups: a group counts all its members.
+class GroupCountSet {
+ public:
+  GroupCountSet(double r2, std::size_t stop, const Eigen::Vector3d& q, const Groups& g)
+      : r2_(r2), w_(widen_float_bound(r2)), stop_(stop), q_(q), g_(g) {}
+  std::size_t size() const { return std::min(n_, stop_); }
+  bool full() const { return true; }
+  float worstDist() const { return w_; }
+  bool addPoint(float, std::uint32_t u) {
+    if (exact_d2(q_, g_.unique[u]) <= r2_ && (n_ += g_.of(u).size()) >= stop_) return false;
+    return true;
+  }
+
+ private:
+  double r2_;
+  float w_;
+  std::size_t stop_;
+  std::size_t n_ = 0;
+  Eigen::Vector3d q_;
+  const Groups& g_;
+};
+
 void sort_pairs(std::vector<std::uint32_t>& idx, std::vector<double>& dist) {
   const std::size_t n = idx.size();
   bool sorted = true;
-  for (std::size_t i = 1; i < n && sorted; ++i) sorted = before(dist[i - 1], idx[i - 1], dist[i], idx[i]);
+  for (std::size_t i = 1; i < n && sorted; ++i)
+    sorted = before(dist[i - 1], idx[i - 1], dist[i], idx[i]);
   if (sorted) return;
   std::vector<std::pair<double, std::uint32_t>> tmp(n);
   for (std::size_t i = 0; i < n; ++i) tmp[i] = {dist[i], idx[i]};
@@ -163,7 +342,8 @@ void sort_pairs(std::vector<std::uint32_t>& idx, std::vector<double>& dist) {
 }
 
 void check_radius(double r) {
-  if (!(r >= 0.0) || !std::isfinite(r)) throw ParameterError("search radius must be a finite number >= 0, got " + std::to_string(r));
+  if (!(r >= 0.0) || !std::isfinite(r))
+    throw ParameterError("search radius must be a finite number >= 0, got " + std::to_string(r));
 }
 
 }  // namespace
@@ -179,8 +359,10 @@ bool has_huge(std::span<const Eigen::Vector3f> pts) {
 }
 
 struct KdTree::Impl {
-  Dataset data;
+  std::span<const Eigen::Vector3f> input;  ///< the caller's points
+  Dataset data;                            ///< what the tree indexes: input, or groups.unique
   bool exhaustive;
+  Groups groups;
   Tree tree;
   template <class Set>
   void find(Set& set, const Eigen::Vector3f& q) const {
@@ -192,14 +374,78 @@ struct KdTree::Impl {
       if (!set.addPoint(0.0f, i)) return;
   }
   Impl(std::span<const Eigen::Vector3f> pts, int leaf)
-      : data{pts},
+      : input(pts),
+        data{pts},
         exhaustive(has_huge(pts)),
         tree(3, data,
-             nanoflann::KDTreeSingleIndexAdaptorParams(static_cast<std::size_t>(std::max(1, leaf)),
-                                                       nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex)) {
+             nanoflann::KDTreeSingleIndexAdaptorParams(
+                 static_cast<std::size_t>(std::max(1, leaf)),
+                 nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex)) {
     // nanoflann's constructor would build the index itself: build it once, and only when there
     // is something to index.
-    if (!pts.empty() && !exhaustive) tree.buildIndex();
+    if (pts.empty() || exhaustive) return;
+    tree.buildIndex();
+    if (has_identical_leaf()) group();
+  }
+
+  /// A leaf of four or more points (two with leaves of two or three) all at one position: the
+  /// cloud has a cluster of identical points (any cluster larger than two leaves fills one;
+  /// a stray duplicate pair does not switch the mode). Searches would visit every point of
+  /// such a cluster (all tie at one distance), quadratic in its size.
+  bool has_identical_leaf() const {
+    std::vector<const Tree::Node*> stack{tree.root_node};
+    while (!stack.empty()) {
+      const Tree::Node* n = stack.back();
+      stack.pop_back();
+      if (n->child1 || n->child2) {
+        stack.push_back(n->child1);
+        stack.push_back(n->child2);
+        continue;
+      }
+      const auto l = n->node_type.lr.left, r = n->node_type.lr.right;
+      if (r - l < std::min<std::size_t>(4, std::max<std::size_t>(2, tree.m_leaf_max_size)))
+        continue;
+      bool same = true;
+      for (auto i = l + 1; i < r && same; ++i)
+        same = data.pts[tree.vAcc[i]] == data.pts[tree.vAcc[l]];
+      if (same) return true;
+    }
+    return false;
+  }
+
+  /// Grouped mode: one tree entry per distinct position, the searches expand the members.
+  void group() {
+    std::vector<std::uint32_t> of(input.size());
+    {
+      std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> by_hash;  // hash -> unique ids
+      by_hash.reserve(input.size());
+      for (std::uint32_t i = 0; i < input.size(); ++i) {
+        const Eigen::Vector3f& p = input[i];
+        std::uint64_t h = 1469598103934665603ull;
+        for (int k = 0; k < 3; ++k) h = (h ^ std::bit_cast<std::uint32_t>(p[k])) * 1099511628211ull;
+        auto& ids = by_hash[h];
+        std::uint32_t u = UINT32_MAX;
+        for (std::uint32_t c : ids)
+          if (groups.unique[c] == p) u = c;  // == on floats: -0 and 0 are one position
+        if (u == UINT32_MAX) {
+          u = static_cast<std::uint32_t>(groups.unique.size());
+          groups.unique.push_back(p);
+          ids.push_back(u);
+        }
+        of[i] = u;
+      }
+    }
+    const std::size_t nu = groups.unique.size();
+    groups.offsets.assign(nu + 1, 0);
+    for (std::uint32_t u : of) ++groups.offsets[u + 1];
+    for (std::size_t u = 0; u < nu; ++u) groups.offsets[u + 1] += groups.offsets[u];
+    groups.members.resize(input.size());
+    std::vector<std::uint32_t> fill(groups.offsets.begin(), groups.offsets.end() - 1);
+    for (std::uint32_t i = 0; i < input.size(); ++i)
+      groups.members[fill[of[i]]++] = i;  // ascending
+    groups.active = true;
+    data.pts = groups.unique;
+    tree.buildIndex();
   }
 };
 
@@ -211,41 +457,72 @@ KdTree::~KdTree() = default;
 KdTree::KdTree(KdTree&&) noexcept = default;
 KdTree& KdTree::operator=(KdTree&&) noexcept = default;
 
-std::size_t KdTree::size() const { return impl_->data.pts.size(); }
-std::span<const Eigen::Vector3f> KdTree::points() const { return impl_->data.pts; }
+std::size_t KdTree::size() const {
+  return impl_->input.size();
+}
+std::span<const Eigen::Vector3f> KdTree::points() const {
+  return impl_->input;
+}
 
-std::size_t KdTree::knn(const Eigen::Vector3f& q, std::size_t k, std::uint32_t* indices, double* sq_dists) const {
+std::size_t KdTree::knn(const Eigen::Vector3f& q, std::size_t k, std::uint32_t* indices,
+                        double* sq_dists) const {
   k = std::min(k, size());
   if (k == 0) return 0;
+  if (impl_->groups.active) {
+    GroupKnnSet set(k, q.cast<double>(), impl_->groups);
+    impl_->find(set, q);
+    return set.write(indices, sq_dists);
+  }
   KnnSet set(k, indices, sq_dists, q.cast<double>(), impl_->data.pts);
   impl_->find(set, q);
   return set.size();
 }
 
-bool KdTree::nearest_where(const Eigen::Vector3f& q, std::span<const char> keep, std::uint32_t* index, double* sq_dist) const {
-  if (keep.size() != size()) throw ParameterError("KdTree::nearest_where: the mask has " + std::to_string(keep.size()) + " entries for " + std::to_string(size()) + " points");
+bool KdTree::nearest_where(const Eigen::Vector3f& q, std::span<const char> keep,
+                           std::uint32_t* index, double* sq_dist) const {
+  if (keep.size() != size())
+    throw ParameterError("KdTree::nearest_where: the mask has " + std::to_string(keep.size()) +
+                         " entries for " + std::to_string(size()) + " points");
   if (size() == 0) return false;
+  auto search = [&](auto& set) {
+    impl_->find(set, q);
+    if (!set.full()) return false;
+    *index = set.index();
+    *sq_dist = set.dist();
+    return true;
+  };
+  if (impl_->groups.active) {
+    GroupMaskedNearestSet set(keep, q.cast<double>(), impl_->groups);
+    return search(set);
+  }
   MaskedNearestSet set(keep, q.cast<double>(), impl_->data.pts);
-  impl_->find(set, q);
-  if (!set.full()) return false;
-  *index = set.index();
-  *sq_dist = set.dist();
-  return true;
+  return search(set);
 }
 
-void KdTree::radius(const Eigen::Vector3f& q, double r, std::vector<std::uint32_t>& indices, std::vector<double>& sq_dists) const {
+void KdTree::radius(const Eigen::Vector3f& q, double r, std::vector<std::uint32_t>& indices,
+                    std::vector<double>& sq_dists) const {
   check_radius(r);
   indices.clear();
   sq_dists.clear();
   if (size() == 0) return;
-  RadiusSet set(r * r, indices, sq_dists, q.cast<double>(), impl_->data.pts);
-  impl_->find(set, q);
+  if (impl_->groups.active) {
+    GroupRadiusSet set(r * r, indices, sq_dists, q.cast<double>(), impl_->groups);
+    impl_->find(set, q);
+  } else {
+    RadiusSet set(r * r, indices, sq_dists, q.cast<double>(), impl_->data.pts);
+    impl_->find(set, q);
+  }
   sort_pairs(indices, sq_dists);
 }
 
 std::size_t KdTree::radius_count(const Eigen::Vector3f& q, double r, std::size_t stop_at) const {
   check_radius(r);
   if (size() == 0 || stop_at == 0) return 0;
+  if (impl_->groups.active) {
+    GroupCountSet set(r * r, stop_at, q.cast<double>(), impl_->groups);
+    impl_->find(set, q);
+    return set.size();
+  }
   CountSet set(r * r, stop_at, q.cast<double>(), impl_->data.pts);
   impl_->find(set, q);
   return set.size();
@@ -253,7 +530,8 @@ std::size_t KdTree::radius_count(const Eigen::Vector3f& q, double r, std::size_t
 
 namespace {
 
-KnnResult knn_impl(const KdTree& tree, std::span<const Eigen::Vector3f> queries, std::size_t k, bool exclude_self, const Parallel& par) {
+KnnResult knn_impl(const KdTree& tree, std::span<const Eigen::Vector3f> queries, std::size_t k,
+                   bool exclude_self, const Parallel& par) {
   KnnResult r;
   r.k = k;
   const std::size_t n = queries.size();
@@ -284,7 +562,8 @@ KnnResult knn_impl(const KdTree& tree, std::span<const Eigen::Vector3f> queries,
   return r;
 }
 
-RadiusResult radius_impl(const KdTree& tree, std::span<const Eigen::Vector3f> queries, double radius, bool exclude_self, const Parallel& par) {
+RadiusResult radius_impl(const KdTree& tree, std::span<const Eigen::Vector3f> queries,
+                         double radius, bool exclude_self, const Parallel& par) {
   check_radius(radius);
   const std::size_t n = queries.size();
   std::vector<std::vector<std::uint32_t>> idx(n);
@@ -308,8 +587,10 @@ RadiusResult radius_impl(const KdTree& tree, std::span<const Eigen::Vector3f> qu
   r.sq_dists.resize(r.offsets[n]);
   par.for_range(n, 1024, [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
-      std::copy(idx[i].begin(), idx[i].end(), r.indices.begin() + static_cast<std::ptrdiff_t>(r.offsets[i]));
-      std::copy(dist[i].begin(), dist[i].end(), r.sq_dists.begin() + static_cast<std::ptrdiff_t>(r.offsets[i]));
+      std::copy(idx[i].begin(), idx[i].end(),
+                r.indices.begin() + static_cast<std::ptrdiff_t>(r.offsets[i]));
+      std::copy(dist[i].begin(), dist[i].end(),
+                r.sq_dists.begin() + static_cast<std::ptrdiff_t>(r.offsets[i]));
     }
   });
   return r;
@@ -317,13 +598,15 @@ RadiusResult radius_impl(const KdTree& tree, std::span<const Eigen::Vector3f> qu
 
 }  // namespace
 
-KnnResult knn_batch(const KdTree& tree, std::span<const Eigen::Vector3f> queries, std::size_t k, const Parallel& parallel) {
+KnnResult knn_batch(const KdTree& tree, std::span<const Eigen::Vector3f> queries, std::size_t k,
+                    const Parallel& parallel) {
   return knn_impl(tree, queries, k, false, parallel);
 }
 KnnResult knn_self(const KdTree& tree, std::size_t k, const SelfQueryParams& params) {
   return knn_impl(tree, tree.points(), k, params.exclude_self, params.parallel);
 }
-RadiusResult radius_batch(const KdTree& tree, std::span<const Eigen::Vector3f> queries, double radius, const Parallel& parallel) {
+RadiusResult radius_batch(const KdTree& tree, std::span<const Eigen::Vector3f> queries,
+                          double radius, const Parallel& parallel) {
   return radius_impl(tree, queries, radius, false, parallel);
 }
 RadiusResult radius_self(const KdTree& tree, double radius, const SelfQueryParams& params) {
