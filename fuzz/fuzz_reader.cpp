@@ -1,6 +1,6 @@
 // libFuzzer entry point for one reader, chosen at compile time by SLAMPOST_FUZZ_READER:
 // 1 PLY, 2 PCD, 3 text cloud, 4 OFF, 5 trajectory (auto-detected, and as KITTI with a times file),
-// 6 pipeline and sweep YAML configurations.
+// 6 pipeline and sweep YAML configurations, 7 the sweep's resume log (rows.jsonl).
 // Every input must either parse or throw slampost::Error; anything else (crash, hang, other
 // exception, sanitizer report, out-of-memory) is a bug.
 #include <cstddef>
@@ -35,8 +35,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     } catch (const slampost::Error&) {
     }
     (void)slampost::pipeline::parse_sweep_config(bytes, "fuzz.yaml");
+#elif SLAMPOST_FUZZ_READER == 7
+    (void)slampost::pipeline::parse_row_log(bytes, "rows.jsonl", "");
 #else
-#error "SLAMPOST_FUZZ_READER must be 1..6 (see the comment above)"
+#error "SLAMPOST_FUZZ_READER must be 1..7 (see the comment above)"
 #endif
   } catch (const slampost::Error&) {
     // A clear error is the expected outcome for bad input.

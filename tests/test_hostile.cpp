@@ -213,3 +213,50 @@ TEST(Hostile, IdenticalPointClustersFinish) {
   EXPECT_TRUE(contains(r.text, "300000 points")) << r.text;
   EXPECT_LT(r.seconds, 20.0);
 }
+
+// A text row of 5,000,000 columns took > 60 s (unique attribute names searched linearly): now
+// refused at once with the line; a PLY with more ASCII rows than it declares says so.
+TEST(Hostile, WideRowsAndUndeclaredRowsAreReported) {
+  const auto dir = slampost::test::temp_dir();
+  const fs::path wide = dir / "wide.xyz", more = dir / "more.ply";
+  {
+    std::ofstream f(wide);
+    for (int i = 0; i < 5000000; ++i) f << (i ? " 1" : "1");
+    f << "\n";
+    std::ofstream(more)
+        << "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+           "property float z\nend_header\n0 0 0\n1 1 1\n2 2 2\n";
+  }
+  CliResult r = cli("info " + wide.string());
+  EXPECT_EQ(r.code, 1) << r.text;
+  EXPECT_TRUE(
+      contains(r.text, wide.string() + ":1: expected at most 4096 columns per row, found 5000000"))
+      << r.text;
+  EXPECT_LT(r.seconds, 20.0);
+  r = cli("info " + more.string());
+  EXPECT_EQ(r.code, 0) << r.text;
+  EXPECT_TRUE(contains(r.text, "3 values after the last element ignored")) << r.text;
+}
+
+// `sweep --resume` on a rows.jsonl that is not a log (overwritten by binary bytes) used to take
+// it as empty and truncate it: now refused, the file left as it was.
+TEST(Hostile, ResumeRefusesAFileThatIsNotALog) {
+  const auto dir = slampost::test::temp_dir();
+  const fs::path log = dir / "rows.jsonl";
+  const std::string junk(
+      "\x7f"
+      "ELF\x02\x01\x01\x00 binary bytes without a newline",
+      40);
+  std::ofstream(log, std::ios::binary) << junk;
+  try {
+    slampost::pipeline::RowLog l(log, "fingerprint", true);
+    ADD_FAILURE() << "accepted";
+  } catch (const slampost::InputError& e) {
+    EXPECT_TRUE(contains(e.what(), "is not a slampost sweep log")) << e.what();
+  }
+  std::ifstream in(log, std::ios::binary);
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), junk);
+  // With newlines too, and through the text parser the fuzzer drives.
+  EXPECT_THROW(slampost::pipeline::parse_row_log("garbage\n{\"combination\":0}\n", "r.jsonl", ""),
+               slampost::InputError);
+}

@@ -30,16 +30,26 @@ std::optional<ScalarType> ply_type(std::string_view s) {
 
 std::string_view ply_type_name(ScalarType t) {
   switch (t) {
-    case ScalarType::Int8: return "char";
-    case ScalarType::UInt8: return "uchar";
-    case ScalarType::Int16: return "short";
-    case ScalarType::UInt16: return "ushort";
-    case ScalarType::Int32: return "int";
-    case ScalarType::UInt32: return "uint";
-    case ScalarType::Float32: return "float";
-    case ScalarType::Float64: return "double";
-    case ScalarType::Int64: return "double";  // PLY has no 64-bit integers
-    case ScalarType::UInt64: return "double";
+    case ScalarType::Int8:
+      return "char";
+    case ScalarType::UInt8:
+      return "uchar";
+    case ScalarType::Int16:
+      return "short";
+    case ScalarType::UInt16:
+      return "ushort";
+    case ScalarType::Int32:
+      return "int";
+    case ScalarType::UInt32:
+      return "uint";
+    case ScalarType::Float32:
+      return "float";
+    case ScalarType::Float64:
+      return "double";
+    case ScalarType::Int64:
+      return "double";  // PLY has no 64-bit integers
+    case ScalarType::UInt64:
+      return "double";
   }
   return "float";
 }
@@ -90,7 +100,8 @@ namespace {
 enum class Fmt { Ascii, LE, BE };
 
 /// The header up to end_header: the format and the elements with their properties.
-Fmt read_header(detail::LineReader& lines, std::string_view source, std::vector<Element>& elements) {
+Fmt read_header(detail::LineReader& lines, std::string_view source,
+                std::vector<Element>& elements) {
   std::string_view line;
   if (!lines.next(line) || line != "ply")
     throw_input_error({source, 1, UINT64_MAX}, "expected the PLY magic line 'ply'");
@@ -107,11 +118,18 @@ Fmt read_header(detail::LineReader& lines, std::string_view source, std::vector<
       break;
     }
     if (w[0] == "format") {
-      if (w.size() < 2) throw_input_error(here, "expected 'format <ascii|binary_little_endian|binary_big_endian> 1.0'");
-      if (w[1] == "ascii") fmt = Fmt::Ascii;
-      else if (w[1] == "binary_little_endian") fmt = Fmt::LE;
-      else if (w[1] == "binary_big_endian") fmt = Fmt::BE;
-      else throw_input_error(here, "unknown PLY format " + quote(w[1]) + ", expected ascii, binary_little_endian or binary_big_endian");
+      if (w.size() < 2)
+        throw_input_error(here,
+                          "expected 'format <ascii|binary_little_endian|binary_big_endian> 1.0'");
+      if (w[1] == "ascii")
+        fmt = Fmt::Ascii;
+      else if (w[1] == "binary_little_endian")
+        fmt = Fmt::LE;
+      else if (w[1] == "binary_big_endian")
+        fmt = Fmt::BE;
+      else
+        throw_input_error(here, "unknown PLY format " + quote(w[1]) +
+                                    ", expected ascii, binary_little_endian or binary_big_endian");
       have_format = true;
     } else if (w[0] == "element") {
       std::uint64_t n;
@@ -122,10 +140,15 @@ Fmt read_header(detail::LineReader& lines, std::string_view source, std::vector<
       if (elements.empty()) throw_input_error(here, "'property' before any 'element'");
       Property p;
       if (w.size() >= 2 && w[1] == "list") {
-        if (w.size() != 5) throw_input_error(here, "expected 'property list <count type> <item type> <name>'");
+        if (w.size() != 5)
+          throw_input_error(here, "expected 'property list <count type> <item type> <name>'");
         auto ct = ply_type(w[2]);
         auto it = ply_type(w[3]);
-        if (!ct || !it) throw_input_error(here, "unknown property type " + quote(!ct ? w[2] : w[3]) + ", expected char/uchar/short/ushort/int/uint/float/double (or int8..float64)");
+        if (!ct || !it)
+          throw_input_error(
+              here,
+              "unknown property type " + quote(!ct ? w[2] : w[3]) +
+                  ", expected char/uchar/short/ushort/int/uint/float/double (or int8..float64)");
         if (*ct == ScalarType::Float32 || *ct == ScalarType::Float64)
           throw_input_error(here, "list count type must be an integer type, found " + quote(w[2]));
         p.is_list = true;
@@ -135,7 +158,11 @@ Fmt read_header(detail::LineReader& lines, std::string_view source, std::vector<
       } else {
         if (w.size() != 3) throw_input_error(here, "expected 'property <type> <name>'");
         auto t = ply_type(w[1]);
-        if (!t) throw_input_error(here, "unknown property type " + quote(w[1]) + ", expected char/uchar/short/ushort/int/uint/float/double (or int8..float64)");
+        if (!t)
+          throw_input_error(
+              here,
+              "unknown property type " + quote(w[1]) +
+                  ", expected char/uchar/short/ushort/int/uint/float/double (or int8..float64)");
         p.type = *t;
         p.name = std::string(w[2]);
       }
@@ -144,7 +171,9 @@ Fmt read_header(detail::LineReader& lines, std::string_view source, std::vector<
       throw_input_error(here, "unexpected header line starting with " + quote(w[0]));
     }
   }
-  if (!have_end) throw_input_error({source, lines.line(), UINT64_MAX}, "unexpected end of file: no 'end_header'");
+  if (!have_end)
+    throw_input_error({source, lines.line(), UINT64_MAX},
+                      "unexpected end of file: no 'end_header'");
   if (!have_format) throw_input_error({source, 2, UINT64_MAX}, "missing 'format' line");
   return fmt;
 }
@@ -155,14 +184,16 @@ void check_sizes(const std::vector<Element>& elements, Fmt fmt, std::uint64_t re
   for (const auto& e : elements) {
     const SourceLocation here{source, e.header_line, UINT64_MAX};
     if (e.count > 0 && e.props.empty())
-      throw_input_error(here, "element '" + e.name + "' has " + std::to_string(e.count) + " records but no properties");
+      throw_input_error(here, "element '" + e.name + "' has " + std::to_string(e.count) +
+                                  " records but no properties");
     std::uint64_t min_bytes = 0;
     for (const auto& p : e.props) min_bytes += size_of(p.is_list ? p.count_type : p.type);
     if (fmt == Fmt::Ascii) min_bytes = e.props.size();  // at least one character per value
     if (e.count > remaining / std::max<std::uint64_t>(min_bytes, 1))
       throw_input_error(here, "element '" + e.name + "' declares " + std::to_string(e.count) +
-                                  " records of at least " + std::to_string(min_bytes) + " bytes, but only " +
-                                  std::to_string(remaining) + " bytes of data follow the header");
+                                  " records of at least " + std::to_string(min_bytes) +
+                                  " bytes, but only " + std::to_string(remaining) +
+                                  " bytes of data follow the header");
   }
 }
 
@@ -195,10 +226,14 @@ VertexLayout layout_vertices(const Element& vertex, std::string_view source, Poi
     L.targets.push_back(t);
     L.attr_slot.push_back(slot);
   }
-  if (!has[static_cast<int>(Target::X)] || !has[static_cast<int>(Target::Y)] || !has[static_cast<int>(Target::Z)])
-    throw_input_error({source, vertex.header_line, UINT64_MAX}, "vertex element lacks one of the properties x, y, z");
-  const bool normals = has[static_cast<int>(Target::NX)] && has[static_cast<int>(Target::NY)] && has[static_cast<int>(Target::NZ)];
-  const bool colors = has[static_cast<int>(Target::R)] && has[static_cast<int>(Target::G)] && has[static_cast<int>(Target::B)];
+  if (!has[static_cast<int>(Target::X)] || !has[static_cast<int>(Target::Y)] ||
+      !has[static_cast<int>(Target::Z)])
+    throw_input_error({source, vertex.header_line, UINT64_MAX},
+                      "vertex element lacks one of the properties x, y, z");
+  const bool normals = has[static_cast<int>(Target::NX)] && has[static_cast<int>(Target::NY)] &&
+                       has[static_cast<int>(Target::NZ)];
+  const bool colors = has[static_cast<int>(Target::R)] && has[static_cast<int>(Target::G)] &&
+                      has[static_cast<int>(Target::B)];
   if (!normals)
     for (std::size_t i = 0; i < L.targets.size(); ++i)
       if (L.targets[i] == Target::NX || L.targets[i] == Target::NY || L.targets[i] == Target::NZ) {
@@ -232,17 +267,39 @@ struct BodySink {
     PointCloud& cloud = mesh.vertices;
     const ScalarType t = L.vertex->props[pi].type;
     switch (L.targets[pi]) {
-      case Target::X: cloud.positions[i].x() = static_cast<float>(v); break;
-      case Target::Y: cloud.positions[i].y() = static_cast<float>(v); break;
-      case Target::Z: cloud.positions[i].z() = static_cast<float>(v); break;
-      case Target::NX: cloud.normals[i].x() = static_cast<float>(v); break;
-      case Target::NY: cloud.normals[i].y() = static_cast<float>(v); break;
-      case Target::NZ: cloud.normals[i].z() = static_cast<float>(v); break;
-      case Target::R: cloud.colors[i][0] = to_color(v, t); break;
-      case Target::G: cloud.colors[i][1] = to_color(v, t); break;
-      case Target::B: cloud.colors[i][2] = to_color(v, t); break;
-      case Target::Attr: cloud.attributes[static_cast<std::size_t>(L.attr_slot[pi])].values[i] = detail::quantize(v, t); break;
-      case Target::Skip: break;
+      case Target::X:
+        cloud.positions[i].x() = static_cast<float>(v);
+        break;
+      case Target::Y:
+        cloud.positions[i].y() = static_cast<float>(v);
+        break;
+      case Target::Z:
+        cloud.positions[i].z() = static_cast<float>(v);
+        break;
+      case Target::NX:
+        cloud.normals[i].x() = static_cast<float>(v);
+        break;
+      case Target::NY:
+        cloud.normals[i].y() = static_cast<float>(v);
+        break;
+      case Target::NZ:
+        cloud.normals[i].z() = static_cast<float>(v);
+        break;
+      case Target::R:
+        cloud.colors[i][0] = to_color(v, t);
+        break;
+      case Target::G:
+        cloud.colors[i][1] = to_color(v, t);
+        break;
+      case Target::B:
+        cloud.colors[i][2] = to_color(v, t);
+        break;
+      case Target::Attr:
+        cloud.attributes[static_cast<std::size_t>(L.attr_slot[pi])].values[i] =
+            detail::quantize(v, t);
+        break;
+      case Target::Skip:
+        break;
     }
   }
   /// The polygon in `poly`, checked against the vertex count.
@@ -250,13 +307,16 @@ struct BodySink {
     const std::size_t nv = mesh.vertices.size();
     for (auto idx : poly)
       if (idx < 0 || static_cast<std::uint64_t>(idx) >= nv)
-        throw_input_error(where, "face references vertex " + std::to_string(idx) + ", expected 0.." + std::to_string(nv == 0 ? 0 : nv - 1));
+        throw_input_error(where, "face references vertex " + std::to_string(idx) +
+                                     ", expected 0.." + std::to_string(nv == 0 ? 0 : nv - 1));
     if (poly.size() < 3) {
       ++degenerate_faces;
       return;
     }
     for (std::size_t k = 1; k + 1 < poly.size(); ++k)
-      mesh.triangles.push_back({static_cast<std::uint32_t>(poly[0]), static_cast<std::uint32_t>(poly[k]), static_cast<std::uint32_t>(poly[k + 1])});
+      mesh.triangles.push_back({static_cast<std::uint32_t>(poly[0]),
+                                static_cast<std::uint32_t>(poly[k]),
+                                static_cast<std::uint32_t>(poly[k + 1])});
   }
 };
 
@@ -264,9 +324,11 @@ bool is_index_list(const Element& e, const Property& p) {
   return e.name == "face" && (p.name == "vertex_indices" || p.name == "vertex_index");
 }
 
-void read_ascii_body(const std::vector<Element>& elements, std::string_view bytes,
-                     std::size_t data_start, std::uint64_t first_line, std::string_view source,
-                     BodySink& sink) {
+/// Returns the number of values after the last element (a file with more rows than its header
+/// declares).
+std::size_t read_ascii_body(const std::vector<Element>& elements, std::string_view bytes,
+                            std::size_t data_start, std::uint64_t first_line,
+                            std::string_view source, BodySink& sink) {
   detail::TokenCursor cur(bytes, data_start, first_line, source);
   for (const auto& e : elements) {
     const bool is_vertex = &e == sink.L.vertex;
@@ -274,25 +336,33 @@ void read_ascii_body(const std::vector<Element>& elements, std::string_view byte
       for (std::size_t pi = 0; pi < e.props.size(); ++pi) {
         const Property& p = e.props[pi];
         if (p.is_list) {
-          const std::int64_t n = cur.integer("list length of '" + p.name + "' in element '" + e.name + "'");
-          if (n < 0 || static_cast<std::uint64_t>(n) > bytes.size()) cur.fail("list length " + std::to_string(n) + " out of range");
+          const std::int64_t n =
+              cur.integer("list length of '" + p.name + "' in element '" + e.name + "'");
+          if (n < 0 || static_cast<std::uint64_t>(n) > bytes.size())
+            cur.fail("list length " + std::to_string(n) + " out of range");
           const bool indices = is_index_list(e, p);
           const SourceLocation where{source, cur.line(), UINT64_MAX};
           sink.poly.clear();
           for (std::int64_t k = 0; k < n; ++k) {
-            if (indices) sink.poly.push_back(cur.integer("vertex index"));
-            else cur.number("list item");
+            if (indices)
+              sink.poly.push_back(cur.integer("vertex index"));
+            else
+              cur.number("list item");
           }
           if (indices) sink.polygon(where);
         } else {
           const double v = (p.type == ScalarType::Float32 || p.type == ScalarType::Float64)
                                ? cur.number("property '" + p.name + "' of element '" + e.name + "'")
-                               : static_cast<double>(cur.integer("integer property '" + p.name + "' of element '" + e.name + "'"));
+                               : static_cast<double>(cur.integer("integer property '" + p.name +
+                                                                 "' of element '" + e.name + "'"));
           if (is_vertex) sink.vertex(static_cast<std::size_t>(r), pi, v);
         }
       }
     }
   }
+  std::size_t extra = 0;
+  for (std::string_view tok; cur.next(tok);) ++extra;
+  return extra;
 }
 
 /// Returns the offset after the last element.
@@ -302,7 +372,9 @@ std::size_t read_binary_body(const std::vector<Element>& elements, std::string_v
   std::size_t pos = data_start;
   auto need = [&](std::size_t n, const Element& e, const Property& p) {
     if (bytes.size() - pos < n)
-      throw_input_error({source, 0, pos}, "unexpected end of data in element '" + e.name + "', property '" + p.name + "': expected " + std::to_string(n) + " more bytes");
+      throw_input_error({source, 0, pos}, "unexpected end of data in element '" + e.name +
+                                              "', property '" + p.name + "': expected " +
+                                              std::to_string(n) + " more bytes");
   };
   for (const auto& e : elements) {
     const bool is_vertex = &e == sink.L.vertex;
@@ -312,7 +384,9 @@ std::size_t read_binary_body(const std::vector<Element>& elements, std::string_v
         if (!p.is_list) {
           const std::size_t s = size_of(p.type);
           need(s, e, p);
-          if (is_vertex) sink.vertex(static_cast<std::size_t>(r), pi, detail::load_scalar(bytes.data() + pos, p.type, swap));
+          if (is_vertex)
+            sink.vertex(static_cast<std::size_t>(r), pi,
+                        detail::load_scalar(bytes.data() + pos, p.type, swap));
           pos += s;
           continue;
         }
@@ -321,11 +395,15 @@ std::size_t read_binary_body(const std::vector<Element>& elements, std::string_v
         const double nd = detail::load_scalar(bytes.data() + pos, p.count_type, swap);
         const std::size_t list_at = pos;
         pos += cs;
-        if (nd < 0) throw_input_error({source, 0, list_at}, "negative list length in '" + p.name + "'");
+        if (nd < 0)
+          throw_input_error({source, 0, list_at}, "negative list length in '" + p.name + "'");
         const auto n = static_cast<std::uint64_t>(nd);
         const std::size_t is = size_of(p.type);
         if (n > (bytes.size() - pos) / is)
-          throw_input_error({source, 0, list_at}, "list '" + p.name + "' declares " + std::to_string(n) + " items but only " + std::to_string(bytes.size() - pos) + " bytes remain");
+          throw_input_error({source, 0, list_at}, "list '" + p.name + "' declares " +
+                                                      std::to_string(n) + " items but only " +
+                                                      std::to_string(bytes.size() - pos) +
+                                                      " bytes remain");
         if (is_index_list(e, p)) {
           sink.poly.clear();
           for (std::uint64_t k = 0; k < n; ++k) {
@@ -349,7 +427,8 @@ MeshData parse_ply(std::string_view bytes, std::string_view source) {
   detail::LineReader lines(bytes);
   std::vector<Element> elements;
   const Fmt fmt = read_header(lines, source, elements);
-  out.report.encoding = fmt == Fmt::Ascii ? "ascii" : (fmt == Fmt::LE ? "binary_little_endian" : "binary_big_endian");
+  out.report.encoding =
+      fmt == Fmt::Ascii ? "ascii" : (fmt == Fmt::LE ? "binary_little_endian" : "binary_big_endian");
   const std::size_t data_start = lines.pos() > bytes.size() ? bytes.size() : lines.pos();
   check_sizes(elements, fmt, bytes.size() - data_start, source);
   const Element* vertex = nullptr;
@@ -361,20 +440,31 @@ MeshData parse_ply(std::string_view bytes, std::string_view source) {
   const VertexLayout layout = layout_vertices(*vertex, source, out.mesh.vertices, out.report);
   BodySink sink{layout, out.mesh, 0, {}};
   if (fmt == Fmt::Ascii) {
-    read_ascii_body(elements, bytes, data_start, lines.line() + 1, source, sink);
+    const std::size_t extra =
+        read_ascii_body(elements, bytes, data_start, lines.line() + 1, source, sink);
+    if (extra > 0)
+      out.report.notes.push_back(
+          std::to_string(extra) +
+          " values after the last element ignored (more rows than the header declares?)");
   } else {
     const bool swap = (fmt == Fmt::LE) != (std::endian::native == std::endian::little);
     const std::size_t pos = read_binary_body(elements, bytes, data_start, swap, source, sink);
-    if (pos < bytes.size()) out.report.notes.push_back(std::to_string(bytes.size() - pos) + " bytes after the last element ignored");
+    if (pos < bytes.size())
+      out.report.notes.push_back(std::to_string(bytes.size() - pos) +
+                                 " bytes after the last element ignored");
   }
-  if (sink.degenerate_faces > 0) out.report.notes.push_back(std::to_string(sink.degenerate_faces) + " faces with fewer than 3 vertices ignored");
+  if (sink.degenerate_faces > 0)
+    out.report.notes.push_back(std::to_string(sink.degenerate_faces) +
+                               " faces with fewer than 3 vertices ignored");
   for (const auto& e : elements)
-    if (&e != vertex && e.name != "face" && e.count > 0) out.report.notes.push_back("element '" + e.name + "' ignored");
+    if (&e != vertex && e.name != "face" && e.count > 0)
+      out.report.notes.push_back("element '" + e.name + "' ignored");
   out.report.faces = out.mesh.triangles.size();
   return out;
 }
 
-std::string serialize_ply(const PointCloud& c, std::span<const std::array<std::uint32_t, 3>> triangles, Encoding enc) {
+std::string serialize_ply(const PointCloud& c,
+                          std::span<const std::array<std::uint32_t, 3>> triangles, Encoding enc) {
   c.validate();
   const bool ascii = enc == Encoding::Ascii;
   const bool be = enc == Encoding::BinaryBigEndian;
@@ -385,30 +475,53 @@ std::string serialize_ply(const PointCloud& c, std::span<const std::array<std::u
   s += "property float x\nproperty float y\nproperty float z\n";
   if (c.has_normals()) s += "property float nx\nproperty float ny\nproperty float nz\n";
   if (c.has_colors()) s += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
-  for (const auto& a : c.attributes) s += "property " + std::string(ply_type_name(a.type)) + " " + a.name + "\n";
+  for (const auto& a : c.attributes)
+    s += "property " + std::string(ply_type_name(a.type)) + " " + a.name + "\n";
   if (!triangles.empty())
-    s += "element face " + std::to_string(triangles.size()) + "\nproperty list uchar int vertex_indices\n";
+    s += "element face " + std::to_string(triangles.size()) +
+         "\nproperty list uchar int vertex_indices\n";
   s += "end_header\n";
   std::size_t rec = 12 + (c.has_normals() ? 12 : 0) + (c.has_colors() ? 3 : 0);
   for (const auto& a : c.attributes) rec += size_of(ply_storage(a.type));
   s.reserve(s.size() + c.size() * (ascii ? rec * 3 : rec) + triangles.size() * 13);
   for (std::size_t i = 0; i < c.size(); ++i) {
     if (ascii) {
-      for (int d = 0; d < 3; ++d) { if (d) s += ' '; detail::append_float(s, c.positions[i][d]); }
-      if (c.has_normals()) for (int d = 0; d < 3; ++d) { s += ' '; detail::append_float(s, c.normals[i][d]); }
-      if (c.has_colors()) for (int d = 0; d < 3; ++d) { s += ' '; s += std::to_string(c.colors[i][static_cast<std::size_t>(d)]); }
-      for (const auto& a : c.attributes) { s += ' '; detail::append_number(s, a.values[i], ply_storage(a.type)); }
+      for (int d = 0; d < 3; ++d) {
+        if (d) s += ' ';
+        detail::append_float(s, c.positions[i][d]);
+      }
+      if (c.has_normals())
+        for (int d = 0; d < 3; ++d) {
+          s += ' ';
+          detail::append_float(s, c.normals[i][d]);
+        }
+      if (c.has_colors())
+        for (int d = 0; d < 3; ++d) {
+          s += ' ';
+          s += std::to_string(c.colors[i][static_cast<std::size_t>(d)]);
+        }
+      for (const auto& a : c.attributes) {
+        s += ' ';
+        detail::append_number(s, a.values[i], ply_storage(a.type));
+      }
       s += '\n';
     } else {
-      for (int d = 0; d < 3; ++d) detail::store_scalar(s, c.positions[i][d], ScalarType::Float32, swap);
-      if (c.has_normals()) for (int d = 0; d < 3; ++d) detail::store_scalar(s, c.normals[i][d], ScalarType::Float32, swap);
-      if (c.has_colors()) for (int d = 0; d < 3; ++d) s += static_cast<char>(c.colors[i][static_cast<std::size_t>(d)]);
-      for (const auto& a : c.attributes) detail::store_scalar(s, a.values[i], ply_storage(a.type), swap);
+      for (int d = 0; d < 3; ++d)
+        detail::store_scalar(s, c.positions[i][d], ScalarType::Float32, swap);
+      if (c.has_normals())
+        for (int d = 0; d < 3; ++d)
+          detail::store_scalar(s, c.normals[i][d], ScalarType::Float32, swap);
+      if (c.has_colors())
+        for (int d = 0; d < 3; ++d)
+          s += static_cast<char>(c.colors[i][static_cast<std::size_t>(d)]);
+      for (const auto& a : c.attributes)
+        detail::store_scalar(s, a.values[i], ply_storage(a.type), swap);
     }
   }
   for (const auto& t : triangles) {
     if (ascii) {
-      s += "3 " + std::to_string(t[0]) + " " + std::to_string(t[1]) + " " + std::to_string(t[2]) + "\n";
+      s += "3 " + std::to_string(t[0]) + " " + std::to_string(t[1]) + " " + std::to_string(t[2]) +
+           "\n";
     } else {
       s += static_cast<char>(3);
       for (auto v : t) detail::store_scalar(s, static_cast<double>(v), ScalarType::Int32, swap);

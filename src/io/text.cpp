@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <unordered_set>
 #include <vector>
 
 #include "parse_util.hpp"
@@ -10,6 +11,10 @@
 
 namespace slampost::io {
 namespace {
+
+/// Columns a text cloud row may have: far above any real file (x y z, normals, colour and a
+/// few attributes), and a bound on the attributes a hostile row can make.
+constexpr std::size_t kMaxTextColumns = 4096;
 
 using detail::quote;
 
@@ -70,7 +75,8 @@ MeshData parse_text_cloud(std::string_view bytes, std::string_view source) {
     }
     if (!toks.empty() && !all_numbers(toks)) {
       if (!comment && !header.empty())
-        throw_input_error({source, lines.line(), UINT64_MAX}, "expected a row of numbers, found " + quote(toks[0]));
+        throw_input_error({source, lines.line(), UINT64_MAX},
+                          "expected a row of numbers, found " + quote(toks[0]));
       if (!comment || toks.size() >= 3) {
         header.clear();
         for (auto t : toks) header.push_back(detail::lower(t));
@@ -78,10 +84,17 @@ MeshData parse_text_cloud(std::string_view bytes, std::string_view source) {
     }
   }
   if (ncols == 0) {
-    if (bytes.empty()) throw_input_error({source, 0, UINT64_MAX}, "empty file: expected rows of 'x y z'");
+    if (bytes.empty())
+      throw_input_error({source, 0, UINT64_MAX}, "empty file: expected rows of 'x y z'");
     throw_input_error({source, lines.line(), UINT64_MAX}, "no data rows: expected rows of 'x y z'");
   }
-  if (ncols < 3) throw_input_error({source, first_data_line, UINT64_MAX}, "expected at least 3 columns (x y z), found " + std::to_string(ncols));
+  if (ncols < 3)
+    throw_input_error({source, first_data_line, UINT64_MAX},
+                      "expected at least 3 columns (x y z), found " + std::to_string(ncols));
+  if (ncols > kMaxTextColumns)
+    throw_input_error({source, first_data_line, UINT64_MAX},
+                      "expected at most " + std::to_string(kMaxTextColumns) +
+                          " columns per row, found " + std::to_string(ncols));
 
   // Column roles.
   std::vector<Col> roles(ncols, Col::Attr);
@@ -93,12 +106,16 @@ MeshData parse_text_cloud(std::string_view bytes, std::string_view source) {
     }
     out.report.notes.push_back("columns named by the header line");
   } else {
-    if (!header.empty()) out.report.notes.push_back("header line has " + std::to_string(header.size()) + " names for " + std::to_string(ncols) + " columns: ignored");
+    if (!header.empty())
+      out.report.notes.push_back("header line has " + std::to_string(header.size()) +
+                                 " names for " + std::to_string(ncols) + " columns: ignored");
     std::size_t first = 0;
     if (ncols == 4 || ncols == 7) {
       first = 1;
       names[0] = "id";
-      out.report.notes.push_back(std::to_string(ncols) + " columns: the first is taken as an index/timestamp column ('id')");
+      out.report.notes.push_back(
+          std::to_string(ncols) +
+          " columns: the first is taken as an index/timestamp column ('id')");
     }
     roles[first] = Col::X;
     roles[first + 1] = Col::Y;
@@ -111,22 +128,25 @@ MeshData parse_text_cloud(std::string_view bytes, std::string_view source) {
     }
     for (std::size_t i = 0; i < ncols; ++i)
       if (roles[i] == Col::Attr && names[i].empty()) names[i] = "field" + std::to_string(i);
-    if (ncols - first > 6 || ncols - first == 4 || ncols - first == 5) out.report.notes.push_back("extra columns kept as attributes field<N>");
+    if (ncols - first > 6 || ncols - first == 4 || ncols - first == 5)
+      out.report.notes.push_back("extra columns kept as attributes field<N>");
   }
   auto count = [&](Col c) { return std::count(roles.begin(), roles.end(), c); };
   if (count(Col::X) != 1 || count(Col::Y) != 1 || count(Col::Z) != 1)
-    throw_input_error({source, first_data_line, UINT64_MAX}, "the header must name exactly one x, y and z column");
+    throw_input_error({source, first_data_line, UINT64_MAX},
+                      "the header must name exactly one x, y and z column");
   const bool normals = count(Col::NX) == 1 && count(Col::NY) == 1 && count(Col::NZ) == 1;
   const bool colors = count(Col::R) == 1 && count(Col::G) == 1 && count(Col::B) == 1;
   PointCloud& cloud = out.mesh.vertices;
   std::vector<int> slot(ncols, -1);
+  std::unordered_set<std::string> used;  // attribute names, for unique ones in linear time
   for (std::size_t i = 0; i < ncols; ++i) {
     if ((!normals && (roles[i] == Col::NX || roles[i] == Col::NY || roles[i] == Col::NZ)) ||
         (!colors && (roles[i] == Col::R || roles[i] == Col::G || roles[i] == Col::B)))
       roles[i] = Col::Attr;
     if (roles[i] == Col::Attr) {
       std::string n = names[i].empty() ? "field" + std::to_string(i) : names[i];
-      while (cloud.find_attribute(n)) n += "_";
+      while (!used.insert(n).second) n += "_";
       cloud.attributes.push_back(Attribute{n, ScalarType::Float64, {}});
       slot[i] = static_cast<int>(cloud.attributes.size() - 1);
     }
@@ -148,24 +168,50 @@ MeshData parse_text_cloud(std::string_view bytes, std::string_view source) {
     detail::split(l, toks, commas);
     const SourceLocation here{source, rows.line(), UINT64_MAX};
     if (toks.size() != ncols)
-      throw_input_error(here, "expected " + std::to_string(ncols) + " values (as on line " + std::to_string(first_data_line) + "), found " + std::to_string(toks.size()));
+      throw_input_error(here, "expected " + std::to_string(ncols) + " values (as on line " +
+                                  std::to_string(first_data_line) + "), found " +
+                                  std::to_string(toks.size()));
     for (std::size_t i = 0; i < ncols; ++i)
       if (!detail::parse_double(toks[i], vals[i]))
-        throw_input_error(here, "expected a number in column " + std::to_string(i + 1) + ", found " + quote(toks[i]));
+        throw_input_error(here, "expected a number in column " + std::to_string(i + 1) +
+                                    ", found " + quote(toks[i]));
     Eigen::Vector3f p = Eigen::Vector3f::Zero(), n = Eigen::Vector3f::Zero();
     Color col{0, 0, 0};
     for (std::size_t i = 0; i < ncols; ++i) {
       switch (roles[i]) {
-        case Col::X: p.x() = static_cast<float>(vals[i]); break;
-        case Col::Y: p.y() = static_cast<float>(vals[i]); break;
-        case Col::Z: p.z() = static_cast<float>(vals[i]); break;
-        case Col::NX: n.x() = static_cast<float>(vals[i]); break;
-        case Col::NY: n.y() = static_cast<float>(vals[i]); break;
-        case Col::NZ: n.z() = static_cast<float>(vals[i]); break;
-        case Col::R: col[0] = static_cast<std::uint8_t>(std::clamp(vals[i] == vals[i] ? vals[i] : 0.0, 0.0, 255.0)); break;
-        case Col::G: col[1] = static_cast<std::uint8_t>(std::clamp(vals[i] == vals[i] ? vals[i] : 0.0, 0.0, 255.0)); break;
-        case Col::B: col[2] = static_cast<std::uint8_t>(std::clamp(vals[i] == vals[i] ? vals[i] : 0.0, 0.0, 255.0)); break;
-        case Col::Attr: cloud.attributes[static_cast<std::size_t>(slot[i])].values.push_back(vals[i]); break;
+        case Col::X:
+          p.x() = static_cast<float>(vals[i]);
+          break;
+        case Col::Y:
+          p.y() = static_cast<float>(vals[i]);
+          break;
+        case Col::Z:
+          p.z() = static_cast<float>(vals[i]);
+          break;
+        case Col::NX:
+          n.x() = static_cast<float>(vals[i]);
+          break;
+        case Col::NY:
+          n.y() = static_cast<float>(vals[i]);
+          break;
+        case Col::NZ:
+          n.z() = static_cast<float>(vals[i]);
+          break;
+        case Col::R:
+          col[0] =
+              static_cast<std::uint8_t>(std::clamp(vals[i] == vals[i] ? vals[i] : 0.0, 0.0, 255.0));
+          break;
+        case Col::G:
+          col[1] =
+              static_cast<std::uint8_t>(std::clamp(vals[i] == vals[i] ? vals[i] : 0.0, 0.0, 255.0));
+          break;
+        case Col::B:
+          col[2] =
+              static_cast<std::uint8_t>(std::clamp(vals[i] == vals[i] ? vals[i] : 0.0, 0.0, 255.0));
+          break;
+        case Col::Attr:
+          cloud.attributes[static_cast<std::size_t>(slot[i])].values.push_back(vals[i]);
+          break;
       }
     }
     (void)v;
@@ -173,7 +219,8 @@ MeshData parse_text_cloud(std::string_view bytes, std::string_view source) {
     if (normals) cloud.normals.push_back(n);
     if (colors) cloud.colors.push_back(col);
   }
-  if (cloud.size() > UINT32_MAX) throw_input_error({source, 0, UINT64_MAX}, "more than 2^32-1 points");
+  if (cloud.size() > UINT32_MAX)
+    throw_input_error({source, 0, UINT64_MAX}, "more than 2^32-1 points");
   out.report.points_in_file = cloud.size();
   return out;
 }
@@ -186,10 +233,25 @@ std::string serialize_text(const PointCloud& c) {
   for (const auto& a : c.attributes) s += " " + a.name;
   s += '\n';
   for (std::size_t i = 0; i < c.size(); ++i) {
-    for (int d = 0; d < 3; ++d) { if (d) s += ' '; detail::append_float(s, c.positions[i][d]); }
-    if (c.has_normals()) for (int d = 0; d < 3; ++d) { s += ' '; detail::append_float(s, c.normals[i][d]); }
-    if (c.has_colors()) for (int d = 0; d < 3; ++d) { s += ' '; s += std::to_string(c.colors[i][static_cast<std::size_t>(d)]); }
-    for (const auto& a : c.attributes) { s += ' '; detail::append_number(s, a.values[i], a.type == ScalarType::Float32 ? ScalarType::Float64 : a.type); }
+    for (int d = 0; d < 3; ++d) {
+      if (d) s += ' ';
+      detail::append_float(s, c.positions[i][d]);
+    }
+    if (c.has_normals())
+      for (int d = 0; d < 3; ++d) {
+        s += ' ';
+        detail::append_float(s, c.normals[i][d]);
+      }
+    if (c.has_colors())
+      for (int d = 0; d < 3; ++d) {
+        s += ' ';
+        s += std::to_string(c.colors[i][static_cast<std::size_t>(d)]);
+      }
+    for (const auto& a : c.attributes) {
+      s += ' ';
+      detail::append_number(s, a.values[i],
+                            a.type == ScalarType::Float32 ? ScalarType::Float64 : a.type);
+    }
     s += '\n';
   }
   return s;
@@ -213,31 +275,46 @@ MeshData parse_off(std::string_view bytes, std::string_view source) {
     std::size_t k = 0;
     if (first && !toks.empty()) {
       std::string_view kw = toks[0];
-      if (!kw.ends_with("OFF")) throw_input_error({source, lines.line(), UINT64_MAX}, "expected the OFF keyword (OFF, COFF, NOFF, CNOFF), found " + quote(kw));
+      if (!kw.ends_with("OFF"))
+        throw_input_error({source, lines.line(), UINT64_MAX},
+                          "expected the OFF keyword (OFF, COFF, NOFF, CNOFF), found " + quote(kw));
       std::string_view pre = kw.substr(0, kw.size() - 3);
       has_colors = pre.find('C') != std::string_view::npos;
       has_normals = pre.find('N') != std::string_view::npos;
       if (pre.find_first_not_of("CN") != std::string_view::npos)
-        throw_input_error({source, lines.line(), UINT64_MAX}, "unsupported OFF variant " + quote(kw) + ", expected OFF, COFF, NOFF or CNOFF");
+        throw_input_error(
+            {source, lines.line(), UINT64_MAX},
+            "unsupported OFF variant " + quote(kw) + ", expected OFF, COFF, NOFF or CNOFF");
       first = false;
       k = 1;
     }
     for (; k < toks.size(); ++k) all.emplace_back(toks[k], lines.line());
   }
-  if (first) throw_input_error({source, 1, UINT64_MAX}, bytes.empty() ? "empty file: expected the OFF keyword" : "expected the OFF keyword");
+  if (first)
+    throw_input_error({source, 1, UINT64_MAX}, bytes.empty()
+                                                   ? "empty file: expected the OFF keyword"
+                                                   : "expected the OFF keyword");
   std::size_t t = 0;
-  auto loc = [&]() -> SourceLocation { return {source, t < all.size() ? all[t].second : lines.line(), UINT64_MAX}; };
+  auto loc = [&]() -> SourceLocation {
+    return {source, t < all.size() ? all[t].second : lines.line(), UINT64_MAX};
+  };
   auto num = [&](std::string_view what) {
-    if (t >= all.size()) throw_input_error(loc(), "unexpected end of file, expected " + std::string(what));
+    if (t >= all.size())
+      throw_input_error(loc(), "unexpected end of file, expected " + std::string(what));
     double d;
-    if (!detail::parse_double(all[t].first, d)) throw_input_error(loc(), "expected a number (" + std::string(what) + "), found " + quote(all[t].first));
+    if (!detail::parse_double(all[t].first, d))
+      throw_input_error(
+          loc(), "expected a number (" + std::string(what) + "), found " + quote(all[t].first));
     ++t;
     return d;
   };
   auto integer = [&](std::string_view what) {
-    if (t >= all.size()) throw_input_error(loc(), "unexpected end of file, expected " + std::string(what));
+    if (t >= all.size())
+      throw_input_error(loc(), "unexpected end of file, expected " + std::string(what));
     std::int64_t v;
-    if (!detail::parse_int64(all[t].first, v)) throw_input_error(loc(), "expected an integer (" + std::string(what) + "), found " + quote(all[t].first));
+    if (!detail::parse_int64(all[t].first, v))
+      throw_input_error(
+          loc(), "expected an integer (" + std::string(what) + "), found " + quote(all[t].first));
     ++t;
     return v;
   };
@@ -248,7 +325,9 @@ MeshData parse_off(std::string_view bytes, std::string_view source) {
   const std::uint64_t values_left = all.size() - t;
   if (nv < 0 || nf < 0 || static_cast<std::uint64_t>(nv) > values_left / per_vertex ||
       static_cast<std::uint64_t>(nv) * per_vertex + static_cast<std::uint64_t>(nf) > values_left)
-    throw_input_error(loc(), "counts " + std::to_string(nv) + " vertices / " + std::to_string(nf) + " faces exceed the " + std::to_string(all.size() - t) + " values in the file");
+    throw_input_error(loc(), "counts " + std::to_string(nv) + " vertices / " + std::to_string(nf) +
+                                 " faces exceed the " + std::to_string(all.size() - t) +
+                                 " values in the file");
   PointCloud& c = out.mesh.vertices;
   c.positions.resize(static_cast<std::size_t>(nv));
   if (has_normals) c.normals.resize(static_cast<std::size_t>(nv));
@@ -258,7 +337,8 @@ MeshData parse_off(std::string_view bytes, std::string_view source) {
     const auto ii = static_cast<std::size_t>(i);
     const std::uint64_t vl = t < all.size() ? all[t].second : 0;
     for (int d = 0; d < 3; ++d) c.positions[ii][d] = static_cast<float>(num("vertex coordinate"));
-    if (has_normals) for (int d = 0; d < 3; ++d) c.normals[ii][d] = static_cast<float>(num("vertex normal"));
+    if (has_normals)
+      for (int d = 0; d < 3; ++d) c.normals[ii][d] = static_cast<float>(num("vertex normal"));
     if (has_colors)
       for (std::size_t d = 0; d < 3; ++d) colour_values.push_back(num("vertex colour"));
     while (t < all.size() && all[t].second == vl) ++t;  // the rest of the line, e.g. an alpha value
@@ -272,26 +352,38 @@ MeshData parse_off(std::string_view bytes, std::string_view source) {
     const double scale = unit && fractional ? 255.0 : 1.0;
     for (std::size_t i = 0; i < colour_values.size(); ++i) {
       const double v = colour_values[i] * scale;
-      c.colors[i / 3][i % 3] = static_cast<std::uint8_t>(std::lround(std::clamp(v == v ? v : 0.0, 0.0, 255.0)));
+      c.colors[i / 3][i % 3] =
+          static_cast<std::uint8_t>(std::lround(std::clamp(v == v ? v : 0.0, 0.0, 255.0)));
     }
   }
   std::uint64_t skipped = 0;
   for (std::int64_t f = 0; f < nf; ++f) {
     const std::uint64_t fl = t < all.size() ? all[t].second : 0;
     const std::int64_t k = integer("face vertex count");
-    if (k < 0 || static_cast<std::uint64_t>(k) > all.size() - t) throw_input_error({source, fl, UINT64_MAX}, "face vertex count " + std::to_string(k) + " out of range");
+    if (k < 0 || static_cast<std::uint64_t>(k) > all.size() - t)
+      throw_input_error({source, fl, UINT64_MAX},
+                        "face vertex count " + std::to_string(k) + " out of range");
     std::vector<std::uint32_t> poly;
     for (std::int64_t j = 0; j < k; ++j) {
       const std::int64_t idx = integer("vertex index");
-      if (idx < 0 || idx >= nv) throw_input_error({source, fl, UINT64_MAX}, "face references vertex " + std::to_string(idx) + ", expected 0.." + std::to_string(nv - 1));
+      if (idx < 0 || idx >= nv)
+        throw_input_error({source, fl, UINT64_MAX}, "face references vertex " +
+                                                        std::to_string(idx) + ", expected 0.." +
+                                                        std::to_string(nv - 1));
       poly.push_back(static_cast<std::uint32_t>(idx));
     }
     // Optional per-face colour values up to the end of the line.
     while (t < all.size() && all[t].second == fl) ++t;
-    if (poly.size() < 3) { ++skipped; continue; }
-    for (std::size_t j = 1; j + 1 < poly.size(); ++j) out.mesh.triangles.push_back({poly[0], poly[j], poly[j + 1]});
+    if (poly.size() < 3) {
+      ++skipped;
+      continue;
+    }
+    for (std::size_t j = 1; j + 1 < poly.size(); ++j)
+      out.mesh.triangles.push_back({poly[0], poly[j], poly[j + 1]});
   }
-  if (skipped) out.report.notes.push_back(std::to_string(skipped) + " faces with fewer than 3 vertices ignored");
+  if (skipped)
+    out.report.notes.push_back(std::to_string(skipped) +
+                               " faces with fewer than 3 vertices ignored");
   out.report.points_in_file = static_cast<std::uint64_t>(nv);
   out.report.faces = out.mesh.triangles.size();
   return out;
@@ -302,7 +394,10 @@ std::string serialize_off(const TriangleMesh& m) {
   std::string s = c.has_colors() ? "COFF\n" : "OFF\n";
   s += std::to_string(c.size()) + " " + std::to_string(m.triangles.size()) + " 0\n";
   for (std::size_t i = 0; i < c.size(); ++i) {
-    for (int d = 0; d < 3; ++d) { if (d) s += ' '; detail::append_float(s, c.positions[i][d]); }
+    for (int d = 0; d < 3; ++d) {
+      if (d) s += ' ';
+      detail::append_float(s, c.positions[i][d]);
+    }
     if (c.has_colors())
       for (std::size_t d = 0; d < 3; ++d) {
         s += ' ';
@@ -310,7 +405,9 @@ std::string serialize_off(const TriangleMesh& m) {
       }
     s += '\n';
   }
-  for (const auto& t : m.triangles) s += "3 " + std::to_string(t[0]) + " " + std::to_string(t[1]) + " " + std::to_string(t[2]) + "\n";
+  for (const auto& t : m.triangles)
+    s += "3 " + std::to_string(t[0]) + " " + std::to_string(t[1]) + " " + std::to_string(t[2]) +
+         "\n";
   return s;
 }
 

@@ -277,8 +277,12 @@ class RowLog {
   std::vector<Row> existing_;
   std::size_t dropped_ = 0;
 };
-/// The rows of a log file (header checked against `fingerprint` when it is not empty).
+/// The rows of a log file (header checked against `fingerprint` when it is not empty). A file
+/// that does not start with the log's header line is an InputError (never taken as empty).
 std::vector<Row> read_row_log(const std::filesystem::path& path, const std::string& fingerprint);
+/// The same for a log's text; `source` names it in errors. A partial last line is ignored.
+std::vector<Row> parse_row_log(std::string_view text, const std::string& source,
+                               const std::string& fingerprint);
 
 /// Rows sorted by combination, one per combination (a duplicate is an InputError).
 std::vector<Row> final_table(std::vector<Row> rows, std::size_t combinations);

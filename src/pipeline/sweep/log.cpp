@@ -85,6 +85,17 @@ std::vector<Row> parse_log(const std::string& text, const std::string& path,
                            const std::string& fingerprint, std::size_t& complete) {
   const std::size_t last = text.rfind('\n');
   complete = last == std::string::npos ? 0 : last + 1;
+  // A log starts with its header line; only a prefix of it (a kill during the first write) may
+  // stand alone. Anything else is not a log and is never truncated.
+  const std::string head = header_line(fingerprint.empty() ? std::string() : fingerprint);
+  const std::string_view magic = "{\"slampost_sweep\":";
+  const std::size_t probe = std::min(text.size(), magic.size());
+  if (std::string_view(text).substr(0, probe) != magic.substr(0, probe) ||
+      (complete == 0 && !fingerprint.empty() &&
+       std::string_view(head).substr(0, text.size()) != text))
+    throw InputError(path +
+                     ": is not a slampost sweep log (its first bytes are not the log's header "
+                     "line): remove it or choose another --out");
   std::vector<Row> rows;
   std::size_t pos = 0, line = 0;
   while (pos < complete) {
@@ -155,6 +166,12 @@ void RowLog::append(const std::vector<Row>& rows) {
   std::string s;
   for (const auto& r : rows) s += row_to_json(r) + "\n";
   write_all(fd_, s, "sweep log");
+}
+
+std::vector<Row> parse_row_log(std::string_view text, const std::string& source,
+                               const std::string& fingerprint) {
+  std::size_t complete = 0;
+  return parse_log(std::string(text), source, fingerprint, complete);
 }
 
 std::vector<Row> read_row_log(const std::filesystem::path& path, const std::string& fingerprint) {
