@@ -260,3 +260,38 @@ TEST(Hostile, ResumeRefusesAFileThatIsNotALog) {
   EXPECT_THROW(slampost::pipeline::parse_row_log("garbage\n{\"combination\":0}\n", "r.jsonl", ""),
                slampost::InputError);
 }
+
+// Work that explodes is estimated and refused before it starts, with the limit and the way past
+// it: 10,000,000 sweep combinations (1.25 GB before the first row), a search radius beyond the
+// cloud (44 s for 50,000 points), 110 M generated points, a 1e12 output limit (bad_alloc).
+TEST(Hostile, ExplodingWorkIsRefusedFirst) {
+  const auto dir = slampost::test::temp_dir();
+  const fs::path cfg = dir / "big.yaml";
+  std::ofstream(cfg) << "datasets: [{preset: fr2-desk, seed: 1}]\nchain:\n"
+                        "  - statistical: {k: [10, 20, 30, 40, 50, 60, 70, 80, 90, 100], std: "
+                        "{from: 0.1, to: 100000, step: 0.1}}\n";
+  CliResult r = cli("sweep " + cfg.string() + " --out " + (dir / "sw").string() + " -q");
+  EXPECT_EQ(r.code, 2) << r.text;
+  EXPECT_TRUE(contains(
+      r.text,
+      cfg.string() +
+          ":3:5: chain[1].statistical: 10000000 settings, more than max_combinations (1000000)"))
+      << r.text;
+  EXPECT_FALSE(fs::exists(dir / "sw"));
+  EXPECT_LT(r.seconds, 10.0);
+  const std::string a = (dir / "a.ply").string();
+  ASSERT_EQ(cli("generate " + a + " --points 20000").code, 0);
+  r = cli("upsample " + a + " " + (dir / "u.ply").string() + " --search-radius 1e9");
+  EXPECT_EQ(r.code, 2) << r.text;
+  EXPECT_TRUE(contains(r.text, "search radius 1e+09 is at least the cloud's extent")) << r.text;
+  r = cli("upsample " + a + " " + (dir / "u.ply").string() +
+          " --search-radius 4x --method voxel-grid-dilation --voxel-size 1x --max-points "
+          "1000000000000");
+  EXPECT_EQ(r.code, 2) << r.text;
+  EXPECT_TRUE(contains(r.text, "--max-points: 1e+12 is outside [1, 1e+09]")) << r.text;
+  r = cli("generate " + (dir / "g.ply").string() + " --points 10000000 --outliers 10");
+  EXPECT_EQ(r.code, 2) << r.text;
+  EXPECT_TRUE(contains(r.text, "110000000 points")) << r.text;
+  EXPECT_FALSE(fs::exists(dir / "u.ply"));
+  EXPECT_FALSE(fs::exists(dir / "g.ply"));
+}

@@ -2,6 +2,7 @@
 // to exit codes. Parsing, calling the library and printing live in the command files.
 #include <exception>
 #include <iostream>
+#include <new>
 #include <vector>
 
 #include "cli_common.hpp"
@@ -58,6 +59,11 @@ int main(int argc, char** argv) {
     return 2;
   } catch (const Error& e) {
     std::cerr << "slampost: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::bad_alloc&) {
+    std::cerr
+        << "slampost: error: out of memory: the machine could not allocate what this command needs "
+           "(lower the input size, --max-points or the sweep's combinations)\n";
     return 1;
   } catch (const std::exception& e) {
     std::cerr << "slampost: error: " << e.what() << "\n";

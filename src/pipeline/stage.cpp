@@ -78,7 +78,7 @@ std::vector<ParamSpec> mls_params_of(std::vector<ParamSpec> own) {
       choice("projection", "simple", {"none", "simple", "orthogonal"}, "projection onto the fit")};
   v.insert(v.end(), own.begin(), own.end());
   const std::vector<ParamSpec> guards{
-      number("max_points", 20'000'000, 1, kHuge, "refuse (or with cap, thin to) more outputs"),
+      number("max_points", 20'000'000, 1, 1e9, "refuse (or with cap, thin to) more outputs"),
       flag("cap", false, "thin the output evenly to max_points instead of failing"),
       choice("unfitted", "drop", {"drop", "keep"},
              "points with too few neighbours for a fit: drop (PCL) or keep unchanged"),

@@ -10,10 +10,18 @@ namespace slampost::sim {
 PointCloud sample_shape(const ShapeParams& p) {
   if (!(p.size > 0) || !std::isfinite(p.size)) throw ParameterError("shape size must be > 0");
   if (!(p.noise >= 0) || !std::isfinite(p.noise)) throw ParameterError("noise must be >= 0");
-  if (!(p.outlier_fraction >= 0) || p.outlier_fraction > 10) throw ParameterError("outlier fraction must be in [0, 10]");
+  if (!(p.outlier_fraction >= 0) || p.outlier_fraction > 10)
+    throw ParameterError("outlier fraction must be in [0, 10]");
+  const double total = static_cast<double>(p.points) * (1.0 + p.outlier_fraction);
+  if (total > static_cast<double>(kMaxShapePoints))
+    throw ParameterError(
+        "the shape would have " + std::to_string(static_cast<unsigned long long>(total)) +
+        " points (surface points times 1 + the outlier fraction), more than the limit of " +
+        std::to_string(kMaxShapePoints));
   Rng rng(p.seed);
   PointCloud c;
-  const auto n_out = static_cast<std::size_t>(std::llround(p.outlier_fraction * static_cast<double>(p.points)));
+  const auto n_out =
+      static_cast<std::size_t>(std::llround(p.outlier_fraction * static_cast<double>(p.points)));
   c.positions.reserve(p.points + n_out);
   Eigen::Vector3d lo, hi;
   for (std::size_t i = 0; i < p.points; ++i) {
@@ -37,9 +45,16 @@ PointCloud sample_shape(const ShapeParams& p) {
       case Shape::Planes: {
         const double u = rng.uniform() * p.size, v = rng.uniform() * p.size;
         const int face = static_cast<int>(rng.uniform() * 3.0);
-        if (face == 0) { x = {u, v, 0}; n = {0, 0, 1}; }
-        else if (face == 1) { x = {u, 0, v}; n = {0, 1, 0}; }
-        else { x = {0, u, v}; n = {1, 0, 0}; }
+        if (face == 0) {
+          x = {u, v, 0};
+          n = {0, 0, 1};
+        } else if (face == 1) {
+          x = {u, 0, v};
+          n = {0, 1, 0};
+        } else {
+          x = {0, u, v};
+          n = {1, 0, 0};
+        }
         break;
       }
     }
@@ -47,9 +62,18 @@ PointCloud sample_shape(const ShapeParams& p) {
     c.positions.push_back(x.cast<float>());
   }
   switch (p.shape) {
-    case Shape::Sphere: lo = Eigen::Vector3d::Constant(-p.size); hi = Eigen::Vector3d::Constant(p.size); break;
-    case Shape::Plane: lo = {-p.size / 2, -p.size / 2, -p.size / 10}; hi = {p.size / 2, p.size / 2, p.size / 10}; break;
-    default: lo = Eigen::Vector3d::Zero(); hi = Eigen::Vector3d::Constant(p.size); break;
+    case Shape::Sphere:
+      lo = Eigen::Vector3d::Constant(-p.size);
+      hi = Eigen::Vector3d::Constant(p.size);
+      break;
+    case Shape::Plane:
+      lo = {-p.size / 2, -p.size / 2, -p.size / 10};
+      hi = {p.size / 2, p.size / 2, p.size / 10};
+      break;
+    default:
+      lo = Eigen::Vector3d::Zero();
+      hi = Eigen::Vector3d::Constant(p.size);
+      break;
   }
   const Eigen::Vector3d pad = (hi - lo) * 0.1;
   lo -= pad;

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <string>
 
@@ -592,6 +593,9 @@ std::size_t sample_local_plane_count(double upsampling_radius, double step) {
   return local_plane_grid(upsampling_radius, step).size();
 }
 
+/// Above this many points a search radius covering the whole cloud is refused (quadratic work).
+constexpr std::size_t kMaxWholeCloudNeighbourhoods = 5000;
+
 MlsResult mls(const PointCloud& cloud, const MlsParams& params) {
   const auto t0 = Clock::now();
   validate(params);
@@ -609,6 +613,19 @@ MlsResult mls(const PointCloud& cloud, const MlsParams& params) {
   //    either radius rule) lies in the 27-cell block around the query's cell.
   const auto pts = std::span<const Eigen::Vector3f>(cloud.positions);
   const auto bounds = search::robust_bounds(pts, 0.001, p.parallel);
+  // A radius beyond the cloud makes every neighbourhood the whole cloud: n^2 work for nothing a
+  // smaller radius would not give (44 s for 50,000 points at 1e9).
+  if (const double extent = (bounds.second - bounds.first).norm();
+      n > kMaxWholeCloudNeighbourhoods && R >= extent) {
+    char msg[320];
+    std::snprintf(msg, sizeof msg,
+                  "search radius %g is at least the cloud's extent (%g, the diagonal of its "
+                  "0.1-99.9 %% box): every "
+                  "neighbourhood would be the whole cloud of %zu points; give a few times the "
+                  "spacing (e.g. 4x)",
+                  R, extent, n);
+    throw ParameterError(msg);
+  }
   const search::CellGrid grid(pts, R * (1 + 1e-5),
                               std::max<std::size_t>(8 * n, std::size_t{1} << 22), bounds.first,
                               bounds.second, p.parallel);

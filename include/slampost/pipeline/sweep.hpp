@@ -136,6 +136,9 @@ struct SweepConfig {
   EvaluateStage evaluate;
   AlignStage align;
   Objective objective = Objective::FScore;
+  /// The most combinations (and settings of one stage) the file may ask for: `max_combinations`
+  /// (default 1,000,000, at most 1e8). Not part of the fingerprint: it changes no row.
+  std::size_t max_combinations = 1'000'000;
   std::string source = "defaults";
 };
 

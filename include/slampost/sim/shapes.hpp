@@ -12,6 +12,10 @@ namespace slampost::sim {
 
 enum class Shape { Sphere, Plane, Cube, Planes };
 
+/// The most points (surface points and outliers together) sample_shape makes: 1.2 GB of
+/// positions, far above any test or benchmark cloud.
+inline constexpr std::size_t kMaxShapePoints = 100'000'000;
+
 struct ShapeParams {
   Shape shape = Shape::Sphere;
   std::size_t points = 10000;     ///< surface (inlier) points

@@ -185,7 +185,9 @@ std::vector<Stage> expand_stage(const Ctx& c, const YAML::Node& item, const std:
     axes[i] = values_of(c, kv.second, type.params[i], key + "." + k);
     total *= static_cast<double>(axes[i].size());
   }
-  if (total > 1e7) c.fail(item, key + ": more than 10,000,000 settings");
+  if (total > c.max_combinations)
+    c.fail(item, key + ": " + num(total) + " settings, more than max_combinations (" +
+                     num(c.max_combinations) + ")");
   std::vector<Stage> out;
   std::vector<std::size_t> at(axes.size(), 0);
   for (;;) {
@@ -363,7 +365,12 @@ SweepConfig parse_sweep_config(std::string_view yaml, std::string_view source) {
   cfg.source = c.source;
   if (!root.IsMap()) c.fail(root, "sweep: expected a mapping with 'datasets' and 'chain'");
   keys(c, root, "sweep",
-       {"datasets", "chain", "filters", "upsample", "evaluate", "align", "objective"});
+       {"datasets", "chain", "filters", "upsample", "evaluate", "align", "objective",
+        "max_combinations"});
+  // First: it bounds what the chain may expand to.
+  if (const YAML::Node m = root["max_combinations"])
+    c.max_combinations = integer(c, m, "max_combinations", 1, 100'000'000);
+  cfg.max_combinations = static_cast<std::size_t>(c.max_combinations);
   const YAML::Node ds = root["datasets"];
   if (!ds || !ds.IsSequence() || ds.size() == 0)
     c.fail(ds ? ds : root, "sweep: 'datasets' must be a non-empty list");
@@ -391,7 +398,11 @@ SweepConfig parse_sweep_config(std::string_view yaml, std::string_view source) {
   double total = 0;
   for (const auto& d : cfg.datasets) total += static_cast<double>(d.segments.size());
   for (const auto& s : cfg.chain) total *= static_cast<double>(s.choices.size());
-  if (total > 1e8) c.fail(root, "sweep: more than 100,000,000 combinations");
+  if (total > c.max_combinations)
+    c.fail(root, "sweep: " + num(total) + " combinations, more than max_combinations (" +
+                     num(c.max_combinations) +
+                     "; each is a filter run, an upsampling and an evaluation): raise "
+                     "max_combinations (at most 1e8) if you mean it");
   return cfg;
 }
 
