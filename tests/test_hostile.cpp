@@ -295,3 +295,47 @@ TEST(Hostile, ExplodingWorkIsRefusedFirst) {
   EXPECT_FALSE(fs::exists(dir / "u.ply"));
   EXPECT_FALSE(fs::exists(dir / "g.ply"));
 }
+
+// Sweep dataset files resolve against the sweep file's folder, and a missing one is reported
+// before anything is written (it used to leave a rows.jsonl that refused the rerun).
+TEST(Hostile, SweepFilesResolveAgainstTheSweepFile) {
+  const auto dir = slampost::test::temp_dir();
+  fs::create_directories(dir / "cfg");
+  ASSERT_EQ(cli("generate " + (dir / "cfg" / "map.ply").string() + " --points 800 -q").code, 0);
+  std::ofstream(dir / "cfg" / "s.yaml")
+      << "datasets: [{map: map.ply}]\nchain: [{statistical: {k: 8, std: [1.0, 2.0]}}]\n";
+  CliResult r = cli("sweep " + (dir / "cfg" / "s.yaml").string() + " --out " +
+                    (dir / "out").string() + " -q");
+  EXPECT_EQ(r.code, 0) << r.text;
+  EXPECT_TRUE(fs::exists(dir / "out" / "results.csv"));
+  std::ofstream(dir / "cfg" / "m.yaml")
+      << "datasets: [{map: missing.ply}]\nchain: [{statistical: {k: 8, std: 1.0}}]\n";
+  r = cli("sweep " + (dir / "cfg" / "m.yaml").string() + " --out " + (dir / "out2").string() +
+          " -q");
+  EXPECT_EQ(r.code, 1) << r.text;
+  EXPECT_TRUE(
+      contains(r.text, "m.yaml:1: " + (dir / "cfg" / "missing.ply").string() + ": not found"))
+      << r.text;
+  EXPECT_FALSE(fs::exists(dir / "out2"));
+}
+
+// A TUM file (stamps in seconds, space-separated) read as EuRoC had its stamps divided by 1e9;
+// a map of identical points in `process` names the cause (exit 1, not a parameter error).
+TEST(Hostile, MisreadTrajectoriesAndDegenerateMapsAreNamed) {
+  const auto dir = slampost::test::temp_dir();
+  const fs::path t = dir / "traj.txt", m = dir / "same.xyz";
+  {
+    std::ofstream f(t), g(m);
+    for (int i = 0; i < 20; ++i) f << 1311868164.0 + i * 0.1 << " " << i * 0.1 << " 0 0 0 0 0 1\n";
+    for (int i = 0; i < 100; ++i) g << "1 2 3\n";
+  }
+  CliResult r = cli("info " + t.string() + " --as trajectory --format euroc");
+  EXPECT_EQ(r.code, 1) << r.text;
+  EXPECT_TRUE(contains(r.text, t.string() + ":1: EuRoC stamps are integer nanoseconds")) << r.text;
+  EXPECT_TRUE(contains(r.text, "--format tum")) << r.text;
+  r = cli("process --map " + m.string() + " --out " + (dir / "p").string() + " -q");
+  EXPECT_EQ(r.code, 1) << r.text;
+  EXPECT_TRUE(
+      contains(r.text, "the median spacing of the input is 0 (too few or coincident points)"))
+      << r.text;
+}

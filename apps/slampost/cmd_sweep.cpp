@@ -33,7 +33,15 @@ int run_sweep(const Globals& g, SweepArgs& a) {
     std::vector<fs::path> v{a.config};
     for (const auto& d : cfg.datasets)
       for (const std::string* s : {&d.map, &d.keyframes, &d.groundtruth, &d.reference})
-        if (!s->empty()) v.emplace_back(*s);
+        if (!s->empty()) {
+          // Every dataset file is there before anything is written (a missing one used to
+          // leave a rows.jsonl that refused the rerun).
+          if (std::error_code ec; !fs::is_regular_file(d.path_of(*s), ec))
+            throw InputError(d.where + ": " + d.path_of(*s).string() +
+                             ": not found (or not a regular file); relative names resolve against "
+                             "the sweep file's folder");
+          v.push_back(d.path_of(*s));
+        }
     return v;
   }();
   for (const char* name :

@@ -14,10 +14,14 @@ using detail::quote;
 
 std::string_view to_string(TrajectoryFormat f) {
   switch (f) {
-    case TrajectoryFormat::Auto: return "auto";
-    case TrajectoryFormat::Tum: return "tum";
-    case TrajectoryFormat::Kitti: return "kitti";
-    case TrajectoryFormat::Euroc: return "euroc";
+    case TrajectoryFormat::Auto:
+      return "auto";
+    case TrajectoryFormat::Tum:
+      return "tum";
+    case TrajectoryFormat::Kitti:
+      return "kitti";
+    case TrajectoryFormat::Euroc:
+      return "euroc";
   }
   return "?";
 }
@@ -28,7 +32,8 @@ TrajectoryFormat trajectory_format_from_string(std::string_view s) {
   if (l == "tum") return TrajectoryFormat::Tum;
   if (l == "kitti") return TrajectoryFormat::Kitti;
   if (l == "euroc") return TrajectoryFormat::Euroc;
-  throw ParameterError("unknown trajectory format '" + std::string(s) + "', expected auto, tum, kitti or euroc");
+  throw ParameterError("unknown trajectory format '" + std::string(s) +
+                       "', expected auto, tum, kitti or euroc");
 }
 
 namespace {
@@ -48,7 +53,8 @@ std::vector<double> parse_times(std::string_view bytes, std::string_view source)
     detail::split(line, toks, true);
     double v;
     if (toks.size() != 1 || !detail::parse_double(toks[0], v))
-      throw_input_error({source, lines.line(), UINT64_MAX}, "expected one time in seconds per line");
+      throw_input_error({source, lines.line(), UINT64_MAX},
+                        "expected one time in seconds per line");
     t.push_back(v);
   }
   return t;
@@ -56,8 +62,9 @@ std::vector<double> parse_times(std::string_view bytes, std::string_view source)
 
 }  // namespace
 
-TrajectoryData parse_trajectory(std::string_view bytes, std::string_view source, TrajectoryFormat format,
-                                std::string_view kitti_times, std::string_view times_source) {
+TrajectoryData parse_trajectory(std::string_view bytes, std::string_view source,
+                                TrajectoryFormat format, std::string_view kitti_times,
+                                std::string_view times_source) {
   TrajectoryData out;
   Trajectory& tr = out.trajectory;
   detail::LineReader lines(bytes);
@@ -74,7 +81,8 @@ TrajectoryData parse_trajectory(std::string_view bytes, std::string_view source,
     detail::split(line, toks, commas);
     v.resize(toks.size());
     bool numeric = !toks.empty();
-    for (std::size_t i = 0; i < toks.size() && numeric; ++i) numeric = detail::parse_double(toks[i], v[i]);
+    for (std::size_t i = 0; i < toks.size() && numeric; ++i)
+      numeric = detail::parse_double(toks[i], v[i]);
     if (!numeric) {
       if (rows == 0 && !header_skipped) {  // a header line such as "#timestamp,p_x,..." without '#'
         header_skipped = true;
@@ -84,19 +92,26 @@ TrajectoryData parse_trajectory(std::string_view bytes, std::string_view source,
       std::size_t bad = 0;
       double d;
       while (bad < toks.size() && detail::parse_double(toks[bad], d)) ++bad;
-      throw_input_error(here, "expected a number in column " + std::to_string(bad + 1) + ", found " + quote(bad < toks.size() ? toks[bad] : ""));
+      throw_input_error(here, "expected a number in column " + std::to_string(bad + 1) +
+                                  ", found " + quote(bad < toks.size() ? toks[bad] : ""));
     }
     if (format == TrajectoryFormat::Auto) {
       if (commas && toks.size() >= 8 && v[0] > 1e14) {
         format = TrajectoryFormat::Euroc;
       } else if (commas && toks.size() == 8) {
         format = TrajectoryFormat::Tum;
-        out.report.notes.push_back("comma-separated 8 columns with stamps in seconds: read as TUM (t tx ty tz qx qy qz qw); use --format euroc for scalar-first quaternions");
-      } else if (toks.size() == 12) format = TrajectoryFormat::Kitti;
-      else if (toks.size() == 8) format = TrajectoryFormat::Tum;
+        out.report.notes.push_back(
+            "comma-separated 8 columns with stamps in seconds: read as TUM (t tx ty tz qx qy qz "
+            "qw); use --format euroc for scalar-first quaternions");
+      } else if (toks.size() == 12)
+        format = TrajectoryFormat::Kitti;
+      else if (toks.size() == 8)
+        format = TrajectoryFormat::Tum;
       else
-        throw_input_error(here, "cannot tell the trajectory format from " + std::to_string(toks.size()) +
-                                    " columns: expected 8 (TUM), 12 (KITTI) or >= 8 comma-separated with nanosecond stamps (EuRoC)");
+        throw_input_error(here, "cannot tell the trajectory format from " +
+                                    std::to_string(toks.size()) +
+                                    " columns: expected 8 (TUM), 12 (KITTI) or >= 8 "
+                                    "comma-separated with nanosecond stamps (EuRoC)");
     }
     ++rows;
     Eigen::Vector3d p = Eigen::Vector3d::Zero();
@@ -104,19 +119,30 @@ TrajectoryData parse_trajectory(std::string_view bytes, std::string_view source,
     double stamp = 0;
     switch (format) {
       case TrajectoryFormat::Tum:
-        if (toks.size() != 8) throw_input_error(here, "expected 8 values 't tx ty tz qx qy qz qw', found " + std::to_string(toks.size()));
+        if (toks.size() != 8)
+          throw_input_error(here, "expected 8 values 't tx ty tz qx qy qz qw', found " +
+                                      std::to_string(toks.size()));
         stamp = v[0];
         p = {v[1], v[2], v[3]};
         q = Eigen::Quaterniond(v[7], v[4], v[5], v[6]);
         break;
       case TrajectoryFormat::Euroc:
-        if (toks.size() < 8) throw_input_error(here, "expected at least 8 values 'ns, px, py, pz, qw, qx, qy, qz', found " + std::to_string(toks.size()));
+        if (toks.size() < 8)
+          throw_input_error(here,
+                            "expected at least 8 values 'ns, px, py, pz, qw, qx, qy, qz', found " +
+                                std::to_string(toks.size()));
+        if (std::int64_t ns = 0; !detail::parse_int64(toks[0], ns))
+          throw_input_error(here, "EuRoC stamps are integer nanoseconds, found " + quote(toks[0]) +
+                                      (commas ? "" : " in a space-separated row") +
+                                      ": is this a TUM file (stamps in seconds; --format tum)?");
         stamp = v[0];
         p = {v[1], v[2], v[3]};
         q = Eigen::Quaterniond(v[4], v[5], v[6], v[7]);
         break;
       case TrajectoryFormat::Kitti: {
-        if (toks.size() != 12) throw_input_error(here, "expected 12 values (3x4 row-major [R|t]), found " + std::to_string(toks.size()));
+        if (toks.size() != 12)
+          throw_input_error(here, "expected 12 values (3x4 row-major [R|t]), found " +
+                                      std::to_string(toks.size()));
         Eigen::Matrix3d R;
         R << v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10];
         p = {v[3], v[7], v[11]};
@@ -126,11 +152,13 @@ TrajectoryData parse_trajectory(std::string_view bytes, std::string_view source,
         }
         const double det = R.determinant();
         if (!(std::abs(det - 1.0) < 1e-2))
-          throw_input_error(here, "the 3x3 rotation block has determinant " + std::to_string(det) + ", expected a rotation (1)");
+          throw_input_error(here, "the 3x3 rotation block has determinant " + std::to_string(det) +
+                                      ", expected a rotation (1)");
         q = Eigen::Quaterniond(R);
         break;
       }
-      case TrajectoryFormat::Auto: break;
+      case TrajectoryFormat::Auto:
+        break;
     }
     if (!std::isfinite(stamp) || !p.allFinite() || !q.coeffs().allFinite()) {
       ++out.report.dropped_non_finite;
@@ -145,13 +173,16 @@ TrajectoryData parse_trajectory(std::string_view bytes, std::string_view source,
       // nanosecond epochs only to ~256 ns).
       std::int64_t ns;
       if (detail::parse_int64(toks[0], ns) && ns > 0) {
-        ns_seconds.push_back(static_cast<double>(ns / 1000000000) + static_cast<double>(ns % 1000000000) * 1e-9);
+        ns_seconds.push_back(static_cast<double>(ns / 1000000000) +
+                             static_cast<double>(ns % 1000000000) * 1e-9);
       } else {
         ns_seconds.push_back(stamp * 1e-9);
       }
     }
   }
-  if (rows == 0) throw_input_error({source, lines.line(), UINT64_MAX}, bytes.empty() ? "empty file: expected trajectory poses" : "no poses found");
+  if (rows == 0)
+    throw_input_error({source, lines.line(), UINT64_MAX},
+                      bytes.empty() ? "empty file: expected trajectory poses" : "no poses found");
   out.report.poses_in_file = rows;
   out.report.format = std::string(to_string(format));
   tr.source_format = out.report.format;
@@ -163,21 +194,26 @@ TrajectoryData parse_trajectory(std::string_view bytes, std::string_view source,
     for (double s : tr.stamps) ns = ns && s > 1e14;
     if (ns) {
       tr.stamps = ns_seconds;
-      out.report.notes.push_back("timestamps look like nanoseconds (all > 1e14): converted to seconds");
+      out.report.notes.push_back(
+          "timestamps look like nanoseconds (all > 1e14): converted to seconds");
     }
   }
   if (format == TrajectoryFormat::Kitti && !kitti_times.empty()) {
     std::vector<double> t = parse_times(kitti_times, times_source);
     if (t.size() != rows)
-      throw InputError(std::string(times_source) + ": " + std::to_string(t.size()) + " times for the " + std::to_string(rows) + " poses of " + std::string(source));
+      throw InputError(std::string(times_source) + ": " + std::to_string(t.size()) +
+                       " times for the " + std::to_string(rows) + " poses of " +
+                       std::string(source));
     if (out.report.dropped_non_finite > 0)
-      throw InputError(std::string(source) + ": non-finite poses cannot be matched with the times file");
+      throw InputError(std::string(source) +
+                       ": non-finite poses cannot be matched with the times file");
     tr.stamps = std::move(t);
   }
   return out;
 }
 
-TrajectoryData read_trajectory(const std::filesystem::path& path, const TrajectoryReadOptions& opt) {
+TrajectoryData read_trajectory(const std::filesystem::path& path,
+                               const TrajectoryReadOptions& opt) {
   const std::string bytes = read_file(path);
   std::string times;
   if (!opt.kitti_times.empty()) times = read_file(opt.kitti_times);
@@ -194,7 +230,10 @@ std::string serialize(const Trajectory& tr, TrajectoryFormat format) {
       const auto& p = tr.positions[i];
       const auto& q = tr.orientations[i];
       num(tr.has_stamps() ? tr.stamps[i] : static_cast<double>(i));
-      for (double x : {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w()}) { s += ' '; num(x); }
+      for (double x : {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w()}) {
+        s += ' ';
+        num(x);
+      }
       s += '\n';
     }
   } else if (format == TrajectoryFormat::Euroc) {
@@ -202,8 +241,12 @@ std::string serialize(const Trajectory& tr, TrajectoryFormat format) {
     for (std::size_t i = 0; i < tr.size(); ++i) {
       const auto& p = tr.positions[i];
       const auto& q = tr.orientations[i];
-      s += std::to_string(static_cast<long long>(std::llround((tr.has_stamps() ? tr.stamps[i] : static_cast<double>(i)) * 1e9)));
-      for (double x : {p.x(), p.y(), p.z(), q.w(), q.x(), q.y(), q.z()}) { s += ','; num(x); }
+      s += std::to_string(static_cast<long long>(
+          std::llround((tr.has_stamps() ? tr.stamps[i] : static_cast<double>(i)) * 1e9)));
+      for (double x : {p.x(), p.y(), p.z(), q.w(), q.x(), q.y(), q.z()}) {
+        s += ',';
+        num(x);
+      }
       s += '\n';
     }
   } else {
@@ -211,7 +254,10 @@ std::string serialize(const Trajectory& tr, TrajectoryFormat format) {
       const Eigen::Matrix3d R = tr.orientations[i].toRotationMatrix();
       const auto& p = tr.positions[i];
       for (int r = 0; r < 3; ++r) {
-        for (int c = 0; c < 3; ++c) { num(R(r, c)); s += ' '; }
+        for (int c = 0; c < 3; ++c) {
+          num(R(r, c));
+          s += ' ';
+        }
         num(p[r]);
         s += r == 2 ? '\n' : ' ';
       }
@@ -220,8 +266,8 @@ std::string serialize(const Trajectory& tr, TrajectoryFormat format) {
   return s;
 }
 
-void write_trajectory(const std::filesystem::path& path, const Trajectory& traj, TrajectoryFormat format,
-                      const std::vector<std::filesystem::path>& inputs) {
+void write_trajectory(const std::filesystem::path& path, const Trajectory& traj,
+                      TrajectoryFormat format, const std::vector<std::filesystem::path>& inputs) {
   ensure_not_input(path, inputs);
   write_file_atomic(path, serialize(traj, format));
 }

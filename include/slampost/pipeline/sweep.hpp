@@ -90,8 +90,17 @@ struct DatasetSpec {
   std::string preset;  ///< "" for files
   std::uint64_t seed = 1;
   std::vector<std::uint64_t> segments = {0};
-  std::string map, keyframes, groundtruth, reference;  ///< files (map + optional gt/reference)
-  std::string where;                                   ///< "file:line"
+  std::string map, keyframes, groundtruth,
+      reference;      ///< files (map + optional gt/reference), as written
+  std::string where;  ///< "file:line"
+  /// The sweep file's folder (read_sweep_config): relative file names resolve against it, as
+  /// written in the file, not against the working directory. Empty: the working directory.
+  std::filesystem::path folder;
+  /// The file to open for one of the names above.
+  std::filesystem::path path_of(const std::string& name) const {
+    const std::filesystem::path p(name);
+    return folder.empty() || p.is_absolute() ? p : folder / p;
+  }
 };
 
 /// One concrete dataset: a preset segment or the files.

@@ -407,7 +407,9 @@ SweepConfig parse_sweep_config(std::string_view yaml, std::string_view source) {
 }
 
 SweepConfig read_sweep_config(const std::filesystem::path& path) {
-  return parse_sweep_config(io::read_file(path), path.string());
+  SweepConfig cfg = parse_sweep_config(io::read_file(path), path.string());
+  for (auto& d : cfg.datasets) d.folder = path.parent_path();
+  return cfg;
 }
 
 std::string config_fingerprint(const SweepConfig& cfg) {
