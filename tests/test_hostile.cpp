@@ -339,3 +339,29 @@ TEST(Hostile, MisreadTrajectoriesAndDegenerateMapsAreNamed) {
       contains(r.text, "the median spacing of the input is 0 (too few or coincident points)"))
       << r.text;
 }
+
+// A stage that removes most of the map, or an alignment on few pairs, is said on stderr and in
+// the summary's "warnings" (the docs' YAML once left 17 of 9,899 points without a word).
+TEST(Hostile, ProcessWarnsAboutDrasticStagesAndPoorAlignment) {
+  const auto dir = slampost::test::temp_dir();
+  const std::string a = (dir / "a.ply").string();
+  ASSERT_EQ(cli("generate " + a + " --points 3000 -q").code, 0);
+  const fs::path kf = dir / "kf.txt", cfg = dir / "p.yaml";
+  {
+    std::ofstream k(kf);
+    for (int i = 0; i < 8; ++i)
+      k << 100 + i << " " << 0.1 * i << " " << 0.05 * i * i << " 0.5 0 0 0 1\n";
+    std::ofstream(cfg) << "chain:\n  - trajectory-distance: {max_distance: 0.2x}\n";
+  }
+  const CliResult r =
+      cli("process --map " + a + " --keyframes " + kf.string() + " --gt " + kf.string() +
+          " --config " + cfg.string() + " --no-octomap --out " + (dir / "out").string());
+  EXPECT_EQ(r.code, 0) << r.text;
+  EXPECT_TRUE(contains(r.text, "warning: stage 'trajectory-distance' removed")) << r.text;
+  EXPECT_TRUE(contains(r.text, "warning: alignment: only 8 pairs of 8 keyframes")) << r.text;
+  EXPECT_TRUE(contains(r.text, "alignment: sim3, 8 pairs")) << r.text;
+  std::ifstream s(dir / "out" / "summary.json");
+  const std::string summary((std::istreambuf_iterator<char>(s)), {});
+  EXPECT_TRUE(contains(summary, "\"warnings\": [")) << summary.substr(0, 400);
+  EXPECT_TRUE(contains(summary, "more than half")) << summary.substr(0, 400);
+}

@@ -158,7 +158,13 @@ int run_process(const Globals& g, ProcessArgs& a) {
     t += "  labelled outliers removed: " + std::to_string(removed) + " of " +
          std::to_string(r.labelled_outliers) + "\n";
   }
+  if (r.alignment)
+    t += "  alignment: " + std::string(align::to_string(r.alignment->alignment.method)) + ", " +
+         std::to_string(r.alignment->ape.pairs) + " pairs, APE RMSE " +
+         fmt("%.4g", r.alignment->ape.rmse) + ", scale " +
+         fmt("%.4g", r.alignment->alignment.scale) + "\n";
   t += "  outputs in " + out.string() + " (" + fmt("%.2f", since(t0)) + " s)\n";
+  for (const auto& w : r.warnings) t += "warning: " + w + "\n";
   emit(g, j, t);
   return 0;
 }

@@ -3,6 +3,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 
 #include "slampost/core/error.hpp"
@@ -16,7 +17,6 @@ using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
-
 
 /// The name a stage reports (StageResult::name) before it runs.
 std::string report_name(const Stage& s) {
@@ -111,6 +111,16 @@ StageReport report_of(const StageResult& res, std::size_t input_points) {
 
 void finish_stage(ChainState& st, StageReport& s, Clock::time_point t0) {
   s.output_points = st.cur.size();
+  if (s.input_points > 0 &&
+      static_cast<double>(s.removed) > kWarnRemovedShare * static_cast<double>(s.input_points)) {
+    char b[256];
+    std::snprintf(
+        b, sizeof b,
+        "stage '%s' removed %zu of %zu points (%.1f %%, more than half): check its parameters",
+        s.name.c_str(), s.removed, s.input_points,
+        100.0 * static_cast<double>(s.removed) / static_cast<double>(s.input_points));
+    st.r.warnings.push_back(b);
+  }
   s.seconds = since(t0);
   st.r.stages.push_back(s);
   if (st.cfg.write_stages) st.r.stage_clouds.push_back(st.cur);
@@ -152,10 +162,37 @@ void upsample_phase(ChainState& st, const Stage& stage, const StageContext& ctx)
     c.name = kClearanceAgain;
     c.removed = cr.filter.removed.size();
     // Upsampled points are not map points: reported apart from the labelled-outlier recall.
-    c.parameters.push_back({"removed_with_labelled_source",
-                            static_cast<double>(filters::count_labelled(st.cur, cr.filter.removed))});
+    c.parameters.push_back(
+        {"removed_with_labelled_source",
+         static_cast<double>(filters::count_labelled(st.cur, cr.filter.removed))});
     if (!cr.filter.removed.empty()) st.cur = st.cur.select(cr.filter.kept);
     finish_stage(st, c, tc);
+  }
+}
+
+/// Few associated pairs, or an APE large against the path: the map's frame and scale are doubtful.
+void alignment_warnings(const Trajectory& gt, std::size_t keyframes, const align::AlignResult& a,
+                        std::vector<std::string>& w) {
+  char b[320];
+  const std::size_t pairs = a.ape.pairs;
+  if (pairs < kWarnMinPairs ||
+      static_cast<double>(pairs) < kWarnPairShare * static_cast<double>(keyframes)) {
+    std::snprintf(
+        b, sizeof b,
+        "alignment: only %zu pairs of %zu keyframes associated with the ground truth: the map's "
+        "frame and scale rest on few poses (check the stamps' units and --t-max-diff)",
+        pairs, keyframes);
+    w.push_back(b);
+  }
+  double length = 0;
+  for (std::size_t i = 1; i < gt.size(); ++i)
+    length += (gt.positions[i] - gt.positions[i - 1]).norm();
+  if (length > 0 && a.ape.rmse > kWarnApeShare * length) {
+    std::snprintf(
+        b, sizeof b,
+        "alignment: APE RMSE %.3g is %.1f %% of the ground-truth path length %.3g: a poor fit",
+        a.ape.rmse, 100.0 * a.ape.rmse / length, length);
+    w.push_back(b);
   }
 }
 
@@ -182,6 +219,7 @@ void align_phase(const Inputs& in, const Config& cfg, PointCloud& cur, Trajector
                   {"ape_rmse", r.alignment->ape.rmse},
                   {"pairs", static_cast<double>(r.alignment->ape.pairs)}};
   r.stages.push_back(s);
+  alignment_warnings(*in.groundtruth, kf.size(), *r.alignment, r.warnings);
   tick("align", 1);
 }
 
@@ -300,6 +338,7 @@ nlohmann::ordered_json summary_json(const Result& r, const Config& cfg) {
     stages.push_back(js);
   }
   j["stages"] = stages;
+  j["warnings"] = r.warnings;
   auto fig = [&](const MapFigures& f) {
     json m;
     m["points"] = f.points;

@@ -115,12 +115,21 @@ struct Result {
   std::vector<PointCloud> stage_clouds;  ///< with Config::write_stages
   std::vector<StageReport> stages;
   std::optional<align::AlignResult> alignment;
-  Trajectory keyframes;  ///< the input keyframes in the final map's frame (aligned with the map)
-  MapFigures raw, final;                        ///< the input map (aligned) and the output
+  Trajectory keyframes;   ///< the input keyframes in the final map's frame (aligned with the map)
+  MapFigures raw, final;  ///< the input map (aligned) and the output
   std::unique_ptr<octo::OccupancyMap> octomap;  ///< of the final map (Config::octomap.enabled)
   std::size_t labelled_outliers = 0;            ///< in the input, when it carries is_outlier
+  /// What a person should look at (warnings(), below), in words; also in the summary.
+  std::vector<std::string> warnings;
   double seconds = 0.0;
 };
+
+/// Shares and counts behind Result::warnings: a filter stage that removes more than
+/// kWarnRemovedShare of its input; an alignment with fewer than kWarnMinPairs pairs, or pairs
+/// for under kWarnPairShare of the keyframes, or an APE RMSE above kWarnApeShare of the
+/// ground-truth path length.
+inline constexpr double kWarnRemovedShare = 0.5, kWarnPairShare = 0.5, kWarnApeShare = 0.05;
+inline constexpr std::size_t kWarnMinPairs = 10;
 
 /// The names of the stages `run` will report, in order (as StageReport::name and Progress's
 /// `stage`): align (with ground truth), each filter, the upsampler, the clearance re-applied
