@@ -10,7 +10,7 @@ namespace slampost::cli {
 namespace {
 
 struct InfoArgs {
-  std::string file, as = "cloud", times, format = "auto";
+  std::string file, as = "auto", times, format = "auto";
   bool no_spacing = false;
 };
 
@@ -109,8 +109,9 @@ Command add_info_command(CLI::App& app, Globals& g) {
   CLI::App* c = app.add_subcommand("info", "Describe a point cloud, mesh or trajectory file");
   c->add_option("FILE", a->file, "Input file (.ply .pcd .xyz .txt .csv .off, or a trajectory)")
       ->required();
-  c->add_option("--as", a->as, "Read as: cloud, mesh or trajectory")
-      ->check(CLI::IsMember({"cloud", "mesh", "trajectory"}));
+  c->add_option("--as", a->as,
+                "Read as: auto (a trajectory when the rows are poses), cloud, mesh or trajectory")
+      ->check(CLI::IsMember({"auto", "cloud", "mesh", "trajectory"}));
   c->add_option("--format", a->format, "Trajectory format: auto, tum, kitti, euroc")
       ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
   c->add_option("--times", a->times, "KITTI times file (one time in seconds per pose)");
@@ -119,8 +120,11 @@ Command add_info_command(CLI::App& app, Globals& g) {
       "Examples:\n  slampost info map.ply --json\n  slampost info traj.txt --as trajectory "
       "--format tum");
   add_globals(c, g);
-  return {c,
-          [a, &g] { return a->as == "trajectory" ? info_trajectory(g, *a) : info_cloud(g, *a); }};
+  return {c, [a, &g] {
+            const bool traj =
+                a->as == "trajectory" || (a->as == "auto" && io::is_trajectory_file(a->file));
+            return traj ? info_trajectory(g, *a) : info_cloud(g, *a);
+          }};
 }
 
 }  // namespace slampost::cli

@@ -1,6 +1,8 @@
 #include "slampost/io/trajectory_io.hpp"
 
+#include <cctype>
 #include <cmath>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -41,6 +43,30 @@ namespace {
 bool is_comment(std::string_view l) {
   while (!l.empty() && detail::is_space(l.front())) l.remove_prefix(1);
   return l.empty() || l.front() == '#' || l.starts_with("//") || l.starts_with("%");
+}
+
+/// The format one data row fits with a valid rotation (Auto: none).
+TrajectoryFormat row_format(const std::vector<std::string_view>& toks, const std::vector<double>& v,
+                            bool commas) {
+  auto unit = [](double w, double x, double y, double z) {
+    return std::abs(std::sqrt(w * w + x * x + y * y + z * z) - 1.0) < 1e-3;
+  };
+  if (commas && toks.size() >= 8) {
+    std::int64_t ns = 0;
+    if (detail::parse_int64(toks[0], ns) && unit(v[4], v[5], v[6], v[7]))
+      return TrajectoryFormat::Euroc;
+    return TrajectoryFormat::Auto;
+  }
+  if (toks.size() == 8 && unit(v[7], v[4], v[5], v[6])) return TrajectoryFormat::Tum;
+  if (toks.size() == 12) {
+    Eigen::Matrix3d R;
+    R << v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10];
+    if (R.allFinite() &&
+        (R * R.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-3 &&
+        std::abs(R.determinant() - 1.0) < 1e-3)
+      return TrajectoryFormat::Kitti;
+  }
+  return TrajectoryFormat::Auto;
 }
 
 std::vector<double> parse_times(std::string_view bytes, std::string_view source) {
@@ -218,6 +244,52 @@ TrajectoryData read_trajectory(const std::filesystem::path& path,
   std::string times;
   if (!opt.kitti_times.empty()) times = read_file(opt.kitti_times);
   return parse_trajectory(bytes, path.string(), opt.format, times, opt.kitti_times.string());
+}
+
+bool is_trajectory_file(const std::filesystem::path& path) {
+  std::string ext = path.extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (ext == ".ply" || ext == ".pcd" || ext == ".off") return false;
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return false;
+  std::ifstream in(path, std::ios::binary);
+  std::string head(64 * 1024, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  if (head.size() == 64 * 1024)
+    head.resize(head.rfind('\n') == std::string::npos ? 0 : head.rfind('\n') + 1);
+  return looks_like_trajectory(head);
+}
+
+bool looks_like_trajectory(std::string_view bytes) {
+  detail::LineReader lines(bytes);
+  std::string_view line;
+  std::vector<std::string_view> toks;
+  std::vector<double> v;
+  std::size_t rows = 0;
+  TrajectoryFormat seen = TrajectoryFormat::Auto;
+  bool header = false;
+  while (rows < 50 && lines.next(line)) {
+    if (is_comment(line)) continue;
+    const bool commas = line.find(',') != std::string_view::npos;
+    detail::split(line, toks, commas);
+    v.resize(toks.size());
+    bool numeric = !toks.empty();
+    for (std::size_t i = 0; i < toks.size() && numeric; ++i)
+      numeric = detail::parse_double(toks[i], v[i]);
+    if (!numeric) {
+      if (rows == 0 && !header) {  // one header line, as the reader allows
+        header = true;
+        continue;
+      }
+      return false;
+    }
+    const TrajectoryFormat f = row_format(toks, v, commas);
+    if (f == TrajectoryFormat::Auto || (rows > 0 && f != seen)) return false;
+    seen = f;
+    ++rows;
+  }
+  return rows >= 2;
 }
 
 std::string serialize(const Trajectory& tr, TrajectoryFormat format) {

@@ -47,6 +47,18 @@ TrajectoryData parse_trajectory(std::string_view bytes, std::string_view source,
                                 TrajectoryFormat format, std::string_view kitti_times = {},
                                 std::string_view times_source = {});
 
+/// Whether a text file's content is a trajectory rather than a point cloud: its first data rows
+/// (up to 50, at least 2) all read as one format with valid rotations, i.e. 8 numbers whose
+/// last four are a unit quaternion (TUM), 12 whose 3x3 block is a rotation (KITTI), or >= 8
+/// comma-separated with integer nanosecond stamps and a unit quaternion in columns 5-8
+/// (EuRoC). Unit means within 1e-3 (files print 6-9 digits). False for anything else,
+/// including files that cannot be read as text rows.
+bool looks_like_trajectory(std::string_view bytes);
+/// looks_like_trajectory on the first 64 KiB of a regular text file (complete lines only); false
+/// for .ply / .pcd / .off files and for anything that cannot be read (the cloud reader then
+/// says why).
+bool is_trajectory_file(const std::filesystem::path& path);
+
 std::string serialize(const Trajectory& traj, TrajectoryFormat format);
 /// Writes atomically; refuses to overwrite any of `inputs`.
 void write_trajectory(const std::filesystem::path& path, const Trajectory& traj,
