@@ -45,6 +45,19 @@ bool is_comment(std::string_view l) {
   return l.empty() || l.front() == '#' || l.starts_with("//") || l.starts_with("%");
 }
 
+/// Splits a data line (at commas when it has any, else at spaces) into toks and their values v;
+/// false when a token is not a number (or the line is empty).
+bool numeric_row(std::string_view line, std::vector<std::string_view>& toks, std::vector<double>& v,
+                 bool& commas) {
+  commas = line.find(',') != std::string_view::npos;
+  detail::split(line, toks, commas);
+  v.resize(toks.size());
+  bool numeric = !toks.empty();
+  for (std::size_t i = 0; i < toks.size() && numeric; ++i)
+    numeric = detail::parse_double(toks[i], v[i]);
+  return numeric;
+}
+
 /// The format one data row fits with a valid rotation (Auto: none).
 TrajectoryFormat row_format(const std::vector<std::string_view>& toks, const std::vector<double>& v,
                             bool commas) {
@@ -103,12 +116,8 @@ TrajectoryData parse_trajectory(std::string_view bytes, std::string_view source,
   while (lines.next(line)) {
     if (is_comment(line)) continue;
     const SourceLocation here{source, lines.line(), UINT64_MAX};
-    const bool commas = line.find(',') != std::string_view::npos;
-    detail::split(line, toks, commas);
-    v.resize(toks.size());
-    bool numeric = !toks.empty();
-    for (std::size_t i = 0; i < toks.size() && numeric; ++i)
-      numeric = detail::parse_double(toks[i], v[i]);
+    bool commas = false;
+    const bool numeric = numeric_row(line, toks, v, commas);
     if (!numeric) {
       if (rows == 0 && !header_skipped) {  // a header line such as "#timestamp,p_x,..." without '#'
         header_skipped = true;
@@ -271,12 +280,8 @@ bool looks_like_trajectory(std::string_view bytes) {
   bool header = false;
   while (rows < 50 && lines.next(line)) {
     if (is_comment(line)) continue;
-    const bool commas = line.find(',') != std::string_view::npos;
-    detail::split(line, toks, commas);
-    v.resize(toks.size());
-    bool numeric = !toks.empty();
-    for (std::size_t i = 0; i < toks.size() && numeric; ++i)
-      numeric = detail::parse_double(toks[i], v[i]);
+    bool commas = false;
+    const bool numeric = numeric_row(line, toks, v, commas);
     if (!numeric) {
       if (rows == 0 && !header) {  // one header line, as the reader allows
         header = true;
