@@ -365,3 +365,19 @@ TEST(Hostile, ProcessWarnsAboutDrasticStagesAndPoorAlignment) {
   EXPECT_TRUE(contains(summary, "\"warnings\": [")) << summary.substr(0, 400);
   EXPECT_TRUE(contains(summary, "more than half")) << summary.substr(0, 400);
 }
+
+// Found by fuzz_log: a count written as a huge float (undefined behaviour in the JSON library's
+// conversion) is a located error, like any other row that is not a row.
+TEST(Hostile, ResumeLogCountsMustBeIntegers) {
+  const std::string head = "{\"slampost_sweep\":1,\"fingerprint\":\"0\"}\n";
+  for (const char* bad : {"9.89904e+20", "-3", "1.5"}) {
+    const std::string row = std::string("{\"combination\":") + bad + "}\n";
+    try {
+      slampost::pipeline::parse_row_log(head + row, "rows.jsonl", "");
+      ADD_FAILURE() << bad;
+    } catch (const slampost::InputError& e) {
+      EXPECT_TRUE(contains(e.what(), "rows.jsonl:2: not a sweep row: 'combination' is not a count"))
+          << e.what();
+    }
+  }
+}

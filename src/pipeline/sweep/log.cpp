@@ -44,25 +44,36 @@ std::string row_to_json(const Row& r) {
   return j.dump();
 }
 
+namespace {
+/// A count: a JSON unsigned integer (nlohmann's get<size_t> of a float or negative number is
+/// undefined beyond its range, and a count written by slampost is always an integer).
+std::size_t count_at(const nlohmann::json& j, const char* key) {
+  const auto& v = j.at(key);
+  if (!v.is_number_unsigned())
+    throw InputError(std::string("'") + key + "' is not a count (a non-negative integer)");
+  return v.get<std::size_t>();
+}
+}  // namespace
+
 Row row_from_json(std::string_view line) {
   Row r;
   try {
     const auto j = nlohmann::json::parse(line);
-    r.combination = j.at("combination").get<std::size_t>();
+    r.combination = count_at(j, "combination");
     r.id = j.at("id").get<std::string>();
     r.dataset = j.at("dataset").get<std::string>();
     for (const auto& c : j.at("chain"))
       r.chain.push_back({c.at("method").get<std::string>(), c.at("params").get<std::string>()});
-    r.input_points = j.at("input_points").get<std::size_t>();
-    r.filtered_points = j.at("filtered_points").get<std::size_t>();
-    r.points = j.at("points").get<std::size_t>();
+    r.input_points = count_at(j, "input_points");
+    r.filtered_points = count_at(j, "filtered_points");
+    r.points = count_at(j, "points");
     r.evaluated = j.at("evaluated").get<bool>();
     r.deviation_pct = j.at("deviation_pct").get<double>();
     r.accuracy_mean = j.at("accuracy_mean").get<double>();
     r.completeness_mean = j.at("completeness_mean").get<double>();
     r.chamfer = j.at("chamfer").get<double>();
     r.per_tau = j.at("per_tau").get<std::vector<metrics::TauScores>>();
-    r.removed_labelled_outliers = j.at("removed_labelled_outliers").get<std::size_t>();
+    r.removed_labelled_outliers = count_at(j, "removed_labelled_outliers");
     r.seconds_filter = j.at("seconds_filter").get<double>();
     r.seconds_upsample = j.at("seconds_upsample").get<double>();
     r.seconds_eval = j.at("seconds_eval").get<double>();
