@@ -98,6 +98,11 @@ TEST_P(SearchVsBruteForce, KnnAndRadius) {
         const auto want = brute(c, queries[q]);
         const std::size_t m = std::min(k, n);
         ASSERT_EQ(r1.counts[q], m);
+        std::uint32_t ni = 0;
+        double nd = 0;
+        ASSERT_TRUE(tree.nearest(queries[q], &ni, &nd));
+        ASSERT_EQ(ni, want[0].second) << GetParam() << " n=" << n << " q=" << q;
+        ASSERT_EQ(nd, want[0].first);
         for (std::size_t j = 0; j < m; ++j) {
           ASSERT_EQ(r1.indices[q * k + j], want[j].second)
               << GetParam() << " n=" << n << " k=" << k << " q=" << q << " j=" << j;
@@ -241,6 +246,7 @@ TEST(Search, EmptyCloud) {
   std::uint32_t i;
   double d;
   EXPECT_EQ(tree.knn({0, 0, 0}, 5, &i, &d), 0u);
+  EXPECT_FALSE(tree.nearest({0, 0, 0}, &i, &d));
   EXPECT_EQ(tree.radius_count({0, 0, 0}, 1.0), 0u);
   EXPECT_EQ(search::knn_self(tree, 3).queries(), 0u);
 }

@@ -199,7 +199,7 @@ std::vector<char> crop_mask(const PointCloud& map, const std::vector<Eigen::Vect
       for (std::size_t i = b; i < e; ++i) {
         std::uint32_t idx;
         double d2;
-        t.knn(rp[i], 1, &idx, &d2);
+        t.nearest(rp[i], &idx, &d2);
         keep[i] = d2 <= d2max;
       }
     });
@@ -232,7 +232,7 @@ void accuracy_phase(const PointCloud& map, const Reference::Impl& ref,
       if (cropped)
         ref.tree->nearest_where(map.positions[i], keep, &idx, &d2);
       else
-        ref.tree->knn(map.positions[i], 1, &idx, &d2);
+        ref.tree->nearest(map.positions[i], &idx, &d2);
       r.accuracy[i] = std::sqrt(d2);
     }
   });
@@ -249,7 +249,9 @@ void summarize(const PointCloud& map, const EvalParams& p, EvalResult& r) {
   }
   r.accuracy_mean = s / static_cast<double>(map.size());
   r.accuracy_rmse = std::sqrt(sq / static_cast<double>(map.size()));
-  r.accuracy_median = median_of(r.accuracy);
+  // The two medians (selections on copies) concurrently.
+  p.parallel.invoke([&] { r.accuracy_median = median_of(r.accuracy); },
+                    [&] { r.completeness_median = median_of(r.completeness); });
   r.deviation_pct = r.reference_diagonal > 0 ? 100.0 * r.accuracy_mean / r.reference_diagonal : 0.0;
   double c = 0;
   for (double x : r.completeness) {
@@ -258,7 +260,6 @@ void summarize(const PointCloud& map, const EvalParams& p, EvalResult& r) {
   }
   const std::size_t nref = r.completeness.size();
   r.completeness_mean = c / static_cast<double>(nref);
-  r.completeness_median = median_of(r.completeness);
   for (double tau : p.taus) {
     TauScores ts;
     ts.tau = tau;
@@ -328,20 +329,20 @@ EvalResult evaluate(const PointCloud& map, const Reference& reference, const Eva
                      r.crop +
                      ") lies at one position: its bounding-box diagonal is 0, so deviation % "
                      "(accuracy over the diagonal) is undefined");
-  accuracy_phase(map, ref, keep, rp.size() != ref.points.size(), p, r);
+  // The map's tree (one thread) is built while the accuracy phase runs on the others.
+  std::optional<search::KdTree> map_tree;
+  p.parallel.invoke([&] { map_tree.emplace(map); },
+                    [&] { accuracy_phase(map, ref, keep, rp.size() != ref.points.size(), p, r); });
   // Completeness: reference -> map.
   r.completeness.assign(rp.size(), 0.0);
-  {
-    const search::KdTree t(map);
-    p.parallel.for_range(rp.size(), 1024, [&](std::size_t b, std::size_t e) {
-      for (std::size_t i = b; i < e; ++i) {
-        std::uint32_t idx;
-        double d2;
-        t.knn(rp[i], 1, &idx, &d2);
-        r.completeness[i] = std::sqrt(d2);
-      }
-    });
-  }
+  p.parallel.for_range(rp.size(), 1024, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      std::uint32_t idx;
+      double d2;
+      map_tree->nearest(rp[i], &idx, &d2);
+      r.completeness[i] = std::sqrt(d2);
+    }
+  });
   summarize(map, p, r);
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;

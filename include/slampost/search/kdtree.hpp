@@ -46,6 +46,10 @@ class KdTree {
   std::size_t knn(const Eigen::Vector3f& q, std::size_t k, std::uint32_t* indices,
                   double* sq_dists) const;
 
+  /// The nearest point to q (what knn(q, 1) finds, a little faster). Returns false when the
+  /// tree is empty.
+  bool nearest(const Eigen::Vector3f& q, std::uint32_t* index, double* sq_dist) const;
+
   /// The nearest indexed point i with keep[i] != 0 (keep has size() entries): exactly what knn(q,
   /// 1) on a tree of only those points would find (the same exact squared distance), without
   /// building that tree. Returns false when no point is kept.
