@@ -212,6 +212,19 @@ TEST(Hostile, IdenticalPointClustersFinish) {
   EXPECT_EQ(r.code, 0) << r.text;
   EXPECT_TRUE(contains(r.text, "300000 points")) << r.text;
   EXPECT_LT(r.seconds, 20.0);
+  // MLS: a plane of 10,000 points and 40,000 copies of one point on it (one fit, copied).
+  const fs::path c = dir / "plane_cluster.xyz";
+  {
+    std::ofstream f(c);
+    for (int i = 0; i < 100; ++i)
+      for (int j = 0; j < 100; ++j) f << i * 0.01 << ' ' << j * 0.01 << " 0\n";
+    for (int i = 0; i < 40000; ++i) f << "0.505 0.505 0\n";
+  }
+  r = cli("upsample " + c.string() + " " + (dir / "u.ply").string() +
+          " --search-radius 0.03 --json");
+  EXPECT_EQ(r.code, 0) << r.text;
+  EXPECT_TRUE(contains(r.text, "\"output_points\": 50000")) << r.text;
+  EXPECT_LT(r.seconds, 20.0);
 }
 
 // A text row of 5,000,000 columns took > 60 s (unique attribute names searched linearly): now

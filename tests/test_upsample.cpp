@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <bit>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -12,6 +13,8 @@
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/sim/shapes.hpp"
 #include "slampost/upsample/mls.hpp"
+#include "../src/upsample/fit.hpp"
+#include "slampost/search/cell_grid.hpp"
 #include "test_util.hpp"
 
 using namespace slampost;
@@ -494,5 +497,51 @@ TEST(Mls, CubicSurfaceNeedsOrderThree) {
     p.order = 3;
     EXPECT_LT(resid(upsample::mls(c, p).cloud), 2e-5) << upsample::to_string(pr);
     p.method = Method::SampleLocalPlane;
+  }
+}
+
+// Clusters of identical points (vSLAM maps have them) made every fit of the cluster scan the
+// whole cluster: quadratic. Now one fit per exact position is computed and copied; the fits are
+// the same bits as fitting every point (share_identical false), for every order, on a sphere
+// with clusters on the surface (valid fits), off it, and far away (unfitted).
+TEST(Mls, IdenticalClustersShareOneFitWithTheSameBits) {
+  PointCloud c = noisy_sphere(3000, 0.003, 5).cloud;
+  const Eigen::Vector3f on = c.positions[17], off = c.positions[400] * 1.02f;
+  for (int i = 0; i < 2000; ++i) c.positions.push_back(on);
+  for (int i = 0; i < 300; ++i) c.positions.push_back(off);
+  for (int i = 0; i < 500; ++i) c.positions.push_back({5, 5, 5});
+  for (int i = 0; i < 200; ++i) c.positions.push_back({0.0f, -0.0f, 1.0f});  // -0: its own
+  for (int i = 0; i < 200; ++i) c.positions.push_back({0.0f, 0.0f, 1.0f});   // position
+  for (int order : {0, 1, 2, 3}) {
+    MlsParams p;
+    p.search_radius = 0.15;
+    p.order = order;
+    p = upsample::pcl_compatible(p);
+    const search::CellGrid grid(std::span<const Eigen::Vector3f>(c.positions),
+                                p.search_radius * (1 + 1e-5), std::size_t{1} << 22);
+    const auto shared = upsample::detail::fit_all(grid, c.size(), p, order, true);
+    const auto each = upsample::detail::fit_all(grid, c.size(), p, order, false);
+    std::size_t valid = 0;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      const auto &a = shared[i], &b = each[i];
+      ASSERT_EQ(a.state, b.state) << "order " << order << " point " << i;
+      ASSERT_EQ(a.neighbors, b.neighbors);
+      ASSERT_EQ(a.poly_failed, b.poly_failed);
+      if (!b.valid()) continue;
+      ++valid;
+      auto bits = [](double x) { return std::bit_cast<std::uint64_t>(x); };
+      for (int k = 0; k < 3; ++k) {
+        ASSERT_EQ(bits(a.mean[k]), bits(b.mean[k])) << "order " << order << " point " << i;
+        ASSERT_EQ(bits(a.n[k]), bits(b.n[k]));
+        ASSERT_EQ(bits(a.u[k]), bits(b.u[k]));
+        ASSERT_EQ(bits(a.v[k]), bits(b.v[k]));
+      }
+      ASSERT_EQ(bits(a.curvature), bits(b.curvature));
+      if (b.state == upsample::detail::FitState::Polynomial) {
+        for (int k = 0; k < upsample::detail::coeff_count(order); ++k)
+          ASSERT_EQ(bits(a.c[static_cast<std::size_t>(k)]), bits(b.c[static_cast<std::size_t>(k)]));
+      }
+    }
+    EXPECT_GT(valid, 4000u) << "order " << order;
   }
 }

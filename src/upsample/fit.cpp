@@ -5,6 +5,8 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -314,12 +316,58 @@ void fit_neighbourhood(const double* dx, const double* dy, const double* dz, std
   }
 }
 
+/// Cells with more points than this are searched for identical positions.
+constexpr std::size_t kDuplicateScanCell = 128;
+
+/// For clouds with clusters of identical points (vSLAM maps have them): rep[s] is the first
+/// sorted slot at slot s's exact position (bit pattern), or s itself. Identical positions lie in
+/// one cell and see the same neighbours in the same order, so their fits are the same bits: one
+/// is computed and copied, instead of each point of a cluster of m scanning all m. Only cells
+/// of more than kDuplicateScanCell points are scanned. Empty when nothing is shared.
+std::vector<std::uint32_t> identical_slots(const search::CellGrid& grid, std::size_t n) {
+  std::vector<std::uint32_t> rep;
+  std::vector<std::uint32_t> ids;
+  auto bits = [&](std::uint32_t s) {
+    return std::array<std::uint32_t, 3>{std::bit_cast<std::uint32_t>(grid.xs[s]),
+                                        std::bit_cast<std::uint32_t>(grid.ys[s]),
+                                        std::bit_cast<std::uint32_t>(grid.zs[s])};
+  };
+  for (std::size_t s = 0; s < n;) {
+    const auto c = grid.cell_of({grid.xs[s], grid.ys[s], grid.zs[s]});
+    const std::size_t e = grid.start(grid.key(c[0], c[1], c[2]) + 1);
+    if (e - s > kDuplicateScanCell) {
+      ids.resize(e - s);
+      for (std::size_t j = s; j < e; ++j) ids[j - s] = static_cast<std::uint32_t>(j);
+      std::sort(ids.begin(), ids.end(), [&](std::uint32_t a, std::uint32_t b) {
+        const auto ba = bits(a), bb = bits(b);
+        return ba != bb ? ba < bb : a < b;
+      });
+      std::size_t g = 0;  // where the current group of equal positions starts in ids
+      for (std::size_t j = 1; j < ids.size(); ++j) {
+        if (bits(ids[g]) != bits(ids[j])) {
+          g = j;
+          continue;
+        }
+        if (rep.empty()) {
+          rep.resize(n);
+          for (std::size_t t = 0; t < n; ++t) rep[t] = static_cast<std::uint32_t>(t);
+        }
+        rep[ids[j]] = ids[g];
+      }
+    }
+    s = std::max(e, s + 1);
+  }
+  return rep;
+}
+
 }  // namespace
 
 huge_vector<Fit> fit_all(const search::CellGrid& grid, std::size_t n, const MlsParams& p,
-                         int order) {
+                         int order, bool share_identical) {
   huge_vector<Fit> fits(n);  // whole huge pages, not zero-filled: every entry is written
   if (n == 0) return fits;
+  const std::vector<std::uint32_t> rep =
+      share_identical ? identical_slots(grid, n) : std::vector<std::uint32_t>{};
   const double R = p.search_radius, R2 = R * R;
   const auto R2f = static_cast<float>(R * R);
   const bool pcl_rule = p.radius_rule == RadiusRule::PclFloat;
@@ -328,6 +376,7 @@ huge_vector<Fit> fit_all(const search::CellGrid& grid, std::size_t n, const MlsP
     std::vector<double> dx(256), dy(256), dz(256), scratch;
     std::vector<std::uint32_t> hit(256);
     for (std::size_t s = begin; s < end; ++s) {
+      if (!rep.empty() && rep[s] != s) continue;  // copied from its representative below
       const float px = grid.xs[s], py = grid.ys[s], pz = grid.zs[s];
       const Eigen::Vector3f pf(px, py, pz);
       const auto cell = grid.cell_of(pf);
@@ -402,6 +451,11 @@ huge_vector<Fit> fit_all(const search::CellGrid& grid, std::size_t n, const MlsP
       }
     }
   });
+  if (!rep.empty())
+    p.parallel.for_range(n, 4096, [&](std::size_t b, std::size_t e) {
+      for (std::size_t s = b; s < e; ++s)
+        if (rep[s] != s) fits[grid.order[s]] = fits[grid.order[rep[s]]];
+    });
   return fits;
 }
 

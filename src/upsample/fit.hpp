@@ -172,8 +172,9 @@ inline Projected project_point(const Fit& f, int order, Projection m, std::uint3
 
 /// Fits every input point; fits[i] belongs to input point i. Points are visited in the grid's
 /// cell order (neighbouring queries share their candidates in cache). `grid` holds the input
-/// points with cells wider than the search radius.
+/// points with cells wider than the search radius. With share_identical, points at one exact
+/// position get one fit, copied (the same bits as fitting each: tested with false).
 huge_vector<Fit> fit_all(const search::CellGrid& grid, std::size_t n, const MlsParams& p,
-                         int order);
+                         int order, bool share_identical = true);
 
 }  // namespace slampost::upsample::detail
