@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "slampost/core/error.hpp"
+#include "slampost/core/memory.hpp"
 #include "slampost/core/parallel.hpp"
 #include "slampost/core/point_cloud.hpp"
 #include "slampost/core/trajectory.hpp"
@@ -13,6 +14,11 @@
 #include "test_util.hpp"
 
 using namespace slampost;
+
+#if defined(__SANITIZE_ADDRESS__)
+// Under ASan, a huge malloc returns null (as without ASan) instead of aborting the test binary.
+extern "C" const char* __asan_default_options() { return "allocator_may_return_null=1"; }
+#endif
 
 TEST(PointCloud, SelectKeepsEveryAttribute) {
   PointCloud c;
@@ -111,4 +117,32 @@ TEST(Spacing, ParseLength) {
   EXPECT_THROW(search::parse_length("-1", "r"), ParameterError);
   EXPECT_THROW(search::parse_length("nan", "r"), ParameterError);
   EXPECT_THROW(search::parse_length("", "r"), ParameterError);
+}
+
+// An allocation that cannot succeed says how much it asked for; the stage runner and the CLI
+// add what was running (Hostile.OutOfMemorySaysWhatAndHowMuch).
+TEST(Memory, FailedAllocationsSayHowMuch) {
+  try {
+    (void)allocate_huge(std::size_t{1} << 52);
+    FAIL() << "a 4.5 PB allocation succeeded";
+  } catch (const OutOfMemory& e) {
+    EXPECT_EQ(e.bytes(), std::size_t{1} << 52);
+    EXPECT_STREQ(e.what(),
+                 "out of memory: could not allocate ~4.5e+06 GB (4503599627370496 bytes) in one "
+                 "block");
+  }
+  huge_vector<double> v;
+  EXPECT_THROW(v.resize(std::size_t{1} << 50), OutOfMemory);
+  EXPECT_TRUE(v.empty());
+  EXPECT_STREQ(OutOfMemory(0, "running the voxel-grid-dilation stage on 9 points").what(),
+               "out of memory while running the voxel-grid-dilation stage on 9 points");
+#if !defined(__SANITIZE_ADDRESS__)  // ASan's operator new aborts instead of throwing
+  std::vector<double> w;
+  try {
+    resize_huge(w, std::size_t{1} << 50);
+    FAIL() << "a 9 PB vector was allocated";
+  } catch (const OutOfMemory& e) {
+    EXPECT_EQ(e.bytes(), (std::size_t{1} << 50) * sizeof(double));
+  }
+#endif
 }

@@ -394,3 +394,33 @@ TEST(Hostile, ResumeLogCountsMustBeIntegers) {
     }
   }
 }
+
+// An allocation failure used to end in "std::bad_alloc": now the stage, its input size and the
+// block it asked for. The address space is limited with ulimit -v (which ASan cannot run under).
+TEST(Hostile, OutOfMemorySaysWhatAndHowMuch) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "ulimit -v leaves no room for ASan's shadow memory";
+#else
+  const auto dir = slampost::test::temp_dir();
+  const std::string a = (dir / "a.ply").string(), u = (dir / "u.ply").string();
+  ASSERT_EQ(cli("generate " + a + " --points 20000").code, 0);
+  const std::string cmd = "ulimit -v 1000000; " + std::string(SLAMPOST_CLI) + " upsample " + a +
+                          " " + u +
+                          " --search-radius 4x --method voxel-grid-dilation --voxel-size 0.01x "
+                          "--iterations 5 --max-points 1000000000 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_TRUE(p);
+  std::string text;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) text.append(buf.data(), n);
+  const int st = pclose(p);
+  EXPECT_EQ(WIFEXITED(st) ? WEXITSTATUS(st) : -1, 1) << text;
+  EXPECT_TRUE(contains(text, "out of memory while running the voxel-grid-dilation stage on 21000 "
+                             "points: could not allocate ~"))
+      << text;
+  EXPECT_TRUE(contains(text, "GB (")) << text;
+  EXPECT_FALSE(fs::exists(u));
+  EXPECT_EQ(files_in(dir), 1u);  // a.ply only: no temporary file left
+#endif
+}

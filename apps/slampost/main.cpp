@@ -3,6 +3,7 @@
 #include <exception>
 #include <iostream>
 #include <new>
+#include <string>
 #include <vector>
 
 #include "cli_common.hpp"
@@ -51,9 +52,20 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  std::string running = "slampost";
+  for (const Command& c : commands)
+    if (*c.app) running += " " + c.app->get_name();
+  const char* const memory_hint =
+      " (lower the input size, --max-points or the sweep's combinations)\n";
   try {
     for (const Command& c : commands)
       if (*c.app) return c.run();
+  } catch (const OutOfMemory& e) {
+    std::cerr << "slampost: error: "
+              << (e.context().empty() ? OutOfMemory(e.bytes(), "running `" + running + "`").what()
+                                      : e.what())
+              << memory_hint;
+    return 1;
   } catch (const ParameterError& e) {
     std::cerr << "slampost: error: " << e.what() << "\n";
     return 2;
@@ -61,9 +73,8 @@ int main(int argc, char** argv) {
     std::cerr << "slampost: error: " << e.what() << "\n";
     return 1;
   } catch (const std::bad_alloc&) {
-    std::cerr
-        << "slampost: error: out of memory: the machine could not allocate what this command needs "
-           "(lower the input size, --max-points or the sweep's combinations)\n";
+    std::cerr << "slampost: error: " << OutOfMemory(0, "running `" + running + "`").what()
+              << memory_hint;
     return 1;
   } catch (const std::exception& e) {
     std::cerr << "slampost: error: " << e.what() << "\n";

@@ -1,5 +1,7 @@
 #include "slampost/core/memory.hpp"
 
+#include "slampost/core/error.hpp"
+
 #include <sys/mman.h>
 
 #include <cstdint>
@@ -23,7 +25,7 @@ void* allocate_huge(std::size_t bytes) {
   constexpr std::size_t kHuge = std::size_t{2} << 20;
   void* p = nullptr;
   if (bytes >= (std::size_t{1} << 20)) {
-    if (bytes > SIZE_MAX - kHuge) throw std::bad_alloc();
+    if (bytes > SIZE_MAX - kHuge) throw OutOfMemory(bytes, "");
     const std::size_t size = (bytes + kHuge - 1) & ~(kHuge - 1);
     p = std::aligned_alloc(kHuge, size);
 #ifdef MADV_HUGEPAGE
@@ -32,8 +34,12 @@ void* allocate_huge(std::size_t bytes) {
   } else {
     p = std::malloc(bytes == 0 ? 1 : bytes);
   }
-  if (!p) throw std::bad_alloc();
+  if (!p) throw OutOfMemory(bytes, "");
   return p;
+}
+
+void throw_out_of_memory(std::size_t bytes) {
+  throw OutOfMemory(bytes, "");
 }
 
 void deallocate_huge(void* p) noexcept { std::free(p); }

@@ -136,8 +136,9 @@ upsample::MlsParams mls_params(const Stage& s, LengthBase& base, const Parallel&
   return p;
 }
 
-StageResult run_stage(const Stage& s, const PointCloud& cloud, const StageContext& ctx) {
-  validate(s);
+namespace {
+
+StageResult run_checked_stage(const Stage& s, const PointCloud& cloud, const StageContext& ctx) {
   const auto t0 = Clock::now();
   StageResult r;
   r.role = s.role();
@@ -167,6 +168,24 @@ StageResult run_stage(const Stage& s, const PointCloud& cloud, const StageContex
   r.median_spacing = base.used();
   r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return r;
+}
+
+}  // namespace
+
+StageResult run_stage(const Stage& s, const PointCloud& cloud, const StageContext& ctx) {
+  validate(s);
+  // An allocation failure says which stage, on how many points, and (where known) its size.
+  const auto context = [&] {
+    return "running the " + s.type + " stage on " + std::to_string(cloud.size()) + " points";
+  };
+  try {
+    return run_checked_stage(s, cloud, ctx);
+  } catch (const OutOfMemory& e) {
+    if (!e.context().empty()) throw;
+    throw OutOfMemory(e.bytes(), context());
+  } catch (const std::bad_alloc&) {
+    throw OutOfMemory(0, context());
+  }
 }
 
 void to_json(nlohmann::ordered_json& j, const StageResult& r) {

@@ -5,6 +5,7 @@
 /// the buffer. Buffers of several MiB are therefore advised to use transparent huge pages
 /// (madvise(MADV_HUGEPAGE); a no-op where THP is disabled, harmless everywhere).
 #include <cstddef>
+#include <cstdint>
 #include <new>
 #include <utility>
 #include <vector>
@@ -15,12 +16,21 @@ namespace slampost {
 /// pages inside the range; ignored for ranges under 4 MiB or where unsupported).
 void advise_huge_pages(void* p, std::size_t bytes);
 
+/// Throws OutOfMemory(bytes, "") (error.hpp): for what std::bad_alloc leaves unsaid.
+[[noreturn]] void throw_out_of_memory(std::size_t bytes);
+
 /// v.resize(n), with the new storage advised to use huge pages before it is first touched.
+/// Throws OutOfMemory (with the size) when the storage cannot be allocated.
 template <class T>
 void resize_huge(std::vector<T>& v, std::size_t n) {
   if (n > v.capacity()) {
     std::vector<T> fresh;
-    fresh.reserve(n);
+    if (n > fresh.max_size()) throw_out_of_memory(SIZE_MAX);  // beyond the address space
+    try {
+      fresh.reserve(n);
+    } catch (const std::bad_alloc&) {
+      throw_out_of_memory(n * sizeof(T));
+    }
     advise_huge_pages(fresh.data(), n * sizeof(T));
     fresh.insert(fresh.end(), std::make_move_iterator(v.begin()), std::make_move_iterator(v.end()));
     v.swap(fresh);
@@ -30,7 +40,7 @@ void resize_huge(std::vector<T>& v, std::size_t n) {
 
 /// Storage for HugeAllocator: blocks of 1 MiB or more are aligned to 2 MiB, rounded up to whole
 /// 2 MiB pages and advised to use huge pages (so none of their pages is a 4 KiB one); smaller
-/// blocks come from malloc. Throws std::bad_alloc.
+/// blocks come from malloc. Throws OutOfMemory (error.hpp) with the size.
 void* allocate_huge(std::size_t bytes);
 void deallocate_huge(void* p) noexcept;
 
