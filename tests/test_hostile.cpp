@@ -416,11 +416,35 @@ TEST(Hostile, OutOfMemorySaysWhatAndHowMuch) {
   while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) text.append(buf.data(), n);
   const int st = pclose(p);
   EXPECT_EQ(WIFEXITED(st) ? WEXITSTATUS(st) : -1, 1) << text;
-  EXPECT_TRUE(contains(text, "out of memory while running the voxel-grid-dilation stage on 21000 "
-                             "points: could not allocate ~"))
+  EXPECT_TRUE(contains(text,
+                       "out of memory while running the voxel-grid-dilation stage on 21000 "
+                       "points: could not allocate ~"))
       << text;
   EXPECT_TRUE(contains(text, "GB (")) << text;
   EXPECT_FALSE(fs::exists(u));
   EXPECT_EQ(files_in(dir), 1u);  // a.ply only: no temporary file left
 #endif
+}
+
+// k at least the other points, a filter removing most of the cloud, an upsampler that fits
+// almost nothing: each said on stderr and in --json "warnings" (they used to pass silently).
+TEST(Hostile, FilterAndUpsampleWarnAboutWhatTheParametersDid) {
+  const auto dir = slampost::test::temp_dir();
+  const std::string a = (dir / "a.ply").string(), s = (dir / "s.ply").string(),
+                    o = (dir / "o.ply").string();
+  ASSERT_EQ(cli("generate " + a + " --points 20000").code, 0);
+  ASSERT_EQ(cli("generate " + s + " --points 30").code, 0);
+  CliResult r = cli("filter statistical " + s + " " + o + " --k 50");
+  EXPECT_EQ(r.code, 0) << r.text;
+  EXPECT_TRUE(
+      contains(r.text, "warning: stage 'statistical': k 50 is at least the 31 other points"))
+      << r.text;
+  r = cli("filter radius " + a + " " + o + " --radius 0.2x --min-neighbors 1 --json");
+  EXPECT_EQ(r.code, 0) << r.text;
+  EXPECT_TRUE(contains(r.text, "\"warnings\": [\n    \"stage 'radius' removed ")) << r.text;
+  r = cli("upsample " + a + " " + o + " --search-radius 0.5x");
+  EXPECT_EQ(r.code, 0) << r.text;
+  EXPECT_TRUE(contains(r.text, "warning: stage 'upsample:none' could not fit ")) << r.text;
+  r = cli("filter statistical " + a + " " + o + " --json");
+  EXPECT_TRUE(contains(r.text, "\"warnings\": []")) << r.text;
 }

@@ -161,6 +161,8 @@ int run_filter(const Globals& g, FilterArgs& a) {
                   j["labels"]["precision"].get<double>(), j["labels"]["recall"].get<double>());
     human += buf;
   }
+  j["warnings"] = sr.warnings;
+  for (const auto& w : sr.warnings) human += "warning: " + w + "\n";
   emit(g, j, human);
   return 0;
 }

@@ -126,7 +126,10 @@ int run_upsample(const Globals& g, const UpsampleArgs& a) {
                 r.dropped_outside_bounds, r.height_limited,
                 r.capped ? (", " + std::to_string(r.capped) + " capped").c_str() : "",
                 r.seconds.total);
-  emit(g, j, buf);
+  std::string human = buf;
+  j["warnings"] = sr.warnings;
+  for (const auto& w : sr.warnings) human += "warning: " + w + "\n";
+  emit(g, j, human);
   return 0;
 }
 

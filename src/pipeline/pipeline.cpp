@@ -109,17 +109,14 @@ StageReport report_of(const StageResult& res, std::size_t input_points) {
   return s;
 }
 
-void finish_stage(ChainState& st, StageReport& s, Clock::time_point t0) {
+/// The stage's report and its warnings (StageResult::warnings) into the result.
+void finish_stage(ChainState& st, StageReport& s, const StageResult& res, Clock::time_point t0) {
   s.output_points = st.cur.size();
-  if (s.input_points > 0 &&
-      static_cast<double>(s.removed) > kWarnRemovedShare * static_cast<double>(s.input_points)) {
-    char b[256];
-    std::snprintf(
-        b, sizeof b,
-        "stage '%s' removed %zu of %zu points (%.1f %%, more than half): check its parameters",
-        s.name.c_str(), s.removed, s.input_points,
-        100.0 * static_cast<double>(s.removed) / static_cast<double>(s.input_points));
-    st.r.warnings.push_back(b);
+  for (std::string w : res.warnings) {
+    const std::string ours = "stage '" + res.name + "'";
+    if (s.name != res.name && w.starts_with(ours))
+      w = "stage '" + s.name + "'" + w.substr(ours.size());
+    st.r.warnings.push_back(std::move(w));
   }
   s.seconds = since(t0);
   st.r.stages.push_back(s);
@@ -139,7 +136,7 @@ void filter_phase(ChainState& st, const Stage& stage, const StageContext& ctx) {
   st.cur = st.cur.select(res.filter.kept);
   if (!res.skipped && repeats_after_upsampling(stage, st.kf))
     st.clearances.push_back(res.parameters.front().second);
-  finish_stage(st, s, t0);
+  finish_stage(st, s, res, t0);
 }
 
 /// An upsampler stage, then every earlier clearance again: upsampled points inside the tube are
@@ -151,7 +148,7 @@ void upsample_phase(ChainState& st, const Stage& stage, const StageContext& ctx)
   StageResult res = run_stage(stage, st.cur, ctx);
   StageReport s = report_of(res, st.cur.size());
   st.cur = std::move(res.mls.cloud);
-  finish_stage(st, s, t0);
+  finish_stage(st, s, res, t0);
   for (const double cl : st.clearances) {
     st.tick(kClearanceAgain, 0);
     const auto tc = Clock::now();
@@ -166,7 +163,7 @@ void upsample_phase(ChainState& st, const Stage& stage, const StageContext& ctx)
         {"removed_with_labelled_source",
          static_cast<double>(filters::count_labelled(st.cur, cr.filter.removed))});
     if (!cr.filter.removed.empty()) st.cur = st.cur.select(cr.filter.kept);
-    finish_stage(st, c, tc);
+    finish_stage(st, c, cr, tc);
   }
 }
 

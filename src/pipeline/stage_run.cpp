@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <numeric>
@@ -170,6 +171,40 @@ StageResult run_checked_stage(const Stage& s, const PointCloud& cloud, const Sta
   return r;
 }
 
+/// StageResult::warnings: what the parameters did to this input.
+void add_warnings(const Stage& s, const PointCloud& cloud, StageResult& r) {
+  char b[320];
+  const std::size_t n = cloud.size();
+  if (s.type == "statistical" && n > 1 && static_cast<std::size_t>(s.integer("k")) >= n - 1) {
+    std::snprintf(b, sizeof b,
+                  "stage 'statistical': k %d is at least the %zu other points: every point's "
+                  "mean distance is taken over all of them (PCL's semantics), so the filter "
+                  "only sees the cloud's spread",
+                  s.integer("k"), n - 1);
+    r.warnings.push_back(b);
+  }
+  const std::size_t removed = r.filter.removed.size();
+  if (r.role == StageRole::Filter && n > 0 &&
+      static_cast<double>(removed) > kWarnRemovedShare * static_cast<double>(n)) {
+    std::snprintf(
+        b, sizeof b,
+        "stage '%s' removed %zu of %zu points (%.1f %%, more than half): check its parameters",
+        r.name.c_str(), removed, n, 100.0 * static_cast<double>(removed) / static_cast<double>(n));
+    r.warnings.push_back(b);
+  }
+  const std::size_t unfitted = r.mls.unfitted + r.mls.degenerate;
+  if (r.role == StageRole::Upsampler && n > 0 &&
+      static_cast<double>(unfitted) > kWarnRemovedShare * static_cast<double>(n)) {
+    std::snprintf(b, sizeof b,
+                  "stage '%s' could not fit %zu of %zu points (%.1f %%, more than half: too few "
+                  "or coincident neighbours within the search radius %g): check search_radius",
+                  r.name.c_str(), unfitted, n,
+                  100.0 * static_cast<double>(unfitted) / static_cast<double>(n),
+                  r.parameters.empty() ? 0.0 : r.parameters.front().second);
+    r.warnings.push_back(b);
+  }
+}
+
 }  // namespace
 
 StageResult run_stage(const Stage& s, const PointCloud& cloud, const StageContext& ctx) {
@@ -179,7 +214,9 @@ StageResult run_stage(const Stage& s, const PointCloud& cloud, const StageContex
     return "running the " + s.type + " stage on " + std::to_string(cloud.size()) + " points";
   };
   try {
-    return run_checked_stage(s, cloud, ctx);
+    StageResult r = run_checked_stage(s, cloud, ctx);
+    add_warnings(s, cloud, r);
+    return r;
   } catch (const OutOfMemory& e) {
     if (!e.context().empty()) throw;
     throw OutOfMemory(e.bytes(), context());

@@ -125,10 +125,10 @@ struct Result {
 };
 
 /// Shares and counts behind Result::warnings: a filter stage that removes more than
-/// kWarnRemovedShare of its input; an alignment with fewer than kWarnMinPairs pairs, or pairs
-/// for under kWarnPairShare of the keyframes, or an APE RMSE above kWarnApeShare of the
+/// kWarnRemovedShare (stage.hpp) of its input; an alignment with fewer than kWarnMinPairs pairs, or
+/// pairs for under kWarnPairShare of the keyframes, or an APE RMSE above kWarnApeShare of the
 /// ground-truth path length.
-inline constexpr double kWarnRemovedShare = 0.5, kWarnPairShare = 0.5, kWarnApeShare = 0.05;
+inline constexpr double kWarnPairShare = 0.5, kWarnApeShare = 0.05;
 inline constexpr std::size_t kWarnMinPairs = 10;
 
 /// The names of the stages `run` will report, in order (as StageReport::name and Progress's

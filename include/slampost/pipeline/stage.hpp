@@ -149,8 +149,16 @@ struct StageResult {
   /// Statistics of the run (the statistical filter's mean / std / threshold, the farthest point
   /// of trajectory-distance).
   std::vector<std::pair<std::string, double>> statistics;
+  /// What the stage did that its parameters may not have meant, in words: a filter that removed
+  /// more than kWarnRemovedShare of its input, a statistical k at least the number of other
+  /// points. The commands print them ("warning: ...") and put them in --json; `process` adds
+  /// them to Result::warnings.
+  std::vector<std::string> warnings;
   double seconds = 0;
 };
+
+/// The share of a filter stage's input above which it is warned about (StageResult::warnings).
+inline constexpr double kWarnRemovedShare = 0.5;
 
 /// Runs one stage on `cloud`. Validates the stage first; a stage that needs keyframes and gets
 /// none is a ParameterError naming stage.where (trajectory-clearance with skip_without_keyframes
