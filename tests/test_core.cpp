@@ -17,7 +17,9 @@ using namespace slampost;
 
 #if defined(__SANITIZE_ADDRESS__)
 // Under ASan, a huge malloc returns null (as without ASan) instead of aborting the test binary.
-extern "C" const char* __asan_default_options() { return "allocator_may_return_null=1"; }
+extern "C" const char* __asan_default_options() {
+  return "allocator_may_return_null=1";
+}
 #endif
 
 TEST(PointCloud, SelectKeepsEveryAttribute) {
@@ -50,7 +52,8 @@ TEST(PointCloud, ValidateCatchesLengthMismatch) {
 TEST(PointCloud, RemoveNonFiniteCountsAndKeepsOrder) {
   PointCloud c;
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  c.positions = {{0, 0, 0}, {nan, 0, 0}, {1, 1, 1}, {0, std::numeric_limits<float>::infinity(), 0}, {2, 2, 2}};
+  c.positions = {
+      {0, 0, 0}, {nan, 0, 0}, {1, 1, 1}, {0, std::numeric_limits<float>::infinity(), 0}, {2, 2, 2}};
   c.add_attribute("id", ScalarType::UInt32);
   for (std::size_t i = 0; i < c.size(); ++i) c.attributes[0].values[i] = static_cast<double>(i);
   EXPECT_EQ(c.remove_non_finite(), 2u);
@@ -95,7 +98,9 @@ TEST(Spacing, MatchesBruteForce) {
   std::vector<double> nn(c.size(), 1e300);
   for (std::size_t i = 0; i < c.size(); ++i)
     for (std::size_t j = 0; j < c.size(); ++j)
-      if (i != j) nn[i] = std::min(nn[i], (c.positions[i].cast<double>() - c.positions[j].cast<double>()).norm());
+      if (i != j)
+        nn[i] =
+            std::min(nn[i], (c.positions[i].cast<double>() - c.positions[j].cast<double>()).norm());
   double sum = 0;
   for (double d : nn) sum += d;
   std::vector<double> s = nn;

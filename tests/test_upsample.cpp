@@ -9,12 +9,12 @@
 #include <limits>
 #include <set>
 
+#include "../src/upsample/fit.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/io/cloud_io.hpp"
+#include "slampost/search/cell_grid.hpp"
 #include "slampost/sim/shapes.hpp"
 #include "slampost/upsample/mls.hpp"
-#include "../src/upsample/fit.hpp"
-#include "slampost/search/cell_grid.hpp"
 #include "test_util.hpp"
 
 using namespace slampost;

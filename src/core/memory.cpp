@@ -42,6 +42,8 @@ void throw_out_of_memory(std::size_t bytes) {
   throw OutOfMemory(bytes, "");
 }
 
-void deallocate_huge(void* p) noexcept { std::free(p); }
+void deallocate_huge(void* p) noexcept {
+  std::free(p);
+}
 
 }  // namespace slampost

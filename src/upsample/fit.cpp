@@ -362,8 +362,8 @@ std::vector<std::uint32_t> identical_slots(const search::CellGrid& grid, std::si
 
 }  // namespace
 
-huge_vector<Fit> fit_all(const search::CellGrid& grid, std::size_t n, const MlsParams& p,
-                         int order, bool share_identical) {
+huge_vector<Fit> fit_all(const search::CellGrid& grid, std::size_t n, const MlsParams& p, int order,
+                         bool share_identical) {
   huge_vector<Fit> fits(n);  // whole huge pages, not zero-filled: every entry is written
   if (n == 0) return fits;
   const std::vector<std::uint32_t> rep =

@@ -174,7 +174,7 @@ inline Projected project_point(const Fit& f, int order, Projection m, std::uint3
 /// cell order (neighbouring queries share their candidates in cache). `grid` holds the input
 /// points with cells wider than the search radius. With share_identical, points at one exact
 /// position get one fit, copied (the same bits as fitting each: tested with false).
-huge_vector<Fit> fit_all(const search::CellGrid& grid, std::size_t n, const MlsParams& p,
-                         int order, bool share_identical = true);
+huge_vector<Fit> fit_all(const search::CellGrid& grid, std::size_t n, const MlsParams& p, int order,
+                         bool share_identical = true);
 
 }  // namespace slampost::upsample::detail
