@@ -454,9 +454,10 @@ evaluate: {tau: [0.02, 0.05]}
   const std::vector<Row> rows = run_all(plan, 2);
   ASSERT_EQ(rows.size(), 6u);
   const Row& row = rows[5];  // std 1.8 (choice 1), radius (0), iterations 3 (choice 2)
-  EXPECT_EQ(row.id, ds.map.string() +
-                        "|statistical(k=50;h=1.8)|radius(r=6x;b=2)|voxel-grid-dilation(R=8x;s_vs=1x;"
-                        "d_i=3)");
+  EXPECT_EQ(row.id,
+            ds.map.string() +
+                "|statistical(k=50;h=1.8)|radius(r=6x;b=2)|voxel-grid-dilation(R=8x;s_vs=1x;"
+                "d_i=3)");
   const std::string csv = rows_csv(rows, cfg);
   EXPECT_EQ(csv.substr(0, csv.find(",input_points")),
             "combination,id,dataset,filter,filter_params,filter2,filter2_params,upsampler,"
@@ -549,10 +550,11 @@ TEST(SweepChain, ParseErrorsNameTheSlot) {
     }
     return std::string("no error");
   };
-  EXPECT_EQ(msg("chain:\n  - median: {k: 3}\n"),
-            "s.yaml:3:5: chain[1]: 'median' is not one of: statistical, radius, "
-            "trajectory-distance, observations, viewing-distance, trajectory-clearance, "
-            "mls-smoothing, sample-local-plane, random-uniform-density, voxel-grid-dilation");
+  EXPECT_EQ(
+      msg("chain:\n  - median: {k: 3}\n"),
+      "s.yaml:3:5: chain[1]: 'median' is not one of: statistical, radius, "
+      "trajectory-distance, observations, viewing-distance, visibility, trajectory-clearance, "
+      "mls-smoothing, sample-local-plane, random-uniform-density, voxel-grid-dilation");
   EXPECT_EQ(msg("chain:\n  - radius: {radius: 6x, min_neighbors: [1, x]}\n"),
             "s.yaml:3:45: chain[1].radius.min_neighbors: expected a number, got 'x'");
   EXPECT_EQ(msg("chain:\n  - one-of: [none, {radius: {radius: 6x, b: 2}}]\n"),

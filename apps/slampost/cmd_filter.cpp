@@ -19,13 +19,18 @@ namespace {
 
 struct FilterArgs {
   std::string in, out, removed, radius, traj, traj_format = "auto", max_distance, attribute,
-                                              clearance, duplicates = "keep";
+                                              clearance, duplicates = "keep", tolerance = "0.5x",
+                                              margin = "4x", support_radius = "3x";
   filters::StatisticalParams sp;
   filters::RadiusParams rp;
   double std_mul = 1.0, min_observations = 2;
+  int min_rays = 2, support_neighbors = 4;
   CLI::App *statistical = nullptr, *radius_cmd = nullptr, *traj_distance = nullptr,
-           *traj_clearance = nullptr, *observations = nullptr, *viewing_distance = nullptr;
-  bool needs_trajectory() const { return *traj_distance || *viewing_distance || *traj_clearance; }
+           *traj_clearance = nullptr, *observations = nullptr, *viewing_distance = nullptr,
+           *visibility = nullptr;
+  bool needs_trajectory() const {
+    return *traj_distance || *viewing_distance || *traj_clearance || *visibility;
+  }
 };
 
 /// The selected filter as a stage of the registry, every value checked before anything is
@@ -33,7 +38,7 @@ struct FilterArgs {
 pipeline::Stage stage_of(const FilterArgs& a, std::string& length_param, std::string& length_arg) {
   const CLI::App* sel = nullptr;
   for (const CLI::App* c : {a.statistical, a.radius_cmd, a.traj_distance, a.traj_clearance,
-                            a.observations, a.viewing_distance})
+                            a.observations, a.viewing_distance, a.visibility})
     if (*c) sel = c;
   pipeline::Stage s = pipeline::make_stage(sel->get_name(), "command line");
   // Each value under its option's name in messages ("--k: 0 is outside [1, 100000]").
@@ -60,7 +65,16 @@ pipeline::Stage stage_of(const FilterArgs& a, std::string& length_param, std::st
     len("max_distance", "--max-distance", a.max_distance);
   if (*a.traj_clearance) len("clearance", "--clearance", a.clearance);
   if (*a.observations) set("min", "--min", a.min_observations);
-  if (*a.observations || *a.viewing_distance) set("attribute", "--attribute", a.attribute);
+  if (*a.observations || *a.viewing_distance || *a.visibility)
+    set("attribute", "--attribute", a.attribute);
+  if (*a.visibility) {
+    set("margin", "--margin", search::parse_length(a.margin, "--margin"));
+    set("min_rays", "--min-rays", static_cast<double>(a.min_rays));
+    set("support_radius", "--support-radius",
+        search::parse_length(a.support_radius, "--support-radius"));
+    set("support_neighbors", "--support-neighbors", static_cast<double>(a.support_neighbors));
+    len("tolerance", "--tolerance", a.tolerance);
+  }
   pipeline::validate(s);
   return s;
 }
@@ -269,7 +283,27 @@ Command add_filter_command(CLI::App& app, Globals& g) {
   fvd->footer(
       "Example:\n  slampost filter viewing-distance map.ply clean.ply --keyframes keyframes.txt "
       "--max-distance 5");
-  for (CLI::App* sub : {fst, frad, ftd, ftc, fob, fvd}) add_globals(sub, g);
+  CLI::App* fvis = a->visibility = add_filter_subcommand(
+      filt, *a, "visibility",
+      "Drop points that the rays from the keyframes to other points pass through",
+      "Input cloud (with a per-point keyframe index, else rays start at the nearest keyframe)");
+  add_trajectory_options(fvis, *a, "--keyframes", "Keyframe trajectory (the rays' starts)");
+  fvis->add_option("--tolerance", a->tolerance,
+                   "A ray passes through points within this of it: a length or Nx (0.5x)");
+  fvis->add_option("--margin", a->margin,
+                   "Each ray stops this far before its own point: a length or Nx (4x)");
+  fvis->add_option("--min-rays", a->min_rays, "Rays through a point that remove it (2)");
+  fvis->add_option("--support-neighbors", a->support_neighbors,
+                   "Only points with this many others within --support-radius cast carving "
+                   "rays (4; 0: every point)");
+  fvis->add_option("--support-radius", a->support_radius,
+                   "Radius of that support: a length or Nx (3x)");
+  fvis->add_option("--attribute", a->attribute,
+                   "Attribute holding the keyframe index (default: first_keyframe)");
+  fvis->add_option("--removed", a->removed, removed);
+  fvis->footer(
+      "Example:\n  slampost filter visibility map.ply clean.ply --keyframes keyframes.txt");
+  for (CLI::App* sub : {fst, frad, ftd, ftc, fob, fvd, fvis}) add_globals(sub, g);
   return {filt, [a, &g] { return run_filter(g, *a); }};
 }
 

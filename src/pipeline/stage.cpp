@@ -128,6 +128,21 @@ std::vector<StageType> make_registry() {
        {length("max_distance", {50.0, true}, false, "D"),
         text("attribute", "", "attribute holding the keyframe index (\"\": first_keyframe)")},
        true});
+  t.push_back(
+      {"visibility",
+       StageRole::Filter,
+       "drop points that the rays from the keyframes to other points pass through (space the "
+       "camera looked through cannot be solid)",
+       {length("tolerance", {0.5, true}, true, "a ray passes through points within this of it"),
+        length("margin", {4.0, true}, false, "each ray stops this far before its own point"),
+        integer("min_rays", 2, 1, 1000000, "rays through a point that remove it"),
+        length("support_radius", {3.0, true}, true, "radius of a ray's support"),
+        integer("support_neighbors", 4, 0, 1000000,
+                "only points with this many others within support_radius cast carving rays"),
+        text("attribute", "",
+             "attribute holding the observing keyframe (\"\": first_keyframe; without it, the "
+             "nearest keyframe)")},
+       true});
   t.push_back({"trajectory-clearance",
                StageRole::Filter,
                "drop points closer than clearance to the keyframe path (an empty tube)",

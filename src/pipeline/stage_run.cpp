@@ -9,6 +9,7 @@
 #include <numeric>
 
 #include "slampost/core/error.hpp"
+#include "slampost/filters/visibility.hpp"
 #include "slampost/filters/vslam.hpp"
 #include "slampost/pipeline/stage.hpp"
 
@@ -99,6 +100,28 @@ void run_filter(const Stage& s, const PointCloud& cloud, const StageContext& ctx
     p.max_distance = len("max_distance");
     r.filter = filters::viewing_distance_filter(cloud, kf, p);
     r.parameters = {{"max_distance", p.max_distance}};
+  } else if (t == "visibility") {
+    const Trajectory& kf = keyframes_of(s, ctx);
+    filters::VisibilityParams p;
+    if (!s.text("attribute").empty()) p.attribute = s.text("attribute");
+    p.tolerance = len("tolerance");
+    p.margin = len("margin");
+    p.min_rays = s.integer("min_rays");
+    p.support_radius = len("support_radius");
+    p.support_neighbors = s.integer("support_neighbors");
+    p.parallel = ctx.parallel;
+    auto res = filters::visibility_filter(cloud, kf, p);
+    r.parameters = {{"tolerance", p.tolerance},
+                    {"margin", p.margin},
+                    {"min_rays", p.min_rays},
+                    {"support_radius", p.support_radius},
+                    {"support_neighbors", p.support_neighbors}};
+    r.statistics = {{"rays", static_cast<double>(res.rays)},
+                    {"origin_from_attribute", static_cast<double>(res.origin_from_attribute)},
+                    {"origin_from_nearest", static_cast<double>(res.origin_from_nearest)},
+                    {"unsupported", static_cast<double>(res.unsupported)},
+                    {"cell_size", res.cell_size}};
+    r.filter = std::move(res);
   } else {
     throw ParameterError(s.where + ": " + t + " is not a filter");
   }
