@@ -132,6 +132,28 @@ TEST(Visibility, RayCountsMatchBruteForceForAnyThreadCount) {
     p.parallel.threads = 2;
     const auto r2 = filters::visibility_filter(c, poses(cams), p);
     EXPECT_EQ(r1.rays_through, brute_force(c, o, tol, p.margin)) << "tolerance " << tol;
+    // Observer lists: a ray from each listed keyframe (here every point is seen by two).
+    std::vector<std::uint32_t> offsets{0}, observers;
+    std::vector<std::uint32_t> want(c.size(), 0);
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      observers.push_back(static_cast<std::uint32_t>(i % 5));
+      observers.push_back(static_cast<std::uint32_t>((i + 2) % 5));
+      offsets.push_back(static_cast<std::uint32_t>(observers.size()));
+    }
+    for (int shift : {0, 2}) {
+      std::vector<Eigen::Vector3d> os;
+      for (std::size_t i = 0; i < c.size(); ++i) os.push_back(cams[(i + shift) % 5]);
+      const auto b = brute_force(c, os, tol, p.margin);
+      for (std::size_t i = 0; i < c.size(); ++i) want[i] += b[i];
+    }
+    p.observer_offsets = offsets;
+    p.observers = observers;
+    const auto rl = filters::visibility_filter(c, poses(cams), p);
+    EXPECT_EQ(rl.rays_through, want) << "tolerance " << tol;
+    EXPECT_EQ(rl.rays, 2 * c.size());
+    EXPECT_EQ(rl.origin_from_lists, c.size());
+    p.observer_offsets = {};
+    p.observers = {};
     EXPECT_EQ(r1.rays_through, r2.rays_through);
     EXPECT_EQ(r1.removed, r2.removed);
     std::size_t through = 0;
@@ -163,6 +185,14 @@ TEST(Visibility, BadInputIsRefused) {
                  "visibility filter: point 1 has first_keyframe = 3.000000, expected a keyframe "
                  "index in 0..0");
   }
+  const std::vector<std::uint32_t> offsets{0, 1, 3}, observers{0, 0, 1};
+  p.observer_offsets = offsets;
+  p.observers = observers;  // keyframe 1 does not exist
+  EXPECT_THROW(filters::visibility_filter(c, cams, p), InputError);
+  p.observer_offsets = std::span<const std::uint32_t>(offsets).first(2);  // too few offsets
+  EXPECT_THROW(filters::visibility_filter(c, cams, p), ParameterError);
+  p.observer_offsets = {};
+  p.observers = {};
   // Points along a 2 km line and a micrometre tolerance: billions of grid steps, refused first.
   PointCloud line;
   for (int i = 1; i <= 400; ++i) line.positions.emplace_back(5.0f * static_cast<float>(i), 0, 0);
@@ -174,4 +204,28 @@ TEST(Visibility, BadInputIsRefused) {
     EXPECT_NE(std::string(e.what()).find("grid steps (more than 2e9)"), std::string::npos)
         << e.what();
   }
+}
+
+// The simulator lists every keyframe that observed a map point, as ORB-SLAM's MapPoint
+// observations: ascending, the first one is first_keyframe, as many as `observations` (gross
+// outliers: only the keyframe whose ray they lie on).
+TEST(Visibility, SimulatorListsTheObservingKeyframes) {
+  sim::SimParams sp = sim::preset("lab-flight");
+  sp.seed = 2;
+  const sim::SimResult s = sim::simulate(sp);
+  const std::size_t n = s.map.size();
+  ASSERT_EQ(s.observer_offsets.size(), n + 1);
+  ASSERT_EQ(s.observer_offsets.back(), s.observers.size());
+  const Attribute* first = s.map.find_attribute("first_keyframe");
+  const Attribute* count = s.map.find_attribute("observations");
+  std::size_t listed = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t b = s.observer_offsets[i], e = s.observer_offsets[i + 1];
+    ASSERT_GT(e, b);
+    EXPECT_EQ(s.observers[b], first->values[i]);
+    for (std::uint32_t j = b + 1; j < e; ++j) EXPECT_LT(s.observers[j - 1], s.observers[j]);
+    for (std::uint32_t j = b; j < e; ++j) EXPECT_LT(s.observers[j], s.keyframes.size());
+    listed += (e - b) == count->values[i];
+  }
+  EXPECT_EQ(listed, n - s.stats.gross_outliers);
 }

@@ -10,6 +10,7 @@
 #include <string>
 #include <unordered_map>
 
+#include "sim_detail.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/io/file.hpp"
@@ -18,7 +19,6 @@
 #include "slampost/search/spacing.hpp"
 #include "slampost/sim/raycast.hpp"
 #include "slampost/sim/shapes.hpp"
-#include "sim_detail.hpp"
 
 namespace slampost::sim {
 
@@ -251,7 +251,8 @@ std::vector<Candidate> candidate_phase(const Scene& S, const SimParams& p, std::
   for (std::size_t i = 0; i < S.cloud.size(); ++i) {
     Rng r(stream_seed(seed, kCandidate, i));
     if (r.uniform() < prob)
-      cand.push_back({S.cloud.positions[i].cast<double>(), static_cast<float>(S.cloud_texture), -1});
+      cand.push_back(
+          {S.cloud.positions[i].cast<double>(), static_cast<float>(S.cloud_texture), -1});
   }
   return cand;
 }
@@ -295,7 +296,8 @@ Visibility visibility_phase(const Scene& S, const Camera& cam, const std::vector
         const Projection pr = project(cam, kp[k], q.cast<double>(), 1e-6, 1e30);
         if (!pr.ok) continue;
         // each point is a splat of radius 2.5 x the cloud's median spacing (at most 8 cells)
-        const int rc = std::min(8, static_cast<int>(std::ceil(cam.fx * splat / pr.z / kZCell - 0.5)));
+        const int rc =
+            std::min(8, static_cast<int>(std::ceil(cam.fx * splat / pr.z / kZCell - 0.5)));
         const int ci = static_cast<int>(pr.u) / kZCell, cj = static_cast<int>(pr.v) / kZCell;
         for (int j = std::max(0, cj - rc); j <= std::min(z.h - 1, cj + rc); ++j)
           for (int i = std::max(0, ci - rc); i <= std::min(z.w - 1, ci + rc); ++i) {
@@ -310,12 +312,9 @@ Visibility visibility_phase(const Scene& S, const Camera& cam, const std::vector
 
 /// Feature detection per keyframe: the best-scoring visible candidates of each image cell, each
 /// matched with probability match_rate. Returns the observing keyframes of every candidate.
-std::vector<std::vector<std::uint32_t>> detection_phase(const SimParams& p,
-                                                        const std::vector<Candidate>& cand,
-                                                        const std::vector<Pose>& kp,
-                                                        const Visibility& visible,
-                                                        std::uint64_t seed, const Parallel& par,
-                                                        SimStats& stats) {
+std::vector<std::vector<std::uint32_t>> detection_phase(
+    const SimParams& p, const std::vector<Candidate>& cand, const std::vector<Pose>& kp,
+    const Visibility& visible, std::uint64_t seed, const Parallel& par, SimStats& stats) {
   const Camera& cam = p.camera;
   const std::size_t K = kp.size();
   std::vector<float> base_score(cand.size());
@@ -330,7 +329,8 @@ std::vector<std::vector<std::uint32_t>> detection_phase(const SimParams& p,
   std::vector<std::size_t> n_detect(K, 0);
   par.for_range(K, 1, [&](std::size_t b, std::size_t e) {
     for (std::size_t k = b; k < e; ++k) {
-      std::vector<std::vector<std::pair<float, std::uint32_t>>> grid(static_cast<std::size_t>(cells));
+      std::vector<std::vector<std::pair<float, std::uint32_t>>> grid(
+          static_cast<std::size_t>(cells));
       for (std::size_t i = 0; i < cand.size(); ++i) {
         const Projection pr = project(cam, kp[k], cand[i].p, p.min_depth, p.max_depth);
         if (!pr.ok) continue;
@@ -338,7 +338,8 @@ std::vector<std::vector<std::uint32_t>> detection_phase(const SimParams& p,
         const float sc = base_score[i] * static_cast<float>(std::exp(p.score_jitter * r.normal()));
         const int cx = std::min(p.grid_cols - 1, static_cast<int>(pr.u * p.grid_cols / cam.width));
         const int cy = std::min(p.grid_rows - 1, static_cast<int>(pr.v * p.grid_rows / cam.height));
-        grid[static_cast<std::size_t>(cy * p.grid_cols + cx)].push_back({sc, static_cast<std::uint32_t>(i)});
+        grid[static_cast<std::size_t>(cy * p.grid_cols + cx)].push_back(
+            {sc, static_cast<std::uint32_t>(i)});
       }
       std::vector<std::uint32_t>& out = detected[k];
       std::size_t total = 0;
@@ -433,6 +434,7 @@ struct Entry {
   V3 world, surface;
   double sigma;
   std::int64_t tri;
+  std::vector<std::uint32_t> observers;  ///< keyframes that observed it, ascending
 };
 
 /// Map points: candidates observed often enough, ordered by creating keyframe, triangulated.
@@ -457,7 +459,7 @@ std::vector<Entry> map_point_phase(const SimParams& p, const std::vector<Candida
     if (pts[j].keep)
       entries.push_back({obs[ids[j]].front(), static_cast<std::uint32_t>(obs[ids[j]].size()),
                          pts[j].outlier, pts[j].world, pts[j].surface, pts[j].sigma,
-                         cand[ids[j]].tri});
+                         cand[ids[j]].tri, obs[ids[j]]});
   return entries;
 }
 
@@ -469,8 +471,8 @@ std::size_t gross_outlier_phase(const SimParams& p, const std::vector<Pose>& kp,
                                 std::vector<Entry>& entries) {
   const Camera& cam = p.camera;
   const std::size_t K = kp.size();
-  const auto n_gross =
-      static_cast<std::size_t>(std::llround(p.gross_outlier_rate * static_cast<double>(entries.size())));
+  const auto n_gross = static_cast<std::size_t>(
+      std::llround(p.gross_outlier_rate * static_cast<double>(entries.size())));
   entries.reserve(entries.size() + n_gross);
   for (std::size_t g = 0; g < n_gross && K > 0; ++g) {
     Rng r(stream_seed(seed, kGross, g));
@@ -489,9 +491,15 @@ std::size_t gross_outlier_phase(const SimParams& p, const std::vector<Pose>& kp,
       w = kp[k].c + dir * (base * (1.5 + (p.gross_distance - 1.5) * r.uniform()));
       if (!md || md->distance(w) > 0.1) break;
     }
-    entries.push_back({static_cast<std::uint32_t>(k),
-                       static_cast<std::uint32_t>(p.min_observations + static_cast<int>(r.uniform() * 3)),
-                       true, w, V3::Zero(), 0.0, -1});
+    entries.push_back(
+        {static_cast<std::uint32_t>(k),
+         static_cast<std::uint32_t>(p.min_observations + static_cast<int>(r.uniform() * 3)),
+         true,
+         w,
+         V3::Zero(),
+         0.0,
+         -1,
+         {static_cast<std::uint32_t>(k)}});
   }
   std::stable_sort(entries.begin(), entries.end(),
                    [](const Entry& a, const Entry& b) { return a.kf < b.kf; });
@@ -557,7 +565,10 @@ void output_phase(const std::vector<Entry>& entries, const std::vector<Pose>& fr
   };
   PointCloud& map = R.map;
   map.positions.reserve(entries.size());
+  R.observer_offsets.assign(1, 0);
   for (const Entry& e : entries) {
+    R.observers.insert(R.observers.end(), e.observers.begin(), e.observers.end());
+    R.observer_offsets.push_back(static_cast<std::uint32_t>(R.observers.size()));
     map.positions.push_back(Sx.apply(drift_apply(kfi[e.kf], e.world)).cast<float>());
     R.map_world.push_back(e.world);
     R.surface.push_back(e.surface);

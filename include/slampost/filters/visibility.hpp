@@ -5,6 +5,7 @@
 /// be solid; vSLAM false matches in front of a surface are such points.
 #include <cstddef>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,11 @@ struct VisibilityParams {
   /// its ray, which crosses that surface, carves nothing. 0 neighbours: every ray carves.
   double support_radius = 0.0;
   int support_neighbors = 0;
+  /// Every keyframe that observed each point (CSR, indices into the keyframes: point i's are
+  /// observers[observer_offsets[i] .. observer_offsets[i + 1]), as ORB-SLAM's MapPoint
+  /// observations and sim::SimResult hold them): one ray from each. Empty: one ray per point,
+  /// from the keyframe in `attribute`.
+  std::span<const std::uint32_t> observer_offsets, observers;
   /// Per-point index into the keyframes: the keyframe that observed the point (the ray's start).
   /// Points of a cloud without it start their ray at the nearest keyframe position.
   std::string attribute = "first_keyframe";
@@ -39,7 +45,8 @@ struct VisibilityParams {
 struct VisibilityResult : FilterResult {
   /// Per input point: how many rays (of other points) pass through it.
   std::vector<std::uint32_t> rays_through;
-  std::size_t rays = 0;                   ///< rays cast: one per point, from its keyframe
+  std::size_t rays = 0;                   ///< rays cast: one per point and observing keyframe
+  std::size_t origin_from_lists = 0;      ///< points whose rays came from observer lists
   std::size_t origin_from_attribute = 0;  ///< rays started at the attribute's keyframe
   std::size_t origin_from_nearest = 0;    ///< rays started at the nearest keyframe position
   std::size_t unsupported = 0;            ///< points whose ray carved nothing (support)

@@ -142,6 +142,10 @@ struct SimResult {
   /// The map in the map frame: attributes is_outlier (uint8), observations (int32),
   /// first_keyframe (int32, index into `keyframes`).
   PointCloud map;
+  /// The keyframes that observed each map point (indices into `keyframes`, ascending), as
+  /// ORB-SLAM's MapPoint observations: point i's are observers[observer_offsets[i] ..
+  /// observer_offsets[i + 1]). A gross outlier lists only the keyframe whose ray it lies on.
+  std::vector<std::uint32_t> observer_offsets, observers;
   std::vector<Eigen::Vector3d> map_world;     ///< each map point in the world, before drift
   std::vector<Eigen::Vector3d> surface;       ///< the true surface point (outliers: the origin)
   std::vector<std::int64_t> source_triangle;  ///< triangle of `surface` (-1: edge/cloud/gross)
