@@ -78,45 +78,20 @@ class KnnSet {
 };
 
 /// The nearest point by (exact distance, index): KnnSet for k = 1 without its insertion loop.
-class NearestSet {
+/// Masked: only points with keep[i] != 0 count, so the pruning bound is always that of a kept
+/// point and the search stays exact.
+template <bool Masked>
+class NearestSetOf {
  public:
-  NearestSet(const Eigen::Vector3d& q, std::span<const Eigen::Vector3f> pts) : q_(q), pts_(pts) {}
-  std::size_t size() const { return found_ ? 1 : 0; }
-  bool full() const { return found_; }
-  float worstDist() const { return worst_; }
-  bool addPoint(float, std::uint32_t i) {
-    const double d = exact_d2(q_, pts_[i]);
-    if (found_ && !before(d, i, dist_, idx_)) return true;
-    found_ = true;
-    dist_ = d;
-    idx_ = i;
-    worst_ = widen_float_bound(d);
-    return true;
-  }
-  std::uint32_t index() const { return idx_; }
-  double dist() const { return dist_; }
-
- private:
-  Eigen::Vector3d q_;
-  std::span<const Eigen::Vector3f> pts_;
-  bool found_ = false;
-  std::uint32_t idx_ = 0;
-  double dist_ = 0;
-  float worst_ = std::numeric_limits<float>::infinity();
-};
-
-/// The nearest point among those with keep[i] != 0, by (exact distance, index). Points not
-/// kept are ignored, so the pruning bound is always that of a kept point: the search is exact.
-class MaskedNearestSet {
- public:
-  MaskedNearestSet(std::span<const char> keep, const Eigen::Vector3d& q,
-                   std::span<const Eigen::Vector3f> pts)
+  NearestSetOf(std::span<const char> keep, const Eigen::Vector3d& q,
+               std::span<const Eigen::Vector3f> pts)
       : keep_(keep), q_(q), pts_(pts) {}
   std::size_t size() const { return found_ ? 1 : 0; }
   bool full() const { return found_; }
   float worstDist() const { return worst_; }
   bool addPoint(float, std::uint32_t i) {
-    if (!keep_[i]) return true;
+    if constexpr (Masked)
+      if (!keep_[i]) return true;
     const double d = exact_d2(q_, pts_[i]);
     if (found_ && !before(d, i, dist_, idx_)) return true;
     found_ = true;
@@ -137,6 +112,8 @@ class MaskedNearestSet {
   double dist_ = 0;
   float worst_ = std::numeric_limits<float>::infinity();
 };
+using NearestSet = NearestSetOf<false>;
+using MaskedNearestSet = NearestSetOf<true>;
 
 class RadiusSet {
  public:
@@ -509,7 +486,7 @@ std::size_t KdTree::knn(const Eigen::Vector3f& q, std::size_t k, std::uint32_t* 
 bool KdTree::nearest(const Eigen::Vector3f& q, std::uint32_t* index, double* sq_dist) const {
   if (size() == 0) return false;
   if (impl_->groups.active) return knn(q, 1, index, sq_dist) == 1;
-  NearestSet set(q.cast<double>(), impl_->data.pts);
+  NearestSet set({}, q.cast<double>(), impl_->data.pts);
   impl_->find(set, q);
   *index = set.index();
   *sq_dist = set.dist();
