@@ -112,12 +112,7 @@ StageReport report_of(const StageResult& res, std::size_t input_points) {
 /// The stage's report and its warnings (StageResult::warnings) into the result.
 void finish_stage(ChainState& st, StageReport& s, const StageResult& res, Clock::time_point t0) {
   s.output_points = st.cur.size();
-  for (std::string w : res.warnings) {
-    const std::string ours = "stage '" + res.name + "'";
-    if (s.name != res.name && w.starts_with(ours))
-      w = "stage '" + s.name + "'" + w.substr(ours.size());
-    st.r.warnings.push_back(std::move(w));
-  }
+  st.r.warnings.insert(st.r.warnings.end(), res.warnings.begin(), res.warnings.end());
   s.seconds = since(t0);
   st.r.stages.push_back(s);
   if (st.cfg.write_stages) st.r.stage_clouds.push_back(st.cur);

@@ -19,6 +19,14 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+/// printf into a std::string (the warnings' wording).
+template <class... A>
+std::string format(const char* f, A... a) {
+  char b[320];
+  std::snprintf(b, sizeof b, f, a...);
+  return b;
+}
+
 filters::Duplicates duplicates_of(const Stage& s) {
   return s.text("duplicates") == "merge" ? filters::Duplicates::Merge : filters::Duplicates::Keep;
 }
@@ -53,6 +61,12 @@ void run_filter(const Stage& s, const PointCloud& cloud, const StageContext& ctx
     r.parameters = {{"k", p.k}, {"std", p.std_mul}, {"threshold", res.threshold}};
     r.statistics = {{"mean", res.mean}, {"std", res.stddev}, {"threshold", res.threshold}};
     r.filter = std::move(res);
+    if (cloud.size() > 1 && static_cast<std::size_t>(p.k) >= cloud.size() - 1)
+      r.warnings.push_back(
+          format("stage 'statistical': k %d is at least the %zu other points: every point's "
+                 "mean distance is taken over all of them (PCL's semantics), so the filter only "
+                 "sees the cloud's spread",
+                 p.k, cloud.size() - 1));
   } else if (t == "radius") {
     filters::RadiusParams p;
     p.radius = len("radius");
@@ -188,44 +202,27 @@ StageResult run_checked_stage(const Stage& s, const PointCloud& cloud, const Sta
                                                {"step", p.upsampling_step}});
     if (p.method == upsample::Method::RandomUniformDensity)
       r.parameters.push_back({"density", p.point_density});
+    const std::size_t n = cloud.size(), unfitted = m.unfitted + m.degenerate;
+    if (static_cast<double>(unfitted) > kWarnRemovedShare * static_cast<double>(n))
+      r.warnings.push_back(
+          format("stage '%s' could not fit %zu of %zu points (%.1f %%, more than half: too few "
+                 "or coincident neighbours within the search radius %g): check search_radius",
+                 r.name.c_str(), unfitted, n,
+                 100.0 * static_cast<double>(unfitted) / static_cast<double>(n), p.search_radius));
   }
   r.median_spacing = base.used();
   r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return r;
 }
 
-/// StageResult::warnings: what the parameters did to this input.
-void add_warnings(const Stage& s, const PointCloud& cloud, StageResult& r) {
-  char b[320];
-  const std::size_t n = cloud.size();
-  if (s.type == "statistical" && n > 1 && static_cast<std::size_t>(s.integer("k")) >= n - 1) {
-    std::snprintf(b, sizeof b,
-                  "stage 'statistical': k %d is at least the %zu other points: every point's "
-                  "mean distance is taken over all of them (PCL's semantics), so the filter "
-                  "only sees the cloud's spread",
-                  s.integer("k"), n - 1);
-    r.warnings.push_back(b);
-  }
-  const std::size_t removed = r.filter.removed.size();
-  if (r.role == StageRole::Filter && n > 0 &&
-      static_cast<double>(removed) > kWarnRemovedShare * static_cast<double>(n)) {
-    std::snprintf(
-        b, sizeof b,
+/// A filter that removed more than kWarnRemovedShare of its input (StageResult::warnings).
+void removed_share_warning(const PointCloud& cloud, StageResult& r) {
+  const std::size_t n = cloud.size(), removed = r.filter.removed.size();
+  if (r.role == StageRole::Filter &&
+      static_cast<double>(removed) > kWarnRemovedShare * static_cast<double>(n))
+    r.warnings.push_back(format(
         "stage '%s' removed %zu of %zu points (%.1f %%, more than half): check its parameters",
-        r.name.c_str(), removed, n, 100.0 * static_cast<double>(removed) / static_cast<double>(n));
-    r.warnings.push_back(b);
-  }
-  const std::size_t unfitted = r.mls.unfitted + r.mls.degenerate;
-  if (r.role == StageRole::Upsampler && n > 0 &&
-      static_cast<double>(unfitted) > kWarnRemovedShare * static_cast<double>(n)) {
-    std::snprintf(b, sizeof b,
-                  "stage '%s' could not fit %zu of %zu points (%.1f %%, more than half: too few "
-                  "or coincident neighbours within the search radius %g): check search_radius",
-                  r.name.c_str(), unfitted, n,
-                  100.0 * static_cast<double>(unfitted) / static_cast<double>(n),
-                  r.parameters.empty() ? 0.0 : r.parameters.front().second);
-    r.warnings.push_back(b);
-  }
+        r.name.c_str(), removed, n, 100.0 * static_cast<double>(removed) / static_cast<double>(n)));
 }
 
 }  // namespace
@@ -238,7 +235,7 @@ StageResult run_stage(const Stage& s, const PointCloud& cloud, const StageContex
   };
   try {
     StageResult r = run_checked_stage(s, cloud, ctx);
-    add_warnings(s, cloud, r);
+    removed_share_warning(cloud, r);
     return r;
   } catch (const OutOfMemory& e) {
     if (!e.context().empty()) throw;
