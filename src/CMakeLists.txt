@@ -65,7 +65,7 @@ slampost_area(octomap
   DEPENDS io search PRIVATE_LIBS octomap PRIVATE_SYSTEM_INCLUDES ${OCTOMAP_INCLUDE_DIRS})
 slampost_area(sim
   SOURCES sim/shapes.cpp sim/raycast.cpp sim/scene.cpp sim/simulator.cpp sim/paths.cpp
-          sim/presets.cpp sim/sim_output.cpp
+          sim/presets.cpp sim/sim_output.cpp sim/scan_scene.cpp sim/surface.cpp
   DEPENDS io search PRIVATE_LIBS nlohmann_json::nlohmann_json)
 slampost_area(pipeline
   SOURCES pipeline/stage.cpp pipeline/stage_run.cpp pipeline/config.cpp pipeline/pipeline.cpp

@@ -173,7 +173,7 @@ TEST(SweepConfig, ErrorsNameFileLineColumnAndAllowedValues) {
   };
   EXPECT_EQ(msg("datasets:\n  - preset: fr2\n"),
             "s.yaml:2:13: datasets.preset: 'fr2' is not one of: fr2-desk, tum-indoor-10m, "
-            "malaga-10m, lab-flight");
+            "malaga-10m, lab-flight, scan-office, scan-table, scan-milk, scan-bunny");
   EXPECT_EQ(msg("datasets: [{preset: fr2-desk}]\nfilters:\n  median: {k: 3}\n"),
             "s.yaml:3:3: filters: unknown key 'median' (allowed: statistical, radius)");
   EXPECT_EQ(msg("datasets: [{preset: fr2-desk}]\nupsample:\n  mls: {}\n"),

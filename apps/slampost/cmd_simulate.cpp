@@ -14,11 +14,12 @@ namespace slampost::cli {
 namespace {
 
 struct SimulateArgs {
-  std::string preset = "fr2-desk", out, scene, trajectory, keyframes;
+  std::string preset = "fr2-desk", out, scene, trajectory, keyframes, path;
   std::uint64_t seed = 1;
   std::size_t segments = 0, features = 0;
   double outlier_rate = -1, gross_rate = -1, scale = -1, ref_spacing = -1;
-  bool force = false;
+  long long min_points = -1;
+  bool force = false, no_scene_scaling = false;
 };
 
 json stats_json(const sim::SimResult& r) {
@@ -51,6 +52,18 @@ int run_simulate(const Globals& g, SimulateArgs& a) {
   p.seed = a.seed;
   if (!a.scene.empty()) p.scene_file = a.scene;
   if (!a.trajectory.empty()) p.trajectory_file = a.trajectory;
+  if (!a.path.empty()) {
+    if (a.path == "ring" || a.path == "front" || a.path == "flythrough")
+      p.path = sim::scan_path_from_string(a.path);
+    else if (fs::is_regular_file(a.path))
+      p.trajectory_file = a.path;  // a TUM trajectory file
+    else
+      throw ParameterError(
+          "--path '" + a.path +
+          "': expected ring, front, flythrough or an existing TUM trajectory file");
+  }
+  if (a.no_scene_scaling) p.scale_to_scene = false;
+  if (a.min_points >= 0) p.min_map_points = static_cast<std::size_t>(a.min_points);
   if (a.outlier_rate >= 0) p.outlier_rate = a.outlier_rate;
   if (a.gross_rate >= 0) p.gross_outlier_rate = a.gross_rate;
   if (a.scale > 0) p.scale = a.scale;
@@ -174,6 +187,14 @@ Command add_simulate_command(CLI::App& app, Globals& g) {
                   "External scene: mesh (PLY/OFF with faces) or dense cloud (PLY/PCD/XYZ), metres");
   sub->add_option("--trajectory", a->trajectory,
                   "Camera path (TUM, world frame, metres) replacing the built-in one");
+  sub->add_option("--path", a->path,
+                  "Path through a --scene: ring (orbit), front (past its largest face), "
+                  "flythrough (through its middle), or a TUM trajectory FILE");
+  sub->add_flag("--no-scene-scaling", a->no_scene_scaling,
+                "Take a --scene's lengths as metres instead of scaling them to its diagonal / 4 m");
+  sub->add_option("--min-points", a->min_points,
+                  "Fail when the map has fewer inlier points than this (default 500; 0: never)")
+      ->check(CLI::Range(0LL, 1000000000LL));
   sub->add_option("--outlier-rate", a->outlier_rate, "Share of false-match outliers")
       ->check(CLI::Range(0.0, 0.9));
   sub->add_option("--gross-outlier-rate", a->gross_rate, "Share of far-away gross outliers")
@@ -193,7 +214,9 @@ Command add_simulate_command(CLI::App& app, Globals& g) {
       "Examples:\n"
       "  slampost simulate --preset fr2-desk --seed 1 --out out/sim\n"
       "  slampost simulate --preset tum-indoor-10m --segments 65 --out out/indoor --json\n"
-      "  slampost simulate --scene ../shared/data/scans/milk.pcd --out out/milk --scale 1\n"
+      "  slampost simulate --scene ../shared/data/scans/milk.pcd --path front --out out/milk\n"
+      "  slampost simulate --preset scan-office --out out/office   (reads $SLAMPOST_DATA or\n"
+      "    ../shared/data)\n"
       "Files: map.ply (is_outlier, observations, first_keyframe), keyframes.txt,\n"
       "  estimated_trajectory.txt (map frame), groundtruth_trajectory.txt (metric), reference.ply\n"
       "  (visible surface samples), reference_full.ply, scene.ply, scenario.json.");

@@ -73,13 +73,14 @@ std::vector<Pose> builtin_path(SceneKind kind, double rate, double duration, std
   return out;
 }
 
-std::vector<Pose> orbit_path(const V3& lo, const V3& hi, double rate, double duration) {
+std::vector<Pose> orbit_path(const V3& lo, const V3& hi, double rate, double duration,
+                             double min_radius) {
   const V3 c = (lo + hi) / 2, e = hi - lo;
   int ax = 0;
   for (int k = 1; k < 3; ++k)
     if (e[k] < e[ax]) ax = k;
   const int a1 = (ax + 1) % 3, a2 = (ax + 2) % 3;
-  const double r = std::max(0.5, 0.75 * std::hypot(e[a1], e[a2]));
+  const double r = std::max(min_radius, 0.75 * std::hypot(e[a1], e[a2]));
   const double T = duration > 0 ? duration : 30.0;
   const auto n = static_cast<std::size_t>(std::floor(T * rate)) + 1;
   std::vector<Pose> out;

@@ -1,4 +1,5 @@
 // The simulator's presets, parameter checks and names.
+#include <cstdlib>
 #include <string>
 
 #include "sim_detail.hpp"
@@ -34,8 +35,33 @@ std::uint64_t segment_seed(std::uint64_t seed, std::uint64_t segment) {
 }
 
 std::vector<std::string> preset_names() {
-  return {"fr2-desk", "tum-indoor-10m", "malaga-10m", "lab-flight"};
+  return {"fr2-desk",    "tum-indoor-10m", "malaga-10m", "lab-flight",
+          "scan-office", "scan-table",     "scan-milk",  "scan-bunny"};
 }
+
+std::filesystem::path scan_data_dir() {
+  if (const char* e = std::getenv("SLAMPOST_DATA"); e && *e) return e;
+  return std::filesystem::path("..") / "shared" / "data";
+}
+
+namespace {
+
+/// A scan preset: a shared real scan, its path and sensor; every length is scaled to the scan
+/// (scale_to_scene), the rest as fr2-desk.
+SimParams scan_preset(SimParams p, const char* file, ScanPath path, Sensor sensor) {
+  p.scene_file = scan_data_dir() / "scans" / file;
+  p.path = path;
+  p.sensor = sensor;
+  if (sensor == Sensor::Monocular) {
+    p.min_observations = 3;
+  } else if (sensor == Sensor::Stereo) {
+    p.baseline = 0.12;
+    p.disparity_sigma = 0.5;
+  }
+  return p;
+}
+
+}  // namespace
 
 SimParams preset(std::string_view name) {
   SimParams p;
@@ -68,6 +94,19 @@ SimParams preset(std::string_view name) {
     p.reference_spacing = 0.05;
     p.candidate_density = 60;
     p.edge_density = 25;
+  } else if (name.starts_with("scan-")) {
+    p = preset("fr2-desk");
+    p.preset = std::string(name);
+    if (name == "scan-office")  // a Kinect scan of an office, seen from in front as it was taken
+      return scan_preset(p, "office1.pcd", ScanPath::Front, Sensor::RGBD);
+    if (name == "scan-table")  // a stereo scan of a table top with a mug
+      return scan_preset(p, "table_scene_mug_stereo_textured.pcd", ScanPath::Front, Sensor::Stereo);
+    if (name == "scan-milk")  // a carton, one side scanned
+      return scan_preset(p, "milk.pcd", ScanPath::Front, Sensor::Monocular);
+    if (name == "scan-bunny")  // the Stanford bunny (397 points with normals), all round
+      return scan_preset(p, "bun0.pcd", ScanPath::Ring, Sensor::Monocular);
+    throw ParameterError("unknown preset '" + std::string(name) +
+                         "' (scan presets: scan-office, scan-table, scan-milk, scan-bunny)");
   } else if (name == "lab-flight") {  // quadrotor flight in a lab (EuRoC-like), monocular
     p.scene = SceneKind::Lab;
     p.sensor = Sensor::Monocular;

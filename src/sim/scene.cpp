@@ -361,6 +361,10 @@ Scene load_scene(const std::filesystem::path& path, double texture) {
   if (d.mesh.vertices.empty()) throw InputError(path.string() + ": scene has no points");
   if (d.mesh.triangles.empty()) {
     s.cloud.positions = std::move(d.mesh.vertices.positions);
+    if (d.mesh.vertices.has_normals()) {
+      s.cloud.normals = std::move(d.mesh.vertices.normals);
+      s.normals_source = "file";
+    }
     s.cloud_texture = texture;
     return s;
   }

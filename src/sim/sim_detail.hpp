@@ -6,10 +6,13 @@
 #include <cmath>
 #include <cstdint>
 #include <numbers>
+#include <string>
 #include <vector>
 
+#include "slampost/core/parallel.hpp"
 #include "slampost/core/random.hpp"
 #include "slampost/sim/scene.hpp"
+#include "slampost/sim/simulator.hpp"
 
 namespace slampost::sim::detail {
 
@@ -27,7 +30,7 @@ inline std::uint64_t mix(std::uint64_t x) {
   return x ^ (x >> 31);
 }
 inline std::uint64_t stream_seed(std::uint64_t seed, std::uint64_t stream, std::uint64_t index = 0,
-                          std::uint64_t index2 = 0) {
+                                 std::uint64_t index2 = 0) {
   std::uint64_t h = mix(seed + 0x9E3779B97F4A7C15ull);
   h = mix(h ^ (stream * 0xD6E8FEB86659FD93ull));
   h = mix(h ^ (index + 0x632BE59BD9B4E019ull));
@@ -80,7 +83,26 @@ inline V3 normal3(Rng& r) {
 /// The built-in path of a scene (world frame, camera -> world poses), at `rate` Hz.
 std::vector<Pose> builtin_path(SceneKind kind, double rate, double duration, std::uint64_t seed);
 
-/// An orbit around a bounding box (axis = the smallest extent), looking at its centre.
-std::vector<Pose> orbit_path(const V3& lo, const V3& hi, double rate, double duration);
+/// An orbit around a bounding box (axis = the smallest extent), looking at its centre, at a
+/// radius of at least min_radius.
+std::vector<Pose> orbit_path(const V3& lo, const V3& hi, double rate, double duration,
+                             double min_radius);
+
+// Scan scenes (scan_scene.cpp).
+/// The diagonal of the scene's bounding box.
+double scene_diagonal(const Scene& s);
+/// Multiplies every length of p by k (densities by 1/k^2 or 1/k, drift as a random walk) and
+/// sets p.length_scale = k.
+void scale_lengths(SimParams& p, double k);
+/// PCA normals of k = 12 neighbours (the point included), oriented toward the origin (the
+/// sensor of a single-viewpoint scan) or, when the origin lies inside the cloud's box, away from
+/// the centroid. Returns "viewpoint" or "outward".
+std::string estimate_cloud_normals(PointCloud& cloud, const Parallel& par);
+/// The path past / through / around a scene's box [lo, hi] (mean_normal: the side a Front path
+/// takes), at p.frame_rate for p.duration (0: 30 s).
+std::vector<Pose> scan_path(ScanPath kind, const V3& lo, const V3& hi, const V3& mean_normal,
+                            const SimParams& p);
+/// Throws InputError saying why when the map has fewer than p.min_map_points inliers.
+void check_map_size(const SimParams& p, const SimStats& st, double diagonal);
 
 }  // namespace slampost::sim::detail

@@ -34,10 +34,19 @@ std::string scenario_json(const SimResult& r) {
       {"cloud_points", r.scene.cloud.size()},
       {"visibility",
        r.scene.is_cloud() ? "z-buffer of the dense cloud (4x4 px cells)" : "BVH ray casting"}};
+  if (!p.scene_file.empty()) {  // a scan scene: how its lengths and normals were resolved
+    j["scene"]["diagonal"] = scene_diagonal(r.scene);
+    j["scene"]["scale_to_scene"] = p.scale_to_scene;
+    j["scene"]["length_scale"] = p.length_scale;
+    j["scene"]["reference_diagonal"] = kScanReferenceDiagonal;
+    j["scene"]["normals"] = r.scene.is_cloud() ? r.scene.normals_source : std::string("mesh");
+    j["scene"]["path"] = p.trajectory_file.empty() ? std::string(to_string(p.path)) : "file";
+    j["scene"]["min_map_points"] = p.min_map_points;
+  }
   j["trajectory"] = {
       {"file", p.trajectory_file.string()},
       {"source", p.trajectory_file.empty()
-                     ? (p.scene_file.empty() ? "built-in path" : "orbit around the scene")
+                     ? (p.scene_file.empty() ? "built-in path" : "path through the scene file")
                      : "file"},
       {"frame_rate", p.frame_rate},
       {"duration", p.duration}};
@@ -104,6 +113,11 @@ std::string scenario_json(const SimResult& r) {
                 {"path_length", s.path_length},
                 {"reference_points", s.reference_points},
                 {"reference_points_full", s.reference_points_full}};
+  if (!p.scene_file.empty()) {
+    j["stats"]["in_view"] = s.in_view;
+    j["stats"]["observed"] = s.observed;
+    j["stats"]["triangulated"] = s.triangulated;
+  }
   j["files"] = {
       {"map.ply",
        "map frame; is_outlier (uchar), observations (int), first_keyframe (int, row of "

@@ -3,12 +3,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <optional>
 #include <string>
-#include <unordered_map>
 
 #include "sim_detail.hpp"
 #include "slampost/core/error.hpp"
@@ -19,6 +19,7 @@
 #include "slampost/search/spacing.hpp"
 #include "slampost/sim/raycast.hpp"
 #include "slampost/sim/shapes.hpp"
+#include "surface.hpp"
 
 namespace slampost::sim {
 
@@ -26,173 +27,10 @@ using namespace detail;
 
 namespace {
 
-struct Candidate {
-  V3 p;
-  float weight;
-  std::int64_t tri;
-};
-
-struct Projection {
-  bool ok = false;
-  double u = 0, v = 0, z = 0;
-};
-
-Projection project(const Camera& cam, const Pose& pose, const V3& p, double zmin, double zmax) {
-  const V3 pc = pose.R.transpose() * (p - pose.c);
-  Projection r;
-  if (!(pc.z() >= zmin && pc.z() <= zmax)) return r;
-  r.u = cam.fx * pc.x() / pc.z() + cam.cx;
-  r.v = cam.fy * pc.y() / pc.z() + cam.cy;
-  r.z = pc.z();
-  r.ok = r.u >= 0 && r.u < cam.width && r.v >= 0 && r.v < cam.height;
-  return r;
-}
-
-/// Z-buffer of a dense cloud seen from one keyframe (cells of kZCell x kZCell pixels).
-constexpr int kZCell = 4;
-struct ZBuffer {
-  int w = 0, h = 0;
-  std::vector<float> z;
-  double splat = 0;  ///< world radius of a splat
-  bool visible(const Projection& pr) const {
-    const int i = static_cast<int>(pr.u) / kZCell, j = static_cast<int>(pr.v) / kZCell;
-    const double tol = std::max(0.03, 0.02 * pr.z) + 2 * splat;
-    return pr.z <= z[static_cast<std::size_t>(j) * w + i] + tol;
-  }
-};
-
-/// Sample uniformly on triangle (a, b, c).
-V3 on_triangle(Rng& r, const V3& a, const V3& b, const V3& c) {
-  double u = r.uniform(), v = r.uniform();
-  if (u + v > 1) {
-    u = 1 - u;
-    v = 1 - v;
-  }
-  return a + u * (b - a) + v * (c - a);
-}
-
-V3 vtx(const TriangleMesh& m, std::uint32_t i) {
-  return m.vertices.positions[i].cast<double>();
-}
-
-/// Dense area-uniform samples of the mesh, `spacing` apart on average; per-triangle streams.
-std::vector<V3> dense_samples(const TriangleMesh& m, double spacing, std::uint64_t seed,
-                              std::vector<std::uint32_t>* tri_of, const Parallel& par) {
-  const std::size_t T = m.triangles.size();
-  std::vector<std::size_t> offset(T + 1, 0);
-  for (std::size_t t = 0; t < T; ++t) {
-    const auto& f = m.triangles[t];
-    const double area =
-        0.5 * (vtx(m, f[1]) - vtx(m, f[0])).cross(vtx(m, f[2]) - vtx(m, f[0])).norm();
-    Rng r(stream_seed(seed, kReference, t, 1));
-    offset[t + 1] =
-        offset[t] + static_cast<std::size_t>(std::floor(area / (spacing * spacing) + r.uniform()));
-  }
-  if (offset[T] > 20'000'000)
-    throw ParameterError("reference spacing too small: more than 20 million samples");
-  std::vector<V3> out(offset[T]);
-  if (tri_of) tri_of->resize(offset[T]);
-  par.for_range(T, 256, [&](std::size_t b, std::size_t e) {
-    for (std::size_t t = b; t < e; ++t) {
-      Rng r(stream_seed(seed, kReference, t, 2));
-      const auto& f = m.triangles[t];
-      for (std::size_t k = offset[t]; k < offset[t + 1]; ++k) {
-        out[k] = on_triangle(r, vtx(m, f[0]), vtx(m, f[1]), vtx(m, f[2]));
-        if (tri_of) (*tri_of)[k] = static_cast<std::uint32_t>(t);
-      }
-    }
-  });
-  return out;
-}
-
-/// Candidate image corners: area samples weighted by texture, plus samples along feature edges
-/// (boundary edges and edges with a dihedral angle > 30 degrees).
-std::vector<Candidate> mesh_candidates(const Scene& s, const SimParams& p, std::uint64_t seed,
-                                       double* density_used) {
-  const TriangleMesh& m = s.mesh;
-  const std::size_t T = m.triangles.size();
-  std::vector<Candidate> out;
-  std::vector<V3> normal(T);
-  // Small scenes (an external object scan) get at least min_candidates candidates.
-  double weighted_area = 0;
-  for (std::size_t t = 0; t < T; ++t) {
-    const auto& f = m.triangles[t];
-    weighted_area += 0.5 * (vtx(m, f[1]) - vtx(m, f[0])).cross(vtx(m, f[2]) - vtx(m, f[0])).norm() *
-                     s.texture[t];
-  }
-  const double boost =
-      weighted_area * p.candidate_density < static_cast<double>(p.min_candidates) &&
-              weighted_area > 0
-          ? static_cast<double>(p.min_candidates) / (weighted_area * p.candidate_density)
-          : 1.0;
-  *density_used = p.candidate_density * boost;
-  for (std::size_t t = 0; t < T; ++t) {
-    const auto& f = m.triangles[t];
-    const V3 a = vtx(m, f[0]), b = vtx(m, f[1]), c = vtx(m, f[2]);
-    const V3 n = (b - a).cross(c - a);
-    normal[t] = n.norm() > 0 ? V3(n.normalized()) : V3::Zero();
-    const double area = 0.5 * n.norm();
-    const double tex = s.texture[t];
-    Rng r(stream_seed(seed, kCandidate, t));
-    const auto k = static_cast<std::size_t>(
-        std::floor(area * p.candidate_density * boost * tex + r.uniform()));
-    for (std::size_t i = 0; i < k; ++i)
-      out.push_back(
-          {on_triangle(r, a, b, c), static_cast<float>(tex), static_cast<std::int64_t>(t)});
-  }
-  // edges: key (min vertex, max vertex) -> first triangle, second triangle, count
-  struct EdgeUse {
-    std::uint32_t t0 = 0, t1 = 0;
-    int count = 0;
-  };
-  std::unordered_map<std::uint64_t, EdgeUse> edges;
-  edges.reserve(T * 3);
-  auto key = [](std::uint32_t a, std::uint32_t b) {
-    return (static_cast<std::uint64_t>(std::min(a, b)) << 32) | std::max(a, b);
-  };
-  for (std::size_t t = 0; t < T; ++t)
-    for (int e = 0; e < 3; ++e) {
-      EdgeUse& u = edges[key(m.triangles[t][e], m.triangles[t][(e + 1) % 3])];
-      if (u.count == 0)
-        u.t0 = static_cast<std::uint32_t>(t);
-      else if (u.count == 1)
-        u.t1 = static_cast<std::uint32_t>(t);
-      ++u.count;
-    }
-  const double cos30 = std::cos(30.0 * kPi / 180.0);
-  for (std::size_t t = 0; t < T; ++t)
-    for (int e = 0; e < 3; ++e) {
-      const std::uint32_t ia = m.triangles[t][e], ib = m.triangles[t][(e + 1) % 3];
-      const EdgeUse& u = edges[key(ia, ib)];
-      if (u.t0 != t) continue;  // each edge once, from its first triangle
-      const bool feature =
-          u.count == 1 || u.count > 2 || std::abs(normal[u.t0].dot(normal[u.t1])) < cos30;
-      if (!feature) continue;
-      const V3 a = vtx(m, ia), b = vtx(m, ib);
-      const auto& f = m.triangles[t];
-      const V3 centroid = (vtx(m, f[0]) + vtx(m, f[1]) + vtx(m, f[2])) / 3.0;
-      const double tex = s.texture[t];
-      Rng r(stream_seed(seed, kEdge, t, static_cast<std::uint64_t>(e)));
-      const auto k = static_cast<std::size_t>(
-          std::floor((b - a).norm() * p.edge_density * boost * tex + r.uniform()));
-      for (std::size_t i = 0; i < k; ++i) {
-        const V3 q = a + r.uniform() * (b - a);
-        const V3 in = centroid - q;  // nudge 1 mm into the triangle so it lies on it
-        const V3 pt = q + in * std::min(1.0, 0.001 / std::max(in.norm(), 1e-12));
-        out.push_back({pt, static_cast<float>(tex * p.edge_weight), static_cast<std::int64_t>(t)});
-      }
-    }
-  return out;
-}
-
-}  // namespace
-
-namespace {
-
 /// The camera path (world, metres) and its stamps: a file, an orbit of a loaded scene, or the
 /// built-in scene's path.
-void trajectory_phase(SimParams& p, const Scene& S, std::uint64_t seed, std::vector<Pose>& frames,
-                      std::vector<double>& stamps) {
+void trajectory_phase(SimParams& p, const Scene& S, const V3& mean_normal, std::uint64_t seed,
+                      std::vector<Pose>& frames, std::vector<double>& stamps) {
   if (!p.trajectory_file.empty()) {
     io::TrajectoryReadOptions o;
     o.format = io::TrajectoryFormat::Tum;
@@ -205,7 +43,7 @@ void trajectory_phase(SimParams& p, const Scene& S, std::uint64_t seed, std::vec
   } else {
     if (!p.scene_file.empty()) {
       const BoundingBox bb = bounding_box(S.is_cloud() ? S.cloud : S.mesh.vertices);
-      frames = orbit_path(bb.min.cast<double>(), bb.max.cast<double>(), p.frame_rate, p.duration);
+      frames = scan_path(p.path, bb.min.cast<double>(), bb.max.cast<double>(), mean_normal, p);
     } else {
       frames = builtin_path(p.scene, p.frame_rate, p.duration, stream_seed(seed, kPath));
     }
@@ -236,80 +74,6 @@ std::vector<std::size_t> keyframe_phase(const SimParams& p, const std::vector<Po
   return kfi;
 }
 
-/// Candidate corners of the scene (mesh corners and edges, or a subsample of a cloud scene).
-std::vector<Candidate> candidate_phase(const Scene& S, const SimParams& p, std::uint64_t seed,
-                                       const Parallel& par, SimStats& stats,
-                                       double& cloud_spacing) {
-  if (!S.is_cloud()) return mesh_candidates(S, p, seed, &stats.candidate_density);
-  std::vector<Candidate> cand;
-  const double sp = search::compute_spacing(S.cloud, par).median;
-  cloud_spacing = sp;
-  const double n = static_cast<double>(S.cloud.size());
-  const double prob = std::min(1.0, std::max(p.candidate_density * sp * sp * S.cloud_texture,
-                                             static_cast<double>(p.min_candidates) / n));
-  stats.candidate_density = sp > 0 ? prob / (sp * sp) : 0.0;
-  for (std::size_t i = 0; i < S.cloud.size(); ++i) {
-    Rng r(stream_seed(seed, kCandidate, i));
-    if (r.uniform() < prob)
-      cand.push_back(
-          {S.cloud.positions[i].cast<double>(), static_cast<float>(S.cloud_texture), -1});
-  }
-  return cand;
-}
-
-/// Whether a point is seen from a keyframe: ray casting against a mesh scene, a z-buffer of
-/// splats (one per keyframe) for a cloud scene.
-struct Visibility {
-  bool cloud = false;
-  RayCaster caster;
-  std::vector<ZBuffer> zb;
-  const std::vector<Pose>* kp = nullptr;
-  bool operator()(std::size_t k, const V3& q, const Projection& pr) const {
-    if (cloud) return zb[k].visible(pr);
-    const V3 d = q - (*kp)[k].c;
-    const double dist = d.norm();
-    const double eps = std::max(2e-3, 1e-4 * dist);
-    return !caster.occluded((*kp)[k].c, d / dist, 1e-9, dist - eps);
-  }
-};
-
-Visibility visibility_phase(const Scene& S, const Camera& cam, const std::vector<Pose>& kp,
-                            double cloud_spacing, const Parallel& par) {
-  Visibility v;
-  v.cloud = S.is_cloud();
-  v.kp = &kp;
-  if (!v.cloud) {
-    v.caster = RayCaster(S.mesh);
-    return v;
-  }
-  const std::size_t K = kp.size();
-  v.zb.resize(K);
-  const double splat = 2.5 * cloud_spacing;
-  par.for_range(K, 1, [&](std::size_t b, std::size_t e) {
-    for (std::size_t k = b; k < e; ++k) {
-      ZBuffer& z = v.zb[k];
-      z.splat = splat;
-      z.w = (cam.width + kZCell - 1) / kZCell;
-      z.h = (cam.height + kZCell - 1) / kZCell;
-      z.z.assign(static_cast<std::size_t>(z.w) * z.h, std::numeric_limits<float>::infinity());
-      for (const auto& q : S.cloud.positions) {
-        const Projection pr = project(cam, kp[k], q.cast<double>(), 1e-6, 1e30);
-        if (!pr.ok) continue;
-        // each point is a splat of radius 2.5 x the cloud's median spacing (at most 8 cells)
-        const int rc =
-            std::min(8, static_cast<int>(std::ceil(cam.fx * splat / pr.z / kZCell - 0.5)));
-        const int ci = static_cast<int>(pr.u) / kZCell, cj = static_cast<int>(pr.v) / kZCell;
-        for (int j = std::max(0, cj - rc); j <= std::min(z.h - 1, cj + rc); ++j)
-          for (int i = std::max(0, ci - rc); i <= std::min(z.w - 1, ci + rc); ++i) {
-            float& d = z.z[static_cast<std::size_t>(j) * z.w + i];
-            d = std::min(d, static_cast<float>(pr.z));
-          }
-      }
-    }
-  });
-  return v;
-}
-
 /// Feature detection per keyframe: the best-scoring visible candidates of each image cell, each
 /// matched with probability match_rate. Returns the observing keyframes of every candidate.
 std::vector<std::vector<std::uint32_t>> detection_phase(
@@ -326,7 +90,7 @@ std::vector<std::vector<std::uint32_t>> detection_phase(
   const std::size_t quota =
       (p.features + static_cast<std::size_t>(cells) - 1) / static_cast<std::size_t>(cells);
   std::vector<std::vector<std::uint32_t>> detected(K);
-  std::vector<std::size_t> n_detect(K, 0);
+  std::vector<std::size_t> n_detect(K, 0), n_in_view(K, 0);
   par.for_range(K, 1, [&](std::size_t b, std::size_t e) {
     for (std::size_t k = b; k < e; ++k) {
       std::vector<std::vector<std::pair<float, std::uint32_t>>> grid(
@@ -334,6 +98,7 @@ std::vector<std::vector<std::uint32_t>> detection_phase(
       for (std::size_t i = 0; i < cand.size(); ++i) {
         const Projection pr = project(cam, kp[k], cand[i].p, p.min_depth, p.max_depth);
         if (!pr.ok) continue;
+        ++n_in_view[k];
         Rng r(stream_seed(seed, kScore, i, k + 1));
         const float sc = base_score[i] * static_cast<float>(std::exp(p.score_jitter * r.normal()));
         const int cx = std::min(p.grid_cols - 1, static_cast<int>(pr.u * p.grid_cols / cam.width));
@@ -352,7 +117,7 @@ std::vector<std::vector<std::uint32_t>> detection_phase(
           if (got >= quota || total >= p.features || tried >= 30 * quota) break;
           ++tried;
           const Projection pr = project(cam, kp[k], cand[i].p, p.min_depth, p.max_depth);
-          if (!visible(k, cand[i].p, pr)) continue;
+          if (!visible(k, cand[i].p, cand[i].n, pr)) continue;
           ++got;
           ++total;
           Rng r(stream_seed(seed, kMatch, i, k + 1));
@@ -367,6 +132,7 @@ std::vector<std::vector<std::uint32_t>> detection_phase(
   for (std::size_t k = 0; k < K; ++k)
     for (auto i : detected[k]) obs[i].push_back(static_cast<std::uint32_t>(k));
   for (auto n : n_detect) stats.detections += n;
+  for (auto n : n_in_view) stats.in_view += n;
   return obs;
 }
 
@@ -409,7 +175,7 @@ Pt triangulate(const SimParams& p, const Candidate& c, std::uint32_t i,
   q.sigma = std::sqrt(sz * sz + 2 * sl * sl);
   q.world = X + dir * (r.normal() * sz) + e1 * (r.normal() * sl) + e2 * (r.normal() * sl);
   if (r.uniform() < p.outlier_rate) {  // a false match: wrong depth along the ray
-    const double dmin = std::max({10 * q.sigma, 0.03 * z, 0.02});
+    const double dmin = std::max({10 * q.sigma, 0.03 * z, 0.02 * p.length_scale});
     for (int attempt = 0; attempt < 8; ++attempt) {
       double chi2 = 0;
       for (int d = 0; d < static_cast<int>(p.outlier_dof); ++d) chi2 += std::pow(r.normal(), 2);
@@ -418,7 +184,7 @@ Pt triangulate(const SimParams& p, const Candidate& c, std::uint32_t i,
       if (std::abs(delta) < dmin) delta = std::copysign(dmin + std::abs(delta), delta);
       if (z + delta < 0.5 * p.min_depth) delta = dmin + std::abs(delta);  // in front of the camera
       const V3 y = q.world + dir * delta;
-      if (md && md->distance(y) < 5 * q.sigma + 0.01) continue;
+      if (md && md->distance(y) < 5 * q.sigma + 0.01 * p.length_scale) continue;
       q.world = y;
       q.outlier = true;
       break;
@@ -442,7 +208,7 @@ std::vector<Entry> map_point_phase(const SimParams& p, const std::vector<Candida
                                    const std::vector<std::vector<std::uint32_t>>& obs,
                                    const std::vector<Pose>& kp,
                                    const std::optional<search::MeshDistance>& md,
-                                   std::uint64_t seed, const Parallel& par) {
+                                   std::uint64_t seed, const Parallel& par, SimStats& stats) {
   std::vector<std::uint32_t> ids;
   for (std::size_t i = 0; i < cand.size(); ++i)
     if (obs[i].size() >= static_cast<std::size_t>(p.min_observations))
@@ -455,6 +221,8 @@ std::vector<Entry> map_point_phase(const SimParams& p, const std::vector<Candida
       pts[j] = triangulate(p, cand[ids[j]], ids[j], obs[ids[j]], kp, md, seed);
   });
   std::vector<Entry> entries;
+  stats.observed = ids.size();
+  for (std::size_t j = 0; j < ids.size(); ++j) stats.triangulated += pts[j].keep ? 1 : 0;
   for (std::size_t j = 0; j < ids.size(); ++j)
     if (pts[j].keep)
       entries.push_back({obs[ids[j]].front(), static_cast<std::uint32_t>(obs[ids[j]].size()),
@@ -489,7 +257,7 @@ std::size_t gross_outlier_phase(const SimParams& p, const std::vector<Pose>& kp,
     V3 w = V3::Zero();
     for (int attempt = 0; attempt < 8; ++attempt) {
       w = kp[k].c + dir * (base * (1.5 + (p.gross_distance - 1.5) * r.uniform()));
-      if (!md || md->distance(w) > 0.1) break;
+      if (!md || md->distance(w) > 0.1 * p.length_scale) break;
     }
     entries.push_back(
         {static_cast<std::uint32_t>(k),
@@ -517,7 +285,7 @@ std::vector<Pose> drift_phase(const SimParams& p, const std::vector<Pose>& frame
     const Pose& b = frames[f];
     const Eigen::Matrix3d dR = a.R.transpose() * b.R;
     const V3 dt = a.R.transpose() * (b.c - a.c);
-    const double step = (b.c - a.c).norm() + 0.1 * Eigen::AngleAxisd(dR).angle();
+    const double step = (b.c - a.c).norm() + 0.1 * p.length_scale * Eigen::AngleAxisd(dR).angle();
     Rng r(stream_seed(seed, kDrift, f));
     const V3 nt = normal3(r) * (p.drift_translation * std::sqrt(step));
     const V3 nr = normal3(r) * (p.drift_rotation * std::sqrt(step));
@@ -595,7 +363,9 @@ void output_phase(const std::vector<Entry>& entries, const std::vector<Pose>& fr
     R.groundtruth.push_back(stamps[f], frames[f].c, Quat(frames[f].R));
     Rng r(stream_seed(seed, kFrameNoise, f));
     const V3 c = est[f].c + normal3(r) * p.frame_noise;
-    const Eigen::Matrix3d Rf = est[f].R * small_rotation(normal3(r) * p.frame_noise);
+    // frame_noise is metres; its rotational jitter is the same number in radians at scale 1
+    const Eigen::Matrix3d Rf =
+        est[f].R * small_rotation(normal3(r) * (p.frame_noise / p.length_scale));
     R.estimated.push_back(stamps[f], Sx.apply(c), Rq * Quat(Rf));
   }
   for (std::size_t k = 0; k < kfi.size(); ++k) {
@@ -609,16 +379,36 @@ void output_phase(const std::vector<Entry>& entries, const std::vector<Pose>& fr
 
 /// Reference: dense surface samples, and those visible from at least one keyframe.
 void reference_phase(const Scene& S, const std::vector<Pose>& kp, const Visibility& visible,
-                     std::uint64_t seed, const Parallel& par, SimResult& R) {
+                     double cloud_spacing, std::uint64_t seed, const Parallel& par, SimResult& R) {
   const SimParams& p = R.params;
   const Camera& cam = p.camera;
   const std::size_t K = kp.size();
   const auto t_ref = std::chrono::steady_clock::now();
-  std::vector<V3> dense;
-  if (!S.is_cloud())
+  std::vector<V3> dense, normal;
+  if (!S.is_cloud()) {
     dense = dense_samples(S.mesh, p.reference_spacing, seed, nullptr, par);
-  else
-    for (const auto& q : S.cloud.positions) dense.push_back(q.cast<double>());
+  } else {
+    // A scan sparser than reference_spacing gets that many samples per point on its tangent
+    // disc (radius half the median spacing), as the candidates do.
+    const double ratio = cloud_spacing / p.reference_spacing;
+    const auto per_point =
+        static_cast<std::size_t>(std::clamp(std::round(ratio * ratio), 1.0, 256.0));
+    for (std::size_t i = 0; i < S.cloud.size(); ++i) {
+      const V3 q = S.cloud.positions[i].cast<double>(), n = S.cloud.normals[i].cast<double>();
+      const V3 e1 = n.unitOrthogonal(), e2 = n.cross(e1);
+      Rng r(stream_seed(seed, kReference, i, 3));
+      for (std::size_t c = 0; c < per_point; ++c) {
+        V3 x = q;
+        if (c > 0) {
+          const double rad = 0.5 * cloud_spacing * std::sqrt(r.uniform());
+          const double th = 2 * kPi * r.uniform();
+          x += rad * (std::cos(th) * e1 + std::sin(th) * e2);
+        }
+        dense.push_back(x);
+        normal.push_back(n);
+      }
+    }
+  }
   std::vector<std::uint8_t> vis(dense.size(), 0);
   par.for_range(dense.size(), 1024, [&](std::size_t b, std::size_t e) {
     // neighbouring samples are usually seen by the same keyframe: try it first
@@ -627,7 +417,7 @@ void reference_phase(const Scene& S, const std::vector<Pose>& kp, const Visibili
       for (std::size_t j = 0; j < K; ++j) {
         const std::size_t k = j == 0 ? last : (j <= last ? j - 1 : j);
         const Projection pr = project(cam, kp[k], dense[i], p.min_depth, p.max_depth);
-        if (pr.ok && visible(k, dense[i], pr)) {
+        if (pr.ok && visible(k, dense[i], normal.empty() ? V3::Zero() : normal[i], pr)) {
           vis[i] = 1;
           last = k;
           break;
@@ -681,32 +471,56 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
   R.params = params;
   SimParams& p = R.params;
   const std::uint64_t seed = segment_seed(p.seed, p.segment);
-  if (!p.scene_file.empty())
+  V3 mean_normal = V3::Zero();
+  if (!p.scene_file.empty()) {
+    if (p.preset.starts_with("scan-") && !std::filesystem::exists(p.scene_file))
+      throw InputError("preset " + p.preset + " reads " + p.scene_file.string() +
+                       ", which does not exist: set SLAMPOST_DATA to the shared data folder (the "
+                       "one holding scans/), or run from beside it (../shared/data)");
     R.scene = load_scene(p.scene_file, p.scene_texture);
-  else
+    if (p.scale_to_scene) scale_lengths(p, scene_diagonal(R.scene) / kScanReferenceDiagonal);
+    if (R.scene.is_cloud()) {
+      if (!R.scene.cloud.has_normals())
+        R.scene.normals_source = estimate_cloud_normals(R.scene.cloud, par);
+      for (const auto& n : R.scene.cloud.normals) mean_normal += n.cast<double>();
+      mean_normal /= static_cast<double>(R.scene.cloud.size());
+    } else {
+      const TriangleMesh& m = R.scene.mesh;
+      double area = 0;
+      for (const auto& f : m.triangles) {
+        const V3 a = vtx(m, f[0]), n = (vtx(m, f[1]) - a).cross(vtx(m, f[2]) - a);
+        mean_normal += 0.5 * n;
+        area += 0.5 * n.norm();
+      }
+      if (area > 0) mean_normal /= area;
+    }
+  } else {
     R.scene = make_scene(p.scene, stream_seed(seed, kLayout));
+  }
   const Scene& S = R.scene;
+  R.stats.scene_normals = S.normals_source;
 
   std::vector<Pose> frames;
   std::vector<double> stamps;
-  trajectory_phase(p, S, seed, frames, stamps);
+  trajectory_phase(p, S, mean_normal, seed, frames, stamps);
   R.keyframe_frames = keyframe_phase(p, frames);
   std::vector<Pose> kp;
   for (std::size_t f : R.keyframe_frames) kp.push_back(frames[f]);
 
   double cloud_spacing = 0.0;
   const std::vector<Candidate> cand = candidate_phase(S, p, seed, par, R.stats, cloud_spacing);
-  const Visibility vis = visibility_phase(S, p.camera, kp, cloud_spacing, par);
+  const Visibility vis = visibility_phase(S, p, kp, cloud_spacing, par);
   const auto obs = detection_phase(p, cand, kp, vis, seed, par, R.stats);
   std::optional<search::MeshDistance> md;
   if (!S.is_cloud()) md.emplace(S.mesh);
-  std::vector<Entry> entries = map_point_phase(p, cand, obs, kp, md, seed, par);
+  std::vector<Entry> entries = map_point_phase(p, cand, obs, kp, md, seed, par, R.stats);
   const std::size_t n_gross = gross_outlier_phase(p, kp, vis, md, seed, entries);
   const std::vector<Pose> est = drift_phase(p, frames, seed);
   R.transform = transform_phase(p, seed);
   output_phase(entries, frames, stamps, est, seed, R);
-  reference_phase(S, kp, vis, seed, par, R);
+  reference_phase(S, kp, vis, cloud_spacing, seed, par, R);
   statistics_phase(entries, cand.size(), n_gross, par, R);
+  check_map_size(p, R.stats, S.is_cloud() || !S.mesh.triangles.empty() ? scene_diagonal(S) : 0.0);
   R.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return R;
 }

@@ -21,7 +21,10 @@ struct Scene {
   std::string name;
   TriangleMesh mesh;
   std::vector<float> texture;  ///< per triangle
-  PointCloud cloud;            ///< external dense cloud (only when mesh has no triangles)
+  /// External dense cloud (only when mesh has no triangles). simulate() gives it normals when
+  /// the file has none (normals_source says how) and culls back-facing points with them.
+  PointCloud cloud;
+  std::string normals_source;  ///< "file", "viewpoint" or "outward" (see estimate_cloud_normals)
   double cloud_texture = 0.5;
   bool is_cloud() const { return mesh.triangles.empty(); }
 };
@@ -62,8 +65,8 @@ SceneKind scene_kind_from_string(std::string_view s);
 /// lab room (7 x 6 x 3.2 m) with tables, crates and a whiteboard for a quadrotor flight.
 Scene make_scene(SceneKind kind, std::uint64_t layout_seed);
 
-/// Reads an external scene: a mesh (PLY/OFF with faces) or a dense cloud (PLY/PCD/XYZ).
-/// Units are taken as metres. Throws InputError for an empty file.
+/// Reads an external scene: a mesh (PLY/OFF with faces) or a dense cloud (PLY/PCD/XYZ, normals
+/// kept when the file has them). Units are taken as metres. Throws InputError for an empty file.
 Scene load_scene(const std::filesystem::path& path, double texture = 0.5);
 
 }  // namespace slampost::sim

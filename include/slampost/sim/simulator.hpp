@@ -38,6 +38,24 @@ struct Camera {
 /// the map spacing (or overflow).
 inline constexpr double kMinScale = 1e-4, kMaxScale = 1e4;
 
+/// The bounding-box diagonal (metres) of the scene that the presets' lengths are made for. A scene
+/// file with another diagonal D has every length of its parameters multiplied by
+/// D / kScanReferenceDiagonal (SimParams::scale_to_scene), so one preset serves a 20 cm object and
+/// a 100 m facade alike.
+inline constexpr double kScanReferenceDiagonal = 4.0;
+
+/// The camera path through a scene file (docs/SIMULATOR.md, "Scan scenes"):
+///  - Ring: an orbit around the bounding box, about its smallest extent, looking at the centre;
+///  - Front: a sweep past the box's largest face (spanned by its two largest extents), on the side
+///    the scan's normals face, at the distance where that face fills the image height, looking
+///    at it (as a person walking past a facade);
+///  - Flythrough: along the longest extent through the middle of the box, looking ahead and to
+///    both sides (a room or a corridor scanned from inside).
+enum class ScanPath { Ring, Front, Flythrough };
+std::string_view to_string(ScanPath p);
+/// "ring", "front", "flythrough"; throws ParameterError otherwise.
+ScanPath scan_path_from_string(std::string_view s);
+
 struct SimParams {
   std::string preset = "custom";
   std::uint64_t seed = 1;
@@ -49,6 +67,19 @@ struct SimParams {
   std::filesystem::path scene_file;       ///< external mesh/cloud; replaces `scene`
   double scene_texture = 0.5;             ///< texture weight of an external scene
   std::filesystem::path trajectory_file;  ///< TUM, world frame, metres; replaces the path
+  ScanPath path = ScanPath::Ring;         ///< the path through a scene file (no trajectory_file)
+  /// A scene file: multiply every length below (depths, keyframe spacing, baseline, drift, noise,
+  /// densities, reference spacing, map-frame translation) by the scene's bounding-box diagonal /
+  /// kScanReferenceDiagonal before simulating. The resolved values are in SimResult::params and
+  /// scenario.json. False: the lengths are taken as metres, as for the built-in scenes.
+  bool scale_to_scene = true;
+  /// Resolved by simulate(): the factor the lengths were multiplied by (1 for built-in scenes).
+  /// Every fixed length inside the simulator (z-buffer tolerance, ray epsilon, outlier margins)
+  /// is multiplied by it too, so a scene scaled by k gives the map scaled by k.
+  double length_scale = 1.0;
+  /// A map with fewer inlier points is an InputError that says why (nothing in the camera's
+  /// depth range, no visible surface, too few features observed often enough). 0: no check.
+  std::size_t min_map_points = 500;
   Camera camera;
   double frame_rate = 30.0;  ///< Hz, frames of the built-in path
   double duration =
@@ -102,10 +133,15 @@ struct SimParams {
   double reference_spacing = 0.02;  ///< m, dense surface sample spacing
 };
 
-/// The presets: "fr2-desk", "tum-indoor-10m", "malaga-10m", "lab-flight". Throws
+/// The presets: "fr2-desk", "tum-indoor-10m", "malaga-10m", "lab-flight" (built-in scenes), and
+/// the scan presets over the shared real scans "scan-office", "scan-table", "scan-milk",
+/// "scan-bunny" (scene_file under scan_data_dir()/scans; the file is read by simulate()). Throws
 /// ParameterError naming the allowed presets otherwise.
 SimParams preset(std::string_view name);
 std::vector<std::string> preset_names();
+/// The shared real data folder the scan presets read: $SLAMPOST_DATA, else ../shared/data from
+/// the current directory.
+std::filesystem::path scan_data_dir();
 
 /// Checks ranges; throws ParameterError.
 void validate(const SimParams& p);
@@ -123,6 +159,12 @@ struct Similarity {
 struct SimStats {
   std::size_t frames = 0, keyframes = 0, candidates = 0, detections = 0;
   double candidate_density = 0.0;  ///< per m^2 at texture 1, as used (after min_candidates)
+  /// Keyframe x candidate pairs inside the image and the depth range (what the too-few-points
+  /// error explains itself with, beside `detections`: the visible ones of those detected).
+  std::size_t in_view = 0;
+  /// Candidates observed by >= min_observations keyframes, and of those the triangulated ones.
+  std::size_t observed = 0, triangulated = 0;
+  std::string scene_normals;  ///< a cloud scene's normals: "file", "viewpoint", "outward", ""
   std::size_t points = 0, outliers = 0, gross_outliers = 0;
   double outlier_share = 0.0;
   double mean_observations = 0.0;

@@ -1,0 +1,222 @@
+// The scene's surface as the simulator sees it: candidate corners (mesh corners and edges, or a
+// cloud's points and their tangent discs) and the visibility test of each keyframe.
+#include "surface.hpp"
+
+#include <cmath>
+#include <limits>
+#include <unordered_map>
+
+#include "slampost/core/error.hpp"
+#include "slampost/search/spacing.hpp"
+
+namespace slampost::sim::detail {
+
+namespace {
+
+/// Sample uniformly on triangle (a, b, c).
+V3 on_triangle(Rng& r, const V3& a, const V3& b, const V3& c) {
+  double u = r.uniform(), v = r.uniform();
+  if (u + v > 1) {
+    u = 1 - u;
+    v = 1 - v;
+  }
+  return a + u * (b - a) + v * (c - a);
+}
+
+}  // namespace
+
+/// Dense area-uniform samples of the mesh, `spacing` apart on average; per-triangle streams.
+std::vector<V3> dense_samples(const TriangleMesh& m, double spacing, std::uint64_t seed,
+                              std::vector<std::uint32_t>* tri_of, const Parallel& par) {
+  const std::size_t T = m.triangles.size();
+  std::vector<std::size_t> offset(T + 1, 0);
+  for (std::size_t t = 0; t < T; ++t) {
+    const auto& f = m.triangles[t];
+    const double area =
+        0.5 * (vtx(m, f[1]) - vtx(m, f[0])).cross(vtx(m, f[2]) - vtx(m, f[0])).norm();
+    Rng r(stream_seed(seed, kReference, t, 1));
+    offset[t + 1] =
+        offset[t] + static_cast<std::size_t>(std::floor(area / (spacing * spacing) + r.uniform()));
+  }
+  if (offset[T] > 20'000'000)
+    throw ParameterError("reference spacing too small: more than 20 million samples");
+  std::vector<V3> out(offset[T]);
+  if (tri_of) tri_of->resize(offset[T]);
+  par.for_range(T, 256, [&](std::size_t b, std::size_t e) {
+    for (std::size_t t = b; t < e; ++t) {
+      Rng r(stream_seed(seed, kReference, t, 2));
+      const auto& f = m.triangles[t];
+      for (std::size_t k = offset[t]; k < offset[t + 1]; ++k) {
+        out[k] = on_triangle(r, vtx(m, f[0]), vtx(m, f[1]), vtx(m, f[2]));
+        if (tri_of) (*tri_of)[k] = static_cast<std::uint32_t>(t);
+      }
+    }
+  });
+  return out;
+}
+
+namespace {
+
+/// Candidate image corners: area samples weighted by texture, plus samples along feature edges
+/// (boundary edges and edges with a dihedral angle > 30 degrees).
+std::vector<Candidate> mesh_candidates(const Scene& s, const SimParams& p, std::uint64_t seed,
+                                       double* density_used) {
+  const TriangleMesh& m = s.mesh;
+  const std::size_t T = m.triangles.size();
+  std::vector<Candidate> out;
+  std::vector<V3> normal(T);
+  // Small scenes (an external object scan) get at least min_candidates candidates.
+  double weighted_area = 0;
+  for (std::size_t t = 0; t < T; ++t) {
+    const auto& f = m.triangles[t];
+    weighted_area += 0.5 * (vtx(m, f[1]) - vtx(m, f[0])).cross(vtx(m, f[2]) - vtx(m, f[0])).norm() *
+                     s.texture[t];
+  }
+  const double boost =
+      weighted_area * p.candidate_density < static_cast<double>(p.min_candidates) &&
+              weighted_area > 0
+          ? static_cast<double>(p.min_candidates) / (weighted_area * p.candidate_density)
+          : 1.0;
+  *density_used = p.candidate_density * boost;
+  for (std::size_t t = 0; t < T; ++t) {
+    const auto& f = m.triangles[t];
+    const V3 a = vtx(m, f[0]), b = vtx(m, f[1]), c = vtx(m, f[2]);
+    const V3 n = (b - a).cross(c - a);
+    normal[t] = n.norm() > 0 ? V3(n.normalized()) : V3::Zero();
+    const double area = 0.5 * n.norm();
+    const double tex = s.texture[t];
+    Rng r(stream_seed(seed, kCandidate, t));
+    const auto k = static_cast<std::size_t>(
+        std::floor(area * p.candidate_density * boost * tex + r.uniform()));
+    for (std::size_t i = 0; i < k; ++i)
+      out.push_back(
+          {on_triangle(r, a, b, c), static_cast<float>(tex), static_cast<std::int64_t>(t)});
+  }
+  // edges: key (min vertex, max vertex) -> first triangle, second triangle, count
+  struct EdgeUse {
+    std::uint32_t t0 = 0, t1 = 0;
+    int count = 0;
+  };
+  std::unordered_map<std::uint64_t, EdgeUse> edges;
+  edges.reserve(T * 3);
+  auto key = [](std::uint32_t a, std::uint32_t b) {
+    return (static_cast<std::uint64_t>(std::min(a, b)) << 32) | std::max(a, b);
+  };
+  for (std::size_t t = 0; t < T; ++t)
+    for (int e = 0; e < 3; ++e) {
+      EdgeUse& u = edges[key(m.triangles[t][e], m.triangles[t][(e + 1) % 3])];
+      if (u.count == 0)
+        u.t0 = static_cast<std::uint32_t>(t);
+      else if (u.count == 1)
+        u.t1 = static_cast<std::uint32_t>(t);
+      ++u.count;
+    }
+  const double cos30 = std::cos(30.0 * kPi / 180.0);
+  for (std::size_t t = 0; t < T; ++t)
+    for (int e = 0; e < 3; ++e) {
+      const std::uint32_t ia = m.triangles[t][e], ib = m.triangles[t][(e + 1) % 3];
+      const EdgeUse& u = edges[key(ia, ib)];
+      if (u.t0 != t) continue;  // each edge once, from its first triangle
+      const bool feature =
+          u.count == 1 || u.count > 2 || std::abs(normal[u.t0].dot(normal[u.t1])) < cos30;
+      if (!feature) continue;
+      const V3 a = vtx(m, ia), b = vtx(m, ib);
+      const auto& f = m.triangles[t];
+      const V3 centroid = (vtx(m, f[0]) + vtx(m, f[1]) + vtx(m, f[2])) / 3.0;
+      const double tex = s.texture[t];
+      Rng r(stream_seed(seed, kEdge, t, static_cast<std::uint64_t>(e)));
+      const auto k = static_cast<std::size_t>(
+          std::floor((b - a).norm() * p.edge_density * boost * tex + r.uniform()));
+      for (std::size_t i = 0; i < k; ++i) {
+        const V3 q = a + r.uniform() * (b - a);
+        const V3 in = centroid - q;  // nudge 1 mm into the triangle so it lies on it
+        const V3 pt = q + in * std::min(1.0, 0.001 * p.length_scale / std::max(in.norm(), 1e-12));
+        out.push_back({pt, static_cast<float>(tex * p.edge_weight), static_cast<std::int64_t>(t)});
+      }
+    }
+  return out;
+}
+
+}  // namespace
+
+/// Candidate corners of the scene (mesh corners and edges, or a subsample of a cloud scene).
+std::vector<Candidate> candidate_phase(const Scene& S, const SimParams& p, std::uint64_t seed,
+                                       const Parallel& par, SimStats& stats,
+                                       double& cloud_spacing) {
+  if (!S.is_cloud()) return mesh_candidates(S, p, seed, &stats.candidate_density);
+  std::vector<Candidate> cand;
+  const double sp = search::compute_spacing(S.cloud, par).median;
+  cloud_spacing = sp;
+  const double n = static_cast<double>(S.cloud.size());
+  // Expected candidates per scan point; above 1 (a small scan), the extra ones lie on the
+  // point's tangent disc of radius half the spacing, as corners between the scan's samples.
+  const double lambda = std::min(64.0, std::max(p.candidate_density * sp * sp * S.cloud_texture,
+                                                static_cast<double>(p.min_candidates) / n));
+  stats.candidate_density = sp > 0 ? lambda / (sp * sp) : 0.0;
+  const double whole = std::floor(lambda), frac = lambda - whole;
+  for (std::size_t i = 0; i < S.cloud.size(); ++i) {
+    Rng r(stream_seed(seed, kCandidate, i));
+    const auto count = static_cast<std::size_t>(whole) + (r.uniform() < frac ? 1 : 0);
+    const V3 q = S.cloud.positions[i].cast<double>(), nrm = S.cloud.normals[i].cast<double>();
+    const V3 e1 = nrm.unitOrthogonal(), e2 = nrm.cross(e1);
+    for (std::size_t c = 0; c < count; ++c) {
+      V3 x = q;
+      if (c > 0) {
+        const double rad = 0.5 * sp * std::sqrt(r.uniform()), th = 2 * kPi * r.uniform();
+        x += rad * (std::cos(th) * e1 + std::sin(th) * e2);
+      }
+      cand.push_back({x, static_cast<float>(S.cloud_texture), -1, nrm});
+    }
+  }
+  return cand;
+}
+
+Visibility visibility_phase(const Scene& S, const SimParams& p, const std::vector<Pose>& kp,
+                            double cloud_spacing, const Parallel& par) {
+  const Camera& cam = p.camera;
+  Visibility v;
+  v.cloud = S.is_cloud();
+  v.kp = &kp;
+  v.length_scale = p.length_scale;
+  if (!v.cloud) {
+    v.caster = RayCaster(S.mesh);
+    return v;
+  }
+  const std::size_t K = kp.size();
+  v.zb.resize(K);
+  const double splat = 4.0 * cloud_spacing;
+  par.for_range(K, 1, [&](std::size_t b, std::size_t e) {
+    for (std::size_t k = b; k < e; ++k) {
+      ZBuffer& z = v.zb[k];
+      z.splat = splat;
+      z.floor = 0.03 * p.length_scale;
+      z.w = (cam.width + kZCell - 1) / kZCell;
+      z.h = (cam.height + kZCell - 1) / kZCell;
+      z.z.assign(static_cast<std::size_t>(z.w) * z.h, std::numeric_limits<float>::infinity());
+      for (const auto& q : S.cloud.positions) {
+        const Projection pr = project(cam, kp[k], q.cast<double>(), 1e-6, 1e30);
+        if (!pr.ok) continue;
+        // Each point is a square splat of half-width 4 x the cloud's median spacing, written
+        // into every cell it overlaps (at most 8 cells either side): a surface sampled at that
+        // spacing leaves no hole to see through.
+        const double ru = cam.fx * splat / pr.z, rv = cam.fy * splat / pr.z;
+        const int ci = static_cast<int>(pr.u) / kZCell, cj = static_cast<int>(pr.v) / kZCell;
+        auto cell = [](double x) {
+          return static_cast<int>(std::floor(std::clamp(x, -1e6, 1e6) / kZCell));
+        };
+        const int i0 = std::max({0, ci - 8, cell(pr.u - ru)});
+        const int i1 = std::min({z.w - 1, ci + 8, cell(pr.u + ru)});
+        const int j0 = std::max({0, cj - 8, cell(pr.v - rv)});
+        const int j1 = std::min({z.h - 1, cj + 8, cell(pr.v + rv)});
+        for (int j = j0; j <= j1; ++j)
+          for (int i = i0; i <= i1; ++i) {
+            float& d = z.z[static_cast<std::size_t>(j) * z.w + i];
+            d = std::min(d, static_cast<float>(pr.z));
+          }
+      }
+    }
+  });
+  return v;
+}
+
+}  // namespace slampost::sim::detail

@@ -1,0 +1,277 @@
+// Scan scenes (issue 24): the shared real scans on every path, at every scale; hidden surface
+// never mapped; too few points an error with its reason.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "slampost/core/error.hpp"
+#include "slampost/core/random.hpp"
+#include "slampost/io/cloud_io.hpp"
+#include "slampost/io/file.hpp"
+#include "slampost/search/kdtree.hpp"
+#include "slampost/sim/simulator.hpp"
+#include "test_util.hpp"
+
+using namespace slampost;
+using V3 = Eigen::Vector3d;
+
+namespace {
+
+struct ScanCase {
+  const char* preset;
+  const char* file;
+};
+const ScanCase kScans[] = {{"scan-office", "scans/office1.pcd"},
+                           {"scan-table", "scans/table_scene_mug_stereo_textured.pcd"},
+                           {"scan-milk", "scans/milk.pcd"},
+                           {"scan-bunny", "scans/bun0.pcd"}};
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+/// Distance of x to the scan's surface: to the tangent plane of the nearest scan sample (its
+/// normal from the file, else the plane of its 8 nearest samples), at most the distance to it.
+double surface_distance(const search::KdTree& scan, const PointCloud& cloud, const V3& x) {
+  std::uint32_t s;
+  double d2;
+  scan.nearest(x.cast<float>(), &s, &d2);
+  const V3 q = cloud.positions[s].cast<double>();
+  V3 nrm;
+  if (cloud.has_normals()) {
+    nrm = cloud.normals[s].cast<double>().normalized();
+  } else {
+    std::uint32_t idx[8];
+    double dd[8];
+    const std::size_t n = scan.knn(cloud.positions[s], 8, idx, dd);
+    V3 mean = V3::Zero();
+    for (std::size_t i = 0; i < n; ++i) mean += scan.points()[idx[i]].cast<double>();
+    mean /= static_cast<double>(n);
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (std::size_t i = 0; i < n; ++i) {
+      const V3 d = scan.points()[idx[i]].cast<double>() - mean;
+      cov += d * d.transpose();
+    }
+    nrm = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvectors().col(0);
+  }
+  return std::min(std::abs((x - q).dot(nrm)), std::sqrt(d2));
+}
+
+/// The map back in the world by the simulator's own Sim(3) (drift left in).
+std::vector<V3> map_in_world(const sim::SimResult& r) {
+  std::vector<V3> out;
+  const sim::Similarity& T = r.transform;
+  for (const auto& p : r.map.positions)
+    out.push_back(T.rotation.transpose() * (p.cast<double>() - T.translation) / T.scale);
+  return out;
+}
+
+}  // namespace
+
+// Every shared scan on every path: a map of at least min_map_points inliers whose median distance
+// to the scan is within the configured noise, outliers farther; or, where the path cannot see
+// the scan (a flythrough of a carton), the error that says why.
+TEST(ScanScenes, EverySharedScanOnEveryPath) {
+  SLAMPOST_REQUIRE_DATA("scans/office1.pcd");
+  for (const ScanCase& sc : kScans) {
+    const PointCloud scan = io::read_cloud(test::data_file(sc.file)).cloud;
+    const search::KdTree tree(scan);
+    for (const char* path : {"ring", "front", "flythrough"}) {
+      SCOPED_TRACE(std::string(sc.preset) + " " + path);
+      sim::SimParams p = sim::preset(sc.preset);
+      p.scene_file = test::data_file(sc.file);
+      p.path = sim::scan_path_from_string(path);
+      sim::SimResult r;
+      try {
+        r = sim::simulate(p, Parallel{2});
+      } catch (const InputError& e) {
+        // Only a path that flies through a closed small object may fail, and it says why.
+        EXPECT_EQ(std::string(path), "flythrough");
+        EXPECT_NE(std::string(e.what()).find("min_map_points"), std::string::npos) << e.what();
+        continue;
+      }
+      const auto& lab = r.map.find_attribute("is_outlier")->values;
+      const std::vector<V3> w = map_in_world(r);
+      std::vector<double> din, dout, sig;
+      for (std::size_t i = 0; i < w.size(); ++i) {
+        const double d = surface_distance(tree, scan, w[i]);
+        if (lab[i]) {
+          dout.push_back(d);
+        } else {
+          din.push_back(d);
+          sig.push_back(r.sigma[i]);
+        }
+      }
+      ASSERT_GE(din.size(), p.min_map_points);
+      // sigma is the 3-D noise's standard deviation; the distance to the surface is one component
+      // of it plus the drift of the path, so the median is well within sigma.
+      const double s = median(sig), mi = median(din), mo = median(dout);
+      EXPECT_LE(mi, s) << "inlier median " << mi << " noise " << s;
+      EXPECT_GT(mo, 3 * mi) << "outlier median " << mo << " inlier median " << mi;
+      std::printf(
+          "  %-12s %-10s %6zu points %4zu keyframes  inlier median %.3g (noise %.3g)  "
+          "outlier median %.3g  length scale %.3g\n",
+          sc.preset, path, r.map.size(), r.keyframes.size(), mi, s, mo, r.params.length_scale);
+    }
+  }
+}
+
+// The same scan scaled by 0.01 and by 100 gives the same map scaled: the same number of points
+// (within 1 %) at the scaled positions (98 % within 1e-4 of the diagonal).
+TEST(ScanScenes, ScaleInvariance) {
+  SLAMPOST_REQUIRE_DATA("scans/milk.pcd");
+  for (const ScanCase& sc : {kScans[2], kScans[3], kScans[0]}) {
+    SCOPED_TRACE(sc.preset);
+    sim::SimParams p = sim::preset(sc.preset);
+    p.scene_file = test::data_file(sc.file);
+    p.scale = 1.0;  // monocular presets: the same map-frame scale for every size
+    const sim::SimResult base = sim::simulate(p, Parallel{2});
+    const PointCloud scan = io::read_cloud(p.scene_file).cloud;
+    const double diag = (bounding_box(base.map).extent().cast<double>()).norm();
+    for (double k : {0.01, 100.0}) {
+      SCOPED_TRACE(k);
+      PointCloud scaled;
+      scaled.positions = scan.positions;
+      for (auto& q : scaled.positions) q = (q.cast<double>() * k).cast<float>();
+      scaled.normals = scan.normals;
+      const auto dir = test::temp_dir();
+      io::write_cloud(dir / "scaled.ply", scaled);
+      sim::SimParams q = p;
+      q.scene_file = dir / "scaled.ply";
+      const sim::SimResult r = sim::simulate(q, Parallel{2});
+      EXPECT_NEAR(r.params.length_scale, k * base.params.length_scale,
+                  1e-5 * k * base.params.length_scale);
+      const double n0 = static_cast<double>(base.map.size()),
+                   n1 = static_cast<double>(r.map.size());
+      EXPECT_LE(std::abs(n1 - n0), 0.01 * n0) << n0 << " vs " << n1;
+      const search::KdTree t0(base.map);
+      std::size_t close = 0;
+      for (const auto& x : r.map.positions) {
+        std::uint32_t i;
+        double d2;
+        t0.nearest((x.cast<double>() / k).cast<float>(), &i, &d2);
+        if (std::sqrt(d2) <= 1e-4 * diag) ++close;
+      }
+      EXPECT_GE(static_cast<double>(close), 0.98 * n1) << close << " of " << n1;
+    }
+  }
+}
+
+// A surface hidden behind the scan from every keyframe is never mapped: a small patch behind a
+// large wall, the front path in front of the wall.
+TEST(ScanScenes, HiddenSurfaceIsNeverMapped) {
+  PointCloud scene;
+  Rng rng(7);
+  for (int i = 0; i < 60000; ++i)  // the wall: 8 x 6 m at y = 2
+    scene.positions.emplace_back(static_cast<float>(8 * rng.uniform()), 2.0f,
+                                 static_cast<float>(6 * rng.uniform()));
+  for (int i = 0; i < 20000; ++i)  // the hidden patch: 1 x 1 m at y = 3, behind its middle
+    scene.positions.emplace_back(static_cast<float>(3.5 + rng.uniform()), 3.0f,
+                                 static_cast<float>(2.5 + rng.uniform()));
+  const auto dir = test::temp_dir();
+  io::write_cloud(dir / "wall.ply", scene);
+  sim::SimParams p = sim::preset("fr2-desk");
+  p.scene_file = dir / "wall.ply";
+  p.path = sim::ScanPath::Front;
+  const sim::SimResult r = sim::simulate(p, Parallel{2});
+  ASSERT_GE(r.map.size(), 500u);
+  EXPECT_EQ(r.stats.scene_normals, "viewpoint");
+  const auto& lab = r.map.find_attribute("is_outlier")->values;
+  std::size_t on_wall = 0;
+  for (std::size_t i = 0; i < r.map.size(); ++i) {
+    if (lab[i]) continue;
+    EXPECT_LT(r.surface[i].y(), 2.5) << "map point " << i << " is on the hidden patch";
+    on_wall += r.surface[i].y() < 2.5;
+  }
+  EXPECT_GE(on_wall, 500u);
+  for (const auto& q : r.reference.positions) EXPECT_LT(q.y(), 2.5f);
+  // Every keyframe is on the wall's front side.
+  for (const auto& c : r.keyframes_gt.positions) EXPECT_LT(c.y(), 2.0);
+}
+
+// A scene whose lengths do not fit the cameras fails with the reason, never exits 0 empty.
+TEST(ScanScenes, TooFewPointsSaysWhy) {
+  PointCloud scene;
+  Rng rng(3);
+  for (int i = 0; i < 50000; ++i)  // a 40 m x 15 m facade
+    scene.positions.emplace_back(static_cast<float>(40 * rng.uniform()), 0.0f,
+                                 static_cast<float>(15 * rng.uniform()));
+  const auto dir = test::temp_dir();
+  io::write_cloud(dir / "facade.ply", scene);
+  sim::SimParams p = sim::preset("fr2-desk");
+  p.scene_file = dir / "facade.ply";
+  p.scale_to_scene = false;  // 6 m of depth range in front of a 40 m facade
+  try {
+    (void)sim::simulate(p, Parallel{2});
+    ADD_FAILURE() << "expected an InputError";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("0 inlier points"), std::string::npos) << m;
+    EXPECT_NE(m.find("depth range"), std::string::npos) << m;
+    EXPECT_NE(m.find("--no-scene-scaling"), std::string::npos) << m;
+  }
+  // Scaled to the scene (the default), the same facade gives a map on the ring and front paths.
+  p.scale_to_scene = true;
+  for (auto path : {sim::ScanPath::Ring, sim::ScanPath::Front}) {
+    p.path = path;
+    const sim::SimResult r = sim::simulate(p, Parallel{2});
+    EXPECT_GE(r.map.size() - r.stats.outliers, 500u);
+    EXPECT_NEAR(r.params.length_scale, std::hypot(40.0, 15.0) / sim::kScanReferenceDiagonal, 0.05);
+  }
+}
+
+namespace {
+
+int run_cli(const std::string& args, std::string* out) {
+  const std::string cmd = std::string(SLAMPOST_CLI) + " " + args + " 2>&1";
+  FILE* f = popen(cmd.c_str(), "r");
+  if (!f) return -1;
+  char buf[4096];
+  std::size_t n;
+  out->clear();
+  while ((n = fread(buf, 1, sizeof buf, f)) > 0) out->append(buf, n);
+  const int st = pclose(f);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+}  // namespace
+
+// The CLI: --path picks the path, --no-scene-scaling takes lengths as metres (and then fails on
+// a facade, exit 1 with the reason), scenario.json records how the scene was resolved.
+TEST(ScanScenes, CliPathsScalingAndTheError) {
+  PointCloud scene;
+  Rng rng(11);
+  for (int i = 0; i < 30000; ++i)
+    scene.positions.emplace_back(static_cast<float>(30 * rng.uniform()), 0.0f,
+                                 static_cast<float>(10 * rng.uniform()));
+  const auto dir = test::temp_dir();
+  io::write_cloud(dir / "facade.ply", scene);
+  const std::string f = (dir / "facade.ply").string();
+  std::string out;
+  EXPECT_EQ(
+      run_cli("simulate --scene " + f + " --no-scene-scaling --out " + (dir / "a").string(), &out),
+      1);
+  EXPECT_NE(out.find("depth range"), std::string::npos) << out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "a" / "map.ply"));
+  ASSERT_EQ(
+      run_cli("simulate --scene " + f + " --path front -q --out " + (dir / "b").string(), &out), 0)
+      << out;
+  const std::string sj = io::read_file(dir / "b" / "scenario.json");
+  EXPECT_NE(sj.find("\"path\": \"front\""), std::string::npos) << sj;
+  EXPECT_NE(sj.find("\"length_scale\""), std::string::npos);
+  EXPECT_NE(sj.find("\"normals\": \"viewpoint\""), std::string::npos);
+  EXPECT_EQ(
+      run_cli("simulate --scene " + f + " --path sideways --out " + (dir / "c").string(), &out),
+      2);  // a parameter error
+  EXPECT_NE(out.find("sideways"), std::string::npos) << out;
+}
