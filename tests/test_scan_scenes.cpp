@@ -2,6 +2,7 @@
 // never mapped; too few points an error with its reason.
 #include <gtest/gtest.h>
 
+#include <stdlib.h>
 #include <sys/wait.h>
 
 #include <Eigen/Eigenvalues>
@@ -113,6 +114,13 @@ TEST(ScanScenes, EverySharedScanOnEveryPath) {
         }
       }
       ASSERT_GE(din.size(), p.min_map_points);
+      // The observing keyframes of every map point, as for the built-in presets.
+      ASSERT_EQ(r.observer_offsets.size(), r.map.size() + 1);
+      const auto& nobs = r.map.find_attribute("observations")->values;
+      for (std::size_t i = 0; i < r.map.size(); ++i) {
+        if (lab[i]) continue;
+        ASSERT_EQ(r.observer_offsets[i + 1] - r.observer_offsets[i], nobs[i]) << "point " << i;
+      }
       // sigma is the 3-D noise's standard deviation; the distance to the surface is one component
       // of it plus the drift of the path, so the median is well within sigma.
       const double s = median(sig), mi = median(din), mo = median(dout);
@@ -274,4 +282,23 @@ TEST(ScanScenes, CliPathsScalingAndTheError) {
       run_cli("simulate --scene " + f + " --path sideways --out " + (dir / "c").string(), &out),
       2);  // a parameter error
   EXPECT_NE(out.find("sideways"), std::string::npos) << out;
+}
+
+// A scan preset is a sweep dataset like any other (the data folder from SLAMPOST_DATA).
+TEST(ScanScenes, ScanPresetInASweep) {
+  SLAMPOST_REQUIRE_DATA("scans/milk.pcd");
+  // the child process finds the data where this test does
+  ::setenv("SLAMPOST_DATA", std::filesystem::absolute(test::data_dir()).c_str(), 1);
+  const auto dir = test::temp_dir();
+  io::write_file_atomic(dir / "s.yaml",
+                        "datasets:\n  - preset: scan-milk\nchain:\n  - one-of: [none, "
+                        "{statistical: {k: 10, std: [1.0, 2.0]}}]\nevaluate:\n  tau: 0.005\n");
+  std::string out;
+  ASSERT_EQ(run_cli("sweep " + (dir / "s.yaml").string() + " --out " + (dir / "o").string() + " -q",
+                    &out),
+            0)
+      << out;
+  const std::string csv = io::read_file(dir / "o" / "results.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 4) << csv;  // header + 3 rows
+  EXPECT_NE(csv.find("scan-milk/seed1/seg0"), std::string::npos);
 }
