@@ -9,6 +9,7 @@
 
 #include "slampost/core/error.hpp"
 #include "slampost/filters/outlier.hpp"
+#include "slampost/filters/visibility.hpp"
 #include "slampost/filters/vslam.hpp"
 #include "slampost/pipeline/pipeline.hpp"
 #include "slampost/pipeline/stage.hpp"
@@ -261,4 +262,58 @@ TEST(Stage, ResultsSerialiseThemselves) {
   EXPECT_EQ(m["seconds"]["total"].get<double>(), u.mls.seconds.total);
   // Round trip through text: the numbers are exact.
   EXPECT_EQ(nlohmann::ordered_json::parse(ju.dump()), ju);
+}
+
+// An upsampler's free_space equals the visibility filter with the input as the rays' ends, on
+// the upsampler's own output: the same kept points in the same order; a false-match cluster in
+// front of a wall loses the blob the dilation grew around it, the wall keeps its own.
+TEST(Stage, UpsamplerFreeSpaceDropsWhatTheRaysPassThrough) {
+  PointCloud c;
+  std::vector<double> kf;
+  for (int i = -30; i <= 30; ++i)
+    for (int j = -30; j <= 30; ++j) {  // the wall at y = 3, seen from the origin
+      c.positions.emplace_back(0.02f * static_cast<float>(i), 3.0f, 0.02f * static_cast<float>(j));
+      kf.push_back(0);
+    }
+  for (int i = 0; i < 5; ++i)  // a cluster of false matches at y = 1.5, on the rays to the wall
+    for (int j = 0; j < 5; ++j) {
+      c.positions.emplace_back(0.01f * static_cast<float>(i), 1.5f, 0.01f * static_cast<float>(j));
+      kf.push_back(1);
+    }
+  c.add_attribute("first_keyframe", ScalarType::Int32).values = kf;
+  Trajectory cams;
+  cams.push_back(0.0, Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity());
+  cams.push_back(1.0, Eigen::Vector3d(0.1, 0, 0), Eigen::Quaterniond::Identity());
+  const Parallel par{2};
+  Stage v = make_stage("voxel-grid-dilation", "here");
+  v.set("search_radius", search::Length{3.0, true});
+  v.set("iterations", 2.0);
+  const StageResult plain = run_stage(v, c, {&cams, par});
+  v.set("free_space", true);
+  const StageResult carved = run_stage(v, c, {&cams, par});
+  // The oracle: the filter called directly on the plain output.
+  const double m = search::compute_spacing(c, par).median;
+  filters::VisibilityParams vp;
+  vp.ray_ends = &c;
+  vp.tolerance = 0.5 * m;
+  vp.margin = 4 * m;
+  vp.min_rays = 1;
+  vp.support_radius = 3 * m;
+  vp.support_neighbors = 4;
+  const auto f = filters::visibility_filter(plain.mls.cloud, cams, vp);
+  ASSERT_GT(f.removed.size(), 0u);
+  EXPECT_EQ(carved.mls.cloud.positions, plain.mls.cloud.select(f.kept).positions);
+  std::size_t near_cluster = 0, near_wall_plain = 0, near_wall_carved = 0;
+  for (const auto& q : plain.mls.cloud.positions) near_wall_plain += q.y() > 2.9f;
+  for (const auto& q : carved.mls.cloud.positions) {
+    near_wall_carved += q.y() > 2.9f;
+    near_cluster += q.y() < 2.0f;
+  }
+  EXPECT_LE(near_cluster, 10u);  // at most the cluster's far face (within the margin)
+  EXPECT_EQ(near_wall_carved, near_wall_plain);
+  // Without keyframes it is an error naming the stage.
+  const std::string e = error_of([&] { run_stage(v, c, {nullptr, par}); });
+  EXPECT_NE(e.find("here: voxel-grid-dilation with free_space needs the keyframe"),
+            std::string::npos)
+      << e;
 }

@@ -229,3 +229,58 @@ TEST(Visibility, SimulatorListsTheObservingKeyframes) {
   }
   EXPECT_EQ(listed, n - s.stats.gross_outliers);
 }
+
+// Rays to another cloud's points (ray_ends, as an upsampler's free_space uses them): the counts
+// equal brute force over every (ray, point) pair, none excluded as a ray's own, for 1 and 2
+// threads; support is counted among the ray ends.
+TEST(Visibility, RaysToAnotherCloudMatchBruteForce) {
+  std::mt19937_64 g(17);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  PointCloud ends, queries;
+  std::vector<double> kf;
+  for (int i = 0; i < 400; ++i) {
+    ends.positions.emplace_back(u(g), u(g), 2.0f + 0.05f * u(g));
+    kf.push_back(i % 3);
+  }
+  ends.add_attribute("first_keyframe", ScalarType::Int32).values = kf;
+  for (int i = 0; i < 3000; ++i) queries.positions.emplace_back(u(g), u(g), 2.2f * u(g));
+  queries.positions.push_back(ends.positions[5]);  // a ray's own end point, never excluded
+  const std::vector<Eigen::Vector3d> cams{{0.2, 0.5, 0}, {0.8, 0.5, 0}, {0.5, 0.1, 0.3}};
+  const Trajectory traj = poses(cams);
+  const double tol = 0.02, margin = 0.05;
+  std::vector<std::uint32_t> expect(queries.size(), 0);
+  for (std::size_t i = 0; i < ends.size(); ++i) {
+    const Eigen::Vector3d o = cams[static_cast<std::size_t>(kf[i])];
+    const Eigen::Vector3d d = ends.positions[i].cast<double>() - o;
+    const double L = d.norm(), reach = L - margin;
+    const Eigen::Vector3d dir = d / L;
+    for (std::size_t q = 0; q < queries.size(); ++q) {
+      const Eigen::Vector3d v = queries.positions[q].cast<double>() - o;
+      const double depth = v.dot(dir);
+      if (depth > 0 && depth < reach && (v - depth * dir).squaredNorm() <= tol * tol) ++expect[q];
+    }
+  }
+  for (int threads : {1, 2}) {
+    filters::VisibilityParams p;
+    p.ray_ends = &ends;
+    p.tolerance = tol;
+    p.margin = margin;
+    p.min_rays = 1;
+    p.parallel = Parallel{threads};
+    const auto r = filters::visibility_filter(queries, traj, p);
+    EXPECT_EQ(r.rays_through, expect) << threads << " threads";
+    EXPECT_EQ(r.rays, ends.size());
+    EXPECT_EQ(r.kept.size() + r.removed.size(), queries.size());
+    EXPECT_GT(r.removed.size(), 100u);
+  }
+  // Support among the ends: with more neighbours required than any end has, nothing carves.
+  filters::VisibilityParams p;
+  p.ray_ends = &ends;
+  p.tolerance = tol;
+  p.margin = margin;
+  p.support_radius = 1e-6;
+  p.support_neighbors = 1;
+  const auto r = filters::visibility_filter(queries, traj, p);
+  EXPECT_EQ(r.unsupported, ends.size());
+  EXPECT_TRUE(r.removed.empty());
+}

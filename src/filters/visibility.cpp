@@ -145,19 +145,27 @@ VisibilityResult visibility_filter(const PointCloud& cloud, const Trajectory& kf
   if (kf.empty()) throw InputError("visibility filter: the keyframe trajectory is empty");
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t n = cloud.size();
-  if (n > UINT32_MAX - 1) throw ParameterError("visibility filter: more than 2^32-2 points");
+  const PointCloud& ends = p.ray_ends ? *p.ray_ends : cloud;
+  if (p.ray_ends) ends.validate();
+  const std::size_t m = ends.size();
+  if (n > UINT32_MAX - 1 || m > UINT32_MAX - 1)
+    throw ParameterError("visibility filter: more than 2^32-2 points");
   VisibilityResult r;
   r.rays_through.assign(n, 0);
-  if (n == 0) return r;
-  const Origins origin = ray_origins(cloud, kf, p, r);
+  if (n == 0 || m == 0) {
+    for (std::size_t i = 0; i < n; ++i) r.kept.push_back(static_cast<std::uint32_t>(i));
+    return r;
+  }
+  const Origins origin = ray_origins(ends, kf, p, r);
   r.rays = origin.keyframes.size();
 
-  // The grid spans the points and the ray origins; cells at least twice the tolerance.
+  // The grid spans the points, the rays' ends and origins; cells at least twice the tolerance.
   Eigen::Vector3d lo = cloud.positions[0].cast<double>(), hi = lo;
-  for (const auto& q : cloud.positions) {
-    lo = lo.cwiseMin(q.cast<double>());
-    hi = hi.cwiseMax(q.cast<double>());
-  }
+  for (const auto* c : {&cloud, &ends})
+    for (const auto& q : c->positions) {
+      lo = lo.cwiseMin(q.cast<double>());
+      hi = hi.cwiseMax(q.cast<double>());
+    }
   for (std::uint32_t k : origin.keyframes) {
     lo = lo.cwiseMin(kf.positions[k]);
     hi = hi.cwiseMax(kf.positions[k]);
@@ -171,13 +179,13 @@ VisibilityResult visibility_filter(const PointCloud& cloud, const Trajectory& kf
   // h/2 + h/8 < h of a sample, so in the 27 cells around the sample's cell.
   const double step = h / 4;
   auto ray_of = [&](std::size_t i, std::uint32_t j, Eigen::Vector3d& dir, double& reach) {
-    const Eigen::Vector3d d = cloud.positions[i].cast<double>() - kf.positions[origin.keyframes[j]];
+    const Eigen::Vector3d d = ends.positions[i].cast<double>() - kf.positions[origin.keyframes[j]];
     const double L = d.norm();
     reach = L - p.margin;
     dir = d / L;
   };
   double steps = 0;
-  for (std::size_t i = 0; i < n; ++i)
+  for (std::size_t i = 0; i < m; ++i)
     for (std::uint32_t j = origin.offsets[i]; j < origin.offsets[i + 1]; ++j) {
       Eigen::Vector3d dir;
       double reach = 0;
@@ -190,11 +198,15 @@ VisibilityResult visibility_filter(const PointCloud& cloud, const Trajectory& kf
                          std::to_string(p.tolerance) +
                          " is too small for the cloud's extent; raise it");
 
-  const std::vector<char> casts = supported(cloud, p, r);
+  const std::vector<char> casts = supported(ends, p, r);
   const double tol2 = p.tolerance * p.tolerance;
   std::vector<std::atomic<std::uint32_t>> through(n);
   for (auto& a : through) a.store(0, std::memory_order_relaxed);
-  p.parallel.for_range(n, 64, [&](std::size_t b, std::size_t e) {
+  // A ray's own point is never passed through by it (only when the ends are the cloud's own).
+  const auto self = [&](std::size_t i) {
+    return p.ray_ends ? std::uint32_t{UINT32_MAX} : static_cast<std::uint32_t>(i);
+  };
+  p.parallel.for_range(m, 64, [&](std::size_t b, std::size_t e) {
     std::vector<std::uint32_t> hits;
     for (std::size_t i = b; i < e; ++i) {
       if (!casts[i]) continue;
@@ -204,8 +216,7 @@ VisibilityResult visibility_filter(const PointCloud& cloud, const Trajectory& kf
         double reach = 0;
         ray_of(i, j, dir, reach);
         if (reach > 0)
-          trace(grid, static_cast<std::uint32_t>(i), kf.positions[origin.keyframes[j]], dir, reach,
-                step, tol2, hits);
+          trace(grid, self(i), kf.positions[origin.keyframes[j]], dir, reach, step, tol2, hits);
       }
       // Integer counts: the same sums in any order, so for any thread count.
       for (std::uint32_t q : hits) through[q].fetch_add(1, std::memory_order_relaxed);

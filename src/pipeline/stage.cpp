@@ -87,7 +87,15 @@ std::vector<ParamSpec> mls_params_of(std::vector<ParamSpec> own) {
            "a length or Nx"),
       text("max_height", "auto",
            "heights above this fall back to the plane: auto (R), off, a length or Nx"),
-      flag("normals", false, "output normals and a curvature attribute")};
+      flag("normals", false, "output normals and a curvature attribute"),
+      flag("free_space", false,
+           "drop outputs that the rays from the keyframes to the input's points pass through "
+           "(space the camera looked through; needs the keyframes)"),
+      length("free_space_tolerance", {0.5, true}, true,
+             "a ray passes through outputs within this of it"),
+      length("free_space_margin", {4.0, true}, false,
+             "each ray stops this far before the input point it observed"),
+      integer("free_space_min_rays", 1, 1, 1000000, "rays through an output that drop it")};
   v.insert(v.end(), guards.begin(), guards.end());
   return v;
 }

@@ -176,6 +176,32 @@ upsample::MlsParams mls_params(const Stage& s, LengthBase& base, const Parallel&
 
 namespace {
 
+/// An upsampler's free_space: its outputs that the rays from the keyframes to its input's points
+/// pass through are dropped (filters::visibility_filter with the input as the rays' ends; only
+/// input points with 4 others within 3x cast rays, as the visibility stage's defaults).
+void drop_free_space(const Stage& s, const PointCloud& input, const StageContext& ctx,
+                     LengthBase& base, StageResult& r) {
+  if (!ctx.keyframes || ctx.keyframes->empty())
+    throw ParameterError(s.where + ": " + s.type +
+                         " with free_space needs the keyframe trajectory (--keyframes)");
+  auto len = [&](const char* name) { return base.resolve(s.length(name), s.type + "." + name); };
+  filters::VisibilityParams vp;
+  vp.ray_ends = &input;
+  vp.tolerance = len("free_space_tolerance");
+  vp.margin = len("free_space_margin");
+  vp.min_rays = s.integer("free_space_min_rays");
+  vp.support_radius = base.resolve(search::Length{3.0, true}, s.type + ".free_space support");
+  vp.support_neighbors = 4;
+  vp.parallel = ctx.parallel;
+  const filters::VisibilityResult v = filters::visibility_filter(r.mls.cloud, *ctx.keyframes, vp);
+  r.parameters.insert(r.parameters.end(), {{"free_space_tolerance", vp.tolerance},
+                                           {"free_space_margin", vp.margin},
+                                           {"free_space_min_rays", vp.min_rays}});
+  r.statistics.push_back({"free_space_removed", static_cast<double>(v.removed.size())});
+  r.statistics.push_back({"free_space_rays", static_cast<double>(v.rays)});
+  if (!v.removed.empty()) r.mls.cloud = r.mls.cloud.select(v.kept);
+}
+
 StageResult run_checked_stage(const Stage& s, const PointCloud& cloud, const StageContext& ctx) {
   const auto t0 = Clock::now();
   StageResult r;
@@ -202,6 +228,7 @@ StageResult run_checked_stage(const Stage& s, const PointCloud& cloud, const Sta
                                                {"step", p.upsampling_step}});
     if (p.method == upsample::Method::RandomUniformDensity)
       r.parameters.push_back({"density", p.point_density});
+    if (s.flag("free_space")) drop_free_space(s, cloud, ctx, base, r);
     const std::size_t n = cloud.size(), unfitted = m.unfitted + m.degenerate;
     if (static_cast<double>(unfitted) > kWarnRemovedShare * static_cast<double>(n))
       r.warnings.push_back(

@@ -36,6 +36,12 @@ struct VisibilityParams {
   /// observations and sim::SimResult hold them): one ray from each. Empty: one ray per point,
   /// from the keyframe in `attribute`.
   std::span<const std::uint32_t> observer_offsets, observers;
+  /// The points the rays go to, when they are not the filtered cloud's own: e.g. the map an
+  /// upsampler grew a cloud from, to drop what it grew into space the cameras looked through.
+  /// The observer lists, the attribute, the nearest keyframe and the support then refer to these
+  /// points, and every point of the filtered cloud is tested against every ray (none is a ray's
+  /// own point). Null: the filtered cloud's own points.
+  const PointCloud* ray_ends = nullptr;
   /// Per-point index into the keyframes: the keyframe that observed the point (the ray's start).
   /// Points of a cloud without it start their ray at the nearest keyframe position.
   std::string attribute = "first_keyframe";
