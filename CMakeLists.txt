@@ -39,6 +39,18 @@ if(SLAMPOST_WITH_MPI AND NOT MPI_CXX_FOUND)
 endif()
 message(STATUS "slampost sweep with MPI: ${SLAMPOST_WITH_MPI}")
 
+# Open3D for the surface upsampler's Poisson reconstruction (issue 16): optional, ON when found.
+find_package(Open3D QUIET)
+set(_open3d_default OFF)
+if(Open3D_FOUND)
+  set(_open3d_default ON)
+endif()
+option(SLAMPOST_WITH_OPEN3D "Build the surface upsampler with Open3D's Poisson (needs libopen3d-dev)" ${_open3d_default})
+if(SLAMPOST_WITH_OPEN3D AND NOT Open3D_FOUND)
+  message(FATAL_ERROR "SLAMPOST_WITH_OPEN3D=ON but Open3D was not found: apt-get install libopen3d-dev")
+endif()
+message(STATUS "slampost surface upsampler with Open3D: ${SLAMPOST_WITH_OPEN3D}")
+
 if(SLAMPOST_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

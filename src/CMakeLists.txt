@@ -44,7 +44,7 @@ function(slampost_area name)
 endfunction()
 
 slampost_area(core
-  SOURCES core/error.cpp core/memory.cpp core/parallel.cpp core/point_cloud.cpp core/random.cpp
+  SOURCES core/error.cpp core/memory.cpp core/mesh_sampling.cpp core/parallel.cpp core/point_cloud.cpp core/random.cpp
           core/trajectory.cpp
   PUBLIC_LIBS Eigen3::Eigen PRIVATE_LIBS TBB::tbb)
 slampost_area(io
@@ -58,8 +58,16 @@ slampost_area(filters
   DEPENDS search PRIVATE_SYSTEM_INCLUDES ${NANOFLANN_INCLUDE_DIR})
 slampost_area(align SOURCES align/align.cpp DEPENDS core PUBLIC_LIBS nlohmann_json::nlohmann_json)
 slampost_area(metrics SOURCES metrics/metrics.cpp DEPENDS search PUBLIC_LIBS nlohmann_json::nlohmann_json)
-slampost_area(upsample SOURCES upsample/mls.cpp upsample/fit.cpp upsample/mls_names.cpp DEPENDS search
-  PUBLIC_LIBS nlohmann_json::nlohmann_json)
+slampost_area(upsample
+  SOURCES upsample/mls.cpp upsample/fit.cpp upsample/mls_names.cpp upsample/surface.cpp
+  DEPENDS search PUBLIC_LIBS nlohmann_json::nlohmann_json)
+# The surface upsampler's Poisson solver: Open3D's, or an error that says how to get it.
+if(SLAMPOST_WITH_OPEN3D)
+  target_sources(slampost_upsample PRIVATE upsample/poisson_open3d.cpp)
+  target_link_libraries(slampost_upsample PRIVATE Open3D::Open3D)
+else()
+  target_sources(slampost_upsample PRIVATE upsample/poisson_none.cpp)
+endif()
 slampost_area(octomap
   SOURCES octomap/occupancy.cpp
   DEPENDS io search PRIVATE_LIBS octomap PRIVATE_SYSTEM_INCLUDES ${OCTOMAP_INCLUDE_DIRS})

@@ -16,6 +16,7 @@
 #include "slampost/search/spacing.hpp"
 #include "slampost/sim/shapes.hpp"
 #include "slampost/upsample/mls.hpp"
+#include "slampost/upsample/surface.hpp"
 
 using namespace slampost;
 using namespace slampost::pipeline;
@@ -316,4 +317,34 @@ TEST(Stage, UpsamplerFreeSpaceDropsWhatTheRaysPassThrough) {
   EXPECT_NE(e.find("here: voxel-grid-dilation with free_space needs the keyframe"),
             std::string::npos)
       << e;
+}
+
+// The surface stage equals upsample::surface with its lengths resolved against the input's
+// spacing and the normals toward each point's first_keyframe.
+TEST(Stage, SurfaceEqualsTheSurfaceFunction) {
+  if (!upsample::surface_available()) GTEST_SKIP() << "built without Open3D";
+  PointCloud c = planes(3000);
+  std::vector<double> kf(c.size());
+  for (std::size_t i = 0; i < c.size(); ++i) kf[i] = static_cast<double>(i % 2);
+  c.add_attribute("first_keyframe", ScalarType::Int32).values = kf;
+  Trajectory cams;
+  cams.push_back(0.0, Eigen::Vector3d(0.5, 0.5, 3), Eigen::Quaterniond::Identity());
+  cams.push_back(1.0, Eigen::Vector3d(3, 0.5, 0.5), Eigen::Quaterniond::Identity());
+  const Parallel par{2};
+  Stage s = make_stage("surface");
+  s.set("depth", 7.0);
+  const StageResult r = run_stage(s, c, {&cams, par});
+  EXPECT_EQ(r.name, "upsample:surface");
+  const double m = search::compute_spacing(c, par).median;
+  std::vector<Eigen::Vector3d> views(c.size());
+  for (std::size_t i = 0; i < c.size(); ++i) views[i] = cams.positions[i % 2];
+  upsample::SurfaceParams p;
+  p.depth = 7;
+  p.max_distance = 2 * m;
+  p.spacing = 0.5 * m;
+  p.viewpoints = views;
+  p.parallel = par;
+  const upsample::SurfaceResult o = upsample::surface(c, p);
+  ASSERT_GT(o.cloud.size(), c.size());
+  EXPECT_EQ(r.mls.cloud.positions, o.cloud.positions);
 }

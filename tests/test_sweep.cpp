@@ -12,6 +12,7 @@
 #include "slampost/pipeline/sweep.hpp"
 #include "slampost/sim/shapes.hpp"
 #include "slampost/sim/simulator.hpp"
+#include "slampost/upsample/surface.hpp"
 #include "test_util.hpp"
 
 using namespace slampost;
@@ -554,7 +555,7 @@ TEST(SweepChain, ParseErrorsNameTheSlot) {
       msg("chain:\n  - median: {k: 3}\n"),
       "s.yaml:3:5: chain[1]: 'median' is not one of: statistical, radius, "
       "trajectory-distance, observations, viewing-distance, visibility, trajectory-clearance, "
-      "mls-smoothing, sample-local-plane, random-uniform-density, voxel-grid-dilation");
+      "mls-smoothing, sample-local-plane, random-uniform-density, voxel-grid-dilation, surface");
   EXPECT_EQ(msg("chain:\n  - radius: {radius: 6x, min_neighbors: [1, x]}\n"),
             "s.yaml:3:45: chain[1].radius.min_neighbors: expected a number, got 'x'");
   EXPECT_EQ(msg("chain:\n  - one-of: [none, {radius: {radius: 6x, b: 2}}]\n"),
@@ -568,4 +569,33 @@ TEST(SweepChain, ParseErrorsNameTheSlot) {
                 "merge]}\n")
                 .substr(0, 8),
             "no error");
+}
+
+// A surface slot (a stage the sweep runs through run_stage, not its shared MLS path) gives the
+// row `process` gives with the same chain.
+TEST(SweepChain, SurfaceSlotRowEqualsProcess) {
+  if (!upsample::surface_available()) GTEST_SKIP() << "built without Open3D";
+  const FileDataset ds(test::temp_dir());
+  const SweepConfig cfg = parse_sweep_config(ds.yaml(R"(
+chain:
+  - statistical: {k: 50, std: 1.8}
+  - one-of: [none, {surface: {depth: 6}}]
+evaluate: {tau: [0.02, 0.05]}
+)"),
+                                             "c.yaml");
+  const std::vector<Row> rows = run_all(make_plan(cfg), 2);
+  ASSERT_EQ(rows.size(), 2u);
+  Config pc = parse_config("chain:\n  - statistical: {k: 50, std: 1.8}\n  - surface: {depth: 6}\n",
+                           "p.yaml");
+  pc.evaluate = cfg.evaluate;
+  pc.octomap.enabled = false;
+  Inputs in;
+  in.map = io::read_cloud(ds.map).cloud;
+  in.reference = io::read_mesh(ds.ref).mesh;
+  const Result r = run(in, pc, Parallel{1});
+  ASSERT_TRUE(r.final.eval);
+  EXPECT_GT(rows[1].points, 2 * rows[1].filtered_points);
+  EXPECT_EQ(rows[1].points, r.final.points);
+  EXPECT_EQ(rows[1].deviation_pct, r.final.eval->deviation_pct);
+  EXPECT_EQ(rows[1].per_tau[1].fscore, r.final.eval->per_tau[1].fscore);
 }

@@ -21,7 +21,7 @@ double since(Clock::time_point t0) {
 /// The name a stage reports (StageResult::name) before it runs.
 std::string report_name(const Stage& s) {
   if (s.role() == StageRole::Filter) return s.type;
-  return "upsample:" + std::string(upsample::to_string(upsampler_method(s.type)));
+  return "upsample:" + (s.type == "mls-smoothing" ? std::string("none") : s.type);
 }
 
 /// A trajectory-clearance stage that applies again after later upsamplers.

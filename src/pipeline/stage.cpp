@@ -71,6 +71,18 @@ ParamSpec duplicates() {
 }
 
 /// The parameters every upsampler has, then the method's own.
+/// The free-space parameters every upsampler has (stage_run.cpp: drop_free_space).
+std::vector<ParamSpec> free_space_params() {
+  return {flag("free_space", false,
+               "drop outputs that the rays from the keyframes to the input's points pass through "
+               "(space the camera looked through; needs the keyframes)"),
+          length("free_space_tolerance", {0.5, true}, true,
+                 "a ray passes through outputs within this of it"),
+          length("free_space_margin", {4.0, true}, false,
+                 "each ray stops this far before the input point it observed"),
+          integer("free_space_min_rays", 1, 1, 1000000, "rays through an output that drop it")};
+}
+
 std::vector<ParamSpec> mls_params_of(std::vector<ParamSpec> own) {
   std::vector<ParamSpec> v{
       length("search_radius", {8.0, true}, true, "R: neighbourhood and weight scale"),
@@ -87,16 +99,10 @@ std::vector<ParamSpec> mls_params_of(std::vector<ParamSpec> own) {
            "a length or Nx"),
       text("max_height", "auto",
            "heights above this fall back to the plane: auto (R), off, a length or Nx"),
-      flag("normals", false, "output normals and a curvature attribute"),
-      flag("free_space", false,
-           "drop outputs that the rays from the keyframes to the input's points pass through "
-           "(space the camera looked through; needs the keyframes)"),
-      length("free_space_tolerance", {0.5, true}, true,
-             "a ray passes through outputs within this of it"),
-      length("free_space_margin", {4.0, true}, false,
-             "each ray stops this far before the input point it observed"),
-      integer("free_space_min_rays", 1, 1, 1000000, "rays through an output that drop it")};
+      flag("normals", false, "output normals and a curvature attribute")};
   v.insert(v.end(), guards.begin(), guards.end());
+  const std::vector<ParamSpec> fs = free_space_params();
+  v.insert(v.end(), fs.begin(), fs.end());
   return v;
 }
 
@@ -178,6 +184,20 @@ std::vector<StageType> make_registry() {
                mls_params_of({length("voxel_size", {1.0, true}, true, "voxel edge"),
                               integer("iterations", 3, 0, 1000, "dilation passes")}),
                false});
+  std::vector<ParamSpec> surface{
+      integer("depth", 9, 1, 16, "Poisson octree depth"),
+      number("scale", 1.1, 1, 100, "reconstruction box / the input's bounding box"),
+      integer("normal_neighbors", 20, 3, 1000, "points per normal fit"),
+      number("density_quantile", 0.05, 0, 0.99, "trim vertices below this density quantile"),
+      length("max_distance", {2.0, true}, true, "trim vertices farther from every input point"),
+      length("spacing", {0.5, true}, true, "spacing of the output samples"),
+      number("max_points", 20'000'000, 1, 1e9, "at most this many samples (the spacing grows)")};
+  const std::vector<ParamSpec> fs = free_space_params();
+  surface.insert(surface.end(), fs.begin(), fs.end());
+  t.push_back({"surface", StageRole::Upsampler,
+               "screened Poisson surface (Open3D) with normals toward the observing keyframes, "
+               "trimmed by density and distance to the input, sampled uniformly",
+               surface, false});
   return t;
 }
 

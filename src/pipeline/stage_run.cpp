@@ -12,6 +12,8 @@
 #include "slampost/filters/visibility.hpp"
 #include "slampost/filters/vslam.hpp"
 #include "slampost/pipeline/stage.hpp"
+#include "slampost/search/kdtree.hpp"
+#include "slampost/upsample/surface.hpp"
 
 namespace slampost::pipeline {
 
@@ -202,6 +204,62 @@ void drop_free_space(const Stage& s, const PointCloud& input, const StageContext
   if (!v.removed.empty()) r.mls.cloud = r.mls.cloud.select(v.kept);
 }
 
+/// The camera each point was seen from: its first_keyframe, else the nearest keyframe position.
+std::vector<Eigen::Vector3d> viewpoints_of(const PointCloud& cloud, const Trajectory& kf,
+                                           const Parallel& par) {
+  std::vector<Eigen::Vector3d> v(cloud.size());
+  const Attribute* a = cloud.find_attribute("first_keyframe");
+  std::vector<Eigen::Vector3f> cams;
+  for (const auto& c : kf.positions) cams.push_back(c.cast<float>());
+  const search::KdTree tree(cams);
+  par.for_range(cloud.size(), 1024, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      const double k = a ? a->values[i] : -1.0;
+      if (k >= 0 && k < static_cast<double>(kf.size()) && k == std::floor(k)) {
+        v[i] = kf.positions[static_cast<std::size_t>(k)];
+      } else {
+        std::uint32_t j = 0;
+        double d2 = 0;
+        tree.nearest(cloud.positions[i], &j, &d2);
+        v[i] = kf.positions[j];
+      }
+    }
+  });
+  return v;
+}
+
+/// The surface upsampler (upsample/surface.hpp): normals toward the keyframes when there are.
+void run_surface(const Stage& s, const PointCloud& cloud, const StageContext& ctx, LengthBase& base,
+                 StageResult& r) {
+  auto len = [&](const char* name) { return base.resolve(s.length(name), s.type + "." + name); };
+  upsample::SurfaceParams p;
+  p.depth = s.integer("depth");
+  p.scale = s.number("scale");
+  p.normal_neighbors = s.integer("normal_neighbors");
+  p.density_quantile = s.number("density_quantile");
+  p.max_distance = len("max_distance");
+  p.spacing = len("spacing");
+  p.max_output_points = static_cast<std::size_t>(s.number("max_points"));
+  p.parallel = ctx.parallel;
+  std::vector<Eigen::Vector3d> views;
+  if (ctx.keyframes && !ctx.keyframes->empty())
+    views = viewpoints_of(cloud, *ctx.keyframes, ctx.parallel);
+  p.viewpoints = views;
+  upsample::SurfaceResult sr = upsample::surface(cloud, p);
+  r.mls.cloud = std::move(sr.cloud);
+  r.mls.input_points = cloud.size();
+  r.parameters = {{"depth", p.depth},
+                  {"max_distance", p.max_distance},
+                  {"spacing", p.spacing},
+                  {"density_quantile", p.density_quantile},
+                  {"oriented_by_keyframes", views.empty() ? 0.0 : 1.0}};
+  r.statistics = {{"mesh_vertices", static_cast<double>(sr.mesh_vertices)},
+                  {"mesh_triangles", static_cast<double>(sr.mesh_triangles)},
+                  {"trimmed_by_density", static_cast<double>(sr.trimmed_by_density)},
+                  {"trimmed_by_distance", static_cast<double>(sr.trimmed_by_distance)},
+                  {"kept_triangles", static_cast<double>(sr.kept_triangles)}};
+}
+
 StageResult run_checked_stage(const Stage& s, const PointCloud& cloud, const StageContext& ctx) {
   const auto t0 = Clock::now();
   StageResult r;
@@ -210,6 +268,9 @@ StageResult run_checked_stage(const Stage& s, const PointCloud& cloud, const Sta
   if (r.role == StageRole::Filter) {
     r.name = s.type;
     run_filter(s, cloud, ctx, base, r);
+  } else if (s.type == "surface") {
+    r.name = "upsample:surface";
+    run_surface(s, cloud, ctx, base, r);
   } else {
     const upsample::MlsParams p = mls_params(s, base, ctx.parallel);
     r.name = "upsample:" + std::string(upsample::to_string(p.method));
@@ -228,7 +289,7 @@ StageResult run_checked_stage(const Stage& s, const PointCloud& cloud, const Sta
                                                {"step", p.upsampling_step}});
     if (p.method == upsample::Method::RandomUniformDensity)
       r.parameters.push_back({"density", p.point_density});
-    if (s.flag("free_space")) drop_free_space(s, cloud, ctx, base, r);
+
     const std::size_t n = cloud.size(), unfitted = m.unfitted + m.degenerate;
     if (static_cast<double>(unfitted) > kWarnRemovedShare * static_cast<double>(n))
       r.warnings.push_back(
@@ -237,6 +298,8 @@ StageResult run_checked_stage(const Stage& s, const PointCloud& cloud, const Sta
                  r.name.c_str(), unfitted, n,
                  100.0 * static_cast<double>(unfitted) / static_cast<double>(n), p.search_radius));
   }
+  if (r.role == StageRole::Upsampler && s.flag("free_space"))
+    drop_free_space(s, cloud, ctx, base, r);
   r.median_spacing = base.used();
   r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return r;

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "slampost/core/mesh_sampling.hpp"
 #include "slampost/core/parallel.hpp"
 #include "slampost/core/point_cloud.hpp"
 #include "slampost/core/trajectory.hpp"
@@ -96,11 +97,11 @@ class Reference {
 
 /// Throws ParameterError for bad taus/crop parameters and InputError for an empty map or
 /// reference (also after cropping).
-EvalResult evaluate(const PointCloud& map, const TriangleMesh& reference, const EvalParams& params = {});
+EvalResult evaluate(const PointCloud& map, const TriangleMesh& reference,
+                    const EvalParams& params = {});
 EvalResult evaluate(const PointCloud& map, const Reference& reference, const EvalParams& params);
 
-/// Deterministic area-uniform samples of a mesh's surface, about `spacing` apart (units), at
-/// most `max_samples` (the spacing grows to respect it).
-std::vector<Eigen::Vector3f> sample_mesh_surface(const TriangleMesh& mesh, double spacing, std::size_t max_samples);
+/// Deterministic area-uniform samples of a mesh's surface (core/mesh_sampling.hpp).
+using slampost::sample_mesh_surface;
 
 }  // namespace slampost::metrics

@@ -387,11 +387,19 @@ struct SweepRunner::UnitRun {
     flush();
     const auto tu = Clock::now();
     const double known = subset ? S.nodes[st.node].spacing : 0.0;
-    LengthBase base = known > 0 ? LengthBase(known) : LengthBase(input, R.par_);
-    upsample::MlsParams p = mls_params(stage, base, R.par_);
-    p.output_limit = upsample::OutputLimit::Cap;  // a sweep thins instead of failing
-    PointCloud out = upsample::mls(input, p).cloud;
-    if (subset && known == 0 && base.used() > 0) S.nodes[st.node].spacing = base.used();
+    PointCloud out;
+    if (stage.type == "surface" || stage.flag("free_space")) {
+      // Not a plain MLS run: the stage runner, as pipeline::run (its own spacing base).
+      Stage capped = stage;
+      if (stage.type != "surface") capped.set("cap", true);  // a sweep thins instead of failing
+      out = std::move(run_stage(capped, input, ctx).mls.cloud);
+    } else {
+      LengthBase base = known > 0 ? LengthBase(known) : LengthBase(input, R.par_);
+      upsample::MlsParams p = mls_params(stage, base, R.par_);
+      p.output_limit = upsample::OutputLimit::Cap;  // a sweep thins instead of failing
+      out = upsample::mls(input, p).cloud;
+      if (subset && known == 0 && base.used() > 0) S.nodes[st.node].spacing = base.used();
+    }
     for (const double cl : st.clearances) {
       Stage again = make_stage("trajectory-clearance", stage.where);
       again.set("clearance", search::Length{cl, false});
