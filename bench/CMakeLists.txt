@@ -44,3 +44,11 @@ foreach(b IN LISTS SLAMPOST_BENCHES)
   target_compile_definitions(${b} PRIVATE SLAMPOST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   slampost_warnings(${b})
 endforeach()
+
+# The plain Open3D Poisson recipe, the reference row of scripts/surface-benchmark (a program, not
+# a Google Benchmark: it writes the cloud that `slampost eval` scores).
+if(Open3D_FOUND)
+  add_executable(reference_poisson reference_poisson.cpp)
+  target_link_libraries(reference_poisson PRIVATE slampost::slampost Open3D::Open3D)
+  slampost_warnings(reference_poisson)
+endif()
