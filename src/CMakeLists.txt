@@ -10,6 +10,7 @@
 #   upsample                  -> search
 #   align                     -> core
 #   octomap, sim              -> io, search
+#   render                    -> io (stb)
 #   pipeline                  -> all of the above
 #
 # slampost::slampost is the umbrella target for users (every area).
@@ -75,12 +76,19 @@ slampost_area(sim
   SOURCES sim/shapes.cpp sim/raycast.cpp sim/scene.cpp sim/simulator.cpp sim/paths.cpp
           sim/presets.cpp sim/sim_output.cpp sim/scan_scene.cpp sim/surface.cpp
   DEPENDS io search PRIVATE_LIBS nlohmann_json::nlohmann_json)
+# Headless renders (issue 18): stb_image_write and stb_easy_font from Debian's libstb-dev.
+find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb)
+if(NOT STB_INCLUDE_DIR)
+  message(FATAL_ERROR "stb_image_write.h not found: apt-get install libstb-dev")
+endif()
+slampost_area(render SOURCES render/render.cpp render/overlay.cpp DEPENDS io
+  PRIVATE_SYSTEM_INCLUDES ${STB_INCLUDE_DIR})
 slampost_area(pipeline
   SOURCES pipeline/stage.cpp pipeline/stage_run.cpp pipeline/config.cpp pipeline/pipeline.cpp
           pipeline/sweep/primitives.cpp pipeline/sweep/config.cpp pipeline/sweep/plan.cpp
           pipeline/sweep/runner.cpp pipeline/sweep/log.cpp pipeline/sweep/report.cpp
           pipeline/distributed.cpp pipeline/plot.cpp
-  DEPENDS align filters io metrics octomap search sim upsample
+  DEPENDS align filters io metrics octomap render search sim upsample
   PUBLIC_LIBS nlohmann_json::nlohmann_json PRIVATE_LIBS yaml-cpp)
 # Distributed sweeps over MPI (`mpirun -np N slampost sweep ...`): the only MPI code.
 if(SLAMPOST_WITH_MPI)
@@ -88,14 +96,9 @@ if(SLAMPOST_WITH_MPI)
   target_link_libraries(slampost_pipeline PRIVATE MPI::MPI_CXX)
   target_compile_definitions(slampost_pipeline PRIVATE SLAMPOST_WITH_MPI=1)
 endif()
-# PNG plots of the sweep (stb_image_write from Debian's libstb-dev; optional).
-find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb)
-if(STB_INCLUDE_DIR)
-  target_include_directories(slampost_pipeline SYSTEM PRIVATE ${STB_INCLUDE_DIR})
-  target_compile_definitions(slampost_pipeline PRIVATE SLAMPOST_HAVE_STB=1)
-else()
-  message(STATUS "stb_image_write.h not found: sweep plots disabled (apt-get install libstb-dev)")
-endif()
+# PNG plots of the sweep: text by stb_easy_font, the PNG by the render area.
+target_include_directories(slampost_pipeline SYSTEM PRIVATE ${STB_INCLUDE_DIR})
+target_compile_definitions(slampost_pipeline PRIVATE SLAMPOST_HAVE_STB=1)
 
 # The umbrella target for users: every area.
 add_library(slampost_all INTERFACE)

@@ -45,7 +45,8 @@ io::CloudData load(const Globals& g, const fs::path& p);
 io::Encoding encoding_from_flags(bool ascii, bool binary, bool compressed, bool big_endian);
 /// Sets a stage parameter from a command-line option; a bad value is a ParameterError that
 /// names the option ("--k: 0 is outside [1, 100000]").
-void set_stage_option(pipeline::Stage& s, const char* param, const char* flag, pipeline::ParamValue v);
+void set_stage_option(pipeline::Stage& s, const char* param, const char* flag,
+                      pipeline::ParamValue v);
 
 /// Ground-truth label scoring when the cloud carries "is_outlier" (simulated maps); null otherwise.
 json label_scores(const PointCloud& c, const filters::FilterResult& r);
@@ -91,5 +92,6 @@ Command add_upsample_command(CLI::App& app, Globals& g);
 Command add_simulate_command(CLI::App& app, Globals& g);
 Command add_process_command(CLI::App& app, Globals& g);
 Command add_sweep_command(CLI::App& app, Globals& g);
+Command add_render_command(CLI::App& app, Globals& g);
 
 }  // namespace slampost::cli

@@ -33,11 +33,11 @@ int main(int argc, char** argv) {
       "map_gt.ply\n"
       "Exit codes: 0 success, 1 bad input or processing error, 2 usage error.");
 
-  const std::vector<Command> commands = {add_info_command(app, g),     add_convert_command(app, g),
-                                         add_generate_command(app, g), add_filter_command(app, g),
-                                         add_align_command(app, g),    add_eval_command(app, g),
-                                         add_upsample_command(app, g), add_simulate_command(app, g),
-                                         add_process_command(app, g),  add_sweep_command(app, g)};
+  const std::vector<Command> commands = {
+      add_info_command(app, g),     add_convert_command(app, g),  add_generate_command(app, g),
+      add_filter_command(app, g),   add_align_command(app, g),    add_eval_command(app, g),
+      add_upsample_command(app, g), add_simulate_command(app, g), add_process_command(app, g),
+      add_sweep_command(app, g),    add_render_command(app, g)};
 
   try {
     app.parse(argc, argv);

@@ -10,11 +10,10 @@
 #include "slampost/io/file.hpp"
 #include "slampost/pipeline/sweep.hpp"
 
+#include "slampost/render/render.hpp"
+
 #ifdef SLAMPOST_HAVE_STB
-#define STB_IMAGE_WRITE_IMPLEMENTATION
-#define STBIW_WINDOWS_UTF8
 #include <stb_easy_font.h>
-#include <stb_image_write.h>
 #endif
 
 namespace slampost::pipeline {
@@ -136,16 +135,11 @@ void write_deviation_plot(const std::filesystem::path& path, const SweepSummary&
   im.text(W - R - 300, T - 40, "raw map", 2, black);
   im.rect(W - R - 190, T - 37, W - R - 170, T - 27, blue);
   im.text(W - R - 160, T - 40, "processed", 2, black);
-  // Atomic: a temporary file beside the target, renamed over it.
-  const std::filesystem::path tmp = io::temp_path_beside(path);
-  if (!stbi_write_png(tmp.string().c_str(), W, H, 3, im.px.data(), W * 3))
-    throw InputError(path.string() + ": cannot write the PNG");
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    throw InputError(path.string() + ": cannot rename the PNG into place");
-  }
+  render::Image png;
+  png.width = W;
+  png.height = H;
+  png.rgb = std::move(im.px);
+  render::write_png(path, png);  // atomic: a temporary file beside the target, renamed
 #endif
 }
 

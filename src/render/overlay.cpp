@@ -1,0 +1,122 @@
+// Overlays of a render (trajectory, colour bar, scale bar, text) and the PNG writer.
+#include "overlay.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "slampost/core/error.hpp"
+#include "slampost/io/file.hpp"
+
+#define STB_IMAGE_WRITE_IMPLEMENTATION
+#include <stb_easy_font.h>
+#include <stb_image_write.h>
+
+namespace slampost::render {
+
+namespace detail {
+
+void fill(Image& im, int x0, int y0, int x1, int y1, Rgb c) {
+  for (int y = std::max(0, std::min(y0, y1)); y <= std::min(im.height - 1, std::max(y0, y1)); ++y)
+    for (int x = std::max(0, std::min(x0, x1)); x <= std::min(im.width - 1, std::max(x0, x1));
+         ++x) {
+      const std::size_t i = (static_cast<std::size_t>(y) * static_cast<std::size_t>(im.width) +
+                             static_cast<std::size_t>(x)) *
+                            3;
+      im.rgb[i] = c[0];
+      im.rgb[i + 1] = c[1];
+      im.rgb[i + 2] = c[2];
+    }
+}
+
+void text(Image& im, int x, int y, const std::string& s, Rgb c) {
+  std::vector<char> buf(s.size() * 300 + 64);
+  std::string copy = s;
+  const int quads =
+      stb_easy_font_print(0, 0, copy.data(), nullptr, buf.data(), static_cast<int>(buf.size()));
+  const float* v = reinterpret_cast<const float*>(buf.data());
+  for (int q = 0; q < quads; ++q) {
+    const float* a = v + q * 16;  // 4 vertices of (x, y, z, colour): 4 floats each
+    fill(im, x + static_cast<int>(a[0] * 2), y + static_cast<int>(a[1] * 2),
+         x + static_cast<int>(a[8] * 2) - 1, y + static_cast<int>(a[9] * 2) - 1, c);
+  }
+}
+
+namespace {
+
+void line(Image& im, double x0, double y0, double x1, double y1, Rgb c) {
+  const double len = std::max(std::abs(x1 - x0), std::abs(y1 - y0));
+  const int steps = static_cast<int>(std::min(len, 1e5)) + 1;
+  for (int s = 0; s <= steps; ++s) {
+    const double t = static_cast<double>(s) / steps;
+    const int x = static_cast<int>(std::floor(x0 + t * (x1 - x0)));
+    const int y = static_cast<int>(std::floor(y0 + t * (y1 - y0)));
+    fill(im, x, y, x + 1, y + 1, c);
+  }
+}
+
+std::string number(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.4g", v);
+  return b;
+}
+
+}  // namespace
+
+void draw_trajectory(RenderResult& r, const Trajectory& t, Rgb c) {
+  for (std::size_t i = 1; i < t.size(); ++i) {
+    const auto a = r.pixel_of(t.positions[i - 1]), b = r.pixel_of(t.positions[i]);
+    if (!a || !b) continue;
+    line(r.image, a->x(), a->y(), b->x(), b->y(), c);
+  }
+}
+
+void draw_color_bar(RenderResult& r, const std::string& label) {
+  Image& im = r.image;
+  const int x0 = im.width - 60, x1 = im.width - 40;
+  const int y0 = im.height / 5, y1 = im.height - im.height / 5;
+  for (int y = y0; y <= y1; ++y)
+    fill(im, x0, y, x1, y, color_map(static_cast<double>(y1 - y) / std::max(1, y1 - y0)));
+  const Rgb ink{30, 30, 30};
+  text(im, x0 - 40, y0 - 36, label, ink);
+  text(im, x0 - 40, y0 - 18, number(r.value_max), ink);
+  text(im, x0 - 40, y1 + 6, number(r.value_min), ink);
+}
+
+void draw_scale_bar(RenderResult& r, const std::string& units) {
+  Image& im = r.image;
+  const double target = 0.2 * im.width * r.units_per_pixel;
+  const double p10 = std::pow(10.0, std::floor(std::log10(target)));
+  double len = p10;
+  for (double m : {2.0, 5.0})
+    if (m * p10 <= target) len = m * p10;
+  const int px = static_cast<int>(std::lround(len / r.units_per_pixel));
+  const int x0 = 20, y = im.height - 24;
+  const Rgb ink{30, 30, 30};
+  fill(im, x0, y, x0 + px, y + 3, ink);
+  fill(im, x0, y - 6, x0 + 1, y + 3, ink);
+  fill(im, x0 + px - 1, y - 6, x0 + px, y + 3, ink);
+  text(im, x0, y - 24, number(len) + " " + units, ink);
+}
+
+}  // namespace detail
+
+void write_png(const std::filesystem::path& path, const Image& image,
+               const std::vector<std::filesystem::path>& inputs) {
+  if (image.width <= 0 || image.height <= 0 ||
+      image.rgb.size() != static_cast<std::size_t>(image.width) * image.height * 3)
+    throw ParameterError("write_png: the image's size does not match its pixels");
+  io::ensure_not_input(path, inputs);
+  std::string data;
+  auto append = [](void* ctx, void* bytes, int n) {
+    static_cast<std::string*>(ctx)->append(static_cast<const char*>(bytes),
+                                           static_cast<std::size_t>(n));
+  };
+  if (!stbi_write_png_to_func(append, &data, image.width, image.height, 3, image.rgb.data(),
+                              image.width * 3))
+    throw InputError(path.string() + ": cannot encode the PNG");
+  io::write_file_atomic(path, data);
+}
+
+}  // namespace slampost::render

@@ -1,0 +1,142 @@
+// Headless renders (render/render.hpp): three coloured boxes seen from every view, the pixel at
+// each box's projected centre has the box's colour (or the nearer box's where they overlap);
+// the same image for 1 and 2 threads; the colour map, the bars, PNG output and bad input.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <string>
+
+#include "slampost/core/error.hpp"
+#include "slampost/io/file.hpp"
+#include "slampost/render/render.hpp"
+#include "test_util.hpp"
+
+using namespace slampost;
+using render::Rgb;
+
+namespace {
+
+/// Points on the surface of the box [lo, lo + size], about 40,000 per unit of area.
+PointCloud box(const Eigen::Vector3f& lo, float size, std::uint64_t seed) {
+  std::mt19937_64 g(seed);
+  std::uniform_real_distribution<float> u(0.0f, size);
+  PointCloud c;
+  for (int face = 0; face < 6; ++face)
+    for (int i = 0; i < 40000; ++i) {
+      Eigen::Vector3f q(u(g), u(g), u(g));
+      q[face / 2] = face % 2 ? size : 0.0f;
+      c.positions.push_back(lo + q);
+    }
+  return c;
+}
+
+struct Scene {
+  // Red at x 0..1, green at x 2..3, blue at x 4..5; all at y, z in 0..1.
+  PointCloud r = box({0, 0, 0}, 1, 1), g = box({2, 0, 0}, 1, 2), b = box({4, 0, 0}, 1, 3);
+  const Rgb red{220, 40, 40}, green{40, 170, 60}, blue{40, 90, 220};
+  render::RenderParams params(render::View v, int threads) const {
+    render::RenderParams p;
+    p.width = 600;
+    p.height = 400;
+    p.view = v;
+    p.parallel = Parallel{threads};
+    for (auto [c, col] : {std::pair{&r, red}, {&g, green}, {&b, blue}}) {
+      render::Layer l;
+      l.cloud = c;
+      l.color = render::ColorMode::Fixed;
+      l.fixed = col;
+      p.layers.push_back(l);
+    }
+    return p;
+  }
+};
+
+Rgb pixel(const render::RenderResult& r, const Eigen::Vector3d& w) {
+  const auto px = r.pixel_of(w);
+  EXPECT_TRUE(px.has_value());
+  return r.image.at(static_cast<int>(px->x()), static_cast<int>(px->y()));
+}
+
+}  // namespace
+
+TEST(Render, ThreeBoxesInEveryViewAndAnyThreadCount) {
+  const Scene s;
+  const Eigen::Vector3d cr(0.5, 0.5, 0.5), cg(2.5, 0.5, 0.5), cb(4.5, 0.5, 0.5);
+  for (auto v :
+       {render::View::Top, render::View::Front, render::View::Side, render::View::Perspective}) {
+    SCOPED_TRACE(render::to_string(v));
+    const render::RenderResult a = render::render(s.params(v, 1));
+    const render::RenderResult b = render::render(s.params(v, 2));
+    EXPECT_EQ(a.image.rgb, b.image.rgb);  // the same pixels for any thread count
+    if (v == render::View::Side) {
+      // Looking along +x, the boxes are behind one another: the red one is nearest.
+      EXPECT_EQ(pixel(a, cg), s.red);
+      EXPECT_EQ(pixel(a, cb), s.red);
+    } else {
+      EXPECT_EQ(pixel(a, cr), s.red);
+      EXPECT_EQ(pixel(a, cg), s.green);
+      EXPECT_EQ(pixel(a, cb), s.blue);
+    }
+    // Between the boxes (x = 1.5, 3.5) is background in the top and front views.
+    if (v == render::View::Top || v == render::View::Front) {
+      EXPECT_EQ(pixel(a, {1.5, 0.5, 0.5}), (Rgb{255, 255, 255}));
+      EXPECT_EQ(pixel(a, {3.5, 0.5, 0.5}), (Rgb{255, 255, 255}));
+      // Orthographic: 5 units across 90 % of the width left of the colour bar (none here).
+      EXPECT_NEAR(a.units_per_pixel, 5.0 / (0.9 * 600), 1e-9);
+    }
+  }
+}
+
+TEST(Render, HeightColoursTheColourBarAndTheScaleBar) {
+  const Scene s;
+  render::RenderParams p = s.params(render::View::Front, 2);
+  p.width = 800;
+  for (auto& l : p.layers) l.color = render::ColorMode::Height;
+  const render::RenderResult r = render::render(p);
+  EXPECT_NEAR(r.value_min, 0.0, 1e-6);
+  EXPECT_NEAR(r.value_max, 1.0, 1e-6);
+  // Front view: the bottom of a box is the low end of the map, its top the high end.
+  // (a splat covers 3 x 3 pixels of about 0.01 each: within a few levels of the exact height)
+  auto near = [](Rgb a, Rgb b) {
+    for (int k = 0; k < 3; ++k)
+      if (std::abs(int(a[k]) - int(b[k])) > 8) return false;
+    return true;
+  };
+  EXPECT_TRUE(near(pixel(r, {2.5, 0.0, 0.02}), render::color_map(0.02)));
+  EXPECT_TRUE(near(pixel(r, {2.5, 0.0, 0.98}), render::color_map(0.98)));
+  EXPECT_FALSE(near(pixel(r, {2.5, 0.0, 0.5}), render::color_map(0.02)));
+  // The colour bar: its top row is the map's high end, at the right edge.
+  EXPECT_EQ(r.image.at(800 - 50, 400 / 5), render::color_map(1.0));
+  EXPECT_EQ(r.image.at(800 - 50, 400 - 400 / 5), render::color_map(0.0));
+  // The scale bar: dark pixels at the bottom left.
+  EXPECT_EQ(r.image.at(40, 400 - 23), (Rgb{30, 30, 30}));
+  // The colour map's ends are viridis's.
+  EXPECT_EQ(render::color_map(0), (Rgb{68, 1, 84}));
+  EXPECT_EQ(render::color_map(1), (Rgb{253, 231, 37}));
+}
+
+TEST(Render, PngIsWrittenAtomicallyAndBadInputIsRefused) {
+  const Scene s;
+  const render::RenderResult r = render::render(s.params(render::View::Top, 2));
+  const auto dir = test::temp_dir();
+  render::write_png(dir / "v.png", r.image);
+  const std::string png = io::read_file(dir / "v.png");
+  ASSERT_GT(png.size(), 100u);
+  EXPECT_EQ(png.substr(1, 3), "PNG");
+  io::write_file_atomic(dir / "in.ply", "ply");  // an input is never overwritten
+  EXPECT_THROW(render::write_png(dir / "in.ply", r.image, {dir / "in.ply"}), Error);
+  EXPECT_EQ(io::read_file(dir / "in.ply"), "ply");
+  render::RenderParams p = s.params(render::View::Top, 1);
+  p.layers[0].color = render::ColorMode::Attribute;
+  p.layers[0].attribute = "nope";
+  EXPECT_THROW(render::render(p), InputError);
+  p = s.params(render::View::Top, 1);
+  p.width = 8;
+  EXPECT_THROW(render::render(p), ParameterError);
+  EXPECT_THROW(render::render(render::RenderParams{}), ParameterError);
+  EXPECT_THROW(render::view_from_string("iso"), ParameterError);
+  EXPECT_EQ(render::parse_color("#102030"), (Rgb{16, 32, 48}));
+  EXPECT_THROW(render::parse_color("#1020"), ParameterError);
+}
