@@ -3,12 +3,15 @@
 // the same image for 1 and 2 threads; the colour map, the bars, PNG output and bad input.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <random>
 #include <string>
 
 #include "slampost/core/error.hpp"
+#include "slampost/io/cloud_io.hpp"
 #include "slampost/io/file.hpp"
 #include "slampost/render/render.hpp"
 #include "test_util.hpp"
@@ -139,4 +142,43 @@ TEST(Render, PngIsWrittenAtomicallyAndBadInputIsRefused) {
   EXPECT_THROW(render::view_from_string("iso"), ParameterError);
   EXPECT_EQ(render::parse_color("#102030"), (Rgb{16, 32, 48}));
   EXPECT_THROW(render::parse_color("#1020"), ParameterError);
+}
+
+namespace {
+
+int run_cli(const std::string& args, std::string* out) {
+  const std::string cmd = std::string(SLAMPOST_CLI) + " " + args + " 2>&1";
+  FILE* f = popen(cmd.c_str(), "r");
+  if (!f) return -1;
+  char buf[4096];
+  std::size_t n;
+  out->clear();
+  while ((n = fread(buf, 1, sizeof buf, f)) > 0) out->append(buf, n);
+  const int st = pclose(f);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+}  // namespace
+
+// The CLI: two clouds, a fixed colour and height, --json; a missing attribute is exit 1, an
+// unknown colour exit 2; the PNG is never written over an input.
+TEST(Render, Cli) {
+  const Scene s;
+  const auto dir = test::temp_dir();
+  io::write_cloud(dir / "r.ply", s.r);
+  io::write_cloud(dir / "g.ply", s.g);
+  const std::string a = (dir / "r.ply").string() + " " + (dir / "g.ply").string();
+  std::string out;
+  ASSERT_EQ(run_cli("render " + a + " --color red --view top --json -o " + (dir / "v.png").string(),
+                    &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("\"points_drawn\""), std::string::npos) << out;
+  EXPECT_EQ(io::read_file(dir / "v.png").substr(1, 3), "PNG");
+  EXPECT_EQ(run_cli("render " + a + " --color attribute:nope -o " + (dir / "w.png").string(), &out),
+            1);
+  EXPECT_NE(out.find("nope"), std::string::npos) << out;
+  EXPECT_EQ(run_cli("render " + a + " --color mauve -o " + (dir / "w.png").string(), &out), 2);
+  EXPECT_NE(run_cli("render " + a + " -o " + (dir / "r.ply").string(), &out), 0);
+  EXPECT_EQ(io::read_cloud(dir / "r.ply").cloud.size(), s.r.size());
 }

@@ -261,6 +261,17 @@ struct FileDataset {
   }
 };
 
+/// `process` on the dataset's files with `chain_yaml` and the sweep's evaluation, no OctoMap.
+Result process_files(const FileDataset& ds, const SweepConfig& cfg, const std::string& chain_yaml) {
+  Config pc = parse_config(chain_yaml, "p.yaml");
+  pc.evaluate = cfg.evaluate;
+  pc.octomap.enabled = false;
+  Inputs in;
+  in.map = io::read_cloud(ds.map).cloud;
+  in.reference = io::read_mesh(ds.ref).mesh;
+  return run(in, pc, Parallel{1});
+}
+
 std::vector<Row> run_all(const SweepPlan& plan, int threads, SweepCounts* counts = nullptr) {
   SweepRunner runner(plan, Parallel{threads});
   std::vector<Row> rows;
@@ -464,19 +475,12 @@ evaluate: {tau: [0.02, 0.05]}
             "combination,id,dataset,filter,filter_params,filter2,filter2_params,upsampler,"
             "upsample_params");
 
-  Config pc = parse_config(R"(
+  const Result r = process_files(ds, cfg, R"(
 chain:
   - statistical: {k: 50, std: 1.8}
   - radius: {radius: 6x, min_neighbors: 2}
   - voxel-grid-dilation: {search_radius: 8x, voxel_size: 1x, iterations: 3}
-)",
-                           "p.yaml");
-  pc.evaluate = cfg.evaluate;
-  pc.octomap.enabled = false;
-  Inputs in;
-  in.map = io::read_cloud(ds.map).cloud;
-  in.reference = io::read_mesh(ds.ref).mesh;
-  const Result r = run(in, pc, Parallel{1});
+)");
   ASSERT_TRUE(r.final.eval);
   ASSERT_EQ(r.stages.size(), 4u);  // 3 stages + evaluate
   EXPECT_EQ(row.filtered_points, r.stages[1].output_points);
@@ -585,14 +589,8 @@ evaluate: {tau: [0.02, 0.05]}
                                              "c.yaml");
   const std::vector<Row> rows = run_all(make_plan(cfg), 2);
   ASSERT_EQ(rows.size(), 2u);
-  Config pc = parse_config("chain:\n  - statistical: {k: 50, std: 1.8}\n  - surface: {depth: 6}\n",
-                           "p.yaml");
-  pc.evaluate = cfg.evaluate;
-  pc.octomap.enabled = false;
-  Inputs in;
-  in.map = io::read_cloud(ds.map).cloud;
-  in.reference = io::read_mesh(ds.ref).mesh;
-  const Result r = run(in, pc, Parallel{1});
+  const Result r = process_files(
+      ds, cfg, "chain:\n  - statistical: {k: 50, std: 1.8}\n  - surface: {depth: 6}\n");
   ASSERT_TRUE(r.final.eval);
   EXPECT_GT(rows[1].points, 2 * rows[1].filtered_points);
   EXPECT_EQ(rows[1].points, r.final.points);
