@@ -58,11 +58,11 @@ int main(int argc, char** argv) {
     PointCloud out;
     for (const auto& p : samples->points_) out.positions.push_back(p.cast<float>());
     io::write_cloud(argv[3], out);
-    const double s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("{\"input\": %zu, \"filtered\": %zu, \"mesh_vertices\": %zu, \"points\": %zu, "
-                "\"seconds\": %.3f}\n",
-                map.size(), clean->points_.size(), mesh->vertices_.size(), out.size(), s);
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf(
+        "{\"input\": %zu, \"filtered\": %zu, \"mesh_vertices\": %zu, \"points\": %zu, "
+        "\"seconds\": %.3f}\n",
+        map.size(), clean->points_.size(), mesh->vertices_.size(), out.size(), s);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "reference_poisson: %s\n", e.what());
     return 1;
