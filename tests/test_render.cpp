@@ -144,22 +144,6 @@ TEST(Render, PngIsWrittenAtomicallyAndBadInputIsRefused) {
   EXPECT_THROW(render::parse_color("#1020"), ParameterError);
 }
 
-namespace {
-
-int run_cli(const std::string& args, std::string* out) {
-  const std::string cmd = std::string(SLAMPOST_CLI) + " " + args + " 2>&1";
-  FILE* f = popen(cmd.c_str(), "r");
-  if (!f) return -1;
-  char buf[4096];
-  std::size_t n;
-  out->clear();
-  while ((n = fread(buf, 1, sizeof buf, f)) > 0) out->append(buf, n);
-  const int st = pclose(f);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
-
-}  // namespace
-
 // The CLI: two clouds, a fixed colour and height, --json; a missing attribute is exit 1, an
 // unknown colour exit 2; the PNG is never written over an input.
 TEST(Render, Cli) {
@@ -169,16 +153,20 @@ TEST(Render, Cli) {
   io::write_cloud(dir / "g.ply", s.g);
   const std::string a = (dir / "r.ply").string() + " " + (dir / "g.ply").string();
   std::string out;
-  ASSERT_EQ(run_cli("render " + a + " --color red --view top --json -o " + (dir / "v.png").string(),
-                    &out),
-            0)
+  ASSERT_EQ(
+      test::run_cli_merged(
+          "render " + a + " --color red --view top --json -o " + (dir / "v.png").string(), &out),
+      0)
       << out;
   EXPECT_NE(out.find("\"points_drawn\""), std::string::npos) << out;
   EXPECT_EQ(io::read_file(dir / "v.png").substr(1, 3), "PNG");
-  EXPECT_EQ(run_cli("render " + a + " --color attribute:nope -o " + (dir / "w.png").string(), &out),
+  EXPECT_EQ(test::run_cli_merged(
+                "render " + a + " --color attribute:nope -o " + (dir / "w.png").string(), &out),
             1);
   EXPECT_NE(out.find("nope"), std::string::npos) << out;
-  EXPECT_EQ(run_cli("render " + a + " --color mauve -o " + (dir / "w.png").string(), &out), 2);
-  EXPECT_NE(run_cli("render " + a + " -o " + (dir / "r.ply").string(), &out), 0);
+  EXPECT_EQ(
+      test::run_cli_merged("render " + a + " --color mauve -o " + (dir / "w.png").string(), &out),
+      2);
+  EXPECT_NE(test::run_cli_merged("render " + a + " -o " + (dir / "r.ply").string(), &out), 0);
   EXPECT_EQ(io::read_cloud(dir / "r.ply").cloud.size(), s.r.size());
 }

@@ -238,22 +238,6 @@ TEST(ScanScenes, TooFewPointsSaysWhy) {
   }
 }
 
-namespace {
-
-int run_cli(const std::string& args, std::string* out) {
-  const std::string cmd = std::string(SLAMPOST_CLI) + " " + args + " 2>&1";
-  FILE* f = popen(cmd.c_str(), "r");
-  if (!f) return -1;
-  char buf[4096];
-  std::size_t n;
-  out->clear();
-  while ((n = fread(buf, 1, sizeof buf, f)) > 0) out->append(buf, n);
-  const int st = pclose(f);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
-
-}  // namespace
-
 // The CLI: --path picks the path, --no-scene-scaling takes lengths as metres (and then fails on
 // a facade, exit 1 with the reason), scenario.json records how the scene was resolved.
 TEST(ScanScenes, CliPathsScalingAndTheError) {
@@ -267,20 +251,22 @@ TEST(ScanScenes, CliPathsScalingAndTheError) {
   const std::string f = (dir / "facade.ply").string();
   std::string out;
   EXPECT_EQ(
-      run_cli("simulate --scene " + f + " --no-scene-scaling --out " + (dir / "a").string(), &out),
+      test::run_cli_merged(
+          "simulate --scene " + f + " --no-scene-scaling --out " + (dir / "a").string(), &out),
       1);
   EXPECT_NE(out.find("depth range"), std::string::npos) << out;
   EXPECT_FALSE(std::filesystem::exists(dir / "a" / "map.ply"));
-  ASSERT_EQ(
-      run_cli("simulate --scene " + f + " --path front -q --out " + (dir / "b").string(), &out), 0)
+  ASSERT_EQ(test::run_cli_merged(
+                "simulate --scene " + f + " --path front -q --out " + (dir / "b").string(), &out),
+            0)
       << out;
   const std::string sj = io::read_file(dir / "b" / "scenario.json");
   EXPECT_NE(sj.find("\"path\": \"front\""), std::string::npos) << sj;
   EXPECT_NE(sj.find("\"length_scale\""), std::string::npos);
   EXPECT_NE(sj.find("\"normals\": \"viewpoint\""), std::string::npos);
-  EXPECT_EQ(
-      run_cli("simulate --scene " + f + " --path sideways --out " + (dir / "c").string(), &out),
-      2);  // a parameter error
+  EXPECT_EQ(test::run_cli_merged(
+                "simulate --scene " + f + " --path sideways --out " + (dir / "c").string(), &out),
+            2);  // a parameter error
   EXPECT_NE(out.find("sideways"), std::string::npos) << out;
 }
 
@@ -294,9 +280,10 @@ TEST(ScanScenes, ScanPresetInASweep) {
                         "datasets:\n  - preset: scan-milk\nchain:\n  - one-of: [none, "
                         "{statistical: {k: 10, std: [1.0, 2.0]}}]\nevaluate:\n  tau: 0.005\n");
   std::string out;
-  ASSERT_EQ(run_cli("sweep " + (dir / "s.yaml").string() + " --out " + (dir / "o").string() + " -q",
-                    &out),
-            0)
+  ASSERT_EQ(
+      test::run_cli_merged(
+          "sweep " + (dir / "s.yaml").string() + " --out " + (dir / "o").string() + " -q", &out),
+      0)
       << out;
   const std::string csv = io::read_file(dir / "o" / "results.csv");
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 4) << csv;  // header + 3 rows

@@ -1,7 +1,10 @@
 #pragma once
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
 #include <unistd.h>
+
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <random>
@@ -25,6 +28,22 @@ inline std::filesystem::path data_dir() {
   if (!std::filesystem::exists(data_path_##__LINE__))                                      \
   GTEST_SKIP() << "shared data file " << data_path_##__LINE__                              \
                << " not found (set SLAMPOST_DATA or place shared/data beside the checkout)"
+
+#ifdef SLAMPOST_CLI
+/// Runs the slampost CLI with `args`; *out gets its stdout and stderr together. Returns the
+/// exit code (-1 when it did not exit normally).
+inline int run_cli_merged(const std::string& args, std::string* out) {
+  const std::string cmd = std::string(SLAMPOST_CLI) + " " + args + " 2>&1";
+  FILE* f = popen(cmd.c_str(), "r");
+  if (!f) return -1;
+  char buf[4096];
+  std::size_t n;
+  out->clear();
+  while ((n = fread(buf, 1, sizeof buf, f)) > 0) out->append(buf, n);
+  const int st = pclose(f);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+#endif
 
 inline std::filesystem::path data_file(const std::string& rel) {
   return data_dir() / rel;
