@@ -520,7 +520,7 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
   output_phase(entries, frames, stamps, est, seed, R);
   reference_phase(S, kp, vis, cloud_spacing, seed, par, R);
   statistics_phase(entries, cand.size(), n_gross, par, R);
-  check_map_size(p, R.stats, S.is_cloud() || !S.mesh.triangles.empty() ? scene_diagonal(S) : 0.0);
+  check_map_size(p, R.stats, scene_diagonal(S));
   R.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return R;
 }
