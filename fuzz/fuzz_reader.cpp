@@ -1,6 +1,7 @@
 // libFuzzer entry point for one reader, chosen at compile time by SLAMPOST_FUZZ_READER:
 // 1 PLY, 2 PCD, 3 text cloud, 4 OFF, 5 trajectory (auto-detected, and as KITTI with a times file),
-// 6 pipeline and sweep YAML configurations, 7 the sweep's resume log (rows.jsonl).
+// 6 pipeline and sweep YAML configurations, 7 the sweep's resume log (rows.jsonl), 8 OctoMap
+// .bt / .ot files (the header and tree checks in front of liboctomap's reader).
 // Every input must either parse or throw slampost::Error; anything else (crash, hang, other
 // exception, sanitizer report, out-of-memory) is a bug.
 #include <cstddef>
@@ -10,8 +11,19 @@
 #include "slampost/core/error.hpp"
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/io/trajectory_io.hpp"
+#include "slampost/octomap/occupancy.hpp"
 #include "slampost/pipeline/pipeline.hpp"
 #include "slampost/pipeline/sweep.hpp"
+
+#if SLAMPOST_FUZZ_READER == 8
+#include <iostream>
+// liboctomap reports every .ot it reads on std::cerr ("Reading octree type", "Done (N nodes)"):
+// keep the fuzzer's log to the fuzzer's own lines.
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  std::cerr.rdbuf(nullptr);
+  return 0;
+}
+#endif
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view bytes(reinterpret_cast<const char*>(data), size);
@@ -37,8 +49,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     (void)slampost::pipeline::parse_sweep_config(bytes, "fuzz.yaml");
 #elif SLAMPOST_FUZZ_READER == 7
     (void)slampost::pipeline::parse_row_log(bytes, "rows.jsonl", "");
+#elif SLAMPOST_FUZZ_READER == 8
+    (void)slampost::octo::OccupancyMap::parse(bytes, "fuzz.bt").stats();
 #else
-#error "SLAMPOST_FUZZ_READER must be 1..7 (see the comment above)"
+#error "SLAMPOST_FUZZ_READER must be 1..8 (see the comment above)"
 #endif
   } catch (const slampost::Error&) {
     // A clear error is the expected outcome for bad input.

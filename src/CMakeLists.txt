@@ -45,7 +45,7 @@ function(slampost_area name)
 endfunction()
 
 slampost_area(core
-  SOURCES core/error.cpp core/memory.cpp core/mesh_sampling.cpp core/parallel.cpp core/point_cloud.cpp core/random.cpp
+  SOURCES core/error.cpp core/memory.cpp core/mesh_sampling.cpp core/parallel.cpp core/point_cloud.cpp core/random.cpp core/robot.cpp
           core/trajectory.cpp
   PUBLIC_LIBS Eigen3::Eigen PRIVATE_LIBS TBB::tbb)
 slampost_area(io
@@ -70,7 +70,7 @@ else()
   target_sources(slampost_upsample PRIVATE upsample/poisson_none.cpp)
 endif()
 slampost_area(octomap
-  SOURCES octomap/occupancy.cpp
+  SOURCES octomap/occupancy.cpp octomap/grid.cpp
   DEPENDS io search PRIVATE_LIBS octomap PRIVATE_SYSTEM_INCLUDES ${OCTOMAP_INCLUDE_DIRS})
 slampost_area(sim
   SOURCES sim/shapes.cpp sim/raycast.cpp sim/scene.cpp sim/simulator.cpp sim/paths.cpp

@@ -15,7 +15,8 @@ namespace {
 
 // The table prints 6 decimals: agree to half a unit of the last digit (plus 1e-6 relative).
 void expect_value(double got, double want, const std::string& what) {
-  EXPECT_LE(std::abs(got - want), 5e-7 + 1e-6 * std::abs(want)) << what << ": got " << got << ", evo " << want;
+  EXPECT_LE(std::abs(got - want), 5e-7 + 1e-6 * std::abs(want))
+      << what << ": got " << got << ", evo " << want;
 }
 
 struct Row {
@@ -36,7 +37,8 @@ void check(const Row& r) {
   const align::AlignResult a = align::align_trajectories(ref, est, p);
   const std::string what = std::string(r.est) + " " + std::string(align::to_string(r.method));
   EXPECT_EQ(a.ape.pairs, r.pairs) << what;
-  const double got[] = {a.ape.rmse, a.ape.mean, a.ape.median, a.ape.std, a.ape.min, a.ape.max, a.alignment.scale};
+  const double got[] = {a.ape.rmse, a.ape.mean, a.ape.median,     a.ape.std,
+                        a.ape.min,  a.ape.max,  a.alignment.scale};
   const double want[] = {r.rmse, r.mean, r.median, r.std, r.min, r.max, r.scale};
   const char* names[] = {"rmse", "mean", "median", "std", "min", "max", "scale"};
   for (int i = 0; i < 7; ++i)
@@ -53,18 +55,27 @@ TEST(Align, ReproducesEvoReferenceTable) {
   const char* orb = "tum_fr2_desk/fr2_desk_ORB.txt";
   using M = align::Method;
   const Row rows[] = {
-      {gt, orb, M::Sim3, 0.01, 2174, 0.006123, 0.005586, 0.005305, 0.002507, 0.000190, 0.021477, 0.996970},
-      {gt, orb, M::SE3, 0.01, 2174, 0.008119, 0.007492, 0.007415, 0.003129, 0.000350, 0.024300, 1.0},
-      {gt, orb, M::None, 0.01, 2174, 3.173994, 2.949694, 2.594642, 1.171982, 1.460344, 5.066735, 1.0},
+      {gt, orb, M::Sim3, 0.01, 2174, 0.006123, 0.005586, 0.005305, 0.002507, 0.000190, 0.021477,
+       0.996970},
+      {gt, orb, M::SE3, 0.01, 2174, 0.008119, 0.007492, 0.007415, 0.003129, 0.000350, 0.024300,
+       1.0},
+      {gt, orb, M::None, 0.01, 2174, 3.173994, 2.949694, 2.594642, 1.171982, 1.460344, 5.066735,
+       1.0},
       {gt, orb, M::SE3, 0.02, 2225, 0.008146, NA, NA, NA, NA, NA, NA},
-      {gt, "tum_fr2_desk/fr2_desk_ORB_kf_mono.txt", M::Sim3, 0.01, 118, 0.007729, 0.007104, 0.007100, 0.003046, 0.001216, 0.015689, 2.228022},
-      {"kitti_00/KITTI_00_gt.txt", "kitti_00/KITTI_00_ORB.txt", M::SE3, 0.01, 4541, 1.303450, 1.156997, 1.065625, 0.600282, 0.069313, 3.587949, 1.0},
-      {"kitti_00/KITTI_00_gt.txt", "kitti_00/KITTI_00_ORB.txt", M::Sim3, 0.01, 4541, 0.937709, 0.872693, 0.844691, 0.343083, 0.179515, 2.693500, 1.004698},
-      {"euroc_v101_orbslam2_stereo/V101_leftcam_gt_tum.txt", "euroc_v101_orbslam2_stereo/FrameTrajectory_TUM_Format.txt", M::SE3, 0.01, 1104, 0.073005,
+      {gt, "tum_fr2_desk/fr2_desk_ORB_kf_mono.txt", M::Sim3, 0.01, 118, 0.007729, 0.007104,
+       0.007100, 0.003046, 0.001216, 0.015689, 2.228022},
+      {"kitti_00/KITTI_00_gt.txt", "kitti_00/KITTI_00_ORB.txt", M::SE3, 0.01, 4541, 1.303450,
+       1.156997, 1.065625, 0.600282, 0.069313, 3.587949, 1.0},
+      {"kitti_00/KITTI_00_gt.txt", "kitti_00/KITTI_00_ORB.txt", M::Sim3, 0.01, 4541, 0.937709,
+       0.872693, 0.844691, 0.343083, 0.179515, 2.693500, 1.004698},
+      {"euroc_v101_orbslam2_stereo/V101_leftcam_gt_tum.txt",
+       "euroc_v101_orbslam2_stereo/FrameTrajectory_TUM_Format.txt", M::SE3, 0.01, 1104, 0.073005,
        0.050872, 0.039155, 0.052362, 0.001212, 0.928834, 1.0},
-      {"euroc_v101_orbslam2_stereo/V101_leftcam_gt_tum.txt", "euroc_v101_orbslam2_stereo/FrameTrajectory_TUM_Format.txt", M::Sim3, 0.01, 1104, 0.071895,
+      {"euroc_v101_orbslam2_stereo/V101_leftcam_gt_tum.txt",
+       "euroc_v101_orbslam2_stereo/FrameTrajectory_TUM_Format.txt", M::Sim3, 0.01, 1104, 0.071895,
        0.048643, 0.038216, 0.052941, 0.002109, 0.931548, 1.006817},
-      {"euroc_v101_orbslam2_stereo/V101_leftcam_gt_tum.txt", "euroc_v101_orbslam2_stereo/KeyFrameTrajectory_TUM_Format.txt", M::Sim3, 0.01, 73, 0.082048,
+      {"euroc_v101_orbslam2_stereo/V101_leftcam_gt_tum.txt",
+       "euroc_v101_orbslam2_stereo/KeyFrameTrajectory_TUM_Format.txt", M::Sim3, 0.01, 73, 0.082048,
        0.061617, 0.044901, 0.054177, 0.007012, 0.270074, 1.005790},
   };
   for (const Row& r : rows) check(r);
@@ -73,7 +84,8 @@ TEST(Align, ReproducesEvoReferenceTable) {
 TEST(Align, RecoversAKnownSimilarity) {
   // A synthetic trajectory with non-collinear motion, transformed by a known Sim(3).
   Trajectory ref, est;
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   const Eigen::Vector3d t(4, -2, 1);
   const double c = 0.37;
   for (int i = 0; i < 50; ++i) {
@@ -90,7 +102,8 @@ TEST(Align, RecoversAKnownSimilarity) {
   PointCloud map;
   map.positions = {{1, 2, 3}, {-1, 0, 0.5f}};
   const PointCloud m = align::apply(a.alignment, map);
-  EXPECT_NEAR((m.positions[0].cast<double>() - (c * (R * Eigen::Vector3d(1, 2, 3)) + t)).norm(), 0, 1e-5);
+  EXPECT_NEAR((m.positions[0].cast<double>() - (c * (R * Eigen::Vector3d(1, 2, 3)) + t)).norm(), 0,
+              1e-5);
   // Per-axis scaling with an anisotropic scale on top.
   Trajectory ref2 = ref;
   const Eigen::Vector3d s(0.5, 2.0, 1.0);
@@ -146,7 +159,8 @@ TEST(Align, BadInputIsAClearError) {
 TEST(Align, AssociationMatchesEvoSemantics) {
   Trajectory ref, est;
   for (double t : {0.0, 1.0, 2.0, 3.0}) ref.push_back(t, {t, 0, 0}, Eigen::Quaterniond::Identity());
-  for (double t : {0.005, 0.5, 2.995, 3.02}) est.push_back(t, {t, 0, 0}, Eigen::Quaterniond::Identity());
+  for (double t : {0.005, 0.5, 2.995, 3.02})
+    est.push_back(t, {t, 0, 0}, Eigen::Quaterniond::Identity());
   // Equal lengths: est is not longer, so the reference is the long one, offset by -t_offset.
   const align::Association a = align::associate(ref, est, {0.01, 0.0});
   EXPECT_EQ(a.est, (std::vector<std::uint32_t>{0, 2}));
@@ -155,4 +169,57 @@ TEST(Align, AssociationMatchesEvoSemantics) {
   const align::Association b = align::associate(ref, est, {0.01, -0.02});
   EXPECT_EQ(b.est, (std::vector<std::uint32_t>{3}));
   EXPECT_EQ(b.ref, (std::vector<std::uint32_t>{3}));
+}
+
+TEST(Align, NanosecondsCountedFromZeroAreDetectedFromTheTimeRanges) {
+  // A reference in seconds from 0 and an estimate of every 5th pose in nanoseconds from 0
+  // (below the readers' 1e14 threshold, so read as seconds).
+  Trajectory ref, est_ns, est_s;
+  for (int i = 0; i < 200; ++i) {
+    const double t = 0.1 * i;
+    const Eigen::Vector3d p(std::cos(0.05 * i), std::sin(0.07 * i), 0.01 * i);
+    ref.push_back(t, p, Eigen::Quaterniond::Identity());
+    if (i % 5 == 0) {
+      est_ns.push_back(t * 1e9, 2.0 * p, Eigen::Quaterniond::Identity());
+      est_s.push_back(t, 2.0 * p, Eigen::Quaterniond::Identity());
+    }
+  }
+  EXPECT_EQ(align::stamp_unit_factor(ref, est_s, {}), 1.0);
+  EXPECT_EQ(align::stamp_unit_factor(ref, est_ns, {}), 1e-9);
+  EXPECT_EQ(align::stamp_unit_factor(est_ns, ref, {}), 1e9);
+  const align::AlignResult a = align::align_trajectories(ref, est_ns, {});
+  EXPECT_EQ(a.ape.pairs, 40u);
+  EXPECT_EQ(a.association.est_stamp_scale, 1e-9);
+  EXPECT_NE(a.association.note.find("nanoseconds"), std::string::npos) << a.association.note;
+  EXPECT_NEAR(a.alignment.scale, 0.5, 1e-9);
+  // The same poses in seconds associate identically, without a note.
+  const align::AlignResult b = align::align_trajectories(ref, est_s, {});
+  EXPECT_EQ(b.association.est, a.association.est);
+  EXPECT_EQ(b.association.ref, a.association.ref);
+  EXPECT_TRUE(b.association.note.empty());
+  // Another epoch is not a unit: the error names both time ranges and the options to try.
+  Trajectory shifted;
+  for (std::size_t i = 0; i < est_s.size(); ++i)
+    shifted.push_back(est_s.stamps[i] + 1000.0, est_s.positions[i], est_s.orientations[i]);
+  EXPECT_EQ(align::stamp_unit_factor(ref, shifted, {}), 1.0);
+  try {
+    align::align_trajectories(ref, shifted, {});
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    for (const char* want : {"only 0 of 40", "0 .. 19.9 (span 19.9)", "1000 .. 1019.5 (span 19.5)",
+                             "--t-offset", "--t-max-diff"})
+      EXPECT_NE(m.find(want), std::string::npos) << want << " in: " << m;
+  }
+  // Two pairs are too few for Sim(3): the same message, with the count.
+  Trajectory few;
+  for (int i : {0, 1}) few.push_back(est_s.stamps[i], est_s.positions[i], est_s.orientations[i]);
+  for (int i : {2, 3})
+    few.push_back(est_s.stamps[i] + 1000, est_s.positions[i], est_s.orientations[i]);
+  try {
+    align::align_trajectories(ref, few, {});
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("only 2 of 4"), std::string::npos) << e.what();
+  }
 }

@@ -95,9 +95,44 @@ TEST(OctoMap, BtWrittenBySlampostReadsBackInLiboctomap) {
   const auto back = octo::OccupancyMap::read_bt(dir / "m.bt");
   EXPECT_EQ(back.stats().leaves, before.leaves);
   EXPECT_EQ(back.stats().occupied_leaves, before.occupied_leaves);
+  // .bt and .ot through read(), told apart by the first line: the same tree.
+  for (const char* f : {"m.bt", "m.ot"}) {
+    const auto r = octo::OccupancyMap::read(dir / f);
+    EXPECT_EQ(r.stats().leaves, before.leaves) << f;
+    EXPECT_EQ(r.stats().occupied_leaves, before.occupied_leaves) << f;
+    EXPECT_DOUBLE_EQ(r.resolution(), 0.05) << f;
+  }
   // Bad file: a clear error.
   io::write_file_atomic(dir / "bad.bt", std::string("not an octree"));
   EXPECT_THROW(octo::OccupancyMap::read_bt(dir / "bad.bt"), InputError);
+  EXPECT_THROW(octo::OccupancyMap::read(dir / "bad.bt"), InputError);
+  // Trees liboctomap would read past their end, or below the finest level, are refused before
+  // it sees them, with the byte offset; so are bad headers.
+  const std::string bt = m.serialize_bt(), ots = m.serialize_ot();
+  auto error_of = [](const std::string& bytes) {
+    try {
+      octo::OccupancyMap::parse(bytes, "t");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::size_t data = bt.find("data\n") + 5;
+  EXPECT_NE(error_of(bt.substr(0, bt.size() - 1)).find("ends inside a node"), std::string::npos);
+  EXPECT_NE(error_of(ots.substr(0, ots.size() - 3)).find("ends inside a node"), std::string::npos);
+  EXPECT_NE(
+      error_of(bt.substr(0, data) + std::string(40, '\xff')).find("below the octree's 16 levels"),
+      std::string::npos);
+  std::string ot_deep = ots.substr(0, ots.find("data\n") + 5);
+  for (int i = 0; i < 20; ++i) ot_deep += std::string("\0\0\0\0\x01", 5);
+  EXPECT_NE(error_of(ot_deep).find("below the octree's 16 levels"), std::string::npos);
+  std::string bad_res = bt;
+  bad_res.replace(bad_res.find("res "), 8, "res -1\n#");
+  EXPECT_NE(error_of(bad_res).find("'res' must be"), std::string::npos) << error_of(bad_res);
+  EXPECT_NE(error_of(bt.substr(0, data - 5)).find("without a 'data' line"), std::string::npos);
+  std::string color = ots;
+  color.replace(color.find("id OcTree"), 9, "id ColorOcTree");
+  EXPECT_NE(error_of(color).find("not an occupancy OcTree"), std::string::npos);
   // Never over an input.
   EXPECT_THROW(m.write_bt(dir / "m.ot", {dir / "m.ot"}), ParameterError);
 }
@@ -135,7 +170,7 @@ TEST(OctoMap, PlanningFigures) {
   const PointCloud c = wall();
   const Trajectory kf = line_keyframes();
   const auto m = octo::build_occupancy_map(c, kf, params(0.05));
-  auto f = octo::planning_figures(m, kf, 0.3, &c);
+  auto f = octo::planning_figures(m, kf, octo::aerial_robot(0.3), &c);
   EXPECT_EQ(f.positions, 3u);
   EXPECT_EQ(f.blocked_positions, 0u);
   EXPECT_DOUBLE_EQ(f.precision, 1.0);
@@ -145,12 +180,14 @@ TEST(OctoMap, PlanningFigures) {
   PointCloud bad = c;
   bad.positions.emplace_back(0.12f, 0.0f, 0.0f);
   const auto mb = octo::build_occupancy_map(bad, kf, params(0.05));
-  f = octo::planning_figures(mb, kf, 0.1, &c);
+  f = octo::planning_figures(mb, kf, octo::aerial_robot(0.1), &c);
   EXPECT_GE(f.blocked_positions, 1u);
   EXPECT_LT(f.precision, 1.0);
   EXPECT_DOUBLE_EQ(f.recall, 1.0);
-  // A robot radius reaching the wall blocks the last keyframe.
-  EXPECT_EQ(octo::planning_figures(m, kf, 1.9, nullptr).blocked_positions, 1u);
+  // A robot radius reaching the wall (its cells start at x = 2.0) blocks the last keyframe
+  // (x = 0.2, 1.8 away) only; a ball that just touches a cell (1.9 from x = 0.1) counts too.
+  EXPECT_EQ(octo::planning_figures(m, kf, octo::aerial_robot(1.85), nullptr).blocked_positions, 1u);
+  EXPECT_EQ(octo::planning_figures(m, kf, octo::aerial_robot(1.9), nullptr).blocked_positions, 2u);
 }
 
 TEST(OctoMap, BadParameters) {

@@ -5,6 +5,7 @@
 #include <unistd.h>
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -119,8 +120,7 @@ outputs: {stages: true}
   EXPECT_DOUBLE_EQ(c.octomap.prob_hit, 0.8);
   EXPECT_DOUBLE_EQ(c.octomap.prob_miss, 0.3);
   EXPECT_TRUE(c.write_stages);
-  EXPECT_TRUE(
-      pipeline::parse_config("filters: []\nupsample: {method: off}\n", "p").chain.empty());
+  EXPECT_TRUE(pipeline::parse_config("filters: []\nupsample: {method: off}\n", "p").chain.empty());
 }
 
 TEST(PipelineConfig, ErrorsNameLineColumnAndAllowedValues) {
@@ -210,6 +210,69 @@ TEST(Pipeline, ClearanceStageIsSkippedAndReportedWithoutKeyframes) {
   EXPECT_THROW(pipeline::run(in, cfg), ParameterError);
 }
 
+namespace {
+
+/// The pipeline with the default chain and a metric robot on `in`.
+pipeline::Result run_with_robot(const pipeline::Inputs& in, const pipeline::RobotStage& robot) {
+  pipeline::Config cfg = pipeline::default_config();
+  cfg.robot = robot;
+  return pipeline::run(in, cfg);
+}
+
+pipeline::RobotStage metric_robot(RobotType type, double radius, double height = 0,
+                                  double camera_height = 0) {
+  pipeline::RobotStage r;
+  r.type = type;
+  r.radius = {radius, false};
+  r.height = {height, false};
+  r.camera_height = {camera_height, false};
+  return r;
+}
+
+}  // namespace
+
+TEST(Pipeline, MetricRobotLeavesNoFalseObstacleOnTheFlownPath) {
+  // The default chain's clearance is the robot's body widened by a cell, along the flown path:
+  // no occupied cell touches the robot at any ground-truth position, on every preset (aerial
+  // robots indoors, ground robots in the corridor and the street) and on the real EuRoC map.
+  struct Case {
+    const char* preset;
+    pipeline::RobotStage robot;
+  };
+  const Case cases[] = {{"fr2-desk", metric_robot(RobotType::Aerial, 0.15)},
+                        {"lab-flight", metric_robot(RobotType::Aerial, 0.25)},
+                        {"tum-indoor-10m", metric_robot(RobotType::Ground, 0.3, 1.0, 1.5)},
+                        {"malaga-10m", metric_robot(RobotType::Ground, 0.9, 1.8, 1.6)}};
+  for (const Case& c : cases) {
+    sim::SimParams p = sim::preset(c.preset);
+    p.seed = 2;
+    const sim::SimResult s = sim::simulate(p);
+    pipeline::Inputs in;
+    in.map = s.map;
+    in.keyframes = s.keyframes;
+    in.groundtruth = s.groundtruth;
+    const pipeline::Result r = run_with_robot(in, c.robot);
+    EXPECT_GT(r.raw.planning.blocked_positions, 0u) << c.preset << ": nothing to clear";
+    EXPECT_EQ(r.final.planning.blocked_positions, 0u) << c.preset;
+    EXPECT_EQ(r.final.planning.positions, s.groundtruth.size()) << c.preset;
+    if (c.robot.type == RobotType::Ground) {
+      ASSERT_TRUE(r.grid) << c.preset;
+      EXPECT_GT(r.grid->free, 0u) << c.preset;
+      EXPECT_GT(r.grid->occupied, 0u) << c.preset;
+    }
+  }
+  const auto dir = test::data_dir() / "euroc_v101_orbslam2_stereo";
+  if (!std::filesystem::exists(dir / "MapPoints.txt"))
+    GTEST_SKIP() << "shared data " << dir << " not found (set SLAMPOST_DATA)";
+  pipeline::Inputs in;
+  in.map = io::read_cloud(dir / "MapPoints.txt").cloud;
+  in.keyframes = io::read_trajectory(dir / "KeyFrameTrajectory_TUM_Format.txt").trajectory;
+  in.groundtruth = io::read_trajectory(dir / "V101_leftcam_gt_tum.txt").trajectory;
+  const pipeline::Result r = run_with_robot(in, metric_robot(RobotType::Aerial, 0.3));
+  EXPECT_GT(r.raw.planning.blocked_positions, 100u);
+  EXPECT_EQ(r.final.planning.blocked_positions, 0u);
+}
+
 TEST(Pipeline, SameResultForAnyThreadCountAndRun) {
   const pipeline::Inputs in = lab_inputs();
   pipeline::Config cfg = pipeline::default_config();
@@ -218,6 +281,41 @@ TEST(Pipeline, SameResultForAnyThreadCountAndRun) {
   EXPECT_EQ(a.map.positions, b.map.positions);
   EXPECT_EQ(a.octomap->serialize_bt(), b.octomap->serialize_bt());
   EXPECT_EQ(a.octomap->serialize_ot(), b.octomap->serialize_ot());
+}
+
+TEST(Pipeline, CliProcessTakesTumKeyframesInNanosecondsWithKittiGroundTruthAndTimes) {
+  // The usual KITTI case: ground truth as 3x4 poses with a times file (seconds from 0), the
+  // keyframes as TUM lines whose stamps count nanoseconds from 0.
+  const auto dir = test::temp_dir();
+  sim::write_sim_outputs(dir / "sim", lab());
+  const Trajectory& gt = lab().groundtruth;
+  const double t0 = gt.stamps.front();
+  std::string times;
+  for (const double t : gt.stamps) times += std::to_string(t - t0) + "\n";
+  io::write_file_atomic(dir / "times.txt", times);
+  io::write_trajectory(dir / "gt.txt", gt, io::TrajectoryFormat::Kitti);
+  Trajectory kf_ns;
+  const Trajectory& kf = lab().keyframes;
+  for (std::size_t i = 0; i < kf.size(); ++i)
+    kf_ns.push_back(std::round((kf.stamps[i] - t0) * 1e9), kf.positions[i], kf.orientations[i]);
+  io::write_trajectory(dir / "kf.txt", kf_ns, io::TrajectoryFormat::Tum);
+  const std::string cmd = "process --map " + (dir / "sim" / "map.ply").string() + " --keyframes " +
+                          (dir / "kf.txt").string() + " --gt " + (dir / "gt.txt").string() +
+                          " --gt-format kitti --gt-times " + (dir / "times.txt").string() +
+                          " --no-upsample --no-octomap -q --out ";
+  ASSERT_EQ(run_cli(cmd + (dir / "out").string()), 0);
+  const auto j = nlohmann::json::parse(bytes(dir / "out" / "summary.json"));
+  EXPECT_EQ(j["alignment"]["pairs"].get<std::size_t>(), kf.size());
+  EXPECT_LT(j["alignment"]["ape_rmse"].get<double>(), 0.05);
+  EXPECT_NE(j["warnings"].dump().find("nanoseconds"), std::string::npos) << j["warnings"];
+  // Without the times file the KITTI poses have no stamps: the error says what it saw.
+  std::string err;
+  EXPECT_EQ(run_cli("process --map " + (dir / "sim" / "map.ply").string() + " --keyframes " +
+                        (dir / "kf.txt").string() + " --gt " + (dir / "gt.txt").string() +
+                        " --gt-format kitti -q --out " + (dir / "out2").string(),
+                    &err),
+            1);
+  EXPECT_NE(err.find("index association"), std::string::npos) << err;
 }
 
 TEST(Pipeline, CliProcessWritesEverythingAndRerunsIdentically) {

@@ -527,6 +527,7 @@ evaluate: {tau: [0.05]}
   ref.vertices = std::move(s.reference);
   in.reference = std::move(ref);
   Config pc = default_config();
+  pc.chain[2].set("robot", false);
   pc.chain[2].set("clearance", search::Length{50.0, true});
   pc.chain[3].set("voxel_size", search::Length{3.0, true});
   pc.evaluate = cfg.evaluate;
@@ -567,6 +568,9 @@ TEST(SweepChain, ParseErrorsNameTheSlot) {
             "min_neighbors, duplicates, negative)");
   EXPECT_EQ(msg("chain: []\n"),
             "s.yaml:2:8: chain: expected a non-empty list of slots (a stage or {one-of: [...]})");
+  EXPECT_EQ(msg("chain:\n  - trajectory-clearance: {robot: true}\n"),
+            "s.yaml:3:35: chain[1].trajectory-clearance.robot: the sweep has no robot (that is "
+            "`slampost process`'s robot section): give a clearance");
   EXPECT_EQ(msg("chain: [radius]\nfilters: {}\n"),
             "s.yaml:3:10: sweep: 'filters' is the older form of 'chain': give one of them");
   EXPECT_EQ(msg("chain:\n  - statistical: {k: {from: 1, to: 3, step: 1}, duplicates: [keep, "

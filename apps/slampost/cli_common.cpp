@@ -1,6 +1,7 @@
 // Shared helpers of the slampost CLI.
 #include "cli_common.hpp"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -107,6 +108,27 @@ void ProgressBar::finish(const std::string& label) {
 void print_notes(const Globals& g, const std::string& file, const std::vector<std::string>& notes) {
   if (g.quiet) return;
   for (const auto& n : notes) std::cerr << "note: " << file << ": " << n << "\n";
+}
+
+QuietStderr::QuietStderr() {
+  std::fflush(stderr);
+  saved_ = ::dup(2);
+  null_ = ::open("/dev/null", O_WRONLY);
+  if (saved_ >= 0 && null_ >= 0) ::dup2(null_, 2);
+}
+
+QuietStderr::~QuietStderr() {
+  std::fflush(stderr);
+  if (saved_ >= 0) ::dup2(saved_, 2), ::close(saved_);
+  if (null_ >= 0) ::close(null_);
+}
+
+io::TrajectoryData read_trajectory_arg(const std::string& file, const std::string& format,
+                                       const std::string& fallback, const std::string& times) {
+  io::TrajectoryReadOptions o;
+  o.format = io::trajectory_format_from_string(format.empty() ? fallback : format);
+  o.kitti_times = times;
+  return io::read_trajectory(file, o);
 }
 
 void emit(const Globals& g, const json& j, const std::string& human) {

@@ -14,6 +14,7 @@
 #include "slampost/core/point_cloud.hpp"
 #include "slampost/filters/outlier.hpp"
 #include "slampost/io/cloud_io.hpp"
+#include "slampost/io/trajectory_io.hpp"
 #include "slampost/pipeline/stage.hpp"
 
 namespace slampost::cli {
@@ -40,6 +41,23 @@ double since(std::chrono::steady_clock::time_point t0);
 json vec3(const Eigen::Vector3f& v);
 json report_json(const io::ReadReport& r);
 void print_notes(const Globals& g, const std::string& file, const std::vector<std::string>& notes);
+/// liboctomap reports its reads and writes on stderr (C stdio): while one of these lives, stderr
+/// goes to /dev/null, so that stderr keeps slampost's own messages.
+class QuietStderr {
+ public:
+  QuietStderr();
+  ~QuietStderr();
+  QuietStderr(const QuietStderr&) = delete;
+  QuietStderr& operator=(const QuietStderr&) = delete;
+
+ private:
+  int saved_ = -1, null_ = -1;
+};
+
+/// A trajectory file read in `format` (its own option), else `fallback` (the shared --format),
+/// with a KITTI times file when `times` is not empty. The reader's notes are not printed.
+io::TrajectoryData read_trajectory_arg(const std::string& file, const std::string& format,
+                                       const std::string& fallback, const std::string& times);
 void emit(const Globals& g, const json& j, const std::string& human);
 io::CloudData load(const Globals& g, const fs::path& p);
 io::Encoding encoding_from_flags(bool ascii, bool binary, bool compressed, bool big_endian);
@@ -93,5 +111,6 @@ Command add_simulate_command(CLI::App& app, Globals& g);
 Command add_process_command(CLI::App& app, Globals& g);
 Command add_sweep_command(CLI::App& app, Globals& g);
 Command add_render_command(CLI::App& app, Globals& g);
+Command add_grid_command(CLI::App& app, Globals& g);
 
 }  // namespace slampost::cli

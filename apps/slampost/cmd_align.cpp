@@ -14,8 +14,8 @@ namespace slampost::cli {
 namespace {
 
 struct AlignArgs {
-  std::string est, gt, format = "auto", method = "sim3", map, map_out, traj_out, est_times,
-                       gt_times;
+  std::string est, gt, format = "auto", est_format, gt_format, method = "sim3", map, map_out,
+                       traj_out, est_times, gt_times;
   align::AlignParams p;
 };
 
@@ -43,15 +43,12 @@ int run_align(const Globals& g, AlignArgs& a) {
       if (!t.empty()) ins.push_back(t);
     io::check_outputs(std::vector<fs::path>{a.map_out, a.traj_out}, ins);
   }
-  io::TrajectoryReadOptions o;
-  o.format = io::trajectory_format_from_string(a.format);
-  o.kitti_times = a.est_times;
-  const io::TrajectoryData est = io::read_trajectory(a.est, o);
-  o.kitti_times = a.gt_times;
-  const io::TrajectoryData gt = io::read_trajectory(a.gt, o);
+  const io::TrajectoryData est = read_trajectory_arg(a.est, a.est_format, a.format, a.est_times);
+  const io::TrajectoryData gt = read_trajectory_arg(a.gt, a.gt_format, a.format, a.gt_times);
   print_notes(g, a.est, est.report.notes);
   print_notes(g, a.gt, gt.report.notes);
   const align::AlignResult r = align::align_trajectories(gt.trajectory, est.trajectory, a.p);
+  if (!r.association.note.empty()) print_notes(g, a.est, {r.association.note});
   json j;
   j["est"] = a.est;
   j["gt"] = a.gt;
@@ -104,7 +101,12 @@ Command add_align_command(CLI::App& app, Globals& g) {
       "Align an estimated trajectory (and its map) to ground truth; APE statistics as evo_ape");
   c->add_option("--est", a->est, "Estimated trajectory (the map's frame)")->required();
   c->add_option("--gt", a->gt, "Ground-truth trajectory")->required();
-  c->add_option("--format", a->format, "Trajectory format of both files")
+  c->add_option("--format", a->format,
+                "Trajectory format of both files (or --est-format, --gt-format)")
+      ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+  c->add_option("--est-format", a->est_format, "Trajectory format of --est (default: --format)")
+      ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+  c->add_option("--gt-format", a->gt_format, "Trajectory format of --gt (default: --format)")
       ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
   c->add_option("--method", a->method,
                 "sim3 (evo -as), se3 (evo -a), per-axis (the study's Algorithm 2), origin, none")

@@ -1,7 +1,4 @@
 // slampost process: the main job, end to end (argument handling and printing only).
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <cmath>
 #include <filesystem>
 
@@ -17,7 +14,10 @@ namespace {
 
 struct ProcessArgs {
   std::string map, keyframes, gt, reference, out, config, format = "auto";
-  std::string upsample_method, resolution, robot_radius;
+  std::string keyframes_format, gt_format, keyframes_times, gt_times;
+  std::string upsample_method, resolution, robot_radius, robot_type, robot_height, camera_height,
+      step, up;
+  bool inflate_grid = false, no_grid = false;
   std::vector<double> taus;
   bool no_filters = false, no_upsample = false, no_octomap = false, no_rays = false, stages = false;
 };
@@ -40,16 +40,27 @@ int run_process(const Globals& g, ProcessArgs& a) {
   if (!a.resolution.empty())
     cfg.octomap.resolution = search::parse_length(a.resolution, "--resolution");
   if (!a.robot_radius.empty())
-    cfg.octomap.robot_radius = search::parse_length(a.robot_radius, "--robot-radius");
+    cfg.robot.radius = search::parse_length(a.robot_radius, "--robot-radius");
+  if (!a.robot_type.empty()) cfg.robot.type = robot_type_from_string(a.robot_type);
+  if (!a.robot_height.empty())
+    cfg.robot.height = search::parse_length(a.robot_height, "--robot-height");
+  if (!a.camera_height.empty())
+    cfg.robot.camera_height = search::parse_length(a.camera_height, "--camera-height");
+  if (!a.step.empty()) cfg.robot.step = search::parse_length(a.step, "--step");
+  if (!a.up.empty()) cfg.robot.up = up_axis_from_string(a.up);
+  if (a.inflate_grid) cfg.robot.inflate = true;
+  if (a.no_grid) cfg.robot.grid = false;
   if (!a.taus.empty()) cfg.evaluate.taus = a.taus;
   cfg.write_stages = cfg.write_stages || a.stages;
   pipeline::validate(cfg);
 
   const fs::path out(a.out);
   std::vector<fs::path> inputs{a.map};
-  for (const std::string* s : {&a.keyframes, &a.gt, &a.reference, &a.config})
+  for (const std::string* s :
+       {&a.keyframes, &a.gt, &a.reference, &a.config, &a.keyframes_times, &a.gt_times})
     if (!s->empty()) inputs.emplace_back(*s);
-  for (const char* name : {"map.ply", "removed.ply", "map.bt", "map.ot", "summary.json"})
+  for (const char* name :
+       {"map.ply", "removed.ply", "map.bt", "map.ot", "map.pgm", "map.yaml", "summary.json"})
     io::ensure_not_input(out / name, inputs);
 
   const auto t0 = std::chrono::steady_clock::now();
@@ -59,10 +70,17 @@ int run_process(const Globals& g, ProcessArgs& a) {
   pipeline::Inputs in;
   note("[load] " + a.map + "\n");
   in.map = load(g, a.map).cloud;
-  io::TrajectoryReadOptions to;
-  to.format = io::trajectory_format_from_string(a.format);
-  if (!a.keyframes.empty()) in.keyframes = io::read_trajectory(a.keyframes, to).trajectory;
-  if (!a.gt.empty()) in.groundtruth = io::read_trajectory(a.gt, to).trajectory;
+  if (!a.keyframes.empty()) {
+    io::TrajectoryData d =
+        read_trajectory_arg(a.keyframes, a.keyframes_format, a.format, a.keyframes_times);
+    print_notes(g, a.keyframes, d.report.notes);
+    in.keyframes = std::move(d.trajectory);
+  }
+  if (!a.gt.empty()) {
+    io::TrajectoryData d = read_trajectory_arg(a.gt, a.gt_format, a.format, a.gt_times);
+    print_notes(g, a.gt, d.report.notes);
+    in.groundtruth = std::move(d.trajectory);
+  }
   if (!a.reference.empty()) in.reference = io::read_mesh(a.reference).mesh;
 
   const std::vector<std::string> names = pipeline::stage_names(in, cfg);
@@ -92,25 +110,11 @@ int run_process(const Globals& g, ProcessArgs& a) {
     io::write_cloud(out / n, r.stage_clouds[i], wo);
   }
   if (r.octomap) {
-    // liboctomap reports its writes on stderr (C stdio): keep stderr for slampost's messages.
-    std::fflush(stderr);
-    const int saved = ::dup(2);
-    const int null = ::open("/dev/null", O_WRONLY);
-    if (saved >= 0 && null >= 0) ::dup2(null, 2);
-    auto restore = [&] {
-      std::fflush(stderr);
-      if (saved >= 0) ::dup2(saved, 2), ::close(saved);
-      if (null >= 0) ::close(null);
-    };
-    try {
-      r.octomap->write_bt(out / "map.bt", inputs);
-      r.octomap->write_ot(out / "map.ot", inputs);
-    } catch (...) {
-      restore();
-      throw;
-    }
-    restore();
+    const QuietStderr quiet;
+    r.octomap->write_bt(out / "map.bt", inputs);
+    r.octomap->write_ot(out / "map.ot", inputs);
   }
+  if (r.grid) octo::write_grid(*r.grid, out / "map.yaml", inputs);
   json j = pipeline::summary_json(r, cfg);
   j["input"] = {{"map", a.map}, {"points", in.map.size()}, {"keyframes", in.keyframes.size()}};
   if (in.groundtruth) j["input"]["groundtruth"] = a.gt;
@@ -118,6 +122,7 @@ int run_process(const Globals& g, ProcessArgs& a) {
   j["outputs"] = {{"map", (out / "map.ply").string()}, {"removed", (out / "removed.ply").string()}};
   if (r.octomap)
     j["outputs"]["bt"] = (out / "map.bt").string(), j["outputs"]["ot"] = (out / "map.ot").string();
+  if (r.grid) j["outputs"]["grid"] = (out / "map.yaml").string();
   j["seconds_total"] = since(t0);
   io::write_file_atomic(out / "summary.json", j.dump(2) + "\n");
 
@@ -152,6 +157,19 @@ int run_process(const Globals& g, ProcessArgs& a) {
       row("occupancy IoU vs ref", fmt("%.3f", r.raw.planning.iou),
           fmt("%.3f", r.final.planning.iou));
   }
+  if (cfg.octomap.enabled) {
+    const RobotModel& rb = r.final.planning.robot;
+    t += "  robot: " + std::string(to_string(rb.type)) + ", radius " + fmt("%.3g", rb.radius);
+    if (rb.type == RobotType::Ground)
+      t += ", height " + fmt("%.3g", rb.height) + ", camera " + fmt("%.3g", rb.camera_height) +
+           " above the ground, step " + fmt("%.3g", rb.step);
+    t += " (map units)\n";
+  }
+  if (r.grid)
+    t += "  2D grid: " + std::to_string(r.grid->width) + " x " + std::to_string(r.grid->height) +
+         " cells, " + std::to_string(r.grid->occupied) + " occupied, " +
+         std::to_string(r.grid->free) + " free, " + std::to_string(r.grid->unknown) +
+         " unknown (map.pgm, map.yaml)\n";
   if (r.labelled_outliers) {
     std::size_t removed = 0;
     for (const auto& s : r.stages) removed += s.removed_labelled_outliers;
@@ -188,6 +206,15 @@ Command add_process_command(CLI::App& app, Globals& g) {
       "Pipeline YAML (docs/PIPELINE.md); default: statistical filter then voxel-grid dilation");
   c->add_option("--format", a->format, "Trajectory format of --keyframes and --gt")
       ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+  c->add_option("--keyframes-format", a->keyframes_format,
+                "Trajectory format of --keyframes (default: --format)")
+      ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+  c->add_option("--gt-format", a->gt_format, "Trajectory format of --gt (default: --format)")
+      ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+  c->add_option("--keyframes-times", a->keyframes_times,
+                "KITTI times file for --keyframes (one time in seconds per pose)");
+  c->add_option("--gt-times", a->gt_times,
+                "KITTI times file for --gt (one time in seconds per pose)");
   c->add_flag("--no-filters", a->no_filters, "Skip the outlier filters");
   c->add_option("--upsample", a->upsample_method,
                 "Override the upsampling method: off, none, sample-local-plane, "
@@ -200,17 +227,34 @@ Command add_process_command(CLI::App& app, Globals& g) {
               "OctoMap: occupied cells only, no free space from keyframe rays");
   c->add_option("--resolution", a->resolution,
                 "OctoMap resolution: a length or a multiple of the final map's spacing (2x)");
-  c->add_option("--robot-radius", a->robot_radius, "Planning figure: robot radius (length or Nx)");
+  c->add_option("--robot", a->robot_type,
+                "Robot type: aerial (a ball about the camera) or ground (a cylinder on the "
+                "ground under it; also writes map.pgm + map.yaml)")
+      ->check(CLI::IsMember({"aerial", "ground"}));
+  c->add_option("--robot-radius", a->robot_radius, "Robot radius (length or Nx; default 3x)");
+  c->add_option("--robot-height", a->robot_height, "Ground robot: body height (length or Nx)");
+  c->add_option("--camera-height", a->camera_height,
+                "Ground robot: the camera above the ground (length or Nx; KITTI: 1.65)");
+  c->add_option("--step", a->step,
+                "Ground robot: obstacles lower than this are driven over (default 4x, at least "
+                "the OctoMap resolution)");
+  c->add_option("--up", a->up, "The world axis that points up: +z (default), -y (KITTI), ...")
+      ->check(CLI::IsMember({"+x", "-x", "+y", "-y", "+z", "-z", "x", "y", "z"}));
+  c->add_flag("--inflate-grid", a->inflate_grid, "Grow the 2D grid's obstacles by the radius");
+  c->add_flag("--no-grid", a->no_grid, "Ground robot: no map.pgm / map.yaml");
   c->add_option("--tau", a->taus, "F-score threshold(s), ground-truth units (repeatable)");
   c->add_flag("--stages", a->stages, "Also write every stage's cloud (stage_NN_name.ply)");
   c->footer(
-      "Writes into --out: map.ply (final), removed.ply, map.bt, map.ot, summary.json.\n"
+      "Writes into --out: map.ply (final), removed.ply, map.bt, map.ot, summary.json, and for a\n"
+      "ground robot map.pgm + map.yaml (ROS map_server / Nav2).\n"
       "Examples:\n"
       "  slampost process --map sim/map.ply --keyframes sim/keyframes.txt --gt "
       "sim/groundtruth_trajectory.txt "
       "--reference sim/reference.ply --out result\n"
       "  slampost process --map MapPoints.txt --keyframes KeyFrameTrajectory.txt --gt "
-      "groundtruth.txt --out result --config pipeline.yaml --json");
+      "groundtruth.txt --out result --config pipeline.yaml --json\n"
+      "  slampost process --map MapPoints.txt --keyframes KeyFrameTrajectory.txt --gt 00.txt "
+      "--gt-format kitti --gt-times times.txt --out result");
   add_globals(c, g);
 
   return Command{c, [a, &g] { return run_process(g, *a); }};

@@ -5,6 +5,7 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <string>
 
@@ -14,11 +15,16 @@ namespace slampost::align {
 
 std::string_view to_string(Method m) {
   switch (m) {
-    case Method::Sim3: return "sim3";
-    case Method::SE3: return "se3";
-    case Method::PerAxis: return "per-axis";
-    case Method::Origin: return "origin";
-    case Method::None: return "none";
+    case Method::Sim3:
+      return "sim3";
+    case Method::SE3:
+      return "se3";
+    case Method::PerAxis:
+      return "per-axis";
+    case Method::Origin:
+      return "origin";
+    case Method::None:
+      return "none";
   }
   return "?";
 }
@@ -29,7 +35,8 @@ Method method_from_string(std::string_view s) {
   if (s == "per-axis") return Method::PerAxis;
   if (s == "origin") return Method::Origin;
   if (s == "none") return Method::None;
-  throw ParameterError("unknown alignment method '" + std::string(s) + "', expected sim3, se3, per-axis, origin or none");
+  throw ParameterError("unknown alignment method '" + std::string(s) +
+                       "', expected sim3, se3, per-axis, origin or none");
 }
 
 namespace {
@@ -38,16 +45,65 @@ Eigen::Vector3d centroid(const std::vector<Eigen::Vector3d>& v) {
   for (const auto& p : v) m += p;
   return m / static_cast<double>(v.size());
 }
+/// Share of `stamps` (times `scale`, plus `offset`) within [lo - slack, hi + slack].
+double share_within(const std::vector<double>& stamps, double scale, double offset, double lo,
+                    double hi, double slack) {
+  std::size_t in = 0;
+  for (const double s : stamps) {
+    const double t = s * scale + offset;
+    in += t >= lo - slack && t <= hi + slack;
+  }
+  return static_cast<double>(in) / static_cast<double>(stamps.size());
+}
+
+std::string num(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.10g", v);
+  return b;
+}
+
+/// "first .. last (span S)" of a trajectory's stamps.
+std::string time_range(const Trajectory& t) {
+  const auto [lo, hi] = std::minmax_element(t.stamps.begin(), t.stamps.end());
+  return num(*lo) + " .. " + num(*hi) + " (span " + num(*hi - *lo) + ")";
+}
+
 }  // namespace
 
+InputError few_pairs_error(const Trajectory& ref, const Trajectory& est, const AssociationParams& p,
+                           std::size_t pairs, std::size_t of) {
+  return InputError("only " + std::to_string(pairs) + " of " + std::to_string(of) +
+                    " stamps associate within t_max_diff " + num(p.t_max_diff) + " s (t_offset " +
+                    num(p.t_offset) + " s): the reference's stamps run " + time_range(ref) +
+                    ", the estimate's " + time_range(est) +
+                    ". If the two count from different epochs, set the offset (--t-offset); if one "
+                    "counts nanoseconds and the other seconds, convert one (stamps above 1e14 are "
+                    "read as nanoseconds); a coarse rate may need a larger --t-max-diff");
+}
+
+double stamp_unit_factor(const Trajectory& ref, const Trajectory& est, const AssociationParams& p) {
+  if (!ref.has_stamps() || !est.has_stamps() || ref.size() < 2 || est.size() < 2) return 1.0;
+  const auto [rlo, rhi] = std::minmax_element(ref.stamps.begin(), ref.stamps.end());
+  const auto [elo, ehi] = std::minmax_element(est.stamps.begin(), est.stamps.end());
+  const double ratio = (*ehi - *elo) / (*rhi - *rlo);
+  if (!(ratio > 0) || !std::isfinite(ratio)) return 1.0;
+  // Spans a billion apart (within a factor of 100 either way: a trajectory may cover a part of
+  // the other) and time ranges that overlap only once one is read in the other unit.
+  const double f = ratio > 1e7 && ratio < 1e11 ? 1e-9 : ratio > 1e-11 && ratio < 1e-7 ? 1e9 : 1.0;
+  if (f == 1.0) return 1.0;
+  return share_within(est.stamps, f, p.t_offset, *rlo, *rhi, p.t_max_diff) >= 0.9 ? f : 1.0;
+}
+
 Association associate(const Trajectory& ref, const Trajectory& est, const AssociationParams& p) {
-  if (!std::isfinite(p.t_max_diff) || p.t_max_diff < 0) throw ParameterError("t_max_diff must be a finite number >= 0");
+  if (!std::isfinite(p.t_max_diff) || p.t_max_diff < 0)
+    throw ParameterError("t_max_diff must be a finite number >= 0");
   if (!std::isfinite(p.t_offset)) throw ParameterError("t_offset must be finite");
   Association a;
   if (!ref.has_stamps() || !est.has_stamps()) {
     if (ref.size() != est.size())
-      throw InputError("index association (no timestamps): the trajectories have " + std::to_string(ref.size()) + " and " +
-                       std::to_string(est.size()) + " poses, expected equal lengths");
+      throw InputError("index association (no timestamps): the trajectories have " +
+                       std::to_string(ref.size()) + " and " + std::to_string(est.size()) +
+                       " poses, expected equal lengths");
     a.by_index = true;
     for (std::size_t i = 0; i < ref.size(); ++i) {
       a.ref.push_back(static_cast<std::uint32_t>(i));
@@ -55,10 +111,20 @@ Association associate(const Trajectory& ref, const Trajectory& est, const Associ
     }
     return a;
   }
+  a.est_stamp_scale = stamp_unit_factor(ref, est, p);
+  std::vector<double> est_stamps = est.stamps;
+  if (a.est_stamp_scale != 1.0) {
+    for (auto& s : est_stamps) s *= a.est_stamp_scale;
+    a.note = a.est_stamp_scale < 1
+                 ? "the estimate's stamps read as nanoseconds (its time range matches the "
+                   "reference's only so): converted to seconds"
+                 : "the reference's stamps read as nanoseconds (the estimate's time range matches "
+                   "it only so): the estimate's seconds converted to nanoseconds";
+  }
   // evo: the second trajectory (the estimate) is offset; the shorter one drives the search.
   const bool est_longer = est.size() > ref.size();
-  const std::vector<double>& s_short = est_longer ? ref.stamps : est.stamps;
-  std::vector<double> s_long = est_longer ? est.stamps : ref.stamps;
+  const std::vector<double>& s_short = est_longer ? ref.stamps : est_stamps;
+  std::vector<double> s_long = est_longer ? est_stamps : ref.stamps;
   const double off = est_longer ? p.t_offset : -p.t_offset;
   for (auto& s : s_long) s += off;
   const bool sorted = std::is_sorted(s_long.begin(), s_long.end());
@@ -96,20 +162,18 @@ Association associate(const Trajectory& ref, const Trajectory& est, const Associ
       il.push_back(static_cast<std::uint32_t>(best));
     }
   }
-  if (is.empty())
-    throw InputError("found no matching timestamps between the trajectories with t_max_diff " + std::to_string(p.t_max_diff) +
-                     " s and t_offset " + std::to_string(p.t_offset) + " s (reference " + std::to_string(ref.stamps.front()) + ".." +
-                     std::to_string(ref.stamps.back()) + ", estimate " + std::to_string(est.stamps.front()) + ".." +
-                     std::to_string(est.stamps.back()) + ")");
+  if (is.empty()) throw few_pairs_error(ref, est, p, 0, s_short.size());
   a.ref = est_longer ? is : il;
   a.est = est_longer ? il : is;
   return a;
 }
 
-Alignment umeyama(const std::vector<Eigen::Vector3d>& x, const std::vector<Eigen::Vector3d>& y, bool with_scale) {
+Alignment umeyama(const std::vector<Eigen::Vector3d>& x, const std::vector<Eigen::Vector3d>& y,
+                  bool with_scale) {
   if (x.size() != y.size()) throw ParameterError("umeyama: point sets differ in size");
   const std::size_t n = x.size();
-  if (n < 3) throw InputError("alignment needs at least 3 associated pose pairs, got " + std::to_string(n));
+  if (n < 3)
+    throw InputError("alignment needs at least 3 associated pose pairs, got " + std::to_string(n));
   const Eigen::Vector3d mx = centroid(x), my = centroid(y);
   double sigma = 0;
   Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
@@ -124,24 +188,29 @@ Alignment umeyama(const std::vector<Eigen::Vector3d>& x, const std::vector<Eigen
   const double eps = std::numeric_limits<double>::epsilon();
   const int rank = (d.array() > eps).count();
   if (rank < 2 || d(1) <= 1e-12 * d(0))
-    throw InputError("degenerate trajectory configuration (singular values " + std::to_string(d(0)) + ", " + std::to_string(d(1)) + ", " +
-                     std::to_string(d(2)) + "): the motion is (nearly) collinear or static, alignment is not possible");
+    throw InputError("degenerate trajectory configuration (singular values " +
+                     std::to_string(d(0)) + ", " + std::to_string(d(1)) + ", " +
+                     std::to_string(d(2)) +
+                     "): the motion is (nearly) collinear or static, alignment is not possible");
   Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
   if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) S(2, 2) = -1;
   Alignment a;
   a.method = with_scale ? Method::Sim3 : Method::SE3;
   a.rotation = svd.matrixU() * S * svd.matrixV().transpose();
   a.scale = with_scale ? (d.asDiagonal() * S).trace() / sigma : 1.0;
-  if (!std::isfinite(a.scale) || a.scale <= 0) throw InputError("alignment produced a non-positive scale: degenerate estimate");
+  if (!std::isfinite(a.scale) || a.scale <= 0)
+    throw InputError("alignment produced a non-positive scale: degenerate estimate");
   a.translation = my - a.scale * (a.rotation * mx);
   return a;
 }
 
-ApeStats ape_translation(const Trajectory& ref, const Trajectory& est, const Association& as, const Alignment& al) {
+ApeStats ape_translation(const Trajectory& ref, const Trajectory& est, const Association& as,
+                         const Alignment& al) {
   ApeStats s;
   s.pairs = as.size();
   s.errors.resize(s.pairs);
-  for (std::size_t i = 0; i < s.pairs; ++i) s.errors[i] = (ref.positions[as.ref[i]] - al.apply(est.positions[as.est[i]])).norm();
+  for (std::size_t i = 0; i < s.pairs; ++i)
+    s.errors[i] = (ref.positions[as.ref[i]] - al.apply(est.positions[as.est[i]])).norm();
   if (s.pairs == 0) return s;
   double sum = 0, sq = 0;
   for (double e : s.errors) {
@@ -158,7 +227,8 @@ ApeStats ape_translation(const Trajectory& ref, const Trajectory& est, const Ass
   std::sort(sorted.begin(), sorted.end());
   s.min = sorted.front();
   s.max = sorted.back();
-  s.median = s.pairs % 2 ? sorted[s.pairs / 2] : 0.5 * (sorted[s.pairs / 2 - 1] + sorted[s.pairs / 2]);
+  s.median =
+      s.pairs % 2 ? sorted[s.pairs / 2] : 0.5 * (sorted[s.pairs / 2 - 1] + sorted[s.pairs / 2]);
   return s;
 }
 
@@ -168,15 +238,24 @@ AlignResult align_trajectories(const Trajectory& ref, const Trajectory& est, con
   if (ref.empty() || est.empty()) throw InputError("alignment: a trajectory has no poses");
   AlignResult r;
   r.association = associate(ref, est, p.association);
-  const std::size_t n = p.n_to_align == 0 ? r.association.size() : std::min(p.n_to_align, r.association.size());
+  if (r.association.size() < 3 && !r.association.by_index && p.method != Method::Origin &&
+      p.method != Method::None)
+    throw few_pairs_error(ref, est, p.association, r.association.size(),
+                          std::min(ref.size(), est.size()));
+  const std::size_t n =
+      p.n_to_align == 0 ? r.association.size() : std::min(p.n_to_align, r.association.size());
   std::vector<Eigen::Vector3d> x(n), y(n);
   for (std::size_t i = 0; i < n; ++i) {
     x[i] = est.positions[r.association.est[i]];
     y[i] = ref.positions[r.association.ref[i]];
   }
   switch (p.method) {
-    case Method::Sim3: r.alignment = umeyama(x, y, true); break;
-    case Method::SE3: r.alignment = umeyama(x, y, false); break;
+    case Method::Sim3:
+      r.alignment = umeyama(x, y, true);
+      break;
+    case Method::SE3:
+      r.alignment = umeyama(x, y, false);
+      break;
     case Method::PerAxis: {
       const Alignment sim = umeyama(x, y, true);
       // Per reference axis a: y_a - mean_y_a = s_a * (R (x - mean_x))_a, least squares.
@@ -192,7 +271,8 @@ AlignResult align_trajectories(const Trajectory& ref, const Trajectory& est, con
       a.rotation = sim.rotation;
       for (int k = 0; k < 3; ++k) {
         // An axis without motion cannot be scaled on its own: use the Sim(3) scale there.
-        a.axis_scale[k] = den[k] > 1e-12 * den.sum() && num[k] / den[k] > 0 ? num[k] / den[k] : sim.scale;
+        a.axis_scale[k] =
+            den[k] > 1e-12 * den.sum() && num[k] / den[k] > 0 ? num[k] / den[k] : sim.scale;
       }
       a.scale = 1.0;
       a.translation = my - a.axis_scale.cwiseProduct(a.rotation * mx);
@@ -208,7 +288,9 @@ AlignResult align_trajectories(const Trajectory& ref, const Trajectory& est, con
       r.alignment = a;
       break;
     }
-    case Method::None: r.alignment = Alignment{}; break;
+    case Method::None:
+      r.alignment = Alignment{};
+      break;
   }
   r.ape = ape_translation(ref, est, r.association, r.alignment);
   return r;
@@ -244,6 +326,10 @@ void to_json(nlohmann::ordered_json& j, const AlignResult& r) {
   j = nlohmann::ordered_json::object();
   j["method"] = std::string(to_string(al.method));
   j["association"] = r.association.by_index ? "index" : "timestamps";
+  if (r.association.est_stamp_scale != 1.0) {
+    j["est_stamp_scale"] = r.association.est_stamp_scale;
+    j["stamp_note"] = r.association.note;
+  }
   j["pairs"] = r.ape.pairs;
   j["rmse"] = r.ape.rmse;
   j["mean"] = r.ape.mean;
@@ -255,7 +341,8 @@ void to_json(nlohmann::ordered_json& j, const AlignResult& r) {
   if (al.method == Method::PerAxis)
     j["axis_scale"] = {al.axis_scale.x(), al.axis_scale.y(), al.axis_scale.z()};
   nlohmann::ordered_json R = nlohmann::ordered_json::array();
-  for (int i = 0; i < 3; ++i) R.push_back({al.rotation(i, 0), al.rotation(i, 1), al.rotation(i, 2)});
+  for (int i = 0; i < 3; ++i)
+    R.push_back({al.rotation(i, 0), al.rotation(i, 1), al.rotation(i, 2)});
   j["rotation"] = R;
   j["translation"] = {al.translation.x(), al.translation.y(), al.translation.z()};
 }

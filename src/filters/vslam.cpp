@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cfloat>
 #include <chrono>
-#include <limits>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "slampost/core/error.hpp"
@@ -18,25 +18,31 @@ double since(std::chrono::steady_clock::time_point t0) {
 }
 
 void check_distance(double d, const char* what) {
-  if (!std::isfinite(d) || d < 0) throw ParameterError(std::string(what) + " must be a finite number >= 0");
+  if (!std::isfinite(d) || d < 0)
+    throw ParameterError(std::string(what) + " must be a finite number >= 0");
 }
 
 }  // namespace
 
 FilterResult observation_filter(const PointCloud& cloud, const ObservationParams& p) {
   cloud.validate();  // attributes as long as the positions (InputError otherwise)
-  if (!std::isfinite(p.min_observations)) throw ParameterError("observation filter: the minimum must be finite");
+  if (!std::isfinite(p.min_observations))
+    throw ParameterError("observation filter: the minimum must be finite");
   const Attribute* a = cloud.find_attribute(p.attribute);
-  if (!a) throw InputError("observation filter: the cloud has no '" + p.attribute + "' attribute (a per-point observation count)");
+  if (!a)
+    throw InputError("observation filter: the cloud has no '" + p.attribute +
+                     "' attribute (a per-point observation count)");
   const auto t0 = std::chrono::steady_clock::now();
   FilterResult r;
   for (std::size_t i = 0; i < cloud.size(); ++i)
-    (a->values[i] >= p.min_observations ? r.kept : r.removed).push_back(static_cast<std::uint32_t>(i));
+    (a->values[i] >= p.min_observations ? r.kept : r.removed)
+        .push_back(static_cast<std::uint32_t>(i));
   r.seconds = since(t0);
   return r;
 }
 
-TrajectoryDistanceResult trajectory_distance_filter(const PointCloud& cloud, const Trajectory& traj, const TrajectoryDistanceParams& p) {
+TrajectoryDistanceResult trajectory_distance_filter(const PointCloud& cloud, const Trajectory& traj,
+                                                    const TrajectoryDistanceParams& p) {
   cloud.validate();  // attributes as long as the positions (InputError otherwise)
   check_distance(p.max_distance, "trajectory distance filter: max distance");
   if (traj.empty()) throw InputError("trajectory distance filter: the trajectory has no poses");
@@ -55,12 +61,54 @@ TrajectoryDistanceResult trajectory_distance_filter(const PointCloud& cloud, con
       r.distances[i] = std::sqrt(d2);
     }
   });
-  for (std::size_t i = 0; i < n; ++i) (r.distances[i] <= p.max_distance ? r.kept : r.removed).push_back(static_cast<std::uint32_t>(i));
+  for (std::size_t i = 0; i < n; ++i)
+    (r.distances[i] <= p.max_distance ? r.kept : r.removed)
+        .push_back(static_cast<std::uint32_t>(i));
   r.seconds = since(t0);
   return r;
 }
 
-TrajectoryDistanceResult trajectory_clearance_filter(const PointCloud& cloud, const Trajectory& traj,
+namespace {
+
+/// Plain distance from q to the segment a -> b.
+double segment_distance(const Eigen::Vector3d& q, const Eigen::Vector3d& a,
+                        const Eigen::Vector3d& b) {
+  const Eigen::Vector3d ab = b - a;
+  const double L2 = ab.squaredNorm();
+  const double t = L2 > 0 ? std::clamp((q - a).dot(ab) / L2, 0.0, 1.0) : 0.0;
+  return (q - (a + t * ab)).norm();
+}
+
+/// The smallest ground-plane distance from q to s(t) = a + t (b - a), t in [0, 1], over the t
+/// where q's height above s(t)'s ground is within (min_height, max_height); +inf when there is
+/// none. The height condition is linear in t, the squared distance quadratic.
+double body_distance(const Eigen::Vector3d& q, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                     const GroundBody& g) {
+  const double hq = height_of(q, g.up), ha = height_of(a, g.up) - g.camera_height,
+               hb = height_of(b, g.up) - g.camera_height;
+  // rel(t) = hq - (ha + t (hb - ha)) must lie in (min, max).
+  double t0 = 0.0, t1 = 1.0;
+  const double r0 = hq - ha, slope = -(hb - ha);
+  if (slope == 0.0) {
+    if (!(r0 > g.min_height && r0 < g.max_height)) return std::numeric_limits<double>::infinity();
+  } else {
+    double lo = (g.min_height - r0) / slope, hi = (g.max_height - r0) / slope;
+    if (lo > hi) std::swap(lo, hi);
+    t0 = std::max(t0, lo);
+    t1 = std::min(t1, hi);
+    if (!(t0 < t1)) return std::numeric_limits<double>::infinity();
+  }
+  const auto [u, v] = plane_axes(g.up);
+  const Eigen::Vector2d qa(q[u] - a[u], q[v] - a[v]), ab(b[u] - a[u], b[v] - a[v]);
+  const double L2 = ab.squaredNorm();
+  const double t = std::clamp(L2 > 0 ? qa.dot(ab) / L2 : t0, t0, t1);
+  return (qa - t * ab).norm();
+}
+
+}  // namespace
+
+TrajectoryDistanceResult trajectory_clearance_filter(const PointCloud& cloud,
+                                                     const Trajectory& traj,
                                                      const TrajectoryClearanceParams& p) {
   cloud.validate();  // attributes as long as the positions (InputError otherwise)
   check_distance(p.clearance, "trajectory clearance filter: clearance");
@@ -77,14 +125,29 @@ TrajectoryDistanceResult trajectory_clearance_filter(const PointCloud& cloud, co
     a[s] = traj.positions[s];
     b[s] = traj.positions[std::min(s + 1, traj.size() - 1)];
     mid[s] = ((a[s] + b[s]) / 2).cast<float>();
-    half = std::max(half, (b[s] - a[s]).norm() / 2 + (mid[s].cast<double>() - (a[s] + b[s]) / 2).norm());
+    half = std::max(half,
+                    (b[s] - a[s]).norm() / 2 + (mid[s].cast<double>() - (a[s] + b[s]) / 2).norm());
   }
   const search::KdTree tree(mid);
   // The tree compares float distances: widen the search by their rounding error.
   double scale = 1.0;
-  for (const auto& q : cloud.positions) scale = std::max(scale, static_cast<double>(q.cwiseAbs().maxCoeff()));
+  for (const auto& q : cloud.positions)
+    scale = std::max(scale, static_cast<double>(q.cwiseAbs().maxCoeff()));
   for (const auto& q : mid) scale = std::max(scale, static_cast<double>(q.cwiseAbs().maxCoeff()));
-  const double reach = (p.clearance + half) * (1 + 1e-6) + 16 * FLT_EPSILON * scale;
+  // A ground body reaches down from the camera: its farthest point is sqrt(C^2 + drop^2) away.
+  double extent = p.clearance;
+  if (p.ground) {
+    const GroundBody& g = *p.ground;
+    if (!std::isfinite(g.camera_height) || !std::isfinite(g.min_height) ||
+        !std::isfinite(g.max_height) || !(g.min_height < g.max_height))
+      throw ParameterError(
+          "trajectory clearance filter: the ground body needs a finite camera height and "
+          "heights min < max");
+    const double drop = std::max(std::abs(g.camera_height - g.min_height),
+                                 std::abs(g.camera_height - g.max_height));
+    extent = std::hypot(p.clearance, drop);
+  }
+  const double reach = (extent + half) * (1 + 1e-6) + 16 * FLT_EPSILON * scale;
   TrajectoryDistanceResult r;
   const std::size_t n = cloud.size();
   r.distances.assign(n, 0.0);
@@ -95,12 +158,9 @@ TrajectoryDistanceResult trajectory_clearance_filter(const PointCloud& cloud, co
       const Eigen::Vector3d q = cloud.positions[i].cast<double>();
       tree.radius(cloud.positions[i], reach, idx, d2);
       double best = std::numeric_limits<double>::infinity();
-      for (const std::uint32_t s : idx) {
-        const Eigen::Vector3d ab = b[s] - a[s];
-        const double L2 = ab.squaredNorm();
-        const double t = L2 > 0 ? std::clamp((q - a[s]).dot(ab) / L2, 0.0, 1.0) : 0.0;
-        best = std::min(best, (q - (a[s] + t * ab)).norm());
-      }
+      for (const std::uint32_t s : idx)
+        best = std::min(best, p.ground ? body_distance(q, a[s], b[s], *p.ground)
+                                       : segment_distance(q, a[s], b[s]));
       // Exact below the clearance (the nearest segment is within reach); not beyond it.
       r.distances[i] = best < p.clearance ? best : std::numeric_limits<double>::infinity();
     }
@@ -111,21 +171,28 @@ TrajectoryDistanceResult trajectory_clearance_filter(const PointCloud& cloud, co
   return r;
 }
 
-TrajectoryDistanceResult viewing_distance_filter(const PointCloud& cloud, const Trajectory& kf, const ViewingDistanceParams& p) {
+TrajectoryDistanceResult viewing_distance_filter(const PointCloud& cloud, const Trajectory& kf,
+                                                 const ViewingDistanceParams& p) {
   cloud.validate();  // attributes as long as the positions (InputError otherwise)
   check_distance(p.max_distance, "viewing distance filter: max distance");
   const Attribute* a = cloud.find_attribute(p.attribute);
-  if (!a) throw InputError("viewing distance filter: the cloud has no '" + p.attribute + "' attribute (index of the observing keyframe)");
+  if (!a)
+    throw InputError("viewing distance filter: the cloud has no '" + p.attribute +
+                     "' attribute (index of the observing keyframe)");
   const auto t0 = std::chrono::steady_clock::now();
   TrajectoryDistanceResult r;
   r.distances.resize(cloud.size());
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     const double k = a->values[i];
     if (!(k >= 0) || k >= static_cast<double>(kf.size()) || k != std::floor(k))
-      throw InputError("viewing distance filter: point " + std::to_string(i) + " has " + p.attribute + " = " + std::to_string(k) +
-                       ", expected a keyframe index in 0.." + std::to_string(kf.size() == 0 ? 0 : kf.size() - 1));
-    r.distances[i] = (cloud.positions[i].cast<double>() - kf.positions[static_cast<std::size_t>(k)]).norm();
-    (r.distances[i] <= p.max_distance ? r.kept : r.removed).push_back(static_cast<std::uint32_t>(i));
+      throw InputError("viewing distance filter: point " + std::to_string(i) + " has " +
+                       p.attribute + " = " + std::to_string(k) +
+                       ", expected a keyframe index in 0.." +
+                       std::to_string(kf.size() == 0 ? 0 : kf.size() - 1));
+    r.distances[i] =
+        (cloud.positions[i].cast<double>() - kf.positions[static_cast<std::size_t>(k)]).norm();
+    (r.distances[i] <= p.max_distance ? r.kept : r.removed)
+        .push_back(static_cast<std::uint32_t>(i));
   }
   r.seconds = since(t0);
   return r;

@@ -5,8 +5,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <sstream>
+#include <string_view>
 
 #include "slampost/core/error.hpp"
 #include "slampost/io/file.hpp"
@@ -40,6 +42,78 @@ void validate(const OccupancyParams& p) {
   if (!(p.clamp_min < p.clamp_max))
     throw ParameterError("clamping minimum must be below the maximum");
   // liboctomap keys are 16 bits: the map must fit in 2^16 cells per axis around the origin.
+}
+
+/// The offset of the tree data after liboctomap's header lines ("id", "size", "res", "data", one
+/// per line, as its writers make them), and the resolution; throws InputError for a header
+/// without a data line, an id other than OcTree, or a resolution that is not a finite number > 0.
+std::size_t check_header(std::string_view bytes, const std::string& src, double& res) {
+  std::size_t pos = bytes.find('\n');
+  res = 0;
+  bool have_res = false;
+  std::string id;
+  for (int lines = 0; pos != std::string_view::npos && lines < 64; ++lines) {
+    const std::size_t end = bytes.find('\n', pos + 1);
+    if (end == std::string_view::npos) break;
+    std::istringstream ls{std::string(bytes.substr(pos + 1, end - pos - 1))};
+    pos = end;
+    std::string key;
+    ls >> key;
+    if (key == "id") ls >> id;
+    if (key == "res") have_res = static_cast<bool>(ls >> res);
+    if (key != "data") continue;
+    if (id != "OcTree")
+      throw InputError(src + ": OctoMap header: id '" + id + "' is not an occupancy OcTree");
+    if (!have_res || !(res > 0) || !std::isfinite(res))
+      throw InputError(src + ": OctoMap header: 'res' must be a finite number > 0");
+    return end + 1;
+  }
+  throw InputError(src + ": OctoMap header without a 'data' line");
+}
+
+/// Walks the tree data as liboctomap will read it, without building anything: a node of a .bt
+/// is 2 bytes (2 bits per child: 01 occupied leaf, 10 free leaf, 11 inner), of an .ot a 4-byte
+/// value and a byte of child bits. liboctomap reads past the end and below the finest level
+/// without checking, so a truncated or deeper tree is an InputError naming the byte offset.
+/// Returns the end of the tree data; `nodes` gets the tree's node count.
+std::size_t check_tree(std::string_view bytes, std::size_t at, bool bt, const std::string& src,
+                       std::size_t& nodes) {
+  std::size_t off = at;
+  nodes = 1;
+  auto fail = [&](const std::string& what) {
+    throw InputError(src + ": byte " + std::to_string(off) + ": " + what);
+  };
+  // Depth-first, in liboctomap's order: a stack of nodes still to read, with their depth.
+  std::vector<std::uint8_t> stack{0};
+  while (!stack.empty()) {
+    const std::uint8_t depth = stack.back();
+    stack.pop_back();
+    const std::size_t record = bt ? 2 : 5;
+    if (bytes.size() - off < record) fail("the tree data ends inside a node");
+    std::vector<std::uint8_t> children;
+    if (bt) {
+      for (int half = 0; half < 2; ++half) {
+        const auto b = static_cast<unsigned char>(bytes[off + static_cast<std::size_t>(half)]);
+        for (int i = 0; i < 4; ++i) {
+          const unsigned code = (b >> (2 * i)) & 3u;
+          nodes += code != 0;
+          if (code == 3u) children.push_back(depth + 1);
+        }
+      }
+    } else {
+      const auto b = static_cast<unsigned char>(bytes[off + 4]);
+      for (int i = 0; i < 8; ++i)
+        if ((b >> i) & 1u) children.push_back(depth + 1);
+      nodes += children.size();
+    }
+    // A .bt's leaf children are cells one level down: inner nodes stop one level earlier.
+    const unsigned max_depth = bt ? 15u : 16u;
+    if (!children.empty() && children.front() > max_depth)
+      fail("a node below the octree's 16 levels");
+    off += record;
+    stack.insert(stack.end(), children.rbegin(), children.rend());
+  }
+  return off;
 }
 
 octomap::point3d pt(const Eigen::Vector3d& v) {
@@ -110,23 +184,55 @@ CellState OccupancyMap::state(const Eigen::Vector3d& p) const {
   return impl_->tree.isNodeOccupied(n) ? CellState::Occupied : CellState::Free;
 }
 
-bool OccupancyMap::occupied_within(const Eigen::Vector3d& p, double radius) const {
+namespace {
+/// The leaf's cube from its key, in double (liboctomap's coordinates are floats): key k holds
+/// [(k - 2^15) res, (k - 2^15 + 1) res).
+template <class Iterator>
+Leaf leaf_of(const octomap::OcTree& t, const Iterator& it) {
+  Leaf l;
+  const octomap::OcTreeKey k = it.getIndexKey();
+  l.key = {k[0], k[1], k[2]};
+  l.span = 1u << (t.getTreeDepth() - it.getDepth());
+  const double res = t.getResolution();
+  l.size = res * l.span;
+  for (int a = 0; a < 3; ++a)
+    l.centre[a] = (static_cast<double>(k[a]) - 32768.0) * res + l.size / 2.0;
+  l.occupied = t.isNodeOccupied(*it);
+  return l;
+}
+}  // namespace
+
+void OccupancyMap::for_each_leaf(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
+                                 const std::function<void(const Leaf&)>& f) const {
   const auto& t = impl_->tree;
-  const double pad = radius + t.getResolution();
-  const octomap::point3d lo = pt(p - Eigen::Vector3d::Constant(pad)),
-                         hi = pt(p + Eigen::Vector3d::Constant(pad));
-  for (auto it = t.begin_leafs_bbx(lo, hi), end = t.end_leafs_bbx(); it != end; ++it) {
-    if (!t.isNodeOccupied(*it)) continue;
-    const double h = it.getSize() / 2.0;
-    const octomap::point3d c = it.getCoordinate();
-    double d2 = 0;
-    for (int a = 0; a < 3; ++a) {
-      const double e = std::max(0.0, std::abs(p[a] - static_cast<double>(c(a))) - h);
-      d2 += e * e;
-    }
-    if (d2 <= radius * radius) return true;
-  }
-  return false;
+  octomap::OcTreeKey klo, khi;
+  // Clamp the box to the octree's key range.
+  const double half = t.getResolution() * 32768.0 * 0.999999;
+  const Eigen::Vector3d l = lo.cwiseMax(-half), h = hi.cwiseMin(half);
+  if ((l.array() > h.array()).any()) return;
+  if (!t.coordToKeyChecked(pt(l), klo) || !t.coordToKeyChecked(pt(h), khi)) return;
+  for (auto it = t.begin_leafs_bbx(klo, khi), end = t.end_leafs_bbx(); it != end; ++it)
+    f(leaf_of(t, it));
+}
+
+void OccupancyMap::for_each_leaf(const std::function<void(const Leaf&)>& f) const {
+  const auto& t = impl_->tree;
+  for (auto it = t.begin_leafs(), end = t.end_leafs(); it != end; ++it) f(leaf_of(t, it));
+}
+
+bool OccupancyMap::occupied_within(const Eigen::Vector3d& p, double radius) const {
+  return body_collides(p, aerial_robot(radius));
+}
+
+bool OccupancyMap::body_collides(const Eigen::Vector3d& p, const RobotModel& robot) const {
+  Eigen::Vector3d lo, hi;
+  body_box(p, robot, lo, hi);
+  const Eigen::Vector3d pad = Eigen::Vector3d::Constant(resolution());
+  bool hit = false;
+  for_each_leaf(lo - pad, hi + pad, [&](const Leaf& l) {
+    hit = hit || (l.occupied && cube_touches_body(l.centre, l.size, p, robot));
+  });
+  return hit;
 }
 
 CellKeys OccupancyMap::occupied_keys() const {
@@ -203,12 +309,50 @@ void OccupancyMap::write_ot(const std::filesystem::path& path,
 
 OccupancyMap OccupancyMap::read_bt(const std::filesystem::path& path) {
   const std::string bytes = io::read_file(path);
-  std::istringstream is(bytes, std::ios::binary);
-  OccupancyParams p;
-  p.resolution = 1.0;
-  OccupancyMap m(p);
-  if (!m.impl_->tree.readBinary(is))
+  if (!bytes.starts_with("# Octomap OcTree binary file"))
     throw InputError(path.string() + ": not a readable OctoMap binary (.bt) file");
+  return parse(bytes, path.string());
+}
+
+OccupancyMap OccupancyMap::read(const std::filesystem::path& path) {
+  return parse(io::read_file(path), path.string());
+}
+
+OccupancyMap OccupancyMap::parse(std::string_view bytes, std::string_view source) {
+  const std::string src(source);
+  const bool bt = bytes.starts_with("# Octomap OcTree binary file");
+  if (!bt && !bytes.starts_with("# Octomap OcTree file"))
+    throw InputError(src +
+                     ": not an OctoMap file (expected the first line '# Octomap OcTree binary "
+                     "file' (.bt) or '# Octomap OcTree file' (.ot))");
+  // liboctomap reads a header of our making and exactly the tree data checked here.
+  double res = 0;
+  std::size_t nodes = 0;
+  const std::size_t data = check_header(bytes, src, res);
+  const std::size_t end = check_tree(bytes, data, bt, src, nodes);
+  char head[160];
+  std::snprintf(head, sizeof head, "%s\nid OcTree\nsize %zu\nres %.17g\ndata\n",
+                bt ? "# Octomap OcTree binary file" : "# Octomap OcTree file", nodes, res);
+  std::istringstream is{std::string(head) + std::string(bytes.substr(data, end - data)),
+                        std::ios::binary};
+  if (bt) {
+    OccupancyParams p;
+    p.resolution = 1.0;
+    OccupancyMap m(p);
+    if (!m.impl_->tree.readBinary(is))
+      throw InputError(src + ": not a readable OctoMap binary (.bt) file");
+    return m;
+  }
+  std::unique_ptr<octomap::AbstractOcTree> tree(octomap::AbstractOcTree::read(is));
+  auto* oc = dynamic_cast<octomap::OcTree*>(tree.get());
+  if (!oc)
+    throw InputError(src +
+                     ": not a readable OcTree (.ot): liboctomap could not read it, or it holds "
+                     "another tree type");
+  OccupancyParams p;
+  p.resolution = oc->getResolution();
+  OccupancyMap m(p);
+  m.impl_->tree.swapContent(*oc);
   return m;
 }
 
@@ -280,22 +424,36 @@ CellKeys occupied_cells(const PointCloud& points, double resolution) {
   return build_occupancy_map(points, Trajectory{}, rp).occupied_keys();
 }
 
-PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& trajectory,
-                                 double robot_radius, const PointCloud* reference) {
-  const CellKeys cells =
-      reference && !reference->empty() ? occupied_cells(*reference, map.resolution()) : CellKeys{};
-  return planning_figures(map, trajectory, robot_radius, cells);
+RobotModel aerial_robot(double radius) {
+  RobotModel r;
+  r.radius = radius;
+  return r;
+}
+
+void check_step(const RobotModel& robot, double resolution) {
+  if (robot.type == RobotType::Ground && robot.step < resolution)
+    throw ParameterError("a ground robot's step (" + std::to_string(robot.step) +
+                         ") is below the map's resolution (" + std::to_string(resolution) +
+                         "): the cell holding a floor point reaches up to one cell above the "
+                         "floor, so the floor would be an obstacle");
 }
 
 PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& trajectory,
-                                 double robot_radius, const CellKeys& reference_cells) {
-  if (!(robot_radius >= 0) || !std::isfinite(robot_radius))
-    throw ParameterError("robot radius must be a finite length >= 0");
+                                 const RobotModel& robot, const PointCloud* reference) {
+  const CellKeys cells =
+      reference && !reference->empty() ? occupied_cells(*reference, map.resolution()) : CellKeys{};
+  return planning_figures(map, trajectory, robot, cells);
+}
+
+PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& trajectory,
+                                 const RobotModel& robot, const CellKeys& reference_cells) {
+  validate(robot);
+  check_step(robot, map.resolution());
   PlanningFigures f;
-  f.robot_radius = robot_radius;
+  f.robot = robot;
+  f.robot_radius = robot.radius;
   f.positions = trajectory.size();
-  for (const auto& p : trajectory.positions)
-    f.blocked_positions += map.occupied_within(p, robot_radius);
+  for (const auto& p : trajectory.positions) f.blocked_positions += map.body_collides(p, robot);
   f.blocked_share =
       f.positions ? static_cast<double>(f.blocked_positions) / static_cast<double>(f.positions)
                   : 0.0;

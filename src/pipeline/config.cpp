@@ -26,12 +26,13 @@ Config default_config() {
   ror.set("radius", search::Length{6.0, true});
   ror.set("min_neighbors", 2.0);
   c.chain.push_back(ror);
-  // Nothing solid can be where the camera moved: an empty tube around the keyframe path,
-  // before and after upsampling. 6.5x = the default robot radius (3x) plus the diagonal of a
-  // default OctoMap cell (2x * sqrt 3), so no occupied cell of the default octree comes within
-  // the robot radius of the path. Skipped (and reported) without keyframes.
+  // Nothing solid can be where the robot moved: its body along the flown path (the ground truth
+  // when given, else the keyframes), widened by one OctoMap cell, before and after upsampling,
+  // so no occupied cell of the octree touches the robot on its path (robot_clearance). For the
+  // default robot (aerial, 3x) and octree (2x) that is a 6.46x tube. Skipped (and reported)
+  // without keyframes.
   Stage tube = make_stage("trajectory-clearance");
-  tube.set("clearance", search::Length{6.5, true});
+  tube.set("robot", true);
   tube.set("skip_without_keyframes", true);
   c.chain.push_back(tube);
   // The study's best upsampler: voxel-grid dilation, 3 iterations (table 1).
@@ -202,9 +203,28 @@ void parse_octomap(const Ctx& c, const YAML::Node& o, OctomapStage& om) {
   if (o["resolution"]) om.resolution = length(c, o["resolution"], "octomap.resolution");
   if (o["rays"]) om.rays = boolean(c, o["rays"], "octomap.rays");
   if (o["max_range"]) om.max_range = number(c, o["max_range"], "octomap.max_range", -1, 1e12);
-  if (o["robot_radius"]) om.robot_radius = length(c, o["robot_radius"], "octomap.robot_radius");
   if (o["resolution"] && !(om.resolution.value > 0))
     c.fail(o["resolution"], "octomap.resolution must be > 0");
+}
+
+void parse_robot(const Ctx& c, const YAML::Node& r, RobotStage& rb) {
+  keys(c, r, "robot",
+       {"type", "radius", "height", "camera_height", "step", "up", "grid", "inflate"});
+  if (r["type"])
+    rb.type = robot_type_from_string(choice(c, r["type"], "robot.type", {"aerial", "ground"}));
+  if (r["radius"]) rb.radius = length(c, r["radius"], "robot.radius");
+  if (r["height"]) rb.height = length(c, r["height"], "robot.height");
+  if (r["camera_height"]) rb.camera_height = length(c, r["camera_height"], "robot.camera_height");
+  if (r["step"]) rb.step = length(c, r["step"], "robot.step");
+  if (r["up"])
+    rb.up = up_axis_from_string(
+        choice(c, r["up"], "robot.up", {"+x", "-x", "+y", "-y", "+z", "-z", "x", "y", "z"}));
+  if (r["grid"]) rb.grid = boolean(c, r["grid"], "robot.grid");
+  if (r["inflate"]) rb.inflate = boolean(c, r["inflate"], "robot.inflate");
+  if (rb.type == RobotType::Ground && !(rb.camera_height.value > 0))
+    c.fail(r,
+           "robot: a ground robot needs camera_height (the camera above the ground, e.g. 1.65 "
+           "for KITTI)");
 }
 
 }  // namespace
@@ -216,7 +236,7 @@ Config parse_config(std::string_view yaml, std::string_view source) {
   cfg.source = c.source;
   if (root.IsNull()) return cfg;
   keys(c, root, "pipeline",
-       {"align", "chain", "filters", "upsample", "evaluate", "octomap", "outputs"});
+       {"align", "chain", "filters", "upsample", "evaluate", "octomap", "robot", "outputs"});
   if (const YAML::Node a = root["align"]) parse_align(c, a, cfg.align);
   if (const YAML::Node ch = root["chain"]) {
     for (const char* old : {"filters", "upsample"})
@@ -240,7 +260,16 @@ Config parse_config(std::string_view yaml, std::string_view source) {
   }
   if (const YAML::Node u = root["upsample"]) parse_upsample_section(c, u, cfg);
   if (const YAML::Node e = root["evaluate"]) parse_evaluate(c, e, cfg.evaluate);
-  if (const YAML::Node o = root["octomap"]) parse_octomap(c, o, cfg.octomap);
+  if (const YAML::Node o = root["octomap"]) {
+    parse_octomap(c, o, cfg.octomap);
+    // The older spelling of robot.radius.
+    if (o["robot_radius"]) {
+      if (root["robot"] && root["robot"]["radius"])
+        c.fail(o["robot_radius"], "octomap.robot_radius is robot.radius: give one");
+      cfg.robot.radius = length(c, o["robot_radius"], "octomap.robot_radius");
+    }
+  }
+  if (const YAML::Node r = root["robot"]) parse_robot(c, r, cfg.robot);
   if (const YAML::Node o = root["outputs"]) {
     keys(c, o, "outputs", {"stages"});
     if (o["stages"]) cfg.write_stages = boolean(c, o["stages"], "outputs.stages");
@@ -269,8 +298,15 @@ void validate(const Config& cfg) {
   const OctomapStage& o = cfg.octomap;
   if (!(o.resolution.value > 0) || !std::isfinite(o.resolution.value))
     throw ParameterError(src + "octomap.resolution must be > 0");
-  if (!(o.robot_radius.value >= 0) || !std::isfinite(o.robot_radius.value))
-    throw ParameterError(src + "octomap.robot_radius must be >= 0");
+  const RobotStage& r = cfg.robot;
+  for (const auto& [len, name] : {std::pair{r.radius, "radius"},
+                                  {r.height, "height"},
+                                  {r.camera_height, "camera_height"},
+                                  {r.step, "step"}})
+    if (!(len.value >= 0) || !std::isfinite(len.value))
+      throw ParameterError(src + "robot." + name + " must be a length >= 0");
+  if (r.type == RobotType::Ground && !(r.camera_height.value > 0))
+    throw ParameterError(src + "robot: a ground robot needs camera_height > 0");
   if (!(o.prob_hit > 0.5 && o.prob_hit < 1))
     throw ParameterError(src + "octomap.prob_hit must be in (0.5, 1)");
   if (!(o.prob_miss > 0 && o.prob_miss < 0.5))

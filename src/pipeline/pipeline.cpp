@@ -1,6 +1,7 @@
 // pipeline::run: alignment, the stage chain, evaluation and OctoMaps, in named phases; the summary.
 #include "slampost/pipeline/pipeline.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -34,7 +35,7 @@ constexpr const char* kClearanceAgain = "trajectory-clearance-after-upsampling";
 
 MapFigures figures(const PointCloud& map, const Config& cfg, const Inputs& in, const Trajectory& kf,
                    const Trajectory& path, const octo::CellKeys* reference_cells, double resolution,
-                   double robot_radius, const Parallel& par,
+                   const RobotModel& robot, const Parallel& par,
                    std::unique_ptr<octo::OccupancyMap>* keep) {
   MapFigures f;
   f.points = map.size();
@@ -55,7 +56,7 @@ MapFigures figures(const PointCloud& map, const Config& cfg, const Inputs& in, c
     op.prob_miss = cfg.octomap.prob_miss;
     auto m = std::make_unique<octo::OccupancyMap>(octo::build_occupancy_map(map, kf, op));
     f.octomap = m->stats();
-    f.planning = octo::planning_figures(*m, path, robot_radius,
+    f.planning = octo::planning_figures(*m, path, robot,
                                         reference_cells ? *reference_cells : octo::CellKeys{});
     if (keep) *keep = std::move(m);
   }
@@ -74,7 +75,7 @@ struct ChainState {
   const Config& cfg;
   const Parallel& par;
   const std::function<void(std::string_view, double)>& tick;
-  std::vector<double> clearances;  ///< resolved, to apply again after each upsampler
+  std::vector<Stage> again;  ///< clearances, resolved, to apply again after each upsampler
 };
 
 /// Appends the points a filter removed to r.removed, with the attribute removed_by_stage.
@@ -129,8 +130,14 @@ void filter_phase(ChainState& st, const Stage& stage, const StageContext& ctx) {
   s.removed_labelled_outliers = filters::count_labelled(st.cur, res.filter.removed);
   collect_removed(st.r, st.cur, res.filter.removed);
   st.cur = st.cur.select(res.filter.kept);
-  if (!res.skipped && repeats_after_upsampling(stage, st.kf))
-    st.clearances.push_back(res.parameters.front().second);
+  if (!res.skipped && repeats_after_upsampling(stage, st.kf)) {
+    // A robot's clearance resolves the same again (the robot's lengths do not depend on the
+    // stage's input); a relative clearance is kept as the length it resolved to here.
+    Stage again = stage;
+    if (!stage.flag("robot"))
+      again.set("clearance", search::Length{res.parameters.front().second, false});
+    st.again.push_back(again);
+  }
   finish_stage(st, s, res, t0);
 }
 
@@ -144,11 +151,9 @@ void upsample_phase(ChainState& st, const Stage& stage, const StageContext& ctx)
   StageReport s = report_of(res, st.cur.size());
   st.cur = std::move(res.mls.cloud);
   finish_stage(st, s, res, t0);
-  for (const double cl : st.clearances) {
+  for (const Stage& again : st.again) {
     st.tick(kClearanceAgain, 0);
     const auto tc = Clock::now();
-    Stage again = make_stage("trajectory-clearance", stage.where);
-    again.set("clearance", search::Length{cl, false});
     const StageResult cr = run_stage(again, st.cur, ctx);
     StageReport c = report_of(cr, st.cur.size());
     c.name = kClearanceAgain;
@@ -201,6 +206,8 @@ void align_phase(const Inputs& in, const Config& cfg, PointCloud& cur, Trajector
   ap.association.t_max_diff = cfg.align.t_max_diff;
   ap.association.t_offset = cfg.align.t_offset;
   r.alignment = align::align_trajectories(*in.groundtruth, kf, ap);
+  if (!r.alignment->association.note.empty())
+    r.warnings.push_back("alignment: " + r.alignment->association.note);
   cur = align::apply(r.alignment->alignment, cur);
   kf = align::apply(r.alignment->alignment, kf);
   StageReport s;
@@ -215,20 +222,53 @@ void align_phase(const Inputs& in, const Config& cfg, PointCloud& cur, Trajector
   tick("align", 1);
 }
 
+/// The robot's lengths resolved against `base` (the raw map's spacing).
+RobotModel resolve_robot(const RobotStage& rs, LengthBase& base) {
+  RobotModel m;
+  m.type = rs.type;
+  m.up = rs.up;
+  m.radius = base.resolve(rs.radius, "robot.radius");
+  if (rs.type == RobotType::Ground) {
+    m.height = base.resolve(rs.height, "robot.height");
+    m.camera_height = base.resolve(rs.camera_height, "robot.camera_height");
+    m.step = base.resolve(rs.step, "robot.step");
+  }
+  return m;
+}
+
+/// Whether a stage of the chain clears the robot's body.
+bool uses_robot(const Config& cfg) {
+  for (const Stage& s : cfg.chain)
+    if (s.type == "trajectory-clearance" && s.flag("robot")) return true;
+  return false;
+}
+
+/// The ground robot's band, (ground + step, ground + height], over the median ground height
+/// under the path.
+octo::GridParams ground_band(const RobotModel& robot, const Trajectory& path) {
+  std::vector<double> g;
+  g.reserve(path.size());
+  for (const auto& p : path.positions) g.push_back(height_of(p, robot.up));
+  std::nth_element(g.begin(), g.begin() + static_cast<std::ptrdiff_t>(g.size() / 2), g.end());
+  const double ground = g[g.size() / 2] - robot.camera_height;
+  octo::GridParams gp;
+  gp.up = robot.up;
+  gp.band_min = ground + robot.step;
+  gp.band_max = ground + robot.height;
+  return gp;
+}
+
 /// Evaluation and OctoMaps of the raw and final maps (the same resolution for both).
 void evaluate_phase(const Inputs& in, const Config& cfg, const PointCloud& raw,
-                    const Trajectory& kf, const Trajectory& path, Result& r, const Parallel& par,
+                    const Trajectory& kf, const Trajectory& path, const RobotContext& rc_robot,
+                    Result& r, const Parallel& par,
                     const std::function<void(std::string_view, double)>& tick) {
   tick("evaluate+octomap", 0);
   const auto te = Clock::now();
-  // OctoMap lengths relative to the raw (aligned) map's spacing: the raw and final octrees share
-  // one resolution, whatever the stages did to the density.
-  double res = 0, robot = 0;
-  if (cfg.octomap.enabled && !r.map.empty()) {
-    LengthBase base(raw, par);
-    res = base.resolve(cfg.octomap.resolution, "octomap.resolution");
-    robot = base.resolve(cfg.octomap.robot_radius, "octomap.robot_radius");
-  }
+  // OctoMap lengths relative to the raw (aligned) map's spacing (resolved in run): the raw and
+  // final octrees share one resolution, whatever the stages did to the density.
+  const double res = cfg.octomap.enabled && !r.map.empty() ? rc_robot.resolution : 0.0;
+  const RobotModel& robot = rc_robot.robot;
   // The reference surface's occupied cells, once for both maps.
   std::optional<octo::CellKeys> ref_cells;
   if (in.reference && res > 0) {
@@ -243,11 +283,20 @@ void evaluate_phase(const Inputs& in, const Config& cfg, const PointCloud& raw,
   const octo::CellKeys* rc = ref_cells ? &*ref_cells : nullptr;
   r.raw = figures(raw, cfg, in, kf, path, rc, res, robot, par, nullptr);
   r.final = figures(r.map, cfg, in, kf, path, rc, res, robot, par, &r.octomap);
+  if (r.octomap && robot.type == RobotType::Ground && cfg.robot.grid && !path.empty()) {
+    r.grid_params = ground_band(robot, path);
+    r.grid_params.inflation = cfg.robot.inflate ? robot.radius : 0.0;
+    r.grid = octo::project_grid(*r.octomap, r.grid_params);
+  }
   StageReport s;
   s.name = "evaluate+octomap";
   s.input_points = s.output_points = r.map.size();
   s.seconds = since(te);
-  s.parameters = {{"resolution", res}, {"robot_radius", robot}};
+  s.parameters = {{"resolution", res}, {"robot_radius", robot.radius}};
+  if (robot.type == RobotType::Ground)
+    s.parameters.insert(s.parameters.end(), {{"robot_height", robot.height},
+                                             {"camera_height", robot.camera_height},
+                                             {"step", robot.step}});
   r.stages.push_back(s);
   tick("evaluate+octomap", 1);
 }
@@ -285,9 +334,20 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
   align_phase(in, cfg, cur, kf, r, tick);
   const Trajectory& path = in.groundtruth ? *in.groundtruth : kf;
   const PointCloud raw = cur;
+  // The robot and the OctoMap resolution, from the raw (aligned) map's spacing: the clearance
+  // stages, the octrees and the planning figures share them.
+  RobotContext robot;
+  robot.path = &path;
+  if (!raw.empty() && (cfg.octomap.enabled || uses_robot(cfg))) {
+    LengthBase base(raw, par);
+    robot.resolution = base.resolve(cfg.octomap.resolution, "octomap.resolution");
+    robot.robot = resolve_robot(cfg.robot, base);
+    validate(robot.robot);
+    octo::check_step(robot.robot, robot.resolution);
+  }
 
   ChainState st{std::move(cur), kf, r, cfg, par, tick, {}};
-  const StageContext ctx{&kf, par};
+  const StageContext ctx{&kf, par, &robot};
   for (const Stage& stage : cfg.chain) {
     if (stage.role() == StageRole::Filter)
       filter_phase(st, stage, ctx);
@@ -297,7 +357,7 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
   r.map = std::move(st.cur);
 
   r.keyframes = kf;
-  evaluate_phase(in, cfg, raw, kf, path, r, par, tick);
+  evaluate_phase(in, cfg, raw, kf, path, robot, r, par, tick);
   r.seconds = since(t0);
   return r;
 }
@@ -354,11 +414,15 @@ nlohmann::ordered_json summary_json(const Result& r, const Config& cfg) {
                       {"rays", o.rays},
                       {"scans", o.scans}};
       const auto& p = f.planning;
-      json pj = {{"positions", p.positions},
-                 {"robot_radius", p.robot_radius},
-                 {"blocked_positions", p.blocked_positions},
-                 {"blocked_share", p.blocked_share},
-                 {"occupied_cells", p.occupied_cells}};
+      json robot = {{"type", std::string(to_string(p.robot.type))}, {"radius", p.robot.radius}};
+      if (p.robot.type == RobotType::Ground)
+        robot.update({{"height", p.robot.height},
+                      {"camera_height", p.robot.camera_height},
+                      {"step", p.robot.step},
+                      {"up", std::string(to_string(p.robot.up))}});
+      json pj = {{"positions", p.positions},         {"robot", robot},
+                 {"robot_radius", p.robot_radius},   {"blocked_positions", p.blocked_positions},
+                 {"blocked_share", p.blocked_share}, {"occupied_cells", p.occupied_cells}};
       if (p.precision >= 0) {
         pj["reference_cells"] = p.reference_cells;
         pj["precision"] = p.precision;
@@ -371,6 +435,20 @@ nlohmann::ordered_json summary_json(const Result& r, const Config& cfg) {
   };
   j["raw"] = fig(r.raw);
   j["final"] = fig(r.final);
+  if (r.grid) {
+    const auto& g = *r.grid;
+    j["final"]["grid"] = {{"width", g.width},
+                          {"height", g.height},
+                          {"resolution", g.resolution},
+                          {"origin", {g.origin_u, g.origin_v}},
+                          {"band", {r.grid_params.band_min, r.grid_params.band_max}},
+                          {"up", std::string(to_string(g.up))},
+                          {"inflation", r.grid_params.inflation},
+                          {"occupied", g.occupied},
+                          {"free", g.free},
+                          {"unknown", g.unknown},
+                          {"inflated", g.inflated}};
+  }
   if (r.labelled_outliers) {
     std::size_t removed = 0;
     for (const auto& s : r.stages) removed += s.removed_labelled_outliers;

@@ -159,8 +159,12 @@ std::vector<StageType> make_registry() {
        true});
   t.push_back({"trajectory-clearance",
                StageRole::Filter,
-               "drop points closer than clearance to the keyframe path (an empty tube)",
+               "drop points closer than clearance to the keyframe path (an empty tube), or, "
+               "with robot, inside the robot's body along the path it flew",
                {length("clearance", {3.0, true}, false, "C"),
+                flag("robot", false,
+                     "clear the robot's body (the robot section, widened by one OctoMap cell) "
+                     "along the flown path (the ground truth when given): clearance unused"),
                 flag("after_upsampling", true,
                      "apply the same resolved clearance again after every later upsampler"),
                 flag("skip_without_keyframes", false,

@@ -98,6 +98,21 @@ void run_filter(const Stage& s, const PointCloud& cloud, const StageContext& ctx
       return;
     }
     const Trajectory& kf = keyframes_of(s, ctx);
+    if (s.flag("robot")) {
+      if (!ctx.robot || !ctx.robot->path)
+        throw ParameterError(s.where +
+                             ": trajectory-clearance with robot needs the pipeline's "
+                             "robot and OctoMap resolution (slampost process): give a clearance");
+      filters::TrajectoryClearanceParams p =
+          robot_clearance(ctx.robot->robot, ctx.robot->resolution);
+      p.parallel = ctx.parallel;
+      r.filter = filters::trajectory_clearance_filter(cloud, *ctx.robot->path, p);
+      r.parameters = {{"clearance", p.clearance}};
+      if (p.ground)
+        r.parameters.insert(r.parameters.end(), {{"body_min", p.ground->min_height},
+                                                 {"body_max", p.ground->max_height}});
+      return;
+    }
     filters::TrajectoryClearanceParams p;
     p.clearance = len("clearance");
     p.parallel = ctx.parallel;
@@ -316,6 +331,18 @@ void removed_share_warning(const PointCloud& cloud, StageResult& r) {
 }
 
 }  // namespace
+
+filters::TrajectoryClearanceParams robot_clearance(const RobotModel& robot, double resolution) {
+  filters::TrajectoryClearanceParams p;
+  if (robot.type == RobotType::Aerial) {
+    p.clearance = robot.radius + std::sqrt(3.0) * resolution;
+    return p;
+  }
+  p.clearance = robot.radius + std::sqrt(2.0) * resolution;
+  p.ground = filters::GroundBody{robot.up, robot.camera_height, robot.step - resolution,
+                                 robot.height + resolution};
+  return p;
+}
 
 StageResult run_stage(const Stage& s, const PointCloud& cloud, const StageContext& ctx) {
   validate(s);

@@ -12,6 +12,7 @@
 #include <string_view>
 #include <vector>
 
+#include "slampost/core/error.hpp"
 #include "slampost/core/point_cloud.hpp"
 #include "slampost/core/trajectory.hpp"
 
@@ -26,14 +27,35 @@ struct AssociationParams {
 struct Association {
   std::vector<std::uint32_t> ref, est;
   bool by_index = false;
+  /// The factor the estimate's stamps were multiplied by before matching: 1, or 1e-9 / 1e9 when
+  /// one file counts nanoseconds and the other seconds (see associate); `note` says so.
+  double est_stamp_scale = 1.0;
+  std::string note;
   std::size_t size() const { return ref.size(); }
 };
 
+/// The factor (1, 1e-9 or 1e9) that brings the estimate's stamps into the reference's unit,
+/// found from the two time spans: 1e-9 when the estimate's span is 1e7 to 1e11 times the
+/// reference's (nanoseconds against seconds; a trajectory may cover only part of the other) and
+/// at least 90 % of its converted stamps fall in the reference's range (widened by t_max_diff,
+/// after t_offset); 1e9 the other way round; else 1. The usual case is nanoseconds counted
+/// from 0, below the 1e14 above which the readers convert nanoseconds themselves.
+double stamp_unit_factor(const Trajectory& ref, const Trajectory& est,
+                         const AssociationParams& params);
+
 /// evo's associate_trajectories: for every stamp of the SHORTER trajectory the nearest stamp
 /// of the longer one (first on ties), kept when |dt| <= t_max_diff; a long stamp may be used by
-/// several short ones. Without stamps: pose i with pose i, equal lengths required.
-/// Throws InputError when nothing matches or the KITTI lengths differ.
-Association associate(const Trajectory& ref, const Trajectory& est, const AssociationParams& params = {});
+/// several short ones. The estimate's stamps are first brought into the reference's unit
+/// (stamp_unit_factor). Without stamps: pose i with pose i, equal lengths required.
+/// Throws InputError when nothing matches (naming both time ranges and the options to try) or
+/// the KITTI lengths differ.
+Association associate(const Trajectory& ref, const Trajectory& est,
+                      const AssociationParams& params = {});
+
+/// The error for too few associated pairs (`pairs` of `of` possible): both time ranges and the
+/// options that fix the usual causes.
+InputError few_pairs_error(const Trajectory& ref, const Trajectory& est,
+                           const AssociationParams& params, std::size_t pairs, std::size_t of);
 
 enum class Method {
   Sim3,     ///< Umeyama with scale (evo -as)
@@ -61,7 +83,8 @@ struct Alignment {
 
 /// Umeyama (1991) least squares, x (estimate) -> y (reference), exactly as evo computes it.
 /// Throws InputError for fewer than 3 pairs or a degenerate (e.g. collinear) configuration.
-Alignment umeyama(const std::vector<Eigen::Vector3d>& x, const std::vector<Eigen::Vector3d>& y, bool with_scale);
+Alignment umeyama(const std::vector<Eigen::Vector3d>& x, const std::vector<Eigen::Vector3d>& y,
+                  bool with_scale);
 
 struct ApeStats {
   std::size_t pairs = 0;
@@ -81,7 +104,8 @@ struct AlignResult {
   ApeStats ape;  ///< translation part of the absolute pose error after alignment
 };
 
-AlignResult align_trajectories(const Trajectory& ref, const Trajectory& est, const AlignParams& params = {});
+AlignResult align_trajectories(const Trajectory& ref, const Trajectory& est,
+                               const AlignParams& params = {});
 
 /// The alignment and its error as JSON (what `slampost align --json` prints): the method, the
 /// association (index / timestamps), the APE statistics (pairs, rmse, mean, median, std, min,
@@ -91,7 +115,8 @@ void to_json(nlohmann::ordered_json& j, const AlignResult& r);
 
 /// Statistics of |ref - A(est)| over the associated pairs (numpy conventions: population std,
 /// median of an even count = mean of the two middle values).
-ApeStats ape_translation(const Trajectory& ref, const Trajectory& est, const Association& a, const Alignment& al);
+ApeStats ape_translation(const Trajectory& ref, const Trajectory& est, const Association& a,
+                         const Alignment& al);
 
 /// The map (in the estimate's frame) brought into the reference frame: positions transformed,
 /// normals rotated (and, for per-axis scaling, transformed by the inverse transpose and

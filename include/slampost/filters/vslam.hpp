@@ -2,11 +2,13 @@
 /// @file vslam.hpp
 /// Filters that use what a vSLAM map knows and a generic point cloud does not: how often a
 /// point was observed, where the cameras were, and which keyframe saw it.
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "slampost/core/parallel.hpp"
 #include "slampost/core/point_cloud.hpp"
+#include "slampost/core/robot.hpp"
 #include "slampost/core/trajectory.hpp"
 #include "slampost/filters/outlier.hpp"
 
@@ -33,11 +35,25 @@ struct TrajectoryDistanceResult : FilterResult {
 
 /// Keeps points within max_distance (inclusive) of at least one position of `trajectory`
 /// (expressed in the map's frame). Throws InputError for an empty trajectory.
-TrajectoryDistanceResult trajectory_distance_filter(const PointCloud& cloud, const Trajectory& trajectory,
+TrajectoryDistanceResult trajectory_distance_filter(const PointCloud& cloud,
+                                                    const Trajectory& trajectory,
                                                     const TrajectoryDistanceParams& params);
+
+/// A ground robot's swept body instead of a tube (TrajectoryClearanceParams::ground).
+struct GroundBody {
+  UpAxis up = UpAxis::PosZ;
+  double camera_height = 0.0;  ///< the path is the camera's; the ground is this far below it
+  /// The body's height range above the local ground, (min_height, max_height), open.
+  double min_height = 0.0, max_height = 0.0;
+};
 
 struct TrajectoryClearanceParams {
   double clearance = 0.0;  ///< plain distance, cloud units; finite, >= 0
+  /// Set: a point is removed when some point s of the path lies closer than `clearance` to it
+  /// in the ground plane (plane_axes) while the point's height above s's ground
+  /// (height_of(s) - camera_height) is within (min_height, max_height). The floor under a
+  /// ground robot's path stays; what stands in its way goes.
+  std::optional<GroundBody> ground;
   Parallel parallel;
 };
 
@@ -47,8 +63,11 @@ struct TrajectoryClearanceParams {
 /// matches there become obstacles on the path a planner must follow again. `distances` holds
 /// the plain distance to the polyline of every removed point, and +infinity for the kept ones
 /// (at or beyond the clearance). Throws InputError for an empty trajectory, ParameterError for
-/// a negative or non-finite clearance.
-TrajectoryDistanceResult trajectory_clearance_filter(const PointCloud& cloud, const Trajectory& trajectory,
+/// a negative or non-finite clearance (or ground heights that are not finite with min < max, or a
+/// camera height that is not finite). With `ground`, `distances` are the distances in the ground
+/// plane.
+TrajectoryDistanceResult trajectory_clearance_filter(const PointCloud& cloud,
+                                                     const Trajectory& trajectory,
                                                      const TrajectoryClearanceParams& params);
 
 struct ViewingDistanceParams {
@@ -58,7 +77,8 @@ struct ViewingDistanceParams {
 
 /// Keeps points within max_distance of the keyframe that observed them (visibility data).
 /// Throws InputError when the attribute is missing or an index is out of range.
-TrajectoryDistanceResult viewing_distance_filter(const PointCloud& cloud, const Trajectory& keyframes,
+TrajectoryDistanceResult viewing_distance_filter(const PointCloud& cloud,
+                                                 const Trajectory& keyframes,
                                                  const ViewingDistanceParams& params);
 
 }  // namespace slampost::filters

@@ -9,11 +9,14 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "slampost/core/point_cloud.hpp"
+#include "slampost/core/robot.hpp"
 #include "slampost/core/trajectory.hpp"
 
 namespace slampost::octo {
@@ -52,6 +55,15 @@ enum class CellState { Unknown, Free, Occupied };
 /// Finest-level cell keys (x, y, z), sorted.
 using CellKeys = std::vector<std::array<std::uint16_t, 3>>;
 
+/// One leaf of the octree (a pruned leaf is one big cube).
+struct Leaf {
+  Eigen::Vector3d centre;
+  double size = 0.0;  ///< edge length
+  bool occupied = false;
+  std::array<std::uint16_t, 3> key{};  ///< finest-level key of its lowest corner cell
+  unsigned span = 1;                   ///< finest cells per edge (1 << levels above the finest)
+};
+
 class OccupancyMap {
  public:
   explicit OccupancyMap(const OccupancyParams& params);
@@ -67,6 +79,14 @@ class OccupancyMap {
   CellState state(const Eigen::Vector3d& p) const;
   /// True when an occupied leaf comes within `radius` of p (leaf cubes, not centres).
   bool occupied_within(const Eigen::Vector3d& p, double radius) const;
+  /// True when an occupied leaf touches the robot's body at trajectory position p
+  /// (cube_touches_body).
+  bool body_collides(const Eigen::Vector3d& p, const RobotModel& robot) const;
+  /// Calls f for every known leaf that overlaps the box [lo, hi] (liboctomap's leaf
+  /// bounding-box iterator, in its order), or for every known leaf.
+  void for_each_leaf(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
+                     const std::function<void(const Leaf&)>& f) const;
+  void for_each_leaf(const std::function<void(const Leaf&)>& f) const;
   /// Keys (x, y, z at the finest depth) of every occupied finest-level cell, pruned leaves
   /// expanded, sorted.
   CellKeys occupied_keys() const;
@@ -86,6 +106,14 @@ class OccupancyMap {
 
   /// Reads a .bt written by liboctomap (or by write_bt) back; throws InputError.
   static OccupancyMap read_bt(const std::filesystem::path& path);
+  /// Reads a .bt or an .ot (an OcTree in liboctomap's full format), told apart by the file's
+  /// first line; throws InputError for anything else.
+  static OccupancyMap read(const std::filesystem::path& path);
+  /// read() on bytes in memory; `source` names them in errors. The header and the tree data are
+  /// checked first (an OcTree id, a resolution > 0, node records that neither run past the end
+  /// nor below the 16 levels: liboctomap checks neither), then liboctomap reads a header of
+  /// slampost's making and exactly the checked data.
+  static OccupancyMap parse(std::string_view bytes, std::string_view source);
 
   OccupancyStats build_stats;  ///< filled by build_occupancy_map
 
@@ -104,25 +132,32 @@ OccupancyMap build_occupancy_map(const PointCloud& map, const Trajectory& keyfra
 /// Planning-readiness figures.
 struct PlanningFigures {
   std::size_t positions = 0;
-  std::size_t blocked_positions =
-      0;                       ///< trajectory positions with an occupied cell within the radius
-  double blocked_share = 0.0;  ///< the camera flew there: should be 0
-  double robot_radius = 0.0;
+  std::size_t blocked_positions = 0;  ///< trajectory positions where the body touches an
+                                      ///< occupied cell
+  double blocked_share = 0.0;         ///< the camera flew there: should be 0
+  RobotModel robot;
+  double robot_radius = 0.0;  ///< robot.radius
   // Against the occupied cells of a reference surface (when given; -1 otherwise).
   double precision = -1.0, recall = -1.0, iou = -1.0;
   std::size_t occupied_cells = 0, reference_cells = 0, common_cells = 0;
 };
 
-/// Share of `trajectory` positions whose robot-radius ball touches an occupied cell, and, when
-/// `reference` is non-empty, occupied-cell precision / recall / IoU against the cells occupied by
-/// the reference surface samples (same resolution, occupied-only insertion).
+/// Share of `trajectory` positions where the robot's body touches an occupied cell
+/// (OccupancyMap::body_collides), and, when `reference` is non-empty, occupied-cell precision /
+/// recall / IoU against the cells occupied by the reference surface samples (same resolution,
+/// occupied-only insertion). Throws ParameterError for an invalid robot, or a ground robot
+/// whose step is below the map's resolution.
 PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& trajectory,
-                                 double robot_radius, const PointCloud* reference = nullptr);
+                                 const RobotModel& robot, const PointCloud* reference = nullptr);
 /// The same with the reference's occupied cells already computed (occupied_cells), so that
 /// several maps are compared with one reference without rebuilding its octree. Empty cells:
 /// no reference comparison.
 PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& trajectory,
-                                 double robot_radius, const CellKeys& reference_cells);
+                                 const RobotModel& robot, const CellKeys& reference_cells);
+/// An aerial robot of `radius` (the ball about each position).
+RobotModel aerial_robot(double radius);
+/// Throws ParameterError when a ground robot's step is below `resolution`.
+void check_step(const RobotModel& robot, double resolution);
 
 /// The cells that `points` occupy at `resolution` (occupied-only insertion), sorted.
 CellKeys occupied_cells(const PointCloud& points, double resolution);

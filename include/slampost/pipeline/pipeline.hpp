@@ -18,6 +18,7 @@
 #include "slampost/core/trajectory.hpp"
 #include "slampost/filters/outlier.hpp"
 #include "slampost/metrics/metrics.hpp"
+#include "slampost/octomap/grid.hpp"
 #include "slampost/octomap/occupancy.hpp"
 #include "slampost/pipeline/stage.hpp"
 #include "slampost/search/spacing.hpp"
@@ -40,11 +41,26 @@ struct EvaluateStage {
 struct OctomapStage {
   bool enabled = true;
   search::Length resolution{2.0, true};  ///< Nx: of the raw (aligned) input map's spacing
-                                         ///< (as robot_radius): raw and final share it
+                                         ///< (as the robot's lengths): raw and final share it
   bool rays = true;
   double max_range = -1.0;
   double prob_hit = 0.7, prob_miss = 0.4;  ///< liboctomap's sensor model (defaults as liboctomap)
-  search::Length robot_radius{3.0, true};
+};
+
+/// The robot that plans in the map (RobotModel before its lengths are resolved). Every
+/// relative length ("Nx") is a multiple of one base, the raw (aligned) map's median spacing,
+/// as octomap.resolution is; absolute lengths are map units (metres once aligned).
+struct RobotStage {
+  RobotType type = RobotType::Aerial;
+  search::Length radius{3.0, true};
+  search::Length height{0.0, false};         ///< ground: the body's top above the ground
+  search::Length camera_height{0.0, false};  ///< ground: the camera above the ground
+  search::Length step{4.0, true};  ///< ground: driven over (2 cells at the default resolution)
+  UpAxis up = UpAxis::PosZ;
+  /// Ground robots: also the 2D grid (Result::grid, map.pgm + map.yaml) over the body's band
+  /// above the median ground under the path, occupied cells grown by the radius when inflate.
+  bool grid = true;
+  bool inflate = false;
 };
 
 struct Config {
@@ -55,6 +71,7 @@ struct Config {
   std::vector<Stage> chain;
   EvaluateStage evaluate;
   OctomapStage octomap;
+  RobotStage robot;
   bool write_stages = false;  ///< keep every stage's cloud in the result
   std::string source = "defaults";
 };
@@ -118,7 +135,10 @@ struct Result {
   Trajectory keyframes;   ///< the input keyframes in the final map's frame (aligned with the map)
   MapFigures raw, final;  ///< the input map (aligned) and the output
   std::unique_ptr<octo::OccupancyMap> octomap;  ///< of the final map (Config::octomap.enabled)
-  std::size_t labelled_outliers = 0;            ///< in the input, when it carries is_outlier
+  /// The final map's 2D grid, for a ground robot with RobotStage::grid and an octree.
+  std::optional<octo::OccupancyGrid> grid;
+  octo::GridParams grid_params;       ///< the band and inflation it was made with
+  std::size_t labelled_outliers = 0;  ///< in the input, when it carries is_outlier
   /// What a person should look at (warnings(), below), in words; also in the summary.
   std::vector<std::string> warnings;
   double seconds = 0.0;

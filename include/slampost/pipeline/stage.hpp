@@ -22,8 +22,10 @@
 
 #include "slampost/core/parallel.hpp"
 #include "slampost/core/point_cloud.hpp"
+#include "slampost/core/robot.hpp"
 #include "slampost/core/trajectory.hpp"
 #include "slampost/filters/outlier.hpp"
+#include "slampost/filters/vslam.hpp"
 #include "slampost/search/spacing.hpp"
 #include "slampost/upsample/mls.hpp"
 
@@ -129,11 +131,28 @@ class LengthBase {
   double sp_ = std::numeric_limits<double>::quiet_NaN();
 };
 
+/// The robot a trajectory-clearance stage with `robot` clears the body of: the resolved robot,
+/// the OctoMap resolution, and the path it flew (in the map's frame: the ground truth when the
+/// pipeline has one, else the keyframes).
+struct RobotContext {
+  RobotModel robot;
+  double resolution = 0.0;
+  const Trajectory* path = nullptr;
+};
+
 /// What a stage may use besides its input cloud.
 struct StageContext {
   const Trajectory* keyframes = nullptr;  ///< in the map's frame; null or empty: none
   Parallel parallel;
+  const RobotContext* robot = nullptr;  ///< the pipeline's robot (process); null elsewhere
 };
+
+/// The clearance that keeps every occupied cell of a `resolution` octree off the robot's body
+/// along the path: aerial, a tube of radius + sqrt(3) resolution (a cell's diagonal: a point
+/// closer than that to the ball makes a cell that touches it); ground, radius + sqrt(2)
+/// resolution in the ground plane over the heights (step - resolution, height + resolution)
+/// above the ground (a cell reaches at most one resolution above or below its point).
+filters::TrajectoryClearanceParams robot_clearance(const RobotModel& robot, double resolution);
 
 /// What a stage did.
 struct StageResult {

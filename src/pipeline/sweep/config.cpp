@@ -188,6 +188,12 @@ std::vector<Stage> expand_stage(const Ctx& c, const YAML::Node& item, const std:
   if (total > c.max_combinations)
     c.fail(item, key + ": " + num(total) + " settings, more than max_combinations (" +
                      num(c.max_combinations) + ")");
+  // The sweep has no robot section: its clearance stages are tubes of a given clearance.
+  if (name == "trajectory-clearance" && params["robot"] && params["robot"].IsScalar() &&
+      params["robot"].Scalar() != "false")
+    c.fail(params["robot"], key +
+                                ".robot: the sweep has no robot (that is `slampost process`'s "
+                                "robot section): give a clearance");
   std::vector<Stage> out;
   std::vector<std::size_t> at(axes.size(), 0);
   for (;;) {
