@@ -384,3 +384,30 @@ TEST(Grid, ProcessWritesTheGroundRobotsGridAndGridReproducesItFromTheOctree) {
   EXPECT_NE(out.find("known cells span heights"), std::string::npos) << out;
 }
 #endif
+
+TEST(Robot, AGapInTheRecordIsNotClearedAsAStraightMove) {
+  // A path sampled every 0.1 s with a 12 s dropout across which it jumps 2 m (as the TUM fr2_desk
+  // ground truth does, 1.26 m): the points along the jump's chord stay, the points at its two
+  // end poses go, and without max_gap the chord is cleared too.
+  Trajectory path;
+  for (int k = 0; k < 10; ++k)
+    path.push_back(0.1 * k, {0.01 * k, 0, 0}, Eigen::Quaterniond::Identity());
+  for (int k = 0; k < 10; ++k)
+    path.push_back(12.9 + 0.1 * k, {2.0 + 0.01 * k, 0, 0}, Eigen::Quaterniond::Identity());
+  PointCloud c;
+  for (int i = 0; i <= 40; ++i)
+    c.positions.emplace_back(0.05f * static_cast<float>(i), 0.0f, 0.05f);
+  filters::TrajectoryClearanceParams p;
+  p.clearance = 0.2;
+  const auto all = filters::trajectory_clearance_filter(c, path, p);
+  EXPECT_EQ(all.kept.size(), 0u);
+  p.max_gap = 1.0;
+  const auto gap = filters::trajectory_clearance_filter(c, path, p);
+  for (const auto i : gap.kept) {
+    const double x = c.positions[i].x();
+    EXPECT_TRUE(x > 0.09 + 0.15 && x < 2.0 - 0.15) << x;
+  }
+  EXPECT_EQ(gap.kept.size(), 41u - 10u);  // x <= 0.25 (6 points) and x >= 1.85 (4 points) go
+  p.max_gap = 0;
+  EXPECT_THROW(filters::trajectory_clearance_filter(c, path, p), ParameterError);
+}

@@ -153,9 +153,14 @@ int run_process(const Globals& g, ProcessArgs& a) {
             std::to_string(r.raw.planning.positions),
         std::to_string(r.final.planning.blocked_positions) + "/" +
             std::to_string(r.final.planning.positions));
-    if (r.final.planning.precision >= 0)
+    if (r.final.planning.precision >= 0) {
+      row("occupancy precision", fmt("%.3f", r.raw.planning.precision),
+          fmt("%.3f", r.final.planning.precision));
+      row("occupancy recall", fmt("%.3f", r.raw.planning.recall),
+          fmt("%.3f", r.final.planning.recall));
       row("occupancy IoU vs ref", fmt("%.3f", r.raw.planning.iou),
           fmt("%.3f", r.final.planning.iou));
+    }
   }
   if (cfg.octomap.enabled) {
     const RobotModel& rb = r.final.planning.robot;

@@ -112,18 +112,33 @@ TrajectoryDistanceResult trajectory_clearance_filter(const PointCloud& cloud,
                                                      const TrajectoryClearanceParams& p) {
   cloud.validate();  // attributes as long as the positions (InputError otherwise)
   check_distance(p.clearance, "trajectory clearance filter: clearance");
+  if (!(p.max_gap > 0))
+    throw ParameterError(
+        "trajectory clearance filter: max_gap must be > 0 seconds (infinite: none)");
   if (traj.empty()) throw InputError("trajectory clearance filter: the trajectory has no poses");
   const auto t0 = std::chrono::steady_clock::now();
   // Segments a -> b of the path (one degenerate segment for a single pose), indexed by their
   // midpoints: |p - segment| >= |p - mid| - half_length, so a radius search of
   // clearance + the longest half length around p finds every segment that can be closer.
-  const std::size_t m = traj.size() == 1 ? 1 : traj.size() - 1;
-  std::vector<Eigen::Vector3d> a(m), b(m);
+  // A gap in the record (max_gap) becomes its two end poses, as degenerate segments.
+  std::vector<Eigen::Vector3d> a, b;
+  const std::size_t last = traj.size() - 1;
+  for (std::size_t s = 0; s < std::max<std::size_t>(last, 1); ++s) {
+    const std::size_t t = std::min(s + 1, last);
+    if (traj.has_stamps() && traj.stamps[t] - traj.stamps[s] > p.max_gap) {
+      for (const std::size_t k : {s, t}) {
+        a.push_back(traj.positions[k]);
+        b.push_back(traj.positions[k]);
+      }
+      continue;
+    }
+    a.push_back(traj.positions[s]);
+    b.push_back(traj.positions[t]);
+  }
+  const std::size_t m = a.size();
   std::vector<Eigen::Vector3f> mid(m);
   double half = 0.0;
   for (std::size_t s = 0; s < m; ++s) {
-    a[s] = traj.positions[s];
-    b[s] = traj.positions[std::min(s + 1, traj.size() - 1)];
     mid[s] = ((a[s] + b[s]) / 2).cast<float>();
     half = std::max(half,
                     (b[s] - a[s]).norm() / 2 + (mid[s].cast<double>() - (a[s] + b[s]) / 2).norm());

@@ -33,6 +33,17 @@ filters::Duplicates duplicates_of(const Stage& s) {
   return s.text("duplicates") == "merge" ? filters::Duplicates::Merge : filters::Duplicates::Keep;
 }
 
+/// A gap in a flown path's record: 10 times its median time step (the ground truth's rate);
+/// infinite without stamps.
+double record_gap(const Trajectory& path) {
+  if (!path.has_stamps() || path.size() < 3) return std::numeric_limits<double>::infinity();
+  std::vector<double> dt(path.size() - 1);
+  for (std::size_t i = 0; i + 1 < path.size(); ++i) dt[i] = path.stamps[i + 1] - path.stamps[i];
+  std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
+  const double median = dt[dt.size() / 2];
+  return median > 0 ? 10.0 * median : std::numeric_limits<double>::infinity();
+}
+
 const Trajectory& keyframes_of(const Stage& s, const StageContext& ctx) {
   static const Trajectory none;
   if (s.spec().needs_keyframes && (!ctx.keyframes || ctx.keyframes->empty()))
@@ -105,9 +116,11 @@ void run_filter(const Stage& s, const PointCloud& cloud, const StageContext& ctx
                              "robot and OctoMap resolution (slampost process): give a clearance");
       filters::TrajectoryClearanceParams p =
           robot_clearance(ctx.robot->robot, ctx.robot->resolution);
+      p.max_gap = record_gap(*ctx.robot->path);
       p.parallel = ctx.parallel;
       r.filter = filters::trajectory_clearance_filter(cloud, *ctx.robot->path, p);
       r.parameters = {{"clearance", p.clearance}};
+      if (std::isfinite(p.max_gap)) r.parameters.push_back({"max_gap", p.max_gap});
       if (p.ground)
         r.parameters.insert(r.parameters.end(), {{"body_min", p.ground->min_height},
                                                  {"body_max", p.ground->max_height}});

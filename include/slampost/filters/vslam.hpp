@@ -2,6 +2,7 @@
 /// @file vslam.hpp
 /// Filters that use what a vSLAM map knows and a generic point cloud does not: how often a
 /// point was observed, where the cameras were, and which keyframe saw it.
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -54,6 +55,10 @@ struct TrajectoryClearanceParams {
   /// (height_of(s) - camera_height) is within (min_height, max_height). The floor under a
   /// ground robot's path stays; what stands in its way goes.
   std::optional<GroundBody> ground;
+  /// Seconds: a segment whose two poses are stamped further apart than this is a gap in the
+  /// record (a tracking loss, a mocap dropout), not a straight move, so only its two end poses
+  /// are cleared. Infinite (the default) or a trajectory without stamps: every segment.
+  double max_gap = std::numeric_limits<double>::infinity();
   Parallel parallel;
 };
 
