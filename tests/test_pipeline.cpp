@@ -273,6 +273,22 @@ TEST(Pipeline, MetricRobotLeavesNoFalseObstacleOnTheFlownPath) {
   EXPECT_EQ(r.final.planning.blocked_positions, 0u);
 }
 
+TEST(Pipeline, AChainThatRemovesEveryPointStillScoresTheRawMap) {
+  // The raw map's octree and figures need no final point: the resolution comes from the raw
+  // map's spacing.
+  pipeline::Config cfg = pipeline::parse_config(
+      "chain:\n  - radius: {radius: 1x, min_neighbors: 100000}\n", "all.yaml");
+  const pipeline::Result r = pipeline::run(lab_inputs(), cfg);
+  EXPECT_EQ(r.final.points, 0u);
+  EXPECT_EQ(r.raw.points, lab().map.size());
+  EXPECT_EQ(r.raw.planning.positions, lab().groundtruth.size());
+  EXPECT_GT(r.raw.octomap.leaves, 0u);
+  EXPECT_GT(r.raw.planning.occupied_cells, 0u);
+  EXPECT_FALSE(r.octomap);
+  ASSERT_FALSE(r.warnings.empty());
+  EXPECT_NE(r.warnings.front().find("removed"), std::string::npos) << r.warnings.front();
+}
+
 TEST(Pipeline, SameResultForAnyThreadCountAndRun) {
   const pipeline::Inputs in = lab_inputs();
   pipeline::Config cfg = pipeline::default_config();

@@ -267,7 +267,7 @@ void evaluate_phase(const Inputs& in, const Config& cfg, const PointCloud& raw,
   const auto te = Clock::now();
   // OctoMap lengths relative to the raw (aligned) map's spacing (resolved in run): the raw and
   // final octrees share one resolution, whatever the stages did to the density.
-  const double res = cfg.octomap.enabled && !r.map.empty() ? rc_robot.resolution : 0.0;
+  const double res = cfg.octomap.enabled ? rc_robot.resolution : 0.0;
   const RobotModel& robot = rc_robot.robot;
   // The reference surface's occupied cells, once for both maps.
   std::optional<octo::CellKeys> ref_cells;
