@@ -208,7 +208,8 @@ Command add_process_command(CLI::App& app, Globals& g) {
   c->add_option("--out", a->out, "Output folder (created if missing)")->required();
   c->add_option(
       "--config", a->config,
-      "Pipeline YAML (docs/PIPELINE.md); default: statistical filter then voxel-grid dilation");
+      "Pipeline YAML (docs/PIPELINE.md); default: statistical and radius filters, the robot's "
+      "body cleared along its path, voxel-grid dilation");
   c->add_option("--format", a->format, "Trajectory format of --keyframes and --gt")
       ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
   c->add_option("--keyframes-format", a->keyframes_format,
@@ -231,7 +232,8 @@ Command add_process_command(CLI::App& app, Globals& g) {
   c->add_flag("--no-rays", a->no_rays,
               "OctoMap: occupied cells only, no free space from keyframe rays");
   c->add_option("--resolution", a->resolution,
-                "OctoMap resolution: a length or a multiple of the final map's spacing (2x)");
+                "OctoMap resolution: a length or a multiple of the raw (aligned) map's spacing "
+                "(2x)");
   c->add_option("--robot", a->robot_type,
                 "Robot type: aerial (a ball about the camera) or ground (a cylinder on the "
                 "ground under it; also writes map.pgm + map.yaml)")
