@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "slampost/core/error.hpp"
 #include "slampost/io/cloud_io.hpp"
@@ -239,10 +240,19 @@ TEST(Pipeline, MetricRobotLeavesNoFalseObstacleOnTheFlownPath) {
     const char* preset;
     pipeline::RobotStage robot;
   };
-  const Case cases[] = {{"fr2-desk", metric_robot(RobotType::Aerial, 0.15)},
-                        {"lab-flight", metric_robot(RobotType::Aerial, 0.25)},
-                        {"tum-indoor-10m", metric_robot(RobotType::Ground, 0.3, 1.0, 1.5)},
-                        {"malaga-10m", metric_robot(RobotType::Ground, 0.9, 1.8, 1.6)}};
+  const std::vector<Case> all = {{"lab-flight", metric_robot(RobotType::Aerial, 0.25)},
+                                 {"tum-indoor-10m", metric_robot(RobotType::Ground, 0.3, 1.0, 1.5)},
+                                 {"fr2-desk", metric_robot(RobotType::Aerial, 0.15)},
+                                 {"malaga-10m", metric_robot(RobotType::Ground, 0.9, 1.8, 1.6)}};
+#if defined(__SANITIZE_ADDRESS__)
+  // About 10x slower under ASan (464 s for all of them): one aerial and one ground preset there,
+  // and no EuRoC. The Release suite runs everything.
+  const std::vector<Case> cases(all.begin(), all.begin() + 2);
+  constexpr bool kWithEuroc = false;
+#else
+  const std::vector<Case>& cases = all;
+  constexpr bool kWithEuroc = true;
+#endif
   for (const Case& c : cases) {
     sim::SimParams p = sim::preset(c.preset);
     p.seed = 2;
@@ -261,6 +271,7 @@ TEST(Pipeline, MetricRobotLeavesNoFalseObstacleOnTheFlownPath) {
       EXPECT_GT(r.grid->occupied, 0u) << c.preset;
     }
   }
+  if (!kWithEuroc) return;
   const auto dir = test::data_dir() / "euroc_v101_orbslam2_stereo";
   if (!std::filesystem::exists(dir / "MapPoints.txt"))
     GTEST_SKIP() << "shared data " << dir << " not found (set SLAMPOST_DATA)";
