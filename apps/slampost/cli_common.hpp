@@ -41,6 +41,10 @@ double since(std::chrono::steady_clock::time_point t0);
 json vec3(const Eigen::Vector3f& v);
 json report_json(const io::ReadReport& r);
 void print_notes(const Globals& g, const std::string& file, const std::vector<std::string>& notes);
+/// The values of every --format / --*-format option, and of --up.
+inline const std::vector<std::string> kTrajectoryFormats{"auto", "tum", "kitti", "euroc"};
+inline const std::vector<std::string> kUpAxes{"+x", "-x", "+y", "-y", "+z", "-z", "x", "y", "z"};
+
 /// liboctomap reports its reads and writes on stderr (C stdio): while one of these lives, stderr
 /// goes to /dev/null, so that stderr keeps slampost's own messages.
 class QuietStderr {

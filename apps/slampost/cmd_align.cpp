@@ -103,11 +103,11 @@ Command add_align_command(CLI::App& app, Globals& g) {
   c->add_option("--gt", a->gt, "Ground-truth trajectory")->required();
   c->add_option("--format", a->format,
                 "Trajectory format of both files (or --est-format, --gt-format)")
-      ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+      ->check(CLI::IsMember(kTrajectoryFormats));
   c->add_option("--est-format", a->est_format, "Trajectory format of --est (default: --format)")
-      ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+      ->check(CLI::IsMember(kTrajectoryFormats));
   c->add_option("--gt-format", a->gt_format, "Trajectory format of --gt (default: --format)")
-      ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+      ->check(CLI::IsMember(kTrajectoryFormats));
   c->add_option("--method", a->method,
                 "sim3 (evo -as), se3 (evo -a), per-axis (the study's Algorithm 2), origin, none")
       ->check(CLI::IsMember({"sim3", "se3", "per-axis", "origin", "none"}));

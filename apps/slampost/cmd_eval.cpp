@@ -82,7 +82,7 @@ Command add_eval_command(CLI::App& app, Globals& g) {
   c->add_option("--crop-margin", a->margin, "Margin for --crop box (units)");
   c->add_option("--trajectory", a->traj, "Trajectory for --crop trajectory (reference frame)");
   c->add_option("--trajectory-format", a->traj_format, "Its format")
-      ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+      ->check(CLI::IsMember(kTrajectoryFormats));
   c->add_option("--crop-distance", a->crop_distance,
                 "Keep reference points within this distance of the trajectory");
   c->footer(

@@ -193,7 +193,7 @@ CLI::App* add_filter_subcommand(CLI::App* filt, FilterArgs& a, const char* name,
 void add_trajectory_options(CLI::App* c, FilterArgs& a, const char* flag, const char* help) {
   c->add_option(flag, a.traj, help)->required();
   c->add_option("--format", a.traj_format, "Trajectory format")
-      ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+      ->check(CLI::IsMember(kTrajectoryFormats));
 }
 
 }  // namespace

@@ -89,7 +89,7 @@ Command add_grid_command(CLI::App& app, Globals& g) {
                 "Highest height: cells starting above it are ignored (a robot's top)")
       ->required();
   c->add_option("--up", a->up, "The world axis that points up: +z (default), -y (KITTI), ...")
-      ->check(CLI::IsMember({"+x", "-x", "+y", "-y", "+z", "-z", "x", "y", "z"}));
+      ->check(CLI::IsMember(kUpAxes));
   c->add_option("--inflate", a->inflate, "Grow obstacles by this radius (map units; 0: none)")
       ->default_val(0.0);
   c->footer(

@@ -113,7 +113,7 @@ Command add_info_command(CLI::App& app, Globals& g) {
                 "Read as: auto (a trajectory when the rows are poses), cloud, mesh or trajectory")
       ->check(CLI::IsMember({"auto", "cloud", "mesh", "trajectory"}));
   c->add_option("--format", a->format, "Trajectory format: auto, tum, kitti, euroc")
-      ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+      ->check(CLI::IsMember(kTrajectoryFormats));
   c->add_option("--times", a->times, "KITTI times file (one time in seconds per pose)");
   c->add_flag("--no-spacing", a->no_spacing, "Skip the nearest-neighbour spacing statistics");
   c->footer(

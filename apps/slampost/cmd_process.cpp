@@ -211,12 +211,12 @@ Command add_process_command(CLI::App& app, Globals& g) {
       "Pipeline YAML (docs/PIPELINE.md); default: statistical and radius filters, the robot's "
       "body cleared along its path, voxel-grid dilation");
   c->add_option("--format", a->format, "Trajectory format of --keyframes and --gt")
-      ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+      ->check(CLI::IsMember(kTrajectoryFormats));
   c->add_option("--keyframes-format", a->keyframes_format,
                 "Trajectory format of --keyframes (default: --format)")
-      ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+      ->check(CLI::IsMember(kTrajectoryFormats));
   c->add_option("--gt-format", a->gt_format, "Trajectory format of --gt (default: --format)")
-      ->check(CLI::IsMember({"auto", "tum", "kitti", "euroc"}));
+      ->check(CLI::IsMember(kTrajectoryFormats));
   c->add_option("--keyframes-times", a->keyframes_times,
                 "KITTI times file for --keyframes (one time in seconds per pose)");
   c->add_option("--gt-times", a->gt_times,
@@ -246,7 +246,7 @@ Command add_process_command(CLI::App& app, Globals& g) {
                 "Ground robot: obstacles lower than this are driven over (default 4x, at least "
                 "the OctoMap resolution)");
   c->add_option("--up", a->up, "The world axis that points up: +z (default), -y (KITTI), ...")
-      ->check(CLI::IsMember({"+x", "-x", "+y", "-y", "+z", "-z", "x", "y", "z"}));
+      ->check(CLI::IsMember(kUpAxes));
   c->add_flag("--inflate-grid", a->inflate_grid, "Grow the 2D grid's obstacles by the radius");
   c->add_flag("--no-grid", a->no_grid, "Ground robot: no map.pgm / map.yaml");
   c->add_option("--tau", a->taus, "F-score threshold(s), ground-truth units (repeatable)");

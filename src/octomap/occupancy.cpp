@@ -90,28 +90,26 @@ std::size_t check_tree(std::string_view bytes, std::size_t at, bool bt, const st
     stack.pop_back();
     const std::size_t record = bt ? 2 : 5;
     if (bytes.size() - off < record) fail("the tree data ends inside a node");
-    std::vector<std::uint8_t> children;
+    unsigned inner = 0;  // children with records of their own, all one level down
     if (bt) {
       for (int half = 0; half < 2; ++half) {
         const auto b = static_cast<unsigned char>(bytes[off + static_cast<std::size_t>(half)]);
         for (int i = 0; i < 4; ++i) {
           const unsigned code = (b >> (2 * i)) & 3u;
           nodes += code != 0;
-          if (code == 3u) children.push_back(depth + 1);
+          inner += code == 3u;
         }
       }
     } else {
       const auto b = static_cast<unsigned char>(bytes[off + 4]);
-      for (int i = 0; i < 8; ++i)
-        if ((b >> i) & 1u) children.push_back(depth + 1);
-      nodes += children.size();
+      for (int i = 0; i < 8; ++i) inner += (b >> i) & 1u;
+      nodes += inner;
     }
     // A .bt's leaf children are cells one level down: inner nodes stop one level earlier.
     const unsigned max_depth = bt ? 15u : 16u;
-    if (!children.empty() && children.front() > max_depth)
-      fail("a node below the octree's 16 levels");
+    if (inner > 0 && depth + 1u > max_depth) fail("a node below the octree's 16 levels");
     off += record;
-    stack.insert(stack.end(), children.rbegin(), children.rend());
+    stack.insert(stack.end(), inner, static_cast<std::uint8_t>(depth + 1));
   }
   return off;
 }
