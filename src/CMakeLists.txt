@@ -11,6 +11,7 @@
 #   align                     -> core
 #   octomap, sim              -> io, search
 #   render                    -> io (stb)
+#   planning                  -> octomap (OMPL)
 #   pipeline                  -> all of the above
 #
 # slampost::slampost is the umbrella target for users (every area).
@@ -83,12 +84,16 @@ if(NOT STB_INCLUDE_DIR)
 endif()
 slampost_area(render SOURCES render/render.cpp render/overlay.cpp DEPENDS io
   PRIVATE_SYSTEM_INCLUDES ${STB_INCLUDE_DIR})
+# A planner's check of the maps (issue 17): OMPL's RRTConnect (Debian's libompl-dev).
+find_package(ompl REQUIRED)
+slampost_area(planning SOURCES planning/planner.cpp planning/truth.cpp DEPENDS octomap
+  PRIVATE_LIBS ${OMPL_LIBRARIES} PRIVATE_SYSTEM_INCLUDES ${OMPL_INCLUDE_DIRS})
 slampost_area(pipeline
   SOURCES pipeline/stage.cpp pipeline/stage_run.cpp pipeline/config.cpp pipeline/pipeline.cpp
           pipeline/sweep/primitives.cpp pipeline/sweep/config.cpp pipeline/sweep/plan.cpp
           pipeline/sweep/runner.cpp pipeline/sweep/log.cpp pipeline/sweep/report.cpp
           pipeline/distributed.cpp pipeline/plot.cpp
-  DEPENDS align filters io metrics octomap render search sim upsample
+  DEPENDS align filters io metrics octomap planning render search sim upsample
   PUBLIC_LIBS nlohmann_json::nlohmann_json PRIVATE_LIBS yaml-cpp)
 # Distributed sweeps over MPI (`mpirun -np N slampost sweep ...`): the only MPI code.
 if(SLAMPOST_WITH_MPI)

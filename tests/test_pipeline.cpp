@@ -124,6 +124,29 @@ outputs: {stages: true}
   EXPECT_TRUE(pipeline::parse_config("filters: []\nupsample: {method: off}\n", "p").chain.empty());
 }
 
+TEST(PipelineConfig, PlannerSection) {
+  const auto c = pipeline::parse_config(
+      "planner: {pairs: 25, seed: 4, unknown: occupied, max_iterations: 800, min_separation: 0.4,"
+      " margin: 0.5}\n",
+      "p.yaml");
+  EXPECT_EQ(c.planner.pairs, 25u);
+  EXPECT_EQ(c.planner.seed, 4u);
+  EXPECT_EQ(c.planner.unknown, planning::UnknownSpace::Occupied);
+  EXPECT_EQ(c.planner.max_iterations, 800u);
+  EXPECT_DOUBLE_EQ(c.planner.min_separation, 0.4);
+  EXPECT_DOUBLE_EQ(c.planner.margin, 0.5);
+  EXPECT_FALSE(pipeline::parse_config("planner: {enabled: false}\n", "p").planner.enabled);
+  std::string e = error_of("planner:\n  unknown: maybe\n");
+  EXPECT_NE(e.find("p.yaml:2"), std::string::npos) << e;
+  EXPECT_NE(e.find("occupied"), std::string::npos) << e;
+  e = error_of("planner: {max_iterations: 0}\n");
+  EXPECT_NE(e.find("planner.max_iterations"), std::string::npos) << e;
+  e = error_of("planner: {min_separation: 1.5}\n");
+  EXPECT_NE(e.find("planner.min_separation"), std::string::npos) << e;
+  e = error_of("planner: {timeout: 3}\n");
+  EXPECT_NE(e.find("timeout"), std::string::npos) << e;
+}
+
 TEST(PipelineConfig, ErrorsNameLineColumnAndAllowedValues) {
   std::string e = error_of("filters:\n  - statistical: {k: 50}\n  - median: {size: 3}\n");
   EXPECT_NE(e.find("p.yaml:3:5"), std::string::npos) << e;
@@ -261,9 +284,19 @@ TEST(Pipeline, MetricRobotLeavesNoFalseObstacleOnTheFlownPath) {
     in.map = s.map;
     in.keyframes = s.keyframes;
     in.groundtruth = s.groundtruth;
+    in.reference = TriangleMesh{};
+    in.reference->vertices = s.reference;
     const pipeline::Result r = run_with_robot(in, c.robot);
     EXPECT_GT(r.raw.planning.blocked_positions, 0u) << c.preset << ": nothing to clear";
     EXPECT_EQ(r.final.planning.blocked_positions, 0u) << c.preset;
+    // The planner's check (OMPL): the processed map finds at least as many plans, and no more of
+    // them touch the truth.
+    ASSERT_TRUE(r.raw.plans && r.final.plans) << c.preset;
+    EXPECT_EQ(r.final.plans->plans.size(), 10u) << c.preset;
+    EXPECT_GE(r.final.plans->found, r.raw.plans->found) << c.preset;
+    EXPECT_EQ(r.final.plans->found, 10u) << c.preset;
+    EXPECT_GE(r.raw.plans->colliding, 0) << c.preset;
+    EXPECT_LE(r.final.plans->colliding, r.raw.plans->colliding) << c.preset;
     EXPECT_EQ(r.final.planning.positions, s.groundtruth.size()) << c.preset;
     if (c.robot.type == RobotType::Ground) {
       ASSERT_TRUE(r.grid) << c.preset;
@@ -308,6 +341,17 @@ TEST(Pipeline, SameResultForAnyThreadCountAndRun) {
   EXPECT_EQ(a.map.positions, b.map.positions);
   EXPECT_EQ(a.octomap->serialize_bt(), b.octomap->serialize_bt());
   EXPECT_EQ(a.octomap->serialize_ot(), b.octomap->serialize_ot());
+  // The planner's plans too (paths.json less the timings).
+  ASSERT_TRUE(a.final.plans && b.final.plans);
+  EXPECT_GT(a.final.plans->found, 0u);
+  auto plans = [](const pipeline::Result& r) {
+    auto j = pipeline::paths_json(r);
+    for (const char* m : {"raw", "final"})
+      for (auto& p : j[m]["plans"]) p.erase("seconds");
+    return j.dump();
+  };
+  EXPECT_EQ(plans(a), plans(b));
+  EXPECT_EQ(plans(a), plans(pipeline::run(in, cfg, Parallel{2})));
 }
 
 TEST(Pipeline, CliProcessTakesTumKeyframesInNanosecondsWithKittiGroundTruthAndTimes) {
@@ -362,6 +406,29 @@ TEST(Pipeline, CliProcessWritesEverythingAndRerunsIdentically) {
   const auto j = nlohmann::json::parse(bytes(dir / "a" / "summary.json"));
   for (const char* k : {"stages", "raw", "final", "alignment", "seconds_total"})
     EXPECT_TRUE(j.contains(k)) << k;
+  // The planner's check: its figures in the summary, its plans in paths.json (the same plans
+  // with one thread or two).
+  const auto& plans = j["final"]["planning"]["plans"];
+  EXPECT_EQ(plans["pairs"].get<std::size_t>(), 10u);
+  EXPECT_TRUE(plans.contains("colliding_with_truth"));
+  auto paths = [&](const char* run) {
+    auto p = nlohmann::json::parse(bytes(dir / run / "paths.json"));
+    for (const char* m : {"raw", "final"})
+      for (auto& x : p[m]["plans"]) x.erase("seconds");
+    return p;
+  };
+  const auto pa = paths("a");
+  EXPECT_EQ(pa, paths("b"));
+  ASSERT_EQ(pa["final"]["plans"].size(), 10u);
+  EXPECT_EQ(j["outputs"]["paths"].get<std::string>(), (dir / "a" / "paths.json").string());
+  std::size_t found = 0;
+  for (const auto& x : pa["final"]["plans"]) {
+    if (!x["found"].get<bool>()) continue;
+    ++found;
+    EXPECT_GE(x["waypoints"].size(), 2u);
+    EXPECT_TRUE(x.contains("collides_with_truth"));
+  }
+  EXPECT_EQ(found, plans["found"].get<std::size_t>());
   // liboctomap reads the .bt back with the leaf counts of the summary.
   const auto back = octo::OccupancyMap::read_bt(dir / "a" / "map.bt");
   EXPECT_EQ(back.stats().leaves, j["final"]["octomap"]["leaves"].get<std::size_t>());

@@ -222,8 +222,16 @@ TEST(StageConfig, EditsAndValidation) {
                                       "trajectory-clearance",
                                       "upsample:voxel-grid-dilation",
                                       "trajectory-clearance-after-upsampling",
-                                      "evaluate+octomap"};
+                                      "evaluate+octomap",
+                                      "planner"};
   EXPECT_EQ(names, want);
+  // No planner check without the octree, or with no pairs.
+  Config off = default_config();
+  off.planner.pairs = 0;
+  EXPECT_EQ(stage_names(in, off).back(), "evaluate+octomap");
+  off = default_config();
+  off.octomap.enabled = false;
+  EXPECT_EQ(stage_names(in, off).back(), "evaluate+octomap");
 }
 
 // Results serialise themselves: the JSON of a stage result carries its counts, resolved

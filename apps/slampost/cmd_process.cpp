@@ -18,6 +18,8 @@ struct ProcessArgs {
   std::string upsample_method, resolution, robot_radius, robot_type, robot_height, camera_height,
       step, up;
   bool inflate_grid = false, no_grid = false;
+  int plans = -1, plan_iterations = -1;
+  std::string unknown;
   std::vector<double> taus;
   bool no_filters = false, no_upsample = false, no_octomap = false, no_rays = false, stages = false;
 };
@@ -50,6 +52,10 @@ int run_process(const Globals& g, ProcessArgs& a) {
   if (!a.up.empty()) cfg.robot.up = up_axis_from_string(a.up);
   if (a.inflate_grid) cfg.robot.inflate = true;
   if (a.no_grid) cfg.robot.grid = false;
+  if (a.plans >= 0) cfg.planner.pairs = static_cast<std::size_t>(a.plans);
+  if (a.plan_iterations > 0)
+    cfg.planner.max_iterations = static_cast<std::size_t>(a.plan_iterations);
+  if (!a.unknown.empty()) cfg.planner.unknown = planning::unknown_space_from_string(a.unknown);
   if (!a.taus.empty()) cfg.evaluate.taus = a.taus;
   cfg.write_stages = cfg.write_stages || a.stages;
   pipeline::validate(cfg);
@@ -59,8 +65,8 @@ int run_process(const Globals& g, ProcessArgs& a) {
   for (const std::string* s :
        {&a.keyframes, &a.gt, &a.reference, &a.config, &a.keyframes_times, &a.gt_times})
     if (!s->empty()) inputs.emplace_back(*s);
-  for (const char* name :
-       {"map.ply", "removed.ply", "map.bt", "map.ot", "map.pgm", "map.yaml", "summary.json"})
+  for (const char* name : {"map.ply", "removed.ply", "map.bt", "map.ot", "map.pgm", "map.yaml",
+                           "paths.json", "summary.json"})
     io::ensure_not_input(out / name, inputs);
 
   const auto t0 = std::chrono::steady_clock::now();
@@ -115,6 +121,8 @@ int run_process(const Globals& g, ProcessArgs& a) {
     r.octomap->write_ot(out / "map.ot", inputs);
   }
   if (r.grid) octo::write_grid(*r.grid, out / "map.yaml", inputs);
+  const bool planned = r.raw.plans || r.final.plans;
+  if (planned) io::write_file_atomic(out / "paths.json", pipeline::paths_json(r).dump(1) + "\n");
   json j = pipeline::summary_json(r, cfg);
   j["input"] = {{"map", a.map}, {"points", in.map.size()}, {"keyframes", in.keyframes.size()}};
   if (in.groundtruth) j["input"]["groundtruth"] = a.gt;
@@ -123,6 +131,7 @@ int run_process(const Globals& g, ProcessArgs& a) {
   if (r.octomap)
     j["outputs"]["bt"] = (out / "map.bt").string(), j["outputs"]["ot"] = (out / "map.ot").string();
   if (r.grid) j["outputs"]["grid"] = (out / "map.yaml").string();
+  if (planned) j["outputs"]["paths"] = (out / "paths.json").string();
   j["seconds_total"] = since(t0);
   io::write_file_atomic(out / "summary.json", j.dump(2) + "\n");
 
@@ -161,6 +170,17 @@ int run_process(const Globals& g, ProcessArgs& a) {
       row("occupancy IoU vs ref", fmt("%.3f", r.raw.planning.iou),
           fmt("%.3f", r.final.planning.iou));
     }
+  }
+  if (r.raw.plans && r.final.plans) {
+    const planning::PlanReport &x = *r.raw.plans, &y = *r.final.plans;
+    const auto of = [](std::size_t k, std::size_t n) {
+      return std::to_string(k) + "/" + std::to_string(n);
+    };
+    row("plans found", of(x.found, x.plans.size()), of(y.found, y.plans.size()));
+    if (x.colliding >= 0)
+      row("plans hitting truth", of(static_cast<std::size_t>(x.colliding), x.found),
+          of(static_cast<std::size_t>(y.colliding), y.found));
+    row("plan / flown length", fmt("%.3f", x.mean_length_ratio), fmt("%.3f", y.mean_length_ratio));
   }
   if (cfg.octomap.enabled) {
     const RobotModel& rb = r.final.planning.robot;
@@ -249,11 +269,22 @@ Command add_process_command(CLI::App& app, Globals& g) {
       ->check(CLI::IsMember(kUpAxes));
   c->add_flag("--inflate-grid", a->inflate_grid, "Grow the 2D grid's obstacles by the radius");
   c->add_flag("--no-grid", a->no_grid, "Ground robot: no map.pgm / map.yaml");
+  c->add_option("--plans", a->plans,
+                "Planner check: start/goal pairs on the flown path planned with OMPL in the raw "
+                "and the processed map (default 10; 0: none)")
+      ->check(CLI::Range(0, 100000));
+  c->add_option("--plan-iterations", a->plan_iterations,
+                "Planner check: RRTConnect iterations per plan (default 5000)")
+      ->check(CLI::Range(1, 100000000));
+  c->add_option("--unknown", a->unknown,
+                "Planner check: unknown space is free (default) or occupied")
+      ->check(CLI::IsMember({"free", "occupied"}));
   c->add_option("--tau", a->taus, "F-score threshold(s), ground-truth units (repeatable)");
   c->add_flag("--stages", a->stages, "Also write every stage's cloud (stage_NN_name.ply)");
   c->footer(
-      "Writes into --out: map.ply (final), removed.ply, map.bt, map.ot, summary.json, and for a\n"
-      "ground robot map.pgm + map.yaml (ROS map_server / Nav2).\n"
+      "Writes into --out: map.ply (final), removed.ply, map.bt, map.ot, summary.json, paths.json\n"
+      "(the planner check's plans), and for a ground robot map.pgm + map.yaml (ROS map_server /\n"
+      "Nav2).\n"
       "Examples:\n"
       "  slampost process --map sim/map.ply --keyframes sim/keyframes.txt --gt "
       "sim/groundtruth_trajectory.txt "

@@ -1,5 +1,8 @@
 #include "slampost/core/trajectory.hpp"
 
+#include <algorithm>
+#include <limits>
+
 #include "slampost/core/error.hpp"
 
 namespace slampost {
@@ -25,8 +28,18 @@ void Trajectory::validate() const {
 
 double Trajectory::path_length() const {
   double len = 0.0;
-  for (std::size_t i = 1; i < positions.size(); ++i) len += (positions[i] - positions[i - 1]).norm();
+  for (std::size_t i = 1; i < positions.size(); ++i)
+    len += (positions[i] - positions[i - 1]).norm();
   return len;
+}
+
+double record_gap(const Trajectory& path) {
+  if (!path.has_stamps() || path.size() < 3) return std::numeric_limits<double>::infinity();
+  std::vector<double> dt(path.size() - 1);
+  for (std::size_t i = 0; i + 1 < path.size(); ++i) dt[i] = path.stamps[i + 1] - path.stamps[i];
+  std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
+  const double median = dt[dt.size() / 2];
+  return median > 0 ? 10.0 * median : std::numeric_limits<double>::infinity();
 }
 
 }  // namespace slampost

@@ -227,6 +227,25 @@ void parse_robot(const Ctx& c, const YAML::Node& r, RobotStage& rb) {
            "for KITTI)");
 }
 
+void parse_planner(const Ctx& c, const YAML::Node& p, PlannerStage& pl) {
+  keys(c, p, "planner",
+       {"enabled", "pairs", "seed", "unknown", "max_iterations", "min_separation", "margin"});
+  if (p["enabled"]) pl.enabled = boolean(c, p["enabled"], "planner.enabled");
+  if (p["pairs"])
+    pl.pairs = static_cast<std::size_t>(integer(c, p["pairs"], "planner.pairs", 0, 100000));
+  if (p["seed"])
+    pl.seed = static_cast<std::uint64_t>(integer(c, p["seed"], "planner.seed", 0, 2147483647));
+  if (p["unknown"])
+    pl.unknown = planning::unknown_space_from_string(
+        choice(c, p["unknown"], "planner.unknown", {"free", "occupied"}));
+  if (p["max_iterations"])
+    pl.max_iterations = static_cast<std::size_t>(
+        integer(c, p["max_iterations"], "planner.max_iterations", 1, 100000000));
+  if (p["min_separation"])
+    pl.min_separation = number(c, p["min_separation"], "planner.min_separation", 0, 0.999);
+  if (p["margin"]) pl.margin = number(c, p["margin"], "planner.margin", 0, 100);
+}
+
 }  // namespace
 
 Config parse_config(std::string_view yaml, std::string_view source) {
@@ -236,7 +255,8 @@ Config parse_config(std::string_view yaml, std::string_view source) {
   cfg.source = c.source;
   if (root.IsNull()) return cfg;
   keys(c, root, "pipeline",
-       {"align", "chain", "filters", "upsample", "evaluate", "octomap", "robot", "outputs"});
+       {"align", "chain", "filters", "upsample", "evaluate", "octomap", "robot", "planner",
+        "outputs"});
   if (const YAML::Node a = root["align"]) parse_align(c, a, cfg.align);
   if (const YAML::Node ch = root["chain"]) {
     for (const char* old : {"filters", "upsample"})
@@ -270,6 +290,7 @@ Config parse_config(std::string_view yaml, std::string_view source) {
     }
   }
   if (const YAML::Node r = root["robot"]) parse_robot(c, r, cfg.robot);
+  if (const YAML::Node p = root["planner"]) parse_planner(c, p, cfg.planner);
   if (const YAML::Node o = root["outputs"]) {
     keys(c, o, "outputs", {"stages"});
     if (o["stages"]) cfg.write_stages = boolean(c, o["stages"], "outputs.stages");
@@ -307,6 +328,12 @@ void validate(const Config& cfg) {
       throw ParameterError(src + "robot." + name + " must be a length >= 0");
   if (r.type == RobotType::Ground && !(r.camera_height.value > 0))
     throw ParameterError(src + "robot: a ground robot needs camera_height > 0");
+  const PlannerStage& pl = cfg.planner;
+  if (pl.max_iterations == 0) throw ParameterError(src + "planner.max_iterations must be > 0");
+  if (!(pl.min_separation >= 0 && pl.min_separation < 1))
+    throw ParameterError(src + "planner.min_separation must be in [0, 1)");
+  if (!(pl.margin >= 0) || !std::isfinite(pl.margin))
+    throw ParameterError(src + "planner.margin must be >= 0");
   if (!(o.prob_hit > 0.5 && o.prob_hit < 1))
     throw ParameterError(src + "octomap.prob_hit must be in (0.5, 1)");
   if (!(o.prob_miss > 0 && o.prob_miss < 0.5))

@@ -258,7 +258,91 @@ octo::GridParams ground_band(const RobotModel& robot, const Trajectory& path) {
   return gp;
 }
 
-/// Evaluation and OctoMaps of the raw and final maps (the same resolution for both).
+/// Whether run() will make the planner's check (PlannerStage): with the octree and a path.
+bool plans(const Config& cfg, const Inputs& in) {
+  return cfg.octomap.enabled && cfg.planner.enabled && cfg.planner.pairs > 0 &&
+         (in.groundtruth ? !in.groundtruth->empty() : !in.keyframes.empty());
+}
+
+/// The planner's check of the raw and final maps, against the truth when there is one.
+void planner_phase(const Config& cfg, const Trajectory& path, const RobotContext& rc_robot,
+                   const octo::OccupancyMap& raw_map, const octo::OccupancyMap& final_map,
+                   const std::vector<Eigen::Vector3f>* truth_points, Result& r,
+                   const Parallel& par) {
+  const auto t0 = Clock::now();
+  const RobotModel& robot = rc_robot.robot;
+  const double res = rc_robot.resolution;
+  const PlannerStage& pc = cfg.planner;
+  const bool ground = robot.type == RobotType::Ground;
+  octo::GridParams band;
+  double ground_height = 0;
+  if (ground) {
+    band = ground_band(robot, path);
+    ground_height = band.band_min - robot.step;
+  }
+  // The truth's radius: the robot's, or less where the flown path itself came closer to the
+  // reference (the robot model is then larger than the space it flew through), less half a cell.
+  const double step = std::min(res, robot.radius) / 2;
+  std::optional<planning::Truth> truth;
+  double flown_clearance = -1, truth_radius = robot.radius;
+  if (truth_points) {
+    truth.emplace(*truth_points, robot, ground_height);
+    flown_clearance = truth->path_clearance(path, record_gap(path), step);
+    // Less half a cell: the octree places an obstacle no more precisely than within its cell.
+    truth_radius = std::max(0.0, std::min(robot.radius, flown_clearance) - res / 2);
+  }
+  planning::PairParams pp;
+  pp.pairs = pc.pairs;
+  pp.seed = pc.seed;
+  pp.min_share = pc.min_separation;
+  // With the truth, pairs whose straight line it blocks: they test whether the map shows what is
+  // in the way (a pair in open sight tests only false obstacles).
+  planning::PairPreference blocked;
+  if (truth)
+    blocked = [&](std::size_t a, std::size_t b) {
+      return truth->clearance({path.positions[a], path.positions[b]}, step) < truth_radius;
+    };
+  const std::vector<planning::PlanPair> pairs = planning::choose_pairs(path, pp, blocked);
+  planning::PlannerParams pl;
+  pl.unknown = pc.unknown;
+  pl.max_iterations = pc.max_iterations;
+  pl.seed = pc.seed;
+  pl.parallel = par;
+  planning::planning_box(path, pc.margin, robot.radius + 2 * res, pl.lo, pl.hi);
+  auto plan = [&](const octo::OccupancyMap& m) {
+    planning::PlanReport rep;
+    if (ground) {
+      const octo::OccupancyGrid g = octo::project_grid(m, band);
+      rep = planning::plan_in_grid(g, path, pairs, robot, ground_height, pl);
+    } else {
+      rep = planning::plan_in_octree(m, path, pairs, robot, pl);
+    }
+    if (truth) planning::check_against_truth(rep, *truth, truth_radius, step, par);
+    return rep;
+  };
+  try {
+    r.raw.plans = plan(raw_map);
+    r.final.plans = plan(final_map);
+  } catch (const ParameterError& e) {
+    r.raw.plans.reset();
+    r.final.plans.reset();
+    r.warnings.push_back(std::string("planner check skipped: ") + e.what());
+  }
+  StageReport s;
+  s.name = "planner";
+  s.input_points = s.output_points = r.map.size();
+  s.seconds = since(t0);
+  s.parameters = {{"pairs", static_cast<double>(pairs.size())},
+                  {"max_iterations", static_cast<double>(pc.max_iterations)},
+                  {"unknown_occupied", pc.unknown == planning::UnknownSpace::Occupied ? 1.0 : 0.0}};
+  if (truth)
+    s.parameters.insert(s.parameters.end(),
+                        {{"flown_clearance", flown_clearance}, {"truth_radius", truth_radius}});
+  r.stages.push_back(s);
+}
+
+/// Evaluation and OctoMaps of the raw and final maps (the same resolution for both), then the
+/// planner's check.
 void evaluate_phase(const Inputs& in, const Config& cfg, const PointCloud& raw,
                     const Trajectory& kf, const Trajectory& path, const RobotContext& rc_robot,
                     Result& r, const Parallel& par,
@@ -269,19 +353,24 @@ void evaluate_phase(const Inputs& in, const Config& cfg, const PointCloud& raw,
   // final octrees share one resolution, whatever the stages did to the density.
   const double res = cfg.octomap.enabled ? rc_robot.resolution : 0.0;
   const RobotModel& robot = rc_robot.robot;
-  // The reference surface's occupied cells, once for both maps.
+  // The reference surface (its points, or samples of its mesh every half cell) and its occupied
+  // cells, once for both maps.
   std::optional<octo::CellKeys> ref_cells;
+  PointCloud samples;
+  const std::vector<Eigen::Vector3f>* truth = nullptr;
   if (in.reference && res > 0) {
     if (in.reference->triangles.empty()) {
+      truth = &in.reference->vertices.positions;
       ref_cells = octo::occupied_cells(in.reference->vertices, res);
     } else {
-      PointCloud samples;
       samples.positions = metrics::sample_mesh_surface(*in.reference, res / 2, 20'000'000);
+      truth = &samples.positions;
       ref_cells = octo::occupied_cells(samples, res);
     }
   }
   const octo::CellKeys* rc = ref_cells ? &*ref_cells : nullptr;
-  r.raw = figures(raw, cfg, in, kf, path, rc, res, robot, par, nullptr);
+  std::unique_ptr<octo::OccupancyMap> raw_octree;
+  r.raw = figures(raw, cfg, in, kf, path, rc, res, robot, par, &raw_octree);
   r.final = figures(r.map, cfg, in, kf, path, rc, res, robot, par, &r.octomap);
   if (r.octomap && robot.type == RobotType::Ground && cfg.robot.grid && !path.empty()) {
     r.grid_params = ground_band(robot, path);
@@ -299,6 +388,16 @@ void evaluate_phase(const Inputs& in, const Config& cfg, const PointCloud& raw,
                                              {"step", robot.step}});
   r.stages.push_back(s);
   tick("evaluate+octomap", 1);
+  if (plans(cfg, in) && res > 0) {
+    tick("planner", 0);
+    // An empty map has no octree: plan in an empty one (every cell unknown).
+    octo::OccupancyParams op;
+    op.resolution = res;
+    const octo::OccupancyMap empty(op);
+    planner_phase(cfg, path, rc_robot, raw_octree ? *raw_octree : empty,
+                  r.octomap ? *r.octomap : empty, truth, r, par);
+    tick("planner", 1);
+  }
 }
 
 }  // namespace
@@ -315,6 +414,7 @@ std::vector<std::string> stage_names(const Inputs& in, const Config& cfg) {
       tubes += repeats_after_upsampling(s, in.keyframes);
   }
   v.emplace_back("evaluate+octomap");
+  if (plans(cfg, in)) v.emplace_back("planner");
   return v;
 }
 
@@ -429,6 +529,16 @@ nlohmann::ordered_json summary_json(const Result& r, const Config& cfg) {
         pj["recall"] = p.recall;
         pj["iou"] = p.iou;
       }
+      if (f.plans) {
+        const auto& pr = *f.plans;
+        json pl = {{"pairs", pr.plans.size()},
+                   {"found", pr.found},
+                   {"unknown", std::string(planning::to_string(pr.unknown))},
+                   {"mean_length_ratio", pr.mean_length_ratio},
+                   {"seconds", pr.seconds}};
+        if (pr.colliding >= 0) pl["colliding_with_truth"] = pr.colliding;
+        pj["plans"] = pl;
+      }
       m["planning"] = pj;
     }
     return m;
@@ -458,6 +568,36 @@ nlohmann::ordered_json summary_json(const Result& r, const Config& cfg) {
         {"recall", static_cast<double>(removed) / static_cast<double>(r.labelled_outliers)}};
   }
   j["seconds"] = r.seconds;
+  return j;
+}
+
+nlohmann::ordered_json paths_json(const Result& r) {
+  using json = nlohmann::ordered_json;
+  auto one = [](const planning::PlanReport& rep) {
+    json plans = json::array();
+    for (const planning::Plan& p : rep.plans) {
+      json w = json::array();
+      for (const auto& q : p.waypoints) w.push_back({q.x(), q.y(), q.z()});
+      json jp = {{"start", p.pair.start},
+                 {"goal", p.pair.goal},
+                 {"flown_length", p.pair.flown_length},
+                 {"status", p.status},
+                 {"found", p.found},
+                 {"length", p.length},
+                 {"iterations", p.iterations},
+                 {"seconds", p.seconds}};
+      if (p.collides_truth >= 0) {
+        jp["collides_with_truth"] = p.collides_truth == 1;
+        jp["truth_clearance"] = p.truth_clearance;
+      }
+      jp["waypoints"] = w;
+      plans.push_back(jp);
+    }
+    return json{{"unknown", std::string(planning::to_string(rep.unknown))}, {"plans", plans}};
+  };
+  json j = json::object();
+  if (r.raw.plans) j["raw"] = one(*r.raw.plans);
+  if (r.final.plans) j["final"] = one(*r.final.plans);
   return j;
 }
 

@@ -33,17 +33,6 @@ filters::Duplicates duplicates_of(const Stage& s) {
   return s.text("duplicates") == "merge" ? filters::Duplicates::Merge : filters::Duplicates::Keep;
 }
 
-/// A gap in a flown path's record: 10 times its median time step (the ground truth's rate);
-/// infinite without stamps.
-double record_gap(const Trajectory& path) {
-  if (!path.has_stamps() || path.size() < 3) return std::numeric_limits<double>::infinity();
-  std::vector<double> dt(path.size() - 1);
-  for (std::size_t i = 0; i + 1 < path.size(); ++i) dt[i] = path.stamps[i + 1] - path.stamps[i];
-  std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
-  const double median = dt[dt.size() / 2];
-  return median > 0 ? 10.0 * median : std::numeric_limits<double>::infinity();
-}
-
 const Trajectory& keyframes_of(const Stage& s, const StageContext& ctx) {
   static const Trajectory none;
   if (s.spec().needs_keyframes && (!ctx.keyframes || ctx.keyframes->empty()))

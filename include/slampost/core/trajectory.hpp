@@ -36,4 +36,10 @@ struct Trajectory {
   double path_length() const;
 };
 
+/// A gap in a flown path's record: 10 times its median time step (the ground truth's rate), in
+/// seconds; infinite without stamps or with fewer than 3 poses. Consecutive poses further apart
+/// in time were not flown between as a straight segment (the trajectory clearance and the
+/// planner's check take their two end poses only).
+double record_gap(const Trajectory& path);
+
 }  // namespace slampost

@@ -21,6 +21,7 @@
 #include "slampost/octomap/grid.hpp"
 #include "slampost/octomap/occupancy.hpp"
 #include "slampost/pipeline/stage.hpp"
+#include "slampost/planning/planner.hpp"
 #include "slampost/search/spacing.hpp"
 #include "slampost/upsample/mls.hpp"
 
@@ -63,6 +64,22 @@ struct RobotStage {
   bool inflate = false;
 };
 
+/// The planner's check (planning/planner.hpp): `pairs` start/goal pairs on the flown path (the
+/// ground truth when given, else the keyframes), planned by OMPL's RRTConnect in the raw and in
+/// the final map (3D over the octree for aerial robots, 2D over the grid of the body's band for
+/// ground robots), each plan checked against the reference when one is given. Needs the octree.
+struct PlannerStage {
+  bool enabled = true;
+  std::size_t pairs = 10;  ///< 0: no planner check
+  std::uint64_t seed = 1;
+  planning::UnknownSpace unknown = planning::UnknownSpace::Free;
+  std::size_t max_iterations = 5000;  ///< RRTConnect iterations per plan
+  double min_separation = 0.2;        ///< start and goal apart along the path, share of its length
+  /// The planning box: the path's box widened on each axis by this share of its extent there,
+  /// plus the robot's radius and two octree cells.
+  double margin = 0.25;
+};
+
 struct Config {
   AlignStage align;
   /// The stages (stage.hpp), run in order: filters keep a subset of their input, upsamplers make
@@ -72,6 +89,7 @@ struct Config {
   EvaluateStage evaluate;
   OctomapStage octomap;
   RobotStage robot;
+  PlannerStage planner;
   bool write_stages = false;  ///< keep every stage's cloud in the result
   std::string source = "defaults";
 };
@@ -124,6 +142,7 @@ struct MapFigures {
   std::optional<metrics::EvalResult> eval;  ///< with a reference
   octo::OccupancyStats octomap;
   octo::PlanningFigures planning;
+  std::optional<planning::PlanReport> plans;  ///< the planner's check (PlannerStage)
 };
 
 struct Result {
@@ -167,5 +186,10 @@ Result run(const Inputs& inputs, const Config& config, const Parallel& parallel 
 /// The summary (every stage's counts, seconds and parameters, metrics of the raw and final maps,
 /// OctoMap and planning figures); the CLI adds the input and output paths.
 nlohmann::ordered_json summary_json(const Result& result, const Config& config);
+
+/// The planner's plans of the raw and final maps (`paths.json`): per plan its start and goal
+/// (path indices), OMPL's status, lengths, the check against the truth, and the waypoints
+/// (map units, the final map's frame). Empty when the planner did not run.
+nlohmann::ordered_json paths_json(const Result& result);
 
 }  // namespace slampost::pipeline

@@ -1,0 +1,264 @@
+// The planner's check (issue 17): OMPL plans in constructed maps, checked by brute force.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "slampost/core/error.hpp"
+#include "slampost/planning/planner.hpp"
+
+namespace slampost {
+namespace {
+
+constexpr double kRes = 0.1;
+
+/// Cell centres of the wall x in [0, res), y and z in [-2.6, 2.6], less the cells whose centre
+/// lies in the hole (|y - hy| < hw and |z| < hw).
+std::vector<Eigen::Vector3d> wall(double hy, double hw) {
+  std::vector<Eigen::Vector3d> w;
+  for (int j = -26; j < 26; ++j)
+    for (int k = -26; k < 26; ++k) {
+      const double y = (j + 0.5) * kRes, z = (k + 0.5) * kRes;
+      if (std::abs(y - hy) < hw && std::abs(z) < hw) continue;
+      w.emplace_back(0.05, y, z);
+    }
+  return w;
+}
+
+octo::OccupancyMap octree_of(const std::vector<Eigen::Vector3d>& occupied) {
+  octo::OccupancyParams op;
+  op.resolution = kRes;
+  octo::OccupancyMap m(op);
+  m.insert_occupied(occupied);
+  return m;
+}
+
+/// A straight flight from (-1, 0, 0) to (1, 0, 0) through the wall, 21 poses, 0.1 s apart.
+Trajectory straight_path() {
+  Trajectory t;
+  for (int i = 0; i <= 20; ++i)
+    t.push_back(0.1 * i, Eigen::Vector3d(-1.0 + 0.1 * i, 0, 0), Eigen::Quaterniond::Identity());
+  return t;
+}
+
+planning::PlannerParams box_params(int threads = 1) {
+  planning::PlannerParams p;
+  p.lo = Eigen::Vector3d(-1.5, -2.5, -2.5);
+  p.hi = Eigen::Vector3d(1.5, 2.5, 2.5);
+  p.parallel = Parallel{threads};
+  return p;
+}
+
+std::vector<Eigen::Vector3f> as_float(const std::vector<Eigen::Vector3d>& v) {
+  std::vector<Eigen::Vector3f> f;
+  for (const auto& p : v) f.push_back(p.cast<float>());
+  return f;
+}
+
+/// Brute force: the smallest distance from the polyline (sampled every res / 16) to the cubes
+/// of the cells centred at `cells`.
+double min_distance_to_cubes(const std::vector<Eigen::Vector3d>& w,
+                             const std::vector<Eigen::Vector3d>& cells) {
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i + 1 < w.size(); ++i) {
+    const int n = static_cast<int>(std::ceil((w[i + 1] - w[i]).norm() / (kRes / 16))) + 1;
+    for (int s = 0; s <= n; ++s) {
+      const Eigen::Vector3d p = w[i] + (w[i + 1] - w[i]) * (static_cast<double>(s) / n);
+      for (const auto& c : cells) {
+        const Eigen::Vector3d gap =
+            ((p - c).cwiseAbs() - Eigen::Vector3d::Constant(kRes / 2)).cwiseMax(0.0);
+        best = std::min(best, gap.norm());
+      }
+    }
+  }
+  return best;
+}
+
+TEST(Planning, AerialPlanGoesThroughTheDoorAndKeepsItsRadiusFromTheWall) {
+  const auto cells = wall(1.3, 0.35);  // a 0.7 m door at y = 1.3
+  const octo::OccupancyMap m = octree_of(cells);
+  const Trajectory path = straight_path();
+  const RobotModel robot = octo::aerial_robot(0.2);
+  const std::vector<planning::PlanPair> pairs = {{0, 20, 2.0}};
+  planning::PlanReport r = planning::plan_in_octree(m, path, pairs, robot, box_params());
+  ASSERT_EQ(r.plans.size(), 1u);
+  const planning::Plan& p = r.plans[0];
+  ASSERT_TRUE(p.found) << p.status;
+  EXPECT_EQ(r.found, 1u);
+  EXPECT_EQ(p.waypoints.front(), path.positions[0]);
+  EXPECT_EQ(p.waypoints.back(), path.positions[20]);
+  // Around the wall through the door: longer than the straight line, every point clear of the
+  // wall's cubes by the radius (less what a motion check every half cell can miss).
+  EXPECT_GT(p.length, 2.0 + 1.0);
+  EXPECT_GT(min_distance_to_cubes(p.waypoints, cells), 0.2 - kRes / 4);
+  EXPECT_NEAR(r.mean_length_ratio, p.length / 2.0, 1e-12);
+  // The truth is the same wall: the plan does not touch it.
+  const planning::Truth truth(as_float(cells), robot, 0.0);
+  planning::check_against_truth(r, truth, 0.2 - kRes / 2, kRes / 4);
+  EXPECT_EQ(r.colliding, 0);
+  EXPECT_EQ(r.plans[0].collides_truth, 0);
+  EXPECT_GT(r.plans[0].truth_clearance, 0.2 - kRes / 2);
+}
+
+TEST(Planning, AHoleInTheMapLetsThePlanThroughAWallOfTheTruth) {
+  // The map misses a 0.8 m patch of the wall on the straight line; the truth has it.
+  const octo::OccupancyMap m = octree_of(wall(0.0, 0.4));
+  const Trajectory path = straight_path();
+  const RobotModel robot = octo::aerial_robot(0.2);
+  planning::PlanReport r = planning::plan_in_octree(m, path, {{0, 20, 2.0}}, robot, box_params());
+  ASSERT_TRUE(r.plans[0].found);
+  EXPECT_LT(r.plans[0].length, 2.5);  // through the hole, not around
+  const planning::Truth truth(as_float(wall(1.3, 0.35)), robot, 0.0);
+  planning::check_against_truth(r, truth, 0.2, kRes / 4);
+  EXPECT_EQ(r.colliding, 1);
+  EXPECT_EQ(r.plans[0].collides_truth, 1);
+  EXPECT_LT(r.plans[0].truth_clearance, 0.1);
+}
+
+TEST(Planning, SamePlansForAnyThreadCountAndRun) {
+  const octo::OccupancyMap m = octree_of(wall(1.3, 0.35));
+  const Trajectory path = straight_path();
+  const RobotModel robot = octo::aerial_robot(0.2);
+  const std::vector<planning::PlanPair> pairs = {
+      {0, 20, 2}, {2, 18, 1.6}, {20, 1, 1.9}, {3, 16, 1.3}};
+  const auto a = planning::plan_in_octree(m, path, pairs, robot, box_params(1));
+  const auto b = planning::plan_in_octree(m, path, pairs, robot, box_params(2));
+  const auto c = planning::plan_in_octree(m, path, pairs, robot, box_params(2));
+  ASSERT_EQ(a.found, 4u);
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    EXPECT_EQ(a.plans[k].waypoints, b.plans[k].waypoints) << k;
+    EXPECT_EQ(a.plans[k].waypoints, c.plans[k].waypoints) << k;
+    EXPECT_EQ(a.plans[k].iterations, b.plans[k].iterations) << k;
+  }
+  // Another seed, other plans (the sampler follows the seed).
+  planning::PlannerParams q = box_params(1);
+  q.seed = 7;
+  const auto d = planning::plan_in_octree(m, path, pairs, robot, q);
+  bool differs = false;
+  for (std::size_t k = 0; k < pairs.size(); ++k)
+    differs |= d.plans[k].waypoints != a.plans[k].waypoints;
+  EXPECT_TRUE(differs);
+}
+
+TEST(Planning, UnknownSpaceOccupiedNeedsCarvedSpaceAndRefusedStartsAreReported) {
+  const octo::OccupancyMap m = octree_of(wall(1.3, 0.35));  // no rays: all else unknown
+  const Trajectory path = straight_path();
+  planning::PlannerParams p = box_params();
+  p.unknown = planning::UnknownSpace::Occupied;
+  const auto r = planning::plan_in_octree(m, path, {{0, 20, 2}}, octo::aerial_robot(0.2), p);
+  EXPECT_FALSE(r.plans[0].found);
+  EXPECT_EQ(r.plans[0].status, "Invalid start state");
+  EXPECT_EQ(r.found, 0u);
+  // A start inside the wall's reach with unknown space free: refused the same way.
+  const auto s =
+      planning::plan_in_octree(m, path, {{10, 0, 1}}, octo::aerial_robot(0.2), box_params());
+  EXPECT_EQ(s.plans[0].status, "Invalid start state");
+  EXPECT_EQ(planning::unknown_space_from_string("occupied"), planning::UnknownSpace::Occupied);
+  EXPECT_THROW(planning::unknown_space_from_string("maybe"), ParameterError);
+  EXPECT_THROW(planning::plan_in_octree(
+                   m, path, {}, RobotModel{RobotType::Ground, 0.2, 1, 0.5, 0.1}, box_params()),
+               ParameterError);
+  planning::PlannerParams bad = box_params();
+  bad.hi.x() = bad.lo.x();
+  EXPECT_THROW(planning::plan_in_octree(m, path, {}, octo::aerial_robot(0.2), bad), ParameterError);
+  bad = box_params();
+  bad.max_cells = 1000;
+  EXPECT_THROW(planning::plan_in_octree(m, path, {}, octo::aerial_robot(0.2), bad), ParameterError);
+}
+
+TEST(Planning, GroundPlanInTheGridKeepsItsFootprintFromOccupiedCells) {
+  // A 4 x 4 m free grid with a wall across x in [0, 0.1) and a 0.6 m gap at y in [0.8, 1.4).
+  octo::OccupancyGrid g;
+  g.resolution = kRes;
+  g.origin_u = g.origin_v = -2.0;
+  g.width = g.height = 40;
+  g.cells.assign(g.width * g.height, octo::kGridFree);
+  std::vector<Eigen::Vector3d> occupied;  // cell centres, at height 0
+  for (std::size_t j = 0; j < g.height; ++j) {
+    if (j >= 28 && j < 34) continue;
+    g.cells[j * g.width + 20] = octo::kGridOccupied;
+    occupied.emplace_back(0.05, -2.0 + (static_cast<double>(j) + 0.5) * kRes, 0.0);
+  }
+  const RobotModel robot{RobotType::Ground, 0.2, 1.0, 0.5, 0.1, UpAxis::PosZ};
+  Trajectory path;
+  for (int i = 0; i <= 20; ++i)
+    path.push_back(0.1 * i, Eigen::Vector3d(-1.0 + 0.1 * i, 0, 0.5),
+                   Eigen::Quaterniond::Identity());
+  planning::PlannerParams p;
+  p.lo = Eigen::Vector3d(-1.9, -1.9, -1);
+  p.hi = Eigen::Vector3d(1.9, 1.9, 1);
+  auto r = planning::plan_in_grid(g, path, {{0, 20, 2}}, robot, 0.0, p);
+  ASSERT_TRUE(r.plans[0].found) << r.plans[0].status;
+  for (const auto& w : r.plans[0].waypoints) EXPECT_DOUBLE_EQ(w.z(), 0.5);
+  // In the plane: the wall's squares (as cubes at height 0, the waypoints projected to it).
+  std::vector<Eigen::Vector3d> flat = r.plans[0].waypoints;
+  for (auto& w : flat) w.z() = 0;
+  EXPECT_GT(min_distance_to_cubes(flat, occupied), 0.2 - kRes / 4);
+  EXPECT_GT(r.plans[0].length, 2.0 + 1.0);  // through the gap at y ~ 1.1
+  // The truth in the band (0.1, 1.0]: the wall's points at 0.5 m count, points on the floor do
+  // not; the plan keeps clear of the wall.
+  std::vector<Eigen::Vector3f> truth_pts;
+  for (const auto& c : occupied) truth_pts.emplace_back(c.x(), c.y(), 0.5f);
+  for (int i = -20; i < 20; ++i) truth_pts.emplace_back(0.1f * i, 0.0f, 0.02f);  // the floor
+  const planning::Truth truth(truth_pts, robot, 0.0);
+  EXPECT_GT(truth.path_clearance(path, record_gap(path), kRes / 4), 0.0);
+  EXPECT_NEAR(truth.clearance(Eigen::Vector3d(-1.0, 0.0, 0.5)), std::hypot(1.05, 0.05), 1e-6);
+  planning::check_against_truth(r, truth, 0.2 - kRes / 2, kRes / 4);
+  EXPECT_EQ(r.colliding, 0);
+  // Wrong robot or up axis: refused.
+  EXPECT_THROW(planning::plan_in_grid(g, path, {}, octo::aerial_robot(0.2), 0.0, p),
+               ParameterError);
+  RobotModel down = robot;
+  down.up = UpAxis::NegY;
+  EXPECT_THROW(planning::plan_in_grid(g, path, {}, down, 0.0, p), ParameterError);
+}
+
+TEST(Planning, PairsAreFarEnoughApartDeterministicAndPreferred) {
+  Trajectory path;
+  for (int i = 0; i < 200; ++i)
+    path.push_back(0.1 * i, Eigen::Vector3d(0.05 * i, std::sin(0.05 * i), 0),
+                   Eigen::Quaterniond::Identity());
+  planning::PairParams pp;
+  pp.pairs = 25;
+  pp.min_share = 0.3;
+  const auto a = planning::choose_pairs(path, pp);
+  ASSERT_EQ(a.size(), 25u);
+  const double total = path.path_length();
+  std::vector<double> s(path.size(), 0.0);
+  for (std::size_t i = 1; i < path.size(); ++i)
+    s[i] = s[i - 1] + (path.positions[i] - path.positions[i - 1]).norm();
+  for (const auto& p : a) {
+    EXPECT_NE(p.start, p.goal);
+    EXPECT_GE(std::abs(s[p.goal] - s[p.start]), 0.3 * total - 1e-9);
+    EXPECT_NEAR(p.flown_length, std::abs(s[p.goal] - s[p.start]), 1e-9);
+  }
+  const auto b = planning::choose_pairs(path, pp);
+  for (std::size_t k = 0; k < a.size(); ++k) EXPECT_EQ(a[k].start, b[k].start);
+  // A preference is honoured when a candidate meets it.
+  const auto c =
+      planning::choose_pairs(path, pp, [](std::size_t x, std::size_t y) { return y > x; });
+  for (const auto& p : c) EXPECT_GT(p.goal, p.start);
+  Trajectory still;
+  still.push_back(0, Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity());
+  still.push_back(1, Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity());
+  EXPECT_TRUE(planning::choose_pairs(still, pp).empty());
+  pp.min_share = 1.0;
+  EXPECT_THROW(planning::choose_pairs(path, pp), ParameterError);
+}
+
+TEST(Planning, FlownClearanceSkipsGapsInTheRecord) {
+  // Poses every 0.1 s at x = -1, then, 10 s later, at x = +1: the wall at x = 0 lies across
+  // the gap, which was not flown.
+  Trajectory path;
+  for (int i = 0; i < 10; ++i)
+    path.push_back(0.1 * i, Eigen::Vector3d(-1, 0.01 * i, 0), Eigen::Quaterniond::Identity());
+  for (int i = 0; i < 10; ++i)
+    path.push_back(10 + 0.1 * i, Eigen::Vector3d(1, 0.01 * i, 0), Eigen::Quaterniond::Identity());
+  const planning::Truth truth(as_float(wall(5.0, 0.0)), octo::aerial_robot(0.2), 0.0);
+  EXPECT_NEAR(truth.path_clearance(path, record_gap(path), 0.01), std::hypot(0.95, 0.05), 1e-6);
+  EXPECT_LT(truth.path_clearance(path, std::numeric_limits<double>::infinity(), 0.01), 0.06);
+  EXPECT_THROW(truth.path_clearance(path, 1.0, 0.0), ParameterError);
+}
+
+}  // namespace
+}  // namespace slampost
