@@ -13,6 +13,7 @@
 #   render                    -> io (stb)
 #   planning                  -> octomap (OMPL)
 #   pipeline                  -> all of the above
+#   report                    -> pipeline, render (three.js, Chart.js embedded)
 #
 # slampost::slampost is the umbrella target for users (every area).
 include(GNUInstallDirs)
@@ -104,6 +105,37 @@ endif()
 # PNG plots of the sweep: text by stb_easy_font, the PNG by the render area.
 target_include_directories(slampost_pipeline SYSTEM PRIVATE ${STB_INCLUDE_DIR})
 target_compile_definitions(slampost_pipeline PRIVATE SLAMPOST_HAVE_STB=1)
+
+# The HTML report (issue 18): three.js and Chart.js from Debian's libjs-three and libjs-chart.js,
+# embedded into a generated source when slampost is configured (the page needs no file beside it).
+find_file(SLAMPOST_THREE_JS three.min.js PATHS /usr/share/javascript/three NO_DEFAULT_PATH)
+find_file(SLAMPOST_ORBIT_JS OrbitControls.js PATHS /usr/share/javascript/three/examples/js/controls
+          NO_DEFAULT_PATH)
+find_file(SLAMPOST_CHART_JS chart.min.js PATHS /usr/share/javascript/chart.js NO_DEFAULT_PATH)
+if(NOT SLAMPOST_THREE_JS OR NOT SLAMPOST_ORBIT_JS OR NOT SLAMPOST_CHART_JS)
+  message(FATAL_ERROR "three.js or Chart.js not found: apt-get install libjs-three libjs-chart.js")
+endif()
+set(_versions "")
+foreach(pkg libjs-three libjs-chart.js)
+  execute_process(COMMAND dpkg-query -W -f=${pkg}\ \${Version} ${pkg} OUTPUT_VARIABLE _v
+                  ERROR_QUIET RESULT_VARIABLE _rc)
+  if(NOT _rc EQUAL 0)
+    set(_v "${pkg}")
+  endif()
+  list(APPEND _versions "${_v}")
+endforeach()
+list(JOIN _versions ", " _versions)
+include(EmbedAssets)
+slampost_embed_assets(OUTPUT ${PROJECT_BINARY_DIR}/generated/report_assets.cpp
+  NAMESPACE slampost::report::detail VERSIONS "${_versions}"
+  ASSETS three_js ${SLAMPOST_THREE_JS} orbit_controls_js ${SLAMPOST_ORBIT_JS} chart_js ${SLAMPOST_CHART_JS})
+slampost_area(report
+  SOURCES report/report.cpp report/from_dir.cpp report/page.cpp
+          ${PROJECT_BINARY_DIR}/generated/report_assets.cpp
+  DEPENDS pipeline render)
+# The generated file is not ours to lint.
+set_source_files_properties(${PROJECT_BINARY_DIR}/generated/report_assets.cpp PROPERTIES
+  COMPILE_OPTIONS "-w")
 
 # The umbrella target for users: every area.
 add_library(slampost_all INTERFACE)

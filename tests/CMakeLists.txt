@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 set(SLAMPOST_TESTS test_core test_io_ply test_io_pcd test_io_text test_io_trajectory test_search
-    test_filters test_visibility test_scan_scenes test_surface test_render test_cli test_align test_metrics test_upsample test_octomap test_grid test_planning test_sim test_pipeline test_stage test_sweep test_hostile)
+    test_filters test_visibility test_scan_scenes test_surface test_render test_report test_cli test_align test_metrics test_upsample test_octomap test_grid test_planning test_sim test_pipeline test_stage test_sweep test_hostile)
 # One executable keeps link time low on 2 cores; tests are registered one by one for ctest.
 list(TRANSFORM SLAMPOST_TESTS APPEND .cpp)
 add_executable(slampost_tests ${SLAMPOST_TESTS})
@@ -13,7 +13,8 @@ target_include_directories(slampost_tests SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS}
 target_link_libraries(slampost_tests PRIVATE ${OCTOMAP_LIBRARIES})
 target_compile_definitions(slampost_tests PRIVATE
   SLAMPOST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  SLAMPOST_CLI="$<TARGET_FILE:slampost>")
+  SLAMPOST_CLI="$<TARGET_FILE:slampost>"
+  SLAMPOST_ARTIFACTS_DIR="${CMAKE_CURRENT_BINARY_DIR}/artifacts")
 add_dependencies(slampost_tests slampost)
 slampost_warnings(slampost_tests)
 gtest_discover_tests(slampost_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)

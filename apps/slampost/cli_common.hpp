@@ -116,5 +116,6 @@ Command add_process_command(CLI::App& app, Globals& g);
 Command add_sweep_command(CLI::App& app, Globals& g);
 Command add_render_command(CLI::App& app, Globals& g);
 Command add_grid_command(CLI::App& app, Globals& g);
+Command add_report_command(CLI::App& app, Globals& g);
 
 }  // namespace slampost::cli

@@ -7,6 +7,7 @@
 #include "slampost/io/file.hpp"
 #include "slampost/io/trajectory_io.hpp"
 #include "slampost/pipeline/pipeline.hpp"
+#include "slampost/report/report.hpp"
 
 namespace slampost::cli {
 
@@ -17,7 +18,7 @@ struct ProcessArgs {
   std::string keyframes_format, gt_format, keyframes_times, gt_times;
   std::string upsample_method, resolution, robot_radius, robot_type, robot_height, camera_height,
       step, up;
-  bool inflate_grid = false, no_grid = false;
+  bool inflate_grid = false, no_grid = false, no_report = false;
   int plans = -1, plan_iterations = -1;
   std::string unknown;
   std::vector<double> taus;
@@ -125,6 +126,7 @@ int run_process(const Globals& g, ProcessArgs& a) {
   if (planned) io::write_file_atomic(out / "paths.json", pipeline::paths_json(r).dump(1) + "\n");
   json j = pipeline::summary_json(r, cfg);
   j["input"] = {{"map", a.map}, {"points", in.map.size()}, {"keyframes", in.keyframes.size()}};
+  if (!a.keyframes.empty()) j["input"]["keyframes_file"] = a.keyframes;
   if (in.groundtruth) j["input"]["groundtruth"] = a.gt;
   if (in.reference) j["input"]["reference"] = a.reference;
   j["outputs"] = {{"map", (out / "map.ply").string()}, {"removed", (out / "removed.ply").string()}};
@@ -132,7 +134,17 @@ int run_process(const Globals& g, ProcessArgs& a) {
     j["outputs"]["bt"] = (out / "map.bt").string(), j["outputs"]["ot"] = (out / "map.ot").string();
   if (r.grid) j["outputs"]["grid"] = (out / "map.yaml").string();
   if (planned) j["outputs"]["paths"] = (out / "paths.json").string();
+  if (!a.no_report) j["outputs"]["report"] = (out / "report.html").string();
   j["seconds_total"] = since(t0);
+  if (!a.no_report) {
+    report::ReportParams rp;
+    rp.parallel = par;
+    const auto tr = std::chrono::steady_clock::now();
+    const std::string html = report::process_report_html(report::report_data(in, r, j), rp);
+    io::write_file_atomic(out / "report.html", html);
+    j["seconds_report"] = since(tr);
+    j["report_bytes"] = html.size();
+  }
   io::write_file_atomic(out / "summary.json", j.dump(2) + "\n");
 
   // The before/after table.
@@ -207,6 +219,7 @@ int run_process(const Globals& g, ProcessArgs& a) {
          fmt("%.4g", r.alignment->ape.rmse) + ", scale " +
          fmt("%.4g", r.alignment->alignment.scale) + "\n";
   t += "  outputs in " + out.string() + " (" + fmt("%.2f", since(t0)) + " s)\n";
+  if (!a.no_report) t += "  report: " + (out / "report.html").string() + "\n";
   for (const auto& w : r.warnings) t += "warning: " + w + "\n";
   emit(g, j, t);
   return 0;
@@ -280,11 +293,12 @@ Command add_process_command(CLI::App& app, Globals& g) {
                 "Planner check: unknown space is free (default) or occupied")
       ->check(CLI::IsMember({"free", "occupied"}));
   c->add_option("--tau", a->taus, "F-score threshold(s), ground-truth units (repeatable)");
+  c->add_flag("--no-report", a->no_report, "Do not write report.html");
   c->add_flag("--stages", a->stages, "Also write every stage's cloud (stage_NN_name.ply)");
   c->footer(
       "Writes into --out: map.ply (final), removed.ply, map.bt, map.ot, summary.json, paths.json\n"
-      "(the planner check's plans), and for a ground robot map.pgm + map.yaml (ROS map_server /\n"
-      "Nav2).\n"
+      "(the planner check's plans), report.html (one page, offline: renders, tables, plots, a 3D\n"
+      "viewer), and for a ground robot map.pgm + map.yaml (ROS map_server / Nav2).\n"
       "Examples:\n"
       "  slampost process --map sim/map.ply --keyframes sim/keyframes.txt --gt "
       "sim/groundtruth_trajectory.txt "

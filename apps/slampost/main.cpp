@@ -37,7 +37,8 @@ int main(int argc, char** argv) {
       add_info_command(app, g),     add_convert_command(app, g),  add_generate_command(app, g),
       add_filter_command(app, g),   add_align_command(app, g),    add_eval_command(app, g),
       add_upsample_command(app, g), add_simulate_command(app, g), add_process_command(app, g),
-      add_sweep_command(app, g),    add_render_command(app, g),   add_grid_command(app, g)};
+      add_sweep_command(app, g),    add_render_command(app, g),   add_grid_command(app, g),
+      add_report_command(app, g)};
 
   try {
     app.parse(argc, argv);

@@ -458,6 +458,7 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
 
   r.keyframes = kf;
   evaluate_phase(in, cfg, raw, kf, path, robot, r, par, tick);
+  r.raw_map = raw;
   r.seconds = since(t0);
   return r;
 }
@@ -474,6 +475,15 @@ nlohmann::ordered_json summary_json(const Result& r, const Config& cfg) {
                       {"ape_rmse", a.ape.rmse},
                       {"ape_mean", a.ape.mean},
                       {"ape_max", a.ape.max}};
+    // The transform itself (estimate -> ground truth: scale * rotation * p + translation).
+    const auto& R = a.alignment.rotation;
+    j["alignment"]["rotation"] = {
+        {R(0, 0), R(0, 1), R(0, 2)}, {R(1, 0), R(1, 1), R(1, 2)}, {R(2, 0), R(2, 1), R(2, 2)}};
+    j["alignment"]["translation"] = {a.alignment.translation.x(), a.alignment.translation.y(),
+                                     a.alignment.translation.z()};
+    if (a.alignment.method == align::Method::PerAxis)
+      j["alignment"]["axis_scale"] = {a.alignment.axis_scale.x(), a.alignment.axis_scale.y(),
+                                      a.alignment.axis_scale.z()};
   }
   json stages = json::array();
   for (const auto& s : r.stages) {

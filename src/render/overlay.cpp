@@ -102,12 +102,10 @@ void draw_scale_bar(RenderResult& r, const std::string& units) {
 
 }  // namespace detail
 
-void write_png(const std::filesystem::path& path, const Image& image,
-               const std::vector<std::filesystem::path>& inputs) {
+std::string encode_png(const Image& image) {
   if (image.width <= 0 || image.height <= 0 ||
       image.rgb.size() != static_cast<std::size_t>(image.width) * image.height * 3)
-    throw ParameterError("write_png: the image's size does not match its pixels");
-  io::ensure_not_input(path, inputs);
+    throw ParameterError("encode_png: the image's size does not match its pixels");
   std::string data;
   auto append = [](void* ctx, void* bytes, int n) {
     static_cast<std::string*>(ctx)->append(static_cast<const char*>(bytes),
@@ -115,8 +113,14 @@ void write_png(const std::filesystem::path& path, const Image& image,
   };
   if (!stbi_write_png_to_func(append, &data, image.width, image.height, 3, image.rgb.data(),
                               image.width * 3))
-    throw InputError(path.string() + ": cannot encode the PNG");
-  io::write_file_atomic(path, data);
+    throw InputError("cannot encode the PNG");
+  return data;
+}
+
+void write_png(const std::filesystem::path& path, const Image& image,
+               const std::vector<std::filesystem::path>& inputs) {
+  io::ensure_not_input(path, inputs);
+  io::write_file_atomic(path, encode_png(image));
 }
 
 }  // namespace slampost::render

@@ -147,6 +147,7 @@ struct MapFigures {
 
 struct Result {
   PointCloud map;      ///< the final cloud (in the ground-truth frame when one was given)
+  PointCloud raw_map;  ///< the input map in the same frame (aligned), before any stage
   PointCloud removed;  ///< points removed by the filters, attribute "removed_by_stage"
   std::vector<PointCloud> stage_clouds;  ///< with Config::write_stages
   std::vector<StageReport> stages;

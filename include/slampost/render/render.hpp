@@ -100,7 +100,10 @@ Rgb parse_color(const std::string& s);
 /// The colour map (a perceptually ordered blue-green-yellow ramp like viridis) at t in [0, 1].
 Rgb color_map(double t);
 
-/// Writes the image as PNG (stb_image_write), atomically, never over one of `inputs`.
+/// The image as PNG bytes (stb_image_write); ParameterError when its size does not match its
+/// pixels.
+std::string encode_png(const Image& image);
+/// Writes the image as PNG (encode_png), atomically, never over one of `inputs`.
 void write_png(const std::filesystem::path& path, const Image& image,
                const std::vector<std::filesystem::path>& inputs = {});
 

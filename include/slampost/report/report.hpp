@@ -1,0 +1,62 @@
+#pragma once
+/// @file report.hpp
+/// One self-contained HTML report of a `process` run (issue 18): before/after renders, the
+/// error-coloured map (with a reference), the 2D grid (ground robots), the stage and metrics
+/// tables, plots (F-score against tau, points per stage, plans) and an interactive 3D viewer.
+///
+/// Self-contained: the JavaScript it needs is embedded when slampost is built, from Debian's
+/// packages (three.js r111 from libjs-three for the WebGL viewer with its OrbitControls, Chart.js
+/// 3.9 from libjs-chart.js for the plots); the images are PNG data URIs, the clouds base64 data.
+/// A Content-Security-Policy forbids every network request. Opened with `#selftest` appended to
+/// its URL, the page writes what it saw (errors, blocked requests, the viewer's non-background
+/// pixel share, the plots drawn, the images decoded) as JSON into `<pre id="selftest">`.
+#include <cstddef>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "slampost/core/parallel.hpp"
+#include "slampost/core/point_cloud.hpp"
+#include "slampost/core/trajectory.hpp"
+#include "slampost/octomap/grid.hpp"
+#include "slampost/pipeline/pipeline.hpp"
+
+namespace slampost::report {
+
+struct ReportParams {
+  /// The viewer's clouds together hold at most this many points: each cloud keeps every k-th
+  /// point (the same k for all), so its density is thinned evenly. Positions are quantised to
+  /// 16 bits per axis over the cloud's box (5 m box: 0.08 mm steps).
+  std::size_t max_viewer_points = 400'000;
+  int render_width = 960, render_height = 720;  ///< each render, pixels
+  Parallel parallel;
+};
+
+/// What a report shows; the clouds are in the final map's frame.
+struct ProcessReportData {
+  nlohmann::ordered_json summary;  ///< pipeline::summary_json (+ the CLI's inputs and outputs)
+  std::optional<PointCloud> raw;   ///< the input map, aligned (absent: not shown)
+  PointCloud final, removed;
+  Trajectory trajectory;               ///< the flown path (ground truth, else keyframes)
+  std::vector<double> final_accuracy;  ///< per final point, with a reference (else empty)
+  std::optional<octo::OccupancyGrid> grid;
+  std::vector<std::string> notes;  ///< what could not be shown, in words
+};
+
+/// The data of a finished run (the raw map as `raw`, aligned; the path the planner used).
+ProcessReportData report_data(const pipeline::Inputs& inputs, const pipeline::Result& result,
+                              const nlohmann::ordered_json& summary);
+
+/// The data from a `process` output folder: summary.json, map.ply, removed.ply, map.yaml (ground
+/// robots); the input map, keyframes and ground truth named in the summary, aligned with the
+/// summary's transform; the reference, when named, for the per-point accuracy. An input that is
+/// gone is left out with a note. Throws InputError when the folder has no summary.json.
+ProcessReportData report_data_from_dir(const std::filesystem::path& dir,
+                                       const Parallel& parallel = {});
+
+/// The HTML page.
+std::string process_report_html(const ProcessReportData& data, const ReportParams& params = {});
+
+}  // namespace slampost::report

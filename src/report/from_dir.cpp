@@ -1,0 +1,115 @@
+// The report's data from a `process` output folder (`slampost report DIR`).
+#include <Eigen/Geometry>
+
+#include "slampost/core/error.hpp"
+#include "slampost/io/cloud_io.hpp"
+#include "slampost/io/file.hpp"
+#include "slampost/io/trajectory_io.hpp"
+#include "slampost/metrics/metrics.hpp"
+#include "slampost/report/report.hpp"
+
+namespace slampost::report {
+
+namespace {
+
+using json = nlohmann::ordered_json;
+
+/// The summary's alignment (estimate -> ground truth), identity when there is none.
+struct Transform {
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+  double scale = 1.0;
+  Eigen::Vector3d axis_scale = Eigen::Vector3d::Ones();
+  Eigen::Vector3d apply(const Eigen::Vector3d& p) const {
+    return axis_scale.cwiseProduct(scale * (rotation * p)) + translation;
+  }
+};
+
+Transform transform_of(const json& s) {
+  Transform t;
+  if (!s.contains("alignment")) return t;
+  const json& a = s["alignment"];
+  if (!a.contains("rotation") || !a.contains("translation"))
+    throw InputError(
+        "summary.json: the alignment has no rotation and translation (written by "
+        "an older slampost: run process again)");
+  for (int i = 0; i < 3; ++i) {
+    for (int k = 0; k < 3; ++k) t.rotation(i, k) = a["rotation"].at(i).at(k).get<double>();
+    t.translation[i] = a["translation"].at(i).get<double>();
+  }
+  t.scale = a.at("scale").get<double>();
+  if (a.contains("axis_scale"))
+    for (int i = 0; i < 3; ++i) t.axis_scale[i] = a["axis_scale"].at(i).get<double>();
+  return t;
+}
+
+std::string input_of(const json& s, const char* key) {
+  return s.contains("input") && s["input"].contains(key) ? s["input"][key].get<std::string>()
+                                                         : std::string();
+}
+
+}  // namespace
+
+ProcessReportData report_data_from_dir(const std::filesystem::path& dir, const Parallel& parallel) {
+  const auto summary_path = dir / "summary.json";
+  if (!std::filesystem::exists(summary_path))
+    throw InputError(dir.string() + ": no summary.json (not a `slampost process` output folder)");
+  ProcessReportData d;
+  try {
+    d.summary = json::parse(io::read_file(summary_path));
+  } catch (const json::exception& e) {
+    throw InputError(summary_path.string() + ": not valid JSON (" + e.what() + ")");
+  }
+  const json& s = d.summary;
+  const Transform t = transform_of(s);
+  for (const char* f : {"map.ply", "removed.ply"})
+    if (!std::filesystem::exists(dir / f)) throw InputError((dir / f).string() + ": missing");
+  d.final = io::read_cloud(dir / "map.ply").cloud;
+  d.removed = io::read_cloud(dir / "removed.ply").cloud;
+  auto optional_input = [&](const char* key, const char* what) -> std::string {
+    const std::string p = input_of(s, key);
+    if (p.empty()) return p;
+    if (!std::filesystem::exists(p)) {
+      d.notes.push_back(std::string(what) + " " + p + " is gone: not shown");
+      return {};
+    }
+    return p;
+  };
+  if (const std::string m = optional_input("map", "the input map"); !m.empty()) {
+    PointCloud raw = io::read_cloud(m).cloud;
+    for (auto& q : raw.positions) q = t.apply(q.cast<double>()).cast<float>();
+    d.raw = std::move(raw);
+  }
+  try {
+    if (const std::string g = optional_input("groundtruth", "the ground truth"); !g.empty()) {
+      d.trajectory = io::read_trajectory(g).trajectory;
+    } else if (const std::string k = optional_input("keyframes_file", "the keyframes");
+               !k.empty()) {
+      d.trajectory = io::read_trajectory(k).trajectory;
+      for (auto& q : d.trajectory.positions) q = t.apply(q);
+    }
+  } catch (const Error& e) {
+    d.notes.push_back(std::string("the trajectory could not be read again (") + e.what() +
+                      "): not drawn");
+    d.trajectory = {};
+  }
+  if (const std::string r = optional_input("reference", "the reference"); !r.empty()) {
+    const TriangleMesh ref = io::read_mesh(r).mesh;
+    metrics::EvalParams ep;
+    ep.parallel = parallel;
+    if (!d.final.empty()) d.final_accuracy = metrics::evaluate(d.final, ref, ep).accuracy;
+  }
+  if (s.contains("final") && s["final"].contains("grid") &&
+      std::filesystem::exists(dir / "map.bt")) {
+    const json& g = s["final"]["grid"];
+    octo::GridParams gp;
+    gp.up = up_axis_from_string(g.at("up").get<std::string>());
+    gp.band_min = g.at("band").at(0).get<double>();
+    gp.band_max = g.at("band").at(1).get<double>();
+    gp.inflation = g.at("inflation").get<double>();
+    d.grid = octo::project_grid(octo::OccupancyMap::read(dir / "map.bt"), gp);
+  }
+  return d;
+}
+
+}  // namespace slampost::report

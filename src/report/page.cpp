@@ -1,0 +1,314 @@
+// The report's page: HTML, CSS and the JavaScript that builds the tables, plots and viewer from
+// the data block. Everything is inline; the Content-Security-Policy forbids every request.
+#include "page.hpp"
+
+namespace slampost::report::detail {
+
+namespace {
+
+constexpr const char* kHead = R"html(<!doctype html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<meta http-equiv="Content-Security-Policy" content="default-src 'none'; script-src 'unsafe-inline'; style-src 'unsafe-inline'; img-src data:">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<title>slampost process report</title>
+<script>
+// Self-test hooks first, before any library runs.
+window.__st = {errors: [], blocked: []};
+window.addEventListener('error', function (e) { __st.errors.push(String(e.message || e)); });
+window.addEventListener('unhandledrejection', function (e) { __st.errors.push(String(e.reason)); });
+document.addEventListener('securitypolicyviolation', function (e) {
+  __st.blocked.push(e.blockedURI + ' (' + e.violatedDirective + ')');
+});
+(function () {
+  var ce = console.error.bind(console);
+  console.error = function () { __st.errors.push(Array.prototype.join.call(arguments, ' ')); ce.apply(null, arguments); };
+})();
+</script>
+<style>
+body { font: 14px/1.45 system-ui, sans-serif; margin: 0 auto; max-width: 1500px; padding: 0 18px 40px; color: #222; }
+h1 { font-size: 22px; margin: 18px 0 4px; } h2 { font-size: 17px; margin: 26px 0 8px; border-bottom: 1px solid #ddd; }
+.meta { color: #555; } .warn { background: #fff4d6; border-left: 4px solid #e0a000; padding: 6px 10px; margin: 4px 0; }
+.note { color: #666; font-style: italic; }
+.renders { display: grid; grid-template-columns: repeat(auto-fill, minmax(440px, 1fr)); gap: 14px; }
+figure { margin: 0; } figure img { width: 100%; border: 1px solid #ddd; } figcaption { color: #555; font-size: 13px; }
+table { border-collapse: collapse; font-variant-numeric: tabular-nums; } td, th { padding: 3px 10px; border-bottom: 1px solid #eee; text-align: right; }
+th { background: #f4f4f4; } td:first-child, th:first-child { text-align: left; } td.params { text-align: left; color: #555; font-size: 12px; }
+.better { color: #11772d; } .worse { color: #b3261e; }
+.plots { display: grid; grid-template-columns: repeat(auto-fill, minmax(420px, 1fr)); gap: 18px; }
+.plot { height: 300px; position: relative; }
+#viewer { width: 100%; height: 620px; display: block; border: 1px solid #ccc; background: #fff; }
+.controls label { margin-right: 14px; } .controls { margin: 6px 0; }
+#grid-img { image-rendering: pixelated; border: 1px solid #ccc; max-width: 100%; }
+footer { margin-top: 30px; color: #777; font-size: 12px; }
+</style>
+)html";
+
+constexpr const char* kBody = R"html(
+</head>
+<body>
+<h1>slampost process report</h1>
+<div class="meta" id="meta"></div>
+<div id="warnings"></div>
+<h2>Maps</h2>
+<div class="renders" id="renders"></div>
+<h2>3D viewer</h2>
+<div class="controls" id="toggles"></div>
+<div class="controls">
+  <label>colour <select id="colour"><option value="height">by height</option><option value="fixed">one colour per cloud</option><option value="error">by distance to the reference</option></select></label>
+  <label>point size <input type="range" id="size" min="1" max="8" value="2"></label>
+  <span class="note" id="viewer-note"></span>
+</div>
+<canvas id="viewer"></canvas>
+<h2>Metrics</h2>
+<table id="metrics"></table>
+<h2>Plots</h2>
+<div class="plots" id="plots"></div>
+<h2>Stages</h2>
+<table id="stages"></table>
+<div id="grid-section"></div>
+<footer id="footer"></footer>
+<pre id="selftest" hidden></pre>
+)html";
+
+constexpr const char* kMain = R"js(
+(function () {
+'use strict';
+var D = JSON.parse(document.getElementById('data').textContent);
+var S = D.summary;
+function el(tag, text, cls) { var e = document.createElement(tag); if (text !== undefined) e.textContent = text; if (cls) e.className = cls; return e; }
+function num(x, d) { if (typeof x !== 'number') return x === undefined ? '-' : String(x); if (Number.isInteger(x)) return String(x); return x.toPrecision(d || 4); }
+function get(o, path) { return path.split('.').reduce(function (a, k) { return a && a[k] !== undefined ? a[k] : undefined; }, o); }
+
+// Header, warnings, notes.
+var meta = [];
+if (S.input) meta.push('map ' + S.input.map + ' (' + S.input.points + ' points)');
+if (S.alignment) meta.push('aligned ' + S.alignment.method + ', ' + S.alignment.pairs + ' pairs, APE RMSE ' + num(S.alignment.ape_rmse) + ', scale ' + num(S.alignment.scale));
+meta.push('config ' + S.config);
+if (S.seconds_total !== undefined) meta.push(num(S.seconds_total, 3) + ' s');
+document.getElementById('meta').textContent = meta.join(' · ');
+(S.warnings || []).forEach(function (w) { document.getElementById('warnings').appendChild(el('div', 'warning: ' + w, 'warn')); });
+(D.notes || []).forEach(function (w) { document.getElementById('warnings').appendChild(el('div', w, 'note')); });
+
+// Renders.
+D.renders.forEach(function (r) {
+  var f = el('figure'); var img = el('img'); img.src = r.src; img.alt = r.title;
+  f.appendChild(img); f.appendChild(el('figcaption', r.title)); document.getElementById('renders').appendChild(f);
+});
+
+// Metrics: raw against final; lower or higher is better as marked.
+var rows = [
+  ['points', 'points', 0], ['deviation %', 'deviation_pct', -1], ['accuracy mean', 'accuracy_mean', -1],
+  ['completeness mean', 'completeness_mean', -1], ['Chamfer', 'chamfer', -1]];
+var taus = get(S, 'final.per_tau') || [];
+taus.forEach(function (t, i) {
+  rows.push(['precision @ ' + num(t.tau), 'per_tau.' + i + '.precision', 1]);
+  rows.push(['recall @ ' + num(t.tau), 'per_tau.' + i + '.recall', 1]);
+  rows.push(['F-score @ ' + num(t.tau), 'per_tau.' + i + '.fscore', 1]);
+});
+rows.push(['occupied voxels', 'planning.occupied_cells', 0], ['false obstacles on path', 'planning.blocked_positions', -1],
+  ['occupancy precision', 'planning.precision', 1], ['occupancy recall', 'planning.recall', 1], ['occupancy IoU', 'planning.iou', 1],
+  ['plans found', 'planning.plans.found', 1], ['plans hitting the truth', 'planning.plans.colliding_with_truth', -1],
+  ['plan / flown length', 'planning.plans.mean_length_ratio', 0]);
+var mt = document.getElementById('metrics');
+var hr = el('tr'); ['', 'raw map', 'processed'].forEach(function (h) { hr.appendChild(el('th', h)); }); mt.appendChild(hr);
+rows.forEach(function (r) {
+  var a = get(S.raw, r[1]), b = get(S.final, r[1]);
+  if (a === undefined && b === undefined) return;
+  var tr = el('tr'); tr.appendChild(el('td', r[0])); tr.appendChild(el('td', num(a)));
+  var cls = '';
+  if (typeof a === 'number' && typeof b === 'number' && r[2] !== 0 && a !== b) cls = ((b - a) * r[2] > 0) ? 'better' : 'worse';
+  tr.appendChild(el('td', num(b), cls)); mt.appendChild(tr);
+});
+
+// Stages.
+var st = document.getElementById('stages');
+var sh = el('tr'); ['stage', 'points in', 'points out', 'removed', 'seconds', 'parameters'].forEach(function (h) { sh.appendChild(el('th', h)); }); st.appendChild(sh);
+S.stages.forEach(function (s) {
+  var tr = el('tr'); tr.appendChild(el('td', s.stage));
+  [s.input_points, s.output_points, s.removed, s.seconds].forEach(function (v) { tr.appendChild(el('td', num(v, 3))); });
+  var p = Object.keys(s.parameters || {}).map(function (k) { return k + ' ' + num(s.parameters[k]); }).join(', ');
+  tr.appendChild(el('td', p, 'params')); st.appendChild(tr);
+});
+
+// Plots (Chart.js), drawn at once (no animation).
+Chart.defaults.animation = false;
+Chart.defaults.maintainAspectRatio = false;
+function plot(title, config) {
+  var box = el('div', undefined, 'plot'); var c = el('canvas'); box.appendChild(c);
+  document.getElementById('plots').appendChild(box);
+  config.options = config.options || {}; config.options.plugins = config.options.plugins || {};
+  config.options.plugins.title = {display: true, text: title};
+  return new Chart(c, config);
+}
+if (taus.length) {
+  var rt = get(S, 'raw.per_tau') || [];
+  plot('F-score against tau', {type: 'line', data: {labels: taus.map(function (t) { return num(t.tau); }), datasets: [
+    {label: 'raw map', data: rt.map(function (t) { return t.fscore; }), borderColor: '#888', backgroundColor: '#888'},
+    {label: 'processed', data: taus.map(function (t) { return t.fscore; }), borderColor: '#3060c0', backgroundColor: '#3060c0'}]},
+    options: {scales: {y: {min: 0, max: 1, title: {display: true, text: 'F-score'}}, x: {title: {display: true, text: 'tau'}}}}});
+}
+plot('Points after each stage', {type: 'bar', data: {labels: S.stages.map(function (s) { return s.stage; }), datasets: [
+  {label: 'points out', data: S.stages.map(function (s) { return s.output_points; }), backgroundColor: '#3060c0'},
+  {label: 'removed', data: S.stages.map(function (s) { return s.removed; }), backgroundColor: '#dc1e1e'}]},
+  options: {scales: {y: {type: 'logarithmic', title: {display: true, text: 'points'}}}}});
+var pr = get(S, 'raw.planning.plans'), pf = get(S, 'final.planning.plans');
+if (pr && pf) {
+  var labels = ['plans found'], a = [pr.found], b = [pf.found];
+  if (pr.colliding_with_truth !== undefined) { labels.push('hitting the truth'); a.push(pr.colliding_with_truth); b.push(pf.colliding_with_truth); }
+  labels.push('false obstacles on path'); a.push(get(S, 'raw.planning.blocked_positions')); b.push(get(S, 'final.planning.blocked_positions'));
+  plot('Planning (' + pf.pairs + ' planner pairs, ' + get(S, 'final.planning.positions') + ' path positions)', {type: 'bar',
+    data: {labels: labels, datasets: [{label: 'raw map', data: a, backgroundColor: '#888'}, {label: 'processed', data: b, backgroundColor: '#3060c0'}]}});
+}
+
+// The 2D grid (ground robots).
+if (D.grid) {
+  var gs = document.getElementById('grid-section');
+  gs.appendChild(el('h2', '2D occupancy grid (map.pgm)'));
+  gs.appendChild(el('p', D.grid.width + ' x ' + D.grid.height + ' cells of ' + num(D.grid.resolution) + ': occupied black, free white, unknown grey (the top of the image is the largest v).', 'note'));
+  var gi = el('img'); gi.id = 'grid-img'; gi.src = D.grid.src; gi.alt = '2D grid';
+  gi.width = Math.min(1200, D.grid.width * Math.max(1, Math.floor(900 / Math.max(D.grid.width, D.grid.height))));
+  gs.appendChild(gi);
+}
+document.getElementById('footer').textContent = 'slampost report; three.js and Chart.js embedded from Debian (' + D.assets + ').';
+
+// The 3D viewer (three.js).
+function decode(b64) { var s = atob(b64); var u = new Uint8Array(s.length); for (var i = 0; i < s.length; ++i) u[i] = s.charCodeAt(i); return new Uint16Array(u.buffer); }
+function ramp(t) {  // blue - green - yellow, as the renders' colour map
+  var stops = [[0.267, 0.005, 0.329], [0.229, 0.322, 0.546], [0.128, 0.567, 0.551], [0.369, 0.789, 0.383], [0.993, 0.906, 0.144]];
+  t = Math.min(1, Math.max(0, t)) * (stops.length - 1); var i = Math.min(stops.length - 2, Math.floor(t)), f = t - i;
+  return [0, 1, 2].map(function (k) { return stops[i][k] * (1 - f) + stops[i + 1][k] * f; });
+}
+var canvas = document.getElementById('viewer');
+var renderer = new THREE.WebGLRenderer({canvas: canvas, antialias: false, preserveDrawingBuffer: true});
+renderer.setPixelRatio(1);
+renderer.setClearColor(0xffffff, 1);
+var w = canvas.clientWidth || 960, h = canvas.clientHeight || 620;
+renderer.setSize(w, h, false);
+var scene = new THREE.Scene();
+var lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+var clouds = D.clouds.map(function (c) {
+  var q = decode(c.q), n = q.length / 3, pos = new Float32Array(q.length);
+  for (var i = 0; i < n; ++i) for (var k = 0; k < 3; ++k) pos[3 * i + k] = c.min[k] + (c.max[k] - c.min[k]) * q[3 * i + k] / 65535;
+  if (n && c.name !== 'removed') for (var k2 = 0; k2 < 3; ++k2) { lo[k2] = Math.min(lo[k2], c.min[k2]); hi[k2] = Math.max(hi[k2], c.max[k2]); }
+  var g = new THREE.BufferGeometry();
+  g.setAttribute('position', new THREE.BufferAttribute(pos, 3));
+  g.setAttribute('color', new THREE.BufferAttribute(new Float32Array(q.length), 3));
+  var m = new THREE.PointsMaterial({size: 2, sizeAttenuation: false, vertexColors: THREE.VertexColors});
+  var p = new THREE.Points(g, m); scene.add(p);
+  return {c: c, n: n, pos: pos, values: c.values ? decode(c.values) : null, points: p};
+});
+if (D.view) { lo = D.view.min.slice(); hi = D.view.max.slice(); }
+if (!isFinite(lo[0])) { lo = [-1, -1, -1]; hi = [1, 1, 1]; }
+function colour() {
+  var mode = document.getElementById('colour').value;
+  clouds.forEach(function (k) {
+    var col = k.points.geometry.attributes.color.array, fixed = new THREE.Color(k.c.color);
+    for (var i = 0; i < k.n; ++i) {
+      var rgb;
+      if (mode === 'height' && k.c.name !== 'removed') rgb = ramp((k.pos[3 * i + 2] - lo[2]) / Math.max(1e-30, hi[2] - lo[2]));
+      else if (mode === 'error' && k.values) rgb = ramp(k.values[i] / 65535);
+      else rgb = [fixed.r, fixed.g, fixed.b];
+      col[3 * i] = rgb[0]; col[3 * i + 1] = rgb[1]; col[3 * i + 2] = rgb[2];
+    }
+    k.points.geometry.attributes.color.needsUpdate = true;
+  });
+}
+var line = null;
+if (D.trajectory.length > 1) {
+  var tp = new Float32Array(D.trajectory.length * 3);
+  D.trajectory.forEach(function (p, i) { tp[3 * i] = p[0]; tp[3 * i + 1] = p[1]; tp[3 * i + 2] = p[2]; });
+  var tg = new THREE.BufferGeometry(); tg.setAttribute('position', new THREE.BufferAttribute(tp, 3));
+  line = new THREE.Line(tg, new THREE.LineBasicMaterial({color: 0x141414})); scene.add(line);
+}
+var centre = new THREE.Vector3((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2);
+var diag = Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) || 1;
+var camera = new THREE.PerspectiveCamera(50, w / h, diag / 1000, diag * 20);
+camera.up.set(0, 0, 1);
+camera.position.set(centre.x + 0.55 * diag, centre.y - 0.6 * diag, centre.z + 0.5 * diag);
+camera.lookAt(centre);
+var controls = new THREE.OrbitControls(camera, canvas);
+controls.target.copy(centre);
+controls.update();
+function draw() { renderer.render(scene, camera); }
+controls.addEventListener('change', draw);
+var toggles = document.getElementById('toggles');
+clouds.forEach(function (k) {
+  var lab = el('label'), box = el('input'); box.type = 'checkbox'; box.checked = k.c.name !== 'raw';
+  k.points.visible = box.checked;
+  box.addEventListener('change', function () { k.points.visible = box.checked; draw(); });
+  lab.appendChild(box); lab.appendChild(document.createTextNode(' ' + k.c.name + ' (' + k.n + (k.c.shown < k.c.points ? ' of ' + k.c.points : '') + ')'));
+  toggles.appendChild(lab);
+});
+if (line) {
+  var lab = el('label'), box = el('input'); box.type = 'checkbox'; box.checked = true;
+  box.addEventListener('change', function () { line.visible = box.checked; draw(); });
+  lab.appendChild(box); lab.appendChild(document.createTextNode(' trajectory')); toggles.appendChild(lab);
+}
+document.getElementById('colour').addEventListener('change', function () { colour(); draw(); });
+document.getElementById('size').addEventListener('input', function (e) {
+  clouds.forEach(function (k) { k.points.material.size = Number(e.target.value); }); draw();
+});
+if (!clouds.some(function (k) { return k.values; })) document.querySelector('#colour option[value=error]').disabled = true;
+if (D.stride > 1) document.getElementById('viewer-note').textContent = '1 in ' + D.stride + ' points shown';
+window.addEventListener('resize', function () {
+  var w2 = canvas.clientWidth, h2 = canvas.clientHeight; renderer.setSize(w2, h2, false);
+  camera.aspect = w2 / h2; camera.updateProjectionMatrix(); draw();
+});
+colour();
+draw();
+
+// The self-test (#selftest): what a browser saw, as JSON.
+window.addEventListener('load', function () {
+  if (location.hash !== '#selftest') return;
+  draw();
+  var gl = renderer.getContext(), W = gl.drawingBufferWidth, H = gl.drawingBufferHeight;
+  var px = new Uint8Array(W * H * 4); gl.readPixels(0, 0, W, H, gl.RGBA, gl.UNSIGNED_BYTE, px);
+  var ink = 0; for (var i = 0; i < W * H; ++i) if (px[4 * i] < 250 || px[4 * i + 1] < 250 || px[4 * i + 2] < 250) ++ink;
+  var imgs = Array.prototype.slice.call(document.images);
+  var out = {errors: __st.errors, blocked: __st.blocked, viewer_pixels: W * H, viewer_share: ink / Math.max(1, W * H),
+    charts: Object.keys(Chart.instances).length, images: imgs.length,
+    images_decoded: imgs.filter(function (im) { return im.complete && im.naturalWidth > 0; }).length,
+    metrics_rows: document.querySelectorAll('#metrics tr').length, stage_rows: document.querySelectorAll('#stages tr').length};
+  var pre = document.getElementById('selftest'); pre.textContent = JSON.stringify(out); pre.hidden = false;
+});
+})();
+)js";
+
+/// "</" becomes "<\/" so that no text inside a script element can close it.
+std::string escape_script(const std::string& s) {
+  std::string out;
+  out.reserve(s.size());
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    out += s[i];
+    if (s[i] == '<' && i + 1 < s.size() && s[i + 1] == '/') out += '\\';
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string page(const std::string& data_json) {
+  std::string data = data_json;
+  // The assets' versions go to the footer through the data block.
+  if (!data.empty() && data.back() == '}')
+    data.insert(data.size() - 1, ",\"assets\":\"" + std::string(assets_versions()) + "\"");
+  std::string out = kHead;
+  out += "<script>\n";
+  out += three_js();
+  out += "\n</script>\n<script>\n";
+  out += orbit_controls_js();
+  out += "\n</script>\n<script>\n";
+  out += chart_js();
+  out += "\n</script>";
+  out += kBody;
+  out += "<script type=\"application/json\" id=\"data\">";
+  out += escape_script(data);
+  out += "</script>\n<script>";
+  out += kMain;
+  out += "</script>\n</body>\n</html>\n";
+  return out;
+}
+
+}  // namespace slampost::report::detail

@@ -1,0 +1,211 @@
+// The process report: data from a run or an output folder, renders, and the page's data block.
+#include "slampost/report/report.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+
+#include "page.hpp"
+#include "slampost/core/error.hpp"
+#include "slampost/io/cloud_io.hpp"
+#include "slampost/io/file.hpp"
+#include "slampost/io/trajectory_io.hpp"
+#include "slampost/metrics/metrics.hpp"
+#include "slampost/render/render.hpp"
+
+namespace slampost::report {
+
+namespace {
+
+using json = nlohmann::ordered_json;
+
+std::string base64(const void* data, std::size_t n) {
+  static constexpr char k[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  const auto* b = static_cast<const unsigned char*>(data);
+  std::string out;
+  out.reserve((n + 2) / 3 * 4);
+  for (std::size_t i = 0; i < n; i += 3) {
+    const unsigned v = (b[i] << 16) | (i + 1 < n ? b[i + 1] << 8 : 0) | (i + 2 < n ? b[i + 2] : 0);
+    out += k[(v >> 18) & 63];
+    out += k[(v >> 12) & 63];
+    out += i + 1 < n ? k[(v >> 6) & 63] : '=';
+    out += i + 2 < n ? k[v & 63] : '=';
+  }
+  return out;
+}
+
+std::string png_uri(const render::Image& im) {
+  const std::string png = render::encode_png(im);
+  return "data:image/png;base64," + base64(png.data(), png.size());
+}
+
+/// A cloud for the viewer: every `stride`-th point, positions quantised to 16 bits over its box,
+/// and optionally a per-point value quantised to 16 bits over [0, value_max].
+json viewer_cloud(const std::string& name, const PointCloud& c, std::size_t stride,
+                  const std::string& color, const std::vector<double>* values = nullptr) {
+  json j = {{"name", name}, {"color", color}, {"points", c.size()}};
+  std::vector<std::uint16_t> q;
+  std::vector<std::uint16_t> v;
+  Eigen::Vector3f lo = Eigen::Vector3f::Constant(0), hi = lo;
+  if (!c.empty()) {
+    const BoundingBox b = bounding_box(c);
+    lo = b.min, hi = b.max;
+  }
+  const Eigen::Vector3f ext = (hi - lo).cwiseMax(1e-30f);
+  double vmax = 0;
+  if (values)
+    for (std::size_t i = 0; i < c.size(); i += stride) vmax = std::max(vmax, (*values)[i]);
+  for (std::size_t i = 0; i < c.size(); i += stride) {
+    for (int a = 0; a < 3; ++a) {
+      const float t = (c.positions[i][a] - lo[a]) / ext[a];
+      q.push_back(static_cast<std::uint16_t>(std::lround(std::clamp(t, 0.0f, 1.0f) * 65535.0f)));
+    }
+    if (values)
+      v.push_back(static_cast<std::uint16_t>(
+          std::lround(vmax > 0 ? std::clamp((*values)[i] / vmax, 0.0, 1.0) * 65535.0 : 0.0)));
+  }
+  j["shown"] = q.size() / 3;
+  j["min"] = {lo.x(), lo.y(), lo.z()};
+  j["max"] = {hi.x(), hi.y(), hi.z()};
+  j["q"] = base64(q.data(), q.size() * sizeof(std::uint16_t));  // little endian, as the page reads
+  if (values) {
+    j["value_max"] = vmax;
+    j["values"] = base64(v.data(), v.size() * sizeof(std::uint16_t));
+  }
+  return j;
+}
+
+/// The 2D grid as an image: occupied black, free white, unknown grey; row 0 at the top (the
+/// largest v), as map.pgm.
+render::Image grid_image(const octo::OccupancyGrid& g) {
+  render::Image im;
+  im.width = static_cast<int>(g.width);
+  im.height = static_cast<int>(g.height);
+  im.rgb.resize(g.width * g.height * 3);
+  for (std::size_t row = 0; row < g.height; ++row)
+    for (std::size_t i = 0; i < g.width; ++i) {
+      const std::int8_t c = g.at(i, g.height - 1 - row);
+      const std::uint8_t v = c == octo::kGridOccupied ? 0 : c == octo::kGridFree ? 254 : 205;
+      std::memset(&im.rgb[(row * g.width + i) * 3], v, 3);
+    }
+  return im;
+}
+
+json renders(const ProcessReportData& d, const ReportParams& p) {
+  json out = json::array();
+  const Trajectory* path = d.trajectory.empty() ? nullptr : &d.trajectory;
+  auto shot = [&](const std::string& title, render::View view, std::vector<render::Layer> layers,
+                  const std::string& label) {
+    render::RenderParams rp;
+    rp.width = p.render_width;
+    rp.height = p.render_height;
+    rp.view = view;
+    rp.layers = std::move(layers);
+    rp.trajectory = path;
+    rp.bar_label = label;
+    rp.parallel = p.parallel;
+    out.push_back({{"title", title}, {"src", png_uri(render::render(rp).image)}});
+  };
+  render::Layer grey{nullptr, render::ColorMode::Fixed, "", {150, 150, 150}, -1};
+  render::Layer red{&d.removed, render::ColorMode::Fixed, "", {220, 30, 30}, 1};
+  render::Layer height{&d.final, render::ColorMode::Height, "", {}, -1};
+  if (d.raw && !d.raw->empty()) {
+    grey.cloud = &*d.raw;
+    std::vector<render::Layer> before = {grey};
+    if (!d.removed.empty()) before.push_back(red);
+    shot("Raw map (grey) and the points the filters removed (red), top", render::View::Top, before,
+         "");
+  }
+  if (!d.final.empty()) {
+    std::vector<render::Layer> after = {height};
+    if (!d.removed.empty()) after.push_back(red);
+    shot("Final map by height, removed points red, top", render::View::Top, after, "");
+    shot("Final map by height, perspective", render::View::Perspective, {height}, "");
+    if (d.final_accuracy.size() == d.final.size()) {
+      PointCloud err = d.final;
+      err.add_attribute("accuracy", ScalarType::Float32).values = d.final_accuracy;
+      const render::Layer e{&err, render::ColorMode::Attribute, "accuracy", {}, -1};
+      shot("Final map by distance to the reference (accuracy), top", render::View::Top, {e},
+           "distance to reference");
+    }
+  }
+  return out;
+}
+
+/// The box the viewer's camera is fitted to: the 0.5 and 99.5 percentiles per axis of the raw
+/// and final maps' points (as the renders: a few far outliers do not shrink the map to a dot).
+json view_box(const ProcessReportData& d) {
+  std::array<std::vector<float>, 3> v;
+  auto add = [&](const PointCloud& c) {
+    const std::size_t step = std::max<std::size_t>(1, c.size() / 100000);
+    for (std::size_t i = 0; i < c.size(); i += step)
+      for (int a = 0; a < 3; ++a) v[static_cast<std::size_t>(a)].push_back(c.positions[i][a]);
+  };
+  if (d.raw) add(*d.raw);
+  add(d.final);
+  if (v[0].empty()) return nullptr;
+  json lo = json::array(), hi = json::array();
+  for (auto& x : v) {
+    const auto at = [&x](double q) {
+      const auto k = static_cast<std::ptrdiff_t>(q * static_cast<double>(x.size() - 1));
+      std::nth_element(x.begin(), x.begin() + k, x.end());
+      return x[static_cast<std::size_t>(k)];
+    };
+    lo.push_back(at(0.005));
+    hi.push_back(at(0.995));
+  }
+  return {{"min", lo}, {"max", hi}};
+}
+
+}  // namespace
+
+ProcessReportData report_data(const pipeline::Inputs& in, const pipeline::Result& r,
+                              const nlohmann::ordered_json& summary) {
+  ProcessReportData d;
+  d.summary = summary;
+  d.raw = r.raw_map;
+  d.final = r.map;
+  d.removed = r.removed;
+  d.trajectory = in.groundtruth ? *in.groundtruth : r.keyframes;
+  if (r.final.eval && r.final.eval->accuracy.size() == r.map.size())
+    d.final_accuracy = r.final.eval->accuracy;
+  d.grid = r.grid;
+  return d;
+}
+
+std::string process_report_html(const ProcessReportData& d, const ReportParams& p) {
+  if (p.max_viewer_points == 0) throw ParameterError("report: max_viewer_points must be > 0");
+  json data;
+  data["summary"] = d.summary;
+  data["notes"] = d.notes;
+  data["renders"] = renders(d, p);
+  if (d.grid && d.grid->width > 0)
+    data["grid"] = {{"src", png_uri(grid_image(*d.grid))},
+                    {"width", d.grid->width},
+                    {"height", d.grid->height},
+                    {"resolution", d.grid->resolution}};
+  const std::size_t total = (d.raw ? d.raw->size() : 0) + d.final.size() + d.removed.size();
+  const std::size_t stride =
+      std::max<std::size_t>(1, (total + p.max_viewer_points - 1) / p.max_viewer_points);
+  json clouds = json::array();
+  if (d.raw) clouds.push_back(viewer_cloud("raw", *d.raw, stride, "#969696"));
+  clouds.push_back(
+      viewer_cloud("final", d.final, stride, "#3060c0",
+                   d.final_accuracy.size() == d.final.size() ? &d.final_accuracy : nullptr));
+  clouds.push_back(viewer_cloud("removed", d.removed, stride, "#dc1e1e"));
+  data["clouds"] = clouds;
+  data["view"] = view_box(d);
+  data["stride"] = stride;
+  json path = json::array();
+  const std::size_t pstride = std::max<std::size_t>(1, d.trajectory.size() / 5000);
+  for (std::size_t i = 0; i < d.trajectory.size(); i += pstride) {
+    const auto& q = d.trajectory.positions[i];
+    path.push_back({q.x(), q.y(), q.z()});
+  }
+  data["trajectory"] = path;
+  return detail::page(data.dump());
+}
+
+}  // namespace slampost::report

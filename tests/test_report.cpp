@@ -1,0 +1,161 @@
+// The HTML report (issue 18), opened in a real browser: Debian's chromium, headless, with the
+// network disabled. The page's self-test (#selftest) reports what the browser saw.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+
+#include "slampost/io/file.hpp"
+#include "slampost/report/report.hpp"
+#include "slampost/sim/simulator.hpp"
+#include "test_util.hpp"
+
+using namespace slampost;
+
+namespace {
+
+std::string bytes(const std::filesystem::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(f), {});
+}
+
+/// Debian's chromium, or "" when it is not installed.
+std::string chromium() {
+  for (const char* c : {"/usr/bin/chromium", "/usr/bin/chromium-browser"})
+    if (std::filesystem::exists(c)) return c;
+  return "";
+}
+
+std::string browser_flags() {
+  // No sandbox (CI runs as root); WebGL through SwiftShader; every host name unresolvable.
+  return " --headless=new --no-sandbox --use-gl=swiftshader --enable-unsafe-swiftshader"
+         " --host-resolver-rules=\"MAP * ~NOTFOUND\" --virtual-time-budget=30000"
+         " --window-size=1400,1000";
+}
+
+/// Opens `page` with #selftest and returns the JSON the page wrote (null when none).
+nlohmann::json selftest(const std::filesystem::path& page) {
+  const auto dom = page.parent_path() / (page.stem().string() + ".dom.html");
+  const std::string cmd = "timeout 180 " + chromium() + browser_flags() + " --dump-dom \"file://" +
+                          page.string() + "#selftest\" > \"" + dom.string() + "\" 2>/dev/null";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const std::string d = bytes(dom);
+  const std::string tag = "<pre id=\"selftest\">";
+  const auto a = d.find(tag);
+  if (a == std::string::npos) return nullptr;
+  const auto b = d.find("</pre>", a);
+  std::string text = d.substr(a + tag.size(), b - a - tag.size());
+  // The DOM dump escapes the text's HTML specials.
+  for (const auto& [from, to] : {std::pair<std::string, std::string>{"&quot;", "\""},
+                                 {"&lt;", "<"},
+                                 {"&gt;", ">"},
+                                 {"&amp;", "&"}}) {
+    for (std::size_t p = 0; (p = text.find(from, p)) != std::string::npos; p += to.size())
+      text.replace(p, from.size(), to);
+  }
+  return nlohmann::json::parse(text);
+}
+
+/// A screenshot kept in the build folder (tests/artifacts), for a person to look at.
+void screenshot(const std::filesystem::path& page, const std::string& name) {
+  const auto dir = std::filesystem::path(SLAMPOST_ARTIFACTS_DIR);
+  std::filesystem::create_directories(dir);
+  const std::string cmd = "timeout 180 " + chromium() + browser_flags() +
+                          " --window-size=1400,3000 --screenshot=\"" + (dir / name).string() +
+                          "\" \"file://" + page.string() + "\" >/dev/null 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  EXPECT_GT(std::filesystem::file_size(dir / name), 10'000u);
+}
+
+void expect_clean(const nlohmann::json& s, const std::string& what, std::size_t images) {
+  ASSERT_FALSE(s.is_null()) << what << ": the page wrote no self-test (its script did not run)";
+  EXPECT_TRUE(s["errors"].empty()) << what << ": " << s["errors"];
+  EXPECT_TRUE(s["blocked"].empty()) << what << ": " << s["blocked"];
+  EXPECT_GT(s["viewer_share"].get<double>(), 0.01) << what << ": the 3D viewer is empty";
+  EXPECT_EQ(s["charts"].get<int>(), 3) << what;
+  EXPECT_EQ(s["images"].get<std::size_t>(), images) << what;
+  EXPECT_EQ(s["images_decoded"].get<std::size_t>(), images) << what;
+  EXPECT_GT(s["metrics_rows"].get<int>(), 10) << what;
+  EXPECT_GT(s["stage_rows"].get<int>(), 5) << what;
+}
+
+}  // namespace
+
+TEST(Report, ProcessReportOpensInChromiumWithoutErrorsOrRequests) {
+  if (chromium().empty())
+    GTEST_SKIP() << "chromium not installed (scripts/install-deps installs it)";
+  const auto dir = test::temp_dir();
+  sim::SimParams p = sim::preset("lab-flight");
+  p.seed = 3;
+  sim::write_sim_outputs(dir / "sim", sim::simulate(p));
+  const std::string cmd = "process --map " + (dir / "sim" / "map.ply").string() + " --keyframes " +
+                          (dir / "sim" / "keyframes.txt").string() + " --gt " +
+                          (dir / "sim" / "groundtruth_trajectory.txt").string() + " --reference " +
+                          (dir / "sim" / "reference.ply").string() + " -q --out " +
+                          (dir / "out").string();
+  std::string out;
+  ASSERT_EQ(test::run_cli_merged(cmd, &out), 0) << out;
+  const auto page = dir / "out" / "report.html";
+  ASSERT_TRUE(std::filesystem::exists(page));
+  const auto size = std::filesystem::file_size(page);
+  EXPECT_LT(size, 20'000'000u);
+  // Offline by construction: no URL to fetch anything from, a policy that forbids it.
+  const std::string html = bytes(page);
+  EXPECT_NE(html.find("default-src 'none'"), std::string::npos);
+  // Four renders: raw, final top, final perspective, accuracy.
+  expect_clean(selftest(page), "process report", 4);
+  screenshot(page, "process_report.png");
+
+  // `slampost report DIR` makes it again from the folder.
+  ASSERT_EQ(
+      test::run_cli_merged(
+          "report " + (dir / "out").string() + " -q -o " + (dir / "again.html").string(), &out),
+      0)
+      << out;
+  expect_clean(selftest(dir / "again.html"), "report DIR", 4);
+
+  // The self-test can fail: a request and a script error, added to the page, are seen.
+  std::string bad = html;
+  const auto end = bad.rfind("</body>");
+  bad.insert(end, "<img src=\"http://example.invalid/x.png\"><script>no_such_function();</script>");
+  io::write_file_atomic(dir / "bad.html", bad);
+  const auto s = selftest(dir / "bad.html");
+  ASSERT_FALSE(s.is_null());
+  EXPECT_FALSE(s["blocked"].empty());
+  EXPECT_FALSE(s["errors"].empty());
+}
+
+TEST(Report, FromDirNotesWhatIsGoneAndRefusesAFolderWithoutSummary) {
+  const auto dir = test::temp_dir();
+  EXPECT_THROW(report::report_data_from_dir(dir), InputError);
+  // A run whose input map is gone: the report leaves the raw map out with a note.
+  sim::SimParams p = sim::preset("lab-flight");
+  p.seed = 3;
+  sim::write_sim_outputs(dir / "sim", sim::simulate(p));
+  std::string out;
+  ASSERT_EQ(test::run_cli_merged("process --map " + (dir / "sim" / "map.ply").string() +
+                                     " --keyframes " + (dir / "sim" / "keyframes.txt").string() +
+                                     " --no-report --plans 0 -q --out " + (dir / "out").string(),
+                                 &out),
+            0)
+      << out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "out" / "report.html"));
+  std::filesystem::remove(dir / "sim" / "map.ply");
+  const report::ProcessReportData d = report::report_data_from_dir(dir / "out");
+  EXPECT_FALSE(d.raw);
+  ASSERT_EQ(d.notes.size(), 1u);
+  EXPECT_NE(d.notes[0].find("is gone"), std::string::npos) << d.notes[0];
+  EXPECT_FALSE(d.final.empty());
+  EXPECT_FALSE(d.trajectory.empty());  // the keyframes the summary names
+  const std::string html = report::process_report_html(d);
+  EXPECT_NE(html.find("is gone"), std::string::npos);
+  // The viewer's cap thins every cloud by one stride.
+  report::ReportParams rp;
+  rp.max_viewer_points = 1000;
+  const std::string small = report::process_report_html(d, rp);
+  EXPECT_LT(small.size(), html.size());
+  rp.max_viewer_points = 0;
+  EXPECT_THROW(report::process_report_html(d, rp), ParameterError);
+}
