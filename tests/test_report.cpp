@@ -159,3 +159,51 @@ TEST(Report, FromDirNotesWhatIsGoneAndRefusesAFolderWithoutSummary) {
   rp.max_viewer_points = 0;
   EXPECT_THROW(report::process_report_html(d, rp), ParameterError);
 }
+
+TEST(Report, SweepReportOpensInChromiumWithTheTableParetoFrontAndPlots) {
+  if (chromium().empty())
+    GTEST_SKIP() << "chromium not installed (scripts/install-deps installs it)";
+  const auto dir = test::temp_dir();
+  std::string out;
+  for (const std::string g :
+       {"map.ply --shape planes --points 1500 --noise 0.01 --outliers 0.06 --seed 3",
+        "map2.ply --shape sphere --points 1000 --noise 0.01 --outliers 0.05 --seed 5",
+        "ref.ply --shape planes --points 12000 --noise 0 --outliers 0 --seed 4",
+        "ref2.ply --shape sphere --points 8000 --noise 0 --outliers 0 --seed 6"})
+    ASSERT_EQ(test::run_cli_merged("generate " + (dir / "").string() + g + " -q", &out), 0) << out;
+  io::write_file_atomic(dir / "sweep.yaml",
+                        "datasets:\n  - {map: map.ply, reference: ref.ply}\n"
+                        "  - {map: map2.ply, reference: ref2.ply}\n"
+                        "chain:\n  - one-of:\n      - none\n"
+                        "      - statistical: {k: [8, 20], std: {from: 0.5, to: 3.0, step: 0.5}}\n"
+                        "  - one-of:\n      - none\n"
+                        "      - voxel-grid-dilation: {search_radius: 6x, voxel_size: 1x, "
+                        "iterations: 1}\n"
+                        "evaluate: {tau: [0.02, 0.05]}\n");
+  ASSERT_EQ(
+      test::run_cli_merged(
+          "sweep " + (dir / "sweep.yaml").string() + " -q --out " + (dir / "sw").string(), &out),
+      0)
+      << out;
+  const auto page = dir / "sw" / "report.html";
+  ASSERT_TRUE(std::filesystem::exists(page));
+  const auto s = selftest(page);
+  ASSERT_FALSE(s.is_null()) << "the sweep page wrote no self-test";
+  EXPECT_TRUE(s["errors"].empty()) << s["errors"];
+  EXPECT_TRUE(s["blocked"].empty()) << s["blocked"];
+  EXPECT_EQ(s["charts"].get<int>(), 3);
+  EXPECT_GE(s["best_rows"].get<int>(), 4);     // header, raw map, a filter, best ...
+  EXPECT_EQ(s["dataset_rows"].get<int>(), 3);  // header and two datasets
+  // The page names the combinations for the hover (11 filter choices x 2 upsamplers).
+  const std::string html = bytes(page);
+  EXPECT_NE(html.find("statistical ("), std::string::npos);
+  screenshot(page, "sweep_report.png");
+  // `slampost report` tells a sweep folder from a process folder and makes the same page.
+  ASSERT_EQ(
+      test::run_cli_merged(
+          "report " + (dir / "sw").string() + " -q -o " + (dir / "again.html").string(), &out),
+      0)
+      << out;
+  EXPECT_EQ(bytes(dir / "again.html"), html);
+  EXPECT_THROW(report::sweep_report_html({}, nlohmann::ordered_json::object()), InputError);
+}

@@ -12,6 +12,7 @@
 #include "slampost/io/file.hpp"
 #include "slampost/pipeline/distributed.hpp"
 #include "slampost/pipeline/sweep.hpp"
+#include "slampost/report/report.hpp"
 
 namespace slampost::cli {
 
@@ -19,7 +20,7 @@ namespace {
 
 struct SweepArgs {
   std::string config, out, plot, title = "deviation per dataset: raw map vs best combination";
-  bool resume = false;
+  bool resume = false, no_report = false;
   std::size_t stop_after = 0;  ///< tests: exit abruptly (code 3) after this many rows
 };
 
@@ -108,6 +109,9 @@ int run_sweep(const Globals& g, SweepArgs& a) {
   const std::string sj = pipeline::summary_json(summary);
   io::write_file_atomic(out / "summary.json", sj);
   if (!a.plot.empty()) pipeline::write_deviation_plot(a.plot, summary, a.title);
+  if (!a.no_report)
+    io::write_file_atomic(out / "report.html",
+                          report::sweep_report_html(table, nlohmann::ordered_json::parse(sj)));
 
   json j;
   j["command"] = "sweep";
@@ -123,6 +127,7 @@ int run_sweep(const Globals& g, SweepArgs& a) {
                   {"json", (out / "results.json").string()},
                   {"summary", (out / "summary.md").string()}};
   if (!a.plot.empty()) j["outputs"]["plot"] = a.plot;
+  if (!a.no_report) j["outputs"]["report"] = (out / "report.html").string();
   j["seconds"] = since(t0);
   char b[256];
   std::snprintf(b, sizeof b, "\n%zu combinations (%zu computed now) in %.1f s; outputs in %s\n",
@@ -145,6 +150,9 @@ Command add_sweep_command(CLI::App& app, Globals& g) {
   c->add_option("--plot", a->plot,
                 "Also write a PNG of deviation % per dataset, raw map vs the best combination");
   c->add_option("--title", a->title, "Title of the --plot");
+  c->add_flag(
+      "--no-report", a->no_report,
+      "Do not write report.html (the interactive table, Pareto front and per-dataset plots)");
   c->add_option("--stop-after", a->stop_after,
                 "Testing: exit abruptly (code 3) after logging this many rows")
       ->group("");

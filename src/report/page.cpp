@@ -12,7 +12,7 @@ constexpr const char* kHead = R"html(<!doctype html>
 <meta charset="utf-8">
 <meta http-equiv="Content-Security-Policy" content="default-src 'none'; script-src 'unsafe-inline'; style-src 'unsafe-inline'; img-src data:">
 <meta name="viewport" content="width=device-width, initial-scale=1">
-<title>slampost process report</title>
+<title>@TITLE@</title>
 <script>
 // Self-test hooks first, before any library runs.
 window.__st = {errors: [], blocked: []};
@@ -276,6 +276,95 @@ window.addEventListener('load', function () {
 })();
 )js";
 
+constexpr const char* kSweepBody = R"html(
+</head>
+<body>
+<h1>slampost sweep report</h1>
+<div class="meta" id="meta"></div>
+<h2>Best per method (the study's table 1)</h2>
+<table id="best"></table>
+<h2>Plots</h2>
+<div class="plots" id="plots"></div>
+<h2>Per dataset: raw map and best combination</h2>
+<table id="per-dataset"></table>
+<h2>Pareto front: deviation % against map points</h2>
+<table id="pareto"></table>
+<h2>Computations shared</h2>
+<table id="counts"></table>
+<footer id="footer"></footer>
+<pre id="selftest" hidden></pre>
+)html";
+
+constexpr const char* kSweepMain = R"js(
+(function () {
+'use strict';
+var D = JSON.parse(document.getElementById('data').textContent);
+var S = D.summary, C = D.combinations;
+function el(tag, text, cls) { var e = document.createElement(tag); if (text !== undefined) e.textContent = text; if (cls) e.className = cls; return e; }
+function num(x, d) { if (typeof x !== 'number') return x === undefined ? '-' : String(x); if (Number.isInteger(x)) return String(x); return x.toPrecision(d || 4); }
+function chain(c) { return c.map(function (s) { return s.method === 'none' ? 'none' : s.method + (s.params && s.params !== '-' ? ' (' + s.params + ')' : ''); }).join(' + '); }
+function table(id, head, rows) {
+  var t = document.getElementById(id), hr = el('tr');
+  head.forEach(function (h) { hr.appendChild(el('th', h)); }); t.appendChild(hr);
+  rows.forEach(function (r) { var tr = el('tr'); r.forEach(function (v, i) { tr.appendChild(el('td', num(v), i === 1 && head[1] === 'parameters' ? 'params' : '')); }); t.appendChild(tr); });
+}
+document.getElementById('meta').textContent = C.label.length + ' combinations over ' + S.per_dataset.length +
+  ' dataset(s) · objective: ' + S.objective + ' · F-score at tau ' + num(S.tau);
+table('best', ['method', 'parameters', 'deviation %', 'F-score', 'Chamfer', 'time s', 'map points', 'datasets'],
+  S.best.map(function (e) { return [e.method, chain(e.chain), e.deviation_pct, e.fscore, e.chamfer, e.seconds, Math.round(e.points), e.datasets]; }));
+table('per-dataset', ['dataset', 'raw points', 'best points', 'raw deviation %', 'best deviation %', 'raw F-score', 'best F-score'],
+  S.per_dataset.map(function (p) { return [p.dataset, p.raw_points, p.best_points, p.raw_deviation_pct, p.best_deviation_pct, p.raw_fscore, p.best_fscore]; }));
+table('pareto', ['points', 'parameters', 'deviation %', 'F-score'],
+  S.pareto.map(function (e) { return [Math.round(e.points), chain(e.chain), e.deviation_pct, e.fscore]; }));
+var cn = S.computations; table('counts', ['computation', 'done', 'without sharing'], [
+  ['combinations', cn.combinations, cn.combinations], ['filter settings -> distinct point sets', cn.distinct_filter_sets, cn.filter_settings],
+  ['upsampling runs', cn.upsample_runs, cn.upsample_naive], ['evaluations', cn.evaluations, cn.evaluation_naive]]);
+
+Chart.defaults.animation = false;
+Chart.defaults.maintainAspectRatio = false;
+function plot(title, config, wide) {
+  var box = el('div', undefined, 'plot'); if (wide) box.style.gridColumn = '1 / -1', box.style.height = '440px';
+  var c = el('canvas'); box.appendChild(c); document.getElementById('plots').appendChild(box);
+  config.options = config.options || {}; config.options.plugins = config.options.plugins || {};
+  config.options.plugins.title = {display: true, text: title};
+  return new Chart(c, config);
+}
+// Every combination (mean over datasets), the Pareto front and the best; hover names it.
+var all = C.label.map(function (l, i) { return {x: C.points[i], y: C.deviation_pct[i], i: i}; });
+var front = S.pareto.map(function (e) { return {x: e.points, y: e.deviation_pct, label: chain(e.chain)}; });
+var bestIdx = S.best.filter(function (e) { return e.method === 'best combination'; });
+var rawIdx = S.best.filter(function (e) { return e.method === 'raw map'; });
+plot('Deviation % against map points (every combination, mean over datasets)', {type: 'scatter', data: {datasets: [
+  {label: 'combinations', data: all, backgroundColor: 'rgba(120,120,120,0.45)', pointRadius: 2},
+  {label: 'Pareto front', data: front, showLine: true, borderColor: '#3060c0', backgroundColor: '#3060c0', pointRadius: 3},
+  {label: 'best (' + S.objective + ')', data: bestIdx.map(function (e) { return {x: e.points, y: e.deviation_pct, label: chain(e.chain)}; }), backgroundColor: '#dc1e1e', pointRadius: 6},
+  {label: 'raw map', data: rawIdx.map(function (e) { return {x: e.points, y: e.deviation_pct, label: 'raw map'}; }), backgroundColor: '#111', pointRadius: 6, pointStyle: 'triangle'}]},
+  options: {scales: {x: {type: 'logarithmic', title: {display: true, text: 'map points'}}, y: {title: {display: true, text: 'deviation %'}}},
+    plugins: {tooltip: {callbacks: {label: function (ctx) {
+      var p = ctx.raw, lab = p.i !== undefined ? '#' + C.combination[p.i] + ' ' + C.label[p.i] + ', F ' + num(C.fscore[p.i]) : p.label;
+      return lab + ': ' + num(p.y) + ' %, ' + Math.round(p.x) + ' points';
+    }}}}}}, true);
+var ds = S.per_dataset.map(function (p) { return p.dataset; });
+plot('Deviation % per dataset: raw map against the best combination', {type: 'line', data: {labels: ds, datasets: [
+  {label: 'raw map', data: S.per_dataset.map(function (p) { return p.raw_deviation_pct; }), borderColor: '#888', backgroundColor: '#888'},
+  {label: 'best combination', data: S.per_dataset.map(function (p) { return p.best_deviation_pct; }), borderColor: '#3060c0', backgroundColor: '#3060c0'}]},
+  options: {scales: {y: {title: {display: true, text: 'deviation %'}}}}});
+plot('F-score per dataset at tau ' + num(S.tau), {type: 'line', data: {labels: ds, datasets: [
+  {label: 'raw map', data: S.per_dataset.map(function (p) { return p.raw_fscore; }), borderColor: '#888', backgroundColor: '#888'},
+  {label: 'best combination', data: S.per_dataset.map(function (p) { return p.best_fscore; }), borderColor: '#3060c0', backgroundColor: '#3060c0'}]},
+  options: {scales: {y: {min: 0, max: 1, title: {display: true, text: 'F-score'}}}}});
+document.getElementById('footer').textContent = 'slampost sweep report; Chart.js embedded from Debian (' + D.assets + ').';
+
+window.addEventListener('load', function () {
+  if (location.hash !== '#selftest') return;
+  var out = {errors: __st.errors, blocked: __st.blocked, charts: Object.keys(Chart.instances).length,
+    images: document.images.length, images_decoded: document.images.length,
+    best_rows: document.querySelectorAll('#best tr').length, dataset_rows: document.querySelectorAll('#per-dataset tr').length};
+  var pre = document.getElementById('selftest'); pre.textContent = JSON.stringify(out); pre.hidden = false;
+});
+})();
+)js";
+
 /// "</" becomes "<\/" so that no text inside a script element can close it.
 std::string escape_script(const std::string& s) {
   std::string out;
@@ -289,26 +378,44 @@ std::string escape_script(const std::string& s) {
 
 }  // namespace
 
-std::string page(const std::string& data_json) {
+namespace {
+
+std::string with_assets(const std::string& data_json) {
   std::string data = data_json;
   // The assets' versions go to the footer through the data block.
   if (!data.empty() && data.back() == '}')
     data.insert(data.size() - 1, ",\"assets\":\"" + std::string(assets_versions()) + "\"");
-  std::string out = kHead;
-  out += "<script>\n";
-  out += three_js();
-  out += "\n</script>\n<script>\n";
-  out += orbit_controls_js();
-  out += "\n</script>\n<script>\n";
-  out += chart_js();
-  out += "\n</script>";
-  out += kBody;
-  out += "<script type=\"application/json\" id=\"data\">";
-  out += escape_script(data);
-  out += "</script>\n<script>";
-  out += kMain;
-  out += "</script>\n</body>\n</html>\n";
-  return out;
+  return escape_script(data);
+}
+
+std::string head(const char* title) {
+  std::string h = kHead;
+  const std::string key = "@TITLE@";
+  h.replace(h.find(key), key.size(), title);
+  return h;
+}
+
+std::string script(std::string_view js) {
+  std::string s = "<script>\n";
+  s += js;
+  return s + "\n</script>\n";
+}
+
+std::string tail(const std::string& data_json, const char* main) {
+  return "<script type=\"application/json\" id=\"data\">" + with_assets(data_json) +
+         "</script>\n<script>" + main + "</script>\n</body>\n</html>\n";
+}
+
+}  // namespace
+
+std::string page(const std::string& data_json) {
+  return head("slampost process report") + script(three_js()) + script(orbit_controls_js()) +
+         script(chart_js()) + kBody + tail(data_json, kMain);
+}
+
+std::string sweep_page(const std::string& data_json) {
+  return head("slampost sweep report") + script(chart_js()) + kSweepBody +
+         tail(data_json, kSweepMain);
 }
 
 }  // namespace slampost::report::detail

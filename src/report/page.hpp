@@ -15,7 +15,9 @@ std::string_view chart_js();
 /// The versions as their packages name them, for the page's footer.
 std::string_view assets_versions();
 
-/// The whole page around `data_json` (the report's data as JSON).
+/// The whole page around `data_json` (the report's data as JSON): the process report, and the
+/// sweep report (Chart.js only).
 std::string page(const std::string& data_json);
+std::string sweep_page(const std::string& data_json);
 
 }  // namespace slampost::report::detail

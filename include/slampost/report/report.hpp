@@ -22,6 +22,7 @@
 #include "slampost/core/trajectory.hpp"
 #include "slampost/octomap/grid.hpp"
 #include "slampost/pipeline/pipeline.hpp"
+#include "slampost/pipeline/sweep.hpp"
 
 namespace slampost::report {
 
@@ -58,5 +59,18 @@ ProcessReportData report_data_from_dir(const std::filesystem::path& dir,
 
 /// The HTML page.
 std::string process_report_html(const ProcessReportData& data, const ReportParams& params = {});
+
+/// The sweep's page (Chart.js only): the study's table 1 layout (the best combination per stage
+/// type and overall), every combination's mean over the datasets plotted as deviation % against
+/// map points with the Pareto front (hover names the combination and its parameters), deviation
+/// and F-score per dataset for the raw map and the best combination, and the computations the
+/// sweep shared. `summary` is pipeline::summary_json's object. Throws InputError for a summary
+/// without the sweep's sections.
+std::string sweep_report_html(const std::vector<pipeline::Row>& table,
+                              const nlohmann::ordered_json& summary);
+/// Whether `dir` is a sweep's output folder (results.json and summary.json).
+bool is_sweep_dir(const std::filesystem::path& dir);
+/// sweep_report_html from a sweep's output folder.
+std::string sweep_report_html_from_dir(const std::filesystem::path& dir);
 
 }  // namespace slampost::report
