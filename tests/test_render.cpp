@@ -120,6 +120,31 @@ TEST(Render, HeightColoursTheColourBarAndTheScaleBar) {
   EXPECT_EQ(render::color_map(1), (Rgb{253, 231, 37}));
 }
 
+TEST(Render, AnotherUpAxisRendersTheSceneAsIfItWereTurnedToZUp) {
+  // The scene with -y up (KITTI's camera frame): world = M^T z-up, M the rows x, z, -y. Every
+  // view, height colours included, is the z-up scene's image, pixel for pixel.
+  const Scene s;
+  auto turned = [](const PointCloud& c) {
+    PointCloud t;
+    for (const auto& q : c.positions) t.positions.emplace_back(q.x(), -q.z(), q.y());
+    return t;
+  };
+  const PointCloud r2 = turned(s.r), g2 = turned(s.g), b2 = turned(s.b);
+  for (const auto v : {render::View::Top, render::View::Front, render::View::Side,
+                       render::View::Perspective}) {
+    render::RenderParams a = s.params(v, 2), b = a;
+    a.layers[0].color = render::ColorMode::Height;
+    b.layers[0].color = render::ColorMode::Height;
+    b.layers[0].cloud = &r2;
+    b.layers[1].cloud = &g2;
+    b.layers[2].cloud = &b2;
+    b.up = UpAxis::NegY;
+    const auto x = render::render(a), y = render::render(b);
+    EXPECT_EQ(x.image.rgb, y.image.rgb) << render::to_string(v);
+    EXPECT_DOUBLE_EQ(x.value_max, y.value_max);
+  }
+}
+
 TEST(Render, PngIsWrittenAtomicallyAndBadInputIsRefused) {
   const Scene s;
   const render::RenderResult r = render::render(s.params(render::View::Top, 2));

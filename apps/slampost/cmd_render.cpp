@@ -14,7 +14,7 @@ namespace {
 
 struct RenderArgs {
   std::vector<std::string> clouds, colors;
-  std::string out, view = "perspective", trajectory, units = "m", label;
+  std::string out, view = "perspective", trajectory, units = "m", label, up = "+z";
   int width = 1200, height = 900, point_radius = -1;
   bool no_color_bar = false, no_scale_bar = false;
 };
@@ -34,6 +34,7 @@ int run_render(const Globals& g, const RenderArgs& a) {
   p.width = a.width;
   p.height = a.height;
   p.view = render::view_from_string(a.view);
+  p.up = up_axis_from_string(a.up);
   p.units = a.units;
   p.bar_label = a.label;
   p.color_bar = !a.no_color_bar;
@@ -100,6 +101,10 @@ Command add_render_command(CLI::App& app, Globals& g) {
                   "Per cloud, in order: height, attribute:NAME, a colour name or #rrggbb "
                   "(default: the first by height, the others grey, red, blue, ...)");
   sub->add_option("--trajectory", a->trajectory, "A trajectory drawn as a polyline");
+  sub->add_option("--up", a->up,
+                  "The world axis that points up: +z (default), -y (KITTI), ...; the views and "
+                  "the height colours follow it")
+      ->check(CLI::IsMember(kUpAxes));
   sub->add_option("--width", a->width, "Pixels")->check(CLI::Range(16, 8192));
   sub->add_option("--height", a->height, "Pixels")->check(CLI::Range(16, 8192));
   sub->add_option("--point-radius", a->point_radius,

@@ -524,12 +524,13 @@ nlohmann::ordered_json summary_json(const Result& r, const Config& cfg) {
                       {"rays", o.rays},
                       {"scans", o.scans}};
       const auto& p = f.planning;
-      json robot = {{"type", std::string(to_string(p.robot.type))}, {"radius", p.robot.radius}};
+      json robot = {{"type", std::string(to_string(p.robot.type))},
+                    {"radius", p.robot.radius},
+                    {"up", std::string(to_string(p.robot.up))}};
       if (p.robot.type == RobotType::Ground)
         robot.update({{"height", p.robot.height},
                       {"camera_height", p.robot.camera_height},
-                      {"step", p.robot.step},
-                      {"up", std::string(to_string(p.robot.up))}});
+                      {"step", p.robot.step}});
       json pj = {{"positions", p.positions},         {"robot", robot},
                  {"robot_radius", p.robot_radius},   {"blocked_positions", p.blocked_positions},
                  {"blocked_share", p.blocked_share}, {"occupied_cells", p.occupied_cells}};

@@ -125,10 +125,21 @@ Eigen::Matrix3d view_rotation(View v) {
   return R;
 }
 
+/// World -> the frame in which `up` is +z: rows the ground plane's axes (u, v) and up, a
+/// signed permutation (exact in floating point).
+Eigen::Matrix3d up_frame(UpAxis up) {
+  const std::array<int, 2> uv = plane_axes(up);
+  Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+  M(0, uv[0]) = 1;
+  M(1, uv[1]) = 1;
+  M(2, up_index(up)) = up_sign(up);
+  return M;
+}
+
 /// The camera fitted to the box [lo, hi] with a 5 % border.
 void fit_camera(const RenderParams& p, bool bar, const Eigen::Vector3d& lo,
                 const Eigen::Vector3d& hi, RenderResult& r) {
-  r.rotation = view_rotation(p.view);
+  r.rotation = view_rotation(p.view) * up_frame(p.up);
   // The colour bar takes the right-hand 110 pixels (when the image is wide enough).
   const int W = bar && p.width > 330 ? p.width - 110 : p.width;
   r.cx = 0.5 * W;
@@ -201,7 +212,7 @@ RenderResult render(const RenderParams& p) {
     for (std::size_t i = 0; i < l.cloud->size(); ++i) {
       if (l.color == ColorMode::Fixed) continue;
       const Eigen::Vector3d q = l.cloud->positions[i].cast<double>();
-      const double v = a ? a->values[i] : q.z();
+      const double v = a ? a->values[i] : height_of(q, p.up);
       if (std::isfinite(v)) {
         vmin = std::min(vmin, v);
         vmax = std::max(vmax, v);
@@ -249,7 +260,7 @@ RenderResult render(const RenderParams& p) {
         }
         s.color = l.color == ColorMode::Fixed
                       ? l.fixed
-                      : color_map(((a ? a->values[i] : q.z()) - r.value_min) / span);
+                      : color_map(((a ? a->values[i] : height_of(q, p.up)) - r.value_min) / span);
       }
     });
     base += l.cloud->size();

@@ -62,6 +62,9 @@ ProcessReportData report_data_from_dir(const std::filesystem::path& dir, const P
   }
   const json& s = d.summary;
   const Transform t = transform_of(s);
+  if (s.contains("final") && s["final"].contains("planning") &&
+      s["final"]["planning"]["robot"].contains("up"))
+    d.up = up_axis_from_string(s["final"]["planning"]["robot"]["up"].get<std::string>());
   for (const char* f : {"map.ply", "removed.ply"})
     if (!std::filesystem::exists(dir / f)) throw InputError((dir / f).string() + ": missing");
   d.final = io::read_cloud(dir / "map.ply").cloud;

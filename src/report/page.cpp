@@ -201,13 +201,16 @@ var clouds = D.clouds.map(function (c) {
 });
 if (D.view) { lo = D.view.min.slice(); hi = D.view.max.slice(); }
 if (!isFinite(lo[0])) { lo = [-1, -1, -1]; hi = [1, 1, 1]; }
+// The up axis (the robot's): heights and the camera's up follow it.
+var UPK = D.up ? D.up.axis : 2, UPS = D.up ? D.up.sign : 1;
+var hlo = Math.min(UPS * lo[UPK], UPS * hi[UPK]), hhi = Math.max(UPS * lo[UPK], UPS * hi[UPK]);
 function colour() {
   var mode = document.getElementById('colour').value;
   clouds.forEach(function (k) {
     var col = k.points.geometry.attributes.color.array, fixed = new THREE.Color(k.c.color);
     for (var i = 0; i < k.n; ++i) {
       var rgb;
-      if (mode === 'height' && k.c.name !== 'removed') rgb = ramp((k.pos[3 * i + 2] - lo[2]) / Math.max(1e-30, hi[2] - lo[2]));
+      if (mode === 'height' && k.c.name !== 'removed') rgb = ramp((UPS * k.pos[3 * i + UPK] - hlo) / Math.max(1e-30, hhi - hlo));
       else if (mode === 'error' && k.values) rgb = ramp(k.values[i] / 65535);
       else rgb = [fixed.r, fixed.g, fixed.b];
       col[3 * i] = rgb[0]; col[3 * i + 1] = rgb[1]; col[3 * i + 2] = rgb[2];
@@ -225,8 +228,10 @@ if (D.trajectory.length > 1) {
 var centre = new THREE.Vector3((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2);
 var diag = Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) || 1;
 var camera = new THREE.PerspectiveCamera(50, w / h, diag / 1000, diag * 20);
-camera.up.set(0, 0, 1);
-camera.position.set(centre.x + 0.55 * diag, centre.y - 0.6 * diag, centre.z + 0.5 * diag);
+var upv = [0, 0, 0]; upv[UPK] = UPS; camera.up.set(upv[0], upv[1], upv[2]);
+// From above one corner: 0.5 diagonals up, 0.8 across the ground plane.
+var off = [0.55 * diag, -0.6 * diag, 0.55 * diag]; off[UPK] = 0.5 * diag * UPS;
+camera.position.set(centre.x + off[0], centre.y + off[1], centre.z + off[2]);
 camera.lookAt(centre);
 var controls = new THREE.OrbitControls(camera, canvas);
 controls.target.copy(centre);

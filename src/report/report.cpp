@@ -105,6 +105,7 @@ json renders(const ProcessReportData& d, const ReportParams& p) {
     rp.layers = std::move(layers);
     rp.trajectory = path;
     rp.bar_label = label;
+    rp.up = d.up;
     rp.parallel = p.parallel;
     out.push_back({{"title", title}, {"src", png_uri(render::render(rp).image)}});
   };
@@ -172,6 +173,7 @@ ProcessReportData report_data(const pipeline::Inputs& in, const pipeline::Result
   if (r.final.eval && r.final.eval->accuracy.size() == r.map.size())
     d.final_accuracy = r.final.eval->accuracy;
   d.grid = r.grid;
+  d.up = r.final.planning.robot.up;
   return d;
 }
 
@@ -197,6 +199,7 @@ std::string process_report_html(const ProcessReportData& d, const ReportParams& 
   clouds.push_back(viewer_cloud("removed", d.removed, stride, "#dc1e1e"));
   data["clouds"] = clouds;
   data["view"] = view_box(d);
+  data["up"] = {{"axis", up_index(d.up)}, {"sign", up_sign(d.up)}};
   data["stride"] = stride;
   json path = json::array();
   const std::size_t pstride = std::max<std::size_t>(1, d.trajectory.size() / 5000);

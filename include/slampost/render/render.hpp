@@ -6,7 +6,9 @@
 /// units. No display and no GPU: a CPU rasteriser over the points, written to PNG with
 /// stb_image_write.
 ///
-/// Views (z is up, as in the simulator and after alignment to a metric ground truth):
+/// Views, with up = RenderParams::up (+z by default, as in the simulator and after alignment to
+/// TUM or EuRoC ground truth; -y for KITTI's camera frame). Written here for +z; for another up
+/// axis, x and y are the ground plane's axes (plane_axes(up)) and z is up:
 ///  - Top: orthographic, looking down -z (x to the right, y up the image);
 ///  - Front: orthographic, looking along +y (x to the right, z up);
 ///  - Side: orthographic, looking along +x (seen from the -x side: -y to the right, z up);
@@ -29,6 +31,7 @@
 
 #include "slampost/core/parallel.hpp"
 #include "slampost/core/point_cloud.hpp"
+#include "slampost/core/robot.hpp"
 #include "slampost/core/trajectory.hpp"
 
 namespace slampost::render {
@@ -41,7 +44,8 @@ View view_from_string(const std::string& s);
 const char* to_string(View v);
 
 enum class ColorMode {
-  Height,     ///< z through the colour map, over the range of all Height/Attribute layers
+  Height,     ///< the height (along RenderParams::up) through the colour map, over the range of
+              ///< all Height/Attribute layers
   Attribute,  ///< a per-point attribute (Layer::attribute) through the colour map
   Fixed,      ///< Layer::fixed
 };
@@ -57,6 +61,7 @@ struct Layer {
 };
 
 struct RenderParams {
+  UpAxis up = UpAxis::PosZ;  ///< the world axis that points up: views and "height" follow it
   int width = 1200, height = 900;  ///< pixels, 16..8192
   View view = View::Perspective;
   std::vector<Layer> layers;  ///< drawn together (depth-tested), at least one point in all

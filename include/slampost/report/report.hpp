@@ -43,6 +43,7 @@ struct ProcessReportData {
   Trajectory trajectory;               ///< the flown path (ground truth, else keyframes)
   std::vector<double> final_accuracy;  ///< per final point, with a reference (else empty)
   std::optional<octo::OccupancyGrid> grid;
+  UpAxis up = UpAxis::PosZ;        ///< the robot's up axis: the renders and viewer follow it
   std::vector<std::string> notes;  ///< what could not be shown, in words
 };
 
