@@ -104,8 +104,8 @@ TEST(Report, ProcessReportOpensInChromiumWithoutErrorsOrRequests) {
   // Offline by construction: no URL to fetch anything from, a policy that forbids it.
   const std::string html = bytes(page);
   EXPECT_NE(html.find("default-src 'none'"), std::string::npos);
-  // Four renders: raw, final top, final perspective, accuracy.
-  expect_clean(selftest(page), "process report", 4);
+  // Four renders (raw, final top, final perspective, accuracy) and the OctoMap slice.
+  expect_clean(selftest(page), "process report", 5);
   screenshot(page, "process_report.png");
 
   // `slampost report DIR` makes it again from the folder.
@@ -114,7 +114,7 @@ TEST(Report, ProcessReportOpensInChromiumWithoutErrorsOrRequests) {
           "report " + (dir / "out").string() + " -q -o " + (dir / "again.html").string(), &out),
       0)
       << out;
-  expect_clean(selftest(dir / "again.html"), "report DIR", 4);
+  expect_clean(selftest(dir / "again.html"), "report DIR", 5);
 
   // The self-test can fail: a request and a script error, added to the page, are seen.
   std::string bad = html;

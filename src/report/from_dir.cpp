@@ -102,15 +102,18 @@ ProcessReportData report_data_from_dir(const std::filesystem::path& dir, const P
     ep.parallel = parallel;
     if (!d.final.empty()) d.final_accuracy = metrics::evaluate(d.final, ref, ep).accuracy;
   }
-  if (s.contains("final") && s["final"].contains("grid") &&
-      std::filesystem::exists(dir / "map.bt")) {
-    const json& g = s["final"]["grid"];
-    octo::GridParams gp;
-    gp.up = up_axis_from_string(g.at("up").get<std::string>());
-    gp.band_min = g.at("band").at(0).get<double>();
-    gp.band_max = g.at("band").at(1).get<double>();
-    gp.inflation = g.at("inflation").get<double>();
-    d.grid = octo::project_grid(octo::OccupancyMap::read(dir / "map.bt"), gp);
+  if (std::filesystem::exists(dir / "map.bt")) {
+    const octo::OccupancyMap map = octo::OccupancyMap::read(dir / "map.bt");
+    d.slice = report_slice(map, d.trajectory, d.up, &d.slice_height);
+    if (s.contains("final") && s["final"].contains("grid")) {
+      const json& g = s["final"]["grid"];
+      octo::GridParams gp;
+      gp.up = up_axis_from_string(g.at("up").get<std::string>());
+      gp.band_min = g.at("band").at(0).get<double>();
+      gp.band_max = g.at("band").at(1).get<double>();
+      gp.inflation = g.at("inflation").get<double>();
+      d.grid = octo::project_grid(map, gp);
+    }
   }
   return d;
 }

@@ -40,7 +40,7 @@ th { background: #f4f4f4; } td:first-child, th:first-child { text-align: left; }
 .plot { height: 300px; position: relative; }
 #viewer { width: 100%; height: 620px; display: block; border: 1px solid #ccc; background: #fff; }
 .controls label { margin-right: 14px; } .controls { margin: 6px 0; }
-#grid-img { image-rendering: pixelated; border: 1px solid #ccc; max-width: 100%; }
+#grid-img, img.slice { image-rendering: pixelated; border: 1px solid #ccc; max-width: 100%; }
 footer { margin-top: 30px; color: #777; font-size: 12px; }
 </style>
 )html";
@@ -170,6 +170,14 @@ if (D.grid) {
   var gi = el('img'); gi.id = 'grid-img'; gi.src = D.grid.src; gi.alt = '2D grid';
   gi.width = Math.min(1200, D.grid.width * Math.max(1, Math.floor(900 / Math.max(D.grid.width, D.grid.height))));
   gs.appendChild(gi);
+}
+if (D.slice) {
+  var ss = document.getElementById('grid-section');
+  ss.appendChild(el('h2', 'OctoMap slice at the path\'s median height (' + num(D.slice.at) + ')'));
+  ss.appendChild(el('p', 'The final octree one cell (' + num(D.slice.resolution) + ') thick, seen from above: occupied black, free white (carved by the rays), unknown grey.', 'note'));
+  var si = el('img'); si.className = 'slice'; si.src = D.slice.src; si.alt = 'OctoMap slice';
+  si.width = Math.min(1200, D.slice.width * Math.max(1, Math.floor(900 / Math.max(D.slice.width, D.slice.height))));
+  ss.appendChild(si);
 }
 document.getElementById('footer').textContent = 'slampost report; three.js and Chart.js embedded from Debian (' + D.assets + ').';
 

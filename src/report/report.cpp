@@ -162,6 +162,22 @@ json view_box(const ProcessReportData& d) {
 
 }  // namespace
 
+octo::OccupancyGrid report_slice(const octo::OccupancyMap& map, const Trajectory& path, UpAxis up,
+                                 double* height) {
+  if (path.empty()) return {};
+  std::vector<double> h;
+  h.reserve(path.size());
+  for (const auto& q : path.positions) h.push_back(height_of(q, up));
+  std::nth_element(h.begin(), h.begin() + static_cast<std::ptrdiff_t>(h.size() / 2), h.end());
+  const double mid = h[h.size() / 2], res = map.resolution();
+  if (height) *height = mid;
+  octo::GridParams gp;
+  gp.up = up;
+  gp.band_min = mid - res / 2;
+  gp.band_max = mid + res / 2;
+  return octo::project_grid(map, gp);
+}
+
 ProcessReportData report_data(const pipeline::Inputs& in, const pipeline::Result& r,
                               const nlohmann::ordered_json& summary) {
   ProcessReportData d;
@@ -174,6 +190,7 @@ ProcessReportData report_data(const pipeline::Inputs& in, const pipeline::Result
     d.final_accuracy = r.final.eval->accuracy;
   d.grid = r.grid;
   d.up = r.final.planning.robot.up;
+  if (r.octomap) d.slice = report_slice(*r.octomap, d.trajectory, d.up, &d.slice_height);
   return d;
 }
 
@@ -188,6 +205,12 @@ std::string process_report_html(const ProcessReportData& d, const ReportParams& 
                     {"width", d.grid->width},
                     {"height", d.grid->height},
                     {"resolution", d.grid->resolution}};
+  if (d.slice && d.slice->width > 0)
+    data["slice"] = {{"src", png_uri(grid_image(*d.slice))},
+                     {"width", d.slice->width},
+                     {"height", d.slice->height},
+                     {"resolution", d.slice->resolution},
+                     {"at", d.slice_height}};
   const std::size_t total = (d.raw ? d.raw->size() : 0) + d.final.size() + d.removed.size();
   const std::size_t stride =
       std::max<std::size_t>(1, (total + p.max_viewer_points - 1) / p.max_viewer_points);

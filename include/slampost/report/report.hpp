@@ -43,9 +43,18 @@ struct ProcessReportData {
   Trajectory trajectory;               ///< the flown path (ground truth, else keyframes)
   std::vector<double> final_accuracy;  ///< per final point, with a reference (else empty)
   std::optional<octo::OccupancyGrid> grid;
+  /// A slice of the final octree one cell thick at the path's median height (report_slice).
+  std::optional<octo::OccupancyGrid> slice;
+  double slice_height = 0.0;
   UpAxis up = UpAxis::PosZ;        ///< the robot's up axis: the renders and viewer follow it
   std::vector<std::string> notes;  ///< what could not be shown, in words
 };
+
+/// The final octree's cells one cell thick about the median height of `path` (along `up`), seen
+/// from above as a grid: what an aerial robot meets at its usual height. Empty (width 0) when the
+/// octree has no cell there.
+octo::OccupancyGrid report_slice(const octo::OccupancyMap& map, const Trajectory& path, UpAxis up,
+                                 double* height = nullptr);
 
 /// The data of a finished run (the raw map as `raw`, aligned; the path the planner used).
 ProcessReportData report_data(const pipeline::Inputs& inputs, const pipeline::Result& result,
