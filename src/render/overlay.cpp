@@ -102,7 +102,15 @@ void draw_scale_bar(RenderResult& r, const std::string& units) {
 
 }  // namespace detail
 
+namespace {
+/// stb_image_write's deflate effort (its default is 8): level 4 writes a render several times
+/// faster for files a few percent larger. Set once, before main, in the one copy of stb that
+/// slampost compiles.
+const int kPngLevel = (stbi_write_png_compression_level = 4);
+}  // namespace
+
 std::string encode_png(const Image& image) {
+  (void)kPngLevel;
   if (image.width <= 0 || image.height <= 0 ||
       image.rgb.size() != static_cast<std::size_t>(image.width) * image.height * 3)
     throw ParameterError("encode_png: the image's size does not match its pixels");

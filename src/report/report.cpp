@@ -36,15 +36,46 @@ std::string base64(const void* data, std::size_t n) {
   return out;
 }
 
-std::string png_uri(const render::Image& im) {
+/// Large strings (base64 data) kept out of the JSON serializer, which would check every
+/// character for escapes: the JSON holds a placeholder, replaced after dump(). Base64 and data
+/// URIs need no escaping in JSON.
+class Blobs {
+ public:
+  std::string put(std::string s) {
+    v_.push_back(std::move(s));
+    return "@@slampost-blob-" + std::to_string(v_.size() - 1) + "@@";
+  }
+  std::string fill(const std::string& dumped) const {
+    std::string out;
+    std::size_t size = dumped.size();
+    for (const auto& b : v_) size += b.size();
+    out.reserve(size);
+    const std::string key = "@@slampost-blob-";
+    std::size_t at = 0;
+    for (std::size_t p; (p = dumped.find(key, at)) != std::string::npos;) {
+      const std::size_t end = dumped.find("@@", p + key.size());
+      out.append(dumped, at, p - at);
+      out += v_[std::stoul(dumped.substr(p + key.size(), end - p - key.size()))];
+      at = end + 2;
+    }
+    out.append(dumped, at, std::string::npos);
+    return out;
+  }
+
+ private:
+  std::vector<std::string> v_;
+};
+
+std::string png_uri(const render::Image& im, Blobs& blobs) {
   const std::string png = render::encode_png(im);
-  return "data:image/png;base64," + base64(png.data(), png.size());
+  return blobs.put("data:image/png;base64," + base64(png.data(), png.size()));
 }
 
 /// A cloud for the viewer: every `stride`-th point, positions quantised to 16 bits over its box,
 /// and optionally a per-point value quantised to 16 bits over [0, value_max].
 json viewer_cloud(const std::string& name, const PointCloud& c, std::size_t stride,
-                  const std::string& color, const std::vector<double>* values = nullptr) {
+                  const std::string& color, Blobs& blobs,
+                  const std::vector<double>* values = nullptr) {
   json j = {{"name", name}, {"color", color}, {"points", c.size()}};
   std::vector<std::uint16_t> q;
   std::vector<std::uint16_t> v;
@@ -60,19 +91,20 @@ json viewer_cloud(const std::string& name, const PointCloud& c, std::size_t stri
   for (std::size_t i = 0; i < c.size(); i += stride) {
     for (int a = 0; a < 3; ++a) {
       const float t = (c.positions[i][a] - lo[a]) / ext[a];
-      q.push_back(static_cast<std::uint16_t>(std::lround(std::clamp(t, 0.0f, 1.0f) * 65535.0f)));
+      q.push_back(static_cast<std::uint16_t>(std::clamp(t, 0.0f, 1.0f) * 65535.0f + 0.5f));
     }
     if (values)
       v.push_back(static_cast<std::uint16_t>(
-          std::lround(vmax > 0 ? std::clamp((*values)[i] / vmax, 0.0, 1.0) * 65535.0 : 0.0)));
+          vmax > 0 ? std::clamp((*values)[i] / vmax, 0.0, 1.0) * 65535.0 + 0.5 : 0.0));
   }
   j["shown"] = q.size() / 3;
   j["min"] = {lo.x(), lo.y(), lo.z()};
   j["max"] = {hi.x(), hi.y(), hi.z()};
-  j["q"] = base64(q.data(), q.size() * sizeof(std::uint16_t));  // little endian, as the page reads
+  // Little endian, as the page reads it.
+  j["q"] = blobs.put(base64(q.data(), q.size() * sizeof(std::uint16_t)));
   if (values) {
     j["value_max"] = vmax;
-    j["values"] = base64(v.data(), v.size() * sizeof(std::uint16_t));
+    j["values"] = blobs.put(base64(v.data(), v.size() * sizeof(std::uint16_t)));
   }
   return j;
 }
@@ -93,7 +125,7 @@ render::Image grid_image(const octo::OccupancyGrid& g) {
   return im;
 }
 
-json renders(const ProcessReportData& d, const ReportParams& p) {
+json renders(const ProcessReportData& d, const ReportParams& p, Blobs& blobs) {
   json out = json::array();
   const Trajectory* path = d.trajectory.empty() ? nullptr : &d.trajectory;
   auto shot = [&](const std::string& title, render::View view, std::vector<render::Layer> layers,
@@ -107,7 +139,7 @@ json renders(const ProcessReportData& d, const ReportParams& p) {
     rp.bar_label = label;
     rp.up = d.up;
     rp.parallel = p.parallel;
-    out.push_back({{"title", title}, {"src", png_uri(render::render(rp).image)}});
+    out.push_back({{"title", title}, {"src", png_uri(render::render(rp).image, blobs)}});
   };
   render::Layer grey{nullptr, render::ColorMode::Fixed, "", {150, 150, 150}, -1};
   render::Layer red{&d.removed, render::ColorMode::Fixed, "", {220, 30, 30}, 1};
@@ -199,14 +231,15 @@ std::string process_report_html(const ProcessReportData& d, const ReportParams& 
   json data;
   data["summary"] = d.summary;
   data["notes"] = d.notes;
-  data["renders"] = renders(d, p);
+  Blobs blobs;
+  data["renders"] = renders(d, p, blobs);
   if (d.grid && d.grid->width > 0)
-    data["grid"] = {{"src", png_uri(grid_image(*d.grid))},
+    data["grid"] = {{"src", png_uri(grid_image(*d.grid), blobs)},
                     {"width", d.grid->width},
                     {"height", d.grid->height},
                     {"resolution", d.grid->resolution}};
   if (d.slice && d.slice->width > 0)
-    data["slice"] = {{"src", png_uri(grid_image(*d.slice))},
+    data["slice"] = {{"src", png_uri(grid_image(*d.slice), blobs)},
                      {"width", d.slice->width},
                      {"height", d.slice->height},
                      {"resolution", d.slice->resolution},
@@ -215,11 +248,11 @@ std::string process_report_html(const ProcessReportData& d, const ReportParams& 
   const std::size_t stride =
       std::max<std::size_t>(1, (total + p.max_viewer_points - 1) / p.max_viewer_points);
   json clouds = json::array();
-  if (d.raw) clouds.push_back(viewer_cloud("raw", *d.raw, stride, "#969696"));
+  if (d.raw) clouds.push_back(viewer_cloud("raw", *d.raw, stride, "#969696", blobs));
   clouds.push_back(
-      viewer_cloud("final", d.final, stride, "#3060c0",
+      viewer_cloud("final", d.final, stride, "#3060c0", blobs,
                    d.final_accuracy.size() == d.final.size() ? &d.final_accuracy : nullptr));
-  clouds.push_back(viewer_cloud("removed", d.removed, stride, "#dc1e1e"));
+  clouds.push_back(viewer_cloud("removed", d.removed, stride, "#dc1e1e", blobs));
   data["clouds"] = clouds;
   data["view"] = view_box(d);
   data["up"] = {{"axis", up_index(d.up)}, {"sign", up_sign(d.up)}};
@@ -231,7 +264,7 @@ std::string process_report_html(const ProcessReportData& d, const ReportParams& 
     path.push_back({q.x(), q.y(), q.z()});
   }
   data["trajectory"] = path;
-  return detail::page(data.dump());
+  return detail::page(blobs.fill(data.dump()));
 }
 
 }  // namespace slampost::report
