@@ -334,10 +334,13 @@ OccupancyMap OccupancyMap::parse(std::string_view bytes, std::string_view source
   std::istringstream is{std::string(head) + std::string(bytes.substr(data, end - data)),
                         std::ios::binary};
   if (bt) {
+    // The header is checked: liboctomap reads the node data only (its readBinary would print
+    // the tree type on stderr, and the library never prints).
     OccupancyParams p;
-    p.resolution = 1.0;
+    p.resolution = res;
     OccupancyMap m(p);
-    if (!m.impl_->tree.readBinary(is))
+    std::istringstream data_only{std::string(bytes.substr(data, end - data)), std::ios::binary};
+    if (!m.impl_->tree.readBinaryData(data_only) || m.impl_->tree.size() != nodes)
       throw InputError(src + ": not a readable OctoMap binary (.bt) file");
     return m;
   }
