@@ -179,7 +179,7 @@ if (D.slice) {
   si.width = Math.min(1200, D.slice.width * Math.max(1, Math.floor(900 / Math.max(D.slice.width, D.slice.height))));
   ss.appendChild(si);
 }
-document.getElementById('footer').textContent = 'slampost report; three.js and Chart.js embedded from Debian (' + D.assets + ').';
+document.getElementById('footer').textContent = 'slampost report; three.js (MIT licence, the three.js authors) and Chart.js (MIT licence, Chart.js contributors) embedded from Debian (' + D.assets + ').';
 
 // The 3D viewer (three.js).
 function decode(b64) { var s = atob(b64); var u = new Uint8Array(s.length); for (var i = 0; i < s.length; ++i) u[i] = s.charCodeAt(i); return new Uint16Array(u.buffer); }
@@ -366,7 +366,7 @@ plot('F-score per dataset at tau ' + num(S.tau), {type: 'line', data: {labels: d
   {label: 'raw map', data: S.per_dataset.map(function (p) { return p.raw_fscore; }), borderColor: '#888', backgroundColor: '#888'},
   {label: 'best combination', data: S.per_dataset.map(function (p) { return p.best_fscore; }), borderColor: '#3060c0', backgroundColor: '#3060c0'}]},
   options: {scales: {y: {min: 0, max: 1, title: {display: true, text: 'F-score'}}}}});
-document.getElementById('footer').textContent = 'slampost sweep report; Chart.js embedded from Debian (' + D.assets + ').';
+document.getElementById('footer').textContent = 'slampost sweep report; Chart.js (MIT licence, Chart.js contributors) embedded from Debian (' + D.assets + ').';
 
 window.addEventListener('load', function () {
   if (location.hash !== '#selftest') return;
