@@ -1,7 +1,8 @@
 # Embeds JavaScript files into a generated C++ source, as functions returning std::string_view
 # (the report's libraries: Debian's libjs-three and libjs-chart.js). Each file becomes raw string
-# literals of at most 60,000 characters; a file holding the raw-string delimiter or "</script"
-# (which would end the page's script element) stops the build.
+# literals of at most 60,000 characters; a file holding the raw-string delimiter, "<script",
+# "</script" or "<!--" in any case (which could end or confuse the page's script element) stops
+# the build.
 #   slampost_embed_assets(OUTPUT file.cpp NAMESPACE ns ASSETS fn1 path1 fn2 path2 ...)
 function(slampost_embed_assets)
   cmake_parse_arguments(E "" "OUTPUT;NAMESPACE;VERSIONS" "ASSETS" ${ARGN})
@@ -14,9 +15,13 @@ function(slampost_embed_assets)
     list(GET E_ASSETS ${j} path)
     file(READ "${path}" content)
     string(FIND "${content}" ")sjs\"" bad)
-    string(FIND "${content}" "</script" bad2)
-    if(NOT bad EQUAL -1 OR NOT bad2 EQUAL -1)
-      message(FATAL_ERROR "${path}: holds )sjs\" or </script and cannot be embedded as is")
+    string(TOLOWER "${content}" lower)
+    string(FIND "${lower}" "</script" bad2)
+    string(FIND "${lower}" "<!--" bad3)
+    string(FIND "${lower}" "<script" bad4)
+    if(NOT bad EQUAL -1 OR NOT bad2 EQUAL -1 OR NOT bad3 EQUAL -1 OR NOT bad4 EQUAL -1)
+      message(FATAL_ERROR "${path}: holds )sjs\", <script, </script or <!-- (any case) and "
+                          "cannot be embedded in a script element as is")
     endif()
     string(LENGTH "${content}" len)
     set(out "${out}\nstd::string_view ${fn}() {\n  static const std::string s = std::string(")

@@ -317,6 +317,15 @@ TEST(Pipeline, MetricRobotLeavesNoFalseObstacleOnTheFlownPath) {
   EXPECT_EQ(r.final.planning.blocked_positions, 0u);
 }
 
+TEST(Pipeline, ARobotOfRadiusZeroStillGetsThePlannersCheck) {
+  pipeline::Config cfg = pipeline::default_config();
+  cfg.robot.radius = {0.0, false};
+  const pipeline::Result r = pipeline::run(lab_inputs(), cfg);
+  ASSERT_TRUE(r.raw.plans && r.final.plans);
+  EXPECT_GE(r.final.plans->colliding, 0);
+  EXPECT_EQ(r.final.plans->plans.size(), 10u);
+}
+
 TEST(Pipeline, AChainThatRemovesEveryPointStillScoresTheRawMap) {
   // The raw map's octree and figures need no final point: the resolution comes from the raw
   // map's spacing.

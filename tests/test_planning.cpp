@@ -233,7 +233,10 @@ TEST(Planning, PairsAreFarEnoughApartDeterministicAndPreferred) {
     EXPECT_NEAR(p.flown_length, std::abs(s[p.goal] - s[p.start]), 1e-9);
   }
   const auto b = planning::choose_pairs(path, pp);
-  for (std::size_t k = 0; k < a.size(); ++k) EXPECT_EQ(a[k].start, b[k].start);
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    EXPECT_EQ(a[k].start, b[k].start);
+    EXPECT_EQ(a[k].goal, b[k].goal);
+  }
   // A preference is honoured when a candidate meets it.
   const auto c =
       planning::choose_pairs(path, pp, [](std::size_t x, std::size_t y) { return y > x; });
@@ -260,5 +263,27 @@ TEST(Planning, FlownClearanceSkipsGapsInTheRecord) {
   EXPECT_THROW(truth.path_clearance(path, 1.0, 0.0), ParameterError);
 }
 
+}  // namespace
+}  // namespace slampost
+
+namespace slampost {
+namespace {
+TEST(Planning, AnEmptyGridIsUnknownEverywhere) {
+  const octo::OccupancyGrid g;  // no cell: every state is in unknown space
+  const RobotModel robot{RobotType::Ground, 0.2, 1.0, 0.5, 0.1, UpAxis::PosZ};
+  Trajectory path;
+  for (int i = 0; i <= 20; ++i)
+    path.push_back(0.1 * i, Eigen::Vector3d(-1.0 + 0.1 * i, 0, 0.5),
+                   Eigen::Quaterniond::Identity());
+  planning::PlannerParams p;
+  p.lo = Eigen::Vector3d(-2, -2, -1);
+  p.hi = Eigen::Vector3d(2, 2, 1);
+  const auto free = planning::plan_in_grid(g, path, {{0, 20, 2}}, robot, 0.0, p);
+  ASSERT_TRUE(free.plans[0].found) << free.plans[0].status;
+  EXPECT_NEAR(free.plans[0].length, 2.0, 1e-9);  // straight: nothing is in the way
+  p.unknown = planning::UnknownSpace::Occupied;
+  const auto blocked = planning::plan_in_grid(g, path, {{0, 20, 2}}, robot, 0.0, p);
+  EXPECT_EQ(blocked.plans[0].status, "Invalid start state");
+}
 }  // namespace
 }  // namespace slampost

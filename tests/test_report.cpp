@@ -7,7 +7,9 @@
 #include <iterator>
 #include <nlohmann/json.hpp>
 
+#include "slampost/io/cloud_io.hpp"
 #include "slampost/io/file.hpp"
+#include "slampost/io/trajectory_io.hpp"
 #include "slampost/report/report.hpp"
 #include "slampost/sim/simulator.hpp"
 #include "test_util.hpp"
@@ -206,4 +208,76 @@ TEST(Report, SweepReportOpensInChromiumWithTheTableParetoFrontAndPlots) {
       << out;
   EXPECT_EQ(bytes(dir / "again.html"), html);
   EXPECT_THROW(report::sweep_report_html({}, nlohmann::ordered_json::object()), InputError);
+}
+
+TEST(Report, NoTextOfTheDataCanEndItsScriptOrForgeABlob) {
+  // Notes and summary strings that would close the data's script element, open a comment in
+  // it, or look like the page's own placeholders: the data block holds no "<" and reads back
+  // exactly.
+  report::ProcessReportData d;
+  d.final.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 1}};
+  d.notes = {"</script><script>alert(1)</script>",
+             "<!--<script>",
+             "\"\\u0001blob-0\\u0001\"",
+             std::string("\x01") + "blob-7\x01",
+             "@@slampost-blob-0@@",
+             std::string("{\"\x01") + "blob\":0}"};
+  d.summary = {
+      {"config", "</SCRIPT>"}, {"stages", nlohmann::ordered_json::array()}, {"warnings", {"<!--"}}};
+  const std::string html = report::process_report_html(d);
+  const std::string open = "<script type=\"application/json\" id=\"data\">";
+  const auto a = html.find(open) + open.size();
+  const auto b = html.find("</script>", a);
+  const std::string block = html.substr(a, b - a);
+  EXPECT_EQ(block.find('<'), std::string::npos);
+  const auto j = nlohmann::json::parse(block);
+  EXPECT_EQ(j["notes"].get<std::vector<std::string>>(), d.notes);
+  EXPECT_EQ(j["summary"]["config"], "</SCRIPT>");
+  // The clouds' data survived the placeholders around them.
+  EXPECT_EQ(j["clouds"][0]["name"], "final");
+  EXPECT_EQ(j["clouds"][0]["shown"].get<int>(), 3);
+  EXPECT_EQ(j["clouds"][0]["q"].get<std::string>().size(), 24u);  // 18 bytes in base64
+}
+
+TEST(Report, FromDirReadsRelativeInputsWithTheirFormatsAgainFromAnywhere) {
+  // process runs in the data's folder with relative paths and a KITTI ground truth with a times
+  // file; report_data_from_dir, called from elsewhere, finds every input and aligns the raw map
+  // as the run did.
+  const auto dir = test::temp_dir();
+  sim::SimParams p = sim::preset("lab-flight");
+  p.seed = 3;
+  const sim::SimResult sr = sim::simulate(p);
+  sim::write_sim_outputs(dir / "sim", sr);
+  const Trajectory& gt = sr.groundtruth;
+  std::string times;
+  for (const double t : gt.stamps) times += std::to_string(t) + "\n";
+  io::write_file_atomic(dir / "times.txt", times);
+  io::write_trajectory(dir / "gt.txt", gt, io::TrajectoryFormat::Kitti);
+  const std::string cmd = "cd " + dir.string() + " && " + SLAMPOST_CLI +
+                          " process --map sim/map.ply --keyframes sim/keyframes.txt --gt gt.txt"
+                          " --gt-format kitti --gt-times times.txt --plans 0 --no-report -q"
+                          " --out out";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const report::ProcessReportData d = report::report_data_from_dir(dir / "out");
+  EXPECT_TRUE(d.notes.empty()) << d.notes.front();
+  ASSERT_TRUE(d.raw);
+  EXPECT_EQ(d.trajectory.size(), gt.size());
+  EXPECT_TRUE(d.trajectory.has_stamps());  // read with its times file
+  // The raw map as the pipeline aligns it.
+  pipeline::Inputs in;
+  in.map = io::read_cloud(dir / "sim" / "map.ply").cloud;
+  in.keyframes = io::read_trajectory(dir / "sim" / "keyframes.txt").trajectory;
+  io::TrajectoryReadOptions o;
+  o.format = io::TrajectoryFormat::Kitti;
+  o.kitti_times = dir / "times.txt";
+  in.groundtruth = io::read_trajectory(dir / "gt.txt", o).trajectory;
+  pipeline::Config cfg = pipeline::default_config();
+  cfg.planner.pairs = 0;
+  const pipeline::Result r = pipeline::run(in, cfg);
+  ASSERT_EQ(d.raw->size(), r.raw_map.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < r.raw_map.size(); ++i)
+    worst =
+        std::max(worst, static_cast<double>((d.raw->positions[i] - r.raw_map.positions[i]).norm()));
+  EXPECT_LT(worst, 1e-5);
 }

@@ -67,7 +67,7 @@ int run_process(const Globals& g, ProcessArgs& a) {
        {&a.keyframes, &a.gt, &a.reference, &a.config, &a.keyframes_times, &a.gt_times})
     if (!s->empty()) inputs.emplace_back(*s);
   for (const char* name : {"map.ply", "removed.ply", "map.bt", "map.ot", "map.pgm", "map.yaml",
-                           "paths.json", "summary.json"})
+                           "paths.json", "report.html", "summary.json"})
     io::ensure_not_input(out / name, inputs);
 
   const auto t0 = std::chrono::steady_clock::now();
@@ -123,12 +123,25 @@ int run_process(const Globals& g, ProcessArgs& a) {
   }
   if (r.grid) octo::write_grid(*r.grid, out / "map.yaml", inputs);
   const bool planned = r.raw.plans || r.final.plans;
-  if (planned) io::write_file_atomic(out / "paths.json", pipeline::paths_json(r).dump(1) + "\n");
+  if (planned)
+    io::write_file_atomic(out / "paths.json", pipeline::paths_json(r).dump(1) + "\n");
+  else if (fs::exists(out / "paths.json"))
+    fs::remove(out / "paths.json");  // an earlier run's plans are not this run's
   json j = pipeline::summary_json(r, cfg);
-  j["input"] = {{"map", a.map}, {"points", in.map.size()}, {"keyframes", in.keyframes.size()}};
-  if (!a.keyframes.empty()) j["input"]["keyframes_file"] = a.keyframes;
-  if (in.groundtruth) j["input"]["groundtruth"] = a.gt;
-  if (in.reference) j["input"]["reference"] = a.reference;
+  // Inputs as absolute paths with their formats, so that `slampost report` finds and reads
+  // them again from anywhere.
+  auto abs = [](const std::string& p) { return fs::absolute(p).lexically_normal().string(); };
+  j["input"] = {{"map", abs(a.map)}, {"points", in.map.size()}, {"keyframes", in.keyframes.size()}};
+  auto trajectory_input = [&](const char* key, const std::string& file, const std::string& format,
+                              const std::string& times) {
+    if (file.empty()) return;
+    j["input"][key] = abs(file);
+    j["input"][std::string(key) + "_format"] = format.empty() ? a.format : format;
+    if (!times.empty()) j["input"][std::string(key) + "_times"] = abs(times);
+  };
+  trajectory_input("keyframes_file", a.keyframes, a.keyframes_format, a.keyframes_times);
+  if (in.groundtruth) trajectory_input("groundtruth", a.gt, a.gt_format, a.gt_times);
+  if (in.reference) j["input"]["reference"] = abs(a.reference);
   j["outputs"] = {{"map", (out / "map.ply").string()}, {"removed", (out / "removed.ply").string()}};
   if (r.octomap)
     j["outputs"]["bt"] = (out / "map.bt").string(), j["outputs"]["ot"] = (out / "map.ot").string();
@@ -136,6 +149,8 @@ int run_process(const Globals& g, ProcessArgs& a) {
   if (planned) j["outputs"]["paths"] = (out / "paths.json").string();
   if (!a.no_report) j["outputs"]["report"] = (out / "report.html").string();
   j["seconds_total"] = since(t0);
+  // The summary first: a report that fails leaves it in place.
+  io::write_file_atomic(out / "summary.json", j.dump(2) + "\n");
   if (!a.no_report) {
     report::ReportParams rp;
     rp.parallel = par;
@@ -144,8 +159,8 @@ int run_process(const Globals& g, ProcessArgs& a) {
     io::write_file_atomic(out / "report.html", html);
     j["seconds_report"] = since(tr);
     j["report_bytes"] = html.size();
+    io::write_file_atomic(out / "summary.json", j.dump(2) + "\n");
   }
-  io::write_file_atomic(out / "summary.json", j.dump(2) + "\n");
 
   // The before/after table.
   std::string t = "\n                          raw map     processed\n";

@@ -260,7 +260,7 @@ octo::GridParams ground_band(const RobotModel& robot, const Trajectory& path) {
 
 /// Whether run() will make the planner's check (PlannerStage): with the octree and a path.
 bool plans(const Config& cfg, const Inputs& in) {
-  return cfg.octomap.enabled && cfg.planner.enabled && cfg.planner.pairs > 0 &&
+  return cfg.octomap.enabled && cfg.planner.enabled && cfg.planner.pairs > 0 && !in.map.empty() &&
          (in.groundtruth ? !in.groundtruth->empty() : !in.keyframes.empty());
 }
 
@@ -282,7 +282,7 @@ void planner_phase(const Config& cfg, const Trajectory& path, const RobotContext
   }
   // The truth's radius: the robot's, or less where the flown path itself came closer to the
   // reference (the robot model is then larger than the space it flew through), less half a cell.
-  const double step = std::min(res, robot.radius) / 2;
+  const double step = (robot.radius > 0 ? std::min(res, robot.radius) : res) / 2;
   std::optional<planning::Truth> truth;
   double flown_clearance = -1, truth_radius = robot.radius;
   if (truth_points) {
@@ -291,6 +291,8 @@ void planner_phase(const Config& cfg, const Trajectory& path, const RobotContext
     // Less half a cell: the octree places an obstacle no more precisely than within its cell.
     truth_radius = std::max(0.0, std::min(robot.radius, flown_clearance) - res / 2);
   }
+  // No reference point in reach (a ground robot's empty band): nothing to record.
+  if (!std::isfinite(flown_clearance)) flown_clearance = -1;
   planning::PairParams pp;
   pp.pairs = pc.pairs;
   pp.seed = pc.seed;
@@ -335,7 +337,7 @@ void planner_phase(const Config& cfg, const Trajectory& path, const RobotContext
   s.parameters = {{"pairs", static_cast<double>(pairs.size())},
                   {"max_iterations", static_cast<double>(pc.max_iterations)},
                   {"unknown_occupied", pc.unknown == planning::UnknownSpace::Occupied ? 1.0 : 0.0}};
-  if (truth)
+  if (truth && flown_clearance >= 0)
     s.parameters.insert(s.parameters.end(),
                         {{"flown_clearance", flown_clearance}, {"truth_radius", truth_radius}});
   r.stages.push_back(s);
@@ -467,6 +469,7 @@ nlohmann::ordered_json summary_json(const Result& r, const Config& cfg) {
   using json = nlohmann::ordered_json;
   json j;
   j["config"] = cfg.source;
+  j["up"] = std::string(to_string(cfg.robot.up));  // the world's up axis (the robot's)
   if (r.alignment) {
     const auto& a = *r.alignment;
     j["alignment"] = {{"method", std::string(align::to_string(a.alignment.method))},
@@ -599,7 +602,8 @@ nlohmann::ordered_json paths_json(const Result& r) {
                  {"seconds", p.seconds}};
       if (p.collides_truth >= 0) {
         jp["collides_with_truth"] = p.collides_truth == 1;
-        jp["truth_clearance"] = p.truth_clearance;
+        // +inf (no reference point in reach) is left out: JSON has no infinity.
+        if (std::isfinite(p.truth_clearance)) jp["truth_clearance"] = p.truth_clearance;
       }
       jp["waypoints"] = w;
       plans.push_back(jp);

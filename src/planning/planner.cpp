@@ -125,7 +125,7 @@ Plan plan_one(const Problem& pr, const double* a, const double* b, std::uint64_t
   });
   const auto si = ss.getSpaceInformation();
   si->setStateValidityCheckingResolution(
-      std::clamp(pr.motion_step / space->getMaximumExtent(), 1e-9, 1.0));
+      std::clamp(pr.motion_step / space->getMaximumExtent(), 1e-9, 0.5));  // OMPL refuses ~1
   auto planner = std::make_shared<og::RRTConnect>(si);
   planner->setNearestNeighbors<ompl::NearestNeighborsLinear>();
   ss.setPlanner(planner);
@@ -223,19 +223,21 @@ VoxelTable voxel_table(const octo::OccupancyMap& map, const Eigen::Vector3d& lo,
                          ", more than " + std::to_string(max_cells) +
                          ": use a coarser octomap resolution");
   t.s.assign(static_cast<std::size_t>(cells), 0);
-  map.for_each_leaf(
-      lo - Eigen::Vector3d::Constant(pad), hi + Eigen::Vector3d::Constant(pad),
-      [&](const octo::Leaf& l) {
-        const std::uint8_t v = l.occupied ? 2 : 1;
-        for (unsigned dz = 0; dz < l.span; ++dz)
-          for (unsigned dy = 0; dy < l.span; ++dy)
-            for (unsigned dx = 0; dx < l.span; ++dx) {
-              const long x = l.key[0] + dx - t.k0[0], y = l.key[1] + dy - t.k0[1],
-                         z = l.key[2] + dz - t.k0[2];
-              if (x < 0 || y < 0 || z < 0 || x >= t.n[0] || y >= t.n[1] || z >= t.n[2]) continue;
-              t.s[static_cast<std::size_t>((z * t.n[1] + y) * t.n[0] + x)] = v;
-            }
-      });
+  map.for_each_leaf(lo - Eigen::Vector3d::Constant(pad), hi + Eigen::Vector3d::Constant(pad),
+                    [&](const octo::Leaf& l) {
+                      const std::uint8_t v = l.occupied ? 2 : 1;
+                      // The leaf's cells inside the table only (a pruned leaf can be far larger).
+                      long a[3], b[3];
+                      for (int k = 0; k < 3; ++k) {
+                        const long key = l.key[static_cast<std::size_t>(k)];
+                        a[k] = std::max<long>(0, key - t.k0[k]);
+                        b[k] = std::min<long>(t.n[k], key + static_cast<long>(l.span) - t.k0[k]);
+                      }
+                      for (long z = a[2]; z < b[2]; ++z)
+                        for (long y = a[1]; y < b[1]; ++y)
+                          for (long x = a[0]; x < b[0]; ++x)
+                            t.s[static_cast<std::size_t>((z * t.n[1] + y) * t.n[0] + x)] = v;
+                    });
   return t;
 }
 

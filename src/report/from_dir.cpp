@@ -62,9 +62,8 @@ ProcessReportData report_data_from_dir(const std::filesystem::path& dir, const P
   }
   const json& s = d.summary;
   const Transform t = transform_of(s);
-  if (s.contains("final") && s["final"].contains("planning") &&
-      s["final"]["planning"]["robot"].contains("up"))
-    d.up = up_axis_from_string(s["final"]["planning"]["robot"]["up"].get<std::string>());
+  if (s.contains("up") && s["up"].is_string())
+    d.up = up_axis_from_string(s["up"].get<std::string>());
   for (const char* f : {"map.ply", "removed.ply"})
     if (!std::filesystem::exists(dir / f)) throw InputError((dir / f).string() + ": missing");
   d.final = io::read_cloud(dir / "map.ply").cloud;
@@ -83,12 +82,21 @@ ProcessReportData report_data_from_dir(const std::filesystem::path& dir, const P
     for (auto& q : raw.positions) q = t.apply(q.cast<double>()).cast<float>();
     d.raw = std::move(raw);
   }
+  // The trajectory as `process` read it: its format and times file, as the summary records.
+  auto read_as = [&](const char* key, const std::string& file) {
+    io::TrajectoryReadOptions o;
+    const std::string fk = std::string(key) + "_format", tk = std::string(key) + "_times";
+    if (s["input"].contains(fk))
+      o.format = io::trajectory_format_from_string(s["input"][fk].get<std::string>());
+    if (s["input"].contains(tk)) o.kitti_times = s["input"][tk].get<std::string>();
+    return io::read_trajectory(file, o).trajectory;
+  };
   try {
     if (const std::string g = optional_input("groundtruth", "the ground truth"); !g.empty()) {
-      d.trajectory = io::read_trajectory(g).trajectory;
+      d.trajectory = read_as("groundtruth", g);
     } else if (const std::string k = optional_input("keyframes_file", "the keyframes");
                !k.empty()) {
-      d.trajectory = io::read_trajectory(k).trajectory;
+      d.trajectory = read_as("keyframes_file", k);
       for (auto& q : d.trajectory.positions) q = t.apply(q);
     }
   } catch (const Error& e) {

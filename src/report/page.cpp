@@ -189,7 +189,11 @@ function ramp(t) {  // blue - green - yellow, as the renders' colour map
   return [0, 1, 2].map(function (k) { return stops[i][k] * (1 - f) + stops[i + 1][k] * f; });
 }
 var canvas = document.getElementById('viewer');
-var renderer = new THREE.WebGLRenderer({canvas: canvas, antialias: false, preserveDrawingBuffer: true});
+var renderer = null;
+try { renderer = new THREE.WebGLRenderer({canvas: canvas, antialias: false, preserveDrawingBuffer: true}); }
+catch (e) { document.getElementById('viewer-note').textContent = 'no WebGL in this browser: the 3D viewer is off (' + e.message + ')'; }
+if (renderer) viewer(renderer);
+function viewer(renderer) {
 renderer.setPixelRatio(1);
 renderer.setClearColor(0xffffff, 1);
 var w = canvas.clientWidth || 960, h = canvas.clientHeight || 620;
@@ -271,14 +275,19 @@ window.addEventListener('resize', function () {
 });
 colour();
 draw();
+window.__draw = draw;
+}
 
 // The self-test (#selftest): what a browser saw, as JSON.
 window.addEventListener('load', function () {
   if (location.hash !== '#selftest') return;
-  draw();
-  var gl = renderer.getContext(), W = gl.drawingBufferWidth, H = gl.drawingBufferHeight;
-  var px = new Uint8Array(W * H * 4); gl.readPixels(0, 0, W, H, gl.RGBA, gl.UNSIGNED_BYTE, px);
-  var ink = 0; for (var i = 0; i < W * H; ++i) if (px[4 * i] < 250 || px[4 * i + 1] < 250 || px[4 * i + 2] < 250) ++ink;
+  var ink = 0, W = 0, H = 0;
+  if (renderer) {
+    window.__draw();
+    var gl = renderer.getContext(); W = gl.drawingBufferWidth; H = gl.drawingBufferHeight;
+    var px = new Uint8Array(W * H * 4); gl.readPixels(0, 0, W, H, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    for (var i = 0; i < W * H; ++i) if (px[4 * i] < 250 || px[4 * i + 1] < 250 || px[4 * i + 2] < 250) ++ink;
+  }
   var imgs = Array.prototype.slice.call(document.images);
   var out = {errors: __st.errors, blocked: __st.blocked, viewer_pixels: W * H, viewer_share: ink / Math.max(1, W * H),
     charts: Object.keys(Chart.instances).length, images: imgs.length,
@@ -371,20 +380,25 @@ document.getElementById('footer').textContent = 'slampost sweep report; Chart.js
 window.addEventListener('load', function () {
   if (location.hash !== '#selftest') return;
   var out = {errors: __st.errors, blocked: __st.blocked, charts: Object.keys(Chart.instances).length,
-    images: document.images.length, images_decoded: document.images.length,
+    images: document.images.length,
+    images_decoded: Array.prototype.filter.call(document.images, function (im) { return im.complete && im.naturalWidth > 0; }).length,
     best_rows: document.querySelectorAll('#best tr').length, dataset_rows: document.querySelectorAll('#per-dataset tr').length};
   var pre = document.getElementById('selftest'); pre.textContent = JSON.stringify(out); pre.hidden = false;
 });
 })();
 )js";
 
-/// "</" becomes "<\/" so that no text inside a script element can close it.
+/// Every "<" of the JSON becomes \u003c (it can only stand inside a JSON string, where the
+/// escape means the same): no text of the data (a path, a warning, a dataset's name) can close
+/// the script element or start a comment in it.
 std::string escape_script(const std::string& s) {
   std::string out;
   out.reserve(s.size());
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    out += s[i];
-    if (s[i] == '<' && i + 1 < s.size() && s[i + 1] == '/') out += '\\';
+  for (const char c : s) {
+    if (c == '<')
+      out += "\\u003c";
+    else
+      out += c;
   }
   return out;
 }

@@ -37,27 +37,46 @@ std::string base64(const void* data, std::size_t n) {
 }
 
 /// Large strings (base64 data) kept out of the JSON serializer, which would check every
-/// character for escapes: the JSON holds a placeholder, replaced after dump(). Base64 and data
-/// URIs need no escaping in JSON.
+/// character for escapes. The JSON holds a placeholder object {"\u0001blob": N}, replaced after
+/// dump() by the N-th string in quotes (base64 and data URIs need no escaping). No text of the
+/// data can forge one: inside a JSON string every quote is escaped, so `{"` followed by the
+/// escaped control character only occurs where an object starts, and no object of the report's
+/// data has that key.
 class Blobs {
  public:
-  std::string put(std::string s) {
+  json put(std::string s) {
     v_.push_back(std::move(s));
-    return "@@slampost-blob-" + std::to_string(v_.size() - 1) + "@@";
+    return json{
+        {"\x01"
+         "blob",
+         v_.size() - 1}};  // "\x01blob" would read as \x01b
   }
   std::string fill(const std::string& dumped) const {
     std::string out;
     std::size_t size = dumped.size();
     for (const auto& b : v_) size += b.size();
     out.reserve(size);
-    const std::string key = "@@slampost-blob-";
-    std::size_t at = 0;
+    const std::string key = "{\"\\u0001blob\":";
+    std::size_t at = 0, filled = 0;
     for (std::size_t p; (p = dumped.find(key, at)) != std::string::npos;) {
-      const std::size_t end = dumped.find("@@", p + key.size());
+      const std::size_t end = dumped.find('}', p);
+      const std::string digits =
+          end == std::string::npos ? "" : dumped.substr(p + key.size(), end - p - key.size());
+      if (digits.empty() || digits.size() > 9 ||
+          digits.find_first_not_of("0123456789") != std::string::npos ||
+          std::stoul(digits) >= v_.size())
+        throw ParameterError("report: a malformed data placeholder");  // unreachable
+      const std::size_t k = std::stoul(digits);
       out.append(dumped, at, p - at);
-      out += v_[std::stoul(dumped.substr(p + key.size(), end - p - key.size()))];
-      at = end + 2;
+      out += '"';
+      out += v_[k];
+      out += '"';
+      at = end + 1;
+      ++filled;
     }
+    if (filled != v_.size())
+      throw ParameterError("report: " + std::to_string(v_.size() - filled) +
+                           " data placeholders went missing");
     out.append(dumped, at, std::string::npos);
     return out;
   }
@@ -66,7 +85,7 @@ class Blobs {
   std::vector<std::string> v_;
 };
 
-std::string png_uri(const render::Image& im, Blobs& blobs) {
+json png_uri(const render::Image& im, Blobs& blobs) {
   const std::string png = render::encode_png(im);
   return blobs.put("data:image/png;base64," + base64(png.data(), png.size()));
 }
@@ -205,8 +224,9 @@ octo::OccupancyGrid report_slice(const octo::OccupancyMap& map, const Trajectory
   if (height) *height = mid;
   octo::GridParams gp;
   gp.up = up;
-  gp.band_min = mid - res / 2;
-  gp.band_max = mid + res / 2;
+  // One layer of cells: those whose height range holds mid (a band of a thousandth of a cell).
+  gp.band_min = mid - 1e-3 * res;
+  gp.band_max = mid;
   return octo::project_grid(map, gp);
 }
 
@@ -221,7 +241,9 @@ ProcessReportData report_data(const pipeline::Inputs& in, const pipeline::Result
   if (r.final.eval && r.final.eval->accuracy.size() == r.map.size())
     d.final_accuracy = r.final.eval->accuracy;
   d.grid = r.grid;
-  d.up = r.final.planning.robot.up;
+  // The world's up axis as the configuration gave it (also without an octree).
+  if (summary.contains("up") && summary["up"].is_string())
+    d.up = up_axis_from_string(summary["up"].get<std::string>());
   if (r.octomap) d.slice = report_slice(*r.octomap, d.trajectory, d.up, &d.slice_height);
   return d;
 }

@@ -1,4 +1,5 @@
 // The sweep report: every combination's mean over the datasets, with the sweep's summary.
+#include <algorithm>
 #include <map>
 
 #include "page.hpp"
@@ -28,20 +29,28 @@ std::string sweep_report_html(const std::vector<pipeline::Row>& table,
     if (!summary.contains(k))
       throw InputError(std::string("sweep summary: no '") + k + "' (not a sweep's summary.json)");
   const double tau = summary["tau"].get<double>();
-  // One entry per choice of every slot (the same across datasets), in combination order.
+  // One entry per combination of slot choices (the same across datasets), in combination order:
+  // combination c of dataset d is c = d * P + p, as the sweep's summary groups them.
+  std::size_t datasets = 0;
+  {
+    std::vector<std::string> seen;
+    for (const pipeline::Row& r : table)
+      if (std::find(seen.begin(), seen.end(), r.dataset) == seen.end()) seen.push_back(r.dataset);
+    datasets = seen.size();
+  }
+  const std::size_t P = datasets ? (table.size() + datasets - 1) / datasets : 1;
   struct Agg {
     std::size_t first = 0, n = 0;
+    std::string label;
     double points = 0, dev = 0, fs = 0, ch = 0;
   };
-  std::map<std::string, Agg> by_chain;
-  std::vector<std::string> order;
+  std::map<std::size_t, Agg> by_choice;
   for (const pipeline::Row& r : table) {
     if (!r.evaluated) continue;
-    const std::string key = chain_label(r.chain);
-    auto [it, fresh] = by_chain.try_emplace(key);
+    auto [it, fresh] = by_choice.try_emplace(r.combination % P);
     if (fresh) {
       it->second.first = r.combination;
-      order.push_back(key);
+      it->second.label = chain_label(r.chain);
     }
     Agg& a = it->second;
     ++a.n;
@@ -57,10 +66,9 @@ std::string sweep_report_html(const std::vector<pipeline::Row>& table,
   json c = {{"label", json::array()},  {"combination", json::array()},
             {"points", json::array()}, {"deviation_pct", json::array()},
             {"fscore", json::array()}, {"chamfer", json::array()}};
-  for (const std::string& k : order) {
-    const Agg& a = by_chain.at(k);
+  for (const auto& [p, a] : by_choice) {
     const double n = static_cast<double>(a.n);
-    c["label"].push_back(k);
+    c["label"].push_back(a.label);
     c["combination"].push_back(a.first);
     c["points"].push_back(a.points / n);
     c["deviation_pct"].push_back(a.dev / n);

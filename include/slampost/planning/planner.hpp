@@ -114,7 +114,7 @@ struct PlanReport {
   long colliding = -1;
   /// Mean over found plans of length / flown_length (0 when none is found).
   double mean_length_ratio = 0.0;
-  double seconds = 0.0;  ///< all plans (wall clock; the one figure that varies between runs)
+  double seconds = 0.0;  ///< all plans (wall clock; it and Plan::seconds vary between runs)
   UnknownSpace unknown = UnknownSpace::Free;
 };
 

@@ -43,14 +43,14 @@ struct ProcessReportData {
   Trajectory trajectory;               ///< the flown path (ground truth, else keyframes)
   std::vector<double> final_accuracy;  ///< per final point, with a reference (else empty)
   std::optional<octo::OccupancyGrid> grid;
-  /// A slice of the final octree one cell thick at the path's median height (report_slice).
+  /// The final octree's layer of cells at the path's median height (report_slice).
   std::optional<octo::OccupancyGrid> slice;
   double slice_height = 0.0;
   UpAxis up = UpAxis::PosZ;        ///< the robot's up axis: the renders and viewer follow it
   std::vector<std::string> notes;  ///< what could not be shown, in words
 };
 
-/// The final octree's cells one cell thick about the median height of `path` (along `up`), seen
+/// The final octree's layer of cells that holds the median height of `path` (along `up`), seen
 /// from above as a grid: what an aerial robot meets at its usual height. Empty (width 0) when the
 /// octree has no cell there.
 octo::OccupancyGrid report_slice(const octo::OccupancyMap& map, const Trajectory& path, UpAxis up,
@@ -74,7 +74,8 @@ std::string process_report_html(const ProcessReportData& data, const ReportParam
 /// type and overall), every combination's mean over the datasets plotted as deviation % against
 /// map points with the Pareto front (hover names the combination and its parameters), deviation
 /// and F-score per dataset for the raw map and the best combination, and the computations the
-/// sweep shared. `summary` is pipeline::summary_json's object. Throws InputError for a summary
+/// sweep shared. `table` is the sweep's final table (every combination, as final_table gives);
+/// `summary` is pipeline::summary_json's object. Throws InputError for a summary
 /// without the sweep's sections.
 std::string sweep_report_html(const std::vector<pipeline::Row>& table,
                               const nlohmann::ordered_json& summary);
