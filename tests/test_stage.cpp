@@ -216,6 +216,7 @@ TEST(StageConfig, EditsAndValidation) {
   Inputs in;
   in.keyframes.positions.push_back(Eigen::Vector3d::Zero());
   in.keyframes.orientations.push_back(Eigen::Quaterniond::Identity());
+  in.map.positions.push_back(Eigen::Vector3f::Zero());  // an empty map gets no planner check
   const auto names = stage_names(in, default_config());
   const std::vector<std::string> want{"statistical",
                                       "radius",
@@ -232,6 +233,9 @@ TEST(StageConfig, EditsAndValidation) {
   off = default_config();
   off.octomap.enabled = false;
   EXPECT_EQ(stage_names(in, off).back(), "evaluate+octomap");
+  Inputs empty = in;
+  empty.map = {};
+  EXPECT_EQ(stage_names(empty, default_config()).back(), "evaluate+octomap");
 }
 
 // Results serialise themselves: the JSON of a stage result carries its counts, resolved
