@@ -33,11 +33,11 @@ octo::OccupancyMap octree_of(const std::vector<Eigen::Vector3d>& occupied) {
   return m;
 }
 
-/// A straight flight from (-1, 0, 0) to (1, 0, 0) through the wall, 21 poses, 0.1 s apart.
-Trajectory straight_path() {
+/// A straight flight from (-1, 0, z) to (1, 0, z) through the wall, 21 poses, 0.1 s apart.
+Trajectory straight_path(double z = 0.0) {
   Trajectory t;
   for (int i = 0; i <= 20; ++i)
-    t.push_back(0.1 * i, Eigen::Vector3d(-1.0 + 0.1 * i, 0, 0), Eigen::Quaterniond::Identity());
+    t.push_back(0.1 * i, Eigen::Vector3d(-1.0 + 0.1 * i, 0, z), Eigen::Quaterniond::Identity());
   return t;
 }
 
@@ -180,10 +180,7 @@ TEST(Planning, GroundPlanInTheGridKeepsItsFootprintFromOccupiedCells) {
     occupied.emplace_back(0.05, -2.0 + (static_cast<double>(j) + 0.5) * kRes, 0.0);
   }
   const RobotModel robot{RobotType::Ground, 0.2, 1.0, 0.5, 0.1, UpAxis::PosZ};
-  Trajectory path;
-  for (int i = 0; i <= 20; ++i)
-    path.push_back(0.1 * i, Eigen::Vector3d(-1.0 + 0.1 * i, 0, 0.5),
-                   Eigen::Quaterniond::Identity());
+  const Trajectory path = straight_path(0.5);  // the camera 0.5 m above the floor
   planning::PlannerParams p;
   p.lo = Eigen::Vector3d(-1.9, -1.9, -1);
   p.hi = Eigen::Vector3d(1.9, 1.9, 1);
@@ -271,10 +268,7 @@ namespace {
 TEST(Planning, AnEmptyGridIsUnknownEverywhere) {
   const octo::OccupancyGrid g;  // no cell: every state is in unknown space
   const RobotModel robot{RobotType::Ground, 0.2, 1.0, 0.5, 0.1, UpAxis::PosZ};
-  Trajectory path;
-  for (int i = 0; i <= 20; ++i)
-    path.push_back(0.1 * i, Eigen::Vector3d(-1.0 + 0.1 * i, 0, 0.5),
-                   Eigen::Quaterniond::Identity());
+  const Trajectory path = straight_path(0.5);  // the camera 0.5 m above the floor
   planning::PlannerParams p;
   p.lo = Eigen::Vector3d(-2, -2, -1);
   p.hi = Eigen::Vector3d(2, 2, 1);

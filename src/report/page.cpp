@@ -72,13 +72,27 @@ constexpr const char* kBody = R"html(
 <pre id="selftest" hidden></pre>
 )html";
 
+/// Helpers both pages use (after Chart.js): elements, numbers, and a plot in #plots drawn at
+/// once (no animation), optionally the full row wide.
+constexpr const char* kCommon = R"js(
+function el(tag, text, cls) { var e = document.createElement(tag); if (text !== undefined) e.textContent = text; if (cls) e.className = cls; return e; }
+function num(x, d) { if (typeof x !== 'number') return x === undefined ? '-' : String(x); if (Number.isInteger(x)) return String(x); return x.toPrecision(d || 4); }
+Chart.defaults.animation = false;
+Chart.defaults.maintainAspectRatio = false;
+function plot(title, config, wide) {
+  var box = el('div', undefined, 'plot'); if (wide) box.style.gridColumn = '1 / -1', box.style.height = '440px';
+  var c = el('canvas'); box.appendChild(c); document.getElementById('plots').appendChild(box);
+  config.options = config.options || {}; config.options.plugins = config.options.plugins || {};
+  config.options.plugins.title = {display: true, text: title};
+  return new Chart(c, config);
+}
+)js";
+
 constexpr const char* kMain = R"js(
 (function () {
 'use strict';
 var D = JSON.parse(document.getElementById('data').textContent);
 var S = D.summary;
-function el(tag, text, cls) { var e = document.createElement(tag); if (text !== undefined) e.textContent = text; if (cls) e.className = cls; return e; }
-function num(x, d) { if (typeof x !== 'number') return x === undefined ? '-' : String(x); if (Number.isInteger(x)) return String(x); return x.toPrecision(d || 4); }
 function get(o, path) { return path.split('.').reduce(function (a, k) { return a && a[k] !== undefined ? a[k] : undefined; }, o); }
 
 // Header, warnings, notes.
@@ -133,15 +147,6 @@ S.stages.forEach(function (s) {
 });
 
 // Plots (Chart.js), drawn at once (no animation).
-Chart.defaults.animation = false;
-Chart.defaults.maintainAspectRatio = false;
-function plot(title, config) {
-  var box = el('div', undefined, 'plot'); var c = el('canvas'); box.appendChild(c);
-  document.getElementById('plots').appendChild(box);
-  config.options = config.options || {}; config.options.plugins = config.options.plugins || {};
-  config.options.plugins.title = {display: true, text: title};
-  return new Chart(c, config);
-}
 if (taus.length) {
   var rt = get(S, 'raw.per_tau') || [];
   plot('F-score against tau', {type: 'line', data: {labels: taus.map(function (t) { return num(t.tau); }), datasets: [
@@ -322,8 +327,6 @@ constexpr const char* kSweepMain = R"js(
 'use strict';
 var D = JSON.parse(document.getElementById('data').textContent);
 var S = D.summary, C = D.combinations;
-function el(tag, text, cls) { var e = document.createElement(tag); if (text !== undefined) e.textContent = text; if (cls) e.className = cls; return e; }
-function num(x, d) { if (typeof x !== 'number') return x === undefined ? '-' : String(x); if (Number.isInteger(x)) return String(x); return x.toPrecision(d || 4); }
 function chain(c) { return c.map(function (s) { return s.method === 'none' ? 'none' : s.method + (s.params && s.params !== '-' ? ' (' + s.params + ')' : ''); }).join(' + '); }
 function table(id, head, rows) {
   var t = document.getElementById(id), hr = el('tr');
@@ -342,15 +345,6 @@ var cn = S.computations; table('counts', ['computation', 'done', 'without sharin
   ['combinations', cn.combinations, cn.combinations], ['filter settings -> distinct point sets', cn.distinct_filter_sets, cn.filter_settings],
   ['upsampling runs', cn.upsample_runs, cn.upsample_naive], ['evaluations', cn.evaluations, cn.evaluation_naive]]);
 
-Chart.defaults.animation = false;
-Chart.defaults.maintainAspectRatio = false;
-function plot(title, config, wide) {
-  var box = el('div', undefined, 'plot'); if (wide) box.style.gridColumn = '1 / -1', box.style.height = '440px';
-  var c = el('canvas'); box.appendChild(c); document.getElementById('plots').appendChild(box);
-  config.options = config.options || {}; config.options.plugins = config.options.plugins || {};
-  config.options.plugins.title = {display: true, text: title};
-  return new Chart(c, config);
-}
 // Every combination (mean over datasets), the Pareto front and the best; hover names it.
 var all = C.label.map(function (l, i) { return {x: C.points[i], y: C.deviation_pct[i], i: i}; });
 var front = S.pareto.map(function (e) { return {x: e.points, y: e.deviation_pct, label: chain(e.chain)}; });
@@ -437,11 +431,11 @@ std::string tail(const std::string& data_json, const char* main) {
 
 std::string page(const std::string& data_json) {
   return head("slampost process report") + script(three_js()) + script(orbit_controls_js()) +
-         script(chart_js()) + kBody + tail(data_json, kMain);
+         script(chart_js()) + script(kCommon) + kBody + tail(data_json, kMain);
 }
 
 std::string sweep_page(const std::string& data_json) {
-  return head("slampost sweep report") + script(chart_js()) + kSweepBody +
+  return head("slampost sweep report") + script(chart_js()) + script(kCommon) + kSweepBody +
          tail(data_json, kSweepMain);
 }
 
