@@ -93,7 +93,7 @@ slampost_area(pipeline
   SOURCES pipeline/stage.cpp pipeline/stage_run.cpp pipeline/config.cpp pipeline/pipeline.cpp
           pipeline/sweep/primitives.cpp pipeline/sweep/config.cpp pipeline/sweep/plan.cpp
           pipeline/sweep/runner.cpp pipeline/sweep/log.cpp pipeline/sweep/report.cpp
-          pipeline/distributed.cpp pipeline/plot.cpp
+          pipeline/distributed.cpp
   DEPENDS align filters io metrics octomap planning render search sim upsample
   PUBLIC_LIBS nlohmann_json::nlohmann_json PRIVATE_LIBS yaml-cpp)
 # Distributed sweeps over MPI (`mpirun -np N slampost sweep ...`): the only MPI code.
@@ -102,9 +102,6 @@ if(SLAMPOST_WITH_MPI)
   target_link_libraries(slampost_pipeline PRIVATE MPI::MPI_CXX)
   target_compile_definitions(slampost_pipeline PRIVATE SLAMPOST_WITH_MPI=1)
 endif()
-# PNG plots of the sweep: text by stb_easy_font, the PNG by the render area.
-target_include_directories(slampost_pipeline SYSTEM PRIVATE ${STB_INCLUDE_DIR})
-target_compile_definitions(slampost_pipeline PRIVATE SLAMPOST_HAVE_STB=1)
 
 # The HTML report (issue 18): three.js and Chart.js from Debian's libjs-three and libjs-chart.js,
 # embedded into a generated source when slampost is configured (the page needs no file beside it).

@@ -96,17 +96,20 @@ TEST(Hostile, EveryOutputIsCheckedBeforeAnyWork) {
   EXPECT_TRUE(contains(r.text, "is a folder")) << r.text;
   EXPECT_EQ(files_in(dir), before);  // nothing written, no temporary file left
 
-  // The sweep's plot folder is checked before the sweep runs; so is simulate's --out.
+  // The sweep's removed --plot says what replaced it, and --out naming a file is refused, both
+  // before the sweep runs; so is simulate's --out.
   const fs::path cfg = dir / "s.yaml";
   std::ofstream(cfg)
       << "datasets: [{preset: fr2-desk, seed: 1}]\nchain: [{statistical: {k: 10, std: 1.0}}]\n";
   const fs::path sweep_out = dir / "sw";
-  r = cli("sweep " + cfg.string() + " --out " + sweep_out.string() +
-          " --plot /nonexistent/p.png -q");
+  r = cli("sweep " + cfg.string() + " --out " + sweep_out.string() + " --plot p.png -q");
   EXPECT_EQ(r.code, 2) << r.text;
-  EXPECT_TRUE(contains(r.text, "/nonexistent/p.png: the folder /nonexistent does not exist"))
-      << r.text;
+  EXPECT_TRUE(contains(r.text, "--plot p.png: the PNG plot was replaced by report.html")) << r.text;
   EXPECT_FALSE(fs::exists(sweep_out));
+  EXPECT_LT(r.seconds, 5.0);
+  r = cli("sweep " + cfg.string() + " --out " + a + " -q");
+  EXPECT_EQ(r.code, 2) << r.text;
+  EXPECT_TRUE(contains(r.text, "is a file, expected a folder")) << r.text;
   EXPECT_LT(r.seconds, 5.0);
   r = cli("simulate --preset fr2-desk --out " + a);
   EXPECT_EQ(r.code, 2) << r.text;

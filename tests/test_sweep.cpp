@@ -9,6 +9,7 @@
 #include "slampost/filters/outlier.hpp"
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/io/file.hpp"
+#include "slampost/io/trajectory_io.hpp"
 #include "slampost/pipeline/sweep.hpp"
 #include "slampost/sim/shapes.hpp"
 #include "slampost/sim/simulator.hpp"
@@ -416,26 +417,6 @@ TEST(SweepLog, RoundTripAndResumeAfterPartialLine) {
   EXPECT_THROW(final_table(rows, 9), InputError);
 }
 
-TEST(SweepPlot, WritesAPngAtomically) {
-  const auto dir = test::temp_dir();
-  SweepSummary s;
-  EXPECT_THROW(write_deviation_plot(dir / "empty.png", s, "t"), ParameterError);
-  for (int i = 0; i < 12; ++i) {
-    SweepSummary::PerDataset p;
-    p.dataset = "dataset";
-    p.raw_deviation = 0.5 + 0.01 * i;
-    p.best_deviation = 0.4 + 0.02 * (i % 3);
-    s.per_dataset.push_back(p);
-  }
-  const auto png = dir / "plot.png";
-  write_deviation_plot(png, s, "deviation per dataset");
-  const std::string bytes = io::read_file(png);
-  ASSERT_GT(bytes.size(), 1000u);
-  EXPECT_EQ(static_cast<unsigned char>(bytes[0]), 0x89u);
-  EXPECT_EQ(bytes.compare(1, 3, "PNG"), 0);
-  EXPECT_FALSE(std::filesystem::exists(dir / "plot.png.tmp"));
-}
-
 // The sweep reads the align section with the pipeline's parser: t_offset (which the fingerprint
 // hashes) is accepted, and a different offset is a different configuration.
 TEST(SweepConfigParse, AlignSectionIsThePipelines) {
@@ -500,32 +481,35 @@ chain:
 // a sweep on a simulated preset, with a wider tube and coarser voxels so that dilation reaches
 // into it: the clearance is applied again after dilation, as in `process`.
 TEST(SweepChain, ShippedDefaultChainEqualsProcessOnAPreset) {
-  const SweepConfig cfg = parse_sweep_config(R"(
-datasets: [{preset: fr2-desk, seed: 3}]
-chain:
+  // A 30 s stretch of fr2-desk, written as files: the sweep reads them as a file dataset and
+  // process gets the same files read back (the whole 99 s preset took 299 s under ASan).
+  const auto dir = test::temp_dir();
+  sim::SimParams sp = sim::preset("fr2-desk");
+  sp.seed = 3;
+  sp.duration = 30;
+  sim::write_sim_outputs(dir, sim::simulate(sp, Parallel{2}));
+  const std::string d = dir.string() + "/";
+  const SweepConfig cfg = parse_sweep_config(
+      "datasets: [{map: " + d + "map.ply, keyframes: " + d + "keyframes.txt, gt: " + d +
+          "groundtruth_trajectory.txt, reference: " + d + "reference.ply}]\n" + R"(chain:
   - statistical: {k: 50, std: 1.8}
   - radius: {radius: 6x, min_neighbors: 2}
   - trajectory-clearance: {clearance: 50x, skip_without_keyframes: true}
   - one-of: [none, {voxel-grid-dilation: {voxel_size: 3x}}]
 evaluate: {tau: [0.05]}
 )",
-                                             "d.yaml");
+      "d.yaml");
   EXPECT_EQ(cfg.chain[2].choices[0].label(), "clearance=50x;skip_without_keyframes=true");
   EXPECT_EQ(cfg.chain[3].choices[1].label(), "R=8x;s_vs=3x;d_i=3");
   const SweepPlan plan = make_plan(cfg);
   const std::vector<Row> rows = run_all(plan, 2);
   ASSERT_EQ(rows.size(), 2u);
 
-  sim::SimParams sp = sim::preset("fr2-desk");
-  sp.seed = 3;
-  sim::SimResult s = sim::simulate(sp, Parallel{2});
   Inputs in;
-  in.map = std::move(s.map);
-  in.keyframes = std::move(s.keyframes);
-  in.groundtruth = std::move(s.groundtruth);
-  TriangleMesh ref;
-  ref.vertices = std::move(s.reference);
-  in.reference = std::move(ref);
+  in.map = io::read_cloud(dir / "map.ply").cloud;
+  in.keyframes = io::read_trajectory(dir / "keyframes.txt").trajectory;
+  in.groundtruth = io::read_trajectory(dir / "groundtruth_trajectory.txt").trajectory;
+  in.reference = io::read_mesh(dir / "reference.ply").mesh;
   Config pc = default_config();
   pc.chain[2].set("robot", false);
   pc.chain[2].set("clearance", search::Length{50.0, true});

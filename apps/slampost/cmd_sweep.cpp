@@ -19,12 +19,17 @@ namespace slampost::cli {
 namespace {
 
 struct SweepArgs {
-  std::string config, out, plot, title = "deviation per dataset: raw map vs best combination";
+  std::string config, out, plot;
   bool resume = false, no_report = false;
   std::size_t stop_after = 0;  ///< tests: exit abruptly (code 3) after this many rows
 };
 
 int run_sweep(const Globals& g, SweepArgs& a) {
+  if (!a.plot.empty())
+    throw ParameterError("--plot " + a.plot +
+                         ": the PNG plot was replaced by report.html in --out (the table, the "
+                         "Pareto front and the per-dataset plots; `slampost report DIR` rewrites "
+                         "it); drop --plot");
   // Configuration first: every error in it is reported before any work.
   const pipeline::SweepConfig cfg = pipeline::read_sweep_config(a.config);
   const pipeline::SweepPlan plan = pipeline::make_plan(cfg);
@@ -48,7 +53,6 @@ int run_sweep(const Globals& g, SweepArgs& a) {
   for (const char* name :
        {"rows.jsonl", "results.csv", "results.json", "summary.md", "summary.json"})
     io::ensure_not_input(out / name, inputs);
-  io::check_outputs(std::vector<fs::path>{a.plot}, inputs);
   if (fs::exists(out) && !fs::is_directory(out))
     throw ParameterError("--out " + out.string() +
                          ": is a file, expected a folder for the sweep's outputs");
@@ -108,7 +112,6 @@ int run_sweep(const Globals& g, SweepArgs& a) {
   io::write_file_atomic(out / "summary.md", md);
   const std::string sj = pipeline::summary_json(summary);
   io::write_file_atomic(out / "summary.json", sj);
-  if (!a.plot.empty()) pipeline::write_deviation_plot(a.plot, summary, a.title);
   if (!a.no_report)
     io::write_file_atomic(out / "report.html",
                           report::sweep_report_html(table, nlohmann::ordered_json::parse(sj)));
@@ -126,7 +129,6 @@ int run_sweep(const Globals& g, SweepArgs& a) {
                   {"csv", (out / "results.csv").string()},
                   {"json", (out / "results.json").string()},
                   {"summary", (out / "summary.md").string()}};
-  if (!a.plot.empty()) j["outputs"]["plot"] = a.plot;
   if (!a.no_report) j["outputs"]["report"] = (out / "report.html").string();
   j["seconds"] = since(t0);
   char b[256];
@@ -147,9 +149,7 @@ Command add_sweep_command(CLI::App& app, Globals& g) {
   c->add_option("--out", a->out, "Output folder (default: <CONFIG stem>-sweep)");
   c->add_flag("--resume", a->resume,
               "Continue an interrupted sweep in --out: rows already in its log are kept");
-  c->add_option("--plot", a->plot,
-                "Also write a PNG of deviation % per dataset, raw map vs the best combination");
-  c->add_option("--title", a->title, "Title of the --plot");
+  c->add_option("--plot", a->plot, "Removed: report.html holds the plots")->group("");
   c->add_flag(
       "--no-report", a->no_report,
       "Do not write report.html (the interactive table, Pareto front and per-dataset plots)");
@@ -162,7 +162,7 @@ Command add_sweep_command(CLI::App& app, Globals& g) {
       "Examples:\n"
       "  slampost sweep configs/sweep-fr2-desk.yaml --out out/sweep --threads 2\n"
       "  slampost sweep configs/sweep-fr2-desk.yaml --out out/sweep --resume\n"
-      "  mpirun -np 2 slampost sweep configs/sweep-segments.yaml --out out/seg --plot seg.png");
+      "  mpirun -np 2 slampost sweep configs/sweep-segments.yaml --out out/seg");
   add_globals(c, g);
 
   return Command{c, [a, &g] { return run_sweep(g, *a); }};

@@ -34,7 +34,7 @@ h1 { font-size: 22px; margin: 18px 0 4px; } h2 { font-size: 17px; margin: 26px 0
 .renders { display: grid; grid-template-columns: repeat(auto-fill, minmax(440px, 1fr)); gap: 14px; }
 figure { margin: 0; } figure img { width: 100%; border: 1px solid #ddd; } figcaption { color: #555; font-size: 13px; }
 table { border-collapse: collapse; font-variant-numeric: tabular-nums; } td, th { padding: 3px 10px; border-bottom: 1px solid #eee; text-align: right; }
-th { background: #f4f4f4; } td:first-child, th:first-child { text-align: left; } td.params { text-align: left; color: #555; font-size: 12px; }
+th { background: #f4f4f4; } td:first-child, th:first-child { text-align: left; } td.params, th.params { text-align: left; color: #555; font-size: 12px; }
 .better { color: #11772d; } .worse { color: #b3261e; }
 .plots { display: grid; grid-template-columns: repeat(auto-fill, minmax(420px, 1fr)); gap: 18px; }
 .plot { height: 300px; position: relative; }
@@ -138,7 +138,7 @@ rows.forEach(function (r) {
 
 // Stages.
 var st = document.getElementById('stages');
-var sh = el('tr'); ['stage', 'points in', 'points out', 'removed', 'seconds', 'parameters'].forEach(function (h) { sh.appendChild(el('th', h)); }); st.appendChild(sh);
+var sh = el('tr'); ['stage', 'points in', 'points out', 'removed', 'seconds', 'parameters'].forEach(function (h) { sh.appendChild(el('th', h, h === 'parameters' ? 'params' : '')); }); st.appendChild(sh);
 S.stages.forEach(function (s) {
   var tr = el('tr'); tr.appendChild(el('td', s.stage));
   [s.input_points, s.output_points, s.removed, s.seconds].forEach(function (v) { tr.appendChild(el('td', num(v, 3))); });
@@ -330,7 +330,7 @@ var S = D.summary, C = D.combinations;
 function chain(c) { return c.map(function (s) { return s.method === 'none' ? 'none' : s.method + (s.params && s.params !== '-' ? ' (' + s.params + ')' : ''); }).join(' + '); }
 function table(id, head, rows) {
   var t = document.getElementById(id), hr = el('tr');
-  head.forEach(function (h) { hr.appendChild(el('th', h)); }); t.appendChild(hr);
+  head.forEach(function (h) { hr.appendChild(el('th', h, h === 'parameters' ? 'params' : '')); }); t.appendChild(hr);
   rows.forEach(function (r) { var tr = el('tr'); r.forEach(function (v, i) { tr.appendChild(el('td', num(v), i === 1 && head[1] === 'parameters' ? 'params' : '')); }); t.appendChild(tr); });
 }
 document.getElementById('meta').textContent = C.label.length + ' combinations over ' + S.per_dataset.length +

@@ -334,8 +334,4 @@ SweepSummary summarize(const std::vector<Row>& table, const SweepPlan& plan,
 std::string summary_markdown(const SweepSummary& summary);
 std::string summary_json(const SweepSummary& summary);
 
-/// A PNG line plot of raw vs processed deviation % per dataset (stb_image_write).
-void write_deviation_plot(const std::filesystem::path& path, const SweepSummary& summary,
-                          const std::string& title);
-
 }  // namespace slampost::pipeline
