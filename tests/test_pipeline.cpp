@@ -192,12 +192,14 @@ TEST(Pipeline, SimulatedMapEndToEnd) {
   // Removed points carry their stage.
   ASSERT_NE(r.removed.find_attribute("removed_by_stage"), nullptr);
   EXPECT_EQ(r.removed.size() + r.stages[3].output_points, in.map.size());
-  // The clearance tube around the (aligned) keyframe path is empty in the final map.
+  // The clearance tube around the flown path (the ground truth, which the map is aligned to) is
+  // empty in the final map.
   ASSERT_EQ(r.stages[3].name, "trajectory-clearance");
   ASSERT_EQ(r.stages[5].name, "trajectory-clearance-after-upsampling");
   const double clearance = r.stages[3].parameters.at(0).second;
   EXPECT_GT(clearance, 0.0);
-  const Trajectory kf = align::apply(r.alignment->alignment, in.keyframes);
+  ASSERT_TRUE(in.groundtruth);
+  const Trajectory& kf = *in.groundtruth;
   for (const auto& q : r.map.positions) {
     double best = 1e300;
     for (std::size_t s = 0; s + 1 < kf.size(); ++s) {

@@ -6,6 +6,7 @@
 
 #include "slampost/core/error.hpp"
 #include "slampost/planning/planner.hpp"
+#include "slampost/sim/simulator.hpp"
 
 namespace slampost {
 namespace {
@@ -278,6 +279,60 @@ TEST(Planning, AnEmptyGridIsUnknownEverywhere) {
   p.unknown = planning::UnknownSpace::Occupied;
   const auto blocked = planning::plan_in_grid(g, path, {{0, 20, 2}}, robot, 0.0, p);
   EXPECT_EQ(blocked.plans[0].status, "Invalid start state");
+}
+
+// The simulator's obstacles (SimParams::obstacles) give the planner's check pairs whose straight
+// line the truth blocks, which the built-in paths alone hardly have, and the paths go round them
+// with the robots of PLANNING.md clear of every surface.
+TEST(Planning, SimulatedObstaclesBlockStraightLinesAndThePathsGoRoundThem) {
+  struct Case {
+    const char* preset;
+    RobotModel robot;
+    double duration;  ///< the same route in fewer frames (the lab's loop takes 30 s)
+  };
+  auto robot = [](RobotType type, double radius, double height) {
+    RobotModel r;
+    r.type = type;
+    r.radius = radius;
+    r.height = height;
+    r.camera_height = 1.5;
+    r.step = 0.2;  // above the street's 0.15 m curbs; the floors and the road are at z = 0
+    return r;
+  };
+  const std::vector<Case> cases = {{"fr2-desk", robot(RobotType::Aerial, 0.15, 0), 25},
+                                   {"lab-flight", robot(RobotType::Aerial, 0.25, 0), 30},
+                                   {"tum-indoor-10m", robot(RobotType::Ground, 0.3, 1.0), 10},
+                                   {"malaga-10m", robot(RobotType::Ground, 0.9, 1.8), 2.5}};
+#if defined(__SANITIZE_ADDRESS__)
+  // About 10x slower under ASan: one aerial and one ground preset there; Release runs all four.
+  const std::vector<Case> run(cases.begin() + 1, cases.begin() + 3);
+#else
+  const std::vector<Case>& run = cases;
+#endif
+  for (const Case& c : run) {
+    std::size_t blocked[2] = {0, 0};
+    for (const bool obstacles : {false, true}) {
+      sim::SimParams p = sim::preset(c.preset);
+      p.duration = c.duration;
+      p.frame_rate = 5;            // the route is the same
+      p.reference_spacing = 0.05;  // the truth every 5 cm: far below the radii and clearances
+      p.obstacles = obstacles;
+      const sim::SimResult s = sim::simulate(p, Parallel{2});
+      const planning::Truth truth(s.reference.positions, c.robot, 0.0);
+      const Trajectory& gt = s.groundtruth;
+      EXPECT_GT(truth.path_clearance(gt, record_gap(gt), 0.02), c.robot.radius)
+          << c.preset << (obstacles ? " with obstacles" : "");
+      // 40 chords, each from a position to the one half the path further on.
+      const std::size_t n = gt.size();
+      for (std::size_t k = 0; k < 40; ++k) {
+        const std::size_t a = k * n / 40, b = (a + n / 2) % n;
+        if (truth.clearance({gt.positions[a], gt.positions[b]}, 0.02) < c.robot.radius)
+          ++blocked[obstacles];
+      }
+    }
+    EXPECT_GT(blocked[1], blocked[0]) << c.preset;
+    EXPECT_GE(blocked[1], 4u) << c.preset;
+  }
 }
 }  // namespace
 }  // namespace slampost

@@ -97,6 +97,9 @@ TEST(SimPresets, NamesAndErrors) {
     EXPECT_NE(std::string(e.what()).find("fr2-desk"), std::string::npos);
     EXPECT_NE(std::string(e.what()).find("malaga-10m"), std::string::npos);
   }
+  sim::SimParams scan = sim::preset("scan-bunny");
+  scan.obstacles = true;  // the obstacles are the built-in scenes' only
+  EXPECT_THROW(sim::validate(scan), ParameterError);
   sim::SimParams p = sim::preset("fr2-desk");
   EXPECT_DOUBLE_EQ(p.camera.fx, 520.9);
   EXPECT_EQ(p.features, 1000u);

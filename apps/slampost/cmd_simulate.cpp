@@ -19,7 +19,7 @@ struct SimulateArgs {
   std::size_t segments = 0, features = 0;
   double outlier_rate = -1, gross_rate = -1, scale = -1, ref_spacing = -1;
   long long min_points = -1;
-  bool force = false, no_scene_scaling = false;
+  bool force = false, no_scene_scaling = false, obstacles = false;
 };
 
 json stats_json(const sim::SimResult& r) {
@@ -63,6 +63,7 @@ int run_simulate(const Globals& g, SimulateArgs& a) {
           "': expected ring, front, flythrough or an existing TUM trajectory file");
   }
   if (a.no_scene_scaling) p.scale_to_scene = false;
+  if (a.obstacles) p.obstacles = true;
   if (a.min_points >= 0) p.min_map_points = static_cast<std::size_t>(a.min_points);
   if (a.outlier_rate >= 0) p.outlier_rate = a.outlier_rate;
   if (a.gross_rate >= 0) p.gross_outlier_rate = a.gross_rate;
@@ -190,6 +191,9 @@ Command add_simulate_command(CLI::App& app, Globals& g) {
   sub->add_option("--path", a->path,
                   "Path through a --scene: ring (orbit), front (past its largest face), "
                   "flythrough (through its middle), or a TUM trajectory FILE");
+  sub->add_flag("--obstacles", a->obstacles,
+                "Built-in scenes: plain obstacles in the way of straight lines between positions "
+                "of the path, which the path goes round (for the planner's check, PLANNING.md)");
   sub->add_flag("--no-scene-scaling", a->no_scene_scaling,
                 "Take a --scene's lengths as metres instead of scaling them to its diagonal / 4 m");
   sub->add_option("--min-points", a->min_points,

@@ -305,6 +305,10 @@ void planner_phase(const Config& cfg, const Trajectory& path, const RobotContext
       return truth->clearance({path.positions[a], path.positions[b]}, step) < truth_radius;
     };
   const std::vector<planning::PlanPair> pairs = planning::choose_pairs(path, pp, blocked);
+  // How many pairs the truth separates: only their plans can show a hole of the map.
+  std::size_t separated = 0;
+  if (truth)
+    for (const planning::PlanPair& q : pairs) separated += blocked(q.start, q.goal);
   planning::PlannerParams pl;
   pl.unknown = pc.unknown;
   pl.max_iterations = pc.max_iterations;
@@ -339,7 +343,9 @@ void planner_phase(const Config& cfg, const Trajectory& path, const RobotContext
                   {"unknown_occupied", pc.unknown == planning::UnknownSpace::Occupied ? 1.0 : 0.0}};
   if (truth && flown_clearance >= 0)
     s.parameters.insert(s.parameters.end(),
-                        {{"flown_clearance", flown_clearance}, {"truth_radius", truth_radius}});
+                        {{"flown_clearance", flown_clearance},
+                         {"truth_radius", truth_radius},
+                         {"pairs_blocked_by_truth", static_cast<double>(separated)}});
   r.stages.push_back(s);
 }
 

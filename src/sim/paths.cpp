@@ -6,7 +6,8 @@
 
 namespace slampost::sim::detail {
 
-std::vector<Pose> builtin_path(SceneKind kind, double rate, double duration, std::uint64_t seed) {
+std::vector<Pose> builtin_path(SceneKind kind, double rate, double duration, std::uint64_t seed,
+                               bool obstacles) {
   Rng rng(seed);
   const double ph1 = 2 * kPi * rng.uniform(), ph2 = 2 * kPi * rng.uniform();
   const double ph3 = 2 * kPi * rng.uniform();
@@ -43,19 +44,25 @@ std::vector<Pose> builtin_path(SceneKind kind, double rate, double duration, std
         break;
       }
       case SceneKind::Corridor: {  // walking down the corridor, looking around a little
-        const double x = 3.0 + 10.0 * s;
-        pos = {x, 1.2 + 0.15 * std::sin(2 * kPi * t / 7.0 + ph1),
+        // The walker steps to y 0.6 round the boxes (x 8-9, y >= 1.2), swaying less there.
+        const double x = 3.0 + 10.0 * s, a = kCorridorBoxX0 - 2.2, b = kCorridorBoxX1 + 0.6;
+        const double w = obstacles ? sidestep(x, a, b, 1.6) : 0.0;
+        pos = {x, 1.2 - 0.6 * w + 0.15 * (1 - 0.7 * w) * std::sin(2 * kPi * t / 7.0 + ph1),
                1.5 + 0.03 * std::sin(2 * kPi * t / 1.1 + ph2)};
-        const double yaw = 0.35 * std::sin(2 * kPi * t / 5.0 + ph3);
+        const double yaw = (obstacles ? std::atan(-0.6 * sidestep_slope(x, a, b, 1.6)) : 0.0) +
+                           0.35 * std::sin(2 * kPi * t / 5.0 + ph3);
         target = pos + V3(std::cos(yaw), std::sin(yaw), -0.05);
         break;
       }
       case SceneKind::Street: {  // a car in the middle of the right lane
         // The lane between the centre line (y = 0) and the parked cars (y < -2.0): the roof
         // camera on the car's centre line keeps the car's half-width (~0.9 m) from them.
-        const double x = 15.0 + 10.0 * s;
-        pos = {x, -1.0 + 0.05 * std::sin(2 * kPi * s + ph1), 1.6};
-        const double yaw = 0.03 * std::sin(2 * kPi * s + ph2);
+        // It overtakes the van double-parked at x 19.5-22.5 (y -1.9..-0.8), out to y 0.5.
+        const double x = 15.0 + 10.0 * s, a = kStreetVanX0 - 4.0, b = kStreetVanX1 + 0.5;
+        const double w = obstacles ? sidestep(x, a, b, 3.5) : 0.0;
+        const double turn = obstacles ? std::atan(1.5 * sidestep_slope(x, a, b, 3.5)) : 0.0;
+        pos = {x, -1.0 + 1.5 * w + 0.05 * std::sin(2 * kPi * s + ph1), 1.6};
+        const double yaw = turn + 0.03 * std::sin(2 * kPi * s + ph2);
         target = pos + V3(std::cos(yaw), std::sin(yaw), -0.02);
         break;
       }

@@ -123,6 +123,8 @@ SimParams preset(std::string_view name) {
 }
 
 void validate(const SimParams& p) {
+  check(!p.obstacles || p.scene_file.empty(),
+        "obstacles: only the built-in scenes have them (not a scene file)");
   const Camera& c = p.camera;
   check(c.width >= 16 && c.height >= 16 && c.width <= 10000 && c.height <= 10000,
         "camera size must be 16..10000 pixels");

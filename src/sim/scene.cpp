@@ -3,6 +3,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "sim_detail.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/sim/shapes.hpp"
@@ -96,6 +97,9 @@ SceneKind scene_kind_from_string(std::string_view s) {
 
 namespace {
 
+/// The texture weight of SimParams::obstacles: as plain as the walls.
+constexpr double kPlainObstacle = 0.15;
+
 /// A poster/notice board/picture: a thin textured plate in front of the wall.
 void wall_plate_x(SceneBuilder& b, double x, double dir, double y0, double y1, double z0, double z1,
                   double tex) {
@@ -140,7 +144,7 @@ void monitor(SceneBuilder& b, const V3& base, double facing_y, double w, double 
         0.6);
 }
 
-Scene office(std::uint64_t seed) {
+Scene office(std::uint64_t seed, bool obstacles) {
   Rng rng(seed ^ 0x0FF1CEull);
   SceneBuilder b;
   const double L = 6.0, W = 5.0, H = 2.8;
@@ -161,6 +165,9 @@ Scene office(std::uint64_t seed) {
   desk(b, {cx - 0.8, cy - 0.8, 0}, {cx + 0.8, cy, 0.75}, 0.6);
   desk(b, {cx - 0.8, cy, 0}, {cx + 0.8, cy + 0.8, 0.75}, 0.6);
   const double zt = 0.75;
+  // a plain fabric divider between the facing desks: the camera looks over it, and a straight
+  // line across the desk block meets it
+  if (obstacles) b.box({cx - 0.8, cy - 0.015, zt}, {cx + 0.8, cy + 0.015, 1.3}, kPlainObstacle);
   for (int s = -1; s <= 1; s += 2) {
     const double y = cy + s * 0.55;
     monitor(b, {cx - 0.35, y, zt}, -s, 0.5, 0.32);
@@ -202,7 +209,7 @@ Scene office(std::uint64_t seed) {
   return b.finish("office");
 }
 
-Scene corridor(std::uint64_t seed) {
+Scene corridor(std::uint64_t seed, bool obstacles) {
   Rng rng(seed ^ 0xC0441D0Full);
   SceneBuilder b;
   const double L = 16.0, W = 2.4, H = 2.8;
@@ -240,13 +247,16 @@ Scene corridor(std::uint64_t seed) {
       }
     }
   }
+  // a stack of boxes against the +y wall, 1.2 m deep: the walker steps round it
+  if (obstacles)
+    b.box({detail::kCorridorBoxX0, W - 1.2, 0}, {detail::kCorridorBoxX1, W, 1.6}, kPlainObstacle);
   // end walls: a window / a door
   wall_plate_x(b, 0.0, 1, 0.4, W - 0.4, 0.9, 2.3, 0.9);
   wall_plate_x(b, L, -1, 0.6, W - 0.6, 0.0, 2.1, 0.6);
   return b.finish("corridor");
 }
 
-Scene street(std::uint64_t seed) {
+Scene street(std::uint64_t seed, bool obstacles) {
   Rng rng(seed ^ 0x57EE7ull);
   SceneBuilder b;
   const double L = 40.0;
@@ -294,6 +304,9 @@ Scene street(std::uint64_t seed) {
         cx += 5.0;
       }
     }
+    // a van double-parked in the right lane: the car overtakes it
+    if (obstacles && side == 0)
+      b.box({detail::kStreetVanX0, -1.9, 0.3}, {detail::kStreetVanX1, -0.8, 2.3}, kPlainObstacle);
     // poles (street lights, signs) on the sidewalk
     for (double px = 2.0 + 3.0 * rng.uniform(); px < L; px += 7.0 + 4.0 * rng.uniform()) {
       b.cylinder({px, s * 4.5, 0.15}, 0.07, 5.0 + 2.0 * rng.uniform(), 8, 0.7);
@@ -304,7 +317,7 @@ Scene street(std::uint64_t seed) {
   return b.finish("street");
 }
 
-Scene lab(std::uint64_t seed) {
+Scene lab(std::uint64_t seed, bool obstacles) {
   Rng rng(seed ^ 0x1AB0ull);
   SceneBuilder b;
   const double L = 7.0, W = 6.0, H = 3.2;
@@ -335,21 +348,25 @@ Scene lab(std::uint64_t seed) {
   for (int k = 0; k < 4; ++k)
     b.cylinder({1.2 + 4.6 * (k & 1), 1.2 + 3.6 * (k >> 1), 0}, 0.04, H, 8, 0.6);
   b.box({0.05, 0.5, 0}, {0.45, 1.3, 1.8}, 0.7);
+  // two plain stacks of foam blocks inside the figure of eight's loops (like EuRoC's room): the
+  // quadrotor flies round them, so a straight line across a loop meets one
+  for (int s = -1; s <= 1 && obstacles; s += 2)
+    b.box({3.5 + s * 1.15 - 0.15, 2.85, 0}, {3.5 + s * 1.15 + 0.15, 3.15, 2.0}, kPlainObstacle);
   return b.finish("lab");
 }
 
 }  // namespace
 
-Scene make_scene(SceneKind kind, std::uint64_t layout_seed) {
+Scene make_scene(SceneKind kind, std::uint64_t layout_seed, bool obstacles) {
   switch (kind) {
     case SceneKind::Office:
-      return office(layout_seed);
+      return office(layout_seed, obstacles);
     case SceneKind::Corridor:
-      return corridor(layout_seed);
+      return corridor(layout_seed, obstacles);
     case SceneKind::Street:
-      return street(layout_seed);
+      return street(layout_seed, obstacles);
     case SceneKind::Lab:
-      return lab(layout_seed);
+      return lab(layout_seed, obstacles);
   }
   throw ParameterError("unknown scene kind");
 }

@@ -21,6 +21,27 @@ using Quat = Eigen::Quaterniond;
 
 inline constexpr double kPi = std::numbers::pi;
 
+// Obstacles that the built-in paths go round (scene.cpp builds them, paths.cpp avoids them): a
+// stack of boxes against the corridor's +y wall and a van double-parked in the street's right
+// lane, both spanning x0..x1 (metres).
+inline constexpr double kCorridorBoxX0 = 8.0, kCorridorBoxX1 = 9.0;
+inline constexpr double kStreetVanX0 = 19.5, kStreetVanX1 = 22.5;
+
+/// 0 before a, rising smoothly (smoothstep over `ramp`) to 1 at a + ramp, 1 up to b, falling to
+/// 0 at b + ramp: the share of a sidestep done at x.
+inline double sidestep(double x, double a, double b, double ramp) {
+  auto smooth = [](double t) {
+    t = t < 0 ? 0 : (t > 1 ? 1 : t);
+    return t * t * (3 - 2 * t);
+  };
+  return smooth((x - a) / ramp) * (1 - smooth((x - b) / ramp));
+}
+/// Its slope d(sidestep)/dx.
+inline double sidestep_slope(double x, double a, double b, double ramp) {
+  const double h = 1e-4 * ramp;
+  return (sidestep(x + h, a, b, ramp) - sidestep(x - h, a, b, ramp)) / (2 * h);
+}
+
 /// Seed of an independent stream: SplitMix64 finalizer over (seed, stream, index).
 inline std::uint64_t mix(std::uint64_t x) {
   x ^= x >> 30;
@@ -81,7 +102,9 @@ inline V3 normal3(Rng& r) {
 }
 
 /// The built-in path of a scene (world frame, camera -> world poses), at `rate` Hz.
-std::vector<Pose> builtin_path(SceneKind kind, double rate, double duration, std::uint64_t seed);
+/// The built-in scene's path; with `obstacles`, the corridor's and the street's go round them.
+std::vector<Pose> builtin_path(SceneKind kind, double rate, double duration, std::uint64_t seed,
+                               bool obstacles = false);
 
 /// An orbit around a bounding box (axis = the smallest extent), looking at its centre, at a
 /// radius of at least min_radius.

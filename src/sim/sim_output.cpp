@@ -34,6 +34,7 @@ std::string scenario_json(const SimResult& r) {
       {"cloud_points", r.scene.cloud.size()},
       {"visibility",
        r.scene.is_cloud() ? "z-buffer of the dense cloud (4x4 px cells)" : "BVH ray casting"}};
+  if (p.obstacles) j["scene"]["obstacles"] = true;  // absent: none (SimParams::obstacles)
   if (!p.scene_file.empty()) {  // a scan scene: how its lengths and normals were resolved
     j["scene"]["diagonal"] = scene_diagonal(r.scene);
     j["scene"]["scale_to_scene"] = p.scale_to_scene;

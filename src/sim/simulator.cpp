@@ -45,7 +45,8 @@ void trajectory_phase(SimParams& p, const Scene& S, const V3& mean_normal, std::
       const BoundingBox bb = bounding_box(S.is_cloud() ? S.cloud : S.mesh.vertices);
       frames = scan_path(p.path, bb.min.cast<double>(), bb.max.cast<double>(), mean_normal, p);
     } else {
-      frames = builtin_path(p.scene, p.frame_rate, p.duration, stream_seed(seed, kPath));
+      frames =
+          builtin_path(p.scene, p.frame_rate, p.duration, stream_seed(seed, kPath), p.obstacles);
     }
     for (std::size_t i = 0; i < frames.size(); ++i)
       stamps.push_back(1000.0 + static_cast<double>(i) / p.frame_rate);
@@ -495,7 +496,7 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
       if (area > 0) mean_normal /= area;
     }
   } else {
-    R.scene = make_scene(p.scene, stream_seed(seed, kLayout));
+    R.scene = make_scene(p.scene, stream_seed(seed, kLayout), p.obstacles);
   }
   const Scene& S = R.scene;
   R.stats.scene_normals = S.normals_source;

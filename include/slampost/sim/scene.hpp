@@ -63,7 +63,8 @@ SceneKind scene_kind_from_string(std::string_view s);
 /// (like TUM fr2_desk); corridor (16 x 2.4 x 2.8 m) with doors, notice boards and lights (like
 /// TUMindoor); street (a 40 m road with facades, windows, parked cars and poles, like Malaga);
 /// lab room (7 x 6 x 3.2 m) with tables, crates and a whiteboard for a quadrotor flight.
-Scene make_scene(SceneKind kind, std::uint64_t layout_seed);
+/// `obstacles` adds the plain obstacles of SimParams::obstacles.
+Scene make_scene(SceneKind kind, std::uint64_t layout_seed, bool obstacles = false);
 
 /// Reads an external scene: a mesh (PLY/OFF with faces) or a dense cloud (PLY/PCD/XYZ, normals
 /// kept when the file has them). Units are taken as metres. Throws InputError for an empty file.

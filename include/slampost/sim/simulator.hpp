@@ -68,6 +68,12 @@ struct SimParams {
   double scene_texture = 0.5;             ///< texture weight of an external scene
   std::filesystem::path trajectory_file;  ///< TUM, world frame, metres; replaces the path
   ScanPath path = ScanPath::Ring;         ///< the path through a scene file (no trajectory_file)
+  /// Built-in scenes: add plain obstacles (texture 0.15, as plain as the walls) where a straight
+  /// line between two positions of the path meets them, and let the path go round them: a fabric
+  /// divider between the office's desks, a stack of boxes in the corridor (the walker steps
+  /// aside), a van double-parked in the street (the car overtakes it), two foam stacks inside the
+  /// lab flight's loops. For the planner's check (PLANNING.md). ParameterError with a scene file.
+  bool obstacles = false;
   /// A scene file: multiply every length below (depths, keyframe spacing, baseline, drift, noise,
   /// densities, reference spacing, map-frame translation) by the scene's bounding-box diagonal /
   /// kScanReferenceDiagonal before simulating. The resolved values are in SimResult::params and
