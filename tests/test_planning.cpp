@@ -114,6 +114,7 @@ TEST(Planning, AHoleInTheMapLetsThePlanThroughAWallOfTheTruth) {
   EXPECT_EQ(r.colliding, 1);
   EXPECT_EQ(r.plans[0].collides_truth, 1);
   EXPECT_LT(r.plans[0].truth_clearance, 0.1);
+  EXPECT_EQ(r.closest_to_truth, r.plans[0].truth_clearance);
 }
 
 TEST(Planning, SamePlansForAnyThreadCountAndRun) {

@@ -41,6 +41,16 @@ PointCloud cloud_with_outliers(std::size_t n, std::uint64_t seed) {
   return out;
 }
 
+/// The message parse_sweep_config gives for `yaml` read as s.yaml, or "no error".
+std::string msg(const std::string& yaml) {
+  try {
+    parse_sweep_config(yaml, "s.yaml");
+  } catch (const ParameterError& e) {
+    return std::string(e.what());
+  }
+  return std::string("no error");
+}
+
 }  // namespace
 
 TEST(SweepPrimitives, StatisticalEqualsFilterForEveryH) {
@@ -165,14 +175,6 @@ evaluate: {tau: [0.02, 0.05]}
 }
 
 TEST(SweepConfig, ErrorsNameFileLineColumnAndAllowedValues) {
-  auto msg = [](const std::string& y) {
-    try {
-      parse_sweep_config(y, "s.yaml");
-    } catch (const ParameterError& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
   EXPECT_EQ(msg("datasets:\n  - preset: fr2\n"),
             "s.yaml:2:13: datasets.preset: 'fr2' is not one of: fr2-desk, tum-indoor-10m, "
             "malaga-10m, lab-flight, scan-office, scan-table, scan-milk, scan-bunny");
@@ -529,6 +531,31 @@ evaluate: {tau: [0.05]}
   EXPECT_EQ(rows[1].points, r.final.points);
   EXPECT_EQ(rows[1].deviation_pct, r.final.eval->deviation_pct);
   EXPECT_EQ(rows[1].per_tau[0].fscore, r.final.eval->per_tau[0].fscore);
+}
+
+// A preset dataset with the simulator's obstacles: its own name and fingerprint, the obstacles'
+// map in its rows, refused where there are none to add.
+TEST(SweepConfig, PresetDatasetsTakeTheSimulatorsObstacles) {
+  EXPECT_EQ(msg("datasets: [{map: a.ply, obstacles: true}]\nchain: [radius]\n"),
+            "s.yaml:1:36: datasets: 'obstacles' needs 'preset'");
+  EXPECT_EQ(msg("datasets: [{preset: scan-milk, obstacles: true}]\nchain: [radius]\n"),
+            "s.yaml:1:43: datasets.obstacles: only the built-in scenes have them (not scan-milk)");
+  EXPECT_NE(msg("datasets: [{preset: lab-flight, obstacles: 2}]\nchain: [radius]\n"), "no error");
+  const std::string chain = "chain:\n  - one-of: [none, {statistical: {k: 10, std: 1.0}}]\n";
+  const SweepConfig with = parse_sweep_config(
+      "datasets:\n  - {preset: tum-indoor-10m, seed: 2, obstacles: true}\n" + chain, "o.yaml");
+  const SweepConfig without =
+      parse_sweep_config("datasets:\n  - {preset: tum-indoor-10m, seed: 2}\n" + chain, "o.yaml");
+  EXPECT_NE(config_fingerprint(with), config_fingerprint(without));
+  const SweepPlan plan = make_plan(with);
+  ASSERT_EQ(plan.datasets.size(), 1u);
+  EXPECT_EQ(plan.datasets[0].name, "tum-indoor-10m+obstacles/seed2/seg0");
+  const std::vector<Row> rows = run_all(plan, 2);
+  ASSERT_EQ(rows.size(), 2u);
+  sim::SimParams p = sim::preset("tum-indoor-10m");
+  p.seed = 2;
+  p.obstacles = true;
+  EXPECT_EQ(rows[0].points, sim::simulate(p, Parallel{2}).map.size());  // the raw map
 }
 
 TEST(SweepChain, ParseErrorsNameTheSlot) {

@@ -207,6 +207,9 @@ int run_process(const Globals& g, ProcessArgs& a) {
     if (x.colliding >= 0)
       row("plans hitting truth", of(static_cast<std::size_t>(x.colliding), x.found),
           of(static_cast<std::size_t>(y.colliding), y.found));
+    const auto closest = [&](double v) { return v >= 0 ? fmt("%.3f", v) : std::string("-"); };
+    if (x.colliding >= 0)
+      row("closest plan to truth", closest(x.closest_to_truth), closest(y.closest_to_truth));
     row("plan / flown length", fmt("%.3f", x.mean_length_ratio), fmt("%.3f", y.mean_length_ratio));
   }
   if (cfg.octomap.enabled) {

@@ -557,6 +557,7 @@ nlohmann::ordered_json summary_json(const Result& r, const Config& cfg) {
                    {"mean_length_ratio", pr.mean_length_ratio},
                    {"seconds", pr.seconds}};
         if (pr.colliding >= 0) pl["colliding_with_truth"] = pr.colliding;
+        if (pr.closest_to_truth >= 0) pl["closest_to_truth"] = pr.closest_to_truth;
         pj["plans"] = pl;
       }
       m["planning"] = pj;

@@ -155,7 +155,12 @@ void check_against_truth(PlanReport& report, const Truth& truth, double radius, 
     }
   });
   report.colliding = 0;
-  for (const Plan& p : report.plans) report.colliding += p.collides_truth == 1;
+  report.closest_to_truth = -1.0;
+  for (const Plan& p : report.plans) {
+    report.colliding += p.collides_truth == 1;
+    if (p.found && (report.closest_to_truth < 0 || p.truth_clearance < report.closest_to_truth))
+      report.closest_to_truth = p.truth_clearance;
+  }
 }
 
 }  // namespace slampost::planning

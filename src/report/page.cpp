@@ -123,7 +123,7 @@ taus.forEach(function (t, i) {
 });
 rows.push(['occupied voxels', 'planning.occupied_cells', 0], ['false obstacles on path', 'planning.blocked_positions', -1],
   ['occupancy precision', 'planning.precision', 1], ['occupancy recall', 'planning.recall', 1], ['occupancy IoU', 'planning.iou', 1],
-  ['plans found', 'planning.plans.found', 1], ['plans hitting the truth', 'planning.plans.colliding_with_truth', -1],
+  ['plans found', 'planning.plans.found', 1], ['plans hitting the truth', 'planning.plans.colliding_with_truth', -1], ['closest plan to the truth', 'planning.plans.closest_to_truth', 0],
   ['plan / flown length', 'planning.plans.mean_length_ratio', 0]);
 var mt = document.getElementById('metrics');
 var hr = el('tr'); ['', 'raw map', 'processed'].forEach(function (h) { hr.appendChild(el('th', h)); }); mt.appendChild(hr);

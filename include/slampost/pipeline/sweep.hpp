@@ -90,6 +90,9 @@ struct DatasetSpec {
   std::string preset;  ///< "" for files
   std::uint64_t seed = 1;
   std::vector<std::uint64_t> segments = {0};
+  /// A preset with the simulator's obstacles (sim::SimParams::obstacles); its datasets are
+  /// named "<preset>+obstacles/seed.../seg...".
+  bool obstacles = false;
   std::string map, keyframes, groundtruth,
       reference;      ///< files (map + optional gt/reference), as written
   std::string where;  ///< "file:line"

@@ -112,6 +112,9 @@ struct PlanReport {
   std::size_t found = 0;
   /// Found plans that collide with the truth; -1 when not checked.
   long colliding = -1;
+  /// The smallest Plan::truth_clearance over the found plans (how close the closest plan came to
+  /// the truth, plain distance, map units); -1 when not checked or none was found.
+  double closest_to_truth = -1.0;
   /// Mean over found plans of length / flown_length (0 when none is found).
   double mean_length_ratio = 0.0;
   double seconds = 0.0;  ///< all plans (wall clock; it and Plan::seconds vary between runs)

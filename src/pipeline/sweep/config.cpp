@@ -298,12 +298,19 @@ DatasetSpec parse_dataset(const Ctx& c, const YAML::Node& d) {
   DatasetSpec s;
   s.where = c.where(d);
   if (!d.IsMap()) c.fail(d, "datasets: each entry is a mapping (preset: ... or map: ...)");
-  keys(c, d, "datasets[]", {"preset", "seed", "segments", "map", "keyframes", "gt", "reference"});
+  keys(c, d, "datasets[]",
+       {"preset", "seed", "segments", "obstacles", "map", "keyframes", "gt", "reference"});
   if (d["preset"]) {
     std::vector<std::string> names = sim::preset_names();
     s.preset = choice(c, d["preset"], "datasets.preset", names);
     if (d["seed"])
       s.seed = static_cast<std::uint64_t>(number(c, d["seed"], "datasets.seed", 0, 9e15));
+    if (d["obstacles"]) {
+      s.obstacles = boolean(c, d["obstacles"], "datasets.obstacles");
+      if (s.obstacles && s.preset.starts_with("scan-"))
+        c.fail(d["obstacles"],
+               "datasets.obstacles: only the built-in scenes have them (not " + s.preset + ")");
+    }
     if (d["segments"]) {
       s.segments.clear();
       const YAML::Node g = d["segments"];
@@ -332,7 +339,7 @@ DatasetSpec parse_dataset(const Ctx& c, const YAML::Node& d) {
     if (d["reference"]) s.reference = scalar(c, d["reference"], "datasets.reference");
     if (!s.groundtruth.empty() && s.keyframes.empty())
       c.fail(d["gt"], "datasets: 'gt' needs 'keyframes' (the alignment uses them)");
-    for (const char* k : {"seed", "segments"})
+    for (const char* k : {"seed", "segments", "obstacles"})
       if (d[k]) c.fail(d[k], std::string("datasets: '") + k + "' needs 'preset'");
   } else {
     c.fail(d, "datasets: each entry needs 'preset' or 'map'");
@@ -425,6 +432,7 @@ std::string config_fingerprint(const SweepConfig& cfg) {
     s << "dataset " << d.preset << ' ' << d.seed << ' ' << d.map << ' ' << d.keyframes << ' '
       << d.groundtruth << ' ' << d.reference << " :";
     for (auto g : d.segments) s << ' ' << g;
+    if (d.obstacles) s << " obstacles";  // absent before: older logs keep their fingerprint
     s << '\n';
   }
   for (const auto& slot : cfg.chain) {

@@ -43,8 +43,9 @@ SweepPlan make_plan(const SweepConfig& config) {
       p.datasets.push_back({d.map, &d, 0});
     } else {
       for (auto s : d.segments)
-        p.datasets.push_back(
-            {d.preset + "/seed" + std::to_string(d.seed) + "/seg" + std::to_string(s), &d, s});
+        p.datasets.push_back({d.preset + (d.obstacles ? "+obstacles" : "") + "/seed" +
+                                  std::to_string(d.seed) + "/seg" + std::to_string(s),
+                              &d, s});
     }
   }
   std::set<std::string> names;

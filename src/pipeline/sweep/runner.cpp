@@ -33,6 +33,7 @@ PreparedDataset prepare_dataset(const SweepPlan& plan, std::size_t dataset, cons
     sim::SimParams p = sim::preset(spec.preset);
     p.seed = spec.seed;
     p.segment = di.segment;
+    p.obstacles = spec.obstacles;
     sim::SimResult r = sim::simulate(p, par);
     in.map = std::move(r.map);
     in.keyframes = std::move(r.keyframes);
