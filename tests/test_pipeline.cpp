@@ -170,6 +170,9 @@ TEST(PipelineConfig, ErrorsNameLineColumnAndAllowedValues) {
   EXPECT_NE(e.find("YAML syntax error"), std::string::npos) << e;
   e = error_of("filters:\n  - statistical: {k: 0}\n");
   EXPECT_NE(e.find("outside"), std::string::npos) << e;
+  // Found by fuzz_config: a robot that is a scalar beside the older octomap.robot_radius.
+  e = error_of("robot: x1\noctomap:\n  robot_radius: 3x\n");
+  EXPECT_EQ(e, "p.yaml:1:8: robot: expected a mapping of key: value");
 }
 
 TEST(Pipeline, SimulatedMapEndToEnd) {

@@ -284,7 +284,9 @@ Config parse_config(std::string_view yaml, std::string_view source) {
     parse_octomap(c, o, cfg.octomap);
     // The older spelling of robot.radius.
     if (o["robot_radius"]) {
-      if (root["robot"] && root["robot"]["radius"])
+      // A robot that is not a mapping is parse_robot's error below (indexing it would throw
+      // yaml-cpp's BadSubscript: found by fuzz_config).
+      if (const YAML::Node rb = root["robot"]; rb && rb.IsMap() && rb["radius"])
         c.fail(o["robot_radius"], "octomap.robot_radius is robot.radius: give one");
       cfg.robot.radius = length(c, o["robot_radius"], "octomap.robot_radius");
     }
