@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -127,7 +128,7 @@ outputs: {stages: true}
 TEST(PipelineConfig, PlannerSection) {
   const auto c = pipeline::parse_config(
       "planner: {pairs: 25, seed: 4, unknown: occupied, max_iterations: 800, min_separation: 0.4,"
-      " margin: 0.5}\n",
+      " margin: 0.5, padding: 1.25}\n",
       "p.yaml");
   EXPECT_EQ(c.planner.pairs, 25u);
   EXPECT_EQ(c.planner.seed, 4u);
@@ -135,6 +136,8 @@ TEST(PipelineConfig, PlannerSection) {
   EXPECT_EQ(c.planner.max_iterations, 800u);
   EXPECT_DOUBLE_EQ(c.planner.min_separation, 0.4);
   EXPECT_DOUBLE_EQ(c.planner.margin, 0.5);
+  EXPECT_DOUBLE_EQ(c.planner.padding, 1.25);
+  EXPECT_DOUBLE_EQ(pipeline::parse_config("planner: {}\n", "p").planner.padding, 0.5);
   EXPECT_FALSE(pipeline::parse_config("planner: {enabled: false}\n", "p").planner.enabled);
   std::string e = error_of("planner:\n  unknown: maybe\n");
   EXPECT_NE(e.find("p.yaml:2"), std::string::npos) << e;
@@ -143,6 +146,8 @@ TEST(PipelineConfig, PlannerSection) {
   EXPECT_NE(e.find("planner.max_iterations"), std::string::npos) << e;
   e = error_of("planner: {min_separation: 1.5}\n");
   EXPECT_NE(e.find("planner.min_separation"), std::string::npos) << e;
+  e = error_of("planner: {padding: -0.5}\n");
+  EXPECT_NE(e.find("planner.padding"), std::string::npos) << e;
   e = error_of("planner: {timeout: 3}\n");
   EXPECT_NE(e.find("timeout"), std::string::npos) << e;
 }
@@ -261,9 +266,10 @@ pipeline::RobotStage metric_robot(RobotType type, double radius, double height =
 }  // namespace
 
 TEST(Pipeline, MetricRobotLeavesNoFalseObstacleOnTheFlownPath) {
-  // The default chain's clearance is the robot's body widened by a cell, along the flown path:
-  // no occupied cell touches the robot at any ground-truth position, on every preset (aerial
-  // robots indoors, ground robots in the corridor and the street) and on the real EuRoC map.
+  // The default chain's clearance is the robot's body (padded for the planner) along the flown
+  // path, measured on the octree's cells: no occupied cell touches the robot at any
+  // ground-truth position, on every preset (aerial robots indoors, ground robots in the corridor
+  // and the street) and on the real EuRoC map.
   struct Case {
     const char* preset;
     pipeline::RobotStage robot;
@@ -303,6 +309,18 @@ TEST(Pipeline, MetricRobotLeavesNoFalseObstacleOnTheFlownPath) {
     EXPECT_GE(r.raw.plans->colliding, 0) << c.preset;
     EXPECT_LE(r.final.plans->colliding, r.raw.plans->colliding) << c.preset;
     EXPECT_EQ(r.final.planning.positions, s.groundtruth.size()) << c.preset;
+    // The planner's body is padded by half a cell, and the clearance cleared that body.
+    std::map<std::string, std::map<std::string, double>> stage;
+    for (const auto& st : r.stages)
+      for (const auto& [k, v] : st.parameters) stage[st.name][k] = v;
+    auto& planner = stage["planner"];
+    auto& octree = stage["evaluate+octomap"];
+    auto& clearance = stage["trajectory-clearance"];
+    ASSERT_GT(octree["resolution"], 0) << c.preset;
+    EXPECT_NEAR(planner["padding"], 0.5 * octree["resolution"], 1e-12) << c.preset;
+    EXPECT_NEAR(clearance["clearance"], c.robot.radius.value + planner["padding"], 1e-12)
+        << c.preset;
+    EXPECT_DOUBLE_EQ(clearance["cell_size"], octree["resolution"]) << c.preset;
     if (c.robot.type == RobotType::Ground) {
       ASSERT_TRUE(r.grid) << c.preset;
       EXPECT_GT(r.grid->free, 0u) << c.preset;

@@ -20,6 +20,7 @@ struct ProcessArgs {
       step, up;
   bool inflate_grid = false, no_grid = false, no_report = false;
   int plans = -1, plan_iterations = -1;
+  double padding = -1;
   std::string unknown;
   std::vector<double> taus;
   bool no_filters = false, no_upsample = false, no_octomap = false, no_rays = false, stages = false;
@@ -57,6 +58,7 @@ int run_process(const Globals& g, ProcessArgs& a) {
   if (a.plan_iterations > 0)
     cfg.planner.max_iterations = static_cast<std::size_t>(a.plan_iterations);
   if (!a.unknown.empty()) cfg.planner.unknown = planning::unknown_space_from_string(a.unknown);
+  if (a.padding >= 0) cfg.planner.padding = a.padding;
   if (!a.taus.empty()) cfg.evaluate.taus = a.taus;
   cfg.write_stages = cfg.write_stages || a.stages;
   pipeline::validate(cfg);
@@ -310,6 +312,10 @@ Command add_process_command(CLI::App& app, Globals& g) {
   c->add_option("--unknown", a->unknown,
                 "Planner check: unknown space is free (default) or occupied")
       ->check(CLI::IsMember({"free", "occupied"}));
+  c->add_option("--padding", a->padding,
+                "Planner check: octree cells added to the robot's radius while planning; the "
+                "clearance rule clears the padded body (default 0.5)")
+      ->check(CLI::Range(0.0, 100.0));
   c->add_option("--tau", a->taus, "F-score threshold(s), ground-truth units (repeatable)");
   c->add_flag("--no-report", a->no_report, "Do not write report.html");
   c->add_flag("--stages", a->stages, "Also write every stage's cloud (stage_NN_name.ply)");

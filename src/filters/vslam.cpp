@@ -1,10 +1,12 @@
 #include "slampost/filters/vslam.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cfloat>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
 
 #include "slampost/core/error.hpp"
@@ -105,6 +107,96 @@ double body_distance(const Eigen::Vector3d& q, const Eigen::Vector3d& a, const E
   return (qa - t * ab).norm();
 }
 
+/// The t in [t0, t1] where lo <= h0 + slope t <= hi, narrowed in place; false when none.
+bool narrow(double lo, double hi, double h0, double slope, double& t0, double& t1) {
+  if (slope == 0.0) return h0 >= lo && h0 <= hi && t0 <= t1;
+  double a = (lo - h0) / slope, b = (hi - h0) / slope;
+  if (a > b) std::swap(a, b);
+  t0 = std::max(t0, a);
+  t1 = std::min(t1, b);
+  return t0 <= t1;
+}
+
+/// The smallest squared plain distance from s(t) = a + t d, t in [t0, t1], to the box [lo, hi]
+/// over the axes `ax` (n of them). It is convex and piecewise quadratic in t, with pieces
+/// between the t where s(t) crosses a face's plane: each piece's minimum is found exactly.
+double box_path_distance2(const Eigen::Vector3d& a, const Eigen::Vector3d& d,
+                          const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, const int* ax,
+                          int n, double t0, double t1) {
+  std::array<double, 8> ts{};
+  int m = 0;
+  ts[m++] = t0;
+  ts[m++] = t1;
+  for (int i = 0; i < n; ++i) {
+    const int k = ax[i];
+    if (d[k] == 0.0) continue;
+    for (const double f : {lo[k], hi[k]}) {
+      const double t = (f - a[k]) / d[k];
+      if (t > t0 && t < t1) ts[m++] = t;
+    }
+  }
+  for (int i = 1; i < m; ++i)  // insertion sort: at most 8
+    for (int j = i; j > 0 && ts[j] < ts[j - 1]; --j) std::swap(ts[j], ts[j - 1]);
+  const auto dist2 = [&](double t) {
+    double s2 = 0.0;
+    for (int i = 0; i < n; ++i) {
+      const int k = ax[i];
+      const double x = a[k] + t * d[k];
+      const double g = std::max({0.0, lo[k] - x, x - hi[k]});
+      s2 += g * g;
+    }
+    return s2;
+  };
+  double best = std::min(dist2(t0), dist2(t1));
+  for (int j = 0; j + 1 < m; ++j) {
+    const double s0 = ts[j], s1 = ts[j + 1];
+    if (!(s1 > s0)) continue;
+    const double mid = (s0 + s1) / 2;
+    // On this piece each axis's gap is 0 or linear, c + e t.
+    double num = 0.0, den = 0.0;
+    for (int i = 0; i < n; ++i) {
+      const int k = ax[i];
+      const double x = a[k] + mid * d[k];
+      if (x < lo[k]) {
+        num += (lo[k] - a[k]) * -d[k];
+        den += d[k] * d[k];
+      } else if (x > hi[k]) {
+        num += (a[k] - hi[k]) * d[k];
+        den += d[k] * d[k];
+      }
+    }
+    if (den > 0.0) best = std::min(best, dist2(std::clamp(-num / den, s0, s1)));
+  }
+  return best;
+}
+
+/// The cell-size form of segment_distance and body_distance (TrajectoryClearanceParams::
+/// cell_size): the distance from the path segment a -> b to the cell [lo, hi] holding a point.
+double cell_distance(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, const Eigen::Vector3d& a,
+                     const Eigen::Vector3d& b, const std::optional<GroundBody>& ground,
+                     double slack) {
+  const Eigen::Vector3d d = b - a;
+  double t0 = 0.0, t1 = 1.0;
+  if (!ground) {
+    static const int kAll[3] = {0, 1, 2};
+    return std::sqrt(box_path_distance2(a, d, lo, hi, kAll, 3, t0, t1));
+  }
+  const GroundBody& g = *ground;
+  const int k = up_index(g.up);
+  // The cell's height range; heights run against the axis when up is negative.
+  const double s = up_sign(g.up);
+  const double bottom = std::min(s * lo[k], s * hi[k]), top = std::max(s * lo[k], s * hi[k]);
+  // ground(t) = ga + t (gb - ga); the cell touches the body where
+  // top > ground(t) + min_height and bottom <= ground(t) + max_height (each widened by `slack`).
+  const double ga = height_of(a, g.up) - g.camera_height;
+  const double slope = height_of(b, g.up) - g.camera_height - ga;
+  if (!narrow(bottom - g.max_height - slack, top - g.min_height + slack, ga, slope, t0, t1))
+    return std::numeric_limits<double>::infinity();
+  const auto [u, v] = plane_axes(g.up);
+  const int axes[2] = {u, v};
+  return std::sqrt(box_path_distance2(a, d, lo, hi, axes, 2, t0, t1));
+}
+
 }  // namespace
 
 TrajectoryDistanceResult trajectory_clearance_filter(const PointCloud& cloud,
@@ -115,6 +207,9 @@ TrajectoryDistanceResult trajectory_clearance_filter(const PointCloud& cloud,
   if (!(p.max_gap > 0))
     throw ParameterError(
         "trajectory clearance filter: max_gap must be > 0 seconds (infinite: none)");
+  if (!std::isfinite(p.cell_size) || p.cell_size < 0)
+    throw ParameterError(
+        "trajectory clearance filter: the cell size must be a finite number >= 0 (0: none)");
   if (traj.empty()) throw InputError("trajectory clearance filter: the trajectory has no poses");
   const auto t0 = std::chrono::steady_clock::now();
   // Segments a -> b of the path (one degenerate segment for a single pose), indexed by their
@@ -160,9 +255,15 @@ TrajectoryDistanceResult trajectory_clearance_filter(const PointCloud& cloud,
           "heights min < max");
     const double drop = std::max(std::abs(g.camera_height - g.min_height),
                                  std::abs(g.camera_height - g.max_height));
-    extent = std::hypot(p.clearance, drop);
+    extent = std::hypot(p.clearance, drop + p.cell_size);
   }
+  // A point's cell reaches at most a cell diagonal from it.
+  const double c = p.cell_size;
+  extent += std::sqrt(3.0) * c;
   const double reach = (extent + half) * (1 + 1e-6) + 16 * FLT_EPSILON * scale;
+  // Against rounding: liboctomap's cubes come from the key's centre, these from its corner.
+  const double slack = 1e-9 * scale + 1e-6 * c;
+  const double inv = c > 0 ? 1.0 / c : 0.0;
   TrajectoryDistanceResult r;
   const std::size_t n = cloud.size();
   r.distances.assign(n, 0.0);
@@ -173,6 +274,21 @@ TrajectoryDistanceResult trajectory_clearance_filter(const PointCloud& cloud,
       const Eigen::Vector3d q = cloud.positions[i].cast<double>();
       tree.radius(cloud.positions[i], reach, idx, d2);
       double best = std::numeric_limits<double>::infinity();
+      if (c > 0) {
+        // liboctomap's key: floor(resolution_factor * coordinate), the same double product.
+        Eigen::Vector3d lo, hi;
+        for (int k = 0; k < 3; ++k) {
+          const double key = std::floor(inv * q[k]);
+          lo[k] = key * c;
+          hi[k] = (key + 1) * c;
+        }
+        for (const std::uint32_t s : idx)
+          best = std::min(best, cell_distance(lo, hi, a[s], b[s], p.ground, slack));
+        // Closed, as cube_touches_body, and widened by the slack.
+        r.distances[i] =
+            best <= p.clearance + slack ? best : std::numeric_limits<double>::infinity();
+        continue;
+      }
       for (const std::uint32_t s : idx)
         best = std::min(best, p.ground ? body_distance(q, a[s], b[s], *p.ground)
                                        : segment_distance(q, a[s], b[s]));

@@ -27,10 +27,9 @@ Config default_config() {
   ror.set("min_neighbors", 2.0);
   c.chain.push_back(ror);
   // Nothing solid can be where the robot moved: its body along the flown path (the ground truth
-  // when given, else the keyframes), widened by one OctoMap cell, before and after upsampling,
-  // so no occupied cell of the octree touches the robot on its path (robot_clearance). For the
-  // default robot (aerial, 3x) and octree (2x) that is a 6.46x tube. Skipped (and reported)
-  // without keyframes.
+  // when given, else the keyframes), before and after upsampling. Measured on the OctoMap's
+  // cells, with the planner's padding, so that no occupied cell of the octree touches the
+  // padded robot on its path (robot_clearance). Skipped (and reported) without keyframes.
   Stage tube = make_stage("trajectory-clearance");
   tube.set("robot", true);
   tube.set("skip_without_keyframes", true);
@@ -229,7 +228,8 @@ void parse_robot(const Ctx& c, const YAML::Node& r, RobotStage& rb) {
 
 void parse_planner(const Ctx& c, const YAML::Node& p, PlannerStage& pl) {
   keys(c, p, "planner",
-       {"enabled", "pairs", "seed", "unknown", "max_iterations", "min_separation", "margin"});
+       {"enabled", "pairs", "seed", "unknown", "max_iterations", "min_separation", "margin",
+        "padding"});
   if (p["enabled"]) pl.enabled = boolean(c, p["enabled"], "planner.enabled");
   if (p["pairs"])
     pl.pairs = static_cast<std::size_t>(integer(c, p["pairs"], "planner.pairs", 0, 100000));
@@ -244,6 +244,7 @@ void parse_planner(const Ctx& c, const YAML::Node& p, PlannerStage& pl) {
   if (p["min_separation"])
     pl.min_separation = number(c, p["min_separation"], "planner.min_separation", 0, 0.999);
   if (p["margin"]) pl.margin = number(c, p["margin"], "planner.margin", 0, 100);
+  if (p["padding"]) pl.padding = number(c, p["padding"], "planner.padding", 0, 100);
 }
 
 }  // namespace
@@ -336,6 +337,8 @@ void validate(const Config& cfg) {
     throw ParameterError(src + "planner.min_separation must be in [0, 1)");
   if (!(pl.margin >= 0) || !std::isfinite(pl.margin))
     throw ParameterError(src + "planner.margin must be >= 0");
+  if (!(pl.padding >= 0) || !std::isfinite(pl.padding))
+    throw ParameterError(src + "planner.padding must be >= 0 (octree cells)");
   if (!(o.prob_hit > 0.5 && o.prob_hit < 1))
     throw ParameterError(src + "octomap.prob_hit must be in (0.5, 1)");
   if (!(o.prob_miss > 0 && o.prob_miss < 0.5))

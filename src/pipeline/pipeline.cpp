@@ -314,14 +314,17 @@ void planner_phase(const Config& cfg, const Trajectory& path, const RobotContext
   pl.max_iterations = pc.max_iterations;
   pl.seed = pc.seed;
   pl.parallel = par;
-  planning::planning_box(path, pc.margin, robot.radius + 2 * res, pl.lo, pl.hi);
+  // The planner's body: the robot's radius and the padding (PlannerStage::padding).
+  RobotModel padded = robot;
+  padded.radius += rc_robot.padding;
+  planning::planning_box(path, pc.margin, padded.radius + 2 * res, pl.lo, pl.hi);
   auto plan = [&](const octo::OccupancyMap& m) {
     planning::PlanReport rep;
     if (ground) {
       const octo::OccupancyGrid g = octo::project_grid(m, band);
-      rep = planning::plan_in_grid(g, path, pairs, robot, ground_height, pl);
+      rep = planning::plan_in_grid(g, path, pairs, padded, ground_height, pl);
     } else {
-      rep = planning::plan_in_octree(m, path, pairs, robot, pl);
+      rep = planning::plan_in_octree(m, path, pairs, padded, pl);
     }
     if (truth) planning::check_against_truth(rep, *truth, truth_radius, step, par);
     return rep;
@@ -340,7 +343,8 @@ void planner_phase(const Config& cfg, const Trajectory& path, const RobotContext
   s.seconds = since(t0);
   s.parameters = {{"pairs", static_cast<double>(pairs.size())},
                   {"max_iterations", static_cast<double>(pc.max_iterations)},
-                  {"unknown_occupied", pc.unknown == planning::UnknownSpace::Occupied ? 1.0 : 0.0}};
+                  {"unknown_occupied", pc.unknown == planning::UnknownSpace::Occupied ? 1.0 : 0.0},
+                  {"padding", rc_robot.padding}};
   if (truth && flown_clearance >= 0)
     s.parameters.insert(s.parameters.end(),
                         {{"flown_clearance", flown_clearance},
@@ -450,6 +454,7 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
     LengthBase base(raw, par);
     robot.resolution = base.resolve(cfg.octomap.resolution, "octomap.resolution");
     robot.robot = resolve_robot(cfg.robot, base);
+    robot.padding = cfg.planner.padding * robot.resolution;
     validate(robot.robot);
     octo::check_step(robot.robot, robot.resolution);
   }

@@ -163,7 +163,8 @@ std::vector<StageType> make_registry() {
                "with robot, inside the robot's body along the path it flew",
                {length("clearance", {3.0, true}, false, "C"),
                 flag("robot", false,
-                     "clear the robot's body (the robot section, widened by one OctoMap cell) "
+                     "clear the robot's body (the robot section, measured on the OctoMap's cells, "
+                     "with the planner's padding) "
                      "along the flown path (the ground truth when given): clearance unused"),
                 flag("after_upsampling", true,
                      "apply the same resolved clearance again after every later upsampler"),

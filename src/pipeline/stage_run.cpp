@@ -104,11 +104,11 @@ void run_filter(const Stage& s, const PointCloud& cloud, const StageContext& ctx
                              ": trajectory-clearance with robot needs the pipeline's "
                              "robot and OctoMap resolution (slampost process): give a clearance");
       filters::TrajectoryClearanceParams p =
-          robot_clearance(ctx.robot->robot, ctx.robot->resolution);
+          robot_clearance(ctx.robot->robot, ctx.robot->resolution, ctx.robot->padding);
       p.max_gap = record_gap(*ctx.robot->path);
       p.parallel = ctx.parallel;
       r.filter = filters::trajectory_clearance_filter(cloud, *ctx.robot->path, p);
-      r.parameters = {{"clearance", p.clearance}};
+      r.parameters = {{"clearance", p.clearance}, {"cell_size", p.cell_size}};
       if (std::isfinite(p.max_gap)) r.parameters.push_back({"max_gap", p.max_gap});
       if (p.ground)
         r.parameters.insert(r.parameters.end(), {{"body_min", p.ground->min_height},
@@ -334,15 +334,15 @@ void removed_share_warning(const PointCloud& cloud, StageResult& r) {
 
 }  // namespace
 
-filters::TrajectoryClearanceParams robot_clearance(const RobotModel& robot, double resolution) {
+filters::TrajectoryClearanceParams robot_clearance(const RobotModel& robot, double resolution,
+                                                   double padding) {
+  // The octree's cells, measured as cube_touches_body measures them: a point goes when its
+  // cell would touch the padded body somewhere on the path.
   filters::TrajectoryClearanceParams p;
-  if (robot.type == RobotType::Aerial) {
-    p.clearance = robot.radius + std::sqrt(3.0) * resolution;
-    return p;
-  }
-  p.clearance = robot.radius + std::sqrt(2.0) * resolution;
-  p.ground = filters::GroundBody{robot.up, robot.camera_height, robot.step - resolution,
-                                 robot.height + resolution};
+  p.clearance = robot.radius + padding;
+  p.cell_size = resolution;
+  if (robot.type == RobotType::Ground)
+    p.ground = filters::GroundBody{robot.up, robot.camera_height, robot.step, robot.height};
   return p;
 }
 

@@ -59,6 +59,16 @@ struct TrajectoryClearanceParams {
   /// record (a tracking loss, a mocap dropout), not a straight move, so only its two end poses
   /// are cleared. Infinite (the default) or a trajectory without stamps: every segment.
   double max_gap = std::numeric_limits<double>::infinity();
+  /// > 0: the distance is measured to the cell that holds each point, not to the point: the
+  /// cube [k c, (k + 1) c) on each axis with k = floor(x / c), liboctomap's key grid at
+  /// resolution c. A point goes when its cell comes within `clearance` of the path (closed, as
+  /// cube_touches_body; plain distance to the cube). With `ground`, the cell's footprint square
+  /// in the ground plane comes within `clearance` while the cell's height range reaches into the
+  /// body: its top above s's ground + min_height and its bottom at or below s's ground +
+  /// max_height. So an octree at resolution c built from the kept points has no occupied cell
+  /// that touches a body of radius `clearance` anywhere on the path, and no point goes whose
+  /// cell stays clear of it. 0 (the default): the distance to the point itself.
+  double cell_size = 0.0;
   Parallel parallel;
 };
 
@@ -69,8 +79,8 @@ struct TrajectoryClearanceParams {
 /// the plain distance to the polyline of every removed point, and +infinity for the kept ones
 /// (at or beyond the clearance). Throws InputError for an empty trajectory, ParameterError for
 /// a negative or non-finite clearance (or ground heights that are not finite with min < max, or a
-/// camera height that is not finite). With `ground`, `distances` are the distances in the ground
-/// plane.
+/// camera height that is not finite, or a cell size that is negative or not finite). With
+/// `ground`, `distances` are the distances in the ground plane; with `cell_size`, to the cell.
 TrajectoryDistanceResult trajectory_clearance_filter(const PointCloud& cloud,
                                                      const Trajectory& trajectory,
                                                      const TrajectoryClearanceParams& params);

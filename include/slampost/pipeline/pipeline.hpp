@@ -78,6 +78,11 @@ struct PlannerStage {
   /// The planning box: the path's box widened on each axis by this share of its extent there,
   /// plus the robot's radius and two octree cells.
   double margin = 0.25;
+  /// Octree cells added to the robot's radius while planning, as Nav2's footprint padding: the
+  /// map places an obstacle only to within its cell. The clearance rule (trajectory-clearance
+  /// with robot) clears the padded body along the flown path, so its starts and goals stay free;
+  /// the false-obstacle figure and the truth's check keep the robot's own radius. >= 0.
+  double padding = 0.5;
 };
 
 struct Config {

@@ -137,6 +137,9 @@ class LengthBase {
 struct RobotContext {
   RobotModel robot;
   double resolution = 0.0;
+  /// Map units the planner adds to the robot's radius (PlannerStage::padding cells), and the
+  /// clearance rule clears with it, so the planner's starts and goals on the path are free.
+  double padding = 0.0;
   const Trajectory* path = nullptr;
 };
 
@@ -147,12 +150,14 @@ struct StageContext {
   const RobotContext* robot = nullptr;  ///< the pipeline's robot (process); null elsewhere
 };
 
-/// The clearance that keeps every occupied cell of a `resolution` octree off the robot's body
-/// along the path: aerial, a tube of radius + sqrt(3) resolution (a cell's diagonal: a point
-/// closer than that to the ball makes a cell that touches it); ground, radius + sqrt(2)
-/// resolution in the ground plane over the heights (step - resolution, height + resolution)
-/// above the ground (a cell reaches at most one resolution above or below its point).
-filters::TrajectoryClearanceParams robot_clearance(const RobotModel& robot, double resolution);
+/// The clearance that keeps every occupied cell of a `resolution` octree off the robot's body,
+/// its radius grown by `padding` (map units), along the path: a point goes exactly when the
+/// octree cell holding it would touch that body somewhere on the path
+/// (TrajectoryClearanceParams::cell_size = resolution, measured as cube_touches_body measures;
+/// ground: the cell's footprint in the ground plane and its height range against (step,
+/// height] above the ground).
+filters::TrajectoryClearanceParams robot_clearance(const RobotModel& robot, double resolution,
+                                                   double padding = 0.0);
 
 /// What a stage did.
 struct StageResult {
