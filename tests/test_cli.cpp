@@ -2,12 +2,13 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <sys/wait.h>
 #include <array>
 #include <cstdio>
 #include <fstream>
 #include <string>
-#include <sys/wait.h>
 
+#include "slampost/octomap/occupancy.hpp"
 #include "test_util.hpp"
 
 namespace {
@@ -30,7 +31,9 @@ CliRun run(const std::string& args) {
   return r;
 }
 
-nlohmann::json json_of(const CliRun& r) { return nlohmann::json::parse(r.out); }
+nlohmann::json json_of(const CliRun& r) {
+  return nlohmann::json::parse(r.out);
+}
 
 }  // namespace
 
@@ -45,7 +48,8 @@ TEST(Cli, HelpAndUsageErrors) {
 TEST(Cli, GenerateInfoFilterConvert) {
   const auto dir = slampost::test::temp_dir();
   const std::string in = (dir / "s.ply").string();
-  CliRun g = run("generate " + in + " --shape planes --points 3000 --outliers 0.05 --seed 4 --json");
+  CliRun g =
+      run("generate " + in + " --shape planes --points 3000 --outliers 0.05 --seed 4 --json");
   ASSERT_EQ(g.code, 0);
   EXPECT_EQ(json_of(g)["output_points"], 3150);
 
@@ -59,22 +63,59 @@ TEST(Cli, GenerateInfoFilterConvert) {
   EXPECT_GT(ij["spacing"]["median"].get<double>(), 0.0);
 
   const std::string out = (dir / "clean.pcd").string(), rem = (dir / "removed.ply").string();
-  CliRun f = run("filter statistical " + in + " " + out + " --k 20 --std 1.0 --removed " + rem + " --json --threads 2");
+  CliRun f = run("filter statistical " + in + " " + out + " --k 20 --std 1.0 --removed " + rem +
+                 " --json --threads 2");
   ASSERT_EQ(f.code, 0);
   const auto fj = json_of(f);
-  for (const char* key : {"input_points", "kept", "removed", "seconds", "statistics", "labels", "output_points"}) EXPECT_TRUE(fj.contains(key)) << key;
+  for (const char* key :
+       {"input_points", "kept", "removed", "seconds", "statistics", "labels", "output_points"})
+    EXPECT_TRUE(fj.contains(key)) << key;
   EXPECT_EQ(fj["kept"].get<int>() + fj["removed"].get<int>(), 3150);
   EXPECT_GT(fj["labels"]["recall"].get<double>(), 0.5);
   EXPECT_EQ(json_of(run("info " + out + " --json"))["points"], fj["kept"]);
   EXPECT_EQ(json_of(run("info " + rem + " --json"))["points"], fj["removed"]);
 
-  CliRun r = run("filter radius " + in + " " + (dir / "r.ply").string() + " --radius 3x --min-neighbors 2 --json");
+  CliRun r = run("filter radius " + in + " " + (dir / "r.ply").string() +
+                 " --radius 3x --min-neighbors 2 --json");
   ASSERT_EQ(r.code, 0);
   EXPECT_GT(json_of(r)["parameters"]["median_spacing"].get<double>(), 0.0);
 
   CliRun c = run("convert " + out + " " + (dir / "c.xyz").string() + " --json");
   ASSERT_EQ(c.code, 0);
   EXPECT_EQ(json_of(c)["output_points"], fj["kept"]);
+}
+
+TEST(Cli, InfoDescribesOctreesFromTheirFirstLine) {
+  // An octree of liboctomap's making: 3 occupied cells and the free cells of their rays.
+  using slampost::octo::OccupancyMap;
+  slampost::octo::OccupancyParams p;
+  p.resolution = 0.1;
+  OccupancyMap m(p);
+  m.insert_scan({{1.05, 0.05, 0.05}, {0.05, 1.05, 0.05}, {0.05, 0.05, 1.05}}, {0.05, 0.05, 0.05});
+  const slampost::octo::OccupancyStats want = m.stats();
+  const auto dir = slampost::test::temp_dir();
+  // The extension does not decide: the first line does.
+  const std::string bt = (dir / "map.bt").string(), ot = (dir / "tree.dat").string();
+  m.write_bt(bt);
+  m.write_ot(ot);
+  for (const std::string& f : {bt, ot}) {
+    SCOPED_TRACE(f);
+    const CliRun r = run("info " + f + " --json");
+    ASSERT_EQ(r.code, 0);
+    const auto j = json_of(r);
+    EXPECT_EQ(j["kind"], "octree");
+    EXPECT_DOUBLE_EQ(j["resolution"].get<double>(), 0.1);
+    EXPECT_EQ(j["occupied_leaves"], want.occupied_leaves);
+    EXPECT_EQ(j["occupied_leaves"], 3u);
+    EXPECT_EQ(j["free_leaves"], want.free_leaves);
+    EXPECT_GT(want.free_leaves, 0u);
+    EXPECT_NEAR(j["bbox"]["max"][0].get<double>(), 1.1, 1e-6);
+  }
+  // Not an octree, read as one: an input error that says what was expected.
+  const std::string ply = (dir / "c.ply").string();
+  ASSERT_EQ(run("generate " + ply + " --points 100 --outliers 0").code, 0);
+  EXPECT_EQ(run("info " + ply + " --as octree").code, 1);
+  EXPECT_EQ(json_of(run("info " + ply + " --json"))["points"], 100);
 }
 
 TEST(Cli, BadInputAndParametersHaveDistinctExitCodes) {
@@ -96,36 +137,51 @@ TEST(Cli, BadInputAndParametersHaveDistinctExitCodes) {
 
 TEST(Cli, InfoOnRealData) {
   SLAMPOST_REQUIRE_DATA("scans/office1.pcd");
-  const auto j = json_of(run("info " + slampost::test::data_file("scans/office1.pcd").string() + " --json"));
+  const auto j =
+      json_of(run("info " + slampost::test::data_file("scans/office1.pcd").string() + " --json"));
   EXPECT_EQ(j["points"], 254456);
   EXPECT_EQ(j["dropped_non_finite"], 307200 - 254456);
-  const auto m = json_of(run("info " + slampost::test::data_file("euroc_v101_orbslam2_stereo/MapPoints.txt").string() + " --json"));
+  const auto m = json_of(
+      run("info " + slampost::test::data_file("euroc_v101_orbslam2_stereo/MapPoints.txt").string() +
+          " --json"));
   EXPECT_EQ(m["points"], 6300);
-  const auto t = json_of(run("info " + slampost::test::data_file("tum_fr2_desk/fr2_desk_groundtruth.txt").string() + " --as trajectory --json"));
+  const auto t = json_of(
+      run("info " + slampost::test::data_file("tum_fr2_desk/fr2_desk_groundtruth.txt").string() +
+          " --as trajectory --json"));
   EXPECT_EQ(t["poses"], 20957);
 }
 
 TEST(Cli, VslamFilterCommands) {
   SLAMPOST_REQUIRE_DATA("euroc_v101_orbslam2_stereo/MapPoints.txt");
   const auto dir = slampost::test::temp_dir();
-  const std::string map = slampost::test::data_file("euroc_v101_orbslam2_stereo/MapPoints.txt").string();
-  const std::string kf = slampost::test::data_file("euroc_v101_orbslam2_stereo/KeyFrameTrajectory_TUM_Format.txt").string();
-  CliRun r = run("filter trajectory-distance " + map + " " + (dir / "near.ply").string() + " --trajectory " + kf + " --max-distance 3 --json");
+  const std::string map =
+      slampost::test::data_file("euroc_v101_orbslam2_stereo/MapPoints.txt").string();
+  const std::string kf =
+      slampost::test::data_file("euroc_v101_orbslam2_stereo/KeyFrameTrajectory_TUM_Format.txt")
+          .string();
+  CliRun r = run("filter trajectory-distance " + map + " " + (dir / "near.ply").string() +
+                 " --trajectory " + kf + " --max-distance 3 --json");
   ASSERT_EQ(r.code, 0);
   const auto j = json_of(r);
   EXPECT_EQ(j["trajectory_poses"], 74);
   EXPECT_EQ(j["kept"].get<int>() + j["removed"].get<int>(), 6300);
   EXPECT_GT(j["removed"].get<int>(), 0);
-  CliRun c = run("filter trajectory-clearance " + map + " " + (dir / "clear.ply").string() + " --trajectory " + kf + " --clearance 10x --json");
+  CliRun c = run("filter trajectory-clearance " + map + " " + (dir / "clear.ply").string() +
+                 " --trajectory " + kf + " --clearance 10x --json");
   ASSERT_EQ(c.code, 0);
   const auto jc = json_of(c);
   EXPECT_EQ(jc["filter"], "trajectory-clearance");
   EXPECT_EQ(jc["kept"].get<int>() + jc["removed"].get<int>(), 6300);
   EXPECT_GT(jc["parameters"]["clearance"].get<double>(), 0.0);
-  EXPECT_EQ(run("filter trajectory-clearance " + map + " " + (dir / "c2.ply").string() + " --trajectory " + kf + " --clearance -1").code, 2);
+  EXPECT_EQ(run("filter trajectory-clearance " + map + " " + (dir / "c2.ply").string() +
+                " --trajectory " + kf + " --clearance -1")
+                .code,
+            2);
   // No observation attribute in this export: a clear input error.
-  EXPECT_EQ(run("filter observations " + map + " " + (dir / "o.ply").string() + " --min 2").code, 1);
-  CliRun m = run("filter statistical " + map + " " + (dir / "s.ply").string() + " --duplicates merge --json");
+  EXPECT_EQ(run("filter observations " + map + " " + (dir / "o.ply").string() + " --min 2").code,
+            1);
+  CliRun m = run("filter statistical " + map + " " + (dir / "s.ply").string() +
+                 " --duplicates merge --json");
   ASSERT_EQ(m.code, 0);
   EXPECT_EQ(json_of(m)["parameters"]["duplicates"], "merge");
 }
@@ -135,17 +191,21 @@ TEST(Cli, AlignBringsTheRealMapIntoTheGroundTruthFrame) {
   const auto dir = slampost::test::temp_dir();
   const std::string e = slampost::test::data_file("euroc_v101_orbslam2_stereo").string();
   const std::string out = (dir / "map_gt.ply").string();
-  CliRun r = run("align --est " + e + "/KeyFrameTrajectory_TUM_Format.txt --gt " + e + "/V101_leftcam_gt_tum.txt --map " + e + "/MapPoints.txt -o " + out +
+  CliRun r = run("align --est " + e + "/KeyFrameTrajectory_TUM_Format.txt --gt " + e +
+                 "/V101_leftcam_gt_tum.txt --map " + e + "/MapPoints.txt -o " + out +
                  " --aligned-trajectory " + (dir / "kf_gt.txt").string() + " --json");
   ASSERT_EQ(r.code, 0);
   const auto j = json_of(r);
-  for (const char* k : {"pairs", "rmse", "mean", "median", "std", "min", "max", "scale", "rotation", "translation"}) EXPECT_TRUE(j.contains(k)) << k;
+  for (const char* k :
+       {"pairs", "rmse", "mean", "median", "std", "min", "max", "scale", "rotation", "translation"})
+    EXPECT_TRUE(j.contains(k)) << k;
   EXPECT_EQ(j["pairs"], 73);
   EXPECT_NEAR(j["rmse"].get<double>(), 0.082048, 5e-7);
   EXPECT_EQ(j["map"]["output_points"], 6300);
   EXPECT_EQ(json_of(run("info " + out + " --json"))["points"], 6300);
   // The aligned keyframes now match the ground truth: aligning them again gives identity.
-  CliRun again = run("align --est " + (dir / "kf_gt.txt").string() + " --gt " + e + "/V101_leftcam_gt_tum.txt --method none --json");
+  CliRun again = run("align --est " + (dir / "kf_gt.txt").string() + " --gt " + e +
+                     "/V101_leftcam_gt_tum.txt --method none --json");
   ASSERT_EQ(again.code, 0);
   EXPECT_NEAR(json_of(again)["rmse"].get<double>(), 0.082048, 5e-7);
   // Bad input: no overlapping stamps, and usage errors.
@@ -159,12 +219,19 @@ TEST(Cli, AlignBringsTheRealMapIntoTheGroundTruthFrame) {
 TEST(Cli, EvalReportsTheDocumentedKeys) {
   const auto dir = slampost::test::temp_dir();
   const std::string ref = (dir / "ref.ply").string(), map = (dir / "map.ply").string();
-  ASSERT_EQ(run("generate " + ref + " --shape planes --points 50000 --noise 0 --outliers 0").code, 0);
-  ASSERT_EQ(run("generate " + map + " --shape planes --points 5000 --noise 0.002 --outliers 0.05 --seed 3").code, 0);
-  CliRun r = run("eval " + map + " --reference " + ref + " --tau 0.01 --tau 0.05 --crop box --crop-margin 0.1 --json");
+  ASSERT_EQ(run("generate " + ref + " --shape planes --points 50000 --noise 0 --outliers 0").code,
+            0);
+  ASSERT_EQ(run("generate " + map +
+                " --shape planes --points 5000 --noise 0.002 --outliers 0.05 --seed 3")
+                .code,
+            0);
+  CliRun r = run("eval " + map + " --reference " + ref +
+                 " --tau 0.01 --tau 0.05 --crop box --crop-margin 0.1 --json");
   ASSERT_EQ(r.code, 0);
   const auto j = json_of(r);
-  for (const char* k : {"map_points", "accuracy_mean", "deviation_pct", "completeness_mean", "precision", "recall", "fscore", "per_tau", "chamfer", "hausdorff", "labels"})
+  for (const char* k :
+       {"map_points", "accuracy_mean", "deviation_pct", "completeness_mean", "precision", "recall",
+        "fscore", "per_tau", "chamfer", "hausdorff", "labels"})
     EXPECT_TRUE(j.contains(k)) << k;
   EXPECT_EQ(j["map_points"], 5250);
   EXPECT_EQ(j["per_tau"].size(), 2u);
@@ -176,19 +243,25 @@ TEST(Cli, EvalReportsTheDocumentedKeys) {
 TEST(Cli, Upsample) {
   const auto dir = slampost::test::temp_dir();
   const std::string in = (dir / "s.ply").string();
-  ASSERT_EQ(run("generate " + in + " --shape sphere --points 4000 --noise 0.002 --outliers 0 --seed 3 -q").code, 0);
+  ASSERT_EQ(
+      run("generate " + in + " --shape sphere --points 4000 --noise 0.002 --outliers 0 --seed 3 -q")
+          .code,
+      0);
   CliRun r = run("upsample " + in + " " + (dir / "v1.ply").string() +
-                 " --method voxel-grid-dilation --search-radius 3x --voxel-size 0.5x --iterations 1 --normals --threads 1 --json");
+                 " --method voxel-grid-dilation --search-radius 3x --voxel-size 0.5x --iterations "
+                 "1 --normals --threads 1 --json");
   ASSERT_EQ(r.code, 0);
   const auto j = json_of(r);
   EXPECT_EQ(j["input_points"], 4000);
   EXPECT_GT(j["output_points"].get<int>(), 4000);
-  for (const char* k : {"unfitted_points", "seconds", "parameters", "guard_rails"}) EXPECT_TRUE(j.contains(k)) << k;
+  for (const char* k : {"unfitted_points", "seconds", "parameters", "guard_rails"})
+    EXPECT_TRUE(j.contains(k)) << k;
   EXPECT_GT(j["parameters"]["median_spacing"].get<double>(), 0.0);
   EXPECT_TRUE(j["seconds"].contains("total"));
   // Same bytes for another thread count.
   ASSERT_EQ(run("upsample " + in + " " + (dir / "v2.ply").string() +
-                " --method voxel-grid-dilation --search-radius 3x --voxel-size 0.5x --iterations 1 --normals --threads 2 -q")
+                " --method voxel-grid-dilation --search-radius 3x --voxel-size 0.5x --iterations 1 "
+                "--normals --threads 2 -q")
                 .code,
             0);
   auto bytes = [](const std::filesystem::path& p) {
@@ -199,15 +272,24 @@ TEST(Cli, Upsample) {
   // Usage errors: missing / inapplicable method parameters, bad values, unknown method.
   std::string o = " ";  // (built in two steps: GCC 12 warns falsely on " " + string)
   o += (dir / "o.ply").string();
-  EXPECT_EQ(run("upsample " + in + o + " --method sample-local-plane --search-radius 3x --step 0.5x").code, 2);
+  EXPECT_EQ(
+      run("upsample " + in + o + " --method sample-local-plane --search-radius 3x --step 0.5x")
+          .code,
+      2);
   EXPECT_EQ(run("upsample " + in + o + " --search-radius 3x --density 10").code, 2);
   EXPECT_EQ(run("upsample " + in + o + " --search-radius -1").code, 2);
   EXPECT_EQ(run("upsample " + in + o + " --search-radius 3x --order 7").code, 2);
   EXPECT_EQ(run("upsample " + in + o + " --search-radius 3x --method magic").code, 2);
-  EXPECT_EQ(run("upsample " + in + o + " --method sample-local-plane --search-radius 3x --upsampling-radius 2x --step 0.1x --max-points 1000").code, 2);
+  EXPECT_EQ(run("upsample " + in + o +
+                " --method sample-local-plane --search-radius 3x --upsampling-radius 2x --step "
+                "0.1x --max-points 1000")
+                .code,
+            2);
   EXPECT_EQ(run("upsample " + in + " " + in + " --search-radius 3x").code, 2);
   EXPECT_EQ(run("upsample " + (dir / "missing.ply").string() + o + " --search-radius 3x").code, 1);
-  r = run("upsample " + in + o + " --method sample-local-plane --search-radius 3x --upsampling-radius 2x --step 0.1x --max-points 1000 --cap --json");
+  r = run("upsample " + in + o +
+          " --method sample-local-plane --search-radius 3x --upsampling-radius 2x --step 0.1x "
+          "--max-points 1000 --cap --json");
   ASSERT_EQ(r.code, 0);
   EXPECT_LE(json_of(r)["output_points"].get<int>(), 1000);
 }

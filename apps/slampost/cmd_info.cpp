@@ -1,8 +1,10 @@
-// slampost info: describe a cloud, mesh or trajectory file (argument handling and printing only).
+// slampost info: describe a cloud, mesh, trajectory or OctoMap file (argument handling and
+// printing only).
 #include <cstdio>
 
 #include "cli_common.hpp"
 #include "slampost/io/trajectory_io.hpp"
+#include "slampost/octomap/occupancy.hpp"
 #include "slampost/search/spacing.hpp"
 
 namespace slampost::cli {
@@ -102,16 +104,53 @@ int info_cloud(const Globals& g, const InfoArgs& a) {
   return 0;
 }
 
+int info_octree(const Globals& g, const InfoArgs& a) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const octo::OccupancyMap map = [&] {
+    const QuietStderr quiet;  // liboctomap reports on its own streams
+    return octo::OccupancyMap::read(a.file);
+  }();
+  const octo::OccupancyStats s = map.stats();
+  json j;
+  j["file"] = a.file;
+  j["kind"] = "octree";
+  j["resolution"] = map.resolution();
+  j["leaves"] = s.leaves;
+  j["occupied_leaves"] = s.occupied_leaves;
+  j["free_leaves"] = s.free_leaves;
+  j["tree_nodes"] = s.tree_nodes;
+  j["occupied_volume"] = s.occupied_volume;
+  j["free_volume"] = s.free_volume;
+  j["unknown_volume"] = s.unknown_volume;
+  j["bbox"] = {{"min", {s.bbox_min[0], s.bbox_min[1], s.bbox_min[2]}},
+               {"max", {s.bbox_max[0], s.bbox_max[1], s.bbox_max[2]}}};
+  j["memory_bytes"] = s.memory_bytes;
+  j["seconds"] = {{"load", since(t0)}};
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "%s: OctoMap octree, resolution %.6g, %zu leaves (%zu occupied, %zu free)\n"
+                "  known cells' bbox [%.6g %.6g %.6g] .. [%.6g %.6g %.6g]\n"
+                "  volume: occupied %.6g, free %.6g, unknown in the bbox %.6g\n",
+                a.file.c_str(), map.resolution(), s.leaves, s.occupied_leaves, s.free_leaves,
+                s.bbox_min[0], s.bbox_min[1], s.bbox_min[2], s.bbox_max[0], s.bbox_max[1],
+                s.bbox_max[2], s.occupied_volume, s.free_volume, s.unknown_volume);
+  emit(g, j, buf);
+  return 0;
+}
+
 }  // namespace
 
 Command add_info_command(CLI::App& app, Globals& g) {
   auto a = std::make_shared<InfoArgs>();
-  CLI::App* c = app.add_subcommand("info", "Describe a point cloud, mesh or trajectory file");
-  c->add_option("FILE", a->file, "Input file (.ply .pcd .xyz .txt .csv .off, or a trajectory)")
+  CLI::App* c =
+      app.add_subcommand("info", "Describe a point cloud, mesh, trajectory or OctoMap file");
+  c->add_option("FILE", a->file,
+                "Input file (.ply .pcd .xyz .txt .csv .off, a trajectory, or an OctoMap .bt/.ot)")
       ->required();
   c->add_option("--as", a->as,
-                "Read as: auto (a trajectory when the rows are poses), cloud, mesh or trajectory")
-      ->check(CLI::IsMember({"auto", "cloud", "mesh", "trajectory"}));
+                "Read as: auto (an octree by its first line, a trajectory when the rows are "
+                "poses), cloud, mesh, trajectory or octree")
+      ->check(CLI::IsMember({"auto", "cloud", "mesh", "trajectory", "octree"}));
   c->add_option("--format", a->format, "Trajectory format: auto, tum, kitti, euroc")
       ->check(CLI::IsMember(kTrajectoryFormats));
   c->add_option("--times", a->times, "KITTI times file (one time in seconds per pose)");
@@ -120,11 +159,14 @@ Command add_info_command(CLI::App& app, Globals& g) {
       "Examples:\n  slampost info map.ply --json\n  slampost info traj.txt --as trajectory "
       "--format tum");
   add_globals(c, g);
-  return {c, [a, &g] {
-            const bool traj =
-                a->as == "trajectory" || (a->as == "auto" && io::is_trajectory_file(a->file));
-            return traj ? info_trajectory(g, *a) : info_cloud(g, *a);
-          }};
+  return {
+      c, [a, &g] {
+        if (a->as == "octree" || (a->as == "auto" && octo::OccupancyMap::is_octree_file(a->file)))
+          return info_octree(g, *a);
+        const bool traj =
+            a->as == "trajectory" || (a->as == "auto" && io::is_trajectory_file(a->file));
+        return traj ? info_trajectory(g, *a) : info_cloud(g, *a);
+      }};
 }
 
 }  // namespace slampost::cli

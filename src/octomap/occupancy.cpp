@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <limits>
 #include <sstream>
 #include <string_view>
@@ -314,6 +315,17 @@ OccupancyMap OccupancyMap::read_bt(const std::filesystem::path& path) {
 
 OccupancyMap OccupancyMap::read(const std::filesystem::path& path) {
   return parse(io::read_file(path), path.string());
+}
+
+bool OccupancyMap::is_octree_file(const std::filesystem::path& path) {
+  // Only a regular file is opened: a FIFO would block here, and the readers refuse it.
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return false;
+  std::ifstream f(path, std::ios::binary);
+  char head[32] = {};
+  f.read(head, sizeof head);
+  const std::string_view h(head, static_cast<std::size_t>(f.gcount()));
+  return h.starts_with("# Octomap OcTree binary file") || h.starts_with("# Octomap OcTree file");
 }
 
 OccupancyMap OccupancyMap::parse(std::string_view bytes, std::string_view source) {

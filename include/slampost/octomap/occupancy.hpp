@@ -114,6 +114,10 @@ class OccupancyMap {
   /// nor below the 16 levels: liboctomap checks neither), then liboctomap reads a header of
   /// slampost's making and exactly the checked data.
   static OccupancyMap parse(std::string_view bytes, std::string_view source);
+  /// Whether the file starts as liboctomap's .bt or .ot files do (their first line); false for
+  /// anything else, a file that cannot be opened and anything not a regular file (a FIFO is
+  /// not opened) included.
+  static bool is_octree_file(const std::filesystem::path& path);
 
   OccupancyStats build_stats;  ///< filled by build_occupancy_map
 
