@@ -3,6 +3,7 @@
 #include <octomap/math/Utils.h>
 
 #include <cmath>
+#include <memory>
 #include <sstream>
 
 #include "slampost/core/error.hpp"
@@ -164,6 +165,48 @@ TEST(OctoMap, FreeSpaceFromKeyframeRays) {
   EXPECT_EQ(occ.free_leaves, 0u);
   EXPECT_GT(occ.occupied_leaves, 0u);
   EXPECT_THROW(octo::build_occupancy_map(c, Trajectory{}, params(0.05)), ParameterError);
+}
+
+// A thin edge: one point whose cell the rays of later keyframes cross on their way to points
+// behind it. liboctomap's insertion carves the cell free (one hit, then five misses); with
+// points_occupied the cell ends occupied at one hit's log-odds, and no other cell changes.
+TEST(OctoMap, CellsHoldingPointsEndOccupied) {
+  PointCloud c;
+  const Eigen::Vector3f edge(1.02f, 0.025f, 0.025f);  // the cell [1, 1.05) x [0, 0.05)^2
+  c.positions.push_back(edge);
+  Trajectory kf;
+  kf.push_back(0.0, Eigen::Vector3d(0.0, 0.025, 0.025), Eigen::Quaterniond::Identity());
+  for (int k = 1; k <= 5; ++k) {
+    const double y = 0.025 + 0.004 * k;
+    kf.push_back(static_cast<double>(k), Eigen::Vector3d(0.0, y, 0.025),
+                 Eigen::Quaterniond::Identity());
+    c.positions.emplace_back(2.02f, static_cast<float>(y), 0.025f);
+  }
+  Attribute& a = c.add_attribute("first_keyframe", ScalarType::Int32, 0.0);
+  for (std::size_t i = 1; i < c.size(); ++i) a.values[i] = static_cast<double>(i);
+  auto p = params(0.05);
+  p.points_occupied = false;
+  const octo::OccupancyMap plain = octo::build_occupancy_map(c, kf, p);
+  EXPECT_EQ(plain.state(edge.cast<double>()), octo::CellState::Free);
+  EXPECT_EQ(plain.build_stats.cells_kept_occupied, 0u);
+  p.points_occupied = true;
+  const octo::OccupancyMap kept = octo::build_occupancy_map(c, kf, p);
+  EXPECT_EQ(kept.state(edge.cast<double>()), octo::CellState::Occupied);
+  EXPECT_EQ(kept.build_stats.cells_kept_occupied, 1u);
+  // Only the edge's cell differs: the same leaves, one more occupied and one fewer free.
+  const octo::OccupancyStats sp = plain.stats(), sk = kept.stats();
+  EXPECT_EQ(sk.occupied_leaves, sp.occupied_leaves + 1);
+  EXPECT_EQ(sk.free_leaves + 1, sp.free_leaves);
+  EXPECT_EQ(kept.state({0.98, 0.025, 0.025}), octo::CellState::Free);
+  EXPECT_EQ(kept.state({1.07, 0.025, 0.025}), octo::CellState::Free);
+  // Its value is one hit's log-odds (liboctomap reads the .ot's full log-odds back).
+  std::istringstream ot(kept.serialize_ot());
+  std::unique_ptr<octomap::AbstractOcTree> t(octomap::AbstractOcTree::read(ot));
+  auto* tree = dynamic_cast<octomap::OcTree*>(t.get());
+  ASSERT_NE(tree, nullptr);
+  const octomap::OcTreeNode* n = tree->search(1.02, 0.025, 0.025);
+  ASSERT_NE(n, nullptr);
+  EXPECT_FLOAT_EQ(n->getLogOdds(), octomap::logodds(0.7));
 }
 
 TEST(OctoMap, PlanningFigures) {

@@ -100,7 +100,8 @@ upsample:
   upsampling_radius: 1.5x
   step: 0.5x
 evaluate: {tau: [0.02, 0.05], crop: none}
-octomap: {resolution: 0.05, rays: false, robot_radius: 0.2, prob_hit: 0.8, prob_miss: 0.3}
+octomap: {resolution: 0.05, rays: false, robot_radius: 0.2, prob_hit: 0.8, prob_miss: 0.3,
+          points_occupied: false}
 outputs: {stages: true}
 )",
                                         "p.yaml");
@@ -119,6 +120,8 @@ outputs: {stages: true}
   EXPECT_DOUBLE_EQ(c.chain[4].length("search_radius").value, 0.05);
   EXPECT_EQ(c.evaluate.taus.size(), 2u);
   EXPECT_FALSE(c.octomap.rays);
+  EXPECT_FALSE(c.octomap.points_occupied);
+  EXPECT_TRUE(pipeline::default_config().octomap.points_occupied);
   EXPECT_DOUBLE_EQ(c.octomap.prob_hit, 0.8);
   EXPECT_DOUBLE_EQ(c.octomap.prob_miss, 0.3);
   EXPECT_TRUE(c.write_stages);
@@ -167,6 +170,8 @@ TEST(PipelineConfig, ErrorsNameLineColumnAndAllowedValues) {
   EXPECT_NE(e.find("p.yaml:2:"), std::string::npos) << e;
   e = error_of("octomap: {resolution: 0.05, colour: red}\n");
   EXPECT_NE(e.find("unknown key 'colour'"), std::string::npos) << e;
+  e = error_of("octomap: {points_occupied: 3}\n");
+  EXPECT_NE(e.find("octomap.points_occupied"), std::string::npos) << e;
   e = error_of("octomap: {prob_hit: 0.3}\n");
   EXPECT_NE(e.find("octomap.prob_hit"), std::string::npos) << e;
   e = error_of("outlier_removal: {}\n");

@@ -147,10 +147,27 @@ TEST(Planning, UnknownSpaceOccupiedNeedsCarvedSpaceAndRefusedStartsAreReported) 
   const Trajectory path = straight_path();
   planning::PlannerParams p = box_params();
   p.unknown = planning::UnknownSpace::Occupied;
+  // The flown body's cells are known free (the robot went through them), so the start is
+  // valid, but the wall cuts them and the door is unknown: no plan.
   const auto r = planning::plan_in_octree(m, path, {{0, 20, 2}}, octo::aerial_robot(0.2), p);
   EXPECT_FALSE(r.plans[0].found);
-  EXPECT_EQ(r.plans[0].status, "Invalid start state");
+  EXPECT_NE(r.plans[0].status, "Invalid start state");
   EXPECT_EQ(r.found, 0u);
+  // Without the wall (one occupied cell far away, all else unknown) the flown path is a plan.
+  // A gap in the record (record_gap: 10 median steps) is not flown: across it, no plan.
+  const octo::OccupancyMap far = octree_of({{1.45, 2.45, 2.45}});
+  Trajectory jump;
+  for (int i = 0; i <= 20; ++i)
+    jump.push_back(0.1 * i + (i > 10 ? 5.0 : 0.0),
+                   Eigen::Vector3d(i <= 10 ? -1.0 + 0.1 * i : -0.5 + 0.1 * i, 0, 0),
+                   Eigen::Quaterniond::Identity());
+  const auto gap = planning::plan_in_octree(far, jump, {{0, 20, 2}}, octo::aerial_robot(0.2), p);
+  EXPECT_FALSE(gap.plans[0].found);
+  jump.stamps.clear();  // no stamps: every segment is joined
+  const auto joined = planning::plan_in_octree(far, jump, {{0, 20, 2}}, octo::aerial_robot(0.2), p);
+  ASSERT_TRUE(joined.plans[0].found) << joined.plans[0].status;
+  for (const Eigen::Vector3d& w : joined.plans[0].waypoints)
+    EXPECT_LE(std::hypot(w.y(), w.z()), 0.2 + kRes) << w.transpose();  // in the flown body's cells
   // A start inside the wall's reach with unknown space free: refused the same way.
   const auto s =
       planning::plan_in_octree(m, path, {{10, 0, 1}}, octo::aerial_robot(0.2), box_params());
@@ -204,6 +221,21 @@ TEST(Planning, GroundPlanInTheGridKeepsItsFootprintFromOccupiedCells) {
   EXPECT_NEAR(truth.clearance(Eigen::Vector3d(-1.0, 0.0, 0.5)), std::hypot(1.05, 0.05), 1e-6);
   planning::check_against_truth(r, truth, 0.2 - kRes / 2, kRes / 4);
   EXPECT_EQ(r.colliding, 0);
+  // Unknown space occupied: the wall's gap is free, so the plan goes through it. In a grid
+  // that knows nothing, only the cells of the flown footprint (through the wall's cells, here
+  // unknown) are free, as far as the path is joined: across a gap in the record, no plan.
+  p.unknown = planning::UnknownSpace::Occupied;
+  EXPECT_TRUE(planning::plan_in_grid(g, path, {{0, 20, 2}}, robot, 0.0, p).plans[0].found);
+  octo::OccupancyGrid blank = g;
+  blank.cells.assign(blank.width * blank.height, octo::kGridUnknown);
+  const auto along = planning::plan_in_grid(blank, path, {{0, 20, 2}}, robot, 0.0, p);
+  ASSERT_TRUE(along.plans[0].found) << along.plans[0].status;
+  for (const auto& w : along.plans[0].waypoints) EXPECT_LE(std::abs(w.y()), 0.2 + kRes) << w.y();
+  Trajectory split = path;
+  for (std::size_t i = 11; i < split.size(); ++i) split.stamps[i] += 5.0;
+  for (std::size_t i = 11; i < split.size(); ++i) split.positions[i].x() += 0.5;
+  EXPECT_FALSE(planning::plan_in_grid(blank, split, {{0, 20, 2}}, robot, 0.0, p).plans[0].found);
+  p.unknown = planning::UnknownSpace::Free;
   // Wrong robot or up axis: refused.
   EXPECT_THROW(planning::plan_in_grid(g, path, {}, octo::aerial_robot(0.2), 0.0, p),
                ParameterError);
@@ -277,9 +309,11 @@ TEST(Planning, AnEmptyGridIsUnknownEverywhere) {
   const auto free = planning::plan_in_grid(g, path, {{0, 20, 2}}, robot, 0.0, p);
   ASSERT_TRUE(free.plans[0].found) << free.plans[0].status;
   EXPECT_NEAR(free.plans[0].length, 2.0, 1e-9);  // straight: nothing is in the way
+  // Unknown space occupied: only the flown footprint is known free (the robot went through it).
   p.unknown = planning::UnknownSpace::Occupied;
-  const auto blocked = planning::plan_in_grid(g, path, {{0, 20, 2}}, robot, 0.0, p);
-  EXPECT_EQ(blocked.plans[0].status, "Invalid start state");
+  const auto along = planning::plan_in_grid(g, path, {{0, 20, 2}}, robot, 0.0, p);
+  ASSERT_TRUE(along.plans[0].found) << along.plans[0].status;
+  EXPECT_NEAR(along.plans[0].length, 2.0, 1e-9);
 }
 
 // The simulator's obstacles (SimParams::obstacles) give the planner's check pairs whose straight

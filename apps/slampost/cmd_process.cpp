@@ -310,7 +310,8 @@ Command add_process_command(CLI::App& app, Globals& g) {
                 "Planner check: RRTConnect iterations per plan (default 5000)")
       ->check(CLI::Range(1, 100000000));
   c->add_option("--unknown", a->unknown,
-                "Planner check: unknown space is free (default) or occupied")
+                "Planner check: unknown space is free (default) or occupied (the robot's centre "
+                "stays in space the rays carved or its body flew through)")
       ->check(CLI::IsMember({"free", "occupied"}));
   c->add_option("--padding", a->padding,
                 "Planner check: octree cells added to the robot's radius while planning; the "

@@ -7,9 +7,11 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <sstream>
 #include <string_view>
+#include <tuple>
 
 #include "slampost/core/error.hpp"
 #include "slampost/io/file.hpp"
@@ -23,6 +25,10 @@ struct OccupancyMap::Impl {
 };
 
 namespace {
+
+/// The first lines of liboctomap's files: .bt (binary, maximum likelihood) and .ot (full).
+constexpr std::string_view kBtHeader = "# Octomap OcTree binary file";
+constexpr std::string_view kOtHeader = "# Octomap OcTree file";
 
 void validate(const OccupancyParams& p) {
   if (!(p.resolution > 0) || !std::isfinite(p.resolution))
@@ -153,12 +159,21 @@ void OccupancyMap::insert_scan(const std::vector<Eigen::Vector3d>& scan,
   impl_->tree.insertPointCloud(pc, pt(origin), max_range_, false, false);
 }
 
-void OccupancyMap::insert_occupied(const std::vector<Eigen::Vector3d>& points) {
+namespace {
+
+bool key_less(const octomap::OcTreeKey& a, const octomap::OcTreeKey& b) {
+  return std::tie(a[0], a[1], a[2]) < std::tie(b[0], b[1], b[2]);
+}
+
+/// The distinct cells of `points`, in key order (KeySet is a hash set); throws InputError for
+/// points outside the octree's range.
+std::vector<octomap::OcTreeKey> point_cells(const octomap::OcTree& tree,
+                                            const std::vector<Eigen::Vector3d>& points) {
   octomap::KeySet keys;
   octomap::OcTreeKey k;
   std::size_t outside = 0;
   for (const auto& p : points) {
-    if (impl_->tree.coordToKeyChecked(pt(p), k))
+    if (tree.coordToKeyChecked(pt(p), k))
       keys.insert(k);
     else
       ++outside;
@@ -166,15 +181,39 @@ void OccupancyMap::insert_occupied(const std::vector<Eigen::Vector3d>& points) {
   if (outside)
     throw InputError("octomap: " + std::to_string(outside) +
                      " points are outside the octree's range at resolution " +
-                     std::to_string(resolution()) +
+                     std::to_string(tree.getResolution()) +
                      " (2^16 cells per axis): use a coarser resolution");
-  // A deterministic order (KeySet is a hash set).
   std::vector<octomap::OcTreeKey> sorted(keys.begin(), keys.end());
-  std::sort(sorted.begin(), sorted.end(),
-            [](const octomap::OcTreeKey& a, const octomap::OcTreeKey& b) {
-              return std::tie(a[0], a[1], a[2]) < std::tie(b[0], b[1], b[2]);
-            });
-  for (const auto& key : sorted) impl_->tree.updateNode(key, true, false);
+  std::sort(sorted.begin(), sorted.end(), key_less);
+  return sorted;
+}
+
+}  // namespace
+
+void OccupancyMap::insert_occupied(const std::vector<Eigen::Vector3d>& points) {
+  for (const auto& key : point_cells(impl_->tree, points)) impl_->tree.updateNode(key, true, false);
+}
+
+std::size_t OccupancyMap::keep_occupied(const std::vector<Eigen::Vector3d>& points,
+                                        const std::vector<Eigen::Vector3d>* within) {
+  auto& t = impl_->tree;
+  const float hit = t.getProbHitLog();
+  std::vector<octomap::OcTreeKey> cells = point_cells(t, points);
+  if (within) {
+    const std::vector<octomap::OcTreeKey> w = point_cells(t, *within);
+    std::vector<octomap::OcTreeKey> both;
+    std::set_intersection(cells.begin(), cells.end(), w.begin(), w.end(), std::back_inserter(both),
+                          key_less);
+    cells = std::move(both);
+  }
+  std::size_t set = 0;
+  for (const auto& key : cells) {
+    const octomap::OcTreeNode* n = t.search(key);
+    if (n && t.isNodeOccupied(n)) continue;
+    t.setNodeValue(key, hit, false);
+    ++set;
+  }
+  return set;
 }
 
 CellState OccupancyMap::state(const Eigen::Vector3d& p) const {
@@ -308,7 +347,7 @@ void OccupancyMap::write_ot(const std::filesystem::path& path,
 
 OccupancyMap OccupancyMap::read_bt(const std::filesystem::path& path) {
   const std::string bytes = io::read_file(path);
-  if (!bytes.starts_with("# Octomap OcTree binary file"))
+  if (!bytes.starts_with(kBtHeader))
     throw InputError(path.string() + ": not a readable OctoMap binary (.bt) file");
   return parse(bytes, path.string());
 }
@@ -325,13 +364,13 @@ bool OccupancyMap::is_octree_file(const std::filesystem::path& path) {
   char head[32] = {};
   f.read(head, sizeof head);
   const std::string_view h(head, static_cast<std::size_t>(f.gcount()));
-  return h.starts_with("# Octomap OcTree binary file") || h.starts_with("# Octomap OcTree file");
+  return h.starts_with(kBtHeader) || h.starts_with(kOtHeader);
 }
 
 OccupancyMap OccupancyMap::parse(std::string_view bytes, std::string_view source) {
   const std::string src(source);
-  const bool bt = bytes.starts_with("# Octomap OcTree binary file");
-  if (!bt && !bytes.starts_with("# Octomap OcTree file"))
+  const bool bt = bytes.starts_with(kBtHeader);
+  if (!bt && !bytes.starts_with(kOtHeader))
     throw InputError(src +
                      ": not an OctoMap file (expected the first line '# Octomap OcTree binary "
                      "file' (.bt) or '# Octomap OcTree file' (.ot))");
@@ -342,7 +381,7 @@ OccupancyMap OccupancyMap::parse(std::string_view bytes, std::string_view source
   const std::size_t end = check_tree(bytes, data, bt, src, nodes);
   char head[160];
   std::snprintf(head, sizeof head, "%s\nid OcTree\nsize %zu\nres %.17g\ndata\n",
-                bt ? "# Octomap OcTree binary file" : "# Octomap OcTree file", nodes, res);
+                (bt ? kBtHeader : kOtHeader).data(), nodes, res);  // literals: NUL-terminated
   std::istringstream is{std::string(head) + std::string(bytes.substr(data, end - data)),
                         std::ios::binary};
   if (bt) {
@@ -370,7 +409,7 @@ OccupancyMap OccupancyMap::parse(std::string_view bytes, std::string_view source
 }
 
 OccupancyMap build_occupancy_map(const PointCloud& map, const Trajectory& keyframes,
-                                 const OccupancyParams& params) {
+                                 const OccupancyParams& params, const PointCloud* observed) {
   const auto t0 = std::chrono::steady_clock::now();
   map.validate();
   keyframes.validate();
@@ -424,6 +463,14 @@ OccupancyMap build_occupancy_map(const PointCloud& map, const Trajectory& keyfra
       m.insert_scan(scan, keyframes.positions[k]);
       ++s.scans;
       s.rays += scan.size();
+    }
+    if (params.points_occupied) {
+      std::vector<Eigen::Vector3d> seen;
+      if (observed) {
+        seen.reserve(observed->size());
+        for (const auto& p : observed->positions) seen.push_back(p.cast<double>());
+      }
+      s.cells_kept_occupied = m.keep_occupied(pts, observed ? &seen : nullptr);
     }
   }
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

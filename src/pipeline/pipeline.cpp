@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "slampost/core/error.hpp"
 #include "slampost/filters/labels.hpp"
@@ -35,7 +36,7 @@ constexpr const char* kClearanceAgain = "trajectory-clearance-after-upsampling";
 
 MapFigures figures(const PointCloud& map, const Config& cfg, const Inputs& in, const Trajectory& kf,
                    const Trajectory& path, const octo::CellKeys* reference_cells, double resolution,
-                   const RobotModel& robot, const Parallel& par,
+                   const RobotModel& robot, const Parallel& par, const PointCloud* observed,
                    std::unique_ptr<octo::OccupancyMap>* keep) {
   MapFigures f;
   f.points = map.size();
@@ -51,10 +52,11 @@ MapFigures figures(const PointCloud& map, const Config& cfg, const Inputs& in, c
     octo::OccupancyParams op;
     op.resolution = resolution;
     op.rays = cfg.octomap.rays && !kf.empty();
+    op.points_occupied = cfg.octomap.points_occupied;
     op.max_range = cfg.octomap.max_range;
     op.prob_hit = cfg.octomap.prob_hit;
     op.prob_miss = cfg.octomap.prob_miss;
-    auto m = std::make_unique<octo::OccupancyMap>(octo::build_occupancy_map(map, kf, op));
+    auto m = std::make_unique<octo::OccupancyMap>(octo::build_occupancy_map(map, kf, op, observed));
     f.octomap = m->stats();
     f.planning = octo::planning_figures(*m, path, robot,
                                         reference_cells ? *reference_cells : octo::CellKeys{});
@@ -76,6 +78,9 @@ struct ChainState {
   const Parallel& par;
   const std::function<void(std::string_view, double)>& tick;
   std::vector<Stage> again;  ///< clearances, resolved, to apply again after each upsampler
+  /// The points the first upsampler started from (the observed map points that the filters
+  /// kept): their cells stay occupied in the final octree (OccupancyParams::points_occupied).
+  std::optional<PointCloud> observed;
 };
 
 /// Appends the points a filter removed to r.removed, with the attribute removed_by_stage.
@@ -147,6 +152,7 @@ void upsample_phase(ChainState& st, const Stage& stage, const StageContext& ctx)
   if (st.cur.empty()) return;  // nothing to fit
   const auto t0 = Clock::now();
   st.tick(report_name(stage), 0);
+  if (!st.observed) st.observed = st.cur;
   StageResult res = run_stage(stage, st.cur, ctx);
   StageReport s = report_of(res, st.cur.size());
   st.cur = std::move(res.mls.cloud);
@@ -356,8 +362,8 @@ void planner_phase(const Config& cfg, const Trajectory& path, const RobotContext
 /// Evaluation and OctoMaps of the raw and final maps (the same resolution for both), then the
 /// planner's check.
 void evaluate_phase(const Inputs& in, const Config& cfg, const PointCloud& raw,
-                    const Trajectory& kf, const Trajectory& path, const RobotContext& rc_robot,
-                    Result& r, const Parallel& par,
+                    const PointCloud* observed, const Trajectory& kf, const Trajectory& path,
+                    const RobotContext& rc_robot, Result& r, const Parallel& par,
                     const std::function<void(std::string_view, double)>& tick) {
   tick("evaluate+octomap", 0);
   const auto te = Clock::now();
@@ -382,8 +388,8 @@ void evaluate_phase(const Inputs& in, const Config& cfg, const PointCloud& raw,
   }
   const octo::CellKeys* rc = ref_cells ? &*ref_cells : nullptr;
   std::unique_ptr<octo::OccupancyMap> raw_octree;
-  r.raw = figures(raw, cfg, in, kf, path, rc, res, robot, par, &raw_octree);
-  r.final = figures(r.map, cfg, in, kf, path, rc, res, robot, par, &r.octomap);
+  r.raw = figures(raw, cfg, in, kf, path, rc, res, robot, par, nullptr, &raw_octree);
+  r.final = figures(r.map, cfg, in, kf, path, rc, res, robot, par, observed, &r.octomap);
   if (r.octomap && robot.type == RobotType::Ground && cfg.robot.grid && !path.empty()) {
     r.grid_params = ground_band(robot, path);
     r.grid_params.inflation = cfg.robot.inflate ? robot.radius : 0.0;
@@ -459,7 +465,7 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
     octo::check_step(robot.robot, robot.resolution);
   }
 
-  ChainState st{std::move(cur), kf, r, cfg, par, tick, {}};
+  ChainState st{std::move(cur), kf, r, cfg, par, tick, {}, {}};
   const StageContext ctx{&kf, par, &robot};
   for (const Stage& stage : cfg.chain) {
     if (stage.role() == StageRole::Filter)
@@ -470,7 +476,8 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
   r.map = std::move(st.cur);
 
   r.keyframes = kf;
-  evaluate_phase(in, cfg, raw, kf, path, robot, r, par, tick);
+  evaluate_phase(in, cfg, raw, st.observed ? &*st.observed : nullptr, kf, path, robot, r, par,
+                 tick);
   r.raw_map = raw;
   r.seconds = since(t0);
   return r;
@@ -536,7 +543,8 @@ nlohmann::ordered_json summary_json(const Result& r, const Config& cfg) {
                       {"free_volume", o.free_volume},
                       {"unknown_volume", o.unknown_volume},
                       {"rays", o.rays},
-                      {"scans", o.scans}};
+                      {"scans", o.scans},
+                      {"cells_kept_occupied", o.cells_kept_occupied}};
       const auto& p = f.planning;
       json robot = {{"type", std::string(to_string(p.robot.type))},
                     {"radius", p.robot.radius},

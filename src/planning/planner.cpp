@@ -16,6 +16,8 @@
 #include <cmath>
 #include <functional>
 #include <mutex>
+#include <utility>
+#include <vector>
 
 #include "slampost/core/error.hpp"
 #include "slampost/core/random.hpp"
@@ -241,6 +243,22 @@ VoxelTable voxel_table(const octo::OccupancyMap& map, const Eigen::Vector3d& lo,
   return t;
 }
 
+/// Calls f(point) along the flown path: every position, and every joined segment (its time step
+/// within record_gap, as the trajectory clearance joins them) sampled every `step`.
+void along_path(const Trajectory& path, double step,
+                const std::function<void(const Eigen::Vector3d&)>& f) {
+  const double gap = record_gap(path);
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    f(path.positions[i]);
+    if (i + 1 == path.size()) break;
+    if (path.has_stamps() && path.stamps[i + 1] - path.stamps[i] > gap) continue;
+    const Eigen::Vector3d d = path.positions[i + 1] - path.positions[i];
+    const auto m = static_cast<std::size_t>(std::ceil(d.norm() / step));
+    for (std::size_t s = 1; s < m; ++s)
+      f(path.positions[i] + d * (static_cast<double>(s) / static_cast<double>(m)));
+  }
+}
+
 }  // namespace
 
 PlanReport plan_in_octree(const octo::OccupancyMap& map, const Trajectory& path,
@@ -252,15 +270,34 @@ PlanReport plan_in_octree(const octo::OccupancyMap& map, const Trajectory& path,
         "plan_in_octree plans for an aerial robot (plan a ground robot in its grid)");
   check(params, 3);
   const double res = map.resolution();
-  const VoxelTable t =
-      voxel_table(map, params.lo, params.hi, robot.radius + 2 * res, params.max_cells);
+  VoxelTable t = voxel_table(map, params.lo, params.hi, robot.radius + 2 * res, params.max_cells);
+  const bool need_known = params.unknown == UnknownSpace::Occupied;
+  // The robot's body went through the cells of its flown path: known free where no ray carved
+  // them (the cells of its centre and those whose centre the body covered).
+  if (need_known) {
+    const long cover = static_cast<long>(std::ceil(robot.radius / res));
+    const double r2 = robot.radius * robot.radius;
+    along_path(path, res / 2, [&t, res, cover, r2](const Eigen::Vector3d& p) {
+      long k[3];
+      for (int a = 0; a < 3; ++a) k[a] = VoxelTable::key(p[a], res) - t.k0[a];
+      for (long z = std::max(0L, k[2] - cover); z <= std::min(t.n[2] - 1, k[2] + cover); ++z)
+        for (long y = std::max(0L, k[1] - cover); y <= std::min(t.n[1] - 1, k[1] + cover); ++y)
+          for (long x = std::max(0L, k[0] - cover); x <= std::min(t.n[0] - 1, k[0] + cover); ++x) {
+            std::uint8_t& v = t.s[static_cast<std::size_t>((z * t.n[1] + y) * t.n[0] + x)];
+            if (v != 0) continue;
+            const Eigen::Vector3d c((static_cast<double>(x + t.k0[0]) - kKeyOffset + 0.5) * res,
+                                    (static_cast<double>(y + t.k0[1]) - kKeyOffset + 0.5) * res,
+                                    (static_cast<double>(z + t.k0[2]) - kKeyOffset + 0.5) * res);
+            if ((x == k[0] && y == k[1] && z == k[2]) || (c - p).squaredNorm() <= r2) v = 1;
+          }
+    });
+  }
   const long reach = static_cast<long>(std::ceil(robot.radius / res)) + 1;
   Problem pr;
   pr.dims = 3;
   pr.lo = {params.lo.x(), params.lo.y(), params.lo.z()};
   pr.hi = {params.hi.x(), params.hi.y(), params.hi.z()};
   pr.motion_step = res / 2;
-  const bool need_known = params.unknown == UnknownSpace::Occupied;
   pr.valid = [&t, &robot, reach, res, need_known](const double* v) {
     const Eigen::Vector3d p(v[0], v[1], v[2]);
     long k[3];
@@ -312,11 +349,42 @@ PlanReport plan_in_grid(const octo::OccupancyGrid& grid, const Trajectory& path,
   pr.hi = {params.hi[u], params.hi[v]};
   pr.motion_step = res / 2;
   const bool need_known = params.unknown == UnknownSpace::Occupied;
+  // The robot's footprint went through the cells of its flown path: known free where no ray
+  // carved them (the cells of its centre and those whose centre the footprint covered), inside
+  // the grid or outside it (where every cell is unknown), over the planning box.
+  const long bi = static_cast<long>(std::floor((params.lo[u] - grid.origin_u) / res));
+  const long bj = static_cast<long>(std::floor((params.lo[v] - grid.origin_v) / res));
+  const long ni = static_cast<long>(std::floor((params.hi[u] - grid.origin_u) / res)) - bi + 1;
+  const long nj = static_cast<long>(std::floor((params.hi[v] - grid.origin_v) / res)) - bj + 1;
+  std::vector<std::uint8_t> flown;
+  if (need_known) {
+    flown.assign(static_cast<std::size_t>(ni * nj), 0);
+    const long cover = static_cast<long>(std::ceil(robot.radius / res));
+    const double r2 = robot.radius * robot.radius;
+    along_path(path, res / 2, [&](const Eigen::Vector3d& p) {
+      const double x = (p[u] - grid.origin_u) / res, y = (p[v] - grid.origin_v) / res;
+      const auto i0 = static_cast<long>(std::floor(x)), j0 = static_cast<long>(std::floor(y));
+      for (long j = std::max(bj, j0 - cover); j <= std::min(bj + nj - 1, j0 + cover); ++j)
+        for (long i = std::max(bi, i0 - cover); i <= std::min(bi + ni - 1, i0 + cover); ++i) {
+          const double du = (static_cast<double>(i) + 0.5 - x) * res;
+          const double dv = (static_cast<double>(j) + 0.5 - y) * res;
+          if ((i == i0 && j == j0) || du * du + dv * dv <= r2)
+            flown[static_cast<std::size_t>((j - bj) * ni + (i - bi))] = 1;
+        }
+    });
+  }
+  const auto known_free = [&flown, cell, bi, bj, ni, nj](long i, long j) {
+    const std::int8_t c = cell(i, j);
+    if (c == octo::kGridFree) return true;
+    if (c != octo::kGridUnknown || flown.empty()) return false;
+    return i >= bi && j >= bj && i < bi + ni && j < bj + nj &&
+           flown[static_cast<std::size_t>((j - bj) * ni + (i - bi))] != 0;
+  };
   const double r2 = robot.radius * robot.radius;
-  pr.valid = [&grid, cell, reach, res, need_known, r2](const double* w) {
+  pr.valid = [cell, known_free, reach, res, need_known, r2, &grid](const double* w) {
     const double x = (w[0] - grid.origin_u) / res, y = (w[1] - grid.origin_v) / res;
     const auto i0 = static_cast<long>(std::floor(x)), j0 = static_cast<long>(std::floor(y));
-    if (need_known && cell(i0, j0) != octo::kGridFree) return false;
+    if (need_known && !known_free(i0, j0)) return false;
     for (long j = j0 - reach; j <= j0 + reach; ++j)
       for (long i = i0 - reach; i <= i0 + reach; ++i) {
         if (cell(i, j) != octo::kGridOccupied) continue;

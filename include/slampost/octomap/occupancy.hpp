@@ -35,6 +35,13 @@ struct OccupancyParams {
   /// occupied cells only (each cell updated once).
   bool rays = true;
   std::string keyframe_attribute = "first_keyframe";
+  /// With rays: every cell that holds a point (of `observed` too, when build_occupancy_map gets
+  /// it) ends occupied. A ray from another keyframe that grazes a thin edge (a divider's top, a
+  /// pole) passes through the edge's cells and, over several scans, carves them free although
+  /// they hold points. After the scans, each such cell below the occupancy threshold is set to
+  /// one hit's log-odds (logodds(prob_hit)); a cell already occupied keeps its value. false:
+  /// liboctomap's insertion only.
+  bool points_occupied = true;
 };
 
 struct OccupancyStats {
@@ -46,7 +53,8 @@ struct OccupancyStats {
   std::size_t scans = 0;  ///< insertPointCloud calls (keyframes with points)
   std::size_t rays = 0;   ///< points inserted as rays
   std::size_t origin_from_attribute = 0, origin_from_nearest = 0;
-  std::size_t memory_bytes = 0;  ///< liboctomap's memoryUsage()
+  std::size_t cells_kept_occupied = 0;  ///< point cells the rays had left below the threshold
+  std::size_t memory_bytes = 0;         ///< liboctomap's memoryUsage()
   double seconds = 0.0;
 };
 
@@ -75,6 +83,11 @@ class OccupancyMap {
   void insert_scan(const std::vector<Eigen::Vector3d>& scan, const Eigen::Vector3d& origin);
   /// Marks the cells of `points` occupied, each cell once.
   void insert_occupied(const std::vector<Eigen::Vector3d>& points);
+  /// Sets every cell of `points` that is not occupied (free or unknown) to one hit's log-odds
+  /// (logodds(prob_hit)); occupied cells keep their value. With `within`, only the cells that
+  /// also hold a point of `within`. Returns how many cells it set.
+  std::size_t keep_occupied(const std::vector<Eigen::Vector3d>& points,
+                            const std::vector<Eigen::Vector3d>* within = nullptr);
 
   CellState state(const Eigen::Vector3d& p) const;
   /// True when an occupied leaf comes within `radius` of p (leaf cubes, not centres).
@@ -129,9 +142,13 @@ class OccupancyMap {
 
 /// The map's octree: rays from the keyframes (params.rays) or occupied cells only. `keyframes`
 /// may be empty for occupied-only insertion; with rays and no keyframes it throws
-/// ParameterError.
+/// ParameterError. `observed` (with rays and points_occupied): only the cells that hold a point
+/// of `map` and one of `observed` are kept occupied. The pipeline passes the points its first
+/// upsampler started from, so a cell of an observed map point stays occupied while a cell that
+/// holds upsampled points only follows the rays (they are guesses; the rays are evidence).
 OccupancyMap build_occupancy_map(const PointCloud& map, const Trajectory& keyframes,
-                                 const OccupancyParams& params);
+                                 const OccupancyParams& params,
+                                 const PointCloud* observed = nullptr);
 
 /// Planning-readiness figures.
 struct PlanningFigures {

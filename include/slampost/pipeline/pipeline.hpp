@@ -44,6 +44,9 @@ struct OctomapStage {
   search::Length resolution{2.0, true};  ///< Nx: of the raw (aligned) input map's spacing
                                          ///< (as the robot's lengths): raw and final share it
   bool rays = true;
+  /// Every cell holding an observed point ends occupied (OccupancyParams; for the final map the
+  /// points the first upsampler started from).
+  bool points_occupied = true;
   double max_range = -1.0;
   double prob_hit = 0.7, prob_miss = 0.4;  ///< liboctomap's sensor model (defaults as liboctomap)
 };

@@ -35,9 +35,13 @@
 namespace slampost::planning {
 
 /// What a plan may do in space the map does not know (no ray carved it, no point is there).
-/// Free: fly through it (optimistic, the usual choice for a sparse map). Occupied: the robot's
-/// centre must stay in known free space (a cell the rays carved); its body still only has to
-/// avoid occupied cells.
+/// Free: fly through it (optimistic). Occupied: the robot's centre must stay in known free
+/// space: a cell the rays carved, or a cell the robot's body covered along the flown path (it
+/// went through it): the cell of its centre and every cell whose centre lies within the radius
+/// (the footprint's disc for ground robots), at the path's positions and along the segments
+/// between them that are joined as the trajectory clearance joins them (record_gap), sampled
+/// every half cell. Occupied cells stay occupied. The body still only has to avoid occupied
+/// cells.
 enum class UnknownSpace { Free, Occupied };
 std::string_view to_string(UnknownSpace u);
 /// "free" or "occupied"; throws ParameterError otherwise.
