@@ -199,6 +199,25 @@ TEST(OctoMap, CellsHoldingPointsEndOccupied) {
   EXPECT_EQ(sk.free_leaves + 1, sp.free_leaves);
   EXPECT_EQ(kept.state({0.98, 0.025, 0.025}), octo::CellState::Free);
   EXPECT_EQ(kept.state({1.07, 0.025, 0.025}), octo::CellState::Free);
+  // With observed points: only cells that hold one of them too are kept (a cell of upsampled
+  // points only follows the rays).
+  PointCloud elsewhere;
+  elsewhere.positions.emplace_back(1.02f, 0.075f, 0.025f);  // the next cell along y
+  const octo::OccupancyMap guessed = octo::build_occupancy_map(c, kf, p, &elsewhere);
+  EXPECT_EQ(guessed.state(edge.cast<double>()), octo::CellState::Free);
+  EXPECT_EQ(guessed.build_stats.cells_kept_occupied, 0u);
+  PointCloud seen;
+  seen.positions.emplace_back(1.001f, 0.001f, 0.049f);  // the edge's cell, another point
+  const octo::OccupancyMap observed = octo::build_occupancy_map(c, kf, p, &seen);
+  EXPECT_EQ(observed.state(edge.cast<double>()), octo::CellState::Occupied);
+  EXPECT_EQ(observed.build_stats.cells_kept_occupied, 1u);
+  // Rays cut at max_range leave their far end unmarked, and the rule leaves it so: the points
+  // behind the edge (2.02 m from their keyframes) are beyond a 1.5 m range.
+  auto cut = p;
+  cut.max_range = 1.5;
+  const octo::OccupancyMap ranged = octo::build_occupancy_map(c, kf, cut);
+  EXPECT_EQ(ranged.state({2.02, 0.03, 0.025}), octo::CellState::Unknown);
+  EXPECT_EQ(ranged.state(edge.cast<double>()), octo::CellState::Occupied);
   // Its value is one hit's log-odds (liboctomap reads the .ot's full log-odds back).
   std::istringstream ot(kept.serialize_ot());
   std::unique_ptr<octomap::AbstractOcTree> t(octomap::AbstractOcTree::read(ot));

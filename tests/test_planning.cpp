@@ -228,8 +228,13 @@ TEST(Planning, GroundPlanInTheGridKeepsItsFootprintFromOccupiedCells) {
   EXPECT_TRUE(planning::plan_in_grid(g, path, {{0, 20, 2}}, robot, 0.0, p).plans[0].found);
   octo::OccupancyGrid blank = g;
   blank.cells.assign(blank.width * blank.height, octo::kGridUnknown);
-  const auto along = planning::plan_in_grid(blank, path, {{0, 20, 2}}, robot, 0.0, p);
+  planning::PlannerParams off = p;  // a box neither square nor centred (u and v not mixed up)
+  off.lo = Eigen::Vector3d(-1.5, -0.7, -1);
+  off.hi = Eigen::Vector3d(1.9, 1.3, 1);
+  const auto along = planning::plan_in_grid(blank, path, {{0, 20, 2}}, robot, 0.0, off);
   ASSERT_TRUE(along.plans[0].found) << along.plans[0].status;
+  off.max_cells = 100;  // the box's 35 x 21 cells of flown footprint
+  EXPECT_THROW(planning::plan_in_grid(blank, path, {{0, 20, 2}}, robot, 0.0, off), ParameterError);
   for (const auto& w : along.plans[0].waypoints) EXPECT_LE(std::abs(w.y()), 0.2 + kRes) << w.y();
   Trajectory split = path;
   for (std::size_t i = 11; i < split.size(); ++i) split.stamps[i] += 5.0;

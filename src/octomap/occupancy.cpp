@@ -165,10 +165,12 @@ bool key_less(const octomap::OcTreeKey& a, const octomap::OcTreeKey& b) {
   return std::tie(a[0], a[1], a[2]) < std::tie(b[0], b[1], b[2]);
 }
 
-/// The distinct cells of `points`, in key order (KeySet is a hash set); throws InputError for
-/// points outside the octree's range.
+/// The distinct cells of `points`, in key order (KeySet is a hash set). Points outside the
+/// octree's range: an InputError, or skipped with `skip_outside` (as liboctomap's insertion
+/// skips them).
 std::vector<octomap::OcTreeKey> point_cells(const octomap::OcTree& tree,
-                                            const std::vector<Eigen::Vector3d>& points) {
+                                            const std::vector<Eigen::Vector3d>& points,
+                                            bool skip_outside = false) {
   octomap::KeySet keys;
   octomap::OcTreeKey k;
   std::size_t outside = 0;
@@ -178,7 +180,7 @@ std::vector<octomap::OcTreeKey> point_cells(const octomap::OcTree& tree,
     else
       ++outside;
   }
-  if (outside)
+  if (outside && !skip_outside)
     throw InputError("octomap: " + std::to_string(outside) +
                      " points are outside the octree's range at resolution " +
                      std::to_string(tree.getResolution()) +
@@ -198,9 +200,9 @@ std::size_t OccupancyMap::keep_occupied(const std::vector<Eigen::Vector3d>& poin
                                         const std::vector<Eigen::Vector3d>* within) {
   auto& t = impl_->tree;
   const float hit = t.getProbHitLog();
-  std::vector<octomap::OcTreeKey> cells = point_cells(t, points);
+  std::vector<octomap::OcTreeKey> cells = point_cells(t, points, true);
   if (within) {
-    const std::vector<octomap::OcTreeKey> w = point_cells(t, *within);
+    const std::vector<octomap::OcTreeKey> w = point_cells(t, *within, true);
     std::vector<octomap::OcTreeKey> both;
     std::set_intersection(cells.begin(), cells.end(), w.begin(), w.end(), std::back_inserter(both),
                           key_less);
@@ -380,8 +382,9 @@ OccupancyMap OccupancyMap::parse(std::string_view bytes, std::string_view source
   const std::size_t data = check_header(bytes, src, res);
   const std::size_t end = check_tree(bytes, data, bt, src, nodes);
   char head[160];
-  std::snprintf(head, sizeof head, "%s\nid OcTree\nsize %zu\nres %.17g\ndata\n",
-                (bt ? kBtHeader : kOtHeader).data(), nodes, res);  // literals: NUL-terminated
+  const std::string_view first = bt ? kBtHeader : kOtHeader;
+  std::snprintf(head, sizeof head, "%.*s\nid OcTree\nsize %zu\nres %.17g\ndata\n",
+                static_cast<int>(first.size()), first.data(), nodes, res);
   std::istringstream is{std::string(head) + std::string(bytes.substr(data, end - data)),
                         std::ios::binary};
   if (bt) {
@@ -465,12 +468,18 @@ OccupancyMap build_occupancy_map(const PointCloud& map, const Trajectory& keyfra
       s.rays += scan.size();
     }
     if (params.points_occupied) {
-      std::vector<Eigen::Vector3d> seen;
+      // Only the ends that liboctomap marked: a ray longer than max_range has none (its test,
+      // in float as there).
+      std::vector<Eigen::Vector3d> ends, seen;
+      for (std::size_t i = 0; i < n; ++i)
+        if (params.max_range < 0 ||
+            (pt(pts[i]) - pt(keyframes.positions[origin[i]])).norm() <= params.max_range)
+          ends.push_back(pts[i]);
       if (observed) {
         seen.reserve(observed->size());
         for (const auto& p : observed->positions) seen.push_back(p.cast<double>());
       }
-      s.cells_kept_occupied = m.keep_occupied(pts, observed ? &seen : nullptr);
+      s.cells_kept_occupied = m.keep_occupied(ends, observed ? &seen : nullptr);
     }
   }
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -78,8 +78,9 @@ struct ChainState {
   const Parallel& par;
   const std::function<void(std::string_view, double)>& tick;
   std::vector<Stage> again;  ///< clearances, resolved, to apply again after each upsampler
-  /// The points the first upsampler started from (the observed map points that the filters
-  /// kept): their cells stay occupied in the final octree (OccupancyParams::points_occupied).
+  /// The positions the first upsampler started from (the observed map points that the filters
+  /// kept): their cells stay occupied in the final octree (OccupancyParams::points_occupied),
+  /// where the final map still holds a point. Kept only when the octree will use them.
   std::optional<PointCloud> observed;
 };
 
@@ -152,7 +153,11 @@ void upsample_phase(ChainState& st, const Stage& stage, const StageContext& ctx)
   if (st.cur.empty()) return;  // nothing to fit
   const auto t0 = Clock::now();
   st.tick(report_name(stage), 0);
-  if (!st.observed) st.observed = st.cur;
+  if (!st.observed && st.cfg.octomap.enabled && st.cfg.octomap.rays &&
+      st.cfg.octomap.points_occupied) {
+    st.observed.emplace();
+    st.observed->positions = st.cur.positions;  // positions are all the octree needs
+  }
   StageResult res = run_stage(stage, st.cur, ctx);
   StageReport s = report_of(res, st.cur.size());
   st.cur = std::move(res.mls.cloud);

@@ -265,6 +265,7 @@ PlanReport plan_in_octree(const octo::OccupancyMap& map, const Trajectory& path,
                           const std::vector<PlanPair>& pairs, const RobotModel& robot,
                           const PlannerParams& params) {
   validate(robot);
+  path.validate();
   if (robot.type != RobotType::Aerial)
     throw ParameterError(
         "plan_in_octree plans for an aerial robot (plan a ground robot in its grid)");
@@ -326,6 +327,7 @@ PlanReport plan_in_grid(const octo::OccupancyGrid& grid, const Trajectory& path,
                         const std::vector<PlanPair>& pairs, const RobotModel& robot, double ground,
                         const PlannerParams& params) {
   validate(robot);
+  path.validate();
   if (robot.type != RobotType::Ground)
     throw ParameterError(
         "plan_in_grid plans for a ground robot (plan an aerial robot in its octree)");
@@ -358,6 +360,11 @@ PlanReport plan_in_grid(const octo::OccupancyGrid& grid, const Trajectory& path,
   const long nj = static_cast<long>(std::floor((params.hi[v] - grid.origin_v) / res)) - bj + 1;
   std::vector<std::uint8_t> flown;
   if (need_known) {
+    if (static_cast<double>(ni) * static_cast<double>(nj) > static_cast<double>(params.max_cells))
+      throw ParameterError("the planning box holds " + std::to_string(ni) + " x " +
+                           std::to_string(nj) + " cells at the grid's resolution " +
+                           std::to_string(res) + ", more than " + std::to_string(params.max_cells) +
+                           ": use a coarser resolution");
     flown.assign(static_cast<std::size_t>(ni * nj), 0);
     const long cover = static_cast<long>(std::ceil(robot.radius / res));
     const double r2 = robot.radius * robot.radius;

@@ -39,8 +39,9 @@ struct OccupancyParams {
   /// it) ends occupied. A ray from another keyframe that grazes a thin edge (a divider's top, a
   /// pole) passes through the edge's cells and, over several scans, carves them free although
   /// they hold points. After the scans, each such cell below the occupancy threshold is set to
-  /// one hit's log-odds (logodds(prob_hit)); a cell already occupied keeps its value. false:
-  /// liboctomap's insertion only.
+  /// one hit's log-odds (logodds(prob_hit)); a cell already occupied keeps its value. Only the
+  /// ends liboctomap marked count: a point beyond max_range of its ray's origin does not.
+  /// false: liboctomap's insertion only.
   bool points_occupied = true;
 };
 
@@ -85,7 +86,8 @@ class OccupancyMap {
   void insert_occupied(const std::vector<Eigen::Vector3d>& points);
   /// Sets every cell of `points` that is not occupied (free or unknown) to one hit's log-odds
   /// (logodds(prob_hit)); occupied cells keep their value. With `within`, only the cells that
-  /// also hold a point of `within`. Returns how many cells it set.
+  /// also hold a point of `within`. Points outside the octree's range have no cell and are
+  /// skipped (as insert_scan skips them). Returns how many cells it set.
   std::size_t keep_occupied(const std::vector<Eigen::Vector3d>& points,
                             const std::vector<Eigen::Vector3d>* within = nullptr);
 

@@ -83,7 +83,9 @@ struct PlannerParams {
   /// footprint in the ground plane. lo < hi on every axis.
   Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
   /// At most this many finest cells in the aerial planner's voxel table (the box at the map's
-  /// resolution); more is a ParameterError that names the resolution.
+  /// resolution), and in the ground planner's table of flown cells (the box's footprint at the
+  /// grid's resolution, with unknown space occupied); more is a ParameterError that names the
+  /// resolution.
   std::size_t max_cells = std::size_t{1} << 27;
   Parallel parallel;
 };
