@@ -1,6 +1,7 @@
 #include "slampost/core/trajectory.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 #include "slampost/core/error.hpp"
@@ -40,6 +41,19 @@ double record_gap(const Trajectory& path) {
   std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
   const double median = dt[dt.size() / 2];
   return median > 0 ? 10.0 * median : std::numeric_limits<double>::infinity();
+}
+
+void for_each_path_sample(const Trajectory& path, double max_gap, double step,
+                          const std::function<void(const Eigen::Vector3d&)>& f) {
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    f(path.positions[i]);
+    if (i + 1 == path.size()) break;
+    if (path.has_stamps() && path.stamps[i + 1] - path.stamps[i] > max_gap) continue;
+    const Eigen::Vector3d d = path.positions[i + 1] - path.positions[i];
+    const auto m = static_cast<std::size_t>(std::ceil(d.norm() / step));
+    for (std::size_t s = 1; s < m; ++s)
+      f(path.positions[i] + d * (static_cast<double>(s) / static_cast<double>(m)));
+  }
 }
 
 }  // namespace slampost

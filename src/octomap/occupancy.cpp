@@ -471,15 +471,16 @@ OccupancyMap build_occupancy_map(const PointCloud& map, const Trajectory& keyfra
       // Only the ends that liboctomap marked: a ray longer than max_range has none (its test,
       // in float as there).
       std::vector<Eigen::Vector3d> ends, seen;
-      for (std::size_t i = 0; i < n; ++i)
-        if (params.max_range < 0 ||
-            (pt(pts[i]) - pt(keyframes.positions[origin[i]])).norm() <= params.max_range)
-          ends.push_back(pts[i]);
+      if (params.max_range >= 0)
+        for (std::size_t i = 0; i < n; ++i)
+          if ((pt(pts[i]) - pt(keyframes.positions[origin[i]])).norm() <= params.max_range)
+            ends.push_back(pts[i]);
       if (observed) {
         seen.reserve(observed->size());
         for (const auto& p : observed->positions) seen.push_back(p.cast<double>());
       }
-      s.cells_kept_occupied = m.keep_occupied(ends, observed ? &seen : nullptr);
+      s.cells_kept_occupied =
+          m.keep_occupied(params.max_range >= 0 ? ends : pts, observed ? &seen : nullptr);
     }
   }
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

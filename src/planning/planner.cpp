@@ -243,22 +243,6 @@ VoxelTable voxel_table(const octo::OccupancyMap& map, const Eigen::Vector3d& lo,
   return t;
 }
 
-/// Calls f(point) along the flown path: every position, and every joined segment (its time step
-/// within record_gap, as the trajectory clearance joins them) sampled every `step`.
-void along_path(const Trajectory& path, double step,
-                const std::function<void(const Eigen::Vector3d&)>& f) {
-  const double gap = record_gap(path);
-  for (std::size_t i = 0; i < path.size(); ++i) {
-    f(path.positions[i]);
-    if (i + 1 == path.size()) break;
-    if (path.has_stamps() && path.stamps[i + 1] - path.stamps[i] > gap) continue;
-    const Eigen::Vector3d d = path.positions[i + 1] - path.positions[i];
-    const auto m = static_cast<std::size_t>(std::ceil(d.norm() / step));
-    for (std::size_t s = 1; s < m; ++s)
-      f(path.positions[i] + d * (static_cast<double>(s) / static_cast<double>(m)));
-  }
-}
-
 }  // namespace
 
 PlanReport plan_in_octree(const octo::OccupancyMap& map, const Trajectory& path,
@@ -278,20 +262,23 @@ PlanReport plan_in_octree(const octo::OccupancyMap& map, const Trajectory& path,
   if (need_known) {
     const long cover = static_cast<long>(std::ceil(robot.radius / res));
     const double r2 = robot.radius * robot.radius;
-    along_path(path, res / 2, [&t, res, cover, r2](const Eigen::Vector3d& p) {
-      long k[3];
-      for (int a = 0; a < 3; ++a) k[a] = VoxelTable::key(p[a], res) - t.k0[a];
-      for (long z = std::max(0L, k[2] - cover); z <= std::min(t.n[2] - 1, k[2] + cover); ++z)
-        for (long y = std::max(0L, k[1] - cover); y <= std::min(t.n[1] - 1, k[1] + cover); ++y)
-          for (long x = std::max(0L, k[0] - cover); x <= std::min(t.n[0] - 1, k[0] + cover); ++x) {
-            std::uint8_t& v = t.s[static_cast<std::size_t>((z * t.n[1] + y) * t.n[0] + x)];
-            if (v != 0) continue;
-            const Eigen::Vector3d c((static_cast<double>(x + t.k0[0]) - kKeyOffset + 0.5) * res,
-                                    (static_cast<double>(y + t.k0[1]) - kKeyOffset + 0.5) * res,
-                                    (static_cast<double>(z + t.k0[2]) - kKeyOffset + 0.5) * res);
-            if ((x == k[0] && y == k[1] && z == k[2]) || (c - p).squaredNorm() <= r2) v = 1;
-          }
-    });
+    for_each_path_sample(
+        path, record_gap(path), res / 2, [&t, res, cover, r2](const Eigen::Vector3d& p) {
+          long k[3];
+          for (int a = 0; a < 3; ++a) k[a] = VoxelTable::key(p[a], res) - t.k0[a];
+          for (long z = std::max(0L, k[2] - cover); z <= std::min(t.n[2] - 1, k[2] + cover); ++z)
+            for (long y = std::max(0L, k[1] - cover); y <= std::min(t.n[1] - 1, k[1] + cover); ++y)
+              for (long x = std::max(0L, k[0] - cover); x <= std::min(t.n[0] - 1, k[0] + cover);
+                   ++x) {
+                std::uint8_t& v = t.s[static_cast<std::size_t>((z * t.n[1] + y) * t.n[0] + x)];
+                if (v != 0) continue;
+                const Eigen::Vector3d c(
+                    (static_cast<double>(x + t.k0[0]) - kKeyOffset + 0.5) * res,
+                    (static_cast<double>(y + t.k0[1]) - kKeyOffset + 0.5) * res,
+                    (static_cast<double>(z + t.k0[2]) - kKeyOffset + 0.5) * res);
+                if ((x == k[0] && y == k[1] && z == k[2]) || (c - p).squaredNorm() <= r2) v = 1;
+              }
+        });
   }
   const long reach = static_cast<long>(std::ceil(robot.radius / res)) + 1;
   Problem pr;
@@ -368,7 +355,7 @@ PlanReport plan_in_grid(const octo::OccupancyGrid& grid, const Trajectory& path,
     flown.assign(static_cast<std::size_t>(ni * nj), 0);
     const long cover = static_cast<long>(std::ceil(robot.radius / res));
     const double r2 = robot.radius * robot.radius;
-    along_path(path, res / 2, [&](const Eigen::Vector3d& p) {
+    for_each_path_sample(path, record_gap(path), res / 2, [&](const Eigen::Vector3d& p) {
       const double x = (p[u] - grid.origin_u) / res, y = (p[v] - grid.origin_v) / res;
       const auto i0 = static_cast<long>(std::floor(x)), j0 = static_cast<long>(std::floor(y));
       for (long j = std::max(bj, j0 - cover); j <= std::min(bj + nj - 1, j0 + cover); ++j)

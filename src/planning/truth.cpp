@@ -133,12 +133,8 @@ double Truth::clearance(const std::vector<Eigen::Vector3d>& w, double step) cons
 double Truth::path_clearance(const Trajectory& path, double max_gap, double step) const {
   check_step(step);
   double c = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i < path.size(); ++i) {
-    c = std::min(c, clearance(path.positions[i]));
-    if (i + 1 == path.size()) break;
-    if (path.has_stamps() && path.stamps[i + 1] - path.stamps[i] > max_gap) continue;
-    c = std::min(c, segment_clearance(*this, path.positions[i], path.positions[i + 1], step));
-  }
+  for_each_path_sample(path, max_gap, step,
+                       [&](const Eigen::Vector3d& p) { c = std::min(c, clearance(p)); });
   return c;
 }
 

@@ -3,6 +3,7 @@
 /// Timestamped 6-DoF poses, stored per attribute.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -41,5 +42,11 @@ struct Trajectory {
 /// in time were not flown between as a straight segment (the trajectory clearance and the
 /// planner's check take their two end poses only).
 double record_gap(const Trajectory& path);
+
+/// Calls f(point) along the flown path: at every position, and along every segment whose time
+/// step is within max_gap (every segment without stamps) at step intervals, its ends excluded
+/// (they are positions). step > 0, map units.
+void for_each_path_sample(const Trajectory& path, double max_gap, double step,
+                          const std::function<void(const Eigen::Vector3d&)>& f);
 
 }  // namespace slampost
