@@ -1,0 +1,282 @@
+// simulate, process and sweep from Python: the same configuration schema and messages as the
+// YAML files of `slampost process --config` and `slampost sweep`.
+#include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
+
+#include <nlohmann/json.hpp>
+
+#include "bindings.hpp"
+#include "convert.hpp"
+#include "slampost/core/error.hpp"
+#include "slampost/io/cloud_io.hpp"
+#include "slampost/pipeline/distributed.hpp"
+#include "slampost/pipeline/pipeline.hpp"
+#include "slampost/pipeline/sweep.hpp"
+#include "slampost/sim/simulator.hpp"
+
+namespace slampost::py {
+
+namespace {
+
+using namespace pybind11::literals;
+
+/// A configuration argument: None (the defaults), a dict (the YAML file's schema) or YAML text.
+/// Its text and the name messages use for it.
+std::pair<std::string, std::string> config_text(const pyb::handle& cfg, const char* what) {
+  if (pyb::isinstance<pyb::str>(cfg))
+    return {cfg.cast<std::string>(), std::string("<") + what + " text>"};
+  if (pyb::isinstance<pyb::dict>(cfg))
+    return {to_json_text(cfg), std::string("<") + what + " dict>"};
+  throw ParameterError(std::string(what) + ": expected a dict (the YAML schema) or YAML text");
+}
+
+PointCloud map_arg(const pyb::handle& obj) {
+  if (pyb::isinstance<pyb::str>(obj) || pyb::hasattr(obj, "__fspath__")) {
+    const auto p = path_arg(obj);
+    pyb::gil_scoped_release nogil;
+    return io::read_cloud(p).cloud;
+  }
+  PointCloud holder;
+  const PointCloud& c = cloud_arg(obj, holder, "map");
+  return &c == &holder ? std::move(holder) : c;
+}
+
+/// A process run's result and the configuration it ran with (summary_json needs both).
+struct ProcessRun {
+  pipeline::Result r;
+  pipeline::Config cfg;
+};
+
+void bind_simulate(pyb::module_& m) {
+  pyb::class_<sim::SimResult>(m, "SimResult", R"doc(
+A simulated sparse vSLAM map with exact ground truth (slampost simulate): map (map frame,
+attributes is_outlier, observations, first_keyframe), keyframes (map frame), groundtruth (every
+frame, world, metres), estimated, keyframes_gt, reference / reference_full (dense surface samples,
+world), scenario (dict, as scenario.json). write(folder) writes the files `simulate` writes.)doc")
+      .def_property_readonly("map",
+                             [](pyb::object s) {
+                               return pyb::cast(&s.cast<sim::SimResult&>().map,
+                                                pyb::return_value_policy::reference_internal, s);
+                             })
+      .def_property_readonly("keyframes",
+                             [](pyb::object s) {
+                               return pyb::cast(&s.cast<sim::SimResult&>().keyframes,
+                                                pyb::return_value_policy::reference_internal, s);
+                             })
+      .def_property_readonly("keyframes_gt",
+                             [](pyb::object s) {
+                               return pyb::cast(&s.cast<sim::SimResult&>().keyframes_gt,
+                                                pyb::return_value_policy::reference_internal, s);
+                             })
+      .def_property_readonly("groundtruth",
+                             [](pyb::object s) {
+                               return pyb::cast(&s.cast<sim::SimResult&>().groundtruth,
+                                                pyb::return_value_policy::reference_internal, s);
+                             })
+      .def_property_readonly("estimated",
+                             [](pyb::object s) {
+                               return pyb::cast(&s.cast<sim::SimResult&>().estimated,
+                                                pyb::return_value_policy::reference_internal, s);
+                             })
+      .def_property_readonly("reference",
+                             [](pyb::object s) {
+                               return pyb::cast(&s.cast<sim::SimResult&>().reference,
+                                                pyb::return_value_policy::reference_internal, s);
+                             })
+      .def_property_readonly("reference_full",
+                             [](pyb::object s) {
+                               return pyb::cast(&s.cast<sim::SimResult&>().reference_full,
+                                                pyb::return_value_policy::reference_internal, s);
+                             })
+      .def_property_readonly(
+          "scenario",
+          [](const sim::SimResult& r) {
+            return pyb::module_::import("json").attr("loads")(sim::scenario_json(r));
+          })
+      .def(
+          "write",
+          [](const sim::SimResult& r, const pyb::object& folder) {
+            const auto p = path_arg(folder);
+            pyb::gil_scoped_release nogil;
+            return sim::write_sim_outputs(p, r);
+          },
+          "folder"_a,
+          "Writes map.ply, keyframes.txt, ..., scenario.json into folder (created); returns the "
+          "paths")
+      .def("__repr__", [](const sim::SimResult& r) {
+        return "<slampost.SimResult " + r.params.preset + " seed " + std::to_string(r.params.seed) +
+               ": " + std::to_string(r.map.size()) + " points, " +
+               std::to_string(r.keyframes.size()) + " keyframes>";
+      });
+  m.def("presets", &sim::preset_names, "The simulator's preset names");
+  m.def(
+      "simulate",
+      [](const std::string& preset, std::uint64_t seed, std::uint64_t segment, bool obstacles,
+         int threads) {
+        sim::SimParams p = sim::preset(preset);
+        p.seed = seed;
+        p.segment = segment;
+        p.obstacles = p.obstacles || obstacles;
+        const Parallel par = parallel_of(threads);
+        pyb::gil_scoped_release nogil;
+        return sim::simulate(p, par);
+      },
+      "preset"_a = "fr2-desk", "seed"_a = 1, "segment"_a = 0, "obstacles"_a = false,
+      "threads"_a = 0,
+      "Simulates a preset (presets()); the same seed gives the same map on any thread count.");
+}
+
+void bind_process(pyb::module_& m) {
+  pyb::class_<ProcessRun>(m, "ProcessResult", R"doc(
+What `process` made: map (the final cloud, in the ground truth's frame when one was given),
+raw_map (the input, aligned), removed (the filters' removals, attribute removed_by_stage),
+keyframes (aligned with the map), octomap (OctoMap or None), summary (dict, as summary.json),
+paths (the planner's plans, as paths.json), warnings.)doc")
+      .def_property_readonly("map",
+                             [](pyb::object s) {
+                               return pyb::cast(&s.cast<ProcessRun&>().r.map,
+                                                pyb::return_value_policy::reference_internal, s);
+                             })
+      .def_property_readonly("raw_map",
+                             [](pyb::object s) {
+                               return pyb::cast(&s.cast<ProcessRun&>().r.raw_map,
+                                                pyb::return_value_policy::reference_internal, s);
+                             })
+      .def_property_readonly("removed",
+                             [](pyb::object s) {
+                               return pyb::cast(&s.cast<ProcessRun&>().r.removed,
+                                                pyb::return_value_policy::reference_internal, s);
+                             })
+      .def_property_readonly("keyframes",
+                             [](pyb::object s) {
+                               return pyb::cast(&s.cast<ProcessRun&>().r.keyframes,
+                                                pyb::return_value_policy::reference_internal, s);
+                             })
+      .def_property_readonly(
+          "stage_clouds",
+          [](pyb::object s) {
+            pyb::list l;
+            for (auto& c : s.cast<ProcessRun&>().r.stage_clouds)
+              l.append(pyb::cast(&c, pyb::return_value_policy::reference_internal, s));
+            return l;
+          },
+          "Every stage's output cloud (with write_stages: true in the configuration)")
+      .def_property_readonly("octomap",
+                             [](pyb::object s) -> pyb::object {
+                               auto& r = s.cast<ProcessRun&>().r;
+                               if (!r.octomap) return pyb::none();
+                               return pyb::cast(r.octomap.get(),
+                                                pyb::return_value_policy::reference_internal, s);
+                             })
+      .def_property_readonly(
+          "summary",
+          [](const ProcessRun& p) { return to_python(pipeline::summary_json(p.r, p.cfg)); })
+      .def_property_readonly(
+          "paths", [](const ProcessRun& p) { return to_python(pipeline::paths_json(p.r)); })
+      .def_property_readonly("warnings", [](const ProcessRun& p) { return p.r.warnings; })
+      .def(
+          "to_dict",
+          [](const ProcessRun& p) { return to_python(pipeline::summary_json(p.r, p.cfg)); },
+          "The summary, as summary.json holds it")
+      .def("__repr__", [](const ProcessRun& p) {
+        return "<slampost.ProcessResult " + std::to_string(p.r.raw_map.size()) + " -> " +
+               std::to_string(p.r.map.size()) + " points>";
+      });
+  m.def(
+      "default_chain",
+      []() {
+        pyb::list out;
+        for (const pipeline::Stage& s : pipeline::default_config().chain) {
+          pyb::dict params;
+          const auto& spec = s.spec();
+          for (std::size_t i = 0; i < spec.params.size(); ++i)
+            params[pyb::str(spec.params[i].name)] = param_value(spec.params[i], s.values[i]);
+          pyb::dict d;
+          d["type"] = s.type;
+          d["params"] = params;
+          out.append(d);
+        }
+        return out;
+      },
+      "The default chain of `process`: a list of {type, params} (params with their values, "
+      "lengths as map units or \"Nx\" text)");
+  m.def(
+      "process",
+      [](const pyb::object& map, const pyb::object& keyframes, const pyb::object& groundtruth,
+         const pyb::object& reference, const pyb::object& config, int threads) {
+        ProcessRun run;
+        if (config.is_none()) {
+          run.cfg = pipeline::default_config();
+        } else {
+          const auto [text, source] = config_text(config, "config");
+          run.cfg = pipeline::parse_config(text, source);
+        }
+        pipeline::validate(run.cfg);
+        pipeline::Inputs in;
+        in.map = map_arg(map);
+        Trajectory h;
+        if (!keyframes.is_none()) in.keyframes = trajectory_arg(keyframes, h, "keyframes");
+        if (!groundtruth.is_none()) in.groundtruth = trajectory_arg(groundtruth, h, "groundtruth");
+        if (!reference.is_none()) in.reference = reference_arg(reference);
+        const Parallel par = parallel_of(threads);
+        pyb::gil_scoped_release nogil;
+        run.r = pipeline::run(in, run.cfg, par);
+        return run;
+      },
+      "map"_a, "keyframes"_a = pyb::none(), "groundtruth"_a = pyb::none(),
+      "reference"_a = pyb::none(), "config"_a = pyb::none(), "threads"_a = 0,
+      R"doc(The main job, as `slampost process`: align the map to the ground truth (when given), run the
+chain of stages, evaluate against the reference, build the OctoMap and check plans. config is
+None (the defaults), a dict with the YAML file's schema or YAML text; it is validated with the
+same messages (a dict's line numbers count in its JSON text, one key per line). map, reference:
+a Cloud, an (N, 3) array or a path; keyframes, groundtruth: a Trajectory, an (N, 8) TUM array or
+a path.)doc");
+}
+
+void bind_sweep(pyb::module_& m) {
+  m.def(
+      "sweep",
+      [](const pyb::object& config, const pyb::object& log, bool resume, int threads) {
+        const auto [text, source] = config_text(config, "sweep config");
+        const pipeline::SweepConfig cfg = pipeline::parse_sweep_config(text, source);
+        const pipeline::SweepPlan plan = pipeline::make_plan(cfg);
+        pipeline::DistributedParams dp;
+        dp.log = path_arg(log);
+        dp.resume = resume;
+        dp.parallel = parallel_of(threads);
+        pipeline::DistributedResult run;
+        pipeline::SweepSummary summary;
+        {
+          pyb::gil_scoped_release nogil;
+          const std::unique_ptr<pipeline::Transport> transport = pipeline::local_transport();
+          run = pipeline::run_distributed(plan, *transport, dp);
+          summary = pipeline::summarize(run.table, plan, run.counts);
+        }
+        pyb::dict out;
+        pyb::list rows;
+        for (const auto& r : run.table)
+          rows.append(pyb::module_::import("json").attr("loads")(pipeline::row_to_json(r)));
+        out["rows"] = rows;
+        out["summary"] =
+            pyb::module_::import("json").attr("loads")(pipeline::summary_json(summary));
+        out["csv"] = pipeline::rows_csv(run.table, cfg);
+        out["markdown"] = pipeline::summary_markdown(summary);
+        out["resumed"] = run.resumed;
+        return out;
+      },
+      "config"_a, "log"_a, "resume"_a = false, "threads"_a = 0,
+      R"doc(A parameter sweep (the `slampost sweep` YAML schema, as a dict or YAML text): every combination
+of the chain's slot choices on every dataset, scored and timed. log: the resumable row log
+(rows.jsonl; resume=True continues it). Returns a dict: rows (one dict per combination, as
+results.json), summary (as summary.json), csv (results.csv's text), markdown, resumed.)doc");
+}
+
+}  // namespace
+
+void bind_pipeline(pyb::module_& m) {
+  bind_simulate(m);
+  bind_process(m);
+  bind_sweep(m);
+}
+
+}  // namespace slampost::py

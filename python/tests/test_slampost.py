@@ -1,0 +1,331 @@
+"""Tests of the Python module against oracles: numpy brute force, analytic transforms, the exact
+APE values of the shared EuRoC files (docs/PYTHON.md restates them), and the CLI on the same data.
+Run by ctest (python.unittest) with PYTHONPATH set to the build's python folder."""
+
+import json
+import os
+import subprocess
+import tempfile
+import threading
+import time
+import unittest
+
+import numpy as np
+
+import slampost
+
+
+def data_dir():
+    d = os.environ.get("SLAMPOST_DATA")
+    if d:
+        return d
+    src = os.environ.get("SLAMPOST_SOURCE", os.path.join(os.path.dirname(__file__), "..", ".."))
+    return os.path.join(src, "..", "shared", "data")
+
+
+def random_cloud(n=3000, seed=1):
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(-1, 1, size=(n, 3))
+    pts[: n // 20] *= 4  # a sparse outer shell: points the filters remove
+    return pts
+
+
+def rotation(axis, angle):
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+
+
+class CloudTest(unittest.TestCase):
+    def test_views_share_the_cloud_memory(self):
+        c = slampost.Cloud(random_cloud(100), attributes={"id": np.arange(100, dtype=np.int32)})
+        self.assertEqual(len(c), 100)
+        self.assertEqual(c.points.dtype, np.float32)
+        self.assertEqual(c.points.shape, (100, 3))
+        self.assertTrue(np.shares_memory(c.points, c.points))
+        c.points[0] = (7, 8, 9)  # a view: writes reach the cloud
+        self.assertEqual(tuple(c.points[0]), (7.0, 8.0, 9.0))
+        self.assertEqual(c.attribute_type("id"), "int32")
+        self.assertEqual(c.attributes["id"][42], 42)
+        self.assertIsNone(c.colors)
+
+    def test_write_and_read_back_every_attribute(self):
+        pts = random_cloud(50)
+        colors = np.tile(np.array([[10, 20, 30]], np.uint8), (50, 1))
+        c = slampost.Cloud(pts, colors=colors, attributes={"label": np.arange(50, dtype=np.uint8)})
+        with tempfile.TemporaryDirectory() as d:
+            for name in ("a.ply", "a.pcd"):
+                path = os.path.join(d, name)
+                slampost.write_cloud(path, c)
+                back = slampost.read_cloud(path)
+                np.testing.assert_array_equal(back.points, c.points)
+                np.testing.assert_array_equal(back.colors, colors)
+                np.testing.assert_array_equal(back.attributes["label"], np.arange(50))
+                self.assertEqual(back.read_report["points_in_file"], 50)
+
+    def test_non_finite_points_are_dropped_and_counted(self):
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "m.txt")
+            with open(path, "w") as f:
+                f.write("0 0 0\nnan 1 1\n1 1 1\n")
+            c = slampost.read_cloud(path)
+            self.assertEqual(len(c), 2)
+            self.assertEqual(c.read_report["dropped_non_finite"], 1)
+
+    def test_a_bad_file_raises_input_error_with_its_place(self):
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "bad.ply")
+            with open(path, "w") as f:
+                f.write("ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\n"
+                        "property float y\nproperty float z\nend_header\n0 0 0\n1 1\n")
+            with self.assertRaises(slampost.InputError) as e:
+                slampost.read_cloud(path)
+            self.assertIn("bad.ply", str(e.exception))
+            self.assertIn(":9", str(e.exception))  # the line of the short record
+            self.assertIsInstance(e.exception, ValueError)
+
+    def test_arrays_of_the_wrong_shape_are_refused(self):
+        with self.assertRaises(slampost.ParameterError):
+            slampost.Cloud(np.zeros((4, 2)))
+        with self.assertRaises(slampost.ParameterError):
+            slampost.Cloud(np.zeros((4, 3)), colors=np.full((4, 3), 300))
+
+    def test_select_keeps_attributes(self):
+        c = slampost.Cloud(random_cloud(10), attributes={"id": np.arange(10, dtype=np.int32)})
+        s = c.select([3, 1])
+        np.testing.assert_array_equal(s.attributes["id"], [3, 1])
+        with self.assertRaises(slampost.ParameterError):
+            c.select([10])
+
+
+class TrajectoryTest(unittest.TestCase):
+    def test_tum_round_trip(self):
+        n = 20
+        pos = np.cumsum(np.ones((n, 3)) * 0.1, axis=0)
+        tum = np.zeros((n, 8))
+        tum[:, 0] = np.arange(n) * 0.5
+        tum[:, 1:4] = pos
+        tum[:, 7] = 1.0
+        t = slampost.Trajectory.from_tum(tum)
+        self.assertEqual(len(t), n)
+        np.testing.assert_allclose(t.to_tum(), tum)
+        np.testing.assert_allclose(t.orientations[:, 3], 1.0)  # x y z w
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "t.txt")
+            slampost.write_trajectory(path, t)
+            np.testing.assert_allclose(slampost.read_trajectory(path).to_tum(), tum)
+
+
+class FilterTest(unittest.TestCase):
+    def test_radius_filter_equals_brute_force(self):
+        pts = random_cloud().astype(np.float32).astype(np.float64)
+        r = slampost.filter("radius", pts, radius=0.15, min_neighbors=3)
+        d2 = ((pts[:, None, :] - pts[None, :, :]) ** 2).sum(-1)
+        counts = (d2 <= 0.15 ** 2).sum(1) - 1  # the point is not its own neighbour
+        near = np.abs(np.sqrt(d2) - 0.15) < 1e-6  # float32 ties at the radius, none expected
+        self.assertFalse(near[~np.eye(len(pts), dtype=bool)].any())
+        np.testing.assert_array_equal(r.kept, np.flatnonzero(counts >= 3))
+        np.testing.assert_array_equal(r.removed, np.flatnonzero(counts < 3))
+        self.assertEqual(len(r.cloud), len(r.kept))
+
+    def test_statistical_filter_equals_brute_force(self):
+        pts = random_cloud().astype(np.float32).astype(np.float64)
+        k, h = 10, 1.0
+        r = slampost.filter("statistical", pts, k=k, std=h)
+        d = np.sqrt(((pts[:, None, :] - pts[None, :, :]) ** 2).sum(-1))
+        np.fill_diagonal(d, np.inf)
+        mean_k = np.sort(d, axis=1)[:, :k].mean(1)
+        threshold = mean_k.mean() + h * mean_k.std(ddof=1)  # PCL: sample standard deviation
+        self.assertAlmostEqual(r.parameters["threshold"], threshold, delta=1e-6 * threshold)
+        margin = np.abs(mean_k - threshold) > 1e-6 * threshold
+        kept = np.zeros(len(pts), bool)
+        kept[r.kept] = True
+        np.testing.assert_array_equal(kept[margin], (mean_k <= threshold)[margin])
+
+    def test_same_result_for_any_thread_count(self):
+        pts = random_cloud(4000)
+        a = slampost.upsample(pts, "voxel-grid-dilation", threads=1, iterations=1)
+        b = slampost.upsample(pts, "voxel-grid-dilation", threads=2, iterations=1)
+        np.testing.assert_array_equal(a.cloud.points, b.cloud.points)
+        c = slampost.filter("statistical", pts, threads=1, k=8)
+        e = slampost.filter("statistical", pts, threads=2, k=8)
+        np.testing.assert_array_equal(c.kept, e.kept)
+
+    def test_parameters_are_checked_with_the_registry_messages(self):
+        with self.assertRaises(slampost.ParameterError) as e:
+            slampost.filter("statistical", random_cloud(100), k=0)
+        self.assertIn("statistical.k", str(e.exception))
+        with self.assertRaises(slampost.ParameterError) as e:
+            slampost.filter("statistical", random_cloud(100), kk=3)
+        self.assertIn("unknown parameter 'kk'", str(e.exception))
+        with self.assertRaises(slampost.ParameterError):
+            slampost.filter("voxel-grid-dilation", random_cloud(100))
+        with self.assertRaises(ValueError):
+            slampost.filter("no-such-stage", random_cloud(100))
+
+    def test_relative_lengths_resolve_against_the_spacing(self):
+        r = slampost.filter("radius", random_cloud(), radius="4x", min_neighbors=1)
+        self.assertGreater(r.median_spacing, 0)
+        self.assertAlmostEqual(r.parameters["radius"], 4 * r.median_spacing)
+
+    def test_the_registry_lists_every_stage(self):
+        types = {t["name"]: t for t in slampost.stage_types()}
+        for name in ("statistical", "radius", "trajectory-clearance", "voxel-grid-dilation"):
+            self.assertIn(name, types)
+        k = next(p for p in types["statistical"]["params"] if p["name"] == "k")
+        self.assertEqual(k["type"], "integer")
+        self.assertEqual(k["default"], 50)
+        chain = [s["type"] for s in slampost.default_chain()]
+        self.assertEqual(chain[0], "statistical")
+
+    def test_two_threads_filter_at_once_in_the_time_of_one(self):
+        # The GIL is released while the library computes: two Python threads calling a
+        # one-thread filter at once take about the time of one call on a 2-core machine
+        # (about twice with the GIL held). Best of 3 against noise.
+        if (os.cpu_count() or 1) < 2:
+            self.skipTest("needs 2 cores")
+        cloud = slampost.Cloud(random_cloud(150000))
+
+        def call():
+            slampost.filter("statistical", cloud, k=30, threads=1)
+
+        def timed(n):
+            best = float("inf")
+            for _ in range(3):
+                ts = [threading.Thread(target=call) for _ in range(n)]
+                t0 = time.perf_counter()
+                for t in ts:
+                    t.start()
+                for t in ts:
+                    t.join()
+                best = min(best, time.perf_counter() - t0)
+            return best
+
+        one, two = timed(1), timed(2)
+        self.assertLess(two, 1.5 * one, f"one call {one:.3f} s, two at once {two:.3f} s")
+
+
+class AlignEvaluateTest(unittest.TestCase):
+    def test_a_known_similarity_is_recovered(self):
+        n = 50
+        rng = np.random.default_rng(3)
+        ref = rng.uniform(-2, 2, size=(n, 3))
+        R = rotation([1, 2, 3], 0.7)
+        s, t = 2.5, np.array([1.0, -2.0, 0.5])
+        est = ((ref - t) @ R) / s  # ref = s R est + t
+        stamps = np.arange(n) * 0.1
+        a = slampost.align(slampost.Trajectory(ref, stamps=stamps), slampost.Trajectory(est, stamps=stamps))
+        self.assertEqual(a.pairs, n)
+        self.assertAlmostEqual(a.scale, s, places=9)
+        np.testing.assert_allclose(a.rotation, R, atol=1e-9)
+        np.testing.assert_allclose(a.translation, t, atol=1e-9)
+        self.assertLess(a.rmse, 1e-9)
+        T = a.transform
+        np.testing.assert_allclose((T[:3, :3] @ est.T).T + T[:3, 3], ref, atol=1e-9)
+        moved = a.apply(slampost.Cloud(est))
+        np.testing.assert_allclose(moved.points, ref, atol=1e-5)
+        self.assertEqual(a.to_dict()["pairs"], n)
+
+    def test_euroc_ape_matches_the_reference_values(self):
+        d = os.path.join(data_dir(), "euroc_v101_orbslam2_stereo")
+        if not os.path.isdir(d):
+            self.skipTest("shared data not found (set SLAMPOST_DATA)")
+        gt = os.path.join(d, "V101_leftcam_gt_tum.txt")
+        a = slampost.align(gt, os.path.join(d, "FrameTrajectory_TUM_Format.txt"), method="sim3")
+        # shared/data/README.md: Sim(3), 1104 pairs, rmse 0.071895, scale 1.006817
+        self.assertEqual(a.pairs, 1104)
+        self.assertAlmostEqual(a.rmse, 0.071895, places=6)
+        self.assertAlmostEqual(a.scale, 1.006817, places=6)
+        a = slampost.align(gt, os.path.join(d, "FrameTrajectory_TUM_Format.txt"), method="se3")
+        self.assertAlmostEqual(a.rmse, 0.073005, places=6)
+
+    def test_evaluate_on_an_analytic_plane(self):
+        g = np.stack(np.meshgrid(np.linspace(0, 1, 41), np.linspace(0, 1, 41)), -1).reshape(-1, 2)
+        ref = np.c_[g, np.zeros(len(g))]
+        e = slampost.evaluate(ref, ref, taus=[0.01])
+        self.assertEqual(e.accuracy_mean, 0.0)
+        self.assertAlmostEqual(e.fscore[0.01], 1.0)
+        shifted = ref + [0, 0, 0.02]
+        e = slampost.evaluate(shifted, ref, taus=[0.01, 0.03])
+        np.testing.assert_allclose(e.accuracy, 0.02, rtol=1e-5)
+        self.assertAlmostEqual(e.fscore[0.01], 0.0)
+        self.assertAlmostEqual(e.fscore[0.03], 1.0)
+        self.assertAlmostEqual(e.to_dict()["accuracy_mean"], 0.02, places=6)
+
+
+class PipelineTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.sim = slampost.simulate("fr2-desk", seed=3)
+
+    def test_simulate_is_deterministic(self):
+        again = slampost.simulate("fr2-desk", seed=3, threads=1)
+        np.testing.assert_array_equal(again.map.points, self.sim.map.points)
+        self.assertEqual(self.sim.scenario["seed"], 3)
+
+    def test_process_matches_the_cli(self):
+        s = self.sim
+        r = slampost.process(s.map, s.keyframes, s.groundtruth, s.reference,
+                             config={"evaluate": {"tau": [0.02, 0.05]}})
+        summary = r.summary
+        self.assertEqual(summary["final"]["points"], len(r.map))
+        self.assertEqual(summary["raw"]["points"], len(s.map))
+        self.assertIsNotNone(r.octomap)
+        cli = os.environ.get("SLAMPOST_CLI")
+        if not cli:
+            self.skipTest("SLAMPOST_CLI not set: the CLI comparison needs the built slampost")
+        with tempfile.TemporaryDirectory() as d:
+            s.write(os.path.join(d, "sim"))
+            out = subprocess.run(
+                [cli, "process", "--map", f"{d}/sim/map.ply", "--keyframes", f"{d}/sim/keyframes.txt",
+                 "--gt", f"{d}/sim/groundtruth_trajectory.txt", "--reference", f"{d}/sim/reference.ply",
+                 "--out", f"{d}/out", "--tau", "0.02", "--tau", "0.05", "--no-report", "-q", "--json"],
+                check=True, capture_output=True, text=True).stdout
+            c = json.loads(out)
+            back = slampost.read_cloud(f"{d}/out/map.ply")
+        self.assertEqual(c["final"]["points"], summary["final"]["points"])
+        self.assertAlmostEqual(c["final"]["deviation_pct"], summary["final"]["deviation_pct"], places=9)
+        self.assertEqual(c["final"]["per_tau"], summary["final"]["per_tau"])
+        np.testing.assert_array_equal(back.points, r.map.points)
+
+    def test_config_errors_name_the_key(self):
+        s = self.sim
+        with self.assertRaises(slampost.ParameterError) as e:
+            slampost.process(s.map, s.keyframes, config={"evaluate": {"taus": [0.1]}})
+        self.assertIn("unknown key 'taus'", str(e.exception))
+        with self.assertRaises(slampost.ParameterError) as e:
+            slampost.process(s.map, s.keyframes, config="chain:\n  - statistcal: {k: 3}\n")
+        self.assertIn("<config text>:2", str(e.exception))
+        self.assertIn("unknown stage 'statistcal'", str(e.exception))
+
+    def test_octomap_round_trip(self):
+        s = self.sim
+        o = slampost.octomap(s.map, 0.05, keyframes=s.keyframes)
+        st = o.stats()
+        self.assertGreater(st["occupied_leaves"], 0)
+        self.assertGreater(st["free_leaves"], 0)
+        p = s.map.points[0].astype(float)
+        self.assertEqual(o.state(p), "occupied")
+        with tempfile.TemporaryDirectory() as d:
+            for name in ("m.bt", "m.ot"):
+                o.write(os.path.join(d, name))
+                self.assertEqual(slampost.OctoMap.read(os.path.join(d, name)).stats()["leaves"], st["leaves"])
+            with self.assertRaises(slampost.ParameterError):
+                o.write(os.path.join(d, "m.txt"))
+
+    def test_sweep_scores_every_combination(self):
+        cfg = {"datasets": [{"preset": "fr2-desk", "seed": 3}],
+               "chain": [{"one-of": ["none", {"statistical": {"k": [10, 50]}}]},
+                         {"one-of": ["none", {"voxel-grid-dilation": {"iterations": 1}}]}],
+               "evaluate": {"tau": [0.02]}}
+        r = slampost.sweep(cfg)
+        self.assertEqual(len(r["rows"]), 6)
+        self.assertTrue(r["csv"].startswith("combination,id,dataset"))
+        raw = r["rows"][0]
+        self.assertEqual(raw["points"], len(self.sim.map))
+        with self.assertRaises(slampost.ParameterError):
+            slampost.sweep({"datasets": []})
+
+
+if __name__ == "__main__":
+    unittest.main()
