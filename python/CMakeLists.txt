@@ -32,6 +32,10 @@ add_dependencies(slampost_python slampost_python_files)
 # another prefix (tests/consumer_test.sh) stays inside it.
 set(SLAMPOST_PYTHON_INSTALL_DIR lib/python${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}/dist-packages
     CACHE STRING "Where `cmake --install` puts the Python package (relative: under the prefix)")
+if(IS_ABSOLUTE "${SLAMPOST_PYTHON_INSTALL_DIR}")
+  message(WARNING "SLAMPOST_PYTHON_INSTALL_DIR is absolute (${SLAMPOST_PYTHON_INSTALL_DIR}): "
+                  "`cmake --install --prefix P` will not move it under P")
+endif()
 message(STATUS "slampost Python module for ${Python_EXECUTABLE}, installs into "
                "${CMAKE_INSTALL_PREFIX}/${SLAMPOST_PYTHON_INSTALL_DIR}")
 install(TARGETS slampost_python LIBRARY DESTINATION ${SLAMPOST_PYTHON_INSTALL_DIR}/slampost COMPONENT python)
@@ -40,7 +44,7 @@ install(FILES ${py_out} DESTINATION ${SLAMPOST_PYTHON_INSTALL_DIR}/slampost COMP
 if(SLAMPOST_BUILD_TESTS)
   # pytest (Debian's python3-pytest); RUN_SERIAL: the GIL test times two threads on 2 cores.
   add_test(NAME python.pytest
-           COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
+           COMMAND ${Python_EXECUTABLE} -m pytest -q -rs -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
   set_tests_properties(python.pytest PROPERTIES
     ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};SLAMPOST_CLI=$<TARGET_FILE:slampost>;SLAMPOST_SOURCE=${PROJECT_SOURCE_DIR}"
     TIMEOUT 900 RUN_SERIAL TRUE)

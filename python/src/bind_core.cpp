@@ -122,7 +122,21 @@ Units are those of the data (metres once aligned to a metric ground truth).)doc"
           "name"_a, "The attribute's stored type (written to files as this type)")
       .def(
           "select",
-          [](const PointCloud& c, const pyb::array_t<std::int64_t, pyb::array::forcecast>& idx) {
+          [](const PointCloud& c, const pyb::object& indices) {
+            pyb::array raw = pyb::array::ensure(indices);
+            if (!raw || raw.ndim() != 1)
+              throw ParameterError("select: expected a 1-D array of indices or a boolean mask");
+            const char kind = raw.dtype().kind();
+            if (kind == 'b') {
+              if (static_cast<std::size_t>(raw.shape(0)) != c.size())
+                throw ParameterError("select: a boolean mask needs one value per point (" +
+                                     std::to_string(c.size()) + "), got " +
+                                     std::to_string(raw.shape(0)));
+              raw = pyb::module_::import("numpy").attr("flatnonzero")(raw);
+            } else if (kind != 'i' && kind != 'u' && raw.shape(0) > 0) {
+              throw ParameterError("select: indices must be integers (or a boolean mask)");
+            }
+            const auto idx = pyb::array_t<std::int64_t, pyb::array::forcecast>::ensure(raw);
             auto v = idx.unchecked<1>();
             std::vector<std::uint32_t> ii(static_cast<std::size_t>(idx.shape(0)));
             for (std::size_t i = 0; i < ii.size(); ++i) {
@@ -134,7 +148,9 @@ Units are those of the data (metres once aligned to a metric ground truth).)doc"
             }
             return c.select(ii);
           },
-          "indices"_a, "A new cloud of the points at `indices` (every attribute with them)");
+          "indices"_a,
+          "A new cloud of the points at `indices` (integers, in that order) or where a boolean "
+          "mask is true, every attribute with them");
 }
 
 void bind_trajectory(pyb::module_& m) {
@@ -144,50 +160,10 @@ stored x, y, z, w (Eigen's order and TUM's). The properties are numpy views (no 
 
 Trajectory(positions, orientations=None, stamps=None) copies; orientations default to identity.
 Trajectory.from_tum(array) takes an (N, 8) array t x y z qx qy qz qw; to_tum() gives one back.)doc")
-      .def(pyb::init([](const pyb::object& positions, const pyb::object& orientations,
-                        const pyb::object& stamps) {
-             using A = pyb::array_t<double, pyb::array::c_style | pyb::array::forcecast>;
-             const A p = A::ensure(positions);
-             if (!p || p.ndim() != 2 || p.shape(1) != 3)
-               throw ParameterError("positions: expected an array of shape (N, 3)");
-             const std::size_t n = static_cast<std::size_t>(p.shape(0));
-             A q, t;
-             const bool has_q = !orientations.is_none(), has_t = !stamps.is_none();
-             if (has_q) {
-               q = A::ensure(orientations);
-               if (!q || q.ndim() != 2 || q.shape(1) != 4 ||
-                   static_cast<std::size_t>(q.shape(0)) != n)
-                 throw ParameterError("orientations: expected an array of shape (N, 4), x y z w");
-             }
-             if (has_t) {
-               t = A::ensure(stamps);
-               if (!t || t.ndim() != 1 || static_cast<std::size_t>(t.shape(0)) != n)
-                 throw ParameterError("stamps: expected an array of shape (N,)");
-             }
-             Trajectory tr;
-             for (std::size_t i = 0; i < n; ++i) {
-               const auto k = static_cast<pyb::ssize_t>(i);
-               const Eigen::Vector3d pos(p.at(k, 0), p.at(k, 1), p.at(k, 2));
-               const Eigen::Quaterniond rot =
-                   has_q ? Eigen::Quaterniond(q.at(k, 3), q.at(k, 0), q.at(k, 1), q.at(k, 2))
-                         : Eigen::Quaterniond::Identity();
-               if (has_t)
-                 tr.push_back(t.at(k), pos, rot);
-               else
-                 tr.push_back(pos, rot);
-             }
-             tr.validate();
-             return tr;
-           }),
-           "positions"_a, "orientations"_a = pyb::none(), "stamps"_a = pyb::none())
+      .def(pyb::init(&trajectory_from_arrays), "positions"_a, "orientations"_a = pyb::none(),
+           "stamps"_a = pyb::none())
       .def_static(
-          "from_tum",
-          [](const pyb::object& a) {
-            Trajectory holder;
-            const Trajectory& t = trajectory_arg(a, holder, "from_tum");
-            t.validate();
-            return Trajectory(t);
-          },
+          "from_tum", [](const pyb::object& a) { return trajectory_from_tum(a, "from_tum"); },
           "array"_a, "A trajectory from an (N, 8) array t x y z qx qy qz qw (copied)")
       .def("__len__", &Trajectory::size)
       .def("__repr__",

@@ -50,13 +50,15 @@ reference's units), errors (per pair), scale, rotation (3, 3), translation (3,),
       .def_property_readonly(
           "reference_indices",
           [](pyb::object self) {
-            return vec_view(self.cast<const align::AlignResult&>().association.ref, self);
+            return read_only(
+                vec_view(self.cast<const align::AlignResult&>().association.ref, self));
           },
           "Row of each pair in the reference")
       .def_property_readonly(
           "estimate_indices",
           [](pyb::object self) {
-            return vec_view(self.cast<const align::AlignResult&>().association.est, self);
+            return read_only(
+                vec_view(self.cast<const align::AlignResult&>().association.est, self));
           },
           "Row of each pair in the estimate")
       .def_property_readonly("scale", [](const align::AlignResult& r) { return r.alignment.scale; })
@@ -151,13 +153,13 @@ and F-score per tau, chamfer, hausdorff; per-point arrays `accuracy` and `comple
       .def_property_readonly(
           "accuracy",
           [](pyb::object self) {
-            return vec_view(self.cast<const metrics::EvalResult&>().accuracy, self);
+            return read_only(vec_view(self.cast<const metrics::EvalResult&>().accuracy, self));
           },
           "Per map point: the distance to the reference")
       .def_property_readonly(
           "completeness",
           [](pyb::object self) {
-            return vec_view(self.cast<const metrics::EvalResult&>().completeness, self);
+            return read_only(vec_view(self.cast<const metrics::EvalResult&>().completeness, self));
           },
           "Per reference point (after the crop): the distance to the map")
       .def(
@@ -233,6 +235,7 @@ gives "unknown", "free" or "occupied"; write(path) saves a .bt (binary, occupied
       .def(
           "state",
           [](const octo::OccupancyMap& o, const Eigen::Vector3d& p) {
+            if (!p.allFinite()) throw ParameterError("OctoMap.state: the point is not finite");
             const octo::CellState s = o.state(p);
             return s == octo::CellState::Occupied ? "occupied"
                    : s == octo::CellState::Free   ? "free"
@@ -253,7 +256,12 @@ gives "unknown", "free" or "occupied"; write(path) saves a .bt (binary, occupied
           },
           "path"_a)
       .def_static(
-          "read", [](const pyb::object& path) { return octo::OccupancyMap::read(path_arg(path)); },
+          "read",
+          [](const pyb::object& path) {
+            const auto p = path_arg(path);
+            pyb::gil_scoped_release nogil;
+            return octo::OccupancyMap::read(p);
+          },
           "path"_a, "Reads a .bt or .ot file (checked before liboctomap reads it)");
   m.def(
       "octomap",

@@ -31,7 +31,7 @@ std::pair<std::string, std::string> config_text(const pyb::handle& cfg, const ch
 }
 
 PointCloud map_arg(const pyb::handle& obj) {
-  if (pyb::isinstance<pyb::str>(obj) || pyb::hasattr(obj, "__fspath__")) {
+  if (is_path(obj)) {
     const auto p = path_arg(obj);
     pyb::gil_scoped_release nogil;
     return io::read_cloud(p).cloud;
@@ -39,6 +39,14 @@ PointCloud map_arg(const pyb::handle& obj) {
   PointCloud holder;
   const PointCloud& c = cloud_arg(obj, holder, "map");
   return &c == &holder ? std::move(holder) : c;
+}
+
+/// A read-only property that returns the member `M` of `C` as a view tied to its owner.
+template <typename C, typename M>
+auto member(M C::*field) {
+  return [field](pyb::object self) {
+    return pyb::cast(&(self.cast<C&>().*field), pyb::return_value_policy::reference_internal, self);
+  };
 }
 
 /// A process run's result and the configuration it ran with (summary_json needs both).
@@ -53,46 +61,15 @@ A simulated sparse vSLAM map with exact ground truth (slampost simulate): map (m
 attributes is_outlier, observations, first_keyframe), keyframes (map frame), groundtruth (every
 frame, world, metres), estimated, keyframes_gt, reference / reference_full (dense surface samples,
 world), scenario (dict, as scenario.json). write(folder) writes the files `simulate` writes.)doc")
-      .def_property_readonly("map",
-                             [](pyb::object s) {
-                               return pyb::cast(&s.cast<sim::SimResult&>().map,
-                                                pyb::return_value_policy::reference_internal, s);
-                             })
-      .def_property_readonly("keyframes",
-                             [](pyb::object s) {
-                               return pyb::cast(&s.cast<sim::SimResult&>().keyframes,
-                                                pyb::return_value_policy::reference_internal, s);
-                             })
-      .def_property_readonly("keyframes_gt",
-                             [](pyb::object s) {
-                               return pyb::cast(&s.cast<sim::SimResult&>().keyframes_gt,
-                                                pyb::return_value_policy::reference_internal, s);
-                             })
-      .def_property_readonly("groundtruth",
-                             [](pyb::object s) {
-                               return pyb::cast(&s.cast<sim::SimResult&>().groundtruth,
-                                                pyb::return_value_policy::reference_internal, s);
-                             })
-      .def_property_readonly("estimated",
-                             [](pyb::object s) {
-                               return pyb::cast(&s.cast<sim::SimResult&>().estimated,
-                                                pyb::return_value_policy::reference_internal, s);
-                             })
-      .def_property_readonly("reference",
-                             [](pyb::object s) {
-                               return pyb::cast(&s.cast<sim::SimResult&>().reference,
-                                                pyb::return_value_policy::reference_internal, s);
-                             })
-      .def_property_readonly("reference_full",
-                             [](pyb::object s) {
-                               return pyb::cast(&s.cast<sim::SimResult&>().reference_full,
-                                                pyb::return_value_policy::reference_internal, s);
-                             })
+      .def_property_readonly("map", member(&sim::SimResult::map))
+      .def_property_readonly("keyframes", member(&sim::SimResult::keyframes))
+      .def_property_readonly("keyframes_gt", member(&sim::SimResult::keyframes_gt))
+      .def_property_readonly("groundtruth", member(&sim::SimResult::groundtruth))
+      .def_property_readonly("estimated", member(&sim::SimResult::estimated))
+      .def_property_readonly("reference", member(&sim::SimResult::reference))
+      .def_property_readonly("reference_full", member(&sim::SimResult::reference_full))
       .def_property_readonly(
-          "scenario",
-          [](const sim::SimResult& r) {
-            return pyb::module_::import("json").attr("loads")(sim::scenario_json(r));
-          })
+          "scenario", [](const sim::SimResult& r) { return json_loads(sim::scenario_json(r)); })
       .def(
           "write",
           [](const sim::SimResult& r, const pyb::object& folder) {
@@ -254,11 +231,9 @@ void bind_sweep(pyb::module_& m) {
         }
         pyb::dict out;
         pyb::list rows;
-        for (const auto& r : run.table)
-          rows.append(pyb::module_::import("json").attr("loads")(pipeline::row_to_json(r)));
+        for (const auto& r : run.table) rows.append(json_loads(pipeline::row_to_json(r)));
         out["rows"] = rows;
-        out["summary"] =
-            pyb::module_::import("json").attr("loads")(pipeline::summary_json(summary));
+        out["summary"] = json_loads(pipeline::summary_json(summary));
         out["csv"] = pipeline::rows_csv(run.table, cfg);
         out["markdown"] = pipeline::summary_markdown(summary);
         out["resumed"] = run.resumed;

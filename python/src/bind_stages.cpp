@@ -39,30 +39,46 @@ const char* type_name(ParamType t) {
 /// A Python value as the parameter's type: numbers for integers and numbers, a number (map
 /// units) or "Nx" text for lengths, bool for flags, str for choices and text. What does not fit
 /// goes on as is, so that Stage::set gives its usual message.
-ParamValue value_of(const ParamSpec& p, const pyb::handle& v, const std::string& where) {
-  const bool is_bool = pyb::isinstance<pyb::bool_>(v);
+/// A numpy scalar's dtype kind ('b', 'i', 'u', 'f', ...), or 0 for anything else.
+char numpy_scalar_kind(const pyb::handle& v) {
+  if (!pyb::hasattr(v, "dtype") || !pyb::hasattr(v, "ndim") || v.attr("ndim").cast<int>() != 0)
+    return 0;
+  return v.attr("dtype").attr("kind").cast<std::string>()[0];
+}
+
+ParamValue value_of(const ParamSpec& p, const pyb::handle& h, const std::string& where) {
+  const pyb::object v = pyb::reinterpret_borrow<pyb::object>(h);
+  const char kind = numpy_scalar_kind(v);
+  const bool is_bool = pyb::isinstance<pyb::bool_>(v) || kind == 'b';
   const bool is_number =
       !is_bool && (pyb::isinstance<pyb::int_>(v) || pyb::isinstance<pyb::float_>(v) ||
-                   pyb::hasattr(v, "__float__"));
-  switch (p.type) {
-    case ParamType::Integer:
-    case ParamType::Number:
-      if (is_number) return v.cast<double>();
-      break;
-    case ParamType::Length:
-      if (is_number) return search::Length{v.cast<double>(), false};
-      if (pyb::isinstance<pyb::str>(v)) {
-        const std::string what = where + ": " + p.name;
-        return search::parse_length(v.cast<std::string>(), what.c_str());
-      }
-      break;
-    case ParamType::Flag:
-      if (is_bool) return v.cast<bool>();
-      break;
-    case ParamType::Choice:
-    case ParamType::Text:
-      if (pyb::isinstance<pyb::str>(v)) return v.cast<std::string>();
-      break;
+                   kind == 'i' || kind == 'u' || kind == 'f');
+  try {
+    switch (p.type) {
+      case ParamType::Integer:
+      case ParamType::Number:
+        if (is_number) return pyb::float_(v).cast<double>();
+        break;
+      case ParamType::Length:
+        if (is_number) return search::Length{pyb::float_(v).cast<double>(), false};
+        if (pyb::isinstance<pyb::str>(v)) {
+          const std::string what = where + ": " + p.name;
+          return search::parse_length(v.cast<std::string>(), what.c_str());
+        }
+        break;
+      case ParamType::Flag:
+        if (is_bool) return pyb::bool_(v).cast<bool>();
+        break;
+      case ParamType::Choice:
+        if (pyb::isinstance<pyb::str>(v)) return v.cast<std::string>();
+        break;
+      case ParamType::Text:  // "auto", "off", a length: a number is its text, as in YAML
+        if (pyb::isinstance<pyb::str>(v)) return v.cast<std::string>();
+        if (is_number) return pyb::str(pyb::float_(v)).cast<std::string>();
+        break;
+    }
+  } catch (const pyb::error_already_set&) {
+  } catch (const pyb::cast_error&) {
   }
   throw ParameterError(where + ": " + p.name + ": expected " +
                        (p.type == ParamType::Length
@@ -99,7 +115,12 @@ pyb::dict pairs_dict(const std::vector<std::pair<std::string, double>>& v) {
 /// What a stage did, for Python: the output cloud and the index lists as numpy arrays.
 struct PyStageResult {
   pipeline::StageResult r;
-  PointCloud cloud;  ///< the kept points (filter) or the new cloud (upsampler)
+  PointCloud cloud;  ///< filter: the kept points (an upsampler's cloud stays in r.mls.cloud)
+
+  PointCloud& output() { return r.role == pipeline::StageRole::Filter ? cloud : r.mls.cloud; }
+  const PointCloud& output() const {
+    return r.role == pipeline::StageRole::Filter ? cloud : r.mls.cloud;
+  }
 };
 
 PyStageResult run(const std::string& type, const pyb::object& cloud, const pyb::object& keyframes,
@@ -114,10 +135,7 @@ PyStageResult run(const std::string& type, const pyb::object& cloud, const pyb::
   PyStageResult out;
   pyb::gil_scoped_release nogil;
   out.r = pipeline::run_stage(s, c, ctx);
-  if (out.r.role == pipeline::StageRole::Filter)
-    out.cloud = c.select(out.r.filter.kept);
-  else
-    out.cloud = std::move(out.r.mls.cloud);
+  if (out.r.role == pipeline::StageRole::Filter) out.cloud = c.select(out.r.filter.kept);
   return out;
 }
 
@@ -171,7 +189,7 @@ void bind_result(pyb::module_& m) {
       .def_property_readonly(
           "cloud",
           [](pyb::object self) {
-            return pyb::cast(&self.cast<PyStageResult&>().cloud,
+            return pyb::cast(&self.cast<PyStageResult&>().output(),
                              pyb::return_value_policy::reference_internal, self);
           },
           "The filter's kept points (in input order, every attribute with them) or the "
@@ -179,19 +197,19 @@ void bind_result(pyb::module_& m) {
       .def_property_readonly(
           "kept",
           [](pyb::object self) {
-            return vec_view(self.cast<const PyStageResult&>().r.filter.kept, self);
+            return read_only(vec_view(self.cast<const PyStageResult&>().r.filter.kept, self));
           },
           "Filter: indices of the input points kept, ascending (uint32 view)")
       .def_property_readonly(
           "removed",
           [](pyb::object self) {
-            return vec_view(self.cast<const PyStageResult&>().r.filter.removed, self);
+            return read_only(vec_view(self.cast<const PyStageResult&>().r.filter.removed, self));
           },
           "Filter: indices of the input points removed, ascending (uint32 view)")
       .def_property_readonly(
           "source",
           [](pyb::object self) {
-            return vec_view(self.cast<const PyStageResult&>().r.mls.source, self);
+            return read_only(vec_view(self.cast<const PyStageResult&>().r.mls.source, self));
           },
           "MLS upsampler: per output point, the input point whose fit made it (uint32 view)")
       .def_property_readonly(
@@ -209,13 +227,15 @@ void bind_result(pyb::module_& m) {
           [](const PyStageResult& s) {
             nlohmann::ordered_json j;
             pipeline::to_json(j, s.r);
-            if (s.r.role == pipeline::StageRole::Upsampler) j["output_points"] = s.cloud.size();
             j["warnings"] = s.r.warnings;
             return to_python(j);
           },
-          "The stage's report as `slampost filter/upsample --json` prints it (no index lists)")
+          "The stage's report (name, role, kept / removed / merged counts or output_points and the "
+          "MLS "
+          "figures, median_spacing, parameters, statistics, seconds, warnings): the library's "
+          "StageResult JSON, as `process` and the sweep record a stage; no index lists")
       .def("__repr__", [](const PyStageResult& s) {
-        return "<slampost.StageResult " + s.r.name + ": " + std::to_string(s.cloud.size()) +
+        return "<slampost.StageResult " + s.r.name + ": " + std::to_string(s.output().size()) +
                " points out>";
       });
 }

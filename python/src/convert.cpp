@@ -3,6 +3,9 @@
 
 #include <pybind11/stl.h>
 
+#include <cctype>
+#include <cmath>
+
 #include "slampost/core/error.hpp"
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/io/trajectory_io.hpp"
@@ -48,6 +51,28 @@ ScalarType scalar_type_of(const pyb::dtype& dt) {
                        k + "')");
 }
 
+/// A name a file can carry and that no reader takes for positions, normals or colours.
+void check_attribute_name(const std::string& name, const PointCloud& c) {
+  static const char* reserved[] = {"x",           "y",     "z",           "nx",
+                                   "ny",          "nz",    "normal_x",    "normal_y",
+                                   "normal_z",    "red",   "green",       "blue",
+                                   "r",           "g",     "b",           "rgb",
+                                   "rgba",        "alpha", "diffuse_red", "diffuse_green",
+                                   "diffuse_blue"};
+  bool ok = !name.empty() && (std::isalpha(static_cast<unsigned char>(name[0])) || name[0] == '_');
+  for (char ch : name) ok = ok && (std::isalnum(static_cast<unsigned char>(ch)) || ch == '_');
+  if (!ok)
+    throw ParameterError("attribute '" + name +
+                         "': a name is a letter or _ followed by letters, digits or _ (files "
+                         "carry it as a property name)");
+  for (const char* r : reserved)
+    if (name == r)
+      throw ParameterError("attribute '" + name +
+                           "': reserved for positions, normals or colours (pass those as "
+                           "points=, normals=, colors=)");
+  if (c.find_attribute(name)) throw ParameterError("attribute '" + name + "' given twice");
+}
+
 /// Arrays are taken as given (indices of results refer to their rows), so a non-finite row is
 /// an error here; the file readers drop such points and count them instead.
 [[noreturn]] void non_finite(const char* what, std::size_t row) {
@@ -60,16 +85,17 @@ ScalarType scalar_type_of(const pyb::dtype& dt) {
 }  // namespace
 
 PointCloud cloud_from_arrays(const pyb::object& points, const pyb::object& colors,
-                             const pyb::object& normals, const pyb::object& attributes) {
+                             const pyb::object& normals, const pyb::object& attributes,
+                             const char* what) {
   PointCloud c;
-  const Rows p = rows_of(points, 3, "points");
+  const Rows p = rows_of(points, 3, what);
   const std::size_t n = static_cast<std::size_t>(p.shape(0));
   auto pv = p.unchecked<2>();
   c.positions.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     c.positions[i] = Eigen::Vector3f(static_cast<float>(pv(i, 0)), static_cast<float>(pv(i, 1)),
                                      static_cast<float>(pv(i, 2)));
-    if (!c.positions[i].allFinite()) non_finite("points", i);
+    if (!c.positions[i].allFinite()) non_finite(what, i);
   }
   auto same_rows = [n](pyb::ssize_t rows, const std::string& what) {
     if (static_cast<std::size_t>(rows) != n)
@@ -102,8 +128,14 @@ PointCloud cloud_from_arrays(const pyb::object& points, const pyb::object& color
     }
   }
   if (!attributes.is_none()) {
+    if (!pyb::isinstance<pyb::dict>(attributes))
+      throw ParameterError("attributes: expected a dict name -> (N,) array");
     for (const auto& kv : attributes.cast<pyb::dict>()) {
-      const std::string name = pyb::str(kv.first);
+      if (!pyb::isinstance<pyb::str>(kv.first))
+        throw ParameterError("attributes: names must be str (got a " +
+                             std::string(pyb::str(kv.first.get_type().attr("__name__"))) + ")");
+      const std::string name = kv.first.cast<std::string>();
+      check_attribute_name(name, c);
       const pyb::array raw = pyb::array::ensure(kv.second);
       if (!raw || raw.ndim() != 1)
         throw ParameterError("attribute '" + name +
@@ -123,7 +155,7 @@ const PointCloud& cloud_arg(const pyb::handle& obj, PointCloud& holder, const ch
   if (pyb::isinstance<PointCloud>(obj)) return obj.cast<const PointCloud&>();
   try {
     holder = cloud_from_arrays(pyb::reinterpret_borrow<pyb::object>(obj), pyb::none(), pyb::none(),
-                               pyb::none());
+                               pyb::none(), what);
   } catch (const ParameterError& e) {
     throw ParameterError(std::string(what) + ": expected a slampost.Cloud or an (N, 3) array (" +
                          e.what() + ")");
@@ -131,25 +163,81 @@ const PointCloud& cloud_arg(const pyb::handle& obj, PointCloud& holder, const ch
   return holder;
 }
 
+bool is_path(const pyb::handle& obj) {
+  return pyb::isinstance<pyb::str>(obj) || pyb::isinstance<pyb::bytes>(obj) ||
+         pyb::hasattr(obj, "__fspath__");
+}
+
 std::filesystem::path path_arg(const pyb::handle& obj) {
-  const pyb::object fs = pyb::module_::import("os").attr("fspath")(obj);
-  return std::filesystem::path(fs.cast<std::string>());
+  if (!is_path(obj))
+    throw ParameterError("expected a path (str, bytes or os.PathLike), got a " +
+                         std::string(pyb::str(obj.get_type().attr("__name__"))));
+  // The file system's bytes (os.fsencode), so that any name the OS gives works.
+  const pyb::bytes b = pyb::module_::import("os").attr("fsencode")(obj);
+  return std::filesystem::path(std::string(b));
+}
+
+Trajectory trajectory_from_arrays(const pyb::object& positions, const pyb::object& orientations,
+                                  const pyb::object& stamps) {
+  const Rows p = rows_of(positions, 3, "positions");
+  const std::size_t n = static_cast<std::size_t>(p.shape(0));
+  const bool has_q = !orientations.is_none(), has_t = !stamps.is_none();
+  Rows q, t;
+  if (has_q) {
+    q = rows_of(orientations, 4, "orientations (x y z w)");
+    if (static_cast<std::size_t>(q.shape(0)) != n)
+      throw ParameterError("orientations: " + std::to_string(q.shape(0)) + " rows for " +
+                           std::to_string(n) + " positions");
+  }
+  if (has_t) {
+    t = Rows::ensure(stamps);
+    if (!t || t.ndim() != 1 || static_cast<std::size_t>(t.shape(0)) != n)
+      throw ParameterError("stamps: expected an array of shape (" + std::to_string(n) + ",)");
+  }
+  Trajectory tr;
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto k = static_cast<pyb::ssize_t>(i);
+    const Eigen::Vector3d pos(p.at(k, 0), p.at(k, 1), p.at(k, 2));
+    // Eigen's constructor takes w first; the arrays hold x y z w.
+    const Eigen::Quaterniond rot =
+        has_q ? Eigen::Quaterniond(q.at(k, 3), q.at(k, 0), q.at(k, 1), q.at(k, 2))
+              : Eigen::Quaterniond::Identity();
+    const double stamp = has_t ? t.at(k) : 0.0;
+    if (!pos.allFinite() || !rot.coeffs().allFinite() || !std::isfinite(stamp))
+      throw InputError("trajectory: row " + std::to_string(i) + " is not finite (NaN or Inf)");
+    if (!(rot.norm() > 1e-9))
+      throw InputError("trajectory: row " + std::to_string(i) + " has a zero quaternion");
+    if (has_t)
+      tr.push_back(stamp, pos, rot.normalized());
+    else
+      tr.push_back(pos, rot.normalized());
+  }
+  tr.validate();
+  return tr;
+}
+
+Trajectory trajectory_from_tum(const pyb::handle& obj, const char* what) {
+  const Rows a =
+      rows_of(obj, 8, (std::string(what) + " (a TUM array: t x y z qx qy qz qw)").c_str());
+  pyb::object pos =
+      a[pyb::make_tuple(pyb::slice(pyb::none(), pyb::none(), pyb::none()), pyb::slice(1, 4, 1))];
+  pyb::object rot =
+      a[pyb::make_tuple(pyb::slice(pyb::none(), pyb::none(), pyb::none()), pyb::slice(4, 8, 1))];
+  pyb::object st = a[pyb::make_tuple(pyb::slice(pyb::none(), pyb::none(), pyb::none()), 0)];
+  Trajectory t = trajectory_from_arrays(pos, rot, st);
+  t.source_format = "tum";
+  return t;
 }
 
 const Trajectory& trajectory_arg(const pyb::handle& obj, Trajectory& holder, const char* what) {
   if (pyb::isinstance<Trajectory>(obj)) return obj.cast<const Trajectory&>();
-  if (pyb::isinstance<pyb::str>(obj) || pyb::hasattr(obj, "__fspath__")) {
-    holder = io::read_trajectory(path_arg(obj)).trajectory;
+  if (is_path(obj)) {
+    const auto p = path_arg(obj);
+    pyb::gil_scoped_release nogil;
+    holder = io::read_trajectory(p).trajectory;
     return holder;
   }
-  const Rows a =
-      rows_of(obj, 8, (std::string(what) + " (a TUM array: t x y z qx qy qz qw)").c_str());
-  auto v = a.unchecked<2>();
-  holder = Trajectory{};
-  for (pyb::ssize_t i = 0; i < a.shape(0); ++i)
-    holder.push_back(v(i, 0), Eigen::Vector3d(v(i, 1), v(i, 2), v(i, 3)),
-                     Eigen::Quaterniond(v(i, 7), v(i, 4), v(i, 5), v(i, 6)));
-  holder.source_format = "tum";
+  holder = trajectory_from_tum(obj, what);
   return holder;
 }
 
@@ -166,18 +254,35 @@ pyb::object param_value(const pipeline::ParamSpec& spec, const pipeline::ParamVa
   return pyb::str(std::get<std::string>(v));
 }
 
+pyb::object json_loads(const std::string& text) {
+  return pyb::module_::import("json").attr("loads")(text);
+}
+
 pyb::object to_python(const nlohmann::ordered_json& j) {
-  return pyb::module_::import("json").attr("loads")(j.dump());
+  return json_loads(j.dump());
 }
 
 std::string to_json_text(const pyb::handle& obj) {
+  // numpy scalars and arrays as numbers and lists, paths as text; anything else is refused.
+  const pyb::cpp_function plain([](const pyb::object& o) -> pyb::object {
+    if (pyb::hasattr(o, "tolist")) return o.attr("tolist")();
+    if (pyb::hasattr(o, "__fspath__")) return pyb::module_::import("os").attr("fspath")(o);
+    throw ParameterError("configuration: a value of type " +
+                         std::string(pyb::str(o.get_type().attr("__name__"))) +
+                         " has no YAML form (use numbers, text, lists and dicts)");
+  });
   return pyb::module_::import("json")
-      .attr("dumps")(obj, pyb::arg("indent") = 1)
+      .attr("dumps")(obj, pyb::arg("indent") = 1, pyb::arg("default") = plain)
       .cast<std::string>();
 }
 
+pyb::array read_only(pyb::array a) {
+  a.attr("setflags")(pyb::arg("write") = false);
+  return a;
+}
+
 TriangleMesh reference_arg(const pyb::handle& obj) {
-  if (pyb::isinstance<pyb::str>(obj) || pyb::hasattr(obj, "__fspath__")) {
+  if (is_path(obj)) {
     const auto p = path_arg(obj);
     pyb::gil_scoped_release nogil;
     return io::read_mesh(p).mesh;

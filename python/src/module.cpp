@@ -11,6 +11,8 @@ PYBIND11_MODULE(_core, m) {
   static pyb::exception<slampost::Error> error(m, "Error", PyExc_ValueError);
   static pyb::exception<slampost::InputError> input_error(m, "InputError", error.ptr());
   static pyb::exception<slampost::ParameterError> parameter_error(m, "ParameterError", error.ptr());
+  // A computation that would need more memory than the machine has (its message says how much).
+  static pyb::exception<slampost::OutOfMemory> out_of_memory(m, "OutOfMemory", PyExc_MemoryError);
   pyb::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
@@ -18,6 +20,8 @@ PYBIND11_MODULE(_core, m) {
       input_error(e.what());
     } catch (const slampost::ParameterError& e) {
       parameter_error(e.what());
+    } catch (const slampost::OutOfMemory& e) {
+      out_of_memory(e.what());
     } catch (const slampost::Error& e) {
       error(e.what());
     }

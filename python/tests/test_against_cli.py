@@ -51,6 +51,7 @@ class AgainstCliTest(unittest.TestCase):
                 self.assertEqual(len(r.kept), j["kept"])
                 self.assertEqual(len(r.removed), j["removed"])
                 np.testing.assert_array_equal(slampost.read_cloud(out).points, r.cloud.points)
+                self.assertEqual(set(j.get("statistics", {})), set(r.statistics))
                 for k, v in j.get("statistics", {}).items():
                     self.assertEqual(r.statistics[k], v, k)
 
@@ -89,6 +90,12 @@ class AgainstCliTest(unittest.TestCase):
                 with open(f"{self.d}/cli-{name}", "rb") as a, open(f"{self.d}/py-{name}", "rb") as b:
                     self.assertEqual(a.read(), b.read())
 
+    def test_read_trajectory(self):
+        j = cli("info", f"{self.d}/sim/keyframes.txt")
+        t = slampost.read_trajectory(f"{self.d}/sim/keyframes.txt")
+        self.assertEqual(len(t), j["poses"])
+        self.assertEqual(t.read_report["format"], j["format"])
+
     def test_sweep(self):
         yaml = ("datasets:\n  - {preset: fr2-desk, seed: 2}\nchain:\n  - one-of: [none, {statistical: {k: [10, 50]}}]\n"
                 "evaluate: {tau: [0.02]}\n")
@@ -99,7 +106,7 @@ class AgainstCliTest(unittest.TestCase):
         r = slampost.sweep(yaml)
         with open(f"{self.d}/sweep/results.csv") as f:
             cli_rows = f.read().splitlines()
-        py_rows = r["csv"].splitlines()
+        py_rows = r.csv.splitlines()
         self.assertEqual(len(cli_rows), len(py_rows))
         # the seconds columns differ run to run; everything before them is identical
         cut = cli_rows[0].split(",").index("seconds_filter")

@@ -1,7 +1,9 @@
 """Tests of the Python module against oracles: numpy brute force, analytic transforms, the exact
 APE values of the shared EuRoC files (docs/PYTHON.md restates them), and the CLI on the same data.
-Run by ctest (python.unittest) with PYTHONPATH set to the build's python folder."""
+Run by ctest (python.pytest) with PYTHONPATH set to the build's python folder."""
 
+import gc
+import hashlib
 import json
 import os
 import subprocess
@@ -48,6 +50,30 @@ class CloudTest(unittest.TestCase):
         self.assertEqual(c.attribute_type("id"), "int32")
         self.assertEqual(c.attributes["id"][42], 42)
         self.assertIsNone(c.colors)
+
+    def test_a_view_keeps_its_owner_alive(self):
+        p = slampost.Cloud(np.arange(30.0).reshape(10, 3)).points
+        gc.collect()
+        self.assertEqual(float(p.sum()), float(np.arange(30.0).sum()))
+        r = slampost.upsample(random_cloud(500), "voxel-grid-dilation", iterations=1)
+        q = r.cloud.points
+        n = len(r.cloud)
+        del r
+        gc.collect()
+        self.assertEqual(q.shape, (n, 3))
+        self.assertTrue(np.isfinite(q).all())
+        k = slampost.filter("radius", random_cloud(200), radius=0.3, min_neighbors=1).kept
+        gc.collect()
+        self.assertTrue((np.diff(k.astype(np.int64)) > 0).all())
+        self.assertFalse(k.flags.writeable)  # result arrays are read-only
+
+    def test_attribute_names_are_checked(self):
+        p = random_cloud(5)
+        for bad in ({"x": np.zeros(5)}, {"red": np.zeros(5)}, {"has space": np.zeros(5)}, {1: np.zeros(5)}):
+            with self.assertRaises(slampost.ParameterError):
+                slampost.Cloud(p, attributes=bad)
+        with self.assertRaises(slampost.ParameterError):
+            slampost.Cloud(p, attributes=[("a", np.zeros(5))])
 
     def test_write_and_read_back_every_attribute(self):
         pts = random_cloud(50)
@@ -96,24 +122,49 @@ class CloudTest(unittest.TestCase):
         np.testing.assert_array_equal(s.attributes["id"], [3, 1])
         with self.assertRaises(slampost.ParameterError):
             c.select([10])
+        mask = np.zeros(10, bool)
+        mask[[2, 5]] = True
+        np.testing.assert_array_equal(c.select(mask).attributes["id"], [2, 5])
+        for bad in ([0.7, 1.9], np.zeros((2, 2), int), mask[:4]):
+            with self.assertRaises(slampost.ParameterError):
+                c.select(bad)
 
 
 class TrajectoryTest(unittest.TestCase):
     def test_tum_round_trip(self):
         n = 20
-        pos = np.cumsum(np.ones((n, 3)) * 0.1, axis=0)
-        tum = np.zeros((n, 8))
-        tum[:, 0] = np.arange(n) * 0.5
-        tum[:, 1:4] = pos
-        tum[:, 7] = 1.0
+        rng = np.random.default_rng(4)
+        q = rng.normal(size=(n, 4))
+        q /= np.linalg.norm(q, axis=1, keepdims=True)
+        q[q[:, 3] < 0] *= -1
+        tum = np.c_[np.arange(n) * 0.5, rng.uniform(-1, 1, size=(n, 3)), q]
         t = slampost.Trajectory.from_tum(tum)
         self.assertEqual(len(t), n)
         np.testing.assert_allclose(t.to_tum(), tum)
-        np.testing.assert_allclose(t.orientations[:, 3], 1.0)  # x y z w
+        np.testing.assert_allclose(t.orientations, q)  # x y z w, as TUM
+        t2 = slampost.Trajectory(tum[:, 1:4], orientations=q, stamps=tum[:, 0])
+        np.testing.assert_allclose(t2.to_tum(), tum)
         with tempfile.TemporaryDirectory() as d:
             path = os.path.join(d, "t.txt")
             slampost.write_trajectory(path, t)
-            np.testing.assert_allclose(slampost.read_trajectory(path).to_tum(), tum)
+            np.testing.assert_allclose(slampost.read_trajectory(path).to_tum(), tum, atol=1e-6)
+
+    def test_bad_rows_are_refused(self):
+        tum = np.zeros((3, 8))
+        tum[:, 7] = 1.0
+        tum[:, 0] = [0, 1, 2]
+        bad = tum.copy()
+        bad[1, 2] = np.nan
+        with self.assertRaises(slampost.InputError) as e:
+            slampost.Trajectory.from_tum(bad)
+        self.assertIn("row 1", str(e.exception))
+        bad = tum.copy()
+        bad[2, 4:8] = 0
+        with self.assertRaises(slampost.InputError) as e:
+            slampost.Trajectory.from_tum(bad)
+        self.assertIn("zero quaternion", str(e.exception))
+        with self.assertRaises(slampost.ParameterError):
+            slampost.Trajectory(np.zeros((3, 2)))
 
 
 class FilterTest(unittest.TestCase):
@@ -163,6 +214,21 @@ class FilterTest(unittest.TestCase):
         with self.assertRaises(ValueError):
             slampost.filter("no-such-stage", random_cloud(100))
 
+    def test_an_upsamplers_report_counts_its_output(self):
+        r = slampost.upsample(random_cloud(800), "voxel-grid-dilation", iterations=1, margin=0.5)
+        d = r.to_dict()
+        self.assertEqual(d["output_points"], len(r.cloud))
+        self.assertEqual(d["mls"]["output_points"], len(r.cloud))
+        self.assertEqual(len(r.source), len(r.cloud))
+
+    def test_numpy_scalars_and_wrong_types(self):
+        a = slampost.filter("statistical", random_cloud(300), k=np.int64(8), std=np.float32(1.5))
+        b = slampost.filter("statistical", random_cloud(300), k=8, std=1.5)
+        np.testing.assert_array_equal(a.kept, b.kept)
+        for bad in ({"k": np.array([1, 2])}, {"k": np.True_}, {"negative": 1}, {"k": "8"}):
+            with self.assertRaises(slampost.ParameterError):
+                slampost.filter("statistical", random_cloud(300), **bad)
+
     def test_relative_lengths_resolve_against_the_spacing(self):
         r = slampost.filter("radius", random_cloud(), radius="4x", min_neighbors=1)
         self.assertGreater(r.median_spacing, 0)
@@ -178,21 +244,45 @@ class FilterTest(unittest.TestCase):
         chain = [s["type"] for s in slampost.default_chain()]
         self.assertEqual(chain[0], "statistical")
 
+    def test_python_runs_while_the_library_computes(self):
+        # With the GIL held during a call, the main thread would not run at all meanwhile.
+        pts = slampost.Cloud(random_cloud(60000))
+        done = threading.Event()
+
+        def work():
+            slampost.upsample(pts, "voxel-grid-dilation", threads=1, iterations=3)
+            done.set()
+
+        t = threading.Thread(target=work)
+        t0 = time.perf_counter()
+        t.start()
+        ticks = 0
+        while not done.is_set():
+            ticks += 1
+            time.sleep(0.0005)
+        t.join()
+        if time.perf_counter() - t0 > 0.1:  # a call long enough to tell
+            self.assertGreater(ticks, 5)
+
     def test_two_threads_filter_at_once_in_the_time_of_one(self):
         # The GIL is released while the library computes: two Python threads calling a
         # one-thread filter at once take about the time of one call on a 2-core machine
         # (about twice with the GIL held). Best of 3 against noise.
-        if (os.cpu_count() or 1) < 2:
+        if len(os.sched_getaffinity(0)) < 2:
             self.skipTest("needs 2 cores")
-        cloud = slampost.Cloud(random_cloud(150000))
+        cloud = slampost.Cloud(random_cloud(300000))
+        blob = os.urandom(1 << 27)
+
+        def hashing():  # hashlib releases the GIL over large buffers: the machine's own ratio
+            hashlib.sha256(blob).digest()
 
         def call():
             slampost.filter("statistical", cloud, k=30, threads=1)
 
-        def timed(n):
+        def timed(f, n):
             best = float("inf")
             for _ in range(3):
-                ts = [threading.Thread(target=call) for _ in range(n)]
+                ts = [threading.Thread(target=f) for _ in range(n)]
                 t0 = time.perf_counter()
                 for t in ts:
                     t.start()
@@ -201,7 +291,11 @@ class FilterTest(unittest.TestCase):
                 best = min(best, time.perf_counter() - t0)
             return best
 
-        one, two = timed(1), timed(2)
+        free = timed(hashing, 2) / timed(hashing, 1)
+        one, two = timed(call, 1), timed(call, 2)
+        free = max(free, timed(hashing, 2) / timed(hashing, 1))
+        if free > 1.3:  # another process holds a core: the timing says nothing
+            self.skipTest(f"no second core free (two GIL-free hashes at once: {free:.2f}x one)")
         self.assertLess(two, 1.5 * one, f"one call {one:.3f} s, two at once {two:.3f} s")
 
 
@@ -225,6 +319,14 @@ class AlignEvaluateTest(unittest.TestCase):
         moved = a.apply(slampost.Cloud(est))
         np.testing.assert_allclose(moved.points, ref, atol=1e-5)
         self.assertEqual(a.to_dict()["pairs"], n)
+        # per axis: reference = diag(axis_scale) s R est + t, and transform says the same
+        axis = np.array([1.0, 1.3, 0.8])
+        est2 = ((ref - t) / axis) @ R / s
+        p = slampost.align(slampost.Trajectory(ref, stamps=stamps), slampost.Trajectory(est2, stamps=stamps),
+                           method="per-axis")
+        T = p.transform
+        np.testing.assert_allclose((T[:3, :3] @ est2.T).T + T[:3, 3], p.apply(slampost.Cloud(est2)).points,
+                                   atol=1e-4)
 
     def test_euroc_ape_matches_the_reference_values(self):
         d = os.path.join(data_dir(), "euroc_v101_orbslam2_stereo")
@@ -283,6 +385,9 @@ class PipelineTest(unittest.TestCase):
                 check=True, capture_output=True, text=True).stdout
             c = json.loads(out)
             back = slampost.read_cloud(f"{d}/out/map.ply")
+            r.octomap.write(f"{d}/py.bt")
+            with open(f"{d}/py.bt", "rb") as a, open(f"{d}/out/map.bt", "rb") as b:
+                self.assertEqual(a.read(), b.read())  # the same octree, byte for byte
         self.assertEqual(c["final"]["points"], summary["final"]["points"])
         self.assertAlmostEqual(c["final"]["deviation_pct"], summary["final"]["deviation_pct"], places=9)
         self.assertEqual(c["final"]["per_tau"], summary["final"]["per_tau"])
@@ -319,9 +424,9 @@ class PipelineTest(unittest.TestCase):
                          {"one-of": ["none", {"voxel-grid-dilation": {"iterations": 1}}]}],
                "evaluate": {"tau": [0.02]}}
         r = slampost.sweep(cfg)
-        self.assertEqual(len(r["rows"]), 6)
-        self.assertTrue(r["csv"].startswith("combination,id,dataset"))
-        raw = r["rows"][0]
+        self.assertEqual(len(r.rows), 6)
+        self.assertTrue(r.csv.startswith("combination,id,dataset"))
+        raw = r.rows[0]
         self.assertEqual(raw["points"], len(self.sim.map))
         with self.assertRaises(slampost.ParameterError):
             slampost.sweep({"datasets": []})
