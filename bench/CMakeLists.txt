@@ -3,10 +3,10 @@
 # (and nanoflann) alone.
 find_package(benchmark REQUIRED)
 
-set(SLAMPOST_BENCHES bench_search bench_filters bench_upsample)
+set(SLAMPOST_BENCHES bench_search bench_filters bench_upsample bench_io)
 
 if(SLAMPOST_WITH_PCL)
-  find_package(PCL 1.10 QUIET COMPONENTS common kdtree search filters surface)
+  find_package(PCL 1.10 QUIET COMPONENTS common kdtree search filters surface io)
 endif()
 if(PCL_FOUND)
   message(STATUS "bench: PCL ${PCL_VERSION} found, PCL reference benchmarks enabled")
@@ -51,4 +51,14 @@ if(Open3D_FOUND)
   add_executable(reference_poisson reference_poisson.cpp)
   target_link_libraries(reference_poisson PRIVATE slampost::slampost Open3D::Open3D)
   slampost_warnings(reference_poisson)
+endif()
+
+# The PCL programs that scripts/whole-process-benchmark times against the slampost CLI.
+if(PCL_FOUND)
+  add_executable(reference_pcl reference_pcl.cpp)
+  target_include_directories(reference_pcl SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_link_directories(reference_pcl PRIVATE ${PCL_LIBRARY_DIRS})
+  target_compile_definitions(reference_pcl PRIVATE ${PCL_DEFINITIONS})
+  target_link_libraries(reference_pcl PRIVATE ${PCL_LIBRARIES})
+  slampost_warnings(reference_pcl)
 endif()

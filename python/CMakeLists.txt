@@ -39,6 +39,10 @@ endif()
 message(STATUS "slampost Python module for ${Python_EXECUTABLE}, installs into "
                "${CMAKE_INSTALL_PREFIX}/${SLAMPOST_PYTHON_INSTALL_DIR}")
 install(TARGETS slampost_python LIBRARY DESTINATION ${SLAMPOST_PYTHON_INSTALL_DIR}/slampost COMPONENT python)
+# The surface upsampler's Open3D plugin, beside the module that loads it on first use.
+if(TARGET slampost_poisson)
+  install(TARGETS slampost_poisson LIBRARY DESTINATION ${SLAMPOST_PYTHON_INSTALL_DIR}/slampost COMPONENT python)
+endif()
 install(FILES ${py_out} DESTINATION ${SLAMPOST_PYTHON_INSTALL_DIR}/slampost COMPONENT python)
 
 if(SLAMPOST_BUILD_TESTS)

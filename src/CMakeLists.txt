@@ -51,7 +51,7 @@ slampost_area(core
           core/trajectory.cpp
   PUBLIC_LIBS Eigen3::Eigen PRIVATE_LIBS TBB::tbb)
 slampost_area(io
-  SOURCES io/file.cpp io/cloud_io.cpp io/ply.cpp io/pcd.cpp io/text.cpp io/trajectory_io.cpp
+  SOURCES io/file.cpp io/block_writer.cpp io/cloud_io.cpp io/ply.cpp io/pcd.cpp io/text.cpp io/trajectory_io.cpp
   DEPENDS core PRIVATE_LIBS liblzf::liblzf)
 slampost_area(search
   SOURCES search/kdtree.cpp search/spacing.cpp search/cell_grid.cpp search/mesh_distance.cpp
@@ -64,10 +64,22 @@ slampost_area(metrics SOURCES metrics/metrics.cpp DEPENDS search PUBLIC_LIBS nlo
 slampost_area(upsample
   SOURCES upsample/mls.cpp upsample/fit.cpp upsample/mls_names.cpp upsample/surface.cpp
   DEPENDS search PUBLIC_LIBS nlohmann_json::nlohmann_json)
-# The surface upsampler's Poisson solver: Open3D's, or an error that says how to get it.
+# The surface upsampler's Poisson solver: Open3D's, in a plugin loaded on first use (Open3D's
+# ~110 shared libraries cost every process ~70 ms to load, and only this stage needs them), or an
+# error that says how to get it.
 if(SLAMPOST_WITH_OPEN3D)
-  target_sources(slampost_upsample PRIVATE upsample/poisson_open3d.cpp)
-  target_link_libraries(slampost_upsample PRIVATE Open3D::Open3D)
+  add_library(slampost_poisson MODULE upsample/poisson_plugin.cpp)
+  target_link_libraries(slampost_poisson PRIVATE Open3D::Open3D Eigen3::Eigen)
+  set_target_properties(slampost_poisson PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib
+                                                    CXX_VISIBILITY_PRESET hidden)
+  slampost_warnings(slampost_poisson)
+  target_sources(slampost_upsample PRIVATE upsample/poisson_dl.cpp)
+  target_compile_definitions(slampost_upsample PRIVATE
+    SLAMPOST_POISSON_BUILD_PATH="$<TARGET_FILE:slampost_poisson>"
+    SLAMPOST_POISSON_INSTALL_PATH="${CMAKE_INSTALL_FULL_LIBDIR}/slampost/$<TARGET_FILE_NAME:slampost_poisson>")
+  target_link_libraries(slampost_upsample PRIVATE ${CMAKE_DL_LIBS})
+  add_dependencies(slampost_upsample slampost_poisson)
+  install(TARGETS slampost_poisson LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/slampost)
 else()
   target_sources(slampost_upsample PRIVATE upsample/poisson_none.cpp)
 endif()

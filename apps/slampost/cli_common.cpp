@@ -139,7 +139,9 @@ void emit(const Globals& g, const json& j, const std::string& human) {
 }
 
 io::CloudData load(const Globals& g, const fs::path& p) {
-  io::CloudData d = io::read_cloud(p);
+  io::ReadOptions o;
+  o.parallel = Parallel{g.threads};
+  io::CloudData d = io::read_cloud(p, o);
   print_notes(g, p.string(), d.report.notes);
   if (d.report.dropped_non_finite && !g.quiet)
     std::cerr << "note: " << p.string() << ": dropped " << d.report.dropped_non_finite

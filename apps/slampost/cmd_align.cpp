@@ -64,6 +64,7 @@ int run_align(const Globals& g, AlignArgs& a) {
     const io::CloudData m = load(g, a.map);
     const PointCloud aligned = align::apply(r.alignment, m.cloud);
     io::WriteOptions wo;
+    wo.parallel = Parallel{g.threads};
     wo.inputs = inputs;
     io::write_cloud(a.map_out, aligned, wo);
     const BoundingBox bb = bounding_box(aligned);

@@ -14,10 +14,12 @@ struct ConvertArgs {
 int run_convert(const Globals& g, const ConvertArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   io::check_outputs(std::vector<fs::path>{a.out}, std::vector<fs::path>{a.in});
-  const io::MeshData d = io::read_mesh(a.in);
+  const io::MeshData d =
+      io::read_mesh(a.in, io::ReadOptions{io::CloudFormat::Auto, Parallel{g.threads}});
   print_notes(g, a.in, d.report.notes);
   const double t_load = since(t0);
   io::WriteOptions wo;
+  wo.parallel = Parallel{g.threads};
   wo.encoding = encoding_from_flags(a.ascii, a.binary, a.compressed, a.big_endian);
   wo.inputs = {a.in};
   const auto t1 = std::chrono::steady_clock::now();

@@ -40,7 +40,8 @@ int run_eval(const Globals& g, const EvalArgs& a) {
     ep.trajectory = &traj;
   }
   const io::CloudData m = load(g, a.map);
-  const io::MeshData ref = io::read_mesh(a.ref);
+  const io::MeshData ref =
+      io::read_mesh(a.ref, io::ReadOptions{io::CloudFormat::Auto, Parallel{g.threads}});
   print_notes(g, a.ref, ref.report.notes);
   const metrics::EvalResult r = metrics::evaluate(m.cloud, ref.mesh, ep);
   json j;

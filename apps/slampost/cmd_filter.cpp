@@ -152,6 +152,7 @@ int run_filter(const Globals& g, FilterArgs& a) {
   j["output_points"] = res.kept.size();
   if (auto ls = label_scores(d.cloud, res); !ls.is_null()) j["labels"] = ls;
   io::WriteOptions wo;
+  wo.parallel = Parallel{g.threads};
   wo.inputs = {a.in};
   if (!a.traj.empty()) wo.inputs.push_back(a.traj);
   const auto t1 = std::chrono::steady_clock::now();

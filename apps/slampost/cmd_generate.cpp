@@ -30,6 +30,7 @@ int run_generate(const Globals& g, GenerateArgs& a) {
   io::check_outputs(std::vector<fs::path>{a.out}, {});
   const PointCloud c = sim::sample_shape(gp);
   io::WriteOptions wo;
+  wo.parallel = Parallel{g.threads};
   wo.encoding = a.ascii ? io::Encoding::Ascii : io::Encoding::Default;
   io::write_cloud(a.out, c, wo);
   json j;

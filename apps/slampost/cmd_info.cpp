@@ -52,7 +52,8 @@ int info_cloud(const Globals& g, const InfoArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   json j;
   j["file"] = a.file;
-  const io::MeshData d = io::read_mesh(a.file);
+  const io::MeshData d =
+      io::read_mesh(a.file, io::ReadOptions{io::CloudFormat::Auto, Parallel{g.threads}});
   print_notes(g, a.file, d.report.notes);
   const double t_load = since(t0);
   const PointCloud& c = d.mesh.vertices;

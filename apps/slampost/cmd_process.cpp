@@ -106,6 +106,7 @@ int run_process(const Globals& g, ProcessArgs& a) {
 
   std::filesystem::create_directories(out);
   io::WriteOptions wo;
+  wo.parallel = Parallel{g.threads};
   wo.inputs = inputs;
   io::write_cloud(out / "map.ply", r.map, wo);
   io::write_cloud(out / "removed.ply", r.removed, wo);

@@ -85,6 +85,7 @@ int run_upsample(const Globals& g, const UpsampleArgs& a) {
   };
   const auto t1 = std::chrono::steady_clock::now();
   io::WriteOptions wo;
+  wo.parallel = Parallel{g.threads};
   wo.inputs = {a.in};
   if (a.ascii) wo.encoding = io::Encoding::Ascii;
   io::write_cloud(a.out, r.cloud, wo);

@@ -1,7 +1,9 @@
 #include "slampost/io/file.hpp"
 
+#include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cstdio>
@@ -14,7 +16,10 @@
 
 namespace slampost::io {
 
-std::string read_file(const std::filesystem::path& path) {
+namespace {
+
+/// Opens `path` for reading after the checks of read_file; returns the stream and its size.
+std::ifstream open_for_reading(const std::filesystem::path& path, std::size_t& size) {
   std::error_code ec;
   const auto st = std::filesystem::status(path, ec);
   if (std::filesystem::is_directory(st))
@@ -27,13 +32,39 @@ std::string read_file(const std::filesystem::path& path) {
   if (!in)
     throw InputError(path.string() + ": cannot open for reading (" + std::strerror(errno) + ")");
   in.seekg(0, std::ios::end);
-  const auto size = in.tellg();
-  if (size < 0) throw InputError(path.string() + ": cannot determine the file size");
+  const auto end = in.tellg();
+  if (end < 0) throw InputError(path.string() + ": cannot determine the file size");
   in.seekg(0, std::ios::beg);
-  std::string data(static_cast<std::size_t>(size), '\0');
-  if (size > 0 && !in.read(data.data(), size))
+  size = static_cast<std::size_t>(end);
+  return in;
+}
+
+void read_into(std::ifstream& in, char* data, std::size_t size, const std::filesystem::path& path) {
+  if (size > 0 && !in.read(data, static_cast<std::streamsize>(size)))
     throw InputError(path.string() + ": read failed after " + std::to_string(in.gcount()) +
                      " bytes");
+}
+
+}  // namespace
+
+std::string read_file(const std::filesystem::path& path) {
+  std::size_t size = 0;
+  std::ifstream in = open_for_reading(path, size);
+  std::string data(size, '\0');
+  read_into(in, data.data(), size, path);
+  return data;
+}
+
+huge_vector<char> read_file_bytes(const std::filesystem::path& path) {
+  std::size_t size = 0;
+  std::ifstream in = open_for_reading(path, size);
+  huge_vector<char> data;
+  try {
+    data.resize(size);
+  } catch (const std::bad_alloc&) {
+    throw_out_of_memory(size);
+  }
+  read_into(in, data.data(), size, path);
   return data;
 }
 
@@ -45,28 +76,69 @@ std::filesystem::path temp_path_beside(const std::filesystem::path& path) {
   return path.parent_path() / (name + suffix);
 }
 
-void write_file_atomic(const std::filesystem::path& path, std::string_view contents) {
-  const std::filesystem::path tmp = temp_path_beside(path);
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out)
-      throw InputError(path.string() + ": cannot open for writing (" + std::strerror(errno) + ")");
-    out.write(contents.data(), static_cast<std::streamsize>(contents.size()));
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      throw InputError(path.string() + ": write failed (" + std::strerror(errno) + ")");
+AtomicFile::AtomicFile(std::filesystem::path path) : path_(std::move(path)) {
+  tmp_ = temp_path_beside(path_);
+  fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd_ < 0)
+    throw InputError(path_.string() + ": cannot open for writing (" + std::strerror(errno) + ")");
+}
+
+AtomicFile::~AtomicFile() {
+  discard();
+}
+
+void AtomicFile::discard() noexcept {
+  if (fd_ < 0) return;
+  ::close(fd_);
+  fd_ = -1;
+  std::error_code ec;
+  std::filesystem::remove(tmp_, ec);
+}
+
+void AtomicFile::write(std::string_view bytes) {
+  if (fd_ < 0) throw InputError(path_.string() + ": write after the file was closed");
+  const char* p = bytes.data();
+  std::size_t left = bytes.size();
+  while (left > 0) {
+    // Linux writes at most 0x7ffff000 bytes per call.
+    const ssize_t n = ::write(fd_, p, std::min<std::size_t>(left, std::size_t{1} << 30));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const std::string why = n < 0 ? std::strerror(errno) : "no progress";
+      discard();
+      throw InputError(path_.string() + ": write failed after " + std::to_string(written_) +
+                       " bytes (" + why + ")");
     }
+    p += n;
+    left -= static_cast<std::size_t>(n);
+    written_ += static_cast<std::uint64_t>(n);
+  }
+}
+
+void AtomicFile::commit() {
+  if (fd_ < 0) throw InputError(path_.string() + ": commit after the file was closed");
+  const int fd = fd_;
+  fd_ = -1;
+  if (::close(fd) != 0) {
+    const std::string why = std::strerror(errno);
+    std::error_code ec;
+    std::filesystem::remove(tmp_, ec);
+    throw InputError(path_.string() + ": write failed (" + why + ")");
   }
   std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
+  std::filesystem::rename(tmp_, path_, ec);
   if (ec) {
     std::error_code ec2;
-    std::filesystem::remove(tmp, ec2);
-    throw InputError(path.string() + ": cannot rename the temporary file into place (" +
+    std::filesystem::remove(tmp_, ec2);
+    throw InputError(path_.string() + ": cannot rename the temporary file into place (" +
                      ec.message() + ")");
   }
+}
+
+void write_file_atomic(const std::filesystem::path& path, std::string_view contents) {
+  AtomicFile f(path);
+  f.write(contents);
+  f.commit();
 }
 
 void ensure_not_input(const std::filesystem::path& out,

@@ -14,7 +14,9 @@
 
 namespace slampost::io::detail {
 
-inline bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
+inline bool is_space(char c) {
+  return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
+}
 
 /// Parses the whole token as a double ("nan"/"inf" accepted; a leading '+' accepted).
 inline bool parse_double(std::string_view tok, double& out) {
@@ -176,18 +178,107 @@ inline double load_scalar(const char* p, ScalarType t, bool swap) {
   if (swap)
     for (std::size_t i = 0; i < n / 2; ++i) std::swap(b[i], b[n - 1 - i]);
   switch (t) {
-    case ScalarType::Int8: { std::int8_t v; std::memcpy(&v, b, 1); return v; }
-    case ScalarType::UInt8: return b[0];
-    case ScalarType::Int16: { std::int16_t v; std::memcpy(&v, b, 2); return v; }
-    case ScalarType::UInt16: { std::uint16_t v; std::memcpy(&v, b, 2); return v; }
-    case ScalarType::Int32: { std::int32_t v; std::memcpy(&v, b, 4); return v; }
-    case ScalarType::UInt32: { std::uint32_t v; std::memcpy(&v, b, 4); return v; }
-    case ScalarType::Int64: { std::int64_t v; std::memcpy(&v, b, 8); return static_cast<double>(v); }
-    case ScalarType::UInt64: { std::uint64_t v; std::memcpy(&v, b, 8); return static_cast<double>(v); }
-    case ScalarType::Float32: { float v; std::memcpy(&v, b, 4); return v; }
-    case ScalarType::Float64: { double v; std::memcpy(&v, b, 8); return v; }
+    case ScalarType::Int8: {
+      std::int8_t v;
+      std::memcpy(&v, b, 1);
+      return v;
+    }
+    case ScalarType::UInt8:
+      return b[0];
+    case ScalarType::Int16: {
+      std::int16_t v;
+      std::memcpy(&v, b, 2);
+      return v;
+    }
+    case ScalarType::UInt16: {
+      std::uint16_t v;
+      std::memcpy(&v, b, 2);
+      return v;
+    }
+    case ScalarType::Int32: {
+      std::int32_t v;
+      std::memcpy(&v, b, 4);
+      return v;
+    }
+    case ScalarType::UInt32: {
+      std::uint32_t v;
+      std::memcpy(&v, b, 4);
+      return v;
+    }
+    case ScalarType::Int64: {
+      std::int64_t v;
+      std::memcpy(&v, b, 8);
+      return static_cast<double>(v);
+    }
+    case ScalarType::UInt64: {
+      std::uint64_t v;
+      std::memcpy(&v, b, 8);
+      return static_cast<double>(v);
+    }
+    case ScalarType::Float32: {
+      float v;
+      std::memcpy(&v, b, 4);
+      return v;
+    }
+    case ScalarType::Float64: {
+      double v;
+      std::memcpy(&v, b, 8);
+      return v;
+    }
   }
   return 0.0;
+}
+
+/// Calls body(i, v) for every i in [begin, end), v being the value of type `t` stored at
+/// p + i * stride (unaligned, byte-swapped when `swap`) converted to double, as load_scalar
+/// gives it. The type switch is outside the loop: the column decoders of the binary readers.
+template <class Body>
+inline void for_each_scalar(const char* p, std::size_t stride, ScalarType t, bool swap,
+                            std::size_t begin, std::size_t end, Body&& body) {
+  auto run = [&](auto tag) {
+    using T = decltype(tag);
+    for (std::size_t i = begin; i < end; ++i) {
+      unsigned char b[sizeof(T)];
+      std::memcpy(b, p + i * stride, sizeof(T));
+      if (swap)
+        for (std::size_t k = 0; k < sizeof(T) / 2; ++k) std::swap(b[k], b[sizeof(T) - 1 - k]);
+      T v;
+      std::memcpy(&v, b, sizeof(T));
+      body(i, static_cast<double>(v));
+    }
+  };
+  switch (t) {
+    case ScalarType::Int8:
+      run(std::int8_t{});
+      break;
+    case ScalarType::UInt8:
+      run(std::uint8_t{});
+      break;
+    case ScalarType::Int16:
+      run(std::int16_t{});
+      break;
+    case ScalarType::UInt16:
+      run(std::uint16_t{});
+      break;
+    case ScalarType::Int32:
+      run(std::int32_t{});
+      break;
+    case ScalarType::UInt32:
+      run(std::uint32_t{});
+      break;
+    case ScalarType::Int64:
+      run(std::int64_t{});
+      break;
+    case ScalarType::UInt64:
+      run(std::uint64_t{});
+      break;
+    case ScalarType::Float32:
+      run(float{});
+      break;
+    case ScalarType::Float64:
+      run(double{});
+      break;
+  }
 }
 
 /// Rounds a value parsed from text to what a field of type t holds (float32 fields: to float).
@@ -195,29 +286,72 @@ inline double quantize(double v, ScalarType t) {
   return t == ScalarType::Float32 ? static_cast<double>(static_cast<float>(v)) : v;
 }
 
-/// Appends `v` converted to type `t` (saturating for integers) to `out`.
-inline void store_scalar(std::string& out, double v, ScalarType t, bool swap) {
-  unsigned char b[8];
+/// Stores `v` converted to type `t` (saturating for integers; NaN as 0) at `b`, size_of(t) bytes.
+inline void store_scalar_to(unsigned char* b, double v, ScalarType t, bool swap) {
   const std::size_t n = size_of(t);
   auto sat = [&](double lo, double hi) {
     if (!(v == v)) return 0.0;
     return v < lo ? lo : (v > hi ? hi : v);
   };
   switch (t) {
-    case ScalarType::Int8: { auto x = static_cast<std::int8_t>(sat(-128, 127)); std::memcpy(b, &x, 1); break; }
-    case ScalarType::UInt8: { auto x = static_cast<std::uint8_t>(sat(0, 255)); std::memcpy(b, &x, 1); break; }
-    case ScalarType::Int16: { auto x = static_cast<std::int16_t>(sat(-32768, 32767)); std::memcpy(b, &x, 2); break; }
-    case ScalarType::UInt16: { auto x = static_cast<std::uint16_t>(sat(0, 65535)); std::memcpy(b, &x, 2); break; }
-    case ScalarType::Int32: { auto x = static_cast<std::int32_t>(sat(-2147483648.0, 2147483647.0)); std::memcpy(b, &x, 4); break; }
-    case ScalarType::UInt32: { auto x = static_cast<std::uint32_t>(sat(0, 4294967295.0)); std::memcpy(b, &x, 4); break; }
-    case ScalarType::Int64: { auto x = static_cast<std::int64_t>(sat(-9.2e18, 9.2e18)); std::memcpy(b, &x, 8); break; }
-    case ScalarType::UInt64: { auto x = static_cast<std::uint64_t>(sat(0, 1.8e19)); std::memcpy(b, &x, 8); break; }
-    case ScalarType::Float32: { auto x = static_cast<float>(v); std::memcpy(b, &x, 4); break; }
-    case ScalarType::Float64: std::memcpy(b, &v, 8); break;
+    case ScalarType::Int8: {
+      auto x = static_cast<std::int8_t>(sat(-128, 127));
+      std::memcpy(b, &x, 1);
+      break;
+    }
+    case ScalarType::UInt8: {
+      auto x = static_cast<std::uint8_t>(sat(0, 255));
+      std::memcpy(b, &x, 1);
+      break;
+    }
+    case ScalarType::Int16: {
+      auto x = static_cast<std::int16_t>(sat(-32768, 32767));
+      std::memcpy(b, &x, 2);
+      break;
+    }
+    case ScalarType::UInt16: {
+      auto x = static_cast<std::uint16_t>(sat(0, 65535));
+      std::memcpy(b, &x, 2);
+      break;
+    }
+    case ScalarType::Int32: {
+      auto x = static_cast<std::int32_t>(sat(-2147483648.0, 2147483647.0));
+      std::memcpy(b, &x, 4);
+      break;
+    }
+    case ScalarType::UInt32: {
+      auto x = static_cast<std::uint32_t>(sat(0, 4294967295.0));
+      std::memcpy(b, &x, 4);
+      break;
+    }
+    case ScalarType::Int64: {
+      auto x = static_cast<std::int64_t>(sat(-9.2e18, 9.2e18));
+      std::memcpy(b, &x, 8);
+      break;
+    }
+    case ScalarType::UInt64: {
+      auto x = static_cast<std::uint64_t>(sat(0, 1.8e19));
+      std::memcpy(b, &x, 8);
+      break;
+    }
+    case ScalarType::Float32: {
+      auto x = static_cast<float>(v);
+      std::memcpy(b, &x, 4);
+      break;
+    }
+    case ScalarType::Float64:
+      std::memcpy(b, &v, 8);
+      break;
   }
   if (swap)
     for (std::size_t i = 0; i < n / 2; ++i) std::swap(b[i], b[n - 1 - i]);
-  out.append(reinterpret_cast<const char*>(b), n);
+}
+
+/// Appends `v` converted to type `t` (saturating for integers) to `out`.
+inline void store_scalar(std::string& out, double v, ScalarType t, bool swap) {
+  unsigned char b[8];
+  store_scalar_to(b, v, t, swap);
+  out.append(reinterpret_cast<const char*>(b), size_of(t));
 }
 
 /// Shortest text that reads back to the same value of type t.
@@ -239,7 +373,9 @@ inline void append_number(std::string& out, double v, ScalarType t) {
   out.append(buf, r.ptr);
 }
 
-inline void append_float(std::string& out, float v) { append_number(out, v, ScalarType::Float32); }
+inline void append_float(std::string& out, float v) {
+  append_number(out, v, ScalarType::Float32);
+}
 
 inline std::string lower(std::string_view s) {
   std::string r(s);

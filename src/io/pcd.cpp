@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "block_writer.hpp"
 #include "parse_util.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/io/cloud_io.hpp"
@@ -39,12 +40,15 @@ std::optional<ScalarType> pcd_type(char type, std::uint64_t size) {
 char pcd_type_char(ScalarType t) {
   switch (t) {
     case ScalarType::Float32:
-    case ScalarType::Float64: return 'F';
+    case ScalarType::Float64:
+      return 'F';
     case ScalarType::Int8:
     case ScalarType::Int16:
     case ScalarType::Int32:
-    case ScalarType::Int64: return 'I';
-    default: return 'U';
+    case ScalarType::Int64:
+      return 'I';
+    default:
+      return 'U';
   }
 }
 
@@ -128,7 +132,8 @@ PcdHeader read_header(detail::LineReader& lines, std::string_view source) {
       for (std::size_t i = 1; i < w.size(); ++i) {
         std::uint64_t v;
         if (!detail::parse_uint64(w[i], v) || v == 0 || v > (1u << 20))
-          throw_input_error(here, "COUNT entries must be integers in 1..1048576, found " + quote(w[i]));
+          throw_input_error(here,
+                            "COUNT entries must be integers in 1..1048576, found " + quote(w[i]));
         h.counts.push_back(v);
       }
     } else if (key == "width") {
@@ -141,14 +146,17 @@ PcdHeader read_header(detail::LineReader& lines, std::string_view source) {
       if (w.size() < 2) throw_input_error(here, "expected 'DATA ascii|binary|binary_compressed'");
       h.data_kind = detail::lower(w[1]);
       if (h.data_kind != "ascii" && h.data_kind != "binary" && h.data_kind != "binary_compressed")
-        throw_input_error(here, "unknown DATA kind " + quote(w[1]) + ", expected ascii, binary or binary_compressed");
+        throw_input_error(here, "unknown DATA kind " + quote(w[1]) +
+                                    ", expected ascii, binary or binary_compressed");
       return h;
     } else {
       throw_input_error(here, "unknown PCD header key " + quote(w[0]) +
-                                  ", expected VERSION, FIELDS, SIZE, TYPE, COUNT, WIDTH, HEIGHT, VIEWPOINT, POINTS or DATA");
+                                  ", expected VERSION, FIELDS, SIZE, TYPE, COUNT, WIDTH, HEIGHT, "
+                                  "VIEWPOINT, POINTS or DATA");
     }
   }
-  throw_input_error({source, lines.line(), UINT64_MAX}, "unexpected end of file: no DATA line in the PCD header");
+  throw_input_error({source, lines.line(), UINT64_MAX},
+                    "unexpected end of file: no DATA line in the PCD header");
 }
 
 /// Where each field goes (position, normal, colour, attribute), its offset in a record, and the
@@ -158,12 +166,15 @@ std::uint64_t layout_fields(PcdHeader& h, const SourceLocation& fields_loc, Poin
   if (h.fields.empty()) throw_input_error(fields_loc, "no FIELDS in the PCD header");
   const std::string n = std::to_string(h.fields.size());
   if (h.sizes.size() != h.fields.size())
-    throw_input_error(fields_loc, n + " FIELDS but " + std::to_string(h.sizes.size()) + " SIZE entries");
+    throw_input_error(fields_loc,
+                      n + " FIELDS but " + std::to_string(h.sizes.size()) + " SIZE entries");
   if (h.types.size() != h.fields.size())
-    throw_input_error(fields_loc, n + " FIELDS but " + std::to_string(h.types.size()) + " TYPE entries");
+    throw_input_error(fields_loc,
+                      n + " FIELDS but " + std::to_string(h.types.size()) + " TYPE entries");
   if (h.counts.empty()) h.counts.assign(h.fields.size(), 1);  // COUNT is optional before v0.7
   if (h.counts.size() != h.fields.size())
-    throw_input_error(fields_loc, n + " FIELDS but " + std::to_string(h.counts.size()) + " COUNT entries");
+    throw_input_error(fields_loc,
+                      n + " FIELDS but " + std::to_string(h.counts.size()) + " COUNT entries");
   std::uint64_t point_size = 0;
   bool has[9] = {};
   for (std::size_t i = 0; i < h.fields.size(); ++i) {
@@ -174,30 +185,45 @@ std::uint64_t layout_fields(PcdHeader& h, const SourceLocation& fields_loc, Poin
     f.offset = point_size;
     point_size += f.size * f.count;
     auto st = pcd_type(f.type, f.size);
-    if (!st) throw_input_error(fields_loc, "field '" + f.name + "': TYPE " + std::string(1, f.type) + " with SIZE " + std::to_string(f.size) + " is not a valid PCD type");
+    if (!st)
+      throw_input_error(fields_loc, "field '" + f.name + "': TYPE " + std::string(1, f.type) +
+                                        " with SIZE " + std::to_string(f.size) +
+                                        " is not a valid PCD type");
     f.st = *st;
     if (f.count != 1) {
-      if (f.name != "_") report.notes.push_back("field '" + f.name + "' has COUNT " + std::to_string(f.count) + ": ignored");
+      if (f.name != "_")
+        report.notes.push_back("field '" + f.name + "' has COUNT " + std::to_string(f.count) +
+                               ": ignored");
       continue;
     }
     if (f.name == "_") continue;
     Target t = Target::Attr;
-    if (f.name == "x") t = Target::X;
-    else if (f.name == "y") t = Target::Y;
-    else if (f.name == "z") t = Target::Z;
-    else if (f.name == "normal_x") t = Target::NX;
-    else if (f.name == "normal_y") t = Target::NY;
-    else if (f.name == "normal_z") t = Target::NZ;
-    else if ((f.name == "rgb" || f.name == "rgba") && f.size == 4) t = Target::Rgb;
+    if (f.name == "x")
+      t = Target::X;
+    else if (f.name == "y")
+      t = Target::Y;
+    else if (f.name == "z")
+      t = Target::Z;
+    else if (f.name == "normal_x")
+      t = Target::NX;
+    else if (f.name == "normal_y")
+      t = Target::NY;
+    else if (f.name == "normal_z")
+      t = Target::NZ;
+    else if ((f.name == "rgb" || f.name == "rgba") && f.size == 4)
+      t = Target::Rgb;
     if (t != Target::Attr && has[static_cast<int>(t)]) t = Target::Attr;
     if (t != Target::Attr) has[static_cast<int>(t)] = true;
     f.target = t;
   }
-  if (!has[static_cast<int>(Target::X)] || !has[static_cast<int>(Target::Y)] || !has[static_cast<int>(Target::Z)])
+  if (!has[static_cast<int>(Target::X)] || !has[static_cast<int>(Target::Y)] ||
+      !has[static_cast<int>(Target::Z)])
     throw_input_error(fields_loc, "FIELDS lacks one of x, y, z");
-  normals = has[static_cast<int>(Target::NX)] && has[static_cast<int>(Target::NY)] && has[static_cast<int>(Target::NZ)];
+  normals = has[static_cast<int>(Target::NX)] && has[static_cast<int>(Target::NY)] &&
+            has[static_cast<int>(Target::NZ)];
   for (auto& f : h.fields) {
-    if (!normals && (f.target == Target::NX || f.target == Target::NY || f.target == Target::NZ)) f.target = Target::Attr;
+    if (!normals && (f.target == Target::NX || f.target == Target::NY || f.target == Target::NZ))
+      f.target = Target::Attr;
     if (f.target == Target::Attr) {
       std::string name = f.name;
       while (cloud.find_attribute(name)) name += "_";
@@ -213,7 +239,7 @@ std::uint64_t layout_fields(PcdHeader& h, const SourceLocation& fields_loc, Poin
 /// do not, the payload size decides between the header's candidates (said in a note).
 struct Payload {
   std::uint64_t n = 0;
-  std::string decompressed;
+  huge_vector<char> decompressed;  // not zero-filled: lzf_decompress writes it whole
   std::string_view bytes;
   bool soa = false;  ///< field-major (binary_compressed) rather than interleaved records
 };
@@ -222,10 +248,14 @@ Payload resolve_payload(const PcdHeader& h, std::string_view bytes, std::size_t 
                         std::uint64_t data_line, std::uint64_t point_size, std::string_view source,
                         ReadReport& report) {
   std::optional<std::uint64_t> wh;
-  if (h.width && h.height && (*h.height == 0 || *h.width <= UINT64_MAX / *h.height)) wh = *h.width * *h.height;
-  else if (h.width && !h.height) wh = *h.width;
+  if (h.width && h.height && (*h.height == 0 || *h.width <= UINT64_MAX / *h.height))
+    wh = *h.width * *h.height;
+  else if (h.width && !h.height)
+    wh = *h.width;
   const std::optional<std::uint64_t>& points = h.points;
-  if (!points && !wh) throw_input_error({source, data_line - 1, UINT64_MAX}, "header has neither POINTS nor WIDTH/HEIGHT");
+  if (!points && !wh)
+    throw_input_error({source, data_line - 1, UINT64_MAX},
+                      "header has neither POINTS nor WIDTH/HEIGHT");
   const std::uint64_t declared = points ? *points : *wh;
   const bool consistent = !(points && wh && *points != *wh);
   auto choose_by_payload = [&](std::uint64_t available_points, bool exact) {
@@ -241,49 +271,69 @@ Payload resolve_payload(const PcdHeader& h, std::string_view bytes, std::size_t 
     return UINT64_MAX;
   };
   auto disagreement = [&](const std::string& what) {
-    return "header disagrees (POINTS " + (points ? std::to_string(*points) : "-") + ", WIDTH*HEIGHT " +
-           (wh ? std::to_string(*wh) : "-") + ")" + what;
+    return "header disagrees (POINTS " + (points ? std::to_string(*points) : "-") +
+           ", WIDTH*HEIGHT " + (wh ? std::to_string(*wh) : "-") + ")" + what;
   };
   Payload pl;
   pl.n = declared;
   if (h.data_kind == "binary") {
-    const std::uint64_t avail = (bytes.size() - data_start) / std::max<std::uint64_t>(point_size, 1);
+    const std::uint64_t avail =
+        (bytes.size() - data_start) / std::max<std::uint64_t>(point_size, 1);
     if (!consistent || declared > avail) {
       const std::uint64_t c = choose_by_payload(avail, false);
       if (c == UINT64_MAX)
-        throw_input_error({source, 0, data_start}, "truncated binary data: the header declares " + std::to_string(declared) + " points of " +
-                                                       std::to_string(point_size) + " bytes, but only " + std::to_string(bytes.size() - data_start) + " bytes follow");
+        throw_input_error({source, 0, data_start},
+                          "truncated binary data: the header declares " + std::to_string(declared) +
+                              " points of " + std::to_string(point_size) + " bytes, but only " +
+                              std::to_string(bytes.size() - data_start) + " bytes follow");
       if (c != declared || !consistent)
-        report.notes.push_back(disagreement("; payload holds " + std::to_string(avail) + " records: read " + std::to_string(c)));
+        report.notes.push_back(disagreement("; payload holds " + std::to_string(avail) +
+                                            " records: read " + std::to_string(c)));
       pl.n = c;
     }
     pl.bytes = bytes.substr(data_start, static_cast<std::size_t>(pl.n * point_size));
   } else if (h.data_kind == "binary_compressed") {
-    if (bytes.size() - data_start < 8) throw_input_error({source, 0, data_start}, "truncated binary_compressed data: expected 8 bytes of sizes");
-    const std::uint32_t csize = raw_u32(bytes.data() + data_start, std::endian::native != std::endian::little);
-    const std::uint32_t usize = raw_u32(bytes.data() + data_start + 4, std::endian::native != std::endian::little);
+    if (bytes.size() - data_start < 8)
+      throw_input_error({source, 0, data_start},
+                        "truncated binary_compressed data: expected 8 bytes of sizes");
+    const std::uint32_t csize =
+        raw_u32(bytes.data() + data_start, std::endian::native != std::endian::little);
+    const std::uint32_t usize =
+        raw_u32(bytes.data() + data_start + 4, std::endian::native != std::endian::little);
     if (csize > bytes.size() - data_start - 8)
-      throw_input_error({source, 0, data_start}, "compressed size " + std::to_string(csize) + " exceeds the " + std::to_string(bytes.size() - data_start - 8) + " bytes present");
+      throw_input_error({source, 0, data_start},
+                        "compressed size " + std::to_string(csize) + " exceeds the " +
+                            std::to_string(bytes.size() - data_start - 8) + " bytes present");
     // LZF cannot expand data by more than ~100x: reject absurd sizes before allocating.
     if (static_cast<std::uint64_t>(usize) > static_cast<std::uint64_t>(csize) * 128 + 1024)
-      throw_input_error({source, 0, data_start + 4}, "uncompressed size " + std::to_string(usize) + " is impossible for " + std::to_string(csize) + " compressed bytes");
+      throw_input_error({source, 0, data_start + 4},
+                        "uncompressed size " + std::to_string(usize) + " is impossible for " +
+                            std::to_string(csize) + " compressed bytes");
     if (point_size == 0 || usize % point_size != 0)
-      throw_input_error({source, 0, data_start + 4}, "uncompressed size " + std::to_string(usize) + " is not a multiple of the point size " + std::to_string(point_size));
+      throw_input_error({source, 0, data_start + 4}, "uncompressed size " + std::to_string(usize) +
+                                                         " is not a multiple of the point size " +
+                                                         std::to_string(point_size));
     const std::uint64_t avail = usize / point_size;
     const std::uint64_t c = choose_by_payload(avail, true);
     if (c == UINT64_MAX)
-      throw_input_error({source, 0, data_start + 4}, "uncompressed size " + std::to_string(usize) + " holds " + std::to_string(avail) +
-                                                         " points, but the header declares " + std::to_string(declared));
+      throw_input_error({source, 0, data_start + 4}, "uncompressed size " + std::to_string(usize) +
+                                                         " holds " + std::to_string(avail) +
+                                                         " points, but the header declares " +
+                                                         std::to_string(declared));
     if (c != declared || !consistent)
-      report.notes.push_back(disagreement("; compressed payload holds " + std::to_string(avail) + " points: read " + std::to_string(c)));
+      report.notes.push_back(disagreement("; compressed payload holds " + std::to_string(avail) +
+                                          " points: read " + std::to_string(c)));
     pl.n = c;
     pl.decompressed.resize(usize);
     if (usize > 0) {
-      const unsigned got = lzf_decompress(bytes.data() + data_start + 8, csize, pl.decompressed.data(), usize);
+      const unsigned got =
+          lzf_decompress(bytes.data() + data_start + 8, csize, pl.decompressed.data(), usize);
       if (got != usize)
-        throw_input_error({source, 0, data_start + 8}, "LZF decompression failed: expected " + std::to_string(usize) + " bytes, got " + std::to_string(got));
+        throw_input_error({source, 0, data_start + 8}, "LZF decompression failed: expected " +
+                                                           std::to_string(usize) + " bytes, got " +
+                                                           std::to_string(got));
     }
-    pl.bytes = pl.decompressed;
+    pl.bytes = std::string_view(pl.decompressed.data(), pl.decompressed.size());
     pl.soa = true;
   } else {
     // ascii: count the data rows first, which bounds every allocation.
@@ -298,9 +348,12 @@ Payload resolve_payload(const PcdHeader& h, std::string_view bytes, std::size_t 
     if (!(consistent && nrows == declared)) {
       const std::uint64_t c = choose_by_payload(nrows, false);
       if (c == UINT64_MAX)
-        throw_input_error({source, rows.line(), UINT64_MAX}, "unexpected end of file: the header declares " + std::to_string(declared) +
-                                                                 " points but only " + std::to_string(nrows) + " data rows follow");
-      report.notes.push_back(disagreement(" or with the " + std::to_string(nrows) + " data rows: read " + std::to_string(c)));
+        throw_input_error({source, rows.line(), UINT64_MAX},
+                          "unexpected end of file: the header declares " +
+                              std::to_string(declared) + " points but only " +
+                              std::to_string(nrows) + " data rows follow");
+      report.notes.push_back(disagreement(" or with the " + std::to_string(nrows) +
+                                          " data rows: read " + std::to_string(c)));
       pl.n = c;
     }
   }
@@ -314,20 +367,36 @@ Payload resolve_payload(const PcdHeader& h, std::string_view bytes, std::size_t 
 
 void put(PointCloud& cloud, std::size_t i, const Field& f, double v) {
   switch (f.target) {
-    case Target::X: cloud.positions[i].x() = static_cast<float>(v); break;
-    case Target::Y: cloud.positions[i].y() = static_cast<float>(v); break;
-    case Target::Z: cloud.positions[i].z() = static_cast<float>(v); break;
-    case Target::NX: cloud.normals[i].x() = static_cast<float>(v); break;
-    case Target::NY: cloud.normals[i].y() = static_cast<float>(v); break;
-    case Target::NZ: cloud.normals[i].z() = static_cast<float>(v); break;
-    case Target::Attr: cloud.attributes[static_cast<std::size_t>(f.slot)].values[i] = detail::quantize(v, f.st); break;
+    case Target::X:
+      cloud.positions[i].x() = static_cast<float>(v);
+      break;
+    case Target::Y:
+      cloud.positions[i].y() = static_cast<float>(v);
+      break;
+    case Target::Z:
+      cloud.positions[i].z() = static_cast<float>(v);
+      break;
+    case Target::NX:
+      cloud.normals[i].x() = static_cast<float>(v);
+      break;
+    case Target::NY:
+      cloud.normals[i].y() = static_cast<float>(v);
+      break;
+    case Target::NZ:
+      cloud.normals[i].z() = static_cast<float>(v);
+      break;
+    case Target::Attr:
+      cloud.attributes[static_cast<std::size_t>(f.slot)].values[i] = detail::quantize(v, f.st);
+      break;
     case Target::Rgb:
-    case Target::Skip: break;
+    case Target::Skip:
+      break;
   }
 }
 
-void read_ascii_rows(const std::vector<Field>& fields, std::string_view bytes, std::size_t data_start,
-                     std::uint64_t data_line, std::size_t np, std::string_view source, PointCloud& cloud) {
+void read_ascii_rows(const std::vector<Field>& fields, std::string_view bytes,
+                     std::size_t data_start, std::uint64_t data_line, std::size_t np,
+                     std::string_view source, PointCloud& cloud) {
   detail::LineReader rows(bytes, data_start, data_line);
   std::string_view line;
   std::vector<std::string_view> w;
@@ -339,7 +408,8 @@ void read_ascii_rows(const std::vector<Field>& fields, std::string_view bytes, s
     if (w.empty() || w[0].front() == '#') continue;
     const SourceLocation here{source, rows.line(), UINT64_MAX};
     if (w.size() != tokens_per_row)
-      throw_input_error(here, "expected " + std::to_string(tokens_per_row) + " values per row, found " + std::to_string(w.size()));
+      throw_input_error(here, "expected " + std::to_string(tokens_per_row) +
+                                  " values per row, found " + std::to_string(w.size()));
     std::size_t t = 0;
     for (const auto& f : fields) {
       if (f.count != 1 || f.target == Target::Skip) {
@@ -351,44 +421,80 @@ void read_ascii_rows(const std::vector<Field>& fields, std::string_view bytes, s
         std::uint64_t u;
         double d;
         if (detail::parse_uint64(tok, u) && u <= UINT32_MAX) {
-          cloud.colors[i] = unpack_rgb(static_cast<std::uint32_t>(u));  // PCL writes packed rgb as an integer
+          cloud.colors[i] =
+              unpack_rgb(static_cast<std::uint32_t>(u));  // PCL writes packed rgb as an integer
         } else if (detail::parse_double(tok, d)) {
           const float fl = static_cast<float>(d);
           cloud.colors[i] = unpack_rgb(std::bit_cast<std::uint32_t>(fl));
         } else {
-          throw_input_error(here, "expected a packed rgb value for field '" + f.name + "', found " + quote(tok));
+          throw_input_error(
+              here, "expected a packed rgb value for field '" + f.name + "', found " + quote(tok));
         }
         continue;
       }
       double v;
       if (!detail::parse_double(tok, v))
-        throw_input_error(here, "expected a number for field '" + f.name + "', found " + quote(tok));
+        throw_input_error(here,
+                          "expected a number for field '" + f.name + "', found " + quote(tok));
       put(cloud, i, f, v);
     }
     ++i;
   }
 }
 
-void read_binary_fields(const std::vector<Field>& fields, const Payload& pl, std::uint64_t point_size,
-                        std::size_t np, PointCloud& cloud) {
+void read_binary_fields(const std::vector<Field>& fields, const Payload& pl,
+                        std::uint64_t point_size, std::size_t np, PointCloud& cloud,
+                        const Parallel& parallel) {
   const bool swap = std::endian::native != std::endian::little;
   for (const auto& f : fields) {
     if (f.count != 1 || f.target == Target::Skip) continue;
     // Field-major (binary_compressed) or interleaved (binary) layout.
-    const std::size_t base = pl.soa ? static_cast<std::size_t>(f.offset * pl.n) : static_cast<std::size_t>(f.offset);
-    const std::size_t stride = pl.soa ? static_cast<std::size_t>(f.size) : static_cast<std::size_t>(point_size);
+    const std::size_t base =
+        pl.soa ? static_cast<std::size_t>(f.offset * pl.n) : static_cast<std::size_t>(f.offset);
+    const std::size_t stride =
+        pl.soa ? static_cast<std::size_t>(f.size) : static_cast<std::size_t>(point_size);
     const char* p = pl.bytes.data() + base;
-    if (f.target == Target::Rgb) {
-      for (std::size_t i = 0; i < np; ++i) cloud.colors[i] = unpack_rgb(raw_u32(p + i * stride, swap));
-    } else {
-      for (std::size_t i = 0; i < np; ++i) put(cloud, i, f, detail::load_scalar(p + i * stride, f.st, swap));
-    }
+    // Rows apart in parallel: each writes only its own points. The same values as put().
+    parallel.for_range(np, 65536, [&](std::size_t b, std::size_t e) {
+      auto each = [&](auto&& body) { detail::for_each_scalar(p, stride, f.st, swap, b, e, body); };
+      switch (f.target) {
+        case Target::Rgb:
+          for (std::size_t i = b; i < e; ++i)
+            cloud.colors[i] = unpack_rgb(raw_u32(p + i * stride, swap));
+          break;
+        case Target::X:
+          each([&](std::size_t i, double v) { cloud.positions[i].x() = static_cast<float>(v); });
+          break;
+        case Target::Y:
+          each([&](std::size_t i, double v) { cloud.positions[i].y() = static_cast<float>(v); });
+          break;
+        case Target::Z:
+          each([&](std::size_t i, double v) { cloud.positions[i].z() = static_cast<float>(v); });
+          break;
+        case Target::NX:
+          each([&](std::size_t i, double v) { cloud.normals[i].x() = static_cast<float>(v); });
+          break;
+        case Target::NY:
+          each([&](std::size_t i, double v) { cloud.normals[i].y() = static_cast<float>(v); });
+          break;
+        case Target::NZ:
+          each([&](std::size_t i, double v) { cloud.normals[i].z() = static_cast<float>(v); });
+          break;
+        case Target::Attr: {
+          auto& values = cloud.attributes[static_cast<std::size_t>(f.slot)].values;
+          each([&](std::size_t i, double v) { values[i] = detail::quantize(v, f.st); });
+          break;
+        }
+        case Target::Skip:
+          break;
+      }
+    });
   }
 }
 
 }  // namespace
 
-MeshData parse_pcd(std::string_view bytes, std::string_view source) {
+MeshData parse_pcd(std::string_view bytes, std::string_view source, const Parallel& parallel) {
   MeshData out;
   out.report.format = "pcd";
   detail::LineReader lines(bytes);
@@ -400,92 +506,121 @@ MeshData parse_pcd(std::string_view bytes, std::string_view source) {
   const std::uint64_t point_size = layout_fields(h, fields_loc, cloud, out.report, normals, colors);
   const std::size_t data_start = lines.pos() > bytes.size() ? bytes.size() : lines.pos();
   const std::uint64_t data_line = lines.line() + 1;
-  const Payload pl = resolve_payload(h, bytes, data_start, data_line, point_size, source, out.report);
+  const Payload pl =
+      resolve_payload(h, bytes, data_start, data_line, point_size, source, out.report);
   const std::size_t np = static_cast<std::size_t>(pl.n);
-  cloud.positions.resize(np);
-  if (normals) cloud.normals.resize(np);
-  if (colors) cloud.colors.resize(np);
-  for (auto& a : cloud.attributes) a.values.resize(np);
+  resize_huge(cloud.positions, np);
+  if (normals) resize_huge(cloud.normals, np);
+  if (colors) resize_huge(cloud.colors, np);
+  for (auto& a : cloud.attributes) resize_huge(a.values, np);
   out.report.points_in_file = np;
   if (h.data_kind == "ascii")
     read_ascii_rows(h.fields, bytes, data_start, data_line, np, source, cloud);
   else
-    read_binary_fields(h.fields, pl, point_size, np, cloud);
+    read_binary_fields(h.fields, pl, point_size, np, cloud, parallel);
   return out;
 }
 
-std::string serialize_pcd(const PointCloud& c, Encoding enc) {
+void write_pcd(detail::Sink& sink, const PointCloud& c, Encoding enc, const Parallel& parallel) {
   c.validate();
-  const std::string kind = enc == Encoding::Ascii ? "ascii" : (enc == Encoding::BinaryCompressed ? "binary_compressed" : "binary");
-  struct Col {
-    std::string name;
-    ScalarType t;
-    int src;  // 0..2 position, 3..5 normal, 6 rgb, 7+ attribute
-  };
-  std::vector<Col> cols = {{"x", ScalarType::Float32, 0}, {"y", ScalarType::Float32, 1}, {"z", ScalarType::Float32, 2}};
-  if (c.has_normals()) {
-    cols.push_back({"normal_x", ScalarType::Float32, 3});
-    cols.push_back({"normal_y", ScalarType::Float32, 4});
-    cols.push_back({"normal_z", ScalarType::Float32, 5});
-  }
-  if (c.has_colors()) cols.push_back({"rgb", ScalarType::Float32, 6});
-  for (std::size_t a = 0; a < c.attributes.size(); ++a) cols.push_back({c.attributes[a].name, c.attributes[a].type, static_cast<int>(7 + a)});
+  const std::string kind =
+      enc == Encoding::Ascii ? "ascii"
+                             : (enc == Encoding::BinaryCompressed ? "binary_compressed" : "binary");
+  std::vector<std::string> names = {"x", "y", "z"};
+  if (c.has_normals()) names.insert(names.end(), {"normal_x", "normal_y", "normal_z"});
+  if (c.has_colors()) names.push_back("rgb");
+  for (const auto& a : c.attributes) names.push_back(a.name);
+  const std::vector<detail::BinaryField> fields =
+      detail::cloud_fields(c, true, [](ScalarType t) { return t; });
   std::string s = "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS";
-  for (auto& col : cols) s += " " + col.name;
+  for (const auto& n : names) {
+    s += ' ';
+    s += n;
+  }
   s += "\nSIZE";
-  for (auto& col : cols) s += " " + std::to_string(size_of(col.t));
+  for (const auto& f : fields) {
+    s += ' ';
+    s += std::to_string(f.size);
+  }
   s += "\nTYPE";
-  for (auto& col : cols) s += std::string(" ") + pcd_type_char(col.t);
+  for (const auto& f : fields) {
+    s += ' ';
+    s += pcd_type_char(f.type);
+  }
   s += "\nCOUNT";
-  for (std::size_t k = 0; k < cols.size(); ++k) s += " 1";
-  s += "\nWIDTH " + std::to_string(c.size()) + "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + std::to_string(c.size()) + "\nDATA " + kind + "\n";
-  auto value = [&](const Col& col, std::size_t i) -> double {
-    if (col.src < 3) return c.positions[i][col.src];
-    if (col.src < 6) return c.normals[i][col.src - 3];
-    return c.attributes[static_cast<std::size_t>(col.src - 7)].values[i];
-  };
-  auto packed = [&](std::size_t i) {
-    return (static_cast<std::uint32_t>(c.colors[i][0]) << 16) | (static_cast<std::uint32_t>(c.colors[i][1]) << 8) | c.colors[i][2];
-  };
+  for (std::size_t k = 0; k < fields.size(); ++k) s += " 1";
+  s += "\nWIDTH " + std::to_string(c.size()) + "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " +
+       std::to_string(c.size()) + "\nDATA " + kind + "\n";
+  sink.write(s);
   const bool swap = std::endian::native != std::endian::little;
   if (enc == Encoding::Ascii) {
-    for (std::size_t i = 0; i < c.size(); ++i) {
-      for (std::size_t k = 0; k < cols.size(); ++k) {
-        if (k) s += ' ';
-        if (cols[k].src == 6) s += std::to_string(packed(i));
-        else detail::append_number(s, value(cols[k], i), cols[k].t);
-      }
-      s += '\n';
-    }
-    return s;
+    const std::size_t first_attr = fields.size() - c.attributes.size();
+    detail::write_blocks(
+        sink, c.size(), detail::record_size(fields) * 3, parallel,
+        [&](std::size_t b, std::size_t e, std::string& out) {
+          out.reserve((e - b) * fields.size() * 10);
+          for (std::size_t i = b; i < e; ++i) {
+            for (int d = 0; d < 3; ++d) {
+              if (d) out += ' ';
+              detail::append_number(out, c.positions[i][d], ScalarType::Float32);
+            }
+            if (c.has_normals())
+              for (int d = 0; d < 3; ++d) {
+                out += ' ';
+                detail::append_number(out, c.normals[i][d], ScalarType::Float32);
+              }
+            if (c.has_colors()) {
+              const auto& col = c.colors[i];
+              out += ' ';
+              detail::append_number(out,
+                                    (static_cast<std::uint32_t>(col[0]) << 16) |
+                                        (static_cast<std::uint32_t>(col[1]) << 8) | col[2],
+                                    ScalarType::UInt32);
+            }
+            for (std::size_t a = 0; a < c.attributes.size(); ++a) {
+              out += ' ';
+              detail::append_number(out, c.attributes[a].values[i], fields[first_attr + a].type);
+            }
+            out += '\n';
+          }
+        });
+    return;
   }
-  std::string body;
-  auto put_col = [&](const Col& col, std::size_t i) {
-    if (col.src == 6) {
-      const std::uint32_t v = packed(i);
-      detail::store_scalar(body, std::bit_cast<float>(v), ScalarType::Float32, swap);
-      // store_scalar converts through double, which keeps a float's bits exactly (NaN
-      // payloads aside, and packed rgb is never a NaN: its top byte is zero).
-    } else {
-      detail::store_scalar(body, value(col, i), col.t, swap);
-    }
-  };
   if (enc == Encoding::BinaryCompressed) {
-    for (const auto& col : cols)
-      for (std::size_t i = 0; i < c.size(); ++i) put_col(col, i);
-    if (body.size() > UINT32_MAX) throw ParameterError("PCD writer: binary_compressed holds at most 4 GiB of point data; use binary");
-    std::string comp(body.size() + body.size() / 16 + 64 + 8, '\0');
-    unsigned clen = body.empty() ? 0 : lzf_compress(body.data(), static_cast<unsigned>(body.size()), comp.data() + 8, static_cast<unsigned>(comp.size() - 8));
-    if (!body.empty() && clen == 0) throw Error("PCD writer: LZF compression failed");
-    const std::uint32_t cs = clen, us = static_cast<std::uint32_t>(body.size());
+    // One LZF stream over the whole column-major payload, as PCL writes it (its readers expect
+    // exactly that). The columns are laid out in parallel; the compression is one call.
+    const std::size_t n = c.size();
+    const std::size_t rec = detail::record_size(fields);
+    if (static_cast<double>(n) * static_cast<double>(rec) > static_cast<double>(UINT32_MAX))
+      throw ParameterError(
+          "PCD writer: binary_compressed holds at most 4 GiB of point data; use binary");
+    const std::size_t usize = n * rec;
+    // Huge-page buffers, not zero-filled (memory.hpp): both are written whole before use.
+    huge_vector<char> body(usize > 0 ? usize : 1);
+    std::size_t col_at = 0;
+    for (const auto& f : fields) {
+      char* dst = body.data() + col_at;
+      parallel.for_range(n, detail::kBlockRecords, [&](std::size_t b, std::size_t e) {
+        detail::encode_column(f, b, e, swap, dst + b * f.size);
+      });
+      col_at += n * f.size;
+    }
+    huge_vector<char> comp(usize + usize / 16 + 64 + 8);
+    const unsigned clen =
+        usize == 0 ? 0
+                   : lzf_compress(body.data(), static_cast<unsigned>(usize), comp.data() + 8,
+                                  static_cast<unsigned>(comp.size() - 8));
+    if (usize != 0 && clen == 0) throw Error("PCD writer: LZF compression failed");
+    const std::uint32_t cs = clen, us = static_cast<std::uint32_t>(usize);
     std::memcpy(comp.data(), &cs, 4);
     std::memcpy(comp.data() + 4, &us, 4);
-    comp.resize(8 + clen);
-    return s + comp;
+    sink.write(std::string_view(comp.data(), 8 + clen));
+    return;
   }
-  for (std::size_t i = 0; i < c.size(); ++i)
-    for (const auto& col : cols) put_col(col, i);
-  return s + body;
+  detail::write_blocks(sink, c.size(), detail::record_size(fields), parallel,
+                       [&](std::size_t b, std::size_t e, std::string& out) {
+                         detail::encode_records(fields, b, e, swap, out);
+                       });
 }
 
 }  // namespace slampost::io

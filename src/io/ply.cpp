@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "block_writer.hpp"
 #include "parse_util.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/io/cloud_io.hpp"
@@ -247,10 +248,10 @@ VertexLayout layout_vertices(const Element& vertex, std::string_view source, Poi
         L.attr_slot[i] = add_attr(vertex.props[i]);
       }
   const std::size_t nv = static_cast<std::size_t>(vertex.count);
-  cloud.positions.resize(nv);
-  if (normals) cloud.normals.resize(nv);
-  if (colors) cloud.colors.resize(nv);
-  for (auto& a : cloud.attributes) a.values.resize(nv);
+  resize_huge(cloud.positions, nv);
+  if (normals) resize_huge(cloud.normals, nv);
+  if (colors) resize_huge(cloud.colors, nv);
+  for (auto& a : cloud.attributes) resize_huge(a.values, nv);
   report.points_in_file = nv;
   return L;
 }
@@ -320,6 +321,51 @@ struct BodySink {
   }
 };
 
+/// Vertex property `pi` of rows [b, e), at `p` with `stride` bytes per row: the same values as
+/// BodySink::vertex, with the type and target switches outside the row loop.
+void decode_vertex_column(BodySink& sink, std::size_t pi, const char* p, std::size_t stride,
+                          bool swap, std::size_t b, std::size_t e) {
+  PointCloud& cloud = sink.mesh.vertices;
+  const ScalarType t = sink.L.vertex->props[pi].type;
+  auto each = [&](auto&& body) { detail::for_each_scalar(p, stride, t, swap, b, e, body); };
+  switch (sink.L.targets[pi]) {
+    case Target::X:
+      each([&](std::size_t i, double v) { cloud.positions[i].x() = static_cast<float>(v); });
+      break;
+    case Target::Y:
+      each([&](std::size_t i, double v) { cloud.positions[i].y() = static_cast<float>(v); });
+      break;
+    case Target::Z:
+      each([&](std::size_t i, double v) { cloud.positions[i].z() = static_cast<float>(v); });
+      break;
+    case Target::NX:
+      each([&](std::size_t i, double v) { cloud.normals[i].x() = static_cast<float>(v); });
+      break;
+    case Target::NY:
+      each([&](std::size_t i, double v) { cloud.normals[i].y() = static_cast<float>(v); });
+      break;
+    case Target::NZ:
+      each([&](std::size_t i, double v) { cloud.normals[i].z() = static_cast<float>(v); });
+      break;
+    case Target::R:
+      each([&](std::size_t i, double v) { cloud.colors[i][0] = to_color(v, t); });
+      break;
+    case Target::G:
+      each([&](std::size_t i, double v) { cloud.colors[i][1] = to_color(v, t); });
+      break;
+    case Target::B:
+      each([&](std::size_t i, double v) { cloud.colors[i][2] = to_color(v, t); });
+      break;
+    case Target::Attr: {
+      auto& values = cloud.attributes[static_cast<std::size_t>(sink.L.attr_slot[pi])].values;
+      each([&](std::size_t i, double v) { values[i] = detail::quantize(v, t); });
+      break;
+    }
+    case Target::Skip:
+      break;
+  }
+}
+
 bool is_index_list(const Element& e, const Property& p) {
   return e.name == "face" && (p.name == "vertex_indices" || p.name == "vertex_index");
 }
@@ -368,7 +414,7 @@ std::size_t read_ascii_body(const std::vector<Element>& elements, std::string_vi
 /// Returns the offset after the last element.
 std::size_t read_binary_body(const std::vector<Element>& elements, std::string_view bytes,
                              std::size_t data_start, bool swap, std::string_view source,
-                             BodySink& sink) {
+                             BodySink& sink, const Parallel& parallel) {
   std::size_t pos = data_start;
   auto need = [&](std::size_t n, const Element& e, const Property& p) {
     if (bytes.size() - pos < n)
@@ -378,6 +424,30 @@ std::size_t read_binary_body(const std::vector<Element>& elements, std::string_v
   };
   for (const auto& e : elements) {
     const bool is_vertex = &e == sink.L.vertex;
+    // Fixed-size records that are all present: decoded in parallel, rows apart, with no bounds
+    // check per value. Otherwise (lists, a short file) value by value, so that an error names
+    // the exact property and byte offset.
+    std::size_t rec = 0;
+    bool fixed = true;
+    for (const auto& p : e.props) {
+      fixed = fixed && !p.is_list;
+      rec += size_of(p.type);
+    }
+    if (fixed && rec > 0 && e.count <= (bytes.size() - pos) / rec) {
+      if (is_vertex) {
+        std::vector<std::size_t> offset;
+        for (std::size_t pi = 0, at = 0; pi < e.props.size(); at += size_of(e.props[pi].type), ++pi)
+          offset.push_back(at);
+        const char* base = bytes.data() + pos;
+        parallel.for_range(static_cast<std::size_t>(e.count), 16384,
+                           [&](std::size_t b, std::size_t end) {
+                             for (std::size_t pi = 0; pi < e.props.size(); ++pi)
+                               decode_vertex_column(sink, pi, base + offset[pi], rec, swap, b, end);
+                           });
+      }
+      pos += static_cast<std::size_t>(e.count) * rec;
+      continue;
+    }
     for (std::uint64_t r = 0; r < e.count; ++r) {
       for (std::size_t pi = 0; pi < e.props.size(); ++pi) {
         const Property& p = e.props[pi];
@@ -421,7 +491,7 @@ std::size_t read_binary_body(const std::vector<Element>& elements, std::string_v
 
 }  // namespace
 
-MeshData parse_ply(std::string_view bytes, std::string_view source) {
+MeshData parse_ply(std::string_view bytes, std::string_view source, const Parallel& parallel) {
   MeshData out;
   out.report.format = "ply";
   detail::LineReader lines(bytes);
@@ -448,7 +518,8 @@ MeshData parse_ply(std::string_view bytes, std::string_view source) {
           " values after the last element ignored (more rows than the header declares?)");
   } else {
     const bool swap = (fmt == Fmt::LE) != (std::endian::native == std::endian::little);
-    const std::size_t pos = read_binary_body(elements, bytes, data_start, swap, source, sink);
+    const std::size_t pos =
+        read_binary_body(elements, bytes, data_start, swap, source, sink, parallel);
     if (pos < bytes.size())
       out.report.notes.push_back(std::to_string(bytes.size() - pos) +
                                  " bytes after the last element ignored");
@@ -463,8 +534,9 @@ MeshData parse_ply(std::string_view bytes, std::string_view source) {
   return out;
 }
 
-std::string serialize_ply(const PointCloud& c,
-                          std::span<const std::array<std::uint32_t, 3>> triangles, Encoding enc) {
+void write_ply(detail::Sink& sink, const PointCloud& c,
+               std::span<const std::array<std::uint32_t, 3>> triangles, Encoding enc,
+               const Parallel& parallel) {
   c.validate();
   const bool ascii = enc == Encoding::Ascii;
   const bool be = enc == Encoding::BinaryBigEndian;
@@ -481,53 +553,64 @@ std::string serialize_ply(const PointCloud& c,
     s += "element face " + std::to_string(triangles.size()) +
          "\nproperty list uchar int vertex_indices\n";
   s += "end_header\n";
-  std::size_t rec = 12 + (c.has_normals() ? 12 : 0) + (c.has_colors() ? 3 : 0);
-  for (const auto& a : c.attributes) rec += size_of(ply_storage(a.type));
-  s.reserve(s.size() + c.size() * (ascii ? rec * 3 : rec) + triangles.size() * 13);
-  for (std::size_t i = 0; i < c.size(); ++i) {
-    if (ascii) {
-      for (int d = 0; d < 3; ++d) {
-        if (d) s += ' ';
-        detail::append_float(s, c.positions[i][d]);
-      }
-      if (c.has_normals())
-        for (int d = 0; d < 3; ++d) {
-          s += ' ';
-          detail::append_float(s, c.normals[i][d]);
-        }
-      if (c.has_colors())
-        for (int d = 0; d < 3; ++d) {
-          s += ' ';
-          s += std::to_string(c.colors[i][static_cast<std::size_t>(d)]);
-        }
-      for (const auto& a : c.attributes) {
-        s += ' ';
-        detail::append_number(s, a.values[i], ply_storage(a.type));
-      }
-      s += '\n';
-    } else {
-      for (int d = 0; d < 3; ++d)
-        detail::store_scalar(s, c.positions[i][d], ScalarType::Float32, swap);
-      if (c.has_normals())
-        for (int d = 0; d < 3; ++d)
-          detail::store_scalar(s, c.normals[i][d], ScalarType::Float32, swap);
-      if (c.has_colors())
-        for (int d = 0; d < 3; ++d)
-          s += static_cast<char>(c.colors[i][static_cast<std::size_t>(d)]);
-      for (const auto& a : c.attributes)
-        detail::store_scalar(s, a.values[i], ply_storage(a.type), swap);
-    }
+  sink.write(s);
+  const std::vector<detail::BinaryField> fields = detail::cloud_fields(c, false, ply_storage);
+  const std::size_t rec = detail::record_size(fields);
+  if (ascii) {
+    detail::write_blocks(
+        sink, c.size(), rec * 3, parallel, [&](std::size_t b, std::size_t e, std::string& out) {
+          out.reserve((e - b) * rec * 3);
+          for (std::size_t i = b; i < e; ++i) {
+            for (int d = 0; d < 3; ++d) {
+              if (d) out += ' ';
+              detail::append_float(out, c.positions[i][d]);
+            }
+            if (c.has_normals())
+              for (int d = 0; d < 3; ++d) {
+                out += ' ';
+                detail::append_float(out, c.normals[i][d]);
+              }
+            if (c.has_colors())
+              for (int d = 0; d < 3; ++d) {
+                out += ' ';
+                detail::append_number(out, c.colors[i][static_cast<std::size_t>(d)],
+                                      ScalarType::UInt8);
+              }
+            for (const auto& a : c.attributes) {
+              out += ' ';
+              detail::append_number(out, a.values[i], ply_storage(a.type));
+            }
+            out += '\n';
+          }
+        });
+    detail::write_blocks(sink, triangles.size(), 32, parallel,
+                         [&](std::size_t b, std::size_t e, std::string& out) {
+                           for (std::size_t i = b; i < e; ++i) {
+                             out += "3";
+                             for (auto v : triangles[i]) {
+                               out += ' ';
+                               detail::append_number(out, v, ScalarType::UInt32);
+                             }
+                             out += '\n';
+                           }
+                         });
+    return;
   }
-  for (const auto& t : triangles) {
-    if (ascii) {
-      s += "3 " + std::to_string(t[0]) + " " + std::to_string(t[1]) + " " + std::to_string(t[2]) +
-           "\n";
-    } else {
-      s += static_cast<char>(3);
-      for (auto v : t) detail::store_scalar(s, static_cast<double>(v), ScalarType::Int32, swap);
-    }
-  }
-  return s;
+  detail::write_blocks(sink, c.size(), rec, parallel,
+                       [&](std::size_t b, std::size_t e, std::string& out) {
+                         detail::encode_records(fields, b, e, swap, out);
+                       });
+  detail::write_blocks(
+      sink, triangles.size(), 13, parallel, [&](std::size_t b, std::size_t e, std::string& out) {
+        out.resize((e - b) * 13);
+        auto* p = reinterpret_cast<unsigned char*>(out.data());
+        for (std::size_t i = b; i < e; ++i, p += 13) {
+          p[0] = 3;
+          for (std::size_t k = 0; k < 3; ++k)
+            detail::store_scalar_to(p + 1 + 4 * k, static_cast<double>(triangles[i][k]),
+                                    ScalarType::Int32, swap);
+        }
+      });
 }
 
 }  // namespace slampost::io

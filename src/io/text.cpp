@@ -5,6 +5,7 @@
 #include <unordered_set>
 #include <vector>
 
+#include "block_writer.hpp"
 #include "parse_util.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/io/cloud_io.hpp"
@@ -225,36 +226,42 @@ MeshData parse_text_cloud(std::string_view bytes, std::string_view source) {
   return out;
 }
 
-std::string serialize_text(const PointCloud& c) {
+void write_text(detail::Sink& sink, const PointCloud& c, const Parallel& parallel) {
   c.validate();
   std::string s = "# x y z";
   if (c.has_normals()) s += " nx ny nz";
   if (c.has_colors()) s += " red green blue";
   for (const auto& a : c.attributes) s += " " + a.name;
   s += '\n';
-  for (std::size_t i = 0; i < c.size(); ++i) {
-    for (int d = 0; d < 3; ++d) {
-      if (d) s += ' ';
-      detail::append_float(s, c.positions[i][d]);
-    }
-    if (c.has_normals())
-      for (int d = 0; d < 3; ++d) {
-        s += ' ';
-        detail::append_float(s, c.normals[i][d]);
-      }
-    if (c.has_colors())
-      for (int d = 0; d < 3; ++d) {
-        s += ' ';
-        s += std::to_string(c.colors[i][static_cast<std::size_t>(d)]);
-      }
-    for (const auto& a : c.attributes) {
-      s += ' ';
-      detail::append_number(s, a.values[i],
-                            a.type == ScalarType::Float32 ? ScalarType::Float64 : a.type);
-    }
-    s += '\n';
-  }
-  return s;
+  sink.write(s);
+  detail::write_blocks(sink, c.size(), (3 + c.attributes.size()) * 12, parallel,
+                       [&](std::size_t b, std::size_t e, std::string& out) {
+                         out.reserve((e - b) * (3 + c.attributes.size()) * 12);
+                         for (std::size_t i = b; i < e; ++i) {
+                           for (int d = 0; d < 3; ++d) {
+                             if (d) out += ' ';
+                             detail::append_float(out, c.positions[i][d]);
+                           }
+                           if (c.has_normals())
+                             for (int d = 0; d < 3; ++d) {
+                               out += ' ';
+                               detail::append_float(out, c.normals[i][d]);
+                             }
+                           if (c.has_colors())
+                             for (int d = 0; d < 3; ++d) {
+                               out += ' ';
+                               detail::append_number(out, c.colors[i][static_cast<std::size_t>(d)],
+                                                     ScalarType::UInt8);
+                             }
+                           for (const auto& a : c.attributes) {
+                             out += ' ';
+                             detail::append_number(
+                                 out, a.values[i],
+                                 a.type == ScalarType::Float32 ? ScalarType::Float64 : a.type);
+                           }
+                           out += '\n';
+                         }
+                       });
 }
 
 MeshData parse_off(std::string_view bytes, std::string_view source) {

@@ -1,6 +1,6 @@
 #pragma once
-// Internal to src/upsample: the one call into Open3D (poisson_open3d.cpp), or its absence
-// (poisson_none.cpp) in a build without it.
+// Internal to src/upsample: the one call into Open3D (poisson_plugin.cpp, loaded by
+// poisson_dl.cpp), or its absence (poisson_none.cpp) in a build without it.
 #include <Eigen/Core>
 #include <span>
 #include <vector>

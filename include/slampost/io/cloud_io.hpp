@@ -14,6 +14,7 @@
 #include <string_view>
 #include <vector>
 
+#include "slampost/core/parallel.hpp"
 #include "slampost/core/point_cloud.hpp"
 
 namespace slampost::io {
@@ -51,6 +52,9 @@ struct MeshData {
 
 struct ReadOptions {
   CloudFormat format = CloudFormat::Auto;
+  /// Threads for decoding the body (binary and ascii PLY/PCD, text); the result is the same for
+  /// any number.
+  Parallel parallel{};
 };
 
 /// Reads a cloud; a mesh file yields its vertices (a note says the faces were ignored).
@@ -61,28 +65,37 @@ MeshData read_mesh(const std::filesystem::path& path, const ReadOptions& opt = {
 
 /// In-memory parsers (used by the file readers and the fuzzers). `source` names the data in
 /// error messages. Non-finite points are NOT yet dropped by these (see finalize()).
-MeshData parse_ply(std::string_view bytes, std::string_view source);
-MeshData parse_pcd(std::string_view bytes, std::string_view source);
+/// Binary PLY and PCD bodies are decoded in parallel (`parallel`); the result is the same for any
+/// number of threads.
+MeshData parse_ply(std::string_view bytes, std::string_view source, const Parallel& parallel = {});
+MeshData parse_pcd(std::string_view bytes, std::string_view source, const Parallel& parallel = {});
 MeshData parse_text_cloud(std::string_view bytes, std::string_view source);
 MeshData parse_off(std::string_view bytes, std::string_view source);
 /// Dispatches on `format` (Auto: detect_format), then drops non-finite vertices (and the
 /// triangles using them), filling report.dropped_non_finite.
 MeshData parse_any(std::string_view bytes, std::string_view source, CloudFormat format,
-                   const std::filesystem::path& name_hint = {});
+                   const std::filesystem::path& name_hint = {}, const Parallel& parallel = {});
 
 struct WriteOptions {
   CloudFormat format = CloudFormat::Auto;  ///< Auto: from the output extension
   Encoding encoding = Encoding::Default;
   /// Paths that must not be overwritten (the command's inputs).
   std::vector<std::filesystem::path> inputs;
+  /// Threads for encoding blocks of points; the bytes written are the same for any number.
+  Parallel parallel{};
 };
 
 /// Serialises to the bytes of a file (PLY writes faces when the mesh has triangles; PCD and
-/// text write vertices only).
-std::string serialize(const TriangleMesh& mesh, CloudFormat format, Encoding encoding);
-std::string serialize(const PointCloud& cloud, CloudFormat format, Encoding encoding);
+/// text write vertices only). The same bytes as write_cloud / write_mesh, for any `parallel`.
+std::string serialize(const TriangleMesh& mesh, CloudFormat format, Encoding encoding,
+                      const Parallel& parallel = {});
+std::string serialize(const PointCloud& cloud, CloudFormat format, Encoding encoding,
+                      const Parallel& parallel = {});
 
-/// Writes atomically (temporary file + rename); refuses to overwrite any of opt.inputs.
+/// Writes atomically (temporary file + rename); refuses to overwrite any of opt.inputs. The
+/// points are encoded in blocks (in parallel, opt.parallel) and streamed to the temporary file:
+/// no copy of the whole file is built in memory, except for PCD binary_compressed, whose one LZF
+/// stream needs the whole column-major payload (about twice the payload, at most).
 void write_cloud(const std::filesystem::path& path, const PointCloud& cloud,
                  const WriteOptions& opt = {});
 void write_mesh(const std::filesystem::path& path, const TriangleMesh& mesh,

@@ -1,10 +1,13 @@
 #pragma once
 /// @file file.hpp
 /// Whole-file reading and atomic writing.
+#include <cstdint>
 #include <filesystem>
 #include <span>
 #include <string>
 #include <string_view>
+
+#include "slampost/core/memory.hpp"
 
 namespace slampost::io {
 
@@ -15,9 +18,38 @@ inline constexpr std::size_t kMaxFileName = 255;
 /// a folder, a FIFO, a socket or a device (which could block or never end).
 std::string read_file(const std::filesystem::path& path);
 
+/// read_file into a buffer for large inputs: not zero-filled first, and backed by huge pages
+/// (memory.hpp), so that a cloud of hundreds of MB costs few page faults. Same checks and errors.
+huge_vector<char> read_file_bytes(const std::filesystem::path& path);
+
 /// A new temporary file name in path's folder: path's name (shortened when needed, so that the
 /// result fits kMaxFileName) with ".tmp.<pid>.<counter>".
 std::filesystem::path temp_path_beside(const std::filesystem::path& path);
+
+/// A file written in pieces and put in place atomically: the bytes go to a temporary file beside
+/// `path` (temp_path_beside) with plain write(2) calls, no user-space copy, and commit() renames
+/// it over `path`, so readers never see a partial file. Destroyed without commit(), or when a
+/// write fails, the temporary file is removed and `path` is untouched. Throws InputError naming
+/// `path` on failure.
+class AtomicFile {
+ public:
+  explicit AtomicFile(std::filesystem::path path);
+  ~AtomicFile();
+  AtomicFile(const AtomicFile&) = delete;
+  AtomicFile& operator=(const AtomicFile&) = delete;
+
+  void write(std::string_view bytes);
+  /// Closes the file and renames it into place; later writes are errors.
+  void commit();
+  /// Bytes written so far.
+  std::uint64_t size() const { return written_; }
+
+ private:
+  void discard() noexcept;
+  std::filesystem::path path_, tmp_;
+  int fd_ = -1;
+  std::uint64_t written_ = 0;
+};
 
 /// Writes `contents` to a temporary file beside `path` and renames it over `path`, so readers
 /// never see a partial file. Throws InputError on failure (the temporary file is removed).
