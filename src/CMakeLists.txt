@@ -76,7 +76,9 @@ if(SLAMPOST_WITH_OPEN3D)
   target_sources(slampost_upsample PRIVATE upsample/poisson_dl.cpp)
   target_compile_definitions(slampost_upsample PRIVATE
     SLAMPOST_POISSON_BUILD_PATH="$<TARGET_FILE:slampost_poisson>"
-    SLAMPOST_POISSON_INSTALL_PATH="${CMAKE_INSTALL_FULL_LIBDIR}/slampost/$<TARGET_FILE_NAME:slampost_poisson>")
+    SLAMPOST_POISSON_INSTALL_PATH="${CMAKE_INSTALL_FULL_LIBDIR}/slampost/$<TARGET_FILE_NAME:slampost_poisson>"
+    SLAMPOST_POISSON_LIBDIR="${CMAKE_INSTALL_LIBDIR}"
+    SLAMPOST_BUILD_DIR="${PROJECT_BINARY_DIR}")
   target_link_libraries(slampost_upsample PRIVATE ${CMAKE_DL_LIBS})
   add_dependencies(slampost_upsample slampost_poisson)
   install(TARGETS slampost_poisson LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/slampost)

@@ -16,6 +16,9 @@ target_compile_definitions(slampost_tests PRIVATE
   SLAMPOST_CLI="$<TARGET_FILE:slampost>"
   SLAMPOST_ARTIFACTS_DIR="${CMAKE_CURRENT_BINARY_DIR}/artifacts")
 add_dependencies(slampost_tests slampost)
+if(SLAMPOST_WITH_OPEN3D)
+  target_compile_definitions(slampost_tests PRIVATE SLAMPOST_EXPECT_OPEN3D)
+endif()
 slampost_warnings(slampost_tests)
 gtest_discover_tests(slampost_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 

@@ -273,12 +273,13 @@ std::string oracle_pcd(const PointCloud& c, Encoding enc) {
     }
     return s;
   }
+  const bool pcd_swap = std::endian::native != std::endian::little;  // PCD is little endian
   std::string body;
   auto put_col = [&](const Col& col, std::size_t i) {
     if (col.src == 6)
-      put(body, std::bit_cast<float>(packed(i)), ScalarType::Float32, false);
+      put(body, std::bit_cast<float>(packed(i)), ScalarType::Float32, pcd_swap);
     else
-      put(body, value(col, i), col.t, false);
+      put(body, value(col, i), col.t, pcd_swap);
   };
   if (enc == Encoding::BinaryCompressed) {
     for (const auto& col : cols)
@@ -401,7 +402,7 @@ std::string oracle(const PointCloud& c, const std::vector<std::array<std::uint32
 
 void expect_writers_match(const PointCloud& c,
                           const std::vector<std::array<std::uint32_t, 3>>& tris,
-                          const std::string& what) {
+                          const std::string& what, bool read_back = true) {
   const fs::path dir = test::temp_dir();
   for (const Variant& v : kVariants) {
     SCOPED_TRACE(what + " " + std::string(io::to_string(v.format)) + " encoding " +
@@ -422,7 +423,7 @@ void expect_writers_match(const PointCloud& c,
     io::write_mesh(out, mesh, o);
     EXPECT_TRUE(file_bytes(out) == want) << "the file differs from serialize()";
     // and it reads back to the same cloud, field by field, as the parsers see it
-    if (c.empty() && v.format == CloudFormat::Text) continue;  // a text cloud needs a row
+    if (!read_back || (c.empty() && v.format == CloudFormat::Text)) continue;  // text needs a row
     const io::MeshData back = io::read_mesh(out);
     EXPECT_EQ(back.mesh.vertices.size(), c.size());
     EXPECT_EQ(back.mesh.triangles.size(), mesh.triangles.size());
@@ -441,6 +442,20 @@ TEST(IoWriters, EmptyAndSmallCloudsMatchTheOracle) {
   one.positions.push_back({1.5f, -2.25f, 3e-8f});
   expect_writers_match(one, {}, "one point");
   expect_writers_match(test::rich_cloud(17), {}, "rich_cloud(17)");
+}
+
+TEST(IoWriters, NonFinitePositionsAndNormalsMatchTheOracle) {
+  // The library's clouds are finite after a read, but one built in code may hold NaN or
+  // infinities; they are written as they are (a quiet NaN keeps its bits: the old writers'
+  // float -> double -> float round trip changes only a signalling NaN, which it quiets).
+  PointCloud c = every_type_cloud(3000, true, true);
+  const float inf = std::numeric_limits<float>::infinity();
+  const float qnan = std::numeric_limits<float>::quiet_NaN();
+  for (std::size_t i = 0; i < c.size(); i += 7) {
+    c.positions[i][static_cast<Eigen::Index>(i % 3)] = (i % 2) ? qnan : -inf;
+    c.normals[i][static_cast<Eigen::Index>((i + 1) % 3)] = (i % 2) ? inf : -qnan;
+  }
+  expect_writers_match(c, {}, "non-finite", false);
 }
 
 TEST(IoWriters, MeshFacesMatchTheOracle) {

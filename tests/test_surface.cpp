@@ -44,6 +44,16 @@ upsample::SurfaceParams params_for(const PointCloud& c, const std::vector<Eigen:
 
 }  // namespace
 
+TEST(Surface, ThePoissonPluginLoadsInABuildWithOpen3D) {
+  // The other surface tests skip without the solver; in a build with Open3D a plugin that does
+  // not load must fail here instead of skipping them all.
+#ifdef SLAMPOST_EXPECT_OPEN3D
+  EXPECT_TRUE(upsample::surface_available()) << "libslampost_poisson.so did not load";
+#else
+  GTEST_SKIP() << "built without Open3D";
+#endif
+}
+
 TEST(Surface, PoissonOfASparseSphereLiesOnItAndCoversIt) {
   if (!upsample::surface_available()) GTEST_SKIP() << "built without Open3D";
   std::vector<Eigen::Vector3d> views;

@@ -90,7 +90,10 @@ int run_process(const Globals& g, ProcessArgs& a) {
     print_notes(g, a.gt, d.report.notes);
     in.groundtruth = std::move(d.trajectory);
   }
-  if (!a.reference.empty()) in.reference = io::read_mesh(a.reference).mesh;
+  if (!a.reference.empty())
+    in.reference =
+        io::read_mesh(a.reference, io::ReadOptions{io::CloudFormat::Auto, Parallel{g.threads}})
+            .mesh;
 
   const std::vector<std::string> names = pipeline::stage_names(in, cfg);
   ProgressBar bar(g, names.size());

@@ -27,7 +27,8 @@ int run_render(const Globals& g, const RenderArgs& a) {
   std::vector<PointCloud> clouds;
   std::vector<fs::path> inputs;
   for (const auto& c : a.clouds) {
-    clouds.push_back(io::read_cloud(c).cloud);
+    clouds.push_back(
+        io::read_cloud(c, io::ReadOptions{io::CloudFormat::Auto, Parallel{g.threads}}).cloud);
     inputs.emplace_back(c);
   }
   render::RenderParams p;

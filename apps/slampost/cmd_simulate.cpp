@@ -110,7 +110,7 @@ int run_simulate(const Globals& g, SimulateArgs& a) {
     sim::SimParams q = p;
     q.segment = segment;
     const sim::SimResult r = sim::simulate(q, par);
-    const auto files = sim::write_sim_outputs(dir, r, inputs);
+    const auto files = sim::write_sim_outputs(dir, r, inputs, par);
     json s = stats_json(r);
     s["dir"] = dir.string();
     json f = json::array();

@@ -218,10 +218,11 @@ Trajectory.from_tum(array) takes an (N, 8) array t x y z qx qy qz qw; to_tum() g
 void bind_io(pyb::module_& m) {
   m.def(
       "read_cloud",
-      [](const pyb::object& path, const std::string& format) {
+      [](const pyb::object& path, const std::string& format, int threads) {
         const auto p = path_arg(path);
         io::ReadOptions o;
         o.format = format_of(format);
+        o.parallel = parallel_of(threads);
         io::CloudData d;
         {
           pyb::gil_scoped_release nogil;
@@ -231,27 +232,29 @@ void bind_io(pyb::module_& m) {
         c.attr("__dict__")["read_report"] = report_dict(d.report);
         return c;
       },
-      "path"_a, "format"_a = "auto",
+      "path"_a, "format"_a = "auto", "threads"_a = 0,
       R"doc(Reads a PLY, PCD, text (x y z [...] / ORB-SLAM MapPoints) or OFF file. Non-finite points
 are dropped and counted in the cloud's `read_report` dict (format, encoding, points_in_file,
 dropped_non_finite, notes). A malformed file raises InputError naming the file and the line or
-byte offset.)doc");
+byte offset. `threads` decode a binary PLY/PCD body (0: all cores; the same cloud for any).)doc");
   m.def(
       "write_cloud",
       [](const pyb::object& path, const pyb::object& cloud, const std::string& format,
-         const std::string& encoding) {
+         const std::string& encoding, int threads) {
         PointCloud holder;
         const PointCloud& c = cloud_arg(cloud, holder, "cloud");
         io::WriteOptions o;
         o.format = format_of(format);
         o.encoding = encoding_of(encoding);
+        o.parallel = parallel_of(threads);
         const auto p = path_arg(path);
         pyb::gil_scoped_release nogil;
         io::write_cloud(p, c, o);
       },
-      "path"_a, "cloud"_a, "format"_a = "auto", "encoding"_a = "default",
+      "path"_a, "cloud"_a, "format"_a = "auto", "encoding"_a = "default", "threads"_a = 0,
       "Writes a cloud (format from the extension unless given) atomically: a temporary file "
-      "renamed over the target.");
+      "renamed over the target. `threads` encode blocks of points (0: all cores; the same bytes "
+      "for any).");
   m.def(
       "read_trajectory",
       [](const pyb::object& path, const std::string& format, const pyb::object& kitti_times) {

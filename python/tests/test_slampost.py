@@ -89,6 +89,22 @@ class CloudTest(unittest.TestCase):
                 np.testing.assert_array_equal(back.attributes["label"], np.arange(50))
                 self.assertEqual(back.read_report["points_in_file"], 50)
 
+    def test_threads_do_not_change_the_bytes_or_the_cloud(self):
+        c = slampost.Cloud(random_cloud(150_000), attributes={"label": np.arange(150_000) % 7})
+        with tempfile.TemporaryDirectory() as d:
+            for name, encoding in (("a.ply", "binary"), ("a.pcd", "binary_compressed"), ("b.ply", "ascii")):
+                one, two = os.path.join(d, "1" + name), os.path.join(d, "2" + name)
+                slampost.write_cloud(one, c, encoding=encoding, threads=1)
+                slampost.write_cloud(two, c, encoding=encoding, threads=2)
+                with open(one, "rb") as f1, open(two, "rb") as f2:
+                    self.assertEqual(f1.read(), f2.read(), name)
+                a, b = slampost.read_cloud(one, threads=1), slampost.read_cloud(one, threads=2)
+                np.testing.assert_array_equal(a.points, b.points)
+                np.testing.assert_array_equal(a.points, c.points)
+                np.testing.assert_array_equal(a.attributes["label"], b.attributes["label"])
+        with self.assertRaises(slampost.ParameterError):
+            slampost.read_cloud(one, threads=-1)
+
     def test_non_finite_points_are_dropped_and_counted(self):
         with tempfile.TemporaryDirectory() as d:
             path = os.path.join(d, "m.txt")

@@ -77,8 +77,13 @@ std::filesystem::path temp_path_beside(const std::filesystem::path& path) {
 }
 
 AtomicFile::AtomicFile(std::filesystem::path path) : path_(std::move(path)) {
-  tmp_ = temp_path_beside(path_);
-  fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_TRUNC | O_CLOEXEC, 0666);
+  // O_EXCL: never write into a file that is there already (a temporary file left by a crashed
+  // process with the same pid); take the next name instead.
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    tmp_ = temp_path_beside(path_);
+    fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd_ >= 0 || errno != EEXIST) break;
+  }
   if (fd_ < 0)
     throw InputError(path_.string() + ": cannot open for writing (" + std::strerror(errno) + ")");
 }

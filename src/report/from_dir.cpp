@@ -62,12 +62,13 @@ ProcessReportData report_data_from_dir(const std::filesystem::path& dir, const P
   }
   const json& s = d.summary;
   const Transform t = transform_of(s);
+  const io::ReadOptions ro{io::CloudFormat::Auto, parallel};
   if (s.contains("up") && s["up"].is_string())
     d.up = up_axis_from_string(s["up"].get<std::string>());
   for (const char* f : {"map.ply", "removed.ply"})
     if (!std::filesystem::exists(dir / f)) throw InputError((dir / f).string() + ": missing");
-  d.final = io::read_cloud(dir / "map.ply").cloud;
-  d.removed = io::read_cloud(dir / "removed.ply").cloud;
+  d.final = io::read_cloud(dir / "map.ply", ro).cloud;
+  d.removed = io::read_cloud(dir / "removed.ply", ro).cloud;
   auto optional_input = [&](const char* key, const char* what) -> std::string {
     const std::string p = input_of(s, key);
     if (p.empty()) return p;
@@ -78,7 +79,7 @@ ProcessReportData report_data_from_dir(const std::filesystem::path& dir, const P
     return p;
   };
   if (const std::string m = optional_input("map", "the input map"); !m.empty()) {
-    PointCloud raw = io::read_cloud(m).cloud;
+    PointCloud raw = io::read_cloud(m, ro).cloud;
     for (auto& q : raw.positions) q = t.apply(q.cast<double>()).cast<float>();
     d.raw = std::move(raw);
   }
@@ -105,7 +106,7 @@ ProcessReportData report_data_from_dir(const std::filesystem::path& dir, const P
     d.trajectory = {};
   }
   if (const std::string r = optional_input("reference", "the reference"); !r.empty()) {
-    const TriangleMesh ref = io::read_mesh(r).mesh;
+    const TriangleMesh ref = io::read_mesh(r, ro).mesh;
     metrics::EvalParams ep;
     ep.parallel = parallel;
     if (!d.final.empty()) d.final_accuracy = metrics::evaluate(d.final, ref, ep).accuracy;

@@ -371,8 +371,8 @@ Scene make_scene(SceneKind kind, std::uint64_t layout_seed, bool obstacles) {
   throw ParameterError("unknown scene kind");
 }
 
-Scene load_scene(const std::filesystem::path& path, double texture) {
-  io::MeshData d = io::read_mesh(path);
+Scene load_scene(const std::filesystem::path& path, double texture, const Parallel& parallel) {
+  io::MeshData d = io::read_mesh(path, io::ReadOptions{io::CloudFormat::Auto, parallel});
   Scene s;
   s.name = path.filename().string();
   if (d.mesh.vertices.empty()) throw InputError(path.string() + ": scene has no points");

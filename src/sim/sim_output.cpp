@@ -132,12 +132,13 @@ std::string scenario_json(const SimResult& r) {
 
 std::vector<std::filesystem::path> write_sim_outputs(
     const std::filesystem::path& dir, const SimResult& r,
-    const std::vector<std::filesystem::path>& inputs) {
+    const std::vector<std::filesystem::path>& inputs, const Parallel& parallel) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw InputError(dir.string() + ": cannot create folder: " + ec.message());
   io::WriteOptions wo;
   wo.inputs = inputs;
+  wo.parallel = parallel;
   if (!r.params.scene_file.empty()) wo.inputs.push_back(r.params.scene_file);
   if (!r.params.trajectory_file.empty()) wo.inputs.push_back(r.params.trajectory_file);
   std::vector<std::filesystem::path> out;

@@ -478,7 +478,7 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
       throw InputError("preset " + p.preset + " reads " + p.scene_file.string() +
                        ", which does not exist: set SLAMPOST_DATA to the shared data folder (the "
                        "one holding scans/), or run from beside it (../shared/data)");
-    R.scene = load_scene(p.scene_file, p.scene_texture);
+    R.scene = load_scene(p.scene_file, p.scene_texture, par);
     if (p.scale_to_scene) scale_lengths(p, scene_diagonal(R.scene) / kScanReferenceDiagonal);
     if (R.scene.is_cloud()) {
       if (!R.scene.cloud.has_normals())

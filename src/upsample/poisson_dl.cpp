@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <mutex>
 #include <string>
+#include <vector>
 
 #include "poisson.hpp"
 #include "slampost/core/error.hpp"
@@ -23,30 +24,42 @@ struct Plugin {
   std::string tried;  ///< every candidate and why it was not used
 };
 
-/// The folder of the executable or shared object this code is linked into.
-fs::path own_folder() {
-  Dl_info info{};
-  if (dladdr(reinterpret_cast<void*>(&own_folder), &info) != 0 && info.dli_fname != nullptr &&
-      info.dli_fname[0] == '/')
-    return fs::path(info.dli_fname).parent_path();
+/// The folders of the executable and of the shared object (the Python module) this code is
+/// linked into. For the main program dladdr reports argv[0], which may be relative or a link:
+/// /proc/self/exe is the program itself.
+std::vector<fs::path> own_folders() {
+  std::vector<fs::path> out;
   std::error_code ec;
+  Dl_info info{};
+  if (dladdr(reinterpret_cast<void*>(&own_folders), &info) != 0 && info.dli_fname != nullptr &&
+      info.dli_fname[0] != '\0') {
+    const fs::path p = fs::weakly_canonical(fs::absolute(info.dli_fname, ec), ec);
+    if (!ec) out.push_back(p.parent_path());
+  }
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  return ec ? fs::path() : exe.parent_path();
+  if (!ec && (out.empty() || out.front() != exe.parent_path())) out.push_back(exe.parent_path());
+  return out;
 }
 
 Plugin load() {
   Plugin p;
   const std::string name = fs::path(SLAMPOST_POISSON_BUILD_PATH).filename().string();
   std::vector<fs::path> candidates;
-  if (const char* e = std::getenv("SLAMPOST_POISSON_PLUGIN"); e != nullptr && *e != '\0')
-    candidates.emplace_back(e);
-  const fs::path here = own_folder();
-  if (!here.empty()) {
-    candidates.push_back(here / name);                                     // the Python package
-    candidates.push_back(here.parent_path() / "lib" / "slampost" / name);  // PREFIX/bin/slampost
+  if (const char* e = std::getenv("SLAMPOST_POISSON_PLUGIN"); e != nullptr && *e != '\0') {
+    candidates.emplace_back(e);  // given explicitly: that one only
+  } else {
+    bool in_build_tree = false;
+    for (const fs::path& here : own_folders()) {
+      candidates.push_back(here / name);  // the installed Python package
+      candidates.push_back(here.parent_path() / SLAMPOST_POISSON_LIBDIR / "slampost" /
+                           name);  // PREFIX/bin/slampost
+      in_build_tree = in_build_tree || here.string().starts_with(SLAMPOST_BUILD_DIR "/");
+    }
+    // A program of the build tree takes the build's plugin before an installed one.
+    if (in_build_tree) candidates.emplace_back(SLAMPOST_POISSON_BUILD_PATH);
+    candidates.emplace_back(SLAMPOST_POISSON_INSTALL_PATH);
+    if (!in_build_tree) candidates.emplace_back(SLAMPOST_POISSON_BUILD_PATH);
   }
-  candidates.emplace_back(SLAMPOST_POISSON_INSTALL_PATH);
-  candidates.emplace_back(SLAMPOST_POISSON_BUILD_PATH);
   for (const fs::path& c : candidates) {
     std::error_code ec;
     if (!fs::is_regular_file(c, ec)) {

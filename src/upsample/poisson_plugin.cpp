@@ -41,7 +41,7 @@ PoissonMesh reconstruct(const std::vector<Eigen::Vector3d>& points,
 
 }  // namespace
 
-/// The plugin's one entry (poisson_dl.cpp's SLAMPOST_POISSON_ENTRY): 0 and `out` filled, or 1
+/// The plugin's one entry (poisson_dl.cpp looks it up by name): 0 and `out` filled, or 1
 /// and `error` set. No exception crosses the boundary.
 extern "C" __attribute__((visibility("default"))) int slampost_poisson_v1(
     const std::vector<Eigen::Vector3d>* points, const Eigen::Vector3d* viewpoints,

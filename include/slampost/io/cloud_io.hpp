@@ -52,8 +52,8 @@ struct MeshData {
 
 struct ReadOptions {
   CloudFormat format = CloudFormat::Auto;
-  /// Threads for decoding the body (binary and ascii PLY/PCD, text); the result is the same for
-  /// any number.
+  /// Threads for decoding a binary PLY or PCD body (ascii and text bodies are read on one
+  /// thread); the result is the same for any number.
   Parallel parallel{};
 };
 

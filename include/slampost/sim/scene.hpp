@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "slampost/core/parallel.hpp"
 #include "slampost/core/point_cloud.hpp"
 
 namespace slampost::sim {
@@ -68,6 +69,8 @@ Scene make_scene(SceneKind kind, std::uint64_t layout_seed, bool obstacles = fal
 
 /// Reads an external scene: a mesh (PLY/OFF with faces) or a dense cloud (PLY/PCD/XYZ, normals
 /// kept when the file has them). Units are taken as metres. Throws InputError for an empty file.
-Scene load_scene(const std::filesystem::path& path, double texture = 0.5);
+/// `parallel`: the file's decoder.
+Scene load_scene(const std::filesystem::path& path, double texture = 0.5,
+                 const Parallel& parallel = {});
 
 }  // namespace slampost::sim

@@ -218,10 +218,11 @@ std::string scenario_json(const SimResult& r);
 
 /// Writes map.ply, keyframes.txt, estimated_trajectory.txt, groundtruth_trajectory.txt,
 /// reference.ply, reference_full.ply, scene.ply and scenario.json into `dir` (created),
-/// atomically, never over one of `inputs`. Returns the paths written.
+/// atomically, never over one of `inputs`. Returns the paths written. `parallel`: the clouds'
+/// encoders (the bytes are the same for any number of threads).
 std::vector<std::filesystem::path> write_sim_outputs(
     const std::filesystem::path& dir, const SimResult& r,
-    const std::vector<std::filesystem::path>& inputs = {});
+    const std::vector<std::filesystem::path>& inputs = {}, const Parallel& parallel = {});
 
 /// Seed of segment i of a multi-segment run.
 std::uint64_t segment_seed(std::uint64_t seed, std::uint64_t segment);

@@ -42,12 +42,14 @@ PreparedDataset prepare_dataset(const SweepPlan& plan, std::size_t dataset, cons
     ref.vertices = std::move(r.reference);
     in.reference = std::move(ref);
   } else {
-    in.map = io::read_cloud(spec.path_of(spec.map)).cloud;
+    const io::ReadOptions ro{io::CloudFormat::Auto, par};
+    in.map = io::read_cloud(spec.path_of(spec.map), ro).cloud;
     if (!spec.keyframes.empty())
       in.keyframes = io::read_trajectory(spec.path_of(spec.keyframes)).trajectory;
     if (!spec.groundtruth.empty())
       in.groundtruth = io::read_trajectory(spec.path_of(spec.groundtruth)).trajectory;
-    if (!spec.reference.empty()) in.reference = io::read_mesh(spec.path_of(spec.reference)).mesh;
+    if (!spec.reference.empty())
+      in.reference = io::read_mesh(spec.path_of(spec.reference), ro).mesh;
   }
   PreparedDataset out;
   out.name = di.name;
