@@ -30,6 +30,29 @@ void write_blocks(Sink& sink, std::size_t n, std::size_t record_bytes, const Par
   }
 }
 
+void append_text_row(std::string& out, const PointCloud& c, std::size_t i,
+                     ScalarType (*attribute_type)(ScalarType)) {
+  for (int d = 0; d < 3; ++d) {
+    if (d) out += ' ';
+    append_float(out, c.positions[i][d]);
+  }
+  if (c.has_normals())
+    for (int d = 0; d < 3; ++d) {
+      out += ' ';
+      append_float(out, c.normals[i][d]);
+    }
+  if (c.has_colors())
+    for (std::size_t d = 0; d < 3; ++d) {
+      out += ' ';
+      append_number(out, c.colors[i][d], ScalarType::UInt8);
+    }
+  for (const auto& a : c.attributes) {
+    out += ' ';
+    append_number(out, a.values[i], attribute_type(a.type));
+  }
+  out += '\n';
+}
+
 std::vector<BinaryField> cloud_fields(const PointCloud& c, bool packed_rgb,
                                       ScalarType (*attribute_type)(ScalarType)) {
   using S = BinaryField::Source;

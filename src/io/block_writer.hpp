@@ -56,6 +56,11 @@ using BlockEncoder = std::function<void(std::size_t, std::size_t, std::string&)>
 void write_blocks(Sink& sink, std::size_t n, std::size_t record_bytes, const Parallel& parallel,
                   const BlockEncoder& encode);
 
+/// Appends point i as a text row: x y z [nx ny nz] [r g b] [attributes as attribute_type(type)],
+/// each the shortest text that reads back to the same value, then '\n' (PLY ascii and text).
+void append_text_row(std::string& out, const PointCloud& c, std::size_t i,
+                     ScalarType (*attribute_type)(ScalarType));
+
 /// One fixed-size field of a binary record, read from a strided source array.
 struct BinaryField {
   enum class Source { Float32, UInt8, Double, PackedRgb };

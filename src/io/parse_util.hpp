@@ -281,6 +281,14 @@ inline void for_each_scalar(const char* p, std::size_t stride, ScalarType t, boo
   }
 }
 
+/// for_each_scalar into coordinate `axis` of a positions or normals array: v[i][axis] = value.
+inline void decode_axis(const char* p, std::size_t stride, ScalarType t, bool swap,
+                        std::size_t begin, std::size_t end, std::vector<Eigen::Vector3f>& v,
+                        int axis) {
+  for_each_scalar(p, stride, t, swap, begin, end,
+                  [&](std::size_t i, double x) { v[i][axis] = static_cast<float>(x); });
+}
+
 /// Rounds a value parsed from text to what a field of type t holds (float32 fields: to float).
 inline double quantize(double v, ScalarType t) {
   return t == ScalarType::Float32 ? static_cast<double>(static_cast<float>(v)) : v;

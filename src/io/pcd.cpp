@@ -456,33 +456,31 @@ void read_binary_fields(const std::vector<Field>& fields, const Payload& pl,
     const char* p = pl.bytes.data() + base;
     // Rows apart in parallel: each writes only its own points. The same values as put().
     parallel.for_range(np, 65536, [&](std::size_t b, std::size_t e) {
-      auto each = [&](auto&& body) { detail::for_each_scalar(p, stride, f.st, swap, b, e, body); };
+      auto axis = [&](std::vector<Eigen::Vector3f>& v, int k) {
+        detail::decode_axis(p, stride, f.st, swap, b, e, v, k);
+      };
       switch (f.target) {
         case Target::Rgb:
           for (std::size_t i = b; i < e; ++i)
             cloud.colors[i] = unpack_rgb(raw_u32(p + i * stride, swap));
           break;
         case Target::X:
-          each([&](std::size_t i, double v) { cloud.positions[i].x() = static_cast<float>(v); });
-          break;
+          return axis(cloud.positions, 0);
         case Target::Y:
-          each([&](std::size_t i, double v) { cloud.positions[i].y() = static_cast<float>(v); });
-          break;
+          return axis(cloud.positions, 1);
         case Target::Z:
-          each([&](std::size_t i, double v) { cloud.positions[i].z() = static_cast<float>(v); });
-          break;
+          return axis(cloud.positions, 2);
         case Target::NX:
-          each([&](std::size_t i, double v) { cloud.normals[i].x() = static_cast<float>(v); });
-          break;
+          return axis(cloud.normals, 0);
         case Target::NY:
-          each([&](std::size_t i, double v) { cloud.normals[i].y() = static_cast<float>(v); });
-          break;
+          return axis(cloud.normals, 1);
         case Target::NZ:
-          each([&](std::size_t i, double v) { cloud.normals[i].z() = static_cast<float>(v); });
-          break;
+          return axis(cloud.normals, 2);
         case Target::Attr: {
           auto& values = cloud.attributes[static_cast<std::size_t>(f.slot)].values;
-          each([&](std::size_t i, double v) { values[i] = detail::quantize(v, f.st); });
+          detail::for_each_scalar(p, stride, f.st, swap, b, e, [&](std::size_t i, double v) {
+            values[i] = detail::quantize(v, f.st);
+          });
           break;
         }
         case Target::Skip:

@@ -328,25 +328,22 @@ void decode_vertex_column(BodySink& sink, std::size_t pi, const char* p, std::si
   PointCloud& cloud = sink.mesh.vertices;
   const ScalarType t = sink.L.vertex->props[pi].type;
   auto each = [&](auto&& body) { detail::for_each_scalar(p, stride, t, swap, b, e, body); };
+  auto axis = [&](std::vector<Eigen::Vector3f>& v, int k) {
+    detail::decode_axis(p, stride, t, swap, b, e, v, k);
+  };
   switch (sink.L.targets[pi]) {
     case Target::X:
-      each([&](std::size_t i, double v) { cloud.positions[i].x() = static_cast<float>(v); });
-      break;
+      return axis(cloud.positions, 0);
     case Target::Y:
-      each([&](std::size_t i, double v) { cloud.positions[i].y() = static_cast<float>(v); });
-      break;
+      return axis(cloud.positions, 1);
     case Target::Z:
-      each([&](std::size_t i, double v) { cloud.positions[i].z() = static_cast<float>(v); });
-      break;
+      return axis(cloud.positions, 2);
     case Target::NX:
-      each([&](std::size_t i, double v) { cloud.normals[i].x() = static_cast<float>(v); });
-      break;
+      return axis(cloud.normals, 0);
     case Target::NY:
-      each([&](std::size_t i, double v) { cloud.normals[i].y() = static_cast<float>(v); });
-      break;
+      return axis(cloud.normals, 1);
     case Target::NZ:
-      each([&](std::size_t i, double v) { cloud.normals[i].z() = static_cast<float>(v); });
-      break;
+      return axis(cloud.normals, 2);
     case Target::R:
       each([&](std::size_t i, double v) { cloud.colors[i][0] = to_color(v, t); });
       break;
@@ -557,32 +554,12 @@ void write_ply(detail::Sink& sink, const PointCloud& c,
   const std::vector<detail::BinaryField> fields = detail::cloud_fields(c, false, ply_storage);
   const std::size_t rec = detail::record_size(fields);
   if (ascii) {
-    detail::write_blocks(
-        sink, c.size(), rec * 3, parallel, [&](std::size_t b, std::size_t e, std::string& out) {
-          out.reserve((e - b) * rec * 3);
-          for (std::size_t i = b; i < e; ++i) {
-            for (int d = 0; d < 3; ++d) {
-              if (d) out += ' ';
-              detail::append_float(out, c.positions[i][d]);
-            }
-            if (c.has_normals())
-              for (int d = 0; d < 3; ++d) {
-                out += ' ';
-                detail::append_float(out, c.normals[i][d]);
-              }
-            if (c.has_colors())
-              for (int d = 0; d < 3; ++d) {
-                out += ' ';
-                detail::append_number(out, c.colors[i][static_cast<std::size_t>(d)],
-                                      ScalarType::UInt8);
-              }
-            for (const auto& a : c.attributes) {
-              out += ' ';
-              detail::append_number(out, a.values[i], ply_storage(a.type));
-            }
-            out += '\n';
-          }
-        });
+    detail::write_blocks(sink, c.size(), rec * 3, parallel,
+                         [&](std::size_t b, std::size_t e, std::string& out) {
+                           out.reserve((e - b) * rec * 3);
+                           for (std::size_t i = b; i < e; ++i)
+                             detail::append_text_row(out, c, i, ply_storage);
+                         });
     detail::write_blocks(sink, triangles.size(), 32, parallel,
                          [&](std::size_t b, std::size_t e, std::string& out) {
                            for (std::size_t i = b; i < e; ++i) {

@@ -237,30 +237,11 @@ void write_text(detail::Sink& sink, const PointCloud& c, const Parallel& paralle
   detail::write_blocks(sink, c.size(), (3 + c.attributes.size()) * 12, parallel,
                        [&](std::size_t b, std::size_t e, std::string& out) {
                          out.reserve((e - b) * (3 + c.attributes.size()) * 12);
-                         for (std::size_t i = b; i < e; ++i) {
-                           for (int d = 0; d < 3; ++d) {
-                             if (d) out += ' ';
-                             detail::append_float(out, c.positions[i][d]);
-                           }
-                           if (c.has_normals())
-                             for (int d = 0; d < 3; ++d) {
-                               out += ' ';
-                               detail::append_float(out, c.normals[i][d]);
-                             }
-                           if (c.has_colors())
-                             for (int d = 0; d < 3; ++d) {
-                               out += ' ';
-                               detail::append_number(out, c.colors[i][static_cast<std::size_t>(d)],
-                                                     ScalarType::UInt8);
-                             }
-                           for (const auto& a : c.attributes) {
-                             out += ' ';
-                             detail::append_number(
-                                 out, a.values[i],
-                                 a.type == ScalarType::Float32 ? ScalarType::Float64 : a.type);
-                           }
-                           out += '\n';
-                         }
+                         // float32 attributes as float64 text, as the text writer always did
+                         for (std::size_t i = b; i < e; ++i)
+                           detail::append_text_row(out, c, i, [](ScalarType t) {
+                             return t == ScalarType::Float32 ? ScalarType::Float64 : t;
+                           });
                        });
 }
 
