@@ -70,16 +70,23 @@ int run_cli(const std::string& args, std::string* err = nullptr) {
 
 }  // namespace
 
-TEST(PipelineConfig, DefaultsAreTheStudysBestCombination) {
+TEST(PipelineConfig, DefaultsAreTheMeasuredChain) {
   const auto c = pipeline::default_config();
   ASSERT_EQ(c.chain.size(), 4u);
   EXPECT_EQ(c.chain[0].type, "statistical");
   EXPECT_DOUBLE_EQ(c.chain[0].number("std"), 1.8);
-  EXPECT_EQ(c.chain[1].type, "radius");
+  EXPECT_EQ(c.chain[1].type, "visibility");
+  EXPECT_EQ(c.chain[1].integer("min_rays"), 2);
+  EXPECT_TRUE(c.chain[1].flag("skip_without_keyframes"));
   EXPECT_EQ(c.chain[2].type, "trajectory-clearance");
   EXPECT_TRUE(c.chain[2].flag("after_upsampling"));
   EXPECT_TRUE(c.chain[2].flag("skip_without_keyframes"));
-  EXPECT_EQ(c.chain[3].integer("iterations"), 3);
+  EXPECT_EQ(c.chain[3].integer("iterations"), 5);
+  EXPECT_EQ(c.chain[3].length("search_radius"), (search::Length{10.0, true}));
+  EXPECT_TRUE(c.chain[3].flag("trim_edges"));
+  EXPECT_TRUE(c.chain[3].flag("free_space"));
+  EXPECT_TRUE(c.chain[3].flag("skip_without_keyframes"));
+  EXPECT_TRUE(c.chain[3].flag("keep_input"));
   EXPECT_EQ(c.chain[3].role(), pipeline::StageRole::Upsampler);
   EXPECT_EQ(c.chain[3].type, "voxel-grid-dilation");
   EXPECT_TRUE(c.octomap.enabled);
@@ -222,10 +229,17 @@ TEST(Pipeline, SimulatedMapEndToEnd) {
     }
     ASSERT_GE(best, clearance);
   }
-  // Most labelled outliers are removed.
+  // The filters take outliers, not surface: labelled outliers are at least 3 times as common
+  // among the removed points as in the map. The visibility filter removes some that the
+  // statistical filter kept. (The default chain trades outlier recall for completeness:
+  // docs/PIPELINE.md, "Choosing the default chain".)
   std::size_t removed = 0;
   for (const auto& s : r.stages) removed += s.removed_labelled_outliers;
-  EXPECT_GT(2 * removed, r.labelled_outliers);
+  EXPECT_GT(removed * in.map.size(), 3 * r.removed.size() * r.labelled_outliers)
+      << removed << " of " << r.removed.size() << " removed, " << r.labelled_outliers << " of "
+      << in.map.size();
+  ASSERT_EQ(r.stages[2].name, "visibility");
+  EXPECT_GT(r.stages[2].removed_labelled_outliers, 0u);
   const auto j = pipeline::summary_json(r, cfg);
   EXPECT_EQ(j["stages"].size(), r.stages.size());
   EXPECT_TRUE(j["final"].contains("planning"));

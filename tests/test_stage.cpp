@@ -157,9 +157,12 @@ TEST(StageConfig, ChainYamlAndTheOlderFormGiveTheSameChain) {
 chain:
   - statistical: {k: 30, std: 2}
   - radius: {radius: 5x, min_neighbors: 1}
-  - sample-local-plane: {search_radius: 4x, step: 0.25x}
+  - sample-local-plane: {search_radius: 4x, step: 0.25x, trim_edges: true, free_space: true,
+                         skip_without_keyframes: true, keep_input: true}
 )",
                                 "a.yaml");
+  // The older form's upsampler replaces the default chain's and keeps what it does not set
+  // (here the default's edge trim, free space and keep_input).
   const Config b = parse_config(R"(
 filters:
   - statistical: {k: 30, std: 2}
@@ -219,7 +222,7 @@ TEST(StageConfig, EditsAndValidation) {
   in.map.positions.push_back(Eigen::Vector3f::Zero());  // an empty map gets no planner check
   const auto names = stage_names(in, default_config());
   const std::vector<std::string> want{"statistical",
-                                      "radius",
+                                      "visibility",
                                       "trajectory-clearance",
                                       "upsample:voxel-grid-dilation",
                                       "trajectory-clearance-after-upsampling",

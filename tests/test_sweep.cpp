@@ -479,7 +479,8 @@ chain:
   EXPECT_EQ(rows[3].points, r.stages[1].output_points);
 }
 
-// The shipped default chain's stages (statistical + radius + trajectory clearance + dilation) as
+// The shipped default chain's stages (statistical + visibility + trajectory clearance + dilation
+// with edge trim and free space) as
 // a sweep on a simulated preset, with a wider tube and coarser voxels so that dilation reaches
 // into it: the clearance is applied again after dilation, as in `process`.
 TEST(SweepChain, ShippedDefaultChainEqualsProcessOnAPreset) {
@@ -495,17 +496,23 @@ TEST(SweepChain, ShippedDefaultChainEqualsProcessOnAPreset) {
       "datasets: [{map: " + d + "map.ply, keyframes: " + d + "keyframes.txt, gt: " + d +
           "groundtruth_trajectory.txt, reference: " + d + "reference.ply}]\n" + R"(chain:
   - statistical: {k: 50, std: 1.8}
-  - radius: {radius: 6x, min_neighbors: 2}
+  - visibility: {skip_without_keyframes: true}
   - trajectory-clearance: {clearance: 50x, skip_without_keyframes: true}
-  - one-of: [none, {voxel-grid-dilation: {voxel_size: 3x}}]
+  - one-of: [none, {voxel-grid-dilation: {search_radius: 10x, voxel_size: 3x, iterations: 5,
+                                           trim_edges: true, free_space: true,
+                                           skip_without_keyframes: true, keep_input: true}},
+             {voxel-grid-dilation: {search_radius: 10x, voxel_size: 3x, iterations: 5,
+                                    trim_edges: true, keep_input: true}}]
 evaluate: {tau: [0.05]}
 )",
       "d.yaml");
   EXPECT_EQ(cfg.chain[2].choices[0].label(), "clearance=50x;skip_without_keyframes=true");
-  EXPECT_EQ(cfg.chain[3].choices[1].label(), "R=8x;s_vs=3x;d_i=3");
+  EXPECT_EQ(cfg.chain[3].choices[1].label(),
+            "R=10x;s_vs=3x;d_i=5;keep_input=true;trim_edges=true;free_space=true;skip_without_"
+            "keyframes=true");
   const SweepPlan plan = make_plan(cfg);
   const std::vector<Row> rows = run_all(plan, 2);
-  ASSERT_EQ(rows.size(), 2u);
+  ASSERT_EQ(rows.size(), 3u);
 
   Inputs in;
   in.map = io::read_cloud(dir / "map.ply").cloud;
@@ -531,6 +538,13 @@ evaluate: {tau: [0.05]}
   EXPECT_EQ(rows[1].points, r.final.points);
   EXPECT_EQ(rows[1].deviation_pct, r.final.eval->deviation_pct);
   EXPECT_EQ(rows[1].per_tau[0].fscore, r.final.eval->per_tau[0].fscore);
+  // The edge trim and keep_input without free space are the stage's too, not a plain MLS run.
+  pc.chain[3].set("free_space", false);
+  const Result t = run(in, pc, Parallel{2});
+  ASSERT_TRUE(t.final.eval);
+  EXPECT_GT(t.final.points, r.final.points);  // free space removed some outputs above
+  EXPECT_EQ(rows[2].points, t.final.points);
+  EXPECT_EQ(rows[2].deviation_pct, t.final.eval->deviation_pct);
 }
 
 // A preset dataset with the simulator's obstacles: its own name and fingerprint, the obstacles'
@@ -611,4 +625,27 @@ evaluate: {tau: [0.02, 0.05]}
   EXPECT_EQ(rows[1].points, r.final.points);
   EXPECT_EQ(rows[1].deviation_pct, r.final.eval->deviation_pct);
   EXPECT_EQ(rows[1].per_tau[1].fscore, r.final.eval->per_tau[1].fscore);
+}
+
+// Parameters added after the fingerprint's format (the edge trim, skip_without_keyframes on the
+// visibility filter and the upsamplers) count only when set: an older log's fingerprint holds.
+TEST(SweepConfig, LaterParametersLeaveOlderFingerprintsAlone) {
+  auto fp = [](const std::string& up) {
+    return config_fingerprint(parse_sweep_config(
+        "datasets: [{preset: fr2-desk}]\nchain:\n  - visibility: {}\n  - " + up + "\n", "f.yaml"));
+  };
+  const std::string plain = fp("voxel-grid-dilation: {iterations: 2}");
+  EXPECT_EQ(plain.find("trim_edges"), std::string::npos) << plain;
+  EXPECT_EQ(plain.find("keep_input"), std::string::npos) << plain;
+  EXPECT_EQ(plain.find("edge_radius"), std::string::npos) << plain;
+  EXPECT_EQ(plain.find("skip_without_keyframes"), std::string::npos) << plain;
+  EXPECT_NE(plain.find("iterations=2"), std::string::npos) << plain;
+  const std::string trimmed = fp("voxel-grid-dilation: {iterations: 2, trim_edges: true}");
+  EXPECT_NE(trimmed, plain);
+  EXPECT_NE(trimmed.find("trim_edges=true"), std::string::npos) << trimmed;
+  EXPECT_NE(fp("voxel-grid-dilation: {iterations: 2, edge_offset: 0.5}"), plain);
+  // The clearance's skip_without_keyframes was always part of it.
+  const std::string tube = config_fingerprint(parse_sweep_config(
+      "datasets: [{preset: fr2-desk}]\nchain: [{trajectory-clearance: {clearance: 3x}}]\n", "t"));
+  EXPECT_NE(tube.find("skip_without_keyframes=false"), std::string::npos) << tube;
 }

@@ -265,8 +265,8 @@ Command add_process_command(CLI::App& app, Globals& g) {
   c->add_option("--out", a->out, "Output folder (created if missing)")->required();
   c->add_option(
       "--config", a->config,
-      "Pipeline YAML (docs/PIPELINE.md); default: statistical and radius filters, the robot's "
-      "body cleared along its path, voxel-grid dilation");
+      "Pipeline YAML (docs/PIPELINE.md); default: statistical and visibility filters, the "
+      "robot's body cleared along its path, voxel-grid dilation with edge trim and free space");
   c->add_option("--format", a->format, "Trajectory format of --keyframes and --gt")
       ->check(CLI::IsMember(kTrajectoryFormats));
   c->add_option("--keyframes-format", a->keyframes_format,

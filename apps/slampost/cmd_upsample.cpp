@@ -15,12 +15,13 @@ namespace {
 struct UpsampleArgs {
   std::string in, out;
   std::string method = "none", projection = "simple", unfitted = "drop";
-  std::string search_radius, upsampling_radius, step, voxel_size, margin = "auto",
-                                                                  max_height = "auto";
+  std::string search_radius, upsampling_radius, step, voxel_size,
+      margin = "auto", max_height = "auto", edge_radius = "8x";
+  double edge_offset = 0.45;
   int order = 2, density = 0, iterations = 0;
   std::uint64_t seed = 0;
   std::size_t max_points = 50'000'000;
-  bool cap = false, normals = false, ascii = false;
+  bool cap = false, normals = false, ascii = false, trim_edges = false;
 };
 
 /// The upsampler as a stage of the registry, every value checked before anything is loaded.
@@ -61,6 +62,9 @@ pipeline::Stage stage_of(const UpsampleArgs& a) {
   set("margin", "--margin", a.margin);
   set("max_height", "--max-height", a.max_height);
   set("normals", "--normals", a.normals);
+  set("trim_edges", "--trim-edges", a.trim_edges);
+  len("edge_radius", "--edge-radius", a.edge_radius);
+  set("edge_offset", "--edge-offset", a.edge_offset);
   pipeline::validate(s);
 
   return s;
@@ -107,8 +111,14 @@ int run_upsample(const Globals& g, const UpsampleArgs& a) {
   if (vgd) pj["voxel_size"] = resolved("voxel_size"), pj["iterations"] = a.iterations;
   pj["unfitted"] = a.unfitted;
   pj["normals"] = a.normals;
+  pj["trim_edges"] = a.trim_edges;
+  if (a.trim_edges) pj["edge_radius"] = resolved("edge_radius"), pj["edge_offset"] = a.edge_offset;
   if (sr.median_spacing > 0) pj["median_spacing"] = sr.median_spacing;
   j["parameters"] = pj;
+  double edge_trimmed = 0;
+  for (const auto& [k, v] : sr.statistics)
+    if (k == "edge_trimmed") edge_trimmed = v;
+  if (a.trim_edges) j["edge_trimmed"] = static_cast<std::size_t>(edge_trimmed);
   json gj;
   gj["max_points"] = a.max_points;
   gj["cap"] = a.cap;
@@ -122,11 +132,15 @@ int run_upsample(const Globals& g, const UpsampleArgs& a) {
   char buf[512];
   std::snprintf(buf, sizeof buf,
                 "upsample %s: %zu points -> %zu (%zu unfitted, %zu dropped outside the bounds, "
-                "%zu heights limited%s) in %.3f s\n",
+                "%zu heights limited%s%s) in %.3f s\n",
                 a.method.c_str(), r.input_points, r.cloud.size(), r.unfitted + r.degenerate,
                 r.dropped_outside_bounds, r.height_limited,
                 r.capped ? (", " + std::to_string(r.capped) + " capped").c_str() : "",
-                r.seconds.total);
+                a.trim_edges ? (", " + std::to_string(static_cast<std::size_t>(edge_trimmed)) +
+                                " past the edge trimmed")
+                                   .c_str()
+                             : "",
+                sr.seconds);
   std::string human = buf;
   j["warnings"] = sr.warnings;
   for (const auto& w : sr.warnings) human += "warning: " + w + "\n";
@@ -177,6 +191,17 @@ Command add_upsample_command(CLI::App& app, Globals& g) {
       "--max-height", a->max_height,
       "Polynomial heights above this fall back to the plane: auto (= R), off, a length or Nx");
   c->add_flag("--normals", a->normals, "Write normals and a curvature attribute");
+  CLI::Option* trim = c->add_flag(
+      "--trim-edges", a->trim_edges,
+      "Drop outputs past the edge of the input's surface (fewer than 3 input points within "
+      "--edge-radius, or their centroid more than --edge-offset x --edge-radius away)");
+  c->add_option("--edge-radius", a->edge_radius,
+                "--trim-edges: neighbourhood radius (length or Nx; default 8x)")
+      ->needs(trim);
+  c->add_option("--edge-offset", a->edge_offset,
+                "--trim-edges: largest centroid offset kept, a share of --edge-radius (0.45)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->needs(trim);
   c->add_flag("--ascii", a->ascii, "ASCII output encoding");
   c->footer(
       "Examples:\n"

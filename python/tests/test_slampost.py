@@ -237,6 +237,18 @@ class FilterTest(unittest.TestCase):
         self.assertEqual(d["mls"]["output_points"], len(r.cloud))
         self.assertEqual(len(r.source), len(r.cloud))
 
+    def test_the_edge_trim_keeps_source_and_cloud_aligned(self):
+        c = random_cloud(800)
+        plain = slampost.upsample(c, "voxel-grid-dilation", iterations=2, margin=0.5)
+        t = slampost.upsample(c, "voxel-grid-dilation", iterations=2, margin=0.5, trim_edges=True)
+        self.assertLess(len(t.cloud), len(plain.cloud))
+        self.assertEqual(len(t.source), len(t.cloud))
+        # each kept output is one of the plain outputs, with the same source point
+        where = {tuple(p): s
+                 for p, s in zip(np.asarray(plain.cloud.points).tolist(), plain.source)}
+        for p, s in zip(np.asarray(t.cloud.points).tolist(), t.source):
+            self.assertEqual(where[tuple(p)], s)
+
     def test_numpy_scalars_and_wrong_types(self):
         a = slampost.filter("statistical", random_cloud(300), k=np.int64(8), std=np.float32(1.5))
         b = slampost.filter("statistical", random_cloud(300), k=8, std=1.5)

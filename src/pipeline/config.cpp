@@ -15,17 +15,20 @@
 namespace slampost::pipeline {
 
 Config default_config() {
+  // Chosen by measurement on every simulator preset (3 seeds) and every scan preset (2 seeds)
+  // against the study's pipeline and Open3D's Poisson recipe (docs/PIPELINE.md, "Choosing the
+  // default chain"): F-score at 1x and 2x the map's spacing, and deviation.
   Config c;
   // The study's best statistical filter (table 1).
   Stage sor = make_stage("statistical");
   sor.set("std", 1.8);
   c.chain.push_back(sor);
-  // Isolated false matches, which the statistical filter misses when far gross outliers
-  // inflate its standard deviation (measured on the simulated presets: docs/PIPELINE.md).
-  Stage ror = make_stage("radius");
-  ror.set("radius", search::Length{6.0, true});
-  ror.set("min_neighbors", 2.0);
-  c.chain.push_back(ror);
+  // False matches in space the cameras looked through: two rays from the keyframes to other
+  // (supported) points passing through a point remove it (the filter's own defaults). Skipped
+  // (and reported) without keyframes.
+  Stage vis = make_stage("visibility");
+  vis.set("skip_without_keyframes", true);
+  c.chain.push_back(vis);
   // Nothing solid can be where the robot moved: its body along the flown path (the ground truth
   // when given, else the keyframes), before and after upsampling. Measured on the OctoMap's
   // cells, with the planner's padding, so that no occupied cell of the octree touches the
@@ -34,8 +37,18 @@ Config default_config() {
   tube.set("robot", true);
   tube.set("skip_without_keyframes", true);
   c.chain.push_back(tube);
-  // The study's best upsampler: voxel-grid dilation, 3 iterations (table 1).
-  c.chain.push_back(make_stage("voxel-grid-dilation"));
+  // Voxel-grid dilation that reaches across the holes of a sparse map (5 passes, R 10x), keeps
+  // only what lies inside the mapped surface (trim_edges: interpolation, not extrapolation) and
+  // outside the space the keyframe rays passed through (free_space, skipped without keyframes),
+  // and keeps every map point the filters kept (keep_input).
+  Stage vgd = make_stage("voxel-grid-dilation");
+  vgd.set("search_radius", search::Length{10.0, true});
+  vgd.set("iterations", 5.0);
+  vgd.set("trim_edges", true);
+  vgd.set("free_space", true);
+  vgd.set("skip_without_keyframes", true);
+  vgd.set("keep_input", true);
+  c.chain.push_back(vgd);
   return c;
 }
 

@@ -113,6 +113,7 @@ StageReport report_of(const StageResult& res, std::size_t input_points) {
   s.input_points = input_points;
   s.median_spacing = res.median_spacing;
   s.parameters = res.parameters;
+  s.statistics = res.statistics;
   return s;
 }
 
@@ -522,6 +523,11 @@ nlohmann::ordered_json summary_json(const Result& r, const Config& cfg) {
                {"seconds", s.seconds},
                {"parameters", p}};
     if (s.median_spacing > 0) js["median_spacing"] = s.median_spacing;
+    if (!s.statistics.empty()) {
+      json st = json::object();
+      for (const auto& [k, v] : s.statistics) st[k] = v;
+      js["statistics"] = st;
+    }
     if (r.labelled_outliers) js["removed_labelled_outliers"] = s.removed_labelled_outliers;
     stages.push_back(js);
   }

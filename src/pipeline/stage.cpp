@@ -70,19 +70,32 @@ ParamSpec duplicates() {
                 "exact duplicate positions: keep (PCL) or merge (collapse to the first copy)");
 }
 
-/// The parameters every upsampler has, then the method's own.
-/// The free-space parameters every upsampler has (stage_run.cpp: drop_free_space).
+/// The edge-trim and free-space parameters every upsampler has (stage_run.cpp: drop_edges,
+/// drop_free_space).
 std::vector<ParamSpec> free_space_params() {
-  return {flag("free_space", false,
+  return {flag("keep_input", false,
+               "also output every input point unchanged (after the trim and free space), so "
+               "that no map point the filters kept is lost"),
+          flag("trim_edges", false,
+               "drop outputs past the edge of the input's surface: fewer than 3 input points "
+               "within edge_radius, or their centroid more than edge_offset x edge_radius away "
+               "(extrapolation, not interpolation)"),
+          length("edge_radius", {8.0, true}, true, "neighbourhood of the edge test"),
+          number("edge_offset", 0.45, 0, 1,
+                 "largest centroid offset kept, a share of edge_radius (0.42: a straight edge)"),
+          flag("free_space", false,
                "drop outputs that the rays from the keyframes to the input's points pass through "
                "(space the camera looked through; needs the keyframes)"),
           length("free_space_tolerance", {0.5, true}, true,
                  "a ray passes through outputs within this of it"),
           length("free_space_margin", {4.0, true}, false,
                  "each ray stops this far before the input point it observed"),
-          integer("free_space_min_rays", 1, 1, 1000000, "rays through an output that drop it")};
+          integer("free_space_min_rays", 1, 1, 1000000, "rays through an output that drop it"),
+          flag("skip_without_keyframes", false,
+               "without keyframes: no free_space (reported) instead of failing")};
 }
 
+/// The parameters every upsampler has, then the method's own.
 std::vector<ParamSpec> mls_params_of(std::vector<ParamSpec> own) {
   std::vector<ParamSpec> v{
       length("search_radius", {8.0, true}, true, "R: neighbourhood and weight scale"),
@@ -155,7 +168,9 @@ std::vector<StageType> make_registry() {
                 "only points with this many others within support_radius cast carving rays"),
         text("attribute", "",
              "attribute holding the observing keyframe (\"\": first_keyframe; without it, the "
-             "nearest keyframe)")},
+             "nearest keyframe)"),
+        flag("skip_without_keyframes", false,
+             "without keyframes: skip (and report) instead of failing")},
        true});
   t.push_back({"trajectory-clearance",
                StageRole::Filter,

@@ -13,6 +13,7 @@
 #include "slampost/filters/vslam.hpp"
 #include "slampost/pipeline/stage.hpp"
 #include "slampost/search/kdtree.hpp"
+#include "slampost/upsample/edge_trim.hpp"
 #include "slampost/upsample/surface.hpp"
 
 namespace slampost::pipeline {
@@ -52,6 +53,14 @@ void run_filter(const Stage& s, const PointCloud& cloud, const StageContext& ctx
                 StageResult& r) {
   auto len = [&](const char* name) { return base.resolve(s.length(name), s.type + "." + name); };
   const std::string& t = s.type;
+  if ((t == "trajectory-clearance" || t == "visibility") &&
+      (!ctx.keyframes || ctx.keyframes->empty()) && s.flag("skip_without_keyframes")) {
+    r.skipped = true;
+    r.filter.kept.resize(cloud.size());
+    std::iota(r.filter.kept.begin(), r.filter.kept.end(), 0u);
+    r.parameters = {{"skipped_no_keyframes", 1}};
+    return;
+  }
   if (t == "statistical") {
     filters::StatisticalParams p;
     p.k = s.integer("k");
@@ -90,13 +99,6 @@ void run_filter(const Stage& s, const PointCloud& cloud, const StageContext& ctx
     r.statistics = {{"max_point_distance", dmax}};
     r.filter = std::move(res);
   } else if (t == "trajectory-clearance") {
-    if ((!ctx.keyframes || ctx.keyframes->empty()) && s.flag("skip_without_keyframes")) {
-      r.skipped = true;
-      r.filter.kept.resize(cloud.size());
-      std::iota(r.filter.kept.begin(), r.filter.kept.end(), 0u);
-      r.parameters = {{"skipped_no_keyframes", 1}};
-      return;
-    }
     const Trajectory& kf = keyframes_of(s, ctx);
     if (s.flag("robot")) {
       if (!ctx.robot || !ctx.robot->path)
@@ -195,11 +197,25 @@ upsample::MlsParams mls_params(const Stage& s, LengthBase& base, const Parallel&
 
 namespace {
 
+/// Keeps the upsampler's outputs `kept` (ascending): the cloud and, where the method made one,
+/// the per-output source index, so the two stay aligned.
+void keep_outputs(upsample::MlsResult& m, const std::vector<std::uint32_t>& kept) {
+  m.cloud = m.cloud.select(kept);
+  if (m.source.empty()) return;
+  std::vector<std::uint32_t> src(kept.size());
+  for (std::size_t i = 0; i < kept.size(); ++i) src[i] = m.source[kept[i]];
+  m.source = std::move(src);
+}
+
 /// An upsampler's free_space: its outputs that the rays from the keyframes to its input's points
 /// pass through are dropped (filters::visibility_filter with the input as the rays' ends; only
 /// input points with 4 others within 3x cast rays, as the visibility stage's defaults).
 void drop_free_space(const Stage& s, const PointCloud& input, const StageContext& ctx,
                      LengthBase& base, StageResult& r) {
+  if ((!ctx.keyframes || ctx.keyframes->empty()) && s.flag("skip_without_keyframes")) {
+    r.statistics.push_back({"free_space_skipped_no_keyframes", 1});
+    return;
+  }
   if (!ctx.keyframes || ctx.keyframes->empty())
     throw ParameterError(s.where + ": " + s.type +
                          " with free_space needs the keyframe trajectory (--keyframes)");
@@ -218,7 +234,43 @@ void drop_free_space(const Stage& s, const PointCloud& input, const StageContext
                                            {"free_space_min_rays", vp.min_rays}});
   r.statistics.push_back({"free_space_removed", static_cast<double>(v.removed.size())});
   r.statistics.push_back({"free_space_rays", static_cast<double>(v.rays)});
-  if (!v.removed.empty()) r.mls.cloud = r.mls.cloud.select(v.kept);
+  if (!v.removed.empty()) keep_outputs(r.mls, v.kept);
+}
+
+/// An upsampler's trim_edges: its outputs past the edge of its input's surface are dropped
+/// (upsample::trim_edges with the input as the support).
+void drop_edges(const Stage& s, const PointCloud& input, LengthBase& base, const Parallel& par,
+                StageResult& r) {
+  upsample::EdgeTrimParams ep;
+  ep.radius = base.resolve(s.length("edge_radius"), s.type + ".edge_radius");
+  ep.max_offset = s.number("edge_offset");
+  ep.parallel = par;
+  const upsample::EdgeTrimResult t = upsample::trim_edges(r.mls.cloud, input, ep);
+  r.parameters.insert(r.parameters.end(),
+                      {{"edge_radius", ep.radius}, {"edge_offset", ep.max_offset}});
+  r.statistics.push_back({"edge_trimmed", static_cast<double>(t.removed.size())});
+  if (!t.removed.empty()) keep_outputs(r.mls, t.kept);
+}
+
+/// An upsampler's keep_input: every input point appended to its output unchanged (a zero normal
+/// and 0 for every attribute where the output has them, as Unfitted::Keep does), its source its
+/// own index.
+void append_input(const PointCloud& input, StageResult& r) {
+  PointCloud& out = r.mls.cloud;
+  const std::size_t n = out.size(), m = input.size();
+  const bool with_source = r.mls.source.size() == n;
+  out.positions.insert(out.positions.end(), input.positions.begin(), input.positions.end());
+  if (!out.normals.empty()) out.normals.resize(n + m, Eigen::Vector3f::Zero());
+  if (!out.colors.empty()) {
+    if (input.colors.size() == m)
+      out.colors.insert(out.colors.end(), input.colors.begin(), input.colors.end());
+    else
+      out.colors.resize(n + m, out.colors.front());
+  }
+  for (auto& a : out.attributes) a.values.resize(n + m, 0.0);
+  if (with_source)
+    for (std::size_t i = 0; i < m; ++i) r.mls.source.push_back(static_cast<std::uint32_t>(i));
+  r.statistics.push_back({"input_kept", static_cast<double>(m)});
 }
 
 /// The camera each point was seen from: its first_keyframe, else the nearest keyframe position.
@@ -315,8 +367,11 @@ StageResult run_checked_stage(const Stage& s, const PointCloud& cloud, const Sta
                  r.name.c_str(), unfitted, n,
                  100.0 * static_cast<double>(unfitted) / static_cast<double>(n), p.search_radius));
   }
+  if (r.role == StageRole::Upsampler && s.flag("trim_edges"))
+    drop_edges(s, cloud, base, ctx.parallel, r);
   if (r.role == StageRole::Upsampler && s.flag("free_space"))
     drop_free_space(s, cloud, ctx, base, r);
+  if (r.role == StageRole::Upsampler && s.flag("keep_input")) append_input(cloud, r);
   r.median_spacing = base.used();
   r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return r;

@@ -142,7 +142,9 @@ struct StageReport {
   double seconds = 0.0;
   double median_spacing = 0.0;  ///< of the stage's input, when a length was relative
   std::vector<std::pair<std::string, double>> parameters;  ///< resolved values
-  std::size_t removed_labelled_outliers = 0;               ///< when the map has is_outlier
+  /// What the stage measured (StageResult::statistics: e.g. edge_trimmed, free_space_removed).
+  std::vector<std::pair<std::string, double>> statistics;
+  std::size_t removed_labelled_outliers = 0;  ///< when the map has is_outlier
 };
 
 struct MapFigures {

@@ -441,8 +441,16 @@ std::string config_fingerprint(const SweepConfig& cfg) {
       s << "  " << ch.method();
       if (ch.stage) {
         const StageType& t = ch.stage->spec();
-        for (std::size_t i = 0; i < t.params.size(); ++i)
-          s << ' ' << t.params[i].name << '=' << value_text(t.params[i], ch.stage->values[i]);
+        for (std::size_t i = 0; i < t.params.size(); ++i) {
+          // Parameters added after this fingerprint's format count only when set, so that the
+          // logs of older sweeps keep their fingerprint and can be resumed.
+          const std::string& n = t.params[i].name;
+          const bool later = n == "trim_edges" || n == "edge_radius" || n == "edge_offset" ||
+                             n == "keep_input" ||
+                             (n == "skip_without_keyframes" && t.name != "trajectory-clearance");
+          if (later && ch.stage->values[i] == t.params[i].fallback) continue;
+          s << ' ' << n << '=' << value_text(t.params[i], ch.stage->values[i]);
+        }
       }
       s << '\n';
     }

@@ -391,7 +391,8 @@ struct SweepRunner::UnitRun {
     const auto tu = Clock::now();
     const double known = subset ? S.nodes[st.node].spacing : 0.0;
     PointCloud out;
-    if (stage.type == "surface" || stage.flag("free_space")) {
+    if (stage.type == "surface" || stage.flag("free_space") || stage.flag("trim_edges") ||
+        stage.flag("keep_input")) {
       // Not a plain MLS run: the stage runner, as pipeline::run (its own spacing base).
       Stage capped = stage;
       if (stage.type != "surface") capped.set("cap", true);  // a sweep thins instead of failing
