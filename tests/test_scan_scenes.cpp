@@ -207,6 +207,125 @@ TEST(ScanScenes, HiddenSurfaceIsNeverMapped) {
   for (const auto& c : r.keyframes_gt.positions) EXPECT_LT(c.y(), 2.0);
 }
 
+namespace {
+
+/// Random points on the unit sphere, z >= zmin, their normals radial.
+PointCloud sphere_scan(int n, double zmin, Rng& rng) {
+  PointCloud scan;
+  while (scan.size() < static_cast<std::size_t>(n)) {
+    const double z = 2 * rng.uniform() - 1, th = 2 * 3.14159265358979 * rng.uniform();
+    const double s = std::sqrt(1 - z * z);
+    if (z < zmin) continue;
+    const V3 x(s * std::cos(th), s * std::sin(th), z);
+    scan.positions.push_back(x.cast<float>());
+    scan.normals.push_back(x.cast<float>());
+  }
+  return scan;
+}
+
+/// The scan point nearest to x by brute force (ties to the smaller index), as float coordinates.
+std::size_t nearest_scan_point(const PointCloud& scan, const V3& x) {
+  std::size_t best = 0;
+  double bd = 1e300;
+  const V3 xf = x.cast<float>().cast<double>();
+  for (std::size_t i = 0; i < scan.size(); ++i) {
+    const double d = (scan.positions[i].cast<double>() - xf).norm();
+    if (d < bd) bd = d, best = i;
+  }
+  return best;
+}
+
+/// Distance of x to the tangent plane of its nearest scan point.
+double off_tangent_plane(const PointCloud& scan, const V3& x) {
+  const std::size_t i = nearest_scan_point(scan, x);
+  const V3 q = scan.positions[i].cast<double>(), n = scan.normals[i].cast<double>();
+  return std::abs((x - q).dot(n.normalized()));
+}
+
+sim::SimResult simulate_scan(const PointCloud& scan, const char* name, int threads) {
+  const auto dir = test::temp_dir();
+  io::write_cloud(dir / name, scan);
+  sim::SimParams p = sim::preset("fr2-desk");
+  p.scene_file = dir / name;
+  p.gross_outlier_rate = 0;
+  return sim::simulate(p, Parallel{threads});
+}
+
+}  // namespace
+
+// A sparse scan's surface has no gaps between its points: 400 points on a unit sphere (exact
+// normals, 4 reference spacings apart), scored against a brute-force nearest scan point. Every
+// reference sample and every mapped surface point lies in its nearest scan point's cell (on that
+// point's tangent plane), the reference is area-uniform at reference_spacing, and no spot of the
+// sphere is farther from a reference sample than a sampling gap (discs of half the spacing left
+// 4/5 of it uncovered); the same for 1 and 2 threads.
+TEST(ScanScenes, ASparseScanHasNoGapsBetweenItsPoints) {
+  Rng rng(11);
+  const PointCloud scan = sphere_scan(400, -1, rng);
+  const sim::SimResult r = simulate_scan(scan, "sparse.ply", 2);
+  const double ref = r.params.reference_spacing;
+  ASSERT_GT(r.reference_full.size(), 1000u);
+  double worst = 0, cell = 0;
+  for (const auto& x : r.reference_full.positions) {
+    worst = std::max(worst, off_tangent_plane(scan, x.cast<double>()));
+    const std::size_t i = nearest_scan_point(scan, x.cast<double>());
+    cell = std::max(cell, (x - scan.positions[i]).cast<double>().norm());
+  }
+  EXPECT_LT(worst, 1e-5);
+  const double area = 4 * 3.14159265358979;
+  EXPECT_NEAR(static_cast<double>(r.reference_full.size()), area / (ref * ref),
+              0.05 * area / (ref * ref));
+  const auto& lab = r.map.find_attribute("is_outlier")->values;
+  std::size_t inliers = 0;
+  worst = 0;
+  for (std::size_t i = 0; i < r.map.size(); ++i)
+    if (!lab[i]) worst = std::max(worst, off_tangent_plane(scan, r.surface[i])), ++inliers;
+  ASSERT_GT(inliers, 500u);
+  EXPECT_LT(worst, 1e-5);
+  // Gaps: 20,000 spots on the sphere against the reference samples. Area-uniform samples leave
+  // a spot farther than 2.2 reference spacings with probability exp(-pi 2.2^2) ~ 2e-7 each; a
+  // cell's plane lies off the sphere by at most cell^2 / 2 (cell: the farthest sample from its
+  // scan point).
+  const search::KdTree t(r.reference_full);
+  double gap = 0;
+  Rng probes(12);
+  for (const auto& x : sphere_scan(20000, -1, probes).positions) {
+    std::uint32_t j;
+    double d2;
+    t.nearest(x, &j, &d2);
+    gap = std::max(gap, std::sqrt(d2));
+  }
+  EXPECT_LT(gap, 2.2 * ref + cell * cell / 2) << "reference spacing " << ref << ", cell " << cell;
+  const sim::SimResult r1 = simulate_scan(scan, "sparse.ply", 1);
+  EXPECT_EQ(r1.reference_full.positions, r.reference_full.positions);
+  EXPECT_EQ(r1.map.positions, r.map.positions);
+}
+
+// A sparse scan's surface stops at its border: 400 points on the cap z >= 0.3 of a unit sphere.
+// No reference sample and no mapped surface point lies farther from the pole than the farthest
+// scan point (a point's cell is inside the hull of its neighbours; the discs of radius spacing / 2
+// stuck out past the border by up to that radius).
+TEST(ScanScenes, ASparseScanStopsAtItsBorder) {
+  Rng rng(13);
+  const PointCloud scan = sphere_scan(400, 0.3, rng);
+  const sim::SimResult r = simulate_scan(scan, "cap.ply", 2);
+  auto polar = [](const V3& x) { return std::atan2(std::hypot(x.x(), x.y()), x.z()); };
+  double border = 0;
+  for (const auto& x : scan.positions) border = std::max(border, polar(x.cast<double>()));
+  ASSERT_GT(r.reference_full.size(), 1000u);
+  double reach = 0;
+  for (const auto& x : r.reference_full.positions) reach = std::max(reach, polar(x.cast<double>()));
+  EXPECT_LE(reach, border + 1e-6);
+  EXPECT_GT(reach, border - 0.05);  // and it reaches the border (the spacing is about 0.05)
+  const auto& lab = r.map.find_attribute("is_outlier")->values;
+  std::size_t inliers = 0;
+  reach = 0;
+  for (std::size_t i = 0; i < r.map.size(); ++i)
+    if (!lab[i]) reach = std::max(reach, polar(r.surface[i])), ++inliers;
+  ASSERT_GT(inliers, 300u);
+  EXPECT_LE(reach, border + 1e-6);
+}
+
 // A scene whose lengths do not fit the cameras fails with the reason, never exits 0 empty.
 TEST(ScanScenes, TooFewPointsSaysWhy) {
   PointCloud scene;

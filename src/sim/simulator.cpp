@@ -389,25 +389,50 @@ void reference_phase(const Scene& S, const std::vector<Pose>& kp, const Visibili
   if (!S.is_cloud()) {
     dense = dense_samples(S.mesh, p.reference_spacing, seed, nullptr, par);
   } else {
-    // A scan sparser than reference_spacing gets that many samples per point on its tangent
-    // disc (radius half the median spacing), as the candidates do.
+    // A scan sparser than reference_spacing is sampled as a mesh is, area-uniform at
+    // reference_spacing, over the cells of its points (ScanCells: the surface between the
+    // samples, with no gaps); a denser scan is its own reference.
     const double ratio = cloud_spacing / p.reference_spacing;
-    const auto per_point =
-        static_cast<std::size_t>(std::clamp(std::round(ratio * ratio), 1.0, 256.0));
-    for (std::size_t i = 0; i < S.cloud.size(); ++i) {
-      const V3 q = S.cloud.positions[i].cast<double>(), n = S.cloud.normals[i].cast<double>();
-      const V3 e1 = n.unitOrthogonal(), e2 = n.cross(e1);
-      Rng r(stream_seed(seed, kReference, i, 3));
-      for (std::size_t c = 0; c < per_point; ++c) {
-        V3 x = q;
-        if (c > 0) {
-          const double rad = 0.5 * cloud_spacing * std::sqrt(r.uniform());
-          const double th = 2 * kPi * r.uniform();
-          x += rad * (std::cos(th) * e1 + std::sin(th) * e2);
-        }
-        dense.push_back(x);
-        normal.push_back(n);
+    const std::size_t n = S.cloud.size();
+    if (ratio * ratio < 1.5) {
+      for (std::size_t i = 0; i < n; ++i) {
+        dense.push_back(S.cloud.positions[i].cast<double>());
+        normal.push_back(S.cloud.normals[i].cast<double>());
       }
+    } else {
+      const ScanCells cells(S.cloud, cloud_spacing, par);
+      // samples per unit area: 1 / reference_spacing^2, at most 256 per spacing^2
+      const double rho = std::min(1.0 / (p.reference_spacing * p.reference_spacing),
+                                  256.0 / (cloud_spacing * cloud_spacing));
+      // The draws cover each cell's disc, so their count bounds the samples (the mesh's guard in
+      // dense_samples counts 20 million samples; a cell's disc is several times its area).
+      double total = 0;
+      for (std::size_t i = 0; i < n; ++i) total += rho * kPi * cells.reach(i) * cells.reach(i);
+      if (total > 2e8)
+        throw ParameterError("reference spacing too small for this scan: " +
+                             std::to_string(static_cast<long long>(total)) +
+                             " draws (at most 200 million)");
+      std::vector<std::vector<V3>> at(n);
+      par.for_range(n, 64, [&](std::size_t b, std::size_t e) {
+        for (std::size_t i = b; i < e; ++i) {
+          if (!cells.has_cell(i)) {  // no cell (see ScanCells::has_cell): the point itself
+            at[i].push_back(S.cloud.positions[i].cast<double>());
+            continue;
+          }
+          Rng r(stream_seed(seed, kReference, i, 3));
+          const double draws = rho * kPi * cells.reach(i) * cells.reach(i);
+          const auto m =
+              static_cast<std::size_t>(draws) + (r.uniform() < draws - std::floor(draws));
+          V3 x;
+          for (std::size_t c = 0; c < m; ++c)
+            if (cells.draw(i, r, x)) at[i].push_back(x);
+        }
+      });
+      for (std::size_t i = 0; i < n; ++i)
+        for (const V3& x : at[i]) {
+          dense.push_back(x);
+          normal.push_back(S.cloud.normals[i].cast<double>());
+        }
     }
   }
   std::vector<std::uint8_t> vis(dense.size(), 0);

@@ -1,9 +1,11 @@
 // The scene's surface as the simulator sees it: candidate corners (mesh corners and edges, or a
-// cloud's points and their tangent discs) and the visibility test of each keyframe.
+// cloud's points and their cells) and the visibility test of each keyframe.
 #include "surface.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <unordered_map>
 
 #include "slampost/core/error.hpp"
@@ -139,35 +141,122 @@ std::vector<Candidate> mesh_candidates(const Scene& s, const SimParams& p, std::
 
 }  // namespace
 
+namespace {
+
+double cross2(const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  return (a - o).x() * (b - o).y() - (a - o).y() * (b - o).x();
+}
+
+/// Convex hull (Andrew's monotone chain), counter-clockwise, collinear points dropped; empty
+/// when the points span no area.
+std::vector<Eigen::Vector2d> convex_hull(std::vector<Eigen::Vector2d> pts) {
+  std::sort(pts.begin(), pts.end(), [](const auto& a, const auto& b) {
+    return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
+  });
+  if (pts.size() < 3) return {};
+  std::vector<Eigen::Vector2d> h(2 * pts.size());
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    while (k >= 2 && cross2(h[k - 2], h[k - 1], pts[i]) <= 0) --k;
+    h[k++] = pts[i];
+  }
+  for (std::size_t i = pts.size() - 1, t = k + 1; i-- > 0;) {
+    while (k >= t && cross2(h[k - 2], h[k - 1], pts[i]) <= 0) --k;
+    h[k++] = pts[i];
+  }
+  h.resize(k - 1);
+  if (h.size() < 3) h.clear();
+  return h;
+}
+
+}  // namespace
+
+ScanCells::ScanCells(const PointCloud& cloud, double spacing, const Parallel& par)
+    : cloud_(cloud),
+      tree_(cloud),
+      reach_(cloud.size(), 0.5 * spacing),
+      e1_(cloud.size()),
+      e2_(cloud.size()),
+      hull_(cloud.size()) {
+  const std::size_t n = cloud.size();
+  const std::size_t k = std::min<std::size_t>(kHull, n > 0 ? n - 1 : 0);
+  const search::KnnResult nn =
+      k > 0 ? search::knn_self(tree_, k, {true, par}) : search::KnnResult{};
+  par.for_range(n, 256, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      const V3 q = cloud.positions[i].cast<double>(), nrm = cloud.normals[i].cast<double>();
+      if (!(nrm.squaredNorm() > 1e-24) || !nrm.allFinite()) continue;
+      e1_[i] = nrm.unitOrthogonal();
+      e2_[i] = nrm.normalized().cross(e1_[i]);
+      std::uint32_t first = 0;
+      double d2 = 0;
+      // an exact duplicate of a point with a smaller index has no cell
+      if (k == 0 || !tree_.nearest(cloud.positions[i], &first, &d2) || first != i) continue;
+      std::vector<Eigen::Vector2d> pts{Eigen::Vector2d::Zero()};
+      for (auto j : nn.row_indices(i)) {
+        const V3 d = cloud.positions[j].cast<double>() - q;
+        pts.emplace_back(d.dot(e1_[i]), d.dot(e2_[i]));
+      }
+      hull_[i] = convex_hull(std::move(pts));
+      for (const auto& c : hull_[i]) reach_[i] = std::max(reach_[i], c.norm());
+      reach_[i] = std::min(reach_[i], 3 * spacing);
+    }
+  });
+}
+
+bool ScanCells::draw(std::size_t i, Rng& r, V3& x) const {
+  const double rad = reach_[i] * std::sqrt(r.uniform()), th = 2 * kPi * r.uniform();
+  const Eigen::Vector2d u(rad * std::cos(th), rad * std::sin(th));
+  const auto& h = hull_[i];
+  if (h.empty()) return false;
+  for (std::size_t a = 0; a < h.size(); ++a)
+    if (cross2(h[a], h[(a + 1) % h.size()], u) < 0) return false;
+  x = cloud_.positions[i].cast<double>() + u.x() * e1_[i] + u.y() * e2_[i];
+  std::uint32_t j = 0;
+  double d2 = 0;
+  return tree_.nearest(x.cast<float>(), &j, &d2) && j == i;
+}
+
 /// Candidate corners of the scene (mesh corners and edges, or a subsample of a cloud scene).
 std::vector<Candidate> candidate_phase(const Scene& S, const SimParams& p, std::uint64_t seed,
                                        const Parallel& par, SimStats& stats,
                                        double& cloud_spacing) {
   if (!S.is_cloud()) return mesh_candidates(S, p, seed, &stats.candidate_density);
-  std::vector<Candidate> cand;
   const double sp = search::compute_spacing(S.cloud, par).median;
   cloud_spacing = sp;
-  const double n = static_cast<double>(S.cloud.size());
-  // Expected candidates per scan point; above 1 (a small scan), the extra ones lie on the
-  // point's tangent disc of radius half the spacing, as corners between the scan's samples.
-  const double lambda = std::min(64.0, std::max(p.candidate_density * sp * sp * S.cloud_texture,
-                                                static_cast<double>(p.min_candidates) / n));
+  const std::size_t n = S.cloud.size();
+  // Expected candidates per scan point; above 1 (a small scan), the extra ones lie in the
+  // point's cell (ScanCells), as corners between the scan's samples. A draw outside the cell is
+  // retried (the draws cover the whole hull, most land outside the cell), 1024 times at most; a
+  // point with no cell (an exact duplicate, or on a line of points) keeps only itself.
+  const double lambda =
+      std::min(64.0, std::max(p.candidate_density * sp * sp * S.cloud_texture,
+                              static_cast<double>(p.min_candidates) / static_cast<double>(n)));
   stats.candidate_density = sp > 0 ? lambda / (sp * sp) : 0.0;
   const double whole = std::floor(lambda), frac = lambda - whole;
-  for (std::size_t i = 0; i < S.cloud.size(); ++i) {
-    Rng r(stream_seed(seed, kCandidate, i));
-    const auto count = static_cast<std::size_t>(whole) + (r.uniform() < frac ? 1 : 0);
-    const V3 q = S.cloud.positions[i].cast<double>(), nrm = S.cloud.normals[i].cast<double>();
-    const V3 e1 = nrm.unitOrthogonal(), e2 = nrm.cross(e1);
-    for (std::size_t c = 0; c < count; ++c) {
-      V3 x = q;
-      if (c > 0) {
-        const double rad = 0.5 * sp * std::sqrt(r.uniform()), th = 2 * kPi * r.uniform();
-        x += rad * (std::cos(th) * e1 + std::sin(th) * e2);
-      }
-      cand.push_back({x, static_cast<float>(S.cloud_texture), -1, nrm});
+  std::optional<ScanCells> cells;
+  if (lambda > 1) cells.emplace(S.cloud, sp, par);
+  std::vector<std::vector<V3>> at(n);
+  par.for_range(n, 64, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      Rng r(stream_seed(seed, kCandidate, i));
+      const auto count = static_cast<std::size_t>(whole) + (r.uniform() < frac ? 1 : 0);
+      if (count == 0) continue;
+      at[i].push_back(S.cloud.positions[i].cast<double>());
+      V3 x;
+      for (std::size_t c = 1; c < count; ++c)
+        for (int t = 0; t < 1024 && cells && cells->has_cell(i); ++t)
+          if (cells->draw(i, r, x)) {
+            at[i].push_back(x);
+            break;
+          }
     }
-  }
+  });
+  std::vector<Candidate> cand;
+  for (std::size_t i = 0; i < n; ++i)
+    for (const V3& x : at[i])
+      cand.push_back(
+          {x, static_cast<float>(S.cloud_texture), -1, S.cloud.normals[i].cast<double>()});
   return cand;
 }
 

@@ -8,6 +8,7 @@
 
 #include "sim_detail.hpp"
 #include "slampost/core/parallel.hpp"
+#include "slampost/search/kdtree.hpp"
 #include "slampost/sim/raycast.hpp"
 #include "slampost/sim/simulator.hpp"
 
@@ -77,8 +78,42 @@ inline V3 vtx(const TriangleMesh& m, std::uint32_t i) {
 std::vector<V3> dense_samples(const TriangleMesh& m, double spacing, std::uint64_t seed,
                               std::vector<std::uint32_t>* tri_of, const Parallel& par);
 
+/// The surface of a cloud scene between its points: point i's cell is the part of its tangent
+/// plane where i is the nearest scan point (a Voronoi cell on the surface), inside the convex
+/// hull of i and its 32 nearest other points projected on that plane, and at most 3 spacings
+/// (the scan's median spacing) from i. The cells leave no gap between neighbouring points, as
+/// discs of a fixed radius do where the scan is sparse. The hull keeps them inside a convex
+/// border (a point there has neighbours on one side only); a concave notch or a hole narrower
+/// than the hull, and less than 6 spacings across, is closed. A stray point's cell reaches 3
+/// spacings at most.
+/// Measured on 400 random points: a sphere is covered whole; a square is covered inside its
+/// points' hull but for 2.4 % along the border, and nowhere outside it (16 neighbours left 2.4 %
+/// of the sphere uncovered, 10 neighbours 14 %). On the bunny scan 0.1 % of the reference lay
+/// farther than 3 spacings from every scan point before the cap.
+class ScanCells {
+ public:
+  ScanCells(const PointCloud& cloud, double spacing, const Parallel& par);
+  /// The radius of point i's draws: its farthest hull corner, at most 3 spacings (spacing / 2
+  /// without a hull).
+  double reach(std::size_t i) const { return reach_[i]; }
+  /// False for an exact duplicate of a point with a smaller index, a point whose neighbours span
+  /// no area (a line of points), and a point with a zero or non-finite normal.
+  bool has_cell(std::size_t i) const { return !hull_[i].empty(); }
+  /// One uniform draw on point i's tangent disc of radius reach(i); true (and x set) when it lies
+  /// in i's cell (ties of the nearest point go to the smaller index, as in search::KdTree).
+  bool draw(std::size_t i, Rng& r, V3& x) const;
+
+ private:
+  static constexpr std::size_t kHull = 32;  ///< neighbours whose hull bounds a cell
+  const PointCloud& cloud_;
+  search::KdTree tree_;
+  std::vector<double> reach_;
+  std::vector<V3> e1_, e2_;
+  std::vector<std::vector<Eigen::Vector2d>> hull_;  ///< counter-clockwise, in (e1, e2)
+};
+
 /// Candidate corners of the scene (mesh corners and edges, or the points of a cloud scene and
-/// their tangent discs); sets the density used in stats and the cloud's median spacing.
+/// their cells); sets the density used in stats and the cloud's median spacing.
 std::vector<Candidate> candidate_phase(const Scene& S, const SimParams& p, std::uint64_t seed,
                                        const Parallel& par, SimStats& stats, double& cloud_spacing);
 
