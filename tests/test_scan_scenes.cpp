@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -213,7 +214,7 @@ namespace {
 PointCloud sphere_scan(int n, double zmin, Rng& rng) {
   PointCloud scan;
   while (scan.size() < static_cast<std::size_t>(n)) {
-    const double z = 2 * rng.uniform() - 1, th = 2 * 3.14159265358979 * rng.uniform();
+    const double z = 2 * rng.uniform() - 1, th = 2 * std::numbers::pi * rng.uniform();
     const double s = std::sqrt(1 - z * z);
     if (z < zmin) continue;
     const V3 x(s * std::cos(th), s * std::sin(th), z);
@@ -272,7 +273,7 @@ TEST(ScanScenes, ASparseScanHasNoGapsBetweenItsPoints) {
     cell = std::max(cell, (x - scan.positions[i]).cast<double>().norm());
   }
   EXPECT_LT(worst, 1e-5);
-  const double area = 4 * 3.14159265358979;
+  const double area = 4 * std::numbers::pi;
   EXPECT_NEAR(static_cast<double>(r.reference_full.size()), area / (ref * ref),
               0.05 * area / (ref * ref));
   const auto& lab = r.map.find_attribute("is_outlier")->values;

@@ -380,7 +380,8 @@ void output_phase(const std::vector<Entry>& entries, const std::vector<Pose>& fr
 
 /// Reference: dense surface samples, and those visible from at least one keyframe.
 void reference_phase(const Scene& S, const std::vector<Pose>& kp, const Visibility& visible,
-                     double cloud_spacing, std::uint64_t seed, const Parallel& par, SimResult& R) {
+                     double cloud_spacing, LazyScanCells& lazy, std::uint64_t seed,
+                     const Parallel& par, SimResult& R) {
   const SimParams& p = R.params;
   const Camera& cam = p.camera;
   const std::size_t K = kp.size();
@@ -400,7 +401,7 @@ void reference_phase(const Scene& S, const std::vector<Pose>& kp, const Visibili
         normal.push_back(S.cloud.normals[i].cast<double>());
       }
     } else {
-      const ScanCells cells(S.cloud, cloud_spacing, par);
+      const ScanCells& cells = scan_cells(lazy, S.cloud, cloud_spacing, par);
       // samples per unit area: 1 / reference_spacing^2, at most 256 per spacing^2
       const double rho = std::min(1.0 / (p.reference_spacing * p.reference_spacing),
                                   256.0 / (cloud_spacing * cloud_spacing));
@@ -534,7 +535,9 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
   for (std::size_t f : R.keyframe_frames) kp.push_back(frames[f]);
 
   double cloud_spacing = 0.0;
-  const std::vector<Candidate> cand = candidate_phase(S, p, seed, par, R.stats, cloud_spacing);
+  LazyScanCells cells;
+  const std::vector<Candidate> cand =
+      candidate_phase(S, p, seed, par, R.stats, cloud_spacing, cells);
   const Visibility vis = visibility_phase(S, p, kp, cloud_spacing, par);
   const auto obs = detection_phase(p, cand, kp, vis, seed, par, R.stats);
   std::optional<search::MeshDistance> md;
@@ -544,7 +547,7 @@ SimResult simulate(const SimParams& params, const Parallel& par) {
   const std::vector<Pose> est = drift_phase(p, frames, seed);
   R.transform = transform_phase(p, seed);
   output_phase(entries, frames, stamps, est, seed, R);
-  reference_phase(S, kp, vis, cloud_spacing, seed, par, R);
+  reference_phase(S, kp, vis, cloud_spacing, cells, seed, par, R);
   statistics_phase(entries, cand.size(), n_gross, par, R);
   check_map_size(p, R.stats, scene_diagonal(S));
   R.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <optional>
 #include <unordered_map>
 
 #include "slampost/core/error.hpp"
@@ -219,8 +218,8 @@ bool ScanCells::draw(std::size_t i, Rng& r, V3& x) const {
 
 /// Candidate corners of the scene (mesh corners and edges, or a subsample of a cloud scene).
 std::vector<Candidate> candidate_phase(const Scene& S, const SimParams& p, std::uint64_t seed,
-                                       const Parallel& par, SimStats& stats,
-                                       double& cloud_spacing) {
+                                       const Parallel& par, SimStats& stats, double& cloud_spacing,
+                                       LazyScanCells& lazy) {
   if (!S.is_cloud()) return mesh_candidates(S, p, seed, &stats.candidate_density);
   const double sp = search::compute_spacing(S.cloud, par).median;
   cloud_spacing = sp;
@@ -234,8 +233,7 @@ std::vector<Candidate> candidate_phase(const Scene& S, const SimParams& p, std::
                               static_cast<double>(p.min_candidates) / static_cast<double>(n)));
   stats.candidate_density = sp > 0 ? lambda / (sp * sp) : 0.0;
   const double whole = std::floor(lambda), frac = lambda - whole;
-  std::optional<ScanCells> cells;
-  if (lambda > 1) cells.emplace(S.cloud, sp, par);
+  const ScanCells* cells = lambda > 1 ? &scan_cells(lazy, S.cloud, sp, par) : nullptr;
   std::vector<std::vector<V3>> at(n);
   par.for_range(n, 64, [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {

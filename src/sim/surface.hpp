@@ -4,6 +4,7 @@
 // clouds). Implemented in surface.cpp.
 #include <algorithm>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "sim_detail.hpp"
@@ -112,10 +113,19 @@ class ScanCells {
   std::vector<std::vector<Eigen::Vector2d>> hull_;  ///< counter-clockwise, in (e1, e2)
 };
 
+/// A cloud scene's cells, built on first use: the candidates and the reference share them.
+using LazyScanCells = std::optional<ScanCells>;
+inline const ScanCells& scan_cells(LazyScanCells& cells, const PointCloud& cloud, double spacing,
+                                   const Parallel& par) {
+  if (!cells) cells.emplace(cloud, spacing, par);
+  return *cells;
+}
+
 /// Candidate corners of the scene (mesh corners and edges, or the points of a cloud scene and
 /// their cells); sets the density used in stats and the cloud's median spacing.
 std::vector<Candidate> candidate_phase(const Scene& S, const SimParams& p, std::uint64_t seed,
-                                       const Parallel& par, SimStats& stats, double& cloud_spacing);
+                                       const Parallel& par, SimStats& stats, double& cloud_spacing,
+                                       LazyScanCells& cells);
 
 /// The visibility test of every keyframe (the z-buffers of a cloud scene built here).
 Visibility visibility_phase(const Scene& S, const SimParams& p, const std::vector<Pose>& kp,
