@@ -1,9 +1,9 @@
 // libFuzzer entry point for one reader, chosen at compile time by SLAMPOST_FUZZ_READER:
 // 1 PLY, 2 PCD, 3 text cloud, 4 OFF, 5 trajectory (auto-detected, and as KITTI with a times file),
-// 6 pipeline and sweep YAML configurations, 7 the sweep's resume log (rows.jsonl), 8 OctoMap
-// .bt / .ot files (the header and tree checks in front of liboctomap's reader).
-// Every input must either parse or throw slampost::Error; anything else (crash, hang, other
-// exception, sanitizer report, out-of-memory) is a bug.
+// 6 pipeline and sweep YAML configurations and camera files, 7 the sweep's resume log (rows.jsonl),
+// 8 OctoMap .bt / .ot files (the header and tree checks in front of liboctomap's reader). Every
+// input must either parse or throw slampost::Error; anything else (crash, hang, other exception,
+// sanitizer report, out-of-memory) is a bug.
 #include <cstddef>
 #include <cstdint>
 #include <string_view>
@@ -42,6 +42,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     (void)slampost::io::parse_trajectory(bytes, "fuzz.txt", slampost::io::TrajectoryFormat::Kitti,
                                          bytes, "times.txt");
 #elif SLAMPOST_FUZZ_READER == 6
+    try {
+      (void)slampost::pipeline::parse_camera(bytes, "fuzz.yaml");
+    } catch (const slampost::Error&) {
+    }
     try {
       (void)slampost::pipeline::parse_config(bytes, "fuzz.yaml");
     } catch (const slampost::Error&) {

@@ -47,7 +47,7 @@ function(slampost_area name)
 endfunction()
 
 slampost_area(core
-  SOURCES core/error.cpp core/memory.cpp core/mesh_sampling.cpp core/parallel.cpp core/point_cloud.cpp core/random.cpp core/robot.cpp
+  SOURCES core/camera.cpp core/error.cpp core/memory.cpp core/mesh_sampling.cpp core/parallel.cpp core/point_cloud.cpp core/random.cpp core/robot.cpp
           core/trajectory.cpp
   PUBLIC_LIBS Eigen3::Eigen PRIVATE_LIBS TBB::tbb)
 slampost_area(io
@@ -60,7 +60,7 @@ slampost_area(filters
   SOURCES filters/outlier.cpp filters/knn_mean.cpp filters/vslam.cpp filters/visibility.cpp filters/labels.cpp
   DEPENDS search PRIVATE_SYSTEM_INCLUDES ${NANOFLANN_INCLUDE_DIR})
 slampost_area(align SOURCES align/align.cpp DEPENDS core PUBLIC_LIBS nlohmann_json::nlohmann_json)
-slampost_area(metrics SOURCES metrics/metrics.cpp DEPENDS search PUBLIC_LIBS nlohmann_json::nlohmann_json)
+slampost_area(metrics SOURCES metrics/metrics.cpp metrics/projective.cpp DEPENDS search PUBLIC_LIBS nlohmann_json::nlohmann_json)
 slampost_area(upsample
   SOURCES upsample/mls.cpp upsample/fit.cpp upsample/mls_names.cpp upsample/surface.cpp
           upsample/edge_trim.cpp

@@ -14,6 +14,7 @@
 #include "slampost/sim/shapes.hpp"
 #include "slampost/sim/simulator.hpp"
 #include "slampost/upsample/surface.hpp"
+#include "sweep_util.hpp"
 #include "test_util.hpp"
 
 using namespace slampost;
@@ -192,7 +193,8 @@ TEST(SweepConfig, ErrorsNameFileLineColumnAndAllowedValues) {
             std::string::npos);
   EXPECT_EQ(msg("datasets: []\n"), "s.yaml:1:11: sweep: 'datasets' must be a non-empty list");
   EXPECT_EQ(msg("datasets: [{preset: fr2-desk}]\nobjective: speed\n"),
-            "s.yaml:2:12: objective: 'speed' is not one of: fscore, deviation, chamfer");
+            "s.yaml:2:12: objective: 'speed' is not one of: fscore, deviation, chamfer, "
+            "study-deviation");
   EXPECT_NE(
       msg("datasets: [{preset: fr2-desk}]\nfilters: {radius: {radius: -1, min_neighbors: 2}}\n")
           .find("s.yaml:2:"),
@@ -275,18 +277,7 @@ Result process_files(const FileDataset& ds, const SweepConfig& cfg, const std::s
   return run(in, pc, Parallel{1});
 }
 
-std::vector<Row> run_all(const SweepPlan& plan, int threads, SweepCounts* counts = nullptr) {
-  SweepRunner runner(plan, Parallel{threads});
-  std::vector<Row> rows;
-  for (const auto& u : work_units(plan, 1))
-    runner.run_unit(
-        u, [](std::size_t) { return false; },
-        [&](std::vector<Row>&& b) {
-          for (auto& r : b) rows.push_back(std::move(r));
-        });
-  if (counts) *counts = runner.counts();
-  return final_table(std::move(rows), plan.combinations());
-}
+using test::run_all;
 
 }  // namespace
 
@@ -514,11 +505,7 @@ evaluate: {tau: [0.05]}
   const std::vector<Row> rows = run_all(plan, 2);
   ASSERT_EQ(rows.size(), 3u);
 
-  Inputs in;
-  in.map = io::read_cloud(dir / "map.ply").cloud;
-  in.keyframes = io::read_trajectory(dir / "keyframes.txt").trajectory;
-  in.groundtruth = io::read_trajectory(dir / "groundtruth_trajectory.txt").trajectory;
-  in.reference = io::read_mesh(dir / "reference.ply").mesh;
+  Inputs in = test::read_sim_inputs(dir);
   Config pc = default_config();
   pc.chain[2].set("robot", false);
   pc.chain[2].set("clearance", search::Length{50.0, true});

@@ -7,6 +7,8 @@
 #include "slampost/core/error.hpp"
 #include "slampost/io/trajectory_io.hpp"
 #include "slampost/metrics/metrics.hpp"
+#include "slampost/metrics/projective.hpp"
+#include "slampost/pipeline/pipeline.hpp"
 
 namespace slampost::cli {
 
@@ -14,8 +16,9 @@ namespace {
 
 struct EvalArgs {
   std::string map, ref, crop = "none", traj, traj_format = "auto";
+  std::string keyframes, keyframes_format = "auto", camera, pixel_match = "nearest";
   std::vector<double> taus;
-  double margin = 0.0, crop_distance = 0.0;
+  double margin = 0.0, crop_distance = 0.0, depth_tolerance = 0.05;
 };
 
 int run_eval(const Globals& g, const EvalArgs& a) {
@@ -43,11 +46,31 @@ int run_eval(const Globals& g, const EvalArgs& a) {
   const io::MeshData ref =
       io::read_mesh(a.ref, io::ReadOptions{io::CloudFormat::Auto, Parallel{g.threads}});
   print_notes(g, a.ref, ref.report.notes);
+  if (a.keyframes.empty() != a.camera.empty())
+    throw ParameterError(
+        "the study's projective deviation needs both --keyframes and --camera (one was given)");
+  std::optional<metrics::ProjectiveResult> pr;
+  Trajectory kf;
+  if (!a.keyframes.empty()) {
+    io::TrajectoryReadOptions o;
+    o.format = io::trajectory_format_from_string(a.keyframes_format);
+    kf = io::read_trajectory(a.keyframes, o).trajectory;
+  }
   const metrics::EvalResult r = metrics::evaluate(m.cloud, ref.mesh, ep);
+  if (!a.keyframes.empty()) {
+    pipeline::EvaluateStage es;
+    es.taus = ep.taus;
+    es.depth_tolerance = a.depth_tolerance;
+    es.pixel_match = metrics::pixel_match_from_string(a.pixel_match);
+    const auto pref = pipeline::projective_reference(ref.mesh, kf, pipeline::read_camera(a.camera),
+                                                     es, ep.parallel);
+    pr = metrics::evaluate_projective(m.cloud, pref, r.reference_diagonal);
+  }
   json j;
   j["map"] = a.map;
   j["reference"] = a.ref;
   j.update(json(r));
+  if (pr) j["study_deviation"] = *pr;
   j["seconds"] = {{"evaluate", r.seconds}, {"total", since(t0)}};
   char buf[512];
   std::snprintf(buf, sizeof buf,
@@ -59,7 +82,21 @@ int run_eval(const Globals& g, const EvalArgs& a) {
                 r.accuracy_mean, r.deviation_pct, r.completeness_mean, r.per_tau[0].tau,
                 r.per_tau[0].precision, r.per_tau[0].recall, r.per_tau[0].fscore, r.chamfer,
                 r.hausdorff);
-  emit(g, j, buf);
+  std::string text = buf;
+  if (pr) {
+    std::snprintf(
+        buf, sizeof buf,
+        "  study's deviation (projective, %s, %zu keyframes): %zu correspondences, %.1f %% of "
+        "the map points matched;\n"
+        "  mean |D| %.6g (deviation %.4f %%), |Dx| %.6g |Dy| %.6g |Dz| %.6g "
+        "(%.4f / %.4f / %.4f %%)\n",
+        metrics::to_string(pr->match), pr->keyframes, pr->correspondences,
+        100.0 * pr->matched_share, pr->mean_abs[3], pr->deviation_pct[3], pr->mean_abs[0],
+        pr->mean_abs[1], pr->mean_abs[2], pr->deviation_pct[0], pr->deviation_pct[1],
+        pr->deviation_pct[2]);
+    text += buf;
+  }
+  emit(g, j, text);
   return 0;
 }
 
@@ -86,10 +123,27 @@ Command add_eval_command(CLI::App& app, Globals& g) {
       ->check(CLI::IsMember(kTrajectoryFormats));
   c->add_option("--crop-distance", a->crop_distance,
                 "Keep reference points within this distance of the trajectory");
+  c->add_option("--keyframes", a->keyframes,
+                "Keyframe poses in the reference's frame (camera -> world), for the study's "
+                "projective deviation (with --camera)");
+  c->add_option("--keyframes-format", a->keyframes_format, "Their format")
+      ->check(CLI::IsMember(kTrajectoryFormats));
+  c->add_option("--camera", a->camera,
+                "Pinhole camera (YAML/JSON: width, height, fx, fy, cx, cy; the simulator's "
+                "scenario.json; ORB-SLAM settings)");
+  c->add_option("--depth-tolerance", a->depth_tolerance,
+                "A map point hidden more than this fraction of the reference's depth behind it "
+                "gets no correspondence (default 0.05)");
+  c->add_option("--pixel-match", a->pixel_match,
+                "Which visible map points of a pixel are matched: nearest (in depth, as a depth "
+                "image shows the map) or every")
+      ->check(CLI::IsMember({"nearest", "every"}));
   c->footer(
       "Examples:\n  slampost eval map_gt.ply --reference reference.ply --tau 0.05 --tau 0.1 "
       "--json\n"
-      "  slampost eval map_gt.ply --reference room.off --crop box --crop-margin 0.5");
+      "  slampost eval map_gt.ply --reference room.off --crop box --crop-margin 0.5\n"
+      "  slampost eval map_gt.ply --reference reference.ply --keyframes keyframes_gt.txt "
+      "--camera scenario.json");
   add_globals(c, g);
   return {c, [a, &g] { return run_eval(g, *a); }};
 }

@@ -14,7 +14,7 @@ namespace slampost::cli {
 namespace {
 
 struct ProcessArgs {
-  std::string map, keyframes, gt, reference, out, config, format = "auto";
+  std::string map, keyframes, gt, reference, camera, out, config, format = "auto";
   std::string keyframes_format, gt_format, keyframes_times, gt_times;
   std::string upsample_method, resolution, robot_radius, robot_type, robot_height, camera_height,
       step, up;
@@ -94,6 +94,7 @@ int run_process(const Globals& g, ProcessArgs& a) {
     in.reference =
         io::read_mesh(a.reference, io::ReadOptions{io::CloudFormat::Auto, Parallel{g.threads}})
             .mesh;
+  if (!a.camera.empty()) in.camera = pipeline::read_camera(a.camera);
 
   const std::vector<std::string> names = pipeline::stage_names(in, cfg);
   ProgressBar bar(g, names.size());
@@ -148,6 +149,7 @@ int run_process(const Globals& g, ProcessArgs& a) {
   trajectory_input("keyframes_file", a.keyframes, a.keyframes_format, a.keyframes_times);
   if (in.groundtruth) trajectory_input("groundtruth", a.gt, a.gt_format, a.gt_times);
   if (in.reference) j["input"]["reference"] = abs(a.reference);
+  if (in.camera) j["input"]["camera"] = abs(a.camera);
   j["outputs"] = {{"map", (out / "map.ply").string()}, {"removed", (out / "removed.ply").string()}};
   if (r.octomap)
     j["outputs"]["bt"] = (out / "map.bt").string(), j["outputs"]["ot"] = (out / "map.ot").string();
@@ -187,6 +189,9 @@ int run_process(const Globals& g, ProcessArgs& a) {
     row("completeness (mean)", fmt("%.4f", r.raw.eval->completeness_mean),
         fmt("%.4f", r.final.eval->completeness_mean));
   }
+  if (r.raw.projective && r.final.projective)
+    row("study deviation %", fmt("%.3f", r.raw.projective->deviation_pct[3]),
+        fmt("%.3f", r.final.projective->deviation_pct[3]));
   if (cfg.octomap.enabled) {
     row("occupied voxels", std::to_string(r.raw.planning.occupied_cells),
         std::to_string(r.final.planning.occupied_cells));
@@ -260,6 +265,9 @@ Command add_process_command(CLI::App& app, Globals& g) {
                 "Keyframe trajectory in the map's frame (rays, alignment, trajectory filters)");
   c->add_option("--gt", a->gt,
                 "Ground-truth trajectory: the map is aligned to it (Sim(3) by default)");
+  c->add_option("--camera", a->camera,
+                "Pinhole camera of the keyframes (YAML/JSON: width, height, fx, fy, cx, cy; the "
+                "simulator's scenario.json; ORB-SLAM settings): the study's projective deviation");
   c->add_option("--reference", a->reference,
                 "Dense reference surface (cloud or mesh) in the ground-truth frame: metrics");
   c->add_option("--out", a->out, "Output folder (created if missing)")->required();

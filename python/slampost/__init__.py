@@ -33,6 +33,7 @@ from ._core import (  # noqa: F401
     align,
     default_chain,
     evaluate,
+    evaluate_projective,
     octomap,
     presets,
     process,
@@ -131,7 +132,7 @@ def sweep(config, log=None, resume=False, threads=0):
 __all__ = [
     "AlignResult", "Cloud", "Error", "EvalResult", "InputError", "OctoMap", "OutOfMemory", "ParameterError",
     "ProcessResult", "SimResult", "StageResult", "SweepResult", "Trajectory", "align", "default_chain",
-    "evaluate", "filter", "octomap", "presets", "process", "read_cloud", "read_trajectory",
+    "evaluate", "evaluate_projective", "filter", "octomap", "presets", "process", "read_cloud", "read_trajectory",
     "run_stage", "simulate", "stage_types", "sweep", "upsample", "write_cloud",
     "write_trajectory",
 ]

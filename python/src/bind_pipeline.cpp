@@ -49,6 +49,12 @@ auto member(M C::*field) {
   };
 }
 
+/// A camera argument: a dict with the camera file's keys, or a camera file's path.
+PinholeCamera camera_arg(const pyb::object& obj) {
+  if (pyb::isinstance<pyb::dict>(obj)) return pipeline::parse_camera(to_json_text(obj), "camera");
+  return pipeline::read_camera(path_arg(obj));
+}
+
 /// A process run's result and the configuration it ran with (summary_json needs both).
 struct ProcessRun {
   pipeline::Result r;
@@ -180,7 +186,8 @@ paths (the planner's plans, as paths.json), warnings.)doc")
   m.def(
       "process",
       [](const pyb::object& map, const pyb::object& keyframes, const pyb::object& groundtruth,
-         const pyb::object& reference, const pyb::object& config, int threads) {
+         const pyb::object& reference, const pyb::object& config, const pyb::object& camera,
+         int threads) {
         ProcessRun run;
         if (config.is_none()) {
           run.cfg = pipeline::default_config();
@@ -195,19 +202,56 @@ paths (the planner's plans, as paths.json), warnings.)doc")
         if (!keyframes.is_none()) in.keyframes = trajectory_arg(keyframes, h, "keyframes");
         if (!groundtruth.is_none()) in.groundtruth = trajectory_arg(groundtruth, h, "groundtruth");
         if (!reference.is_none()) in.reference = reference_arg(reference);
+        if (!camera.is_none()) in.camera = camera_arg(camera);
         const Parallel par = parallel_of(threads);
         pyb::gil_scoped_release nogil;
         run.r = pipeline::run(in, run.cfg, par);
         return run;
       },
       "map"_a, "keyframes"_a = pyb::none(), "groundtruth"_a = pyb::none(),
-      "reference"_a = pyb::none(), "config"_a = pyb::none(), "threads"_a = 0,
+      "reference"_a = pyb::none(), "config"_a = pyb::none(), "camera"_a = pyb::none(),
+      "threads"_a = 0,
       R"doc(The main job, as `slampost process`: align the map to the ground truth (when given), run the
 chain of stages, evaluate against the reference, build the OctoMap and check plans. config is
 None (the defaults), a dict with the YAML file's schema or YAML text; it is validated with the
 same messages (a dict's line numbers count in its JSON text, one key per line). map, reference:
 a Cloud, an (N, 3) array or a path; keyframes, groundtruth: a Trajectory, an (N, 8) TUM array or
-a path.)doc");
+a path; camera (the keyframes' pinhole camera, for the study's projective deviation): a dict
+{width, height, fx, fy, cx, cy} or a camera file's path.)doc");
+  m.def(
+      "evaluate_projective",
+      [](const pyb::object& cloud, const pyb::object& reference, const pyb::object& keyframes,
+         const pyb::object& camera, double depth_tolerance, const std::string& match,
+         const std::vector<double>& taus, int threads) {
+        const PointCloud c = map_arg(cloud);
+        const TriangleMesh ref = reference_arg(reference);
+        Trajectory h;
+        const Trajectory kf = trajectory_arg(keyframes, h, "keyframes");
+        pipeline::EvaluateStage es;
+        es.taus = taus;
+        es.depth_tolerance = depth_tolerance;
+        es.pixel_match = metrics::pixel_match_from_string(match);
+        if (es.taus.empty()) throw ParameterError("taus: give at least one");
+        const PinholeCamera cam = camera_arg(camera);
+        const Parallel par = parallel_of(threads);
+        metrics::ProjectiveResult r;
+        {
+          pyb::gil_scoped_release nogil;
+          const auto pref = pipeline::projective_reference(ref, kf, cam, es, par);
+          r = metrics::evaluate_projective(c, pref);
+        }
+        return to_python(nlohmann::ordered_json(r));
+      },
+      "cloud"_a, "reference"_a, "keyframes"_a, "camera"_a, "depth_tolerance"_a = 0.05,
+      "match"_a = "nearest", "taus"_a = std::vector<double>{0.05}, "threads"_a = 0,
+      R"doc(The study's deviation (its Algorithm 1; docs/METRICS.md): projective correspondences of
+a map (in the reference's frame) with the reference seen by the keyframes (camera -> world poses)
+through a pinhole camera (a dict {width, height, fx, fy, cx, cy} or a camera file's path);
+match: "nearest" (per pixel the visible map point nearest in depth) or "every". A
+mesh reference is sampled every min(taus) / 2. Returns a dict as `slampost eval --json`'s
+"study_deviation": correspondences, matched_share, mean_abs / median_abs / rmse /
+deviation_pct as [x, y, z, norm]. The deviation % is over the reference's bounding-box
+diagonal.)doc");
 }
 
 void bind_sweep(pyb::module_& m) {

@@ -421,6 +421,24 @@ class PipelineTest(unittest.TestCase):
         self.assertEqual(c["final"]["per_tau"], summary["final"]["per_tau"])
         np.testing.assert_array_equal(back.points, r.map.points)
 
+    def test_the_studys_deviation_through_the_keyframes_images(self):
+        s = self.sim
+        cam = s.scenario["camera"]
+        cfg = {"octomap": {"enabled": False}, "chain": [{"statistical": {"k": 50, "std": 1.8}}]}
+        r = slampost.process(s.map, s.keyframes, s.groundtruth, s.reference, config=cfg, camera=cam)
+        study = r.summary["final"]["study_deviation"]
+        self.assertGreater(study["correspondences"], len(r.map))
+        self.assertEqual(len(study["deviation_pct"]), 4)
+        direct = slampost.evaluate_projective(r.map, s.reference, r.keyframes, cam, threads=1)
+        self.assertEqual(direct["correspondences"], study["correspondences"])
+        self.assertEqual(direct["mean_abs"], study["mean_abs"])
+        self.assertNotIn("study_deviation",
+                         slampost.process(s.map, s.keyframes, s.groundtruth, s.reference,
+                                          config=cfg).summary["final"])
+        with self.assertRaisesRegex(slampost.ParameterError, "missing 'cy'"):
+            slampost.evaluate_projective(r.map, s.reference, r.keyframes,
+                                         {k: v for k, v in cam.items() if k != "cy"})
+
     def test_config_errors_name_the_key(self):
         s = self.sim
         with self.assertRaises(slampost.ParameterError) as e:

@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 
+#include "median.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/core/random.hpp"
 #include "slampost/search/kdtree.hpp"
@@ -59,18 +60,7 @@ void from_json(const nlohmann::json& j, TauScores& t) {
 
 namespace {
 
-/// The median (the mean of the two middle values for an even count), by selection: the same
-/// value a full sort gives.
-double median_of(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const std::size_t n = v.size();
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(n / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  if (n % 2) return *mid;
-  const double upper = *mid;
-  const double lower = *std::max_element(v.begin(), mid);
-  return 0.5 * (lower + upper);
-}
+using detail::median_of;
 
 double mesh_spacing(const EvalParams& p) {
   return p.mesh_sample_spacing > 0 ? p.mesh_sample_spacing

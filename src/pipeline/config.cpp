@@ -188,7 +188,10 @@ void parse_upsample_section(const Ctx& c, const YAML::Node& u, Config& cfg) {
 }
 
 void parse_evaluate(const Ctx& c, const YAML::Node& e, EvaluateStage& ev) {
-  keys(c, e, "evaluate", {"tau", "crop", "crop_margin"});
+  std::vector<std::string> allowed = {"tau", "crop", "crop_margin"};
+  allowed.insert(allowed.end(), kProjectiveKeys.begin(), kProjectiveKeys.end());
+  keys(c, e, "evaluate", allowed);
+  parse_projective(c, e, ev);
   if (e["tau"]) {
     ev.taus.clear();
     if (e["tau"].IsSequence())
@@ -317,6 +320,72 @@ Config parse_config(std::string_view yaml, std::string_view source) {
   return cfg;
 }
 
+void detail::parse_projective(const Ctx& c, const YAML::Node& e, EvaluateStage& ev) {
+  if (e["projective"]) {
+    const std::string m =
+        choice(c, e["projective"], "evaluate.projective", {"auto", "true", "false"});
+    ev.projective = m == "auto"   ? ProjectiveMode::Auto
+                    : m == "true" ? ProjectiveMode::On
+                                  : ProjectiveMode::Off;
+  }
+  if (e["depth_tolerance"])
+    ev.depth_tolerance = number(c, e["depth_tolerance"], "evaluate.depth_tolerance", 0, 1e6);
+  if (e["pixel_match"])
+    ev.pixel_match = metrics::pixel_match_from_string(
+        choice(c, e["pixel_match"], "evaluate.pixel_match", {"nearest", "every"}));
+}
+
+PinholeCamera parse_camera(std::string_view text, std::string_view source) {
+  Ctx c{std::string(source)};
+  std::string t(text);
+  // OpenCV's YAML 1.0 directive (ORB-SLAM settings files) is not YAML 1.2: made a comment, so
+  // the line numbers stay.
+  if (t.rfind("%YAML:", 0) == 0) t[0] = '#';
+  const YAML::Node root = load(c, t);
+  const char* want = "width, height, fx, fy, cx, cy";
+  if (!root.IsMap()) c.fail(root, std::string("camera: expected a mapping with ") + want);
+  YAML::Node node = root;
+  std::string prefix;
+  if (root["camera"]) {
+    node = root["camera"];
+    if (!node.IsMap()) c.fail(node, std::string("camera: expected a mapping with ") + want);
+  } else if (root["Camera1.fx"]) {
+    prefix = "Camera1.";
+  } else if (root["Camera.fx"]) {
+    prefix = "Camera.";
+  }
+  auto find = [&](const std::string& key) {
+    YAML::Node v = node[prefix + key];
+    // ORB-SLAM3 keeps the image size as Camera.width beside Camera1.fx.
+    if (!v && prefix == "Camera1.") v = node["Camera." + key];
+    if (!v)
+      c.fail(node, "camera: missing '" + prefix + key + "' (a camera file gives " + want +
+                       ", in pixels)");
+    return v;
+  };
+  auto get = [&](const std::string& key, double lo, double hi) {
+    return number(c, find(key), prefix + key, lo, hi);
+  };
+  auto whole = [&](const std::string& key) {
+    const double v = get(key, 16, 10000);
+    if (std::floor(v) != v)
+      c.fail(find(key), "camera: " + key + " must be a whole number of pixels");
+    return static_cast<int>(v);
+  };
+  PinholeCamera cam;
+  cam.width = whole("width");
+  cam.height = whole("height");
+  cam.fx = get("fx", 1e-9, 1e9);
+  cam.fy = get("fy", 1e-9, 1e9);
+  cam.cx = get("cx", -1e9, 1e9);
+  cam.cy = get("cy", -1e9, 1e9);
+  return cam;
+}
+
+PinholeCamera read_camera(const std::filesystem::path& path) {
+  return parse_camera(io::read_file(path), path.string());
+}
+
 Config read_config(const std::filesystem::path& path) {
   return parse_config(io::read_file(path), path.string());
 }
@@ -335,6 +404,8 @@ void validate(const Config& cfg) {
                            std::to_string(t));
   if (!(cfg.evaluate.crop_margin >= 0) || !std::isfinite(cfg.evaluate.crop_margin))
     throw ParameterError(src + "evaluate.crop_margin must be >= 0");
+  if (!(cfg.evaluate.depth_tolerance >= 0) || !std::isfinite(cfg.evaluate.depth_tolerance))
+    throw ParameterError(src + "evaluate.depth_tolerance must be a finite number >= 0");
   const OctomapStage& o = cfg.octomap;
   if (!(o.resolution.value > 0) || !std::isfinite(o.resolution.value))
     throw ParameterError(src + "octomap.resolution must be > 0");

@@ -396,6 +396,14 @@ void evaluate_phase(const Inputs& in, const Config& cfg, const PointCloud& raw,
   std::unique_ptr<octo::OccupancyMap> raw_octree;
   r.raw = figures(raw, cfg, in, kf, path, rc, res, robot, par, nullptr, &raw_octree);
   r.final = figures(r.map, cfg, in, kf, path, rc, res, robot, par, observed, &r.octomap);
+  if (in.reference && in.camera && !kf.empty() && cfg.evaluate.projective != ProjectiveMode::Off) {
+    const metrics::ProjectiveReference pref =
+        projective_reference(*in.reference, kf, *in.camera, cfg.evaluate, par);
+    const std::pair<const PointCloud*, MapFigures*> maps[] = {{&raw, &r.raw}, {&r.map, &r.final}};
+    for (auto [map, f] : maps)
+      if (f->eval)
+        f->projective = metrics::evaluate_projective(*map, pref, f->eval->reference_diagonal);
+  }
   if (r.octomap && robot.type == RobotType::Ground && cfg.robot.grid && !path.empty()) {
     r.grid_params = ground_band(robot, path);
     r.grid_params.inflation = cfg.robot.inflate ? robot.radius : 0.0;
@@ -442,8 +450,31 @@ std::vector<std::string> stage_names(const Inputs& in, const Config& cfg) {
   return v;
 }
 
+metrics::ProjectiveReference projective_reference(const TriangleMesh& reference,
+                                                  const Trajectory& keyframes,
+                                                  const PinholeCamera& camera,
+                                                  const EvaluateStage& evaluate,
+                                                  const Parallel& par, bool medians) {
+  metrics::ProjectiveParams pp;
+  pp.medians = medians;
+  pp.camera = camera;
+  pp.depth_tolerance = evaluate.depth_tolerance;
+  pp.match = evaluate.pixel_match;
+  pp.parallel = par;
+  if (reference.triangles.empty())
+    return metrics::ProjectiveReference(reference.vertices.positions, keyframes, pp);
+  // A mesh: its surface samples at the spacing the completeness uses (EvalParams' default).
+  pp.reference_spacing = *std::min_element(evaluate.taus.begin(), evaluate.taus.end()) / 2;
+  return metrics::ProjectiveReference(
+      metrics::sample_mesh_surface(reference, pp.reference_spacing, 20'000'000), keyframes, pp);
+}
+
 Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progress& progress) {
   validate(cfg);
+  if (cfg.evaluate.projective == ProjectiveMode::On &&
+      (!in.camera || !in.reference || in.keyframes.empty()))
+    throw ParameterError(
+        "evaluate.projective: true needs a camera (--camera), the keyframes and a reference");
   const auto t0 = Clock::now();
   const std::function<void(std::string_view, double)> tick = [&](std::string_view s, double f) {
     if (progress) progress(s, f);
@@ -545,6 +576,7 @@ nlohmann::ordered_json summary_json(const Result& r, const Config& cfg) {
       m["per_tau"] = e.per_tau;
       if (e.has_labels) m["labelled_outliers"] = e.labelled_outliers;
     }
+    if (f.projective) m["study_deviation"] = *f.projective;
     if (cfg.octomap.enabled) {
       const auto& o = f.octomap;
       m["octomap"] = {{"leaves", o.leaves},

@@ -2,8 +2,8 @@
 // Internal to src/pipeline: the YAML forms shared by the pipeline configuration and the sweep
 // (a stage, the align section).
 #include <string>
-#include <utility>
 #include <string_view>
+#include <utility>
 
 #include "slampost/pipeline/pipeline.hpp"
 #include "slampost/pipeline/stage.hpp"
@@ -31,5 +31,11 @@ Stage parse_stage(const Ctx& c, const YAML::Node& item, const std::string& prefi
 
 /// The `align:` section (method, t_max_diff, t_offset) into `a`.
 void parse_align(const Ctx& c, const YAML::Node& n, AlignStage& a);
+
+/// The evaluate keys that the pipeline and the sweep share beyond tau and crop: projective
+/// (auto, true, false), depth_tolerance and pixel_match (nearest, every).
+inline const std::vector<std::string> kProjectiveKeys = {"projective", "depth_tolerance",
+                                                         "pixel_match"};
+void parse_projective(const Ctx& c, const YAML::Node& e, EvaluateStage& ev);
 
 }  // namespace slampost::pipeline::detail

@@ -114,7 +114,9 @@ D.renders.forEach(function (r) {
 // Metrics: raw against final; lower or higher is better as marked.
 var rows = [
   ['points', 'points', 0], ['deviation %', 'deviation_pct', -1], ['accuracy mean', 'accuracy_mean', -1],
-  ['completeness mean', 'completeness_mean', -1], ['Chamfer', 'chamfer', -1]];
+  ['completeness mean', 'completeness_mean', -1], ['Chamfer', 'chamfer', -1],
+  ['study deviation % (projective)', 'study_deviation.deviation_pct.3', -1],
+  ['map points matched (projective)', 'study_deviation.matched_share', 0]];
 var taus = get(S, 'final.per_tau') || [];
 taus.forEach(function (t, i) {
   rows.push(['precision @ ' + num(t.tau), 'per_tau.' + i + '.precision', 1]);
@@ -335,8 +337,10 @@ function table(id, head, rows) {
 }
 document.getElementById('meta').textContent = C.label.length + ' combinations over ' + S.per_dataset.length +
   ' dataset(s) · objective: ' + S.objective + ' · F-score at tau ' + num(S.tau);
-table('best', ['method', 'parameters', 'deviation %', 'F-score', 'Chamfer', 'time s', 'map points', 'datasets'],
-  S.best.map(function (e) { return [e.method, chain(e.chain), e.deviation_pct, e.fscore, e.chamfer, e.seconds, Math.round(e.points), e.datasets]; }));
+var study = S.best.some(function (e) { return e.study_deviation_pct !== undefined; });
+table('best', ['method', 'parameters', 'deviation %', 'F-score', 'Chamfer', 'time s', 'map points', 'datasets'].concat(study ? ['study deviation %'] : []),
+  S.best.map(function (e) { var r = [e.method, chain(e.chain), e.deviation_pct, e.fscore, e.chamfer, e.seconds, Math.round(e.points), e.datasets];
+    return study ? r.concat([e.study_deviation_pct === undefined ? '-' : e.study_deviation_pct]) : r; }));
 table('per-dataset', ['dataset', 'raw points', 'best points', 'raw deviation %', 'best deviation %', 'raw F-score', 'best F-score'],
   S.per_dataset.map(function (p) { return [p.dataset, p.raw_points, p.best_points, p.raw_deviation_pct, p.best_deviation_pct, p.raw_fscore, p.best_fscore]; }));
 table('pareto', ['points', 'parameters', 'deviation %', 'F-score'],

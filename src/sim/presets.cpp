@@ -125,12 +125,8 @@ SimParams preset(std::string_view name) {
 void validate(const SimParams& p) {
   check(!p.obstacles || p.scene_file.empty(),
         "obstacles: only the built-in scenes have them (not a scene file)");
-  const Camera& c = p.camera;
-  check(c.width >= 16 && c.height >= 16 && c.width <= 10000 && c.height <= 10000,
-        "camera size must be 16..10000 pixels");
-  check(c.fx > 0 && c.fy > 0 && std::isfinite(c.fx) && std::isfinite(c.fy),
-        "focal lengths must be > 0");
-  check(std::isfinite(c.cx) && std::isfinite(c.cy), "principal point must be finite");
+  const std::string camera = camera_problem(p.camera);
+  check(camera.empty(), camera.c_str());
   check(p.frame_rate > 0 && p.frame_rate <= 1000, "frame rate must be in (0, 1000] Hz");
   check(p.duration >= 0 && p.duration <= 3600, "duration must be in [0, 3600] s");
   check(p.min_depth > 0 && p.max_depth > p.min_depth && std::isfinite(p.max_depth),

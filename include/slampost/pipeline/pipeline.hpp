@@ -18,6 +18,7 @@
 #include "slampost/core/trajectory.hpp"
 #include "slampost/filters/outlier.hpp"
 #include "slampost/metrics/metrics.hpp"
+#include "slampost/metrics/projective.hpp"
 #include "slampost/octomap/grid.hpp"
 #include "slampost/octomap/occupancy.hpp"
 #include "slampost/pipeline/stage.hpp"
@@ -33,10 +34,17 @@ struct AlignStage {
   double t_offset = 0.0;
 };
 
+/// Whether the study's projective deviation (metrics/projective.hpp) is measured: Auto when a
+/// camera, keyframes and a reference are all known; On: an error when one is missing; Off.
+enum class ProjectiveMode { Auto, On, Off };
+
 struct EvaluateStage {
   std::vector<double> taus = {0.05};  ///< units of the reference (metres after alignment)
   metrics::Crop crop = metrics::Crop::MapBox;
   double crop_margin = 0.1;
+  ProjectiveMode projective = ProjectiveMode::Auto;
+  double depth_tolerance = 0.05;  ///< metrics::ProjectiveParams::depth_tolerance
+  metrics::PixelMatch pixel_match = metrics::PixelMatch::Nearest;  ///< ProjectiveParams::match
 };
 
 struct OctomapStage {
@@ -129,11 +137,20 @@ void replace_upsampler(Config& config, std::string_view type);
 Config parse_config(std::string_view yaml, std::string_view source);
 Config read_config(const std::filesystem::path& path);
 
+/// A pinhole camera from a YAML or JSON file: the keys width, height, fx, fy, cx, cy at the top
+/// or under `camera:` (as in the simulator's scenario.json), or ORB-SLAM's settings keys
+/// (Camera.fx ... Camera.width, or Camera1.fx ... with ORB-SLAM3; a first line "%YAML:1.0" is
+/// skipped). ParameterError naming file:line:column for a missing key or a bad value.
+PinholeCamera parse_camera(std::string_view text, std::string_view source);
+PinholeCamera read_camera(const std::filesystem::path& path);
+
 struct Inputs {
   PointCloud map;                         ///< in the estimate's frame
   Trajectory keyframes;                   ///< in the map's frame (may be empty)
   std::optional<Trajectory> groundtruth;  ///< metric; the map is aligned to it when given
   std::optional<TriangleMesh> reference;  ///< dense surface (cloud or mesh) in the GT frame
+  /// The keyframes' camera: with keyframes and a reference, the study's projective deviation.
+  std::optional<PinholeCamera> camera;
 };
 
 struct StageReport {
@@ -150,6 +167,9 @@ struct StageReport {
 struct MapFigures {
   std::size_t points = 0;
   std::optional<metrics::EvalResult> eval;  ///< with a reference
+  /// With a reference, keyframes and a camera (EvaluateStage::projective); its deviation % is
+  /// normalised by eval's reference diagonal, as eval's deviation %.
+  std::optional<metrics::ProjectiveResult> projective;
   octo::OccupancyStats octomap;
   octo::PlanningFigures planning;
   std::optional<planning::PlanReport> plans;  ///< the planner's check (PlannerStage)
@@ -190,6 +210,15 @@ std::vector<std::string> stage_names(const Inputs& inputs, const Config& config)
 /// Progress of a stage: name and fraction done in [0, 1]; every stage reports 0 when it starts
 /// and 1 when it ends (called from the calling thread).
 using Progress = std::function<void(std::string_view stage, double fraction)>;
+
+/// The reference prepared for the study's projective deviation (metrics/projective.hpp): a cloud's
+/// points, or a mesh's surface samples at min(taus) / 2 (the completeness' spacing), seen by the
+/// keyframes (camera -> world, in the reference's frame). `medians`: ProjectiveParams::medians.
+metrics::ProjectiveReference projective_reference(const TriangleMesh& reference,
+                                                  const Trajectory& keyframes,
+                                                  const PinholeCamera& camera,
+                                                  const EvaluateStage& evaluate,
+                                                  const Parallel& parallel, bool medians = true);
 
 Result run(const Inputs& inputs, const Config& config, const Parallel& parallel = {},
            const Progress& progress = {});

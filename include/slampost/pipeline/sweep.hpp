@@ -16,6 +16,7 @@
 /// The shared primitives give exactly the kept sets of filters::statistical_outlier_removal and
 /// filters::radius_outlier_removal (tested). Everything is deterministic for any thread count.
 /// The library never prints; progress is reported through callbacks.
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -94,8 +95,9 @@ struct DatasetSpec {
   /// named "<preset>+obstacles/seed.../seg...".
   bool obstacles = false;
   std::string map, keyframes, groundtruth,
-      reference;      ///< files (map + optional gt/reference), as written
-  std::string where;  ///< "file:line"
+      reference;       ///< files (map + optional gt/reference), as written
+  std::string camera;  ///< a camera file (pipeline::read_camera), as written; presets know theirs
+  std::string where;   ///< "file:line"
   /// The sweep file's folder (read_sweep_config): relative file names resolve against it, as
   /// written in the file, not against the working directory. Empty: the working directory.
   std::filesystem::path folder;
@@ -138,7 +140,9 @@ struct SweepSlot {
   std::string where;  ///< "file:line"
 };
 
-enum class Objective { FScore, Deviation, Chamfer };
+/// StudyDeviation: the lowest mean projective deviation % (|D|, metrics/projective.hpp); every
+/// dataset needs a camera.
+enum class Objective { FScore, Deviation, Chamfer, StudyDeviation };
 
 struct SweepConfig {
   std::vector<DatasetSpec> datasets;
@@ -203,6 +207,7 @@ struct PreparedDataset {
   PointCloud map;        ///< aligned (ground-truth frame) when a ground truth is given
   Trajectory keyframes;  ///< in the map's frame (may be empty)
   std::optional<TriangleMesh> reference;
+  std::optional<PinholeCamera> camera;  ///< the preset's, or the dataset's camera file
   std::size_t labelled_outliers = 0;
   double seconds = 0.0;
 };
@@ -226,6 +231,11 @@ struct Row {
   bool evaluated = false;  ///< false when the dataset has no reference
   double deviation_pct = 0, accuracy_mean = 0, completeness_mean = 0, chamfer = 0;
   std::vector<metrics::TauScores> per_tau;
+  /// The study's projective deviation % (metrics/projective.hpp) of |D|, Dx, Dy, Dz and the share
+  /// of matched map points, when measured (a camera, keyframes, evaluate.projective not false).
+  bool study = false;
+  std::array<double, 4> study_deviation_pct{};
+  double study_matched_share = 0;
   std::size_t removed_labelled_outliers = 0;
   /// Seconds of the (possibly shared) computations that produced this row: its filters, its
   /// upsamplers (with the clearance applied again after them), its evaluation.
@@ -314,6 +324,8 @@ struct SummaryEntry {
   std::string method;
   std::vector<RowStage> chain;  ///< the combination's choice per slot
   double objective = 0, deviation_pct = 0, fscore = 0, chamfer = 0, seconds = 0, points = 0;
+  /// The mean study deviation % (|D|) over the rows that have it; negative when none has.
+  double study_deviation_pct = -1;
   std::size_t datasets = 0;
 };
 struct SweepSummary {

@@ -18,6 +18,7 @@
 #include <string_view>
 #include <vector>
 
+#include "slampost/core/camera.hpp"
 #include "slampost/core/parallel.hpp"
 #include "slampost/core/point_cloud.hpp"
 #include "slampost/core/trajectory.hpp"
@@ -28,11 +29,8 @@ namespace slampost::sim {
 enum class Sensor { Monocular, Stereo, RGBD };
 std::string_view to_string(Sensor s);
 
-/// Pinhole camera (pixels). Defaults: TUM RGB-D freiburg2 calibration, 640x480.
-struct Camera {
-  int width = 640, height = 480;
-  double fx = 520.9, fy = 521.0, cx = 325.1, cy = 249.7;
-};
+/// Pinhole camera (pixels, core/camera.hpp). Defaults: TUM RGB-D freiburg2 calibration, 640x480.
+using Camera = PinholeCamera;
 
 /// The map scales simulate() accepts: beyond them float map coordinates lose the precision of
 /// the map spacing (or overflow).

@@ -298,8 +298,9 @@ DatasetSpec parse_dataset(const Ctx& c, const YAML::Node& d) {
   DatasetSpec s;
   s.where = c.where(d);
   if (!d.IsMap()) c.fail(d, "datasets: each entry is a mapping (preset: ... or map: ...)");
-  keys(c, d, "datasets[]",
-       {"preset", "seed", "segments", "obstacles", "map", "keyframes", "gt", "reference"});
+  keys(
+      c, d, "datasets[]",
+      {"preset", "seed", "segments", "obstacles", "map", "keyframes", "gt", "reference", "camera"});
   if (d["preset"]) {
     std::vector<std::string> names = sim::preset_names();
     s.preset = choice(c, d["preset"], "datasets.preset", names);
@@ -330,13 +331,16 @@ DatasetSpec parse_dataset(const Ctx& c, const YAML::Node& d) {
         c.fail(g, "datasets.segments: expected a value, a list or {from, to, step}");
       }
     }
-    for (const char* k : {"map", "keyframes", "gt", "reference"})
-      if (d[k]) c.fail(d[k], std::string("datasets: '") + k + "' cannot be used with 'preset'");
+    for (const char* k : {"map", "keyframes", "gt", "reference", "camera"})
+      if (d[k])
+        c.fail(d[k], std::string("datasets: '") + k + "' cannot be used with 'preset'" +
+                         (std::string(k) == "camera" ? " (a preset knows its camera)" : ""));
   } else if (d["map"]) {
     s.map = scalar(c, d["map"], "datasets.map");
     if (d["keyframes"]) s.keyframes = scalar(c, d["keyframes"], "datasets.keyframes");
     if (d["gt"]) s.groundtruth = scalar(c, d["gt"], "datasets.gt");
     if (d["reference"]) s.reference = scalar(c, d["reference"], "datasets.reference");
+    if (d["camera"]) s.camera = scalar(c, d["camera"], "datasets.camera");
     if (!s.groundtruth.empty() && s.keyframes.empty())
       c.fail(d["gt"], "datasets: 'gt' needs 'keyframes' (the alignment uses them)");
     for (const char* k : {"seed", "segments", "obstacles"})
@@ -348,7 +352,10 @@ DatasetSpec parse_dataset(const Ctx& c, const YAML::Node& d) {
 }
 
 void parse_evaluate(const Ctx& c, const YAML::Node& e, EvaluateStage& ev) {
-  keys(c, e, "evaluate", {"tau", "crop", "crop_margin"});
+  std::vector<std::string> allowed = {"tau", "crop", "crop_margin"};
+  allowed.insert(allowed.end(), kProjectiveKeys.begin(), kProjectiveKeys.end());
+  keys(c, e, "evaluate", allowed);
+  parse_projective(c, e, ev);
   if (e["tau"]) {
     ev.taus.clear();
     const ParamSpec tau = [] {
@@ -403,10 +410,15 @@ SweepConfig parse_sweep_config(std::string_view yaml, std::string_view source) {
   if (const YAML::Node e = root["evaluate"]) parse_evaluate(c, e, cfg.evaluate);
   if (const YAML::Node a = root["align"]) parse_align(c, a, cfg.align);  // as the pipeline's
   if (const YAML::Node o = root["objective"]) {
-    const std::string s = choice(c, o, "objective", {"fscore", "deviation", "chamfer"});
+    const std::string s =
+        choice(c, o, "objective", {"fscore", "deviation", "chamfer", "study-deviation"});
     cfg.objective = s == "fscore"      ? Objective::FScore
                     : s == "deviation" ? Objective::Deviation
-                                       : Objective::Chamfer;
+                    : s == "chamfer"   ? Objective::Chamfer
+                                       : Objective::StudyDeviation;
+    if (cfg.objective == Objective::StudyDeviation &&
+        cfg.evaluate.projective == ProjectiveMode::Off)
+      c.fail(o, "objective: study-deviation needs evaluate.projective (it is false)");
   }
   double total = 0;
   for (const auto& d : cfg.datasets) total += static_cast<double>(d.segments.size());
@@ -433,6 +445,7 @@ std::string config_fingerprint(const SweepConfig& cfg) {
       << d.groundtruth << ' ' << d.reference << " :";
     for (auto g : d.segments) s << ' ' << g;
     if (d.obstacles) s << " obstacles";  // absent before: older logs keep their fingerprint
+    if (!d.camera.empty()) s << " camera " << d.camera;
     s << '\n';
   }
   for (const auto& slot : cfg.chain) {
@@ -457,8 +470,14 @@ std::string config_fingerprint(const SweepConfig& cfg) {
   }
   s << "evaluate";
   for (double t : cfg.evaluate.taus) s << ' ' << num(t);
-  s << " crop " << static_cast<int>(cfg.evaluate.crop) << ' ' << num(cfg.evaluate.crop_margin)
-    << '\n';
+  s << " crop " << static_cast<int>(cfg.evaluate.crop) << ' ' << num(cfg.evaluate.crop_margin);
+  // The study's projective deviation (added later): logs written before it resume with
+  // `projective: false`, which keeps their fingerprint.
+  if (cfg.evaluate.projective != ProjectiveMode::Off)
+    s << " projective " << static_cast<int>(cfg.evaluate.projective) << ' '
+      << num(cfg.evaluate.depth_tolerance)
+      << (cfg.evaluate.pixel_match == metrics::PixelMatch::Every ? " every" : "");
+  s << '\n';
   s << "align " << align::to_string(cfg.align.method) << ' ' << num(cfg.align.t_max_diff) << ' '
     << num(cfg.align.t_offset) << '\n';
   return s.str();

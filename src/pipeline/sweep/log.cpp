@@ -37,6 +37,10 @@ std::string row_to_json(const Row& r) {
   j["completeness_mean"] = r.completeness_mean;
   j["chamfer"] = r.chamfer;
   j["per_tau"] = r.per_tau;
+  if (r.study) {  // absent in rows without it (and in logs written before it)
+    j["study_deviation_pct"] = r.study_deviation_pct;
+    j["study_matched_share"] = r.study_matched_share;
+  }
   j["removed_labelled_outliers"] = r.removed_labelled_outliers;
   j["seconds_filter"] = r.seconds_filter;
   j["seconds_upsample"] = r.seconds_upsample;
@@ -73,6 +77,11 @@ Row row_from_json(std::string_view line) {
     r.completeness_mean = j.at("completeness_mean").get<double>();
     r.chamfer = j.at("chamfer").get<double>();
     r.per_tau = j.at("per_tau").get<std::vector<metrics::TauScores>>();
+    if (j.contains("study_deviation_pct")) {
+      r.study = true;
+      r.study_deviation_pct = j.at("study_deviation_pct").get<std::array<double, 4>>();
+      r.study_matched_share = j.at("study_matched_share").get<double>();
+    }
     r.removed_labelled_outliers = count_at(j, "removed_labelled_outliers");
     r.seconds_filter = j.at("seconds_filter").get<double>();
     r.seconds_upsample = j.at("seconds_upsample").get<double>();
@@ -221,7 +230,14 @@ std::string rows_csv(const std::vector<Row>& rows, const SweepConfig& config) {
     const std::string n = num(t);
     s += ",precision@" + n + ",recall@" + n + ",fscore@" + n;
   }
-  s += ",removed_labelled_outliers,seconds_filter,seconds_upsample,seconds_eval\n";
+  s += ",removed_labelled_outliers,seconds_filter,seconds_upsample,seconds_eval";
+  // The study's projective deviation, last (the columns before keep their places), when a row
+  // has it.
+  const bool study = std::any_of(rows.begin(), rows.end(), [](const Row& r) { return r.study; });
+  if (study)
+    s += ",study_deviation_pct,study_deviation_x_pct,study_deviation_y_pct,study_deviation_z_pct,"
+         "study_matched_share";
+  s += "\n";
   char b[64];
   auto g = [&](double v) {
     std::snprintf(b, sizeof b, ",%.9g", v);
@@ -257,6 +273,14 @@ std::string rows_csv(const std::vector<Row>& rows, const SweepConfig& config) {
     s += ',';
     s += std::to_string(r.removed_labelled_outliers);
     for (double v : {r.seconds_filter, r.seconds_upsample, r.seconds_eval}) g(v);
+    if (study) {
+      if (r.study) {
+        for (double v : r.study_deviation_pct) g(v);
+        g(r.study_matched_share);
+      } else {
+        s += ",,,,,";
+      }
+    }
     s += "\n";
   }
   return s;

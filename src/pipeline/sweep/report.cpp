@@ -17,6 +17,8 @@ namespace {
 struct Agg {
   std::size_t p = 0, n = 0;  ///< p: the combination within a dataset
   double dev = 0, fs = 0, ch = 0, sec = 0, pts = 0;
+  std::size_t ns = 0;  ///< rows with the study's projective deviation
+  double study = 0;
 };
 }  // namespace
 
@@ -29,7 +31,9 @@ SweepSummary summarize(const std::vector<Row>& table, const SweepPlan& plan,
   s.tau = cfg.evaluate.taus.empty() ? 0 : cfg.evaluate.taus[0];
   s.objective = cfg.objective == Objective::FScore ? "highest mean F-score at tau " + num(s.tau)
                 : cfg.objective == Objective::Deviation ? "lowest mean deviation %"
-                                                        : "lowest mean Chamfer distance";
+                : cfg.objective == Objective::Chamfer
+                    ? "lowest mean Chamfer distance"
+                    : "lowest mean study deviation % (projective correspondences)";
   std::vector<Agg> agg(P);
   for (std::size_t p = 0; p < P; ++p) agg[p].p = p;
   for (const Row& r : table) {
@@ -41,6 +45,7 @@ SweepSummary summarize(const std::vector<Row>& table, const SweepPlan& plan,
     a.ch += r.chamfer;
     a.sec += r.seconds_filter + r.seconds_upsample;
     a.pts += static_cast<double>(r.points);
+    if (r.study) ++a.ns, a.study += r.study_deviation_pct[0];
   }
   auto choice = [&](std::size_t p, std::size_t slot) -> const SweepChoice& {
     return cfg.chain[slot].choices[plan.choice_of(p, slot)];
@@ -49,7 +54,8 @@ SweepSummary summarize(const std::vector<Row>& table, const SweepPlan& plan,
     const double n = static_cast<double>(a.n);
     return cfg.objective == Objective::FScore      ? a.fs / n
            : cfg.objective == Objective::Deviation ? -a.dev / n
-                                                   : -a.ch / n;
+           : cfg.objective == Objective::Chamfer   ? -a.ch / n
+                                                   : -a.study / static_cast<double>(a.ns);
   };
   auto entry = [&](const std::string& method, const Agg& a) {
     SummaryEntry e;
@@ -64,13 +70,16 @@ SweepSummary summarize(const std::vector<Row>& table, const SweepPlan& plan,
     e.chamfer = a.ch / n;
     e.seconds = a.sec / n;
     e.points = a.pts / n;
+    if (a.ns) e.study_deviation_pct = a.study / static_cast<double>(a.ns);
     e.datasets = a.n;
     return e;
   };
   auto best_of = [&](auto pred) -> const Agg* {
     const Agg* b = nullptr;
     for (const Agg& a : agg)
-      if (a.n > 0 && pred(a) && (!b || objective(a) > objective(*b))) b = &a;
+      if (a.n > 0 && (cfg.objective != Objective::StudyDeviation || a.ns == a.n) && pred(a) &&
+          (!b || objective(a) > objective(*b)))
+        b = &a;
     return b;
   };
   auto none_from = [&](std::size_t p, std::size_t slot) {
@@ -155,13 +164,20 @@ std::string summary_markdown(const SweepSummary& s) {
     return p.empty() ? std::string("-") : p;
   };
   t += "Objective: " + s.objective + ".\n\n";
+  const bool study = std::any_of(s.best.begin(), s.best.end(),
+                                 [](const SummaryEntry& e) { return e.study_deviation_pct >= 0; });
   t += "| algorithm | parameters | deviation % | time s | map points | F-score@" + num(s.tau) +
-       " |\n";
-  t += "|---|---|---|---|---|---|\n";
+       (study ? " | study deviation % |\n" : " |\n");
+  t += study ? "|---|---|---|---|---|---|---|\n" : "|---|---|---|---|---|---|\n";
   for (const auto& e : s.best) {
-    std::snprintf(b, sizeof b, "| %s | %s | %.3f | %.2f | %.0f | %.3f |\n", e.method.c_str(),
+    std::snprintf(b, sizeof b, "| %s | %s | %.3f | %.2f | %.0f | %.3f |", e.method.c_str(),
                   params(e).c_str(), e.deviation_pct, e.seconds, e.points, e.fscore);
     t += b;
+    if (study) {
+      std::snprintf(b, sizeof b, " %.3f |", e.study_deviation_pct);
+      t += e.study_deviation_pct >= 0 ? std::string(b) : std::string(" - |");
+    }
+    t += "\n";
   }
   t += "\nPareto front (deviation % vs map points):\n\n| map points | deviation % | F-score | "
        "parameters |\n|---|---|---|---|\n";
@@ -199,11 +215,13 @@ std::string summary_json(const SweepSummary& s) {
   auto e = [](const SummaryEntry& x) {
     nlohmann::ordered_json chain = nlohmann::ordered_json::array();
     for (const auto& c : x.chain) chain.push_back({{"method", c.method}, {"params", c.params}});
-    return nlohmann::ordered_json{{"method", x.method},       {"chain", chain},
-                                  {"objective", x.objective}, {"deviation_pct", x.deviation_pct},
-                                  {"fscore", x.fscore},       {"chamfer", x.chamfer},
-                                  {"seconds", x.seconds},     {"points", x.points},
-                                  {"datasets", x.datasets}};
+    nlohmann::ordered_json o{{"method", x.method},       {"chain", chain},
+                             {"objective", x.objective}, {"deviation_pct", x.deviation_pct},
+                             {"fscore", x.fscore},       {"chamfer", x.chamfer},
+                             {"seconds", x.seconds},     {"points", x.points},
+                             {"datasets", x.datasets}};
+    if (x.study_deviation_pct >= 0) o["study_deviation_pct"] = x.study_deviation_pct;
+    return o;
   };
   j["best"] = nlohmann::ordered_json::array();
   for (const auto& x : s.best) j["best"].push_back(e(x));

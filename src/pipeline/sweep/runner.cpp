@@ -35,6 +35,7 @@ PreparedDataset prepare_dataset(const SweepPlan& plan, std::size_t dataset, cons
     p.segment = di.segment;
     p.obstacles = spec.obstacles;
     sim::SimResult r = sim::simulate(p, par);
+    in.camera = r.params.camera;
     in.map = std::move(r.map);
     in.keyframes = std::move(r.keyframes);
     in.groundtruth = std::move(r.groundtruth);
@@ -50,7 +51,14 @@ PreparedDataset prepare_dataset(const SweepPlan& plan, std::size_t dataset, cons
       in.groundtruth = io::read_trajectory(spec.path_of(spec.groundtruth)).trajectory;
     if (!spec.reference.empty())
       in.reference = io::read_mesh(spec.path_of(spec.reference), ro).mesh;
+    if (!spec.camera.empty()) in.camera = read_camera(spec.path_of(spec.camera));
   }
+  const EvaluateStage& ev = plan.config.evaluate;
+  if ((ev.projective == ProjectiveMode::On || plan.config.objective == Objective::StudyDeviation) &&
+      (!in.camera || !in.reference || in.keyframes.empty()))
+    throw ParameterError(spec.where + ": dataset " + di.name +
+                         ": the study's projective deviation needs a camera (datasets.camera), the "
+                         "keyframes and a reference");
   PreparedDataset out;
   out.name = di.name;
   // The pipeline's alignment (no stages, no evaluation, no OctoMap).
@@ -64,6 +72,7 @@ PreparedDataset prepare_dataset(const SweepPlan& plan, std::size_t dataset, cons
   out.map = std::move(r.map);
   out.keyframes = std::move(r.keyframes);
   out.reference = std::move(ref);
+  if (ev.projective != ProjectiveMode::Off) out.camera = in.camera;
   out.labelled_outliers = r.labelled_outliers;
   out.seconds = since(t0);
   return out;
@@ -92,6 +101,9 @@ struct EvalSummary {
   bool evaluated = false;
   double deviation_pct = 0, accuracy_mean = 0, completeness_mean = 0, chamfer = 0;
   std::vector<metrics::TauScores> per_tau;
+  bool study = false;
+  std::array<double, 4> study_deviation_pct{};  ///< |D|, Dx, Dy, Dz
+  double study_matched_share = 0;
   double seconds = 0;
 };
 
@@ -151,6 +163,8 @@ struct SweepRunner::DatasetState {
   std::map<std::pair<std::size_t, std::size_t>, std::vector<Applied>> expansions;  ///< (node, slot)
   std::map<std::pair<std::uint64_t, std::size_t>, EvalSummary> evals;  ///< by output cloud
   std::optional<metrics::Reference> reference;  ///< the reference's search structure, once
+  /// The reference's depth images for the study's projective deviation, once (with a camera).
+  std::optional<metrics::ProjectiveReference> projective;
 };
 
 /// One unit's walk over the chain.
@@ -216,6 +230,9 @@ struct SweepRunner::UnitRun {
     r.completeness_mean = o.eval.completeness_mean;
     r.chamfer = o.eval.chamfer;
     r.per_tau = o.eval.per_tau;
+    r.study = o.eval.study;
+    r.study_deviation_pct = o.eval.study_deviation_pct;
+    r.study_matched_share = o.eval.study_matched_share;
     r.removed_labelled_outliers = o.labelled_removed;
     r.seconds_filter = pre_f + o.sec_filter;
     r.seconds_upsample = pre_u + o.sec_upsample;
@@ -246,6 +263,18 @@ struct SweepRunner::UnitRun {
     s.completeness_mean = e.completeness_mean;
     s.chamfer = e.chamfer;
     s.per_tau = e.per_tau;
+    if (S.data.camera && !S.data.keyframes.empty()) {
+      if (!S.projective)
+        S.projective.emplace(projective_reference(*S.data.reference, S.data.keyframes,
+                                                  *S.data.camera, cfg.evaluate, R.par_,
+                                                  /*medians=*/false));
+      const metrics::ProjectiveResult p =
+          metrics::evaluate_projective(out, *S.projective, e.reference_diagonal);
+      s.study = true;
+      s.study_deviation_pct = {p.deviation_pct[3], p.deviation_pct[0], p.deviation_pct[1],
+                               p.deviation_pct[2]};
+      s.study_matched_share = p.matched_share;
+    }
     s.seconds = since(te);
     ++R.counts_.evaluations;
     R.counts_.seconds_eval += s.seconds;
