@@ -226,6 +226,8 @@ ProjectiveReference::ProjectiveReference(const std::vector<Eigen::Vector3f>& ref
   check(params.reference_spacing >= 0 && std::isfinite(params.reference_spacing),
         "reference_spacing must be a finite number >= 0 (0: the reference's median spacing)");
   if (reference.empty()) throw InputError("projective correspondences: the reference is empty");
+  if (reference.size() > UINT32_MAX)
+    throw ParameterError("projective correspondences: more than 2^32 reference points");
   if (keyframes.empty())
     throw InputError("projective correspondences need the keyframe poses (none given)");
   Impl& I = *impl_;
@@ -420,6 +422,8 @@ ProjectiveResult evaluate_projective(const PointCloud& map, const ProjectiveRefe
                                      double diagonal) {
   const auto t0 = std::chrono::steady_clock::now();
   const ProjectiveReference::Impl& I = *reference.impl_;
+  if (map.size() > UINT32_MAX)
+    throw ParameterError("projective correspondences: more than 2^32 map points");
   ProjectiveResult r;
   r.keyframes = I.centre.size();
   r.match = I.params.match;
