@@ -2,7 +2,9 @@
 // answers, a brute-force pixel-by-pixel oracle, thread counts and the depth-image cache.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -117,8 +119,8 @@ TEST(Projective, HiddenPointsAndPixelsWithoutTruthGiveNoCorrespondence) {
   for (int j = 10; j < 470; j += 20)
     for (int i = 10; i < 630; i += 20) map.positions.push_back(ground_truth_of_pixel(i, j));
   const auto rh = evaluate_projective(map, ref_half);
-  // Columns up to the image centre see y >= 0 (the disc's reach, 1.5 spacings = 1.5 pixels at
-  // this depth, adds none of the sampled columns).
+  // Columns up to the image centre see y >= 0 (the disc's reach, 3 spacings = 3 pixels at this
+  // depth, adds none of the sampled columns).
   std::size_t left = 0;
   for (int j = 10; j < 470; j += 20)
     for (int i = 10; i < 630; i += 20) left += ground_truth_of_pixel(i, j).y() >= 0 ? 1 : 0;
@@ -134,9 +136,37 @@ TEST(Projective, HiddenPointsAndPixelsWithoutTruthGiveNoCorrespondence) {
 
 namespace {
 
+// Tangent planes: the least-variance direction of each point and its 11 nearest others (brute
+// force, nearest first, ties by index, as the kd-tree gives them), in float as the library keeps
+// them.
+std::vector<Eigen::Vector3d> brute_normals(const std::vector<Eigen::Vector3f>& ref) {
+  std::vector<Eigen::Vector3d> normals(ref.size(), Eigen::Vector3d::Zero());
+  std::vector<std::pair<float, std::size_t>> d;
+  for (std::size_t a = 0; a < ref.size(); ++a) {
+    d.clear();
+    for (std::size_t b = 0; b < ref.size(); ++b)
+      if (b != a) d.emplace_back((ref[a] - ref[b]).squaredNorm(), b);
+    std::partial_sort(d.begin(), d.begin() + 11, d.end());
+    d.resize(11);
+    Eigen::Vector3d mean = ref[a].cast<double>();
+    for (const auto& e : d) mean += ref[e.second].cast<double>();
+    mean /= 12.0;
+    Eigen::Matrix3d cov =
+        (ref[a].cast<double>() - mean) * (ref[a].cast<double>() - mean).transpose();
+    for (const auto& e : d) {
+      const Eigen::Vector3d x = ref[e.second].cast<double>() - mean;
+      cov += x * x.transpose();
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+    if (es.eigenvalues()(1) > 0) normals[a] = es.eigenvectors().col(0).cast<float>().cast<double>();
+  }
+  return normals;
+}
+
 // The oracle: pixel by pixel, every reference point and every map point tried (the library
 // goes point by point).
 metrics::ProjectiveResult brute_force(const std::vector<Eigen::Vector3f>& ref,
+                                      const std::vector<Eigen::Vector3d>& normals,
                                       const PointCloud& map, const Trajectory& kf,
                                       const ProjectiveParams& p, double spacing) {
   const PinholeCamera& c = p.camera;
@@ -149,15 +179,25 @@ metrics::ProjectiveResult brute_force(const std::vector<Eigen::Vector3f>& ref,
     for (int j = 0; j < c.height; ++j)
       for (int i = 0; i < c.width; ++i) {
         float depth = std::numeric_limits<float>::infinity();
-        for (const auto& q : ref) {
-          const Eigen::Vector3d pc = R.transpose() * (q.cast<double>() - C);
+        const Eigen::Vector3d ray((i + 0.5 - c.cx) / c.fx, (j + 0.5 - c.cy) / c.fy, 1.0);
+        for (std::size_t r = 0; r < ref.size(); ++r) {
+          const Eigen::Vector3d pc = R.transpose() * (ref[r].cast<double>() - C);
           if (!(pc.z() > 0)) continue;
           const double u = c.fx * pc.x() / pc.z() + c.cx, v = c.fy * pc.y() / pc.z() + c.cy;
-          const double ru = std::min(c.fx * rho / pc.z(), 64.0),
-                       rv = std::min(c.fy * rho / pc.z(), 64.0);
-          const double du = (i + 0.5 - u) / ru, dv = (j + 0.5 - v) / rv;
-          const bool own = std::floor(u) == i && std::floor(v) == j;
-          if (own || du * du + dv * dv <= 1) depth = std::min(depth, static_cast<float>(pc.z()));
+          // The ray meets the disc on the point's tangent plane (its normal from the oracle's
+          // own neighbours), or, in the pixel the point falls in, the point's own depth.
+          const Eigen::Vector3d nc = R.transpose() * normals[r];
+          const double nr = nc.dot(ray);
+          double t = -1;
+          if (std::abs(nr) > 1e-12) {
+            t = nc.dot(pc) / nr;
+            if (!(t > 0) || (t * ray - pc).squaredNorm() > rho * rho) t = -1;
+          }
+          const bool own = u >= 0 && v >= 0 && std::floor(u) == i && std::floor(v) == j;
+          if (t > 0)
+            depth = std::min(depth, static_cast<float>(t));
+          else if (own)
+            depth = std::min(depth, static_cast<float>(pc.z()));
         }
         if (!(depth < std::numeric_limits<float>::infinity())) continue;
         std::size_t best = SIZE_MAX;
@@ -178,7 +218,6 @@ metrics::ProjectiveResult brute_force(const std::vector<Eigen::Vector3f>& ref,
         }
         if (best == SIZE_MAX) continue;
         if (p.match == metrics::PixelMatch::Nearest) all = {best};
-        const Eigen::Vector3d ray((i + 0.5 - c.cx) / c.fx, (j + 0.5 - c.cy) / c.fy, 1.0);
         for (std::size_t m : all) {
           const Eigen::Vector3d d =
               C + R * (static_cast<double>(depth) * ray) - map.positions[m].cast<double>();
@@ -250,13 +289,14 @@ TEST(Projective, MatchesAPixelByPixelBruteForce) {
   p.camera.cx = 20;
   p.camera.cy = 15;
   p.depth_tolerance = 0.05;
+  const std::vector<Eigen::Vector3d> normals = brute_normals(s.ref);
   for (auto match : {metrics::PixelMatch::Nearest, metrics::PixelMatch::Every})
     for (double splat : {0.5, 1.5, 4.0}) {
       p.splat_radius = splat;
       p.match = match;
       const ProjectiveReference ref(s.ref, s.kf, p);
       const auto r = evaluate_projective(s.map, ref);
-      const auto b = brute_force(s.ref, s.map, s.kf, p, ref.spacing());
+      const auto b = brute_force(s.ref, normals, s.map, s.kf, p, ref.spacing());
       const std::string what = std::string(to_string(match)) + ", splat " + std::to_string(splat);
       ASSERT_GT(b.correspondences, 100u) << what;
       EXPECT_EQ(r.correspondences, b.correspondences) << what;

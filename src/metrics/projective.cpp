@@ -1,6 +1,7 @@
 // The study's projective correspondences (metrics/projective.hpp, docs/METRICS.md).
 #include "slampost/metrics/projective.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <atomic>
@@ -13,6 +14,7 @@
 #include "median.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/core/memory.hpp"
+#include "slampost/search/kdtree.hpp"
 #include "slampost/search/spacing.hpp"
 
 namespace slampost::metrics {
@@ -140,6 +142,36 @@ void tile_maxima(const float* depth, int W, int H, std::vector<float>& out) {
   }
 }
 
+/// Each point's tangent plane normal: the least-variance direction of it and its 11 nearest
+/// other points (unit; zero when they span no plane).
+std::vector<Eigen::Vector3f> plane_normals(const std::vector<Eigen::Vector3f>& pts,
+                                           const Parallel& par) {
+  std::vector<Eigen::Vector3f> normals(pts.size(), Eigen::Vector3f::Zero());
+  if (pts.size() < 3) return normals;
+  PointCloud cloud;
+  cloud.positions = pts;
+  const search::KdTree tree(cloud);
+  const search::KnnResult nn =
+      search::knn_self(tree, std::min<std::size_t>(11, pts.size() - 1), {true, par});
+  par.for_range(pts.size(), 1024, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      const auto row = nn.row_indices(i);
+      V3 mean = pts[i].cast<double>();
+      for (auto j : row) mean += pts[j].cast<double>();
+      mean /= static_cast<double>(row.size() + 1);
+      Eigen::Matrix3d cov =
+          (pts[i].cast<double>() - mean) * (pts[i].cast<double>() - mean).transpose();
+      for (auto j : row) {
+        const V3 d = pts[j].cast<double>() - mean;
+        cov += d * d.transpose();
+      }
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+      if (es.eigenvalues()(1) > 0) normals[i] = es.eigenvectors().col(0).cast<float>();
+    }
+  });
+  return normals;
+}
+
 }  // namespace
 
 struct ProjectiveReference::Impl {
@@ -154,6 +186,7 @@ struct ProjectiveReference::Impl {
   const float* image(std::size_t k) const { return cache.data() + k * pixels(); }
   std::vector<std::vector<float>> tiles;  ///< tile_maxima of each cached image
   MapCells cells;                         ///< the reference points, binned
+  std::vector<Eigen::Vector3f> normals;   ///< of the reference points, in cells.pts order
 
   std::size_t pixels() const {
     return static_cast<std::size_t>(params.camera.width) *
@@ -174,42 +207,100 @@ struct ProjectiveReference::Impl {
       for (const V3& pl : planes) outside = outside || pl.dot(cc) < -(cells.radius + radius);
       if (outside) continue;
       for (std::uint32_t o = cells.start[cell]; o < cells.start[cell + 1]; ++o)
-        splat_point(cells.pts[o], Rt, c, depth);
+        splat_point(cells.pts[o], normals[o], Rt, c, depth);
     }
   }
 
-  /// One reference point's disc into the depth image.
-  void splat_point(const Eigen::Vector3f& q, const Eigen::Matrix3d& Rt, const V3& c,
-                   float* depth) const {
+  /// One reference point's disc into the depth image: the disc of `radius` about q on its
+  /// tangent plane (normal n). A pixel gets the depth where its centre's ray meets the disc; the
+  /// pixel q falls in gets q's own depth.
+  void splat_point(const Eigen::Vector3f& q, const Eigen::Vector3f& n, const Eigen::Matrix3d& Rt,
+                   const V3& c, float* depth) const {
     const PinholeCamera& cam = params.camera;
     const int W = cam.width, H = cam.height;
     const V3 pc = Rt * (q.cast<double>() - c);
     const double z = pc.z();
     if (!(z > 0)) return;
     const double u = cam.fx * pc.x() / z + cam.cx, v = cam.fy * pc.y() / z + cam.cy;
-    const double ru = std::min(cam.fx * radius / z, kMaxSplatPixels);
-    const double rv = std::min(cam.fy * radius / z, kMaxSplatPixels);
+    // The disc's image lies within ru, rv of (u, v): a point pc + d of it (|d| <= radius) is
+    // d_x z - pc_x d_z over its depth (>= z - radius) times z away along u, so at most
+    // fx radius (1 + |pc_x| / z) / (z - radius).
+    const double zn = z - radius;
+    const double ru =
+        zn > 0 ? std::min(cam.fx * radius * (1 + std::abs(pc.x()) / z) / zn, kMaxSplatPixels)
+               : kMaxSplatPixels;
+    const double rv =
+        zn > 0 ? std::min(cam.fy * radius * (1 + std::abs(pc.y()) / z) / zn, kMaxSplatPixels)
+               : kMaxSplatPixels;
     // Also false for a NaN or a far-off projection (z near 0).
     if (!(u + ru >= 0 && u - ru < W && v + rv >= 0 && v - rv < H)) return;
-    const float zf = static_cast<float>(z);
+    const V3 nc = Rt * n.cast<double>();
+    const double np = nc.dot(pc), r2 = radius * radius;
+    // Where pixel (i, j)'s ray meets the disc, or a negative depth when it misses it.
+    auto hit = [&](int i, int j) {
+      const V3 ray((i + 0.5 - cam.cx) / cam.fx, (j + 0.5 - cam.cy) / cam.fy, 1.0);
+      const double nr = nc.dot(ray);
+      if (!(std::abs(nr) > 1e-12)) return -1.0;  // along the plane (or no normal)
+      const double t = np / nr;
+      return t > 0 && (t * ray - pc).squaredNorm() <= r2 ? t : -1.0;
+    };
     if (u >= 0 && u < W && v >= 0 && v < H) {
-      float& d = depth[static_cast<std::size_t>(v) * W + static_cast<std::size_t>(u)];
-      d = std::min(d, zf);
+      const int i = static_cast<int>(u), j = static_cast<int>(v);
+      const double t = hit(i, j);
+      float& d = depth[static_cast<std::size_t>(j) * W + static_cast<std::size_t>(i)];
+      d = std::min(d, static_cast<float>(t > 0 ? t : z));
     }
-    // Pixels whose centre (i + 0.5, j + 0.5) lies in the disc's ellipse in the image.
     const int i0 = std::max(0, static_cast<int>(std::ceil(u - ru - 0.5)));
     const int i1 = std::min(W - 1, static_cast<int>(std::floor(u + ru - 0.5)));
     const int j0 = std::max(0, static_cast<int>(std::ceil(v - rv - 0.5)));
     const int j1 = std::min(H - 1, static_cast<int>(std::floor(v + rv - 0.5)));
+    const double nn = nc.squaredNorm();
     for (int j = j0; j <= j1; ++j) {
-      const double dv = (j + 0.5 - v) / rv, dv2 = dv * dv;
-      if (dv2 > 1) continue;
       float* row = depth + static_cast<std::size_t>(j) * W;
-      for (int i = i0; i <= i1; ++i) {
-        const double du = (i + 0.5 - u) / ru;
-        if (du * du + dv2 <= 1) row[i] = std::min(row[i], zf);
+      int a = i0, b = i1;
+      // A unit normal: the disc's chord on this row, [lo, hi] in u. Pixel centres well inside
+      // it meet the disc (only the depth is computed, as hit() computes it); the rest are tested.
+      double lo = 1, hi = 0;
+      if (nn > 0.5) row_span(nc, pc, j, a, b, lo, hi);
+      const double ry = (j + 0.5 - cam.cy) / cam.fy;
+      for (int i = a; i <= b; ++i) {
+        const double cu = i + 0.5;
+        double t;
+        if (cu > lo + 0.01 && cu < hi - 0.01) {
+          const V3 ray((cu - cam.cx) / cam.fx, ry, 1.0);
+          const double nr = nc.dot(ray);
+          t = std::abs(nr) > 1e-12 ? np / nr : -1.0;
+        } else {
+          t = hit(i, j);  // the ray t (rx, ry, 1) meets n . x = n . pc at depth t
+        }
+        if (t > 0) row[i] = std::min(row[i], static_cast<float>(t));
       }
     }
+  }
+
+  /// Narrows [a, b] to the columns (and one more on either side) whose ray on row j can meet the
+  /// disc of `radius` about pc with unit normal nc: the disc's plane and the plane of the row's
+  /// rays meet in a line L; the disc's chord on L projects to [lo, hi] in u. Leaves [a, b] (and
+  /// lo > hi) when the chord reaches behind the camera; empties it when L misses the disc.
+  void row_span(const V3& nc, const V3& pc, int j, int& a, int& b, double& lo, double& hi) const {
+    const PinholeCamera& cam = params.camera;
+    const V3 m(0, cam.fy, cam.cy - (j + 0.5));  // the row's plane through the centre: m . x = 0
+    const V3 mt = m - m.dot(nc) * nc;           // in the disc's plane, across L
+    const double mt2 = mt.squaredNorm();
+    if (!(mt2 > 1e-24)) return;  // the disc's plane is the row's plane
+    const double mp = m.dot(pc), h2 = mp * mp / mt2;
+    if (h2 > radius * radius) {  // L passes farther than the radius from pc
+      a = 1, b = 0;
+      return;
+    }
+    const V3 foot = pc - (mp / mt2) * mt;
+    const V3 d = nc.cross(mt).normalized() * std::sqrt(radius * radius - h2);
+    const V3 e0 = foot - d, e1 = foot + d;
+    if (!(e0.z() > 0 && e1.z() > 0)) return;
+    const double u0 = cam.fx * e0.x() / e0.z() + cam.cx, u1 = cam.fx * e1.x() / e1.z() + cam.cx;
+    lo = std::min(u0, u1), hi = std::max(u0, u1);
+    a = std::max(a, static_cast<int>(std::floor(lo - 0.5)));
+    b = std::min(b, static_cast<int>(std::ceil(hi - 0.5)));
   }
 };
 
@@ -248,6 +339,7 @@ ProjectiveReference::ProjectiveReference(const std::vector<Eigen::Vector3f>& ref
         "position); give reference_spacing");
   I.radius = params.splat_radius * I.spacing;
   I.cells = bin_points(reference);
+  I.normals = plane_normals(I.cells.pts, params.parallel);
   const std::size_t K = keyframes.size();
   if (K * I.pixels() * sizeof(float) <= params.max_cache_bytes) {
     I.cache.resize(K * I.pixels());

@@ -6,8 +6,10 @@
 /// For every keyframe (a camera -> world pose in the reference's frame, core/camera.hpp's pinhole
 /// model):
 ///  1. the reference's visible surface per pixel: a depth image of the reference points, each a
-///     disc of radius `splat_radius` x the reference spacing facing the camera, the nearest depth
-///     winning each pixel whose centre the disc covers (and the pixel the point falls in);
+///     disc of radius `splat_radius` x the reference spacing on its tangent plane (the plane of
+///     least variance of it and its 11 nearest other points); a pixel whose centre's ray meets a
+///     disc gets the depth where it does, the nearest winning (the pixel a point falls in gets
+///     its own depth when the ray misses its disc);
 ///  2. the map points that project into the image in front of the camera and are not hidden
 ///     behind that surface: depth <= reference depth x (1 + depth_tolerance);
 ///  3. per pixel with both, one correspondence: the visible map point nearest in depth (ties: the
@@ -54,9 +56,11 @@ struct ProjectiveParams {
   /// A map point is hidden in a pixel (no correspondence there) when its depth exceeds the
   /// reference's depth by more than this fraction of it. Relative, so it holds at any scale.
   double depth_tolerance = 0.05;
-  /// Radius of a reference point's disc, in reference spacings (> 0). 1.5 leaves under 0.1 % of a
-  /// surface sampled area-uniformly uncovered (a random disc cover leaves exp(-pi r^2)).
-  double splat_radius = 1.5;
+  /// Radius of a reference point's disc, in reference spacings (> 0). Measured on fr2-desk's
+  /// area-uniform reference against its exact mesh (docs/METRICS.md): 2.5 leaves 0.6 % of the
+  /// pixels uncovered and 0.6 % seeing through to a surface behind, and gives 94 % of them
+  /// within 5 % of the mesh's depth; the splatting time grows with its square.
+  double splat_radius = 2.5;
   /// The reference spacing (reference units); 0 = the median distance from a reference point to
   /// its nearest other point.
   double reference_spacing = 0.0;
