@@ -138,14 +138,24 @@ void emit(const Globals& g, const json& j, const std::string& human) {
     std::cerr << human;
 }
 
-io::CloudData load(const Globals& g, const fs::path& p) {
-  io::ReadOptions o;
-  o.parallel = Parallel{g.threads};
-  io::CloudData d = io::read_cloud(p, o);
-  print_notes(g, p.string(), d.report.notes);
-  if (d.report.dropped_non_finite && !g.quiet)
-    std::cerr << "note: " << p.string() << ": dropped " << d.report.dropped_non_finite
+namespace {
+void print_read_notes(const Globals& g, const fs::path& p, const io::ReadReport& r) {
+  print_notes(g, p.string(), r.notes);
+  if (r.dropped_non_finite && !g.quiet)
+    std::cerr << "note: " << p.string() << ": dropped " << r.dropped_non_finite
               << " non-finite points\n";
+}
+}  // namespace
+
+io::CloudData load(const Globals& g, const fs::path& p) {
+  io::CloudData d = io::read_cloud(p, io::ReadOptions{io::CloudFormat::Auto, Parallel{g.threads}});
+  print_read_notes(g, p, d.report);
+  return d;
+}
+
+io::MapData load_map(const Globals& g, const fs::path& p) {
+  io::MapData d = io::read_map(p, io::ReadOptions{io::CloudFormat::Auto, Parallel{g.threads}});
+  print_read_notes(g, p, d.report);
   return d;
 }
 

@@ -14,6 +14,7 @@
 #include "slampost/core/point_cloud.hpp"
 #include "slampost/filters/outlier.hpp"
 #include "slampost/io/cloud_io.hpp"
+#include "slampost/io/sparse_model.hpp"
 #include "slampost/io/trajectory_io.hpp"
 #include "slampost/pipeline/stage.hpp"
 
@@ -64,6 +65,8 @@ io::TrajectoryData read_trajectory_arg(const std::string& file, const std::strin
                                        const std::string& fallback, const std::string& times);
 void emit(const Globals& g, const json& j, const std::string& human);
 io::CloudData load(const Globals& g, const fs::path& p);
+/// The same for a map argument: a cloud file or a sparse model (with its keyframes).
+io::MapData load_map(const Globals& g, const fs::path& p);
 io::Encoding encoding_from_flags(bool ascii, bool binary, bool compressed, bool big_endian);
 /// Sets a stage parameter from a command-line option; a bad value is a ParameterError that
 /// names the option ("--k: 0 is outside [1, 100000]").

@@ -125,17 +125,8 @@ int run_filter(const Globals& g, FilterArgs& a) {
     io::check_outputs(std::vector<fs::path>{a.out, a.removed}, ins);
   }
   // A sparse model (COLMAP, stella_vslam) brings its keyframes: they serve without --keyframes.
-  const bool model = io::is_sparse_model(a.in);
-  Trajectory model_keyframes;
-  io::CloudData d;
-  if (model) {
-    io::SparseModel m = io::read_sparse_model(a.in);
-    print_notes(g, a.in, m.report.notes);
-    d = {std::move(m.points), std::move(m.report)};
-    model_keyframes = std::move(m.keyframes);
-  } else {
-    d = load(g, a.in);
-  }
+  io::MapData d = load_map(g, a.in);
+  const bool model = d.keyframes.has_value();
   const double t_load = since(t0);
   json j;
   j["input"] = a.in;
@@ -148,7 +139,7 @@ int run_filter(const Globals& g, FilterArgs& a) {
       throw ParameterError(a.traj_flag() +
                            " is required (the keyframes in the map's frame; a "
                            "COLMAP or stella_vslam model brings its own)");
-    traj = model_keyframes;
+    traj = std::move(*d.keyframes);
     j["trajectory"] = a.in;
     j["trajectory_poses"] = traj.size();
   } else if (a.needs_trajectory()) {

@@ -79,19 +79,11 @@ int run_process(const Globals& g, ProcessArgs& a) {
   };
   pipeline::Inputs in;
   note("[load] " + a.map + "\n");
-  bool keyframes_from_model = false;
-  if (io::is_sparse_model(a.map)) {
-    // A COLMAP model or a stella_vslam map: its points and (without --keyframes) its keyframes.
-    io::SparseModel m = io::read_sparse_model(a.map);
-    print_notes(g, a.map, m.report.notes);
-    in.map = std::move(m.points);
-    if (a.keyframes.empty()) {
-      in.keyframes = std::move(m.keyframes);
-      keyframes_from_model = true;
-    }
-  } else {
-    in.map = load(g, a.map).cloud;
-  }
+  // A COLMAP model or a stella_vslam map brings its keyframes: they serve without --keyframes.
+  io::MapData map = load_map(g, a.map);
+  in.map = std::move(map.cloud);
+  const bool keyframes_from_model = a.keyframes.empty() && map.keyframes.has_value();
+  if (keyframes_from_model) in.keyframes = std::move(*map.keyframes);
   if (!a.keyframes.empty()) {
     io::TrajectoryData d =
         read_trajectory_arg(a.keyframes, a.keyframes_format, a.format, a.keyframes_times);

@@ -240,6 +240,22 @@ SparseModel read_sparse_model(const fs::path& path) {
   return m;
 }
 
+MapData read_map(const fs::path& path, const ReadOptions& opt) {
+  MapData d;
+  if (opt.format == CloudFormat::Auto && is_sparse_model(path)) {
+    SparseModel m = read_sparse_model(path);
+    d.cloud = std::move(m.points);
+    d.report = std::move(m.report);
+    d.keyframes = std::move(m.keyframes);
+    d.model = m.format;
+    return d;
+  }
+  CloudData c = read_cloud(path, opt);
+  d.cloud = std::move(c.cloud);
+  d.report = std::move(c.report);
+  return d;
+}
+
 void write_colmap_model(const fs::path& dir, const SparseModel& model, bool binary,
                         const std::vector<fs::path>& inputs) {
   const std::array<std::string, 3> files = serialize_colmap(model, binary);

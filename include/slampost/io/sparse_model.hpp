@@ -26,6 +26,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -72,6 +73,19 @@ bool is_sparse_model(const std::filesystem::path& path);
 /// for. COLMAP: binary files are preferred where both .bin and .txt are present (a note says
 /// so).
 SparseModel read_sparse_model(const std::filesystem::path& path);
+
+/// A map as the commands take it: a point cloud file (read_cloud) or a sparse model, whose
+/// keyframes come with it.
+struct MapData {
+  PointCloud cloud;
+  ReadReport report;
+  /// The model's keyframes (in the map's frame); empty for a point cloud file.
+  std::optional<Trajectory> keyframes;
+  std::optional<ModelFormat> model;  ///< set when the map was a sparse model
+};
+/// Reads `path` as a sparse model when is_sparse_model says it is one (and `opt.format` is
+/// Auto), else as a point cloud. Throws InputError as those readers do.
+MapData read_map(const std::filesystem::path& path, const ReadOptions& opt = {});
 
 /// In-memory parsers (used by read_sparse_model and the fuzzers); `source` prefixes the file
 /// names in messages (the folder).

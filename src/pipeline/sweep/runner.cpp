@@ -52,13 +52,9 @@ PreparedDataset prepare_dataset(const SweepPlan& plan, std::size_t dataset, cons
                                     : io::read_trajectory(p).trajectory;
     };
     const std::filesystem::path map = spec.path_of(spec.map);
-    if (io::is_sparse_model(map)) {
-      io::SparseModel m = io::read_sparse_model(map);
-      in.map = std::move(m.points);
-      if (spec.keyframes.empty()) in.keyframes = std::move(m.keyframes);
-    } else {
-      in.map = io::read_cloud(map, ro).cloud;
-    }
+    io::MapData m = io::read_map(map, ro);
+    in.map = std::move(m.cloud);
+    if (spec.keyframes.empty() && m.keyframes) in.keyframes = std::move(*m.keyframes);
     if (!spec.keyframes.empty()) in.keyframes = keyframes_of(spec.path_of(spec.keyframes));
     if (!spec.groundtruth.empty())
       in.groundtruth = io::read_trajectory(spec.path_of(spec.groundtruth)).trajectory;
