@@ -3,6 +3,7 @@
 #include <nanoflann.hpp>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <functional>
@@ -12,12 +13,12 @@
 
 #include "../search/float_bound.hpp"
 #include "../search/lane_table.hpp"
+#include "knn_mean.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/core/memory.hpp"
 #include "slampost/core/random.hpp"
 #include "slampost/search/cell_grid.hpp"
 #include "slampost/search/kdtree.hpp"
-#include "knn_mean.hpp"
 
 namespace slampost::filters {
 namespace {
@@ -76,38 +77,61 @@ R with_duplicates(const PointCloud& cloud, Duplicates mode, Run&& run, Expand&& 
   return r;
 }
 
-
 /// min(number of points within r of each point, stop) including the point itself, from a grid
 /// of cells at least r wide (so the 27-cell block always holds every neighbour).
-std::vector<std::uint32_t> radius_counts(const PointCloud& cloud, double r, std::size_t stop,
-                                         const Parallel& par) {
+/// Writes cnt[i] for every point (cnt.size() == cloud.size()).
+void radius_counts(const PointCloud& cloud, double r, std::size_t stop, const Parallel& par,
+                   std::vector<std::uint32_t>& cnt) {
   const std::size_t n = cloud.size();
-  std::vector<std::uint32_t> cnt(n, 0);
-  if (n == 0) return cnt;
+  if (n == 0) return;
   const auto [blo, bhi] = search::robust_bounds(cloud.positions, 0.001, par);
   const search::CellGrid g(cloud.positions, r * (1.0 + 1e-6), 4 * n + 64, blo, bhi, par);
   const double r2 = r * r;
+  const auto dims = g.dims();
   par.for_range(g.cells(), 64, [&](std::size_t cb, std::size_t ce) {
     for (std::size_t cell = cb; cell < ce; ++cell) {
-      for (std::uint32_t sl = g.start(cell); sl < g.start(cell + 1); ++sl) {
+      if (g.start(cell) == g.start(cell + 1)) continue;
+      // The block's runs, once per cell: the cell itself, its two x-neighbours, the 4 runs
+      // along x that share a face with it, then the 4 corner runs, so that most points reach
+      // `stop` after few candidates.
+      const auto ci = static_cast<std::int64_t>(cell);
+      const std::int64_t cx = ci % dims[0], cy = (ci / dims[0]) % dims[1],
+                         cz = ci / (dims[0] * dims[1]);
+      const std::int64_t x0 = std::max<std::int64_t>(cx - 1, 0),
+                         x1 = std::min<std::int64_t>(cx + 1, dims[0] - 1);
+      std::array<std::uint32_t, 22> run{};
+      const std::uint32_t c0 = g.start(cell), c1 = g.start(cell + 1);
+      run[0] = c0;
+      run[1] = c1;
+      run[2] = g.start(g.key(x0, cy, cz));
+      run[3] = c0;
+      run[4] = c1;
+      run[5] = g.start(g.key(x1, cy, cz) + 1);
+      std::size_t nr = 3;
+      static constexpr int kOrder[8][2] = {{-1, 0},  {1, 0},  {0, -1}, {0, 1},
+                                           {-1, -1}, {1, -1}, {-1, 1}, {1, 1}};
+      for (const auto& o : kOrder) {
+        const std::int64_t y = cy + o[0], z = cz + o[1];
+        if (y < 0 || y >= dims[1] || z < 0 || z >= dims[2]) continue;
+        run[2 * nr] = g.start(g.key(x0, y, z));
+        run[2 * nr + 1] = g.start(g.key(x1, y, z) + 1);
+        ++nr;
+      }
+      for (std::uint32_t sl = c0; sl < c1; ++sl) {
         const std::uint32_t i = g.order[sl];
-        const Eigen::Vector3f q(g.xs[sl], g.ys[sl], g.zs[sl]);  // sorted copy: no cache miss
-        const double qx = q.x(), qy = q.y(), qz = q.z();
-        const auto c = g.cell_of(q);
+        const double qx = g.xs[sl], qy = g.ys[sl], qz = g.zs[sl];  // sorted copy: no cache miss
         std::size_t found = 0;
-        g.for_each_run(c[0], c[1], c[2], 1, [&](std::uint32_t b, std::uint32_t e) {
-          for (std::uint32_t j = b; j < e && found < stop; ++j) {
+        for (std::size_t u = 0; u < nr && found < stop; ++u)
+          for (std::uint32_t j = run[2 * u], e = run[2 * u + 1]; j < e && found < stop; ++j) {
             const double dx = qx - static_cast<double>(g.xs[j]),
                          dy = qy - static_cast<double>(g.ys[j]),
                          dz = qz - static_cast<double>(g.zs[j]);
             found += dx * dx + dy * dy + dz * dz <= r2;
           }
-        });
         cnt[i] = static_cast<std::uint32_t>(std::min(found, stop));
       }
     }
   });
-  return cnt;
 }
 
 }  // namespace
@@ -191,16 +215,19 @@ RadiusResult radius_outlier_removal(const PointCloud& cloud, const RadiusParams&
   const auto t0 = std::chrono::steady_clock::now();
   RadiusResult r;
   const std::size_t n = cloud.size();
-  r.neighbor_counts.assign(n, 0);
-  std::vector<char> inlier(n, 0);
+  // Fresh buffers on huge pages: on virtual machines a 4 KiB page fault costs more than the
+  // count it holds.
+  resize_huge(r.neighbor_counts, n);
+  std::vector<char> inlier;
+  resize_huge(inlier, n);
   if (n > 0) {
     const std::size_t b = static_cast<std::size_t>(p.min_neighbors);
     // The point itself is always within the radius: count up to b+1 including it.
-    const std::vector<std::uint32_t> c = radius_counts(cloud, p.radius, b + 1, p.parallel);
+    radius_counts(cloud, p.radius, b + 1, p.parallel, r.neighbor_counts);
     for (std::size_t i = 0; i < n; ++i) {
-      const std::uint32_t others = c[i] > 0 ? c[i] - 1 : 0;
-      r.neighbor_counts[i] = others;
-      inlier[i] = others >= b;
+      std::uint32_t& c = r.neighbor_counts[i];
+      c = c > 0 ? c - 1 : 0;
+      inlier[i] = c >= b;
     }
   }
   split_by(inlier, p.negative, r);
