@@ -59,15 +59,50 @@ Trajectory line_keyframes() {
 
 TEST(OctoMap, ReproducesLiboctomapInsertScanTest) {
   const auto pts = octomap_test_sphere();
-  octo::OccupancyMap m(params(0.05));
+  // liboctomap's test inserts one ray per point (discretize false).
+  auto p = params(0.05);
+  p.discretize = false;
+  octo::OccupancyMap m(p);
   m.insert_scan(pts, Eigen::Vector3d(0.01f, 0.01f, 0.02f));
   EXPECT_EQ(m.stats().tree_nodes, 53959u);
   // The same scan with rays cut at 1 m (docs/STUDY.md, section 5).
-  auto p = params(0.05);
   p.max_range = 1.0;
   octo::OccupancyMap m1(p);
   m1.insert_scan(pts, Eigen::Vector3d(0.01f, 0.01f, 0.02f));
   EXPECT_EQ(m1.stats().tree_nodes, 6382u);
+}
+
+// discretize (the default): the tree liboctomap builds with its own discretize option, for
+// points in range; points beyond the octree's range are skipped, where liboctomap wraps their
+// keys into cells on the other side.
+TEST(OctoMap, DiscretizedScansAreLiboctomapsAndSkipPointsOutOfRange) {
+  auto pts = octomap_test_sphere();
+  const Eigen::Vector3d origin(0.01f, 0.01f, 0.02f);
+  for (double max_range : {-1.0, 1.0, 2.0}) {
+    auto p = params(0.05);
+    p.max_range = max_range;
+    octo::OccupancyMap m(p);
+    m.insert_scan(pts, origin);
+    octomap::OcTree t(0.05);
+    octomap::Pointcloud pc;
+    for (const auto& q : pts) pc.push_back(octomap::point3d(q.x(), q.y(), q.z()));
+    t.insertPointCloud(pc, octomap::point3d(0.01f, 0.01f, 0.02f), max_range, false, true);
+    std::ostringstream os;
+    t.write(os);
+    const std::string theirs = os.str(), ours = m.serialize_ot();
+    EXPECT_EQ(ours.substr(ours.find("data")), theirs.substr(theirs.find("data"))) << max_range;
+  }
+  // Many points in one cell: one ray. A point 1e5 away (outside the 2^16-cell range at 0.05)
+  // changes nothing.
+  octo::OccupancyMap a(params(0.05)), b(params(0.05));
+  a.insert_scan({{1.0, 0.0, 0.0}}, Eigen::Vector3d::Zero());
+  EXPECT_EQ(
+      b.insert_scan({{1.0, 0.0, 0.0}, {1.001, 0.002, 0.003}, {1.01, 0.01, 0.01}, {1e5, 0.0, 0.0}},
+                    Eigen::Vector3d::Zero()),
+      1u);
+  EXPECT_EQ(a.serialize_ot(), b.serialize_ot());
+  EXPECT_EQ(b.ray_end({1.01, 0.01, 0.01}), b.ray_end({1.0, 0.0, 0.0}));
+  EXPECT_EQ(b.ray_end({1e5, 0.0, 0.0}), Eigen::Vector3d(1e5, 0.0, 0.0));
 }
 
 TEST(OctoMap, BtWrittenBySlampostReadsBackInLiboctomap) {

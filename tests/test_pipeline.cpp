@@ -108,7 +108,7 @@ upsample:
   step: 0.5x
 evaluate: {tau: [0.02, 0.05], crop: none}
 octomap: {resolution: 0.05, rays: false, robot_radius: 0.2, prob_hit: 0.8, prob_miss: 0.3,
-          points_occupied: false}
+          points_occupied: false, discretize: false}
 outputs: {stages: true}
 )",
                                         "p.yaml");
@@ -129,6 +129,8 @@ outputs: {stages: true}
   EXPECT_FALSE(c.octomap.rays);
   EXPECT_FALSE(c.octomap.points_occupied);
   EXPECT_TRUE(pipeline::default_config().octomap.points_occupied);
+  EXPECT_FALSE(c.octomap.discretize);
+  EXPECT_TRUE(pipeline::default_config().octomap.discretize);
   EXPECT_DOUBLE_EQ(c.octomap.prob_hit, 0.8);
   EXPECT_DOUBLE_EQ(c.octomap.prob_miss, 0.3);
   EXPECT_TRUE(c.write_stages);
@@ -179,6 +181,8 @@ TEST(PipelineConfig, ErrorsNameLineColumnAndAllowedValues) {
   EXPECT_NE(e.find("unknown key 'colour'"), std::string::npos) << e;
   e = error_of("octomap: {points_occupied: 3}\n");
   EXPECT_NE(e.find("octomap.points_occupied"), std::string::npos) << e;
+  e = error_of("octomap: {discretize: maybe}\n");
+  EXPECT_NE(e.find("octomap.discretize"), std::string::npos) << e;
   e = error_of("octomap: {prob_hit: 0.3}\n");
   EXPECT_NE(e.find("octomap.prob_hit"), std::string::npos) << e;
   e = error_of("outlier_removal: {}\n");

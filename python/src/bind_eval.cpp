@@ -227,6 +227,7 @@ gives "unknown", "free" or "occupied"; write(path) saves a .bt (binary, occupied
              d["free_volume"] = s.free_volume;
              d["unknown_volume"] = s.unknown_volume;
              d["rays"] = o.build_stats.rays;
+             d["rays_cast"] = o.build_stats.rays_cast;
              d["scans"] = o.build_stats.scans;
              d["cells_kept_occupied"] = o.build_stats.cells_kept_occupied;
              d["memory_bytes"] = s.memory_bytes;
@@ -266,7 +267,8 @@ gives "unknown", "free" or "occupied"; write(path) saves a .bt (binary, occupied
   m.def(
       "octomap",
       [](const pyb::object& cloud, double resolution, const pyb::object& keyframes, bool rays,
-         bool points_occupied, double max_range, double prob_hit, double prob_miss) {
+         bool points_occupied, double max_range, double prob_hit, double prob_miss,
+         bool discretize) {
         PointCloud ch;
         Trajectory kh;
         const PointCloud& c = cloud_arg(cloud, ch, "cloud");
@@ -279,6 +281,7 @@ gives "unknown", "free" or "occupied"; write(path) saves a .bt (binary, occupied
         p.max_range = max_range;
         p.prob_hit = prob_hit;
         p.prob_miss = prob_miss;
+        p.discretize = discretize;
         if (!(resolution > 0) || !std::isfinite(resolution))
           throw ParameterError("octomap: resolution must be a finite number > 0");
         if (rays && !kf)
@@ -289,10 +292,12 @@ gives "unknown", "free" or "occupied"; write(path) saves a .bt (binary, occupied
       },
       "cloud"_a, "resolution"_a, "keyframes"_a = pyb::none(), "rays"_a = true,
       "points_occupied"_a = true, "max_range"_a = -1.0, "prob_hit"_a = 0.7, "prob_miss"_a = 0.4,
+      "discretize"_a = true,
       "An OctoMap of a cloud (resolution: the leaf edge in the cloud's units). With rays, each "
-      "point's ray starts at its first_keyframe (else the nearest keyframe) and liboctomap's "
-      "insertPointCloud carves the free space; points_occupied keeps every cell holding a point "
-      "occupied.");
+      "point's rays start at the keyframes of its 'keyframes' list, else its first_keyframe, else "
+      "the nearest keyframe, and liboctomap's insertPointCloud carves the free space (with "
+      "discretize, one ray per distinct cell of a keyframe's points, to the cell's centre); "
+      "points_occupied keeps every cell holding a point occupied.");
 }
 
 }  // namespace

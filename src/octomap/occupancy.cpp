@@ -138,6 +138,7 @@ OccupancyMap::OccupancyMap(const OccupancyParams& p) {
   t.setClampingThresMax(p.clamp_max);
   t.setOccupancyThres(p.occupancy_threshold);
   max_range_ = p.max_range;
+  discretize_ = p.discretize;
 }
 OccupancyMap::~OccupancyMap() = default;
 OccupancyMap::OccupancyMap(OccupancyMap&&) noexcept = default;
@@ -147,8 +148,8 @@ double OccupancyMap::resolution() const {
   return impl_->tree.getResolution();
 }
 
-void OccupancyMap::insert_scan(const std::vector<Eigen::Vector3d>& scan,
-                               const Eigen::Vector3d& origin) {
+std::size_t OccupancyMap::insert_scan(const std::vector<Eigen::Vector3d>& scan,
+                                      const Eigen::Vector3d& origin) {
   octomap::Pointcloud pc;
   pc.reserve(scan.size());
   octomap::OcTreeKey k;
@@ -156,8 +157,25 @@ void OccupancyMap::insert_scan(const std::vector<Eigen::Vector3d>& scan,
     throw InputError("octomap: keyframe position (" + std::to_string(origin.x()) + ", " +
                      std::to_string(origin.y()) + ", " + std::to_string(origin.z()) +
                      ") is outside the octree's range at this resolution");
-  for (const auto& p : scan) pc.push_back(pt(p));
+  if (discretize_) {
+    // liboctomap's computeDiscreteUpdate, with checked keys: a point outside the range has no
+    // cell (insertPointCloud without discretize skips it too).
+    octomap::KeySet cells;
+    for (const auto& p : scan)
+      if (impl_->tree.coordToKeyChecked(pt(p), k) && cells.insert(k).second)
+        pc.push_back(impl_->tree.keyToCoord(k));
+  } else {
+    for (const auto& p : scan) pc.push_back(pt(p));
+  }
   impl_->tree.insertPointCloud(pc, pt(origin), max_range_, false, false);
+  return pc.size();
+}
+
+Eigen::Vector3d OccupancyMap::ray_end(const Eigen::Vector3d& p) const {
+  octomap::OcTreeKey k;
+  if (!discretize_ || !impl_->tree.coordToKeyChecked(pt(p), k)) return p;
+  const octomap::point3d c = impl_->tree.keyToCoord(k);
+  return {c.x(), c.y(), c.z()};
 }
 
 namespace {
@@ -451,7 +469,7 @@ OccupancyMap build_occupancy_map(const PointCloud& map, const Trajectory& keyfra
       if (start[k] == start[k + 1]) continue;
       scan.clear();
       for (std::uint32_t j = start[k]; j < start[k + 1]; ++j) scan.push_back(pts[order[j]]);
-      m.insert_scan(scan, keyframes.positions[k]);
+      s.rays_cast += m.insert_scan(scan, keyframes.positions[k]);
       ++s.scans;
       s.rays += scan.size();
     }
@@ -462,7 +480,8 @@ OccupancyMap build_occupancy_map(const PointCloud& map, const Trajectory& keyfra
       if (params.max_range >= 0)
         for (std::size_t i = 0; i < n; ++i)
           for (std::uint32_t j = o.offsets[i]; j < o.offsets[i + 1]; ++j)
-            if ((pt(pts[i]) - pt(keyframes.positions[o.keyframes[j]])).norm() <= params.max_range) {
+            if ((pt(m.ray_end(pts[i])) - pt(keyframes.positions[o.keyframes[j]])).norm() <=
+                params.max_range) {
               ends.push_back(pts[i]);
               break;
             }

@@ -210,7 +210,7 @@ void parse_evaluate(const Ctx& c, const YAML::Node& e, EvaluateStage& ev) {
 void parse_octomap(const Ctx& c, const YAML::Node& o, OctomapStage& om) {
   keys(c, o, "octomap",
        {"enabled", "resolution", "rays", "max_range", "robot_radius", "prob_hit", "prob_miss",
-        "points_occupied"});
+        "points_occupied", "discretize"});
   if (o["prob_hit"])
     om.prob_hit = number(c, o["prob_hit"], "octomap.prob_hit", 0.5000001, 0.9999999);
   if (o["prob_miss"])
@@ -220,6 +220,7 @@ void parse_octomap(const Ctx& c, const YAML::Node& o, OctomapStage& om) {
   if (o["rays"]) om.rays = boolean(c, o["rays"], "octomap.rays");
   if (o["points_occupied"])
     om.points_occupied = boolean(c, o["points_occupied"], "octomap.points_occupied");
+  if (o["discretize"]) om.discretize = boolean(c, o["discretize"], "octomap.discretize");
   if (o["max_range"]) om.max_range = number(c, o["max_range"], "octomap.max_range", -1, 1e12);
   if (o["resolution"] && !(om.resolution.value > 0))
     c.fail(o["resolution"], "octomap.resolution must be > 0");

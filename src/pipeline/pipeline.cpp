@@ -53,6 +53,7 @@ MapFigures figures(const PointCloud& map, const Config& cfg, const Inputs& in, c
     op.resolution = resolution;
     op.rays = cfg.octomap.rays && !kf.empty();
     op.points_occupied = cfg.octomap.points_occupied;
+    op.discretize = cfg.octomap.discretize;
     op.max_range = cfg.octomap.max_range;
     op.prob_hit = cfg.octomap.prob_hit;
     op.prob_miss = cfg.octomap.prob_miss;
@@ -591,6 +592,7 @@ nlohmann::ordered_json summary_json(const Result& r, const Config& cfg) {
                       {"free_volume", o.free_volume},
                       {"unknown_volume", o.unknown_volume},
                       {"rays", o.rays},
+                      {"rays_cast", o.rays_cast},
                       {"rays_from_lists", o.origin_from_list},
                       {"scans", o.scans},
                       {"cells_kept_occupied", o.cells_kept_occupied}};

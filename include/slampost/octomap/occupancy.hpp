@@ -45,6 +45,12 @@ struct OccupancyParams {
   /// ends liboctomap marked count: a point beyond max_range of its ray's origin does not.
   /// false: liboctomap's insertion only.
   bool points_occupied = true;
+  /// Each scan's points are reduced to the distinct cells they fall in, and the rays go to
+  /// those cells' centres (liboctomap's insertPointCloud with discretize, except that points
+  /// outside the octree's range are skipped as without it, where liboctomap would wrap their
+  /// keys). A dense cloud has many points per cell and keyframe: an upsampled map with observer
+  /// lists casts 6 M rays where 1 M cells are hit. false: one ray per point, to the point.
+  bool discretize = true;
 };
 
 struct OccupancyStats {
@@ -53,8 +59,9 @@ struct OccupancyStats {
   double occupied_volume = 0.0, free_volume = 0.0;  ///< units^3
   double unknown_volume = 0.0;                      ///< in the bounding box of the known cells
   double bbox_min[3] = {0, 0, 0}, bbox_max[3] = {0, 0, 0};
-  std::size_t scans = 0;  ///< insertPointCloud calls (keyframes with points)
-  std::size_t rays = 0;   ///< points inserted as rays
+  std::size_t scans = 0;      ///< insertPointCloud calls (keyframes with points)
+  std::size_t rays = 0;       ///< points inserted as rays (one per observation)
+  std::size_t rays_cast = 0;  ///< rays liboctomap cast: with discretize, one per distinct cell
   std::size_t origin_from_list = 0, origin_from_attribute = 0, origin_from_nearest = 0;
   std::size_t cells_kept_occupied = 0;  ///< point cells the rays had left below the threshold
   std::size_t memory_bytes = 0;         ///< liboctomap's memoryUsage()
@@ -82,8 +89,12 @@ class OccupancyMap {
   OccupancyMap(OccupancyMap&&) noexcept;
   OccupancyMap& operator=(OccupancyMap&&) noexcept;
 
-  /// Inserts `scan` as seen from `origin` (liboctomap insertPointCloud, discretize = false).
-  void insert_scan(const std::vector<Eigen::Vector3d>& scan, const Eigen::Vector3d& origin);
+  /// Inserts `scan` as seen from `origin` (liboctomap insertPointCloud; with
+  /// OccupancyParams::discretize, one ray per distinct cell, to its centre). Returns the
+  /// number of rays cast.
+  std::size_t insert_scan(const std::vector<Eigen::Vector3d>& scan, const Eigen::Vector3d& origin);
+  /// Where insert_scan's ray to p ends: the centre of p's cell with discretize, else p.
+  Eigen::Vector3d ray_end(const Eigen::Vector3d& p) const;
   /// Marks the cells of `points` occupied, each cell once.
   void insert_occupied(const std::vector<Eigen::Vector3d>& points);
   /// Sets every cell of `points` that is not occupied (free or unknown) to one hit's log-odds
@@ -142,6 +153,7 @@ class OccupancyMap {
   struct Impl;
   std::unique_ptr<Impl> impl_;
   double max_range_ = -1.0;
+  bool discretize_ = true;
 };
 
 /// The map's octree: rays from the keyframes (params.rays) or occupied cells only. `keyframes`

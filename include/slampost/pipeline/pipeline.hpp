@@ -57,6 +57,8 @@ struct OctomapStage {
   bool points_occupied = true;
   double max_range = -1.0;
   double prob_hit = 0.7, prob_miss = 0.4;  ///< liboctomap's sensor model (defaults as liboctomap)
+  /// One ray per distinct cell of each keyframe's points (OccupancyParams::discretize).
+  bool discretize = true;
 };
 
 /// The robot that plans in the map (RobotModel before its lengths are resolved). Every
