@@ -51,7 +51,7 @@ slampost_area(core
           core/trajectory.cpp
   PUBLIC_LIBS Eigen3::Eigen PRIVATE_LIBS TBB::tbb)
 slampost_area(io
-  SOURCES io/file.cpp io/block_writer.cpp io/cloud_io.cpp io/ply.cpp io/pcd.cpp io/text.cpp io/trajectory_io.cpp io/sparse_model.cpp io/colmap.cpp io/stella.cpp
+  SOURCES io/file.cpp io/block_writer.cpp io/cloud_io.cpp io/ply.cpp io/pcd.cpp io/lzf_stream.cpp io/text.cpp io/trajectory_io.cpp io/sparse_model.cpp io/colmap.cpp io/stella.cpp
   DEPENDS core PRIVATE_LIBS liblzf::liblzf msgpackc-cxx)
 slampost_area(search
   SOURCES search/kdtree.cpp search/ray_origins.cpp search/spacing.cpp search/cell_grid.cpp search/mesh_distance.cpp

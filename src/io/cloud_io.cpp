@@ -125,15 +125,8 @@ MeshData read_mesh(const std::filesystem::path& path, const ReadOptions& opt) {
 }
 
 CloudData read_cloud(const std::filesystem::path& path, const ReadOptions& opt) {
-  if (opt.format == CloudFormat::Auto && is_sparse_model(path)) {
-    SparseModel model = read_sparse_model(path);
-    return CloudData{std::move(model.points), std::move(model.report)};
-  }
-  MeshData m = read_mesh(path, opt);
-  if (!m.mesh.triangles.empty())
-    m.report.notes.push_back(std::to_string(m.mesh.triangles.size()) +
-                             " triangles ignored: read as a point cloud");
-  return CloudData{std::move(m.mesh.vertices), std::move(m.report)};
+  MapData m = read_map(path, opt);  // the one place that tells a sparse model from a cloud
+  return CloudData{std::move(m.cloud), std::move(m.report)};
 }
 
 namespace {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "block_writer.hpp"
+#include "lzf_stream.hpp"
 #include "parse_util.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/io/cloud_io.hpp"
@@ -586,7 +587,7 @@ void write_pcd(detail::Sink& sink, const PointCloud& c, Encoding enc, const Para
   }
   if (enc == Encoding::BinaryCompressed) {
     // One LZF stream over the whole column-major payload, as PCL writes it (its readers expect
-    // exactly that). The columns are laid out in parallel; the compression is one call.
+    // exactly that). The columns are laid out in parallel, and so is the compression.
     const std::size_t n = c.size();
     const std::size_t rec = detail::record_size(fields);
     if (static_cast<double>(n) * static_cast<double>(rec) > static_cast<double>(UINT32_MAX))
@@ -603,16 +604,17 @@ void write_pcd(detail::Sink& sink, const PointCloud& c, Encoding enc, const Para
       });
       col_at += n * f.size;
     }
-    huge_vector<char> comp(usize + usize / 16 + 64 + 8);
-    const unsigned clen =
-        usize == 0 ? 0
-                   : lzf_compress(body.data(), static_cast<unsigned>(usize), comp.data() + 8,
-                                  static_cast<unsigned>(comp.size() - 8));
-    if (usize != 0 && clen == 0) throw Error("PCD writer: LZF compression failed");
-    const std::uint32_t cs = clen, us = static_cast<std::uint32_t>(usize);
-    std::memcpy(comp.data(), &cs, 4);
-    std::memcpy(comp.data() + 4, &us, 4);
-    sink.write(std::string_view(comp.data(), 8 + clen));
+    // The stream one lzf_compress call writes, computed on all threads (lzf_stream.hpp).
+    const detail::LzfStream z = detail::lzf_compress_stream(body.data(), usize, parallel);
+    if (z.size > UINT32_MAX)
+      throw ParameterError("PCD writer: the compressed data exceeds 4 GiB; use binary");
+    char head[8];
+    const std::uint32_t cs = static_cast<std::uint32_t>(z.size),
+                        us = static_cast<std::uint32_t>(usize);
+    std::memcpy(head, &cs, 4);
+    std::memcpy(head + 4, &us, 4);
+    sink.write(std::string_view(head, 8));
+    for (const std::string_view piece : z.pieces) sink.write(piece);
     return;
   }
   detail::write_blocks(sink, c.size(), detail::record_size(fields), parallel,

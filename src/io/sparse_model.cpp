@@ -247,12 +247,14 @@ MapData read_map(const fs::path& path, const ReadOptions& opt) {
     d.cloud = std::move(m.points);
     d.report = std::move(m.report);
     d.keyframes = std::move(m.keyframes);
-    d.model = m.format;
     return d;
   }
-  CloudData c = read_cloud(path, opt);
-  d.cloud = std::move(c.cloud);
-  d.report = std::move(c.report);
+  MeshData m = read_mesh(path, opt);
+  if (!m.mesh.triangles.empty())
+    m.report.notes.push_back(std::to_string(m.mesh.triangles.size()) +
+                             " triangles ignored: read as a point cloud");
+  d.cloud = std::move(m.mesh.vertices);
+  d.report = std::move(m.report);
   return d;
 }
 

@@ -81,7 +81,6 @@ struct MapData {
   ReadReport report;
   /// The model's keyframes (in the map's frame); empty for a point cloud file.
   std::optional<Trajectory> keyframes;
-  std::optional<ModelFormat> model;  ///< set when the map was a sparse model
 };
 /// Reads `path` as a sparse model when is_sparse_model says it is one (and `opt.format` is
 /// Auto), else as a point cloud. Throws InputError as those readers do.
