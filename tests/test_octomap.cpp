@@ -91,6 +91,10 @@ TEST(OctoMap, DiscretizedScansAreLiboctomapsAndSkipPointsOutOfRange) {
     t.write(os);
     const std::string theirs = os.str(), ours = m.serialize_ot();
     EXPECT_EQ(ours.substr(ours.find("data")), theirs.substr(theirs.find("data"))) << max_range;
+    // .bt: liboctomap's own file, header included (slampost writes it without printing).
+    std::ostringstream bt;
+    t.writeBinaryConst(bt);
+    EXPECT_TRUE(m.serialize_bt() == bt.str()) << max_range;
   }
   // Many points in one cell: one ray. A point 1e5 away (outside the 2^16-cell range at 0.05)
   // changes nothing.
@@ -138,6 +142,21 @@ TEST(OctoMap, BtWrittenBySlampostReadsBackInLiboctomap) {
     EXPECT_EQ(r.stats().occupied_leaves, before.occupied_leaves) << f;
     EXPECT_DOUBLE_EQ(r.resolution(), 0.05) << f;
   }
+  // The library never prints: liboctomap's readers and its .bt writer would.
+  testing::internal::CaptureStderr();
+  testing::internal::CaptureStdout();
+  const std::string bt_bytes = m.serialize_bt(), ot_bytes = m.serialize_ot();
+  const auto from_bt = octo::OccupancyMap::parse(bt_bytes, "m.bt");
+  const auto from_ot = octo::OccupancyMap::parse(ot_bytes, "m.ot");
+  m.write_bt(dir / "again.bt");
+  (void)octo::OccupancyMap::read(dir / "m.ot");
+  const std::string printed =
+      testing::internal::GetCapturedStderr() + testing::internal::GetCapturedStdout();
+  EXPECT_EQ(printed, "");
+  EXPECT_EQ(from_bt.stats().tree_nodes, before.tree_nodes);
+  EXPECT_EQ(from_ot.stats().tree_nodes, before.tree_nodes);
+  EXPECT_TRUE(from_ot.serialize_ot() == ot_bytes);
+  EXPECT_TRUE(from_bt.serialize_bt() == bt_bytes);
   // Bad file: a clear error.
   io::write_file_atomic(dir / "bad.bt", std::string("not an octree"));
   EXPECT_THROW(octo::OccupancyMap::read_bt(dir / "bad.bt"), InputError);

@@ -343,8 +343,14 @@ OccupancyStats OccupancyMap::stats() const {
 }
 
 std::string OccupancyMap::serialize_bt() const {
+  // liboctomap's writeBinaryConst, byte for byte (its header, with the resolution at the
+  // stream's default 6 significant digits), without the line it prints on stderr after it.
   std::ostringstream os(std::ios::binary);
-  if (!impl_->tree.writeBinaryConst(os)) throw Error("octomap: writing the .bt stream failed");
+  os << kBtHeader
+     << "\n# (feel free to add / change comments, but leave the first line as it is!)\n#\n"
+     << "id " << impl_->tree.getTreeType() << "\nsize " << impl_->tree.size() << "\nres "
+     << impl_->tree.getResolution() << "\ndata\n";
+  if (!impl_->tree.writeBinaryData(os)) throw Error("octomap: writing the .bt stream failed");
   return os.str();
 }
 
@@ -400,33 +406,19 @@ OccupancyMap OccupancyMap::parse(std::string_view bytes, std::string_view source
   std::size_t nodes = 0;
   const std::size_t data = check_header(bytes, src, res);
   const std::size_t end = check_tree(bytes, data, bt, src, nodes);
-  char head[160];
-  const std::string_view first = bt ? kBtHeader : kOtHeader;
-  std::snprintf(head, sizeof head, "%.*s\nid OcTree\nsize %zu\nres %.17g\ndata\n",
-                static_cast<int>(first.size()), first.data(), nodes, res);
-  std::istringstream is{std::string(head) + std::string(bytes.substr(data, end - data)),
-                        std::ios::binary};
-  if (bt) {
-    // The header is checked: liboctomap reads the node data only (its readBinary would print
-    // the tree type on stderr, and the library never prints).
-    OccupancyParams p;
-    p.resolution = res;
-    OccupancyMap m(p);
-    std::istringstream data_only{std::string(bytes.substr(data, end - data)), std::ios::binary};
-    if (!m.impl_->tree.readBinaryData(data_only) || m.impl_->tree.size() != nodes)
-      throw InputError(src + ": not a readable OctoMap binary (.bt) file");
-    return m;
-  }
-  std::unique_ptr<octomap::AbstractOcTree> tree(octomap::AbstractOcTree::read(is));
-  auto* oc = dynamic_cast<octomap::OcTree*>(tree.get());
-  if (!oc)
-    throw InputError(src +
-                     ": not a readable OcTree (.ot): liboctomap could not read it, or it holds "
-                     "another tree type");
+  // The header is checked: liboctomap reads the node data only (its readers print the tree
+  // type and the node count on stderr, and the library never prints).
   OccupancyParams p;
-  p.resolution = oc->getResolution();
+  p.resolution = res;
   OccupancyMap m(p);
-  m.impl_->tree.swapContent(*oc);
+  std::istringstream data_only{std::string(bytes.substr(data, end - data)), std::ios::binary};
+  auto& tree = m.impl_->tree;
+  if (bt ? !tree.readBinaryData(data_only) : !tree.readData(data_only))
+    throw InputError(src + (bt ? ": not a readable OctoMap binary (.bt) file"
+                               : ": not a readable OcTree (.ot) file"));
+  if (tree.size() != nodes)
+    throw InputError(src + ": liboctomap read " + std::to_string(tree.size()) +
+                     " nodes where the data holds " + std::to_string(nodes));
   return m;
 }
 
