@@ -9,7 +9,9 @@
 #include "slampost/core/error.hpp"
 #include "slampost/filters/visibility.hpp"
 #include "slampost/io/cloud_io.hpp"
+#include "slampost/io/file.hpp"
 #include "slampost/io/sparse_model.hpp"
+#include "slampost/io/trajectory_io.hpp"
 #include "slampost/octomap/occupancy.hpp"
 #include "slampost/sim/simulator.hpp"
 #include "test_util.hpp"
@@ -478,6 +480,52 @@ TEST(SparseModel, CommandsOnAModel) {
                 "process --map " + bad.string() + " --out " + (dir / "p3").string(), &out),
             1);
   EXPECT_NE(out.find("points3D.bin: byte"), std::string::npos) << out;
+}
+
+// convert writes models: a cloud with its observer lists and --keyframes as a COLMAP folder,
+// that as a stella_vslam map, that as a COLMAP text folder (image names from the stamps again),
+// each the same model; and refuses what would lose or overwrite something.
+TEST(SparseModel, ConvertWritesModels) {
+  const std::filesystem::path dir = test::temp_dir();
+  const io::SparseModel& m = sim_model();
+  const auto ply = dir / "map.ply", kf = dir / "kf.txt";
+  io::write_cloud(ply, m.points);
+  io::write_trajectory(kf, m.keyframes, io::TrajectoryFormat::Tum);
+  std::string out;
+  const auto colmap = dir / "colmap", msg = dir / "map.msg", text = dir / "text";
+  ASSERT_EQ(test::run_cli_merged("convert " + ply.string() + " " + colmap.string() +
+                                     "/ --keyframes " + kf.string() + " --json",
+                                 &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("\"output_format\": \"colmap-binary\""), std::string::npos) << out;
+  expect_same_model(m, io::read_sparse_model(colmap), true);
+  ASSERT_EQ(test::run_cli_merged("convert " + colmap.string() + " " + msg.string(), &out), 0)
+      << out;
+  expect_same_model(m, io::read_sparse_model(msg), true);
+  ASSERT_EQ(
+      test::run_cli_merged("convert " + msg.string() + " " + text.string() + " --ascii", &out), 0)
+      << out;
+  ASSERT_TRUE(std::filesystem::is_regular_file(text / "points3D.txt"));
+  expect_same_model(m, io::read_sparse_model(text), true);
+  // Refused, exit 2, nothing written: into the input model's own folder; lists without their
+  // keyframes; keyframes for a model or a cloud output; encodings a model does not have.
+  const std::string before = io::read_file(colmap / "points3D.bin");
+  for (const std::string& bad :
+       {colmap.string() + " " + colmap.string() + " --ascii",
+        (colmap / "images.bin").string() + " " + colmap.string(),
+        ply.string() + " " + (dir / "nokf").string(),
+        colmap.string() + " " + (dir / "c2").string() + " --keyframes " + kf.string(),
+        ply.string() + " " + (dir / "x.pcd").string() + " --keyframes " + kf.string(),
+        msg.string() + " " + (dir / "y.msg").string() + " --binary",
+        colmap.string() + " " + (dir / "c3").string() + " --compressed"}) {
+    EXPECT_EQ(test::run_cli_merged("convert " + bad, &out), 2) << bad << ": " << out;
+    EXPECT_NE(out.find("error"), std::string::npos) << out;
+  }
+  EXPECT_TRUE(io::read_file(colmap / "points3D.bin") == before);
+  EXPECT_FALSE(std::filesystem::exists(colmap / "points3D.txt"));
+  for (const char* f : {"nokf", "c2", "x.pcd", "y.msg", "c3"})
+    EXPECT_FALSE(std::filesystem::exists(dir / f)) << f;
 }
 #endif
 

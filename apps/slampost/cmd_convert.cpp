@@ -10,11 +10,88 @@ namespace slampost::cli {
 namespace {
 
 struct ConvertArgs {
-  std::string in, out, keyframes_out;
+  std::string in, out, keyframes_out, keyframes;
   bool ascii = false, binary = false, compressed = false, big_endian = false;
 };
 
+enum class Output { Cloud, Colmap, Stella };
+
+/// A .msg file is a stella_vslam map; a folder (existing, ending in '/', or a name without an
+/// extension) a COLMAP model; anything else a cloud or mesh file.
+Output output_kind(const std::string& out) {
+  const fs::path p(out);
+  if (p.extension() == ".msg") return Output::Stella;
+  std::error_code ec;
+  if (out.back() == '/' || fs::is_directory(p, ec) || p.extension().empty()) return Output::Colmap;
+  return Output::Cloud;
+}
+
+/// Writes a sparse model (COLMAP folder or stella_vslam map) from IN: a model as it is, or a
+/// cloud with the keyframes of --keyframes (line k is keyframe k of its `keyframes` lists).
+int write_model(const Globals& g, const ConvertArgs& a, Output kind) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (a.compressed || a.big_endian || (kind == Output::Stella && (a.ascii || a.binary)))
+    throw ParameterError(
+        a.out + ": " +
+        (kind == Output::Stella
+             ? "a stella_vslam map has one encoding (msgpack): no encoding flag"
+             : "a COLMAP model is --binary (.bin, the default) or --ascii (.txt)"));
+  if (!a.keyframes_out.empty())
+    throw ParameterError("--keyframes-out: the model written holds the keyframes");
+  std::vector<fs::path> inputs{a.in};
+  io::SparseModel m;
+  if (io::is_sparse_model(a.in)) {
+    if (!a.keyframes.empty())
+      throw ParameterError("--keyframes: " + a.in +
+                           " is a sparse model, with keyframes of its own");
+    m = io::read_sparse_model(a.in);
+  } else {
+    io::CloudData c =
+        io::read_cloud(a.in, io::ReadOptions{io::CloudFormat::Auto, Parallel{g.threads}});
+    m.points = std::move(c.cloud);
+    m.report = std::move(c.report);
+    if (!a.keyframes.empty()) {
+      m.keyframes = io::read_trajectory(a.keyframes).trajectory;
+      inputs.emplace_back(a.keyframes);
+    } else if (m.points.find_list("keyframes")) {
+      throw ParameterError(a.in +
+                           " lists the keyframes that observed each point: give them with "
+                           "--keyframes FILE (line k is keyframe k)");
+    }
+  }
+  print_notes(g, a.in, m.report.notes);
+  const double t_load = since(t0);
+  const auto t1 = std::chrono::steady_clock::now();
+  if (kind == Output::Colmap) {
+    io::write_colmap_model(a.out, m, !a.ascii, inputs);
+  } else {
+    io::check_outputs(std::vector<fs::path>{a.out}, inputs);
+    io::write_file_atomic(a.out, io::serialize_stella_msgpack(m));
+  }
+  json j;
+  j["input"] = a.in;
+  j["output"] = a.out;
+  j["output_format"] = kind == Output::Stella ? "stella_vslam"
+                       : a.ascii              ? "colmap-text"
+                                              : "colmap-binary";
+  j["keyframes"] = m.keyframes.size();
+  j["notes"] = json::array();
+  j["input_points"] = m.points.size();
+  j["output_points"] = m.points.size();
+  j["dropped_non_finite"] = m.report.dropped_non_finite;
+  j["seconds"] = {{"load", t_load}, {"write", since(t1)}};
+  emit(g, j,
+       a.in + " -> " + a.out + ": " + std::to_string(m.points.size()) + " points, " +
+           std::to_string(m.keyframes.size()) + " keyframes (" +
+           j["output_format"].get<std::string>() + ")\n");
+  return 0;
+}
+
 int run_convert(const Globals& g, const ConvertArgs& a) {
+  if (a.out.empty()) throw ParameterError("OUT: an empty path");
+  if (const Output kind = output_kind(a.out); kind != Output::Cloud) return write_model(g, a, kind);
+  if (!a.keyframes.empty())
+    throw ParameterError("--keyframes: only for a sparse model as OUT (a COLMAP folder or a .msg)");
   const auto t0 = std::chrono::steady_clock::now();
   io::check_outputs(std::vector<fs::path>{a.out, a.keyframes_out}, std::vector<fs::path>{a.in});
   io::MeshData d;
@@ -72,7 +149,11 @@ Command add_convert_command(CLI::App& app, Globals& g) {
   c->add_option("IN", a->in,
                 "Input file (a cloud or mesh, a COLMAP model folder, a stella_vslam map .msg)")
       ->required();
-  c->add_option("OUT", a->out, "Output file (.ply .pcd .xyz .txt .csv .off)")->required();
+  c->add_option("OUT", a->out,
+                "Output file (.ply .pcd .xyz .txt .csv .off), a COLMAP model folder (an existing "
+                "folder, a name ending in / or without an extension: cameras, images, points3D "
+                ".bin, or .txt with --ascii) or a stella_vslam map (.msg)")
+      ->required();
   auto* fa = c->add_flag("--ascii", a->ascii, "ASCII encoding");
   auto* fb = c->add_flag("--binary", a->binary, "Binary encoding (default for PLY/PCD)");
   auto* fc = c->add_flag("--compressed", a->compressed, "PCD binary_compressed (LZF)");
@@ -83,9 +164,15 @@ Command add_convert_command(CLI::App& app, Globals& g) {
   c->add_option("--keyframes-out", a->keyframes_out,
                 "With a sparse model as IN: also write its keyframes (TUM format; line k is "
                 "keyframe k of the PLY's `keyframes` lists)");
+  c->add_option(
+      "--keyframes", a->keyframes,
+      "With a cloud as IN and a sparse model as OUT: the keyframes (TUM trajectory in the "
+      "map's frame; line k is keyframe k of the cloud's `keyframes` lists)");
   c->footer(
       "Examples:\n  slampost convert office1.pcd office1.ply\n  slampost convert map.ply map.pcd "
-      "--compressed\n  slampost convert colmap/sparse/0 map.ply --keyframes-out keyframes.txt");
+      "--compressed\n  slampost convert colmap/sparse/0 map.ply --keyframes-out keyframes.txt\n"
+      "  slampost convert map.ply colmap/ --keyframes KeyFrameTrajectory.txt\n"
+      "  slampost convert colmap/sparse/0 map.msg");
   add_globals(c, g);
   return {c, [a, &g] { return run_convert(g, *a); }};
 }

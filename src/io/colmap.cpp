@@ -488,8 +488,11 @@ std::array<std::string, 3> serialize_colmap(const SparseModel& m, bool binary) {
                            std::to_string(j));
     return cameras[j];
   };
+  // A stella_vslam model's names are its keyframe ids: COLMAP names come from the stamps then,
+  // so that they read back as times.
+  const bool own_names = m.keyframe_names.size() == K && m.format != ModelFormat::StellaVslam;
   auto name_of = [&](std::size_t k) {
-    if (m.keyframe_names.size() == K) return m.keyframe_names[k];
+    if (own_names) return m.keyframe_names[k];
     char b[64];
     if (m.keyframes.has_stamps())
       std::snprintf(b, sizeof b, "%.9f.png", m.keyframes.stamps[k]);

@@ -260,6 +260,28 @@ MapData read_map(const fs::path& path, const ReadOptions& opt) {
 
 void write_colmap_model(const fs::path& dir, const SparseModel& model, bool binary,
                         const std::vector<fs::path>& inputs) {
+  // An input model's folder is refused as a whole: writing .txt beside its .bin (or the other
+  // way round) would leave a folder that reads as the old model.
+  std::error_code ec;
+  for (const fs::path& in : inputs) {
+    const fs::path from = fs::is_directory(in, ec) ? colmap_folder(in).first
+                          : is_colmap_file(in)     ? in.parent_path()
+                                                   : fs::path();
+    if (!from.empty() && fs::exists(dir, ec) && fs::equivalent(from, dir, ec) && !ec)
+      throw ParameterError("refusing to write a COLMAP model into " + dir.string() +
+                           ": the input model " + in.string() + " is read from there");
+  }
+  // A model goes into a new or empty folder, or over a model: never among other files.
+  if (fs::exists(dir, ec)) {
+    if (!fs::is_directory(dir, ec))
+      throw ParameterError(dir.string() + ": exists and is not a folder (a COLMAP model is one)");
+    for (const auto& e : fs::directory_iterator(dir, ec))
+      if (!e.is_regular_file(ec) || !is_colmap_file(e.path()))
+        throw ParameterError(dir.string() + ": is a folder holding other files (" +
+                             e.path().filename().string() +
+                             "): a COLMAP model is written into a new or empty folder, or over a "
+                             "model");
+  }
   const std::array<std::string, 3> files = serialize_colmap(model, binary);
   fs::create_directories(dir);
   for (int i = 0; i < 3; ++i) {

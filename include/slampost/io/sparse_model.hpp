@@ -104,14 +104,18 @@ SparseModel parse_stella_msgpack(std::string_view bytes, std::string_view source
 ///   float64 and the smallest integers, as stella_vslam writes them. Not enough for stella_vslam
 ///   to relocalise in (no descriptors), enough for every reader of the map's geometry.
 /// Keyframes and points get their ids from `keyframe_ids` / the `point_id` attribute when the
-/// model has them (else 1-based indices for COLMAP, 0-based for stella_vslam). Cameras change
+/// model has them (else 1-based indices for COLMAP, 0-based for stella_vslam). COLMAP image
+/// names are `keyframe_names`, except for a stella_vslam model (its names are ids) or a model
+/// without names: then the stamp ("%.9f.png", which reads back as the time) or the index
+/// ("%06zu.png"). Cameras change
 /// model where the other format has the same projection (COLMAP's pinhole, radial and OPENCV
 /// cameras are stella_vslam Perspective ones, OPENCV_FISHEYE is Fisheye; Perspective is
 /// FULL_OPENCV, Fisheye OPENCV_FISHEYE); any other is a ParameterError.
 std::array<std::string, 3> serialize_colmap(const SparseModel& model, bool binary);
 std::string serialize_stella_msgpack(const SparseModel& model);
 /// Writes cameras, images and points3D (.bin or .txt) into `dir` (created), each atomically;
-/// refuses to overwrite any of `inputs`.
+/// refuses to overwrite any of `inputs`, to write into the folder of an input COLMAP model, and
+/// to write into a folder that holds anything but COLMAP model files (ParameterError).
 void write_colmap_model(const std::filesystem::path& dir, const SparseModel& model, bool binary,
                         const std::vector<std::filesystem::path>& inputs = {});
 
