@@ -77,13 +77,13 @@ TEST(LzfStream, IsTheOneCallStreamForAnyChunksAndThreads) {
         const bool big = in.size() >= 2 * 1024 * 1024;
         if ((name == "cloud" || name == "quantised" || name == "noise") && big &&
             (chunk != 0 || threads > 1)) {
-          EXPECT_TRUE(s.stitched) << "compressed in one call";
+          EXPECT_GE(s.chunks, 2u) << "compressed in one call";
         }
         if (name == "tiny" || name == "empty") {
-          EXPECT_FALSE(s.stitched);
+          EXPECT_EQ(s.chunks, 1u);
         }
-        if (s.stitched) {
-          EXPECT_GE(s.chunks, 2u);
+        if (!in.empty()) {
+          EXPECT_EQ(s.pieces.size(), s.chunks);
         }
       }
     // and the stream decompresses to the input (LZF's own decoder)

@@ -175,7 +175,6 @@ LzfStream lzf_compress_stream(const char* in, std::size_t n, const Parallel& par
         s.buffers.push_back(std::move(runs[k].out));
       }
       s.chunks = nc;
-      s.stitched = true;
       return s;
     }
   }

@@ -14,8 +14,7 @@ namespace slampost::io::detail {
 struct LzfStream {
   std::vector<std::string_view> pieces;  ///< into `buffers`; concatenated: the stream
   std::size_t size = 0;                  ///< total bytes of the pieces
-  std::size_t chunks = 1;                ///< inputs compressed independently (1: one call)
-  bool stitched = false;                 ///< the pieces come from several calls
+  std::size_t chunks = 1;  ///< calls whose streams were joined, one piece each (1: one call)
   std::vector<huge_vector<char>> buffers;
 };
 
