@@ -425,6 +425,47 @@ TEST(Filters, LargeCloudsMatchKdTreeOracleOnEveryPath) {
   }
 }
 
+// Ties everywhere: on a lattice (quarter units, exact in float and double) many neighbours share
+// each distance, so the (k+1)-th smallest sits inside a run of equal values, on either side of
+// the kernel's pivot (the previous query's (k+1)-th distance, often exactly equal here). Half
+// the clouds add uniform points so that the pivots also miss. Against the kd-tree oracle.
+TEST(Filters, StatisticalLatticeTiesMatchKdTreeOracle) {
+  for (int mixed = 0; mixed < 2; ++mixed) {
+    PointCloud c;
+    for (int z = 0; z < 24; ++z)
+      for (int y = 0; y < 24; ++y)
+        for (int x = 0; x < 24; ++x)
+          c.positions.emplace_back(0.25f * static_cast<float>(x), 0.25f * static_cast<float>(y),
+                                   0.25f * static_cast<float>(z));
+    if (mixed) {
+      const PointCloud u = test::random_cloud(6000, 17, 6.0f);
+      c.positions.insert(c.positions.end(), u.positions.begin(), u.positions.end());
+    }
+    const search::KdTree tree(c);
+    for (int k : {6, 18, 26, 50}) {
+      std::vector<std::uint32_t> idx(static_cast<std::size_t>(k) + 1);
+      std::vector<double> d(static_cast<std::size_t>(k) + 1);
+      filters::StatisticalParams sp;
+      sp.k = k;
+      sp.parallel = Parallel{1};
+      const auto a = filters::statistical_outlier_removal(c, sp);
+      sp.parallel = Parallel{2};
+      const auto b = filters::statistical_outlier_removal(c, sp);
+      std::size_t bad = 0;
+      for (std::size_t i = 0; i < c.size(); ++i) {
+        const std::size_t m = tree.knn(c.positions[i], idx.size(), idx.data(), d.data());
+        double sum = 0;
+        for (std::size_t j = 0; j < m; ++j) sum += std::sqrt(d[j]);
+        const double w = sum / static_cast<double>(k);
+        bad += !(std::abs(a.mean_distances[i] - w) <= 1e-12 * std::max(1.0, w));
+      }
+      EXPECT_EQ(bad, 0u) << "mixed " << mixed << " k=" << k;
+      EXPECT_EQ(a.mean_distances, b.mean_distances);
+      EXPECT_EQ(a.kept, b.kept);
+    }
+  }
+}
+
 // Scale invariance down to denormal float distances: the planes cloud scaled by 2^-70 (exact in
 // float) has squared distances around 1e-46, below the smallest float, where the kd-tree's
 // float pruning and the kernels' float pre-filters see zeros. Exact double distances scale by

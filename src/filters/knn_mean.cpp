@@ -26,22 +26,72 @@ namespace slampost::filters::detail {
 
 namespace {
 
-/// Writes the indices j < n with f[j] <= t, ascending, to out (which must have room for n + 3:
-/// the SIMD path stores 4 lanes at a time); returns their count. NaNs are never below t.
-std::size_t compact_below(const float* f, std::size_t n, float t, std::uint32_t* out) {
+/// Writes the indices j < n of the points (X, Y, Z)[j] whose float squared distance to q is at
+/// most t, ascending, to out (which must have room for n + 3: the SIMD path stores 4 lanes at a
+/// time); returns their count. NaNs are never below t.
+std::size_t compact_within(const float* X, const float* Y, const float* Z, std::size_t n,
+                           const Eigen::Vector3f& q, float t, std::uint32_t* out) {
+  const float fx = q.x(), fy = q.y(), fz = q.z();
   std::size_t c = 0, j = 0;
 #if defined(__SSE2__)
-  const __m128 tv = _mm_set1_ps(t);
+  const __m128 tv = _mm_set1_ps(t), qx = _mm_set1_ps(fx), qy = _mm_set1_ps(fy),
+               qz = _mm_set1_ps(fz);
   for (; j + 4 <= n; j += 4) {
-    const int mask = _mm_movemask_ps(_mm_cmple_ps(_mm_loadu_ps(f + j), tv));
+    const __m128 dx = _mm_sub_ps(qx, _mm_loadu_ps(X + j)), dy = _mm_sub_ps(qy, _mm_loadu_ps(Y + j)),
+                 dz = _mm_sub_ps(qz, _mm_loadu_ps(Z + j));
+    const __m128 d =
+        _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+    const int mask = _mm_movemask_ps(_mm_cmple_ps(d, tv));
     c = search::detail::append_lanes(out, c, static_cast<std::uint32_t>(j), mask);
   }
 #endif
   for (; j < n; ++j) {
+    const float dx = fx - X[j], dy = fy - Y[j], dz = fz - Z[j];
     out[c] = static_cast<std::uint32_t>(j);
-    c += f[j] <= t;
+    c += dx * dx + dy * dy + dz * dz <= t;
   }
   return c;
+}
+
+/// The sum of the square roots of a[0, n), in a fixed order: four lanes (a[j] goes to lane j % 4
+/// of the blocks of four; a last pair to lanes 0 and 1; a last single value added at the end),
+/// combined as ((l0 + l1) + (l2 + l3)). The same on every path (SSE2 or not) and thread count.
+double sqrt_sum(const double* a, std::size_t n) {
+  std::size_t j = 0;
+  double l0 = 0.0, l1 = 0.0, l2 = 0.0, l3 = 0.0;
+#if defined(__SSE2__)
+  __m128d s01 = _mm_setzero_pd(), s23 = _mm_setzero_pd();
+  for (; j + 4 <= n; j += 4) {
+    s01 = _mm_add_pd(s01, _mm_sqrt_pd(_mm_loadu_pd(a + j)));
+    s23 = _mm_add_pd(s23, _mm_sqrt_pd(_mm_loadu_pd(a + j + 2)));
+  }
+  if (j + 2 <= n) {
+    s01 = _mm_add_pd(s01, _mm_sqrt_pd(_mm_loadu_pd(a + j)));
+    j += 2;
+  }
+  alignas(16) double t[4];
+  _mm_store_pd(t, s01);
+  _mm_store_pd(t + 2, s23);
+  l0 = t[0];
+  l1 = t[1];
+  l2 = t[2];
+  l3 = t[3];
+#else
+  for (; j + 4 <= n; j += 4) {
+    l0 += std::sqrt(a[j]);
+    l1 += std::sqrt(a[j + 1]);
+    l2 += std::sqrt(a[j + 2]);
+    l3 += std::sqrt(a[j + 3]);
+  }
+  if (j + 2 <= n) {
+    l0 += std::sqrt(a[j]);
+    l1 += std::sqrt(a[j + 1]);
+    j += 2;
+  }
+#endif
+  double s = (l0 + l1) + (l2 + l3);
+  if (j < n) s += std::sqrt(a[j]);
+  return s;
 }
 
 /// Rearranges a[0, m) so that a[k] is the (k+1)-th smallest value and a[0, k] hold the k+1
@@ -95,6 +145,32 @@ void select_smallest(double* a, std::size_t m, std::size_t k) {
   }
 }
 
+/// Sorts a[0, n) (n <= 16) into out[0, n) ascending by rank counting: each value's rank is the
+/// number of smaller values plus the number of equal ones before it, so the ranks are a
+/// permutation and out[rank] = value sorts without a data-dependent branch (an insertion sort
+/// of a dozen random values mispredicts most of its comparisons).
+void sort_small(const double* a, std::size_t n, double* out) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const double v = a[i];
+    std::size_t r = 0;
+    for (std::size_t j = 0; j < i; ++j) r += a[j] <= v;
+    for (std::size_t j = i + 1; j < n; ++j) r += a[j] < v;
+    out[r] = v;
+  }
+}
+
+/// The n smallest of a[0, m) (0 < n <= m) moved to a[0, n); returns the n-th smallest.
+double take_smallest(double* a, std::size_t m, std::size_t n) {
+  if (m <= 16) {
+    double t[16];
+    sort_small(a, m, t);
+    std::copy(t, t + n, a);
+    return t[n - 1];
+  }
+  select_smallest(a, m, n - 1);
+  return a[n - 1];
+}
+
 // Tuning of the grid k-NN kernel (measured on 1M uniform points, k = 50; docs/BENCHMARKS.md):
 // cells 1.15 median k-NN radii wide make the 27-cell block exact for ~99 % of the points; the
 // previous point's (k+1)-th distance, grown 10 %, is a threshold that usually keeps k+1
@@ -103,6 +179,11 @@ constexpr double kCellOverRadius = 1.15;
 constexpr std::int64_t kRing = 1;
 constexpr double kHintGrow = 1.1;
 constexpr double kRetryGrow = 1.3;
+// finish(): the survivors are split at the previous query's (k+1)-th squared distance and, when
+// more than k+1 are at or under it, those again at 0.9 of it (measured on the same clouds, 1 M
+// points: first split at 0.95 or 1.0 of it equally fast, 0.9 and 1.05 slower; second split at
+// 0.9 faster than at 0.94 or 0.97).
+constexpr double kLowSplit = 0.9;
 
 /// Exact mean distance to the k nearest other points, from the cell grid: candidates are the
 /// points of the block of cells within `ring` of the query's cell; the result is exact when the
@@ -115,9 +196,9 @@ struct GridMeanDistance {
   // The candidate block, copied contiguously (one vectorised distance loop per query).
   std::vector<float> bx, by, bz;
   std::size_t total = 0;
-  std::vector<float> fdist;         // float squared distances of the candidates
   std::vector<std::uint32_t> surv;  // candidates under the float threshold
   std::vector<double> sel;          // exact squared distances under the threshold
+  std::vector<double> sel_hi;       // finish(): those of them above the pivot
 
   /// Loads the points of the block of cells within `ring` of cell c, in run order.
   void load(const std::array<std::int64_t, 3>& c, std::int64_t ring) {
@@ -125,9 +206,10 @@ struct GridMeanDistance {
     grid.for_each_run(c[0], c[1], c[2], ring,
                       [&](std::uint32_t b, std::uint32_t e) { total += e - b; });
     if (bx.size() < total) {
-      for (auto* v : {&bx, &by, &bz, &fdist}) v->resize(total * 2);
-      surv.resize(total * 2 + 4);  // compact_below writes up to 3 slots past its count
+      for (auto* v : {&bx, &by, &bz}) v->resize(total * 2);
+      surv.resize(total * 2 + 4);  // compact_within writes up to 3 slots past its count
       sel.resize(total * 2);
+      sel_hi.resize(total * 2);
     }
     std::size_t o = 0;
     grid.for_each_run(c[0], c[1], c[2], ring, [&](std::uint32_t b, std::uint32_t e) {
@@ -153,54 +235,94 @@ struct GridMeanDistance {
   /// The query against the loaded block, whose clearance around q is `clear`.
   bool solve(const Eigen::Vector3f& q, double clear, double& hint2, double& mean) {
     if (total < k + 1) return false;
-    // 1. Float distances of every candidate (SIMD).
-    const float fx = q.x(), fy = q.y(), fz = q.z();
     const float* X = bx.data();
     const float* Y = by.data();
     const float* Z = bz.data();
-    float* F = fdist.data();
-    for (std::size_t j = 0; j < total; ++j) {
-      const float dx = fx - X[j], dy = fy - Y[j], dz = fz - Z[j];
-      F[j] = dx * dx + dy * dy + dz * dz;
-    }
-    // 2. Branch-free compaction of the candidates under a float threshold that most likely
+    // 1. The candidates whose float distance is under a float threshold that most likely
     //    keeps k+1 of them (the previous query's (k+1)-th distance, widened; widened further
-    //    until it does). The float threshold is padded so rounding cannot drop a point whose
-    //    exact distance is under t2. 3. Exact double distances of the survivors.
+    //    until it does), compacted without a branch. The float threshold is padded so rounding
+    //    cannot drop a point whose exact distance is under t2. 2. Exact double distances of
+    //    the survivors, split at the pivot (finish()).
+    const double pivot = hint2 > 0 ? hint2 : 0.0;
     double t2 = hint2 > 0 ? hint2 * kHintGrow : std::numeric_limits<double>::infinity();
     const double qx = q.x(), qy = q.y(), qz = q.z();
-    std::size_t m = 0;
+    std::size_t n_lo = 0, n_hi = 0;
     for (int attempt = 0;; ++attempt) {
       const float ft = t2 == std::numeric_limits<double>::infinity()
                            ? std::numeric_limits<float>::infinity()
                            : static_cast<float>(t2 * (1.0 + 1e-5)) + 1e-37f;
       const std::uint32_t* S = surv.data();
-      const std::size_t ns = compact_below(F, total, ft, surv.data());
-      m = 0;
+      const std::size_t ns = compact_within(X, Y, Z, total, q, ft, surv.data());
+      double* lo = sel.data();
+      double* hi = sel_hi.data();
+      n_lo = 0;
+      n_hi = 0;
       for (std::size_t j = 0; j < ns; ++j) {
         const std::uint32_t i = S[j];
         const double dx = qx - static_cast<double>(X[i]), dy = qy - static_cast<double>(Y[i]),
                      dz = qz - static_cast<double>(Z[i]);
         const double d = dx * dx + dy * dy + dz * dz;
-        sel[m] = d;
-        m += d <= t2;
+        lo[n_lo] = d;
+        hi[n_hi] = d;
+        n_lo += d <= pivot;
+        n_hi += (d > pivot) & (d <= t2);
       }
-      if (m >= k + 1) break;
+      if (n_lo + n_hi >= k + 1) break;
       t2 = attempt < 3 ? t2 * kRetryGrow : std::numeric_limits<double>::infinity();
     }
-    return finish(q, clear, m, hint2, mean);
+    return finish(clear, pivot, n_lo, n_hi, hint2, mean);
   }
 
-  bool finish(const Eigen::Vector3f&, double clear, std::size_t m, double& hint2, double& mean) {
-    select_smallest(sel.data(), m, k);
-    const double kth2 = sel[k];
+  /// The k+1 smallest of the survivors (at least k+1), their square roots summed. solve() has
+  /// split them at a pivot, the previous query's (k+1)-th squared distance (neighbouring
+  /// queries have nearly the same): sel[0, cl) at or under it, sel_hi[0, ch) above. So the
+  /// selection usually runs on the dozen values next to the pivot (take_smallest), not on all
+  /// of them. The order of the sums depends only on the data (the pivot is the previous query's
+  /// result in the same cell), never on the thread count.
+  bool finish(double clear, double pivot, std::size_t cl, std::size_t ch, double& hint2,
+              double& mean) {
+    double* lo = sel.data();
+    double* hi = sel_hi.data();
+    const std::size_t k1 = k + 1;
+    std::size_t n_lo = cl, n_hi = 0;
+    double kth2;
+    if (cl > k1) {
+      // Usually a few too many: split again just under the pivot and select among the few
+      // between (in hi, unused here).
+      const double pa = pivot * kLowSplit;
+      std::size_t w = 0, nb = 0;
+      for (std::size_t j = 0; j < cl; ++j) {
+        const double v = lo[j];
+        lo[w] = v;  // w <= j
+        hi[nb] = v;
+        w += v <= pa;
+        nb += v > pa;
+      }
+      if (w > k1) {
+        n_lo = k1;
+        kth2 = take_smallest(lo, w, k1);
+      } else {
+        n_lo = w;
+        n_hi = k1 - w;  // < nb
+        if (n_hi > 0) {
+          kth2 = take_smallest(hi, nb, n_hi);
+        } else {
+          kth2 = lo[0];
+          for (std::size_t j = 1; j < w; ++j) kth2 = std::max(kth2, lo[j]);
+        }
+      }
+    } else if (cl == k1) {
+      kth2 = lo[0];
+      for (std::size_t j = 1; j < cl; ++j) kth2 = std::max(kth2, lo[j]);
+    } else {
+      n_hi = k1 - cl;
+      kth2 = take_smallest(hi, ch, n_hi);
+    }
     hint2 = kth2;
     if (!(clear >= 0) || kth2 > clear * clear) return false;
     // The k+1 smallest include the query itself at distance 0: dropping one 0 leaves exactly
     // the k nearest other points (exact duplicates of the query are kept at 0).
-    double sum = 0.0;
-    for (std::size_t j = 0; j <= k; ++j) sum += std::sqrt(sel[j]);
-    mean = sum / static_cast<double>(k);
+    mean = (sqrt_sum(lo, n_lo) + sqrt_sum(hi, n_hi)) / static_cast<double>(k);
     return true;
   }
 };
