@@ -79,6 +79,29 @@ PointCloud planes_with_outliers(std::size_t points, std::uint64_t seed) {
   return c;
 }
 
+/// Mean distance of every point to its k nearest others, from the kd-tree (an independent
+/// oracle for the statistical filter's kernel: the query itself is the one 0 among its k+1).
+std::vector<double> kdtree_mean_distances(const PointCloud& c, const search::KdTree& tree, int k) {
+  std::vector<double> want(c.size());
+  std::vector<std::uint32_t> idx(static_cast<std::size_t>(k) + 1);
+  std::vector<double> d(static_cast<std::size_t>(k) + 1);
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const std::size_t m = tree.knn(c.positions[i], idx.size(), idx.data(), d.data());
+    double s = 0;
+    for (std::size_t j = 0; j < m; ++j) s += std::sqrt(d[j]);
+    want[i] = s / static_cast<double>(k);
+  }
+  return want;
+}
+
+/// How many of got differ from want by more than 1e-12 relative (the sums' order may differ).
+std::size_t count_off(const std::vector<double>& got, const std::vector<double>& want) {
+  std::size_t bad = got.size() == want.size() ? 0 : got.size() + want.size();
+  for (std::size_t i = 0; i < std::min(got.size(), want.size()); ++i)
+    bad += !(std::abs(got[i] - want[i]) <= 1e-12 * std::max(1.0, want[i]));
+  return bad;
+}
+
 }  // namespace
 
 TEST(Filters, PclUnitTestNumbersOnBunny) {
@@ -384,15 +407,7 @@ TEST(Filters, LargeCloudsMatchKdTreeOracleOnEveryPath) {
     c.positions.push_back(c.positions[static_cast<std::size_t>(i * 31)]);
   const search::KdTree tree(c);
   for (int k : {8, 30, 50}) {
-    std::vector<double> want(c.size());
-    std::vector<std::uint32_t> idx(static_cast<std::size_t>(k) + 1);
-    std::vector<double> d(static_cast<std::size_t>(k) + 1);
-    for (std::size_t i = 0; i < c.size(); ++i) {
-      const std::size_t m = tree.knn(c.positions[i], idx.size(), idx.data(), d.data());
-      double s = 0;
-      for (std::size_t j = 0; j < m; ++j) s += std::sqrt(d[j]);  // includes one 0: itself
-      want[i] = s / static_cast<double>(k);
-    }
+    const std::vector<double> want = kdtree_mean_distances(c, tree, k);
     for (int variant = 0; variant < 2; ++variant) {
       PointCloud v = c;
       std::vector<double> w = want;
@@ -415,10 +430,7 @@ TEST(Filters, LargeCloudsMatchKdTreeOracleOnEveryPath) {
       sp.parallel = Parallel{2};
       const auto b = filters::statistical_outlier_removal(v, sp);
       ASSERT_EQ(a.mean_distances.size(), v.size());
-      std::size_t bad = 0;
-      for (std::size_t i = 0; i < v.size(); ++i)
-        bad += !(std::abs(a.mean_distances[i] - w[i]) <= 1e-12 * std::max(1.0, w[i]));
-      EXPECT_EQ(bad, 0u) << "variant " << variant << " k=" << k;
+      EXPECT_EQ(count_off(a.mean_distances, w), 0u) << "variant " << variant << " k=" << k;
       EXPECT_EQ(a.mean_distances, b.mean_distances);
       EXPECT_EQ(a.kept, b.kept);
     }
@@ -443,23 +455,14 @@ TEST(Filters, StatisticalLatticeTiesMatchKdTreeOracle) {
     }
     const search::KdTree tree(c);
     for (int k : {6, 18, 26, 50}) {
-      std::vector<std::uint32_t> idx(static_cast<std::size_t>(k) + 1);
-      std::vector<double> d(static_cast<std::size_t>(k) + 1);
       filters::StatisticalParams sp;
       sp.k = k;
       sp.parallel = Parallel{1};
       const auto a = filters::statistical_outlier_removal(c, sp);
       sp.parallel = Parallel{2};
       const auto b = filters::statistical_outlier_removal(c, sp);
-      std::size_t bad = 0;
-      for (std::size_t i = 0; i < c.size(); ++i) {
-        const std::size_t m = tree.knn(c.positions[i], idx.size(), idx.data(), d.data());
-        double sum = 0;
-        for (std::size_t j = 0; j < m; ++j) sum += std::sqrt(d[j]);
-        const double w = sum / static_cast<double>(k);
-        bad += !(std::abs(a.mean_distances[i] - w) <= 1e-12 * std::max(1.0, w));
-      }
-      EXPECT_EQ(bad, 0u) << "mixed " << mixed << " k=" << k;
+      EXPECT_EQ(count_off(a.mean_distances, kdtree_mean_distances(c, tree, k)), 0u)
+          << "mixed " << mixed << " k=" << k;
       EXPECT_EQ(a.mean_distances, b.mean_distances);
       EXPECT_EQ(a.kept, b.kept);
     }

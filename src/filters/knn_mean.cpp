@@ -307,13 +307,11 @@ struct GridMeanDistance {
         if (n_hi > 0) {
           kth2 = take_smallest(hi, nb, n_hi);
         } else {
-          kth2 = lo[0];
-          for (std::size_t j = 1; j < w; ++j) kth2 = std::max(kth2, lo[j]);
+          kth2 = *std::max_element(lo, lo + w);
         }
       }
     } else if (cl == k1) {
-      kth2 = lo[0];
-      for (std::size_t j = 1; j < cl; ++j) kth2 = std::max(kth2, lo[j]);
+      kth2 = *std::max_element(lo, lo + cl);
     } else {
       n_hi = k1 - cl;
       kth2 = take_smallest(hi, ch, n_hi);
