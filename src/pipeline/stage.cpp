@@ -100,6 +100,8 @@ std::vector<ParamSpec> mls_params_of(std::vector<ParamSpec> own) {
   std::vector<ParamSpec> v{
       length("search_radius", {8.0, true}, true, "R: neighbourhood and weight scale"),
       integer("order", 2, 0, 3, "polynomial order (0, 1: plane only)"),
+      integer("min_neighbors", 3, 3, 1000000,
+              "points within R (itself included) a fit needs; fewer: no outputs from it (PCL: 3)"),
       choice("projection", "simple", {"none", "simple", "orthogonal"}, "projection onto the fit")};
   v.insert(v.end(), own.begin(), own.end());
   const std::vector<ParamSpec> guards{

@@ -173,6 +173,7 @@ upsample::MlsParams mls_params(const Stage& s, LengthBase& base, const Parallel&
   p.method = upsampler_method(s.type);
   p.search_radius = len("search_radius");
   p.order = s.integer("order");
+  p.min_neighbors = static_cast<std::size_t>(s.integer("min_neighbors"));
   p.projection = upsample::projection_from_string(s.text("projection"));
   if (p.method == upsample::Method::SampleLocalPlane) {
     p.upsampling_radius = len("upsampling_radius");

@@ -433,6 +433,12 @@ huge_vector<Fit> fit_all(const search::CellGrid& grid, std::size_t n, const MlsP
         dz[k] = static_cast<double>(grid.zs[j]) - pz;
       }
       Fit& f = fits[grid.order[s]];
+      if (cnt < p.min_neighbors) {
+        f.neighbors = static_cast<std::uint32_t>(cnt);
+        f.poly_failed = false;
+        f.state = FitState::Unfitted;
+        continue;
+      }
       const Eigen::Vector3d q = pf.cast<double>();
       if (scratch.size() < 4 * cnt) scratch.resize(4 * dx.size());
       switch (nc) {

@@ -95,6 +95,9 @@ void validate(const MlsParams& p) {
                              std::to_string(p.dilation_iterations) + ")");
       break;
   }
+  if (p.min_neighbors < 3)
+    throw ParameterError("a fit needs at least 3 neighbours (min_neighbors " +
+                         std::to_string(p.min_neighbors) + ")");
   if (p.max_output_points == 0) throw ParameterError("max output points must be > 0");
   for (double g : {p.bounds_margin, p.max_height})
     if (std::isnan(g) || (g < 0.0 && g != kAuto))

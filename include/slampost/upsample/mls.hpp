@@ -63,6 +63,11 @@ struct MlsParams {
   double search_radius = 0.0;  ///< R (units), > 0: neighbourhood and Gaussian weight scale
   RadiusRule radius_rule = RadiusRule::Exact;
   int order = 2;  ///< polynomial order, 0..3 (0 and 1: plane only)
+  /// A fit needs at least this many points within R, the point itself included (>= 3; PCL: 3).
+  /// Fewer: the point is unfitted (no outputs; voxel-grid dilation skips the voxels nearest to
+  /// it). Raising it keeps an isolated point, often a false match, from growing a blob on the
+  /// plane through itself and two or three others.
+  std::size_t min_neighbors = 3;
   Projection projection = Projection::Simple;
   Method method = Method::None;
 
