@@ -98,7 +98,8 @@ int main(int argc, char** argv) {
     std::vector<bool> drop(density.size(), false);
     if (quantile > 0 && !density.empty()) {
       std::vector<double> sorted = density;
-      const auto q = std::min(sorted.size() - 1, static_cast<std::size_t>(quantile * sorted.size()));
+      const auto q =
+          std::min(sorted.size() - 1, static_cast<std::size_t>(quantile * sorted.size()));
       std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(q),
                        sorted.end());
       for (std::size_t i = 0; i < density.size(); ++i) drop[i] = density[i] < sorted[q];

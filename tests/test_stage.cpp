@@ -157,12 +157,13 @@ TEST(StageConfig, ChainYamlAndTheOlderFormGiveTheSameChain) {
 chain:
   - statistical: {k: 30, std: 2}
   - radius: {radius: 5x, min_neighbors: 1}
-  - sample-local-plane: {search_radius: 4x, step: 0.25x, trim_edges: true, free_space: true,
+  - sample-local-plane: {search_radius: 4x, step: 0.25x, smooth_radius: 4x, min_neighbors: 5,
+                         trim_edges: true, free_space: true, free_space_tolerance: 1.5x,
                          skip_without_keyframes: true, keep_input: true}
 )",
                                 "a.yaml");
   // The older form's upsampler replaces the default chain's and keeps what it does not set
-  // (here the default's edge trim, free space and keep_input).
+  // (here the default's smoothing, fit size, edge trim, free space and keep_input).
   const Config b = parse_config(R"(
 filters:
   - statistical: {k: 30, std: 2}
@@ -362,4 +363,48 @@ TEST(Stage, SurfaceEqualsTheSurfaceFunction) {
   const upsample::SurfaceResult o = upsample::surface(c, p);
   ASSERT_GT(o.cloud.size(), c.size());
   EXPECT_EQ(r.mls.cloud.positions, o.cloud.positions);
+}
+
+TEST(Stage, SmoothRadiusMovesTheInputOntoItsFitsFirst) {
+  // The oracle: the input smoothed by the library's MLS (method none, unfitted points kept where
+  // they are), then the same stage without smoothing; absolute lengths, so that both stages
+  // resolve the same radii.
+  PointCloud c = planes(3000);
+  const Parallel par{2};
+  const double m = search::compute_spacing(c, par).median;
+  Stage v = make_stage("voxel-grid-dilation");
+  v.set("search_radius", search::Length{6 * m, false});
+  v.set("voxel_size", search::Length{m, false});
+  v.set("iterations", 1.0);
+  v.set("trim_edges", true);
+  v.set("edge_radius", search::Length{8 * m, false});
+  v.set("keep_input", true);
+  Stage smoothed = v;
+  smoothed.set("smooth_radius", search::Length{4 * m, false});
+  const StageResult r = run_stage(smoothed, c, {nullptr, par});
+  upsample::MlsParams p;
+  p.method = upsample::Method::None;
+  p.search_radius = 4 * m;
+  p.parallel = par;
+  const auto sm = upsample::mls(c, p);
+  PointCloud expect_in = c;
+  for (std::size_t k = 0; k < sm.source.size(); ++k)
+    expect_in.positions[sm.source[k]] = sm.cloud.positions[k];
+  const StageResult o = run_stage(v, expect_in, {nullptr, par});
+  EXPECT_EQ(r.mls.cloud.positions, o.mls.cloud.positions);
+  EXPECT_EQ(r.mls.source, o.mls.source);
+  EXPECT_GT(sm.source.size(), c.size() / 2);
+  bool reported = false;
+  for (const auto& [k, val] : r.statistics)
+    if (k == "smoothed") reported = val == static_cast<double>(sm.source.size());
+  EXPECT_TRUE(reported);
+  // The kept input is the smoothed input, in its order: the last c.size() outputs.
+  ASSERT_GE(r.mls.cloud.size(), c.size());
+  for (std::size_t i = 0; i < c.size(); ++i)
+    ASSERT_EQ(r.mls.cloud.positions[r.mls.cloud.size() - c.size() + i], expect_in.positions[i]);
+  // Off (0) is the stage as before.
+  Stage off = v;
+  off.set("smooth_radius", search::Length{0.0, true});
+  EXPECT_EQ(run_stage(off, c, {nullptr, par}).mls.cloud.positions,
+            run_stage(v, c, {nullptr, par}).mls.cloud.positions);
 }

@@ -489,18 +489,20 @@ TEST(SweepChain, ShippedDefaultChainEqualsProcessOnAPreset) {
   - statistical: {k: 50, std: 1.8}
   - visibility: {skip_without_keyframes: true}
   - trajectory-clearance: {clearance: 50x, skip_without_keyframes: true}
-  - one-of: [none, {voxel-grid-dilation: {search_radius: 10x, voxel_size: 3x, iterations: 5,
-                                           trim_edges: true, free_space: true,
+  - one-of: [none, {voxel-grid-dilation: {smooth_radius: 4x, search_radius: 10x, voxel_size: 3x,
+                                           iterations: 5, min_neighbors: 5, trim_edges: true,
+                                           free_space: true, free_space_tolerance: 1.5x,
                                            skip_without_keyframes: true, keep_input: true}},
-             {voxel-grid-dilation: {search_radius: 10x, voxel_size: 3x, iterations: 5,
-                                    trim_edges: true, keep_input: true}}]
+             {voxel-grid-dilation: {smooth_radius: 4x, search_radius: 10x, voxel_size: 3x,
+                                    iterations: 5, min_neighbors: 5, trim_edges: true,
+                                    keep_input: true}}]
 evaluate: {tau: [0.05]}
 )",
       "d.yaml");
   EXPECT_EQ(cfg.chain[2].choices[0].label(), "clearance=50x;skip_without_keyframes=true");
   EXPECT_EQ(cfg.chain[3].choices[1].label(),
-            "R=10x;s_vs=3x;d_i=5;keep_input=true;trim_edges=true;free_space=true;skip_without_"
-            "keyframes=true");
+            "R=10x;s_vs=3x;d_i=5;min_neighbors=5;smooth_radius=4x;keep_input=true;trim_edges=true;"
+            "free_space=true;free_space_tolerance=1.5x;skip_without_keyframes=true");
   const SweepPlan plan = make_plan(cfg);
   const std::vector<Row> rows = run_all(plan, 2);
   ASSERT_EQ(rows.size(), 3u);

@@ -545,3 +545,38 @@ TEST(Mls, IdenticalClustersShareOneFitWithTheSameBits) {
     EXPECT_GT(valid, 4000u) << "order " << order;
   }
 }
+
+TEST(Mls, MinNeighborsUnfitsSparseFitsAndLeavesTheOthersBitIdentical) {
+  Surface s = noisy_plane(3000, 0.001, 4);
+  s.cloud.attributes.clear();
+  // A false match far above the plane with two companions: 3 points within R of each other,
+  // enough for PCL's fit (a plane through the three), not for a fit of 4.
+  s.cloud.positions.emplace_back(0.2f, 0.2f, 0.5f);
+  s.cloud.positions.emplace_back(0.21f, 0.2f, 0.5f);
+  s.cloud.positions.emplace_back(0.2f, 0.21f, 0.51f);
+  MlsParams p;
+  p.search_radius = 0.08;
+  p.method = Method::VoxelGridDilation;
+  p.voxel_size = 0.01;
+  p.dilation_iterations = 2;
+  const auto pcl = upsample::mls(s.cloud, p);
+  EXPECT_EQ(pcl.unfitted, 0u);
+  std::size_t blob = 0;
+  for (std::uint32_t src : pcl.source) blob += src >= 3000;
+  EXPECT_GT(blob, 0u);  // the companions grow a blob at z 0.5
+  p.min_neighbors = 4;
+  const auto four = upsample::mls(s.cloud, p);
+  EXPECT_EQ(four.unfitted, 3u);
+  std::vector<Eigen::Vector3f> plane_pcl, plane_four;
+  for (std::size_t k = 0; k < pcl.source.size(); ++k)
+    if (pcl.source[k] < 3000) plane_pcl.push_back(pcl.cloud.positions[k]);
+  for (std::size_t k = 0; k < four.source.size(); ++k) {
+    EXPECT_LT(four.source[k], 3000u);
+    plane_four.push_back(four.cloud.positions[k]);
+  }
+  // Every plane point (3,000 on the unit square) has more than 10 within R: its voxels and their
+  // projections stay.
+  EXPECT_EQ(plane_four, plane_pcl);
+  p.min_neighbors = 2;
+  EXPECT_THROW(upsample::mls(s.cloud, p), ParameterError);
+}

@@ -16,9 +16,9 @@ struct UpsampleArgs {
   std::string in, out;
   std::string method = "none", projection = "simple", unfitted = "drop";
   std::string search_radius, upsampling_radius, step, voxel_size,
-      margin = "auto", max_height = "auto", edge_radius = "8x";
+      margin = "auto", max_height = "auto", edge_radius = "8x", smooth_radius = "0";
   double edge_offset = 0.45;
-  int order = 2, density = 0, iterations = 0;
+  int order = 2, density = 0, iterations = 0, min_neighbors = 3;
   std::uint64_t seed = 0;
   std::size_t max_points = 50'000'000;
   bool cap = false, normals = false, ascii = false, trim_edges = false;
@@ -49,6 +49,8 @@ pipeline::Stage stage_of(const UpsampleArgs& a) {
   };
   len("search_radius", "--search-radius", a.search_radius);
   set("order", "--order", static_cast<double>(a.order));
+  set("min_neighbors", "--min-neighbors", static_cast<double>(a.min_neighbors));
+  len("smooth_radius", "--smooth-radius", a.smooth_radius);
   set("projection", "--projection", a.projection);
   if (slp) len("upsampling_radius", "--upsampling-radius", a.upsampling_radius);
   if (slp) len("step", "--step", a.step);
@@ -166,6 +168,13 @@ Command add_upsample_command(CLI::App& app, Globals& g) {
       ->required();
   c->add_option("--order", a->order, "Polynomial order 0..3 (0, 1: plane only)")
       ->check(CLI::Range(0, 3));
+  c->add_option("--min-neighbors", a->min_neighbors,
+                "Points within R (the point itself included) a fit needs; fewer: no output from "
+                "it (default 3, PCL's)")
+      ->check(CLI::Range(3, 1000000));
+  c->add_option("--smooth-radius", a->smooth_radius,
+                "First move every input point onto its own MLS surface over this radius (length "
+                "or Nx; a point with too few neighbours stays); default 0: off");
   c->add_option("--projection", a->projection, "none (onto the plane), simple, orthogonal")
       ->check(CLI::IsMember({"none", "simple", "orthogonal"}));
   c->add_option("--upsampling-radius", a->upsampling_radius,

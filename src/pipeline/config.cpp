@@ -15,9 +15,10 @@
 namespace slampost::pipeline {
 
 Config default_config() {
-  // Chosen by measurement on every simulator preset (3 seeds) and every scan preset (2 seeds)
-  // against the study's pipeline and Open3D's Poisson recipe (docs/PIPELINE.md, "Choosing the
-  // default chain"): F-score at 1x and 2x the map's spacing, and deviation.
+  // Chosen by measurement on the 8 simulator presets and 7 real shapes (scripts/quality-benchmark,
+  // 66 maps) against the raw map, the study's PCL chain and Open3D's Poisson as a user runs it
+  // (docs/PIPELINE.md, "Choosing the default chain"): F-score at 1x and 2x the map's spacing,
+  // nearest-neighbour deviation and the study's deviation.
   Config c;
   // The study's best statistical filter (table 1).
   Stage sor = make_stage("statistical");
@@ -37,15 +38,23 @@ Config default_config() {
   tube.set("robot", true);
   tube.set("skip_without_keyframes", true);
   c.chain.push_back(tube);
-  // Voxel-grid dilation that reaches across the holes of a sparse map (5 passes, R 10x), keeps
-  // only what lies inside the mapped surface (trim_edges: interpolation, not extrapolation) and
-  // outside the space the keyframe rays passed through (free_space, skipped without keyframes),
-  // and keeps every map point the filters kept (keep_input).
+  // Voxel-grid dilation on the map points first smoothed onto their own MLS surfaces over 4
+  // spacings (smooth_radius), from fits of at least 5 points (min_neighbors: an isolated false
+  // match grows no blob), in voxels of 0.75 spacings of the smoothed map, 5 passes at R 10x;
+  // kept only where it lies inside the mapped surface (trim_edges) and outside 1.5 spacings of
+  // the keyframe rays (free_space), with every map point the filters kept (keep_input). Chosen
+  // by the rule of docs/PIPELINE.md ("Choosing the default chain": every metric against every
+  // anchor, the fewest losses, and no plan lost to the truth that the map showed) on 66 maps
+  // (scripts/quality-benchmark, scripts/planning-benchmark).
   Stage vgd = make_stage("voxel-grid-dilation");
+  vgd.set("smooth_radius", search::Length{4.0, true});
   vgd.set("search_radius", search::Length{10.0, true});
+  vgd.set("voxel_size", search::Length{0.75, true});
   vgd.set("iterations", 5.0);
+  vgd.set("min_neighbors", 5.0);
   vgd.set("trim_edges", true);
   vgd.set("free_space", true);
+  vgd.set("free_space_tolerance", search::Length{1.5, true});
   vgd.set("skip_without_keyframes", true);
   vgd.set("keep_input", true);
   c.chain.push_back(vgd);

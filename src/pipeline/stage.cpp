@@ -73,7 +73,11 @@ ParamSpec duplicates() {
 /// The edge-trim and free-space parameters every upsampler has (stage_run.cpp: drop_edges,
 /// drop_free_space).
 std::vector<ParamSpec> free_space_params() {
-  return {flag("keep_input", false,
+  return {length("smooth_radius", {0.0, true}, false,
+                 "first move every input point onto its own MLS surface over this radius "
+                 "(order 2; a point with too few neighbours stays): the upsampler, the edge trim, "
+                 "free space and keep_input then use the smoothed points; 0: off"),
+          flag("keep_input", false,
                "also output every input point unchanged (after the trim and free space), so "
                "that no map point the filters kept is lost"),
           flag("trim_edges", false,

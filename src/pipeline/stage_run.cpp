@@ -336,11 +336,39 @@ void run_surface(const Stage& s, const PointCloud& cloud, const StageContext& ct
                   {"kept_triangles", static_cast<double>(sr.kept_triangles)}};
 }
 
-StageResult run_checked_stage(const Stage& s, const PointCloud& cloud, const StageContext& ctx) {
+/// An upsampler's smooth_radius: every input point moved onto its own MLS surface (method
+/// none, order 2, over the radius; the guard rails' defaults), in place, so the cloud keeps its
+/// order, attributes and lists; a point without a fit (or whose projection a guard rail dropped)
+/// keeps its position. Returns how many points moved.
+std::size_t smooth_input(const Stage& s, PointCloud& cloud, LengthBase& base, const Parallel& par) {
+  upsample::MlsParams p;
+  p.method = upsample::Method::None;
+  p.search_radius = base.resolve(s.length("smooth_radius"), s.type + ".smooth_radius");
+  p.parallel = par;
+  const upsample::MlsResult m = upsample::mls(cloud, p);
+  for (std::size_t k = 0; k < m.source.size(); ++k)
+    cloud.positions[m.source[k]] = m.cloud.positions[k];
+  return m.source.size();
+}
+
+StageResult run_checked_stage(const Stage& s, const PointCloud& raw_input,
+                              const StageContext& ctx) {
   const auto t0 = Clock::now();
   StageResult r;
   r.role = s.role();
-  LengthBase base(cloud, ctx.parallel);
+  LengthBase input_base(raw_input, ctx.parallel);
+  // With smooth_radius (relative to the input as given) everything below works on the smoothed
+  // points, and the stage's other lengths are relative to their spacing: the stage is the
+  // mls-smoothing stage followed by this one.
+  PointCloud smoothed;
+  const bool smooth = r.role == StageRole::Upsampler && s.length("smooth_radius").value > 0;
+  std::size_t moved = 0;
+  if (smooth) {
+    smoothed = raw_input;
+    moved = smooth_input(s, smoothed, input_base, ctx.parallel);
+  }
+  const PointCloud& cloud = smooth ? smoothed : raw_input;
+  LengthBase base = smooth ? LengthBase(cloud, ctx.parallel) : input_base;
   if (r.role == StageRole::Filter) {
     r.name = s.type;
     run_filter(s, cloud, ctx, base, r);
@@ -373,6 +401,11 @@ StageResult run_checked_stage(const Stage& s, const PointCloud& cloud, const Sta
                  "or coincident neighbours within the search radius %g): check search_radius",
                  r.name.c_str(), unfitted, n,
                  100.0 * static_cast<double>(unfitted) / static_cast<double>(n), p.search_radius));
+  }
+  if (smooth) {
+    r.parameters.push_back(
+        {"smooth_radius", input_base.resolve(s.length("smooth_radius"), "smooth_radius")});
+    r.statistics.push_back({"smoothed", static_cast<double>(moved)});
   }
   if (r.role == StageRole::Upsampler && s.flag("trim_edges"))
     drop_edges(s, cloud, base, ctx.parallel, r);

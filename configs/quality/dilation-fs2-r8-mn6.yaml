@@ -1,8 +1,0 @@
-# Dilation with R 8x, fits of at least 6 points, free space 2 spacings wide.
-chain:
-  - statistical: {k: 50, std: 1.8}
-  - visibility: {skip_without_keyframes: true}
-  - trajectory-clearance: {robot: true, skip_without_keyframes: true}
-  - voxel-grid-dilation: {search_radius: 8x, voxel_size: 1x, iterations: 5, min_neighbors: 6,
-                          trim_edges: true, free_space: true, free_space_tolerance: 2x,
-                          skip_without_keyframes: true, keep_input: true}
