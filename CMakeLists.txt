@@ -34,6 +34,7 @@ option(SLAMPOST_BUILD_PYTHON "Build the Python module (needs pybind11-dev, pytho
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(SlampostWarnings)
+include(SlampostBuildSpeed)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)

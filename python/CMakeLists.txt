@@ -14,6 +14,8 @@ target_compile_definitions(slampost_python PRIVATE SLAMPOST_VERSION="${PROJECT_V
 set(pkg ${CMAKE_CURRENT_BINARY_DIR}/slampost)
 set_target_properties(slampost_python PROPERTIES OUTPUT_NAME _core LIBRARY_OUTPUT_DIRECTORY ${pkg})
 slampost_warnings(slampost_python)
+slampost_precompile(slampost_python <pybind11/pybind11.h> <pybind11/eigen.h> <pybind11/numpy.h>
+  <pybind11/stl.h> <pybind11/stl/filesystem.h> <nlohmann/json.hpp>)
 
 # The pure-Python files beside the extension, copied at build time (edits rebuild them).
 set(py_files __init__.py py.typed)
@@ -57,4 +59,5 @@ if(SLAMPOST_BUILD_TESTS)
                    --out ${CMAKE_CURRENT_BINARY_DIR}/example-out)
   set_tests_properties(python.example PROPERTIES
     ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};SLAMPOST_SOURCE=${PROJECT_SOURCE_DIR}" TIMEOUT 300)
+  slampost_test_costs()
 endif()

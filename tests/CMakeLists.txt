@@ -20,6 +20,8 @@ if(SLAMPOST_WITH_OPEN3D)
   target_compile_definitions(slampost_tests PRIVATE SLAMPOST_EXPECT_OPEN3D)
 endif()
 slampost_warnings(slampost_tests)
+slampost_precompile(slampost_tests <gtest/gtest.h> <nlohmann/json.hpp> <Eigen/Core> <Eigen/Geometry>
+  <algorithm> <cmath> <cstdint> <filesystem> <fstream> <functional> <random> <string> <vector>)
 gtest_discover_tests(slampost_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
 if(SLAMPOST_WITH_PCL)
@@ -60,3 +62,5 @@ if(NOT SLAMPOST_SANITIZE)
             ${CMAKE_CURRENT_BINARY_DIR}/install_consumer)
   set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
 endif()
+
+slampost_test_costs()

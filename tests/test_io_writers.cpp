@@ -365,7 +365,8 @@ PointCloud every_type_cloud(std::size_t n, bool normals, bool colors) {
                             1e-320};
   int k = 0;
   for (ScalarType t : types) {
-    Attribute& a = c.add_attribute("a" + std::to_string(k++), t);
+    // append(), not "a" + std::to_string(): a false -Wstringop-overflow of GCC 12 at -O3.
+    Attribute& a = c.add_attribute(std::string("a").append(std::to_string(k++)), t);
     for (std::size_t i = 0; i < n; ++i) a.values[i] = i % 97 < 10 ? special[i % 97] : wide(rng);
   }
   return c;

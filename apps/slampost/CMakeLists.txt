@@ -3,3 +3,4 @@ add_executable(slampost main.cpp cli_common.cpp cmd_info.cpp cmd_convert.cpp cmd
   cmd_sweep.cpp cmd_render.cpp cmd_grid.cpp cmd_report.cpp)
 target_link_libraries(slampost PRIVATE slampost::slampost CLI11::CLI11 nlohmann_json::nlohmann_json)
 slampost_warnings(slampost)
+slampost_unity(slampost 8)
