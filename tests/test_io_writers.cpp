@@ -123,11 +123,18 @@ void num(std::string& out, double v, ScalarType t) {
     r = std::to_chars(buf, buf + sizeof buf, v);
   else {
     if (!(v == v)) v = 0;
-    if (t == ScalarType::UInt64 || t == ScalarType::UInt32 || t == ScalarType::UInt16 ||
-        t == ScalarType::UInt8)
-      r = std::to_chars(buf, buf + sizeof buf, static_cast<std::uint64_t>(v < 0 ? 0 : v));
-    else
-      r = std::to_chars(buf, buf + sizeof buf, static_cast<std::int64_t>(v));
+    // Beyond the 64-bit range (infinities, 1e300): INT64_MIN, or 0 unsigned.
+    const bool is_unsigned = t == ScalarType::UInt64 || t == ScalarType::UInt32 ||
+                             t == ScalarType::UInt16 || t == ScalarType::UInt8;
+    if (is_unsigned) {
+      const bool fits = v >= 0 && v < 0x1p64;
+      r = std::to_chars(buf, buf + sizeof buf, fits ? static_cast<std::uint64_t>(v) : 0u);
+    } else {
+      const bool fits = v >= -0x1p63 && v < 0x1p63;
+      r = std::to_chars(
+          buf, buf + sizeof buf,
+          fits ? static_cast<std::int64_t>(v) : std::numeric_limits<std::int64_t>::min());
+    }
   }
   out.append(buf, r.ptr);
 }

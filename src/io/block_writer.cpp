@@ -57,11 +57,16 @@ std::vector<BinaryField> cloud_fields(const PointCloud& c, bool packed_rgb,
                                       ScalarType (*attribute_type)(ScalarType)) {
   using S = BinaryField::Source;
   std::vector<BinaryField> f;
+  // The first row's byte `offset`. An empty cloud's vectors may have no storage (data() is null,
+  // and null + offset is undefined): its fields are never read, so they point nowhere.
+  auto at = [](const unsigned char* base, std::size_t offset) {
+    return base == nullptr ? base : base + offset;
+  };
   auto floats = [&](const std::vector<Eigen::Vector3f>& v) {
     const auto* base = reinterpret_cast<const unsigned char*>(v.data());
     for (std::size_t d = 0; d < 3; ++d)
-      f.push_back(
-          {S::Float32, base + d * sizeof(float), sizeof(Eigen::Vector3f), ScalarType::Float32, 4});
+      f.push_back({S::Float32, at(base, d * sizeof(float)), sizeof(Eigen::Vector3f),
+                   ScalarType::Float32, 4});
   };
   floats(c.positions);
   if (c.has_normals()) floats(c.normals);
@@ -71,7 +76,7 @@ std::vector<BinaryField> cloud_fields(const PointCloud& c, bool packed_rgb,
       f.push_back({S::PackedRgb, base, sizeof(Color), ScalarType::Float32, 4});
     else
       for (std::size_t d = 0; d < 3; ++d)
-        f.push_back({S::UInt8, base + d, sizeof(Color), ScalarType::UInt8, 1});
+        f.push_back({S::UInt8, at(base, d), sizeof(Color), ScalarType::UInt8, 1});
   }
   for (const auto& a : c.attributes) {
     const ScalarType t = attribute_type(a.type);

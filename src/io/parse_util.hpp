@@ -372,11 +372,16 @@ inline void append_number(std::string& out, double v, ScalarType t) {
     r = std::to_chars(buf, buf + sizeof buf, v);
   } else {
     if (!(v == v)) v = 0;
+    // A value beyond the 64-bit range (an infinity, 1e300) is written as x86-64's conversion
+    // gave it before: the lowest int64, or 0 unsigned (the cast itself is undefined there).
+    constexpr double two63 = 9223372036854775808.0;
     if (t == ScalarType::UInt64 || t == ScalarType::UInt32 || t == ScalarType::UInt16 ||
         t == ScalarType::UInt8)
-      r = std::to_chars(buf, buf + sizeof buf, static_cast<std::uint64_t>(v < 0 ? 0 : v));
+      r = std::to_chars(buf, buf + sizeof buf,
+                        v < 0 || v >= 2 * two63 ? std::uint64_t{0} : static_cast<std::uint64_t>(v));
     else
-      r = std::to_chars(buf, buf + sizeof buf, static_cast<std::int64_t>(v));
+      r = std::to_chars(buf, buf + sizeof buf,
+                        v >= -two63 && v < two63 ? static_cast<std::int64_t>(v) : INT64_MIN);
   }
   out.append(buf, r.ptr);
 }
