@@ -15,7 +15,7 @@
 
 using namespace slampost;
 
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(SLAMPOST_TEST_ASAN)
 // Under ASan, a huge malloc returns null (as without ASan) instead of aborting the test binary.
 extern "C" const char* __asan_default_options() {
   return "allocator_may_return_null=1";
@@ -141,7 +141,7 @@ TEST(Memory, FailedAllocationsSayHowMuch) {
   EXPECT_TRUE(v.empty());
   EXPECT_STREQ(OutOfMemory(0, "running the voxel-grid-dilation stage on 9 points").what(),
                "out of memory while running the voxel-grid-dilation stage on 9 points");
-#if !defined(__SANITIZE_ADDRESS__)  // ASan's operator new aborts instead of throwing
+#if !defined(SLAMPOST_TEST_ASAN)  // ASan's operator new aborts instead of throwing
   std::vector<double> w;
   try {
     resize_huge(w, std::size_t{1} << 50);

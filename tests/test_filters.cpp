@@ -519,7 +519,8 @@ TEST(Filters, LargeIdenticalClusterIsFastAndExact) {
   sp.parallel = Parallel{2};
   const auto t0 = std::chrono::steady_clock::now();
   const auto r = filters::statistical_outlier_removal(c, sp);
-  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 20.0);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+            test::time_bound(20.0));
   for (std::size_t i : {0u, 777u, 99999u, 105000u, 110000u, 152743u}) {
     std::vector<double> d;
     for (std::size_t j = 0; j < c.size(); ++j)

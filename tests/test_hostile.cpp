@@ -165,7 +165,8 @@ TEST(Hostile, DuplicateYamlKeysAreErrorsWithBothLines) {
   const auto t0 = std::chrono::steady_clock::now();
   m = message_of([&] { slampost::pipeline::parse_config(laughs, "l.yaml"); });
   EXPECT_TRUE(contains(m, "expands to more than")) << m;
-  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5.0);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+            slampost::test::time_bound(5.0));
 }
 
 TEST(Hostile, UnboundedParametersAreRefused) {
@@ -401,7 +402,7 @@ TEST(Hostile, ResumeLogCountsMustBeIntegers) {
 // An allocation failure used to end in "std::bad_alloc": now the stage, its input size and the
 // block it asked for. The address space is limited with ulimit -v (which ASan cannot run under).
 TEST(Hostile, OutOfMemorySaysWhatAndHowMuch) {
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(SLAMPOST_TEST_ASAN)
   GTEST_SKIP() << "ulimit -v leaves no room for ASan's shadow memory";
 #else
   const auto dir = slampost::test::temp_dir();

@@ -301,7 +301,7 @@ TEST(Pipeline, MetricRobotLeavesNoFalseObstacleOnTheFlownPath) {
                                  {"tum-indoor-10m", metric_robot(RobotType::Ground, 0.3, 1.0, 1.5)},
                                  {"fr2-desk", metric_robot(RobotType::Aerial, 0.15)},
                                  {"malaga-10m", metric_robot(RobotType::Ground, 0.9, 1.8, 1.6)}};
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(SLAMPOST_TEST_ASAN)
   // About 10x slower under ASan (464 s for all of them): one aerial and one ground preset there,
   // and no EuRoC. The Release suite runs everything.
   const std::vector<Case> cases(all.begin(), all.begin() + 2);

@@ -7,6 +7,7 @@
 #include "slampost/core/error.hpp"
 #include "slampost/planning/planner.hpp"
 #include "slampost/sim/simulator.hpp"
+#include "test_util.hpp"
 
 namespace slampost {
 namespace {
@@ -343,7 +344,7 @@ TEST(Planning, SimulatedObstaclesBlockStraightLinesAndThePathsGoRoundThem) {
                                    {"lab-flight", robot(RobotType::Aerial, 0.25, 0), 30},
                                    {"tum-indoor-10m", robot(RobotType::Ground, 0.3, 1.0), 10},
                                    {"malaga-10m", robot(RobotType::Ground, 0.9, 1.8), 2.5}};
-#if defined(__SANITIZE_ADDRESS__)
+#if defined(SLAMPOST_TEST_ASAN)
   // About 10x slower under ASan: one aerial and one ground preset there; Release runs all four.
   const std::vector<Case> run(cases.begin() + 1, cases.begin() + 3);
 #else

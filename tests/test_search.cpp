@@ -180,7 +180,8 @@ TEST(Search, LargeClustersOfIdenticalPointsAreLinear) {
   const KdTree tree(c);
   const auto t0 = std::chrono::steady_clock::now();
   const search::KnnResult s = search::knn_self(tree, 10, {true, Parallel{2}});
-  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 20.0);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+            test::time_bound(20.0));
   for (std::size_t q : {0u, 19999u, 20000u, 45000u, 59999u}) {
     auto want = brute(c, c.positions[q]);
     want.erase(std::find_if(want.begin(), want.end(), [&](auto& p) { return p.second == q; }));

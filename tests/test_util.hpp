@@ -14,7 +14,27 @@
 
 #include "slampost/core/point_cloud.hpp"
 
+/// SLAMPOST_TEST_ASAN: this build runs under AddressSanitizer (gcc defines __SANITIZE_ADDRESS__;
+/// clang 14 only answers __has_feature(address_sanitizer)).
+#if defined(__SANITIZE_ADDRESS__)
+#define SLAMPOST_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define SLAMPOST_TEST_ASAN 1
+#endif
+#endif
+
 namespace slampost::test {
+
+/// A bound on a call's wall time that tells a linear pass from a quadratic one (seconds against
+/// minutes): four times longer under the sanitizers, which run the same code several times slower.
+inline double time_bound(double release_seconds) {
+#ifdef SLAMPOST_TEST_ASAN
+  return 4 * release_seconds;
+#else
+  return release_seconds;
+#endif
+}
 
 /// The shared real data: $SLAMPOST_DATA, else ../shared/data beside the checkout.
 inline std::filesystem::path data_dir() {
