@@ -62,3 +62,18 @@ if(PCL_FOUND)
   target_link_libraries(reference_pcl PRIVATE ${PCL_LIBRARIES})
   slampost_warnings(reference_pcl)
 endif()
+
+# The PCL parity tests (tests/test_pcl_parity*.cpp) on the whole real scans: ctest runs them on a
+# tenth of the two large scans (tests/parity_util.hpp); this is the full-size case, run by hand
+# (build/bench/pcl_parity_full, about a minute).
+find_package(GTest QUIET)
+if(PCL_FOUND AND GTest_FOUND)
+  add_executable(pcl_parity_full ${PROJECT_SOURCE_DIR}/tests/test_pcl_parity.cpp
+                                 ${PROJECT_SOURCE_DIR}/tests/test_pcl_parity_mls.cpp)
+  target_link_libraries(pcl_parity_full PRIVATE slampost::slampost GTest::gtest_main ${PCL_LIBRARIES})
+  target_include_directories(pcl_parity_full SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_include_directories(pcl_parity_full PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  target_compile_definitions(pcl_parity_full PRIVATE SLAMPOST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                     SLAMPOST_PARITY_FULL_SCANS)
+  slampost_warnings(pcl_parity_full)
+endif()

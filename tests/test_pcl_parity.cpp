@@ -1,5 +1,6 @@
 // Parity with PCL 1.13 (built only when PCL is installed): identical kept index sets for the
-// statistical and radius outlier filters on the real scans and on random clouds with outliers.
+// statistical and radius outlier filters on the real scans (a tenth of the two large ones:
+// tests/parity_util.hpp) and on random clouds with outliers.
 #include <gtest/gtest.h>
 #include <pcl/filters/radius_outlier_removal.h>
 #include <pcl/filters/statistical_outlier_removal.h>
@@ -8,6 +9,7 @@
 
 #include <vector>
 
+#include "parity_util.hpp"
 #include "slampost/filters/outlier.hpp"
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/sim/shapes.hpp"
@@ -82,8 +84,7 @@ TEST(PclParity, RealScans) {
   for (auto [file, r] : {std::pair{"scans/bun0.pcd", 0.02}, std::pair{"scans/milk.pcd", 0.005},
                          std::pair{"scans/office1.pcd", 0.03},
                          std::pair{"scans/table_scene_mug_stereo_textured.pcd", 0.01}}) {
-    const PointCloud c = io::read_cloud(test::data_file(file)).cloud;
-    compare(c, file, r);
+    compare(test::parity_scan(file), file, r);
   }
 }
 

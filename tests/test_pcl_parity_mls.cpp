@@ -1,6 +1,6 @@
-// MLS against PCL's MovingLeastSquares (1.13) on the real scans and a noisy sphere: the same
-// output counts for every method, the same smoothed points (NONE), and output-to-surface
-// distances no worse than PCL's.
+// MLS against PCL's MovingLeastSquares (1.13) on the real scans (a tenth of the two large ones:
+// tests/parity_util.hpp) and a noisy sphere: the same output counts for every method, the same
+// smoothed points (NONE), and output-to-surface distances no worse than PCL's.
 #include <gtest/gtest.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "parity_util.hpp"
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/search/kdtree.hpp"
 #include "slampost/search/spacing.hpp"
@@ -137,8 +138,8 @@ void compare(const PointCloud& c, const std::string& name, bool with_dilation) {
   // few points that differ have about as many neighbours as the polynomial has coefficients
   // (6 for order 2): a nearly interpolating, ill-conditioned fit, where the sign convention of
   // the plane normal (slampost: Eigen's direct solver; PCL: pcl::eigen33) changes the rounding
-  // enough to move the point (measured: 2 of 13,704 on milk, 7 of 209,280 on the mug scene, 6
-  // of 254,456 on office1).
+  // enough to move the point (measured: 2 of 13,704 on milk; on the whole scans, as
+  // bench/pcl_parity_full runs them, 7 of 209,280 on the mug scene, 6 of 254,456 on office1).
   EXPECT_LE(far, theirs.points.size() / 20000 + 3) << name << ": max difference " << max_d;
 
   // The smoothed cloud is the reference surface for the upsamplers' distances.
@@ -182,7 +183,7 @@ TEST(PclParityMls, RealScans) {
       ADD_FAILURE() << "missing " << f;
       continue;
     }
-    compare(io::read_cloud(f).cloud, file, dilation);
+    compare(test::parity_scan(file), file, dilation);
   }
 }
 
