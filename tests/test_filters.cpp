@@ -1,6 +1,5 @@
 #include <gtest/gtest.h>
 
-#include <chrono>
 
 #include <algorithm>
 #include <cmath>
@@ -517,10 +516,9 @@ TEST(Filters, LargeIdenticalClusterIsFastAndExact) {
   filters::StatisticalParams sp;
   sp.k = 50;
   sp.parallel = Parallel{2};
-  const auto t0 = std::chrono::steady_clock::now();
+  const double t0 = test::cpu_seconds();
   const auto r = filters::statistical_outlier_removal(c, sp);
-  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
-            test::time_bound(20.0));
+  EXPECT_LT(test::cpu_seconds() - t0, test::time_bound(20.0));
   for (std::size_t i : {0u, 777u, 99999u, 105000u, 110000u, 152743u}) {
     std::vector<double> d;
     for (std::size_t j = 0; j < c.size(); ++j)

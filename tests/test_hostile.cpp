@@ -162,11 +162,10 @@ TEST(Hostile, DuplicateYamlKeysAreErrorsWithBothLines) {
     }
     laughs += "]\n";
   }
-  const auto t0 = std::chrono::steady_clock::now();
+  const double t0 = slampost::test::cpu_seconds();
   m = message_of([&] { slampost::pipeline::parse_config(laughs, "l.yaml"); });
   EXPECT_TRUE(contains(m, "expands to more than")) << m;
-  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
-            slampost::test::time_bound(5.0));
+  EXPECT_LT(slampost::test::cpu_seconds() - t0, slampost::test::time_bound(5.0));
 }
 
 TEST(Hostile, UnboundedParametersAreRefused) {

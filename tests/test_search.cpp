@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <array>
 #include <bit>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -178,10 +177,9 @@ TEST(Search, LargeClustersOfIdenticalPointsAreLinear) {
   PointCloud c = test::random_cloud(20000, 3);
   c.positions.resize(60000, Eigen::Vector3f(0.5f, 0.5f, 0.5f));
   const KdTree tree(c);
-  const auto t0 = std::chrono::steady_clock::now();
+  const double t0 = test::cpu_seconds();
   const search::KnnResult s = search::knn_self(tree, 10, {true, Parallel{2}});
-  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
-            test::time_bound(20.0));
+  EXPECT_LT(test::cpu_seconds() - t0, test::time_bound(20.0));
   for (std::size_t q : {0u, 19999u, 20000u, 45000u, 59999u}) {
     auto want = brute(c, c.positions[q]);
     want.erase(std::find_if(want.begin(), want.end(), [&](auto& p) { return p.second == q; }));

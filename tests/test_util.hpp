@@ -6,6 +6,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <random>
 #include <string>
@@ -26,8 +27,14 @@
 
 namespace slampost::test {
 
-/// A bound on a call's wall time that tells a linear pass from a quadratic one (seconds against
-/// minutes): four times longer under the sanitizers, which run the same code several times slower.
+/// The CPU seconds this process has used, all its threads together: what a call costs, whatever
+/// else the machine runs meanwhile (a wall-clock bound fails on a loaded CI machine).
+inline double cpu_seconds() {
+  return static_cast<double>(std::clock()) / CLOCKS_PER_SEC;
+}
+
+/// A bound on a call's CPU seconds that tells a linear pass from a quadratic one (seconds against
+/// minutes): four times more under the sanitizers, which run the same code several times slower.
 inline double time_bound(double release_seconds) {
 #ifdef SLAMPOST_TEST_ASAN
   return 4 * release_seconds;
