@@ -5,7 +5,6 @@
 #include <sys/wait.h>
 
 #include <array>
-#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <functional>
@@ -22,15 +21,15 @@ namespace {
 
 struct CliResult {
   int code = -1;
-  std::string text;  ///< stdout and stderr
-  double seconds = 0;
+  std::string text;    ///< stdout and stderr
+  double seconds = 0;  ///< CPU seconds of the command (all its processes and threads)
 };
 
 /// The CLI with a 30 s guard: a command that blocks or explodes fails the test instead of CI.
 CliResult cli(const std::string& args) {
   const std::string cmd = "timeout 30 " + std::string(SLAMPOST_CLI) + " " + args + " 2>&1";
   CliResult r;
-  const auto t0 = std::chrono::steady_clock::now();
+  const double t0 = slampost::test::child_cpu_seconds();
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return r;
   std::array<char, 4096> buf;
@@ -38,7 +37,7 @@ CliResult cli(const std::string& args) {
   while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.text.append(buf.data(), n);
   const int st = pclose(p);
   r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.seconds = slampost::test::child_cpu_seconds() - t0;
   return r;
 }
 

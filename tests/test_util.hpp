@@ -1,6 +1,7 @@
 #pragma once
 #include <gtest/gtest.h>
 
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -31,6 +32,15 @@ namespace slampost::test {
 /// else the machine runs meanwhile (a wall-clock bound fails on a loaded CI machine).
 inline double cpu_seconds() {
   return static_cast<double>(std::clock()) / CLOCKS_PER_SEC;
+}
+
+/// The CPU seconds of this process's children that have ended (and of theirs): what a command
+/// run with popen() or std::system() cost, once it has been waited for.
+inline double child_cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_CHILDREN, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 /// A bound on a call's CPU seconds that tells a linear pass from a quadratic one (seconds against
