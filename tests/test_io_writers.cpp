@@ -123,11 +123,18 @@ void num(std::string& out, double v, ScalarType t) {
     r = std::to_chars(buf, buf + sizeof buf, v);
   else {
     if (!(v == v)) v = 0;
-    if (t == ScalarType::UInt64 || t == ScalarType::UInt32 || t == ScalarType::UInt16 ||
-        t == ScalarType::UInt8)
-      r = std::to_chars(buf, buf + sizeof buf, static_cast<std::uint64_t>(v < 0 ? 0 : v));
-    else
-      r = std::to_chars(buf, buf + sizeof buf, static_cast<std::int64_t>(v));
+    // Beyond the 64-bit range (infinities, 1e300): INT64_MIN, or 0 unsigned.
+    const bool is_unsigned = t == ScalarType::UInt64 || t == ScalarType::UInt32 ||
+                             t == ScalarType::UInt16 || t == ScalarType::UInt8;
+    if (is_unsigned) {
+      const bool fits = v >= 0 && v < 0x1p64;
+      r = std::to_chars(buf, buf + sizeof buf, fits ? static_cast<std::uint64_t>(v) : 0u);
+    } else {
+      const bool fits = v >= -0x1p63 && v < 0x1p63;
+      r = std::to_chars(
+          buf, buf + sizeof buf,
+          fits ? static_cast<std::int64_t>(v) : std::numeric_limits<std::int64_t>::min());
+    }
   }
   out.append(buf, r.ptr);
 }
@@ -365,7 +372,8 @@ PointCloud every_type_cloud(std::size_t n, bool normals, bool colors) {
                             1e-320};
   int k = 0;
   for (ScalarType t : types) {
-    Attribute& a = c.add_attribute("a" + std::to_string(k++), t);
+    // append(), not "a" + std::to_string(): a false -Wstringop-overflow of GCC 12 at -O3.
+    Attribute& a = c.add_attribute(std::string("a").append(std::to_string(k++)), t);
     for (std::size_t i = 0; i < n; ++i) a.values[i] = i % 97 < 10 ? special[i % 97] : wide(rng);
   }
   return c;

@@ -1,11 +1,13 @@
 #pragma once
 #include <gtest/gtest.h>
 
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <random>
 #include <string>
@@ -14,7 +16,42 @@
 
 #include "slampost/core/point_cloud.hpp"
 
+/// SLAMPOST_TEST_ASAN: this build runs under AddressSanitizer (gcc defines __SANITIZE_ADDRESS__;
+/// clang 14 only answers __has_feature(address_sanitizer)).
+#if defined(__SANITIZE_ADDRESS__)
+#define SLAMPOST_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define SLAMPOST_TEST_ASAN 1
+#endif
+#endif
+
 namespace slampost::test {
+
+/// The CPU seconds this process has used, all its threads together: what a call costs, whatever
+/// else the machine runs meanwhile (a wall-clock bound fails on a loaded CI machine).
+inline double cpu_seconds() {
+  return static_cast<double>(std::clock()) / CLOCKS_PER_SEC;
+}
+
+/// The CPU seconds of this process's children that have ended (and of theirs): what a command
+/// run with popen() or std::system() cost, once it has been waited for.
+inline double child_cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_CHILDREN, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+/// A bound on a call's CPU seconds that tells a linear pass from a quadratic one (seconds against
+/// minutes): four times more under the sanitizers, which run the same code several times slower.
+inline double time_bound(double release_seconds) {
+#ifdef SLAMPOST_TEST_ASAN
+  return 4 * release_seconds;
+#else
+  return release_seconds;
+#endif
+}
 
 /// The shared real data: $SLAMPOST_DATA, else ../shared/data beside the checkout.
 inline std::filesystem::path data_dir() {
