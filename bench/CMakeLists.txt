@@ -45,7 +45,7 @@ foreach(b IN LISTS SLAMPOST_BENCHES)
   slampost_warnings(${b})
 endforeach()
 
-# The plain Open3D Poisson recipe, the reference row of scripts/surface-benchmark (a program, not
+# Open3D's Poisson as a user runs it, the open3d anchor of scripts/quality-benchmark (a program, not
 # a Google Benchmark: it writes the cloud that `slampost eval` scores).
 if(Open3D_FOUND)
   add_executable(reference_poisson reference_poisson.cpp)
