@@ -15,7 +15,7 @@ namespace slampost::cli {
 void add_globals(CLI::App* sub, Globals& g) {
   sub->add_flag("--json", g.json_out, "Print one JSON object on stdout");
   sub->add_option("--threads", g.threads, "Worker threads (0 = all cores)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0, Parallel::kMaxThreads));
   sub->add_flag("-q,--quiet", g.quiet, "No human-readable output on stderr");
 }
 

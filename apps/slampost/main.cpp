@@ -19,7 +19,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "slampost 0.1.0");
   app.add_flag("--json", g.json_out, "Print one JSON object on stdout (human text goes to stderr)");
   app.add_option("--threads", g.threads, "Worker threads (0 = all cores)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0, Parallel::kMaxThreads));
   app.add_flag("-q,--quiet", g.quiet, "No human-readable output on stderr");
   app.footer(
       "Examples:\n"

@@ -294,8 +294,9 @@ TriangleMesh reference_arg(const pyb::handle& obj) {
 }
 
 Parallel parallel_of(int threads) {
-  if (threads < 0)
-    throw ParameterError("threads must be >= 0 (0: every core), got " + std::to_string(threads));
+  if (threads < 0 || threads > Parallel::kMaxThreads)
+    throw ParameterError("threads must be within [0, " + std::to_string(Parallel::kMaxThreads) +
+                         "] (0: every core), got " + std::to_string(threads));
   return Parallel{threads};
 }
 

@@ -12,7 +12,7 @@ namespace slampost {
 
 int Parallel::effective_threads() const {
   const int hw = std::max(1, tbb::info::default_concurrency());
-  return threads <= 0 ? hw : threads;
+  return threads <= 0 ? std::min(hw, kMaxThreads) : std::min(threads, kMaxThreads);
 }
 
 void Parallel::for_range(std::size_t n, std::size_t grain,

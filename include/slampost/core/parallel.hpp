@@ -8,7 +8,10 @@
 namespace slampost {
 
 struct Parallel {
-  /// Number of worker threads; 0 = all hardware threads.
+  /// The most worker threads a run takes (`--threads`, Python's threads=): 100,000 crashed in
+  /// oneTBB's arena; more threads than this only add stacks and per-thread buffers.
+  static constexpr int kMaxThreads = 1024;
+  /// Number of worker threads; 0 = all hardware threads; above kMaxThreads, kMaxThreads.
   int threads = 0;
 
   /// Runs body(begin, end) over [0, n) in chunks of at least `grain` items, on at most
