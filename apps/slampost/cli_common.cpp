@@ -19,6 +19,41 @@ void add_globals(CLI::App* sub, Globals& g) {
   sub->add_flag("-q,--quiet", g.quiet, "No human-readable output on stderr");
 }
 
+namespace {
+
+/// The check of strict_integers for one option ("UINT" or "INT").
+CLI::Validator decimal_integer(bool is_signed) {
+  return CLI::Validator(
+      [is_signed](std::string& v) -> std::string {
+        const bool negative = is_signed && !v.empty() && v[0] == '-';
+        std::string digits = v.substr(negative ? 1 : 0);
+        if (digits.empty() ||
+            !std::all_of(digits.begin(), digits.end(), [](char c) { return c >= '0' && c <= '9'; }))
+          return "'" + v + "' is not a " + (is_signed ? "" : "non-negative ") + "decimal integer";
+        digits.erase(0, std::min(digits.find_first_not_of('0'), digits.size() - 1));
+        // The largest magnitudes: 2^64 - 1 unsigned, 2^63 - 1 (2^63 negative) signed.
+        const std::string limit = !is_signed ? "18446744073709551615"
+                                  : negative ? "9223372036854775808"
+                                             : "9223372036854775807";
+        if (digits.size() > limit.size() || (digits.size() == limit.size() && digits > limit))
+          return v + " does not fit a 64-bit " + (is_signed ? "signed" : "unsigned") + " integer";
+        v = (negative ? "-" : "") + digits;
+        return {};
+      },
+      "", "decimal integer");
+}
+
+}  // namespace
+
+void strict_integers(CLI::App& app) {
+  for (CLI::Option* o : app.get_options()) {
+    const std::string t = o->get_type_name();
+    const std::string head = t.substr(0, t.find(':'));
+    if (head == "UINT" || head == "INT") o->transform(decimal_integer(head == "INT"));
+  }
+  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) strict_integers(*sub);
+}
+
 double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }

@@ -38,6 +38,11 @@ struct Command {
 /// Adds --json/--threads/--quiet to a subcommand (they are accepted before or after it).
 void add_globals(CLI::App* sub, Globals& g);
 
+/// Every integer option of `app` and its subcommands takes decimal digits only (a leading '-'
+/// for signed ones) that fit its type: CLI11 reads them with strtoull/strtoll base 0, which took
+/// "-1" and 2^64 as 2^64 - 1 and "010" as 8. Leading zeros are dropped.
+void strict_integers(CLI::App& app);
+
 double since(std::chrono::steady_clock::time_point t0);
 json vec3(const Eigen::Vector3f& v);
 json report_json(const io::ReadReport& r);
