@@ -11,6 +11,7 @@
 #include <functional>
 #include <string>
 
+#include "cli_util.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/pipeline/pipeline.hpp"
 #include "slampost/pipeline/sweep.hpp"
@@ -20,37 +21,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct CliResult {
-  int code = -1;
-  std::string text;  ///< stdout and stderr
-  double seconds = 0;
-};
-
-/// The CLI with a 30 s guard: a command that blocks or explodes fails the test instead of CI.
-CliResult cli(const std::string& args) {
-  const std::string cmd = "timeout 30 " + std::string(SLAMPOST_CLI) + " " + args + " 2>&1";
-  CliResult r;
-  const auto t0 = std::chrono::steady_clock::now();
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.text.append(buf.data(), n);
-  const int st = pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return r;
-}
-
-bool contains(const std::string& s, const std::string& part) {
-  return s.find(part) != std::string::npos;
-}
-
-std::size_t files_in(const fs::path& dir) {
-  std::size_t n = 0;
-  for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir)) ++n;
-  return n;
-}
+using slampost::test::cli;
+using slampost::test::CliResult;
+using slampost::test::contains;
+using slampost::test::files_in;
 
 std::string message_of(const std::function<void()>& f) {
   try {

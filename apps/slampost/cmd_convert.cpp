@@ -39,6 +39,15 @@ int write_model(const Globals& g, const ConvertArgs& a, Output kind) {
   if (!a.keyframes_out.empty())
     throw ParameterError("--keyframes-out: the model written holds the keyframes");
   std::vector<fs::path> inputs{a.in};
+  if (!a.keyframes.empty()) inputs.emplace_back(a.keyframes);
+  if (kind == Output::Colmap) {
+    const char* ext = a.ascii ? ".txt" : ".bin";
+    std::vector<std::string> names;
+    for (const char* f : {"cameras", "images", "points3D"}) names.push_back(f + std::string(ext));
+    io::check_output_folder(a.out, names, inputs);
+  } else {
+    io::check_outputs(std::vector<fs::path>{a.out}, inputs);
+  }
   io::SparseModel m;
   if (io::is_sparse_model(a.in)) {
     if (!a.keyframes.empty())
@@ -52,7 +61,6 @@ int write_model(const Globals& g, const ConvertArgs& a, Output kind) {
     m.report = std::move(c.report);
     if (!a.keyframes.empty()) {
       m.keyframes = io::read_trajectory(a.keyframes).trajectory;
-      inputs.emplace_back(a.keyframes);
     } else if (m.points.find_list("keyframes")) {
       throw ParameterError(a.in +
                            " lists the keyframes that observed each point: give them with "
@@ -65,7 +73,7 @@ int write_model(const Globals& g, const ConvertArgs& a, Output kind) {
   if (kind == Output::Colmap) {
     io::write_colmap_model(a.out, m, !a.ascii, inputs);
   } else {
-    io::check_outputs(std::vector<fs::path>{a.out}, inputs);
+    io::ensure_not_input(a.out, inputs);
     io::write_file_atomic(a.out, io::serialize_stella_msgpack(m));
   }
   json j;

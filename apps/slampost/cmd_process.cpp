@@ -33,45 +33,68 @@ std::string fmt(const char* f, double v) {
   return b;
 }
 
-int run_process(const Globals& g, ProcessArgs& a) {
-  // Configuration first: every error in it is reported before any work.
+/// The configuration: the file's (or the defaults), then the flags, each checked as it is
+/// applied so that an error names the flag ("--resolution 0x: octomap.resolution must be > 0"),
+/// not the file.
+pipeline::Config config_of(const ProcessArgs& a) {
   pipeline::Config cfg =
       a.config.empty() ? pipeline::default_config() : pipeline::read_config(a.config);
-  if (a.no_filters) pipeline::remove_stages(cfg, pipeline::StageRole::Filter);
-  if (a.no_upsample) pipeline::remove_stages(cfg, pipeline::StageRole::Upsampler);
-  if (!a.upsample_method.empty()) pipeline::replace_upsampler(cfg, a.upsample_method);
+  pipeline::validate(cfg);
+  const std::string source = cfg.source;
+  const auto flag = [&](bool given, const std::string& text, const std::function<void()>& set) {
+    if (!given) return;
+    cfg.source = text;
+    set();
+    pipeline::validate(cfg);
+    cfg.source = source;
+  };
+  const auto length = [&](const char* name, const std::string& v, search::Length& to) {
+    flag(!v.empty(), std::string(name) + " " + v, [&] { to = search::parse_length(v, name); });
+  };
+  flag(a.no_filters, "--no-filters",
+       [&] { pipeline::remove_stages(cfg, pipeline::StageRole::Filter); });
+  flag(a.no_upsample, "--no-upsample",
+       [&] { pipeline::remove_stages(cfg, pipeline::StageRole::Upsampler); });
+  flag(!a.upsample_method.empty(), "--upsample " + a.upsample_method,
+       [&] { pipeline::replace_upsampler(cfg, a.upsample_method); });
   if (a.no_octomap) cfg.octomap.enabled = false;
   if (a.no_rays) cfg.octomap.rays = false;
-  if (!a.resolution.empty())
-    cfg.octomap.resolution = search::parse_length(a.resolution, "--resolution");
-  if (!a.robot_radius.empty())
-    cfg.robot.radius = search::parse_length(a.robot_radius, "--robot-radius");
-  if (!a.robot_type.empty()) cfg.robot.type = robot_type_from_string(a.robot_type);
-  if (!a.robot_height.empty())
-    cfg.robot.height = search::parse_length(a.robot_height, "--robot-height");
-  if (!a.camera_height.empty())
-    cfg.robot.camera_height = search::parse_length(a.camera_height, "--camera-height");
-  if (!a.step.empty()) cfg.robot.step = search::parse_length(a.step, "--step");
+  length("--resolution", a.resolution, cfg.octomap.resolution);
+  length("--robot-radius", a.robot_radius, cfg.robot.radius);
+  flag(!a.robot_type.empty(), "--robot " + a.robot_type,
+       [&] { cfg.robot.type = robot_type_from_string(a.robot_type); });
+  length("--robot-height", a.robot_height, cfg.robot.height);
+  length("--camera-height", a.camera_height, cfg.robot.camera_height);
+  length("--step", a.step, cfg.robot.step);
   if (!a.up.empty()) cfg.robot.up = up_axis_from_string(a.up);
   if (a.inflate_grid) cfg.robot.inflate = true;
   if (a.no_grid) cfg.robot.grid = false;
   if (a.plans >= 0) cfg.planner.pairs = static_cast<std::size_t>(a.plans);
   if (a.plan_iterations > 0)
     cfg.planner.max_iterations = static_cast<std::size_t>(a.plan_iterations);
-  if (!a.unknown.empty()) cfg.planner.unknown = planning::unknown_space_from_string(a.unknown);
-  if (a.padding >= 0) cfg.planner.padding = a.padding;
-  if (!a.taus.empty()) cfg.evaluate.taus = a.taus;
+  flag(!a.unknown.empty(), "--unknown " + a.unknown,
+       [&] { cfg.planner.unknown = planning::unknown_space_from_string(a.unknown); });
+  flag(a.padding >= 0, "--padding", [&] { cfg.planner.padding = a.padding; });
+  flag(!a.taus.empty(), "--tau", [&] { cfg.evaluate.taus = a.taus; });
   cfg.write_stages = cfg.write_stages || a.stages;
-  pipeline::validate(cfg);
+  return cfg;
+}
+
+int run_process(const Globals& g, ProcessArgs& a) {
+  // Configuration first: every error in it is reported before any work.
+  const pipeline::Config cfg = config_of(a);
 
   const fs::path out(a.out);
   std::vector<fs::path> inputs{a.map};
   for (const std::string* s :
-       {&a.keyframes, &a.gt, &a.reference, &a.config, &a.keyframes_times, &a.gt_times})
+       {&a.keyframes, &a.gt, &a.reference, &a.camera, &a.config, &a.keyframes_times, &a.gt_times})
     if (!s->empty()) inputs.emplace_back(*s);
-  for (const char* name : {"map.ply", "removed.ply", "map.bt", "map.ot", "map.pgm", "map.yaml",
-                           "paths.json", "report.html", "summary.json"})
-    io::ensure_not_input(out / name, inputs);
+  // Every output, before any work (it used to fail after the whole pipeline on a file as --out).
+  std::vector<std::string> outputs{"map.ply",    "removed.ply", "map.bt",
+                                   "map.ot",     "map.pgm",     "map.yaml",
+                                   "paths.json", "report.html", "summary.json"};
+  if (cfg.write_stages) outputs.emplace_back("stage_*");
+  io::check_output_folder(out, outputs, inputs);
 
   const auto t0 = std::chrono::steady_clock::now();
   auto note = [&](const std::string& s) {
@@ -113,7 +136,8 @@ int run_process(const Globals& g, ProcessArgs& a) {
   bar.finish("processed in " + std::to_string(since(t0)).substr(0, 5) + " s, writing " +
              out.string());
 
-  std::filesystem::create_directories(out);
+  if (std::error_code ec; !fs::create_directories(out, ec) && ec)
+    throw InputError(out.string() + ": cannot create the folder (" + ec.message() + ")");
   io::WriteOptions wo;
   wo.parallel = Parallel{g.threads};
   wo.inputs = inputs;

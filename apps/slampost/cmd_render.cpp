@@ -5,6 +5,7 @@
 
 #include "cli_common.hpp"
 #include "slampost/core/error.hpp"
+#include "slampost/io/file.hpp"
 #include "slampost/io/trajectory_io.hpp"
 #include "slampost/render/render.hpp"
 
@@ -24,13 +25,13 @@ int run_render(const Globals& g, const RenderArgs& a) {
   if (a.colors.size() > a.clouds.size())
     throw ParameterError("--color given " + std::to_string(a.colors.size()) + " times for " +
                          std::to_string(a.clouds.size()) + " clouds");
+  std::vector<fs::path> inputs(a.clouds.begin(), a.clouds.end());
+  if (!a.trajectory.empty()) inputs.emplace_back(a.trajectory);
+  io::check_outputs(std::vector<fs::path>{a.out}, inputs);
   std::vector<PointCloud> clouds;
-  std::vector<fs::path> inputs;
-  for (const auto& c : a.clouds) {
+  for (const auto& c : a.clouds)
     clouds.push_back(
         io::read_cloud(c, io::ReadOptions{io::CloudFormat::Auto, Parallel{g.threads}}).cloud);
-    inputs.emplace_back(c);
-  }
   render::RenderParams p;
   p.width = a.width;
   p.height = a.height;
@@ -64,7 +65,6 @@ int run_render(const Globals& g, const RenderArgs& a) {
   if (!a.trajectory.empty()) {
     traj = io::read_trajectory(a.trajectory).trajectory;
     p.trajectory = &traj;
-    inputs.emplace_back(a.trajectory);
   }
   const render::RenderResult r = render::render(p);
   render::write_png(a.out, r.image, inputs);

@@ -20,6 +20,7 @@ int run_report(const Globals& g, const ReportArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   const fs::path dir(a.dir);
   const fs::path out = a.output.empty() ? dir / "report.html" : fs::path(a.output);
+  io::check_outputs(std::vector<fs::path>{out}, report::report_inputs(dir));
   report::ReportParams p;
   p.max_viewer_points = a.max_points;
   p.parallel = Parallel{g.threads};

@@ -46,6 +46,12 @@ json stats_json(const sim::SimResult& r) {
   return j;
 }
 
+std::string segment_name(std::size_t i) {
+  char name[32];
+  std::snprintf(name, sizeof name, "seg_%03zu", i);
+  return name;
+}
+
 int run_simulate(const Globals& g, SimulateArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   sim::SimParams p = sim::preset(a.preset);
@@ -95,10 +101,18 @@ int run_simulate(const Globals& g, SimulateArgs& a) {
   std::vector<fs::path> inputs;
   if (!p.scene_file.empty()) inputs.push_back(p.scene_file);
   if (!p.trajectory_file.empty()) inputs.push_back(p.trajectory_file);
+  // Every output folder and file, before any work.
   auto guard = [&](const fs::path& dir) {
+    io::check_output_folder(dir, sim::sim_output_names(), inputs);
     if (!a.force && fs::exists(dir / "map.ply"))
       throw ParameterError(dir.string() + " already holds a map.ply (use --force to overwrite)");
   };
+  if (nseg == 0) {
+    guard(out);
+  } else {
+    io::check_output_folder(out, std::vector<std::string>{"segments.json"}, inputs);
+    for (std::size_t i = 0; i < nseg; ++i) guard(out / segment_name(i));
+  }
   json j;
   j["command"] = "simulate";
   j["preset"] = a.preset;
@@ -127,16 +141,13 @@ int run_simulate(const Globals& g, SimulateArgs& a) {
     return s;
   };
   if (nseg == 0) {
-    guard(out);
     json s = one(out, 0);
     for (auto it = s.begin(); it != s.end(); ++it) j[it.key()] = it.value();
   } else {
     json segs = json::array();
     std::size_t total = 0, outl = 0;
     for (std::size_t i = 0; i < nseg; ++i) {
-      char name[32];
-      std::snprintf(name, sizeof name, "seg_%03zu", i);
-      guard(out / name);
+      const std::string name = segment_name(i);
       json s = one(out / name, i);
       total += s["points"].get<std::size_t>();
       outl += s["outliers"].get<std::size_t>();
@@ -155,7 +166,6 @@ int run_simulate(const Globals& g, SimulateArgs& a) {
                      {"outliers", s["outliers"]},
                      {"keyframes", s["keyframes"]}});
     list["segments"] = lst;
-    io::ensure_not_input(out / "segments.json", inputs);
     io::write_file_atomic(out / "segments.json", list.dump(2) + "\n");
     j["segments"] = segs;
     j["points"] = total;

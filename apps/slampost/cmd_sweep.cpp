@@ -36,28 +36,15 @@ int run_sweep(const Globals& g, SweepArgs& a) {
   const pipeline::SweepPlan plan = pipeline::make_plan(cfg);
   fs::path out =
       a.out.empty() ? fs::path(fs::path(a.config).stem().string() + "-sweep") : fs::path(a.out);
-  const std::vector<fs::path> inputs = [&] {
-    std::vector<fs::path> v{a.config};
-    for (const auto& d : cfg.datasets)
-      for (const std::string* s : {&d.map, &d.keyframes, &d.groundtruth, &d.reference})
-        if (!s->empty()) {
-          // Every dataset file is there before anything is written (a missing one used to
-          // leave a rows.jsonl that refused the rerun).
-          if (std::error_code ec;
-              !fs::is_regular_file(d.path_of(*s), ec) && !io::is_sparse_model(d.path_of(*s)))
-            throw InputError(d.where + ": " + d.path_of(*s).string() +
-                             ": not found (or not a regular file or sparse model folder); "
-                             "relative names resolve against the sweep file's folder");
-          v.push_back(d.path_of(*s));
-        }
-    return v;
-  }();
-  for (const char* name :
-       {"rows.jsonl", "results.csv", "results.json", "summary.md", "summary.json"})
-    io::ensure_not_input(out / name, inputs);
+  std::vector<fs::path> inputs = pipeline::sweep_input_files(cfg);
+  inputs.emplace_back(a.config);
   if (fs::exists(out) && !fs::is_directory(out))
     throw ParameterError("--out " + out.string() +
                          ": is a file, expected a folder for the sweep's outputs");
+  io::check_output_folder(out,
+                          std::vector<std::string>{"rows.jsonl", "results.csv", "results.json",
+                                                   "summary.md", "summary.json", "report.html"},
+                          inputs);
 
   const std::unique_ptr<pipeline::Transport> transport = pipeline::default_transport();
   const bool root = transport->rank() == 0;

@@ -9,6 +9,7 @@
 #include "convert.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/io/cloud_io.hpp"
+#include "slampost/io/file.hpp"
 #include "slampost/pipeline/distributed.hpp"
 #include "slampost/pipeline/pipeline.hpp"
 #include "slampost/pipeline/sweep.hpp"
@@ -263,6 +264,8 @@ void bind_sweep(pyb::module_& m) {
         const pipeline::SweepPlan plan = pipeline::make_plan(cfg);
         pipeline::DistributedParams dp;
         dp.log = path_arg(log);
+        io::check_outputs(std::vector<std::filesystem::path>{dp.log},
+                          pipeline::sweep_input_files(cfg));
         dp.resume = resume;
         dp.parallel = parallel_of(threads);
         pipeline::DistributedResult run;

@@ -146,42 +146,113 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view conte
   f.commit();
 }
 
-void ensure_not_input(const std::filesystem::path& out,
-                      std::span<const std::filesystem::path> inputs) {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// The folders that reading `in` reads files from: for a folder (a COLMAP model) the folder and
+/// sparse/0, 0 and sparse in it, where the model may sit; for a file of a COLMAP model its folder
+/// (the reader reads the other two files beside it); else none.
+std::vector<fs::path> folders_read(const fs::path& in) {
   std::error_code ec;
-  if (!std::filesystem::exists(out, ec)) return;
+  if (fs::is_directory(in, ec)) return {in, in / "sparse" / "0", in / "0", in / "sparse"};
+  const std::string stem = in.stem().string(), ext = in.extension().string();
+  if ((ext != ".bin" && ext != ".txt") ||
+      (stem != "cameras" && stem != "images" && stem != "points3D"))
+    return {};
+  // Only when the three files are there (an images.txt alone may be any text file).
+  const fs::path dir = in.parent_path().empty() ? fs::path(".") : in.parent_path();
+  for (const char* f : {"cameras", "images", "points3D"})
+    if (!fs::is_regular_file(dir / (f + ext), ec)) return {};
+  return {dir};
+}
+
+/// The checks of one output file but the input ones: not a folder, a name that fits, and (when
+/// `folder_must_exist`) a folder that exists and is writable.
+void check_output_file(const fs::path& out, bool folder_must_exist) {
+  std::error_code ec;
+  if (fs::is_directory(out, ec))
+    throw ParameterError(out.string() + ": is a folder, expected a file to write");
+  if (out.filename().string().size() > kMaxFileName)
+    throw ParameterError(out.string() + ": the file name is longer than " +
+                         std::to_string(kMaxFileName) + " bytes");
+  if (!folder_must_exist) return;
+  const fs::path parent = out.parent_path().empty() ? fs::path(".") : out.parent_path();
+  if (!fs::exists(parent, ec))
+    throw ParameterError(out.string() + ": the folder " + parent.string() + " does not exist");
+  if (!fs::is_directory(parent, ec))
+    throw ParameterError(out.string() + ": " + parent.string() + " is not a folder");
+  if (::access(parent.c_str(), W_OK | X_OK) != 0)
+    throw ParameterError(out.string() + ": cannot write in the folder " + parent.string() + " (" +
+                         std::strerror(errno) + ")");
+}
+
+}  // namespace
+
+void ensure_not_input(const fs::path& out, std::span<const fs::path> inputs) {
+  std::error_code ec;
+  if (!fs::exists(out, ec)) return;
   for (const auto& in : inputs) {
-    if (std::filesystem::equivalent(out, in, ec) && !ec)
+    if (in.empty()) continue;
+    if (fs::equivalent(out, in, ec) && !ec)
       throw ParameterError("refusing to overwrite the input file " + in.string() + " (output " +
                            out.string() + ")");
+    // A folder read as an input (a COLMAP model): every file in it is an input.
+    const fs::path parent = out.parent_path().empty() ? fs::path(".") : out.parent_path();
+    for (const fs::path& dir : folders_read(in))
+      if (fs::equivalent(parent, dir, ec) && !ec && !fs::is_directory(out, ec))
+        throw ParameterError("refusing to overwrite the input file " + out.string() +
+                             " (the input " + in.string() + " is read from its folder)");
   }
 }
 
-void check_outputs(std::span<const std::filesystem::path> outputs,
-                   std::span<const std::filesystem::path> inputs) {
-  namespace fs = std::filesystem;
+void check_outputs(std::span<const fs::path> outputs, std::span<const fs::path> inputs) {
   std::vector<fs::path> seen;
   for (const fs::path& out : outputs) {
     if (out.empty()) continue;
     ensure_not_input(out, inputs);
+    check_output_file(out, true);
     std::error_code ec;
-    if (fs::is_directory(out, ec))
-      throw ParameterError(out.string() + ": is a folder, expected a file to write");
-    if (out.filename().string().size() > kMaxFileName)
-      throw ParameterError(out.string() + ": the file name is longer than " +
-                           std::to_string(kMaxFileName) + " bytes");
-    const fs::path parent = out.parent_path().empty() ? fs::path(".") : out.parent_path();
-    if (!fs::exists(parent, ec))
-      throw ParameterError(out.string() + ": the folder " + parent.string() + " does not exist");
-    if (!fs::is_directory(parent, ec))
-      throw ParameterError(out.string() + ": " + parent.string() + " is not a folder");
-    if (::access(parent.c_str(), W_OK | X_OK) != 0)
-      throw ParameterError(out.string() + ": cannot write in the folder " + parent.string() + " (" +
-                           std::strerror(errno) + ")");
     const fs::path norm = fs::weakly_canonical(fs::absolute(out, ec), ec);
     for (std::size_t i = 0; i < seen.size(); ++i)
       if (seen[i] == norm) throw ParameterError(out.string() + ": two outputs name the same file");
     seen.push_back(norm);
+  }
+}
+
+void check_output_folder(const fs::path& dir, std::span<const std::string> names,
+                         std::span<const fs::path> inputs) {
+  if (dir.empty()) throw ParameterError("an empty output folder name");
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+    throw ParameterError(dir.string() + ": is a file, expected a folder for the outputs");
+  // The folder, or the nearest folder above it that exists (where it will be created).
+  fs::path there = fs::absolute(dir, ec).lexically_normal();
+  while (!fs::exists(there, ec) && there.has_relative_path()) there = there.parent_path();
+  if (!fs::is_directory(there, ec))
+    throw ParameterError(dir.string() + ": " + there.string() +
+                         " is a file, expected a folder for the outputs");
+  if (::access(there.c_str(), W_OK | X_OK) != 0) {
+    const std::string why = std::strerror(errno);
+    const bool exists = fs::equivalent(there, fs::absolute(dir, ec), ec) && !ec;
+    throw ParameterError(dir.string() + ": cannot " + (exists ? "write in" : "create") +
+                         " the folder (" + why + (exists ? "" : " in " + there.string()) + ")");
+  }
+  for (const std::string& name : names) {
+    if (!name.empty() && name.back() == '*') {
+      // A family of files ("stage_*"): no input in the folder may have that prefix.
+      const std::string prefix = name.substr(0, name.size() - 1);
+      for (const fs::path& in : inputs) {
+        const fs::path parent = in.parent_path().empty() ? fs::path(".") : in.parent_path();
+        if (in.filename().string().rfind(prefix, 0) == 0 && fs::equivalent(parent, dir, ec) && !ec)
+          throw ParameterError("refusing to overwrite the input file " + in.string() +
+                               " (the outputs " + (dir / name).string() + ")");
+      }
+      continue;
+    }
+    const fs::path out = dir / name;
+    ensure_not_input(out, inputs);
+    check_output_file(out, false);
   }
 }
 

@@ -130,4 +130,20 @@ ProcessReportData report_data_from_dir(const std::filesystem::path& dir, const P
   return d;
 }
 
+std::vector<std::filesystem::path> report_inputs(const std::filesystem::path& dir) {
+  if (is_sweep_dir(dir)) return {dir / "results.json", dir / "summary.json"};
+  std::vector<std::filesystem::path> v{dir / "summary.json", dir / "map.ply", dir / "removed.ply",
+                                       dir / "map.bt"};
+  try {
+    const json s = json::parse(io::read_file(dir / "summary.json"));
+    if (s.contains("input") && s["input"].is_object())
+      for (const auto& [key, value] : s["input"].items())
+        if (value.is_string() && !key.ends_with("_format"))
+          v.emplace_back(value.get<std::string>());
+  } catch (const std::exception&) {
+    // Read again (and refused with the file's name) by report_data_from_dir.
+  }
+  return v;
+}
+
 }  // namespace slampost::report

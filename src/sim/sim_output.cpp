@@ -139,6 +139,17 @@ std::string scenario_json(const SimResult& r) {
   return j.dump(2) + "\n";
 }
 
+std::vector<std::string> sim_output_names() {
+  return {"map.ply",
+          "keyframes.txt",
+          "estimated_trajectory.txt",
+          "groundtruth_trajectory.txt",
+          "reference.ply",
+          "reference_full.ply",
+          "scene.ply",
+          "scenario.json"};
+}
+
 std::vector<std::filesystem::path> write_sim_outputs(
     const std::filesystem::path& dir, const SimResult& r,
     const std::vector<std::filesystem::path>& inputs, const Parallel& parallel,

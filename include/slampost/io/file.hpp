@@ -55,14 +55,22 @@ class AtomicFile {
 /// never see a partial file. Throws InputError on failure (the temporary file is removed).
 void write_file_atomic(const std::filesystem::path& path, std::string_view contents);
 
-/// Checks every path a command will write, before any work: none is an input (or the same file
-/// as another output), a folder or a name over kMaxFileName bytes, and each one's folder exists
-/// and is writable. Empty paths are skipped. Throws ParameterError naming the output.
+/// The one guard of every path a command writes, called before any work: no output is an
+/// input (the same file, or a file in a folder that an input is read from: a COLMAP model's
+/// folder, which its model files stand for too) or the same file as another output, a folder or
+/// a name over kMaxFileName bytes, and each one's folder exists and is writable. Empty paths are
+/// skipped. Throws ParameterError naming the output.
 void check_outputs(std::span<const std::filesystem::path> outputs,
                    std::span<const std::filesystem::path> inputs);
 
-/// Throws ParameterError when `out` names the same file as one of `inputs` (slampost never
-/// overwrites an input).
+/// The same for a command that writes into a folder `dir` (created when missing): it is not a
+/// file, and it or the folder it is created in is writable; `names` are the files written in it,
+/// checked as check_outputs does; a name ending in '*' stands for every file with that prefix.
+void check_output_folder(const std::filesystem::path& dir, std::span<const std::string> names,
+                         std::span<const std::filesystem::path> inputs);
+
+/// Throws ParameterError when `out` exists and is one of `inputs` or lies in a folder read as
+/// one (slampost never overwrites an input); the writers call it again before they write.
 void ensure_not_input(const std::filesystem::path& out,
                       std::span<const std::filesystem::path> inputs);
 

@@ -163,6 +163,11 @@ struct SweepConfig {
 SweepConfig parse_sweep_config(std::string_view yaml, std::string_view source);
 SweepConfig read_sweep_config(const std::filesystem::path& path);
 
+/// Every file the datasets name (map, keyframes, ground truth, reference, camera), resolved with
+/// path_of, for the output guard; each must be there (a regular file, or a sparse model folder
+/// for a map) before anything is written, else InputError naming the dataset's line.
+std::vector<std::filesystem::path> sweep_input_files(const SweepConfig& config);
+
 /// A text that changes whenever the rows a config produces could change (datasets, settings,
 /// evaluation, alignment); its hash keys a resumable log.
 std::string config_fingerprint(const SweepConfig& config);

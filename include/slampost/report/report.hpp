@@ -84,4 +84,11 @@ bool is_sweep_dir(const std::filesystem::path& dir);
 /// sweep_report_html from a sweep's output folder.
 std::string sweep_report_html_from_dir(const std::filesystem::path& dir);
 
+/// Every file that `slampost report DIR` reads, for the output guard (io::check_outputs): a sweep
+/// folder's results.json and summary.json; a process folder's summary.json, map.ply,
+/// removed.ply, map.bt and every input its summary names (the map, trajectories, their times
+/// files, the reference, the camera). A summary that cannot be read adds nothing (the report
+/// fails on it later, with its own message).
+std::vector<std::filesystem::path> report_inputs(const std::filesystem::path& dir);
+
 }  // namespace slampost::report

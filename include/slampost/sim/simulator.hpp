@@ -224,6 +224,8 @@ std::string scenario_json(const SimResult& r);
 /// encoders (the bytes are the same for any number of threads). `observer_lists`: map.ply also
 /// holds every point's observing keyframes as the list property `keyframes`
 /// (map_with_observer_lists).
+/// The names of the files write_sim_outputs writes, for the output guard before any work.
+std::vector<std::string> sim_output_names();
 std::vector<std::filesystem::path> write_sim_outputs(
     const std::filesystem::path& dir, const SimResult& r,
     const std::vector<std::filesystem::path>& inputs = {}, const Parallel& parallel = {},

@@ -10,6 +10,7 @@
 #include "common.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/io/file.hpp"
+#include "slampost/io/sparse_model.hpp"
 #include "slampost/pipeline/sweep.hpp"
 #include "slampost/sim/simulator.hpp"
 
@@ -435,6 +436,22 @@ SweepConfig read_sweep_config(const std::filesystem::path& path) {
   SweepConfig cfg = parse_sweep_config(io::read_file(path), path.string());
   for (auto& d : cfg.datasets) d.folder = path.parent_path();
   return cfg;
+}
+
+std::vector<std::filesystem::path> sweep_input_files(const SweepConfig& cfg) {
+  std::vector<std::filesystem::path> v;
+  for (const auto& d : cfg.datasets)
+    for (const std::string* s : {&d.map, &d.keyframes, &d.groundtruth, &d.reference, &d.camera}) {
+      if (s->empty()) continue;
+      // A missing file used to leave a rows.jsonl that refused the rerun.
+      const std::filesystem::path p = d.path_of(*s);
+      if (std::error_code ec; !std::filesystem::is_regular_file(p, ec) && !io::is_sparse_model(p))
+        throw InputError(d.where + ": " + p.string() +
+                         ": not found (or not a regular file or sparse model folder); relative "
+                         "names resolve against the sweep file's folder");
+      v.push_back(p);
+    }
+  return v;
 }
 
 std::string config_fingerprint(const SweepConfig& cfg) {
