@@ -42,8 +42,13 @@ int info_trajectory(const Globals& g, const InfoArgs& a) {
   j["notes"] = d.report.notes;
   j["seconds"] = {{"load", since(t0)}};
   char buf[256];
-  std::snprintf(buf, sizeof buf, "%s: %s trajectory, %zu poses, path length %.3f%s\n",
-                a.file.c_str(), d.report.format.c_str(), t.size(), t.path_length(),
+  const std::string dropped = d.report.dropped_non_finite
+                                  ? " (" + std::to_string(d.report.poses_in_file) + " in file, " +
+                                        std::to_string(d.report.dropped_non_finite) +
+                                        " non-finite dropped)"
+                                  : std::string();
+  std::snprintf(buf, sizeof buf, "%s: %s trajectory, %zu poses%s, path length %.3f%s\n",
+                a.file.c_str(), d.report.format.c_str(), t.size(), dropped.c_str(), t.path_length(),
                 t.has_stamps() ? "" : ", no timestamps");
   emit(g, j, buf);
   return 0;

@@ -1,5 +1,7 @@
 #include "slampost/io/trajectory_io.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cctype>
 #include <cmath>
 #include <fstream>
@@ -45,6 +47,18 @@ bool is_comment(std::string_view l) {
   return l.empty() || l.front() == '#' || l.starts_with("//") || l.starts_with("%");
 }
 
+/// An integer stamp exactly: digits, or digits with a fraction of zeros only (ORB-SLAM3's EuRoC
+/// ground truth writes "1403636580863555584.0000000000"): the integer part as an integer, which
+/// a double would round to 256 ns.
+bool parse_integral(std::string_view tok, std::int64_t& out) {
+  if (const std::size_t dot = tok.find('.'); dot != std::string_view::npos) {
+    const std::string_view frac = tok.substr(dot + 1);
+    if (dot == 0 || frac.find_first_not_of('0') != std::string_view::npos) return false;
+    tok = tok.substr(0, dot);
+  }
+  return detail::parse_int64(tok, out);
+}
+
 /// Splits a data line (at commas when it has any, else at spaces) into toks and their values v;
 /// false when a token is not a number (or the line is empty).
 bool numeric_row(std::string_view line, std::vector<std::string_view>& toks, std::vector<double>& v,
@@ -66,8 +80,7 @@ TrajectoryFormat row_format(const std::vector<std::string_view>& toks, const std
   };
   if (commas && toks.size() >= 8) {
     std::int64_t ns = 0;
-    if (detail::parse_int64(toks[0], ns) && unit(v[4], v[5], v[6], v[7]))
-      return TrajectoryFormat::Euroc;
+    if (parse_integral(toks[0], ns) && unit(v[4], v[5], v[6], v[7])) return TrajectoryFormat::Euroc;
     return TrajectoryFormat::Auto;
   }
   if (toks.size() == 8 && unit(v[7], v[4], v[5], v[6])) return TrajectoryFormat::Tum;
@@ -166,10 +179,13 @@ TrajectoryData parse_trajectory(std::string_view bytes, std::string_view source,
           throw_input_error(here,
                             "expected at least 8 values 'ns, px, py, pz, qw, qx, qy, qz', found " +
                                 std::to_string(toks.size()));
-        if (std::int64_t ns = 0; !detail::parse_int64(toks[0], ns))
-          throw_input_error(here, "EuRoC stamps are integer nanoseconds, found " + quote(toks[0]) +
-                                      (commas ? "" : " in a space-separated row") +
-                                      ": is this a TUM file (stamps in seconds; --format tum)?");
+        if (std::int64_t ns = 0; !parse_integral(toks[0], ns))
+          throw_input_error(
+              here, "EuRoC stamps are integer nanoseconds, found " + quote(toks[0]) +
+                        (commas ? "" : " in a space-separated row") +
+                        (std::abs(v[0]) > 1e14
+                             ? ": a fraction of a nanosecond (only a fraction of zeros is read)"
+                             : ": is this a TUM file (stamps in seconds; --format tum)?"));
         stamp = v[0];
         p = {v[1], v[2], v[3]};
         q = Eigen::Quaterniond(v[4], v[5], v[6], v[7]);
@@ -207,7 +223,7 @@ TrajectoryData parse_trajectory(std::string_view bytes, std::string_view source,
       // Integral stamps that may be nanoseconds: keep an exact conversion (doubles hold
       // nanosecond epochs only to ~256 ns).
       std::int64_t ns;
-      if (detail::parse_int64(toks[0], ns) && ns > 0) {
+      if (parse_integral(toks[0], ns) && ns > 0) {
         ns_seconds.push_back(static_cast<double>(ns / 1000000000) +
                              static_cast<double>(ns % 1000000000) * 1e-9);
       } else {
@@ -218,6 +234,10 @@ TrajectoryData parse_trajectory(std::string_view bytes, std::string_view source,
   if (rows == 0)
     throw_input_error({source, lines.line(), UINT64_MAX},
                       bytes.empty() ? "empty file: expected trajectory poses" : "no poses found");
+  if (tr.empty())
+    throw_input_error({source, lines.line(), UINT64_MAX},
+                      "every one of the " + std::to_string(rows) +
+                          " poses has a value that is not finite: no poses left");
   out.report.poses_in_file = rows;
   out.report.format = std::string(to_string(format));
   tr.source_format = out.report.format;
@@ -275,10 +295,12 @@ bool looks_like_trajectory(std::string_view bytes) {
   std::string_view line;
   std::vector<std::string_view> toks;
   std::vector<double> v;
-  std::size_t rows = 0;
-  TrajectoryFormat seen = TrajectoryFormat::Auto;
+  // Rows with a value that is not finite are skipped, as the reader drops them; of the others
+  // nine in ten must fit one format (one bad row does not make a trajectory a cloud).
+  std::size_t rows = 0, examined = 0;
+  std::array<std::size_t, 4> fits{};
   bool header = false;
-  while (rows < 50 && lines.next(line)) {
+  while (examined < 50 && lines.next(line)) {
     if (is_comment(line)) continue;
     bool commas = false;
     const bool numeric = numeric_row(line, toks, v, commas);
@@ -289,12 +311,14 @@ bool looks_like_trajectory(std::string_view bytes) {
       }
       return false;
     }
-    const TrajectoryFormat f = row_format(toks, v, commas);
-    if (f == TrajectoryFormat::Auto || (rows > 0 && f != seen)) return false;
-    seen = f;
     ++rows;
+    if (!std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); })) continue;
+    ++examined;
+    ++fits[static_cast<std::size_t>(row_format(toks, v, commas))];
   }
-  return rows >= 2;
+  const std::size_t best = std::max({fits[1], fits[2], fits[3]});
+  static_assert(static_cast<int>(TrajectoryFormat::Auto) == 0);
+  return best >= 2 && 10 * best >= 9 * examined;
 }
 
 std::string serialize(const Trajectory& tr, TrajectoryFormat format) {
