@@ -72,6 +72,12 @@ std::string time_range(const Trajectory& t) {
 
 InputError few_pairs_error(const Trajectory& ref, const Trajectory& est, const AssociationParams& p,
                            std::size_t pairs, std::size_t of) {
+  // Every stamp associated: the trajectories are too short, the offset is not to blame.
+  if (pairs == of && of < 3)
+    return InputError("alignment needs at least 3 pose pairs: the estimate has " +
+                      std::to_string(est.size()) + " poses, the reference " +
+                      std::to_string(ref.size()) + ", and all " + std::to_string(pairs) +
+                      " possible pairs associate");
   return InputError("only " + std::to_string(pairs) + " of " + std::to_string(of) +
                     " stamps associate within t_max_diff " + num(p.t_max_diff) + " s (t_offset " +
                     num(p.t_offset) + " s): the reference's stamps run " + time_range(ref) +
@@ -162,6 +168,30 @@ Association associate(const Trajectory& ref, const Trajectory& est, const Associ
       il.push_back(static_cast<std::uint32_t>(best));
     }
   }
+  // A stamp of the shorter trajectory given twice (a duplicated pose) pairs once: the pairs
+  // would count it twice and weigh it twice in the fit.
+  std::size_t repeated = 0;
+  {
+    std::vector<std::uint32_t> order(is.size());
+    for (std::uint32_t k = 0; k < order.size(); ++k) order[k] = k;
+    std::stable_sort(order.begin(), order.end(), [&](std::uint32_t x, std::uint32_t y) {
+      return s_short[is[x]] < s_short[is[y]];
+    });
+    std::vector<char> keep(is.size(), 1);
+    for (std::size_t k = 1; k < order.size(); ++k)
+      if (s_short[is[order[k]]] == s_short[is[order[k - 1]]]) keep[order[k]] = 0, ++repeated;
+    std::size_t w = 0;
+    for (std::size_t k = 0; k < is.size(); ++k)
+      if (keep[k]) is[w] = is[k], il[w] = il[k], ++w;
+    is.resize(w);
+    il.resize(w);
+  }
+  if (repeated) {
+    a.note += std::string(a.note.empty() ? "" : "; ") + std::to_string(repeated) + " poses of " +
+              (est_longer ? "the reference" : "the estimate") +
+              " repeat the stamp of another pose: each stamp pairs once";
+    a.repeated_stamps = repeated;
+  }
   if (is.empty()) throw few_pairs_error(ref, est, p, 0, s_short.size());
   a.ref = est_longer ? is : il;
   a.est = est_longer ? il : is;
@@ -235,7 +265,9 @@ ApeStats ape_translation(const Trajectory& ref, const Trajectory& est, const Ass
 AlignResult align_trajectories(const Trajectory& ref, const Trajectory& est, const AlignParams& p) {
   ref.validate();
   est.validate();
-  if (ref.empty() || est.empty()) throw InputError("alignment: a trajectory has no poses");
+  if (ref.empty() || est.empty())
+    throw InputError(std::string("alignment: the ") + (ref.empty() ? "reference" : "estimate") +
+                     " has no poses");
   AlignResult r;
   r.association = associate(ref, est, p.association);
   if (r.association.size() < 3 && !r.association.by_index && p.method != Method::Origin &&

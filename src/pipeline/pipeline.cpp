@@ -199,6 +199,7 @@ void alignment_warnings(const Trajectory& gt, std::size_t keyframes, const align
         pairs, keyframes);
     w.push_back(b);
   }
+  if (a.association.repeated_stamps) w.push_back("alignment: " + a.association.note);
   double length = 0;
   for (std::size_t i = 1; i < gt.size(); ++i)
     length += (gt.positions[i] - gt.positions[i - 1]).norm();

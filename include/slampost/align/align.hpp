@@ -30,6 +30,9 @@ struct Association {
   /// The factor the estimate's stamps were multiplied by before matching: 1, or 1e-9 / 1e9 when
   /// one file counts nanoseconds and the other seconds (see associate); `note` says so.
   double est_stamp_scale = 1.0;
+  /// Poses of the shorter trajectory whose stamp another pose has too (duplicated poses): each
+  /// stamp pairs once; `note` says so.
+  std::size_t repeated_stamps = 0;
   std::string note;
   std::size_t size() const { return ref.size(); }
 };

@@ -95,8 +95,9 @@ struct BoundingBox {
   Eigen::Vector3f min = Eigen::Vector3f::Zero();
   Eigen::Vector3f max = Eigen::Vector3f::Zero();
   Eigen::Vector3f extent() const { return max - min; }
-  /// Length of the diagonal, in the cloud's units.
-  double diagonal() const { return static_cast<double>(extent().norm()); }
+  /// Length of the diagonal, in the cloud's units (in double: a float norm of finite extents
+  /// as large as 1e30 overflows).
+  double diagonal() const { return extent().cast<double>().norm(); }
 };
 
 /// Axis-aligned bounding box; all zeros for an empty cloud.
