@@ -265,7 +265,7 @@ TEST(Hostile, ExplodingWorkIsRefusedFirst) {
   EXPECT_TRUE(contains(
       r.text,
       cfg.string() +
-          ":3:5: chain[1].statistical: 10000000 settings, more than max_combinations (1000000)"))
+          ":3:5: chain[1].statistical: 10000000 settings, more than max_combinations (100000)"))
       << r.text;
   EXPECT_FALSE(fs::exists(dir / "sw"));
   EXPECT_LT(r.seconds, 10.0);

@@ -87,6 +87,9 @@ int run_sweep(const Globals& g, SweepArgs& a) {
   } catch (const ParameterError&) {
     if (root) throw;
     return 2;  // rank 0 reports it
+  } catch (const InputError&) {
+    if (root) throw;
+    return 1;
   }
   if (!root) return 0;
   bar->finish("combinations done");

@@ -33,16 +33,17 @@ std::unique_ptr<RowLog> open_log(const SweepPlan& plan, Transport& t, const Dist
   if (t.rank() == 0) {
     try {
       if (p.log.has_parent_path()) std::filesystem::create_directories(p.log.parent_path());
-      log = std::make_unique<RowLog>(p.log, config_fingerprint(plan.config), p.resume);
+      log = std::make_unique<RowLog>(p.log, config_fingerprint(plan.config), p.resume, &plan);
     } catch (const std::exception& e) {
-      status = e.what();
-      if (status.empty()) status = "error";
+      // The first byte keeps the kind of error across processes: bad input or bad usage.
+      status = (dynamic_cast<const InputError*>(&e) ? "I" : "P") + std::string(e.what());
     }
   }
   t.broadcast(status);
   if (!status.empty()) {
     t.finalize();
-    throw ParameterError(status);
+    if (status[0] == 'I') throw InputError(status.substr(1));
+    throw ParameterError(status.substr(1));
   }
   return log;
 }

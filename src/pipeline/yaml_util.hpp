@@ -18,7 +18,7 @@ namespace slampost::pipeline::detail {
 
 struct Ctx {
   std::string source;
-  double max_combinations = 1e6;  ///< the sweep's limit on settings and combinations
+  double max_combinations = 1e5;  ///< the sweep's limit (SweepConfig::max_combinations)
   [[noreturn]] void fail(const YAML::Node& n, const std::string& what) const {
     const YAML::Mark m = n.Mark();
     throw ParameterError(source + ":" + std::to_string(m.line + 1) + ":" +

@@ -153,8 +153,10 @@ struct SweepConfig {
   AlignStage align;
   Objective objective = Objective::FScore;
   /// The most combinations (and settings of one stage) the file may ask for: `max_combinations`
-  /// (default 1,000,000, at most 1e8). Not part of the fingerprint: it changes no row.
-  std::size_t max_combinations = 1'000'000;
+  /// (default 100,000, at most 1e8). A combination holds up to about 10 KB until the sweep ends
+  /// (its row, the shared outcomes and subsets): 1,000,000 reached 1.05 GB after 100,000 rows.
+  /// Not part of the fingerprint: it changes no row.
+  std::size_t max_combinations = 100'000;
   std::string source = "defaults";
 };
 
@@ -293,8 +295,12 @@ class RowLog {
  public:
   /// Creates the log (resume = false; throws ParameterError if it exists) or opens it for
   /// appending (resume = true: reads the rows present, ignoring a trailing partial line, which
-  /// is cut off; throws ParameterError if the header belongs to another configuration).
-  RowLog(const std::filesystem::path& path, const std::string& fingerprint, bool resume);
+  /// is cut off; throws ParameterError if the header belongs to another configuration). With a
+  /// `plan`, every row read must be one of its combinations, with its id (else InputError with
+  /// the file and line, before any work: such a row used to fail the sweep after every missing
+  /// row was computed, and every later resume).
+  RowLog(const std::filesystem::path& path, const std::string& fingerprint, bool resume,
+         const SweepPlan* plan = nullptr);
   ~RowLog();
   RowLog(const RowLog&) = delete;
   RowLog& operator=(const RowLog&) = delete;

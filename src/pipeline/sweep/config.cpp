@@ -427,8 +427,9 @@ SweepConfig parse_sweep_config(std::string_view yaml, std::string_view source) {
   if (total > c.max_combinations)
     c.fail(root, "sweep: " + num(total) + " combinations, more than max_combinations (" +
                      num(c.max_combinations) +
-                     "; each is a filter run, an upsampling and an evaluation): raise "
-                     "max_combinations (at most 1e8) if you mean it");
+                     "; each is a filter run, an upsampling and an evaluation, and holds up to "
+                     "about 10 KB until the sweep ends): raise max_combinations (at most 1e8) if "
+                     "you mean it and have the memory");
   return cfg;
 }
 

@@ -100,9 +100,22 @@ std::string header_line(const std::string& fingerprint) {
   return j.dump() + "\n";
 }
 
+/// A logged row must be a combination of the plan, with the plan's id for it.
+void check_row(const Row& r, const SweepPlan& plan, const std::string& where) {
+  const std::size_t n = plan.combinations();
+  if (r.combination >= n)
+    throw InputError(where + ": row of combination " + std::to_string(r.combination) +
+                     ", which is not in this plan (combinations 0 .. " + std::to_string(n - 1) +
+                     "): remove the line, or the log and resume from scratch");
+  if (const std::string id = plan.id(r.combination); r.id != id)
+    throw InputError(where + ": combination " + std::to_string(r.combination) + " is '" + id +
+                     "' in this plan, the row says '" + r.id + "': remove the line");
+}
+
 /// Parses a log's text: rows of its complete lines; `complete` = bytes up to the last newline.
 std::vector<Row> parse_log(const std::string& text, const std::string& path,
-                           const std::string& fingerprint, std::size_t& complete) {
+                           const std::string& fingerprint, std::size_t& complete,
+                           const SweepPlan* plan = nullptr) {
   const std::size_t last = text.rfind('\n');
   complete = last == std::string::npos ? 0 : last + 1;
   // A log starts with its header line; only a prefix of it (a kill during the first write) may
@@ -133,6 +146,7 @@ std::vector<Row> parse_log(const std::string& text, const std::string& path,
       } catch (const InputError& err) {
         throw InputError(path + ":" + std::to_string(line) + ": " + err.what());
       }
+      if (plan) check_row(rows.back(), *plan, path + ":" + std::to_string(line));
     }
     pos = e + 1;
   }
@@ -155,7 +169,8 @@ void write_all(int fd, const std::string& s, const std::string& what) {
 }
 }  // namespace
 
-RowLog::RowLog(const std::filesystem::path& path, const std::string& fingerprint, bool resume) {
+RowLog::RowLog(const std::filesystem::path& path, const std::string& fingerprint, bool resume,
+               const SweepPlan* plan) {
   const std::string p = path.string();
   const bool exists = std::filesystem::exists(path);
   if (exists && !resume)
@@ -164,7 +179,7 @@ RowLog::RowLog(const std::filesystem::path& path, const std::string& fingerprint
   if (exists) {
     const std::string text = io::read_file(path);
     std::size_t complete = 0;
-    existing_ = parse_log(text, p, fingerprint, complete);
+    existing_ = parse_log(text, p, fingerprint, complete, plan);
     dropped_ = text.size() - complete;
     fd_ = ::open(p.c_str(), O_WRONLY | O_CLOEXEC);
     if (fd_ < 0) throw InputError(p + ": cannot open for appending: " + std::strerror(errno));
