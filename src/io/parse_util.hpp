@@ -7,6 +7,8 @@
 #include <string>
 #include <string_view>
 #include <system_error>
+#include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 #include "slampost/core/error.hpp"
@@ -17,6 +19,28 @@ namespace slampost::io::detail {
 inline bool is_space(char c) {
   return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
 }
+
+/// The most values one record of a cloud file may have (text columns, PLY properties of an
+/// element, PCD fields): far above any real file (x y z, normals, colour and a few attributes),
+/// and a bound on the attributes a hostile header makes.
+inline constexpr std::size_t kMaxRecordValues = 4096;
+
+/// Attribute names made unique in the order given ("a", "a_", "a__", ...), in time linear in
+/// their length: a name taken again resumes where the last one of that base stopped.
+class UniqueNames {
+ public:
+  std::string take(const std::string& base) {
+    std::size_t& tried = next_[base];
+    std::string n = base + std::string(tried, '_');
+    while (!used_.insert(n).second) n += '_', ++tried;
+    ++tried;
+    return n;
+  }
+
+ private:
+  std::unordered_set<std::string> used_;
+  std::unordered_map<std::string, std::size_t> next_;
+};
 
 /// Parses the whole token as a double ("nan"/"inf" accepted; a leading '+' accepted).
 inline bool parse_double(std::string_view tok, double& out) {
@@ -86,13 +110,21 @@ class LineReader {
  public:
   explicit LineReader(std::string_view data, std::size_t start = 0, std::uint64_t first_line = 1)
       : data_(data), pos_(start), next_line_(first_line) {}
-  /// Next line without its terminator ("\n" or "\r\n"); false at the end.
+  /// Next line without its terminator ("\n", "\r\n" or a lone "\r", as old Mac files end
+  /// their lines); false at the end.
   bool next(std::string_view& line) {
     if (pos_ >= data_.size()) return false;
     std::size_t e = data_.find('\n', pos_);
     if (e == std::string_view::npos) e = data_.size();
-    line = data_.substr(pos_, e - pos_);
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    std::size_t end = e;
+    if (const void* cr = std::memchr(data_.data() + pos_, '\r', e - pos_)) {
+      const std::size_t r = static_cast<std::size_t>(static_cast<const char*>(cr) - data_.data());
+      if (r + 1 < e)
+        e = end = r;  // a lone CR ends the line
+      else
+        end = r;  // CR LF
+    }
+    line = data_.substr(pos_, end - pos_);
     pos_ = e + 1;
     line_ = next_line_++;
     return true;
@@ -287,6 +319,49 @@ inline void decode_axis(const char* p, std::size_t stride, ScalarType t, bool sw
                         int axis) {
   for_each_scalar(p, stride, t, swap, begin, end,
                   [&](std::size_t i, double x) { v[i][axis] = static_cast<float>(x); });
+}
+
+/// The range of an integer type as text ("0 .. 255"); empty for float types, which take any
+/// value. A text value outside it is an error, never clamped (uchar 300 used to read as 255).
+inline std::string integer_range(ScalarType t) {
+  switch (t) {
+    case ScalarType::Int8:
+      return "-128 .. 127";
+    case ScalarType::UInt8:
+      return "0 .. 255";
+    case ScalarType::Int16:
+      return "-32768 .. 32767";
+    case ScalarType::UInt16:
+      return "0 .. 65535";
+    case ScalarType::Int32:
+      return "-2147483648 .. 2147483647";
+    case ScalarType::UInt32:
+      return "0 .. 4294967295";
+    case ScalarType::UInt64:
+      return "0 .. 18446744073709551615";
+    default:
+      return {};
+  }
+}
+inline bool fits(double v, ScalarType t) {
+  switch (t) {
+    case ScalarType::Int8:
+      return v >= -128 && v <= 127;
+    case ScalarType::UInt8:
+      return v >= 0 && v <= 255;
+    case ScalarType::Int16:
+      return v >= -32768 && v <= 32767;
+    case ScalarType::UInt16:
+      return v >= 0 && v <= 65535;
+    case ScalarType::Int32:
+      return v >= -2147483648.0 && v <= 2147483647.0;
+    case ScalarType::UInt32:
+      return v >= 0 && v <= 4294967295.0;
+    case ScalarType::UInt64:
+      return v >= 0;
+    default:
+      return v == v || t == ScalarType::Float32 || t == ScalarType::Float64;
+  }
 }
 
 /// Rounds a value parsed from text to what a field of type t holds (float32 fields: to float).

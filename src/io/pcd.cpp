@@ -89,7 +89,7 @@ struct PcdHeader {
   std::vector<char> types;
   std::optional<std::uint64_t> width, height, points;
   std::string data_kind;
-  std::uint64_t fields_line = 0;
+  std::uint64_t fields_line = 0, height_line = 0;
 };
 
 PcdHeader read_header(detail::LineReader& lines, std::string_view source) {
@@ -112,6 +112,10 @@ PcdHeader read_header(detail::LineReader& lines, std::string_view source) {
     } else if (key == "fields" || key == "columns") {
       h.fields_line = lines.line();
       h.fields.clear();
+      if (w.size() - 1 > detail::kMaxRecordValues)
+        throw_input_error(here, std::to_string(w.size() - 1) + " FIELDS, more than " +
+                                    std::to_string(detail::kMaxRecordValues) +
+                                    " (the most a record may have)");
       for (std::size_t i = 1; i < w.size(); ++i) h.fields.push_back(Field{std::string(w[i])});
     } else if (key == "size") {
       h.sizes.clear();
@@ -141,6 +145,7 @@ PcdHeader read_header(detail::LineReader& lines, std::string_view source) {
       h.width = uint_value("WIDTH");
     } else if (key == "height") {
       h.height = uint_value("HEIGHT");
+      h.height_line = lines.line();
     } else if (key == "points") {
       h.points = uint_value("POINTS");
     } else if (key == "data") {
@@ -164,7 +169,9 @@ PcdHeader read_header(detail::LineReader& lines, std::string_view source) {
 /// cloud's attributes. Returns the record size; sets `normals` and `colors`.
 std::uint64_t layout_fields(PcdHeader& h, const SourceLocation& fields_loc, PointCloud& cloud,
                             ReadReport& report, bool& normals, bool& colors) {
-  if (h.fields.empty()) throw_input_error(fields_loc, "no FIELDS in the PCD header");
+  if (h.fields.empty())
+    throw_input_error(fields_loc, h.fields_line ? "an empty FIELDS line"
+                                                : "no FIELDS line before DATA in the PCD header");
   const std::string n = std::to_string(h.fields.size());
   if (h.sizes.size() != h.fields.size())
     throw_input_error(fields_loc,
@@ -222,13 +229,12 @@ std::uint64_t layout_fields(PcdHeader& h, const SourceLocation& fields_loc, Poin
     throw_input_error(fields_loc, "FIELDS lacks one of x, y, z");
   normals = has[static_cast<int>(Target::NX)] && has[static_cast<int>(Target::NY)] &&
             has[static_cast<int>(Target::NZ)];
+  detail::UniqueNames names;
   for (auto& f : h.fields) {
     if (!normals && (f.target == Target::NX || f.target == Target::NY || f.target == Target::NZ))
       f.target = Target::Attr;
     if (f.target == Target::Attr) {
-      std::string name = f.name;
-      while (cloud.find_attribute(name)) name += "_";
-      cloud.attributes.push_back(Attribute{name, f.st, {}});
+      cloud.attributes.push_back(Attribute{names.take(f.name), f.st, {}});
       f.slot = static_cast<int>(cloud.attributes.size() - 1);
     }
   }
@@ -249,7 +255,11 @@ Payload resolve_payload(const PcdHeader& h, std::string_view bytes, std::size_t 
                         std::uint64_t data_line, std::uint64_t point_size, std::string_view source,
                         ReadReport& report) {
   std::optional<std::uint64_t> wh;
-  if (h.width && h.height && (*h.height == 0 || *h.width <= UINT64_MAX / *h.height))
+  if (h.width && h.height && *h.height != 0 && *h.width > UINT64_MAX / *h.height)
+    throw_input_error({source, h.height_line, UINT64_MAX},
+                      "WIDTH " + std::to_string(*h.width) + " x HEIGHT " +
+                          std::to_string(*h.height) + " points does not fit 64 bits");
+  if (h.width && h.height)
     wh = *h.width * *h.height;
   else if (h.width && !h.height)
     wh = *h.width;
@@ -437,6 +447,9 @@ void read_ascii_rows(const std::vector<Field>& fields, std::string_view bytes,
       if (!detail::parse_double(tok, v))
         throw_input_error(here,
                           "expected a number for field '" + f.name + "', found " + quote(tok));
+      if (!detail::fits(v, f.st))
+        throw_input_error(here, "field '" + f.name + "' is " + std::string(to_string(f.st)) + " (" +
+                                    detail::integer_range(f.st) + "), found " + quote(tok));
       put(cloud, i, f, v);
     }
     ++i;
@@ -501,7 +514,8 @@ MeshData parse_pcd(std::string_view bytes, std::string_view source, const Parall
   out.report.encoding = h.data_kind;
   PointCloud& cloud = out.mesh.vertices;
   bool normals = false, colors = false;
-  const SourceLocation fields_loc{source, h.fields_line, UINT64_MAX};
+  // Without a FIELDS line, the DATA line (where the fields were due).
+  const SourceLocation fields_loc{source, h.fields_line ? h.fields_line : lines.line(), UINT64_MAX};
   const std::uint64_t point_size = layout_fields(h, fields_loc, cloud, out.report, normals, colors);
   const std::size_t data_start = lines.pos() > bytes.size() ? bytes.size() : lines.pos();
   const std::uint64_t data_line = lines.line() + 1;

@@ -167,6 +167,10 @@ Fmt read_header(detail::LineReader& lines, std::string_view source,
         p.type = *t;
         p.name = std::string(w[2]);
       }
+      if (elements.back().props.size() == detail::kMaxRecordValues)
+        throw_input_error(here, "element '" + elements.back().name + "' has more than " +
+                                    std::to_string(detail::kMaxRecordValues) +
+                                    " properties (the most a record may have)");
       elements.back().props.push_back(std::move(p));
     } else {
       throw_input_error(here, "unexpected header line starting with " + quote(w[0]));
@@ -210,10 +214,9 @@ VertexLayout layout_vertices(const Element& vertex, std::string_view source, Poi
   VertexLayout L;
   L.vertex = &vertex;
   bool has[11] = {};
+  detail::UniqueNames names;
   auto add_attr = [&](const Property& p) {
-    std::string name = p.name;
-    while (cloud.find_attribute(name)) name += "_";
-    cloud.attributes.push_back(Attribute{name, p.type, {}});
+    cloud.attributes.push_back(Attribute{names.take(p.name), p.type, {}});
     return static_cast<int>(cloud.attributes.size() - 1);
   };
   auto integer = [](ScalarType t) { return t != ScalarType::Float32 && t != ScalarType::Float64; };
@@ -431,6 +434,10 @@ std::size_t read_ascii_body(const std::vector<Element>& elements, std::string_vi
                                ? cur.number("property '" + p.name + "' of element '" + e.name + "'")
                                : static_cast<double>(cur.integer("integer property '" + p.name +
                                                                  "' of element '" + e.name + "'"));
+          if (!detail::fits(v, p.type))
+            cur.fail("property '" + p.name + "' of element '" + e.name + "' is " +
+                     std::string(to_string(p.type)) + " (" + detail::integer_range(p.type) +
+                     "), found " + std::to_string(static_cast<std::int64_t>(v)));
           if (is_vertex) sink.vertex(static_cast<std::size_t>(r), pi, v);
         }
       }

@@ -2,7 +2,6 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
-#include <unordered_set>
 #include <vector>
 
 #include "block_writer.hpp"
@@ -13,11 +12,18 @@
 namespace slampost::io {
 namespace {
 
-/// Columns a text cloud row may have: far above any real file (x y z, normals, colour and a
-/// few attributes), and a bound on the attributes a hostile row can make.
-constexpr std::size_t kMaxTextColumns = 4096;
+/// Columns a text cloud row may have (the bound of every reader).
+constexpr std::size_t kMaxTextColumns = detail::kMaxRecordValues;
 
 using detail::quote;
+
+/// A token that starts as a number does ("-1", ".5", "0x1p3", "1,5e3"): a line of only such
+/// tokens is a data row, even when one of them is not a number slampost reads.
+bool starts_as_number(std::string_view t) {
+  if (!t.empty() && (t.front() == '-' || t.front() == '+')) t.remove_prefix(1);
+  if (!t.empty() && t.front() == '.') t.remove_prefix(1);
+  return !t.empty() && t.front() >= '0' && t.front() <= '9';
+}
 
 bool all_numbers(const std::vector<std::string_view>& toks) {
   double d;
@@ -55,6 +61,11 @@ MeshData parse_text_cloud(std::string_view bytes, std::string_view source) {
   std::size_t ncols = 0;
   std::uint64_t first_data_line = 0;
   std::size_t first_data_pos = 0;
+  // A UTF-8 byte order mark (Windows editors write one) is not part of the first line.
+  if (bytes.starts_with("\xEF\xBB\xBF")) {
+    lines = detail::LineReader(bytes, 3);
+    out.report.notes.push_back("a UTF-8 byte order mark skipped");
+  }
   // Find the header (a comment or plain line of names) and the first data line.
   std::size_t line_start = 0;
   while (true) {
@@ -73,6 +84,16 @@ MeshData parse_text_cloud(std::string_view bytes, std::string_view source) {
       first_data_line = lines.line();
       first_data_pos = line_start;
       break;
+    }
+    if (!comment && !toks.empty() && std::all_of(toks.begin(), toks.end(), starts_as_number)) {
+      const auto bad = std::find_if(toks.begin(), toks.end(), [](std::string_view t) {
+        double d;
+        return !detail::parse_double(t, d);
+      });
+      throw_input_error({source, lines.line(), UINT64_MAX},
+                        "expected a decimal number in column " +
+                            std::to_string(bad - toks.begin() + 1) + ", found " + quote(*bad) +
+                            " (hexadecimal floats and decimal commas are not read)");
     }
     if (!toks.empty() && !all_numbers(toks)) {
       if (!comment && !header.empty())
@@ -140,14 +161,13 @@ MeshData parse_text_cloud(std::string_view bytes, std::string_view source) {
   const bool colors = count(Col::R) == 1 && count(Col::G) == 1 && count(Col::B) == 1;
   PointCloud& cloud = out.mesh.vertices;
   std::vector<int> slot(ncols, -1);
-  std::unordered_set<std::string> used;  // attribute names, for unique ones in linear time
+  detail::UniqueNames used;
   for (std::size_t i = 0; i < ncols; ++i) {
     if ((!normals && (roles[i] == Col::NX || roles[i] == Col::NY || roles[i] == Col::NZ)) ||
         (!colors && (roles[i] == Col::R || roles[i] == Col::G || roles[i] == Col::B)))
       roles[i] = Col::Attr;
     if (roles[i] == Col::Attr) {
-      std::string n = names[i].empty() ? "field" + std::to_string(i) : names[i];
-      while (!used.insert(n).second) n += "_";
+      const std::string n = used.take(names[i].empty() ? "field" + std::to_string(i) : names[i]);
       cloud.attributes.push_back(Attribute{n, ScalarType::Float64, {}});
       slot[i] = static_cast<int>(cloud.attributes.size() - 1);
     }
@@ -199,16 +219,14 @@ MeshData parse_text_cloud(std::string_view bytes, std::string_view source) {
           n.z() = static_cast<float>(vals[i]);
           break;
         case Col::R:
-          col[0] =
-              static_cast<std::uint8_t>(std::clamp(vals[i] == vals[i] ? vals[i] : 0.0, 0.0, 255.0));
-          break;
         case Col::G:
-          col[1] =
-              static_cast<std::uint8_t>(std::clamp(vals[i] == vals[i] ? vals[i] : 0.0, 0.0, 255.0));
-          break;
         case Col::B:
-          col[2] =
-              static_cast<std::uint8_t>(std::clamp(vals[i] == vals[i] ? vals[i] : 0.0, 0.0, 255.0));
+          // A colour outside 0..255 is an error, never clamped.
+          if (!(vals[i] >= 0 && vals[i] <= 255))
+            throw_input_error(here, "colour column " + std::to_string(i + 1) + " ('" + names[i] +
+                                        "') is " + quote(toks[i]) + ", expected 0 .. 255");
+          col[static_cast<int>(roles[i]) - static_cast<int>(Col::R)] =
+              static_cast<std::uint8_t>(vals[i]);
           break;
         case Col::Attr:
           cloud.attributes[static_cast<std::size_t>(slot[i])].values.push_back(vals[i]);
