@@ -16,6 +16,7 @@ namespace {
 struct GridArgs {
   std::string input, output, up = "+z";
   double band_min = 0, band_max = 0, inflate = 0;
+  std::size_t max_cells = octo::GridParams{}.max_cells;
 };
 
 int run_grid(const Globals& g, const GridArgs& a) {
@@ -33,6 +34,7 @@ int run_grid(const Globals& g, const GridArgs& a) {
   p.band_min = a.band_min;
   p.band_max = a.band_max;
   p.inflation = a.inflate;
+  p.max_cells = a.max_cells;
   const octo::OccupancyMap map = [&] {
     const QuietStderr quiet;
     return octo::OccupancyMap::read(a.input);
@@ -92,6 +94,10 @@ Command add_grid_command(CLI::App& app, Globals& g) {
       ->check(CLI::IsMember(kUpAxes));
   c->add_option("--inflate", a->inflate, "Grow obstacles by this radius (map units; 0: none)")
       ->default_val(0.0);
+  c->add_option("--max-cells", a->max_cells,
+                "The most cells the grid may have (default 1e8, about 100 MB): its size is "
+                "computed first")
+      ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 40));
   c->footer(
       "A column is occupied when an occupied cell of the band lies in it, free when the rays "
       "carved a cell of the band and none is occupied, unknown (205) otherwise.\n"

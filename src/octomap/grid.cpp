@@ -18,6 +18,7 @@ void validate(const GridParams& p) {
                          std::to_string(p.band_min) + " .. " + std::to_string(p.band_max) + ")");
   if (!(p.inflation >= 0) || !std::isfinite(p.inflation))
     throw ParameterError("grid inflation must be a finite length >= 0");
+  if (p.max_cells == 0) throw ParameterError("grid max_cells must be at least 1");
 }
 
 /// Whether a leaf's height range overlaps (band_min, band_max].
@@ -70,6 +71,17 @@ OccupancyGrid project_grid(const OccupancyMap& map, const GridParams& p) {
   if (band.empty()) return g;
   g.width = static_cast<std::size_t>(umax - umin + 1);
   g.height = static_cast<std::size_t>(vmax - vmin + 1);
+  if (g.width * g.height > p.max_cells) {
+    char b[320];
+    std::snprintf(
+        b, sizeof b,
+        "the 2D grid of the band's %zu leaves would be %zu x %zu cells of %g (%.3g GB), "
+        "more than the limit of %zu cells: raise it (slampost grid --max-cells), or leave "
+        "the grid out (process --no-grid)",
+        band.size(), g.width, g.height, g.resolution,
+        static_cast<double>(g.width * g.height) * 1e-9, p.max_cells);
+    throw ParameterError(b);
+  }
   g.cells.assign(g.width * g.height, kGridUnknown);
   // liboctomap: key k holds [(k - 2^15) res, (k - 2^15 + 1) res).
   g.origin_u = static_cast<double>(umin - 32768) * g.resolution;

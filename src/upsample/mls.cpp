@@ -242,6 +242,19 @@ void dilated_voxels(const PointCloud& cloud, const MlsParams& p, VoxelGrid& vg, 
                          " (more than 2^21 voxels along an axis)");
   vg.D = std::max<std::uint64_t>(static_cast<std::uint64_t>(dd), 1);
   vg.min = bmin;
+  // I passes grow a voxel into a cube of (2I+1)^3 (the padding keeps it inside the grid): a
+  // bound known before any pass (1,000 passes used to run 41 s before the limit stopped them).
+  int passes = p.dilation_iterations;
+  const auto cube = [](int i) { return std::pow(2.0 * i + 1.0, 3.0); };
+  if (cube(passes) > static_cast<double>(p.max_output_points)) {
+    if (p.output_limit == OutputLimit::Fail)
+      throw ParameterError("voxel-grid dilation: " + std::to_string(passes) +
+                           " iterations grow each voxel into a cube of " +
+                           std::to_string(2 * passes + 1) + "^3 voxels, more than the limit of " +
+                           std::to_string(p.max_output_points) +
+                           " points (lower --iterations, raise --max-points, or --cap)");
+    while (passes > 0 && cube(passes) > static_cast<double>(p.max_output_points)) --passes;
+  }
   const std::uint64_t D = vg.D;
   std::vector<std::uint64_t> keys;
   resize_huge(keys, n);
@@ -259,7 +272,7 @@ void dilated_voxels(const PointCloud& cloud, const MlsParams& p, VoxelGrid& vg, 
   if (keys.size() > p.max_output_points) checked_limit(keys.size(), p, "voxel-grid dilation");
   std::vector<std::uint64_t> a, b;
   const std::size_t hard = p.max_output_points;
-  for (int it = 0; it < p.dilation_iterations; ++it) {
+  for (int it = 0; it < passes; ++it) {
     const bool ok = dilate_axis(keys, 1, hard, a) && dilate_axis(a, D, hard, b) &&
                     dilate_axis(b, D * D, hard, a);
     if (!ok) {

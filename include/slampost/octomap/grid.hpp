@@ -25,6 +25,10 @@ struct GridParams {
   /// (plain distance between cell centres in the plane) of an occupied cell's centre becomes
   /// occupied too, as a robot of that radius sees the map.
   double inflation = 0.0;
+  /// The most cells the grid may have (`slampost grid --max-cells`): the size is computed from
+  /// the band's leaves before anything is allocated; above it, a ParameterError with the size.
+  /// A coarse leaf spans many cells (8 leaves at depth 1 of a resolution-1 tree: 65536^2).
+  std::size_t max_cells = 100'000'000;
 };
 
 /// ROS nav_msgs/OccupancyGrid values.
