@@ -67,6 +67,10 @@ int write_model(const Globals& g, const ConvertArgs& a, Output kind) {
                            "--keyframes FILE (line k is keyframe k)");
     }
   }
+  if (kind == Output::Colmap && !m.points.empty() && !m.points.find_list("keyframes") &&
+      m.points.find_attribute("first_keyframe"))
+    m.report.notes.push_back(
+        "no lists of observing keyframes: each point's track is its first_keyframe alone");
   print_notes(g, a.in, m.report.notes);
   const double t_load = since(t0);
   const auto t1 = std::chrono::steady_clock::now();

@@ -118,6 +118,9 @@ MeshData parse_any(std::string_view bytes, std::string_view source, CloudFormat 
 }
 
 MeshData read_mesh(const std::filesystem::path& path, const ReadOptions& opt) {
+  // A folder can only be a sparse model: say which of its files are missing.
+  if (std::error_code ec; std::filesystem::is_directory(path, ec))
+    throw InputError(why_not_a_model(path));
   const huge_vector<char> bytes = read_file_bytes(path);
   const std::string name = path.string();
   return parse_any(std::string_view(bytes.data(), bytes.size()), name, opt.format, path,

@@ -3,7 +3,9 @@
 // in COLMAP 3.8): read, bounds-checked, and written.
 #include <algorithm>
 #include <bit>
+#include <cmath>
 #include <cstring>
+#include <optional>
 #include <unordered_map>
 
 #include "model_builder.hpp"
@@ -73,6 +75,15 @@ struct ImageInfo {
 void add_camera(detail::RawModel& raw, IdIndex& cams, ModelCamera c, const SourceLocation& at) {
   if (!cams.emplace(c.id, static_cast<std::uint32_t>(raw.cameras.size())).second)
     throw_input_error(at, "camera id " + std::to_string(c.id) + " appears twice");
+  // Every parameter finite and the focal lengths positive (1 for SIMPLE_* and RADIAL*, else
+  // fx fy): a NaN or 0 would go on into projections and written models.
+  const std::size_t focal = c.model.starts_with("SIMPLE_") || c.model.starts_with("RADIAL") ? 1 : 2;
+  for (std::size_t k = 0; k < c.params.size(); ++k)
+    if (!std::isfinite(c.params[k]) || (k < focal && !(c.params[k] > 0)))
+      throw_input_error(at, "camera " + std::to_string(c.id) + " (" + c.model + "): parameter " +
+                                std::to_string(k + 1) + " is " + std::to_string(c.params[k]) +
+                                ", expected a finite" +
+                                (k < focal ? ", positive focal length" : " number"));
   c.name = std::to_string(c.id);
   raw.cameras.push_back(std::move(c));
 }
@@ -456,6 +467,28 @@ void put_cameras(const std::vector<ModelCamera>& cameras, bool binary, std::stri
   }
 }
 
+/// Tracks of one entry from `first_keyframe`, for points without `keyframes` lists; neither is
+/// a ParameterError (COLMAP keeps no point without a track: such a model read back as 0 points).
+IndexList first_keyframe_tracks(const PointCloud& c, std::size_t keyframes) {
+  IndexList t{"keyframes", {0}, {}};
+  if (c.empty()) return t;
+  const Attribute* first = c.find_attribute("first_keyframe");
+  if (!first)
+    throw ParameterError(
+        "COLMAP writer: the points name no observing keyframe (no `keyframes` lists and no "
+        "`first_keyframe` attribute), and COLMAP keeps no point without a track");
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const double k = first->values[i];
+    if (!(k >= 0 && k < static_cast<double>(keyframes)) || k != std::floor(k))
+      throw ParameterError("COLMAP writer: point " + std::to_string(i) + " has first_keyframe " +
+                           std::to_string(k) + ", not one of the " + std::to_string(keyframes) +
+                           " keyframes");
+    const auto e = static_cast<std::uint32_t>(k);
+    t.push_back(std::span<const std::uint32_t>(&e, 1));
+  }
+  return t;
+}
+
 }  // namespace
 
 std::array<std::string, 3> serialize_colmap(const SparseModel& m, bool binary) {
@@ -472,7 +505,9 @@ std::array<std::string, 3> serialize_colmap(const SparseModel& m, bool binary) {
                            "' with " + std::to_string(cam.params.size()) +
                            " parameters, not a COLMAP camera model (" + known_models() + ")");
   }
+  std::optional<IndexList> made;
   const IndexList* list = c.find_list("keyframes");
+  if (!list) list = &made.emplace(first_keyframe_tracks(c, K));
   const Attribute* pid = c.find_attribute("point_id");
   const Attribute* err = c.find_attribute("error");
   auto point_id = [&](std::size_t i) {

@@ -184,6 +184,41 @@ std::pair<fs::path, std::string> colmap_folder(const fs::path& dir) {
   return {};
 }
 
+}  // namespace
+
+std::string why_not_a_model(const fs::path& dir) {
+  std::error_code ec;
+  for (const fs::path& d : {dir, dir / "sparse" / "0", dir / "0", dir / "sparse"}) {
+    std::vector<std::string> found, missing_bin, missing_txt;
+    for (const char* f : kColmapFiles)
+      for (const char* ext : {".bin", ".txt"}) {
+        const std::string name = std::string(f) + ext;
+        if (fs::is_regular_file(d / name, ec))
+          found.push_back(name);
+        else
+          (std::string(ext) == ".bin" ? missing_bin : missing_txt).push_back(name);
+      }
+    if (found.empty()) continue;
+    const auto list = [](const std::vector<std::string>& v) {
+      std::string t;
+      for (std::size_t i = 0; i < v.size(); ++i)
+        t += (i == 0 ? "" : i + 1 == v.size() ? " and " : ", ") + v[i];
+      return t;
+    };
+    const std::vector<std::string>& missing =
+        missing_bin.size() <= missing_txt.size() ? missing_bin : missing_txt;
+    const bool mixed = missing_bin.size() < 3 && missing_txt.size() < 3;
+    return d.string() + ": an incomplete COLMAP model: " + list(missing) + " missing (found " +
+           list(found) + (mixed ? "; the three files must be all .bin or all .txt)" : ")");
+  }
+  const bool empty = fs::is_empty(dir, ec);
+  return dir.string() + ": " + (empty ? "an empty folder" : "a folder") +
+         ", expected a COLMAP model (cameras, images and points3D, all .bin or all .txt, there "
+         "or in sparse/0 or 0)";
+}
+
+namespace {
+
 bool is_colmap_file(const fs::path& p) {
   const std::string stem = p.stem().string(), ext = p.extension().string();
   return (ext == ".bin" || ext == ".txt") &&
@@ -206,6 +241,8 @@ bool is_sparse_model(const fs::path& path) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) return !colmap_folder(path).first.empty();
   if (is_colmap_file(path) && !colmap_folder(path.parent_path()).first.empty()) return true;
+  // A .msg file is a stella_vslam map whatever it starts with (its reader says what is wrong).
+  if (path.extension() == ".msg" && fs::is_regular_file(path, ec)) return true;
   return opens_msgpack_map(path);
 }
 
@@ -213,7 +250,7 @@ SparseModel read_sparse_model(const fs::path& path) {
   std::error_code ec;
   if (!fs::is_directory(path, ec) && !is_colmap_file(path)) {
     if (!fs::exists(path, ec)) throw InputError(path.string() + ": no such file or folder");
-    if (!opens_msgpack_map(path))
+    if (!opens_msgpack_map(path) && path.extension() != ".msg")
       throw InputError(path.string() +
                        ": not a sparse model (expected a stella_vslam msgpack map database, or a "
                        "COLMAP folder with cameras, images and points3D .bin or .txt)");
@@ -222,10 +259,7 @@ SparseModel read_sparse_model(const fs::path& path) {
   }
   const fs::path dir = fs::is_directory(path, ec) ? path : path.parent_path();
   const auto [folder, ext] = colmap_folder(dir);
-  if (folder.empty())
-    throw InputError(dir.string() +
-                     ": no COLMAP model (cameras, images and points3D, all .bin or all .txt, "
-                     "there or in sparse/0 or 0)");
+  if (folder.empty()) throw InputError(why_not_a_model(dir));
   std::array<huge_vector<char>, 3> bytes;
   std::array<std::string_view, 3> views;
   for (int i = 0; i < 3; ++i) {

@@ -60,17 +60,22 @@ class Reader {
   [[noreturn]] void fail(const std::string& path, const std::string& what) const {
     throw InputError(std::string(source_) + ": " + path + ": " + what);
   }
-  const Obj* find(const Obj& map, std::string_view key) const {
+  /// The value of `key` in `map` (at `path`); a key given twice is an error, as in the YAML
+  /// readers (a map whose "landmarks" came twice, the first empty, read as 0 points).
+  const Obj* find(const Obj& map, std::string_view key, const std::string& path) const {
+    const Obj* found = nullptr;
     for (std::uint32_t i = 0; i < map.via.map.size; ++i) {
       const auto& kv = map.via.map.ptr[i];
       if (kv.key.type == msgpack::type::STR &&
-          std::string_view(kv.key.via.str.ptr, kv.key.via.str.size) == key)
-        return &kv.val;
+          std::string_view(kv.key.via.str.ptr, kv.key.via.str.size) == key) {
+        if (found) fail(path, "the key \"" + std::string(key) + "\" is given twice");
+        found = &kv.val;
+      }
     }
-    return nullptr;
+    return found;
   }
   const Obj& need(const Obj& map, std::string_view key, const std::string& path) const {
-    const Obj* o = find(map, key);
+    const Obj* o = find(map, key, path);
     if (!o) fail(path, "expected the key \"" + std::string(key) + "\"");
     return *o;
   }
@@ -170,10 +175,21 @@ void read_cameras(const Reader& r, const Obj& cams, detail::RawModel& raw,
     const Obj& v = r.map(kv.val, path);
     c.id = raw.cameras.size();
     c.model = r.text(r.need(v, "model_type", path), path + ".model_type");
-    if (const Obj* o = r.find(v, "cols")) c.width = r.id(*o, path + ".cols");
-    if (const Obj* o = r.find(v, "rows")) c.height = r.id(*o, path + ".rows");
-    for (const std::string_view k : camera_keys(c.model))
-      c.params.push_back(r.number(r.need(v, k, path), path + "." + std::string(k)));
+    if (const Obj* o = r.find(v, "cols", path)) c.width = r.id(*o, path + ".cols");
+    if (const Obj* o = r.find(v, "rows", path)) c.height = r.id(*o, path + ".rows");
+    if (camera_keys(c.model).empty() && c.model != "Equirectangular")
+      r.fail(path + ".model_type", "unknown camera model " + detail::quote(c.model) +
+                                       ", expected Perspective, Fisheye, RadialDivision or "
+                                       "Equirectangular");
+    for (const std::string_view k : camera_keys(c.model)) {
+      const std::string at = path + "." + std::string(k);
+      const double x = r.number(r.need(v, k, path), at);
+      // Focal lengths positive, every intrinsic finite: a NaN or 0 went on into COLMAP models.
+      if (!std::isfinite(x) || ((k == "fx" || k == "fy") && !(x > 0)))
+        r.fail(at, "expected a finite" + std::string(k == "fx" || k == "fy" ? ", positive" : "") +
+                       " number, found " + std::to_string(x));
+      c.params.push_back(x);
+    }
     index.emplace(c.name, static_cast<std::uint32_t>(raw.cameras.size()));
     raw.cameras.push_back(std::move(c));
   }
@@ -227,10 +243,10 @@ SparseModel parse_stella_msgpack(std::string_view bytes, std::string_view source
     raw.point_ids.push_back(id);
     raw.positions.push_back({p[0], p[1], p[2]});
     raw.first_ids.push_back(r.id(r.need(v, "1st_keyfrm", path), path + ".1st_keyfrm"));
-    const Obj* ref = r.find(v, "ref_keyfrm");
+    const Obj* ref = r.find(v, "ref_keyfrm", path);
     raw.ref_ids.push_back(ref ? r.id(*ref, path + ".ref_keyfrm") : UINT64_MAX);
     const auto count = [&](const char* key) {
-      const Obj* o = r.find(v, key);
+      const Obj* o = r.find(v, key, path);
       const std::uint64_t n = o ? r.id(*o, path + "." + key) : 0;
       return static_cast<std::uint32_t>(std::min<std::uint64_t>(n, UINT32_MAX));
     };

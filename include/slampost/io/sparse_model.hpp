@@ -65,9 +65,14 @@ struct SparseModel {
 };
 
 /// True for a COLMAP model folder (cameras, images and points3D as .bin or .txt, there or in
-/// sparse/0 or 0), one of those files, or a file whose first byte opens a msgpack map (a
-/// stella_vslam map database: no text or PLY/PCD file starts with a byte >= 0x80 but a BOM).
+/// sparse/0 or 0), one of those files, a .msg file, or a file whose first byte opens a msgpack
+/// map (a stella_vslam map database: no text or PLY/PCD file starts with a byte >= 0x80 but a
+/// BOM).
 bool is_sparse_model(const std::filesystem::path& path);
+
+/// Why the folder `dir` is no sparse model, for messages: the COLMAP files it lacks (there or in
+/// sparse/0, 0, sparse), a .bin/.txt mix, or that it is empty.
+std::string why_not_a_model(const std::filesystem::path& dir);
 
 /// Reads a model (is_sparse_model). Throws InputError for anything else, naming what it looked
 /// for. COLMAP: binary files are preferred where both .bin and .txt are present (a note says
@@ -95,7 +100,9 @@ SparseModel parse_colmap_binary(std::string_view cameras, std::string_view image
 SparseModel parse_stella_msgpack(std::string_view bytes, std::string_view source);
 
 /// Writers, for round trips, conversions and test data. They write what the readers read:
-/// - COLMAP: one 2D point per observation, at the point's projection when the camera is a
+/// - COLMAP: one 2D point per observation (the `keyframes` lists; without them, the one
+///   keyframe of `first_keyframe`; without either a ParameterError, as COLMAP keeps no point
+///   without a track), at the point's projection when the camera is a
 ///   pinhole model (SIMPLE_PINHOLE, PINHOLE; else 0 0); a model without cameras gets one PINHOLE
 ///   camera (fx = fy = width = 640, height 480, centred). Returns the bytes of cameras, images,
 ///   points3D in that order.
