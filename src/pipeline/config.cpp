@@ -336,7 +336,8 @@ void detail::parse_projective(const Ctx& c, const YAML::Node& e, EvaluateStage& 
         choice(c, e["pixel_match"], "evaluate.pixel_match", {"nearest", "every"}));
 }
 
-PinholeCamera parse_camera(std::string_view text, std::string_view source) {
+namespace {
+PinholeCamera parse_camera_file(std::string_view text, std::string_view source) {
   Ctx c{std::string(source)};
   std::string t(text);
   // OpenCV's YAML 1.0 directive (ORB-SLAM settings files) is not YAML 1.2: made a comment, so
@@ -381,6 +382,17 @@ PinholeCamera parse_camera(std::string_view text, std::string_view source) {
   cam.cx = get("cx", -1e9, 1e9);
   cam.cy = get("cy", -1e9, 1e9);
   return cam;
+}
+}  // namespace
+
+PinholeCamera parse_camera(std::string_view text, std::string_view source) {
+  // A camera file is input data, not the command's parameters: its problems are InputErrors
+  // (exit 1), with the located messages of the YAML readers.
+  try {
+    return parse_camera_file(text, source);
+  } catch (const ParameterError& e) {
+    throw InputError(e.what());
+  }
 }
 
 PinholeCamera read_camera(const std::filesystem::path& path) {

@@ -44,6 +44,19 @@ Transform transform_of(const json& s) {
   return t;
 }
 
+/// f() on the summary's values: a value of the wrong type or out of its range (a bad "up") is
+/// an InputError naming summary.json.
+template <class F>
+auto from_summary(const std::filesystem::path& summary, F f) {
+  try {
+    return f();
+  } catch (const json::exception& e) {
+    throw InputError(summary.string() + ": " + e.what());
+  } catch (const ParameterError& e) {
+    throw InputError(summary.string() + ": " + e.what());
+  }
+}
+
 std::string input_of(const json& s, const char* key) {
   return s.contains("input") && s["input"].contains(key) ? s["input"][key].get<std::string>()
                                                          : std::string();
@@ -62,10 +75,11 @@ ProcessReportData report_data_from_dir(const std::filesystem::path& dir, const P
     throw InputError(summary_path.string() + ": not valid JSON (" + e.what() + ")");
   }
   const json& s = d.summary;
-  const Transform t = transform_of(s);
+  const Transform t = from_summary(summary_path, [&] { return transform_of(s); });
   const io::ReadOptions ro{io::CloudFormat::Auto, parallel};
-  if (s.contains("up") && s["up"].is_string())
-    d.up = up_axis_from_string(s["up"].get<std::string>());
+  if (s.contains("up"))
+    d.up =
+        from_summary(summary_path, [&] { return up_axis_from_string(s["up"].get<std::string>()); });
   for (const char* f : {"map.ply", "removed.ply"})
     if (!std::filesystem::exists(dir / f)) throw InputError((dir / f).string() + ": missing");
   d.final = io::read_cloud(dir / "map.ply", ro).cloud;
@@ -118,12 +132,15 @@ ProcessReportData report_data_from_dir(const std::filesystem::path& dir, const P
     const octo::OccupancyMap map = octo::OccupancyMap::read(dir / "map.bt");
     d.slice = report_slice(map, d.trajectory, d.up, &d.slice_height);
     if (s.contains("final") && s["final"].contains("grid")) {
-      const json& g = s["final"]["grid"];
-      octo::GridParams gp;
-      gp.up = up_axis_from_string(g.at("up").get<std::string>());
-      gp.band_min = g.at("band").at(0).get<double>();
-      gp.band_max = g.at("band").at(1).get<double>();
-      gp.inflation = g.at("inflation").get<double>();
+      const octo::GridParams gp = from_summary(summary_path, [&] {
+        const json& g = s["final"]["grid"];
+        octo::GridParams p;
+        p.up = up_axis_from_string(g.at("up").get<std::string>());
+        p.band_min = g.at("band").at(0).get<double>();
+        p.band_max = g.at("band").at(1).get<double>();
+        p.inflation = g.at("inflation").get<double>();
+        return p;
+      });
       d.grid = octo::project_grid(map, gp);
     }
   }

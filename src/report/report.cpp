@@ -40,8 +40,8 @@ std::string base64(const void* data, std::size_t n) {
 /// character for escapes. The JSON holds a placeholder object {"\u0001blob": N}, replaced after
 /// dump() by the N-th string in quotes (base64 and data URIs need no escaping). No text of the
 /// data can forge one: inside a JSON string every quote is escaped, so `{"` followed by the
-/// escaped control character only occurs where an object starts, and no object of the report's
-/// data has that key.
+/// escaped control character only occurs where an object starts, and the objects read from a
+/// file (the summary) lose their keys that start with a control character (without_control_keys).
 class Blobs {
  public:
   json put(std::string s) {
@@ -65,7 +65,7 @@ class Blobs {
       if (digits.empty() || digits.size() > 9 ||
           digits.find_first_not_of("0123456789") != std::string::npos ||
           std::stoul(digits) >= v_.size())
-        throw ParameterError("report: a malformed data placeholder");  // unreachable
+        throw Error("report: a malformed data placeholder (a slampost bug)");
       const std::size_t k = std::stoul(digits);
       out.append(dumped, at, p - at);
       out += '"';
@@ -75,8 +75,8 @@ class Blobs {
       ++filled;
     }
     if (filled != v_.size())
-      throw ParameterError("report: " + std::to_string(v_.size() - filled) +
-                           " data placeholders went missing");
+      throw Error("report: " + std::to_string(filled) + " data placeholders for " +
+                  std::to_string(v_.size()) + " blobs (a slampost bug)");
     out.append(dumped, at, std::string::npos);
     return out;
   }
@@ -250,10 +250,27 @@ ProcessReportData report_data(const pipeline::Inputs& in, const pipeline::Result
   return d;
 }
 
+namespace {
+/// `j` without the object keys that start with a control character, at any depth: slampost
+/// writes none, and a forged "\u0001blob" key would read as a data placeholder.
+json without_control_keys(const json& j) {
+  if (j.is_array()) {
+    json out = json::array();
+    for (const auto& e : j) out.push_back(without_control_keys(e));
+    return out;
+  }
+  if (!j.is_object()) return j;
+  json out = json::object();
+  for (const auto& [k, v] : j.items())
+    if (k.empty() || static_cast<unsigned char>(k[0]) >= 0x20) out[k] = without_control_keys(v);
+  return out;
+}
+}  // namespace
+
 std::string process_report_html(const ProcessReportData& d, const ReportParams& p) {
   if (p.max_viewer_points == 0) throw ParameterError("report: max_viewer_points must be > 0");
   json data;
-  data["summary"] = d.summary;
+  data["summary"] = without_control_keys(d.summary);
   data["notes"] = d.notes;
   Blobs blobs;
   data["renders"] = renders(d, p, blobs);

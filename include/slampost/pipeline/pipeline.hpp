@@ -142,7 +142,8 @@ Config read_config(const std::filesystem::path& path);
 /// A pinhole camera from a YAML or JSON file: the keys width, height, fx, fy, cx, cy at the top
 /// or under `camera:` (as in the simulator's scenario.json), or ORB-SLAM's settings keys
 /// (Camera.fx ... Camera.width, or Camera1.fx ... with ORB-SLAM3; a first line "%YAML:1.0" is
-/// skipped). ParameterError naming file:line:column for a missing key or a bad value.
+/// skipped). InputError (bad input, exit 1) naming file:line:column for a missing key or a bad
+/// value.
 PinholeCamera parse_camera(std::string_view text, std::string_view source);
 PinholeCamera read_camera(const std::filesystem::path& path);
 
