@@ -16,7 +16,17 @@ namespace {
 
 using Rows = pyb::array_t<double, pyb::array::c_style | pyb::array::forcecast>;
 
+/// numpy's dtype kinds that hold real numbers: bool, signed and unsigned integers, floats.
+/// forcecast would also parse strings and drop the imaginary part of complex numbers.
+bool real_kind(char k) {
+  return k == 'b' || k == 'i' || k == 'u' || k == 'f';
+}
+
 Rows rows_of(const pyb::handle& obj, pyb::ssize_t cols, const char* what) {
+  if (const pyb::array raw = pyb::array::ensure(obj); raw && !real_kind(raw.dtype().kind()))
+    throw ParameterError(std::string(what) + ": expected a real numeric array of shape (N, " +
+                         std::to_string(cols) + "), got dtype kind '" + raw.dtype().kind() + "' (" +
+                         std::string(pyb::str(raw.dtype())) + ")");
   Rows a;
   try {
     a = Rows::ensure(obj);
