@@ -114,20 +114,27 @@ void put(std::string& out, double v, ScalarType t, bool swap) {
   out.append(reinterpret_cast<const char*>(b), n);
 }
 
+/// Text as the writers give it: integers saturated to their type as put() stores them (the
+/// readers refuse a value outside its type, issue 48), floats shortest round trip.
 void num(std::string& out, double v, ScalarType t) {
   char buf[64];
   std::to_chars_result r;
-  if (t == ScalarType::Float32)
+  if (t == ScalarType::Float32) {
     r = std::to_chars(buf, buf + sizeof buf, static_cast<float>(v));
-  else if (t == ScalarType::Float64)
+  } else if (t == ScalarType::Float64) {
     r = std::to_chars(buf, buf + sizeof buf, v);
-  else {
-    if (!(v == v)) v = 0;
-    if (t == ScalarType::UInt64 || t == ScalarType::UInt32 || t == ScalarType::UInt16 ||
-        t == ScalarType::UInt8)
-      r = std::to_chars(buf, buf + sizeof buf, static_cast<std::uint64_t>(v < 0 ? 0 : v));
-    else
-      r = std::to_chars(buf, buf + sizeof buf, static_cast<std::int64_t>(v));
+  } else {
+    // The value put() stores: its bytes as the widest integer of that signedness.
+    std::string b;
+    put(b, v, t, false);
+    const bool is_signed = t == ScalarType::Int8 || t == ScalarType::Int16 ||
+                           t == ScalarType::Int32 || t == ScalarType::Int64;
+    std::uint64_t u = 0;
+    std::memcpy(&u, b.data(), b.size());  // little endian: the low bytes
+    const unsigned bits = static_cast<unsigned>(8 * b.size());
+    if (is_signed && bits < 64 && (u >> (bits - 1)) != 0) u |= ~std::uint64_t{0} << bits;
+    r = is_signed ? std::to_chars(buf, buf + sizeof buf, static_cast<std::int64_t>(u))
+                  : std::to_chars(buf, buf + sizeof buf, u);
   }
   out.append(buf, r.ptr);
 }

@@ -1,7 +1,9 @@
 #pragma once
 // Internal helpers shared by the readers: number parsing, a line/token cursor, byte loads.
+#include <algorithm>
 #include <bit>
 #include <charconv>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <string>
@@ -321,47 +323,43 @@ inline void decode_axis(const char* p, std::size_t stride, ScalarType t, bool sw
                   [&](std::size_t i, double x) { v[i][axis] = static_cast<float>(x); });
 }
 
-/// The range of an integer type as text ("0 .. 255"); empty for float types, which take any
-/// value. A text value outside it is an error, never clamped (uchar 300 used to read as 255).
-inline std::string integer_range(ScalarType t) {
+/// The range of an integer type: its bounds and their text ("0 .. 255"); a float type has none
+/// (any value). A text value outside it is an error, never clamped (uchar 300 used to read as
+/// 255); the writers saturate to it (saturate_integer).
+struct IntegerRange {
+  double lo, hi;
+  const char* text;
+};
+inline IntegerRange integer_range_of(ScalarType t) {
   switch (t) {
     case ScalarType::Int8:
-      return "-128 .. 127";
+      return {-128, 127, "-128 .. 127"};
     case ScalarType::UInt8:
-      return "0 .. 255";
+      return {0, 255, "0 .. 255"};
     case ScalarType::Int16:
-      return "-32768 .. 32767";
+      return {-32768, 32767, "-32768 .. 32767"};
     case ScalarType::UInt16:
-      return "0 .. 65535";
+      return {0, 65535, "0 .. 65535"};
     case ScalarType::Int32:
-      return "-2147483648 .. 2147483647";
+      return {-2147483648.0, 2147483647.0, "-2147483648 .. 2147483647"};
     case ScalarType::UInt32:
-      return "0 .. 4294967295";
+      return {0, 4294967295.0, "0 .. 4294967295"};
+    case ScalarType::Int64:
+      return {-9223372036854775808.0, 9223372036854775807.0,
+              "-9223372036854775808 .. 9223372036854775807"};
     case ScalarType::UInt64:
-      return "0 .. 18446744073709551615";
+      return {0, 18446744073709551615.0, "0 .. 18446744073709551615"};
     default:
-      return {};
+      return {-HUGE_VAL, HUGE_VAL, ""};
   }
 }
+inline std::string integer_range(ScalarType t) {
+  return integer_range_of(t).text;
+}
+/// Whether `v` fits type t (NaN fits only a float type).
 inline bool fits(double v, ScalarType t) {
-  switch (t) {
-    case ScalarType::Int8:
-      return v >= -128 && v <= 127;
-    case ScalarType::UInt8:
-      return v >= 0 && v <= 255;
-    case ScalarType::Int16:
-      return v >= -32768 && v <= 32767;
-    case ScalarType::UInt16:
-      return v >= 0 && v <= 65535;
-    case ScalarType::Int32:
-      return v >= -2147483648.0 && v <= 2147483647.0;
-    case ScalarType::UInt32:
-      return v >= 0 && v <= 4294967295.0;
-    case ScalarType::UInt64:
-      return v >= 0;
-    default:
-      return v == v || t == ScalarType::Float32 || t == ScalarType::Float64;
-  }
+  const IntegerRange r = integer_range_of(t);
+  return (v >= r.lo && v <= r.hi) || t == ScalarType::Float32 || t == ScalarType::Float64;
 }
 
 /// Rounds a value parsed from text to what a field of type t holds (float32 fields: to float).
@@ -438,6 +436,17 @@ inline void store_scalar(std::string& out, double v, ScalarType t, bool swap) {
 }
 
 /// Shortest text that reads back to the same value of type t.
+/// An integer value written as text: saturated to type t's range (NaN as 0), as the binary
+/// writers store it (store_scalar_to), so that the readers, which refuse a value outside its
+/// type, read back what a binary file holds. 64-bit types stop at 9.2e18 / 1.8e19, which their
+/// casts hold.
+inline double saturate_integer(double v, ScalarType t) {
+  const IntegerRange r = integer_range_of(t);
+  const double lo = std::max(r.lo, -9.2e18);
+  const double hi = std::min(r.hi, t == ScalarType::Int64 ? 9.2e18 : 1.8e19);
+  return !(v == v) ? 0.0 : std::clamp(v, lo, hi);
+}
+
 inline void append_number(std::string& out, double v, ScalarType t) {
   char buf[64];
   std::to_chars_result r;
@@ -446,10 +455,10 @@ inline void append_number(std::string& out, double v, ScalarType t) {
   } else if (t == ScalarType::Float64) {
     r = std::to_chars(buf, buf + sizeof buf, v);
   } else {
-    if (!(v == v)) v = 0;
+    v = saturate_integer(v, t);
     if (t == ScalarType::UInt64 || t == ScalarType::UInt32 || t == ScalarType::UInt16 ||
         t == ScalarType::UInt8)
-      r = std::to_chars(buf, buf + sizeof buf, static_cast<std::uint64_t>(v < 0 ? 0 : v));
+      r = std::to_chars(buf, buf + sizeof buf, static_cast<std::uint64_t>(v));
     else
       r = std::to_chars(buf, buf + sizeof buf, static_cast<std::int64_t>(v));
   }
