@@ -33,50 +33,88 @@ std::string fmt(const char* f, double v) {
   return b;
 }
 
-/// The configuration: the file's (or the defaults), then the flags, each checked as it is
-/// applied so that an error names the flag ("--resolution 0x: octomap.resolution must be > 0"),
-/// not the file.
+/// A command-line flag that changes the configuration, as it was given ("--resolution 0x").
+struct Flag {
+  std::string text;
+  std::function<void(pipeline::Config&)> set;
+};
+
+/// The flags given, in order.
+std::vector<Flag> config_flags(const ProcessArgs& a) {
+  using pipeline::Config;
+  std::vector<Flag> f;
+  const auto add = [&](bool given, std::string text, std::function<void(Config&)> set) {
+    if (given) f.push_back({std::move(text), std::move(set)});
+  };
+  add(a.no_filters, "--no-filters",
+      [](Config& c) { pipeline::remove_stages(c, pipeline::StageRole::Filter); });
+  add(a.no_upsample, "--no-upsample",
+      [](Config& c) { pipeline::remove_stages(c, pipeline::StageRole::Upsampler); });
+  add(!a.upsample_method.empty(), "--upsample " + a.upsample_method,
+      [&a](Config& c) { pipeline::replace_upsampler(c, a.upsample_method); });
+  add(a.no_octomap, "--no-octomap", [](Config& c) { c.octomap.enabled = false; });
+  add(a.no_rays, "--no-rays", [](Config& c) { c.octomap.rays = false; });
+  const auto len = [&](const char* name, const std::string& v, search::Length& (*field)(Config&)) {
+    add(!v.empty(), std::string(name) + " " + v,
+        [name, v, field](Config& c) { field(c) = search::parse_length(v, name); });
+  };
+  len("--resolution", a.resolution,
+      [](Config& c) -> search::Length& { return c.octomap.resolution; });
+  len("--robot-radius", a.robot_radius,
+      [](Config& c) -> search::Length& { return c.robot.radius; });
+  add(!a.robot_type.empty(), "--robot " + a.robot_type,
+      [&a](Config& c) { c.robot.type = robot_type_from_string(a.robot_type); });
+  len("--robot-height", a.robot_height,
+      [](Config& c) -> search::Length& { return c.robot.height; });
+  len("--camera-height", a.camera_height,
+      [](Config& c) -> search::Length& { return c.robot.camera_height; });
+  len("--step", a.step, [](Config& c) -> search::Length& { return c.robot.step; });
+  add(!a.up.empty(), "--up " + a.up, [&a](Config& c) { c.robot.up = up_axis_from_string(a.up); });
+  add(a.inflate_grid, "--inflate-grid", [](Config& c) { c.robot.inflate = true; });
+  add(a.no_grid, "--no-grid", [](Config& c) { c.robot.grid = false; });
+  add(a.plans >= 0, "--plans",
+      [&a](Config& c) { c.planner.pairs = static_cast<std::size_t>(a.plans); });
+  add(a.plan_iterations > 0, "--plan-iterations",
+      [&a](Config& c) { c.planner.max_iterations = static_cast<std::size_t>(a.plan_iterations); });
+  add(!a.unknown.empty(), "--unknown " + a.unknown,
+      [&a](Config& c) { c.planner.unknown = planning::unknown_space_from_string(a.unknown); });
+  add(a.padding >= 0, "--padding", [&a](Config& c) { c.planner.padding = a.padding; });
+  add(!a.taus.empty(), "--tau", [&a](Config& c) { c.evaluate.taus = a.taus; });
+  add(a.stages, "--stages", [](Config& c) { c.write_stages = true; });
+  return f;
+}
+
+/// The configuration: the file's (or the defaults) with the flags. An error of the result names
+/// the flag that alone makes it ("--resolution 0x: octomap.resolution must be > 0"), else the
+/// file, not the file when the value came from a flag.
 pipeline::Config config_of(const ProcessArgs& a) {
-  pipeline::Config cfg =
+  const pipeline::Config file =
       a.config.empty() ? pipeline::default_config() : pipeline::read_config(a.config);
-  pipeline::validate(cfg);
-  const std::string source = cfg.source;
-  const auto flag = [&](bool given, const std::string& text, const std::function<void()>& set) {
-    if (!given) return;
-    cfg.source = text;
-    set();
+  const std::vector<Flag> flags = config_flags(a);
+  pipeline::Config cfg = file;
+  for (const Flag& f : flags) f.set(cfg);
+  const std::string marker = "\x01flags";
+  cfg.source = marker;
+  try {
     pipeline::validate(cfg);
-    cfg.source = source;
-  };
-  const auto length = [&](const char* name, const std::string& v, search::Length& to) {
-    flag(!v.empty(), std::string(name) + " " + v, [&] { to = search::parse_length(v, name); });
-  };
-  flag(a.no_filters, "--no-filters",
-       [&] { pipeline::remove_stages(cfg, pipeline::StageRole::Filter); });
-  flag(a.no_upsample, "--no-upsample",
-       [&] { pipeline::remove_stages(cfg, pipeline::StageRole::Upsampler); });
-  flag(!a.upsample_method.empty(), "--upsample " + a.upsample_method,
-       [&] { pipeline::replace_upsampler(cfg, a.upsample_method); });
-  if (a.no_octomap) cfg.octomap.enabled = false;
-  if (a.no_rays) cfg.octomap.rays = false;
-  length("--resolution", a.resolution, cfg.octomap.resolution);
-  length("--robot-radius", a.robot_radius, cfg.robot.radius);
-  flag(!a.robot_type.empty(), "--robot " + a.robot_type,
-       [&] { cfg.robot.type = robot_type_from_string(a.robot_type); });
-  length("--robot-height", a.robot_height, cfg.robot.height);
-  length("--camera-height", a.camera_height, cfg.robot.camera_height);
-  length("--step", a.step, cfg.robot.step);
-  if (!a.up.empty()) cfg.robot.up = up_axis_from_string(a.up);
-  if (a.inflate_grid) cfg.robot.inflate = true;
-  if (a.no_grid) cfg.robot.grid = false;
-  if (a.plans >= 0) cfg.planner.pairs = static_cast<std::size_t>(a.plans);
-  if (a.plan_iterations > 0)
-    cfg.planner.max_iterations = static_cast<std::size_t>(a.plan_iterations);
-  flag(!a.unknown.empty(), "--unknown " + a.unknown,
-       [&] { cfg.planner.unknown = planning::unknown_space_from_string(a.unknown); });
-  flag(a.padding >= 0, "--padding", [&] { cfg.planner.padding = a.padding; });
-  flag(!a.taus.empty(), "--tau", [&] { cfg.evaluate.taus = a.taus; });
-  cfg.write_stages = cfg.write_stages || a.stages;
+  } catch (const ParameterError& e) {
+    const std::string what = e.what();
+    if (what.rfind(marker + ": ", 0) != 0) throw;
+    const std::string problem = what.substr(marker.size() + 2);
+    for (const Flag& f : flags) {
+      pipeline::Config one = file;
+      f.set(one);
+      one.source = f.text;
+      try {
+        pipeline::validate(one);
+      } catch (const ParameterError& e1) {
+        if (std::string(e1.what()).ends_with(problem)) throw;
+      }
+    }
+    pipeline::validate(file);  // the file's own value, named by the file
+    throw ParameterError("the flags together: " + problem);
+  }
+  cfg.source = file.source;
   return cfg;
 }
 
