@@ -50,10 +50,15 @@ auto member(M C::*field) {
   };
 }
 
-/// A camera argument: a dict with the camera file's keys, or a camera file's path.
+/// A camera argument: a dict with the camera file's keys (an argument: its problems are
+/// ParameterErrors, as a configuration dict's), or a camera file's path (input: InputError).
 PinholeCamera camera_arg(const pyb::object& obj) {
-  if (pyb::isinstance<pyb::dict>(obj)) return pipeline::parse_camera(to_json_text(obj), "camera");
-  return pipeline::read_camera(path_arg(obj));
+  if (!pyb::isinstance<pyb::dict>(obj)) return pipeline::read_camera(path_arg(obj));
+  try {
+    return pipeline::parse_camera(to_json_text(obj), "camera");
+  } catch (const InputError& e) {
+    throw ParameterError(e.what());
+  }
 }
 
 /// A process run's result and the configuration it ran with (summary_json needs both).
