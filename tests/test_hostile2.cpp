@@ -16,11 +16,7 @@
 #include "test_util.hpp"
 
 namespace fs = std::filesystem;
-using slampost::test::cli;
-using slampost::test::CliResult;
-using slampost::test::contains;
-using slampost::test::slurp;
-using slampost::test::spit;
+using namespace slampost::test;  // cli, contains, slurp, spit
 
 namespace {
 
@@ -200,7 +196,7 @@ TEST(Hostile2, DilationPassesBeyondTheLimitAreRefusedFirst) {
   EXPECT_LT(r.seconds, 5.0);
   EXPECT_FALSE(fs::exists(u));
   // With --cap the passes stop where the cube alone would pass the limit.
-  r = cli(vgd + " --cap --max-points 1000000 --json");
+  r = cli(vgd + " --cap --max-points 100000 --json");
   EXPECT_EQ(r.code, 0) << r.text;
   EXPECT_LT(r.seconds, 25.0);
 }

@@ -111,5 +111,5 @@ TEST(Ply, FilesAreWrittenAtomicallyAndInputsProtected) {
   EXPECT_THROW(io::write_cloud(dir / "." / "a.ply", c, wo), ParameterError);
   EXPECT_THROW(io::write_cloud(dir / "a.unknown", c), ParameterError);
   expect_input_error([&] { io::read_cloud(dir / "missing.ply"); }, "missing\\.ply: cannot open");
-  expect_input_error([&] { io::read_cloud(dir); }, "is a directory");
+  expect_input_error([&] { io::read_cloud(dir); }, "a folder, expected a COLMAP model");
 }

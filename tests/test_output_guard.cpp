@@ -10,14 +10,11 @@
 #include <vector>
 
 #include "cli_util.hpp"
+#include "slampost/sim/simulator.hpp"
 #include "test_util.hpp"
 
 namespace fs = std::filesystem;
-using slampost::test::cli;
-using slampost::test::CliResult;
-using slampost::test::contains;
-using slampost::test::slurp;
-using slampost::test::spit;
+using namespace slampost::test;  // cli, contains, slurp, spit
 
 namespace {
 
@@ -135,14 +132,7 @@ TEST(OutputGuard, EveryOutputOfEveryCommandAgainstEveryInput) {
   const std::vector<std::string> process_files{"map.ply",    "removed.ply", "map.bt",
                                                "map.ot",     "map.pgm",     "map.yaml",
                                                "paths.json", "report.html", "summary.json"};
-  const std::vector<std::string> sim_files{"map.ply",
-                                           "keyframes.txt",
-                                           "estimated_trajectory.txt",
-                                           "groundtruth_trajectory.txt",
-                                           "reference.ply",
-                                           "reference_full.ply",
-                                           "scene.ply",
-                                           "scenario.json"};
+  const std::vector<std::string> sim_files = slampost::sim::sim_output_names();
   const std::vector<Spec> specs = {
       {"convert {in:map} {out:o}", {}},
       {"convert {in:model} {out:o} --keyframes-out {out:k}", {}},

@@ -24,7 +24,7 @@ namespace {
 std::string camera_error(const std::string& text) {
   try {
     parse_camera(text, "c.yaml");
-  } catch (const ParameterError& e) {
+  } catch (const InputError& e) {  // a camera file is input (exit 1), issue 48
     return e.what();
   }
   return "";
