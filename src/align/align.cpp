@@ -100,6 +100,30 @@ double stamp_unit_factor(const Trajectory& ref, const Trajectory& est, const Ass
   return share_within(est.stamps, f, p.t_offset, *rlo, *rhi, p.t_max_diff) >= 0.9 ? f : 1.0;
 }
 
+namespace {
+/// A stamp of the shorter trajectory given twice (a duplicated pose) pairs once: the pairs
+/// would count it twice and weigh it twice in the fit. Keeps the first of each stamp (in the
+/// pairs' order); returns how many were dropped.
+std::size_t pair_each_stamp_once(const std::vector<double>& s_short, std::vector<std::uint32_t>& is,
+                                 std::vector<std::uint32_t>& il) {
+  std::vector<std::uint32_t> order(is.size());
+  for (std::uint32_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::stable_sort(order.begin(), order.end(), [&](std::uint32_t x, std::uint32_t y) {
+    return s_short[is[x]] < s_short[is[y]];
+  });
+  std::vector<char> keep(is.size(), 1);
+  std::size_t repeated = 0;
+  for (std::size_t k = 1; k < order.size(); ++k)
+    if (s_short[is[order[k]]] == s_short[is[order[k - 1]]]) keep[order[k]] = 0, ++repeated;
+  std::size_t w = 0;
+  for (std::size_t k = 0; k < is.size(); ++k)
+    if (keep[k]) is[w] = is[k], il[w] = il[k], ++w;
+  is.resize(w);
+  il.resize(w);
+  return repeated;
+}
+}  // namespace
+
 Association associate(const Trajectory& ref, const Trajectory& est, const AssociationParams& p) {
   if (!std::isfinite(p.t_max_diff) || p.t_max_diff < 0)
     throw ParameterError("t_max_diff must be a finite number >= 0");
@@ -168,24 +192,7 @@ Association associate(const Trajectory& ref, const Trajectory& est, const Associ
       il.push_back(static_cast<std::uint32_t>(best));
     }
   }
-  // A stamp of the shorter trajectory given twice (a duplicated pose) pairs once: the pairs
-  // would count it twice and weigh it twice in the fit.
-  std::size_t repeated = 0;
-  {
-    std::vector<std::uint32_t> order(is.size());
-    for (std::uint32_t k = 0; k < order.size(); ++k) order[k] = k;
-    std::stable_sort(order.begin(), order.end(), [&](std::uint32_t x, std::uint32_t y) {
-      return s_short[is[x]] < s_short[is[y]];
-    });
-    std::vector<char> keep(is.size(), 1);
-    for (std::size_t k = 1; k < order.size(); ++k)
-      if (s_short[is[order[k]]] == s_short[is[order[k - 1]]]) keep[order[k]] = 0, ++repeated;
-    std::size_t w = 0;
-    for (std::size_t k = 0; k < is.size(); ++k)
-      if (keep[k]) is[w] = is[k], il[w] = il[k], ++w;
-    is.resize(w);
-    il.resize(w);
-  }
+  const std::size_t repeated = pair_each_stamp_once(s_short, is, il);
   if (repeated) {
     a.note += std::string(a.note.empty() ? "" : "; ") + std::to_string(repeated) + " poses of " +
               (est_longer ? "the reference" : "the estimate") +
