@@ -33,45 +33,106 @@ std::string fmt(const char* f, double v) {
   return b;
 }
 
+/// A command-line flag that changes the configuration, as it was given ("--resolution 0x").
+struct Flag {
+  std::string text;
+  std::function<void(pipeline::Config&)> set;
+};
+
+/// The flags given, in order.
+std::vector<Flag> config_flags(const ProcessArgs& a) {
+  using pipeline::Config;
+  std::vector<Flag> f;
+  const auto add = [&](bool given, std::string text, std::function<void(Config&)> set) {
+    if (given) f.push_back({std::move(text), std::move(set)});
+  };
+  add(a.no_filters, "--no-filters",
+      [](Config& c) { pipeline::remove_stages(c, pipeline::StageRole::Filter); });
+  add(a.no_upsample, "--no-upsample",
+      [](Config& c) { pipeline::remove_stages(c, pipeline::StageRole::Upsampler); });
+  add(!a.upsample_method.empty(), "--upsample " + a.upsample_method,
+      [&a](Config& c) { pipeline::replace_upsampler(c, a.upsample_method); });
+  add(a.no_octomap, "--no-octomap", [](Config& c) { c.octomap.enabled = false; });
+  add(a.no_rays, "--no-rays", [](Config& c) { c.octomap.rays = false; });
+  const auto len = [&](const char* name, const std::string& v, search::Length& (*field)(Config&)) {
+    add(!v.empty(), std::string(name) + " " + v,
+        [name, v, field](Config& c) { field(c) = search::parse_length(v, name); });
+  };
+  len("--resolution", a.resolution,
+      [](Config& c) -> search::Length& { return c.octomap.resolution; });
+  len("--robot-radius", a.robot_radius,
+      [](Config& c) -> search::Length& { return c.robot.radius; });
+  add(!a.robot_type.empty(), "--robot " + a.robot_type,
+      [&a](Config& c) { c.robot.type = robot_type_from_string(a.robot_type); });
+  len("--robot-height", a.robot_height,
+      [](Config& c) -> search::Length& { return c.robot.height; });
+  len("--camera-height", a.camera_height,
+      [](Config& c) -> search::Length& { return c.robot.camera_height; });
+  len("--step", a.step, [](Config& c) -> search::Length& { return c.robot.step; });
+  add(!a.up.empty(), "--up " + a.up, [&a](Config& c) { c.robot.up = up_axis_from_string(a.up); });
+  add(a.inflate_grid, "--inflate-grid", [](Config& c) { c.robot.inflate = true; });
+  add(a.no_grid, "--no-grid", [](Config& c) { c.robot.grid = false; });
+  add(a.plans >= 0, "--plans",
+      [&a](Config& c) { c.planner.pairs = static_cast<std::size_t>(a.plans); });
+  add(a.plan_iterations > 0, "--plan-iterations",
+      [&a](Config& c) { c.planner.max_iterations = static_cast<std::size_t>(a.plan_iterations); });
+  add(!a.unknown.empty(), "--unknown " + a.unknown,
+      [&a](Config& c) { c.planner.unknown = planning::unknown_space_from_string(a.unknown); });
+  add(a.padding >= 0, "--padding", [&a](Config& c) { c.planner.padding = a.padding; });
+  add(!a.taus.empty(), "--tau", [&a](Config& c) { c.evaluate.taus = a.taus; });
+  add(a.stages, "--stages", [](Config& c) { c.write_stages = true; });
+  return f;
+}
+
+/// The configuration: the file's (or the defaults) with the flags. An error of the result names
+/// the flag that alone makes it ("--resolution 0x: octomap.resolution must be > 0"), else the
+/// file, not the file when the value came from a flag.
+pipeline::Config config_of(const ProcessArgs& a) {
+  const pipeline::Config file =
+      a.config.empty() ? pipeline::default_config() : pipeline::read_config(a.config);
+  const std::vector<Flag> flags = config_flags(a);
+  pipeline::Config cfg = file;
+  for (const Flag& f : flags) f.set(cfg);
+  const std::string marker = "\x01flags";
+  cfg.source = marker;
+  try {
+    pipeline::validate(cfg);
+  } catch (const ParameterError& e) {
+    const std::string what = e.what();
+    if (what.rfind(marker + ": ", 0) != 0) throw;
+    const std::string problem = what.substr(marker.size() + 2);
+    for (const Flag& f : flags) {
+      pipeline::Config one = file;
+      f.set(one);
+      one.source = f.text;
+      try {
+        pipeline::validate(one);
+      } catch (const ParameterError& e1) {
+        if (std::string(e1.what()).ends_with(problem)) throw;
+      }
+    }
+    pipeline::validate(file);  // the file's own value, named by the file
+    throw ParameterError("the flags together: " + problem);
+  }
+  cfg.source = file.source;
+  return cfg;
+}
+
 int run_process(const Globals& g, ProcessArgs& a) {
   // Configuration first: every error in it is reported before any work.
-  pipeline::Config cfg =
-      a.config.empty() ? pipeline::default_config() : pipeline::read_config(a.config);
-  if (a.no_filters) pipeline::remove_stages(cfg, pipeline::StageRole::Filter);
-  if (a.no_upsample) pipeline::remove_stages(cfg, pipeline::StageRole::Upsampler);
-  if (!a.upsample_method.empty()) pipeline::replace_upsampler(cfg, a.upsample_method);
-  if (a.no_octomap) cfg.octomap.enabled = false;
-  if (a.no_rays) cfg.octomap.rays = false;
-  if (!a.resolution.empty())
-    cfg.octomap.resolution = search::parse_length(a.resolution, "--resolution");
-  if (!a.robot_radius.empty())
-    cfg.robot.radius = search::parse_length(a.robot_radius, "--robot-radius");
-  if (!a.robot_type.empty()) cfg.robot.type = robot_type_from_string(a.robot_type);
-  if (!a.robot_height.empty())
-    cfg.robot.height = search::parse_length(a.robot_height, "--robot-height");
-  if (!a.camera_height.empty())
-    cfg.robot.camera_height = search::parse_length(a.camera_height, "--camera-height");
-  if (!a.step.empty()) cfg.robot.step = search::parse_length(a.step, "--step");
-  if (!a.up.empty()) cfg.robot.up = up_axis_from_string(a.up);
-  if (a.inflate_grid) cfg.robot.inflate = true;
-  if (a.no_grid) cfg.robot.grid = false;
-  if (a.plans >= 0) cfg.planner.pairs = static_cast<std::size_t>(a.plans);
-  if (a.plan_iterations > 0)
-    cfg.planner.max_iterations = static_cast<std::size_t>(a.plan_iterations);
-  if (!a.unknown.empty()) cfg.planner.unknown = planning::unknown_space_from_string(a.unknown);
-  if (a.padding >= 0) cfg.planner.padding = a.padding;
-  if (!a.taus.empty()) cfg.evaluate.taus = a.taus;
-  cfg.write_stages = cfg.write_stages || a.stages;
-  pipeline::validate(cfg);
+  const pipeline::Config cfg = config_of(a);
 
   const fs::path out(a.out);
   std::vector<fs::path> inputs{a.map};
   for (const std::string* s :
-       {&a.keyframes, &a.gt, &a.reference, &a.config, &a.keyframes_times, &a.gt_times})
+       {&a.keyframes, &a.gt, &a.reference, &a.camera, &a.config, &a.keyframes_times, &a.gt_times})
     if (!s->empty()) inputs.emplace_back(*s);
-  for (const char* name : {"map.ply", "removed.ply", "map.bt", "map.ot", "map.pgm", "map.yaml",
-                           "paths.json", "report.html", "summary.json"})
-    io::ensure_not_input(out / name, inputs);
+  // Every output, before any work (it used to fail after the whole pipeline on a file as --out).
+  std::vector<std::string> outputs{"map.ply",    "removed.ply", "map.bt",
+                                   "map.ot",     "map.pgm",     "map.yaml",
+                                   "paths.json", "report.html", "summary.json"};
+  if (cfg.write_stages) outputs.emplace_back("stage_*");
+  io::check_output_folder(out, outputs, inputs);
 
   const auto t0 = std::chrono::steady_clock::now();
   auto note = [&](const std::string& s) {
@@ -113,7 +174,8 @@ int run_process(const Globals& g, ProcessArgs& a) {
   bar.finish("processed in " + std::to_string(since(t0)).substr(0, 5) + " s, writing " +
              out.string());
 
-  std::filesystem::create_directories(out);
+  if (std::error_code ec; !fs::create_directories(out, ec) && ec)
+    throw InputError(out.string() + ": cannot create the folder (" + ec.message() + ")");
   io::WriteOptions wo;
   wo.parallel = Parallel{g.threads};
   wo.inputs = inputs;

@@ -1,12 +1,16 @@
 #pragma once
 // Internal helpers shared by the readers: number parsing, a line/token cursor, byte loads.
+#include <algorithm>
 #include <bit>
 #include <charconv>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <string>
 #include <string_view>
 #include <system_error>
+#include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 #include "slampost/core/error.hpp"
@@ -17,6 +21,28 @@ namespace slampost::io::detail {
 inline bool is_space(char c) {
   return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
 }
+
+/// The most values one record of a cloud file may have (text columns, PLY properties of an
+/// element, PCD fields): far above any real file (x y z, normals, colour and a few attributes),
+/// and a bound on the attributes a hostile header makes.
+inline constexpr std::size_t kMaxRecordValues = 4096;
+
+/// Attribute names made unique in the order given ("a", "a_", "a__", ...), in time linear in
+/// their length: a name taken again resumes where the last one of that base stopped.
+class UniqueNames {
+ public:
+  std::string take(const std::string& base) {
+    std::size_t& tried = next_[base];
+    std::string n = base + std::string(tried, '_');
+    while (!used_.insert(n).second) n += '_', ++tried;
+    ++tried;
+    return n;
+  }
+
+ private:
+  std::unordered_set<std::string> used_;
+  std::unordered_map<std::string, std::size_t> next_;
+};
 
 /// Parses the whole token as a double ("nan"/"inf" accepted; a leading '+' accepted).
 inline bool parse_double(std::string_view tok, double& out) {
@@ -86,13 +112,21 @@ class LineReader {
  public:
   explicit LineReader(std::string_view data, std::size_t start = 0, std::uint64_t first_line = 1)
       : data_(data), pos_(start), next_line_(first_line) {}
-  /// Next line without its terminator ("\n" or "\r\n"); false at the end.
+  /// Next line without its terminator ("\n", "\r\n" or a lone "\r", as old Mac files end
+  /// their lines); false at the end.
   bool next(std::string_view& line) {
     if (pos_ >= data_.size()) return false;
     std::size_t e = data_.find('\n', pos_);
     if (e == std::string_view::npos) e = data_.size();
-    line = data_.substr(pos_, e - pos_);
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    std::size_t end = e;
+    if (const void* cr = std::memchr(data_.data() + pos_, '\r', e - pos_)) {
+      const std::size_t r = static_cast<std::size_t>(static_cast<const char*>(cr) - data_.data());
+      if (r + 1 < e)
+        e = end = r;  // a lone CR ends the line
+      else
+        end = r;  // CR LF
+    }
+    line = data_.substr(pos_, end - pos_);
     pos_ = e + 1;
     line_ = next_line_++;
     return true;
@@ -289,6 +323,45 @@ inline void decode_axis(const char* p, std::size_t stride, ScalarType t, bool sw
                   [&](std::size_t i, double x) { v[i][axis] = static_cast<float>(x); });
 }
 
+/// The range of an integer type: its bounds and their text ("0 .. 255"); a float type has none
+/// (any value). A text value outside it is an error, never clamped (uchar 300 used to read as
+/// 255); the writers saturate to it (saturate_integer).
+struct IntegerRange {
+  double lo, hi;
+  const char* text;
+};
+inline IntegerRange integer_range_of(ScalarType t) {
+  switch (t) {
+    case ScalarType::Int8:
+      return {-128, 127, "-128 .. 127"};
+    case ScalarType::UInt8:
+      return {0, 255, "0 .. 255"};
+    case ScalarType::Int16:
+      return {-32768, 32767, "-32768 .. 32767"};
+    case ScalarType::UInt16:
+      return {0, 65535, "0 .. 65535"};
+    case ScalarType::Int32:
+      return {-2147483648.0, 2147483647.0, "-2147483648 .. 2147483647"};
+    case ScalarType::UInt32:
+      return {0, 4294967295.0, "0 .. 4294967295"};
+    case ScalarType::Int64:
+      return {-9223372036854775808.0, 9223372036854775807.0,
+              "-9223372036854775808 .. 9223372036854775807"};
+    case ScalarType::UInt64:
+      return {0, 18446744073709551615.0, "0 .. 18446744073709551615"};
+    default:
+      return {-HUGE_VAL, HUGE_VAL, ""};
+  }
+}
+inline std::string integer_range(ScalarType t) {
+  return integer_range_of(t).text;
+}
+/// Whether `v` fits type t (NaN fits only a float type).
+inline bool fits(double v, ScalarType t) {
+  const IntegerRange r = integer_range_of(t);
+  return (v >= r.lo && v <= r.hi) || t == ScalarType::Float32 || t == ScalarType::Float64;
+}
+
 /// Rounds a value parsed from text to what a field of type t holds (float32 fields: to float).
 inline double quantize(double v, ScalarType t) {
   return t == ScalarType::Float32 ? static_cast<double>(static_cast<float>(v)) : v;
@@ -363,6 +436,17 @@ inline void store_scalar(std::string& out, double v, ScalarType t, bool swap) {
 }
 
 /// Shortest text that reads back to the same value of type t.
+/// An integer value written as text: saturated to type t's range (NaN as 0), as the binary
+/// writers store it (store_scalar_to), so that the readers, which refuse a value outside its
+/// type, read back what a binary file holds. 64-bit types stop at 9.2e18 / 1.8e19, which their
+/// casts hold.
+inline double saturate_integer(double v, ScalarType t) {
+  const IntegerRange r = integer_range_of(t);
+  const double lo = std::max(r.lo, -9.2e18);
+  const double hi = std::min(r.hi, t == ScalarType::Int64 ? 9.2e18 : 1.8e19);
+  return !(v == v) ? 0.0 : std::clamp(v, lo, hi);
+}
+
 inline void append_number(std::string& out, double v, ScalarType t) {
   char buf[64];
   std::to_chars_result r;
@@ -371,17 +455,12 @@ inline void append_number(std::string& out, double v, ScalarType t) {
   } else if (t == ScalarType::Float64) {
     r = std::to_chars(buf, buf + sizeof buf, v);
   } else {
-    if (!(v == v)) v = 0;
-    // A value beyond the 64-bit range (an infinity, 1e300) is written as x86-64's conversion
-    // gave it before: the lowest int64, or 0 unsigned (the cast itself is undefined there).
-    constexpr double two63 = 9223372036854775808.0;
+    v = saturate_integer(v, t);
     if (t == ScalarType::UInt64 || t == ScalarType::UInt32 || t == ScalarType::UInt16 ||
         t == ScalarType::UInt8)
-      r = std::to_chars(buf, buf + sizeof buf,
-                        v < 0 || v >= 2 * two63 ? std::uint64_t{0} : static_cast<std::uint64_t>(v));
+      r = std::to_chars(buf, buf + sizeof buf, static_cast<std::uint64_t>(v));
     else
-      r = std::to_chars(buf, buf + sizeof buf,
-                        v >= -two63 && v < two63 ? static_cast<std::int64_t>(v) : INT64_MIN);
+      r = std::to_chars(buf, buf + sizeof buf, static_cast<std::int64_t>(v));
   }
   out.append(buf, r.ptr);
 }

@@ -10,6 +10,7 @@
 #include "common.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/io/file.hpp"
+#include "slampost/io/sparse_model.hpp"
 #include "slampost/pipeline/sweep.hpp"
 #include "slampost/sim/simulator.hpp"
 
@@ -426,8 +427,9 @@ SweepConfig parse_sweep_config(std::string_view yaml, std::string_view source) {
   if (total > c.max_combinations)
     c.fail(root, "sweep: " + num(total) + " combinations, more than max_combinations (" +
                      num(c.max_combinations) +
-                     "; each is a filter run, an upsampling and an evaluation): raise "
-                     "max_combinations (at most 1e8) if you mean it");
+                     "; each is a filter run, an upsampling and an evaluation, and holds up to "
+                     "about 10 KB until the sweep ends): raise max_combinations (at most 1e8) if "
+                     "you mean it and have the memory");
   return cfg;
 }
 
@@ -435,6 +437,22 @@ SweepConfig read_sweep_config(const std::filesystem::path& path) {
   SweepConfig cfg = parse_sweep_config(io::read_file(path), path.string());
   for (auto& d : cfg.datasets) d.folder = path.parent_path();
   return cfg;
+}
+
+std::vector<std::filesystem::path> sweep_input_files(const SweepConfig& cfg) {
+  std::vector<std::filesystem::path> v;
+  for (const auto& d : cfg.datasets)
+    for (const std::string* s : {&d.map, &d.keyframes, &d.groundtruth, &d.reference, &d.camera}) {
+      if (s->empty()) continue;
+      // A missing file used to leave a rows.jsonl that refused the rerun.
+      const std::filesystem::path p = d.path_of(*s);
+      if (std::error_code ec; !std::filesystem::is_regular_file(p, ec) && !io::is_sparse_model(p))
+        throw InputError(d.where + ": " + p.string() +
+                         ": not found (or not a regular file or sparse model folder); relative "
+                         "names resolve against the sweep file's folder");
+      v.push_back(p);
+    }
+  return v;
 }
 
 std::string config_fingerprint(const SweepConfig& cfg) {
