@@ -15,7 +15,7 @@ namespace slampost::test {
 
 struct CliResult {
   int code = -1;
-  std::string text;  ///< stdout and stderr
+  std::string text;    ///< stdout and stderr
   double seconds = 0;  ///< CPU seconds of the command (all its processes and threads)
 };
 

@@ -191,11 +191,20 @@ TEST(Hostile2, DilationPassesBeyondTheLimitAreRefusedFirst) {
                           "--iterations 1000";
   CliResult r = cli(vgd);
   EXPECT_EQ(r.code, 2) << r.text;
-  EXPECT_TRUE(contains(r.text, "1000 iterations grow each voxel into a cube of 2001^3 voxels"))
-      << r.text;
+  EXPECT_TRUE(contains(r.text, "1000 iterations grow the input's")) << r.text;
   EXPECT_LT(r.seconds, 5.0);
   EXPECT_FALSE(fs::exists(u));
-  // With --cap the passes stop where the cube alone would pass the limit.
+  // 180 passes: each voxel's cube (361^3) fits the limit, the cloud's dilation does not (it ran
+  // past 25 s and 1.2 GB before the bound of the whole set).
+  const std::string vgd180 = "upsample " + a + " " + u +
+                             " --method voxel-grid-dilation --search-radius 4x --voxel-size 1x "
+                             "--iterations 180";
+  r = cli(vgd180);
+  EXPECT_EQ(r.code, 2) << r.text;
+  EXPECT_TRUE(contains(r.text, "180 iterations grow the input's")) << r.text;
+  EXPECT_LT(r.seconds, 5.0);
+  EXPECT_FALSE(fs::exists(u));
+  // With --cap the passes stop where the bound would pass the limit.
   r = cli(vgd + " --cap --max-points 100000 --json");
   EXPECT_EQ(r.code, 0) << r.text;
   EXPECT_LT(r.seconds, 25.0);

@@ -161,6 +161,24 @@ TEST(OutputGuard, EveryOutputOfEveryCommandAgainstEveryInput) {
   EXPECT_EQ(cases, 33u);  // every pair above, none skipped
 }
 
+// `grid`'s -o must end in .yaml and its .pgm goes beside it, so the walk's spec cannot name it:
+// an octree read from a file named like either output is refused, and left as it was.
+TEST(OutputGuard, GridNeverOverwritesItsOctreeWithTheYamlOrThePgm) {
+  const fs::path dir = slampost::test::temp_dir();
+  const std::string octree =
+      slurp(fs::path(SLAMPOST_SOURCE_DIR) / "fuzz" / "corpus" / "octree" / "small.bt");
+  for (const char* name : {"map.yaml", "map.pgm"}) {
+    const fs::path in = dir / name;
+    spit(in, octree);
+    expect_refused("grid " + in.string() + " -o " + (dir / "map.yaml").string() +
+                       " --band-min -1 --band-max 1",
+                   {}, in);
+    fs::remove(in);
+  }
+  EXPECT_FALSE(fs::exists(dir / "map.yaml"));
+  EXPECT_FALSE(fs::exists(dir / "map.pgm"));
+}
+
 // `report DIR`: its output against the folder's own files and the inputs its summary names.
 TEST(OutputGuard, ReportNeverOverwritesWhatItReads) {
   const fs::path dir = slampost::test::temp_dir();

@@ -10,6 +10,7 @@
 #include <memory>
 #include <string>
 
+#include "dilation_bound.hpp"
 #include "fit.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/core/memory.hpp"
@@ -220,6 +221,33 @@ struct OutputPlan {
   std::size_t total = 0;
 };
 
+/// The passes of dilation to run: all of them, unless the grid's lower bound on their voxels
+/// (detail::dilated_voxels_lower_bound) passes the limit before any pass runs: then an error, or
+/// with --cap the most passes the bound allows (the passes themselves still check the limit).
+/// The bound costs O(n log n); it is taken only when many passes could pass the limit.
+int passes_within_limit(const std::vector<std::uint64_t>& keys, std::uint64_t D, int passes,
+                        const MlsParams& p) {
+  const double limit = static_cast<double>(p.max_output_points);
+  const double w = 2.0 * passes + 1.0;
+  if (passes <= 0 || w * w * w * 1e4 < limit ||
+      static_cast<double>(keys.size()) * w * w * w <= limit)
+    return passes;
+  const double least = detail::dilated_voxels_lower_bound(keys, D, passes);
+  if (least <= limit) return passes;
+  if (p.output_limit == OutputLimit::Fail)
+    throw ParameterError("voxel-grid dilation: " + std::to_string(passes) +
+                         " iterations grow the input's " + std::to_string(keys.size()) +
+                         " voxels into at least " + std::to_string(static_cast<long long>(least)) +
+                         " voxels, more than the limit of " + std::to_string(p.max_output_points) +
+                         " points (lower --iterations, raise --max-points, or --cap)");
+  int lo = 0, hi = passes;  // the bound allows lo passes and not hi
+  while (hi - lo > 1) {
+    const int mid = lo + (hi - lo) / 2;
+    (detail::dilated_voxels_lower_bound(keys, D, mid) <= limit ? lo : hi) = mid;
+  }
+  return lo;
+}
+
 /// PCL's MLSVoxelGrid of the input, in float as PCL computes it, dilated (r: voxels, iterations
 /// done).
 void dilated_voxels(const PointCloud& cloud, const MlsParams& p, VoxelGrid& vg, MlsResult& r) {
@@ -242,19 +270,7 @@ void dilated_voxels(const PointCloud& cloud, const MlsParams& p, VoxelGrid& vg, 
                          " (more than 2^21 voxels along an axis)");
   vg.D = std::max<std::uint64_t>(static_cast<std::uint64_t>(dd), 1);
   vg.min = bmin;
-  // I passes grow a voxel into a cube of (2I+1)^3 (the padding keeps it inside the grid): a
-  // bound known before any pass (1,000 passes used to run 41 s before the limit stopped them).
   int passes = p.dilation_iterations;
-  const auto cube = [](int i) { return std::pow(2.0 * i + 1.0, 3.0); };
-  if (cube(passes) > static_cast<double>(p.max_output_points)) {
-    if (p.output_limit == OutputLimit::Fail)
-      throw ParameterError("voxel-grid dilation: " + std::to_string(passes) +
-                           " iterations grow each voxel into a cube of " +
-                           std::to_string(2 * passes + 1) + "^3 voxels, more than the limit of " +
-                           std::to_string(p.max_output_points) +
-                           " points (lower --iterations, raise --max-points, or --cap)");
-    while (passes > 0 && cube(passes) > static_cast<double>(p.max_output_points)) --passes;
-  }
   const std::uint64_t D = vg.D;
   std::vector<std::uint64_t> keys;
   resize_huge(keys, n);
@@ -270,6 +286,7 @@ void dilated_voxels(const PointCloud& cloud, const MlsParams& p, VoxelGrid& vg, 
   std::sort(keys.begin(), keys.end());
   keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
   if (keys.size() > p.max_output_points) checked_limit(keys.size(), p, "voxel-grid dilation");
+  passes = passes_within_limit(keys, D, passes, p);
   std::vector<std::uint64_t> a, b;
   const std::size_t hard = p.max_output_points;
   for (int it = 0; it < passes; ++it) {
