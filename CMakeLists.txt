@@ -74,8 +74,9 @@ message(STATUS "slampost surface upsampler with Open3D: ${SLAMPOST_WITH_OPEN3D}"
 if(SLAMPOST_SANITIZE)
   # -g1: line tables only, enough for the sanitizers' stack traces (a third faster to compile
   # than the -g of RelWithDebInfo).
+  # The ignorelist keeps UBSan out of Eigen's headers (cmake/sanitize-ignorelist.txt says why).
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
-                      -g1)
+                      -g1 -fsanitize-ignorelist=${CMAKE_CURRENT_SOURCE_DIR}/cmake/sanitize-ignorelist.txt)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
