@@ -262,6 +262,23 @@ TEST(Pipeline, ClearanceStageIsSkippedAndReportedWithoutKeyframes) {
   EXPECT_EQ(r.stages[2].removed, 0u);
   ASSERT_EQ(r.stages[2].parameters.size(), 1u);
   EXPECT_EQ(r.stages[2].parameters[0].first, "skipped_no_keyframes");
+  // Said, not only in the stage's parameters (issue 51): both skipped filters warn.
+  const auto said = [&](const std::string& part) {
+    return std::any_of(r.warnings.begin(), r.warnings.end(),
+                       [&](const std::string& w) { return w.find(part) != std::string::npos; });
+  };
+  EXPECT_TRUE(said("stage 'visibility' skipped: no keyframe trajectory")) << r.warnings.size();
+  EXPECT_TRUE(said("stage 'trajectory-clearance' skipped")) << r.warnings.size();
+  // The default upsampler's free space says so too.
+  cfg = pipeline::default_config();
+  cfg.octomap.enabled = false;
+  const auto u = pipeline::run(in, cfg);
+  EXPECT_TRUE(std::any_of(u.warnings.begin(), u.warnings.end(), [](const std::string& w) {
+    return w.find("free_space skipped: no keyframe trajectory") != std::string::npos;
+  }));
+  cfg = pipeline::default_config();
+  pipeline::remove_stages(cfg, pipeline::StageRole::Upsampler);
+  cfg.octomap.enabled = false;
   // Asked for explicitly (skip_without_keyframes off), a missing trajectory is an error.
   cfg.chain[2].set("skip_without_keyframes", false);
   EXPECT_THROW(pipeline::run(in, cfg), ParameterError);

@@ -263,11 +263,12 @@ int run_process(const Globals& g, ProcessArgs& a) {
   if (cfg.octomap.enabled) {
     row("occupied voxels", std::to_string(r.raw.planning.occupied_cells),
         std::to_string(r.final.planning.occupied_cells));
-    row("false obstacles on path",
-        std::to_string(r.raw.planning.blocked_positions) + "/" +
-            std::to_string(r.raw.planning.positions),
-        std::to_string(r.final.planning.blocked_positions) + "/" +
-            std::to_string(r.final.planning.positions));
+    if (r.final.planning.positions > 0)  // no path (no trajectory given): nothing to count
+      row("false obstacles on path",
+          std::to_string(r.raw.planning.blocked_positions) + "/" +
+              std::to_string(r.raw.planning.positions),
+          std::to_string(r.final.planning.blocked_positions) + "/" +
+              std::to_string(r.final.planning.positions));
     if (r.final.planning.precision >= 0) {
       row("occupancy precision", fmt("%.3f", r.raw.planning.precision),
           fmt("%.3f", r.final.planning.precision));

@@ -59,6 +59,10 @@ void run_filter(const Stage& s, const PointCloud& cloud, const StageContext& ctx
     r.filter.kept.resize(cloud.size());
     std::iota(r.filter.kept.begin(), r.filter.kept.end(), 0u);
     r.parameters = {{"skipped_no_keyframes", 1}};
+    r.warnings.push_back("stage '" + t + "' skipped: no keyframe trajectory (--keyframes), so " +
+                         (t == "visibility"
+                              ? "false matches in space the cameras looked through stay"
+                              : "the map is not cleared along the flown path"));
     return;
   }
   if (t == "statistical") {
@@ -216,6 +220,9 @@ void drop_free_space(const Stage& s, const PointCloud& input, const StageContext
                      LengthBase& base, StageResult& r) {
   if ((!ctx.keyframes || ctx.keyframes->empty()) && s.flag("skip_without_keyframes")) {
     r.statistics.push_back({"free_space_skipped_no_keyframes", 1});
+    r.warnings.push_back("stage '" + s.type +
+                         "': free_space skipped: no keyframe trajectory (--keyframes), so the "
+                         "upsampled points may fill space the cameras looked through");
     return;
   }
   if (!ctx.keyframes || ctx.keyframes->empty())
