@@ -347,12 +347,7 @@ TEST(Grid, ProcessWritesTheGroundRobotsGridAndGridReproducesItFromTheOctree) {
   char band[128];
   std::snprintf(band, sizeof band, " --band-min %.17g --band-max %.17g",
                 grid["band"][0].as<double>(), grid["band"][1].as<double>());
-  ASSERT_EQ(test::run_cli_merged("grid " + (dir / "r" / "map.bt").string() + band + " -q -o " +
-                                     (dir / "g" / "nav.yaml").string(),
-                                 &out),
-            2)
-      << "the output folder does not exist: " << out;
-  std::filesystem::create_directories(dir / "g");
+  // The output's folder g/ does not exist: it is created (issue 51), as process creates --out.
   ASSERT_EQ(test::run_cli_merged("grid " + (dir / "r" / "map.bt").string() + band + " -q -o " +
                                      (dir / "g" / "nav.yaml").string(),
                                  &out),

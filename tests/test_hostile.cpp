@@ -60,10 +60,17 @@ TEST(Hostile, EveryOutputIsCheckedBeforeAnyWork) {
   r = cli("filter statistical " + a + " " + o2 + " --removed " + o2);
   EXPECT_EQ(r.code, 2) << r.text;
   EXPECT_TRUE(contains(r.text, "two outputs name the same file")) << r.text;
-  // An output in a folder that does not exist, or that is a folder.
-  r = cli("upsample " + a + " " + (dir / "no" / "u.ply").string() + " --search-radius 4x");
+  // An output below a file (no folder can be made there), or that is a folder.
+  r = cli("upsample " + a + " " + (fs::path(a) / "u.ply").string() + " --search-radius 4x");
   EXPECT_EQ(r.code, 2) << r.text;
-  EXPECT_TRUE(contains(r.text, "does not exist")) << r.text;
+  EXPECT_TRUE(contains(r.text, "is not a folder")) << r.text;
+  // Folders that do not exist yet are made for the output (issue 51), elsewhere.
+  const fs::path fresh_root = dir.string() + "_fresh";
+  const fs::path fresh = fresh_root / "new" / "sub" / "u.ply";
+  r = cli("upsample " + a + " " + fresh.string() + " --search-radius 4x");
+  EXPECT_EQ(r.code, 0) << r.text;
+  EXPECT_TRUE(fs::is_regular_file(fresh));
+  fs::remove_all(fresh_root);
   r = cli("convert " + a + " " + dir.string());
   EXPECT_EQ(r.code, 2) << r.text;
   EXPECT_TRUE(contains(r.text, "is a folder")) << r.text;

@@ -504,8 +504,10 @@ TEST(IoWriters, AFailedWriteLeavesNoFileAndNoTemporary) {
   g.commit();
   EXPECT_EQ(file_bytes(kept), "abcdef");
   EXPECT_THROW(g.write("x"), InputError);
-  test::expect_input_error([&] { io::AtomicFile h(dir / "no-such-folder" / "x.ply"); },
-                           "cannot open for writing");
+  test::expect_input_error([&] { io::AtomicFile h(kept / "x.ply"); }, "cannot open for writing");
+  // A folder that does not exist yet is made for the file (issue 51).
+  io::write_file_atomic(dir / "new" / "sub" / "x.ply", "x");
+  EXPECT_EQ(file_bytes(dir / "new" / "sub" / "x.ply"), "x");
 }
 
 // ---- readers: the parallel column decoders against the value-by-value path ---------------------

@@ -77,6 +77,13 @@ std::filesystem::path temp_path_beside(const std::filesystem::path& path) {
 }
 
 AtomicFile::AtomicFile(std::filesystem::path path) : path_(std::move(path)) {
+  // The folders of a new output are created (check_outputs has checked the one above them).
+  std::error_code ec;
+  const std::filesystem::path dir = path_.parent_path();
+  if (!dir.empty() && !std::filesystem::exists(dir, ec) &&
+      !std::filesystem::create_directories(dir, ec) && ec)
+    throw InputError(path_.string() + ": cannot create the folder " + dir.string() + " (" +
+                     ec.message() + ")");
   // O_EXCL: never write into a file that is there already (a temporary file left by a crashed
   // process with the same pid); take the next name instead.
   for (int attempt = 0; attempt < 100; ++attempt) {
@@ -177,7 +184,11 @@ void check_output_file(const fs::path& out, bool folder_must_exist) {
     throw ParameterError(out.string() + ": the file name is longer than " +
                          std::to_string(kMaxFileName) + " bytes");
   if (!folder_must_exist) return;
-  const fs::path parent = out.parent_path().empty() ? fs::path(".") : out.parent_path();
+  fs::path parent = out.parent_path().empty() ? fs::path(".") : out.parent_path();
+  // A missing folder is created by the writer (AtomicFile), as process creates --out: what must
+  // exist is the nearest folder above it, and be writable.
+  while (!fs::exists(parent, ec) && parent.has_relative_path() && parent != parent.parent_path())
+    parent = parent.parent_path().empty() ? fs::path(".") : parent.parent_path();
   if (!fs::exists(parent, ec))
     throw ParameterError(out.string() + ": the folder " + parent.string() + " does not exist");
   if (!fs::is_directory(parent, ec))
