@@ -344,13 +344,13 @@ void run_surface(const Stage& s, const PointCloud& cloud, const StageContext& ct
 }
 
 /// An upsampler's smooth_radius: every input point moved onto its own MLS surface (method
-/// none, order 2, over the radius; the guard rails' defaults), in place, so the cloud keeps its
+/// none, order 2, over `radius`; the guard rails' defaults), in place, so the cloud keeps its
 /// order, attributes and lists; a point without a fit (or whose projection a guard rail dropped)
 /// keeps its position. Returns how many points moved.
-std::size_t smooth_input(const Stage& s, PointCloud& cloud, LengthBase& base, const Parallel& par) {
+std::size_t smooth_input(PointCloud& cloud, double radius, const Parallel& par) {
   upsample::MlsParams p;
   p.method = upsample::Method::None;
-  p.search_radius = base.resolve(s.length("smooth_radius"), s.type + ".smooth_radius");
+  p.search_radius = radius;
   p.parallel = par;
   const upsample::MlsResult m = upsample::mls(cloud, p);
   for (std::size_t k = 0; k < m.source.size(); ++k)
@@ -370,9 +370,11 @@ StageResult run_checked_stage(const Stage& s, const PointCloud& raw_input,
   PointCloud smoothed;
   const bool smooth = r.role == StageRole::Upsampler && s.length("smooth_radius").value > 0;
   std::size_t moved = 0;
+  double smooth_radius = 0;
   if (smooth) {
+    smooth_radius = input_base.resolve(s.length("smooth_radius"), s.type + ".smooth_radius");
     smoothed = raw_input;
-    moved = smooth_input(s, smoothed, input_base, ctx.parallel);
+    moved = smooth_input(smoothed, smooth_radius, ctx.parallel);
   }
   const PointCloud& cloud = smooth ? smoothed : raw_input;
   LengthBase base = smooth ? LengthBase(cloud, ctx.parallel) : input_base;
@@ -410,8 +412,7 @@ StageResult run_checked_stage(const Stage& s, const PointCloud& raw_input,
                  100.0 * static_cast<double>(unfitted) / static_cast<double>(n), p.search_radius));
   }
   if (smooth) {
-    r.parameters.push_back(
-        {"smooth_radius", input_base.resolve(s.length("smooth_radius"), "smooth_radius")});
+    r.parameters.push_back({"smooth_radius", smooth_radius});
     r.statistics.push_back({"smoothed", static_cast<double>(moved)});
   }
   if (r.role == StageRole::Upsampler && s.flag("trim_edges"))
