@@ -16,9 +16,10 @@ struct UpsampleArgs {
   std::string in, out;
   std::string method = "none", projection = "simple", unfitted = "drop";
   std::string search_radius, upsampling_radius, step, voxel_size,
-      margin = "auto", max_height = "auto", edge_radius = "8x", smooth_radius = "0";
+      margin = "auto", max_height = "auto", edge_radius = "8x", smooth_radius = "0",
+      refine_radius = "0", max_distance = "0";
   double edge_offset = 0.45;
-  int order = 2, density = 0, iterations = 0, min_neighbors = 3;
+  int order = 2, density = 0, iterations = 0, min_neighbors = 3, refine_iterations = 1;
   std::uint64_t seed = 0;
   std::size_t max_points = 50'000'000;
   bool cap = false, normals = false, ascii = false, trim_edges = false;
@@ -64,6 +65,9 @@ pipeline::Stage stage_of(const UpsampleArgs& a) {
   set("margin", "--margin", a.margin);
   set("max_height", "--max-height", a.max_height);
   set("normals", "--normals", a.normals);
+  len("refine_radius", "--refine-radius", a.refine_radius);
+  set("refine_iterations", "--refine-iterations", static_cast<double>(a.refine_iterations));
+  len("max_distance", "--max-distance", a.max_distance);
   set("trim_edges", "--trim-edges", a.trim_edges);
   len("edge_radius", "--edge-radius", a.edge_radius);
   set("edge_offset", "--edge-offset", a.edge_offset);
@@ -121,6 +125,12 @@ int run_upsample(const Globals& g, const UpsampleArgs& a) {
   for (const auto& [k, v] : sr.statistics)
     if (k == "edge_trimmed") edge_trimmed = v;
   if (a.trim_edges) j["edge_trimmed"] = static_cast<std::size_t>(edge_trimmed);
+  for (const auto& [k, v] : sr.statistics)
+    if (k == "refined" || k == "refine_unfitted" || k == "refine_too_far" || k == "far_from_input")
+      j[k] = static_cast<std::size_t>(v);
+  for (const char* k : {"refine_radius", "max_distance"})
+    if (resolved(k) > 0) pj[k] = resolved(k);
+  j["parameters"] = pj;
   json gj;
   gj["max_points"] = a.max_points;
   gj["cap"] = a.cap;
@@ -175,6 +185,15 @@ Command add_upsample_command(CLI::App& app, Globals& g) {
   c->add_option("--smooth-radius", a->smooth_radius,
                 "First move every input point onto its own MLS surface over this radius (length "
                 "or Nx; a point with too few neighbours stays); default 0: off");
+  c->add_option("--refine-radius", a->refine_radius,
+                "Then move every output onto the input's MLS surface fitted at the output itself "
+                "over this radius (length or Nx); default 0: off");
+  c->add_option("--refine-iterations", a->refine_iterations,
+                "Refine projections in a row (default 1)")
+      ->check(CLI::Range(1, 10));
+  c->add_option("--max-distance", a->max_distance,
+                "Then drop outputs farther than this from every input point (length or Nx); "
+                "default 0: off");
   c->add_option("--projection", a->projection, "none (onto the plane), simple, orthogonal")
       ->check(CLI::IsMember({"none", "simple", "orthogonal"}));
   c->add_option("--upsampling-radius", a->upsampling_radius,

@@ -118,7 +118,14 @@ std::vector<ParamSpec> mls_params_of(std::vector<ParamSpec> own) {
            "a length or Nx"),
       text("max_height", "auto",
            "heights above this fall back to the plane: auto (R), off, a length or Nx"),
-      flag("normals", false, "output normals and a curvature attribute")};
+      flag("normals", false, "output normals and a curvature attribute"),
+      length("refine_radius", {0.0, true}, false,
+             "then move every output onto the MLS surface of the input fitted at the output "
+             "itself (order and min_neighbors as above, over this radius): a hole is "
+             "interpolated from all its sides; 0: off"),
+      integer("refine_iterations", 1, 1, 10, "refine projections in a row"),
+      length("max_distance", {0.0, true}, false,
+             "then drop outputs farther than this from every input point; 0: off")};
   v.insert(v.end(), guards.begin(), guards.end());
   const std::vector<ParamSpec> fs = free_space_params();
   v.insert(v.end(), fs.begin(), fs.end());

@@ -14,6 +14,7 @@
 #include "slampost/pipeline/stage.hpp"
 #include "slampost/search/kdtree.hpp"
 #include "slampost/upsample/edge_trim.hpp"
+#include "slampost/upsample/refine.hpp"
 #include "slampost/upsample/surface.hpp"
 
 namespace slampost::pipeline {
@@ -261,6 +262,34 @@ void drop_edges(const Stage& s, const PointCloud& input, LengthBase& base, const
   if (!t.removed.empty()) keep_outputs(r.mls, t.kept);
 }
 
+/// An MLS upsampler's refine_radius and max_distance: its outputs moved onto the input's surface
+/// fitted at them (upsample::refine_onto_surface), then those farther than max_distance from
+/// every input point dropped (upsample::near_support).
+void refine_outputs(const Stage& s, const PointCloud& input, LengthBase& base,
+                    const upsample::MlsParams& mp, StageResult& r) {
+  if (s.length("refine_radius").value > 0) {
+    upsample::RefineParams rp;
+    rp.radius = base.resolve(s.length("refine_radius"), s.type + ".refine_radius");
+    rp.order = mp.order;
+    rp.min_neighbors = std::max<std::size_t>(mp.min_neighbors, 3);
+    rp.iterations = s.integer("refine_iterations");
+    rp.parallel = mp.parallel;
+    const upsample::RefineResult f = upsample::refine_onto_surface(r.mls.cloud, input, rp);
+    r.parameters.insert(r.parameters.end(),
+                        {{"refine_radius", rp.radius}, {"refine_iterations", rp.iterations}});
+    r.statistics.insert(r.statistics.end(), {{"refined", static_cast<double>(f.moved)},
+                                             {"refine_unfitted", static_cast<double>(f.unfitted)},
+                                             {"refine_too_far", static_cast<double>(f.too_far)}});
+  }
+  if (s.length("max_distance").value > 0) {
+    const double d = base.resolve(s.length("max_distance"), s.type + ".max_distance");
+    const upsample::NearResult k = upsample::near_support(r.mls.cloud, input, d, mp.parallel);
+    r.parameters.push_back({"max_distance", d});
+    r.statistics.push_back({"far_from_input", static_cast<double>(k.removed.size())});
+    if (!k.removed.empty()) keep_outputs(r.mls, k.kept);
+  }
+}
+
 /// An upsampler's keep_input: every input point appended to its output unchanged (a zero normal
 /// and 0 for every attribute where the output has them, as Unfitted::Keep does; its own index
 /// lists), its source its own index.
@@ -402,6 +431,7 @@ StageResult run_checked_stage(const Stage& s, const PointCloud& raw_input,
                                                {"step", p.upsampling_step}});
     if (p.method == upsample::Method::RandomUniformDensity)
       r.parameters.push_back({"density", p.point_density});
+    refine_outputs(s, cloud, base, p, r);
 
     const std::size_t n = cloud.size(), unfitted = m.unfitted + m.degenerate;
     if (static_cast<double>(unfitted) > kWarnRemovedShare * static_cast<double>(n))

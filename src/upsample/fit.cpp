@@ -360,6 +360,99 @@ std::vector<std::uint32_t> identical_slots(const search::CellGrid& grid, std::si
   return rep;
 }
 
+/// Per-thread buffers of fit_one.
+struct FitScratch {
+  std::vector<double> dx = std::vector<double>(256), dy = std::vector<double>(256),
+                      dz = std::vector<double>(256), scratch;
+  std::vector<std::uint32_t> hit = std::vector<std::uint32_t>(256);
+};
+
+/// The fit of the neighbours of pf in `grid` (cells at least R wide) within R, by p's radius
+/// rule, into f.
+void fit_one(const search::CellGrid& grid, const Eigen::Vector3f& pf, const MlsParams& p, int order,
+             FitScratch& b, Fit& f) {
+  const double R = p.search_radius, R2 = R * R;
+  const auto R2f = static_cast<float>(R * R);
+  const bool pcl_rule = p.radius_rule == RadiusRule::PclFloat;
+  const int nc = order > 1 ? coeff_count(order) : 1;
+  const float px = pf.x(), py = pf.y(), pz = pf.z();
+  const auto cell = grid.cell_of(pf);
+  std::size_t cnt = 0;
+  // Pass 1: the candidates' slots that pass the radius test (branch-free compaction, in
+  // candidate order). Pass 2: their exact double offsets.
+  grid.for_each_run(cell[0], cell[1], cell[2], 1, [&](std::uint32_t rb, std::uint32_t re) {
+    if (cnt + (re - rb) + 4 > b.hit.size()) b.hit.resize(2 * (cnt + (re - rb)) + 4);  // SIMD
+    std::uint32_t* H = b.hit.data();
+    if (pcl_rule) {
+      std::uint32_t j = rb;
+#if defined(__SSE2__)
+      // Four candidates at a time, the same float operations in the same order as the
+      // scalar loop below (so the same bits), compacted with a mask lookup.
+      const __m128 vx = _mm_set1_ps(px), vy = _mm_set1_ps(py), vz = _mm_set1_ps(pz);
+      const __m128 vr = _mm_set1_ps(R2f);
+      for (; j + 4 <= re; j += 4) {
+        const __m128 fx = _mm_sub_ps(vx, _mm_loadu_ps(grid.xs.data() + j));
+        const __m128 fy = _mm_sub_ps(vy, _mm_loadu_ps(grid.ys.data() + j));
+        const __m128 fz = _mm_sub_ps(vz, _mm_loadu_ps(grid.zs.data() + j));
+        __m128 d2 = _mm_mul_ps(fx, fx);
+        d2 = _mm_add_ps(d2, _mm_mul_ps(fy, fy));
+        d2 = _mm_add_ps(d2, _mm_mul_ps(fz, fz));
+        cnt = search::detail::append_lanes(H, cnt, j, _mm_movemask_ps(_mm_cmplt_ps(d2, vr)));
+      }
+#endif
+      for (; j < re; ++j) {  // FLANN's L2_Simple<float>, then dist < float(R^2)
+        const float fx = px - grid.xs[j], fy = py - grid.ys[j], fz = pz - grid.zs[j];
+        float d2 = fx * fx;
+        d2 += fy * fy;
+        d2 += fz * fz;
+        H[cnt] = j;
+        cnt += d2 < R2f ? 1 : 0;
+      }
+      return;
+    }
+    for (std::uint32_t j = rb; j < re; ++j) {
+      const double ex = static_cast<double>(grid.xs[j]) - px,
+                   ey = static_cast<double>(grid.ys[j]) - py,
+                   ez = static_cast<double>(grid.zs[j]) - pz;
+      H[cnt] = j;
+      cnt += (ex * ex + ey * ey + ez * ez <= R2) ? 1 : 0;
+    }
+  });
+  if (cnt > b.dx.size()) {
+    b.dx.resize(b.hit.size());
+    b.dy.resize(b.hit.size());
+    b.dz.resize(b.hit.size());
+  }
+  for (std::size_t k = 0; k < cnt; ++k) {
+    const std::uint32_t j = b.hit[k];
+    b.dx[k] = static_cast<double>(grid.xs[j]) - px;
+    b.dy[k] = static_cast<double>(grid.ys[j]) - py;
+    b.dz[k] = static_cast<double>(grid.zs[j]) - pz;
+  }
+  if (cnt < p.min_neighbors) {
+    f.neighbors = static_cast<std::uint32_t>(cnt);
+    f.poly_failed = false;
+    f.state = FitState::Unfitted;
+    return;
+  }
+  const Eigen::Vector3d q = pf.cast<double>();
+  if (b.scratch.size() < 4 * cnt) b.scratch.resize(4 * b.dx.size());
+  switch (nc) {
+    case 6:
+      fit_neighbourhood<6>(b.dx.data(), b.dy.data(), b.dz.data(), cnt, q, order, R2,
+                           b.scratch.data(), f);
+      break;
+    case 10:
+      fit_neighbourhood<10>(b.dx.data(), b.dy.data(), b.dz.data(), cnt, q, order, R2,
+                            b.scratch.data(), f);
+      break;
+    default:
+      fit_neighbourhood<1>(b.dx.data(), b.dy.data(), b.dz.data(), cnt, q, order, R2,
+                           b.scratch.data(), f);
+      break;
+  }
+}
+
 }  // namespace
 
 huge_vector<Fit> fit_all(const search::CellGrid& grid, std::size_t n, const MlsParams& p, int order,
@@ -368,93 +461,12 @@ huge_vector<Fit> fit_all(const search::CellGrid& grid, std::size_t n, const MlsP
   if (n == 0) return fits;
   const std::vector<std::uint32_t> rep =
       share_identical ? identical_slots(grid, n) : std::vector<std::uint32_t>{};
-  const double R = p.search_radius, R2 = R * R;
-  const auto R2f = static_cast<float>(R * R);
-  const bool pcl_rule = p.radius_rule == RadiusRule::PclFloat;
-  const int nc = order > 1 ? coeff_count(order) : 1;
   p.parallel.for_range(n, 256, [&](std::size_t begin, std::size_t end) {
-    std::vector<double> dx(256), dy(256), dz(256), scratch;
-    std::vector<std::uint32_t> hit(256);
+    FitScratch b;
     for (std::size_t s = begin; s < end; ++s) {
       if (!rep.empty() && rep[s] != s) continue;  // copied from its representative below
-      const float px = grid.xs[s], py = grid.ys[s], pz = grid.zs[s];
-      const Eigen::Vector3f pf(px, py, pz);
-      const auto cell = grid.cell_of(pf);
-      std::size_t cnt = 0;
-      // Pass 1: the candidates' slots that pass the radius test (branch-free compaction, in
-      // candidate order). Pass 2: their exact double offsets.
-      grid.for_each_run(cell[0], cell[1], cell[2], 1, [&](std::uint32_t b, std::uint32_t e) {
-        if (cnt + (e - b) + 4 > hit.size()) hit.resize(2 * (cnt + (e - b)) + 4);  // SIMD: 3 spare
-        std::uint32_t* H = hit.data();
-        if (pcl_rule) {
-          std::uint32_t j = b;
-#if defined(__SSE2__)
-          // Four candidates at a time, the same float operations in the same order as the
-          // scalar loop below (so the same bits), compacted with a mask lookup.
-          const __m128 vx = _mm_set1_ps(px), vy = _mm_set1_ps(py), vz = _mm_set1_ps(pz);
-          const __m128 vr = _mm_set1_ps(R2f);
-          for (; j + 4 <= e; j += 4) {
-            const __m128 fx = _mm_sub_ps(vx, _mm_loadu_ps(grid.xs.data() + j));
-            const __m128 fy = _mm_sub_ps(vy, _mm_loadu_ps(grid.ys.data() + j));
-            const __m128 fz = _mm_sub_ps(vz, _mm_loadu_ps(grid.zs.data() + j));
-            __m128 d2 = _mm_mul_ps(fx, fx);
-            d2 = _mm_add_ps(d2, _mm_mul_ps(fy, fy));
-            d2 = _mm_add_ps(d2, _mm_mul_ps(fz, fz));
-            cnt = search::detail::append_lanes(H, cnt, j, _mm_movemask_ps(_mm_cmplt_ps(d2, vr)));
-          }
-#endif
-          for (; j < e; ++j) {  // FLANN's L2_Simple<float>, then dist < float(R^2)
-            const float fx = px - grid.xs[j], fy = py - grid.ys[j], fz = pz - grid.zs[j];
-            float d2 = fx * fx;
-            d2 += fy * fy;
-            d2 += fz * fz;
-            H[cnt] = j;
-            cnt += d2 < R2f ? 1 : 0;
-          }
-          return;
-        }
-        for (std::uint32_t j = b; j < e; ++j) {
-          const double ex = static_cast<double>(grid.xs[j]) - px,
-                       ey = static_cast<double>(grid.ys[j]) - py,
-                       ez = static_cast<double>(grid.zs[j]) - pz;
-          H[cnt] = j;
-          cnt += (ex * ex + ey * ey + ez * ez <= R2) ? 1 : 0;
-        }
-      });
-      if (cnt > dx.size()) {
-        dx.resize(hit.size());
-        dy.resize(hit.size());
-        dz.resize(hit.size());
-      }
-      for (std::size_t k = 0; k < cnt; ++k) {
-        const std::uint32_t j = hit[k];
-        dx[k] = static_cast<double>(grid.xs[j]) - px;
-        dy[k] = static_cast<double>(grid.ys[j]) - py;
-        dz[k] = static_cast<double>(grid.zs[j]) - pz;
-      }
-      Fit& f = fits[grid.order[s]];
-      if (cnt < p.min_neighbors) {
-        f.neighbors = static_cast<std::uint32_t>(cnt);
-        f.poly_failed = false;
-        f.state = FitState::Unfitted;
-        continue;
-      }
-      const Eigen::Vector3d q = pf.cast<double>();
-      if (scratch.size() < 4 * cnt) scratch.resize(4 * dx.size());
-      switch (nc) {
-        case 6:
-          fit_neighbourhood<6>(dx.data(), dy.data(), dz.data(), cnt, q, order, R2, scratch.data(),
-                               f);
-          break;
-        case 10:
-          fit_neighbourhood<10>(dx.data(), dy.data(), dz.data(), cnt, q, order, R2, scratch.data(),
-                                f);
-          break;
-        default:
-          fit_neighbourhood<1>(dx.data(), dy.data(), dz.data(), cnt, q, order, R2, scratch.data(),
-                               f);
-          break;
-      }
+      fit_one(grid, Eigen::Vector3f(grid.xs[s], grid.ys[s], grid.zs[s]), p, order, b,
+              fits[grid.order[s]]);
     }
   });
   if (!rep.empty())
@@ -463,6 +475,14 @@ huge_vector<Fit> fit_all(const search::CellGrid& grid, std::size_t n, const MlsP
         if (rep[s] != s) fits[grid.order[s]] = fits[grid.order[rep[s]]];
     });
   return fits;
+}
+
+void fit_queries(const search::CellGrid& grid, std::span<const Eigen::Vector3f> queries,
+                 const MlsParams& p, int order, std::span<Fit> fits) {
+  p.parallel.for_range(queries.size(), 256, [&](std::size_t begin, std::size_t end) {
+    FitScratch b;
+    for (std::size_t i = begin; i < end; ++i) fit_one(grid, queries[i], p, order, b, fits[i]);
+  });
 }
 
 }  // namespace slampost::upsample::detail

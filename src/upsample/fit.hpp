@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <span>
 
 #include "slampost/core/memory.hpp"
 #include "slampost/search/cell_grid.hpp"
@@ -176,5 +177,11 @@ inline Projected project_point(const Fit& f, int order, Projection m, std::uint3
 /// position get one fit, copied (the same bits as fitting each: tested with false).
 huge_vector<Fit> fit_all(const search::CellGrid& grid, std::size_t n, const MlsParams& p, int order,
                          bool share_identical = true);
+
+/// The fit at each query point (which need not be in the grid): its neighbours in `grid`
+/// (cells at least search_radius wide) within search_radius, by p's radius rule and
+/// min_neighbors, as fit_all fits an input point. fits.size() == queries.size().
+void fit_queries(const search::CellGrid& grid, std::span<const Eigen::Vector3f> queries,
+                 const MlsParams& p, int order, std::span<Fit> fits);
 
 }  // namespace slampost::upsample::detail
