@@ -18,7 +18,7 @@ slampost_precompile(slampost_python <pybind11/pybind11.h> <pybind11/eigen.h> <py
   <pybind11/stl.h> <pybind11/stl/filesystem.h> <nlohmann/json.hpp>)
 
 # The pure-Python files beside the extension, copied at build time (edits rebuild them).
-set(py_files __init__.py py.typed)
+set(py_files __init__.py esdf.py py.typed)
 set(py_out "")
 foreach(f IN LISTS py_files)
   add_custom_command(OUTPUT ${pkg}/${f} COMMAND ${CMAKE_COMMAND} -E copy_if_different

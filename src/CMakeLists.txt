@@ -47,7 +47,7 @@ function(slampost_area name)
 endfunction()
 
 slampost_area(core
-  SOURCES core/camera.cpp core/error.cpp core/memory.cpp core/mesh_sampling.cpp core/parallel.cpp core/point_cloud.cpp core/random.cpp core/robot.cpp
+  SOURCES core/camera.cpp core/error.cpp core/memory.cpp core/mesh_sampling.cpp core/parallel.cpp core/point_cloud.cpp core/random.cpp core/robot.cpp core/robot_estimate.cpp
           core/trajectory.cpp
   PUBLIC_LIBS Eigen3::Eigen PRIVATE_LIBS TBB::tbb)
 slampost_area(io
@@ -87,7 +87,7 @@ else()
   target_sources(slampost_upsample PRIVATE upsample/poisson_none.cpp)
 endif()
 slampost_area(octomap
-  SOURCES octomap/occupancy.cpp octomap/grid.cpp
+  SOURCES octomap/occupancy.cpp octomap/flown.cpp octomap/grid.cpp octomap/esdf.cpp
   DEPENDS io search PRIVATE_LIBS octomap PRIVATE_SYSTEM_INCLUDES ${OCTOMAP_INCLUDE_DIRS})
 slampost_area(sim
   SOURCES sim/shapes.cpp sim/raycast.cpp sim/scene.cpp sim/simulator.cpp sim/paths.cpp
@@ -105,7 +105,7 @@ find_package(ompl REQUIRED)
 slampost_area(planning SOURCES planning/planner.cpp planning/truth.cpp DEPENDS octomap
   PRIVATE_LIBS ${OMPL_LIBRARIES} PRIVATE_SYSTEM_INCLUDES ${OMPL_INCLUDE_DIRS})
 slampost_area(pipeline
-  SOURCES pipeline/stage.cpp pipeline/stage_run.cpp pipeline/config.cpp pipeline/pipeline.cpp
+  SOURCES pipeline/stage.cpp pipeline/stage_run.cpp pipeline/config.cpp pipeline/pipeline.cpp pipeline/summary.cpp pipeline/robot_setup.cpp
           pipeline/sweep/primitives.cpp pipeline/sweep/config.cpp pipeline/sweep/plan.cpp
           pipeline/sweep/runner.cpp pipeline/sweep/log.cpp pipeline/sweep/report.cpp
           pipeline/distributed.cpp

@@ -106,8 +106,8 @@ TEST(Report, ProcessReportOpensInChromiumWithoutErrorsOrRequests) {
   // Offline by construction: no URL to fetch anything from, a policy that forbids it.
   const std::string html = bytes(page);
   EXPECT_NE(html.find("default-src 'none'"), std::string::npos);
-  // Four renders (raw, final top, final perspective, accuracy) and the OctoMap slice.
-  expect_clean(selftest(page), "process report", 5);
+  // Four renders (raw, final top, final perspective, accuracy), the OctoMap slice and the ESDF's.
+  expect_clean(selftest(page), "process report", 6);
   screenshot(page, "process_report.png");
 
   // `slampost report DIR` makes it again from the folder.
@@ -116,7 +116,7 @@ TEST(Report, ProcessReportOpensInChromiumWithoutErrorsOrRequests) {
           "report " + (dir / "out").string() + " -q -o " + (dir / "again.html").string(), &out),
       0)
       << out;
-  expect_clean(selftest(dir / "again.html"), "report DIR", 5);
+  expect_clean(selftest(dir / "again.html"), "report DIR", 6);
 
   // The self-test can fail: a request and a script error, added to the page, are seen.
   std::string bad = html;

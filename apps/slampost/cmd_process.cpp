@@ -18,8 +18,10 @@ struct ProcessArgs {
   std::string map, keyframes, gt, reference, camera, out, config, format = "auto";
   std::string keyframes_format, gt_format, keyframes_times, gt_times;
   std::string upsample_method, resolution, robot_radius, robot_type, robot_height, camera_height,
-      step, up;
-  bool inflate_grid = false, no_grid = false, no_report = false;
+      step, up, units, inflation_radius;
+  double cost_scaling = -1;
+  bool inflate_grid = false, no_grid = false, no_costmap = false, no_esdf = false,
+       no_report = false;
   int plans = -1, plan_iterations = -1;
   double padding = -1;
   std::string unknown;
@@ -58,18 +60,41 @@ std::vector<Flag> config_flags(const ProcessArgs& a) {
     add(!v.empty(), std::string(name) + " " + v,
         [name, v, field](Config& c) { field(c) = search::parse_length(v, name); });
   };
-  len("--resolution", a.resolution,
-      [](Config& c) -> search::Length& { return c.octomap.resolution; });
-  len("--robot-radius", a.robot_radius,
-      [](Config& c) -> search::Length& { return c.robot.radius; });
-  add(!a.robot_type.empty(), "--robot " + a.robot_type,
-      [&a](Config& c) { c.robot.type = robot_type_from_string(a.robot_type); });
+  len("--resolution", a.resolution, [](Config& c) -> search::Length& {
+    c.octomap.resolution_given = true;
+    return c.octomap.resolution;
+  });
+  len("--robot-radius", a.robot_radius, [](Config& c) -> search::Length& {
+    c.robot.radius_given = true;
+    return c.robot.radius;
+  });
+  add(!a.robot_type.empty(), "--robot " + a.robot_type, [&a](Config& c) {
+    c.robot.type = robot_type_from_string(a.robot_type);
+    c.robot.type_given = true;
+  });
   len("--robot-height", a.robot_height,
       [](Config& c) -> search::Length& { return c.robot.height; });
   len("--camera-height", a.camera_height,
       [](Config& c) -> search::Length& { return c.robot.camera_height; });
-  len("--step", a.step, [](Config& c) -> search::Length& { return c.robot.step; });
-  add(!a.up.empty(), "--up " + a.up, [&a](Config& c) { c.robot.up = up_axis_from_string(a.up); });
+  len("--step", a.step, [](Config& c) -> search::Length& {
+    c.robot.step_given = true;
+    return c.robot.step;
+  });
+  add(!a.up.empty(), "--up " + a.up, [&a](Config& c) {
+    c.robot.up = up_axis_from_string(a.up);
+    c.robot.up_given = true;
+  });
+  add(!a.units.empty(), "--units " + a.units, [&a](Config& c) {
+    if (a.units != "m" && a.units != "auto")
+      throw ParameterError("--units: m or auto (got '" + a.units + "')");
+    c.units = a.units == "m" ? pipeline::Units::Metres : pipeline::Units::Auto;
+  });
+  len("--inflation-radius", a.inflation_radius,
+      [](Config& c) -> search::Length& { return c.robot.inflation_radius; });
+  add(a.cost_scaling >= 0, "--cost-scaling-factor",
+      [&a](Config& c) { c.robot.cost_scaling_factor = a.cost_scaling; });
+  add(a.no_costmap, "--no-costmap", [](Config& c) { c.robot.costmap = false; });
+  add(a.no_esdf, "--no-esdf", [](Config& c) { c.octomap.esdf = false; });
   add(a.inflate_grid, "--inflate-grid", [](Config& c) { c.robot.inflate = true; });
   add(a.no_grid, "--no-grid", [](Config& c) { c.robot.grid = false; });
   add(a.plans >= 0, "--plans",
@@ -118,6 +143,108 @@ pipeline::Config config_of(const ProcessArgs& a) {
   return cfg;
 }
 
+/// The before/after table and the lines under it (robot, grid, costmap, alignment).
+std::string result_table(const pipeline::Result& r, const pipeline::Config& cfg) {
+  std::string t = "\n                          raw map     processed\n";
+  auto row = [&](const char* label, const std::string& x, const std::string& y) {
+    char b[160];
+    std::snprintf(b, sizeof b, "  %-22s %12s  %12s\n", label, x.c_str(), y.c_str());
+    t += b;
+  };
+  row("points", std::to_string(r.raw.points), std::to_string(r.final.points));
+  if (r.raw.eval && r.final.eval) {
+    row("deviation %", fmt("%.3f", r.raw.eval->deviation_pct),
+        fmt("%.3f", r.final.eval->deviation_pct));
+    for (std::size_t k = 0; k < r.final.eval->per_tau.size(); ++k) {
+      const std::string label = "F-score @ " + fmt("%g", r.final.eval->per_tau[k].tau);
+      row(label.c_str(), fmt("%.3f", r.raw.eval->per_tau[k].fscore),
+          fmt("%.3f", r.final.eval->per_tau[k].fscore));
+    }
+    row("completeness (mean)", fmt("%.4f", r.raw.eval->completeness_mean),
+        fmt("%.4f", r.final.eval->completeness_mean));
+  }
+  if (r.raw.projective && r.final.projective)
+    row("study deviation %", fmt("%.3f", r.raw.projective->deviation_pct[3]),
+        fmt("%.3f", r.final.projective->deviation_pct[3]));
+  if (cfg.octomap.enabled) {
+    row("occupied voxels", std::to_string(r.raw.planning.occupied_cells),
+        std::to_string(r.final.planning.occupied_cells));
+    if (r.final.planning.positions > 0)  // no path (no trajectory given): nothing to count
+      row("false obstacles on path",
+          std::to_string(r.raw.planning.blocked_positions) + "/" +
+              std::to_string(r.raw.planning.positions),
+          std::to_string(r.final.planning.blocked_positions) + "/" +
+              std::to_string(r.final.planning.positions));
+    if (r.final.planning.precision >= 0) {
+      row("occupancy precision", fmt("%.3f", r.raw.planning.precision),
+          fmt("%.3f", r.final.planning.precision));
+      row("occupancy recall", fmt("%.3f", r.raw.planning.recall),
+          fmt("%.3f", r.final.planning.recall));
+      row("occupancy IoU vs ref", fmt("%.3f", r.raw.planning.iou),
+          fmt("%.3f", r.final.planning.iou));
+    }
+  }
+  if (r.raw.plans && r.final.plans) {
+    const planning::PlanReport &x = *r.raw.plans, &y = *r.final.plans;
+    const auto of = [](std::size_t k, std::size_t n) {
+      return std::to_string(k) + "/" + std::to_string(n);
+    };
+    row("plans found", of(x.found, x.plans.size()), of(y.found, y.plans.size()));
+    if (x.colliding >= 0)
+      row("plans hitting truth", of(static_cast<std::size_t>(x.colliding), x.found),
+          of(static_cast<std::size_t>(y.colliding), y.found));
+    const auto closest = [&](double v) { return v >= 0 ? fmt("%.3f", v) : std::string("-"); };
+    if (x.colliding >= 0)
+      row("closest plan to truth", closest(x.closest_to_truth), closest(y.closest_to_truth));
+    row("plan / flown length", fmt("%.3f", x.mean_length_ratio), fmt("%.3f", y.mean_length_ratio));
+    const auto nearest = [&](const std::vector<double>& v) {
+      double m = -1;
+      for (const double d : v)
+        if (d >= 0 && (m < 0 || d < m)) m = d;
+      return m >= 0 ? fmt("%.3f", m) : std::string("-");
+    };
+    if (!r.final.plan_esdf_distance.empty())
+      row("closest plan to obstacle", nearest(r.raw.plan_esdf_distance),
+          nearest(r.final.plan_esdf_distance));
+  }
+  if (cfg.octomap.enabled) {
+    const RobotModel& rb = r.final.planning.robot;
+    t += "  robot: " + std::string(to_string(rb.type)) + ", radius " + fmt("%.3g", rb.radius);
+    if (rb.type == RobotType::Ground)
+      t += ", height " + fmt("%.3g", rb.height) + ", camera " + fmt("%.3g", rb.camera_height) +
+           " above the ground, step " + fmt("%.3g", rb.step);
+    t += r.robot_setup.metric ? " (m)\n" : " (map units)\n";
+    for (const std::string& n : r.robot_setup.notes) t += "  " + n + "\n";
+  }
+  if (r.grid)
+    t += "  2D grid: " + std::to_string(r.grid->width) + " x " + std::to_string(r.grid->height) +
+         " cells, " + std::to_string(r.grid->occupied) + " occupied, " +
+         std::to_string(r.grid->free) + " free, " + std::to_string(r.grid->unknown) +
+         " unknown (map.pgm, map.yaml)\n";
+  if (r.costmap)
+    t += "  Nav2 costmap: " + std::to_string(r.costmap->lethal) + " lethal, " +
+         std::to_string(r.costmap->inscribed) + " inscribed, " +
+         std::to_string(r.costmap->inflated) + " inflated cells; inflation radius " +
+         fmt("%.3g", r.costmap->params.inflation_radius) + ", cost scaling " +
+         fmt("%.3g", r.costmap->params.cost_scaling_factor) + " (costmap.pgm, costmap.yaml)\n";
+  if (cfg.octomap.enabled && r.final.flown_body_cells > 0)
+    t += "  flown body known free: " + std::to_string(r.final.flown_body.set_free) +
+         " cells set free, " + std::to_string(r.final.flown_body.occupied) +
+         " occupied inside it (raw map: " + std::to_string(r.raw.flown_body.occupied) + ")\n";
+  if (r.labelled_outliers) {
+    std::size_t removed = 0;
+    for (const auto& s : r.stages) removed += s.removed_labelled_outliers;
+    t += "  labelled outliers removed: " + std::to_string(removed) + " of " +
+         std::to_string(r.labelled_outliers) + "\n";
+  }
+  if (r.alignment)
+    t += "  alignment: " + std::string(align::to_string(r.alignment->alignment.method)) + ", " +
+         std::to_string(r.alignment->ape.pairs) + " pairs, APE RMSE " +
+         fmt("%.4g", r.alignment->ape.rmse) + ", scale " +
+         fmt("%.4g", r.alignment->alignment.scale) + "\n";
+  return t;
+}
+
 int run_process(const Globals& g, ProcessArgs& a) {
   // Configuration first: every error in it is reported before any work.
   const pipeline::Config cfg = config_of(a);
@@ -128,9 +255,9 @@ int run_process(const Globals& g, ProcessArgs& a) {
        {&a.keyframes, &a.gt, &a.reference, &a.camera, &a.config, &a.keyframes_times, &a.gt_times})
     if (!s->empty()) inputs.emplace_back(*s);
   // Every output, before any work (it used to fail after the whole pipeline on a file as --out).
-  std::vector<std::string> outputs{"map.ply",    "removed.ply", "map.bt",
-                                   "map.ot",     "map.pgm",     "map.yaml",
-                                   "paths.json", "report.html", "summary.json"};
+  std::vector<std::string> outputs{"map.ply",  "removed.ply", "map.bt",      "map.ot",
+                                   "map.pgm",  "map.yaml",    "costmap.pgm", "costmap.yaml",
+                                   "esdf.bin", "paths.json",  "report.html", "summary.json"};
   if (cfg.write_stages) outputs.emplace_back("stage_*");
   io::check_output_folder(out, outputs, inputs);
 
@@ -196,6 +323,8 @@ int run_process(const Globals& g, ProcessArgs& a) {
     r.octomap->write_ot(out / "map.ot", inputs);
   }
   if (r.grid) octo::write_grid(*r.grid, out / "map.yaml", inputs);
+  if (r.costmap) octo::write_costmap(*r.costmap, out / "costmap.yaml", inputs);
+  if (r.esdf) octo::write_esdf(*r.esdf, out / "esdf.bin", inputs);
   const bool planned = r.raw.plans || r.final.plans;
   if (planned)
     io::write_file_atomic(out / "paths.json", pipeline::paths_json(r).dump(1) + "\n");
@@ -222,6 +351,8 @@ int run_process(const Globals& g, ProcessArgs& a) {
   if (r.octomap)
     j["outputs"]["bt"] = (out / "map.bt").string(), j["outputs"]["ot"] = (out / "map.ot").string();
   if (r.grid) j["outputs"]["grid"] = (out / "map.yaml").string();
+  if (r.costmap) j["outputs"]["costmap"] = (out / "costmap.yaml").string();
+  if (r.esdf) j["outputs"]["esdf"] = (out / "esdf.bin").string();
   if (planned) j["outputs"]["paths"] = (out / "paths.json").string();
   if (!a.no_report) j["outputs"]["report"] = (out / "report.html").string();
   j["seconds_total"] = since(t0);
@@ -238,84 +369,7 @@ int run_process(const Globals& g, ProcessArgs& a) {
     io::write_file_atomic(out / "summary.json", j.dump(2) + "\n");
   }
 
-  // The before/after table.
-  std::string t = "\n                          raw map     processed\n";
-  auto row = [&](const char* label, const std::string& x, const std::string& y) {
-    char b[160];
-    std::snprintf(b, sizeof b, "  %-22s %12s  %12s\n", label, x.c_str(), y.c_str());
-    t += b;
-  };
-  row("points", std::to_string(r.raw.points), std::to_string(r.final.points));
-  if (r.raw.eval && r.final.eval) {
-    row("deviation %", fmt("%.3f", r.raw.eval->deviation_pct),
-        fmt("%.3f", r.final.eval->deviation_pct));
-    for (std::size_t k = 0; k < r.final.eval->per_tau.size(); ++k) {
-      const std::string label = "F-score @ " + fmt("%g", r.final.eval->per_tau[k].tau);
-      row(label.c_str(), fmt("%.3f", r.raw.eval->per_tau[k].fscore),
-          fmt("%.3f", r.final.eval->per_tau[k].fscore));
-    }
-    row("completeness (mean)", fmt("%.4f", r.raw.eval->completeness_mean),
-        fmt("%.4f", r.final.eval->completeness_mean));
-  }
-  if (r.raw.projective && r.final.projective)
-    row("study deviation %", fmt("%.3f", r.raw.projective->deviation_pct[3]),
-        fmt("%.3f", r.final.projective->deviation_pct[3]));
-  if (cfg.octomap.enabled) {
-    row("occupied voxels", std::to_string(r.raw.planning.occupied_cells),
-        std::to_string(r.final.planning.occupied_cells));
-    if (r.final.planning.positions > 0)  // no path (no trajectory given): nothing to count
-      row("false obstacles on path",
-          std::to_string(r.raw.planning.blocked_positions) + "/" +
-              std::to_string(r.raw.planning.positions),
-          std::to_string(r.final.planning.blocked_positions) + "/" +
-              std::to_string(r.final.planning.positions));
-    if (r.final.planning.precision >= 0) {
-      row("occupancy precision", fmt("%.3f", r.raw.planning.precision),
-          fmt("%.3f", r.final.planning.precision));
-      row("occupancy recall", fmt("%.3f", r.raw.planning.recall),
-          fmt("%.3f", r.final.planning.recall));
-      row("occupancy IoU vs ref", fmt("%.3f", r.raw.planning.iou),
-          fmt("%.3f", r.final.planning.iou));
-    }
-  }
-  if (r.raw.plans && r.final.plans) {
-    const planning::PlanReport &x = *r.raw.plans, &y = *r.final.plans;
-    const auto of = [](std::size_t k, std::size_t n) {
-      return std::to_string(k) + "/" + std::to_string(n);
-    };
-    row("plans found", of(x.found, x.plans.size()), of(y.found, y.plans.size()));
-    if (x.colliding >= 0)
-      row("plans hitting truth", of(static_cast<std::size_t>(x.colliding), x.found),
-          of(static_cast<std::size_t>(y.colliding), y.found));
-    const auto closest = [&](double v) { return v >= 0 ? fmt("%.3f", v) : std::string("-"); };
-    if (x.colliding >= 0)
-      row("closest plan to truth", closest(x.closest_to_truth), closest(y.closest_to_truth));
-    row("plan / flown length", fmt("%.3f", x.mean_length_ratio), fmt("%.3f", y.mean_length_ratio));
-  }
-  if (cfg.octomap.enabled) {
-    const RobotModel& rb = r.final.planning.robot;
-    t += "  robot: " + std::string(to_string(rb.type)) + ", radius " + fmt("%.3g", rb.radius);
-    if (rb.type == RobotType::Ground)
-      t += ", height " + fmt("%.3g", rb.height) + ", camera " + fmt("%.3g", rb.camera_height) +
-           " above the ground, step " + fmt("%.3g", rb.step);
-    t += " (map units)\n";
-  }
-  if (r.grid)
-    t += "  2D grid: " + std::to_string(r.grid->width) + " x " + std::to_string(r.grid->height) +
-         " cells, " + std::to_string(r.grid->occupied) + " occupied, " +
-         std::to_string(r.grid->free) + " free, " + std::to_string(r.grid->unknown) +
-         " unknown (map.pgm, map.yaml)\n";
-  if (r.labelled_outliers) {
-    std::size_t removed = 0;
-    for (const auto& s : r.stages) removed += s.removed_labelled_outliers;
-    t += "  labelled outliers removed: " + std::to_string(removed) + " of " +
-         std::to_string(r.labelled_outliers) + "\n";
-  }
-  if (r.alignment)
-    t += "  alignment: " + std::string(align::to_string(r.alignment->alignment.method)) + ", " +
-         std::to_string(r.alignment->ape.pairs) + " pairs, APE RMSE " +
-         fmt("%.4g", r.alignment->ape.rmse) + ", scale " +
-         fmt("%.4g", r.alignment->alignment.scale) + "\n";
+  std::string t = result_table(r, cfg);
   t += "  outputs in " + out.string() + " (" + fmt("%.2f", since(t0)) + " s)\n";
   if (!a.no_report) t += "  report: " + (out / "report.html").string() + "\n";
   for (const auto& w : r.warnings) t += "warning: " + w + "\n";
@@ -387,6 +441,16 @@ Command add_process_command(CLI::App& app, Globals& g) {
       ->check(CLI::IsMember(kUpAxes));
   c->add_flag("--inflate-grid", a->inflate_grid, "Grow the 2D grid's obstacles by the radius");
   c->add_flag("--no-grid", a->no_grid, "Ground robot: no map.pgm / map.yaml");
+  c->add_flag("--no-costmap", a->no_costmap, "Ground robot: no costmap.pgm / costmap.yaml");
+  c->add_flag("--no-esdf", a->no_esdf, "No 3D distance field (esdf.bin) and no plan distances");
+  c->add_option("--inflation-radius", a->inflation_radius,
+                "Ground robot: the Nav2 costmap's inflation radius (default 2 x the radius)");
+  c->add_option("--cost-scaling-factor", a->cost_scaling,
+                "Ground robot: the Nav2 costmap's cost_scaling_factor (default 3 / radius)")
+      ->check(CLI::PositiveNumber);
+  c->add_option("--units", a->units,
+                "m: the map is metric without --gt (metric robot defaults); auto (default): "
+                "metres when aligned to --gt");
   c->add_option("--plans", a->plans,
                 "Planner check: start/goal pairs on the flown path planned with OMPL in the raw "
                 "and the processed map (default 10; 0: none)")

@@ -48,6 +48,7 @@ from ._core import (  # noqa: F401
 )
 
 from . import _core
+from .esdf import load_esdf  # noqa: F401 (esdf.bin, a numpy array)
 
 
 def filter(type, cloud, keyframes=None, threads=0, **params):  # noqa: A001 (the CLI's name)

@@ -511,5 +511,30 @@ class PipelineTest(unittest.TestCase):
             slampost.sweep({"datasets": []})
 
 
+
+class EsdfLoader(unittest.TestCase):
+    def test_reads_the_layout_the_library_writes(self):
+        import struct
+        nx, ny, nz = 3, 4, 5
+        vals = np.arange(nx * ny * nz, dtype="<f4") * 0.5
+        vals[7] = np.inf
+        data = b"SLPESDF1" + struct.pack("<3Q4d", nx, ny, nz, 0.1, -1.0, 2.0, 0.5) + vals.tobytes()
+        with tempfile.TemporaryDirectory() as d:
+            p = os.path.join(d, "esdf.bin")
+            with open(p, "wb") as f:
+                f.write(data)
+            dist, info = slampost.load_esdf(p)
+            self.assertEqual(dist.shape, (nz, ny, nx))
+            self.assertEqual(info["shape"], (nx, ny, nz))
+            self.assertAlmostEqual(info["resolution"], 0.1)
+            np.testing.assert_array_equal(info["origin"], [-1.0, 2.0, 0.5])
+            # x fastest: [k, j, i] is value i + nx (j + ny k)
+            self.assertEqual(dist[1, 2, 0], vals[0 + nx * (2 + ny * 1)])
+            self.assertTrue(np.isinf(dist.reshape(-1)[7]))
+            with open(p, "wb") as f:
+                f.write(data[:-4])
+            with self.assertRaises(ValueError):
+                slampost.load_esdf(p)
+
 if __name__ == "__main__":
     unittest.main()

@@ -77,11 +77,14 @@ void validate(const RobotModel& r) {
   length(r.step, "step");
   if (!(r.camera_height > 0))
     throw ParameterError(
-        "a ground robot needs its camera height above the ground (robot.camera_height, e.g. "
-        "1.65 m for KITTI's cameras): the ground under the trajectory is found from it");
+        "a ground robot needs its camera height above the ground (--camera-height, "
+        "robot.camera_height; e.g. --camera-height 1.65 for KITTI's cameras): the ground under "
+        "the trajectory is found from it");
   if (!(r.height > r.step))
     throw ParameterError("a ground robot's height (" + std::to_string(r.height) +
-                         ") must be above its step height (" + std::to_string(r.step) + ")");
+                         ") must be above its step height (" + std::to_string(r.step) +
+                         "): give --robot-height " + std::to_string(2 * r.step) +
+                         " (robot.height) or a lower --step");
 }
 
 bool cube_touches_body(const Eigen::Vector3d& c, double size, const Eigen::Vector3d& p,

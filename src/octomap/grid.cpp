@@ -141,4 +141,109 @@ void write_grid(const OccupancyGrid& g, const std::filesystem::path& yaml_path,
   io::write_file_atomic(yaml_path, grid_yaml(g, pgm.filename().string()));
 }
 
+Costmap inflate_costmap(const OccupancyGrid& g, const CostmapParams& p) {
+  auto finite = [](double v) { return std::isfinite(v) && v >= 0; };
+  if (!finite(p.inscribed_radius) || !finite(p.inflation_radius))
+    throw ParameterError("costmap radii must be finite lengths >= 0");
+  if (p.inflation_radius < p.inscribed_radius)
+    throw ParameterError("costmap inflation_radius (" + std::to_string(p.inflation_radius) +
+                         ") is below the robot's radius (" + std::to_string(p.inscribed_radius) +
+                         "): give --inflation-radius " + std::to_string(2 * p.inscribed_radius));
+  if (!(p.cost_scaling_factor > 0) || !std::isfinite(p.cost_scaling_factor))
+    throw ParameterError("costmap cost_scaling_factor must be a finite number > 0");
+  Costmap c;
+  c.resolution = g.resolution;
+  c.origin_u = g.origin_u;
+  c.origin_v = g.origin_v;
+  c.width = g.width;
+  c.height = g.height;
+  c.params = p;
+  c.cost.assign(g.width * g.height, kCostFree);
+  if (g.width == 0 || !(g.resolution > 0)) return c;
+  // Squared distances in cells to the nearest occupied cell, within Nav2's cellDistance.
+  const auto reach = static_cast<long>(std::max(0.0, std::ceil(p.inflation_radius / g.resolution)));
+  const auto W = static_cast<long>(g.width), H = static_cast<long>(g.height);
+  const long none = std::numeric_limits<long>::max();
+  std::vector<long> d2(g.cells.size(), none);
+  for (long j = 0; j < H; ++j)
+    for (long i = 0; i < W; ++i) {
+      if (g.cells[static_cast<std::size_t>(j * W + i)] != kGridOccupied) continue;
+      for (long y = std::max(0L, j - reach); y <= std::min(H - 1, j + reach); ++y)
+        for (long x = std::max(0L, i - reach); x <= std::min(W - 1, i + reach); ++x) {
+          const long e = (x - i) * (x - i) + (y - j) * (y - j);
+          if (e > reach * reach) continue;
+          long& t = d2[static_cast<std::size_t>(y * W + x)];
+          t = std::min(t, e);
+        }
+    }
+  for (std::size_t k = 0; k < d2.size(); ++k) {
+    std::uint8_t& v = c.cost[k];
+    if (d2[k] == none) {
+      ++c.free;
+      continue;
+    }
+    const double d = std::sqrt(static_cast<double>(d2[k])) * g.resolution;
+    if (d2[k] == 0) {
+      v = kCostLethal, ++c.lethal;
+    } else if (d <= p.inscribed_radius) {
+      v = kCostInscribed, ++c.inscribed;
+    } else {
+      const double f = std::exp(-p.cost_scaling_factor * (d - p.inscribed_radius));
+      v = static_cast<std::uint8_t>((kCostInscribed - 1) * f);
+      if (v > 0)
+        ++c.inflated;
+      else
+        ++c.free;
+    }
+  }
+  return c;
+}
+
+int costmap_value(std::uint8_t cost) {
+  if (cost >= kCostLethal) return 100;
+  return std::min(99, static_cast<int>(std::lround(static_cast<double>(cost) * 100.0 / 254.0)));
+}
+
+int costmap_grey(int value) {
+  if (value >= 100) return 0;
+  return 255 - static_cast<int>(std::lround(2.55 * 0.99 * value));
+}
+
+std::string costmap_pgm(const Costmap& c) {
+  std::string out = "P5\n# slampost Nav2 costmap (map_server scale mode), resolution " +
+                    std::to_string(c.resolution) + "\n" + std::to_string(c.width) + " " +
+                    std::to_string(c.height) + "\n255\n";
+  const std::size_t header = out.size();
+  out.resize(header + c.width * c.height);
+  for (std::size_t row = 0; row < c.height; ++row) {
+    const std::size_t j = c.height - 1 - row;  // the first row is the top (largest v)
+    for (std::size_t i = 0; i < c.width; ++i)
+      out[header + row * c.width + i] =
+          static_cast<char>(static_cast<unsigned char>(costmap_grey(costmap_value(c.at(i, j)))));
+  }
+  return out;
+}
+
+std::string costmap_yaml(const Costmap& c, const std::string& image) {
+  char b[768];
+  std::snprintf(b, sizeof b,
+                "# Nav2 inflation layer: inflation_radius %.9g, cost_scaling_factor %.9g, "
+                "inscribed radius %.9g\n"
+                "image: %s\nmode: scale\nresolution: %.9g\norigin: [%.9g, %.9g, 0.0]\n"
+                "negate: 0\noccupied_thresh: 0.99\nfree_thresh: 0.0\n",
+                c.params.inflation_radius, c.params.cost_scaling_factor, c.params.inscribed_radius,
+                image.c_str(), c.resolution, c.origin_u, c.origin_v);
+  return b;
+}
+
+void write_costmap(const Costmap& c, const std::filesystem::path& yaml_path,
+                   const std::vector<std::filesystem::path>& inputs) {
+  std::filesystem::path pgm = yaml_path;
+  pgm.replace_extension(".pgm");
+  io::ensure_not_input(yaml_path, inputs);
+  io::ensure_not_input(pgm, inputs);
+  io::write_file_atomic(pgm, costmap_pgm(c));
+  io::write_file_atomic(yaml_path, costmap_yaml(c, pgm.filename().string()));
+}
+
 }  // namespace slampost::octo

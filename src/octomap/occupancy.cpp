@@ -237,6 +237,25 @@ std::size_t OccupancyMap::keep_occupied(const std::vector<Eigen::Vector3d>& poin
   return set;
 }
 
+OccupancyMap::KnownFree OccupancyMap::mark_known_free(const CellKeys& cells) {
+  auto& t = impl_->tree;
+  const float miss = t.getProbMissLog();
+  KnownFree k;
+  for (const auto& c : cells) {
+    const octomap::OcTreeKey key(c[0], c[1], c[2]);
+    const octomap::OcTreeNode* n = t.search(key);
+    if (n && t.isNodeOccupied(n)) {
+      ++k.occupied;
+    } else if (n) {
+      ++k.already_free;
+    } else {
+      t.setNodeValue(key, miss, false);
+      ++k.set_free;
+    }
+  }
+  return k;
+}
+
 CellState OccupancyMap::state(const Eigen::Vector3d& p) const {
   const octomap::OcTreeNode* n = impl_->tree.search(pt(p));
   if (!n) return CellState::Unknown;
@@ -507,7 +526,9 @@ void check_step(const RobotModel& robot, double resolution) {
     throw ParameterError("a ground robot's step (" + std::to_string(robot.step) +
                          ") is below the map's resolution (" + std::to_string(resolution) +
                          "): the cell holding a floor point reaches up to one cell above the "
-                         "floor, so the floor would be an obstacle");
+                         "floor, so the floor would be an obstacle: give --step " +
+                         std::to_string(resolution) + " (robot.step) or --resolution " +
+                         std::to_string(robot.step));
 }
 
 PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& trajectory,

@@ -219,13 +219,16 @@ void parse_evaluate(const Ctx& c, const YAML::Node& e, EvaluateStage& ev) {
 void parse_octomap(const Ctx& c, const YAML::Node& o, OctomapStage& om) {
   keys(c, o, "octomap",
        {"enabled", "resolution", "rays", "max_range", "robot_radius", "prob_hit", "prob_miss",
-        "points_occupied", "discretize"});
+        "points_occupied", "discretize", "flown_free", "esdf"});
   if (o["prob_hit"])
     om.prob_hit = number(c, o["prob_hit"], "octomap.prob_hit", 0.5000001, 0.9999999);
   if (o["prob_miss"])
     om.prob_miss = number(c, o["prob_miss"], "octomap.prob_miss", 0.0000001, 0.4999999);
   if (o["enabled"]) om.enabled = boolean(c, o["enabled"], "octomap.enabled");
-  if (o["resolution"]) om.resolution = length(c, o["resolution"], "octomap.resolution");
+  if (o["resolution"])
+    om.resolution = length(c, o["resolution"], "octomap.resolution"), om.resolution_given = true;
+  if (o["flown_free"]) om.flown_free = boolean(c, o["flown_free"], "octomap.flown_free");
+  if (o["esdf"]) om.esdf = boolean(c, o["esdf"], "octomap.esdf");
   if (o["rays"]) om.rays = boolean(c, o["rays"], "octomap.rays");
   if (o["points_occupied"])
     om.points_occupied = boolean(c, o["points_occupied"], "octomap.points_occupied");
@@ -237,22 +240,29 @@ void parse_octomap(const Ctx& c, const YAML::Node& o, OctomapStage& om) {
 
 void parse_robot(const Ctx& c, const YAML::Node& r, RobotStage& rb) {
   keys(c, r, "robot",
-       {"type", "radius", "height", "camera_height", "step", "up", "grid", "inflate"});
-  if (r["type"])
+       {"type", "radius", "height", "camera_height", "step", "up", "grid", "inflate", "costmap",
+        "inflation_radius", "cost_scaling_factor"});
+  if (r["type"]) {
     rb.type = robot_type_from_string(choice(c, r["type"], "robot.type", {"aerial", "ground"}));
-  if (r["radius"]) rb.radius = length(c, r["radius"], "robot.radius");
+    rb.type_given = true;
+  }
+  if (r["radius"]) rb.radius = length(c, r["radius"], "robot.radius"), rb.radius_given = true;
   if (r["height"]) rb.height = length(c, r["height"], "robot.height");
   if (r["camera_height"]) rb.camera_height = length(c, r["camera_height"], "robot.camera_height");
-  if (r["step"]) rb.step = length(c, r["step"], "robot.step");
-  if (r["up"])
+  if (r["step"]) rb.step = length(c, r["step"], "robot.step"), rb.step_given = true;
+  if (r["up"]) {
     rb.up = up_axis_from_string(
         choice(c, r["up"], "robot.up", {"+x", "-x", "+y", "-y", "+z", "-z", "x", "y", "z"}));
+    rb.up_given = true;
+  }
   if (r["grid"]) rb.grid = boolean(c, r["grid"], "robot.grid");
   if (r["inflate"]) rb.inflate = boolean(c, r["inflate"], "robot.inflate");
-  if (rb.type == RobotType::Ground && !(rb.camera_height.value > 0))
-    c.fail(r,
-           "robot: a ground robot needs camera_height (the camera above the ground, e.g. 1.65 "
-           "for KITTI)");
+  if (r["costmap"]) rb.costmap = boolean(c, r["costmap"], "robot.costmap");
+  if (r["inflation_radius"])
+    rb.inflation_radius = length(c, r["inflation_radius"], "robot.inflation_radius");
+  if (r["cost_scaling_factor"])
+    rb.cost_scaling_factor =
+        number(c, r["cost_scaling_factor"], "robot.cost_scaling_factor", 1e-9, 1e9);
 }
 
 void parse_planner(const Ctx& c, const YAML::Node& p, PlannerStage& pl) {
@@ -286,7 +296,10 @@ Config parse_config(std::string_view yaml, std::string_view source) {
   if (root.IsNull()) return cfg;
   keys(c, root, "pipeline",
        {"align", "chain", "filters", "upsample", "evaluate", "octomap", "robot", "planner",
-        "outputs"});
+        "outputs", "units"});
+  if (root["units"])
+    cfg.units =
+        choice(c, root["units"], "units", {"auto", "m"}) == "m" ? Units::Metres : Units::Auto;
   if (const YAML::Node a = root["align"]) parse_align(c, a, cfg.align);
   if (const YAML::Node ch = root["chain"]) {
     for (const char* old : {"filters", "upsample"})
@@ -438,8 +451,10 @@ void validate(const Config& cfg) {
                                   {r.step, "step"}})
     if (!(len.value >= 0) || !std::isfinite(len.value))
       throw ParameterError(src + "robot." + name + " must be a length >= 0");
-  if (r.type == RobotType::Ground && !(r.camera_height.value > 0))
-    throw ParameterError(src + "robot: a ground robot needs camera_height > 0");
+  if (!(r.inflation_radius.value >= 0) || !std::isfinite(r.inflation_radius.value))
+    throw ParameterError(src + "robot.inflation_radius must be a length >= 0");
+  if (!(r.cost_scaling_factor >= 0) || !std::isfinite(r.cost_scaling_factor))
+    throw ParameterError(src + "robot.cost_scaling_factor must be a number >= 0 (0: default)");
   const PlannerStage& pl = cfg.planner;
   if (pl.max_iterations == 0) throw ParameterError(src + "planner.max_iterations must be > 0");
   if (!(pl.min_separation >= 0 && pl.min_separation < 1))

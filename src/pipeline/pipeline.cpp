@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "robot_setup.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/filters/labels.hpp"
 
@@ -58,6 +59,11 @@ MapFigures figures(const PointCloud& map, const Config& cfg, const Inputs& in, c
     op.prob_hit = cfg.octomap.prob_hit;
     op.prob_miss = cfg.octomap.prob_miss;
     auto m = std::make_unique<octo::OccupancyMap>(octo::build_occupancy_map(map, kf, op, observed));
+    if (cfg.octomap.flown_free && !path.empty()) {
+      const octo::CellKeys body = octo::flown_body_cells(path, robot, resolution);
+      f.flown_body = m->mark_known_free(body);
+      f.flown_body_cells = body.size();
+    }
     f.octomap = m->stats();
     f.planning = octo::planning_figures(*m, path, robot,
                                         reference_cells ? *reference_cells : octo::CellKeys{});
@@ -241,20 +247,6 @@ void align_phase(const Inputs& in, const Config& cfg, PointCloud& cur, Trajector
   tick("align", 1);
 }
 
-/// The robot's lengths resolved against `base` (the raw map's spacing).
-RobotModel resolve_robot(const RobotStage& rs, LengthBase& base) {
-  RobotModel m;
-  m.type = rs.type;
-  m.up = rs.up;
-  m.radius = base.resolve(rs.radius, "robot.radius");
-  if (rs.type == RobotType::Ground) {
-    m.height = base.resolve(rs.height, "robot.height");
-    m.camera_height = base.resolve(rs.camera_height, "robot.camera_height");
-    m.step = base.resolve(rs.step, "robot.step");
-  }
-  return m;
-}
-
 /// Whether a stage of the chain clears the robot's body.
 bool uses_robot(const Config& cfg) {
   for (const Stage& s : cfg.chain)
@@ -413,9 +405,19 @@ void evaluate_phase(const Inputs& in, const Config& cfg, const PointCloud& raw,
   }
   if (r.octomap && robot.type == RobotType::Ground && cfg.robot.grid && !path.empty()) {
     r.grid_params = ground_band(robot, path);
-    r.grid_params.inflation = cfg.robot.inflate ? robot.radius : 0.0;
     r.grid = octo::project_grid(*r.octomap, r.grid_params);
+    if (cfg.robot.costmap)
+      r.costmap = octo::inflate_costmap(*r.grid, {robot.radius, r.robot_setup.inflation_radius,
+                                                  r.robot_setup.cost_scaling_factor});
+    if (cfg.robot.inflate) {
+      r.grid_params.inflation = robot.radius;
+      r.grid = octo::project_grid(*r.octomap, r.grid_params);
+    }
   }
+  if (r.final.flown_body.occupied > 0)
+    r.warnings.push_back("flown path: " + std::to_string(r.final.flown_body.occupied) +
+                         " occupied cells of the final map lie inside the robot's body along its "
+                         "flown path (observed points where it was): left occupied");
   StageReport s;
   s.name = "evaluate+octomap";
   s.input_points = s.output_points = r.map.size();
@@ -437,6 +439,7 @@ void evaluate_phase(const Inputs& in, const Config& cfg, const PointCloud& raw,
                   r.octomap ? *r.octomap : empty, truth, r, par);
     tick("planner", 1);
   }
+  if (cfg.octomap.esdf && res > 0) esdf_phase(raw_octree.get(), r.octomap.get(), r);
 }
 
 }  // namespace
@@ -502,10 +505,8 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
   robot.path = &path;
   if (!raw.empty() && (cfg.octomap.enabled || uses_robot(cfg))) {
     LengthBase base(raw, par);
-    robot.resolution = base.resolve(cfg.octomap.resolution, "octomap.resolution");
-    robot.robot = resolve_robot(cfg.robot, base);
-    robot.padding = cfg.planner.padding * robot.resolution;
-    validate(robot.robot);
+    const bool metric = in.groundtruth.has_value() || cfg.units == Units::Metres;
+    r.robot_setup = setup_robot(cfg, raw, path, kf, metric, base, robot);
     octo::check_step(robot.robot, robot.resolution);
   }
 
@@ -525,167 +526,6 @@ Result run(const Inputs& in, const Config& cfg, const Parallel& par, const Progr
   r.raw_map = raw;
   r.seconds = since(t0);
   return r;
-}
-
-nlohmann::ordered_json summary_json(const Result& r, const Config& cfg) {
-  using json = nlohmann::ordered_json;
-  json j;
-  j["config"] = cfg.source;
-  j["up"] = std::string(to_string(cfg.robot.up));  // the world's up axis (the robot's)
-  if (r.alignment) {
-    const auto& a = *r.alignment;
-    j["alignment"] = {{"method", std::string(align::to_string(a.alignment.method))},
-                      {"scale", a.alignment.scale},
-                      {"pairs", a.ape.pairs},
-                      {"ape_rmse", a.ape.rmse},
-                      {"ape_mean", a.ape.mean},
-                      {"ape_max", a.ape.max}};
-    // The transform itself (estimate -> ground truth: scale * rotation * p + translation).
-    const auto& R = a.alignment.rotation;
-    j["alignment"]["rotation"] = {
-        {R(0, 0), R(0, 1), R(0, 2)}, {R(1, 0), R(1, 1), R(1, 2)}, {R(2, 0), R(2, 1), R(2, 2)}};
-    j["alignment"]["translation"] = {a.alignment.translation.x(), a.alignment.translation.y(),
-                                     a.alignment.translation.z()};
-    if (a.alignment.method == align::Method::PerAxis)
-      j["alignment"]["axis_scale"] = {a.alignment.axis_scale.x(), a.alignment.axis_scale.y(),
-                                      a.alignment.axis_scale.z()};
-  }
-  json stages = json::array();
-  for (const auto& s : r.stages) {
-    json p = json::object();
-    for (const auto& [k, v] : s.parameters) p[k] = v;
-    json js = {{"stage", s.name},
-               {"input_points", s.input_points},
-               {"output_points", s.output_points},
-               {"removed", s.removed},
-               {"seconds", s.seconds},
-               {"parameters", p}};
-    if (s.median_spacing > 0) js["median_spacing"] = s.median_spacing;
-    if (!s.statistics.empty()) {
-      json st = json::object();
-      for (const auto& [k, v] : s.statistics) st[k] = v;
-      js["statistics"] = st;
-    }
-    if (r.labelled_outliers) js["removed_labelled_outliers"] = s.removed_labelled_outliers;
-    stages.push_back(js);
-  }
-  j["stages"] = stages;
-  j["warnings"] = r.warnings;
-  auto fig = [&](const MapFigures& f) {
-    json m;
-    m["points"] = f.points;
-    if (f.eval) {
-      const auto& e = *f.eval;
-      m["deviation_pct"] = e.deviation_pct;
-      m["accuracy_mean"] = e.accuracy_mean;
-      m["completeness_mean"] = e.completeness_mean;
-      m["chamfer"] = e.chamfer;
-      m["per_tau"] = e.per_tau;
-      if (e.has_labels) m["labelled_outliers"] = e.labelled_outliers;
-    }
-    if (f.projective) m["study_deviation"] = *f.projective;
-    if (cfg.octomap.enabled) {
-      const auto& o = f.octomap;
-      m["octomap"] = {{"leaves", o.leaves},
-                      {"occupied_leaves", o.occupied_leaves},
-                      {"free_leaves", o.free_leaves},
-                      {"occupied_volume", o.occupied_volume},
-                      {"free_volume", o.free_volume},
-                      {"unknown_volume", o.unknown_volume},
-                      {"rays", o.rays},
-                      {"rays_cast", o.rays_cast},
-                      {"rays_from_lists", o.origin_from_list},
-                      {"scans", o.scans},
-                      {"cells_kept_occupied", o.cells_kept_occupied}};
-      const auto& p = f.planning;
-      json robot = {{"type", std::string(to_string(p.robot.type))},
-                    {"radius", p.robot.radius},
-                    {"up", std::string(to_string(p.robot.up))}};
-      if (p.robot.type == RobotType::Ground)
-        robot.update({{"height", p.robot.height},
-                      {"camera_height", p.robot.camera_height},
-                      {"step", p.robot.step}});
-      json pj = {{"positions", p.positions},         {"robot", robot},
-                 {"robot_radius", p.robot_radius},   {"blocked_positions", p.blocked_positions},
-                 {"blocked_share", p.blocked_share}, {"occupied_cells", p.occupied_cells}};
-      if (p.precision >= 0) {
-        pj["reference_cells"] = p.reference_cells;
-        pj["precision"] = p.precision;
-        pj["recall"] = p.recall;
-        pj["iou"] = p.iou;
-      }
-      if (f.plans) {
-        const auto& pr = *f.plans;
-        json pl = {{"pairs", pr.plans.size()},
-                   {"found", pr.found},
-                   {"unknown", std::string(planning::to_string(pr.unknown))},
-                   {"mean_length_ratio", pr.mean_length_ratio},
-                   {"seconds", pr.seconds}};
-        if (pr.colliding >= 0) pl["colliding_with_truth"] = pr.colliding;
-        if (pr.closest_to_truth >= 0) pl["closest_to_truth"] = pr.closest_to_truth;
-        pj["plans"] = pl;
-      }
-      m["planning"] = pj;
-    }
-    return m;
-  };
-  j["raw"] = fig(r.raw);
-  j["final"] = fig(r.final);
-  if (r.grid) {
-    const auto& g = *r.grid;
-    j["final"]["grid"] = {{"width", g.width},
-                          {"height", g.height},
-                          {"resolution", g.resolution},
-                          {"origin", {g.origin_u, g.origin_v}},
-                          {"band", {r.grid_params.band_min, r.grid_params.band_max}},
-                          {"up", std::string(to_string(g.up))},
-                          {"inflation", r.grid_params.inflation},
-                          {"occupied", g.occupied},
-                          {"free", g.free},
-                          {"unknown", g.unknown},
-                          {"inflated", g.inflated}};
-  }
-  if (r.labelled_outliers) {
-    std::size_t removed = 0;
-    for (const auto& s : r.stages) removed += s.removed_labelled_outliers;
-    j["labelled_outliers"] = {
-        {"input", r.labelled_outliers},
-        {"removed", removed},
-        {"recall", static_cast<double>(removed) / static_cast<double>(r.labelled_outliers)}};
-  }
-  j["seconds"] = r.seconds;
-  return j;
-}
-
-nlohmann::ordered_json paths_json(const Result& r) {
-  using json = nlohmann::ordered_json;
-  auto one = [](const planning::PlanReport& rep) {
-    json plans = json::array();
-    for (const planning::Plan& p : rep.plans) {
-      json w = json::array();
-      for (const auto& q : p.waypoints) w.push_back({q.x(), q.y(), q.z()});
-      json jp = {{"start", p.pair.start},
-                 {"goal", p.pair.goal},
-                 {"flown_length", p.pair.flown_length},
-                 {"status", p.status},
-                 {"found", p.found},
-                 {"length", p.length},
-                 {"iterations", p.iterations},
-                 {"seconds", p.seconds}};
-      if (p.collides_truth >= 0) {
-        jp["collides_with_truth"] = p.collides_truth == 1;
-        // +inf (no reference point in reach) is left out: JSON has no infinity.
-        if (std::isfinite(p.truth_clearance)) jp["truth_clearance"] = p.truth_clearance;
-      }
-      jp["waypoints"] = w;
-      plans.push_back(jp);
-    }
-    return json{{"unknown", std::string(planning::to_string(rep.unknown))}, {"plans", plans}};
-  };
-  json j = json::object();
-  if (r.raw.plans) j["raw"] = one(*r.raw.plans);
-  if (r.final.plans) j["final"] = one(*r.final.plans);
-  return j;
 }
 
 }  // namespace slampost::pipeline

@@ -128,6 +128,13 @@ ProcessReportData report_data_from_dir(const std::filesystem::path& dir, const P
     ep.parallel = parallel;
     if (!d.final.empty()) d.final_accuracy = metrics::evaluate(d.final, ref, ep).accuracy;
   }
+  if (std::filesystem::exists(dir / "esdf.bin")) {
+    double radius = 0;
+    if (s.contains("final") && s["final"].contains("planning") &&
+        s["final"]["planning"].contains("robot"))
+      radius = s["final"]["planning"]["robot"].value("radius", 0.0);
+    esdf_slice(octo::read_esdf(dir / "esdf.bin"), d.trajectory, d.up, radius, d);
+  }
   if (std::filesystem::exists(dir / "map.bt")) {
     const octo::OccupancyMap map = octo::OccupancyMap::read(dir / "map.bt");
     d.slice = report_slice(map, d.trajectory, d.up, &d.slice_height);
@@ -142,6 +149,18 @@ ProcessReportData report_data_from_dir(const std::filesystem::path& dir, const P
         return p;
       });
       d.grid = octo::project_grid(map, gp);
+      if (s["final"].contains("costmap")) {
+        const octo::CostmapParams cp = from_summary(summary_path, [&] {
+          const json& c = s["final"]["costmap"];
+          return octo::CostmapParams{c.at("inscribed_radius").get<double>(),
+                                     c.at("inflation_radius").get<double>(),
+                                     c.at("cost_scaling_factor").get<double>()};
+        });
+        octo::GridParams plain = gp;
+        plain.inflation = 0;
+        d.costmap =
+            octo::inflate_costmap(gp.inflation > 0 ? octo::project_grid(map, plain) : *d.grid, cp);
+      }
     }
   }
   return d;

@@ -93,6 +93,8 @@ constexpr const char* kMain = R"js(
 'use strict';
 var D = JSON.parse(document.getElementById('data').textContent);
 var S = D.summary;
+// Metres once aligned to a metric ground truth (or --units m), else the map's own units.
+var units = S.units ? S.units : (S.alignment ? 'm' : 'map units');
 function get(o, path) { return path.split('.').reduce(function (a, k) { return a && a[k] !== undefined ? a[k] : undefined; }, o); }
 
 // Header, warnings, notes.
@@ -100,10 +102,14 @@ var meta = [];
 if (S.input) meta.push('map ' + S.input.map + ' (' + S.input.points + ' points)');
 if (S.alignment) meta.push('aligned ' + S.alignment.method + ', ' + S.alignment.pairs + ' pairs, APE RMSE ' + num(S.alignment.ape_rmse) + ', scale ' + num(S.alignment.scale));
 meta.push('config ' + S.config);
+meta.push('lengths in ' + units);
+var rob = get(S, 'final.planning.robot');
+if (rob) meta.push('robot ' + rob.type + ', radius ' + num(rob.radius) + (rob.type === 'ground' ? ', height ' + num(rob.height) + ', camera ' + num(rob.camera_height) + ' above the ground, step ' + num(rob.step) : '') + ' ' + units + ', up ' + S.up);
 if (S.seconds_total !== undefined) meta.push(num(S.seconds_total, 3) + ' s');
 document.getElementById('meta').textContent = meta.join(' · ');
 (S.warnings || []).forEach(function (w) { document.getElementById('warnings').appendChild(el('div', 'warning: ' + w, 'warn')); });
 (D.notes || []).forEach(function (w) { document.getElementById('warnings').appendChild(el('div', w, 'note')); });
+(get(S, 'robot_setup.notes') || []).forEach(function (w) { document.getElementById('warnings').appendChild(el('div', 'robot: ' + w, 'note')); });
 
 // Renders.
 D.renders.forEach(function (r) {
@@ -173,10 +179,26 @@ if (pr && pf) {
 if (D.grid) {
   var gs = document.getElementById('grid-section');
   gs.appendChild(el('h2', '2D occupancy grid (map.pgm)'));
-  gs.appendChild(el('p', D.grid.width + ' x ' + D.grid.height + ' cells of ' + num(D.grid.resolution) + ': occupied black, free white, unknown grey (the top of the image is the largest v).', 'note'));
+  gs.appendChild(el('p', D.grid.width + ' x ' + D.grid.height + ' cells of ' + num(D.grid.resolution) + ' ' + units + ': occupied black, free white, unknown grey (the top of the image is the largest v).', 'note'));
   var gi = el('img'); gi.id = 'grid-img'; gi.src = D.grid.src; gi.alt = '2D grid';
   gi.width = Math.min(1200, D.grid.width * Math.max(1, Math.floor(900 / Math.max(D.grid.width, D.grid.height))));
   gs.appendChild(gi);
+}
+if (D.costmap) {
+  var cs = document.getElementById('grid-section');
+  cs.appendChild(el('h2', 'Nav2 costmap (costmap.pgm, map_server scale mode)'));
+  cs.appendChild(el('p', 'Nav2\'s inflation layer over the 2D grid: lethal black, inscribed (within the robot\'s radius ' + num(D.costmap.inscribed_radius) + ') red, inflated costs orange fading to white at the inflation radius ' + num(D.costmap.inflation_radius) + ' (cost_scaling_factor ' + num(D.costmap.cost_scaling_factor) + '); unknown cells count as free (track_unknown_space false). ' + D.costmap.width + ' x ' + D.costmap.height + ' cells of ' + num(D.costmap.resolution) + ' ' + units + '.', 'note'));
+  var ci = el('img'); ci.id = 'costmap-img'; ci.src = D.costmap.src; ci.alt = 'Nav2 costmap';
+  ci.width = Math.min(1200, D.costmap.width * Math.max(1, Math.floor(900 / Math.max(D.costmap.width, D.costmap.height))));
+  cs.appendChild(ci);
+}
+if (D.esdf) {
+  var es = document.getElementById('grid-section');
+  es.appendChild(el('h2', '3D distance field (esdf.bin): the layer of cells holding the path\'s median height (centred at ' + num(D.esdf.at) + ' ' + units + ')'));
+  es.appendChild(el('p', 'The distance from each cell of the final octree to the nearest occupied cell (exact Euclidean transform), one cell (' + num(D.esdf.resolution) + ' ' + units + ') thick, seen from above: occupied black, dark red near obstacles to pale yellow at ' + num(D.esdf.shown_max) + ' ' + units + ' and beyond, grey where nothing is occupied.' + (get(S, 'final.planning.plans.min_esdf_distance') !== undefined ? ' The processed map\'s plans come within ' + num(get(S, 'final.planning.plans.min_esdf_distance')) + ' ' + units + ' of an occupied cell.' : ''), 'note'));
+  var ei = el('img'); ei.id = 'esdf-img'; ei.src = D.esdf.src; ei.alt = 'ESDF slice';
+  ei.width = Math.min(1200, D.esdf.width * Math.max(1, Math.floor(900 / Math.max(D.esdf.width, D.esdf.height))));
+  es.appendChild(ei);
 }
 if (D.slice) {
   var ss = document.getElementById('grid-section');

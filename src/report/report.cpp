@@ -144,6 +144,56 @@ render::Image grid_image(const octo::OccupancyGrid& g) {
   return im;
 }
 
+/// The costmap as an image: lethal black, inscribed red, inflated costs from white to orange by
+/// cost, free white; row 0 at the top, as costmap.pgm.
+render::Image costmap_image(const octo::Costmap& c) {
+  render::Image im;
+  im.width = static_cast<int>(c.width);
+  im.height = static_cast<int>(c.height);
+  im.rgb.resize(c.width * c.height * 3);
+  for (std::size_t row = 0; row < c.height; ++row)
+    for (std::size_t i = 0; i < c.width; ++i) {
+      const int v = c.at(i, c.height - 1 - row);
+      std::uint8_t* px = &im.rgb[(row * c.width + i) * 3];
+      if (v == octo::kCostLethal) {
+        px[0] = px[1] = px[2] = 0;
+      } else if (v == octo::kCostInscribed) {
+        px[0] = 200, px[1] = 30, px[2] = 30;
+      } else {
+        px[0] = 255;
+        px[1] = static_cast<std::uint8_t>(255 - v * 0.55);
+        px[2] = static_cast<std::uint8_t>(255 - v);
+      }
+    }
+  return im;
+}
+
+/// The ESDF slice: occupied black, then dark red near the obstacles to pale yellow at
+/// esdf_shown_max and beyond, grey where no cell is occupied; row 0 at the top.
+render::Image esdf_image(const ProcessReportData& d) {
+  const octo::OccupancyGrid& g = *d.esdf_layout;
+  render::Image im;
+  im.width = static_cast<int>(g.width);
+  im.height = static_cast<int>(g.height);
+  im.rgb.resize(g.width * g.height * 3);
+  for (std::size_t row = 0; row < g.height; ++row)
+    for (std::size_t i = 0; i < g.width; ++i) {
+      const float v = d.esdf_values[(g.height - 1 - row) * g.width + i];
+      std::uint8_t* px = &im.rgb[(row * g.width + i) * 3];
+      if (!std::isfinite(v)) {
+        px[0] = px[1] = px[2] = 128;
+      } else if (v == 0.0f) {
+        px[0] = px[1] = px[2] = 0;
+      } else {
+        const double t = std::min(1.0, v / d.esdf_shown_max);
+        px[0] = static_cast<std::uint8_t>(110 + 145 * std::sqrt(t));
+        px[1] = static_cast<std::uint8_t>(20 + 230 * t);
+        px[2] = static_cast<std::uint8_t>(30 + 170 * t * t);
+      }
+    }
+  return im;
+}
+
 json renders(const ProcessReportData& d, const ReportParams& p, Blobs& blobs) {
   json out = json::array();
   const Trajectory* path = d.trajectory.empty() ? nullptr : &d.trajectory;
@@ -157,7 +207,10 @@ json renders(const ProcessReportData& d, const ReportParams& p, Blobs& blobs) {
     rp.trajectory = path;
     rp.bar_label = label;
     // Metres once aligned to a ground truth; a map without one has its own units.
-    rp.units = d.summary.contains("alignment") ? "m" : "units";
+    rp.units = d.summary.contains("units") && d.summary["units"].is_string()
+                   ? (d.summary["units"] == "m" ? "m" : "map units")
+               : d.summary.contains("alignment") ? "m"
+                                                 : "units";
     rp.up = d.up;
     rp.parallel = p.parallel;
     out.push_back({{"title", title}, {"src", png_uri(render::render(rp).image, blobs)}});
@@ -232,6 +285,37 @@ octo::OccupancyGrid report_slice(const octo::OccupancyMap& map, const Trajectory
   return octo::project_grid(map, gp);
 }
 
+void esdf_slice(const octo::Esdf& e, const Trajectory& path, UpAxis up, double radius,
+                ProcessReportData& d) {
+  if (e.distance.empty() || path.empty()) return;
+  std::vector<double> h;
+  for (const auto& p : path.positions) h.push_back(p[up_index(up)]);
+  std::nth_element(h.begin(), h.begin() + static_cast<std::ptrdiff_t>(h.size() / 2), h.end());
+  const int a = up_index(up);
+  const std::size_t n[3] = {e.nx, e.ny, e.nz};
+  const double layer = std::floor((h[h.size() / 2] - e.origin[a]) / e.resolution);
+  if (layer < 0 || layer >= static_cast<double>(n[a])) return;
+  const auto k = static_cast<std::size_t>(layer);
+  const auto [u, v] = plane_axes(up);
+  octo::OccupancyGrid g;
+  g.resolution = e.resolution;
+  g.width = n[u];
+  g.height = n[v];
+  g.origin_u = e.origin[u];
+  g.origin_v = e.origin[v];
+  g.up = up;
+  d.esdf_values.assign(g.width * g.height, 0.0f);
+  for (std::size_t j = 0; j < g.height; ++j)
+    for (std::size_t i = 0; i < g.width; ++i) {
+      std::size_t idx[3];
+      idx[a] = k, idx[u] = i, idx[v] = j;
+      d.esdf_values[j * g.width + i] = e.at(idx[0], idx[1], idx[2]);
+    }
+  d.esdf_layout = g;
+  d.esdf_height = (layer + 0.5) * e.resolution + e.origin[a];
+  d.esdf_shown_max = std::max(10 * e.resolution, 2 * radius);
+}
+
 ProcessReportData report_data(const pipeline::Inputs& in, const pipeline::Result& r,
                               const nlohmann::ordered_json& summary) {
   ProcessReportData d;
@@ -243,6 +327,8 @@ ProcessReportData report_data(const pipeline::Inputs& in, const pipeline::Result
   if (r.final.eval && r.final.eval->accuracy.size() == r.map.size())
     d.final_accuracy = r.final.eval->accuracy;
   d.grid = r.grid;
+  d.costmap = r.costmap;
+  if (r.esdf) esdf_slice(*r.esdf, d.trajectory, d.up, r.final.planning.robot.radius, d);
   // The world's up axis as the configuration gave it (also without an octree).
   if (summary.contains("up") && summary["up"].is_string())
     d.up = up_axis_from_string(summary["up"].get<std::string>());
@@ -279,6 +365,21 @@ std::string process_report_html(const ProcessReportData& d, const ReportParams& 
                     {"width", d.grid->width},
                     {"height", d.grid->height},
                     {"resolution", d.grid->resolution}};
+  if (d.esdf_layout && d.esdf_layout->width > 0)
+    data["esdf"] = {{"src", png_uri(esdf_image(d), blobs)},
+                    {"width", d.esdf_layout->width},
+                    {"height", d.esdf_layout->height},
+                    {"resolution", d.esdf_layout->resolution},
+                    {"at", d.esdf_height},
+                    {"shown_max", d.esdf_shown_max}};
+  if (d.costmap && d.costmap->width > 0)
+    data["costmap"] = {{"src", png_uri(costmap_image(*d.costmap), blobs)},
+                       {"width", d.costmap->width},
+                       {"height", d.costmap->height},
+                       {"resolution", d.costmap->resolution},
+                       {"inscribed_radius", d.costmap->params.inscribed_radius},
+                       {"inflation_radius", d.costmap->params.inflation_radius},
+                       {"cost_scaling_factor", d.costmap->params.cost_scaling_factor}};
   if (d.slice && d.slice->width > 0)
     data["slice"] = {{"src", png_uri(grid_image(*d.slice), blobs)},
                      {"width", d.slice->width},

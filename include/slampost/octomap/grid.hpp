@@ -65,4 +65,49 @@ std::string grid_yaml(const OccupancyGrid& grid, const std::string& image);
 void write_grid(const OccupancyGrid& grid, const std::filesystem::path& yaml_path,
                 const std::vector<std::filesystem::path>& inputs = {});
 
+/// Nav2's costmap_2d cost values.
+constexpr std::uint8_t kCostFree = 0, kCostInscribed = 253, kCostLethal = 254;
+
+/// Nav2's inflation layer (nav2_costmap_2d::InflationLayer) for a round robot.
+struct CostmapParams {
+  double inscribed_radius = 0.0;     ///< the robot's radius (its footprint's inscribed radius)
+  double inflation_radius = 0.0;     ///< >= inscribed_radius; costs reach this far
+  double cost_scaling_factor = 0.0;  ///< > 0, per map unit
+};
+
+/// The inflated costmap of a grid, as Nav2's inflation layer computes it with
+/// track_unknown_space false (unknown cells count as free space; the trinary map.pgm keeps
+/// them). For a cell at distance d (map units, between cell centres, exact Euclidean) from the
+/// nearest occupied cell: 254 (lethal) at d = 0; 253 (inscribed) for d <= inscribed_radius;
+/// else floor(252 exp(-cost_scaling_factor (d - inscribed_radius))) when d is within
+/// ceil(inflation_radius / resolution) cells (Nav2's cellDistance); else 0.
+struct Costmap {
+  double resolution = 0.0, origin_u = 0.0, origin_v = 0.0;
+  std::size_t width = 0, height = 0;
+  std::vector<std::uint8_t> cost;  ///< row-major, row 0 at the smallest v (as OccupancyGrid)
+  CostmapParams params;
+  std::size_t lethal = 0, inscribed = 0, inflated = 0, free = 0;  ///< inflated: 1..252
+  std::uint8_t at(std::size_t i, std::size_t j) const { return cost[j * width + i]; }
+};
+
+/// Throws ParameterError for a negative or non-finite radius, inflation_radius below the
+/// inscribed radius or a cost_scaling_factor that is not > 0.
+Costmap inflate_costmap(const OccupancyGrid& grid, const CostmapParams& params);
+
+/// The costmap as map_server (Nav2) reads it in `scale` mode: the occupancy value
+/// v = round(cost x 100 / 254), at most 99 below lethal (100 is lethal to Nav2's static layer),
+/// written as the grey level 255 - round(2.55 x 0.99 v) (0 for lethal); the YAML has mode scale,
+/// negate 0, occupied_thresh 0.99 and free_thresh 0.0, so that map_server's rule
+/// rint((occ - free_thresh) / (occupied_thresh - free_thresh) x 100) with occ = (255 - grey) /
+/// 255 gives v back, and the static layer's cost = v x 254 / 100 the cost to within 1.27.
+std::string costmap_pgm(const Costmap& costmap);
+std::string costmap_yaml(const Costmap& costmap, const std::string& image);
+/// The occupancy value (0..100) written for a cost, and the grey level written for it.
+int costmap_value(std::uint8_t cost);
+int costmap_grey(int value);
+/// Writes `yaml_path` and the PGM beside it (same stem, .pgm), atomically; refuses to overwrite
+/// any of `inputs`.
+void write_costmap(const Costmap& costmap, const std::filesystem::path& yaml_path,
+                   const std::vector<std::filesystem::path>& inputs = {});
+
 }  // namespace slampost::octo

@@ -104,6 +104,16 @@ class OccupancyMap {
   std::size_t keep_occupied(const std::vector<Eigen::Vector3d>& points,
                             const std::vector<Eigen::Vector3d>* within = nullptr);
 
+  /// What mark_known_free did: cells it set free (they were unknown), cells already free, and
+  /// occupied cells among them (each holds an observed point inside the robot's flown body:
+  /// left occupied and reported).
+  struct KnownFree {
+    std::size_t set_free = 0, already_free = 0, occupied = 0;
+  };
+  /// Sets every unknown cell of `cells` (finest-level keys) to one miss's log-odds
+  /// (logodds(prob_miss)): known free. Free and occupied cells keep their values.
+  KnownFree mark_known_free(const CellKeys& cells);
+
   CellState state(const Eigen::Vector3d& p) const;
   /// True when an occupied leaf comes within `radius` of p (leaf cubes, not centres).
   bool occupied_within(const Eigen::Vector3d& p, double radius) const;
@@ -191,6 +201,15 @@ PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& traj
 /// no reference comparison.
 PlanningFigures planning_figures(const OccupancyMap& map, const Trajectory& trajectory,
                                  const RobotModel& robot, const CellKeys& reference_cells);
+/// The finest cells (keys at `resolution`, sorted, distinct) of the robot's body along its flown
+/// path: at every position and along every segment joined as the trajectory clearance joins them
+/// (record_gap), sampled every max(resolution / 2, radius / 4) (for_each_path_sample). A cell is
+/// in the body when its centre is: aerial, within the radius of a sample (plus the sample's own
+/// cell); ground, within the radius of it in the ground plane, with the cell's height range
+/// overlapping the body's (ground + step, ground + height] (cube_touches_body's band). Cells
+/// outside the octree's 2^16 keys per axis are left out.
+CellKeys flown_body_cells(const Trajectory& path, const RobotModel& robot, double resolution);
+
 /// An aerial robot of `radius` (the ball about each position).
 RobotModel aerial_robot(double radius);
 /// Throws ParameterError when a ground robot's step is below `resolution`.

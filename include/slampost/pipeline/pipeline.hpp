@@ -15,10 +15,12 @@
 #include "slampost/align/align.hpp"
 #include "slampost/core/parallel.hpp"
 #include "slampost/core/point_cloud.hpp"
+#include "slampost/core/robot_estimate.hpp"
 #include "slampost/core/trajectory.hpp"
 #include "slampost/filters/outlier.hpp"
 #include "slampost/metrics/metrics.hpp"
 #include "slampost/metrics/projective.hpp"
+#include "slampost/octomap/esdf.hpp"
 #include "slampost/octomap/grid.hpp"
 #include "slampost/octomap/occupancy.hpp"
 #include "slampost/pipeline/stage.hpp"
@@ -59,6 +61,16 @@ struct OctomapStage {
   double prob_hit = 0.7, prob_miss = 0.4;  ///< liboctomap's sensor model (defaults as liboctomap)
   /// One ray per distinct cell of each keyframe's points (OccupancyParams::discretize).
   bool discretize = true;
+  /// The robot's body along the flown path (the ground truth, else the keyframes) is known free
+  /// space (octo::flown_body_cells, OccupancyMap::mark_known_free): its unknown cells are set
+  /// free in both octrees, before the figures, the grid and the planner see them. Occupied cells
+  /// inside it (observed points where the robot was) stay and are counted
+  /// (MapFigures::flown_body).
+  bool flown_free = true;
+  /// The final octree's 3D distance field (octo::compute_esdf; esdf.bin) and each plan's
+  /// smallest distance in its map's field (MapFigures::plan_esdf_distance).
+  bool esdf = true;
+  bool resolution_given = false;  ///< set by the YAML / --resolution (metric defaults, below)
 };
 
 /// The robot that plans in the map (RobotModel before its lengths are resolved). Every
@@ -75,7 +87,20 @@ struct RobotStage {
   /// above the median ground under the path, occupied cells grown by the radius when inflate.
   bool grid = true;
   bool inflate = false;
+  /// Ground robots: also Nav2's inflated costmap (costmap.pgm + costmap.yaml, map_server scale
+  /// mode; octo::inflate_costmap) over the grid. Lengths as above; 0 = the default:
+  /// inflation_radius 2 x radius, cost_scaling_factor 3 / radius (Nav2's 10 for a 0.3 m robot).
+  bool costmap = true;
+  search::Length inflation_radius{0.0, false};
+  double cost_scaling_factor = 0.0;
+  /// Which of the above were given (YAML keys or flags): the metric defaults
+  /// (PLANNING.md, "Defaults from the map") fill in only what was not.
+  bool type_given = false, radius_given = false, step_given = false, up_given = false;
 };
+
+/// The map's units: Auto (metres when aligned to a ground truth, else map units) or Metres (the
+/// map is metric without a ground truth: `units: m`, `--units m`).
+enum class Units { Auto, Metres };
 
 /// The planner's check (planning/planner.hpp): `pairs` start/goal pairs on the flown path (the
 /// ground truth when given, else the keyframes), planned by OMPL's RRTConnect in the raw and in
@@ -108,6 +133,7 @@ struct Config {
   OctomapStage octomap;
   RobotStage robot;
   PlannerStage planner;
+  Units units = Units::Auto;
   bool write_stages = false;  ///< keep every stage's cloud in the result
   std::string source = "defaults";
 };
@@ -176,6 +202,31 @@ struct MapFigures {
   octo::OccupancyStats octomap;
   octo::PlanningFigures planning;
   std::optional<planning::PlanReport> plans;  ///< the planner's check (PlannerStage)
+  /// The flown body's cells (OctomapStage::flown_free): set free, already free, occupied.
+  octo::OccupancyMap::KnownFree flown_body;
+  std::size_t flown_body_cells = 0;
+  /// Per plan of `plans` (in order): the smallest distance of the plan, sampled every half
+  /// cell, in this map's ESDF (the distance of the cell holding the sample); -1 for a plan not
+  /// found. Empty without the ESDF.
+  std::vector<double> plan_esdf_distance;
+};
+
+/// How the robot was set up (PLANNING.md, "Defaults from the map"): what was measured and which
+/// defaults applied, in map units.
+struct RobotSetup {
+  bool metric = false;                ///< lengths in metres (aligned to a ground truth, or units m)
+  bool metric_defaults = false;       ///< metric and the robot's kind named: lengths in metres
+  std::string scene;                  ///< metric defaults: "road" (a vehicle) or "indoor"
+  double speed = -1.0;                ///< the path's median speed (units / s); -1 without stamps
+  std::string up_source = "default";  ///< "given", "default" or "measured"
+  UpEstimate up;                      ///< when measured
+  std::string camera_height_source;   ///< ground: "given" or "measured"
+  CameraHeightEstimate ground;        ///< when measured
+  /// Where each length came from ("given", "Nx", "metric default: <rule>").
+  std::vector<std::pair<std::string, std::string>> sources;
+  std::vector<std::string> notes;  ///< in words, for the summary and the CLI
+  /// Ground robots: the costmap's inflation (RobotStage::inflation_radius, resolved).
+  double inflation_radius = 0.0, cost_scaling_factor = 0.0;
 };
 
 struct Result {
@@ -190,7 +241,12 @@ struct Result {
   std::unique_ptr<octo::OccupancyMap> octomap;  ///< of the final map (Config::octomap.enabled)
   /// The final map's 2D grid, for a ground robot with RobotStage::grid and an octree.
   std::optional<octo::OccupancyGrid> grid;
-  octo::GridParams grid_params;       ///< the band and inflation it was made with
+  octo::GridParams grid_params;  ///< the band and inflation it was made with
+  /// Nav2's inflated costmap of the grid (RobotStage::costmap).
+  std::optional<octo::Costmap> costmap;
+  /// The final octree's distance field (OctomapStage::esdf).
+  std::optional<octo::Esdf> esdf;
+  RobotSetup robot_setup;
   std::size_t labelled_outliers = 0;  ///< in the input, when it carries is_outlier
   /// What a person should look at (warnings(), below), in words; also in the summary.
   std::vector<std::string> warnings;

@@ -20,6 +20,7 @@
 #include "slampost/core/parallel.hpp"
 #include "slampost/core/point_cloud.hpp"
 #include "slampost/core/trajectory.hpp"
+#include "slampost/octomap/esdf.hpp"
 #include "slampost/octomap/grid.hpp"
 #include "slampost/pipeline/pipeline.hpp"
 #include "slampost/pipeline/sweep.hpp"
@@ -43,6 +44,11 @@ struct ProcessReportData {
   Trajectory trajectory;               ///< the flown path (ground truth, else keyframes)
   std::vector<double> final_accuracy;  ///< per final point, with a reference (else empty)
   std::optional<octo::OccupancyGrid> grid;
+  std::optional<octo::Costmap> costmap;  ///< Nav2's inflated costmap (ground robots)
+  /// The final ESDF's layer at the path's median height (esdf_slice).
+  std::optional<octo::OccupancyGrid> esdf_layout;  ///< its size, resolution and origin only
+  std::vector<float> esdf_values;                  ///< row-major, row 0 at the smallest v
+  double esdf_height = 0.0, esdf_shown_max = 0.0;
   /// The final octree's layer of cells at the path's median height (report_slice).
   std::optional<octo::OccupancyGrid> slice;
   double slice_height = 0.0;
@@ -55,6 +61,12 @@ struct ProcessReportData {
 /// octree has no cell there.
 octo::OccupancyGrid report_slice(const octo::OccupancyMap& map, const Trajectory& path, UpAxis up,
                                  double* height = nullptr);
+
+/// The layer of `esdf` at the median height of `path` along `up`, in the ground plane's axes
+/// (plane_axes), into d's esdf_layout / esdf_values / esdf_height; esdf_shown_max = the larger of
+/// 10 cells and 2 x `radius`.
+void esdf_slice(const octo::Esdf& esdf, const Trajectory& path, UpAxis up, double radius,
+                ProcessReportData& d);
 
 /// The data of a finished run (the raw map as `raw`, aligned; the path the planner used).
 ProcessReportData report_data(const pipeline::Inputs& inputs, const pipeline::Result& result,
