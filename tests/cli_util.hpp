@@ -24,7 +24,13 @@ inline CliResult cli(const std::string& args) {
   const std::string cmd = "timeout 30 " + std::string(SLAMPOST_CLI) + " " + args + " 2>&1";
   CliResult r;
   const double t0 = child_cpu_seconds();
-  r.code = run_command(cmd, &r.text);
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.text.append(buf.data(), n);
+  const int st = pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
   r.seconds = child_cpu_seconds() - t0;
   return r;
 }

@@ -21,7 +21,13 @@ struct CliRun {
 CliRun run(const std::string& args) {
   const std::string cmd = std::string(SLAMPOST_CLI) + " " + args + " 2>/dev/null";
   CliRun r;
-  r.code = slampost::test::run_command(cmd, &r.out);
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  const int st = pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
   return r;
 }
 

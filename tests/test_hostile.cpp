@@ -391,8 +391,14 @@ TEST(Hostile, OutOfMemorySaysWhatAndHowMuch) {
                           " " + u +
                           " --search-radius 4x --method voxel-grid-dilation --voxel-size 0.01x "
                           "--iterations 5 --max-points 1000000000 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_TRUE(p);
   std::string text;
-  EXPECT_EQ(slampost::test::run_command(cmd, &text), 1) << text;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) text.append(buf.data(), n);
+  const int st = pclose(p);
+  EXPECT_EQ(WIFEXITED(st) ? WEXITSTATUS(st) : -1, 1) << text;
   EXPECT_TRUE(contains(text,
                        "out of memory while running the voxel-grid-dilation stage on 21000 "
                        "points: could not allocate ~"))

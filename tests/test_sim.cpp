@@ -41,10 +41,15 @@ std::string slurp(const std::filesystem::path& p) {
 
 int run_cli(const std::string& args, std::string* out = nullptr) {
   const std::string cmd = std::string(SLAMPOST_CLI) + " " + args + " 2>/dev/null";
+  FILE* f = popen(cmd.c_str(), "r");
+  if (!f) return -1;
+  std::array<char, 4096> buf;
+  std::size_t n;
   std::string s;
-  const int code = slampost::test::run_command(cmd, &s);
+  while ((n = fread(buf.data(), 1, buf.size(), f)) > 0) s.append(buf.data(), n);
+  const int st = pclose(f);
   if (out) *out = s;
-  return code;
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
 }  // namespace

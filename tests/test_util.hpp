@@ -66,24 +66,19 @@ inline std::filesystem::path data_dir() {
   GTEST_SKIP() << "shared data file " << data_path_##__LINE__                              \
                << " not found (set SLAMPOST_DATA or place shared/data beside the checkout)"
 
-/// Runs a shell command line; *out gets what it printed on stdout (add 2>&1 for stderr too).
-/// Returns the exit code (-1 when it did not exit normally).
-inline int run_command(const std::string& cmd, std::string* out) {
-  FILE* f = popen(cmd.c_str(), "r");
-  out->clear();
-  if (!f) return -1;
-  char buf[4096];
-  std::size_t n;
-  while ((n = fread(buf, 1, sizeof buf, f)) > 0) out->append(buf, n);
-  const int st = pclose(f);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
-
 #ifdef SLAMPOST_CLI
 /// Runs the slampost CLI with `args`; *out gets its stdout and stderr together. Returns the
 /// exit code (-1 when it did not exit normally).
 inline int run_cli_merged(const std::string& args, std::string* out) {
-  return run_command(std::string(SLAMPOST_CLI) + " " + args + " 2>&1", out);
+  const std::string cmd = std::string(SLAMPOST_CLI) + " " + args + " 2>&1";
+  FILE* f = popen(cmd.c_str(), "r");
+  if (!f) return -1;
+  char buf[4096];
+  std::size_t n;
+  out->clear();
+  while ((n = fread(buf, 1, sizeof buf, f)) > 0) out->append(buf, n);
+  const int st = pclose(f);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 #endif
 
