@@ -104,8 +104,10 @@ slampost_area(render SOURCES render/render.cpp render/overlay.cpp DEPENDS io
 find_package(ompl REQUIRED)
 slampost_area(planning SOURCES planning/planner.cpp planning/truth.cpp DEPENDS octomap
   PRIVATE_LIBS ${OMPL_LIBRARIES} PRIVATE_SYSTEM_INCLUDES ${OMPL_INCLUDE_DIRS})
+# One file per stage type (docs/DESIGN.md, "Adding a stage"): every file of pipeline/stages/.
+file(GLOB slampost_stage_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/stages/*.cpp)
 slampost_area(pipeline
-  SOURCES pipeline/stage.cpp pipeline/stage_run.cpp pipeline/config.cpp pipeline/pipeline.cpp
+  SOURCES pipeline/stage.cpp pipeline/stage_run.cpp ${slampost_stage_sources} pipeline/config.cpp pipeline/pipeline.cpp
           pipeline/sweep/primitives.cpp pipeline/sweep/config.cpp pipeline/sweep/plan.cpp
           pipeline/sweep/runner.cpp pipeline/sweep/log.cpp pipeline/sweep/report.cpp
           pipeline/distributed.cpp

@@ -26,12 +26,6 @@ std::string report_name(const Stage& s) {
   return "upsample:" + (s.type == "mls-smoothing" ? std::string("none") : s.type);
 }
 
-/// A trajectory-clearance stage that applies again after later upsamplers.
-bool repeats_after_upsampling(const Stage& s, const Trajectory& keyframes) {
-  return s.type == "trajectory-clearance" && s.flag("after_upsampling") &&
-         !(keyframes.empty() && s.flag("skip_without_keyframes"));
-}
-
 constexpr const char* kClearanceAgain = "trajectory-clearance-after-upsampling";
 
 MapFigures figures(const PointCloud& map, const Config& cfg, const Inputs& in, const Trajectory& kf,

@@ -1,230 +1,27 @@
-// The stage registry: every stage type, its parameters with types, defaults and ranges, and the
-// checks and accessors of a Stage. Running a stage is in stage_run.cpp.
+// The stage registry: the stage types of src/pipeline/stages/ (one file each, listed in
+// stages/list.hpp), and the checks and accessors of a Stage. Running a stage is in
+// stage_run.cpp.
 #include "slampost/pipeline/stage.hpp"
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <sstream>
 
 #include "slampost/core/error.hpp"
 #include "stage_detail.hpp"
+#include "stages/stage_defs.hpp"
 
 namespace slampost::pipeline {
 
 namespace {
 
-constexpr double kHuge = 1e12;
-
-ParamSpec integer(std::string name, double fallback, double lo, double hi, std::string help) {
-  ParamSpec p;
-  p.name = std::move(name);
-  p.type = ParamType::Integer;
-  p.fallback = fallback;
-  p.min = lo;
-  p.max = hi;
-  p.help = std::move(help);
-  return p;
-}
-ParamSpec number(std::string name, double fallback, double lo, double hi, std::string help) {
-  ParamSpec p = integer(std::move(name), fallback, lo, hi, std::move(help));
-  p.type = ParamType::Number;
-  return p;
-}
-/// A length; `positive`: > 0, else >= 0.
-ParamSpec length(std::string name, search::Length fallback, bool positive, std::string help) {
-  ParamSpec p;
-  p.name = std::move(name);
-  p.type = ParamType::Length;
-  p.fallback = fallback;
-  p.min = 0;
-  p.above_min = positive;
-  p.max = kHuge;
-  p.help = std::move(help);
-  return p;
-}
-ParamSpec flag(std::string name, bool fallback, std::string help) {
-  ParamSpec p;
-  p.name = std::move(name);
-  p.type = ParamType::Flag;
-  p.fallback = fallback;
-  p.help = std::move(help);
-  return p;
-}
-ParamSpec choice(std::string name, std::string fallback, std::vector<std::string> choices,
-                 std::string help) {
-  ParamSpec p;
-  p.name = std::move(name);
-  p.type = ParamType::Choice;
-  p.fallback = std::move(fallback);
-  p.choices = std::move(choices);
-  p.help = std::move(help);
-  return p;
-}
-ParamSpec text(std::string name, std::string fallback, std::string help) {
-  ParamSpec p = choice(std::move(name), std::move(fallback), {}, std::move(help));
-  p.type = ParamType::Text;
-  return p;
-}
-
-ParamSpec duplicates() {
-  return choice("duplicates", "keep", {"keep", "merge"},
-                "exact duplicate positions: keep (PCL) or merge (collapse to the first copy)");
-}
-
-/// The edge-trim and free-space parameters every upsampler has (stage_run.cpp: drop_edges,
-/// drop_free_space).
-std::vector<ParamSpec> free_space_params() {
-  return {length("smooth_radius", {0.0, true}, false,
-                 "first move every input point onto its own MLS surface over this radius "
-                 "(order 2; a point with too few neighbours stays): the upsampler, the edge trim, "
-                 "free space and keep_input then use the smoothed points; 0: off"),
-          flag("keep_input", false,
-               "also output every input point unchanged (after the trim and free space), so "
-               "that no map point the filters kept is lost"),
-          flag("trim_edges", false,
-               "drop outputs past the edge of the input's surface: fewer than 3 input points "
-               "within edge_radius, or their centroid more than edge_offset x edge_radius away "
-               "(extrapolation, not interpolation)"),
-          length("edge_radius", {8.0, true}, true, "neighbourhood of the edge test"),
-          number("edge_offset", 0.45, 0, 1,
-                 "largest centroid offset kept, a share of edge_radius (0.42: a straight edge)"),
-          flag("free_space", false,
-               "drop outputs that the rays from the keyframes to the input's points pass through "
-               "(space the camera looked through; needs the keyframes)"),
-          length("free_space_tolerance", {0.5, true}, true,
-                 "a ray passes through outputs within this of it"),
-          length("free_space_margin", {4.0, true}, false,
-                 "each ray stops this far before the input point it observed"),
-          integer("free_space_min_rays", 1, 1, 1000000, "rays through an output that drop it"),
-          flag("skip_without_keyframes", false,
-               "without keyframes: no free_space (reported) instead of failing")};
-}
-
-/// The parameters every upsampler has, then the method's own.
-std::vector<ParamSpec> mls_params_of(std::vector<ParamSpec> own) {
-  std::vector<ParamSpec> v{
-      length("search_radius", {8.0, true}, true, "R: neighbourhood and weight scale"),
-      integer("order", 2, 0, 3, "polynomial order (0, 1: plane only)"),
-      integer("min_neighbors", 3, 3, 1000000,
-              "points within R (itself included) a fit needs; fewer: no outputs from it (PCL: 3)"),
-      choice("projection", "simple", {"none", "simple", "orthogonal"}, "projection onto the fit")};
-  v.insert(v.end(), own.begin(), own.end());
-  const std::vector<ParamSpec> guards{
-      number("max_points", 20'000'000, 1, 1e9, "refuse (or with cap, thin to) more outputs"),
-      flag("cap", false, "thin the output evenly to max_points instead of failing"),
-      choice("unfitted", "drop", {"drop", "keep"},
-             "points with too few neighbours for a fit: drop (PCL) or keep unchanged"),
-      text("margin", "auto",
-           "drop outputs outside the input's box grown by this: auto (R), off, "
-           "a length or Nx"),
-      text("max_height", "auto",
-           "heights above this fall back to the plane: auto (R), off, a length or Nx"),
-      flag("normals", false, "output normals and a curvature attribute")};
-  v.insert(v.end(), guards.begin(), guards.end());
-  const std::vector<ParamSpec> fs = free_space_params();
-  v.insert(v.end(), fs.begin(), fs.end());
-  return v;
-}
-
 std::vector<StageType> make_registry() {
-  std::vector<StageType> t;
-  t.push_back({"statistical",
-               StageRole::Filter,
-               "statistical outlier removal (PCL semantics): drop points whose mean distance to "
-               "their k nearest neighbours exceeds mean + std * sigma",
-               {integer("k", 50, 1, 1000, "neighbours per point, the point itself excluded"),
-                number("std", 1.0, -1e6, 1e6, "std-dev multiplier h"), duplicates(),
-                flag("negative", false, "keep the outliers instead")},
-               false});
-  t.push_back({"radius",
-               StageRole::Filter,
-               "radius outlier removal (PCL semantics): keep points with at least min_neighbors "
-               "other points within radius",
-               {length("radius", {3.0, true}, true, "search radius"),
-                integer("min_neighbors", 4, 0, 1000000, "other points required within radius"),
-                duplicates(), flag("negative", false, "keep the outliers instead")},
-               false});
-  t.push_back({"trajectory-distance",
-               StageRole::Filter,
-               "drop points farther than max_distance from every keyframe position",
-               {length("max_distance", {50.0, true}, false, "D")},
-               true});
-  t.push_back({"observations",
-               StageRole::Filter,
-               "keep points observed at least min times (per-point observation attribute)",
-               {number("min", 2, 0, 1e9, "minimum observation count"),
-                text("attribute", "", "attribute holding the count (\"\": observations)")},
-               false});
-  t.push_back(
-      {"viewing-distance",
-       StageRole::Filter,
-       "drop points farther than max_distance from the keyframe that observed them",
-       {length("max_distance", {50.0, true}, false, "D"),
-        text("attribute", "", "attribute holding the keyframe index (\"\": first_keyframe)")},
-       true});
-  t.push_back(
-      {"visibility",
-       StageRole::Filter,
-       "drop points that the rays from the keyframes to other points pass through (space the "
-       "camera looked through cannot be solid)",
-       {length("tolerance", {0.5, true}, true, "a ray passes through points within this of it"),
-        length("margin", {4.0, true}, false, "each ray stops this far before its own point"),
-        integer("min_rays", 2, 1, 1000000, "rays through a point that remove it"),
-        length("support_radius", {3.0, true}, true, "radius of a ray's support"),
-        integer("support_neighbors", 4, 0, 1000000,
-                "only points with this many others within support_radius cast carving rays"),
-        text("attribute", "",
-             "attribute holding the observing keyframe (\"\": first_keyframe; without it, the "
-             "nearest keyframe)"),
-        flag("skip_without_keyframes", false,
-             "without keyframes: skip (and report) instead of failing")},
-       true});
-  t.push_back({"trajectory-clearance",
-               StageRole::Filter,
-               "drop points closer than clearance to the keyframe path (an empty tube), or, "
-               "with robot, inside the robot's body along the path it flew",
-               {length("clearance", {3.0, true}, false, "C"),
-                flag("robot", false,
-                     "clear the robot's body (the robot section, measured on the OctoMap's cells, "
-                     "with the planner's padding) "
-                     "along the flown path (the ground truth when given): clearance unused"),
-                flag("after_upsampling", true,
-                     "apply the same resolved clearance again after every later upsampler"),
-                flag("skip_without_keyframes", false,
-                     "without keyframes: skip (and report) instead of failing")},
-               true});
-  t.push_back({"mls-smoothing", StageRole::Upsampler,
-               "MLS smoothing: every fitted point projected onto its surface (PCL method NONE)",
-               mls_params_of({}), false});
-  t.push_back({"sample-local-plane", StageRole::Upsampler,
-               "MLS upsampling: a grid of samples on each point's local plane, projected",
-               mls_params_of({length("upsampling_radius", {1.5, true}, true, "disc radius a"),
-                              length("step", {0.5, true}, true, "grid step s")}),
-               false});
-  t.push_back({"random-uniform-density", StageRole::Upsampler,
-               "MLS upsampling: random samples in each point's disc up to a density",
-               mls_params_of({integer("density", 100, 1, 1e8, "desired points within R"),
-                              integer("seed", 0, 0, 9e15, "seed of the samples")}),
-               false});
-  t.push_back({"voxel-grid-dilation", StageRole::Upsampler,
-               "MLS upsampling: the voxels of the input dilated, each voxel's corner projected",
-               mls_params_of({length("voxel_size", {1.0, true}, true, "voxel edge"),
-                              integer("iterations", 3, 0, 1000, "dilation passes")}),
-               false});
-  std::vector<ParamSpec> surface{
-      integer("depth", 9, 1, 16, "Poisson octree depth"),
-      number("scale", 1.1, 1, 100, "reconstruction box / the input's bounding box"),
-      integer("normal_neighbors", 20, 3, 1000, "points per normal fit"),
-      number("density_quantile", 0.05, 0, 0.99, "trim vertices below this density quantile"),
-      length("max_distance", {2.0, true}, true, "trim vertices farther from every input point"),
-      length("spacing", {0.5, true}, true, "spacing of the output samples"),
-      number("max_points", 20'000'000, 1, 1e9, "at most this many samples (the spacing grows)")};
-  const std::vector<ParamSpec> fs = free_space_params();
-  surface.insert(surface.end(), fs.begin(), fs.end());
-  t.push_back({"surface", StageRole::Upsampler,
-               "screened Poisson surface (Open3D) with normals toward the observing keyframes, "
-               "trimmed by density and distance to the input, sampled uniformly",
-               surface, false});
-  return t;
+#define SLAMPOST_STAGE(function) stages::function(),
+  return {
+#include "stages/list.hpp"
+  };
+#undef SLAMPOST_STAGE
 }
 
 std::string names_of(const std::vector<StageType>& types) {
@@ -261,6 +58,16 @@ const StageType& stage_type(std::string_view name) {
     if (t.name == name) return t;
   throw ParameterError("unknown stage '" + std::string(name) +
                        "' (allowed: " + names_of(stage_types()) + ")");
+}
+
+SharedPass shared_pass(const Stage& s) {
+  const StageType& t = s.spec();
+  return t.shared_pass ? t.shared_pass(s) : SharedPass::None;
+}
+
+bool repeats_after_upsampling(const Stage& s, const Trajectory& keyframes) {
+  const StageType& t = s.spec();
+  return t.repeats_after_upsampling && t.repeats_after_upsampling(s, keyframes);
 }
 
 namespace detail {
@@ -401,6 +208,43 @@ std::string describe(const Stage& s) {
     sep = ", ";
   }
   return d;
+}
+
+namespace {
+std::string shortest(double v) {
+  char b[40];
+  for (int digits = 6; digits <= 17; ++digits) {
+    std::snprintf(b, sizeof b, "%.*g", digits, v);
+    if (std::strtod(b, nullptr) == v) break;
+  }
+  return b;
+}
+}  // namespace
+
+std::string value_yaml(const ParamSpec&, const ParamValue& v) {
+  if (const double* x = std::get_if<double>(&v)) return shortest(*x);
+  if (const auto* l = std::get_if<search::Length>(&v))
+    return shortest(l->value) + (l->relative ? "x" : "");
+  if (const bool* b = std::get_if<bool>(&v)) return *b ? "true" : "false";
+  const std::string& w = std::get<std::string>(v);
+  return w.empty() ? "\"\"" : w;
+}
+
+std::string stage_yaml(const Stage& s) {
+  const StageType& t = s.spec();
+  std::string params;
+  for (std::size_t i = 0; i < t.params.size() && i < s.values.size(); ++i)
+    if (!(s.values[i] == t.params[i].fallback))
+      params += (params.empty() ? "" : ", ") + t.params[i].name + ": " +
+                value_yaml(t.params[i], s.values[i]);
+  return params.empty() ? s.type : s.type + ": {" + params + "}";
+}
+
+std::string chain_yaml(const std::vector<Stage>& chain) {
+  if (chain.empty()) return "chain: []\n";
+  std::string y = "chain:\n";
+  for (const Stage& s : chain) y += "  - " + stage_yaml(s) + "\n";
+  return y;
 }
 
 double LengthBase::resolve(const search::Length& l, std::string_view what) {

@@ -1,6 +1,7 @@
 #pragma once
 /// @file outlier.hpp
-/// Outlier removal with PCL's semantics (docs/STUDY.md, sections 2-3; docs/DESIGN.md for how it is computed).
+/// Outlier removal with PCL's semantics (docs/STUDY.md, sections 2-3; docs/DESIGN.md for how it is
+/// computed).
 #include <cstdint>
 #include <vector>
 
@@ -46,11 +47,15 @@ struct StatisticalResult : FilterResult {
 
 /// PCL StatisticalOutlierRemoval<PointXYZ>. Deterministic for any thread count.
 /// Throws ParameterError for k < 1 or a non-finite std_mul.
-StatisticalResult statistical_outlier_removal(const PointCloud& cloud, const StatisticalParams& params);
+StatisticalResult statistical_outlier_removal(const PointCloud& cloud,
+                                              const StatisticalParams& params);
 
 struct RadiusParams {
-  double radius = 0.0;    ///< plain distance, cloud units; finite, > 0
-  int min_neighbors = 1;  ///< b: kept iff >= b OTHER points lie at distance <= radius; >= 0
+  double radius = 0.0;  ///< plain distance, cloud units; finite, > 0
+  /// b: kept iff >= b OTHER points lie at distance <= radius; >= 0. The default is the radius
+  /// stage's (4, the registry's since it began; PCL's 1 only drops points with no neighbour at
+  /// all); PCL's semantics hold for any b.
+  int min_neighbors = 4;
   bool negative = false;
   Duplicates duplicates = Duplicates::Keep;
   Parallel parallel;

@@ -52,6 +52,9 @@ struct ParamSpec {
   bool above_min = false;
   std::vector<std::string> choices;  ///< Choice
   std::string help;                  ///< meaning and units
+  /// Only `process` and the sweep can use it (the pipeline's robot, a later upsampler): the
+  /// commands `filter` and `upsample` have no option for it.
+  bool pipeline_only = false;
 };
 
 enum class StageRole {
@@ -59,12 +62,48 @@ enum class StageRole {
   Upsampler,  ///< makes a new cloud from its input
 };
 
+struct Stage;
+struct StageContext;
+struct StageResult;
+class LengthBase;
+
+/// How the sweep answers a filter setting from one pass it shares with the slot's other
+/// settings (sweep/primitives.cpp) instead of running the stage.
+enum class SharedPass {
+  None,         ///< the stage runs
+  Statistical,  ///< one k-NN pass per k serves every std
+  Radius,       ///< one neighbour-count pass serves every radius and count
+};
+
+/// A stage type: everything about a stage, defined in one file (src/pipeline/stages/<name>.cpp,
+/// listed in stages/list.hpp; docs/DESIGN.md, "Adding a stage"). The YAML chain, the sweep
+/// grammar, the commands `filter NAME` and `upsample --method NAME`, `process --upsample` and
+/// Python's keyword arguments and docstrings are all made from it.
 struct StageType {
   std::string name;  ///< "statistical", ..., "voxel-grid-dilation"
   StageRole role = StageRole::Filter;
   std::string summary;
   std::vector<ParamSpec> params;
   bool needs_keyframes = false;  ///< the keyframe trajectory (in the map's frame) is required
+  /// The stage's own work on `cloud`, every length through `base`, into `r` (its filter result
+  /// or MLS output, resolved parameters, statistics, warnings). run_stage validates, times, and
+  /// adds an upsampler's common steps (smooth_radius, trim_edges, free_space, keep_input).
+  void (*run)(const Stage& stage, const PointCloud& cloud, const StageContext& context,
+              LengthBase& base, StageResult& r) = nullptr;
+  /// The sweep's labels: the parameters every label shows (empty: the first one), and the short
+  /// names some parameters show under ("std" as "h").
+  std::vector<std::string> label_params;
+  std::vector<std::pair<std::string, std::string>> short_names;
+  /// The sweep plan's rough cost of one setting (null: 1 for a filter, 2 for an upsampler).
+  double (*cost)(const Stage& stage) = nullptr;
+  /// The sweep's shared pass for a setting (null: none).
+  SharedPass (*shared_pass)(const Stage& stage) = nullptr;
+  /// Whether a setting applies again, with what it resolved, after every later upsampler
+  /// (null: never); `keyframes` are the ones the chain runs with.
+  bool (*repeats_after_upsampling)(const Stage& stage, const Trajectory& keyframes) = nullptr;
+  /// Its command-line example: the arguments after `slampost filter NAME` (a filter) or
+  /// `slampost upsample` (an upsampler), shown under --help.
+  std::string example;
 };
 
 /// Every stage type, in documentation order (filters first, then upsamplers).
@@ -99,6 +138,11 @@ std::string upsampler_type(std::string_view method);
 /// The MLS method of an upsampler stage type (a ParameterError for a type that is not one).
 upsample::Method upsampler_method(std::string_view type);
 
+/// StageType::shared_pass of the stage's type (SharedPass::None without one).
+SharedPass shared_pass(const Stage& stage);
+/// StageType::repeats_after_upsampling of the stage's type (false without one).
+bool repeats_after_upsampling(const Stage& stage, const Trajectory& keyframes);
+
 /// A stage of type `type` with every parameter at its default.
 Stage make_stage(std::string_view type, std::string where = "defaults");
 
@@ -111,6 +155,15 @@ void validate(const Stage& stage);
 
 /// "mean k-NN distance, k 50, std 1.8", a short text of the stage's values for tables and ids.
 std::string describe(const Stage& stage);
+
+/// The value as a YAML scalar that parses back to the same value (numbers in the fewest digits
+/// that round-trip, lengths with their x, "" for empty text).
+std::string value_yaml(const ParamSpec& param, const ParamValue& value);
+/// A stage as its YAML chain entry, every value that is not the default given:
+/// `statistical: {std: 1.8}` (a bare name when all are defaults).
+std::string stage_yaml(const Stage& stage);
+/// A chain as the `chain:` section that parses back to it (`chain: []` when empty).
+std::string chain_yaml(const std::vector<Stage>& chain);
 
 /// The base "Nx" lengths resolve against: the median nearest-neighbour spacing of `cloud`,
 /// computed on first need (once).

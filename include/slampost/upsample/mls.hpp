@@ -82,7 +82,7 @@ struct MlsParams {
   Unfitted unfitted = Unfitted::Drop;
 
   // Guard rails (PCL has none). Each one's effect is counted in MlsResult.
-  std::size_t max_output_points = 50'000'000;
+  std::size_t max_output_points = 20'000'000;  ///< the upsampler stages' max_points
   OutputLimit output_limit = OutputLimit::Fail;
   /// Outputs outside the input's bounding box grown by this margin (units) are dropped.
   /// kAuto = search_radius; +infinity disables.

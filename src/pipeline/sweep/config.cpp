@@ -43,25 +43,16 @@ bool same_value(const ParamValue& a, const ParamValue& b) {
   return a == b;
 }
 
-std::string short_name(const std::string& type, const std::string& param) {
-  static const std::vector<std::pair<std::string, std::string>> upsampler = {
-      {"search_radius", "R"}, {"upsampling_radius", "u_r"}, {"step", "u_sz"}, {"density", "d"},
-      {"voxel_size", "s_vs"}, {"iterations", "d_i"},        {"order", "o"},   {"projection", "p"}};
-  if (type == "statistical") return param == "std" ? "h" : param;
-  if (type == "radius") return param == "radius" ? "r" : param == "min_neighbors" ? "b" : param;
-  if (stage_type(type).role == StageRole::Upsampler)
-    for (const auto& [name, s] : upsampler)
-      if (name == param) return s;
+/// The name a parameter shows under in labels (StageType::short_names), else its own.
+std::string short_name(const StageType& t, const std::string& param) {
+  for (const auto& [name, shown] : t.short_names)
+    if (name == param) return shown;
   return param;
 }
 
-/// The parameters every label of the type shows.
+/// The parameters every label of the type shows (StageType::label_params, else the first).
 std::vector<std::string> main_params(const StageType& t) {
-  if (t.name == "statistical") return {"k", "std"};
-  if (t.name == "radius") return {"radius", "min_neighbors"};
-  if (t.name == "sample-local-plane") return {"search_radius", "upsampling_radius", "step"};
-  if (t.name == "random-uniform-density") return {"search_radius", "density"};
-  if (t.name == "voxel-grid-dilation") return {"search_radius", "voxel_size", "iterations"};
+  if (!t.label_params.empty()) return t.label_params;
   return {t.params.front().name};
 }
 
@@ -72,7 +63,7 @@ std::string sweep_label(const Stage& stage) {
   const std::vector<std::string> main = main_params(t);
   std::string s;
   auto add = [&](std::size_t i) {
-    s += (s.empty() ? "" : ";") + short_name(t.name, t.params[i].name) + "=" +
+    s += (s.empty() ? "" : ";") + short_name(t, t.params[i].name) + "=" +
          value_text(t.params[i], stage.values[i]);
   };
   for (const auto& m : main) add(param_index(t, m));

@@ -57,23 +57,11 @@ SweepPlan make_plan(const SweepConfig& config) {
 
 namespace {
 /// Rough relative cost of one choice (an upsampler's output size drives upsampling and
-/// evaluation; a filter or none costs about one evaluation).
+/// evaluation: StageType::cost; a filter or none costs about one evaluation).
 double choice_cost(const SweepChoice& ch) {
   if (!ch.stage || ch.stage->role() != StageRole::Upsampler) return 1.0;
   const Stage& s = *ch.stage;
-  if (s.type == "sample-local-plane") {
-    const auto a = s.length("upsampling_radius"), b = s.length("step");
-    if (a.relative == b.relative)
-      return 2.0 + static_cast<double>(upsample::sample_local_plane_count(a.value, b.value));
-    return 30.0;
-  }
-  if (s.type == "random-uniform-density") return 2.0 + s.number("density") / 10.0;
-  if (s.type == "voxel-grid-dilation") {
-    const auto vs = s.length("voxel_size");
-    const double v = vs.relative ? std::max(vs.value, 0.2) : 1.0;
-    const double i = s.number("iterations");
-    return 2.0 + 8.0 * (1.0 + i) * (1.0 + i) / (v * v);
-  }
+  if (const auto cost = s.spec().cost) return cost(s);
   return 2.0;
 }
 }  // namespace

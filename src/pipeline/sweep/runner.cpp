@@ -149,18 +149,6 @@ struct Outcome {
   EvalSummary eval;
 };
 
-bool repeats_after_upsampling(const Stage& s, const Trajectory& keyframes) {
-  return s.type == "trajectory-clearance" && s.flag("after_upsampling") &&
-         !(keyframes.empty() && s.flag("skip_without_keyframes"));
-}
-
-/// The statistical and radius filters with PCL's semantics (duplicates kept, not negated) are
-/// answered from one shared pass per slot and input.
-bool shared_pass(const Stage& s) {
-  return (s.type == "statistical" || s.type == "radius") && s.text("duplicates") == "keep" &&
-         !s.flag("negative");
-}
-
 }  // namespace
 
 struct SweepRunner::DatasetState {
@@ -324,7 +312,7 @@ struct SweepRunner::UnitRun {
     std::vector<double> radius_of(slot.choices.size(), 0.0);
     for (std::size_t j = 0; j < slot.choices.size(); ++j) {
       const auto& st = slot.choices[j].stage;
-      if (st && st->type == "radius" && shared_pass(*st)) {
+      if (st && shared_pass(*st) == SharedPass::Radius) {
         radius_of[j] = base.resolve(st->length("radius"), "radius.radius");
         rmax = std::max(rmax, radius_of[j]);
         bmax = std::max(bmax, st->integer("min_neighbors"));
@@ -353,7 +341,7 @@ struct SweepRunner::UnitRun {
       }
       std::vector<std::uint32_t> kept;
       double shared = 0;
-      if (st->type == "statistical" && shared_pass(*st)) {
+      if (shared_pass(*st) == SharedPass::Statistical) {
         const int k = st->integer("k");
         if (!stat.count(k)) {
           StatisticalSweepParams sp;
@@ -364,7 +352,7 @@ struct SweepRunner::UnitRun {
         }
         kept = stat.at(k).kept(st->number("std"));
         shared = stat.at(k).seconds;
-      } else if (st->type == "radius" && shared_pass(*st)) {
+      } else if (shared_pass(*st) == SharedPass::Radius) {
         kept = rad->kept(radius_of[j], st->integer("min_neighbors"));
         shared = rad->seconds;
       } else {
