@@ -272,10 +272,8 @@ TEST(Cli, Upsample) {
   // Usage errors: missing / inapplicable method parameters, bad values, unknown method.
   std::string o = " ";  // (built in two steps: GCC 12 warns falsely on " " + string)
   o += (dir / "o.ply").string();
-  EXPECT_EQ(
-      run("upsample " + in + o + " --method sample-local-plane --search-radius 3x --step 0.5x")
-          .code,
-      2);
+  // (A method's parameters default to the registry's: sample-local-plane without
+  // --upsampling-radius runs with 1.5x.)
   EXPECT_EQ(run("upsample " + in + o + " --search-radius 3x --density 10").code, 2);
   EXPECT_EQ(run("upsample " + in + o + " --search-radius -1").code, 2);
   EXPECT_EQ(run("upsample " + in + o + " --search-radius 3x --order 7").code, 2);

@@ -9,6 +9,7 @@
 #include "slampost/io/trajectory_io.hpp"
 #include "slampost/pipeline/pipeline.hpp"
 #include "slampost/report/report.hpp"
+#include "stage_options.hpp"
 
 namespace slampost::cli {
 
@@ -360,11 +361,15 @@ Command add_process_command(CLI::App& app, Globals& g) {
   c->add_option("--gt-times", a->gt_times,
                 "KITTI times file for --gt (one time in seconds per pose)");
   c->add_flag("--no-filters", a->no_filters, "Skip the outlier filters");
+  std::vector<std::string> upsamplers = upsampler_methods();
+  std::string upsampler_list = "off";
+  for (const auto& m : upsamplers) upsampler_list += ", " + m;
+  upsamplers.insert(upsamplers.begin(), "off");
   c->add_option("--upsample", a->upsample_method,
-                "Override the upsampling method: off, none, sample-local-plane, "
-                "random-uniform-density, voxel-grid-dilation")
-      ->check(CLI::IsMember(
-          {"off", "none", "sample-local-plane", "random-uniform-density", "voxel-grid-dilation"}));
+                "Replace the chain's upsampler by this stage (keeping the values of the "
+                "parameters both have): " +
+                    upsampler_list)
+      ->check(CLI::IsMember(upsamplers));
   c->add_flag("--no-upsample", a->no_upsample, "Skip upsampling");
   c->add_flag("--no-octomap", a->no_octomap, "Skip the OctoMap");
   c->add_flag("--no-rays", a->no_rays,

@@ -213,6 +213,10 @@ std::string describe(const Stage& s) {
 namespace {
 std::string shortest(double v) {
   char b[40];
+  if (v == std::floor(v) && std::fabs(v) < 1e15) {
+    std::snprintf(b, sizeof b, "%.0f", v);
+    return b;
+  }
   for (int digits = 6; digits <= 17; ++digits) {
     std::snprintf(b, sizeof b, "%.*g", digits, v);
     if (std::strtod(b, nullptr) == v) break;
