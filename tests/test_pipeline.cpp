@@ -96,16 +96,12 @@ TEST(PipelineConfig, DefaultsAreTheMeasuredChain) {
 TEST(PipelineConfig, ParsesEverySection) {
   const auto c = pipeline::parse_config(R"(
 align: {method: se3, t_max_diff: 0.02}
-filters:
+chain:
   - radius: {radius: 3x, min_neighbors: 5}
   - statistical: {k: 20, std: 1.0, duplicates: merge}
   - trajectory-distance: {max_distance: 8}
   - trajectory-clearance: {clearance: 0.3, after_upsampling: false}
-upsample:
-  method: sample-local-plane
-  search_radius: 0.05
-  upsampling_radius: 1.5x
-  step: 0.5x
+  - sample-local-plane: {search_radius: 0.05, upsampling_radius: 1.5x, step: 0.5x}
 evaluate: {tau: [0.02, 0.05], crop: none}
 octomap: {resolution: 0.05, rays: false, robot_radius: 0.2, prob_hit: 0.8, prob_miss: 0.3,
           points_occupied: false, discretize: false}
@@ -134,7 +130,12 @@ outputs: {stages: true}
   EXPECT_DOUBLE_EQ(c.octomap.prob_hit, 0.8);
   EXPECT_DOUBLE_EQ(c.octomap.prob_miss, 0.3);
   EXPECT_TRUE(c.write_stages);
-  EXPECT_TRUE(pipeline::parse_config("filters: []\nupsample: {method: off}\n", "p").chain.empty());
+  EXPECT_TRUE(pipeline::parse_config("chain: []\n", "p").chain.empty());
+  // The older form is refused with the chain it meant (issue 49).
+  EXPECT_EQ(error_of("filters: []\nupsample: {method: off}\n"),
+            "p.yaml:1:10: filters: the older form (filters: / upsample:) is no longer read: its "
+            "upsample: kept the default upsampler's settings it left out, so it meant another "
+            "map than a chain with the same entries. This file meant:\nchain: []\n");
 }
 
 TEST(PipelineConfig, PlannerSection) {

@@ -152,7 +152,7 @@ TEST(Stage, RelativeLengthOverCoincidentPointsIsAnInputError) {
   EXPECT_EQ(run_stage(rd, c, {nullptr, Parallel{1}}).filter.kept.size(), 100u);
 }
 
-TEST(StageConfig, ChainYamlAndTheOlderFormGiveTheSameChain) {
+TEST(StageConfig, TheOlderFormIsRefusedWithTheChainItMeant) {
   const Config a = parse_config(R"(
 chain:
   - statistical: {k: 30, std: 2}
@@ -162,22 +162,36 @@ chain:
                          skip_without_keyframes: true, keep_input: true}
 )",
                                 "a.yaml");
-  // The older form's upsampler replaces the default chain's and keeps what it does not set
-  // (here the default's smoothing, fit size, edge trim, free space and keep_input).
-  const Config b = parse_config(R"(
+  // The older form's upsampler kept what it did not set of the default chain's (its smoothing,
+  // fit size, edge trim, free space and keep_input): another stage than the chain entry with
+  // the same spelling. It is refused; the message is the chain it meant, which parses back to
+  // the chain above.
+  const std::string e = error_of([] {
+    parse_config(R"(
 filters:
   - statistical: {k: 30, std: 2}
   - radius: {radius: 5x, min_neighbors: 1}
 upsample: {method: sample-local-plane, search_radius: 4x, step: 0.25x, voxel_size: 3x}
 )",
-                                "b.yaml");
+                 "b.yaml");
+  });
+  const std::string meant = "This file meant:\n";
+  ASSERT_NE(e.find("b.yaml:3:3: filters: the older form"), std::string::npos) << e;
+  ASSERT_NE(e.find(meant), std::string::npos) << e;
+  const Config b = parse_config(e.substr(e.find(meant) + meant.size()), "b.yaml");
   ASSERT_EQ(a.chain.size(), 3u);
   ASSERT_EQ(b.chain.size(), 3u);
   for (std::size_t i = 0; i < 3; ++i) {
     EXPECT_EQ(a.chain[i].type, b.chain[i].type);
     EXPECT_EQ(a.chain[i].values, b.chain[i].values) << i;
   }
-  EXPECT_EQ(a.chain[2].length("step"), (search::Length{0.25, true}));
+  EXPECT_EQ(stage_yaml(a.chain[1]), "radius: {radius: 5x, min_neighbors: 1}");
+  EXPECT_EQ(stage_yaml(make_stage("radius")), "radius");
+  // An upsample: section alone is refused too, at its line.
+  EXPECT_NE(error_of([] {
+              parse_config("upsample: {method: none}\n", "c.yaml");
+            }).find("c.yaml:1:11: upsample: the older form"),
+            std::string::npos);
   // A bare name is the stage with its defaults; an empty chain has no stages.
   EXPECT_EQ(parse_config("chain: [radius]\n", "c").chain[0].values, make_stage("radius").values);
   EXPECT_TRUE(parse_config("chain: []\n", "c").chain.empty());

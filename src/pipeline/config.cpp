@@ -168,9 +168,10 @@ void parse_upsample_section(const Ctx& c, const YAML::Node& u, Config& cfg) {
   for (const auto& s : cfg.chain)
     if (s.role() == StageRole::Upsampler) type = s.type;
   if (u["method"]) {
-    const std::string m = choice(
-        c, u["method"], "upsample.method",
-        {"off", "none", "sample-local-plane", "random-uniform-density", "voxel-grid-dilation"});
+    std::vector<std::string> methods{"off", "none"};
+    for (const auto& t : stage_types())
+      if (t.role == StageRole::Upsampler) methods.push_back(t.name);
+    const std::string m = choice(c, u["method"], "upsample.method", methods);
     type = m == "off" ? m : upsampler_type(m);
   }
   replace_upsampler(cfg, type);
@@ -299,7 +300,11 @@ Config parse_config(std::string_view yaml, std::string_view source) {
       for (const auto& item : ch) cfg.chain.push_back(parse_stage(c, item, "chain"));
     }
   }
-  if (const YAML::Node f = root["filters"]) {
+  // The older form is refused (issue 49): its upsample: section kept what it left out of the
+  // default upsampler, so the same entries meant another stage than in a chain (or a sweep).
+  // It is still read, so that the message can give the chain the file meant.
+  const YAML::Node f = root["filters"], u = root["upsample"];
+  if (f) {
     remove_stages(cfg, StageRole::Filter);
     std::vector<Stage> filters;
     if (!f.IsNull()) {
@@ -308,7 +313,14 @@ Config parse_config(std::string_view yaml, std::string_view source) {
     }
     cfg.chain.insert(cfg.chain.begin(), filters.begin(), filters.end());
   }
-  if (const YAML::Node u = root["upsample"]) parse_upsample_section(c, u, cfg);
+  if (u) parse_upsample_section(c, u, cfg);
+  if (f || u)
+    c.fail(f ? f : u, std::string(f ? "filters" : "upsample") +
+                          ": the older form (filters: / upsample:) is no longer read: its "
+                          "upsample: kept the default upsampler's settings it left out, so it "
+                          "meant another map than a chain with the same entries. This file "
+                          "meant:\n" +
+                          chain_yaml(cfg.chain));
   if (const YAML::Node e = root["evaluate"]) parse_evaluate(c, e, cfg.evaluate);
   if (const YAML::Node o = root["octomap"]) {
     parse_octomap(c, o, cfg.octomap);

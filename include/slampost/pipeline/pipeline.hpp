@@ -134,8 +134,8 @@ void replace_upsampler(Config& config, std::string_view type);
 /// value of the wrong type or out of range) is a ParameterError naming `source:line:column`
 /// and the allowed values, before any work starts. Sections left out keep their defaults; a
 /// `chain:` list replaces the default chain. The older form, a `filters:` list and an
-/// `upsample:` section, is still read: the filters replace the chain's filters, the section
-/// its upsampler.
+/// `upsample:` section, is refused: the message gives the chain the file meant (its upsample:
+/// kept what it left out of the default upsampler; docs/PIPELINE.md).
 Config parse_config(std::string_view yaml, std::string_view source);
 Config read_config(const std::filesystem::path& path);
 
