@@ -18,10 +18,13 @@ void run(const Stage& s, const PointCloud& cloud, const StageContext&, LengthBas
 
 }  // namespace
 
+/// What the stage does (its help and docstring).
+constexpr const char* kSummary =
+    "keep points observed at least min times (per-point observation attribute)";
+
 StageType observations() {
   StageType t =
-      stage_type_of("observations", StageRole::Filter,
-                    "keep points observed at least min times (per-point observation attribute)",
+      stage_type_of("observations", StageRole::Filter, kSummary,
                     {number("min", filters::ObservationParams{}.min_observations, 0, 1e9,
                             "minimum observation count"),
                      text("attribute", "", "attribute holding the count (\"\": observations)")},

@@ -19,29 +19,24 @@ void run(const Stage& s, const PointCloud& cloud, const StageContext& ctx, Lengt
   r.parameters = {{"radius", p.radius}, {"min_neighbors", p.min_neighbors}};
 }
 
-/// PCL's semantics (duplicates kept, not negated): one neighbour-count pass per slot serves
-/// every radius and count.
-SharedPass shared(const Stage& s) {
-  return s.text("duplicates") == "keep" && !s.flag("negative") ? SharedPass::Radius
-                                                               : SharedPass::None;
-}
-
 }  // namespace
 
+/// What the stage does (its help and docstring).
+constexpr const char* kSummary =
+    "radius outlier removal (PCL semantics): keep points with at least min_neighbors "
+    "other points within radius";
+
 StageType radius() {
-  StageType t = stage_type_of(
-      "radius", StageRole::Filter,
-      "radius outlier removal (PCL semantics): keep points with at least min_neighbors "
-      "other points within radius",
-      {length("radius", {3.0, true}, true, "search radius"),
-       integer("min_neighbors", filters::RadiusParams{}.min_neighbors, 0, 1000000,
-               "other points required within radius"),
-       duplicates(), flag("negative", false, "keep the outliers instead")},
-      false);
+  StageType t = stage_type_of("radius", StageRole::Filter, kSummary,
+                              {length("radius", {3.0, true}, true, "search radius"),
+                               integer("min_neighbors", filters::RadiusParams{}.min_neighbors, 0,
+                                       1000000, "other points required within radius"),
+                               duplicates(), flag("negative", false, "keep the outliers instead")},
+                              false);
   t.run = run;
   t.label_params = {"radius", "min_neighbors"};
   t.short_names = {{"radius", "r"}, {"min_neighbors", "b"}};
-  t.shared_pass = shared;
+  t.shared_pass = [](const Stage& s) { return pcl_shared_pass(s, SharedPass::Radius); };
   t.example = "map.ply clean.ply --radius 3x --min-neighbors 4";
   return t;
 }

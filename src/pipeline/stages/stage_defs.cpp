@@ -79,6 +79,10 @@ filters::Duplicates duplicates_of(const Stage& s) {
   return s.text("duplicates") == "merge" ? filters::Duplicates::Merge : filters::Duplicates::Keep;
 }
 
+SharedPass pcl_shared_pass(const Stage& s, SharedPass pass) {
+  return s.text("duplicates") == "keep" && !s.flag("negative") ? pass : SharedPass::None;
+}
+
 ParamSpec skip_without_keyframes(const char* help) {
   return flag("skip_without_keyframes", false, help);
 }

@@ -31,6 +31,10 @@ ParamSpec pipeline_only(ParamSpec p);
 ParamSpec duplicates();
 filters::Duplicates duplicates_of(const Stage& s);
 
+/// The statistical and radius filters with PCL's semantics (duplicates kept, not negated) are
+/// answered from the sweep's shared pass `pass`; other settings run.
+SharedPass pcl_shared_pass(const Stage& s, SharedPass pass);
+
 /// skip_without_keyframes of a filter that needs keyframes.
 ParamSpec skip_without_keyframes(const char* help);
 /// The keyframes of a stage that needs them: a ParameterError naming the stage without.

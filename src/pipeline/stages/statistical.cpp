@@ -27,28 +27,25 @@ void run(const Stage& s, const PointCloud& cloud, const StageContext& ctx, Lengt
                p.k, cloud.size() - 1));
 }
 
-/// PCL's semantics (duplicates kept, not negated): one k-NN pass per k serves every std.
-SharedPass shared(const Stage& s) {
-  return s.text("duplicates") == "keep" && !s.flag("negative") ? SharedPass::Statistical
-                                                               : SharedPass::None;
-}
-
 }  // namespace
+
+/// What the stage does (its help and docstring).
+constexpr const char* kSummary =
+    "statistical outlier removal (PCL semantics): drop points whose mean distance to "
+    "their k nearest neighbours exceeds mean + std * sigma";
 
 StageType statistical() {
   const filters::StatisticalParams d;
-  StageType t = stage_type_of(
-      "statistical", StageRole::Filter,
-      "statistical outlier removal (PCL semantics): drop points whose mean distance to "
-      "their k nearest neighbours exceeds mean + std * sigma",
-      {integer("k", d.k, 1, 1000, "neighbours per point, the point itself excluded"),
-       number("std", d.std_mul, -1e6, 1e6, "std-dev multiplier h"), duplicates(),
-       flag("negative", false, "keep the outliers instead")},
-      false);
+  StageType t =
+      stage_type_of("statistical", StageRole::Filter, kSummary,
+                    {integer("k", d.k, 1, 1000, "neighbours per point, the point itself excluded"),
+                     number("std", d.std_mul, -1e6, 1e6, "std-dev multiplier h"), duplicates(),
+                     flag("negative", false, "keep the outliers instead")},
+                    false);
   t.run = run;
   t.label_params = {"k", "std"};
   t.short_names = {{"std", "h"}};
-  t.shared_pass = shared;
+  t.shared_pass = [](const Stage& s) { return pcl_shared_pass(s, SharedPass::Statistical); };
   t.example = "map.ply clean.ply --k 50 --std 1.0 --removed outliers.ply --json";
   return t;
 }

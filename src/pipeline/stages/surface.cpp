@@ -68,6 +68,11 @@ void run(const Stage& s, const PointCloud& cloud, const StageContext& ctx, Lengt
 
 }  // namespace
 
+/// What the stage does (its help and docstring).
+constexpr const char* kSummary =
+    "screened Poisson surface (Open3D) with normals toward the observing keyframes, "
+    "trimmed by density and distance to the input, sampled uniformly";
+
 StageType surface() {
   std::vector<ParamSpec> params{
       integer("depth", 9, 1, 16, "Poisson octree depth"),
@@ -79,11 +84,7 @@ StageType surface() {
       number("max_points", 20'000'000, 1, 1e9, "at most this many samples (the spacing grows)")};
   const std::vector<ParamSpec> fs = free_space_params();
   params.insert(params.end(), fs.begin(), fs.end());
-  StageType t = stage_type_of(
-      "surface", StageRole::Upsampler,
-      "screened Poisson surface (Open3D) with normals toward the observing keyframes, "
-      "trimmed by density and distance to the input, sampled uniformly",
-      params, false);
+  StageType t = stage_type_of("surface", StageRole::Upsampler, kSummary, params, false);
   t.run = run;
   t.example = "map.ply mesh-samples.ply --method surface --keyframes keyframes.txt --spacing 0.5x";
   return t;

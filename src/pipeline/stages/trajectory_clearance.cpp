@@ -48,11 +48,14 @@ bool repeats(const Stage& s, const Trajectory& keyframes) {
 
 }  // namespace
 
+/// What the stage does (its help and docstring).
+constexpr const char* kSummary =
+    "drop points closer than clearance to the keyframe path (an empty tube), or, "
+    "with robot, inside the robot's body along the path it flew";
+
 StageType trajectory_clearance() {
   StageType t = stage_type_of(
-      "trajectory-clearance", StageRole::Filter,
-      "drop points closer than clearance to the keyframe path (an empty tube), or, "
-      "with robot, inside the robot's body along the path it flew",
+      "trajectory-clearance", StageRole::Filter, kSummary,
       {length("clearance", {3.0, true}, false, "C"),
        pipeline_only(flag("robot", false,
                           "clear the robot's body (the robot section, measured on the OctoMap's "

@@ -24,9 +24,12 @@ void run(const Stage& s, const PointCloud& cloud, const StageContext& ctx, Lengt
 
 }  // namespace
 
+/// What the stage does (its help and docstring).
+constexpr const char* kSummary =
+    "drop points farther than max_distance from every keyframe position";
+
 StageType trajectory_distance() {
-  StageType t = stage_type_of("trajectory-distance", StageRole::Filter,
-                              "drop points farther than max_distance from every keyframe position",
+  StageType t = stage_type_of("trajectory-distance", StageRole::Filter, kSummary,
                               {length("max_distance", {50.0, true}, false, "D")}, true);
   t.run = run;
   t.example = "MapPoints.txt near.ply --keyframes KeyFrameTrajectory.txt --max-distance 8";

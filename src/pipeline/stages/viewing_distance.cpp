@@ -18,10 +18,13 @@ void run(const Stage& s, const PointCloud& cloud, const StageContext& ctx, Lengt
 
 }  // namespace
 
+/// What the stage does (its help and docstring).
+constexpr const char* kSummary =
+    "drop points farther than max_distance from the keyframe that observed them";
+
 StageType viewing_distance() {
   StageType t = stage_type_of(
-      "viewing-distance", StageRole::Filter,
-      "drop points farther than max_distance from the keyframe that observed them",
+      "viewing-distance", StageRole::Filter, kSummary,
       {length("max_distance", {50.0, true}, false, "D"),
        text("attribute", "", "attribute holding the keyframe index (\"\": first_keyframe)")},
       true);

@@ -37,11 +37,14 @@ void run(const Stage& s, const PointCloud& cloud, const StageContext& ctx, Lengt
 
 }  // namespace
 
+/// What the stage does (its help and docstring).
+constexpr const char* kSummary =
+    "drop points that the rays from the keyframes to other points pass through (space the "
+    "camera looked through cannot be solid)";
+
 StageType visibility() {
   StageType t = stage_type_of(
-      "visibility", StageRole::Filter,
-      "drop points that the rays from the keyframes to other points pass through (space the "
-      "camera looked through cannot be solid)",
+      "visibility", StageRole::Filter, kSummary,
       {length("tolerance", {0.5, true}, true, "a ray passes through points within this of it"),
        length("margin", {4.0, true}, false, "each ray stops this far before its own point"),
        integer("min_rays", 2, 1, 1000000, "rays through a point that remove it"),
