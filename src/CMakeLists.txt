@@ -144,7 +144,7 @@ slampost_embed_assets(OUTPUT ${PROJECT_BINARY_DIR}/generated/report_assets.cpp
   NAMESPACE slampost::report::detail VERSIONS "${_versions}"
   ASSETS three_js ${SLAMPOST_THREE_JS} orbit_controls_js ${SLAMPOST_ORBIT_JS} chart_js ${SLAMPOST_CHART_JS})
 slampost_area(report
-  SOURCES report/report.cpp report/from_dir.cpp report/page.cpp report/sweep.cpp
+  SOURCES report/report.cpp report/from_dir.cpp report/page.cpp report/sweep.cpp report/process_folder.cpp
           ${PROJECT_BINARY_DIR}/generated/report_assets.cpp
   DEPENDS pipeline render)
 # The generated file is not ours to lint.

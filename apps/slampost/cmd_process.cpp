@@ -8,7 +8,7 @@
 #include "slampost/io/sparse_model.hpp"
 #include "slampost/io/trajectory_io.hpp"
 #include "slampost/pipeline/pipeline.hpp"
-#include "slampost/report/report.hpp"
+#include "slampost/report/process_folder.hpp"
 #include "stage_options.hpp"
 
 namespace slampost::cli {
@@ -119,127 +119,8 @@ pipeline::Config config_of(const ProcessArgs& a) {
   return cfg;
 }
 
-int run_process(const Globals& g, ProcessArgs& a) {
-  // Configuration first: every error in it is reported before any work.
-  const pipeline::Config cfg = config_of(a);
-
-  const fs::path out(a.out);
-  std::vector<fs::path> inputs{a.map};
-  for (const std::string* s :
-       {&a.keyframes, &a.gt, &a.reference, &a.camera, &a.config, &a.keyframes_times, &a.gt_times})
-    if (!s->empty()) inputs.emplace_back(*s);
-  // Every output, before any work (it used to fail after the whole pipeline on a file as --out).
-  std::vector<std::string> outputs{"map.ply",    "removed.ply", "map.bt",
-                                   "map.ot",     "map.pgm",     "map.yaml",
-                                   "paths.json", "report.html", "summary.json"};
-  if (cfg.write_stages) outputs.emplace_back("stage_*");
-  io::check_output_folder(out, outputs, inputs);
-
-  const auto t0 = std::chrono::steady_clock::now();
-  auto note = [&](const std::string& s) {
-    if (!g.quiet) std::cerr << s << std::flush;
-  };
-  pipeline::Inputs in;
-  note("[load] " + a.map + "\n");
-  // A COLMAP model or a stella_vslam map brings its keyframes: they serve without --keyframes.
-  io::MapData map = load_map(g, a.map);
-  in.map = std::move(map.cloud);
-  const bool keyframes_from_model = a.keyframes.empty() && map.keyframes.has_value();
-  if (keyframes_from_model) in.keyframes = std::move(*map.keyframes);
-  if (!a.keyframes.empty()) {
-    io::TrajectoryData d =
-        read_trajectory_arg(a.keyframes, a.keyframes_format, a.format, a.keyframes_times);
-    print_notes(g, a.keyframes, d.report.notes);
-    in.keyframes = std::move(d.trajectory);
-  }
-  if (!a.gt.empty()) {
-    io::TrajectoryData d = read_trajectory_arg(a.gt, a.gt_format, a.format, a.gt_times);
-    print_notes(g, a.gt, d.report.notes);
-    in.groundtruth = std::move(d.trajectory);
-  }
-  if (!a.reference.empty())
-    in.reference =
-        io::read_mesh(a.reference, io::ReadOptions{io::CloudFormat::Auto, Parallel{g.threads}})
-            .mesh;
-  if (!a.camera.empty()) in.camera = pipeline::read_camera(a.camera);
-
-  const std::vector<std::string> names = pipeline::stage_names(in, cfg);
-  ProgressBar bar(g, names.size());
-  std::size_t done = 0;
-  const auto progress = [&](std::string_view stage, double f) {
-    if (f >= 1.0) ++done;
-    if (f <= 0.0) bar.update(done, std::string(stage));
-  };
-  const Parallel par{g.threads};
-  pipeline::Result r = pipeline::run(in, cfg, par, progress);
-  bar.finish("processed in " + std::to_string(since(t0)).substr(0, 5) + " s, writing " +
-             out.string());
-
-  if (std::error_code ec; !fs::create_directories(out, ec) && ec)
-    throw InputError(out.string() + ": cannot create the folder (" + ec.message() + ")");
-  io::WriteOptions wo;
-  wo.parallel = Parallel{g.threads};
-  wo.inputs = inputs;
-  io::write_cloud(out / "map.ply", r.map, wo);
-  io::write_cloud(out / "removed.ply", r.removed, wo);
-  for (std::size_t i = 0; i < r.stage_clouds.size(); ++i) {
-    char name[64];
-    std::snprintf(name, sizeof name, "stage_%02zu_%s.ply", i + 1,
-                  r.stages[i + (r.alignment ? 1 : 0)].name.c_str());
-    std::string n = name;
-    for (char& ch : n)
-      if (ch == ':') ch = '_';
-    io::write_cloud(out / n, r.stage_clouds[i], wo);
-  }
-  if (r.octomap) {
-    const QuietStderr quiet;
-    r.octomap->write_bt(out / "map.bt", inputs);
-    r.octomap->write_ot(out / "map.ot", inputs);
-  }
-  if (r.grid) octo::write_grid(*r.grid, out / "map.yaml", inputs);
-  const bool planned = r.raw.plans || r.final.plans;
-  if (planned)
-    io::write_file_atomic(out / "paths.json", pipeline::paths_json(r).dump(1) + "\n");
-  else if (fs::exists(out / "paths.json"))
-    fs::remove(out / "paths.json");  // an earlier run's plans are not this run's
-  json j = pipeline::summary_json(r, cfg);
-  // Inputs as absolute paths with their formats, so that `slampost report` finds and reads
-  // them again from anywhere.
-  auto abs = [](const std::string& p) { return fs::absolute(p).lexically_normal().string(); };
-  j["input"] = {{"map", abs(a.map)}, {"points", in.map.size()}, {"keyframes", in.keyframes.size()}};
-  auto trajectory_input = [&](const char* key, const std::string& file, const std::string& format,
-                              const std::string& times) {
-    if (file.empty()) return;
-    j["input"][key] = abs(file);
-    j["input"][std::string(key) + "_format"] = format.empty() ? a.format : format;
-    if (!times.empty()) j["input"][std::string(key) + "_times"] = abs(times);
-  };
-  trajectory_input("keyframes_file", a.keyframes, a.keyframes_format, a.keyframes_times);
-  if (keyframes_from_model) trajectory_input("keyframes_file", a.map, "model", "");
-  if (in.groundtruth) trajectory_input("groundtruth", a.gt, a.gt_format, a.gt_times);
-  if (in.reference) j["input"]["reference"] = abs(a.reference);
-  if (in.camera) j["input"]["camera"] = abs(a.camera);
-  j["outputs"] = {{"map", (out / "map.ply").string()}, {"removed", (out / "removed.ply").string()}};
-  if (r.octomap)
-    j["outputs"]["bt"] = (out / "map.bt").string(), j["outputs"]["ot"] = (out / "map.ot").string();
-  if (r.grid) j["outputs"]["grid"] = (out / "map.yaml").string();
-  if (planned) j["outputs"]["paths"] = (out / "paths.json").string();
-  if (!a.no_report) j["outputs"]["report"] = (out / "report.html").string();
-  j["seconds_total"] = since(t0);
-  // The summary first: a report that fails leaves it in place.
-  io::write_file_atomic(out / "summary.json", j.dump(2) + "\n");
-  if (!a.no_report) {
-    report::ReportParams rp;
-    rp.parallel = par;
-    const auto tr = std::chrono::steady_clock::now();
-    const std::string html = report::process_report_html(report::report_data(in, r, j), rp);
-    io::write_file_atomic(out / "report.html", html);
-    j["seconds_report"] = since(tr);
-    j["report_bytes"] = html.size();
-    io::write_file_atomic(out / "summary.json", j.dump(2) + "\n");
-  }
-
-  // The before/after table.
+/// The before/after table `process` prints, and the robot, grid, labels and alignment lines.
+std::string before_after_table(const pipeline::Result& r, const pipeline::Config& cfg) {
   std::string t = "\n                          raw map     processed\n";
   auto row = [&](const char* label, const std::string& x, const std::string& y) {
     char b[160];
@@ -317,6 +198,95 @@ int run_process(const Globals& g, ProcessArgs& a) {
          std::to_string(r.alignment->ape.pairs) + " pairs, APE RMSE " +
          fmt("%.4g", r.alignment->ape.rmse) + ", scale " +
          fmt("%.4g", r.alignment->alignment.scale) + "\n";
+  return t;
+}
+
+/// summary.json's "input": the files as absolute paths with their formats.
+json input_json(const ProcessArgs& a, const pipeline::Inputs& in, bool keyframes_from_model) {
+  auto abs = [](const std::string& p) { return fs::absolute(p).lexically_normal().string(); };
+  json j = {{"map", abs(a.map)}, {"points", in.map.size()}, {"keyframes", in.keyframes.size()}};
+  auto trajectory_input = [&](const char* key, const std::string& file, const std::string& format,
+                              const std::string& times) {
+    if (file.empty()) return;
+    j[key] = abs(file);
+    j[std::string(key) + "_format"] = format.empty() ? a.format : format;
+    if (!times.empty()) j[std::string(key) + "_times"] = abs(times);
+  };
+  trajectory_input("keyframes_file", a.keyframes, a.keyframes_format, a.keyframes_times);
+  if (keyframes_from_model) trajectory_input("keyframes_file", a.map, "model", "");
+  if (in.groundtruth) trajectory_input("groundtruth", a.gt, a.gt_format, a.gt_times);
+  if (in.reference) j["reference"] = abs(a.reference);
+  if (in.camera) j["camera"] = abs(a.camera);
+  return j;
+}
+
+int run_process(const Globals& g, ProcessArgs& a) {
+  // Configuration first: every error in it is reported before any work.
+  const pipeline::Config cfg = config_of(a);
+
+  const fs::path out(a.out);
+  std::vector<fs::path> inputs{a.map};
+  for (const std::string* s :
+       {&a.keyframes, &a.gt, &a.reference, &a.camera, &a.config, &a.keyframes_times, &a.gt_times})
+    if (!s->empty()) inputs.emplace_back(*s);
+  // Every output, before any work (it used to fail after the whole pipeline on a file as --out).
+  io::check_output_folder(out, report::process_folder_files(cfg), inputs);
+
+  const auto t0 = std::chrono::steady_clock::now();
+  auto note = [&](const std::string& s) {
+    if (!g.quiet) std::cerr << s << std::flush;
+  };
+  pipeline::Inputs in;
+  note("[load] " + a.map + "\n");
+  // A COLMAP model or a stella_vslam map brings its keyframes: they serve without --keyframes.
+  io::MapData map = load_map(g, a.map);
+  in.map = std::move(map.cloud);
+  const bool keyframes_from_model = a.keyframes.empty() && map.keyframes.has_value();
+  if (keyframes_from_model) in.keyframes = std::move(*map.keyframes);
+  if (!a.keyframes.empty()) {
+    io::TrajectoryData d =
+        read_trajectory_arg(a.keyframes, a.keyframes_format, a.format, a.keyframes_times);
+    print_notes(g, a.keyframes, d.report.notes);
+    in.keyframes = std::move(d.trajectory);
+  }
+  if (!a.gt.empty()) {
+    io::TrajectoryData d = read_trajectory_arg(a.gt, a.gt_format, a.format, a.gt_times);
+    print_notes(g, a.gt, d.report.notes);
+    in.groundtruth = std::move(d.trajectory);
+  }
+  if (!a.reference.empty())
+    in.reference =
+        io::read_mesh(a.reference, io::ReadOptions{io::CloudFormat::Auto, Parallel{g.threads}})
+            .mesh;
+  if (!a.camera.empty()) in.camera = pipeline::read_camera(a.camera);
+
+  const std::vector<std::string> names = pipeline::stage_names(in, cfg);
+  ProgressBar bar(g, names.size());
+  std::size_t done = 0;
+  const auto progress = [&](std::string_view stage, double f) {
+    if (f >= 1.0) ++done;
+    if (f <= 0.0) bar.update(done, std::string(stage));
+  };
+  const Parallel par{g.threads};
+  pipeline::Result r = pipeline::run(in, cfg, par, progress);
+  bar.finish("processed in " + std::to_string(since(t0)).substr(0, 5) + " s, writing " +
+             out.string());
+
+  // Inputs as absolute paths with their formats, so that `slampost report` finds and reads
+  // them again from anywhere.
+  report::ProcessFolderParams fp;
+  fp.inputs = inputs;
+  fp.report = !a.no_report;
+  fp.started = t0;
+  fp.parallel = par;
+  fp.input = input_json(a, in, keyframes_from_model);
+  json j;
+  {
+    const QuietStderr quiet;  // liboctomap reports on its own streams
+    j = report::write_process_folder(out, in, r, cfg, fp);
+  }
+
+  std::string t = before_after_table(r, cfg);
   t += "  outputs in " + out.string() + " (" + fmt("%.2f", since(t0)) + " s)\n";
   if (!a.no_report) t += "  report: " + (out / "report.html").string() + "\n";
   for (const auto& w : r.warnings) t += "warning: " + w + "\n";

@@ -3,7 +3,9 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <chrono>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "bindings.hpp"
 #include "convert.hpp"
@@ -13,6 +15,7 @@
 #include "slampost/pipeline/distributed.hpp"
 #include "slampost/pipeline/pipeline.hpp"
 #include "slampost/pipeline/sweep.hpp"
+#include "slampost/report/process_folder.hpp"
 #include "slampost/sim/simulator.hpp"
 
 namespace slampost::py {
@@ -193,7 +196,8 @@ paths (the planner's plans, as paths.json), warnings.)doc")
       "process",
       [](const pyb::object& map, const pyb::object& keyframes, const pyb::object& groundtruth,
          const pyb::object& reference, const pyb::object& config, const pyb::object& camera,
-         int threads) {
+         int threads, const pyb::object& out, bool report) {
+        const auto t0 = std::chrono::steady_clock::now();
         ProcessRun run;
         if (config.is_none()) {
           run.cfg = pipeline::default_config();
@@ -202,6 +206,23 @@ paths (the planner's plans, as paths.json), warnings.)doc")
           run.cfg = pipeline::parse_config(text, source);
         }
         pipeline::validate(run.cfg);
+        // With out: the folder `slampost process --out` writes, checked before any work.
+        report::ProcessFolderParams fp;
+        fp.started = t0;
+        fp.report = report;
+        const std::pair<const char*, const pyb::object*> files[] = {{"map", &map},
+                                                                    {"keyframes_file", &keyframes},
+                                                                    {"groundtruth", &groundtruth},
+                                                                    {"reference", &reference},
+                                                                    {"camera", &camera}};
+        for (const auto& [key, obj] : files)
+          if (!obj->is_none() && is_path(*obj)) {
+            const std::filesystem::path p = path_arg(*obj);
+            fp.inputs.push_back(p);
+            fp.input[key] = std::filesystem::absolute(p).lexically_normal().string();
+          }
+        if (!out.is_none())
+          io::check_output_folder(path_arg(out), report::process_folder_files(run.cfg), fp.inputs);
         pipeline::Inputs in;
         in.map = map_arg(map);
         Trajectory h;
@@ -210,20 +231,31 @@ paths (the planner's plans, as paths.json), warnings.)doc")
         if (!reference.is_none()) in.reference = reference_arg(reference);
         if (!camera.is_none()) in.camera = camera_arg(camera);
         const Parallel par = parallel_of(threads);
+        const std::optional<std::filesystem::path> dir =
+            out.is_none() ? std::nullopt : std::optional(path_arg(out));
         pyb::gil_scoped_release nogil;
         run.r = pipeline::run(in, run.cfg, par);
+        if (dir) {
+          fp.input["points"] = in.map.size();
+          fp.input["keyframes"] = in.keyframes.size();
+          fp.parallel = par;
+          report::write_process_folder(*dir, in, run.r, run.cfg, fp);
+        }
         return run;
       },
       "map"_a, "keyframes"_a = pyb::none(), "groundtruth"_a = pyb::none(),
       "reference"_a = pyb::none(), "config"_a = pyb::none(), "camera"_a = pyb::none(),
-      "threads"_a = 0,
+      "threads"_a = 0, "out"_a = pyb::none(), "report"_a = true,
       R"doc(The main job, as `slampost process`: align the map to the ground truth (when given), run the
 chain of stages, evaluate against the reference, build the OctoMap and check plans. config is
 None (the defaults), a dict with the YAML file's schema or YAML text; it is validated with the
 same messages (a dict's line numbers count in its JSON text, one key per line). map, reference:
 a Cloud, an (N, 3) array or a path; keyframes, groundtruth: a Trajectory, an (N, 8) TUM array or
 a path; camera (the keyframes' pinhole camera, for the study's projective deviation): a dict
-{width, height, fx, fy, cx, cy} or a camera file's path.)doc");
+{width, height, fx, fy, cx, cy} or a camera file's path. out: a folder to write what
+`slampost process --out` writes there (map.ply, removed.ply, the OctoMaps, the grid, paths.json,
+summary.json and, with report=True, report.html), by the same library writer; it is checked
+before any work.)doc");
   m.def(
       "evaluate_projective",
       [](const pyb::object& cloud, const pyb::object& reference, const pyb::object& keyframes,

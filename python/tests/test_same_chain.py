@@ -96,6 +96,19 @@ class SameChainTest(unittest.TestCase):
         slampost.write_cloud(f"{self.d}/python-process.ply", r.map)
         self.assertEqual(read_bytes(f"{self.d}/python-process.ply"), self.process_map)
 
+    def test_python_process_writes_the_same_folder(self):
+        # process(out=...) and `slampost process --out` write with the same library writer.
+        slampost.process(self.map, reference=self.ref, config=CHAIN_YAML + "octomap: {enabled: false}\n",
+                         out=f"{self.d}/pyfolder", report=False)
+        self.assertEqual(sorted(os.listdir(f"{self.d}/pyfolder")), sorted(os.listdir(f"{self.d}/process")))
+        for name in ("map.ply", "removed.ply"):
+            self.assertEqual(read_bytes(f"{self.d}/pyfolder/{name}"), read_bytes(f"{self.d}/process/{name}"), name)
+        with open(f"{self.d}/pyfolder/summary.json") as f:
+            summary = json.load(f)
+        self.assertEqual(summary["final"]["points"], self.summary["final"]["points"])
+        self.assertEqual(summary["final"]["deviation_pct"], self.summary["final"]["deviation_pct"])
+        self.assertEqual(summary["input"]["map"], os.path.abspath(self.map))
+
     def test_sweep_row(self):
         config = {"datasets": [{"map": self.map, "reference": self.ref}],
                   "chain": [{n: p} for n, p in CHAIN], "evaluate": {"tau": [0.02]}}
