@@ -104,8 +104,10 @@ slampost_area(render SOURCES render/render.cpp render/overlay.cpp DEPENDS io
 find_package(ompl REQUIRED)
 slampost_area(planning SOURCES planning/planner.cpp planning/truth.cpp DEPENDS octomap
   PRIVATE_LIBS ${OMPL_LIBRARIES} PRIVATE_SYSTEM_INCLUDES ${OMPL_INCLUDE_DIRS})
+# One file per stage type (docs/DESIGN.md, "Adding a stage"): every file of pipeline/stages/.
+file(GLOB slampost_stage_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/stages/*.cpp)
 slampost_area(pipeline
-  SOURCES pipeline/stage.cpp pipeline/stage_run.cpp pipeline/config.cpp pipeline/pipeline.cpp pipeline/summary.cpp pipeline/robot_setup.cpp
+  SOURCES pipeline/stage.cpp pipeline/stage_run.cpp ${slampost_stage_sources} pipeline/config.cpp pipeline/pipeline.cpp pipeline/summary.cpp pipeline/robot_setup.cpp
           pipeline/sweep/primitives.cpp pipeline/sweep/config.cpp pipeline/sweep/plan.cpp
           pipeline/sweep/runner.cpp pipeline/sweep/log.cpp pipeline/sweep/report.cpp
           pipeline/distributed.cpp
@@ -142,7 +144,7 @@ slampost_embed_assets(OUTPUT ${PROJECT_BINARY_DIR}/generated/report_assets.cpp
   NAMESPACE slampost::report::detail VERSIONS "${_versions}"
   ASSETS three_js ${SLAMPOST_THREE_JS} orbit_controls_js ${SLAMPOST_ORBIT_JS} chart_js ${SLAMPOST_CHART_JS})
 slampost_area(report
-  SOURCES report/report.cpp report/from_dir.cpp report/page.cpp report/sweep.cpp
+  SOURCES report/report.cpp report/from_dir.cpp report/page.cpp report/sweep.cpp report/process_folder.cpp
           ${PROJECT_BINARY_DIR}/generated/report_assets.cpp
   DEPENDS pipeline render)
 # The generated file is not ours to lint.
