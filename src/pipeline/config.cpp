@@ -40,11 +40,13 @@ Config default_config() {
   c.chain.push_back(tube);
   // Voxel-grid dilation on the map points first smoothed onto their own MLS surfaces over 4
   // spacings (smooth_radius), from fits of at least 5 points (min_neighbors: an isolated false
-  // match grows no blob), in voxels of 0.75 spacings of the smoothed map, 5 passes at R 10x;
-  // kept only where it lies inside the mapped surface (trim_edges) and outside 1.5 spacings of
-  // the keyframe rays (free_space), with every map point the filters kept (keep_input). Chosen
-  // by the rule of docs/PIPELINE.md ("Choosing the default chain": every metric against every
-  // anchor, the fewest losses, and no plan lost to the truth that the map showed) on 66 maps
+  // match grows no blob), in voxels of 0.75 spacings of the smoothed map, 5 passes at R 10x; every
+  // output then moved twice onto the surface fitted at it over 6 spacings (refine_radius: a hole
+  // is interpolated from all its sides) and dropped beyond 3 spacings of every map point
+  // (max_distance); kept only where it lies inside the mapped surface (trim_edges) and outside
+  // 1.5 spacings of the keyframe rays (free_space), with every map point the filters kept
+  // (keep_input). Chosen by the rule of docs/PIPELINE.md ("Choosing the default chain": every
+  // metric against every anchor, the fewest losses, and the planner's check) on 66 maps
   // (scripts/quality-benchmark, scripts/planning-benchmark).
   Stage vgd = make_stage("voxel-grid-dilation");
   vgd.set("smooth_radius", search::Length{4.0, true});
@@ -57,6 +59,9 @@ Config default_config() {
   vgd.set("free_space_tolerance", search::Length{1.5, true});
   vgd.set("skip_without_keyframes", true);
   vgd.set("keep_input", true);
+  vgd.set("refine_radius", search::Length{6.0, true});
+  vgd.set("refine_iterations", 2.0);
+  vgd.set("max_distance", search::Length{3.0, true});
   c.chain.push_back(vgd);
   return c;
 }
