@@ -46,6 +46,13 @@ find_package(octomap 1.9 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 # stella_vslam map databases (Debian's libmsgpack-cxx-dev, header-only msgpack-c for C++).
 find_package(msgpack 4 CONFIG REQUIRED)
+# The ray-cut mesh (issue 45): Qhull's reentrant Delaunay (libqhull-dev) and Boost.Graph's
+# Boykov-Kolmogorov max-flow (libboost-graph-dev, header-only).
+find_package(Qhull CONFIG REQUIRED)
+find_path(BOOST_GRAPH_INCLUDE_DIR boost/graph/boykov_kolmogorov_max_flow.hpp)
+if(NOT BOOST_GRAPH_INCLUDE_DIR)
+  message(FATAL_ERROR "Boost.Graph not found: apt-get install libboost-graph-dev")
+endif()
 # MPI for distributed sweeps (`mpirun -np N slampost sweep ...`): optional, ON when found. Off by
 # default in sanitizer builds (LeakSanitizer reports OpenMPI's own allocations at exit).
 find_package(MPI COMPONENTS CXX QUIET)

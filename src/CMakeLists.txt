@@ -10,6 +10,7 @@
 #   upsample                  -> search
 #   align                     -> core
 #   octomap, sim              -> io, search
+#   mesh                      -> search (Qhull's Delaunay, Boost.Graph's max-flow)
 #   render                    -> io (stb)
 #   planning                  -> octomap (OMPL)
 #   pipeline                  -> all of the above
@@ -86,6 +87,10 @@ if(SLAMPOST_WITH_OPEN3D)
 else()
   target_sources(slampost_upsample PRIVATE upsample/poisson_none.cpp)
 endif()
+# The ray-cut surface mesh (issue 45): Qhull (libqhull_r, reentrant C) and Boost.Graph.
+slampost_area(mesh
+  SOURCES mesh/mesh.cpp mesh/delaunay.cpp mesh/rays.cpp mesh/cut.cpp mesh/extract.cpp
+  DEPENDS search PRIVATE_LIBS Qhull::qhull_r PRIVATE_SYSTEM_INCLUDES ${BOOST_GRAPH_INCLUDE_DIR})
 slampost_area(octomap
   SOURCES octomap/occupancy.cpp octomap/grid.cpp
   DEPENDS io search PRIVATE_LIBS octomap PRIVATE_SYSTEM_INCLUDES ${OCTOMAP_INCLUDE_DIRS})
