@@ -125,5 +125,6 @@ Command add_sweep_command(CLI::App& app, Globals& g);
 Command add_render_command(CLI::App& app, Globals& g);
 Command add_grid_command(CLI::App& app, Globals& g);
 Command add_report_command(CLI::App& app, Globals& g);
+Command add_mesh_command(CLI::App& app, Globals& g);
 
 }  // namespace slampost::cli

@@ -38,7 +38,7 @@ int main(int argc, char** argv) {
       add_filter_command(app, g),   add_align_command(app, g),    add_eval_command(app, g),
       add_upsample_command(app, g), add_simulate_command(app, g), add_process_command(app, g),
       add_sweep_command(app, g),    add_render_command(app, g),   add_grid_command(app, g),
-      add_report_command(app, g)};
+      add_report_command(app, g),   add_mesh_command(app, g)};
   strict_integers(app);
 
   try {
