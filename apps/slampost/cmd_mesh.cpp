@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "cli_common.hpp"
+#include "slampost/core/error.hpp"
 #include "slampost/core/mesh_sampling.hpp"
 #include "slampost/io/file.hpp"
 #include "slampost/mesh/mesh.hpp"
