@@ -159,13 +159,14 @@ chain:
   - radius: {radius: 5x, min_neighbors: 1}
   - sample-local-plane: {search_radius: 4x, step: 0.25x, smooth_radius: 4x, min_neighbors: 5,
                          trim_edges: true, free_space: true, free_space_tolerance: 1.5x,
-                         skip_without_keyframes: true, keep_input: true}
+                         skip_without_keyframes: true, keep_input: true, refine_radius: 6x,
+                         refine_iterations: 2, max_distance: 3x}
 )",
                                 "a.yaml");
   // The older form's upsampler kept what it did not set of the default chain's (its smoothing,
-  // fit size, edge trim, free space and keep_input): another stage than the chain entry with
-  // the same spelling. It is refused; the message is the chain it meant, which parses back to
-  // the chain above.
+  // fit size, edge trim, free space, keep_input, refine and max_distance): another stage than the
+  // chain entry with the same spelling. It is refused; the message is the chain it meant, which
+  // parses back to the chain above.
   const std::string e = error_of([] {
     parse_config(R"(
 filters:
