@@ -157,7 +157,8 @@ TEST(OctoMap, FlownBodyCellsMatchABruteForceOfTheSweptBody) {
                          [&](const Eigen::Vector3d& p) { dense.push_back(p); });
     const double s = std::max(res / 2, robot.radius / 4);
     const double sag = robot.radius - std::sqrt(robot.radius * robot.radius - s * s / 4) + 1e-9;
-    const auto [u, v] = plane_axes(robot.up);
+    const std::array<int, 2> axes = plane_axes(robot.up);
+    const int u = axes[0], v = axes[1];  // clang 14 cannot capture a structured binding
     // How far inside the body a cell centre is (< 0: outside), over the dense samples.
     auto depth = [&](const Eigen::Vector3d& c) {
       double best = -1e9;

@@ -109,7 +109,9 @@ pipeline::Stage stage_from_options(std::string_view type, const StageOptions& o,
                                    const std::string& what) {
   pipeline::Stage s = pipeline::make_stage(type, "command line");
   const pipeline::StageType& t = s.spec();
-  for (const auto& [name, opt] : o.options) {
+  for (const auto& entry : o.options) {
+    const std::string& name = entry.first;  // not a structured binding: clang 14 cannot capture one
+    const auto& opt = entry.second;
     if (opt->count() == 0) continue;
     const auto it = std::find_if(t.params.begin(), t.params.end(),
                                  [&](const ParamSpec& p) { return p.name == name; });

@@ -11,7 +11,8 @@ CellKeys flown_body_cells(const Trajectory& path, const RobotModel& robot, doubl
   if (path.empty() || !(res > 0)) return out;
   const double r = robot.radius, r2 = r * r;
   const bool ground = robot.type == RobotType::Ground;
-  const auto [u, v] = plane_axes(robot.up);
+  const std::array<int, 2> axes = plane_axes(robot.up);
+  const int u = axes[0], v = axes[1];  // not a structured binding: clang 14 cannot capture one
   // liboctomap: key k holds [(k - 2^15) res, (k - 2^15 + 1) res).
   auto key_of = [res](double x) { return static_cast<long>(std::floor(x / res)) + 32768; };
   auto centre = [res](long k) { return (static_cast<double>(k) - 32768.0 + 0.5) * res; };
