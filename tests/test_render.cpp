@@ -10,6 +10,7 @@
 #include <random>
 #include <string>
 
+#include "../src/render/overlay.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/io/file.hpp"
@@ -111,8 +112,8 @@ TEST(Render, HeightColoursTheColourBarAndTheScaleBar) {
   EXPECT_TRUE(near(pixel(r, {2.5, 0.0, 0.98}), render::color_map(0.98)));
   EXPECT_FALSE(near(pixel(r, {2.5, 0.0, 0.5}), render::color_map(0.02)));
   // The colour bar: its top row is the map's high end, at the right edge.
-  EXPECT_EQ(r.image.at(800 - 50, 400 / 5), render::color_map(1.0));
-  EXPECT_EQ(r.image.at(800 - 50, 400 - 400 / 5), render::color_map(0.0));
+  EXPECT_EQ(r.image.at(800 - 15, 400 / 5), render::color_map(1.0));
+  EXPECT_EQ(r.image.at(800 - 15, 400 - 400 / 5), render::color_map(0.0));
   // The scale bar: dark pixels at the bottom left.
   EXPECT_EQ(r.image.at(40, 400 - 23), (Rgb{30, 30, 30}));
   // The colour map's ends are viridis's.
@@ -130,8 +131,8 @@ TEST(Render, AnotherUpAxisRendersTheSceneAsIfItWereTurnedToZUp) {
     return t;
   };
   const PointCloud r2 = turned(s.r), g2 = turned(s.g), b2 = turned(s.b);
-  for (const auto v : {render::View::Top, render::View::Front, render::View::Side,
-                       render::View::Perspective}) {
+  for (const auto v :
+       {render::View::Top, render::View::Front, render::View::Side, render::View::Perspective}) {
     render::RenderParams a = s.params(v, 2), b = a;
     a.layers[0].color = render::ColorMode::Height;
     b.layers[0].color = render::ColorMode::Height;
@@ -194,4 +195,70 @@ TEST(Render, Cli) {
       2);
   EXPECT_NE(test::run_cli_merged("render " + a + " -o " + (dir / "r.ply").string(), &out), 0);
   EXPECT_EQ(io::read_cloud(dir / "r.ply").cloud.size(), s.r.size());
+}
+
+// A layer drawn on top shows through the layer it is a subset of: every point of a subset of a
+// plane, drawn in red over the whole plane (same positions, same depths) keeps its red pixel;
+// without on_top, the plane drawn first wins the ties and no red is left.
+TEST(Render, OnTopLayerShowsASubsetOverItsSuperset) {
+  PointCloud plane, subset;
+  for (int i = 0; i < 100; ++i)
+    for (int j = 0; j < 100; ++j) plane.positions.emplace_back(0.05f * i, 0.05f * j, 0.0f);
+  for (std::size_t k = 0; k < plane.size(); k += 97) subset.positions.push_back(plane.positions[k]);
+  auto red_pixels = [&](bool on_top) {
+    render::RenderParams p;
+    p.width = 500;
+    p.height = 500;
+    p.view = render::View::Top;
+    p.layers = {{&plane, render::ColorMode::Fixed, "", {150, 150, 150}, 0, false},
+                {&subset, render::ColorMode::Fixed, "", {220, 30, 30}, 0, on_top}};
+    const render::RenderResult r = render::render(p);
+    std::size_t n = 0;
+    for (std::size_t i = 0; i + 2 < r.image.rgb.size(); i += 3)
+      n += r.image.rgb[i] == 220 && r.image.rgb[i + 1] == 30 && r.image.rgb[i + 2] == 30;
+    return n;
+  };
+  EXPECT_EQ(red_pixels(false), 0u);
+  EXPECT_EQ(red_pixels(true), subset.size());
+}
+
+// The colour bar's title (word-wrapped), its ends (as short as needed) all lie inside the image,
+// right of the map (but a word wider than the margin), and none overlaps the bar or another
+// label: long titles, long numbers, small images.
+TEST(Render, ColorBarTextFitsInsideTheImage) {
+  for (const auto& label : {std::string("height (m)"), std::string("distance to reference (m)"),
+                            std::string("observations"), std::string("")})
+    for (const auto& [lo, hi] : {std::pair{8.618e-05, 0.655}, std::pair{-12345.6, 98765.4},
+                                 std::pair{-0.581, 2.33}, std::pair{0.0, 0.0}})
+      for (const int w : {400, 960, 1200}) {
+        const int h = 300 * w / 400;
+        const auto b = render::detail::color_bar_layout(w, h, label, lo, hi);
+        SCOPED_TRACE(label + " " + std::to_string(lo) + " " + std::to_string(w));
+        ASSERT_GE(b.labels.size(), 2u);
+        for (std::size_t i = 0; i < b.labels.size(); ++i) {
+          const auto& l = b.labels[i];
+          EXPECT_EQ(l.width, render::detail::text_width(l.text));
+          EXPECT_GE(l.x, 0) << l.text;
+          if (l.width + 6 <= render::detail::kColorBarMargin) {  // else a word wider than it
+            EXPECT_GE(l.x, w - render::detail::kColorBarMargin) << l.text;
+          }
+          EXPECT_LE(l.x + l.width, w) << l.text;
+          EXPECT_GE(l.y, 0) << l.text;
+          EXPECT_LE(l.y + render::detail::kTextHeight, h) << l.text;
+          EXPECT_TRUE(l.x + l.width < b.x0 || l.y + render::detail::kTextHeight < b.y0 ||
+                      l.y > b.y1)
+              << l.text << " overlaps the bar";
+          for (std::size_t k = 0; k < i; ++k) {
+            const auto& o = b.labels[k];
+            EXPECT_TRUE(l.x + l.width <= o.x || o.x + o.width <= l.x ||
+                        l.y + render::detail::kTextHeight <= o.y ||
+                        o.y + render::detail::kTextHeight <= l.y)
+                << l.text << " overlaps " << o.text;
+          }
+        }
+      }
+  // The numbers keep three digits where they fit.
+  const auto b = render::detail::color_bar_layout(960, 720, "height (m)", -0.581, 2.33);
+  EXPECT_EQ(b.labels[b.labels.size() - 2].text, "2.33");
+  EXPECT_EQ(b.labels.back().text, "-0.581");
 }

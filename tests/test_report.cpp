@@ -281,3 +281,31 @@ TEST(Report, FromDirReadsRelativeInputsWithTheirFormatsAgainFromAnywhere) {
         std::max(worst, static_cast<double>((d.raw->positions[i] - r.raw_map.positions[i]).norm()));
   EXPECT_LT(worst, 1e-5);
 }
+
+// The first panel shows what its caption says: the raw map in grey and the removed points in red
+// over it. A floor under a ceiling seen from the top: the ceiling hides the floor, and the
+// removed points (a sparse grid on the floor, raw points as well) still show, each as its own
+// 3 x 3 splat of red; the final-map panel shows them too.
+TEST(Report, FirstPanelShowsTheRemovedPointsInRed) {
+  report::ProcessReportData d;
+  PointCloud raw;
+  for (int i = 0; i <= 200; ++i)
+    for (int j = 0; j <= 150; ++j)
+      for (float z : {0.0f, 2.5f}) raw.positions.emplace_back(0.05f * i, 0.05f * j, z);
+  for (int i = 2; i <= 18; ++i)
+    for (int j = 2; j <= 13; ++j) d.removed.positions.emplace_back(0.5f * i, 0.5f * j, 0.0f);
+  d.final = raw;
+  d.raw = raw;
+  const std::vector<report::Panel> panels = report::process_report_renders(d);
+  ASSERT_GE(panels.size(), 2u);
+  auto red = [](const render::Image& im) {
+    std::size_t n = 0;
+    for (std::size_t i = 0; i + 2 < im.rgb.size(); i += 3)
+      n += im.rgb[i] == 220 && im.rgb[i + 1] == 30 && im.rgb[i + 2] == 30;
+    return n;
+  };
+  EXPECT_NE(panels[0].title.find("removed (red)"), std::string::npos) << panels[0].title;
+  EXPECT_EQ(red(panels[0].image), 9 * d.removed.size());
+  EXPECT_NE(panels[1].title.find("removed points red"), std::string::npos) << panels[1].title;
+  EXPECT_EQ(red(panels[1].image), 9 * d.removed.size());
+}

@@ -15,9 +15,9 @@ namespace {
 
 struct RenderArgs {
   std::vector<std::string> clouds, colors;
-  std::string out, view = "perspective", trajectory, units = "m", label, up = "+z";
+  std::string out, view = "perspective", trajectory, units = "m", label, up = "+z", bar_units;
   int width = 1200, height = 900, point_radius = -1;
-  bool no_color_bar = false, no_scale_bar = false;
+  bool no_color_bar = false, no_scale_bar = false, on_top = false;
 };
 
 int run_render(const Globals& g, const RenderArgs& a) {
@@ -39,6 +39,7 @@ int run_render(const Globals& g, const RenderArgs& a) {
   p.up = up_axis_from_string(a.up);
   p.units = a.units;
   p.bar_label = a.label;
+  p.bar_units = a.bar_units;
   p.color_bar = !a.no_color_bar;
   p.scale_bar = !a.no_scale_bar;
   p.parallel = Parallel{g.threads};
@@ -47,6 +48,7 @@ int run_render(const Globals& g, const RenderArgs& a) {
     render::Layer l;
     l.cloud = &clouds[i];
     l.point_radius = a.point_radius;
+    l.on_top = a.on_top && i > 0;
     // Default: the first cloud by height, the others in fixed colours.
     const std::string c =
         i < a.colors.size() ? a.colors[i] : (i == 0 ? "height" : others[(i - 1) % 6]);
@@ -113,13 +115,20 @@ Command add_render_command(CLI::App& app, Globals& g) {
       ->check(CLI::Range(-1, 32));
   sub->add_option("--units", a->units, "Unit label of the scale bar (default m)");
   sub->add_option("--label", a->label, "Title of the colour bar");
+  sub->add_option("--bar-units", a->bar_units,
+                  "Unit of the colour bar's values, after its title (default: --units for "
+                  "height, none for an attribute)");
+  sub->add_flag("--on-top", a->on_top,
+                "Draw the clouds after the first over it, whatever their depth (removed points "
+                "over the map they came from)");
   sub->add_flag("--no-color-bar", a->no_color_bar, "Leave the colour bar out");
   sub->add_flag("--no-scale-bar", a->no_scale_bar, "Leave the scale bar out");
   add_globals(sub, g);
   sub->footer(
       "Examples:\n"
       "  slampost render out/demo/result/map.ply -o map.png --view top\n"
-      "  slampost render sim/map.ply result/removed.ply --color grey --color red -o removed.png\n"
+      "  slampost render map.ply outliers.ply --color grey --color red --on-top --view top -o "
+      "outliers.png\n"
       "  slampost render map.ply --color attribute:observations --trajectory keyframes.txt -o "
       "obs.png");
   return {sub, [&g, a] { return run_render(g, *a); }};

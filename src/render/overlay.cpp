@@ -72,16 +72,84 @@ void draw_trajectory(RenderResult& r, const Trajectory& t, Rgb c) {
   }
 }
 
+int text_width(const std::string& s) {
+  std::string copy = s;
+  return 2 * stb_easy_font_width(copy.data());
+}
+
+namespace {
+
+/// `v` in as few significant digits as fit `avail` pixels ("%.3g", then "%.2g", "%.1g").
+std::string fitting_number(double v, int avail) {
+  std::string out;
+  for (const char* f : {"%.3g", "%.2g", "%.1g"}) {
+    char b[32];
+    std::snprintf(b, sizeof b, f, v);
+    out = b;
+    if (text_width(out) <= avail) break;
+  }
+  return out;
+}
+
+/// `s` split at spaces into lines of at most `avail` pixels (a longer word is a line alone).
+std::vector<std::string> wrap(const std::string& s, int avail) {
+  std::vector<std::string> lines;
+  std::string line, word;
+  auto flush_word = [&] {
+    if (word.empty()) return;
+    if (!line.empty() && text_width(line + " " + word) > avail) {
+      lines.push_back(line);
+      line.clear();
+    }
+    line = line.empty() ? word : line + " " + word;
+    word.clear();
+  };
+  for (char c : s) {
+    if (c == ' ')
+      flush_word();
+    else
+      word += c;
+  }
+  flush_word();
+  if (!line.empty()) lines.push_back(line);
+  return lines;
+}
+
+}  // namespace
+
+ColorBarLayout color_bar_layout(int width, int height, const std::string& label, double vmin,
+                                double vmax) {
+  ColorBarLayout b;
+  const int pad = 6;
+  b.x1 = width - 8;
+  b.x0 = b.x1 - 14;
+  b.y0 = height / 5;
+  b.y1 = height - height / 5;
+  const int column = width - kColorBarMargin;  // the margin's left edge
+  const std::vector<std::string> title = wrap(label, width - pad - column);
+  const int step = kTextHeight + 2, n = static_cast<int>(title.size());
+  // The title's lines end above the high end's number; the bar moves down when they need room.
+  b.y0 = std::max(b.y0, n * step + kTextHeight / 2 + pad);
+  for (int i = 0; i < n; ++i) {
+    const int w = text_width(title[static_cast<std::size_t>(i)]);
+    const int y = b.y0 - kTextHeight / 2 - pad - (n - i) * step;
+    b.labels.push_back({title[static_cast<std::size_t>(i)], width - pad - w, y, w});
+  }
+  for (const auto& [v, y] : {std::pair{vmax, b.y0}, std::pair{vmin, b.y1}}) {
+    const std::string t = fitting_number(v, b.x0 - pad - column);
+    const int w = text_width(t);
+    b.labels.push_back({t, b.x0 - pad - w, y - kTextHeight / 2, w});
+  }
+  return b;
+}
+
 void draw_color_bar(RenderResult& r, const std::string& label) {
   Image& im = r.image;
-  const int x0 = im.width - 60, x1 = im.width - 40;
-  const int y0 = im.height / 5, y1 = im.height - im.height / 5;
-  for (int y = y0; y <= y1; ++y)
-    fill(im, x0, y, x1, y, color_map(static_cast<double>(y1 - y) / std::max(1, y1 - y0)));
+  const ColorBarLayout b = color_bar_layout(im.width, im.height, label, r.value_min, r.value_max);
+  for (int y = b.y0; y <= b.y1; ++y)
+    fill(im, b.x0, y, b.x1, y, color_map(static_cast<double>(b.y1 - y) / std::max(1, b.y1 - b.y0)));
   const Rgb ink{30, 30, 30};
-  text(im, x0 - 40, y0 - 36, label, ink);
-  text(im, x0 - 40, y0 - 18, number(r.value_max), ink);
-  text(im, x0 - 40, y1 + 6, number(r.value_min), ink);
+  for (const Label& l : b.labels) text(im, l.x, l.y, l.text, ink);
 }
 
 void draw_scale_bar(RenderResult& r, const std::string& units) {

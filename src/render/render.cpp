@@ -140,8 +140,9 @@ Eigen::Matrix3d up_frame(UpAxis up) {
 void fit_camera(const RenderParams& p, bool bar, const Eigen::Vector3d& lo,
                 const Eigen::Vector3d& hi, RenderResult& r) {
   r.rotation = view_rotation(p.view) * up_frame(p.up);
-  // The colour bar takes the right-hand 110 pixels (when the image is wide enough).
-  const int W = bar && p.width > 330 ? p.width - 110 : p.width;
+  // The colour bar takes the right-hand margin (when the image is wide enough).
+  const int W =
+      bar && p.width > 3 * detail::kColorBarMargin ? p.width - detail::kColorBarMargin : p.width;
   r.cx = 0.5 * W;
   r.cy = 0.5 * p.height;
   const Eigen::Vector3d c = 0.5 * (lo + hi);
@@ -195,6 +196,7 @@ struct Splat {
   std::uint32_t layer, index;
   Rgb color;
   int radius;
+  bool on_top;
 };
 
 }  // namespace
@@ -248,6 +250,7 @@ RenderResult render(const RenderParams& p) {
         s.layer = li;
         s.index = static_cast<std::uint32_t>(i);
         s.radius = radius;
+        s.on_top = l.on_top;
         const Eigen::Vector3d c = r.rotation * (q - r.centre);
         const auto px = r.pixel_of(q);
         s.depth = static_cast<float>(c.z());
@@ -266,7 +269,8 @@ RenderResult render(const RenderParams& p) {
     base += l.cloud->size();
   }
 
-  // Rasterise: rows in chunks, each chunk owns its rows; nearest splat wins, ties by order.
+  // Rasterise: rows in chunks, each chunk owns its rows; an on-top splat beats any other, then
+  // the nearest splat wins, ties by order.
   const int W = p.width, H = p.height;
   r.image.width = W;
   r.image.height = H;
@@ -287,7 +291,9 @@ RenderResult render(const RenderParams& p) {
         for (int x = std::max(0, sx - s.radius); x <= std::min(W - 1, sx + s.radius); ++x) {
           const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(W) +
                                 static_cast<std::size_t>(x);
-          if (s.depth < zbuf[i] || (s.depth == zbuf[i] && k < owner[i])) {
+          const bool top = owner[i] != UINT32_MAX && splats[owner[i]].on_top;
+          if (s.on_top != top ? s.on_top
+                              : s.depth < zbuf[i] || (s.depth == zbuf[i] && k < owner[i])) {
             zbuf[i] = s.depth;
             owner[i] = k;
           }
@@ -303,14 +309,14 @@ RenderResult render(const RenderParams& p) {
   r.points_drawn = static_cast<std::size_t>(std::count(won.begin(), won.end(), 1));
   if (p.trajectory) detail::draw_trajectory(r, *p.trajectory, p.trajectory_color);
   if (p.color_bar && mapped) {
-    std::string label = p.bar_label;
-    if (label.empty())
-      for (const Layer& l : p.layers)
-        if (l.color != ColorMode::Fixed) {
-          label = l.color == ColorMode::Height ? "height" : l.attribute;
-          break;
-        }
-    detail::draw_color_bar(r, label);
+    std::string label = p.bar_label, units = p.bar_units;
+    for (const Layer& l : p.layers)
+      if (l.color != ColorMode::Fixed) {
+        if (label.empty()) label = l.color == ColorMode::Height ? "height" : l.attribute;
+        if (units.empty() && l.color == ColorMode::Height) units = p.units;
+        break;
+      }
+    detail::draw_color_bar(r, units.empty() ? label : label + " (" + units + ")");
   }
   if (p.scale_bar && r.orthographic) detail::draw_scale_bar(r, p.units);
   return r;

@@ -196,48 +196,8 @@ render::Image esdf_image(const ProcessReportData& d) {
 
 json renders(const ProcessReportData& d, const ReportParams& p, Blobs& blobs) {
   json out = json::array();
-  const Trajectory* path = d.trajectory.empty() ? nullptr : &d.trajectory;
-  auto shot = [&](const std::string& title, render::View view, std::vector<render::Layer> layers,
-                  const std::string& label) {
-    render::RenderParams rp;
-    rp.width = p.render_width;
-    rp.height = p.render_height;
-    rp.view = view;
-    rp.layers = std::move(layers);
-    rp.trajectory = path;
-    rp.bar_label = label;
-    // Metres once aligned to a ground truth; a map without one has its own units.
-    rp.units = d.summary.contains("units") && d.summary["units"].is_string()
-                   ? (d.summary["units"] == "m" ? "m" : "map units")
-               : d.summary.contains("alignment") ? "m"
-                                                 : "units";
-    rp.up = d.up;
-    rp.parallel = p.parallel;
-    out.push_back({{"title", title}, {"src", png_uri(render::render(rp).image, blobs)}});
-  };
-  render::Layer grey{nullptr, render::ColorMode::Fixed, "", {150, 150, 150}, -1};
-  render::Layer red{&d.removed, render::ColorMode::Fixed, "", {220, 30, 30}, 1};
-  render::Layer height{&d.final, render::ColorMode::Height, "", {}, -1};
-  if (d.raw && !d.raw->empty()) {
-    grey.cloud = &*d.raw;
-    std::vector<render::Layer> before = {grey};
-    if (!d.removed.empty()) before.push_back(red);
-    shot("Raw map (grey) and the points the filters removed (red), top", render::View::Top, before,
-         "");
-  }
-  if (!d.final.empty()) {
-    std::vector<render::Layer> after = {height};
-    if (!d.removed.empty()) after.push_back(red);
-    shot("Final map by height, removed points red, top", render::View::Top, after, "");
-    shot("Final map by height, perspective", render::View::Perspective, {height}, "");
-    if (d.final_accuracy.size() == d.final.size()) {
-      PointCloud err = d.final;
-      err.add_attribute("accuracy", ScalarType::Float32).values = d.final_accuracy;
-      const render::Layer e{&err, render::ColorMode::Attribute, "accuracy", {}, -1};
-      shot("Final map by distance to the reference (accuracy), top", render::View::Top, {e},
-           "distance to reference");
-    }
-  }
+  for (const Panel& panel : process_report_renders(d, p))
+    out.push_back({{"title", panel.title}, {"src", png_uri(panel.image, blobs)}});
   return out;
 }
 
@@ -352,6 +312,56 @@ json without_control_keys(const json& j) {
   return out;
 }
 }  // namespace
+
+std::vector<Panel> process_report_renders(const ProcessReportData& d, const ReportParams& p) {
+  std::vector<Panel> out;
+  const Trajectory* path = d.trajectory.empty() ? nullptr : &d.trajectory;
+  // Metres once aligned to a ground truth; a map without one has its own units.
+  const std::string units = d.summary.contains("units") && d.summary["units"].is_string()
+                                ? (d.summary["units"] == "m" ? "m" : "map units")
+                            : d.summary.contains("alignment") ? "m"
+                                                              : "units";
+  auto shot = [&](const std::string& title, render::View view, std::vector<render::Layer> layers,
+                  const std::string& label) {
+    render::RenderParams rp;
+    rp.width = p.render_width;
+    rp.height = p.render_height;
+    rp.view = view;
+    rp.layers = std::move(layers);
+    rp.trajectory = path;
+    rp.bar_label = label;
+    rp.units = units;
+    rp.bar_units = units;  // height and the distance to the reference are both lengths
+    rp.up = d.up;
+    rp.parallel = p.parallel;
+    out.push_back({title, render::render(rp).image});
+  };
+  render::Layer grey{nullptr, render::ColorMode::Fixed, "", {150, 150, 150}, -1};
+  // The removed points are raw points too: drawn over the others, or the raw map hides them.
+  render::Layer red{&d.removed, render::ColorMode::Fixed, "", {220, 30, 30}, 1, true};
+  render::Layer height{&d.final, render::ColorMode::Height, "", {}, -1};
+  if (d.raw && !d.raw->empty()) {
+    grey.cloud = &*d.raw;
+    std::vector<render::Layer> before = {grey};
+    if (!d.removed.empty()) before.push_back(red);
+    shot("Raw map (grey) and the points the filters removed (red), top", render::View::Top, before,
+         "");
+  }
+  if (!d.final.empty()) {
+    std::vector<render::Layer> after = {height};
+    if (!d.removed.empty()) after.push_back(red);
+    shot("Final map by height, removed points red, top", render::View::Top, after, "");
+    shot("Final map by height, perspective", render::View::Perspective, {height}, "");
+    if (d.final_accuracy.size() == d.final.size()) {
+      PointCloud err = d.final;
+      err.add_attribute("accuracy", ScalarType::Float32).values = d.final_accuracy;
+      const render::Layer e{&err, render::ColorMode::Attribute, "accuracy", {}, -1};
+      shot("Final map by distance to the reference (accuracy), top", render::View::Top, {e},
+           "distance to reference");
+    }
+  }
+  return out;
+}
 
 std::string process_report_html(const ProcessReportData& d, const ReportParams& p) {
   if (p.max_viewer_points == 0) throw ParameterError("report: max_viewer_points must be > 0");

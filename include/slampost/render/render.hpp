@@ -58,10 +58,13 @@ struct Layer {
   /// Splat half-width in pixels (a square of 2 r + 1 pixels); -1: 1 for clouds of under 2,000,000
   /// points, else 0 (one pixel).
   int point_radius = -1;
+  /// Drawn over every layer without it, whatever the depth (depth-tested among such layers):
+  /// a subset of another layer's points (removed points over the raw map) stays visible.
+  bool on_top = false;
 };
 
 struct RenderParams {
-  UpAxis up = UpAxis::PosZ;  ///< the world axis that points up: views and "height" follow it
+  UpAxis up = UpAxis::PosZ;        ///< the world axis that points up: views and "height" follow it
   int width = 1200, height = 900;  ///< pixels, 16..8192
   View view = View::Perspective;
   std::vector<Layer> layers;  ///< drawn together (depth-tested), at least one point in all
@@ -71,6 +74,9 @@ struct RenderParams {
   bool scale_bar = true;    ///< orthographic views only
   std::string bar_label;    ///< the colour bar's title ("" : "height" or the attribute's name)
   std::string units = "m";  ///< the scale bar's unit label (the cloud's units)
+  /// The colour bar's values' unit, shown after its title ("" : `units` when coloured by
+  /// height, none for an attribute).
+  std::string bar_units;
   Rgb background{255, 255, 255};
   Parallel parallel;
 };

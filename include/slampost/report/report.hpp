@@ -24,6 +24,7 @@
 #include "slampost/octomap/grid.hpp"
 #include "slampost/pipeline/pipeline.hpp"
 #include "slampost/pipeline/sweep.hpp"
+#include "slampost/render/render.hpp"
 
 namespace slampost::report {
 
@@ -78,6 +79,18 @@ ProcessReportData report_data(const pipeline::Inputs& inputs, const pipeline::Re
 /// gone is left out with a note. Throws InputError when the folder has no summary.json.
 ProcessReportData report_data_from_dir(const std::filesystem::path& dir,
                                        const Parallel& parallel = {});
+
+/// One of the report's map renders: its caption and its pixels.
+struct Panel {
+  std::string title;
+  render::Image image;
+};
+/// The report's map renders in the page's order: the raw map with the removed points over it
+/// (when `raw` is given), the final map by height from the top (removed points over it) and in
+/// perspective, and by distance to the reference (with `final_accuracy`). Lengths on the bars are
+/// in metres once the map is aligned, else in map units.
+std::vector<Panel> process_report_renders(const ProcessReportData& data,
+                                          const ReportParams& params = {});
 
 /// The HTML page.
 std::string process_report_html(const ProcessReportData& data, const ReportParams& params = {});
