@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -221,4 +222,39 @@ TEST(OutputGuard, SweepNeverOverwritesItsConfigurationOrDatasets) {
                            ", camera: " + (out / "summary.json").string() + chain);
   expect_refused("sweep " + (dir / "c.yaml").string() + " --out " + out.string(), {},
                  out / "summary.json");
+}
+
+// A process folder holds one run: a rerun into it replaces the earlier run's files, removes the
+// ones it does not write (report.html after --no-report, stage files of another chain), says so
+// on stderr and in summary.json's "replaced", and never removes an input that lies there under
+// such a name.
+TEST(OutputGuard, ARerunIntoAProcessFolderLeavesNoStaleFile) {
+  const fs::path dir = slampost::test::temp_dir(), out = dir / "out";
+  ASSERT_EQ(cli("generate " + (dir / "map.ply").string() + " --points 400 -q").code, 0);
+  spit(dir / "kf.txt", "1 0 0 0 0 0 0 1\n2 1 0 0 0 0 0 1\n3 2 0 0 0 0 0 1\n4 3 1 0 0 0 0 1\n");
+  const std::string base = "process --map " + (dir / "map.ply").string() + " --keyframes " +
+                           (dir / "kf.txt").string() + " --no-octomap --out " + out.string();
+  const CliResult first = cli(base + " --json");
+  ASSERT_EQ(first.code, 0) << first.text;
+  ASSERT_TRUE(fs::exists(out / "report.html"));
+  EXPECT_FALSE(contains(slurp(out / "summary.json"), "\"replaced\""));
+  // An input inside the folder under a stage file's name, and a stale stage file of another run.
+  fs::copy_file(dir / "map.ply", out / "stage_07_input.ply");
+  spit(out / "stage_09_old.ply", "ply\n");
+  spit(out / "notes.txt", "mine\n");  // not a name a run writes: left alone
+  const CliResult again =
+      cli("process --map " + (out / "stage_07_input.ply").string() + " --keyframes " +
+          (dir / "kf.txt").string() + " --no-octomap --no-report --out " + out.string());
+  ASSERT_EQ(again.code, 0) << again.text;
+  EXPECT_FALSE(fs::exists(out / "report.html"));
+  EXPECT_FALSE(fs::exists(out / "stage_09_old.ply"));
+  EXPECT_TRUE(fs::exists(out / "stage_07_input.ply"));
+  EXPECT_EQ(slurp(out / "notes.txt"), "mine\n");
+  EXPECT_TRUE(contains(again.text, "held an earlier run: replaced")) << again.text;
+  EXPECT_TRUE(contains(again.text, "report.html stage_09_old.ply")) << again.text;
+  const auto j = nlohmann::json::parse(slurp(out / "summary.json"));
+  ASSERT_TRUE(j.contains("replaced"));
+  EXPECT_TRUE(j["replaced"]["earlier_run"].get<bool>());
+  EXPECT_EQ(j["replaced"]["removed"],
+            nlohmann::json(std::vector<std::string>{"report.html", "stage_09_old.ply"}));
 }

@@ -145,6 +145,19 @@ pipeline::Config config_of(const ProcessArgs& a) {
 }
 
 /// The before/after table `process` prints, and the robot, grid, labels and alignment lines.
+/// "note: ..." when the folder held an earlier run (its files replaced, the stale ones removed).
+std::string replaced_note(const fs::path& out, const json& replaced) {
+  std::string t = "note: " + out.string() +
+                  (replaced["earlier_run"].get<bool>() ? " held an earlier run: replaced"
+                                                       : " held files of an earlier run");
+  const auto& removed = replaced["removed"];
+  if (!removed.empty()) {
+    t += "; removed what this run does not write:";
+    for (const auto& n : removed) t += " " + n.get<std::string>();
+  }
+  return t + "\n";
+}
+
 std::string before_after_table(const pipeline::Result& r, const pipeline::Config& cfg) {
   std::string t = "\n                          raw map     processed\n";
   auto row = [&](const char* label, const std::string& x, const std::string& y) {
@@ -335,6 +348,7 @@ int run_process(const Globals& g, ProcessArgs& a) {
   t += "  outputs in " + out.string() + " (" + fmt("%.2f", since(t0)) + " s)\n";
   if (!a.no_report) t += "  report: " + (out / "report.html").string() + "\n";
   for (const auto& w : r.warnings) t += "warning: " + w + "\n";
+  if (j.contains("replaced")) t += replaced_note(out, j["replaced"]);
   emit(g, j, t);
   return 0;
 }

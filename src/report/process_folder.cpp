@@ -2,6 +2,7 @@
 // process(out=...) write.
 #include "slampost/report/process_folder.hpp"
 
+#include <algorithm>
 #include <cstdio>
 
 #include "slampost/core/error.hpp"
@@ -21,6 +22,17 @@ double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+/// stage_NN_<name>.ply of the i-th stage cloud (':' of a name written '_').
+std::string stage_file(const pipeline::Result& r, std::size_t i) {
+  char name[64];
+  std::snprintf(name, sizeof name, "stage_%02zu_%s.ply", i + 1,
+                r.stages[i + (r.alignment ? 1 : 0)].name.c_str());
+  std::string n = name;
+  for (char& ch : n)
+    if (ch == ':') ch = '_';
+  return n;
+}
+
 /// The clouds: map.ply, removed.ply and, with outputs.stages, each stage's output.
 void write_clouds(const fs::path& out, const pipeline::Result& r, const ProcessFolderParams& p) {
   io::WriteOptions wo;
@@ -28,15 +40,45 @@ void write_clouds(const fs::path& out, const pipeline::Result& r, const ProcessF
   wo.inputs = p.inputs;
   io::write_cloud(out / "map.ply", r.map, wo);
   io::write_cloud(out / "removed.ply", r.removed, wo);
-  for (std::size_t i = 0; i < r.stage_clouds.size(); ++i) {
-    char name[64];
-    std::snprintf(name, sizeof name, "stage_%02zu_%s.ply", i + 1,
-                  r.stages[i + (r.alignment ? 1 : 0)].name.c_str());
-    std::string n = name;
-    for (char& ch : n)
-      if (ch == ':') ch = '_';
-    io::write_cloud(out / n, r.stage_clouds[i], wo);
+  for (std::size_t i = 0; i < r.stage_clouds.size(); ++i)
+    io::write_cloud(out / stage_file(r, i), r.stage_clouds[i], wo);
+}
+
+/// The files of process_folder_files that an earlier run left in `out` and this run does not
+/// write (`written`), inputs excluded: removed so that the folder holds one run only.
+std::vector<std::string> stale_files(const fs::path& out, const std::vector<std::string>& owned,
+                                     const std::vector<std::string>& written,
+                                     const std::vector<fs::path>& inputs) {
+  std::vector<std::string> stale;
+  std::error_code ec;
+  if (!fs::is_directory(out, ec)) return stale;
+  auto is_input = [&](const fs::path& f) {
+    for (const auto& i : inputs)
+      if (fs::equivalent(f, i, ec)) return true;
+    return false;
+  };
+  for (const auto& e : fs::directory_iterator(out, ec)) {
+    const std::string n = e.path().filename().string();
+    const bool stage = n.rfind("stage_", 0) == 0 && e.path().extension() == ".ply";
+    const bool ours = stage || std::find(owned.begin(), owned.end(), n) != owned.end();
+    if (ours && e.is_regular_file(ec) &&
+        std::find(written.begin(), written.end(), n) == written.end() && !is_input(e.path()))
+      stale.push_back(n);
   }
+  std::sort(stale.begin(), stale.end());
+  return stale;
+}
+
+std::vector<std::string> files_written(const pipeline::Result& r, const ProcessFolderParams& p) {
+  std::vector<std::string> w{"map.ply", "removed.ply", "summary.json"};
+  for (std::size_t i = 0; i < r.stage_clouds.size(); ++i) w.push_back(stage_file(r, i));
+  if (r.octomap) w.insert(w.end(), {"map.bt", "map.ot"});
+  if (r.grid) w.insert(w.end(), {"map.pgm", "map.yaml"});
+  if (r.costmap) w.insert(w.end(), {"costmap.pgm", "costmap.yaml"});
+  if (r.esdf) w.emplace_back("esdf.bin");
+  if (r.raw.plans || r.final.plans) w.emplace_back("paths.json");
+  if (p.report) w.emplace_back("report.html");
+  return w;
 }
 
 }  // namespace
@@ -52,8 +94,12 @@ std::vector<std::string> process_folder_files(const pipeline::Config& config) {
 nlohmann::ordered_json write_process_folder(const fs::path& out, const pipeline::Inputs& in,
                                             const pipeline::Result& r, const pipeline::Config& cfg,
                                             const ProcessFolderParams& p) {
+  const bool earlier = fs::exists(out / "summary.json");
+  const std::vector<std::string> stale =
+      stale_files(out, process_folder_files(cfg), files_written(r, p), p.inputs);
   if (std::error_code ec; !fs::create_directories(out, ec) && ec)
     throw InputError(out.string() + ": cannot create the folder (" + ec.message() + ")");
+  for (const auto& n : stale) fs::remove(out / n);  // an earlier run's, not this run's
   write_clouds(out, r, p);
   if (r.octomap) {
     r.octomap->write_bt(out / "map.bt", p.inputs);
@@ -63,10 +109,7 @@ nlohmann::ordered_json write_process_folder(const fs::path& out, const pipeline:
   if (r.costmap) octo::write_costmap(*r.costmap, out / "costmap.yaml", p.inputs);
   if (r.esdf) octo::write_esdf(*r.esdf, out / "esdf.bin", p.inputs);
   const bool planned = r.raw.plans || r.final.plans;
-  if (planned)
-    io::write_file_atomic(out / "paths.json", pipeline::paths_json(r).dump(1) + "\n");
-  else if (fs::exists(out / "paths.json"))
-    fs::remove(out / "paths.json");  // an earlier run's plans are not this run's
+  if (planned) io::write_file_atomic(out / "paths.json", pipeline::paths_json(r).dump(1) + "\n");
   nlohmann::ordered_json j = pipeline::summary_json(r, cfg);
   j["input"] = p.input;
   j["outputs"] = {{"map", (out / "map.ply").string()}, {"removed", (out / "removed.ply").string()}};
@@ -77,6 +120,7 @@ nlohmann::ordered_json write_process_folder(const fs::path& out, const pipeline:
   if (r.esdf) j["outputs"]["esdf"] = (out / "esdf.bin").string();
   if (planned) j["outputs"]["paths"] = (out / "paths.json").string();
   if (p.report) j["outputs"]["report"] = (out / "report.html").string();
+  if (earlier || !stale.empty()) j["replaced"] = {{"earlier_run", earlier}, {"removed", stale}};
   j["seconds_total"] = since(p.started);
   // The summary first: a report that fails leaves it in place.
   io::write_file_atomic(out / "summary.json", j.dump(2) + "\n");

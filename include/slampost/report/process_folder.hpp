@@ -34,8 +34,10 @@ std::vector<std::string> process_folder_files(const pipeline::Config& config);
 
 /// Writes the process folder `out` (created if missing) of `result`, run on `inputs` with
 /// `config`: every file atomically, summary.json before report.html (a report that fails leaves
-/// the summary), paths.json removed when there were no plans (an earlier run's). Returns the
-/// summary as written.
+/// the summary). A folder that holds an earlier run keeps this run's files only: the names of
+/// process_folder_files (and any stage_*.ply) that this run does not write are removed first
+/// (an input among them never is), and the summary says so in "replaced": {"earlier_run":
+/// summary.json was there, "removed": [names]}. Returns the summary as written.
 nlohmann::ordered_json write_process_folder(const std::filesystem::path& out,
                                             const pipeline::Inputs& inputs,
                                             const pipeline::Result& result,
