@@ -28,7 +28,7 @@ def real_map(data, out):
     print(f"  statistical removed {len(stat.removed)}, radius removed {len(rad.removed)} "
           f"(radius {rad.parameters['radius']:.3f} m)")
     # Align the keyframes to the ground truth (Sim(3), as evo_ape -as) and move the map with them.
-    ape = slampost.align(os.path.join(d, "V101_leftcam_gt_tum.txt"), keyframes, method="sim3")
+    ape = slampost.align(est=keyframes, gt=os.path.join(d, "V101_leftcam_gt_tum.txt"), method="sim3")
     print(f"  APE over {ape.pairs} keyframes: rmse {ape.rmse:.4f} m, scale {ape.scale:.4f}")
     world = ape.apply(rad.cloud)
     octree = slampost.octomap(world, resolution=0.1, keyframes=ape.apply(keyframes))

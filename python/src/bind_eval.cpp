@@ -11,6 +11,7 @@
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/metrics/metrics.hpp"
 #include "slampost/octomap/occupancy.hpp"
+#include "slampost/search/spacing.hpp"
 
 namespace slampost::py {
 
@@ -23,6 +24,26 @@ Eigen::Matrix4d transform_of(const align::Alignment& a) {
   T.topLeftCorner<3, 3>() = a.axis_scale.asDiagonal() * (a.scale * a.rotation);
   T.topRightCorner<3, 1>() = a.translation;
   return T;
+}
+
+/// A length argument: a number (map units) or "Nx" text, N times `cloud`'s median
+/// nearest-neighbour spacing (ParameterError when it has none > 0).
+double length_value(const pyb::object& v, const PointCloud& cloud, const char* what) {
+  if (pyb::isinstance<pyb::bool_>(v) ||
+      !(pyb::isinstance<pyb::float_>(v) || pyb::isinstance<pyb::int_>(v) ||
+        pyb::isinstance<pyb::str>(v)))
+    throw ParameterError(std::string(what) +
+                         ": expected a number (map units) or \"Nx\" text, got " +
+                         pyb::str(pyb::type::of(v).attr("__name__")).cast<std::string>());
+  if (!pyb::isinstance<pyb::str>(v)) return v.cast<double>();
+  const search::Length l = search::parse_length(v.cast<std::string>(), what);
+  if (!l.relative) return l.value;
+  const double median = search::compute_spacing(cloud).median;
+  if (!(median > 0))
+    throw ParameterError(std::string(what) + ": \"" + v.cast<std::string>() +
+                         "\" needs the cloud's median spacing, which is 0 (fewer than 2 distinct "
+                         "points)");
+  return l.resolve(median);
 }
 
 void bind_align(pyb::module_& m) {
@@ -104,11 +125,11 @@ reference's units), errors (per pair), scale, rotation (3, 3), translation (3,),
       });
   m.def(
       "align",
-      [](const pyb::object& reference, const pyb::object& estimate, const std::string& method,
+      [](const pyb::object& estimate, const pyb::object& reference, const std::string& method,
          double t_max_diff, double t_offset, std::size_t n_to_align) {
         Trajectory rh, eh;
-        const Trajectory& ref = trajectory_arg(reference, rh, "reference");
-        const Trajectory& est = trajectory_arg(estimate, eh, "estimate");
+        const Trajectory& ref = trajectory_arg(reference, rh, "gt");
+        const Trajectory& est = trajectory_arg(estimate, eh, "est");
         align::AlignParams p;
         p.method = align::method_from_string(method);
         p.association.t_max_diff = t_max_diff;
@@ -117,10 +138,12 @@ reference's units), errors (per pair), scale, rotation (3, 3), translation (3,),
         pyb::gil_scoped_release nogil;
         return align::align_trajectories(ref, est, p);
       },
-      "reference"_a, "estimate"_a, "method"_a = "sim3", "t_max_diff"_a = 0.01, "t_offset"_a = 0.0,
-      "n_to_align"_a = 0,
-      R"doc(Associates the estimate with the reference by timestamp (|dt| <= t_max_diff s after adding
-t_offset to the estimate's stamps, as evo) and aligns it: sim3 (Umeyama with scale, evo -as), se3
+      pyb::kw_only(), "est"_a, "gt"_a, "method"_a = "sim3", "t_max_diff"_a = 0.01,
+      "t_offset"_a = 0.0, "n_to_align"_a = 0,
+      R"doc(align(*, est, gt, ...): the estimate by keyword, as the CLI's --est and --gt (keywords only:
+two trajectories swapped give plausible numbers, so no order is guessed). Associates the estimate
+with the ground truth by timestamp (|dt| <= t_max_diff s after adding t_offset to the estimate's
+stamps, as evo) and aligns it: sim3 (Umeyama with scale, evo -as), se3
 (evo -a), per-axis (the study's), origin or none. Trajectories as Trajectory objects, (N, 8) TUM
 arrays or file paths. Too few pairs raise InputError saying what was seen and what to try.)doc");
 }
@@ -266,12 +289,13 @@ gives "unknown", "free" or "occupied"; write(path) saves a .bt (binary, occupied
           "path"_a, "Reads a .bt or .ot file (checked before liboctomap reads it)");
   m.def(
       "octomap",
-      [](const pyb::object& cloud, double resolution, const pyb::object& keyframes, bool rays,
-         bool points_occupied, double max_range, double prob_hit, double prob_miss,
+      [](const pyb::object& cloud, const pyb::object& resolution_arg, const pyb::object& keyframes,
+         bool rays, bool points_occupied, double max_range, double prob_hit, double prob_miss,
          bool discretize) {
         PointCloud ch;
         Trajectory kh;
         const PointCloud& c = cloud_arg(cloud, ch, "cloud");
+        const double resolution = length_value(resolution_arg, c, "octomap: resolution");
         const Trajectory* kf =
             keyframes.is_none() ? nullptr : &trajectory_arg(keyframes, kh, "keyframes");
         octo::OccupancyParams p;
@@ -283,7 +307,10 @@ gives "unknown", "free" or "occupied"; write(path) saves a .bt (binary, occupied
         p.prob_miss = prob_miss;
         p.discretize = discretize;
         if (!(resolution > 0) || !std::isfinite(resolution))
-          throw ParameterError("octomap: resolution must be a finite number > 0");
+          throw ParameterError(
+              "octomap: resolution must be a finite length > 0 (map units or "
+              "\"Nx\"), got " +
+              std::to_string(resolution));
         if (rays && !kf)
           throw ParameterError("octomap: free space from rays needs keyframes= (or rays=False)");
         const Trajectory none;
@@ -293,7 +320,8 @@ gives "unknown", "free" or "occupied"; write(path) saves a .bt (binary, occupied
       "cloud"_a, "resolution"_a, "keyframes"_a = pyb::none(), "rays"_a = true,
       "points_occupied"_a = true, "max_range"_a = -1.0, "prob_hit"_a = 0.7, "prob_miss"_a = 0.4,
       "discretize"_a = true,
-      "An OctoMap of a cloud (resolution: the leaf edge in the cloud's units). With rays, each "
+      "An OctoMap of a cloud (resolution: the leaf edge, in the cloud's units or \"Nx\", N times "
+      "its median nearest-neighbour spacing). With rays, each "
       "point's rays start at the keyframes of its 'keyframes' list, else its first_keyframe, else "
       "the nearest keyframe, and liboctomap's insertPointCloud carves the free space (with "
       "discretize, one ray per distinct cell of a keyframe's points, to the cell's centre); "

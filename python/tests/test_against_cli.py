@@ -68,7 +68,7 @@ class AgainstCliTest(unittest.TestCase):
         for method in ("sim3", "se3", "per-axis"):
             with self.subTest(method):
                 j = cli("align", "--est", est, "--gt", gt, "--method", method)
-                a = slampost.align(gt, est, method=method).to_dict()
+                a = slampost.align(est=est, gt=gt, method=method).to_dict()
                 for k in ("pairs", "rmse", "mean", "median", "std", "min", "max", "scale", "rotation", "translation"):
                     self.assertEqual(a[k], j[k], k)
 

@@ -369,7 +369,7 @@ class AlignEvaluateTest(unittest.TestCase):
         s, t = 2.5, np.array([1.0, -2.0, 0.5])
         est = ((ref - t) @ R) / s  # ref = s R est + t
         stamps = np.arange(n) * 0.1
-        a = slampost.align(slampost.Trajectory(ref, stamps=stamps), slampost.Trajectory(est, stamps=stamps))
+        a = slampost.align(est=slampost.Trajectory(est, stamps=stamps), gt=slampost.Trajectory(ref, stamps=stamps))
         self.assertEqual(a.pairs, n)
         self.assertAlmostEqual(a.scale, s, places=9)
         np.testing.assert_allclose(a.rotation, R, atol=1e-9)
@@ -383,7 +383,7 @@ class AlignEvaluateTest(unittest.TestCase):
         # per axis: reference = diag(axis_scale) s R est + t, and transform says the same
         axis = np.array([1.0, 1.3, 0.8])
         est2 = ((ref - t) / axis) @ R / s
-        p = slampost.align(slampost.Trajectory(ref, stamps=stamps), slampost.Trajectory(est2, stamps=stamps),
+        p = slampost.align(est=slampost.Trajectory(est2, stamps=stamps), gt=slampost.Trajectory(ref, stamps=stamps),
                            method="per-axis")
         T = p.transform
         np.testing.assert_allclose((T[:3, :3] @ est2.T).T + T[:3, 3], p.apply(slampost.Cloud(est2)).points,
@@ -394,12 +394,12 @@ class AlignEvaluateTest(unittest.TestCase):
         if not os.path.isdir(d):
             self.skipTest("shared data not found (set SLAMPOST_DATA)")
         gt = os.path.join(d, "V101_leftcam_gt_tum.txt")
-        a = slampost.align(gt, os.path.join(d, "FrameTrajectory_TUM_Format.txt"), method="sim3")
+        a = slampost.align(est=os.path.join(d, "FrameTrajectory_TUM_Format.txt"), gt=gt, method="sim3")
         # shared/data/README.md: Sim(3), 1104 pairs, rmse 0.071895, scale 1.006817
         self.assertEqual(a.pairs, 1104)
         self.assertAlmostEqual(a.rmse, 0.071895, places=6)
         self.assertAlmostEqual(a.scale, 1.006817, places=6)
-        a = slampost.align(gt, os.path.join(d, "FrameTrajectory_TUM_Format.txt"), method="se3")
+        a = slampost.align(est=os.path.join(d, "FrameTrajectory_TUM_Format.txt"), gt=gt, method="se3")
         self.assertAlmostEqual(a.rmse, 0.073005, places=6)
 
     def test_evaluate_on_an_analytic_plane(self):
@@ -496,6 +496,32 @@ class PipelineTest(unittest.TestCase):
                 self.assertEqual(slampost.OctoMap.read(os.path.join(d, name)).stats()["leaves"], st["leaves"])
             with self.assertRaises(slampost.ParameterError):
                 o.write(os.path.join(d, "m.txt"))
+
+    def test_octomap_resolution_as_a_multiple_of_the_spacing(self):
+        # "2x" is twice the median nearest-neighbour spacing, as lengths are everywhere else: a grid
+        # of step 0.1 has spacing 0.1.
+        g = np.arange(10) * 0.1
+        grid = slampost.Cloud(np.stack(np.meshgrid(g, g, g), axis=-1).reshape(-1, 3))
+        o = slampost.octomap(grid, "2x", rays=False)
+        self.assertAlmostEqual(o.resolution, 0.2, places=6)
+        self.assertEqual(slampost.octomap(grid, o.resolution, rays=False).stats(), o.stats())
+        for bad in ("-1x", "x", "two", True, [1]):
+            with self.subTest(bad=bad), self.assertRaises(slampost.ParameterError):
+                slampost.octomap(grid, bad, rays=False)
+
+    def test_align_takes_keywords_only(self):
+        # Two trajectories in either order look alike to a function: est= and gt= say which is which.
+        n = 20
+        stamps = np.arange(n) * 0.1
+        rng = np.random.default_rng(5)
+        xyz = rng.uniform(-1, 1, size=(n, 3))
+        gt = slampost.Trajectory(2.0 * xyz, stamps=stamps)
+        est = slampost.Trajectory(xyz, stamps=stamps)
+        with self.assertRaises(TypeError):
+            slampost.align(gt, est)
+        a = slampost.align(est=est, gt=gt)
+        self.assertAlmostEqual(a.scale, 2.0, places=9)  # gt = 2 est
+        self.assertAlmostEqual(slampost.align(est=gt, gt=est).scale, 0.5, places=9)
 
     def test_sweep_scores_every_combination(self):
         cfg = {"datasets": [{"preset": "fr2-desk", "seed": 3}],
