@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "slampost/octomap/occupancy.hpp"
 #include "test_util.hpp"
@@ -43,6 +45,42 @@ TEST(Cli, HelpAndUsageErrors) {
   EXPECT_EQ(run("nosuchcommand").code, 2);
   EXPECT_EQ(run("info").code, 2);
   EXPECT_EQ(run("filter statistical a.ply b.ply --k notanumber").code, 2);
+}
+
+// Help says every default: the options a first user met without one (issue 51, item 9), each
+// option of every command that has a value but no "default" in its help (none may be left), and
+// a command's help carries its own examples, not the top-level ones.
+TEST(Cli, HelpShowsDefaultsAndTheCommandsOwnExamples) {
+  // The help text of `option` in `help`: its line and the indented lines after it.
+  auto option_help = [](const std::string& help, const std::string& option) {
+    const auto at = help.find("  " + option + " ");
+    if (at == std::string::npos) return std::string();
+    auto end = help.find("\n  -", at + 1);
+    return help.substr(at, end == std::string::npos ? std::string::npos : end - at);
+  };
+  const std::vector<std::pair<std::string, std::vector<std::string>>> named = {
+      {"generate", {"--points", "--shape", "--size"}},
+      {"align", {"--method"}},
+      {"eval", {"--crop"}},
+      {"upsample", {"--method", "--order"}},
+      {"simulate", {"--outlier-rate", "--gross-outlier-rate", "--features", "--scale"}}};
+  for (const auto& [command, options] : named) {
+    const CliRun r = run(command + " --help");
+    ASSERT_EQ(r.code, 0) << command;
+    for (const auto& o : options) {
+      const std::string h = option_help(r.out, o);
+      ASSERT_FALSE(h.empty()) << command << " " << o;
+      EXPECT_NE(h.find("default"), std::string::npos) << command << " " << o << ": " << h;
+      EXPECT_EQ(h.find("(default -1)"), std::string::npos) << h;  // a sentinel is no default
+    }
+  }
+  EXPECT_NE(option_help(run("upsample --help").out, "--method").find("fewer points out"),
+            std::string::npos);
+  for (const char* command : {"filter", "filter radius", "grid", "mesh", "report"}) {
+    const CliRun r = run(std::string(command) + " --help");
+    EXPECT_EQ(r.out.find("slampost info scans/office1.pcd"), std::string::npos) << command;
+    EXPECT_NE(r.out.find("Example"), std::string::npos) << command;
+  }
 }
 
 TEST(Cli, GenerateInfoFilterConvert) {

@@ -54,6 +54,19 @@ void strict_integers(CLI::App& app) {
   for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) strict_integers(*sub);
 }
 
+void help_shows_defaults(CLI::App& app) {
+  for (CLI::Option* o : app.get_options()) {
+    const std::string def = o->get_default_str();
+    o->default_str("");  // one place for it, the description: no "=value" after the type
+    if (o->get_type_size() == 0 || def.empty() || def == "[]" || o->get_name() == "--help")
+      continue;
+    const std::string& d = o->get_description();
+    if (d.find("default") == std::string::npos) o->description(d + " (default " + def + ")");
+  }
+  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
+    help_shows_defaults(*sub);
+}
+
 double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }

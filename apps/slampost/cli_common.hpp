@@ -42,6 +42,10 @@ void add_globals(CLI::App* sub, Globals& g);
 /// for signed ones) that fit its type: CLI11 reads them with strtoull/strtoll base 0, which took
 /// "-1" and 2^64 as 2^64 - 1 and "010" as 8. Leading zeros are dropped.
 void strict_integers(CLI::App& app);
+/// Every option of `app` and its subcommands whose help does not say its default gets
+/// " (default VALUE)" from the value it was declared with (`app.option_defaults()` must capture
+/// defaults before the options are added); flags and empty defaults stay as they are.
+void help_shows_defaults(CLI::App& app);
 
 double since(std::chrono::steady_clock::time_point t0);
 json vec3(const Eigen::Vector3f& v);

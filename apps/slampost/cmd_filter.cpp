@@ -133,6 +133,11 @@ Command add_filter_command(CLI::App& app, Globals& g) {
   CLI::App* filt =
       app.add_subcommand("filter", "One filter stage of the registry (docs/PIPELINE.md)");
   filt->require_subcommand(1);
+  filt->footer(
+      "Examples:\n"
+      "  slampost filter statistical map.ply clean.ply --k 50 --std 1.0 --removed outliers.ply\n"
+      "  slampost filter radius map.ply clean.ply --radius 6x --min-neighbors 4\n"
+      "  slampost filter NAME --help   # a filter's parameters and their defaults");
   for (const pipeline::StageType& t : pipeline::stage_types()) {
     if (t.role != pipeline::StageRole::Filter) continue;
     FilterSub& s = a->subs.emplace_back();

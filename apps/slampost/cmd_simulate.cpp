@@ -22,6 +22,13 @@ struct SimulateArgs {
   bool force = false, no_scene_scaling = false, obstacles = false, observer_lists = false;
 };
 
+/// `v` in "%g": the preset's values in the help.
+std::string help_number(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
 json stats_json(const sim::SimResult& r) {
   const sim::SimStats& s = r.stats;
   json j;
@@ -209,19 +216,34 @@ Command add_simulate_command(CLI::App& app, Globals& g) {
   sub->add_option("--min-points", a->min_points,
                   "Fail when the map has fewer inlier points than this (default 500; 0: never)")
       ->check(CLI::Range(0LL, 1000000000LL));
-  sub->add_option("--outlier-rate", a->outlier_rate, "Share of false-match outliers")
+  // The preset's values are the defaults of the options below (the CLI's -1: "not given").
+  const sim::SimParams d = sim::preset("fr2-desk");
+  auto preset_default = [](const std::string& v) {
+    return " (default: the preset's; fr2-desk: " + v + ")";
+  };
+  sub->add_option("--outlier-rate", a->outlier_rate,
+                  "Share of false-match outliers" + preset_default(help_number(d.outlier_rate)))
       ->check(CLI::Range(0.0, 0.9));
-  sub->add_option("--gross-outlier-rate", a->gross_rate, "Share of far-away gross outliers")
+  sub->add_option(
+         "--gross-outlier-rate", a->gross_rate,
+         "Share of far-away gross outliers" + preset_default(help_number(d.gross_outlier_rate)))
       ->check(CLI::Range(0.0, 0.5));
-  sub->add_option("--scale", a->scale, "Fix the map scale s (map = s R world + t)")
+  sub->add_option("--scale", a->scale,
+                  "Fix the map scale s (map = s R world + t) (default: drawn from the seed in [" +
+                      help_number(d.scale_min) + ", " + help_number(d.scale_max) + "])")
       ->check(CLI::PositiveNumber);
   sub->add_option(
       "--keyframes", a->keyframes,
-      "Keyframes: a count (e.g. 150: evenly spaced frames) or a spacing in metres (e.g. 0.1m)");
-  sub->add_option("--features", a->features, "ORB features per keyframe")
+      "Keyframes: a count (e.g. 150: evenly spaced frames) or a spacing in metres (e.g. 0.1m) "
+      "(default: the preset's rule, ORB-SLAM's: a keyframe after " +
+          help_number(d.keyframe_translation) + " m or " + help_number(d.keyframe_rotation) +
+          " rad of motion on fr2-desk)");
+  sub->add_option("--features", a->features,
+                  "ORB features per keyframe" + preset_default(std::to_string(d.features)))
       ->check(CLI::Range(1, 100000));
   sub->add_option("--reference-spacing", a->ref_spacing,
-                  "Spacing of the dense reference samples (m)")
+                  "Spacing of the dense reference samples (m)" +
+                      preset_default(help_number(d.reference_spacing) + " m"))
       ->check(CLI::PositiveNumber);
   sub->add_flag("--force", a->force, "Write into a folder that already holds a map.ply");
   sub->add_flag("--observer-lists", a->observer_lists,

@@ -112,7 +112,10 @@ Command add_upsample_command(CLI::App& app, Globals& g) {
   for (const auto& m : methods) list += (list.empty() ? "" : ", ") + m;
   c->add_option("--method", a->method,
                 "The upsampler stage: " + list +
-                    " (none: smoothing only, the stage mls-smoothing); default none")
+                    " (default none: no densifier, only the stage mls-smoothing, which moves the "
+                    "points onto "
+                    "their surface and drops those with too few neighbours: fewer points out "
+                    "than in)")
       ->check(CLI::IsMember(methods));
   c->add_option("--keyframes", a->keyframes,
                 "Keyframe trajectory in the map's frame (TUM, KITTI or EuRoC), for free_space "

@@ -21,6 +21,17 @@ int main(int argc, char** argv) {
   app.add_option("--threads", g.threads, "Worker threads (0 = all cores)")
       ->check(CLI::Range(0, Parallel::kMaxThreads));
   app.add_flag("-q,--quiet", g.quiet, "No human-readable output on stderr");
+  app.option_defaults()->always_capture_default();  // help_shows_defaults reads them
+
+  const std::vector<Command> commands = {
+      add_info_command(app, g),     add_convert_command(app, g),  add_generate_command(app, g),
+      add_filter_command(app, g),   add_align_command(app, g),    add_eval_command(app, g),
+      add_upsample_command(app, g), add_simulate_command(app, g), add_process_command(app, g),
+      add_sweep_command(app, g),    add_render_command(app, g),   add_grid_command(app, g),
+      add_report_command(app, g),   add_mesh_command(app, g)};
+  strict_integers(app);
+  help_shows_defaults(app);
+  // After the commands: a subcommand copies its parent's footer when it is made.
   app.footer(
       "Examples:\n"
       "  slampost info scans/office1.pcd --json\n"
@@ -32,14 +43,6 @@ int main(int argc, char** argv) {
       "  slampost align --est KeyFrameTrajectory.txt --gt groundtruth.txt --map MapPoints.txt -o "
       "map_gt.ply\n"
       "Exit codes: 0 success, 1 bad input or processing error, 2 usage error.");
-
-  const std::vector<Command> commands = {
-      add_info_command(app, g),     add_convert_command(app, g),  add_generate_command(app, g),
-      add_filter_command(app, g),   add_align_command(app, g),    add_eval_command(app, g),
-      add_upsample_command(app, g), add_simulate_command(app, g), add_process_command(app, g),
-      add_sweep_command(app, g),    add_render_command(app, g),   add_grid_command(app, g),
-      add_report_command(app, g),   add_mesh_command(app, g)};
-  strict_integers(app);
 
   try {
     app.parse(argc, argv);
