@@ -499,7 +499,27 @@ TEST(SparseModel, ConvertWritesModels) {
             0)
       << out;
   EXPECT_NE(out.find("\"output_format\": \"colmap-binary\""), std::string::npos) << out;
+  // A cloud has no camera: the default one, and a note that says so.
+  EXPECT_NE(out.find("\"camera\": \"default\""), std::string::npos) << out;
+  EXPECT_NE(out.find("no camera given: the model gets one PINHOLE camera of 640 x 480"),
+            std::string::npos)
+      << out;
   expect_same_model(m, io::read_sparse_model(colmap), true);
+  // --camera gives the real one, written as COLMAP's PINHOLE and read back.
+  const auto cam = dir / "camera.yaml", withcam = dir / "withcam";
+  io::write_file_atomic(cam,
+                        "width: 752\nheight: 480\nfx: 458.6\nfy: 457.3\ncx: 367.2\ncy: 248.4\n");
+  ASSERT_EQ(test::run_cli_merged("convert " + ply.string() + " " + withcam.string() +
+                                     "/ --keyframes " + kf.string() + " --camera " + cam.string(),
+                                 &out),
+            0)
+      << out;
+  EXPECT_EQ(out.find("no camera given"), std::string::npos) << out;
+  const io::SparseModel wc = io::read_sparse_model(withcam);
+  ASSERT_EQ(wc.cameras.size(), 1u);
+  EXPECT_EQ(wc.cameras[0].model, "PINHOLE");
+  EXPECT_EQ(wc.cameras[0].width, 752u);
+  EXPECT_EQ(wc.cameras[0].params, (std::vector<double>{458.6, 457.3, 367.2, 248.4}));
   ASSERT_EQ(test::run_cli_merged("convert " + colmap.string() + " " + msg.string(), &out), 0)
       << out;
   expect_same_model(m, io::read_sparse_model(msg), true);
@@ -518,13 +538,15 @@ TEST(SparseModel, ConvertWritesModels) {
         colmap.string() + " " + (dir / "c2").string() + " --keyframes " + kf.string(),
         ply.string() + " " + (dir / "x.pcd").string() + " --keyframes " + kf.string(),
         msg.string() + " " + (dir / "y.msg").string() + " --binary",
-        colmap.string() + " " + (dir / "c3").string() + " --compressed"}) {
+        colmap.string() + " " + (dir / "c3").string() + " --compressed",
+        colmap.string() + " " + (dir / "c4").string() + " --camera " + cam.string(),
+        ply.string() + " " + (dir / "x.pcd").string() + " --camera " + cam.string()}) {
     EXPECT_EQ(test::run_cli_merged("convert " + bad, &out), 2) << bad << ": " << out;
     EXPECT_NE(out.find("error"), std::string::npos) << out;
   }
   EXPECT_TRUE(io::read_file(colmap / "points3D.bin") == before);
   EXPECT_FALSE(std::filesystem::exists(colmap / "points3D.txt"));
-  for (const char* f : {"nokf", "c2", "x.pcd", "y.msg", "c3"})
+  for (const char* f : {"nokf", "c2", "x.pcd", "y.msg", "c3", "c4"})
     EXPECT_FALSE(std::filesystem::exists(dir / f)) << f;
 }
 #endif

@@ -4,13 +4,14 @@
 #include "slampost/io/file.hpp"
 #include "slampost/io/sparse_model.hpp"
 #include "slampost/io/trajectory_io.hpp"
+#include "slampost/pipeline/pipeline.hpp"
 
 namespace slampost::cli {
 
 namespace {
 
 struct ConvertArgs {
-  std::string in, out, keyframes_out, keyframes;
+  std::string in, out, keyframes_out, keyframes, camera;
   bool ascii = false, binary = false, compressed = false, big_endian = false;
 };
 
@@ -40,6 +41,7 @@ int write_model(const Globals& g, const ConvertArgs& a, Output kind) {
     throw ParameterError("--keyframes-out: the model written holds the keyframes");
   std::vector<fs::path> inputs{a.in};
   if (!a.keyframes.empty()) inputs.emplace_back(a.keyframes);
+  if (!a.camera.empty()) inputs.emplace_back(a.camera);
   if (kind == Output::Colmap) {
     const char* ext = a.ascii ? ".txt" : ".bin";
     std::vector<std::string> names;
@@ -67,6 +69,22 @@ int write_model(const Globals& g, const ConvertArgs& a, Output kind) {
                            "--keyframes FILE (line k is keyframe k)");
     }
   }
+  if (!a.camera.empty()) {
+    if (!m.cameras.empty())
+      throw ParameterError("--camera: " + a.in + " is a sparse model with cameras of its own");
+    const PinholeCamera c = pipeline::read_camera(a.camera);
+    m.cameras = {{1,
+                  "1",
+                  "PINHOLE",
+                  static_cast<std::uint64_t>(c.width),
+                  static_cast<std::uint64_t>(c.height),
+                  {c.fx, c.fy, c.cx, c.cy}}};
+    m.keyframe_camera.assign(m.keyframes.size(), 0);
+  } else if (m.cameras.empty()) {
+    m.report.notes.push_back(
+        "no camera given: the model gets one PINHOLE camera of 640 x 480 pixels, fx = fy = 640, "
+        "centred (--camera FILE gives the real one)");
+  }
   if (kind == Output::Colmap && !m.points.empty() && !m.points.find_list("keyframes") &&
       m.points.find_attribute("first_keyframe"))
     m.report.notes.push_back(
@@ -87,7 +105,15 @@ int write_model(const Globals& g, const ConvertArgs& a, Output kind) {
                        : a.ascii              ? "colmap-text"
                                               : "colmap-binary";
   j["keyframes"] = m.keyframes.size();
-  j["notes"] = json::array();
+  if (m.cameras.empty()) {
+    j["camera"] = "default";
+  } else {
+    j["camera"] = {{"model", m.cameras[0].model},
+                   {"width", m.cameras[0].width},
+                   {"height", m.cameras[0].height},
+                   {"params", m.cameras[0].params}};
+  }
+  j["notes"] = m.report.notes;
   j["input_points"] = m.points.size();
   j["output_points"] = m.points.size();
   j["dropped_non_finite"] = m.report.dropped_non_finite;
@@ -102,8 +128,9 @@ int write_model(const Globals& g, const ConvertArgs& a, Output kind) {
 int run_convert(const Globals& g, const ConvertArgs& a) {
   if (a.out.empty()) throw ParameterError("OUT: an empty path");
   if (const Output kind = output_kind(a.out); kind != Output::Cloud) return write_model(g, a, kind);
-  if (!a.keyframes.empty())
-    throw ParameterError("--keyframes: only for a sparse model as OUT (a COLMAP folder or a .msg)");
+  if (!a.keyframes.empty() || !a.camera.empty())
+    throw ParameterError(std::string(a.camera.empty() ? "--keyframes" : "--camera") +
+                         ": only for a sparse model as OUT (a COLMAP folder or a .msg)");
   const auto t0 = std::chrono::steady_clock::now();
   io::check_outputs(std::vector<fs::path>{a.out, a.keyframes_out}, std::vector<fs::path>{a.in});
   io::MeshData d;
@@ -180,6 +207,10 @@ Command add_convert_command(CLI::App& app, Globals& g) {
       "--keyframes", a->keyframes,
       "With a cloud as IN and a sparse model as OUT: the keyframes (TUM trajectory in the "
       "map's frame; line k is keyframe k of the cloud's `keyframes` lists)");
+  c->add_option("--camera", a->camera,
+                "With a cloud as IN and a sparse model as OUT: the camera (a YAML/JSON file with "
+                "width, height, fx, fy, cx, cy, the simulator's scenario.json or ORB-SLAM's "
+                "settings; default: one PINHOLE 640 x 480, fx = fy = 640, centred, with a note)");
   c->footer(
       "Examples:\n  slampost convert office1.pcd office1.ply\n  slampost convert map.ply map.pcd "
       "--compressed\n  slampost convert colmap/sparse/0 map.ply --keyframes-out keyframes.txt\n"
