@@ -41,6 +41,13 @@ else()
   set_tests_properties(pcl_parity_skipped PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED")
 endif()
 
+# The docs name only what exists: every `slampost` command of README.md and docs/ against the CLI.
+find_program(SLAMPOST_PYTHON3 python3 REQUIRED)
+add_test(NAME docs_commands
+  COMMAND ${SLAMPOST_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/docs_commands_test.py $<TARGET_FILE:slampost>
+          ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/docs_commands)
+set_tests_properties(docs_commands PROPERTIES TIMEOUT 600)
+
 # `slampost sweep` end to end: kill -9 + --resume, and (with MPI) 2 ranks vs 1 process.
 add_test(NAME sweep_cli_resume
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_cli_test.sh resume $<TARGET_FILE:slampost>

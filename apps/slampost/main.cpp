@@ -1,5 +1,6 @@
 // slampost command-line tool: registers the commands (one cmd_<name>.cpp each) and maps errors
 // to exit codes. Parsing, calling the library and printing live in the command files.
+#include <cstdlib>
 #include <exception>
 #include <iostream>
 #include <new>
@@ -56,6 +57,11 @@ int main(int argc, char** argv) {
     app.exit(e);
     return 2;
   }
+
+  // SLAMPOST_CHECK_ARGS=1: stop after the command line parsed (every subcommand, option, choice
+  // and range checked), before any file is read: tests/docs_commands_test.py runs the docs'
+  // commands so.
+  if (const char* e = std::getenv("SLAMPOST_CHECK_ARGS"); e && std::string(e) == "1") return 0;
 
   std::string running = "slampost";
   for (const Command& c : commands)
