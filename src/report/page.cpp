@@ -76,7 +76,7 @@ constexpr const char* kBody = R"html(
 /// once (no animation), optionally the full row wide.
 constexpr const char* kCommon = R"js(
 function el(tag, text, cls) { var e = document.createElement(tag); if (text !== undefined) e.textContent = text; if (cls) e.className = cls; return e; }
-function num(x, d) { if (typeof x !== 'number') return x === undefined ? '-' : String(x); if (Number.isInteger(x)) return String(x); return x.toPrecision(d || 4); }
+function num(x, d) { if (typeof x !== 'number') return x === undefined ? '-' : String(x); if (Number.isInteger(x)) return String(x); return String(Number(x.toPrecision(d || 4))); }
 Chart.defaults.animation = false;
 Chart.defaults.maintainAspectRatio = false;
 function plot(title, config, wide) {
@@ -100,7 +100,7 @@ function get(o, path) { return path.split('.').reduce(function (a, k) { return a
 // Header, warnings, notes.
 var meta = [];
 if (S.input) meta.push('map ' + S.input.map + ' (' + S.input.points + ' points)');
-if (S.alignment) meta.push('aligned ' + S.alignment.method + ', ' + S.alignment.pairs + ' pairs, APE RMSE ' + num(S.alignment.ape_rmse) + ', scale ' + num(S.alignment.scale));
+if (S.alignment) meta.push('aligned ' + S.alignment.method + ', ' + S.alignment.pairs + ' pairs, APE RMSE ' + num(S.alignment.ape_rmse) + ' m, scale ' + num(S.alignment.scale));
 meta.push('config ' + S.config);
 meta.push('lengths in ' + units);
 var rob = get(S, 'final.planning.robot');
@@ -118,26 +118,32 @@ D.renders.forEach(function (r) {
 });
 
 // Metrics: raw against final; lower or higher is better as marked.
+var u = ' (' + units + ')';
 var rows = [
-  ['points', 'points', 0], ['deviation %', 'deviation_pct', -1], ['accuracy mean', 'accuracy_mean', -1],
-  ['completeness mean', 'completeness_mean', -1], ['Chamfer', 'chamfer', -1],
+  ['points', 'points', 0], ['deviation %', 'deviation_pct', -1], ['accuracy mean' + u, 'accuracy_mean', -1],
+  ['completeness mean' + u, 'completeness_mean', -1], ['Chamfer' + u, 'chamfer', -1],
   ['study deviation % (projective)', 'study_deviation.deviation_pct.3', -1],
   ['map points matched (projective)', 'study_deviation.matched_share', 0]];
 var taus = get(S, 'final.per_tau') || [];
 taus.forEach(function (t, i) {
-  rows.push(['precision @ ' + num(t.tau), 'per_tau.' + i + '.precision', 1]);
-  rows.push(['recall @ ' + num(t.tau), 'per_tau.' + i + '.recall', 1]);
-  rows.push(['F-score @ ' + num(t.tau), 'per_tau.' + i + '.fscore', 1]);
+  rows.push(['precision @ ' + num(t.tau) + ' ' + units, 'per_tau.' + i + '.precision', 1]);
+  rows.push(['recall @ ' + num(t.tau) + ' ' + units, 'per_tau.' + i + '.recall', 1]);
+  rows.push(['F-score @ ' + num(t.tau) + ' ' + units, 'per_tau.' + i + '.fscore', 1]);
 });
 rows.push(['occupied voxels', 'planning.occupied_cells', 0], ['false obstacles on path', 'planning.blocked_positions', -1],
   ['occupancy precision', 'planning.precision', 1], ['occupancy recall', 'planning.recall', 1], ['occupancy IoU', 'planning.iou', 1],
-  ['plans found', 'planning.plans.found', 1], ['plans hitting the truth', 'planning.plans.colliding_with_truth', -1], ['closest plan to the truth', 'planning.plans.closest_to_truth', 0],
+  ['plans found', 'planning.plans.found', 1], ['plans hitting the truth', 'planning.plans.colliding_with_truth', -1], ['closest plan to the truth' + u, 'planning.plans.closest_to_truth', 0],
   ['plan / flown length', 'planning.plans.mean_length_ratio', 0]);
 var mt = document.getElementById('metrics');
 var hr = el('tr'); ['', 'raw map', 'processed'].forEach(function (h) { hr.appendChild(el('th', h)); }); mt.appendChild(hr);
 rows.forEach(function (r) {
   var a = get(S.raw, r[1]), b = get(S.final, r[1]);
   if (a === undefined && b === undefined) return;
+  // A length ratio of no plan is no ratio: '-' where that map found none.
+  if (r[1] === 'planning.plans.mean_length_ratio') {
+    if (!get(S.raw, 'planning.plans.found')) a = undefined;
+    if (!get(S.final, 'planning.plans.found')) b = undefined;
+  }
   var tr = el('tr'); tr.appendChild(el('td', r[0])); tr.appendChild(el('td', num(a)));
   var cls = '';
   if (typeof a === 'number' && typeof b === 'number' && r[2] !== 0 && a !== b) cls = ((b - a) * r[2] > 0) ? 'better' : 'worse';
@@ -157,22 +163,42 @@ S.stages.forEach(function (s) {
 // Plots (Chart.js), drawn at once (no animation).
 if (taus.length) {
   var rt = get(S, 'raw.per_tau') || [];
-  plot('F-score against tau', {type: 'line', data: {labels: taus.map(function (t) { return num(t.tau); }), datasets: [
+  plot(taus.length > 1 ? 'F-score against tau (' + units + ')' : 'F-score at tau ' + num(taus[0].tau) + ' ' + units, {type: taus.length > 1 ? 'line' : 'bar', data: {labels: taus.map(function (t) { return num(t.tau); }), datasets: [
     {label: 'raw map', data: rt.map(function (t) { return t.fscore; }), borderColor: '#888', backgroundColor: '#888'},
     {label: 'processed', data: taus.map(function (t) { return t.fscore; }), borderColor: '#3060c0', backgroundColor: '#3060c0'}]},
-    options: {scales: {y: {min: 0, max: 1, title: {display: true, text: 'F-score'}}, x: {title: {display: true, text: 'tau'}}}}});
+    options: {scales: {y: {min: 0, max: 1, title: {display: true, text: 'F-score'}}, x: {title: {display: true, text: 'tau (' + units + ')'}}}}});
 }
 plot('Points after each stage', {type: 'bar', data: {labels: S.stages.map(function (s) { return s.stage; }), datasets: [
   {label: 'points out', data: S.stages.map(function (s) { return s.output_points; }), backgroundColor: '#3060c0'},
   {label: 'removed', data: S.stages.map(function (s) { return s.removed; }), backgroundColor: '#dc1e1e'}]},
-  options: {scales: {y: {type: 'logarithmic', title: {display: true, text: 'points'}}}}});
+  options: {scales: {y: {type: 'logarithmic', title: {display: true, text: 'points'},
+    // up to the power of ten above the largest count, with a labelled tick at every power
+    max: Math.pow(10, Math.ceil(Math.log10(Math.max.apply(null, S.stages.map(function (s) { return Math.max(s.output_points, s.removed, 1); })) + 1e-9))),
+    ticks: {callback: function (v) { var l = Math.log10(v); return Math.abs(l - Math.round(l)) < 1e-9 ? v.toLocaleString('en-US') : ''; }}}}}});
 var pr = get(S, 'raw.planning.plans'), pf = get(S, 'final.planning.plans');
-if (pr && pf) {
+if (pr && pf) {  // plans and path positions are counts of different things: one chart each
   var labels = ['plans found'], a = [pr.found], b = [pf.found];
   if (pr.colliding_with_truth !== undefined) { labels.push('hitting the truth'); a.push(pr.colliding_with_truth); b.push(pf.colliding_with_truth); }
-  labels.push('false obstacles on path'); a.push(get(S, 'raw.planning.blocked_positions')); b.push(get(S, 'final.planning.blocked_positions'));
-  plot('Planning (' + pf.pairs + ' planner pairs, ' + get(S, 'final.planning.positions') + ' path positions)', {type: 'bar',
-    data: {labels: labels, datasets: [{label: 'raw map', data: a, backgroundColor: '#888'}, {label: 'processed', data: b, backgroundColor: '#3060c0'}]}});
+  plot('Plans (of ' + pf.pairs + ' start/goal pairs)', {type: 'bar',
+    data: {labels: labels, datasets: [{label: 'raw map', data: a, backgroundColor: '#888'}, {label: 'processed', data: b, backgroundColor: '#3060c0'}]},
+    options: {scales: {y: {min: 0, max: pf.pairs, title: {display: true, text: 'plans'}}}}});
+}
+if (get(S, 'final.planning.positions')) {
+  plot('False obstacles on the flown path (of ' + get(S, 'final.planning.positions') + ' positions)', {type: 'bar',
+    data: {labels: ['positions blocked'], datasets: [{label: 'raw map', data: [get(S, 'raw.planning.blocked_positions')], backgroundColor: '#888'},
+      {label: 'processed', data: [get(S, 'final.planning.blocked_positions')], backgroundColor: '#3060c0'}]},
+    options: {scales: {y: {min: 0, title: {display: true, text: 'positions'}}}}});
+}
+
+// A scale bar under a top-down image of `cells` columns of `res` units shown `px` pixels wide:
+// a round length (1, 2 or 5 x 10^k) of about a fifth of the width.
+function scaleBar(cells, res, px) {
+  var total = cells * res, target = 0.2 * total, p10 = Math.pow(10, Math.floor(Math.log10(target))), len = p10;
+  [2, 5].forEach(function (m) { if (m * p10 <= target) len = m * p10; });
+  var d = el('div', undefined, 'scalebar'), bar = el('span');
+  bar.style.cssText = 'display:inline-block;height:4px;background:#222;vertical-align:middle;margin-right:6px;width:' + Math.round(len / total * px) + 'px';
+  d.appendChild(bar); d.appendChild(document.createTextNode(num(len) + ' ' + units));
+  return d;
 }
 
 // The 2D grid (ground robots).
@@ -182,7 +208,7 @@ if (D.grid) {
   gs.appendChild(el('p', D.grid.width + ' x ' + D.grid.height + ' cells of ' + num(D.grid.resolution) + ' ' + units + ': occupied black, free white, unknown grey (the top of the image is the largest v).', 'note'));
   var gi = el('img'); gi.id = 'grid-img'; gi.src = D.grid.src; gi.alt = '2D grid';
   gi.width = Math.min(1200, D.grid.width * Math.max(1, Math.floor(900 / Math.max(D.grid.width, D.grid.height))));
-  gs.appendChild(gi);
+  gs.appendChild(gi); gs.appendChild(scaleBar(D.grid.width, D.grid.resolution, gi.width));
 }
 if (D.costmap) {
   var cs = document.getElementById('grid-section');
@@ -190,7 +216,7 @@ if (D.costmap) {
   cs.appendChild(el('p', 'Nav2\'s inflation layer over the 2D grid: lethal black, inscribed (within the robot\'s radius ' + num(D.costmap.inscribed_radius) + ') red, inflated costs orange fading to white at the inflation radius ' + num(D.costmap.inflation_radius) + ' (cost_scaling_factor ' + num(D.costmap.cost_scaling_factor) + '); unknown cells count as free (track_unknown_space false). ' + D.costmap.width + ' x ' + D.costmap.height + ' cells of ' + num(D.costmap.resolution) + ' ' + units + '.', 'note'));
   var ci = el('img'); ci.id = 'costmap-img'; ci.src = D.costmap.src; ci.alt = 'Nav2 costmap';
   ci.width = Math.min(1200, D.costmap.width * Math.max(1, Math.floor(900 / Math.max(D.costmap.width, D.costmap.height))));
-  cs.appendChild(ci);
+  cs.appendChild(ci); cs.appendChild(scaleBar(D.costmap.width, D.costmap.resolution, ci.width));
 }
 if (D.esdf) {
   var es = document.getElementById('grid-section');
@@ -198,15 +224,15 @@ if (D.esdf) {
   es.appendChild(el('p', 'The distance from each cell of the final octree to the nearest occupied cell (exact Euclidean transform), one cell (' + num(D.esdf.resolution) + ' ' + units + ') thick, seen from above: occupied black, dark red near obstacles to pale yellow at ' + num(D.esdf.shown_max) + ' ' + units + ' and beyond, grey where nothing is occupied.' + (get(S, 'final.planning.plans.min_esdf_distance') !== undefined ? ' The processed map\'s plans come within ' + num(get(S, 'final.planning.plans.min_esdf_distance')) + ' ' + units + ' of an occupied cell.' : ''), 'note'));
   var ei = el('img'); ei.id = 'esdf-img'; ei.src = D.esdf.src; ei.alt = 'ESDF slice';
   ei.width = Math.min(1200, D.esdf.width * Math.max(1, Math.floor(900 / Math.max(D.esdf.width, D.esdf.height))));
-  es.appendChild(ei);
+  es.appendChild(ei); es.appendChild(scaleBar(D.esdf.width, D.esdf.resolution, ei.width));
 }
 if (D.slice) {
   var ss = document.getElementById('grid-section');
-  ss.appendChild(el('h2', 'OctoMap slice at the path\'s median height (' + num(D.slice.at) + ')'));
-  ss.appendChild(el('p', 'The final octree one cell (' + num(D.slice.resolution) + ') thick, seen from above: occupied black, free white (carved by the rays), unknown grey.', 'note'));
+  ss.appendChild(el('h2', 'OctoMap slice at the path\'s median height (' + num(D.slice.at) + ' ' + units + ')'));
+  ss.appendChild(el('p', 'The final octree one cell (' + num(D.slice.resolution) + ' ' + units + ') thick, seen from above: occupied black, free white (carved by the rays), unknown grey.', 'note'));
   var si = el('img'); si.className = 'slice'; si.src = D.slice.src; si.alt = 'OctoMap slice';
   si.width = Math.min(1200, D.slice.width * Math.max(1, Math.floor(900 / Math.max(D.slice.width, D.slice.height))));
-  ss.appendChild(si);
+  ss.appendChild(si); ss.appendChild(scaleBar(D.slice.width, D.slice.resolution, si.width));
 }
 document.getElementById('footer').textContent = 'slampost report; three.js (MIT licence, the three.js authors) and Chart.js (MIT licence, Chart.js contributors) embedded from Debian (' + D.assets + ').';
 
