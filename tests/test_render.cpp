@@ -262,3 +262,34 @@ TEST(Render, ColorBarTextFitsInsideTheImage) {
   EXPECT_EQ(b.labels[b.labels.size() - 2].text, "2.33");
   EXPECT_EQ(b.labels.back().text, "-0.581");
 }
+
+// The view frames the map: a trajectory near it widens the view, one far past it (a KITTI loop
+// beyond the mapped stretch) does not shrink the map, and is drawn faintly where it crosses.
+TEST(Render, TheViewFramesTheMapNotAFarTrajectory) {
+  const PointCloud c = box({0, 0, 0}, 1, 4);
+  auto upp = [&](const Trajectory* t) {
+    render::RenderParams p;
+    p.width = 400;
+    p.height = 300;
+    p.view = render::View::Top;
+    p.color_bar = false;
+    p.layers = {{&c, render::ColorMode::Fixed, "", {150, 150, 150}, 0, false}};
+    p.trajectory = t;
+    return render::render(p);
+  };
+  Trajectory near_path, far_path;
+  for (int i = 0; i <= 10; ++i) {
+    near_path.positions.emplace_back(0.1 * i, 1.2, 0.5);  // within a quarter of the box's size
+    far_path.positions.emplace_back(0.5 + 20.0 * i, 0.5, 0.5);  // 200 units long, leaving it
+  }
+  const double alone = upp(nullptr).units_per_pixel;
+  EXPECT_GT(upp(&near_path).units_per_pixel, alone);  // the view grew to hold it
+  const render::RenderResult far = upp(&far_path);
+  EXPECT_DOUBLE_EQ(far.units_per_pixel, alone);
+  // The far path's first segment leaves the box: drawn faintly, (20 + 3 * 255) / 4 per channel.
+  const auto px = far.pixel_of({1.1, 0.5, 0.5});  // in the image, right of the box
+  ASSERT_TRUE(px.has_value());
+  const int x = static_cast<int>(std::floor(px->x())), y = static_cast<int>(std::floor(px->y()));
+  ASSERT_TRUE(x >= 0 && x < 400 && y >= 0 && y < 300) << x << " " << y;
+  EXPECT_EQ(far.image.at(x, y), (Rgb{196, 196, 196}));
+}

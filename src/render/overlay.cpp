@@ -64,11 +64,20 @@ std::string number(double v) {
 
 }  // namespace
 
-void draw_trajectory(RenderResult& r, const Trajectory& t, Rgb c) {
+void draw_trajectory(RenderResult& r, const Trajectory& t, Rgb c, Rgb background,
+                     const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  Rgb faint;
+  for (int k = 0; k < 3; ++k)
+    faint[static_cast<std::size_t>(k)] = static_cast<std::uint8_t>(
+        (c[static_cast<std::size_t>(k)] + 3 * background[static_cast<std::size_t>(k)]) / 4);
+  auto inside = [&](const Eigen::Vector3d& q) {
+    return (q.array() >= lo.array()).all() && (q.array() <= hi.array()).all();
+  };
   for (std::size_t i = 1; i < t.size(); ++i) {
     const auto a = r.pixel_of(t.positions[i - 1]), b = r.pixel_of(t.positions[i]);
     if (!a || !b) continue;
-    line(r.image, a->x(), a->y(), b->x(), b->y(), c);
+    const bool near = inside(t.positions[i - 1]) && inside(t.positions[i]);
+    line(r.image, a->x(), a->y(), b->x(), b->y(), near ? c : faint);
   }
 }
 

@@ -12,8 +12,11 @@ namespace slampost::render::detail {
 void fill(Image& im, int x0, int y0, int x1, int y1, Rgb c);
 /// Text (stb_easy_font, scaled 2x) with its top-left corner at (x, y).
 void text(Image& im, int x, int y, const std::string& s, Rgb c);
-/// The trajectory as a 2-pixel polyline (segments behind a perspective camera left out).
-void draw_trajectory(RenderResult& r, const Trajectory& t, Rgb c);
+/// The trajectory as a 2-pixel polyline (segments behind a perspective camera left out); a
+/// segment with an end outside the box [lo, hi] is drawn faintly (`c` a quarter, the
+/// background three quarters).
+void draw_trajectory(RenderResult& r, const Trajectory& t, Rgb c, Rgb background,
+                     const Eigen::Vector3d& lo, const Eigen::Vector3d& hi);
 /// Width in pixels of `s` as text() draws it.
 int text_width(const std::string& s);
 /// Height in pixels of one line of text() (stb_easy_font's 9 rows, descenders included, 2x).

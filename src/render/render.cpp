@@ -224,11 +224,17 @@ RenderResult render(const RenderParams& p) {
   }
   if (total == 0) throw InputError("render: the clouds hold no point");
   robust_box(p, total, lo, hi);
+  // The view frames the map: the trajectory widens it only within a quarter of the map's size
+  // of its box (a 3.7 km KITTI loop past a mapped stretch would leave the map a smudge); the
+  // rest of the path is drawn faintly where it crosses the image.
+  const Eigen::Vector3d grow = Eigen::Vector3d::Constant(0.25 * (hi - lo).maxCoeff());
+  const Eigen::Vector3d near_lo = lo - grow, near_hi = hi + grow;
   if (p.trajectory)
-    for (const auto& c : p.trajectory->positions) {
-      lo = lo.cwiseMin(c);
-      hi = hi.cwiseMax(c);
-    }
+    for (const auto& c : p.trajectory->positions)
+      if ((c.array() >= near_lo.array()).all() && (c.array() <= near_hi.array()).all()) {
+        lo = lo.cwiseMin(c);
+        hi = hi.cwiseMax(c);
+      }
   const bool mapped = std::isfinite(vmin);
   r.value_min = mapped ? vmin : 0;
   r.value_max = mapped ? vmax : 0;
@@ -307,7 +313,8 @@ RenderResult render(const RenderParams& p) {
     if (owner[i] != UINT32_MAX) won[owner[i]] = 1;
   }
   r.points_drawn = static_cast<std::size_t>(std::count(won.begin(), won.end(), 1));
-  if (p.trajectory) detail::draw_trajectory(r, *p.trajectory, p.trajectory_color);
+  if (p.trajectory)
+    detail::draw_trajectory(r, *p.trajectory, p.trajectory_color, p.background, near_lo, near_hi);
   if (p.color_bar && mapped) {
     std::string label = p.bar_label, units = p.bar_units;
     for (const Layer& l : p.layers)
