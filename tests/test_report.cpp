@@ -76,8 +76,8 @@ void expect_clean(const nlohmann::json& s, const std::string& what, std::size_t 
   EXPECT_TRUE(s["errors"].empty()) << what << ": " << s["errors"];
   EXPECT_TRUE(s["blocked"].empty()) << what << ": " << s["blocked"];
   EXPECT_GT(s["viewer_share"].get<double>(), 0.01) << what << ": the 3D viewer is empty";
-  // F-score against tau, points after each stage, plans, false obstacles on the path
-  EXPECT_EQ(s["charts"].get<int>(), 4) << what;
+  // F-score against tau, points after each stage, the APE over time, plans, false obstacles
+  EXPECT_EQ(s["charts"].get<int>(), 5) << what;
   EXPECT_EQ(s["images"].get<std::size_t>(), images) << what;
   EXPECT_EQ(s["images_decoded"].get<std::size_t>(), images) << what;
   EXPECT_GT(s["metrics_rows"].get<int>(), 10) << what;

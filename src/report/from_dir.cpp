@@ -1,6 +1,7 @@
 // The report's data from a `process` output folder (`slampost report DIR`).
 #include <Eigen/Geometry>
 
+#include "slampost/align/align.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/io/file.hpp"
@@ -62,6 +63,26 @@ std::string input_of(const json& s, const char* key) {
                                                          : std::string();
 }
 
+/// The APE over time again from the keyframes (brought into the ground truth's frame by the
+/// summary's alignment) and the ground truth in d.trajectory, associated as `process` does by
+/// default; left out with a note when that association gives other pairs than the summary's
+/// (an alignment section of the configuration with its own t_max_diff or t_offset).
+template <class Read>
+void ape_again(ProcessReportData& d, Read read_as, const std::string& keyframes, const Transform& t,
+               const json& s) {
+  if (keyframes.empty() || !s.contains("alignment") || !s["alignment"].contains("pairs")) return;
+  Trajectory est = read_as("keyframes_file", keyframes);
+  for (auto& q : est.positions) q = t.apply(q);
+  const align::Association a = align::associate(d.trajectory, est);
+  if (a.size() != s["alignment"]["pairs"].get<std::size_t>()) {
+    d.notes.push_back("the APE over time is not shown: the keyframes pair with the ground truth " +
+                      std::to_string(a.size()) + " times by default, the run's alignment " +
+                      std::to_string(s["alignment"]["pairs"].get<std::size_t>()) + " times");
+    return;
+  }
+  fill_ape_series(d.trajectory, est, a, d);
+}
+
 }  // namespace
 
 ProcessReportData report_data_from_dir(const std::filesystem::path& dir, const Parallel& parallel) {
@@ -112,6 +133,7 @@ ProcessReportData report_data_from_dir(const std::filesystem::path& dir, const P
   try {
     if (const std::string g = optional_input("groundtruth", "the ground truth"); !g.empty()) {
       d.trajectory = read_as("groundtruth", g);
+      ape_again(d, read_as, optional_input("keyframes_file", "the keyframes"), t, s);
     } else if (const std::string k = optional_input("keyframes_file", "the keyframes");
                !k.empty()) {
       d.trajectory = read_as("keyframes_file", k);

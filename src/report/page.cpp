@@ -171,10 +171,20 @@ if (taus.length) {
 plot('Points after each stage', {type: 'bar', data: {labels: S.stages.map(function (s) { return s.stage; }), datasets: [
   {label: 'points out', data: S.stages.map(function (s) { return s.output_points; }), backgroundColor: '#3060c0'},
   {label: 'removed', data: S.stages.map(function (s) { return s.removed; }), backgroundColor: '#dc1e1e'}]},
-  options: {scales: {y: {type: 'logarithmic', title: {display: true, text: 'points'},
+  options: {scales: {y: {type: 'logarithmic', min: 1, title: {display: true, text: 'points'},
     // up to the power of ten above the largest count, with a labelled tick at every power
     max: Math.pow(10, Math.ceil(Math.log10(Math.max.apply(null, S.stages.map(function (s) { return Math.max(s.output_points, s.removed, 1); })) + 1e-9))),
     ticks: {callback: function (v) { var l = Math.log10(v); return Math.abs(l - Math.round(l)) < 1e-9 ? v.toLocaleString('en-US') : ''; }}}}}});
+// The APE of every keyframe after the alignment over time (evo_ape's plot), with its RMSE.
+if (D.ape && D.ape.error.length) {
+  var rmse = Math.sqrt(D.ape.error.reduce(function (a, e) { return a + e * e; }, 0) / D.ape.error.length);
+  plot('APE (translation) of the keyframes after the ' + get(S, 'alignment.method') + ' alignment (m)', {type: 'line',
+    data: {labels: D.ape.t.map(function (t) { return num(t, 3); }), datasets: [
+      {label: 'APE', data: D.ape.error, borderColor: '#3060c0', backgroundColor: '#3060c0', pointRadius: 0, borderWidth: 1},
+      {label: 'RMSE ' + num(rmse, 3) + ' m', data: D.ape.error.map(function () { return rmse; }), borderColor: '#dc1e1e', backgroundColor: '#dc1e1e', pointRadius: 0, borderWidth: 1, borderDash: [6, 4]}]},
+    options: {scales: {y: {min: 0, title: {display: true, text: 'APE (m)'}},
+      x: {title: {display: true, text: D.ape.by_index ? 'pose' : 'time since the first pose (s)'}, ticks: {maxTicksLimit: 12}}}}}, true);
+}
 var pr = get(S, 'raw.planning.plans'), pf = get(S, 'final.planning.plans');
 if (pr && pf) {  // plans and path positions are counts of different things: one chart each
   var labels = ['plans found'], a = [pr.found], b = [pf.found];

@@ -276,6 +276,21 @@ void esdf_slice(const octo::Esdf& e, const Trajectory& path, UpAxis up, double r
   d.esdf_shown_max = std::max(10 * e.resolution, 2 * radius);
 }
 
+void fill_ape_series(const Trajectory& ref, const Trajectory& est, const align::Association& a,
+                     ProcessReportData& d) {
+  d.ape_time.clear();
+  d.ape_error.clear();
+  d.ape_by_index = a.by_index || est.stamps.size() != est.size();
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const std::size_t ri = a.ref[i], ei = a.est[i];
+    if (ri >= ref.size() || ei >= est.size()) continue;
+    d.ape_time.push_back(d.ape_by_index
+                             ? static_cast<double>(i)
+                             : (est.stamps[ei] - est.stamps[a.est[0]]) * a.est_stamp_scale);
+    d.ape_error.push_back((ref.positions[ri] - est.positions[ei]).norm());
+  }
+}
+
 ProcessReportData report_data(const pipeline::Inputs& in, const pipeline::Result& r,
                               const nlohmann::ordered_json& summary) {
   ProcessReportData d;
@@ -284,6 +299,8 @@ ProcessReportData report_data(const pipeline::Inputs& in, const pipeline::Result
   d.final = r.map;
   d.removed = r.removed;
   d.trajectory = in.groundtruth ? *in.groundtruth : r.keyframes;
+  if (in.groundtruth && r.alignment)
+    fill_ape_series(*in.groundtruth, r.keyframes, r.alignment->association, d);
   if (r.final.eval && r.final.eval->accuracy.size() == r.map.size())
     d.final_accuracy = r.final.eval->accuracy;
   d.grid = r.grid;
@@ -390,6 +407,8 @@ std::string process_report_html(const ProcessReportData& d, const ReportParams& 
                        {"inscribed_radius", d.costmap->params.inscribed_radius},
                        {"inflation_radius", d.costmap->params.inflation_radius},
                        {"cost_scaling_factor", d.costmap->params.cost_scaling_factor}};
+  if (!d.ape_error.empty())
+    data["ape"] = {{"t", d.ape_time}, {"error", d.ape_error}, {"by_index", d.ape_by_index}};
   if (d.slice && d.slice->width > 0)
     data["slice"] = {{"src", png_uri(grid_image(*d.slice), blobs)},
                      {"width", d.slice->width},

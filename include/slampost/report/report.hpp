@@ -53,9 +53,20 @@ struct ProcessReportData {
   /// The final octree's layer of cells at the path's median height (report_slice).
   std::optional<octo::OccupancyGrid> slice;
   double slice_height = 0.0;
+  /// The APE of every associated keyframe (fill_ape_series): seconds since the first pair's
+  /// (pose indices when associated by index) and metres, in association order.
+  std::vector<double> ape_time, ape_error;
+  bool ape_by_index = false;
   UpAxis up = UpAxis::PosZ;        ///< the robot's up axis: the renders and viewer follow it
   std::vector<std::string> notes;  ///< what could not be shown, in words
 };
+
+/// The report's APE over time (evo_ape's plot): for each pair of `a`, |ref[a.ref[i]] -
+/// est_aligned[a.est[i]]| (plain distances, the reference's units) at the estimate's stamp,
+/// seconds since the first pair's (times a.est_stamp_scale), or at the pair's index when the
+/// association is by index or the estimate has no stamps.
+void fill_ape_series(const Trajectory& ref, const Trajectory& est_aligned,
+                     const align::Association& a, ProcessReportData& d);
 
 /// The final octree's layer of cells that holds the median height of `path` (along `up`), seen
 /// from above as a grid: what an aerial robot meets at its usual height. Empty (width 0) when the
