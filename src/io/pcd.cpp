@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "block_writer.hpp"
+#include "field_target.hpp"
 #include "lzf_stream.hpp"
 #include "parse_util.hpp"
 #include "slampost/core/error.hpp"
@@ -53,7 +54,7 @@ char pcd_type_char(ScalarType t) {
   }
 }
 
-enum class Target { Skip, X, Y, Z, NX, NY, NZ, Rgb, Attr };
+using Target = detail::FieldTarget;
 
 struct Field {
   std::string name;
@@ -66,17 +67,8 @@ struct Field {
   std::uint64_t offset = 0;  // within an interleaved record
 };
 
-Color unpack_rgb(std::uint32_t v) {
-  return {static_cast<std::uint8_t>((v >> 16) & 0xff), static_cast<std::uint8_t>((v >> 8) & 0xff),
-          static_cast<std::uint8_t>(v & 0xff)};
-}
-
-std::uint32_t raw_u32(const char* p, bool swap) {
-  std::uint32_t v;
-  std::memcpy(&v, p, 4);
-  if (swap) v = ((v & 0xff) << 24) | ((v & 0xff00) << 8) | ((v >> 8) & 0xff00) | (v >> 24);
-  return v;
-}
+using detail::raw_u32;
+using detail::unpack_rgb;
 
 }  // namespace
 
@@ -184,7 +176,7 @@ std::uint64_t layout_fields(PcdHeader& h, const SourceLocation& fields_loc, Poin
     throw_input_error(fields_loc,
                       n + " FIELDS but " + std::to_string(h.counts.size()) + " COUNT entries");
   std::uint64_t point_size = 0;
-  bool has[9] = {};
+  bool has[detail::kFieldTargets] = {};
   for (std::size_t i = 0; i < h.fields.size(); ++i) {
     Field& f = h.fields[i];
     f.size = h.sizes[i];
@@ -251,26 +243,15 @@ struct Payload {
   bool soa = false;  ///< field-major (binary_compressed) rather than interleaved records
 };
 
-Payload resolve_payload(const PcdHeader& h, std::string_view bytes, std::size_t data_start,
-                        std::uint64_t data_line, std::uint64_t point_size, std::string_view source,
-                        ReadReport& report) {
-  std::optional<std::uint64_t> wh;
-  if (h.width && h.height && *h.height != 0 && *h.width > UINT64_MAX / *h.height)
-    throw_input_error({source, h.height_line, UINT64_MAX},
-                      "WIDTH " + std::to_string(*h.width) + " x HEIGHT " +
-                          std::to_string(*h.height) + " points does not fit 64 bits");
-  if (h.width && h.height)
-    wh = *h.width * *h.height;
-  else if (h.width && !h.height)
-    wh = *h.width;
-  const std::optional<std::uint64_t>& points = h.points;
-  if (!points && !wh)
-    throw_input_error({source, data_line - 1, UINT64_MAX},
-                      "header has neither POINTS nor WIDTH/HEIGHT");
-  const std::uint64_t declared = points ? *points : *wh;
-  const bool consistent = !(points && wh && *points != *wh);
-  auto choose_by_payload = [&](std::uint64_t available_points, bool exact) {
-    // available_points: how many whole records the payload holds.
+/// The point counts the header declares: POINTS and WIDTH*HEIGHT (either may be absent).
+struct DeclaredCount {
+  std::optional<std::uint64_t> points, wh;
+  std::uint64_t declared = 0;  ///< POINTS, else WIDTH*HEIGHT
+  bool consistent = true;      ///< POINTS and WIDTH*HEIGHT agree (or one is absent)
+
+  /// The candidate count equal to `available_points` (how many whole records the payload
+  /// holds), else (not `exact`) the first that does not exceed it; UINT64_MAX if none.
+  std::uint64_t choose_by_payload(std::uint64_t available_points, bool exact) const {
     std::vector<std::uint64_t> cands;
     if (points) cands.push_back(*points);
     if (wh && (!points || *wh != *points)) cands.push_back(*wh);
@@ -280,96 +261,140 @@ Payload resolve_payload(const PcdHeader& h, std::string_view bytes, std::size_t 
       for (auto c : cands)
         if (c <= available_points) return c;
     return UINT64_MAX;
-  };
-  auto disagreement = [&](const std::string& what) {
+  }
+  /// The note on a disagreement, `what` after the header's counts.
+  std::string disagreement(const std::string& what) const {
     return "header disagrees (POINTS " + (points ? std::to_string(*points) : "-") +
            ", WIDTH*HEIGHT " + (wh ? std::to_string(*wh) : "-") + ")" + what;
-  };
-  Payload pl;
-  pl.n = declared;
-  if (h.data_kind == "binary") {
-    const std::uint64_t avail =
-        (bytes.size() - data_start) / std::max<std::uint64_t>(point_size, 1);
-    if (!consistent || declared > avail) {
-      const std::uint64_t c = choose_by_payload(avail, false);
-      if (c == UINT64_MAX)
-        throw_input_error({source, 0, data_start},
-                          "truncated binary data: the header declares " + std::to_string(declared) +
-                              " points of " + std::to_string(point_size) + " bytes, but only " +
-                              std::to_string(bytes.size() - data_start) + " bytes follow");
-      if (c != declared || !consistent)
-        report.notes.push_back(disagreement("; payload holds " + std::to_string(avail) +
-                                            " records: read " + std::to_string(c)));
-      pl.n = c;
-    }
-    pl.bytes = bytes.substr(data_start, static_cast<std::size_t>(pl.n * point_size));
-  } else if (h.data_kind == "binary_compressed") {
-    if (bytes.size() - data_start < 8)
-      throw_input_error({source, 0, data_start},
-                        "truncated binary_compressed data: expected 8 bytes of sizes");
-    const std::uint32_t csize =
-        raw_u32(bytes.data() + data_start, std::endian::native != std::endian::little);
-    const std::uint32_t usize =
-        raw_u32(bytes.data() + data_start + 4, std::endian::native != std::endian::little);
-    if (csize > bytes.size() - data_start - 8)
-      throw_input_error({source, 0, data_start},
-                        "compressed size " + std::to_string(csize) + " exceeds the " +
-                            std::to_string(bytes.size() - data_start - 8) + " bytes present");
-    // LZF cannot expand data by more than ~100x: reject absurd sizes before allocating.
-    if (static_cast<std::uint64_t>(usize) > static_cast<std::uint64_t>(csize) * 128 + 1024)
-      throw_input_error({source, 0, data_start + 4},
-                        "uncompressed size " + std::to_string(usize) + " is impossible for " +
-                            std::to_string(csize) + " compressed bytes");
-    if (point_size == 0 || usize % point_size != 0)
-      throw_input_error({source, 0, data_start + 4}, "uncompressed size " + std::to_string(usize) +
-                                                         " is not a multiple of the point size " +
-                                                         std::to_string(point_size));
-    const std::uint64_t avail = usize / point_size;
-    const std::uint64_t c = choose_by_payload(avail, true);
-    if (c == UINT64_MAX)
-      throw_input_error({source, 0, data_start + 4}, "uncompressed size " + std::to_string(usize) +
-                                                         " holds " + std::to_string(avail) +
-                                                         " points, but the header declares " +
-                                                         std::to_string(declared));
-    if (c != declared || !consistent)
-      report.notes.push_back(disagreement("; compressed payload holds " + std::to_string(avail) +
-                                          " points: read " + std::to_string(c)));
-    pl.n = c;
-    pl.decompressed.resize(usize);
-    if (usize > 0) {
-      const unsigned got =
-          lzf_decompress(bytes.data() + data_start + 8, csize, pl.decompressed.data(), usize);
-      if (got != usize)
-        throw_input_error({source, 0, data_start + 8}, "LZF decompression failed: expected " +
-                                                           std::to_string(usize) + " bytes, got " +
-                                                           std::to_string(got));
-    }
-    pl.bytes = std::string_view(pl.decompressed.data(), pl.decompressed.size());
-    pl.soa = true;
-  } else {
-    // ascii: count the data rows first, which bounds every allocation.
-    detail::LineReader rows(bytes, data_start, data_line);
-    std::string_view line;
-    std::uint64_t nrows = 0;
-    while (rows.next(line)) {
-      std::size_t k = 0;
-      while (k < line.size() && detail::is_space(line[k])) ++k;
-      if (k < line.size() && line[k] != '#') ++nrows;
-    }
-    if (!(consistent && nrows == declared)) {
-      const std::uint64_t c = choose_by_payload(nrows, false);
-      if (c == UINT64_MAX)
-        throw_input_error({source, rows.line(), UINT64_MAX},
-                          "unexpected end of file: the header declares " +
-                              std::to_string(declared) + " points but only " +
-                              std::to_string(nrows) + " data rows follow");
-      report.notes.push_back(disagreement(" or with the " + std::to_string(nrows) +
-                                          " data rows: read " + std::to_string(c)));
-      pl.n = c;
-    }
   }
+};
+
+DeclaredCount declared_count(const PcdHeader& h, std::uint64_t data_line, std::string_view source) {
+  DeclaredCount d;
+  if (h.width && h.height && *h.height != 0 && *h.width > UINT64_MAX / *h.height)
+    throw_input_error({source, h.height_line, UINT64_MAX},
+                      "WIDTH " + std::to_string(*h.width) + " x HEIGHT " +
+                          std::to_string(*h.height) + " points does not fit 64 bits");
+  if (h.width && h.height)
+    d.wh = *h.width * *h.height;
+  else if (h.width && !h.height)
+    d.wh = *h.width;
+  d.points = h.points;
+  if (!d.points && !d.wh)
+    throw_input_error({source, data_line - 1, UINT64_MAX},
+                      "header has neither POINTS nor WIDTH/HEIGHT");
+  d.declared = d.points ? *d.points : *d.wh;
+  d.consistent = !(d.points && d.wh && *d.points != *d.wh);
+  return d;
+}
+
+/// DATA binary: the point count the payload holds whole records of, and the payload.
+void binary_payload(const DeclaredCount& d, std::string_view bytes, std::size_t data_start,
+                    std::uint64_t point_size, std::string_view source, ReadReport& report,
+                    Payload& pl) {
+  const std::uint64_t avail = (bytes.size() - data_start) / std::max<std::uint64_t>(point_size, 1);
+  if (!d.consistent || d.declared > avail) {
+    const std::uint64_t c = d.choose_by_payload(avail, false);
+    if (c == UINT64_MAX)
+      throw_input_error({source, 0, data_start},
+                        "truncated binary data: the header declares " + std::to_string(d.declared) +
+                            " points of " + std::to_string(point_size) + " bytes, but only " +
+                            std::to_string(bytes.size() - data_start) + " bytes follow");
+    if (c != d.declared || !d.consistent)
+      report.notes.push_back(d.disagreement("; payload holds " + std::to_string(avail) +
+                                            " records: read " + std::to_string(c)));
+    pl.n = c;
+  }
+  pl.bytes = bytes.substr(data_start, static_cast<std::size_t>(pl.n * point_size));
+}
+
+/// DATA binary_compressed: the sizes checked, the point count, the payload decompressed.
+void compressed_payload(const DeclaredCount& d, std::string_view bytes, std::size_t data_start,
+                        std::uint64_t point_size, std::string_view source, ReadReport& report,
+                        Payload& pl) {
+  if (bytes.size() - data_start < 8)
+    throw_input_error({source, 0, data_start},
+                      "truncated binary_compressed data: expected 8 bytes of sizes");
+  const std::uint32_t csize =
+      raw_u32(bytes.data() + data_start, std::endian::native != std::endian::little);
+  const std::uint32_t usize =
+      raw_u32(bytes.data() + data_start + 4, std::endian::native != std::endian::little);
+  if (csize > bytes.size() - data_start - 8)
+    throw_input_error({source, 0, data_start},
+                      "compressed size " + std::to_string(csize) + " exceeds the " +
+                          std::to_string(bytes.size() - data_start - 8) + " bytes present");
+  // LZF cannot expand data by more than ~100x: reject absurd sizes before allocating.
+  if (static_cast<std::uint64_t>(usize) > static_cast<std::uint64_t>(csize) * 128 + 1024)
+    throw_input_error({source, 0, data_start + 4}, "uncompressed size " + std::to_string(usize) +
+                                                       " is impossible for " +
+                                                       std::to_string(csize) + " compressed bytes");
+  if (point_size == 0 || usize % point_size != 0)
+    throw_input_error({source, 0, data_start + 4}, "uncompressed size " + std::to_string(usize) +
+                                                       " is not a multiple of the point size " +
+                                                       std::to_string(point_size));
+  const std::uint64_t avail = usize / point_size;
+  const std::uint64_t c = d.choose_by_payload(avail, true);
+  if (c == UINT64_MAX)
+    throw_input_error({source, 0, data_start + 4}, "uncompressed size " + std::to_string(usize) +
+                                                       " holds " + std::to_string(avail) +
+                                                       " points, but the header declares " +
+                                                       std::to_string(d.declared));
+  if (c != d.declared || !d.consistent)
+    report.notes.push_back(d.disagreement("; compressed payload holds " + std::to_string(avail) +
+                                          " points: read " + std::to_string(c)));
+  pl.n = c;
+  pl.decompressed.resize(usize);
+  if (usize > 0) {
+    const unsigned got =
+        lzf_decompress(bytes.data() + data_start + 8, csize, pl.decompressed.data(), usize);
+    if (got != usize)
+      throw_input_error({source, 0, data_start + 8}, "LZF decompression failed: expected " +
+                                                         std::to_string(usize) + " bytes, got " +
+                                                         std::to_string(got));
+  }
+  pl.bytes = std::string_view(pl.decompressed.data(), pl.decompressed.size());
+  pl.soa = true;
+}
+
+/// DATA ascii: the data rows counted first, which bounds every allocation; the point count.
+void ascii_payload(const DeclaredCount& d, std::string_view bytes, std::size_t data_start,
+                   std::uint64_t data_line, std::string_view source, ReadReport& report,
+                   Payload& pl) {
+  detail::LineReader rows(bytes, data_start, data_line);
+  std::string_view line;
+  std::uint64_t nrows = 0;
+  while (rows.next(line)) {
+    std::size_t k = 0;
+    while (k < line.size() && detail::is_space(line[k])) ++k;
+    if (k < line.size() && line[k] != '#') ++nrows;
+  }
+  if (!(d.consistent && nrows == d.declared)) {
+    const std::uint64_t c = d.choose_by_payload(nrows, false);
+    if (c == UINT64_MAX)
+      throw_input_error({source, rows.line(), UINT64_MAX},
+                        "unexpected end of file: the header declares " +
+                            std::to_string(d.declared) + " points but only " +
+                            std::to_string(nrows) + " data rows follow");
+    report.notes.push_back(d.disagreement(" or with the " + std::to_string(nrows) +
+                                          " data rows: read " + std::to_string(c)));
+    pl.n = c;
+  }
+}
+
+Payload resolve_payload(const PcdHeader& h, std::string_view bytes, std::size_t data_start,
+                        std::uint64_t data_line, std::uint64_t point_size, std::string_view source,
+                        ReadReport& report) {
+  const DeclaredCount d = declared_count(h, data_line, source);
+  Payload pl;
+  pl.n = d.declared;
+  if (h.data_kind == "binary")
+    binary_payload(d, bytes, data_start, point_size, source, report, pl);
+  else if (h.data_kind == "binary_compressed")
+    compressed_payload(d, bytes, data_start, point_size, source, report, pl);
+  else
+    ascii_payload(d, bytes, data_start, data_line, source, report, pl);
   if (pl.n > UINT32_MAX) throw_input_error({source, 0, data_start}, "more than 2^32-1 points");
-  if (wh && *wh == pl.n && h.height && *h.height > 1 && h.width) {
+  if (d.wh && *d.wh == pl.n && h.height && *h.height > 1 && h.width) {
     report.width = static_cast<std::uint32_t>(std::min<std::uint64_t>(*h.width, UINT32_MAX));
     report.height = static_cast<std::uint32_t>(std::min<std::uint64_t>(*h.height, UINT32_MAX));
   }
@@ -377,32 +402,7 @@ Payload resolve_payload(const PcdHeader& h, std::string_view bytes, std::size_t 
 }
 
 void put(PointCloud& cloud, std::size_t i, const Field& f, double v) {
-  switch (f.target) {
-    case Target::X:
-      cloud.positions[i].x() = static_cast<float>(v);
-      break;
-    case Target::Y:
-      cloud.positions[i].y() = static_cast<float>(v);
-      break;
-    case Target::Z:
-      cloud.positions[i].z() = static_cast<float>(v);
-      break;
-    case Target::NX:
-      cloud.normals[i].x() = static_cast<float>(v);
-      break;
-    case Target::NY:
-      cloud.normals[i].y() = static_cast<float>(v);
-      break;
-    case Target::NZ:
-      cloud.normals[i].z() = static_cast<float>(v);
-      break;
-    case Target::Attr:
-      cloud.attributes[static_cast<std::size_t>(f.slot)].values[i] = detail::quantize(v, f.st);
-      break;
-    case Target::Rgb:
-    case Target::Skip:
-      break;
-  }
+  detail::put_field(cloud, i, f.target, f.slot, f.st, v);
 }
 
 void read_ascii_rows(const std::vector<Field>& fields, std::string_view bytes,
@@ -470,36 +470,7 @@ void read_binary_fields(const std::vector<Field>& fields, const Payload& pl,
     const char* p = pl.bytes.data() + base;
     // Rows apart in parallel: each writes only its own points. The same values as put().
     parallel.for_range(np, 65536, [&](std::size_t b, std::size_t e) {
-      auto axis = [&](std::vector<Eigen::Vector3f>& v, int k) {
-        detail::decode_axis(p, stride, f.st, swap, b, e, v, k);
-      };
-      switch (f.target) {
-        case Target::Rgb:
-          for (std::size_t i = b; i < e; ++i)
-            cloud.colors[i] = unpack_rgb(raw_u32(p + i * stride, swap));
-          break;
-        case Target::X:
-          return axis(cloud.positions, 0);
-        case Target::Y:
-          return axis(cloud.positions, 1);
-        case Target::Z:
-          return axis(cloud.positions, 2);
-        case Target::NX:
-          return axis(cloud.normals, 0);
-        case Target::NY:
-          return axis(cloud.normals, 1);
-        case Target::NZ:
-          return axis(cloud.normals, 2);
-        case Target::Attr: {
-          auto& values = cloud.attributes[static_cast<std::size_t>(f.slot)].values;
-          detail::for_each_scalar(p, stride, f.st, swap, b, e, [&](std::size_t i, double v) {
-            values[i] = detail::quantize(v, f.st);
-          });
-          break;
-        }
-        case Target::Skip:
-          break;
-      }
+      detail::decode_field_column(cloud, f.target, f.slot, f.st, p, stride, swap, b, e);
     });
   }
 }
@@ -534,17 +505,15 @@ MeshData parse_pcd(std::string_view bytes, std::string_view source, const Parall
   return out;
 }
 
-void write_pcd(detail::Sink& sink, const PointCloud& c, Encoding enc, const Parallel& parallel) {
-  c.validate();
-  const std::string kind =
-      enc == Encoding::Ascii ? "ascii"
-                             : (enc == Encoding::BinaryCompressed ? "binary_compressed" : "binary");
+namespace {
+
+/// The header of a written PCD: one field per x y z, normal, packed rgb and attribute.
+std::string pcd_header(const PointCloud& c, const std::vector<detail::BinaryField>& fields,
+                       const std::string& kind) {
   std::vector<std::string> names = {"x", "y", "z"};
   if (c.has_normals()) names.insert(names.end(), {"normal_x", "normal_y", "normal_z"});
   if (c.has_colors()) names.push_back("rgb");
   for (const auto& a : c.attributes) names.push_back(a.name);
-  const std::vector<detail::BinaryField> fields =
-      detail::cloud_fields(c, true, [](ScalarType t) { return t; });
   std::string s = "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS";
   for (const auto& n : names) {
     s += ' ';
@@ -564,73 +533,92 @@ void write_pcd(detail::Sink& sink, const PointCloud& c, Encoding enc, const Para
   for (std::size_t k = 0; k < fields.size(); ++k) s += " 1";
   s += "\nWIDTH " + std::to_string(c.size()) + "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " +
        std::to_string(c.size()) + "\nDATA " + kind + "\n";
-  sink.write(s);
-  const bool swap = std::endian::native != std::endian::little;
-  if (enc == Encoding::Ascii) {
-    const std::size_t first_attr = fields.size() - c.attributes.size();
-    detail::write_blocks(
-        sink, c.size(), detail::record_size(fields) * 3, parallel,
-        [&](std::size_t b, std::size_t e, std::string& out) {
-          out.reserve((e - b) * fields.size() * 10);
-          for (std::size_t i = b; i < e; ++i) {
-            for (int d = 0; d < 3; ++d) {
-              if (d) out += ' ';
-              detail::append_number(out, c.positions[i][d], ScalarType::Float32);
-            }
-            if (c.has_normals())
-              for (int d = 0; d < 3; ++d) {
-                out += ' ';
-                detail::append_number(out, c.normals[i][d], ScalarType::Float32);
-              }
-            if (c.has_colors()) {
-              const auto& col = c.colors[i];
-              out += ' ';
-              detail::append_number(out,
-                                    (static_cast<std::uint32_t>(col[0]) << 16) |
-                                        (static_cast<std::uint32_t>(col[1]) << 8) | col[2],
-                                    ScalarType::UInt32);
-            }
-            for (std::size_t a = 0; a < c.attributes.size(); ++a) {
-              out += ' ';
-              detail::append_number(out, c.attributes[a].values[i], fields[first_attr + a].type);
-            }
-            out += '\n';
+  return s;
+}
+
+/// DATA ascii: a row per point, rgb packed as an integer.
+void write_ascii_rows(detail::Sink& sink, const PointCloud& c,
+                      const std::vector<detail::BinaryField>& fields, const Parallel& parallel) {
+  const std::size_t first_attr = fields.size() - c.attributes.size();
+  detail::write_blocks(
+      sink, c.size(), detail::record_size(fields) * 3, parallel,
+      [&](std::size_t b, std::size_t e, std::string& out) {
+        out.reserve((e - b) * fields.size() * 10);
+        for (std::size_t i = b; i < e; ++i) {
+          for (int d = 0; d < 3; ++d) {
+            if (d) out += ' ';
+            detail::append_number(out, c.positions[i][d], ScalarType::Float32);
           }
-        });
-    return;
-  }
-  if (enc == Encoding::BinaryCompressed) {
-    // One LZF stream over the whole column-major payload, as PCL writes it (its readers expect
-    // exactly that). The columns are laid out in parallel, and so is the compression.
-    const std::size_t n = c.size();
-    const std::size_t rec = detail::record_size(fields);
-    if (static_cast<double>(n) * static_cast<double>(rec) > static_cast<double>(UINT32_MAX))
-      throw ParameterError(
-          "PCD writer: binary_compressed holds at most 4 GiB of point data; use binary");
-    const std::size_t usize = n * rec;
-    // Huge-page buffers, not zero-filled (memory.hpp): both are written whole before use.
-    huge_vector<char> body(usize > 0 ? usize : 1);
-    std::size_t col_at = 0;
-    for (const auto& f : fields) {
-      char* dst = body.data() + col_at;
-      parallel.for_range(n, detail::kBlockRecords, [&](std::size_t b, std::size_t e) {
-        detail::encode_column(f, b, e, swap, dst + b * f.size);
+          if (c.has_normals())
+            for (int d = 0; d < 3; ++d) {
+              out += ' ';
+              detail::append_number(out, c.normals[i][d], ScalarType::Float32);
+            }
+          if (c.has_colors()) {
+            const auto& col = c.colors[i];
+            out += ' ';
+            detail::append_number(out,
+                                  (static_cast<std::uint32_t>(col[0]) << 16) |
+                                      (static_cast<std::uint32_t>(col[1]) << 8) | col[2],
+                                  ScalarType::UInt32);
+          }
+          for (std::size_t a = 0; a < c.attributes.size(); ++a) {
+            out += ' ';
+            detail::append_number(out, c.attributes[a].values[i], fields[first_attr + a].type);
+          }
+          out += '\n';
+        }
       });
-      col_at += n * f.size;
-    }
-    // The stream one lzf_compress call writes, computed on all threads (lzf_stream.hpp).
-    const detail::LzfStream z = detail::lzf_compress_stream(body.data(), usize, parallel);
-    if (z.size > UINT32_MAX)
-      throw ParameterError("PCD writer: the compressed data exceeds 4 GiB; use binary");
-    char head[8];
-    const std::uint32_t cs = static_cast<std::uint32_t>(z.size),
-                        us = static_cast<std::uint32_t>(usize);
-    std::memcpy(head, &cs, 4);
-    std::memcpy(head + 4, &us, 4);
-    sink.write(std::string_view(head, 8));
-    for (const std::string_view piece : z.pieces) sink.write(piece);
-    return;
+}
+
+/// DATA binary_compressed: one LZF stream over the whole column-major payload, as PCL writes it
+/// (its readers expect exactly that). The columns are laid out in parallel, and so is the
+/// compression.
+void write_compressed(detail::Sink& sink, const PointCloud& c,
+                      const std::vector<detail::BinaryField>& fields, bool swap,
+                      const Parallel& parallel) {
+  const std::size_t n = c.size();
+  const std::size_t rec = detail::record_size(fields);
+  if (static_cast<double>(n) * static_cast<double>(rec) > static_cast<double>(UINT32_MAX))
+    throw ParameterError(
+        "PCD writer: binary_compressed holds at most 4 GiB of point data; use binary");
+  const std::size_t usize = n * rec;
+  // Huge-page buffers, not zero-filled (memory.hpp): both are written whole before use.
+  huge_vector<char> body(usize > 0 ? usize : 1);
+  std::size_t col_at = 0;
+  for (const auto& f : fields) {
+    char* dst = body.data() + col_at;
+    parallel.for_range(n, detail::kBlockRecords, [&](std::size_t b, std::size_t e) {
+      detail::encode_column(f, b, e, swap, dst + b * f.size);
+    });
+    col_at += n * f.size;
   }
+  // The stream one lzf_compress call writes, computed on all threads (lzf_stream.hpp).
+  const detail::LzfStream z = detail::lzf_compress_stream(body.data(), usize, parallel);
+  if (z.size > UINT32_MAX)
+    throw ParameterError("PCD writer: the compressed data exceeds 4 GiB; use binary");
+  char head[8];
+  const std::uint32_t cs = static_cast<std::uint32_t>(z.size),
+                      us = static_cast<std::uint32_t>(usize);
+  std::memcpy(head, &cs, 4);
+  std::memcpy(head + 4, &us, 4);
+  sink.write(std::string_view(head, 8));
+  for (const std::string_view piece : z.pieces) sink.write(piece);
+}
+
+}  // namespace
+
+void write_pcd(detail::Sink& sink, const PointCloud& c, Encoding enc, const Parallel& parallel) {
+  c.validate();
+  const std::string kind =
+      enc == Encoding::Ascii ? "ascii"
+                             : (enc == Encoding::BinaryCompressed ? "binary_compressed" : "binary");
+  const std::vector<detail::BinaryField> fields =
+      detail::cloud_fields(c, true, [](ScalarType t) { return t; });
+  sink.write(pcd_header(c, fields, kind));
+  const bool swap = std::endian::native != std::endian::little;
+  if (enc == Encoding::Ascii) return write_ascii_rows(sink, c, fields, parallel);
+  if (enc == Encoding::BinaryCompressed) return write_compressed(sink, c, fields, swap, parallel);
   detail::write_blocks(sink, c.size(), detail::record_size(fields), parallel,
                        [&](std::size_t b, std::size_t e, std::string& out) {
                          detail::encode_records(fields, b, e, swap, out);

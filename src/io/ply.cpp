@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "block_writer.hpp"
+#include "field_target.hpp"
 #include "parse_util.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/io/cloud_io.hpp"
@@ -73,7 +74,7 @@ struct Element {
   std::uint64_t header_line = 0;
 };
 
-enum class Target { Skip, X, Y, Z, NX, NY, NZ, R, G, B, Attr, List };
+using Target = detail::FieldTarget;
 
 Target vertex_target(std::string_view name) {
   if (name == "x") return Target::X;
@@ -86,12 +87,6 @@ Target vertex_target(std::string_view name) {
   if (name == "green" || name == "g" || name == "diffuse_green") return Target::G;
   if (name == "blue" || name == "b" || name == "diffuse_blue") return Target::B;
   return Target::Attr;
-}
-
-std::uint8_t to_color(double v, ScalarType t) {
-  if (t == ScalarType::Float32 || t == ScalarType::Float64) v *= 255.0;
-  if (!(v == v)) return 0;
-  return static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.0, 255.0)));
 }
 
 }  // namespace
@@ -213,7 +208,7 @@ VertexLayout layout_vertices(const Element& vertex, std::string_view source, Poi
                              ReadReport& report) {
   VertexLayout L;
   L.vertex = &vertex;
-  bool has[11] = {};
+  bool has[detail::kFieldTargets] = {};
   detail::UniqueNames names;
   auto add_attr = [&](const Property& p) {
     cloud.attributes.push_back(Attribute{names.take(p.name), p.type, {}});
@@ -281,44 +276,8 @@ struct BodySink {
   std::vector<std::int64_t> poly;
 
   void vertex(std::size_t i, std::size_t pi, double v) {
-    PointCloud& cloud = mesh.vertices;
-    const ScalarType t = L.vertex->props[pi].type;
-    switch (L.targets[pi]) {
-      case Target::X:
-        cloud.positions[i].x() = static_cast<float>(v);
-        break;
-      case Target::Y:
-        cloud.positions[i].y() = static_cast<float>(v);
-        break;
-      case Target::Z:
-        cloud.positions[i].z() = static_cast<float>(v);
-        break;
-      case Target::NX:
-        cloud.normals[i].x() = static_cast<float>(v);
-        break;
-      case Target::NY:
-        cloud.normals[i].y() = static_cast<float>(v);
-        break;
-      case Target::NZ:
-        cloud.normals[i].z() = static_cast<float>(v);
-        break;
-      case Target::R:
-        cloud.colors[i][0] = to_color(v, t);
-        break;
-      case Target::G:
-        cloud.colors[i][1] = to_color(v, t);
-        break;
-      case Target::B:
-        cloud.colors[i][2] = to_color(v, t);
-        break;
-      case Target::Attr:
-        cloud.attributes[static_cast<std::size_t>(L.attr_slot[pi])].values[i] =
-            detail::quantize(v, t);
-        break;
-      case Target::Skip:
-      case Target::List:
-        break;
-    }
+    detail::put_field(mesh.vertices, i, L.targets[pi], L.attr_slot[pi], L.vertex->props[pi].type,
+                      v);
   }
   /// Vertex list property `pi`'s items in `poly` (one row's, rows in order) become that row's
   /// entries of its IndexList.
@@ -356,43 +315,8 @@ struct BodySink {
 /// BodySink::vertex, with the type and target switches outside the row loop.
 void decode_vertex_column(BodySink& sink, std::size_t pi, const char* p, std::size_t stride,
                           bool swap, std::size_t b, std::size_t e) {
-  PointCloud& cloud = sink.mesh.vertices;
-  const ScalarType t = sink.L.vertex->props[pi].type;
-  auto each = [&](auto&& body) { detail::for_each_scalar(p, stride, t, swap, b, e, body); };
-  auto axis = [&](std::vector<Eigen::Vector3f>& v, int k) {
-    detail::decode_axis(p, stride, t, swap, b, e, v, k);
-  };
-  switch (sink.L.targets[pi]) {
-    case Target::X:
-      return axis(cloud.positions, 0);
-    case Target::Y:
-      return axis(cloud.positions, 1);
-    case Target::Z:
-      return axis(cloud.positions, 2);
-    case Target::NX:
-      return axis(cloud.normals, 0);
-    case Target::NY:
-      return axis(cloud.normals, 1);
-    case Target::NZ:
-      return axis(cloud.normals, 2);
-    case Target::R:
-      each([&](std::size_t i, double v) { cloud.colors[i][0] = to_color(v, t); });
-      break;
-    case Target::G:
-      each([&](std::size_t i, double v) { cloud.colors[i][1] = to_color(v, t); });
-      break;
-    case Target::B:
-      each([&](std::size_t i, double v) { cloud.colors[i][2] = to_color(v, t); });
-      break;
-    case Target::Attr: {
-      auto& values = cloud.attributes[static_cast<std::size_t>(sink.L.attr_slot[pi])].values;
-      each([&](std::size_t i, double v) { values[i] = detail::quantize(v, t); });
-      break;
-    }
-    case Target::Skip:
-    case Target::List:
-      break;
-  }
+  detail::decode_field_column(sink.mesh.vertices, sink.L.targets[pi], sink.L.attr_slot[pi],
+                              sink.L.vertex->props[pi].type, p, stride, swap, b, e);
 }
 
 bool is_index_list(const Element& e, const Property& p) {
@@ -578,13 +502,14 @@ MeshData parse_ply(std::string_view bytes, std::string_view source, const Parall
   return out;
 }
 
-void write_ply(detail::Sink& sink, const PointCloud& c,
-               std::span<const std::array<std::uint32_t, 3>> triangles, Encoding enc,
-               const Parallel& parallel) {
-  c.validate();
+namespace {
+
+/// The header of a written PLY; `count_types` gets the count type of each index list: the
+/// smallest of uchar, ushort, uint that holds the longest list.
+std::string ply_header(const PointCloud& c, std::size_t faces, Encoding enc,
+                       std::vector<ScalarType>& count_types) {
   const bool ascii = enc == Encoding::Ascii;
   const bool be = enc == Encoding::BinaryBigEndian;
-  const bool swap = !ascii && (be != (std::endian::native == std::endian::big));
   std::string s = "ply\nformat ";
   s += ascii ? "ascii" : (be ? "binary_big_endian" : "binary_little_endian");
   s += " 1.0\ncomment written by slampost\nelement vertex " + std::to_string(c.size()) + "\n";
@@ -593,8 +518,6 @@ void write_ply(detail::Sink& sink, const PointCloud& c,
   if (c.has_colors()) s += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
   for (const auto& a : c.attributes)
     s += "property " + std::string(ply_type_name(a.type)) + " " + a.name + "\n";
-  // Index lists: the count in the smallest of uchar, ushort, uint that holds the longest list.
-  std::vector<ScalarType> count_types;
   for (const auto& l : c.lists) {
     std::uint32_t longest = 0;
     for (std::size_t i = 0; i < c.size(); ++i)
@@ -605,72 +528,96 @@ void write_ply(detail::Sink& sink, const PointCloud& c,
     s += "property list " + std::string(ply_type_name(count_types.back())) + " uint " + l.name +
          "\n";
   }
-  if (!triangles.empty())
-    s += "element face " + std::to_string(triangles.size()) +
-         "\nproperty list uchar int vertex_indices\n";
+  if (faces > 0)
+    s += "element face " + std::to_string(faces) + "\nproperty list uchar int vertex_indices\n";
   s += "end_header\n";
-  sink.write(s);
+  return s;
+}
+
+/// The ascii body: a row per vertex (its lists after its fixed fields), then the faces.
+void write_ascii_body(detail::Sink& sink, const PointCloud& c,
+                      std::span<const std::array<std::uint32_t, 3>> triangles, std::size_t rec,
+                      const Parallel& parallel) {
+  detail::write_blocks(
+      sink, c.size(), rec * 3, parallel, [&](std::size_t b, std::size_t e, std::string& out) {
+        out.reserve((e - b) * rec * 3);
+        for (std::size_t i = b; i < e; ++i) {
+          detail::append_text_row(out, c, i, ply_storage);
+          if (c.lists.empty()) continue;
+          out.pop_back();  // the row's '\n'
+          for (const auto& l : c.lists) {
+            out += ' ';
+            detail::append_number(out, l.offsets[i + 1] - l.offsets[i], ScalarType::UInt32);
+            for (const std::uint32_t v : l.of(i)) {
+              out += ' ';
+              detail::append_number(out, v, ScalarType::UInt32);
+            }
+          }
+          out += '\n';
+        }
+      });
+  detail::write_blocks(sink, triangles.size(), 32, parallel,
+                       [&](std::size_t b, std::size_t e, std::string& out) {
+                         for (std::size_t i = b; i < e; ++i) {
+                           out += "3";
+                           for (auto v : triangles[i]) {
+                             out += ' ';
+                             detail::append_number(out, v, ScalarType::UInt32);
+                           }
+                           out += '\n';
+                         }
+                       });
+}
+
+/// The binary vertices with index lists: variable-length rows, each point's fixed fields, then
+/// its lists (count, then uint items).
+void write_binary_listed_vertices(detail::Sink& sink, const PointCloud& c,
+                                  const std::vector<detail::BinaryField>& fields, std::size_t rec,
+                                  const std::vector<ScalarType>& count_types, bool swap,
+                                  const Parallel& parallel) {
+  std::size_t entries = 0;
+  for (const auto& l : c.lists) entries += l.values.size();
+  const std::size_t row = rec + c.lists.size() + (c.size() ? 4 * entries / c.size() : 0);
+  detail::write_blocks(sink, c.size(), row, parallel,
+                       [&](std::size_t b, std::size_t e, std::string& out) {
+                         unsigned char w[8];
+                         for (std::size_t i = b; i < e; ++i) {
+                           detail::encode_records(fields, i, i + 1, swap, out);
+                           for (std::size_t k = 0; k < c.lists.size(); ++k) {
+                             const IndexList& l = c.lists[k];
+                             const ScalarType ct = count_types[k];
+                             detail::store_scalar_to(w, l.offsets[i + 1] - l.offsets[i], ct, swap);
+                             out.append(reinterpret_cast<const char*>(w), size_of(ct));
+                             for (const std::uint32_t v : l.of(i)) {
+                               detail::store_scalar_to(w, v, ScalarType::UInt32, swap);
+                               out.append(reinterpret_cast<const char*>(w), 4);
+                             }
+                           }
+                         }
+                       });
+}
+
+}  // namespace
+
+void write_ply(detail::Sink& sink, const PointCloud& c,
+               std::span<const std::array<std::uint32_t, 3>> triangles, Encoding enc,
+               const Parallel& parallel) {
+  c.validate();
+  const bool ascii = enc == Encoding::Ascii;
+  const bool be = enc == Encoding::BinaryBigEndian;
+  const bool swap = !ascii && (be != (std::endian::native == std::endian::big));
+  std::vector<ScalarType> count_types;
+  sink.write(ply_header(c, triangles.size(), enc, count_types));
   const std::vector<detail::BinaryField> fields = detail::cloud_fields(c, false, ply_storage);
   const std::size_t rec = detail::record_size(fields);
-  if (ascii) {
-    detail::write_blocks(
-        sink, c.size(), rec * 3, parallel, [&](std::size_t b, std::size_t e, std::string& out) {
-          out.reserve((e - b) * rec * 3);
-          for (std::size_t i = b; i < e; ++i) {
-            detail::append_text_row(out, c, i, ply_storage);
-            if (c.lists.empty()) continue;
-            out.pop_back();  // the row's '\n'
-            for (const auto& l : c.lists) {
-              out += ' ';
-              detail::append_number(out, l.offsets[i + 1] - l.offsets[i], ScalarType::UInt32);
-              for (const std::uint32_t v : l.of(i)) {
-                out += ' ';
-                detail::append_number(out, v, ScalarType::UInt32);
-              }
-            }
-            out += '\n';
-          }
-        });
-    detail::write_blocks(sink, triangles.size(), 32, parallel,
-                         [&](std::size_t b, std::size_t e, std::string& out) {
-                           for (std::size_t i = b; i < e; ++i) {
-                             out += "3";
-                             for (auto v : triangles[i]) {
-                               out += ' ';
-                               detail::append_number(out, v, ScalarType::UInt32);
-                             }
-                             out += '\n';
-                           }
-                         });
-    return;
-  }
+  if (ascii) return write_ascii_body(sink, c, triangles, rec, parallel);
   if (c.lists.empty()) {
     detail::write_blocks(sink, c.size(), rec, parallel,
                          [&](std::size_t b, std::size_t e, std::string& out) {
                            detail::encode_records(fields, b, e, swap, out);
                          });
   } else {
-    // Variable-length rows: each point's fixed fields, then its lists (count, then uint items).
-    std::size_t entries = 0;
-    for (const auto& l : c.lists) entries += l.values.size();
-    const std::size_t row = rec + c.lists.size() + (c.size() ? 4 * entries / c.size() : 0);
-    detail::write_blocks(
-        sink, c.size(), row, parallel, [&](std::size_t b, std::size_t e, std::string& out) {
-          unsigned char w[8];
-          for (std::size_t i = b; i < e; ++i) {
-            detail::encode_records(fields, i, i + 1, swap, out);
-            for (std::size_t k = 0; k < c.lists.size(); ++k) {
-              const IndexList& l = c.lists[k];
-              const ScalarType ct = count_types[k];
-              detail::store_scalar_to(w, l.offsets[i + 1] - l.offsets[i], ct, swap);
-              out.append(reinterpret_cast<const char*>(w), size_of(ct));
-              for (const std::uint32_t v : l.of(i)) {
-                detail::store_scalar_to(w, v, ScalarType::UInt32, swap);
-                out.append(reinterpret_cast<const char*>(w), 4);
-              }
-            }
-          }
-        });
+    write_binary_listed_vertices(sink, c, fields, rec, count_types, swap, parallel);
   }
   detail::write_blocks(
       sink, triangles.size(), 13, parallel, [&](std::size_t b, std::size_t e, std::string& out) {

@@ -58,12 +58,12 @@ bool stamp_from_name(std::string_view name, double& seconds) {
   return true;
 }
 
-SparseModel assemble(RawModel&& raw) {
-  SparseModel m;
-  m.format = raw.format;
-  m.report = std::move(raw.report);
-  m.cameras = std::move(raw.cameras);
-  // Keyframe order.
+namespace {
+
+/// The keyframes of `raw` in model order (COLMAP: in time order when every name is a time,
+/// else in name order; then by id) into m.keyframes and its names, ids and cameras. Returns
+/// each keyframe id's index in that order.
+std::unordered_map<std::uint64_t, std::uint32_t> assemble_keyframes(RawModel& raw, SparseModel& m) {
   const std::size_t K = raw.keyframes.size();
   bool stamped = K > 0;
   for (RawKeyframe& f : raw.keyframes) {
@@ -71,7 +71,6 @@ SparseModel assemble(RawModel&& raw) {
       stamped = stamp_from_name(f.name, f.stamp) && stamped;
     stamped = stamped && std::isfinite(f.stamp);
   }
-  // COLMAP: in time order when every name is a time, else in name order; then by id.
   std::vector<std::uint32_t> order(K);
   std::iota(order.begin(), order.end(), 0u);
   std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
@@ -101,7 +100,15 @@ SparseModel assemble(RawModel&& raw) {
   if (raw.format != ModelFormat::StellaVslam && K > 0 && !stamped)
     m.report.notes.push_back(
         "image names are not times: the keyframes have no stamps (association by order)");
-  // Points in id order.
+  return index_of;
+}
+
+/// The points of `raw` in id order into m.points: positions, colours, the attributes
+/// (observations, first_keyframe, point_id, error, visible, found) and the `keyframes` list of
+/// keyframe indices (`index_of`). Points with no keyframe are dropped (a note counts them).
+void assemble_points(const RawModel& raw,
+                     const std::unordered_map<std::uint64_t, std::uint32_t>& index_of,
+                     SparseModel& m) {
   const std::size_t n = raw.point_ids.size();
   std::vector<std::uint32_t> po(n);
   std::iota(po.begin(), po.end(), 0u);
@@ -159,8 +166,19 @@ SparseModel assemble(RawModel&& raw) {
     c.attributes.push_back({"found", ScalarType::UInt32, std::move(fnd)});
   }
   c.lists.push_back(std::move(list));
+}
+
+}  // namespace
+
+SparseModel assemble(RawModel&& raw) {
+  SparseModel m;
+  m.format = raw.format;
+  m.report = std::move(raw.report);
+  m.cameras = std::move(raw.cameras);
+  const std::unordered_map<std::uint64_t, std::uint32_t> index_of = assemble_keyframes(raw, m);
+  assemble_points(raw, index_of, m);
   // Non-finite positions: dropped as every reader does.
-  m.report.dropped_non_finite = c.remove_non_finite();
+  m.report.dropped_non_finite = m.points.remove_non_finite();
   return m;
 }
 

@@ -263,17 +263,55 @@ void write_text(detail::Sink& sink, const PointCloud& c, const Parallel& paralle
                        });
 }
 
-MeshData parse_off(std::string_view bytes, std::string_view source) {
-  MeshData out;
-  out.report.format = "off";
-  out.report.encoding = "ascii";
+namespace {
+
+/// The tokens of an OFF file after its keyword, '#' comments stripped, each with its line; the
+/// cursor the parser reads them with.
+struct OffTokens {
+  std::vector<std::pair<std::string_view, std::uint64_t>> all;  // token, line
+  bool has_normals = false, has_colors = false;
+  std::uint64_t last_line = 0;  ///< the line an error past the last token names
+  std::string_view source;
+  std::size_t t = 0;  ///< the next token
+
+  SourceLocation loc() const {
+    return {source, t < all.size() ? all[t].second : last_line, UINT64_MAX};
+  }
+  double num(std::string_view what) {
+    if (t >= all.size())
+      throw_input_error(loc(), "unexpected end of file, expected " + std::string(what));
+    double d;
+    if (!detail::parse_double(all[t].first, d))
+      throw_input_error(
+          loc(), "expected a number (" + std::string(what) + "), found " + quote(all[t].first));
+    ++t;
+    return d;
+  }
+  std::int64_t integer(std::string_view what) {
+    if (t >= all.size())
+      throw_input_error(loc(), "unexpected end of file, expected " + std::string(what));
+    std::int64_t v;
+    if (!detail::parse_int64(all[t].first, v))
+      throw_input_error(
+          loc(), "expected an integer (" + std::string(what) + "), found " + quote(all[t].first));
+    ++t;
+    return v;
+  }
+  /// Skips the rest of line `line` (an alpha value, per-face colour values).
+  void skip_line(std::uint64_t line) {
+    while (t < all.size() && all[t].second == line) ++t;
+  }
+};
+
+/// The OFF keyword (OFF, COFF, NOFF, CNOFF) checked, and the tokens after it.
+OffTokens off_tokens(std::string_view bytes, std::string_view source) {
+  OffTokens T;
+  T.source = source;
   // Strip '#' comments while keeping line numbers: tokenise line by line.
   detail::LineReader lines(bytes);
   std::string_view line;
   std::vector<std::string_view> toks;
-  std::vector<std::pair<std::string_view, std::uint64_t>> all;  // token, line
   bool first = true;
-  bool has_normals = false, has_colors = false;
   while (lines.next(line)) {
     const auto hash = line.find('#');
     if (hash != std::string_view::npos) line = line.substr(0, hash);
@@ -285,8 +323,8 @@ MeshData parse_off(std::string_view bytes, std::string_view source) {
         throw_input_error({source, lines.line(), UINT64_MAX},
                           "expected the OFF keyword (OFF, COFF, NOFF, CNOFF), found " + quote(kw));
       std::string_view pre = kw.substr(0, kw.size() - 3);
-      has_colors = pre.find('C') != std::string_view::npos;
-      has_normals = pre.find('N') != std::string_view::npos;
+      T.has_colors = pre.find('C') != std::string_view::npos;
+      T.has_normals = pre.find('N') != std::string_view::npos;
       if (pre.find_first_not_of("CN") != std::string_view::npos)
         throw_input_error(
             {source, lines.line(), UINT64_MAX},
@@ -294,46 +332,79 @@ MeshData parse_off(std::string_view bytes, std::string_view source) {
       first = false;
       k = 1;
     }
-    for (; k < toks.size(); ++k) all.emplace_back(toks[k], lines.line());
+    for (; k < toks.size(); ++k) T.all.emplace_back(toks[k], lines.line());
   }
   if (first)
     throw_input_error({source, 1, UINT64_MAX}, bytes.empty()
                                                    ? "empty file: expected the OFF keyword"
                                                    : "expected the OFF keyword");
-  std::size_t t = 0;
-  auto loc = [&]() -> SourceLocation {
-    return {source, t < all.size() ? all[t].second : lines.line(), UINT64_MAX};
-  };
-  auto num = [&](std::string_view what) {
-    if (t >= all.size())
-      throw_input_error(loc(), "unexpected end of file, expected " + std::string(what));
-    double d;
-    if (!detail::parse_double(all[t].first, d))
-      throw_input_error(
-          loc(), "expected a number (" + std::string(what) + "), found " + quote(all[t].first));
-    ++t;
-    return d;
-  };
-  auto integer = [&](std::string_view what) {
-    if (t >= all.size())
-      throw_input_error(loc(), "unexpected end of file, expected " + std::string(what));
-    std::int64_t v;
-    if (!detail::parse_int64(all[t].first, v))
-      throw_input_error(
-          loc(), "expected an integer (" + std::string(what) + "), found " + quote(all[t].first));
-    ++t;
-    return v;
-  };
-  const std::int64_t nv = integer("vertex count");
-  const std::int64_t nf = integer("face count");
-  integer("edge count");
+  T.last_line = lines.line();
+  return T;
+}
+
+/// The vertex colours from their values (three a vertex): either all 0..255 integers or all
+/// 0..1 floats, decided once for the file.
+void off_colours(const std::vector<double>& colour_values, PointCloud& c) {
+  bool unit = true;
+  for (double v : colour_values) unit = unit && v >= 0.0 && v <= 1.0;
+  bool fractional = false;
+  for (double v : colour_values) fractional = fractional || std::floor(v) != v;
+  const double scale = unit && fractional ? 255.0 : 1.0;
+  for (std::size_t i = 0; i < colour_values.size(); ++i) {
+    const double v = colour_values[i] * scale;
+    c.colors[i / 3][i % 3] =
+        static_cast<std::uint8_t>(std::lround(std::clamp(v == v ? v : 0.0, 0.0, 255.0)));
+  }
+}
+
+/// `nf` faces fan-triangulated into `mesh`; returns how many had fewer than 3 vertices.
+std::uint64_t off_faces(OffTokens& T, std::int64_t nf, std::int64_t nv, TriangleMesh& mesh) {
+  std::uint64_t skipped = 0;
+  for (std::int64_t f = 0; f < nf; ++f) {
+    const std::uint64_t fl = T.t < T.all.size() ? T.all[T.t].second : 0;
+    const std::int64_t k = T.integer("face vertex count");
+    if (k < 0 || static_cast<std::uint64_t>(k) > T.all.size() - T.t)
+      throw_input_error({T.source, fl, UINT64_MAX},
+                        "face vertex count " + std::to_string(k) + " out of range");
+    std::vector<std::uint32_t> poly;
+    for (std::int64_t j = 0; j < k; ++j) {
+      const std::int64_t idx = T.integer("vertex index");
+      if (idx < 0 || idx >= nv)
+        throw_input_error({T.source, fl, UINT64_MAX}, "face references vertex " +
+                                                          std::to_string(idx) + ", expected 0.." +
+                                                          std::to_string(nv - 1));
+      poly.push_back(static_cast<std::uint32_t>(idx));
+    }
+    // Optional per-face colour values up to the end of the line.
+    T.skip_line(fl);
+    if (poly.size() < 3) {
+      ++skipped;
+      continue;
+    }
+    for (std::size_t j = 1; j + 1 < poly.size(); ++j)
+      mesh.triangles.push_back({poly[0], poly[j], poly[j + 1]});
+  }
+  return skipped;
+}
+
+}  // namespace
+
+MeshData parse_off(std::string_view bytes, std::string_view source) {
+  MeshData out;
+  out.report.format = "off";
+  out.report.encoding = "ascii";
+  OffTokens T = off_tokens(bytes, source);
+  const bool has_normals = T.has_normals, has_colors = T.has_colors;
+  const std::int64_t nv = T.integer("vertex count");
+  const std::int64_t nf = T.integer("face count");
+  T.integer("edge count");
   const std::size_t per_vertex = 3 + (has_normals ? 3 : 0) + (has_colors ? 3 : 0);
-  const std::uint64_t values_left = all.size() - t;
+  const std::uint64_t values_left = T.all.size() - T.t;
   if (nv < 0 || nf < 0 || static_cast<std::uint64_t>(nv) > values_left / per_vertex ||
       static_cast<std::uint64_t>(nv) * per_vertex + static_cast<std::uint64_t>(nf) > values_left)
-    throw_input_error(loc(), "counts " + std::to_string(nv) + " vertices / " + std::to_string(nf) +
-                                 " faces exceed the " + std::to_string(all.size() - t) +
-                                 " values in the file");
+    throw_input_error(T.loc(), "counts " + std::to_string(nv) + " vertices / " +
+                                   std::to_string(nf) + " faces exceed the " +
+                                   std::to_string(T.all.size() - T.t) + " values in the file");
   PointCloud& c = out.mesh.vertices;
   c.positions.resize(static_cast<std::size_t>(nv));
   if (has_normals) c.normals.resize(static_cast<std::size_t>(nv));
@@ -341,52 +412,16 @@ MeshData parse_off(std::string_view bytes, std::string_view source) {
   std::vector<double> colour_values;
   for (std::int64_t i = 0; i < nv; ++i) {
     const auto ii = static_cast<std::size_t>(i);
-    const std::uint64_t vl = t < all.size() ? all[t].second : 0;
-    for (int d = 0; d < 3; ++d) c.positions[ii][d] = static_cast<float>(num("vertex coordinate"));
+    const std::uint64_t vl = T.t < T.all.size() ? T.all[T.t].second : 0;
+    for (int d = 0; d < 3; ++d) c.positions[ii][d] = static_cast<float>(T.num("vertex coordinate"));
     if (has_normals)
-      for (int d = 0; d < 3; ++d) c.normals[ii][d] = static_cast<float>(num("vertex normal"));
+      for (int d = 0; d < 3; ++d) c.normals[ii][d] = static_cast<float>(T.num("vertex normal"));
     if (has_colors)
-      for (std::size_t d = 0; d < 3; ++d) colour_values.push_back(num("vertex colour"));
-    while (t < all.size() && all[t].second == vl) ++t;  // the rest of the line, e.g. an alpha value
+      for (std::size_t d = 0; d < 3; ++d) colour_values.push_back(T.num("vertex colour"));
+    T.skip_line(vl);  // the rest of the line, e.g. an alpha value
   }
-  if (has_colors) {
-    // Colours are either all 0..255 integers or all 0..1 floats: decided once for the file.
-    bool unit = true;
-    for (double v : colour_values) unit = unit && v >= 0.0 && v <= 1.0;
-    bool fractional = false;
-    for (double v : colour_values) fractional = fractional || std::floor(v) != v;
-    const double scale = unit && fractional ? 255.0 : 1.0;
-    for (std::size_t i = 0; i < colour_values.size(); ++i) {
-      const double v = colour_values[i] * scale;
-      c.colors[i / 3][i % 3] =
-          static_cast<std::uint8_t>(std::lround(std::clamp(v == v ? v : 0.0, 0.0, 255.0)));
-    }
-  }
-  std::uint64_t skipped = 0;
-  for (std::int64_t f = 0; f < nf; ++f) {
-    const std::uint64_t fl = t < all.size() ? all[t].second : 0;
-    const std::int64_t k = integer("face vertex count");
-    if (k < 0 || static_cast<std::uint64_t>(k) > all.size() - t)
-      throw_input_error({source, fl, UINT64_MAX},
-                        "face vertex count " + std::to_string(k) + " out of range");
-    std::vector<std::uint32_t> poly;
-    for (std::int64_t j = 0; j < k; ++j) {
-      const std::int64_t idx = integer("vertex index");
-      if (idx < 0 || idx >= nv)
-        throw_input_error({source, fl, UINT64_MAX}, "face references vertex " +
-                                                        std::to_string(idx) + ", expected 0.." +
-                                                        std::to_string(nv - 1));
-      poly.push_back(static_cast<std::uint32_t>(idx));
-    }
-    // Optional per-face colour values up to the end of the line.
-    while (t < all.size() && all[t].second == fl) ++t;
-    if (poly.size() < 3) {
-      ++skipped;
-      continue;
-    }
-    for (std::size_t j = 1; j + 1 < poly.size(); ++j)
-      out.mesh.triangles.push_back({poly[0], poly[j], poly[j + 1]});
-  }
+  if (has_colors) off_colours(colour_values, c);
+  const std::uint64_t skipped = off_faces(T, nf, nv, out.mesh);
   if (skipped)
     out.report.notes.push_back(std::to_string(skipped) +
                                " faces with fewer than 3 vertices ignored");

@@ -112,6 +112,107 @@ std::vector<double> parse_times(std::string_view bytes, std::string_view source)
   return t;
 }
 
+/// The format of the first data row for TrajectoryFormat::Auto: EuRoC (commas, >= 8 columns,
+/// nanosecond stamps), TUM (8 columns), KITTI (12); a note when commas with 8 columns read as TUM.
+TrajectoryFormat detect_format(const std::vector<std::string_view>& toks,
+                               const std::vector<double>& v, bool commas,
+                               const SourceLocation& here, std::vector<std::string>& notes) {
+  if (commas && toks.size() >= 8 && v[0] > 1e14) return TrajectoryFormat::Euroc;
+  if (commas && toks.size() == 8) {
+    notes.push_back(
+        "comma-separated 8 columns with stamps in seconds: read as TUM (t tx ty tz qx qy qz "
+        "qw); use --format euroc for scalar-first quaternions");
+    return TrajectoryFormat::Tum;
+  }
+  if (toks.size() == 12) return TrajectoryFormat::Kitti;
+  if (toks.size() == 8) return TrajectoryFormat::Tum;
+  throw_input_error(here, "cannot tell the trajectory format from " + std::to_string(toks.size()) +
+                              " columns: expected 8 (TUM), 12 (KITTI) or >= 8 "
+                              "comma-separated with nanosecond stamps (EuRoC)");
+}
+
+/// One data row of `format` as a stamp (its unit as written), position and rotation; false
+/// when a KITTI row's matrix is not finite (the row is dropped).
+bool row_pose(TrajectoryFormat format, const std::vector<std::string_view>& toks,
+              const std::vector<double>& v, bool commas, const SourceLocation& here, double& stamp,
+              Eigen::Vector3d& p, Eigen::Quaterniond& q) {
+  switch (format) {
+    case TrajectoryFormat::Tum:
+      if (toks.size() != 8)
+        throw_input_error(here, "expected 8 values 't tx ty tz qx qy qz qw', found " +
+                                    std::to_string(toks.size()));
+      stamp = v[0];
+      p = {v[1], v[2], v[3]};
+      q = Eigen::Quaterniond(v[7], v[4], v[5], v[6]);
+      break;
+    case TrajectoryFormat::Euroc:
+      if (toks.size() < 8)
+        throw_input_error(here,
+                          "expected at least 8 values 'ns, px, py, pz, qw, qx, qy, qz', found " +
+                              std::to_string(toks.size()));
+      if (std::int64_t ns = 0; !parse_integral(toks[0], ns))
+        throw_input_error(
+            here, "EuRoC stamps are integer nanoseconds, found " + quote(toks[0]) +
+                      (commas ? "" : " in a space-separated row") +
+                      (std::abs(v[0]) > 1e14
+                           ? ": a fraction of a nanosecond (only a fraction of zeros is read)"
+                           : ": is this a TUM file (stamps in seconds; --format tum)?"));
+      stamp = v[0];
+      p = {v[1], v[2], v[3]};
+      q = Eigen::Quaterniond(v[4], v[5], v[6], v[7]);
+      break;
+    case TrajectoryFormat::Kitti: {
+      if (toks.size() != 12)
+        throw_input_error(
+            here, "expected 12 values (3x4 row-major [R|t]), found " + std::to_string(toks.size()));
+      Eigen::Matrix3d R;
+      R << v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10];
+      p = {v[3], v[7], v[11]};
+      if (!R.allFinite() || !p.allFinite()) return false;
+      const double det = R.determinant();
+      if (!(std::abs(det - 1.0) < 1e-2))
+        throw_input_error(here, "the 3x3 rotation block has determinant " + std::to_string(det) +
+                                    ", expected a rotation (1)");
+      q = Eigen::Quaterniond(R);
+      break;
+    }
+    case TrajectoryFormat::Auto:
+      break;
+  }
+  return true;
+}
+
+/// The stamps in seconds: EuRoC's nanoseconds (and TUM stamps that are all > 1e14) replaced by
+/// their exact conversions `ns_seconds`; KITTI's from the times file, one a pose.
+void finish_stamps(TrajectoryData& out, TrajectoryFormat format, std::uint64_t rows,
+                   std::vector<double>& ns_seconds, std::string_view source,
+                   std::string_view kitti_times, std::string_view times_source) {
+  Trajectory& tr = out.trajectory;
+  if (format == TrajectoryFormat::Euroc) {
+    tr.stamps = ns_seconds;
+    out.report.notes.push_back("EuRoC stamps converted from nanoseconds to seconds");
+  } else if (format == TrajectoryFormat::Tum && !tr.stamps.empty()) {
+    bool ns = true;
+    for (double s : tr.stamps) ns = ns && s > 1e14;
+    if (ns) {
+      tr.stamps = ns_seconds;
+      out.report.notes.push_back(
+          "timestamps look like nanoseconds (all > 1e14): converted to seconds");
+    }
+  }
+  if (format == TrajectoryFormat::Kitti && !kitti_times.empty()) {
+    std::vector<double> t = parse_times(kitti_times, times_source);
+    if (t.size() != rows)
+      throw InputError(std::string(times_source) + ": " + std::to_string(t.size()) +
+                       " times for the " + std::to_string(rows) + " poses of " +
+                       std::string(source));
+    if (out.report.dropped_non_finite > 0)
+      throw InputError(std::string(source) +
+                       ": non-finite poses cannot be matched with the times file");
+    tr.stamps = std::move(t);
+  }
+}
+
 }  // namespace
 
 TrajectoryData parse_trajectory(std::string_view bytes, std::string_view source,
@@ -143,73 +244,15 @@ TrajectoryData parse_trajectory(std::string_view bytes, std::string_view source,
       throw_input_error(here, "expected a number in column " + std::to_string(bad + 1) +
                                   ", found " + quote(bad < toks.size() ? toks[bad] : ""));
     }
-    if (format == TrajectoryFormat::Auto) {
-      if (commas && toks.size() >= 8 && v[0] > 1e14) {
-        format = TrajectoryFormat::Euroc;
-      } else if (commas && toks.size() == 8) {
-        format = TrajectoryFormat::Tum;
-        out.report.notes.push_back(
-            "comma-separated 8 columns with stamps in seconds: read as TUM (t tx ty tz qx qy qz "
-            "qw); use --format euroc for scalar-first quaternions");
-      } else if (toks.size() == 12)
-        format = TrajectoryFormat::Kitti;
-      else if (toks.size() == 8)
-        format = TrajectoryFormat::Tum;
-      else
-        throw_input_error(here, "cannot tell the trajectory format from " +
-                                    std::to_string(toks.size()) +
-                                    " columns: expected 8 (TUM), 12 (KITTI) or >= 8 "
-                                    "comma-separated with nanosecond stamps (EuRoC)");
-    }
+    if (format == TrajectoryFormat::Auto)
+      format = detect_format(toks, v, commas, here, out.report.notes);
     ++rows;
     Eigen::Vector3d p = Eigen::Vector3d::Zero();
     Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
     double stamp = 0;
-    switch (format) {
-      case TrajectoryFormat::Tum:
-        if (toks.size() != 8)
-          throw_input_error(here, "expected 8 values 't tx ty tz qx qy qz qw', found " +
-                                      std::to_string(toks.size()));
-        stamp = v[0];
-        p = {v[1], v[2], v[3]};
-        q = Eigen::Quaterniond(v[7], v[4], v[5], v[6]);
-        break;
-      case TrajectoryFormat::Euroc:
-        if (toks.size() < 8)
-          throw_input_error(here,
-                            "expected at least 8 values 'ns, px, py, pz, qw, qx, qy, qz', found " +
-                                std::to_string(toks.size()));
-        if (std::int64_t ns = 0; !parse_integral(toks[0], ns))
-          throw_input_error(
-              here, "EuRoC stamps are integer nanoseconds, found " + quote(toks[0]) +
-                        (commas ? "" : " in a space-separated row") +
-                        (std::abs(v[0]) > 1e14
-                             ? ": a fraction of a nanosecond (only a fraction of zeros is read)"
-                             : ": is this a TUM file (stamps in seconds; --format tum)?"));
-        stamp = v[0];
-        p = {v[1], v[2], v[3]};
-        q = Eigen::Quaterniond(v[4], v[5], v[6], v[7]);
-        break;
-      case TrajectoryFormat::Kitti: {
-        if (toks.size() != 12)
-          throw_input_error(here, "expected 12 values (3x4 row-major [R|t]), found " +
-                                      std::to_string(toks.size()));
-        Eigen::Matrix3d R;
-        R << v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10];
-        p = {v[3], v[7], v[11]};
-        if (!R.allFinite() || !p.allFinite()) {
-          ++out.report.dropped_non_finite;
-          continue;
-        }
-        const double det = R.determinant();
-        if (!(std::abs(det - 1.0) < 1e-2))
-          throw_input_error(here, "the 3x3 rotation block has determinant " + std::to_string(det) +
-                                      ", expected a rotation (1)");
-        q = Eigen::Quaterniond(R);
-        break;
-      }
-      case TrajectoryFormat::Auto:
-        break;
+    if (!row_pose(format, toks, v, commas, here, stamp, p, q)) {
+      ++out.report.dropped_non_finite;
+      continue;
     }
     if (!std::isfinite(stamp) || !p.allFinite() || !q.coeffs().allFinite()) {
       ++out.report.dropped_non_finite;
@@ -241,29 +284,7 @@ TrajectoryData parse_trajectory(std::string_view bytes, std::string_view source,
   out.report.poses_in_file = rows;
   out.report.format = std::string(to_string(format));
   tr.source_format = out.report.format;
-  if (format == TrajectoryFormat::Euroc) {
-    tr.stamps = ns_seconds;
-    out.report.notes.push_back("EuRoC stamps converted from nanoseconds to seconds");
-  } else if (format == TrajectoryFormat::Tum && !tr.stamps.empty()) {
-    bool ns = true;
-    for (double s : tr.stamps) ns = ns && s > 1e14;
-    if (ns) {
-      tr.stamps = ns_seconds;
-      out.report.notes.push_back(
-          "timestamps look like nanoseconds (all > 1e14): converted to seconds");
-    }
-  }
-  if (format == TrajectoryFormat::Kitti && !kitti_times.empty()) {
-    std::vector<double> t = parse_times(kitti_times, times_source);
-    if (t.size() != rows)
-      throw InputError(std::string(times_source) + ": " + std::to_string(t.size()) +
-                       " times for the " + std::to_string(rows) + " poses of " +
-                       std::string(source));
-    if (out.report.dropped_non_finite > 0)
-      throw InputError(std::string(source) +
-                       ": non-finite poses cannot be matched with the times file");
-    tr.stamps = std::move(t);
-  }
+  finish_stamps(out, format, rows, ns_seconds, source, kitti_times, times_source);
   return out;
 }
 
