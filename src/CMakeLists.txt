@@ -63,7 +63,7 @@ slampost_area(filters
 slampost_area(align SOURCES align/align.cpp DEPENDS core PUBLIC_LIBS nlohmann_json::nlohmann_json)
 slampost_area(metrics SOURCES metrics/metrics.cpp metrics/projective.cpp DEPENDS search PUBLIC_LIBS nlohmann_json::nlohmann_json)
 slampost_area(upsample
-  SOURCES upsample/mls.cpp upsample/dilation_bound.cpp upsample/fit.cpp upsample/mls_names.cpp upsample/surface.cpp
+  SOURCES upsample/mls.cpp upsample/voxel_grid.cpp upsample/dilation_bound.cpp upsample/fit.cpp upsample/mls_names.cpp upsample/surface.cpp
           upsample/edge_trim.cpp upsample/refine.cpp
   DEPENDS search PUBLIC_LIBS nlohmann_json::nlohmann_json)
 # The surface upsampler's Poisson solver: Open3D's, in a plugin loaded on first use (Open3D's
