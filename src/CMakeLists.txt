@@ -112,7 +112,7 @@ slampost_area(planning SOURCES planning/planner.cpp planning/truth.cpp DEPENDS o
 # One file per stage type (docs/DESIGN.md, "Adding a stage"): every file of pipeline/stages/.
 file(GLOB slampost_stage_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/stages/*.cpp)
 slampost_area(pipeline
-  SOURCES pipeline/stage.cpp pipeline/stage_run.cpp ${slampost_stage_sources} pipeline/config.cpp pipeline/pipeline.cpp pipeline/summary.cpp pipeline/robot_setup.cpp
+  SOURCES pipeline/stage.cpp pipeline/stage_run.cpp ${slampost_stage_sources} pipeline/config.cpp pipeline/pipeline.cpp pipeline/summary.cpp pipeline/robot_setup.cpp pipeline/align_phase.cpp pipeline/planner_phase.cpp
           pipeline/sweep/primitives.cpp pipeline/sweep/config.cpp pipeline/sweep/plan.cpp
           pipeline/sweep/runner.cpp pipeline/sweep/log.cpp pipeline/sweep/report.cpp
           pipeline/distributed.cpp
