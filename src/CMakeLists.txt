@@ -96,7 +96,7 @@ slampost_area(octomap
   DEPENDS io search PRIVATE_LIBS octomap PRIVATE_SYSTEM_INCLUDES ${OCTOMAP_INCLUDE_DIRS})
 slampost_area(sim
   SOURCES sim/shapes.cpp sim/raycast.cpp sim/scene.cpp sim/simulator.cpp sim/paths.cpp
-          sim/presets.cpp sim/sim_output.cpp sim/scan_scene.cpp sim/surface.cpp
+          sim/presets.cpp sim/sim_output.cpp sim/scan_scene.cpp sim/surface.cpp sim/reference.cpp
   DEPENDS io search PRIVATE_LIBS nlohmann_json::nlohmann_json)
 # Headless renders (issue 18): stb_image_write and stb_easy_font from Debian's libstb-dev.
 find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb)

@@ -1,4 +1,5 @@
-// The simulator's camera paths: the built-in scenes' paths and an orbit of a loaded scene.
+// The simulator's camera paths: the built-in scenes' paths, an orbit of a loaded scene, the
+// keyframes of a path and its drifted estimate.
 #include <algorithm>
 #include <cmath>
 
@@ -110,6 +111,47 @@ std::vector<Pose> orbit_path(const V3& lo, const V3& hi, double rate, double dur
     out.push_back(q);
   }
   return out;
+}
+
+std::vector<std::size_t> keyframe_phase(const SimParams& p, const std::vector<Pose>& frames) {
+  const std::size_t F = frames.size();
+  std::vector<std::size_t> kfi;
+  if (p.keyframes > 0) {
+    const std::size_t n = std::min(p.keyframes, F);
+    for (std::size_t i = 0; i < n; ++i)
+      kfi.push_back(n == 1 ? 0 : (i * (F - 1) + (n - 1) / 2) / (n - 1));
+    return kfi;
+  }
+  kfi.push_back(0);
+  for (std::size_t f = 1; f < F; ++f) {
+    const Pose& a = frames[kfi.back()];
+    const Pose& b = frames[f];
+    const double ang = Eigen::AngleAxisd(a.R.transpose() * b.R).angle();
+    if ((b.c - a.c).norm() > p.keyframe_translation || ang > p.keyframe_rotation) kfi.push_back(f);
+  }
+  return kfi;
+}
+
+std::vector<Pose> drift_phase(const SimParams& p, const std::vector<Pose>& frames,
+                              std::uint64_t seed) {
+  const std::size_t F = frames.size();
+  std::vector<Pose> est(F);
+  est[0] = frames[0];
+  for (std::size_t f = 1; f < F; ++f) {
+    const Pose& a = frames[f - 1];
+    const Pose& b = frames[f];
+    const Eigen::Matrix3d dR = a.R.transpose() * b.R;
+    const V3 dt = a.R.transpose() * (b.c - a.c);
+    const double step = (b.c - a.c).norm() + 0.1 * p.length_scale * Eigen::AngleAxisd(dR).angle();
+    Rng r(stream_seed(seed, kDrift, f));
+    const V3 nt = normal3(r) * (p.drift_translation * std::sqrt(step));
+    const V3 nr = normal3(r) * (p.drift_rotation * std::sqrt(step));
+    const Eigen::Matrix3d Rn = dR * small_rotation(nr);
+    const V3 tn = dt + nt;
+    est[f].R = est[f - 1].R * Rn;
+    est[f].c = est[f - 1].R * tn + est[f - 1].c;
+  }
+  return est;
 }
 
 }  // namespace slampost::sim::detail

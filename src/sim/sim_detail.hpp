@@ -111,6 +111,15 @@ std::vector<Pose> builtin_path(SceneKind kind, double rate, double duration, std
 std::vector<Pose> orbit_path(const V3& lo, const V3& hi, double rate, double duration,
                              double min_radius);
 
+/// Keyframes of the path `frames`: p.keyframes evenly spaced, else by motion (a frame past
+/// p.keyframe_translation metres or p.keyframe_rotation radians from the last keyframe).
+std::vector<std::size_t> keyframe_phase(const SimParams& p, const std::vector<Pose>& frames);
+
+/// Drift: odometry random walk, T_est_f = T_est_{f-1} (T_{f-1}^-1 T_f) N_f; the estimated poses
+/// of `frames` (paths.cpp).
+std::vector<Pose> drift_phase(const SimParams& p, const std::vector<Pose>& frames,
+                              std::uint64_t seed);
+
 // Scan scenes (scan_scene.cpp).
 /// The diagonal of the scene's bounding box.
 double scene_diagonal(const Scene& s);

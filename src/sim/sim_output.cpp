@@ -25,17 +25,19 @@ PointCloud map_with_observer_lists(const SimResult& r) {
   return c;
 }
 
-std::string scenario_json(const SimResult& r) {
-  using json = nlohmann::ordered_json;
+namespace {
+
+using json = nlohmann::ordered_json;
+
+json v3(const V3& v) {
+  return json::array({v.x(), v.y(), v.z()});
+}
+
+/// scenario.json's "scene": the scene, and for a scan scene how its lengths and normals were
+/// resolved.
+json scene_json(const SimResult& r) {
   const SimParams& p = r.params;
-  auto v3 = [](const V3& v) { return json::array({v.x(), v.y(), v.z()}); };
-  json j;
-  j["generator"] = "slampost simulate";
-  j["preset"] = p.preset;
-  j["seed"] = p.seed;
-  j["segment"] = p.segment;
-  j["segment_seed"] = segment_seed(p.seed, p.segment);
-  j["scene"] = {
+  json sc = {
       {"name", r.scene.name},
       {"file", p.scene_file.string()},
       {"kind", p.scene_file.empty() ? std::string(to_string(p.scene)) : std::string("external")},
@@ -43,16 +45,76 @@ std::string scenario_json(const SimResult& r) {
       {"cloud_points", r.scene.cloud.size()},
       {"visibility",
        r.scene.is_cloud() ? "z-buffer of the dense cloud (4x4 px cells)" : "BVH ray casting"}};
-  if (p.obstacles) j["scene"]["obstacles"] = true;  // absent: none (SimParams::obstacles)
+  if (p.obstacles) sc["obstacles"] = true;  // absent: none (SimParams::obstacles)
   if (!p.scene_file.empty()) {  // a scan scene: how its lengths and normals were resolved
-    j["scene"]["diagonal"] = scene_diagonal(r.scene);
-    j["scene"]["scale_to_scene"] = p.scale_to_scene;
-    j["scene"]["length_scale"] = p.length_scale;
-    j["scene"]["reference_diagonal"] = kScanReferenceDiagonal;
-    j["scene"]["normals"] = r.scene.is_cloud() ? r.scene.normals_source : std::string("mesh");
-    j["scene"]["path"] = p.trajectory_file.empty() ? std::string(to_string(p.path)) : "file";
-    j["scene"]["min_map_points"] = p.min_map_points;
+    sc["diagonal"] = scene_diagonal(r.scene);
+    sc["scale_to_scene"] = p.scale_to_scene;
+    sc["length_scale"] = p.length_scale;
+    sc["reference_diagonal"] = kScanReferenceDiagonal;
+    sc["normals"] = r.scene.is_cloud() ? r.scene.normals_source : std::string("mesh");
+    sc["path"] = p.trajectory_file.empty() ? std::string(to_string(p.path)) : "file";
+    sc["min_map_points"] = p.min_map_points;
   }
+  return sc;
+}
+
+/// scenario.json's "transform": the similarity of the map frame.
+json transform_json(const SimResult& r) {
+  const SimParams& p = r.params;
+  Eigen::Matrix3d Rm = r.transform.rotation;
+  json rot = json::array();
+  for (int i = 0; i < 3; ++i) rot.push_back(json::array({Rm(i, 0), Rm(i, 1), Rm(i, 2)}));
+  const Quat q(Rm);
+  return {{"convention", "map = scale * rotation * world + translation (before drift)"},
+          {"scale", r.transform.scale},
+          {"rotation", rot},
+          {"quaternion_xyzw", json::array({q.x(), q.y(), q.z(), q.w()})},
+          {"translation", v3(r.transform.translation)},
+          {"random_pose", p.random_pose},
+          {"scale_range", json::array({p.scale_min, p.scale_max})},
+          {"translation_range", p.translation_range}};
+}
+
+/// scenario.json's "stats": the figures of the run.
+json stats_json(const SimResult& r) {
+  const SimParams& p = r.params;
+  const SimStats& s = r.stats;
+  json st = {{"frames", s.frames},
+             {"keyframes", s.keyframes},
+             {"candidates", s.candidates},
+             {"candidate_density_used", s.candidate_density},
+             {"detections", s.detections},
+             {"points", s.points},
+             {"outliers", s.outliers},
+             {"gross_outliers", s.gross_outliers},
+             {"outlier_share", s.outlier_share},
+             {"mean_observations", s.mean_observations},
+             {"median_spacing", s.median_spacing},
+             {"median_spacing_metric", s.median_spacing_metric},
+             {"extent", v3(s.extent)},
+             {"extent_metric", v3(s.extent_metric)},
+             {"path_length", s.path_length},
+             {"reference_points", s.reference_points},
+             {"reference_points_full", s.reference_points_full}};
+  if (!p.scene_file.empty()) {
+    st["in_view"] = s.in_view;
+    st["observed"] = s.observed;
+    st["triangulated"] = s.triangulated;
+  }
+  return st;
+}
+
+}  // namespace
+
+std::string scenario_json(const SimResult& r) {
+  const SimParams& p = r.params;
+  json j;
+  j["generator"] = "slampost simulate";
+  j["preset"] = p.preset;
+  j["seed"] = p.seed;
+  j["segment"] = p.segment;
+  j["segment_seed"] = segment_seed(p.seed, p.segment);
+  j["scene"] = scene_json(r);
   j["trajectory"] = {
       {"file", p.trajectory_file.string()},
       {"source", p.trajectory_file.empty()
@@ -89,45 +151,12 @@ std::string scenario_json(const SimResult& r) {
   j["drift"] = {{"translation", p.drift_translation},
                 {"rotation", p.drift_rotation},
                 {"frame_noise", p.frame_noise}};
-  Eigen::Matrix3d Rm = r.transform.rotation;
-  json rot = json::array();
-  for (int i = 0; i < 3; ++i) rot.push_back(json::array({Rm(i, 0), Rm(i, 1), Rm(i, 2)}));
-  const Quat q(Rm);
-  j["transform"] = {{"convention", "map = scale * rotation * world + translation (before drift)"},
-                    {"scale", r.transform.scale},
-                    {"rotation", rot},
-                    {"quaternion_xyzw", json::array({q.x(), q.y(), q.z(), q.w()})},
-                    {"translation", v3(r.transform.translation)},
-                    {"random_pose", p.random_pose},
-                    {"scale_range", json::array({p.scale_min, p.scale_max})},
-                    {"translation_range", p.translation_range}};
+  j["transform"] = transform_json(r);
   j["reference"] = {
       {"spacing", p.reference_spacing},
       {"reference.ply", "samples visible from at least one keyframe (world frame, metres)"},
       {"reference_full.ply", "all samples of the scene surface"}};
-  const SimStats& s = r.stats;
-  j["stats"] = {{"frames", s.frames},
-                {"keyframes", s.keyframes},
-                {"candidates", s.candidates},
-                {"candidate_density_used", s.candidate_density},
-                {"detections", s.detections},
-                {"points", s.points},
-                {"outliers", s.outliers},
-                {"gross_outliers", s.gross_outliers},
-                {"outlier_share", s.outlier_share},
-                {"mean_observations", s.mean_observations},
-                {"median_spacing", s.median_spacing},
-                {"median_spacing_metric", s.median_spacing_metric},
-                {"extent", v3(s.extent)},
-                {"extent_metric", v3(s.extent_metric)},
-                {"path_length", s.path_length},
-                {"reference_points", s.reference_points},
-                {"reference_points_full", s.reference_points_full}};
-  if (!p.scene_file.empty()) {
-    j["stats"]["in_view"] = s.in_view;
-    j["stats"]["observed"] = s.observed;
-    j["stats"]["triangulated"] = s.triangulated;
-  }
+  j["stats"] = stats_json(r);
   j["files"] = {
       {"map.ply",
        "map frame; is_outlier (uchar), observations (int), first_keyframe (int, row of "

@@ -55,26 +55,6 @@ void trajectory_phase(SimParams& p, const Scene& S, const V3& mean_normal, std::
     p.duration = static_cast<double>(frames.size() - 1) / p.frame_rate;  // the path's length
 }
 
-/// Keyframes: by motion, or evenly spaced.
-std::vector<std::size_t> keyframe_phase(const SimParams& p, const std::vector<Pose>& frames) {
-  const std::size_t F = frames.size();
-  std::vector<std::size_t> kfi;
-  if (p.keyframes > 0) {
-    const std::size_t n = std::min(p.keyframes, F);
-    for (std::size_t i = 0; i < n; ++i)
-      kfi.push_back(n == 1 ? 0 : (i * (F - 1) + (n - 1) / 2) / (n - 1));
-    return kfi;
-  }
-  kfi.push_back(0);
-  for (std::size_t f = 1; f < F; ++f) {
-    const Pose& a = frames[kfi.back()];
-    const Pose& b = frames[f];
-    const double ang = Eigen::AngleAxisd(a.R.transpose() * b.R).angle();
-    if ((b.c - a.c).norm() > p.keyframe_translation || ang > p.keyframe_rotation) kfi.push_back(f);
-  }
-  return kfi;
-}
-
 /// Feature detection per keyframe: the best-scoring visible candidates of each image cell, each
 /// matched with probability match_rate. Returns the observing keyframes of every candidate.
 std::vector<std::vector<std::uint32_t>> detection_phase(
@@ -275,29 +255,6 @@ std::size_t gross_outlier_phase(const SimParams& p, const std::vector<Pose>& kp,
   return n_gross;
 }
 
-/// Drift: odometry random walk, T_est_f = T_est_{f-1} (T_{f-1}^-1 T_f) N_f.
-std::vector<Pose> drift_phase(const SimParams& p, const std::vector<Pose>& frames,
-                              std::uint64_t seed) {
-  const std::size_t F = frames.size();
-  std::vector<Pose> est(F);
-  est[0] = frames[0];
-  for (std::size_t f = 1; f < F; ++f) {
-    const Pose& a = frames[f - 1];
-    const Pose& b = frames[f];
-    const Eigen::Matrix3d dR = a.R.transpose() * b.R;
-    const V3 dt = a.R.transpose() * (b.c - a.c);
-    const double step = (b.c - a.c).norm() + 0.1 * p.length_scale * Eigen::AngleAxisd(dR).angle();
-    Rng r(stream_seed(seed, kDrift, f));
-    const V3 nt = normal3(r) * (p.drift_translation * std::sqrt(step));
-    const V3 nr = normal3(r) * (p.drift_rotation * std::sqrt(step));
-    const Eigen::Matrix3d Rn = dR * small_rotation(nr);
-    const V3 tn = dt + nt;
-    est[f].R = est[f - 1].R * Rn;
-    est[f].c = est[f - 1].R * tn + est[f - 1].c;
-  }
-  return est;
-}
-
 /// The similarity transform of the map frame (scale random for monocular unless given).
 Similarity transform_phase(SimParams& p, std::uint64_t seed) {
   Rng tr(stream_seed(seed, kTransform));
@@ -376,87 +333,6 @@ void output_phase(const std::vector<Entry>& entries, const std::vector<Pose>& fr
     R.estimated.positions[f] = Sx.apply(est[f].c);  // keyframes carry no per-frame jitter
     R.estimated.orientations[f] = (Rq * Quat(est[f].R)).normalized();
   }
-}
-
-/// Reference: dense surface samples, and those visible from at least one keyframe.
-void reference_phase(const Scene& S, const std::vector<Pose>& kp, const Visibility& visible,
-                     double cloud_spacing, LazyScanCells& lazy, std::uint64_t seed,
-                     const Parallel& par, SimResult& R) {
-  const SimParams& p = R.params;
-  const Camera& cam = p.camera;
-  const std::size_t K = kp.size();
-  const auto t_ref = std::chrono::steady_clock::now();
-  std::vector<V3> dense, normal;
-  if (!S.is_cloud()) {
-    dense = dense_samples(S.mesh, p.reference_spacing, seed, nullptr, par);
-  } else {
-    // A scan sparser than reference_spacing is sampled as a mesh is, area-uniform at
-    // reference_spacing, over the cells of its points (ScanCells: the surface between the
-    // samples, with no gaps); a denser scan is its own reference.
-    const double ratio = cloud_spacing / p.reference_spacing;
-    const std::size_t n = S.cloud.size();
-    if (ratio * ratio < 1.5) {
-      for (std::size_t i = 0; i < n; ++i) {
-        dense.push_back(S.cloud.positions[i].cast<double>());
-        normal.push_back(S.cloud.normals[i].cast<double>());
-      }
-    } else {
-      const ScanCells& cells = scan_cells(lazy, S.cloud, cloud_spacing, par);
-      // samples per unit area: 1 / reference_spacing^2, at most 256 per spacing^2
-      const double rho = std::min(1.0 / (p.reference_spacing * p.reference_spacing),
-                                  256.0 / (cloud_spacing * cloud_spacing));
-      // The draws cover each cell's disc, so their count bounds the samples (the mesh's guard in
-      // dense_samples counts 20 million samples; a cell's disc is several times its area).
-      double total = 0;
-      for (std::size_t i = 0; i < n; ++i) total += rho * kPi * cells.reach(i) * cells.reach(i);
-      if (total > 2e8)
-        throw ParameterError("reference spacing too small for this scan: " +
-                             std::to_string(static_cast<long long>(total)) +
-                             " draws (at most 200 million)");
-      std::vector<std::vector<V3>> at(n);
-      par.for_range(n, 64, [&](std::size_t b, std::size_t e) {
-        for (std::size_t i = b; i < e; ++i) {
-          if (!cells.has_cell(i)) {  // no cell (see ScanCells::has_cell): the point itself
-            at[i].push_back(S.cloud.positions[i].cast<double>());
-            continue;
-          }
-          Rng r(stream_seed(seed, kReference, i, 3));
-          const double draws = rho * kPi * cells.reach(i) * cells.reach(i);
-          const auto m =
-              static_cast<std::size_t>(draws) + (r.uniform() < draws - std::floor(draws));
-          V3 x;
-          for (std::size_t c = 0; c < m; ++c)
-            if (cells.draw(i, r, x)) at[i].push_back(x);
-        }
-      });
-      for (std::size_t i = 0; i < n; ++i)
-        for (const V3& x : at[i]) {
-          dense.push_back(x);
-          normal.push_back(S.cloud.normals[i].cast<double>());
-        }
-    }
-  }
-  std::vector<std::uint8_t> vis(dense.size(), 0);
-  par.for_range(dense.size(), 1024, [&](std::size_t b, std::size_t e) {
-    // neighbouring samples are usually seen by the same keyframe: try it first
-    std::size_t last = 0;
-    for (std::size_t i = b; i < e; ++i)
-      for (std::size_t j = 0; j < K; ++j) {
-        const std::size_t k = j == 0 ? last : (j <= last ? j - 1 : j);
-        const Projection pr = project(cam, kp[k], dense[i], p.min_depth, p.max_depth);
-        if (pr.ok && visible(k, dense[i], normal.empty() ? V3::Zero() : normal[i], pr)) {
-          vis[i] = 1;
-          last = k;
-          break;
-        }
-      }
-  });
-  for (std::size_t i = 0; i < dense.size(); ++i) {
-    R.reference_full.positions.push_back(dense[i].cast<float>());
-    if (vis[i]) R.reference.positions.push_back(dense[i].cast<float>());
-  }
-  R.stats.seconds_reference =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_ref).count();
 }
 
 void statistics_phase(const std::vector<Entry>& entries, std::size_t candidates,

@@ -1,7 +1,7 @@
 #pragma once
 // Internal to src/sim: the scene's surface as the simulator sees it: candidate corners, dense
 // reference samples, and the visibility test (ray casting for meshes, a z-buffer of splats for
-// clouds). Implemented in surface.cpp.
+// clouds). Implemented in surface.cpp; the reference phase in reference.cpp.
 #include <algorithm>
 #include <cstdint>
 #include <optional>
@@ -130,5 +130,12 @@ std::vector<Candidate> candidate_phase(const Scene& S, const SimParams& p, std::
 /// The visibility test of every keyframe (the z-buffers of a cloud scene built here).
 Visibility visibility_phase(const Scene& S, const SimParams& p, const std::vector<Pose>& kp,
                             double cloud_spacing, const Parallel& par);
+
+/// Reference: dense surface samples at p.reference_spacing (metres) into R.reference_full, and
+/// those visible from at least one of the keyframe poses `kp` into R.reference;
+/// R.stats.seconds_reference.
+void reference_phase(const Scene& S, const std::vector<Pose>& kp, const Visibility& visible,
+                     double cloud_spacing, LazyScanCells& lazy, std::uint64_t seed,
+                     const Parallel& par, SimResult& R);
 
 }  // namespace slampost::sim::detail
