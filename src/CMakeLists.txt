@@ -92,7 +92,7 @@ slampost_area(mesh
   SOURCES mesh/mesh.cpp mesh/delaunay.cpp mesh/rays.cpp mesh/cut.cpp mesh/extract.cpp
   DEPENDS search PRIVATE_LIBS Qhull::qhull_r PRIVATE_SYSTEM_INCLUDES ${BOOST_GRAPH_INCLUDE_DIR})
 slampost_area(octomap
-  SOURCES octomap/occupancy.cpp octomap/flown.cpp octomap/grid.cpp octomap/esdf.cpp
+  SOURCES octomap/occupancy.cpp octomap/occupancy_io.cpp octomap/flown.cpp octomap/grid.cpp octomap/esdf.cpp
   DEPENDS io search PRIVATE_LIBS octomap PRIVATE_SYSTEM_INCLUDES ${OCTOMAP_INCLUDE_DIRS})
 slampost_area(sim
   SOURCES sim/shapes.cpp sim/raycast.cpp sim/scene.cpp sim/simulator.cpp sim/paths.cpp
