@@ -55,7 +55,7 @@ slampost_area(io
   SOURCES io/file.cpp io/block_writer.cpp io/cloud_io.cpp io/ply.cpp io/pcd.cpp io/lzf_stream.cpp io/text.cpp io/trajectory_io.cpp io/sparse_model.cpp io/colmap.cpp io/stella.cpp
   DEPENDS core PRIVATE_LIBS liblzf::liblzf msgpackc-cxx)
 slampost_area(search
-  SOURCES search/kdtree.cpp search/ray_origins.cpp search/spacing.cpp search/cell_grid.cpp search/mesh_distance.cpp
+  SOURCES search/kdtree.cpp search/batch_queries.cpp search/ray_origins.cpp search/spacing.cpp search/cell_grid.cpp search/mesh_distance.cpp
   DEPENDS core PRIVATE_SYSTEM_INCLUDES ${NANOFLANN_INCLUDE_DIR})
 slampost_area(filters
   SOURCES filters/outlier.cpp filters/knn_mean.cpp filters/vslam.cpp filters/visibility.cpp filters/labels.cpp
