@@ -61,7 +61,7 @@ slampost_area(filters
   SOURCES filters/outlier.cpp filters/knn_mean.cpp filters/vslam.cpp filters/visibility.cpp filters/labels.cpp
   DEPENDS search PRIVATE_SYSTEM_INCLUDES ${NANOFLANN_INCLUDE_DIR})
 slampost_area(align SOURCES align/align.cpp DEPENDS core PUBLIC_LIBS nlohmann_json::nlohmann_json)
-slampost_area(metrics SOURCES metrics/metrics.cpp metrics/projective.cpp DEPENDS search PUBLIC_LIBS nlohmann_json::nlohmann_json)
+slampost_area(metrics SOURCES metrics/metrics.cpp metrics/projective.cpp metrics/projective_names.cpp DEPENDS search PUBLIC_LIBS nlohmann_json::nlohmann_json)
 slampost_area(upsample
   SOURCES upsample/mls.cpp upsample/voxel_grid.cpp upsample/dilation_bound.cpp upsample/fit.cpp upsample/mls_names.cpp upsample/surface.cpp
           upsample/edge_trim.cpp upsample/refine.cpp
