@@ -22,18 +22,13 @@ namespace slampost::upsample::detail {
 
 namespace {
 
-/// Fits the surface of one neighbourhood. d = neighbour - query (exact, double), N entries.
-/// Order 2: the 6x6 normal equations from the 15 weighted moments M(i, j) = sum w u^i v^j
-/// (i + j <= 4) and the 6 sums w f phi_a. The weights, exp's calls, come first in their own
-/// pass, so the accumulation loop keeps its 21 sums in registers.
-void accumulate_order2(const double* dx, const double* dy, const double* dz, std::size_t N,
-                       const Eigen::Vector3d& mean_rel, const Eigen::Vector3d& n,
-                       const Eigen::Vector3d& u, const Eigen::Vector3d& v, double sq_radius,
-                       double* scratch, double (&A)[21], double (&b)[6]) {
-  double* W = scratch;
-  double* U = scratch + N;
-  double* V = scratch + 2 * N;
-  double* F = scratch + 3 * N;
+/// The first pass of accumulate_order2: each neighbour's offset from the mean projected on the
+/// plane's axes u, v (U, V) and its normal n (F), and the exponent of its weight,
+/// W = -|offset|^2 / sq_radius (exp is applied after, in a pass of its own).
+inline void project_neighbours(const double* dx, const double* dy, const double* dz, std::size_t N,
+                               const Eigen::Vector3d& mean_rel, const Eigen::Vector3d& n,
+                               const Eigen::Vector3d& u, const Eigen::Vector3d& v, double sq_radius,
+                               double* W, double* U, double* V, double* F) {
   std::size_t j0 = 0;
 #if defined(__SSE2__)
   // Two neighbours at a time: each lane does exactly the scalar loop's operations, in its
@@ -66,6 +61,21 @@ void accumulate_order2(const double* dx, const double* dy, const double* dz, std
     F[j] = ex * n.x() + ey * n.y() + ez * n.z();
     W[j] = -(ex * ex + ey * ey + ez * ez) / sq_radius;
   }
+}
+
+/// Fits the surface of one neighbourhood. d = neighbour - query (exact, double), N entries.
+/// Order 2: the 6x6 normal equations from the 15 weighted moments M(i, j) = sum w u^i v^j
+/// (i + j <= 4) and the 6 sums w f phi_a. The weights, exp's calls, come first in their own
+/// pass, so the accumulation loop keeps its 21 sums in registers.
+void accumulate_order2(const double* dx, const double* dy, const double* dz, std::size_t N,
+                       const Eigen::Vector3d& mean_rel, const Eigen::Vector3d& n,
+                       const Eigen::Vector3d& u, const Eigen::Vector3d& v, double sq_radius,
+                       double* scratch, double (&A)[21], double (&b)[6]) {
+  double* W = scratch;
+  double* U = scratch + N;
+  double* V = scratch + 2 * N;
+  double* F = scratch + 3 * N;
+  project_neighbours(dx, dy, dz, N, mean_rel, n, u, v, sq_radius, W, U, V, F);
   for (std::size_t j = 0; j < N; ++j) W[j] = std::exp(W[j]);
   double m00 = 0, m01 = 0, m02 = 0, m03 = 0, m04 = 0, m10 = 0, m11 = 0, m12 = 0, m13 = 0;
   double m20 = 0, m21 = 0, m22 = 0, m30 = 0, m31 = 0, m40 = 0;
