@@ -31,8 +31,10 @@ std::pair<float, float> select_two(std::vector<float>& v, std::size_t lo, std::s
   if (m < 8 * kSub || below > m / 64 || above > m / 64) return full();
   // Ranks in the subsample comfortably past the expected ones.
   auto past = [&](std::size_t count) {
-    const double e = static_cast<double>(count) * static_cast<double>(kSub) / static_cast<double>(m);
-    return std::min<std::size_t>(kSub - 1, static_cast<std::size_t>(1.5 * e + 3.0 * std::sqrt(e) + 4.0));
+    const double e =
+        static_cast<double>(count) * static_cast<double>(kSub) / static_cast<double>(m);
+    return std::min<std::size_t>(kSub - 1,
+                                 static_cast<std::size_t>(1.5 * e + 3.0 * std::sqrt(e) + 4.0));
   };
   std::vector<float> sub(kSub);
   for (std::size_t s = 0; s < kSub; ++s) sub[s] = v[s * m / kSub];
@@ -60,6 +62,42 @@ std::pair<float, float> select_two(std::vector<float>& v, std::size_t lo, std::s
   const std::size_t h = hi - (m - nh);
   std::nth_element(H, H + h, H + nh);
   return {L[lo], H[h]};
+}
+
+/// The cells per axis of a grid over [lo, hi] with cells of h (metres): h grown, by at least
+/// 1 % at a time, until there are at most max_cells cells.
+void fit_cells(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, std::size_t max_cells,
+               double& h, std::int64_t& nx, std::int64_t& ny, std::int64_t& nz) {
+  for (;;) {
+    const Eigen::Vector3d e = (hi - lo) / h;
+    const double cx = std::floor(e.x()) + 1, cy = std::floor(e.y()) + 1, cz = std::floor(e.z()) + 1;
+    if (cx * cy * cz <= static_cast<double>(max_cells)) {
+      nx = static_cast<std::int64_t>(cx);
+      ny = static_cast<std::int64_t>(cy);
+      nz = static_cast<std::int64_t>(cz);
+      return;
+    }
+    h *= std::max(1.01, std::cbrt(cx * cy * cz / static_cast<double>(max_cells)));
+  }
+}
+
+/// The counts per (chunk, bucket) in `offset` replaced by where each chunk's points of the
+/// bucket start (buckets in order, the chunks in order within each); returns where each bucket
+/// starts (buckets + 1 entries, the last the point count).
+std::vector<std::uint32_t> bucket_starts(std::vector<std::uint32_t>& offset, std::size_t chunks,
+                                         std::size_t buckets) {
+  std::vector<std::uint32_t> bucket_start(buckets + 1, 0);
+  std::uint32_t run = 0;
+  for (std::size_t b = 0; b < buckets; ++b) {
+    bucket_start[b] = run;
+    for (std::size_t t = 0; t < chunks; ++t) {
+      const std::uint32_t c = offset[t * buckets + b];
+      offset[t * buckets + b] = run;
+      run += c;
+    }
+  }
+  bucket_start[buckets] = run;
+  return bucket_start;
 }
 
 }  // namespace
@@ -112,17 +150,7 @@ void CellGrid::init(std::span<const Eigen::Vector3f> pts, std::size_t max_cells,
   if (!lo.allFinite() || !hi.allFinite()) throw ParameterError("CellGrid: bounds must be finite");
   min_ = lo;
   max_cells = std::max<std::size_t>(max_cells, 1);
-  for (;;) {
-    const Eigen::Vector3d e = (hi - lo) / h_;
-    const double cx = std::floor(e.x()) + 1, cy = std::floor(e.y()) + 1, cz = std::floor(e.z()) + 1;
-    if (cx * cy * cz <= static_cast<double>(max_cells)) {
-      nx_ = static_cast<std::int64_t>(cx);
-      ny_ = static_cast<std::int64_t>(cy);
-      nz_ = static_cast<std::int64_t>(cz);
-      break;
-    }
-    h_ *= std::max(1.01, std::cbrt(cx * cy * cz / static_cast<double>(max_cells)));
-  }
+  fit_cells(lo, hi, max_cells, h_, nx_, ny_, nz_);
   // A stable sort of the points by cell key in two cache-friendly passes (one counting sort
   // over all the cells would increment and read a cell counter at a random place per point,
   // a cache miss each on large grids):
@@ -155,19 +183,7 @@ void CellGrid::init(std::span<const Eigen::Vector3f> pts, std::size_t max_cells,
       for (std::size_t i = t * chunk; i < std::min(n, (t + 1) * chunk); ++i)
         ++offset[t * buckets + (key_of(i) >> shift)];
   });
-  std::vector<std::uint32_t> bucket_start(buckets + 1, 0);
-  {
-    std::uint32_t run = 0;
-    for (std::size_t b = 0; b < buckets; ++b) {
-      bucket_start[b] = run;
-      for (std::size_t t = 0; t < chunks; ++t) {
-        const std::uint32_t c = offset[t * buckets + b];
-        offset[t * buckets + b] = run;
-        run += c;
-      }
-    }
-    bucket_start[buckets] = run;
-  }
+  const std::vector<std::uint32_t> bucket_start = bucket_starts(offset, chunks, buckets);
   // Pass 1 writes the final arrays in bucket order; pass 2 sorts each bucket's slice in place
   // through a small copy (the cell is recomputed from the same coordinates, so it is the same).
   par.for_range(chunks, 1, [&](std::size_t cb, std::size_t ce) {
@@ -217,7 +233,7 @@ void CellGrid::init(std::span<const Eigen::Vector3f> pts, std::size_t max_cells,
 }
 
 CellGrid::BlockBox CellGrid::block_box(std::int64_t cx, std::int64_t cy, std::int64_t cz,
-                                      std::int64_t ring) const {
+                                       std::int64_t ring) const {
   constexpr double inf = std::numeric_limits<double>::infinity();
   BlockBox b{};
   const std::int64_t c[3] = {cx, cy, cz};
