@@ -52,8 +52,8 @@ std::string segment_name(std::size_t i) {
   return name;
 }
 
-int run_simulate(const Globals& g, SimulateArgs& a) {
-  const auto t0 = std::chrono::steady_clock::now();
+/// The simulator's parameters: the preset's, with the flags given.
+sim::SimParams simulate_params(const SimulateArgs& a) {
   sim::SimParams p = sim::preset(a.preset);
   p.seed = a.seed;
   if (!a.scene.empty()) p.scene_file = a.scene;
@@ -92,6 +92,12 @@ int run_simulate(const Globals& g, SimulateArgs& a) {
       throw ParameterError("--keyframes '" + k + "': expected a count >= 2 or a spacing like 0.1m");
     }
   }
+  return p;
+}
+
+int run_simulate(const Globals& g, SimulateArgs& a) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const sim::SimParams p = simulate_params(a);
   const Parallel par{g.threads};
   const fs::path out = a.out;
   if (fs::exists(out) && !fs::is_directory(out))
