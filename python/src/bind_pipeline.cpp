@@ -118,7 +118,8 @@ world), scenario (dict, as scenario.json). write(folder) writes the files `simul
       "Simulates a preset (presets()); the same seed gives the same map on any thread count.");
 }
 
-void bind_process(pyb::module_& m) {
+/// ProcessResult: what `process` returns.
+void bind_process_result(pyb::module_& m) {
   pyb::class_<ProcessRun>(m, "ProcessResult", R"doc(
 What `process` made: map (the final cloud, in the ground truth's frame when one was given),
 raw_map (the input, aligned), removed (the filters' removals, attribute removed_by_stage),
@@ -174,6 +175,48 @@ paths (the planner's plans, as paths.json), warnings.)doc")
         return "<slampost.ProcessResult " + std::to_string(p.r.raw_map.size()) + " -> " +
                std::to_string(p.r.map.size()) + " points>";
       });
+}
+
+/// evaluate_projective: the study's deviation of a map.
+void bind_evaluate_projective(pyb::module_& m) {
+  m.def(
+      "evaluate_projective",
+      [](const pyb::object& cloud, const pyb::object& reference, const pyb::object& keyframes,
+         const pyb::object& camera, double depth_tolerance, const std::string& match,
+         const std::vector<double>& taus, int threads) {
+        const PointCloud c = map_arg(cloud);
+        const TriangleMesh ref = reference_arg(reference);
+        Trajectory h;
+        const Trajectory kf = trajectory_arg(keyframes, h, "keyframes");
+        pipeline::EvaluateStage es;
+        es.taus = taus;
+        es.depth_tolerance = depth_tolerance;
+        es.pixel_match = metrics::pixel_match_from_string(match);
+        if (es.taus.empty()) throw ParameterError("taus: give at least one");
+        const PinholeCamera cam = camera_arg(camera);
+        const Parallel par = parallel_of(threads);
+        metrics::ProjectiveResult r;
+        {
+          pyb::gil_scoped_release nogil;
+          const auto pref = pipeline::projective_reference(ref, kf, cam, es, par);
+          r = metrics::evaluate_projective(c, pref);
+        }
+        return to_python(nlohmann::ordered_json(r));
+      },
+      "cloud"_a, "reference"_a, "keyframes"_a, "camera"_a, "depth_tolerance"_a = 0.05,
+      "match"_a = "nearest", "taus"_a = std::vector<double>{0.05}, "threads"_a = 0,
+      R"doc(The study's deviation (its Algorithm 1; docs/METRICS.md): projective correspondences of
+a map (in the reference's frame) with the reference seen by the keyframes (camera -> world poses)
+through a pinhole camera (a dict {width, height, fx, fy, cx, cy} or a camera file's path);
+match: "nearest" (per pixel the visible map point nearest in depth) or "every". A
+mesh reference is sampled every min(taus) / 2. Returns a dict as `slampost eval --json`'s
+"study_deviation": correspondences, matched_share, mean_abs / median_abs / rmse /
+deviation_pct as [x, y, z, norm]. The deviation % is over the reference's bounding-box
+diagonal.)doc");
+}
+
+void bind_process(pyb::module_& m) {
+  bind_process_result(m);
   m.def(
       "default_chain",
       []() {
@@ -256,40 +299,7 @@ a path; camera (the keyframes' pinhole camera, for the study's projective deviat
 `slampost process --out` writes there (map.ply, removed.ply, the OctoMaps, the grid, paths.json,
 summary.json and, with report=True, report.html), by the same library writer; it is checked
 before any work.)doc");
-  m.def(
-      "evaluate_projective",
-      [](const pyb::object& cloud, const pyb::object& reference, const pyb::object& keyframes,
-         const pyb::object& camera, double depth_tolerance, const std::string& match,
-         const std::vector<double>& taus, int threads) {
-        const PointCloud c = map_arg(cloud);
-        const TriangleMesh ref = reference_arg(reference);
-        Trajectory h;
-        const Trajectory kf = trajectory_arg(keyframes, h, "keyframes");
-        pipeline::EvaluateStage es;
-        es.taus = taus;
-        es.depth_tolerance = depth_tolerance;
-        es.pixel_match = metrics::pixel_match_from_string(match);
-        if (es.taus.empty()) throw ParameterError("taus: give at least one");
-        const PinholeCamera cam = camera_arg(camera);
-        const Parallel par = parallel_of(threads);
-        metrics::ProjectiveResult r;
-        {
-          pyb::gil_scoped_release nogil;
-          const auto pref = pipeline::projective_reference(ref, kf, cam, es, par);
-          r = metrics::evaluate_projective(c, pref);
-        }
-        return to_python(nlohmann::ordered_json(r));
-      },
-      "cloud"_a, "reference"_a, "keyframes"_a, "camera"_a, "depth_tolerance"_a = 0.05,
-      "match"_a = "nearest", "taus"_a = std::vector<double>{0.05}, "threads"_a = 0,
-      R"doc(The study's deviation (its Algorithm 1; docs/METRICS.md): projective correspondences of
-a map (in the reference's frame) with the reference seen by the keyframes (camera -> world poses)
-through a pinhole camera (a dict {width, height, fx, fy, cx, cy} or a camera file's path);
-match: "nearest" (per pixel the visible map point nearest in depth) or "every". A
-mesh reference is sampled every min(taus) / 2. Returns a dict as `slampost eval --json`'s
-"study_deviation": correspondences, matched_share, mean_abs / median_abs / rmse /
-deviation_pct as [x, y, z, norm]. The deviation % is over the reference's bounding-box
-diagonal.)doc");
+  bind_evaluate_projective(m);
 }
 
 void bind_sweep(pyb::module_& m) {
