@@ -49,6 +49,55 @@ io::CloudFormat format_of(const std::string& s) {
   throw ParameterError("format must be auto, ply, pcd, text or off (got '" + s + "')");
 }
 
+/// Cloud.select: the points at `indices` (integers, in that order) or where a boolean mask is
+/// true.
+PointCloud select_points(const PointCloud& c, const pyb::object& indices) {
+  pyb::array raw = pyb::array::ensure(indices);
+  if (!raw || raw.ndim() != 1)
+    throw ParameterError("select: expected a 1-D array of indices or a boolean mask");
+  const char kind = raw.dtype().kind();
+  if (kind == 'b') {
+    if (static_cast<std::size_t>(raw.shape(0)) != c.size())
+      throw ParameterError("select: a boolean mask needs one value per point (" +
+                           std::to_string(c.size()) + "), got " + std::to_string(raw.shape(0)));
+    raw = pyb::module_::import("numpy").attr("flatnonzero")(raw);
+  } else if (kind != 'i' && kind != 'u' && raw.shape(0) > 0) {
+    throw ParameterError("select: indices must be integers (or a boolean mask)");
+  }
+  const auto idx = pyb::array_t<std::int64_t, pyb::array::forcecast>::ensure(raw);
+  auto v = idx.unchecked<1>();
+  std::vector<std::uint32_t> ii(static_cast<std::size_t>(idx.shape(0)));
+  for (std::size_t i = 0; i < ii.size(); ++i) {
+    const std::int64_t k = v(static_cast<pyb::ssize_t>(i));
+    if (k < 0 || static_cast<std::size_t>(k) >= c.size())
+      throw ParameterError("select: index " + std::to_string(k) + " is out of 0.." +
+                           std::to_string(c.size()) + " (exclusive)");
+    ii[i] = static_cast<std::uint32_t>(k);
+  }
+  return c.select(ii);
+}
+
+/// read_model: a sparse model with its observations, as a dict.
+pyb::dict read_model_dict(const pyb::object& path) {
+  const auto p = path_arg(path);
+  io::SparseModel model;
+  {
+    pyb::gil_scoped_release nogil;
+    model = io::read_sparse_model(p);
+  }
+  pyb::list cams;
+  for (const auto& c : model.cameras)
+    cams.append(pyb::dict("id"_a = c.id, "name"_a = c.name, "model"_a = c.model,
+                          "width"_a = c.width, "height"_a = c.height, "params"_a = c.params));
+  pyb::dict d("format"_a = std::string(io::to_string(model.format)),
+              "keyframe_names"_a = model.keyframe_names, "keyframe_ids"_a = model.keyframe_ids,
+              "keyframe_camera"_a = model.keyframe_camera, "cameras"_a = cams,
+              "read_report"_a = report_dict(model.report));
+  d["points"] = pyb::cast(std::move(model.points));
+  d["keyframes"] = pyb::cast(std::move(model.keyframes));
+  return d;
+}
+
 void bind_cloud(pyb::module_& m) {
   pyb::class_<PointCloud>(m, "Cloud", pyb::dynamic_attr(), R"doc(
 A point cloud in the library's storage: one contiguous array per attribute (positions float32,
@@ -138,37 +187,9 @@ Units are those of the data (metres once aligned to a metric ground truth).)doc"
             return std::string(to_string(a->type));
           },
           "name"_a, "The attribute's stored type (written to files as this type)")
-      .def(
-          "select",
-          [](const PointCloud& c, const pyb::object& indices) {
-            pyb::array raw = pyb::array::ensure(indices);
-            if (!raw || raw.ndim() != 1)
-              throw ParameterError("select: expected a 1-D array of indices or a boolean mask");
-            const char kind = raw.dtype().kind();
-            if (kind == 'b') {
-              if (static_cast<std::size_t>(raw.shape(0)) != c.size())
-                throw ParameterError("select: a boolean mask needs one value per point (" +
-                                     std::to_string(c.size()) + "), got " +
-                                     std::to_string(raw.shape(0)));
-              raw = pyb::module_::import("numpy").attr("flatnonzero")(raw);
-            } else if (kind != 'i' && kind != 'u' && raw.shape(0) > 0) {
-              throw ParameterError("select: indices must be integers (or a boolean mask)");
-            }
-            const auto idx = pyb::array_t<std::int64_t, pyb::array::forcecast>::ensure(raw);
-            auto v = idx.unchecked<1>();
-            std::vector<std::uint32_t> ii(static_cast<std::size_t>(idx.shape(0)));
-            for (std::size_t i = 0; i < ii.size(); ++i) {
-              const std::int64_t k = v(static_cast<pyb::ssize_t>(i));
-              if (k < 0 || static_cast<std::size_t>(k) >= c.size())
-                throw ParameterError("select: index " + std::to_string(k) + " is out of 0.." +
-                                     std::to_string(c.size()) + " (exclusive)");
-              ii[i] = static_cast<std::uint32_t>(k);
-            }
-            return c.select(ii);
-          },
-          "indices"_a,
-          "A new cloud of the points at `indices` (integers, in that order) or where a boolean "
-          "mask is true, every attribute with them");
+      .def("select", &select_points, "indices"_a,
+           "A new cloud of the points at `indices` (integers, in that order) or where a boolean "
+           "mask is true, every attribute with them");
 }
 
 void bind_trajectory(pyb::module_& m) {
@@ -256,28 +277,7 @@ are dropped and counted in the cloud's `read_report` dict (format, encoding, poi
 dropped_non_finite, notes). A malformed file raises InputError naming the file and the line or
 byte offset. `threads` decode a binary PLY/PCD body (0: all cores; the same cloud for any).)doc");
   m.def(
-      "read_model",
-      [](const pyb::object& path) {
-        const auto p = path_arg(path);
-        io::SparseModel model;
-        {
-          pyb::gil_scoped_release nogil;
-          model = io::read_sparse_model(p);
-        }
-        pyb::list cams;
-        for (const auto& c : model.cameras)
-          cams.append(pyb::dict("id"_a = c.id, "name"_a = c.name, "model"_a = c.model,
-                                "width"_a = c.width, "height"_a = c.height, "params"_a = c.params));
-        pyb::dict d("format"_a = std::string(io::to_string(model.format)),
-                    "keyframe_names"_a = model.keyframe_names,
-                    "keyframe_ids"_a = model.keyframe_ids,
-                    "keyframe_camera"_a = model.keyframe_camera, "cameras"_a = cams,
-                    "read_report"_a = report_dict(model.report));
-        d["points"] = pyb::cast(std::move(model.points));
-        d["keyframes"] = pyb::cast(std::move(model.keyframes));
-        return d;
-      },
-      "path"_a,
+      "read_model", &read_model_dict, "path"_a,
       R"doc(Reads a sparse model with its observations: a COLMAP folder (cameras, images, points3D as
 .bin or .txt, or sparse/0 under it) or a stella_vslam map database (msgpack). Returns a dict:
 points (a Cloud with observations, first_keyframe, point_id, ... and the 'keyframes' list),
