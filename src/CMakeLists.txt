@@ -55,15 +55,15 @@ slampost_area(io
   SOURCES io/file.cpp io/block_writer.cpp io/cloud_io.cpp io/ply.cpp io/pcd.cpp io/lzf_stream.cpp io/text.cpp io/trajectory_io.cpp io/sparse_model.cpp io/colmap.cpp io/stella.cpp
   DEPENDS core PRIVATE_LIBS liblzf::liblzf msgpackc-cxx)
 slampost_area(search
-  SOURCES search/kdtree.cpp search/ray_origins.cpp search/spacing.cpp search/cell_grid.cpp search/mesh_distance.cpp
+  SOURCES search/kdtree.cpp search/batch_queries.cpp search/ray_origins.cpp search/spacing.cpp search/cell_grid.cpp search/mesh_distance.cpp
   DEPENDS core PRIVATE_SYSTEM_INCLUDES ${NANOFLANN_INCLUDE_DIR})
 slampost_area(filters
   SOURCES filters/outlier.cpp filters/knn_mean.cpp filters/vslam.cpp filters/visibility.cpp filters/labels.cpp
   DEPENDS search PRIVATE_SYSTEM_INCLUDES ${NANOFLANN_INCLUDE_DIR})
 slampost_area(align SOURCES align/align.cpp DEPENDS core PUBLIC_LIBS nlohmann_json::nlohmann_json)
-slampost_area(metrics SOURCES metrics/metrics.cpp metrics/projective.cpp DEPENDS search PUBLIC_LIBS nlohmann_json::nlohmann_json)
+slampost_area(metrics SOURCES metrics/metrics.cpp metrics/projective.cpp metrics/projective_names.cpp DEPENDS search PUBLIC_LIBS nlohmann_json::nlohmann_json)
 slampost_area(upsample
-  SOURCES upsample/mls.cpp upsample/dilation_bound.cpp upsample/fit.cpp upsample/mls_names.cpp upsample/surface.cpp
+  SOURCES upsample/mls.cpp upsample/voxel_grid.cpp upsample/dilation_bound.cpp upsample/fit.cpp upsample/mls_names.cpp upsample/surface.cpp
           upsample/edge_trim.cpp upsample/refine.cpp
   DEPENDS search PUBLIC_LIBS nlohmann_json::nlohmann_json)
 # The surface upsampler's Poisson solver: Open3D's, in a plugin loaded on first use (Open3D's
@@ -92,11 +92,11 @@ slampost_area(mesh
   SOURCES mesh/mesh.cpp mesh/delaunay.cpp mesh/rays.cpp mesh/cut.cpp mesh/extract.cpp
   DEPENDS search PRIVATE_LIBS Qhull::qhull_r PRIVATE_SYSTEM_INCLUDES ${BOOST_GRAPH_INCLUDE_DIR})
 slampost_area(octomap
-  SOURCES octomap/occupancy.cpp octomap/flown.cpp octomap/grid.cpp octomap/esdf.cpp
+  SOURCES octomap/occupancy.cpp octomap/occupancy_io.cpp octomap/flown.cpp octomap/grid.cpp octomap/esdf.cpp
   DEPENDS io search PRIVATE_LIBS octomap PRIVATE_SYSTEM_INCLUDES ${OCTOMAP_INCLUDE_DIRS})
 slampost_area(sim
   SOURCES sim/shapes.cpp sim/raycast.cpp sim/scene.cpp sim/simulator.cpp sim/paths.cpp
-          sim/presets.cpp sim/sim_output.cpp sim/scan_scene.cpp sim/surface.cpp
+          sim/presets.cpp sim/sim_output.cpp sim/scan_scene.cpp sim/surface.cpp sim/reference.cpp
   DEPENDS io search PRIVATE_LIBS nlohmann_json::nlohmann_json)
 # Headless renders (issue 18): stb_image_write and stb_easy_font from Debian's libstb-dev.
 find_path(STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb)
@@ -112,7 +112,7 @@ slampost_area(planning SOURCES planning/planner.cpp planning/truth.cpp DEPENDS o
 # One file per stage type (docs/DESIGN.md, "Adding a stage"): every file of pipeline/stages/.
 file(GLOB slampost_stage_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/stages/*.cpp)
 slampost_area(pipeline
-  SOURCES pipeline/stage.cpp pipeline/stage_run.cpp ${slampost_stage_sources} pipeline/config.cpp pipeline/pipeline.cpp pipeline/summary.cpp pipeline/robot_setup.cpp
+  SOURCES pipeline/stage.cpp pipeline/stage_run.cpp ${slampost_stage_sources} pipeline/config.cpp pipeline/pipeline.cpp pipeline/summary.cpp pipeline/robot_setup.cpp pipeline/align_phase.cpp pipeline/planner_phase.cpp
           pipeline/sweep/primitives.cpp pipeline/sweep/config.cpp pipeline/sweep/plan.cpp
           pipeline/sweep/runner.cpp pipeline/sweep/log.cpp pipeline/sweep/report.cpp
           pipeline/distributed.cpp
