@@ -123,6 +123,10 @@ reference's units), errors (per pair), scale, rotation (3, 3), translation (3,),
         return "<slampost.AlignResult " + std::string(align::to_string(r.alignment.method)) + ", " +
                std::to_string(r.ape.pairs) + " pairs, rmse " + std::to_string(r.ape.rmse) + ">";
       });
+}
+
+/// slampost.align: keywords only (est=, gt=).
+void bind_align_function(pyb::module_& m) {
   m.def(
       "align",
       [](const pyb::object& estimate, const pyb::object& reference, const std::string& method,
@@ -332,6 +336,7 @@ gives "unknown", "free" or "occupied"; write(path) saves a .bt (binary, occupied
 
 void bind_eval(pyb::module_& m) {
   bind_align(m);
+  bind_align_function(m);
   bind_evaluate(m);
   bind_octomap(m);
 }

@@ -139,7 +139,9 @@ json map_figures_json(const MapFigures& f, const Config& cfg) {
     m["completeness_mean"] = e.completeness_mean;
     m["chamfer"] = e.chamfer;
     m["per_tau"] = e.per_tau;
-    if (e.has_labels) m["labelled_outliers"] = e.labelled_outliers;
+    // The map's points that carry is_outlier = 1: an upsampled point inherits its source's
+    // label, so the final map's count is no count of surviving outliers.
+    if (e.has_labels) m["points_labelled_outlier"] = e.labelled_outliers;
   }
   if (f.projective) m["study_deviation"] = *f.projective;
   if (cfg.octomap.enabled) {
