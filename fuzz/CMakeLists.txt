@@ -5,12 +5,12 @@ if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
 endif()
 # Coverage instrumentation (-fsanitize=fuzzer-no-link: edge counters, comparison tracing) for the
 # areas the readers live in, which is where the fuzzers find their way: of the functions the
-# corpora reach, all but 4 (name parsers in search, sim, metrics, align) are in core, io, octomap
-# and pipeline. The other areas (kd-tree, filters, simulator, upsampling, ...) are what the
+# corpora reach, all but 4 (name parsers in search, sim, metrics, align) are in core, io, octomap,
+# pipeline and sweep. The other areas (kd-tree, filters, simulator, upsampling, ...) are what the
 # sanitized tests of the same build spend their time in, and a callback on every comparison would
 # only slow those down. The tests link with ASan + UBSan alone: ASan's runtime has the (empty)
 # coverage callbacks.
-set(SLAMPOST_FUZZ_COVERAGE_AREAS core io octomap pipeline CACHE STRING
+set(SLAMPOST_FUZZ_COVERAGE_AREAS core io octomap pipeline sweep CACHE STRING
     "Areas compiled with -fsanitize=fuzzer-no-link in a fuzz build")
 foreach(area IN LISTS SLAMPOST_FUZZ_COVERAGE_AREAS)
   target_compile_options(slampost_${area} PRIVATE -fsanitize=fuzzer-no-link)

@@ -18,7 +18,7 @@
 #include "slampost/io/trajectory_io.hpp"
 #include "slampost/octomap/occupancy.hpp"
 #include "slampost/pipeline/pipeline.hpp"
-#include "slampost/pipeline/sweep.hpp"
+#include "slampost/sweep/sweep.hpp"
 
 #if SLAMPOST_FUZZ_READER == 8
 #include <iostream>

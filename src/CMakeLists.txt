@@ -14,7 +14,8 @@
 #   render                    -> io (stb)
 #   planning                  -> octomap (OMPL)
 #   pipeline                  -> all of the above
-#   report                    -> pipeline, render (three.js, Chart.js embedded)
+#   sweep                     -> pipeline (MPI, optional: the only target that links it)
+#   report                    -> sweep, render (three.js, Chart.js embedded)
 #
 # slampost::slampost is the umbrella target for users (every area).
 include(GNUInstallDirs)
@@ -113,16 +114,20 @@ slampost_area(planning SOURCES planning/planner.cpp planning/truth.cpp DEPENDS o
 file(GLOB slampost_stage_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/stages/*.cpp)
 slampost_area(pipeline
   SOURCES pipeline/stage.cpp pipeline/stage_run.cpp ${slampost_stage_sources} pipeline/config.cpp pipeline/pipeline.cpp pipeline/summary.cpp pipeline/robot_setup.cpp
-          pipeline/sweep/primitives.cpp pipeline/sweep/config.cpp pipeline/sweep/plan.cpp
-          pipeline/sweep/runner.cpp pipeline/sweep/log.cpp pipeline/sweep/report.cpp
-          pipeline/distributed.cpp
   DEPENDS align filters io metrics octomap planning render search sim upsample
   PUBLIC_LIBS nlohmann_json::nlohmann_json PRIVATE_LIBS yaml-cpp)
-# Distributed sweeps over MPI (`mpirun -np N slampost sweep ...`): the only MPI code.
+# The parameter sweep (docs/SWEEP.md): its YAML (with the pipeline's stage forms,
+# src/pipeline/stage_detail.hpp), plan, runner, log, report and the distributed run.
+slampost_area(sweep
+  SOURCES sweep/primitives.cpp sweep/config.cpp sweep/plan.cpp sweep/runner.cpp sweep/log.cpp
+          sweep/report.cpp sweep/distributed.cpp
+  DEPENDS pipeline PRIVATE_LIBS yaml-cpp)
+# Distributed sweeps over MPI (`mpirun -np N slampost sweep ...`): the only MPI code, and the
+# only target that links MPI.
 if(SLAMPOST_WITH_MPI)
-  target_sources(slampost_pipeline PRIVATE pipeline/transport_mpi.cpp)
-  target_link_libraries(slampost_pipeline PRIVATE MPI::MPI_CXX)
-  target_compile_definitions(slampost_pipeline PRIVATE SLAMPOST_WITH_MPI=1)
+  target_sources(slampost_sweep PRIVATE sweep/transport_mpi.cpp)
+  target_link_libraries(slampost_sweep PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(slampost_sweep PRIVATE SLAMPOST_WITH_MPI=1)
 endif()
 
 # The HTML report (issue 18): three.js and Chart.js from Debian's libjs-three and libjs-chart.js,
@@ -151,7 +156,7 @@ slampost_embed_assets(OUTPUT ${PROJECT_BINARY_DIR}/generated/report_assets.cpp
 slampost_area(report
   SOURCES report/report.cpp report/from_dir.cpp report/page.cpp report/sweep.cpp report/process_folder.cpp
           ${PROJECT_BINARY_DIR}/generated/report_assets.cpp
-  DEPENDS pipeline render)
+  DEPENDS sweep render)
 # The generated file is not ours to lint.
 set_source_files_properties(${PROJECT_BINARY_DIR}/generated/report_assets.cpp PROPERTIES
   COMPILE_OPTIONS "-w")

@@ -6,7 +6,7 @@
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/io/trajectory_io.hpp"
 #include "slampost/pipeline/pipeline.hpp"
-#include "slampost/pipeline/sweep.hpp"
+#include "slampost/sweep/sweep.hpp"
 
 namespace slampost::test {
 

@@ -215,6 +215,50 @@ TEST(Filters, BadParameters) {
   EXPECT_THROW(filters::radius_outlier_removal(c, rp), ParameterError);
 }
 
+TEST(Filters, SharedPassesAnswerTheFilters) {
+  PointCloud c = test::random_cloud(3000, 7);
+  for (int i = 0; i < 10; ++i)
+    c.positions.push_back(c.positions[static_cast<std::size_t>(i * 11)]);  // exact duplicates
+  c.attributes.clear();
+  filters::StatisticalScoreParams sc;
+  sc.k = 8;
+  sc.parallel = Parallel{2};
+  const filters::StatisticalScores s = filters::statistical_scores(c, sc);
+  for (double h : {-0.5, 0.0, 1.0, 3.0}) {
+    filters::StatisticalParams sp;
+    sp.k = 8;
+    sp.std_mul = h;
+    const auto ref = filters::statistical_outlier_removal(c, sp);
+    EXPECT_EQ(s.mean_distances, ref.mean_distances);
+    EXPECT_EQ(s.threshold(h), ref.threshold);
+    EXPECT_EQ(s.inliers(h), ref.kept) << "h=" << h;
+  }
+  filters::RadiusNeighborParams np;
+  np.max_radius = 0.1;
+  np.max_neighbors = 6;
+  np.parallel = Parallel{2};
+  const filters::RadiusNeighbors t = filters::radius_neighbors(c, np);
+  for (double r : {0.02, 0.05, 0.1})
+    for (int b : {0, 1, 3, 6}) {
+      filters::RadiusParams rp;
+      rp.radius = r;
+      rp.min_neighbors = b;
+      const auto ref = filters::radius_outlier_removal(c, rp);
+      EXPECT_EQ(t.inliers(r, b), ref.kept) << "r=" << r << " b=" << b;
+      for (std::size_t i = 0; i < c.size(); i += 37)  // the point is not its own neighbour
+        EXPECT_EQ(std::min<std::size_t>(t.count(i, r), static_cast<std::size_t>(b)),
+                  ref.neighbor_counts[i]);
+    }
+  EXPECT_THROW(t.inliers(0.2, 1), ParameterError);
+  EXPECT_THROW(t.inliers(0.05, 7), ParameterError);
+  sc.k = 0;
+  EXPECT_THROW(filters::statistical_scores(c, sc), ParameterError);
+  np.max_radius = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(filters::radius_neighbors(c, np), ParameterError);
+  EXPECT_TRUE(filters::statistical_scores(PointCloud{}, filters::StatisticalScoreParams{})
+                  .mean_distances.empty());
+}
+
 TEST(Shapes, DeterministicPerSeedAndLabelled) {
   sim::ShapeParams p;
   p.points = 1000;

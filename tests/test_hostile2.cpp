@@ -12,7 +12,7 @@
 
 #include "cli_util.hpp"
 #include "slampost/core/error.hpp"
-#include "slampost/pipeline/sweep.hpp"
+#include "slampost/sweep/sweep.hpp"
 #include "test_util.hpp"
 
 namespace fs = std::filesystem;

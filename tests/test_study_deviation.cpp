@@ -11,8 +11,8 @@
 #include "slampost/io/file.hpp"
 #include "slampost/io/trajectory_io.hpp"
 #include "slampost/pipeline/pipeline.hpp"
-#include "slampost/pipeline/sweep.hpp"
 #include "slampost/sim/simulator.hpp"
+#include "slampost/sweep/sweep.hpp"
 #include "sweep_util.hpp"
 #include "test_util.hpp"
 

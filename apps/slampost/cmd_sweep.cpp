@@ -11,9 +11,9 @@
 #include "slampost/core/error.hpp"
 #include "slampost/io/file.hpp"
 #include "slampost/io/sparse_model.hpp"
-#include "slampost/pipeline/distributed.hpp"
-#include "slampost/pipeline/sweep.hpp"
 #include "slampost/report/report.hpp"
+#include "slampost/sweep/distributed.hpp"
+#include "slampost/sweep/sweep.hpp"
 
 namespace slampost::cli {
 

@@ -12,11 +12,11 @@
 #include "slampost/core/error.hpp"
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/io/file.hpp"
-#include "slampost/pipeline/distributed.hpp"
 #include "slampost/pipeline/pipeline.hpp"
-#include "slampost/pipeline/sweep.hpp"
 #include "slampost/report/process_folder.hpp"
 #include "slampost/sim/simulator.hpp"
+#include "slampost/sweep/distributed.hpp"
+#include "slampost/sweep/sweep.hpp"
 
 namespace slampost::py {
 

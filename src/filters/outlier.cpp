@@ -6,6 +6,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <limits>
 #include <optional>
@@ -77,15 +78,20 @@ R with_duplicates(const PointCloud& cloud, Duplicates mode, Run&& run, Expand&& 
   return r;
 }
 
-/// min(number of points within r of each point, stop) including the point itself, from a grid
-/// of cells at least r wide (so the 27-cell block always holds every neighbour).
-/// Writes cnt[i] for every point (cnt.size() == cloud.size()).
+/// The radius filter's grid: cells at least r wide, so the 27-cell block around a point's cell
+/// always holds every point within r of it.
+search::CellGrid radius_grid(const PointCloud& cloud, double r, const Parallel& par) {
+  const auto [blo, bhi] = search::robust_bounds(cloud.positions, 0.001, par);
+  return search::CellGrid(cloud.positions, r * (1.0 + 1e-6), 4 * cloud.size() + 64, blo, bhi, par);
+}
+
+/// min(number of points within r of each point, stop) including the point itself, from
+/// radius_grid. Writes cnt[i] for every point (cnt.size() == cloud.size()).
 void radius_counts(const PointCloud& cloud, double r, std::size_t stop, const Parallel& par,
                    std::vector<std::uint32_t>& cnt) {
   const std::size_t n = cloud.size();
   if (n == 0) return;
-  const auto [blo, bhi] = search::robust_bounds(cloud.positions, 0.001, par);
-  const search::CellGrid g(cloud.positions, r * (1.0 + 1e-6), 4 * n + 64, blo, bhi, par);
+  const search::CellGrid g = radius_grid(cloud, r, par);
   const double r2 = r * r;
   const auto dims = g.dims();
   par.for_range(g.cells(), 64, [&](std::size_t cb, std::size_t ce) {
@@ -134,6 +140,35 @@ void radius_counts(const PointCloud& cloud, double r, std::size_t stop, const Pa
   });
 }
 
+/// The statistical scores of a valid cloud for k >= 1.
+StatisticalScores scores_of(const PointCloud& cloud, int k, const Parallel& par) {
+  StatisticalScores s;
+  const std::size_t n = cloud.size();
+  if (n == 0) return s;
+  s.mean_distances = detail::mean_knn_distances(cloud, static_cast<std::size_t>(k), par);
+  // Sequential sums: the same result for any thread count.
+  double sum = 0.0, sq = 0.0;
+  for (double d : s.mean_distances) {
+    sum += d;
+    sq += d * d;
+  }
+  const double N = static_cast<double>(n);
+  s.mean = sum / N;
+  const double var = n > 1 ? (sq - sum * sum / N) / (N - 1.0) : 0.0;
+  s.stddev = std::sqrt(std::max(var, 0.0));
+  return s;
+}
+
+void check_k(int k) {
+  if (k < 1) throw ParameterError("statistical filter: k must be >= 1, got " + std::to_string(k));
+}
+
+std::string num(double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.10g", v);
+  return b;
+}
+
 }  // namespace
 
 std::vector<std::uint32_t> duplicate_representatives(const PointCloud& cloud) {
@@ -168,31 +203,39 @@ StatisticalResult statistical_outlier_removal(const PointCloud& cloud, const Sta
           for (std::size_t i = 0; i < n; ++i) r.mean_distances[i] = ru.mean_distances[slot_of(i)];
         });
   }
-  if (p.k < 1)
-    throw ParameterError("statistical filter: k must be >= 1, got " + std::to_string(p.k));
+  check_k(p.k);
   if (!std::isfinite(p.std_mul))
     throw ParameterError("statistical filter: std multiplier must be finite");
   const auto t0 = std::chrono::steady_clock::now();
   StatisticalResult r;
   const std::size_t n = cloud.size();
   if (n == 0) return r;
-  r.mean_distances = detail::mean_knn_distances(cloud, static_cast<std::size_t>(p.k), p.parallel);
-  // Sequential sums: the same result for any thread count.
-  double sum = 0.0, sq = 0.0;
-  for (double d : r.mean_distances) {
-    sum += d;
-    sq += d * d;
-  }
-  const double N = static_cast<double>(n);
-  r.mean = sum / N;
-  const double var = n > 1 ? (sq - sum * sum / N) / (N - 1.0) : 0.0;
-  r.stddev = std::sqrt(std::max(var, 0.0));
-  r.threshold = r.mean + p.std_mul * r.stddev;
+  StatisticalScores s = scores_of(cloud, p.k, p.parallel);
+  r.mean_distances = std::move(s.mean_distances);
+  r.mean = s.mean;
+  r.stddev = s.stddev;
+  r.threshold = s.threshold(p.std_mul);
   std::vector<char> inlier(n);
   for (std::size_t i = 0; i < n; ++i) inlier[i] = r.mean_distances[i] <= r.threshold;
   split_by(inlier, p.negative, r);
   r.seconds = since(t0);
   return r;
+}
+
+std::vector<std::uint32_t> StatisticalScores::inliers(double std_mul) const {
+  // The same expression and comparison as statistical_outlier_removal.
+  const double t = threshold(std_mul);
+  std::vector<std::uint32_t> k;
+  k.reserve(mean_distances.size());
+  for (std::size_t i = 0; i < mean_distances.size(); ++i)
+    if (mean_distances[i] <= t) k.push_back(static_cast<std::uint32_t>(i));
+  return k;
+}
+
+StatisticalScores statistical_scores(const PointCloud& cloud, const StatisticalScoreParams& p) {
+  cloud.validate();
+  check_k(p.k);
+  return scores_of(cloud, p.k, p.parallel);
 }
 
 RadiusResult radius_outlier_removal(const PointCloud& cloud, const RadiusParams& p) {
@@ -233,6 +276,81 @@ RadiusResult radius_outlier_removal(const PointCloud& cloud, const RadiusParams&
   split_by(inlier, p.negative, r);
   r.seconds = since(t0);
   return r;
+}
+
+std::size_t RadiusNeighbors::count(std::size_t i, double r) const {
+  const double r2 = r * r;  // as radius_outlier_removal
+  const auto b = sq_dists.begin() + static_cast<std::ptrdiff_t>(offsets[i]);
+  const auto e = sq_dists.begin() + static_cast<std::ptrdiff_t>(offsets[i + 1]);
+  const auto within = static_cast<std::size_t>(std::upper_bound(b, e, r2) - b);
+  return within > 0 ? within - 1 : 0;  // the point itself is the first entry, at 0
+}
+
+std::vector<std::uint32_t> RadiusNeighbors::inliers(double r, int b) const {
+  if (!(r > 0) || r > max_radius)
+    throw ParameterError("radius neighbours: radius " + num(r) + " outside (0, " + num(max_radius) +
+                         "]");
+  if (b < 0 || b > max_neighbors)
+    throw ParameterError("radius neighbours: min neighbours " + std::to_string(b) +
+                         " outside [0, " + std::to_string(max_neighbors) + "]");
+  std::vector<std::uint32_t> k;
+  const std::size_t n = offsets.empty() ? 0 : offsets.size() - 1;
+  k.reserve(n);
+  for (std::size_t i = 0; i < n; ++i)
+    if (count(i, r) >= static_cast<std::size_t>(b)) k.push_back(static_cast<std::uint32_t>(i));
+  return k;
+}
+
+RadiusNeighbors radius_neighbors(const PointCloud& cloud, const RadiusNeighborParams& p) {
+  cloud.validate();
+  if (!(p.max_radius > 0.0) || !std::isfinite(p.max_radius))
+    throw ParameterError("radius neighbours: max radius must be a finite number > 0");
+  if (p.max_neighbors < 0) throw ParameterError("radius neighbours: max neighbours must be >= 0");
+  RadiusNeighbors s;
+  s.max_radius = p.max_radius;
+  s.max_neighbors = p.max_neighbors;
+  const std::size_t n = cloud.size();
+  const std::size_t w = static_cast<std::size_t>(p.max_neighbors) + 1;
+  s.offsets.assign(n + 1, 0);
+  if (n == 0) return s;
+  // radius_counts' grid scan, keeping the w smallest squared distances of each point, sorted.
+  std::vector<double> slots(n * w);
+  std::vector<std::uint32_t> lens(n, 0);
+  const search::CellGrid g = radius_grid(cloud, p.max_radius, p.parallel);
+  const double r2 = p.max_radius * p.max_radius;
+  p.parallel.for_range(g.cells(), 64, [&](std::size_t cb, std::size_t ce) {
+    std::vector<double> cand;
+    for (std::size_t cell = cb; cell < ce; ++cell) {
+      for (std::uint32_t sl = g.start(cell); sl < g.start(cell + 1); ++sl) {
+        const std::uint32_t i = g.order[sl];
+        const Eigen::Vector3f& q = cloud.positions[i];
+        const double qx = q.x(), qy = q.y(), qz = q.z();
+        const auto c = g.cell_of(q);
+        cand.clear();
+        g.for_each_run(c[0], c[1], c[2], 1, [&](std::uint32_t b, std::uint32_t e) {
+          for (std::uint32_t j = b; j < e; ++j) {
+            const double dx = qx - static_cast<double>(g.xs[j]),
+                         dy = qy - static_cast<double>(g.ys[j]),
+                         dz = qz - static_cast<double>(g.zs[j]);
+            const double d = dx * dx + dy * dy + dz * dz;
+            if (d <= r2) cand.push_back(d);
+          }
+        });
+        const std::size_t m = std::min(cand.size(), w);
+        std::partial_sort(cand.begin(), cand.begin() + static_cast<std::ptrdiff_t>(m), cand.end());
+        std::copy(cand.begin(), cand.begin() + static_cast<std::ptrdiff_t>(m),
+                  slots.begin() + static_cast<std::ptrdiff_t>(i * w));
+        lens[i] = static_cast<std::uint32_t>(m);
+      }
+    }
+  });
+  for (std::size_t i = 0; i < n; ++i) s.offsets[i + 1] = s.offsets[i] + lens[i];
+  s.sq_dists.resize(s.offsets[n]);
+  for (std::size_t i = 0; i < n; ++i)
+    std::copy(slots.begin() + static_cast<std::ptrdiff_t>(i * w),
+              slots.begin() + static_cast<std::ptrdiff_t>(i * w + lens[i]),
+              s.sq_dists.begin() + static_cast<std::ptrdiff_t>(s.offsets[i]));
+  return s;
 }
 
 }  // namespace slampost::filters

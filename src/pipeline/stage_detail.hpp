@@ -1,6 +1,6 @@
 #pragma once
-// Internal to src/pipeline: the YAML forms shared by the pipeline configuration and the sweep
-// (a stage, the align section).
+// Internal to src/pipeline and src/sweep/config.cpp (the sweep area depends on pipeline): the
+// YAML forms shared by the pipeline configuration and the sweep (a stage, the align section).
 #include <string>
 #include <string_view>
 #include <utility>

@@ -23,7 +23,7 @@
 #include "slampost/octomap/esdf.hpp"
 #include "slampost/octomap/grid.hpp"
 #include "slampost/pipeline/pipeline.hpp"
-#include "slampost/pipeline/sweep.hpp"
+#include "slampost/sweep/sweep.hpp"
 
 namespace slampost::report {
 

@@ -28,6 +28,7 @@
 
 #include "slampost/core/parallel.hpp"
 #include "slampost/core/point_cloud.hpp"
+#include "slampost/filters/outlier.hpp"
 #include "slampost/metrics/metrics.hpp"
 #include "slampost/pipeline/pipeline.hpp"
 #include "slampost/search/spacing.hpp"
@@ -42,16 +43,14 @@ struct StatisticalSweepParams {
   Parallel parallel;
 };
 
-/// The part of the statistical filter that does not depend on h: the mean k-NN distances and
-/// their mean and sample standard deviation. kept(h) equals the `kept` of
-/// filters::statistical_outlier_removal with the same k and std_mul h (Duplicates::Keep).
-struct StatisticalSweep {
+/// The part of the statistical filter that does not depend on h (filters::StatisticalScores):
+/// the mean k-NN distances and their mean and sample standard deviation. kept(h) equals the
+/// `kept` of filters::statistical_outlier_removal with the same k and std_mul h
+/// (Duplicates::Keep).
+struct StatisticalSweep : filters::StatisticalScores {
   int k = 0;
-  std::vector<double> mean_distances;
-  double mean = 0.0, stddev = 0.0;
   double seconds = 0.0;
-  double threshold(double h) const { return mean + h * stddev; }
-  std::vector<std::uint32_t> kept(double h) const;
+  std::vector<std::uint32_t> kept(double h) const { return inliers(h); }
 };
 StatisticalSweep statistical_sweep(const PointCloud& cloud, const StatisticalSweepParams& params);
 
@@ -61,20 +60,15 @@ struct RadiusSweepParams {
   Parallel parallel;
 };
 
-/// Per point, the sorted squared distances (in double from the float coordinates, as the
-/// radius filter computes them) to its nearest points within max_radius, the point itself
-/// included, truncated to max_neighbors + 1 entries (enough for every b <= max_neighbors).
+/// Per point, the nearest squared distances within max_radius (filters::RadiusNeighbors).
 /// kept(r, b) equals the `kept` of filters::radius_outlier_removal with radius r <= max_radius
 /// and min_neighbors b <= max_neighbors.
-struct RadiusSweep {
-  double max_radius = 0.0;
-  int max_neighbors = 0;
-  std::vector<std::size_t> offsets;  ///< CSR rows, one per point
-  std::vector<double> sq_dists;
+struct RadiusSweep : filters::RadiusNeighbors {
   double seconds = 0.0;
   /// min(other points within r of point i, max_neighbors) (binary search in the row).
-  std::size_t neighbors(std::size_t i, double r) const;
-  std::vector<std::uint32_t> kept(double r, int b) const;  ///< throws for r/b beyond the maxima
+  std::size_t neighbors(std::size_t i, double r) const { return count(i, r); }
+  /// Throws ParameterError for r/b beyond the maxima.
+  std::vector<std::uint32_t> kept(double r, int b) const { return inliers(r, b); }
 };
 RadiusSweep radius_sweep(const PointCloud& cloud, const RadiusSweepParams& params);
 

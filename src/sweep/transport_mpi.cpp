@@ -5,7 +5,7 @@
 #include <cstdlib>
 #include <list>
 
-#include "slampost/pipeline/distributed.hpp"
+#include "slampost/sweep/distributed.hpp"
 
 namespace slampost::pipeline {
 

@@ -17,8 +17,8 @@
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/io/sparse_model.hpp"
 #include "slampost/io/trajectory_io.hpp"
-#include "slampost/pipeline/sweep.hpp"
 #include "slampost/sim/simulator.hpp"
+#include "slampost/sweep/sweep.hpp"
 
 namespace slampost::pipeline {
 

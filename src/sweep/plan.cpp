@@ -5,7 +5,7 @@
 #include <set>
 
 #include "slampost/core/error.hpp"
-#include "slampost/pipeline/sweep.hpp"
+#include "slampost/sweep/sweep.hpp"
 
 namespace slampost::pipeline {
 

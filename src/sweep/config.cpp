@@ -5,14 +5,14 @@
 #include <map>
 #include <sstream>
 
-#include "../stage_detail.hpp"
-#include "../yaml_util.hpp"
+#include "../pipeline/stage_detail.hpp"
+#include "../pipeline/yaml_util.hpp"
 #include "common.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/io/file.hpp"
 #include "slampost/io/sparse_model.hpp"
-#include "slampost/pipeline/sweep.hpp"
 #include "slampost/sim/simulator.hpp"
+#include "slampost/sweep/sweep.hpp"
 
 namespace slampost::pipeline {
 

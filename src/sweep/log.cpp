@@ -12,7 +12,7 @@
 #include "common.hpp"
 #include "slampost/core/error.hpp"
 #include "slampost/io/file.hpp"
-#include "slampost/pipeline/sweep.hpp"
+#include "slampost/sweep/sweep.hpp"
 
 namespace slampost::pipeline {
 

@@ -7,7 +7,7 @@
 #include <set>
 
 #include "common.hpp"
-#include "slampost/pipeline/sweep.hpp"
+#include "slampost/sweep/sweep.hpp"
 
 namespace slampost::pipeline {
 

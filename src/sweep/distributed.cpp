@@ -1,6 +1,6 @@
 // Running a sweep plan over the processes of a Transport (distributed.hpp): the row log on
 // rank 0, the done set broadcast, units assigned, rows gathered, the final table.
-#include "slampost/pipeline/distributed.hpp"
+#include "slampost/sweep/distributed.hpp"
 
 #include <cstdlib>
 #include <nlohmann/json.hpp>

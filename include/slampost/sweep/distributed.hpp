@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "slampost/core/parallel.hpp"
-#include "slampost/pipeline/sweep.hpp"
+#include "slampost/sweep/sweep.hpp"
 
 namespace slampost::pipeline {
 

@@ -1,5 +1,5 @@
 #pragma once
-// Internal to src/pipeline/sweep: number texts, FNV-1a hashing and timing shared by the sweep's
+// Internal to src/sweep: number texts, FNV-1a hashing and timing shared by the sweep's
 // configuration, runner, log and report.
 #include <chrono>
 #include <cstdint>
