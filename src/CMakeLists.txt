@@ -59,7 +59,7 @@ slampost_area(search
   SOURCES search/kdtree.cpp search/ray_origins.cpp search/spacing.cpp search/cell_grid.cpp search/mesh_distance.cpp
   DEPENDS core PRIVATE_SYSTEM_INCLUDES ${NANOFLANN_INCLUDE_DIR})
 slampost_area(filters
-  SOURCES filters/outlier.cpp filters/knn_mean.cpp filters/vslam.cpp filters/visibility.cpp filters/labels.cpp
+  SOURCES filters/outlier.cpp filters/knn_mean.cpp filters/knn_kernels.cpp filters/vslam.cpp filters/visibility.cpp filters/labels.cpp
   DEPENDS search PRIVATE_SYSTEM_INCLUDES ${NANOFLANN_INCLUDE_DIR})
 slampost_area(align SOURCES align/align.cpp DEPENDS core PUBLIC_LIBS nlohmann_json::nlohmann_json)
 slampost_area(metrics SOURCES metrics/metrics.cpp metrics/projective.cpp DEPENDS search PUBLIC_LIBS nlohmann_json::nlohmann_json)
