@@ -1,5 +1,5 @@
 // slampost sweep: parameter sweeps, resumable and distributable (argument handling and printing
-// only; the run, its log and the processes are pipeline::run_distributed).
+// only; the run, its log and the processes are pipeline::run_distributed, in the sweep area).
 #include <unistd.h>
 
 #include <cmath>
@@ -25,15 +25,9 @@ struct SweepArgs {
   std::size_t stop_after = 0;  ///< tests: exit abruptly (code 3) after this many rows
 };
 
-int run_sweep(const Globals& g, SweepArgs& a) {
-  if (!a.plot.empty())
-    throw ParameterError("--plot " + a.plot +
-                         ": the PNG plot was replaced by report.html in --out (the table, the "
-                         "Pareto front and the per-dataset plots; `slampost report DIR` rewrites "
-                         "it); drop --plot");
-  // Configuration first: every error in it is reported before any work.
-  const pipeline::SweepConfig cfg = pipeline::read_sweep_config(a.config);
-  const pipeline::SweepPlan plan = pipeline::make_plan(cfg);
+/// The --out folder (default: <CONFIG stem>-sweep), checked: a folder, and none of the sweep's
+/// outputs would overwrite one of its inputs.
+fs::path sweep_output_folder(const SweepArgs& a, const pipeline::SweepConfig& cfg) {
   fs::path out =
       a.out.empty() ? fs::path(fs::path(a.config).stem().string() + "-sweep") : fs::path(a.out);
   std::vector<fs::path> inputs = pipeline::sweep_input_files(cfg);
@@ -45,6 +39,41 @@ int run_sweep(const Globals& g, SweepArgs& a) {
                           std::vector<std::string>{"rows.jsonl", "results.csv", "results.json",
                                                    "summary.md", "summary.json", "report.html"},
                           inputs);
+  return out;
+}
+
+struct SweepTexts {
+  std::string markdown, json;  ///< summary.md and summary.json
+};
+
+/// The final table, in combination order, and the summary (and report.html unless no_report):
+/// written atomically.
+SweepTexts write_sweep_outputs(const fs::path& out, const pipeline::DistributedResult& run,
+                               const pipeline::SweepPlan& plan, const pipeline::SweepConfig& cfg,
+                               bool no_report) {
+  const std::vector<pipeline::Row>& table = run.table;
+  const pipeline::SweepSummary summary = pipeline::summarize(table, plan, run.counts);
+  io::write_file_atomic(out / "results.csv", pipeline::rows_csv(table, cfg));
+  io::write_file_atomic(out / "results.json", pipeline::rows_json(table));
+  SweepTexts s{pipeline::summary_markdown(summary), pipeline::summary_json(summary)};
+  io::write_file_atomic(out / "summary.md", s.markdown);
+  io::write_file_atomic(out / "summary.json", s.json);
+  if (!no_report)
+    io::write_file_atomic(out / "report.html",
+                          report::sweep_report_html(table, nlohmann::ordered_json::parse(s.json)));
+  return s;
+}
+
+int run_sweep(const Globals& g, SweepArgs& a) {
+  if (!a.plot.empty())
+    throw ParameterError("--plot " + a.plot +
+                         ": the PNG plot was replaced by report.html in --out (the table, the "
+                         "Pareto front and the per-dataset plots; `slampost report DIR` rewrites "
+                         "it); drop --plot");
+  // Configuration first: every error in it is reported before any work.
+  const pipeline::SweepConfig cfg = pipeline::read_sweep_config(a.config);
+  const pipeline::SweepPlan plan = pipeline::make_plan(cfg);
+  const fs::path out = sweep_output_folder(a, cfg);
 
   const std::unique_ptr<pipeline::Transport> transport = pipeline::default_transport();
   const bool root = transport->rank() == 0;
@@ -95,18 +124,9 @@ int run_sweep(const Globals& g, SweepArgs& a) {
   bar->finish("combinations done");
   const std::size_t already = run.resumed;
 
-  // The final table, in combination order, and the summary: written atomically.
-  const std::vector<pipeline::Row>& table = run.table;
-  const pipeline::SweepSummary summary = pipeline::summarize(table, plan, run.counts);
-  io::write_file_atomic(out / "results.csv", pipeline::rows_csv(table, cfg));
-  io::write_file_atomic(out / "results.json", pipeline::rows_json(table));
-  const std::string md = pipeline::summary_markdown(summary);
-  io::write_file_atomic(out / "summary.md", md);
-  const std::string sj = pipeline::summary_json(summary);
-  io::write_file_atomic(out / "summary.json", sj);
-  if (!a.no_report)
-    io::write_file_atomic(out / "report.html",
-                          report::sweep_report_html(table, nlohmann::ordered_json::parse(sj)));
+  const SweepTexts sum = write_sweep_outputs(out, run, plan, cfg, a.no_report);
+  const std::string& md = sum.markdown;
+  const std::string& sj = sum.json;
 
   json j;
   j["command"] = "sweep";
