@@ -411,6 +411,8 @@ TEST(SparseModel, CommandsOnAModel) {
                                  &out),
             0)
       << out;
+  // It says what it wrote: the keyframes too.
+  EXPECT_NE(out.find("; 9 keyframes -> " + kf.string() + " (TUM)"), std::string::npos) << out;
   const io::CloudData c = io::read_cloud(ply);
   const io::SparseModel m = io::read_sparse_model(kCyprus);
   ASSERT_TRUE(c.cloud.find_list("keyframes"));

@@ -176,7 +176,11 @@ int run_convert(const Globals& g, const ConvertArgs& a) {
   j["output_points"] = d.mesh.vertices.size();
   j["dropped_non_finite"] = d.report.dropped_non_finite;
   j["seconds"] = {{"load", t_load}, {"write", since(t1)}};
-  emit(g, j, a.in + " -> " + a.out + ": " + std::to_string(d.mesh.vertices.size()) + " points\n");
+  std::string t = a.in + " -> " + a.out + ": " + std::to_string(d.mesh.vertices.size()) + " points";
+  if (!a.keyframes_out.empty()) {
+    t += "; " + std::to_string(keyframes.size()) + " keyframes -> " + a.keyframes_out + " (TUM)";
+  }
+  emit(g, j, t + "\n");
   return 0;
 }
 
