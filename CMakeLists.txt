@@ -107,6 +107,17 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/slampostConfigVersion.cma
 install(FILES ${PROJECT_BINARY_DIR}/slampostConfig.cmake ${PROJECT_BINARY_DIR}/slampostConfigVersion.cmake
         DESTINATION ${SLAMPOST_CMAKE_DIR})
 install(FILES LICENSE DESTINATION ${CMAKE_INSTALL_DATAROOTDIR}/doc/slampost)
+# Qhull's licence asks that its notice travel with a program that includes Qhull (DESIGN.md,
+# the licences): Debian's copyright file of libqhull_r, installed beside slampost's own.
+file(GLOB SLAMPOST_QHULL_NOTICE /usr/share/doc/libqhull-r*/copyright)
+if(SLAMPOST_QHULL_NOTICE)
+  list(GET SLAMPOST_QHULL_NOTICE 0 SLAMPOST_QHULL_NOTICE)
+  install(FILES ${SLAMPOST_QHULL_NOTICE} DESTINATION ${CMAKE_INSTALL_DATAROOTDIR}/doc/slampost
+          RENAME qhull-copyright.txt)
+else()
+  message(WARNING "Qhull's copyright file (/usr/share/doc/libqhull-r*/copyright) not found: "
+                  "an installed slampost will lack Qhull's notice")
+endif()
 
 if(SLAMPOST_BUILD_TESTS)
   enable_testing()

@@ -10,6 +10,9 @@ cmake --install "$build" --prefix "$work/prefix" >"$work/install.log"
 test -f "$work/prefix/lib/cmake/slampost/slampostConfig.cmake"
 test -f "$work/prefix/lib/cmake/slampost/slampostConfigVersion.cmake"
 test -x "$work/prefix/bin/slampost"
+# The licences travel with it: slampost's and Qhull's notice (DESIGN.md).
+test -f "$work/prefix/share/doc/slampost/LICENSE"
+grep -qi "qhull" "$work/prefix/share/doc/slampost/qhull-copyright.txt"
 cmake -S "$src/tests/consumer" -B "$work/build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_PREFIX_PATH="$work/prefix" >"$work/configure.log"
 cmake --build "$work/build" >"$work/build.log"
