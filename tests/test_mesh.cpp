@@ -11,8 +11,13 @@
 #include <utility>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "slampost/core/error.hpp"
+#include "slampost/io/cloud_io.hpp"
+#include "slampost/io/trajectory_io.hpp"
 #include "slampost/mesh/mesh.hpp"
+#include "test_util.hpp"
 
 using namespace slampost;
 
@@ -274,4 +279,33 @@ TEST(Mesh, BadParametersAreParameterErrors) {
   EXPECT_THROW(mesh::ray_cut_mesh(c, {}, kf, p), ParameterError);
   const std::vector<std::uint32_t> off{0, 1}, kfs{0};
   EXPECT_THROW(mesh::ray_cut_mesh(c, {off, kfs}, kf, {}), ParameterError);
+}
+
+// `slampost mesh` end to end: the box from a PLY and a TUM file (rays from each point's nearest
+// keyframe, since the cloud lists none), the mesh and its samples written and read back, the
+// JSON's counts those of the files; without keyframes, a usage error that names the flag.
+TEST(Mesh, CliWritesTheMeshAndItsSamples) {
+  const auto dir = test::temp_dir();
+  const PointCloud c = box(false);
+  io::write_cloud(dir / "box.ply", c);
+  io::write_trajectory(dir / "kf.txt", cameras(inside_cameras()), io::TrajectoryFormat::Tum);
+  std::string out;
+  const std::string args = "mesh " + (dir / "box.ply").string() + " " + (dir / "m.ply").string();
+  ASSERT_EQ(test::run_cli_merged(args + " --keyframes " + (dir / "kf.txt").string() +
+                                     " --samples " + (dir / "s.ply").string() + " --json -q",
+                                 &out),
+            0)
+      << out;
+  const auto j = nlohmann::json::parse(out.substr(out.find('{')));
+  EXPECT_EQ(j["counts"]["rays_from_nearest"].get<std::size_t>(), c.size());
+  EXPECT_EQ(j["counts"]["components"].get<std::size_t>(), 1u);
+  const io::MeshData m = io::read_mesh(dir / "m.ply");
+  EXPECT_EQ(m.mesh.triangles.size(), j["faces"].get<std::size_t>());
+  EXPECT_GT(m.mesh.triangles.size(), 1000u);
+  const PointCloud s = io::read_cloud(dir / "s.ply").cloud;
+  EXPECT_EQ(s.size(), j["samples"]["points"].get<std::size_t>());
+  // on the mesh: within a spacing of a face, two where a triangle cuts a corner or an edge
+  for (const auto& p : s.positions) ASSERT_LT(box_distance(p), 2 * kSpacing);
+  EXPECT_EQ(test::run_cli_merged(args, &out), 2) << out;
+  EXPECT_NE(out.find("--keyframes is required"), std::string::npos) << out;
 }

@@ -148,6 +148,7 @@ TEST(OutputGuard, EveryOutputOfEveryCommandAgainstEveryInput) {
       {"align --est {in:est} --gt {in:gt} --map {in:map} -o {out:o} --aligned-trajectory {out:t}",
        {}},
       {"render {in:cloud1} {in:cloud2} -o {out:o} --trajectory {in:traj}", {}},
+      {"mesh {in:map} {out:o} --keyframes {in:kf} --samples {out:s}", {}},
       {"process --map {in:map} --keyframes {in:kf} --gt {in:gt} --camera {in:camera} --reference "
        "{in:ref} --config {in:config} --keyframes-format kitti --keyframes-times {in:kf_times} "
        "--out {dir:out}",
@@ -159,7 +160,7 @@ TEST(OutputGuard, EveryOutputOfEveryCommandAgainstEveryInput) {
   };
   std::size_t cases = 0;
   for (const Spec& s : specs) walk(s, in, cases);
-  EXPECT_EQ(cases, 33u);  // every pair above, none skipped
+  EXPECT_EQ(cases, 37u);  // every pair above, none skipped
 }
 
 // `grid`'s -o must end in .yaml and its .pgm goes beside it, so the walk's spec cannot name it:
