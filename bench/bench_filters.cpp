@@ -13,8 +13,9 @@
 // Every filter call includes its own kd-tree build. Conversions into PCL/Open3D clouds are
 // outside the timed region. One iteration each (PCL's SOR on 1M points takes ~15 s).
 // Reference parameter mapping (docs/STUDY.md, sections 2-3):
-//   PCL    SOR setMeanK(k), setStddevMulThresh(h);  ROR setRadiusSearch(r), setMinNeighborsInRadius(b)
-//   Open3D RemoveStatisticalOutliers(k + 1, h) (its k counts the point itself);
+//   PCL    SOR setMeanK(k), setStddevMulThresh(h);  ROR setRadiusSearch(r),
+//   setMinNeighborsInRadius(b) Open3D RemoveStatisticalOutliers(k + 1, h) (its k counts the point
+//   itself);
 //          RemoveRadiusOutliers(b, r) (its count includes the point, kept iff count > b).
 // After the benchmarks a table of kept counts, set comparisons against PCL and time ratios is
 // printed to stdout, then the peak RSS of the process.
@@ -108,7 +109,9 @@ int bench_repeat() {
   return std::clamp(n, 1, 20);
 }
 
-double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 void bench_slampost(benchmark::State& state, const Case& c, int threads) {
   const PointCloud& cloud = dataset(c.data);
@@ -215,16 +218,19 @@ void register_all() {
       cfg(benchmark::RegisterBenchmark((c.name + "/slampost/threads:" + std::to_string(t)).c_str(),
                                        [c, t](benchmark::State& s) { bench_slampost(s, c, t); }));
 #ifdef SLAMPOST_HAVE_PCL
-    cfg(benchmark::RegisterBenchmark((c.name + "/pcl").c_str(), [c](benchmark::State& s) { bench_pcl(s, c); }));
+    cfg(benchmark::RegisterBenchmark((c.name + "/pcl").c_str(),
+                                     [c](benchmark::State& s) { bench_pcl(s, c); }));
 #endif
 #ifdef SLAMPOST_HAVE_OPEN3D
-    cfg(benchmark::RegisterBenchmark((c.name + "/open3d").c_str(), [c](benchmark::State& s) { bench_open3d(s, c); }));
+    cfg(benchmark::RegisterBenchmark((c.name + "/open3d").c_str(),
+                                     [c](benchmark::State& s) { bench_open3d(s, c); }));
 #endif
   }
 }
 
 /// Points kept by exactly one of a and b (both ascending).
-std::size_t symmetric_difference(const std::vector<std::uint32_t>& a, const std::vector<std::uint32_t>& b) {
+std::size_t symmetric_difference(const std::vector<std::uint32_t>& a,
+                                 const std::vector<std::uint32_t>& b) {
   std::size_t i = 0, j = 0, d = 0;
   while (i < a.size() && j < b.size()) {
     if (a[i] == b[j]) {
@@ -248,7 +254,8 @@ const Run* find(const std::map<std::string, Run>& m, const std::string& impl) {
 
 void report() {
   std::printf("\n== kept points (symmetric difference of the kept sets vs PCL in brackets) ==\n");
-  std::printf("%-12s %12s %12s %12s %12s %12s\n", "case", "n", "slampost_t1", "slampost_t2", "pcl", "open3d");
+  std::printf("%-12s %12s %12s %12s %12s %12s\n", "case", "n", "slampost_t1", "slampost_t2", "pcl",
+              "open3d");
   for (const Case& c : cases()) {
     auto it = g_results.find(c.name);
     if (it == g_results.end()) continue;
@@ -262,7 +269,8 @@ void report() {
         continue;
       }
       std::string s = std::to_string(r->kept.size());
-      if (pcl && r != pcl) s += " [" + std::to_string(symmetric_difference(r->kept, pcl->kept)) + "]";
+      if (pcl && r != pcl)
+        s += " [" + std::to_string(symmetric_difference(r->kept, pcl->kept)) + "]";
       std::printf(" %12s", s.c_str());
     }
     std::printf("\n");
@@ -270,13 +278,14 @@ void report() {
     const Run* s1 = find(m, "slampost_t1");
     const Run* s2 = find(m, "slampost_t2");
     if (s1 && s2 && s1->kept != s2->kept)
-      std::fprintf(stderr, "MISMATCH %s: slampost kept sets differ between 1 and 2 threads (%zu vs %zu)\n",
+      std::fprintf(stderr,
+                   "MISMATCH %s: slampost kept sets differ between 1 and 2 threads (%zu vs %zu)\n",
                    c.name.c_str(), s1->kept.size(), s2->kept.size());
     for (const Run* s : {s1, s2}) {
       if (!s || !pcl) continue;
       if (s->kept.size() != pcl->kept.size())
-        std::fprintf(stderr, "MISMATCH %s: slampost kept %zu points, PCL kept %zu\n", c.name.c_str(),
-                     s->kept.size(), pcl->kept.size());
+        std::fprintf(stderr, "MISMATCH %s: slampost kept %zu points, PCL kept %zu\n",
+                     c.name.c_str(), s->kept.size(), pcl->kept.size());
       else if (s->kept != pcl->kept)
         std::fprintf(stderr, "MISMATCH %s: same kept count (%zu) as PCL but %zu points differ\n",
                      c.name.c_str(), s->kept.size(), symmetric_difference(s->kept, pcl->kept));
@@ -285,8 +294,8 @@ void report() {
   }
 
   std::printf("\n== wall time, seconds, and ratios (reference time / slampost time) ==\n");
-  std::printf("%-12s %9s %9s %9s %9s %10s %10s %10s %10s\n", "case", "slp_t1", "slp_t2", "pcl", "open3d",
-              "pcl/t1", "pcl/t2", "o3d/t1", "o3d/t2");
+  std::printf("%-12s %9s %9s %9s %9s %10s %10s %10s %10s\n", "case", "slp_t1", "slp_t2", "pcl",
+              "open3d", "pcl/t1", "pcl/t2", "o3d/t1", "o3d/t2");
   for (const Case& c : cases()) {
     auto it = g_results.find(c.name);
     if (it == g_results.end()) continue;
@@ -295,7 +304,9 @@ void report() {
     const Run* s2 = find(m, "slampost_t2");
     const Run* pcl = find(m, "pcl");
     const Run* o3d = find(m, "open3d");
-    auto secs = [](const Run* r) { return r ? std::to_string(r->seconds).substr(0, 7) : std::string("-"); };
+    auto secs = [](const Run* r) {
+      return r ? std::to_string(r->seconds).substr(0, 7) : std::string("-");
+    };
     auto ratio = [](const Run* a, const Run* b) {
       if (!a || !b || b->seconds <= 0) return std::string("-");
       char buf[32];
@@ -309,7 +320,8 @@ void report() {
 
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);
-  std::printf("\npeak RSS: %.1f MiB (ru_maxrss, whole process)\n", static_cast<double>(ru.ru_maxrss) / 1024.0);
+  std::printf("\npeak RSS: %.1f MiB (ru_maxrss, whole process)\n",
+              static_cast<double>(ru.ru_maxrss) / 1024.0);
 }
 
 }  // namespace

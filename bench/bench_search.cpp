@@ -59,7 +59,8 @@ double kth_mean(const std::vector<D>& d, std::size_t n, std::size_t k) {
 }
 
 void finish(benchmark::State& state, std::size_t items, double kth) {
-  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * static_cast<std::int64_t>(items));
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) *
+                          static_cast<std::int64_t>(items));
   if (kth >= 0) state.counters["kth_d2"] = kth;
 }
 
@@ -70,9 +71,12 @@ struct NfAdaptor {
   std::size_t kdtree_get_point_count() const { return pts.size(); }
   float kdtree_get_pt(std::size_t i, std::size_t d) const { return pts[i][static_cast<int>(d)]; }
   template <class BBox>
-  bool kdtree_get_bbox(BBox&) const { return false; }
+  bool kdtree_get_bbox(BBox&) const {
+    return false;
+  }
 };
-using NfTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, NfAdaptor>, NfAdaptor, 3>;
+using NfTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, NfAdaptor>,
+                                                   NfAdaptor, 3>;
 
 // ---------------------------------------------------------------- build
 
@@ -223,8 +227,10 @@ void BM_Knn_Open3D(benchmark::State& state) {
 void configure(benchmark::internal::Benchmark* b, std::int64_t n) {
   b->UseRealTime()->Unit(benchmark::kMillisecond);
   // 1M: one iteration is seconds long already; 100k: a few iterations.
-  if (n >= 1000000) b->Iterations(1);
-  else b->MinTime(0.5);
+  if (n >= 1000000)
+    b->Iterations(1);
+  else
+    b->MinTime(0.5);
 }
 
 void register_all() {
@@ -232,8 +238,10 @@ void register_all() {
   const std::vector<std::int64_t> sizes = {100000, 1000000};
   const std::vector<std::int64_t> ks = {10, 50};
   for (std::int64_t n : sizes) {
-    configure(RegisterBenchmark("build/slampost", BM_Build_Slampost)->ArgNames({"n"})->Args({n}), n);
-    configure(RegisterBenchmark("build/nanoflann", BM_Build_Nanoflann)->ArgNames({"n"})->Args({n}), n);
+    configure(RegisterBenchmark("build/slampost", BM_Build_Slampost)->ArgNames({"n"})->Args({n}),
+              n);
+    configure(RegisterBenchmark("build/nanoflann", BM_Build_Nanoflann)->ArgNames({"n"})->Args({n}),
+              n);
 #ifdef SLAMPOST_HAVE_PCL
     configure(RegisterBenchmark("build/pcl", BM_Build_PCL)->ArgNames({"n"})->Args({n}), n);
 #endif
@@ -244,13 +252,20 @@ void register_all() {
   for (std::int64_t n : sizes) {
     for (std::int64_t k : ks) {
       for (std::int64_t t : {1, 2})
-        configure(RegisterBenchmark("knn/slampost", BM_Knn_Slampost)->ArgNames({"n", "k", "threads"})->Args({n, k, t}), n);
-      configure(RegisterBenchmark("knn/nanoflann_naive", BM_Knn_Nanoflann)->ArgNames({"n", "k"})->Args({n, k}), n);
+        configure(RegisterBenchmark("knn/slampost", BM_Knn_Slampost)
+                      ->ArgNames({"n", "k", "threads"})
+                      ->Args({n, k, t}),
+                  n);
+      configure(RegisterBenchmark("knn/nanoflann_naive", BM_Knn_Nanoflann)
+                    ->ArgNames({"n", "k"})
+                    ->Args({n, k}),
+                n);
 #ifdef SLAMPOST_HAVE_PCL
       configure(RegisterBenchmark("knn/pcl", BM_Knn_PCL)->ArgNames({"n", "k"})->Args({n, k}), n);
 #endif
 #ifdef SLAMPOST_HAVE_OPEN3D
-      configure(RegisterBenchmark("knn/open3d", BM_Knn_Open3D)->ArgNames({"n", "k"})->Args({n, k}), n);
+      configure(RegisterBenchmark("knn/open3d", BM_Knn_Open3D)->ArgNames({"n", "k"})->Args({n, k}),
+                n);
 #endif
     }
   }
