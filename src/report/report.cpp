@@ -128,70 +128,64 @@ json viewer_cloud(const std::string& name, const PointCloud& c, std::size_t stri
   return j;
 }
 
+/// A width x height image with row 0 at the top (the largest v): paint(i, v, px) fills the three
+/// bytes px of cell (i, v).
+template <class Paint>
+render::Image cell_image(std::size_t width, std::size_t height, Paint paint) {
+  render::Image im;
+  im.width = static_cast<int>(width);
+  im.height = static_cast<int>(height);
+  im.rgb.resize(width * height * 3);
+  for (std::size_t row = 0; row < height; ++row)
+    for (std::size_t i = 0; i < width; ++i)
+      paint(i, height - 1 - row, &im.rgb[(row * width + i) * 3]);
+  return im;
+}
+
 /// The 2D grid as an image: occupied black, free white, unknown grey; row 0 at the top (the
 /// largest v), as map.pgm.
 render::Image grid_image(const octo::OccupancyGrid& g) {
-  render::Image im;
-  im.width = static_cast<int>(g.width);
-  im.height = static_cast<int>(g.height);
-  im.rgb.resize(g.width * g.height * 3);
-  for (std::size_t row = 0; row < g.height; ++row)
-    for (std::size_t i = 0; i < g.width; ++i) {
-      const std::int8_t c = g.at(i, g.height - 1 - row);
-      const std::uint8_t v = c == octo::kGridOccupied ? 0 : c == octo::kGridFree ? 254 : 205;
-      std::memset(&im.rgb[(row * g.width + i) * 3], v, 3);
-    }
-  return im;
+  return cell_image(g.width, g.height, [&](std::size_t i, std::size_t y, std::uint8_t* px) {
+    const std::int8_t c = g.at(i, y);
+    const std::uint8_t v = c == octo::kGridOccupied ? 0 : c == octo::kGridFree ? 254 : 205;
+    std::memset(px, v, 3);
+  });
 }
 
 /// The costmap as an image: lethal black, inscribed red, inflated costs from white to orange by
 /// cost, free white; row 0 at the top, as costmap.pgm.
 render::Image costmap_image(const octo::Costmap& c) {
-  render::Image im;
-  im.width = static_cast<int>(c.width);
-  im.height = static_cast<int>(c.height);
-  im.rgb.resize(c.width * c.height * 3);
-  for (std::size_t row = 0; row < c.height; ++row)
-    for (std::size_t i = 0; i < c.width; ++i) {
-      const int v = c.at(i, c.height - 1 - row);
-      std::uint8_t* px = &im.rgb[(row * c.width + i) * 3];
-      if (v == octo::kCostLethal) {
-        px[0] = px[1] = px[2] = 0;
-      } else if (v == octo::kCostInscribed) {
-        px[0] = 200, px[1] = 30, px[2] = 30;
-      } else {
-        px[0] = 255;
-        px[1] = static_cast<std::uint8_t>(255 - v * 0.55);
-        px[2] = static_cast<std::uint8_t>(255 - v);
-      }
+  return cell_image(c.width, c.height, [&](std::size_t i, std::size_t y, std::uint8_t* px) {
+    const int v = c.at(i, y);
+    if (v == octo::kCostLethal) {
+      px[0] = px[1] = px[2] = 0;
+    } else if (v == octo::kCostInscribed) {
+      px[0] = 200, px[1] = 30, px[2] = 30;
+    } else {
+      px[0] = 255;
+      px[1] = static_cast<std::uint8_t>(255 - v * 0.55);
+      px[2] = static_cast<std::uint8_t>(255 - v);
     }
-  return im;
+  });
 }
 
 /// The ESDF slice: occupied black, then dark red near the obstacles to pale yellow at
 /// esdf_shown_max and beyond, grey where no cell is occupied; row 0 at the top.
 render::Image esdf_image(const ProcessReportData& d) {
   const octo::OccupancyGrid& g = *d.esdf_layout;
-  render::Image im;
-  im.width = static_cast<int>(g.width);
-  im.height = static_cast<int>(g.height);
-  im.rgb.resize(g.width * g.height * 3);
-  for (std::size_t row = 0; row < g.height; ++row)
-    for (std::size_t i = 0; i < g.width; ++i) {
-      const float v = d.esdf_values[(g.height - 1 - row) * g.width + i];
-      std::uint8_t* px = &im.rgb[(row * g.width + i) * 3];
-      if (!std::isfinite(v)) {
-        px[0] = px[1] = px[2] = 128;
-      } else if (v == 0.0f) {
-        px[0] = px[1] = px[2] = 0;
-      } else {
-        const double t = std::min(1.0, v / d.esdf_shown_max);
-        px[0] = static_cast<std::uint8_t>(110 + 145 * std::sqrt(t));
-        px[1] = static_cast<std::uint8_t>(20 + 230 * t);
-        px[2] = static_cast<std::uint8_t>(30 + 170 * t * t);
-      }
+  return cell_image(g.width, g.height, [&](std::size_t i, std::size_t y, std::uint8_t* px) {
+    const float v = d.esdf_values[y * g.width + i];
+    if (!std::isfinite(v)) {
+      px[0] = px[1] = px[2] = 128;
+    } else if (v == 0.0f) {
+      px[0] = px[1] = px[2] = 0;
+    } else {
+      const double t = std::min(1.0, v / d.esdf_shown_max);
+      px[0] = static_cast<std::uint8_t>(110 + 145 * std::sqrt(t));
+      px[1] = static_cast<std::uint8_t>(20 + 230 * t);
+      px[2] = static_cast<std::uint8_t>(30 + 170 * t * t);
     }
-  return im;
+  });
 }
 
 json renders(const ProcessReportData& d, const ReportParams& p, Blobs& blobs) {
