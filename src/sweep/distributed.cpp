@@ -89,19 +89,8 @@ std::unique_ptr<Transport> default_transport() {
 #endif
 
 std::string counts_to_json(const SweepCounts& c) {
-  const nlohmann::json j = {{"combinations", c.combinations},
-                            {"knn_passes", c.knn_passes},
-                            {"radius_passes", c.radius_passes},
-                            {"filter_settings", c.filter_settings},
-                            {"distinct_filter_sets", c.distinct_filter_sets},
-                            {"upsample_runs", c.upsample_runs},
-                            {"upsample_naive", c.upsample_naive},
-                            {"evaluations", c.evaluations},
-                            {"evaluation_naive", c.evaluation_naive},
-                            {"seconds_filter", c.seconds_filter},
-                            {"seconds_upsample", c.seconds_upsample},
-                            {"seconds_eval", c.seconds_eval},
-                            {"seconds_prepare", c.seconds_prepare}};
+  nlohmann::json j = nlohmann::json::object();
+  SweepCounts::for_each_member([&](const char* name, auto m) { j[name] = c.*m; });
   return j.dump();
 }
 
@@ -109,19 +98,7 @@ SweepCounts counts_from_json(const std::string& s) {
   SweepCounts c;
   try {
     const auto j = nlohmann::json::parse(s);
-    c.combinations = j.at("combinations");
-    c.knn_passes = j.at("knn_passes");
-    c.radius_passes = j.at("radius_passes");
-    c.filter_settings = j.at("filter_settings");
-    c.distinct_filter_sets = j.at("distinct_filter_sets");
-    c.upsample_runs = j.at("upsample_runs");
-    c.upsample_naive = j.at("upsample_naive");
-    c.evaluations = j.at("evaluations");
-    c.evaluation_naive = j.at("evaluation_naive");
-    c.seconds_filter = j.at("seconds_filter");
-    c.seconds_upsample = j.at("seconds_upsample");
-    c.seconds_eval = j.at("seconds_eval");
-    c.seconds_prepare = j.at("seconds_prepare");
+    SweepCounts::for_each_member([&](const char* name, auto m) { j.at(name).get_to(c.*m); });
   } catch (const std::exception& e) {
     throw InputError(std::string("not a sweep counts message: ") + e.what());
   }

@@ -88,19 +88,7 @@ PreparedDataset prepare_dataset(const SweepPlan& plan, std::size_t dataset, cons
 }
 
 SweepCounts& SweepCounts::operator+=(const SweepCounts& o) {
-  combinations += o.combinations;
-  knn_passes += o.knn_passes;
-  radius_passes += o.radius_passes;
-  filter_settings += o.filter_settings;
-  distinct_filter_sets += o.distinct_filter_sets;
-  upsample_runs += o.upsample_runs;
-  upsample_naive += o.upsample_naive;
-  evaluations += o.evaluations;
-  evaluation_naive += o.evaluation_naive;
-  seconds_filter += o.seconds_filter;
-  seconds_upsample += o.seconds_upsample;
-  seconds_eval += o.seconds_eval;
-  seconds_prepare += o.seconds_prepare;
+  for_each_member([&](const char*, auto m) { this->*m += o.*m; });
   return *this;
 }
 

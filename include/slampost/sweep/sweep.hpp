@@ -253,6 +253,37 @@ struct SweepCounts {
   std::size_t evaluations = 0, evaluation_naive = 0;
   double seconds_filter = 0, seconds_upsample = 0, seconds_eval = 0, seconds_prepare = 0;
   SweepCounts& operator+=(const SweepCounts& o);
+  /// Calls f(name, &SweepCounts::member) for every member above, in order: the one list that the
+  /// sum and the messages of a distributed sweep walk.
+  template <class F>
+  static void for_each_member(F&& f) {
+    for (const auto& [name, m] : kCounts) f(name, m);
+    for (const auto& [name, m] : kSeconds) f(name, m);
+  }
+
+ private:
+  struct CountName {
+    const char* name;
+    std::size_t SweepCounts::*member;
+  };
+  struct SecondsName {
+    const char* name;
+    double SweepCounts::*member;
+  };
+  static constexpr CountName kCounts[] = {
+      {"combinations", &SweepCounts::combinations},
+      {"knn_passes", &SweepCounts::knn_passes},
+      {"radius_passes", &SweepCounts::radius_passes},
+      {"filter_settings", &SweepCounts::filter_settings},
+      {"distinct_filter_sets", &SweepCounts::distinct_filter_sets},
+      {"upsample_runs", &SweepCounts::upsample_runs},
+      {"upsample_naive", &SweepCounts::upsample_naive},
+      {"evaluations", &SweepCounts::evaluations},
+      {"evaluation_naive", &SweepCounts::evaluation_naive}};
+  static constexpr SecondsName kSeconds[] = {{"seconds_filter", &SweepCounts::seconds_filter},
+                                             {"seconds_upsample", &SweepCounts::seconds_upsample},
+                                             {"seconds_eval", &SweepCounts::seconds_eval},
+                                             {"seconds_prepare", &SweepCounts::seconds_prepare}};
 };
 
 /// Runs the units of a plan. `skip(c)` true: combination c is already done (resume) and not
