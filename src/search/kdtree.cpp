@@ -78,59 +78,78 @@ class KnnSet {
   float worst_ = std::numeric_limits<float>::infinity();
 };
 
-/// The nearest point by (exact distance, index): KnnSet for k = 1 without its insertion loop.
-/// Masked: only points with keep[i] != 0 count, so the pruning bound is always that of a kept
-/// point and the search stays exact.
-template <bool Masked>
-class NearestSetOf {
+/// The best (exact distance, index) offered so far and the float pruning bound it gives: the
+/// state of the nearest-point result sets below.
+class NearestBest {
  public:
-  NearestSetOf(std::span<const char> keep, const Eigen::Vector3d& q,
-               std::span<const Eigen::Vector3f> pts)
-      : keep_(keep), q_(q), pts_(pts) {}
   std::size_t size() const { return found_ ? 1 : 0; }
   bool full() const { return found_; }
   float worstDist() const { return worst_; }
-  bool addPoint(float, std::uint32_t i) {
-    if constexpr (Masked)
-      if (!keep_[i]) return true;
-    const double d = exact_d2(q_, pts_[i]);
-    if (found_ && !before(d, i, dist_, idx_)) return true;
+  std::uint32_t index() const { return idx_; }
+  double dist() const { return dist_; }
+
+ protected:
+  /// Keeps (d, i) where it comes before the best so far.
+  void offer(double d, std::uint32_t i) {
+    if (found_ && !before(d, i, dist_, idx_)) return;
     found_ = true;
     dist_ = d;
     idx_ = i;
     worst_ = widen_float_bound(d);
-    return true;
   }
-  std::uint32_t index() const { return idx_; }
-  double dist() const { return dist_; }
 
  private:
-  std::span<const char> keep_;
-  Eigen::Vector3d q_;
-  std::span<const Eigen::Vector3f> pts_;
   bool found_ = false;
   std::uint32_t idx_ = 0;
   double dist_ = 0;
   float worst_ = std::numeric_limits<float>::infinity();
 };
+
+/// The nearest point by (exact distance, index): KnnSet for k = 1 without its insertion loop.
+/// Masked: only points with keep[i] != 0 count, so the pruning bound is always that of a kept
+/// point and the search stays exact.
+template <bool Masked>
+class NearestSetOf : public NearestBest {
+ public:
+  NearestSetOf(std::span<const char> keep, const Eigen::Vector3d& q,
+               std::span<const Eigen::Vector3f> pts)
+      : keep_(keep), q_(q), pts_(pts) {}
+  bool addPoint(float, std::uint32_t i) {
+    if constexpr (Masked)
+      if (!keep_[i]) return true;
+    offer(exact_d2(q_, pts_[i]), i);
+    return true;
+  }
+
+ private:
+  std::span<const char> keep_;
+  Eigen::Vector3d q_;
+  std::span<const Eigen::Vector3f> pts_;
+};
+
 using NearestSet = NearestSetOf<false>;
 using MaskedNearestSet = NearestSetOf<true>;
 
-class RadiusSet {
+/// The state of the radius result sets: the exact squared radius and its float pruning bound,
+/// the query, and the outputs.
+class RadiusCollect {
  public:
-  RadiusSet(double r2, std::vector<std::uint32_t>& idx, std::vector<double>& dist,
-            const Eigen::Vector3d& q, std::span<const Eigen::Vector3f> pts)
-      : r2_(r2), w_(widen_float_bound(r2)), idx_(idx), dist_(dist), q_(q), pts_(pts) {}
+  RadiusCollect(double r2, std::vector<std::uint32_t>& idx, std::vector<double>& dist,
+                const Eigen::Vector3d& q)
+      : r2_(r2), w_(widen_float_bound(r2)), idx_(idx), dist_(dist), q_(q) {}
   std::size_t size() const { return idx_.size(); }
   bool full() const { return true; }
   float worstDist() const { return w_; }
-  bool addPoint(float, std::uint32_t i) {
-    const double d = exact_d2(q_, pts_[i]);
-    if (d <= r2_) {
-      idx_.push_back(i);
-      dist_.push_back(d);
-    }
-    return true;
+
+ protected:
+  /// Within the radius of the query, p's members are output with its exact squared distance.
+  void offer(const Eigen::Vector3f& p, std::span<const std::uint32_t> members) {
+    const double d = exact_d2(q_, p);
+    if (d <= r2_)
+      for (std::uint32_t m : members) {
+        idx_.push_back(m);
+        dist_.push_back(d);
+      }
   }
 
  private:
@@ -139,21 +158,38 @@ class RadiusSet {
   std::vector<std::uint32_t>& idx_;
   std::vector<double>& dist_;
   Eigen::Vector3d q_;
+};
+
+class RadiusSet : public RadiusCollect {
+ public:
+  RadiusSet(double r2, std::vector<std::uint32_t>& idx, std::vector<double>& dist,
+            const Eigen::Vector3d& q, std::span<const Eigen::Vector3f> pts)
+      : RadiusCollect(r2, idx, dist, q), pts_(pts) {}
+  bool addPoint(float, std::uint32_t i) {
+    offer(pts_[i], {&i, 1});
+    return true;
+  }
+
+ private:
   std::span<const Eigen::Vector3f> pts_;
 };
 
-class CountSet {
+/// The state of the radius count sets: the exact squared radius and its float pruning bound, the
+/// query, and the count, which stops the search once it reaches `stop`.
+class CountCollect {
  public:
-  CountSet(double r2, std::size_t stop, const Eigen::Vector3d& q,
-           std::span<const Eigen::Vector3f> pts)
-      : r2_(r2), w_(widen_float_bound(r2)), stop_(stop), q_(q), pts_(pts) {}
-  std::size_t size() const { return n_; }
+  CountCollect(double r2, std::size_t stop, const Eigen::Vector3d& q)
+      : r2_(r2), w_(widen_float_bound(r2)), stop_(stop), q_(q) {}
   bool full() const { return true; }
   float worstDist() const { return w_; }
-  bool addPoint(float, std::uint32_t i) {
-    if (exact_d2(q_, pts_[i]) <= r2_ && ++n_ >= stop_) return false;
-    return true;
+
+ protected:
+  /// Within the radius of the query, p counts `members` points. False: stop the search.
+  bool offer(const Eigen::Vector3f& p, std::size_t members) {
+    return !(exact_d2(q_, p) <= r2_ && (n_ += members) >= stop_);
   }
+  std::size_t count() const { return n_; }
+  std::size_t stop() const { return stop_; }
 
  private:
   double r2_;
@@ -161,6 +197,17 @@ class CountSet {
   std::size_t stop_;
   std::size_t n_ = 0;
   Eigen::Vector3d q_;
+};
+
+class CountSet : public CountCollect {
+ public:
+  CountSet(double r2, std::size_t stop, const Eigen::Vector3d& q,
+           std::span<const Eigen::Vector3f> pts)
+      : CountCollect(r2, stop, q), pts_(pts) {}
+  std::size_t size() const { return count(); }
+  bool addPoint(float, std::uint32_t i) { return offer(pts_[i], 1); }
+
+ private:
   std::span<const Eigen::Vector3f> pts_;
 };
 
@@ -246,89 +293,49 @@ class GroupKnnSet {
 };
 
 /// The nearest kept point over groups: a group's first kept member (the members are ascending).
-class GroupMaskedNearestSet {
+class GroupMaskedNearestSet : public NearestBest {
  public:
   GroupMaskedNearestSet(std::span<const char> keep, const Eigen::Vector3d& q, const Groups& g)
       : keep_(keep), q_(q), g_(g) {}
-  std::size_t size() const { return found_ ? 1 : 0; }
-  bool full() const { return found_; }
-  float worstDist() const { return worst_; }
   bool addPoint(float, std::uint32_t u) {
-    std::uint32_t i = UINT32_MAX;
     for (std::uint32_t m : g_.of(u))
       if (keep_[m]) {
-        i = m;
+        offer(exact_d2(q_, g_.unique[u]), m);
         break;
       }
-    if (i == UINT32_MAX) return true;
-    const double d = exact_d2(q_, g_.unique[u]);
-    if (found_ && !before(d, i, dist_, idx_)) return true;
-    found_ = true;
-    dist_ = d;
-    idx_ = i;
-    worst_ = widen_float_bound(d);
     return true;
   }
-  std::uint32_t index() const { return idx_; }
-  double dist() const { return dist_; }
 
  private:
   std::span<const char> keep_;
   Eigen::Vector3d q_;
   const Groups& g_;
-  bool found_ = false;
-  std::uint32_t idx_ = 0;
-  double dist_ = 0;
-  float worst_ = std::numeric_limits<float>::infinity();
 };
 
 /// Radius search over groups: every member of a group within the radius.
-class GroupRadiusSet {
+class GroupRadiusSet : public RadiusCollect {
  public:
   GroupRadiusSet(double r2, std::vector<std::uint32_t>& idx, std::vector<double>& dist,
                  const Eigen::Vector3d& q, const Groups& g)
-      : r2_(r2), w_(widen_float_bound(r2)), idx_(idx), dist_(dist), q_(q), g_(g) {}
-  std::size_t size() const { return idx_.size(); }
-  bool full() const { return true; }
-  float worstDist() const { return w_; }
+      : RadiusCollect(r2, idx, dist, q), g_(g) {}
   bool addPoint(float, std::uint32_t u) {
-    const double d = exact_d2(q_, g_.unique[u]);
-    if (d <= r2_)
-      for (std::uint32_t m : g_.of(u)) {
-        idx_.push_back(m);
-        dist_.push_back(d);
-      }
+    offer(g_.unique[u], g_.of(u));
     return true;
   }
 
  private:
-  double r2_;
-  float w_;
-  std::vector<std::uint32_t>& idx_;
-  std::vector<double>& dist_;
-  Eigen::Vector3d q_;
   const Groups& g_;
 };
 
 /// Radius count over groups: a group counts all its members.
-class GroupCountSet {
+class GroupCountSet : public CountCollect {
  public:
   GroupCountSet(double r2, std::size_t stop, const Eigen::Vector3d& q, const Groups& g)
-      : r2_(r2), w_(widen_float_bound(r2)), stop_(stop), q_(q), g_(g) {}
-  std::size_t size() const { return std::min(n_, stop_); }
-  bool full() const { return true; }
-  float worstDist() const { return w_; }
-  bool addPoint(float, std::uint32_t u) {
-    if (exact_d2(q_, g_.unique[u]) <= r2_ && (n_ += g_.of(u).size()) >= stop_) return false;
-    return true;
-  }
+      : CountCollect(r2, stop, q), g_(g) {}
+  std::size_t size() const { return std::min(count(), stop()); }
+  bool addPoint(float, std::uint32_t u) { return offer(g_.unique[u], g_.of(u).size()); }
 
  private:
-  double r2_;
-  float w_;
-  std::size_t stop_;
-  std::size_t n_ = 0;
-  Eigen::Vector3d q_;
   const Groups& g_;
 };
 
