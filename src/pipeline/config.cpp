@@ -202,24 +202,14 @@ void parse_upsample_section(const Ctx& c, const YAML::Node& u, Config& cfg) {
   if (up) up->where = c.where(u);
 }
 
-void parse_evaluate(const Ctx& c, const YAML::Node& e, EvaluateStage& ev) {
-  std::vector<std::string> allowed = {"tau", "crop", "crop_margin"};
-  allowed.insert(allowed.end(), kProjectiveKeys.begin(), kProjectiveKeys.end());
-  keys(c, e, "evaluate", allowed);
-  parse_projective(c, e, ev);
-  if (e["tau"]) {
-    ev.taus.clear();
-    if (e["tau"].IsSequence())
-      for (const auto& t : e["tau"]) ev.taus.push_back(number(c, t, "evaluate.tau", 1e-12, 1e12));
-    else
-      ev.taus.push_back(number(c, e["tau"], "evaluate.tau", 1e-12, 1e12));
-  }
-  if (e["crop"]) {
-    const std::string m = choice(c, e["crop"], "evaluate.crop", {"none", "box"});
-    ev.crop = m == "box" ? metrics::Crop::MapBox : metrics::Crop::None;
-  }
-  if (e["crop_margin"])
-    ev.crop_margin = number(c, e["crop_margin"], "evaluate.crop_margin", 0, 1e12);
+/// The pipeline's tau: one number or a list of them.
+std::vector<double> pipeline_taus(const Ctx& c, const YAML::Node& t) {
+  std::vector<double> taus;
+  if (t.IsSequence())
+    for (const auto& v : t) taus.push_back(number(c, v, "evaluate.tau", 1e-12, 1e12));
+  else
+    taus.push_back(number(c, t, "evaluate.tau", 1e-12, 1e12));
+  return taus;
 }
 
 void parse_octomap(const Ctx& c, const YAML::Node& o, OctomapStage& om) {
@@ -339,7 +329,8 @@ Config parse_config(std::string_view yaml, std::string_view source) {
                           "meant another map than a chain with the same entries. This file "
                           "meant:\n" +
                           chain_yaml(cfg.chain));
-  if (const YAML::Node e = root["evaluate"]) parse_evaluate(c, e, cfg.evaluate);
+  if (const YAML::Node e = root["evaluate"])
+    parse_evaluate(c, e, cfg.evaluate, [&](const YAML::Node& t) { return pipeline_taus(c, t); });
   if (const YAML::Node o = root["octomap"]) {
     parse_octomap(c, o, cfg.octomap);
     // The older spelling of robot.radius.
@@ -358,6 +349,21 @@ Config parse_config(std::string_view yaml, std::string_view source) {
     if (o["stages"]) cfg.write_stages = boolean(c, o["stages"], "outputs.stages");
   }
   return cfg;
+}
+
+void detail::parse_evaluate(const Ctx& c, const YAML::Node& e, EvaluateStage& ev,
+                            const std::function<std::vector<double>(const YAML::Node&)>& taus) {
+  std::vector<std::string> allowed = {"tau", "crop", "crop_margin"};
+  allowed.insert(allowed.end(), kProjectiveKeys.begin(), kProjectiveKeys.end());
+  keys(c, e, "evaluate", allowed);
+  parse_projective(c, e, ev);
+  if (e["tau"]) ev.taus = taus(e["tau"]);
+  if (e["crop"]) {
+    const std::string m = choice(c, e["crop"], "evaluate.crop", {"none", "box"});
+    ev.crop = m == "box" ? metrics::Crop::MapBox : metrics::Crop::None;
+  }
+  if (e["crop_margin"])
+    ev.crop_margin = number(c, e["crop_margin"], "evaluate.crop_margin", 0, 1e12);
 }
 
 void detail::parse_projective(const Ctx& c, const YAML::Node& e, EvaluateStage& ev) {

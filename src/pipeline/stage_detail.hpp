@@ -1,6 +1,7 @@
 #pragma once
 // Internal to src/pipeline and src/sweep/config.cpp (the sweep area depends on pipeline): the
 // YAML forms shared by the pipeline configuration and the sweep (a stage, the align section).
+#include <functional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -37,5 +38,10 @@ void parse_align(const Ctx& c, const YAML::Node& n, AlignStage& a);
 inline const std::vector<std::string> kProjectiveKeys = {"projective", "depth_tolerance",
                                                          "pixel_match"};
 void parse_projective(const Ctx& c, const YAML::Node& e, EvaluateStage& ev);
+
+/// The `evaluate:` section into `ev`: the projective keys, tau, crop (none, box) and crop_margin.
+/// `taus` reads the tau node, which the pipeline and the sweep read their own ways.
+void parse_evaluate(const Ctx& c, const YAML::Node& e, EvaluateStage& ev,
+                    const std::function<std::vector<double>(const YAML::Node&)>& taus);
 
 }  // namespace slampost::pipeline::detail

@@ -343,29 +343,18 @@ DatasetSpec parse_dataset(const Ctx& c, const YAML::Node& d) {
   return s;
 }
 
-void parse_evaluate(const Ctx& c, const YAML::Node& e, EvaluateStage& ev) {
-  std::vector<std::string> allowed = {"tau", "crop", "crop_margin"};
-  allowed.insert(allowed.end(), kProjectiveKeys.begin(), kProjectiveKeys.end());
-  keys(c, e, "evaluate", allowed);
-  parse_projective(c, e, ev);
-  if (e["tau"]) {
-    ev.taus.clear();
-    const ParamSpec tau = [] {
-      ParamSpec p;
-      p.name = "tau";
-      p.min = 1e-12;
-      p.max = 1e12;
-      return p;
-    }();
-    for (const auto& v : values_of(c, e["tau"], tau, "evaluate.tau"))
-      ev.taus.push_back(std::get<double>(v));
-  }
-  if (e["crop"])
-    ev.crop = choice(c, e["crop"], "evaluate.crop", {"none", "box"}) == "box"
-                  ? metrics::Crop::MapBox
-                  : metrics::Crop::None;
-  if (e["crop_margin"])
-    ev.crop_margin = number(c, e["crop_margin"], "evaluate.crop_margin", 0, 1e12);
+/// The sweep's tau: a value list as a parameter's (its values are all evaluated).
+std::vector<double> sweep_taus(const Ctx& c, const YAML::Node& t) {
+  const ParamSpec tau = [] {
+    ParamSpec p;
+    p.name = "tau";
+    p.min = 1e-12;
+    p.max = 1e12;
+    return p;
+  }();
+  std::vector<double> taus;
+  for (const auto& v : values_of(c, t, tau, "evaluate.tau")) taus.push_back(std::get<double>(v));
+  return taus;
 }
 
 }  // namespace
@@ -399,7 +388,8 @@ SweepConfig parse_sweep_config(std::string_view yaml, std::string_view source) {
     parse_legacy(c, root, cfg);
   }
   name_columns(cfg.chain);
-  if (const YAML::Node e = root["evaluate"]) parse_evaluate(c, e, cfg.evaluate);
+  if (const YAML::Node e = root["evaluate"])
+    parse_evaluate(c, e, cfg.evaluate, [&](const YAML::Node& t) { return sweep_taus(c, t); });
   if (const YAML::Node a = root["align"]) parse_align(c, a, cfg.align);  // as the pipeline's
   if (const YAML::Node o = root["objective"]) {
     const std::string s =
