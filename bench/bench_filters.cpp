@@ -31,6 +31,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_util.hpp"
 #include "slampost/core/parallel.hpp"
 #include "slampost/core/point_cloud.hpp"
 #include "slampost/filters/outlier.hpp"
@@ -39,17 +40,13 @@
 #ifdef SLAMPOST_HAVE_PCL
 #include <pcl/filters/radius_outlier_removal.h>
 #include <pcl/filters/statistical_outlier_removal.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
-#endif
-#ifdef SLAMPOST_HAVE_OPEN3D
-#include <open3d/geometry/PointCloud.h>
 #endif
 
 namespace {
 
 using slampost::PointCloud;
-using Clock = std::chrono::steady_clock;
+using slampost::bench::Clock;
+using slampost::bench::since;
 
 enum class Filter { Statistical, Radius };
 
@@ -101,18 +98,6 @@ void record(benchmark::State& state, const Case& c, const std::string& impl, dou
   g_results[c.name][impl] = Run{seconds, std::move(kept)};
 }
 
-/// Iterations per case: SLAMPOST_BENCH_REPEAT (default 1). The tables report the best
-/// (shortest) iteration of slampost and of each reference alike; the first is cold.
-int bench_repeat() {
-  const char* e = std::getenv("SLAMPOST_BENCH_REPEAT");
-  const int n = e ? std::atoi(e) : 1;
-  return std::clamp(n, 1, 20);
-}
-
-double since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
 void bench_slampost(benchmark::State& state, const Case& c, int threads) {
   const PointCloud& cloud = dataset(c.data);
   std::vector<std::uint32_t> kept;
@@ -144,12 +129,7 @@ void bench_slampost(benchmark::State& state, const Case& c, int threads) {
 #ifdef SLAMPOST_HAVE_PCL
 void bench_pcl(benchmark::State& state, const Case& c) {
   const PointCloud& cloud = dataset(c.data);
-  auto pc = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-  pc->resize(cloud.size());
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    const auto& p = cloud.positions[i];
-    (*pc)[i] = pcl::PointXYZ(p.x(), p.y(), p.z());
-  }
+  const auto pc = slampost::bench::to_pcl(cloud);
   pcl::Indices out;
   double secs = 1e300;  // the best of the iterations
   for (auto _ : state) {
@@ -178,9 +158,7 @@ void bench_pcl(benchmark::State& state, const Case& c) {
 #ifdef SLAMPOST_HAVE_OPEN3D
 void bench_open3d(benchmark::State& state, const Case& c) {
   const PointCloud& cloud = dataset(c.data);
-  open3d::geometry::PointCloud pc;
-  pc.points_.reserve(cloud.size());
-  for (const auto& p : cloud.positions) pc.points_.push_back(p.cast<double>());
+  const open3d::geometry::PointCloud pc = slampost::bench::to_o3d(cloud);
   std::vector<std::size_t> out;
   double secs = 1e300;  // the best of the iterations
   for (auto _ : state) {
@@ -212,7 +190,9 @@ std::vector<Case> cases() {
 void register_all() {
   for (const Case& c : cases()) {
     auto cfg = [](benchmark::internal::Benchmark* b) {
-      b->Iterations(bench_repeat())->UseRealTime()->Unit(benchmark::kMillisecond);
+      // Iterations per case: SLAMPOST_BENCH_REPEAT (default 1). The tables report the best
+      // (shortest) iteration of slampost and of each reference alike; the first is cold.
+      b->Iterations(slampost::bench::bench_repeat(1))->UseRealTime()->Unit(benchmark::kMillisecond);
     };
     for (int t : {1, 2})
       cfg(benchmark::RegisterBenchmark((c.name + "/slampost/threads:" + std::to_string(t)).c_str(),

@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_util.hpp"
 #include "slampost/core/parallel.hpp"
 #include "slampost/core/point_cloud.hpp"
 #include "slampost/io/cloud_io.hpp"
@@ -44,7 +45,9 @@ namespace {
 
 namespace fs = std::filesystem;
 using slampost::PointCloud;
-using Clock = std::chrono::steady_clock;
+using slampost::bench::bench_repeat;
+using slampost::bench::Clock;
+using slampost::bench::since;
 using slampost::io::CloudFormat;
 using slampost::io::Encoding;
 
@@ -64,11 +67,6 @@ const std::vector<Variant>& variants() {
       {"pcd-ascii", CloudFormat::Pcd, Encoding::Ascii, ".pcd"},
   };
   return v;
-}
-
-int bench_repeat() {
-  const char* e = std::getenv("SLAMPOST_BENCH_REPEAT");
-  return std::clamp(e ? std::atoi(e) : 2, 1, 20);
 }
 
 std::vector<std::size_t> sizes() {
@@ -125,10 +123,6 @@ struct Run {
 // g_results[case "write ply-binary 1M"][library]
 std::map<std::string, std::map<std::string, Run>> g_results;
 std::vector<std::string> g_order;
-
-double since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 std::string mpoints(std::size_t n) {
   return std::to_string(n / 1000000) + "M";
@@ -326,7 +320,7 @@ void o3d_read(benchmark::State& state, Variant v, std::size_t n) {
 #endif
 
 void register_all() {
-  const int rep = bench_repeat();
+  const int rep = bench_repeat(2);
   auto reg = [&](const std::string& name, auto fn) {
     benchmark::RegisterBenchmark(name.c_str(), fn)
         ->Iterations(rep)
@@ -381,12 +375,7 @@ void report() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  register_all();
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  report();
+  if (const int rc = slampost::bench::run_then_report(argc, argv, register_all, report)) return rc;
   std::error_code ec;
   fs::remove_all(bench_dir(), ec);
   return 0;

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_util.hpp"
 #include "slampost/core/parallel.hpp"
 #include "slampost/core/point_cloud.hpp"
 #include "slampost/search/kdtree.hpp"
@@ -24,12 +25,9 @@
 
 #ifdef SLAMPOST_HAVE_PCL
 #include <pcl/kdtree/kdtree_flann.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
 #endif
 #ifdef SLAMPOST_HAVE_OPEN3D
 #include <open3d/geometry/KDTreeFlann.h>
-#include <open3d/geometry/PointCloud.h>
 #endif
 
 namespace {
@@ -62,6 +60,28 @@ void finish(benchmark::State& state, std::size_t items, double kth) {
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) *
                           static_cast<std::int64_t>(items));
   if (kth >= 0) state.counters["kth_d2"] = kth;
+}
+
+/// The timed loop of a reference library's kNN: search(i, ki, kd) queries point i (of n) into
+/// the library's own index and distance vectors, which are copied into n x k rows.
+template <class Indices, class Dists, class Search>
+void knn_rows(benchmark::State& state, std::size_t n, std::size_t k, Search search) {
+  std::vector<std::uint32_t> idx(n * k);
+  std::vector<typename Dists::value_type> d2(n * k);
+  Indices ki;
+  Dists kd;
+  for (auto _ : state) {
+    for (std::size_t i = 0; i < n; ++i) {
+      search(i, ki, kd);
+      for (std::size_t j = 0; j < k; ++j) {
+        idx[i * k + j] = static_cast<std::uint32_t>(ki[j]);
+        d2[i * k + j] = kd[j];
+      }
+    }
+    benchmark::DoNotOptimize(idx.data());
+    benchmark::ClobberMemory();
+  }
+  finish(state, n, kth_mean(d2, n, k));
 }
 
 // ---------------------------------------------------------------- naive nanoflann
@@ -100,18 +120,8 @@ void BM_Build_Nanoflann(benchmark::State& state) {
 }
 
 #ifdef SLAMPOST_HAVE_PCL
-pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const PointCloud& c) {
-  auto out = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-  out->resize(c.size());
-  for (std::size_t i = 0; i < c.size(); ++i) {
-    const auto& p = c.positions[i];
-    (*out)[i] = pcl::PointXYZ(p.x(), p.y(), p.z());
-  }
-  return out;
-}
-
 void BM_Build_PCL(benchmark::State& state) {
-  const auto pc = to_pcl(cube(static_cast<std::size_t>(state.range(0))));
+  const auto pc = slampost::bench::to_pcl(cube(static_cast<std::size_t>(state.range(0))));
   for (auto _ : state) {
     pcl::KdTreeFLANN<pcl::PointXYZ> tree;
     tree.setInputCloud(pc);
@@ -122,15 +132,8 @@ void BM_Build_PCL(benchmark::State& state) {
 #endif
 
 #ifdef SLAMPOST_HAVE_OPEN3D
-open3d::geometry::PointCloud to_o3d(const PointCloud& c) {
-  open3d::geometry::PointCloud out;
-  out.points_.reserve(c.size());
-  for (const auto& p : c.positions) out.points_.push_back(p.cast<double>());
-  return out;
-}
-
 void BM_Build_Open3D(benchmark::State& state) {
-  const auto pc = to_o3d(cube(static_cast<std::size_t>(state.range(0))));
+  const auto pc = slampost::bench::to_o3d(cube(static_cast<std::size_t>(state.range(0))));
   for (auto _ : state) {
     open3d::geometry::KDTreeFlann tree(pc);
     benchmark::DoNotOptimize(&tree);
@@ -175,52 +178,27 @@ void BM_Knn_Nanoflann(benchmark::State& state) {
 
 #ifdef SLAMPOST_HAVE_PCL
 void BM_Knn_PCL(benchmark::State& state) {
-  const auto pc = to_pcl(cube(static_cast<std::size_t>(state.range(0))));
+  const auto pc = slampost::bench::to_pcl(cube(static_cast<std::size_t>(state.range(0))));
   const auto k = static_cast<std::size_t>(state.range(1));
   const std::size_t n = pc->size();
   pcl::KdTreeFLANN<pcl::PointXYZ> tree;
   tree.setInputCloud(pc);
-  std::vector<std::uint32_t> idx(n * k);
-  std::vector<float> d2(n * k);
-  pcl::Indices ki;
-  std::vector<float> kd;
-  for (auto _ : state) {
-    for (std::size_t i = 0; i < n; ++i) {
-      tree.nearestKSearch((*pc)[i], static_cast<int>(k), ki, kd);
-      for (std::size_t j = 0; j < k; ++j) {
-        idx[i * k + j] = static_cast<std::uint32_t>(ki[j]);
-        d2[i * k + j] = kd[j];
-      }
-    }
-    benchmark::DoNotOptimize(idx.data());
-    benchmark::ClobberMemory();
-  }
-  finish(state, n, kth_mean(d2, n, k));
+  knn_rows<pcl::Indices, std::vector<float>>(state, n, k, [&](std::size_t i, auto& ki, auto& kd) {
+    tree.nearestKSearch((*pc)[i], static_cast<int>(k), ki, kd);
+  });
 }
 #endif
 
 #ifdef SLAMPOST_HAVE_OPEN3D
 void BM_Knn_Open3D(benchmark::State& state) {
-  const auto pc = to_o3d(cube(static_cast<std::size_t>(state.range(0))));
+  const auto pc = slampost::bench::to_o3d(cube(static_cast<std::size_t>(state.range(0))));
   const auto k = static_cast<std::size_t>(state.range(1));
   const std::size_t n = pc.points_.size();
   const open3d::geometry::KDTreeFlann tree(pc);
-  std::vector<std::uint32_t> idx(n * k);
-  std::vector<double> d2(n * k);
-  std::vector<int> ki;
-  std::vector<double> kd;
-  for (auto _ : state) {
-    for (std::size_t i = 0; i < n; ++i) {
-      tree.SearchKNN(pc.points_[i], static_cast<int>(k), ki, kd);
-      for (std::size_t j = 0; j < k; ++j) {
-        idx[i * k + j] = static_cast<std::uint32_t>(ki[j]);
-        d2[i * k + j] = kd[j];
-      }
-    }
-    benchmark::DoNotOptimize(idx.data());
-    benchmark::ClobberMemory();
-  }
-  finish(state, n, kth_mean(d2, n, k));
+  knn_rows<std::vector<int>, std::vector<double>>(
+      state, n, k, [&](std::size_t i, auto& ki, auto& kd) {
+        tree.SearchKNN(pc.points_[i], static_cast<int>(k), ki, kd);
+      });
 }
 #endif
 

@@ -28,6 +28,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_util.hpp"
 #include "slampost/core/point_cloud.hpp"
 #include "slampost/io/cloud_io.hpp"
 #include "slampost/search/spacing.hpp"
@@ -35,8 +36,6 @@
 #include "slampost/upsample/mls.hpp"
 
 #ifdef SLAMPOST_HAVE_PCL
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
 #include <pcl/surface/mls.h>
 #endif
@@ -45,7 +44,6 @@ namespace {
 
 using slampost::PointCloud;
 using slampost::upsample::Method;
-using Clock = std::chrono::steady_clock;
 
 struct Data {
   PointCloud cloud;
@@ -127,29 +125,25 @@ double rms_sphere(const V& pts, F&& xyz) {
   return pts.empty() ? 0.0 : std::sqrt(s / static_cast<double>(pts.size()));
 }
 
-/// Iterations per case: SLAMPOST_BENCH_REPEAT (default 1). The table reports the best
-/// (shortest) iteration of slampost and of PCL alike; the first is cold.
-int bench_repeat() {
-  const char* e = std::getenv("SLAMPOST_BENCH_REPEAT");
-  const int n = e ? std::atoi(e) : 1;
-  return std::clamp(n, 1, 20);
+/// The data set, or nullptr with the benchmark skipped (office1.pcd not found).
+const Data* dataset_or_skip(benchmark::State& state, const std::string& data) {
+  const Data* d = dataset(data);
+  if (!d) state.SkipWithError("office1.pcd not found");
+  return d;
 }
 
 void bench_slampost(benchmark::State& state, const std::string& data, const std::string& method,
                     int threads) {
-  const Data* d = dataset(data);
-  if (!d) {
-    state.SkipWithError("office1.pcd not found");
-    return;
-  }
+  const Data* d = dataset_or_skip(state, data);
+  if (!d) return;
   const auto p = params_for(*d, method, threads);
   Run run;
   for (auto _ : state) {
     reset_peak();
     const double base = rss_field("VmRSS:");
-    const auto t0 = Clock::now();
+    const auto t0 = slampost::bench::Clock::now();
     auto r = slampost::upsample::mls(d->cloud, p);
-    const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double secs = slampost::bench::since(t0);
     state.SetIterationTime(secs);
     run.seconds = run.seconds > 0 ? std::min(run.seconds, secs) : secs;  // the best iteration
     run.peak_mib = std::max(run.peak_mib, rss_field("VmHWM:") - base);
@@ -166,25 +160,17 @@ void bench_slampost(benchmark::State& state, const std::string& data, const std:
 #ifdef SLAMPOST_HAVE_PCL
 void bench_pcl(benchmark::State& state, const std::string& data, const std::string& method,
                int threads) {
-  const Data* d = dataset(data);
-  if (!d) {
-    state.SkipWithError("office1.pcd not found");
-    return;
-  }
+  const Data* d = dataset_or_skip(state, data);
+  if (!d) return;
   const auto p = params_for(*d, method, threads);
-  auto pc = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-  pc->resize(d->cloud.size());
-  for (std::size_t i = 0; i < d->cloud.size(); ++i) {
-    const auto& q = d->cloud.positions[i];
-    (*pc)[i] = pcl::PointXYZ(q.x(), q.y(), q.z());
-  }
+  const auto pc = slampost::bench::to_pcl(d->cloud);
   using MLS = pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointXYZ>;
   Run run;
   for (auto _ : state) {
     pcl::PointCloud<pcl::PointXYZ> out;
     reset_peak();
     const double base = rss_field("VmRSS:");
-    const auto t0 = Clock::now();
+    const auto t0 = slampost::bench::Clock::now();
     MLS mls;
     mls.setInputCloud(pc);
     mls.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
@@ -212,7 +198,7 @@ void bench_pcl(benchmark::State& state, const std::string& data, const std::stri
         break;
     }
     mls.process(out);
-    const double secs = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double secs = slampost::bench::since(t0);
     state.SetIterationTime(secs);
     run.seconds = run.seconds > 0 ? std::min(run.seconds, secs) : secs;  // the best iteration
     run.peak_mib = std::max(run.peak_mib, rss_field("VmHWM:") - base);
@@ -232,7 +218,11 @@ void register_all() {
     for (const auto& m : kMethods)
       for (int t : {1, 2}) {
         auto cfg = [](benchmark::internal::Benchmark* b) {
-          b->Iterations(bench_repeat())->UseManualTime()->Unit(benchmark::kMillisecond);
+          // Iterations per case: SLAMPOST_BENCH_REPEAT (default 1). The table reports the best
+          // (shortest) iteration of slampost and of PCL alike; the first is cold.
+          b->Iterations(slampost::bench::bench_repeat(1))
+              ->UseManualTime()
+              ->Unit(benchmark::kMillisecond);
         };
         cfg(benchmark::RegisterBenchmark(
             (data + "/" + m + "/slampost/threads:" + std::to_string(t)).c_str(),
@@ -291,11 +281,5 @@ void report() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  register_all();
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  report();
-  return 0;
+  return slampost::bench::run_then_report(argc, argv, register_all, report);
 }
