@@ -66,13 +66,7 @@ std::vector<std::uint32_t> ror_oracle(const PointCloud& c, double r, int b) {
 // A sparse-map-like room corner (three walls, 2 mm noise) with 5 % uniform outliers, positions
 // only.
 PointCloud planes_with_outliers(std::size_t points, std::uint64_t seed) {
-  sim::ShapeParams p;
-  p.shape = sim::Shape::Planes;
-  p.points = points;
-  p.noise = 0.002;
-  p.outlier_fraction = 0.05;
-  p.seed = seed;
-  PointCloud c = sim::sample_shape(p);
+  PointCloud c = test::noisy_planes(points, 0.002, 0.05, seed);
   c.attributes.clear();
   return c;
 }
@@ -100,6 +94,15 @@ std::size_t count_off(const std::vector<double>& got, const std::vector<double>&
   return bad;
 }
 
+/// The last point kept is (x, y, z) to 1e-4, as PCL's unit test checks it.
+void expect_last_kept(const PointCloud& c, const std::vector<std::uint32_t>& kept, double x,
+                      double y, double z) {
+  const Eigen::Vector3f p = c.positions[kept.back()];
+  EXPECT_NEAR(p.x(), x, 1e-4);
+  EXPECT_NEAR(p.y(), y, 1e-4);
+  EXPECT_NEAR(p.z(), z, 1e-4);
+}
+
 }  // namespace
 
 TEST(Filters, PclUnitTestNumbersOnBunny) {
@@ -111,10 +114,7 @@ TEST(Filters, PclUnitTestNumbersOnBunny) {
   sp.std_mul = 1.0;
   const auto s = filters::statistical_outlier_removal(c, sp);
   ASSERT_EQ(s.kept.size(), 352u);
-  const Eigen::Vector3f last = c.positions[s.kept.back()];
-  EXPECT_NEAR(last.x(), -0.034667, 1e-4);
-  EXPECT_NEAR(last.y(), 0.15131, 1e-4);
-  EXPECT_NEAR(last.z(), -0.00071029, 1e-4);
+  expect_last_kept(c, s.kept, -0.034667, 0.15131, -0.00071029);
   EXPECT_NEAR(s.mean, 0.02443606, 1e-8);
   EXPECT_NEAR(s.stddev, 0.00433576, 1e-8);
   EXPECT_NEAR(s.threshold, 0.02877182, 1e-8);
@@ -122,32 +122,20 @@ TEST(Filters, PclUnitTestNumbersOnBunny) {
   const auto neg = filters::statistical_outlier_removal(c, sp);
   ASSERT_EQ(neg.kept.size(), 45u);
   EXPECT_EQ(neg.kept, s.removed);
-  const Eigen::Vector3f nl = c.positions[neg.kept.back()];
-  EXPECT_NEAR(nl.x(), -0.07793, 1e-4);
-  EXPECT_NEAR(nl.y(), 0.17516, 1e-4);
-  EXPECT_NEAR(nl.z(), -0.0444, 1e-4);
+  expect_last_kept(c, neg.kept, -0.07793, 0.17516, -0.0444);
 
   filters::RadiusParams rp;
   rp.radius = 0.02;
   rp.min_neighbors = 14;
   const auto r = filters::radius_outlier_removal(c, rp);
   ASSERT_EQ(r.kept.size(), 307u);
-  const Eigen::Vector3f rl = c.positions[r.kept.back()];
-  EXPECT_NEAR(rl.x(), -0.077893, 1e-4);
-  EXPECT_NEAR(rl.y(), 0.16039, 1e-4);
-  EXPECT_NEAR(rl.z(), -0.021299, 1e-4);
+  expect_last_kept(c, r.kept, -0.077893, 0.16039, -0.021299);
   rp.min_neighbors = 15;
   EXPECT_EQ(filters::radius_outlier_removal(c, rp).kept.size(), 274u);
 }
 
 TEST(Filters, MatchBruteForceAndAreThreadDeterministic) {
-  sim::ShapeParams p;
-  p.shape = sim::Shape::Planes;
-  p.points = 1500;
-  p.noise = 0.003;
-  p.outlier_fraction = 0.05;
-  p.seed = 3;
-  PointCloud c = sim::sample_shape(p);
+  PointCloud c = test::noisy_planes(1500, 0.003, 0.05, 3);
   for (int i = 0; i < 20; ++i)
     c.positions.push_back(c.positions[static_cast<std::size_t>(i * 7)]);  // exact duplicates
   c.attributes.clear();

@@ -13,8 +13,10 @@
 
 #include "slampost/core/error.hpp"
 #include "slampost/mesh/mesh.hpp"
+#include "test_util.hpp"
 
 using namespace slampost;
+using slampost::test::error_of;
 
 namespace {
 
@@ -123,16 +125,6 @@ mesh::RayMeshResult run(const PointCloud& c, const Obs& o, const Trajectory& kf,
   mesh::RayMeshParams p;
   p.parallel.threads = threads;
   return mesh::ray_cut_mesh(c, o.view(), kf, p);
-}
-
-template <class F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 }  // namespace

@@ -30,24 +30,29 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const PointCloud& c) {
   return p;
 }
 
-std::vector<std::uint32_t> pcl_sor(const PointCloud& c, int k, double h) {
-  pcl::StatisticalOutlierRemoval<pcl::PointXYZ> f;
+/// The indices that the PCL filter Filter keeps of c, setup(f) setting its parameters.
+template <class Filter, class Setup>
+std::vector<std::uint32_t> pcl_kept(const PointCloud& c, Setup setup) {
+  Filter f;
   f.setInputCloud(to_pcl(c));
-  f.setMeanK(k);
-  f.setStddevMulThresh(h);
+  setup(f);
   pcl::Indices idx;
   f.filter(idx);
   return {idx.begin(), idx.end()};
 }
 
+std::vector<std::uint32_t> pcl_sor(const PointCloud& c, int k, double h) {
+  return pcl_kept<pcl::StatisticalOutlierRemoval<pcl::PointXYZ>>(c, [&](auto& f) {
+    f.setMeanK(k);
+    f.setStddevMulThresh(h);
+  });
+}
+
 std::vector<std::uint32_t> pcl_ror(const PointCloud& c, double r, int b) {
-  pcl::RadiusOutlierRemoval<pcl::PointXYZ> f;
-  f.setInputCloud(to_pcl(c));
-  f.setRadiusSearch(r);
-  f.setMinNeighborsInRadius(b);
-  pcl::Indices idx;
-  f.filter(idx);
-  return {idx.begin(), idx.end()};
+  return pcl_kept<pcl::RadiusOutlierRemoval<pcl::PointXYZ>>(c, [&](auto& f) {
+    f.setRadiusSearch(r);
+    f.setMinNeighborsInRadius(b);
+  });
 }
 
 std::size_t sym_diff(const std::vector<std::uint32_t>& a, const std::vector<std::uint32_t>& b) {
@@ -104,14 +109,8 @@ TEST(PclParity, RandomCloudsWithOutliers) {
 // (and its statistical filter takes the kd-tree path when the grid's cells would be quadratic):
 // the kept sets stay PCL's.
 TEST(PclParity, CloudsWithDuplicateClusters) {
-  sim::ShapeParams p;
-  p.shape = sim::Shape::Planes;
-  p.points = 20000;
-  p.noise = 0.003;
-  p.outlier_fraction = 0.05;
-  p.seed = 9;
   PointCloud c;
-  c.positions = sim::sample_shape(p).positions;
+  c.positions = test::noisy_planes(20000, 0.003, 0.05, 9).positions;
   const Eigen::Vector3f on_surface = c.positions[100], far_point = c.positions.back() * 3.0f;
   c.positions.resize(c.size() + 3000, on_surface);      // a cluster larger than the grid's cells
   c.positions.resize(c.size() + 500, far_point);        // an isolated cluster

@@ -12,11 +12,13 @@
 
 #include "slampost/core/error.hpp"
 #include "slampost/metrics/projective.hpp"
+#include "test_util.hpp"
 
 using namespace slampost;
 using metrics::evaluate_projective;
 using metrics::ProjectiveParams;
 using metrics::ProjectiveReference;
+using slampost::test::looking_along_x;
 
 namespace {
 
@@ -30,18 +32,6 @@ PinholeCamera exact_camera() {
   c.cx = 320.5;
   c.cy = 240.5;
   return c;
-}
-
-// Camera at (-10, 0, 0) looking along +x: camera x (right) = world -y, camera y (down) = world
-// -z, camera z (forward) = world +x.
-Trajectory looking_along_x() {
-  Eigen::Matrix3d R;
-  R.col(0) = Eigen::Vector3d(0, -1, 0);
-  R.col(1) = Eigen::Vector3d(0, 0, -1);
-  R.col(2) = Eigen::Vector3d(1, 0, 0);
-  Trajectory t;
-  t.push_back(0.0, Eigen::Vector3d(-10, 0, 0), Eigen::Quaterniond(R));
-  return t;
 }
 
 // The plane x = 0 sampled every 1/64 over y in [-y_max, y_max], z in [-6, 6].

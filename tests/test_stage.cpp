@@ -17,29 +17,16 @@
 #include "slampost/sim/shapes.hpp"
 #include "slampost/upsample/mls.hpp"
 #include "slampost/upsample/surface.hpp"
+#include "test_util.hpp"
 
 using namespace slampost;
+using slampost::test::error_of;
 using namespace slampost::pipeline;
 
 namespace {
 
 PointCloud planes(std::size_t n = 6000) {
-  sim::ShapeParams p;
-  p.shape = sim::Shape::Planes;
-  p.points = n;
-  p.noise = 0.002;
-  p.outlier_fraction = 0.05;
-  p.seed = 9;
-  return sim::sample_shape(p);
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
+  return test::noisy_planes(n, 0.002, 0.05, 9);
 }
 
 }  // namespace

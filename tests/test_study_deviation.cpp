@@ -212,13 +212,7 @@ TEST(StudyDeviation, EvalCommandPrintsBothMetrics) {
     }
   io::write_cloud(dir / "ref.ply", ref);
   io::write_cloud(dir / "map.ply", map);
-  Eigen::Matrix3d R;
-  R.col(0) = Eigen::Vector3d(0, -1, 0);
-  R.col(1) = Eigen::Vector3d(0, 0, -1);
-  R.col(2) = Eigen::Vector3d(1, 0, 0);
-  Trajectory kf;
-  kf.push_back(0.0, Eigen::Vector3d(-10, 0, 0), Eigen::Quaterniond(R));
-  io::write_trajectory(dir / "kf.txt", kf, io::TrajectoryFormat::Tum);
+  io::write_trajectory(dir / "kf.txt", test::looking_along_x(), io::TrajectoryFormat::Tum);
   io::write_file_atomic(dir / "cam.yaml",
                         "width: 640\nheight: 480\nfx: 640\nfy: 640\ncx: 320\n"
                         "cy: 240\n");

@@ -25,13 +25,7 @@ namespace {
 /// A room corner with noise and 8 % uniform outliers, plus exact duplicates and points on an
 /// integer lattice (exact distance ties at the radii tested).
 PointCloud cloud_with_outliers(std::size_t n, std::uint64_t seed) {
-  sim::ShapeParams sp;
-  sp.shape = sim::Shape::Planes;
-  sp.points = n;
-  sp.noise = 0.004;
-  sp.outlier_fraction = 0.08;
-  sp.seed = seed;
-  PointCloud c = sim::sample_shape(sp);
+  const PointCloud c = test::noisy_planes(n, 0.004, 0.08, seed);
   PointCloud out;
   out.positions = c.positions;
   for (std::size_t i = 0; i < 40; ++i) out.positions.push_back(out.positions[i * 7]);  // duplicates
@@ -248,18 +242,8 @@ struct FileDataset {
   std::filesystem::path dir, map, ref;
   explicit FileDataset(const std::filesystem::path& d)
       : dir(d), map(d / "map.ply"), ref(d / "ref.ply") {
-    sim::ShapeParams sp;
-    sp.shape = sim::Shape::Planes;
-    sp.points = 1500;
-    sp.noise = 0.01;
-    sp.outlier_fraction = 0.06;
-    sp.seed = 11;
-    io::write_cloud(map, sim::sample_shape(sp));
-    sp.points = 12000;
-    sp.noise = 0;
-    sp.outlier_fraction = 0;
-    sp.seed = 12;
-    io::write_cloud(ref, sim::sample_shape(sp));
+    io::write_cloud(map, test::noisy_planes(1500, 0.01, 0.06, 11));
+    io::write_cloud(ref, test::noisy_planes(12000, 0, 0, 12));
   }
   std::string yaml(const std::string& rest) const {
     return "datasets:\n  - {map: " + map.string() + ", reference: " + ref.string() + "}\n" + rest;

@@ -14,7 +14,10 @@
 #include <system_error>
 #include <vector>
 
+#include "slampost/core/error.hpp"
 #include "slampost/core/point_cloud.hpp"
+#include "slampost/core/trajectory.hpp"
+#include "slampost/sim/shapes.hpp"
 
 /// SLAMPOST_TEST_ASAN: this build runs under AddressSanitizer (gcc defines __SANITIZE_ADDRESS__;
 /// clang 14 only answers __has_feature(address_sanitizer)).
@@ -27,6 +30,42 @@
 #endif
 
 namespace slampost::test {
+
+/// One camera at (-10, 0, 0) looking along +x: camera x (right) = world -y, camera y (down) =
+/// world -z, camera z (forward) = world +x.
+inline Trajectory looking_along_x() {
+  Eigen::Matrix3d R;
+  R.col(0) = Eigen::Vector3d(0, -1, 0);
+  R.col(1) = Eigen::Vector3d(0, 0, -1);
+  R.col(2) = Eigen::Vector3d(1, 0, 0);
+  Trajectory t;
+  t.push_back(0.0, Eigen::Vector3d(-10, 0, 0), Eigen::Quaterniond(R));
+  return t;
+}
+
+/// A room corner (sim::Shape::Planes: three orthogonal unit walls) of `points` points with
+/// Gaussian noise along the normal and a fraction of uniform outliers.
+inline PointCloud noisy_planes(std::size_t points, double noise, double outlier_fraction,
+                               std::uint64_t seed) {
+  sim::ShapeParams p;
+  p.shape = sim::Shape::Planes;
+  p.points = points;
+  p.noise = noise;
+  p.outlier_fraction = outlier_fraction;
+  p.seed = seed;
+  return sim::sample_shape(p);
+}
+
+/// The message of the slampost Error that f() throws; "" when it throws none.
+template <class F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
 
 /// The CPU seconds this process has used, all its threads together: what a call costs, whatever
 /// else the machine runs meanwhile (a wall-clock bound fails on a loaded CI machine).
