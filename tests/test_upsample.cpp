@@ -96,22 +96,22 @@ struct Surface {
     return true;
   };
 };
-Surface noisy_sphere(std::size_t n, double noise, std::uint64_t seed) {
+/// n samples of a sim shape with Gaussian noise along the normal.
+PointCloud noisy_shape(sim::Shape shape, std::size_t n, double noise, std::uint64_t seed) {
   sim::ShapeParams sp;
-  sp.shape = sim::Shape::Sphere;
+  sp.shape = shape;
   sp.points = n;
   sp.noise = noise;
   sp.seed = seed;
-  return {sim::sample_shape(sp), [](const Eigen::Vector3d& p) { return std::abs(p.norm() - 1.0); }};
+  return sim::sample_shape(sp);
+}
+Surface noisy_sphere(std::size_t n, double noise, std::uint64_t seed) {
+  return {noisy_shape(sim::Shape::Sphere, n, noise, seed),
+          [](const Eigen::Vector3d& p) { return std::abs(p.norm() - 1.0); }};
 }
 Surface noisy_plane(std::size_t n, double noise, std::uint64_t seed) {
-  sim::ShapeParams sp;
-  sp.shape = sim::Shape::Plane;
-  sp.points = n;
-  sp.noise = noise;
-  sp.seed = seed;
-  PointCloud c = sim::sample_shape(sp);
-  return {c, [](const Eigen::Vector3d& p) { return std::abs(p.z()); },
+  return {noisy_shape(sim::Shape::Plane, n, noise, seed),
+          [](const Eigen::Vector3d& p) { return std::abs(p.z()); },
           [](const Eigen::Vector3d& q) { return std::abs(q.x()) < 0.4 && std::abs(q.y()) < 0.4; }};
 }
 Surface noisy_cylinder(std::size_t n, double noise, std::uint64_t seed) {
@@ -125,6 +125,17 @@ Surface noisy_cylinder(std::size_t n, double noise, std::uint64_t seed) {
   }
   return {c, [](const Eigen::Vector3d& p) { return std::abs(p.head<2>().norm() - 0.5); },
           [](const Eigen::Vector3d& q) { return std::abs(q.z()) < 0.85; }};
+}
+
+/// p running method m on a fine grid: disc radius 0.01, step 0.005, voxels 0.01, one dilation,
+/// `density` points per disc.
+void set_method(MlsParams& p, Method m, int density) {
+  p.method = m;
+  p.upsampling_radius = 0.01;
+  p.upsampling_step = 0.005;
+  p.point_density = density;
+  p.voxel_size = 0.01;
+  p.dilation_iterations = 1;
 }
 
 double rms_distance(const PointCloud& c, const std::function<double(const Eigen::Vector3d&)>& dist,
@@ -230,12 +241,7 @@ TEST(Mls, AnalyticSurfacesResidualBelowNoise) {
     p.search_radius = 0.08;
     for (Method m : {Method::None, Method::SampleLocalPlane, Method::RandomUniformDensity,
                      Method::VoxelGridDilation}) {
-      p.method = m;
-      p.upsampling_radius = 0.01;
-      p.upsampling_step = 0.005;
-      p.point_density = 200;
-      p.voxel_size = 0.01;
-      p.dilation_iterations = 1;
+      set_method(p, m, 200);
       const auto r = upsample::mls(s.cloud, p);
       const double res = rms_distance(r.cloud, s.distance, interior);
       EXPECT_LT(res, 0.5 * noise) << upsample::to_string(m) << ": residual " << res << " vs noise "
@@ -320,12 +326,7 @@ TEST(Mls, DeterministicForAnyThreadCount) {
     for (Method m : {Method::None, Method::SampleLocalPlane, Method::RandomUniformDensity,
                      Method::VoxelGridDilation}) {
       p.projection = pr;
-      p.method = m;
-      p.upsampling_radius = 0.01;
-      p.upsampling_step = 0.005;
-      p.point_density = 60;
-      p.voxel_size = 0.01;
-      p.dilation_iterations = 1;
+      set_method(p, m, 60);
       p.seed = 5;
       p.parallel.threads = 1;
       const auto a = upsample::mls(s.cloud, p);
