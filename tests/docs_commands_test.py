@@ -11,6 +11,9 @@ docs/*.md, in a fenced block or inline, is checked against the CLI it documents.
   --help but -h, -q, --json and --threads (PIPELINE.md's `process`, SWEEP.md's, MESH.md's).
 - PIPELINE.md's numbered stage list counts 1, 2, 3 ... and its "every stage type once" YAML
   holds every stage of the registry, and runs: `process --config` on a small generated map.
+- README's demo table holds the figures `scripts/demo` gives today (its `process` on the
+  simulated fr2-desk seed 1, rerun here), to its printed digits. Not under the sanitizers
+  (ASAN_OPTIONS set): there the demo's run is slow and its figures are the Release build's.
 
 usage: docs_commands_test.py SLAMPOST_CLI SOURCE_DIR WORK_DIR"""
 import glob
@@ -182,9 +185,55 @@ def check_pipeline_md():
             fail("docs/PIPELINE.md", f"the YAML's `{name}` entry does not run (exit {code}): {out.strip()}")
 
 
+def check_readme_figures():
+    if os.environ.get("ASAN_OPTIONS"):
+        print("README figures: not checked under the sanitizers (the Release suite checks them)")
+        return
+    d = os.path.join(work, "demo")
+    shutil.rmtree(d, ignore_errors=True)
+    os.makedirs(d)
+    code, out = run(["simulate", "--preset", "fr2-desk", "--seed", "1", "--out", "sim", "-q"], cwd=d)
+    if code == 0:  # scripts/demo's process
+        code, out = run(["process", "--map", "sim/map.ply", "--keyframes", "sim/keyframes.txt", "--gt",
+                         "sim/groundtruth_trajectory.txt", "--reference", "sim/reference.ply", "--camera",
+                         "sim/scenario.json", "--out", "result", "--tau", "0.02", "--tau", "0.05",
+                         "--no-report", "-q"], cwd=d)
+    if code != 0:
+        fail("README.md", f"the demo did not run (exit {code}): {out.strip()}")
+        return
+    import json
+    s = json.load(open(os.path.join(d, "result", "summary.json")))
+
+    def fig(m):
+        f, p = s[m], s[m]["planning"]
+        return {
+            "points": f"{f['points']:,}",
+            "deviation %": f"{f['deviation_pct']:.3f}",
+            "F-score @ 0.02 / 0.05": " / ".join(f"{t['fscore']:.3f}" for t in f["per_tau"]),
+            "study deviation %": f"{f['study_deviation']['deviation_pct'][3]:.3f}",
+            "false obstacles on the path": f"{p['blocked_positions']} / {p['positions']}",
+            "occupancy IoU": f"{p['iou']:.3f}",
+            "plans found, hitting the truth":
+                f"{p['plans']['found']} / {p['plans']['pairs']}, {p['plans']['colliding_with_truth']}",
+        }
+    want = {"raw map": fig("raw"), "processed": fig("final")}
+    text = open(os.path.join(src, "README.md"), encoding="utf-8").read()
+    rows = dict((r[0], r[1:]) for r in
+                ([c.strip() for c in line.strip().strip("|").split("|")]
+                 for line in text.split("\n") if line.startswith("| ")) if len(r) == 3)
+    for name in want["raw map"]:
+        if name not in rows:
+            fail("README.md", f"the demo table has no row '{name}'")
+            continue
+        for col, got in zip(("raw map", "processed"), rows[name]):
+            if got != want[col][name]:
+                fail("README.md", f"the demo table's '{name}' ({col}) says {got}, the demo gives {want[col][name]}")
+
+
 os.makedirs(work, exist_ok=True)
 parsed, checked = check_commands()
 check_pipeline_md()
+check_readme_figures()
 print(f"{parsed} complete commands parsed, {checked} synopses and fragments checked")
 for f in failures:
     print("FAIL", f)
