@@ -249,6 +249,15 @@ TEST(Pipeline, SimulatedMapEndToEnd) {
   EXPECT_EQ(j["stages"].size(), r.stages.size());
   EXPECT_TRUE(j["final"].contains("planning"));
   EXPECT_TRUE(j.contains("labelled_outliers"));
+  // The stage table's "removed" is what left: points in - points out for every stage that does
+  // not add points (the report's table; the after-upsampling clearance included).
+  for (const auto& st : j["stages"]) {
+    const auto in_pts = st["input_points"].get<std::size_t>();
+    const auto out_pts = st["output_points"].get<std::size_t>();
+    if (out_pts <= in_pts) {
+      EXPECT_EQ(st["removed"].get<std::size_t>(), in_pts - out_pts) << st;
+    }
+  }
 }
 
 TEST(Pipeline, ClearanceStageIsSkippedAndReportedWithoutKeyframes) {
