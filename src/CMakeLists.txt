@@ -114,7 +114,7 @@ slampost_area(planning SOURCES planning/planner.cpp planning/truth.cpp DEPENDS o
 file(GLOB slampost_stage_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/stages/*.cpp)
 slampost_area(pipeline
   SOURCES pipeline/stage.cpp pipeline/stage_run.cpp ${slampost_stage_sources} pipeline/config.cpp pipeline/pipeline.cpp pipeline/summary.cpp pipeline/robot_setup.cpp pipeline/align_phase.cpp pipeline/planner_phase.cpp
-  DEPENDS align filters io metrics octomap planning render search sim upsample
+  DEPENDS align filters io mesh metrics octomap planning render search sim upsample
   PUBLIC_LIBS nlohmann_json::nlohmann_json PRIVATE_LIBS yaml-cpp)
 # The parameter sweep (docs/SWEEP.md): its YAML (with the pipeline's stage forms,
 # src/pipeline/stage_detail.hpp), plan, runner, log, report and the distributed run.

@@ -65,7 +65,7 @@ TEST(StageDefaults, AreTheLibrarysWhereBothHaveOne) {
     if (t.role != StageRole::Upsampler) continue;
     EXPECT_EQ(number_of("max_points", t.name), static_cast<double>(mls.max_output_points))
         << t.name;
-    if (t.name == "surface") continue;
+    if (!t.mls) continue;  // surface and mesh have no MLS fit
     EXPECT_EQ(number_of("order", t.name), mls.order) << t.name;
     EXPECT_EQ(number_of("min_neighbors", t.name), static_cast<double>(mls.min_neighbors));
   }

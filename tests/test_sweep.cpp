@@ -562,7 +562,8 @@ TEST(SweepChain, ParseErrorsNameTheSlot) {
       msg("chain:\n  - median: {k: 3}\n"),
       "s.yaml:3:5: chain[1]: 'median' is not one of: statistical, radius, "
       "trajectory-distance, observations, viewing-distance, visibility, trajectory-clearance, "
-      "mls-smoothing, sample-local-plane, random-uniform-density, voxel-grid-dilation, surface");
+      "mls-smoothing, sample-local-plane, random-uniform-density, voxel-grid-dilation, surface, "
+      "mesh");
   EXPECT_EQ(msg("chain:\n  - radius: {radius: 6x, min_neighbors: [1, x]}\n"),
             "s.yaml:3:45: chain[1].radius.min_neighbors: expected a number, got 'x'");
   EXPECT_EQ(msg("chain:\n  - one-of: [none, {radius: {radius: 6x, b: 2}}]\n"),

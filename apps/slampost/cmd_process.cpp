@@ -450,9 +450,10 @@ Command add_process_command(CLI::App& app, Globals& g) {
   c->add_flag("--no-report", a->no_report, "Do not write report.html");
   c->add_flag("--stages", a->stages, "Also write every stage's cloud (stage_NN_name.ply)");
   c->footer(
-      "Writes into --out: map.ply (final), removed.ply, map.bt, map.ot, summary.json, paths.json\n"
-      "(the planner check's plans), report.html (one page, offline: renders, tables, plots, a 3D\n"
-      "viewer), and for a ground robot map.pgm + map.yaml (ROS map_server / Nav2).\n"
+      "Writes into --out: map.ply (final), removed.ply, mesh.ply (the mesh upsampler), map.bt,\n"
+      "map.ot, summary.json, paths.json (the planner check's plans), report.html (one page,\n"
+      "offline: renders, tables, plots, a 3D viewer), and for a ground robot map.pgm + map.yaml\n"
+      "(ROS map_server / Nav2).\n"
       "Examples:\n"
       "  slampost process --map sim/map.ply --keyframes sim/keyframes.txt --gt "
       "sim/groundtruth_trajectory.txt "

@@ -87,9 +87,10 @@ Filter stages and their parameters:
 
 upsample.__doc__ = (
     """Runs an upsampler of the registry on a cloud: method is an MLS method as PCL names it
-(none = mls-smoothing, sample-local-plane, random-uniform-density, voxel-grid-dilation) or the
-surface stage. Returns a StageResult: cloud (the new cloud; attributes copied from each output's
-source point), source (per output point, the input point whose fit made it; MLS only),
+(none = mls-smoothing, sample-local-plane, random-uniform-density, voxel-grid-dilation), the
+surface stage or the mesh stage (needs keyframes). Returns a StageResult: cloud (the new cloud;
+attributes copied from each output's source point), source (per output point, the input point
+whose fit made it; MLS only), mesh_vertices and mesh_faces (the mesh stage's surface; else None),
 parameters, statistics, warnings, seconds. Lengths, keyframes, threads and the GIL as filter().
 
 Upsampler stages and their parameters:

@@ -213,6 +213,27 @@ void bind_result(pyb::module_& m) {
           },
           "MLS upsampler: per output point, the input point whose fit made it (uint32 view)")
       .def_property_readonly(
+          "mesh_vertices",
+          [](pyb::object self) -> pyb::object {
+            const auto& m = self.cast<const PyStageResult&>().r.mesh;
+            if (!m) return pyb::none();
+            const auto& v = m->vertices.positions;
+            return read_only(view(v.empty() ? nullptr : v.front().data(), v.size(), 3,
+                                  sizeof(Eigen::Vector3f), self));
+          },
+          "Upsampler that made a surface (mesh): its vertices, (N, 3) float32 view; else None")
+      .def_property_readonly(
+          "mesh_faces",
+          [](pyb::object self) -> pyb::object {
+            const auto& m = self.cast<const PyStageResult&>().r.mesh;
+            if (!m) return pyb::none();
+            const auto& f = m->triangles;
+            return read_only(
+                view(f.empty() ? nullptr : f.front().data(), f.size(), 3, sizeof(f.front()), self));
+          },
+          "Upsampler that made a surface (mesh): its triangles, (M, 3) uint32 vertex indices, "
+          "oriented out of the solid side; else None")
+      .def_property_readonly(
           "median_spacing", [](const PyStageResult& s) { return s.r.median_spacing; },
           "The base of the stage's \"Nx\" lengths (0 when none was relative)")
       .def_property_readonly(

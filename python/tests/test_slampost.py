@@ -270,6 +270,38 @@ class FilterTest(unittest.TestCase):
         self.assertEqual(d["mls"]["output_points"], len(r.cloud))
         self.assertEqual(len(r.source), len(r.cloud))
 
+    def test_the_mesh_stage_returns_its_surface_and_its_samples(self):
+        # Points on the six faces of the unit cube, seen from its centre (the nearest keyframe).
+        g = np.linspace(0.0, 1.0, 15)
+        u, v = [a.ravel() for a in np.meshgrid(g, g)]
+        faces = []
+        for axis in range(3):
+            for side in (0.0, 1.0):
+                f = np.empty((len(u), 3))
+                f[:, axis], f[:, (axis + 1) % 3], f[:, (axis + 2) % 3] = side, u, v
+                faces.append(f)
+        pts = np.unique(np.round(np.vstack(faces), 9), axis=0)
+        pts += np.random.default_rng(3).normal(0, 0.002, pts.shape)
+        kf = np.array([[0, 0.5, 0.5, 0.5, 0, 0, 0, 1]], float)
+        r = slampost.upsample(pts, "mesh", keyframes=kf, threads=1)
+        self.assertEqual(r.name, "upsample:mesh")
+        self.assertEqual(r.mesh_faces.shape[1], 3)
+        self.assertGreater(len(r.mesh_faces), 1000)
+        self.assertEqual(r.mesh_faces.dtype, np.uint32)
+        self.assertLess(int(r.mesh_faces.max()), len(r.mesh_vertices))
+        self.assertEqual(r.statistics["mesh_faces"], len(r.mesh_faces))
+        # every sample lies on the cube's surface (within two spacings: corners are cut)
+        p = np.asarray(r.cloud.points, float)
+        dist = np.minimum(np.abs(p), np.abs(p - 1)).min(axis=1)
+        self.assertLess(float(dist.max()), 2 * (1 / 14))
+        self.assertIsNone(slampost.upsample(pts, "mls-smoothing").mesh_faces)
+        two = slampost.upsample(pts, "mesh", keyframes=kf, threads=2)
+        np.testing.assert_array_equal(r.mesh_faces, two.mesh_faces)
+        np.testing.assert_array_equal(r.cloud.points, two.cloud.points)
+        with self.assertRaises(slampost.ParameterError) as e:
+            slampost.upsample(pts, "mesh")
+        self.assertIn("needs the keyframe trajectory", str(e.exception))
+
     def test_the_edge_trim_keeps_source_and_cloud_aligned(self):
         c = random_cloud(800)
         plain = slampost.upsample(c, "voxel-grid-dilation", iterations=2, margin=0.5)

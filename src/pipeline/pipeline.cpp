@@ -169,6 +169,7 @@ void upsample_phase(ChainState& st, const Stage& stage, const StageContext& ctx)
   StageResult res = run_stage(stage, st.cur, ctx);
   StageReport s = report_of(res, st.cur.size());
   st.cur = std::move(res.mls.cloud);
+  if (res.mesh) st.r.mesh = res.mesh;
   finish_stage(st, s, res, t0);
   for (const Stage& again : st.again) {
     st.tick(kClearanceAgain, 0);
@@ -184,6 +185,12 @@ void upsample_phase(ChainState& st, const Stage& stage, const StageContext& ctx)
     if (!cr.filter.removed.empty()) st.cur = st.cur.select(cr.filter.kept);
     finish_stage(st, c, cr, tc);
   }
+  // A surface cut by the cameras' rays (the mesh stage) is where they ended, as observed as the
+  // points: its samples (after the clearance) end occupied too, so that a hole no ray crossed,
+  // which the cut closed, stays an obstacle whatever rays graze it.
+  if (res.mesh && st.observed)
+    st.observed->positions.insert(st.observed->positions.end(), st.cur.positions.begin(),
+                                  st.cur.positions.end());
 }
 
 /// Whether a stage of the chain clears the robot's body.

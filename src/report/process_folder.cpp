@@ -40,6 +40,7 @@ void write_clouds(const fs::path& out, const pipeline::Result& r, const ProcessF
   wo.inputs = p.inputs;
   io::write_cloud(out / "map.ply", r.map, wo);
   io::write_cloud(out / "removed.ply", r.removed, wo);
+  if (r.mesh) io::write_mesh(out / "mesh.ply", *r.mesh, wo);
   for (std::size_t i = 0; i < r.stage_clouds.size(); ++i)
     io::write_cloud(out / stage_file(r, i), r.stage_clouds[i], wo);
 }
@@ -71,6 +72,7 @@ std::vector<std::string> stale_files(const fs::path& out, const std::vector<std:
 
 std::vector<std::string> files_written(const pipeline::Result& r, const ProcessFolderParams& p) {
   std::vector<std::string> w{"map.ply", "removed.ply", "summary.json"};
+  if (r.mesh) w.emplace_back("mesh.ply");
   for (std::size_t i = 0; i < r.stage_clouds.size(); ++i) w.push_back(stage_file(r, i));
   if (r.octomap) w.insert(w.end(), {"map.bt", "map.ot"});
   if (r.grid) w.insert(w.end(), {"map.pgm", "map.yaml"});
@@ -84,9 +86,9 @@ std::vector<std::string> files_written(const pipeline::Result& r, const ProcessF
 }  // namespace
 
 std::vector<std::string> process_folder_files(const pipeline::Config& config) {
-  std::vector<std::string> v{"map.ply",  "removed.ply", "map.bt",      "map.ot",
-                             "map.pgm",  "map.yaml",    "costmap.pgm", "costmap.yaml",
-                             "esdf.bin", "paths.json",  "report.html", "summary.json"};
+  std::vector<std::string> v{"map.ply",    "removed.ply", "mesh.ply",    "map.bt",       "map.ot",
+                             "map.pgm",    "map.yaml",    "costmap.pgm", "costmap.yaml", "esdf.bin",
+                             "paths.json", "report.html", "summary.json"};
   if (config.write_stages) v.emplace_back("stage_*");
   return v;
 }
@@ -113,6 +115,7 @@ nlohmann::ordered_json write_process_folder(const fs::path& out, const pipeline:
   nlohmann::ordered_json j = pipeline::summary_json(r, cfg);
   j["input"] = p.input;
   j["outputs"] = {{"map", (out / "map.ply").string()}, {"removed", (out / "removed.ply").string()}};
+  if (r.mesh) j["outputs"]["mesh"] = (out / "mesh.ply").string();
   if (r.octomap)
     j["outputs"]["bt"] = (out / "map.bt").string(), j["outputs"]["ot"] = (out / "map.ot").string();
   if (r.grid) j["outputs"]["grid"] = (out / "map.yaml").string();

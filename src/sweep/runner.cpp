@@ -405,11 +405,11 @@ struct SweepRunner::UnitRun {
     const auto tu = Clock::now();
     const double known = subset ? S.nodes[st.node].spacing : 0.0;
     PointCloud out;
-    if (stage.type == "surface" || stage.flag("free_space") || stage.flag("trim_edges") ||
-        stage.flag("keep_input")) {
+    const bool mls = stage.spec().mls;
+    if (!mls || stage.flag("free_space") || stage.flag("trim_edges") || stage.flag("keep_input")) {
       // Not a plain MLS run: the stage runner, as pipeline::run (its own spacing base).
       Stage capped = stage;
-      if (stage.type != "surface") capped.set("cap", true);  // a sweep thins instead of failing
+      if (mls) capped.set("cap", true);  // a sweep thins instead of failing
       out = std::move(run_stage(capped, input, ctx).mls.cloud);
     } else {
       LengthBase base = known > 0 ? LengthBase(known) : LengthBase(input, R.par_);

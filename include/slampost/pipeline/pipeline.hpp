@@ -55,7 +55,7 @@ struct OctomapStage {
                                          ///< (as the robot's lengths): raw and final share it
   bool rays = true;
   /// Every cell holding an observed point ends occupied (OccupancyParams; for the final map the
-  /// points the first upsampler started from).
+  /// points the first upsampler started from, and the samples of a mesh stage's surface).
   bool points_occupied = true;
   double max_range = -1.0;
   double prob_hit = 0.7, prob_miss = 0.4;  ///< liboctomap's sensor model (defaults as liboctomap)
@@ -233,6 +233,10 @@ struct Result {
   PointCloud map;      ///< the final cloud (in the ground-truth frame when one was given)
   PointCloud raw_map;  ///< the input map in the same frame (aligned), before any stage
   PointCloud removed;  ///< points removed by the filters, attribute "removed_by_stage"
+  /// The surface the last upsampler that made one sampled the map from (the mesh stage:
+  /// StageResult::mesh), in the final map's frame; null otherwise. The clearance re-applied
+  /// after upsampling removes samples, not faces.
+  std::shared_ptr<const TriangleMesh> mesh;
   std::vector<PointCloud> stage_clouds;  ///< with Config::write_stages
   std::vector<StageReport> stages;
   std::optional<align::AlignResult> alignment;

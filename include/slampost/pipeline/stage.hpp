@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <nlohmann/json_fwd.hpp>
 #include <optional>
 #include <string>
@@ -101,6 +102,8 @@ struct StageType {
   /// Whether a setting applies again, with what it resolved, after every later upsampler
   /// (null: never); `keyframes` are the ones the chain runs with.
   bool (*repeats_after_upsampling)(const Stage& stage, const Trajectory& keyframes) = nullptr;
+  /// An MLS method (mls_params applies): the sweep runs it through upsample::mls directly.
+  bool mls = false;
   /// Its command-line example: the arguments after `slampost filter NAME` (a filter) or
   /// `slampost upsample` (an upsampler), shown under --help.
   std::string example;
@@ -219,7 +222,10 @@ struct StageResult {
   bool skipped = false;          ///< e.g. trajectory-clearance without keyframes
   filters::FilterResult filter;  ///< Filter: kept / removed / merged indices of the input
   upsample::MlsResult mls;       ///< Upsampler: the output cloud and the fit counts
-  double median_spacing = 0;     ///< the base of the "Nx" lengths (0: none was relative)
+  /// Upsampler: the surface its output was sampled from, when it made one (the mesh stage);
+  /// null otherwise. Its vertices and faces, in the input's frame.
+  std::shared_ptr<const TriangleMesh> mesh;
+  double median_spacing = 0;  ///< the base of the "Nx" lengths (0: none was relative)
   /// Resolved parameters (lengths in map units) and derived values such as the statistical
   /// filter's threshold, as `process` reports them.
   std::vector<std::pair<std::string, double>> parameters;

@@ -157,6 +157,7 @@ StageType mls_stage(std::string name, std::string summary, std::vector<ParamSpec
   StageType t =
       stage_type_of(std::move(name), StageRole::Upsampler, std::move(summary), std::move(v), false);
   t.run = run;
+  t.mls = true;
   t.short_names = {{"search_radius", "R"}, {"upsampling_radius", "u_r"}, {"step", "u_sz"},
                    {"density", "d"},       {"voxel_size", "s_vs"},       {"iterations", "d_i"},
                    {"order", "o"},         {"projection", "p"}};
