@@ -87,7 +87,7 @@ TEST(MeshStage, ProcessKeepsTheSurfaceAndSamplesIt) {
   EXPECT_EQ(two.mesh->triangles, one.mesh->triangles);
   EXPECT_EQ(two.map.positions, one.map.positions);
   // A coarser sample spacing gives fewer samples on the same surface (every vertex stays one).
-  const Result coarse = run(in, mesh_chain("{spacing: 3x}"), Parallel{2});
+  const Result coarse = run(in, mesh_chain("{sample_spacing: 3x}"), Parallel{2});
   EXPECT_EQ(coarse.mesh->triangles, one.mesh->triangles);
   EXPECT_LT(coarse.map.size(), one.map.size());
   EXPECT_GE(coarse.map.size(), coarse.mesh->vertices.size());

@@ -118,8 +118,8 @@ Command add_upsample_command(CLI::App& app, Globals& g) {
                     "than in)")
       ->check(CLI::IsMember(methods));
   c->add_option("--keyframes", a->keyframes,
-                "Keyframe trajectory in the map's frame (TUM, KITTI or EuRoC), for free_space "
-                "and the surface's normals");
+                "Keyframe trajectory in the map's frame (TUM, KITTI or EuRoC), for free_space, "
+                "the surface's normals and the mesh's rays");
   c->add_option("--format", a->traj_format, "Trajectory format")
       ->check(CLI::IsMember(kTrajectoryFormats));
   std::size_t upsamplers = 0;

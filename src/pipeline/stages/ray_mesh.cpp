@@ -29,7 +29,7 @@ void run(const Stage& s, const PointCloud& cloud, const StageContext& ctx, Lengt
   auto tm = std::make_shared<TriangleMesh>();
   tm->vertices.positions = m.vertices;
   tm->triangles = m.faces;
-  const double spacing = resolved(s, "spacing", base);
+  const double spacing = resolved(s, "sample_spacing", base);
   r.mls.cloud.positions =
       sample_mesh_surface(*tm, spacing, static_cast<std::size_t>(s.number("max_points")));
   r.mls.input_points = cloud.size();
@@ -41,7 +41,7 @@ void run(const Stage& s, const PointCloud& cloud, const StageContext& ctx, Lengt
                   {"min_component_faces", static_cast<double>(p.min_component_faces)},
                   {"quality_weight", p.quality_weight},
                   {"unseen_weight", p.unseen_weight},
-                  {"spacing", spacing}};
+                  {"sample_spacing", spacing}};
   r.statistics = {{"merged_points", static_cast<double>(c.merged_points)},
                   {"tetrahedra", static_cast<double>(c.tetrahedra)},
                   {"rays", static_cast<double>(c.rays)},
@@ -93,7 +93,7 @@ StageType ray_mesh() {
              "solid prior of space no ray entered (one ray's vote = 1)"),
       integer("max_memory_mb", static_cast<double>(d.max_memory_bytes >> 20), 1, 1e9,
               "refuse inputs whose estimated peak memory is larger (MiB)"),
-      length("spacing", {1.0, true}, true, "spacing of the output samples on the mesh"),
+      length("sample_spacing", {1.0, true}, true, "spacing of the output samples on the mesh"),
       number("max_points", 20'000'000, 1, 1e9, "at most this many samples (the spacing grows)")};
   const std::vector<ParamSpec> fs = free_space_params();
   params.insert(params.end(), fs.begin(), fs.end());
@@ -102,7 +102,8 @@ StageType ray_mesh() {
   t.cost = cost;
   t.label_params = {"behind", "quality_weight", "unseen_weight"};
   t.short_names = {{"quality_weight", "q"}, {"unseen_weight", "u"}};
-  t.example = "map.ply mesh-samples.ply --method mesh --keyframes keyframes.txt --spacing 1x";
+  t.example =
+      "map.ply mesh-samples.ply --method mesh --keyframes keyframes.txt --sample-spacing 1x";
   return t;
 }
 
