@@ -310,3 +310,42 @@ TEST(Report, FirstPanelShowsTheRemovedPointsInRed) {
   EXPECT_NE(panels[1].title.find("removed points red"), std::string::npos) << panels[1].title;
   EXPECT_EQ(red(panels[1].image), 9 * d.removed.size());
 }
+
+// A mesh stage's surface is in the viewer (every triangle of mesh.ply), from the run and from
+// the folder again; without it the viewer has none.
+TEST(Report, TheViewerShowsTheMeshStagesSurface) {
+  if (chromium().empty())
+    GTEST_SKIP() << "chromium not installed (scripts/install-deps installs it)";
+  const auto dir = test::temp_dir();
+  sim::SimParams p = sim::preset("fr2-desk");
+  p.seed = 2;
+  sim::write_sim_outputs(dir / "sim", sim::simulate(p));
+  std::string out;
+  ASSERT_EQ(
+      test::run_cli_merged("process --map " + (dir / "sim" / "map.ply").string() + " --keyframes " +
+                               (dir / "sim" / "keyframes.txt").string() +
+                               " --upsample mesh --plans 0 -q --out " + (dir / "out").string(),
+                           &out),
+      0)
+      << out;
+  const std::size_t faces = io::read_mesh(dir / "out" / "mesh.ply").mesh.triangles.size();
+  EXPECT_GT(faces, 1000u);
+  const auto s = selftest(dir / "out" / "report.html");
+  ASSERT_FALSE(s.is_null());
+  EXPECT_TRUE(s["errors"].empty()) << s["errors"];
+  EXPECT_EQ(s["mesh_triangles"].get<std::size_t>(), faces);
+  EXPECT_GT(s["viewer_share"].get<double>(), 0.01);
+  ASSERT_EQ(
+      test::run_cli_merged(
+          "report " + (dir / "out").string() + " -q -o " + (dir / "again.html").string(), &out),
+      0)
+      << out;
+  EXPECT_EQ(selftest(dir / "again.html")["mesh_triangles"].get<std::size_t>(), faces);
+  ASSERT_EQ(
+      test::run_cli_merged("process --map " + (dir / "sim" / "map.ply").string() +
+                               " --no-upsample --plans 0 -q --out " + (dir / "plain").string(),
+                           &out),
+      0)
+      << out;
+  EXPECT_EQ(selftest(dir / "plain" / "report.html")["mesh_triangles"].get<std::size_t>(), 0u);
+}

@@ -105,6 +105,7 @@ ProcessReportData report_data_from_dir(const std::filesystem::path& dir, const P
     if (!std::filesystem::exists(dir / f)) throw InputError((dir / f).string() + ": missing");
   d.final = io::read_cloud(dir / "map.ply", ro).cloud;
   d.removed = io::read_cloud(dir / "removed.ply", ro).cloud;
+  if (std::filesystem::exists(dir / "mesh.ply")) d.mesh = io::read_mesh(dir / "mesh.ply", ro).mesh;
   auto optional_input = [&](const char* key, const char* what) -> std::string {
     const std::string p = input_of(s, key);
     if (p.empty()) return p;
@@ -191,7 +192,7 @@ ProcessReportData report_data_from_dir(const std::filesystem::path& dir, const P
 std::vector<std::filesystem::path> report_inputs(const std::filesystem::path& dir) {
   if (is_sweep_dir(dir)) return {dir / "results.json", dir / "summary.json"};
   std::vector<std::filesystem::path> v{dir / "summary.json", dir / "map.ply", dir / "removed.ply",
-                                       dir / "map.bt"};
+                                       dir / "mesh.ply", dir / "map.bt"};
   try {
     const json s = json::parse(io::read_file(dir / "summary.json"));
     if (s.contains("input") && s["input"].is_object())

@@ -302,6 +302,21 @@ if (D.trajectory.length > 1) {
   var tg = new THREE.BufferGeometry(); tg.setAttribute('position', new THREE.BufferAttribute(tp, 3));
   line = new THREE.Line(tg, new THREE.LineBasicMaterial({color: 0x141414})); scene.add(line);
 }
+// A mesh stage's surface: shaded by its normals (no lights needed), both sides.
+var mesh = null;
+if (D.mesh) {
+  var mq = decode(D.mesh.q), mpos = new Float32Array(mq.length);
+  for (var mi = 0; mi < mq.length; ++mi) mpos[mi] = D.mesh.min[mi % 3] + (D.mesh.max[mi % 3] - D.mesh.min[mi % 3]) * mq[mi] / 65535;
+  var fs = atob(D.mesh.f), fu = new Uint8Array(fs.length);
+  for (var fi = 0; fi < fs.length; ++fi) fu[fi] = fs.charCodeAt(fi);
+  var mg = new THREE.BufferGeometry();
+  mg.setAttribute('position', new THREE.BufferAttribute(mpos, 3));
+  mg.setIndex(new THREE.BufferAttribute(new Uint32Array(fu.buffer), 1));
+  mg.computeVertexNormals();
+  __st.mesh_triangles = mg.index.count / 3;
+  mesh = new THREE.Mesh(mg, new THREE.MeshNormalMaterial({side: THREE.DoubleSide}));
+  scene.add(mesh);
+}
 var centre = new THREE.Vector3((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2);
 var diag = Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) || 1;
 var camera = new THREE.PerspectiveCamera(50, w / h, diag / 1000, diag * 20);
@@ -317,12 +332,18 @@ function draw() { renderer.render(scene, camera); }
 controls.addEventListener('change', draw);
 var toggles = document.getElementById('toggles');
 clouds.forEach(function (k) {
-  var lab = el('label'), box = el('input'); box.type = 'checkbox'; box.checked = k.c.name !== 'raw';
+  var lab = el('label'), box = el('input'); box.type = 'checkbox'; box.checked = k.c.name !== 'raw' && !(mesh && k.c.name === 'final');
   k.points.visible = box.checked;
   box.addEventListener('change', function () { k.points.visible = box.checked; draw(); });
   lab.appendChild(box); lab.appendChild(document.createTextNode(' ' + k.c.name + ' (' + k.n + (k.c.shown < k.c.points ? ' of ' + k.c.points : '') + ')'));
   toggles.appendChild(lab);
 });
+if (mesh) {
+  var mlab = el('label'), mbox = el('input'); mbox.type = 'checkbox'; mbox.checked = true;
+  mbox.addEventListener('change', function () { mesh.visible = mbox.checked; draw(); });
+  mlab.appendChild(mbox); mlab.appendChild(document.createTextNode(' mesh (' + D.mesh.faces_shown + (D.mesh.faces_shown < D.mesh.faces ? ' of ' + D.mesh.faces : '') + ' triangles)'));
+  toggles.appendChild(mlab);
+}
 if (line) {
   var lab = el('label'), box = el('input'); box.type = 'checkbox'; box.checked = true;
   box.addEventListener('change', function () { line.visible = box.checked; draw(); });
@@ -357,7 +378,8 @@ window.addEventListener('load', function () {
   var out = {errors: __st.errors, blocked: __st.blocked, viewer_pixels: W * H, viewer_share: ink / Math.max(1, W * H),
     charts: Object.keys(Chart.instances).length, images: imgs.length,
     images_decoded: imgs.filter(function (im) { return im.complete && im.naturalWidth > 0; }).length,
-    metrics_rows: document.querySelectorAll('#metrics tr').length, stage_rows: document.querySelectorAll('#stages tr').length};
+    metrics_rows: document.querySelectorAll('#metrics tr').length, stage_rows: document.querySelectorAll('#stages tr').length,
+    mesh_triangles: __st.mesh_triangles || 0};
   var pre = document.getElementById('selftest'); pre.textContent = JSON.stringify(out); pre.hidden = false;
 });
 })();

@@ -128,6 +128,17 @@ json viewer_cloud(const std::string& name, const PointCloud& c, std::size_t stri
   return j;
 }
 
+/// A mesh for the viewer: its vertices as viewer_cloud's (16 bits over its box), its triangles
+/// as little-endian uint32 indices; only the first max_viewer_faces triangles (the rest noted).
+json viewer_mesh(const TriangleMesh& m, const ReportParams& p, Blobs& blobs) {
+  json j = viewer_cloud("mesh", m.vertices, 1, "#3060c0", blobs);
+  const std::size_t shown = std::min(m.triangles.size(), p.max_viewer_faces);
+  j["faces"] = m.triangles.size();
+  j["faces_shown"] = shown;
+  j["f"] = blobs.put(base64(m.triangles.data(), shown * sizeof(m.triangles.front())));
+  return j;
+}
+
 /// A width x height image with row 0 at the top (the largest v): paint(i, v, px) fills the three
 /// bytes px of cell (i, v).
 template <class Paint>
@@ -292,6 +303,7 @@ ProcessReportData report_data(const pipeline::Inputs& in, const pipeline::Result
   d.raw = r.raw_map;
   d.final = r.map;
   d.removed = r.removed;
+  if (r.mesh) d.mesh = *r.mesh;
   d.trajectory = in.groundtruth ? *in.groundtruth : r.keyframes;
   if (in.groundtruth && r.alignment)
     fill_ape_series(*in.groundtruth, r.keyframes, r.alignment->association, d);
@@ -419,6 +431,7 @@ std::string process_report_html(const ProcessReportData& d, const ReportParams& 
                    d.final_accuracy.size() == d.final.size() ? &d.final_accuracy : nullptr));
   clouds.push_back(viewer_cloud("removed", d.removed, stride, "#dc1e1e", blobs));
   data["clouds"] = clouds;
+  if (d.mesh && !d.mesh->triangles.empty()) data["mesh"] = viewer_mesh(*d.mesh, p, blobs);
   data["view"] = view_box(d);
   data["up"] = {{"axis", up_index(d.up)}, {"sign", up_sign(d.up)}};
   data["stride"] = stride;

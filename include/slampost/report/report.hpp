@@ -33,6 +33,9 @@ struct ReportParams {
   /// point (the same k for all), so its density is thinned evenly. Positions are quantised to
   /// 16 bits per axis over the cloud's box (5 m box: 0.08 mm steps).
   std::size_t max_viewer_points = 400'000;
+  /// A mesh stage's surface in the viewer: at most this many of its triangles (in order; 14 bytes
+  /// a triangle in the page), every vertex.
+  std::size_t max_viewer_faces = 1'000'000;
   int render_width = 960, render_height = 720;  ///< each render, pixels
   Parallel parallel;
 };
@@ -42,6 +45,8 @@ struct ProcessReportData {
   nlohmann::ordered_json summary;  ///< pipeline::summary_json (+ the CLI's inputs and outputs)
   std::optional<PointCloud> raw;   ///< the input map, aligned (absent: not shown)
   PointCloud final, removed;
+  /// The surface of a mesh stage (pipeline::Result::mesh, mesh.ply): shown in the 3D viewer.
+  std::optional<TriangleMesh> mesh;
   Trajectory trajectory;               ///< the flown path (ground truth, else keyframes)
   std::vector<double> final_accuracy;  ///< per final point, with a reference (else empty)
   std::optional<octo::OccupancyGrid> grid;
