@@ -123,8 +123,9 @@ void bind_process_result(pyb::module_& m) {
   pyb::class_<ProcessRun>(m, "ProcessResult", R"doc(
 What `process` made: map (the final cloud, in the ground truth's frame when one was given),
 raw_map (the input, aligned), removed (the filters' removals, attribute removed_by_stage),
-keyframes (aligned with the map), octomap (OctoMap or None), summary (dict, as summary.json),
-paths (the planner's plans, as paths.json), warnings.)doc")
+keyframes (aligned with the map), mesh_vertices / mesh_faces (the mesh upsampler's surface, else
+None), octomap (OctoMap or None), summary (dict, as summary.json), paths (the planner's plans, as
+paths.json), warnings.)doc")
       .def_property_readonly("map",
                              [](pyb::object s) {
                                return pyb::cast(&s.cast<ProcessRun&>().r.map,
@@ -145,6 +146,14 @@ paths (the planner's plans, as paths.json), warnings.)doc")
                                return pyb::cast(&s.cast<ProcessRun&>().r.keyframes,
                                                 pyb::return_value_policy::reference_internal, s);
                              })
+      .def_property_readonly(
+          "mesh_vertices",
+          [](pyb::object s) { return mesh_vertices(s.cast<ProcessRun&>().r.mesh.get(), s); },
+          "The mesh upsampler's surface (mesh.ply): its vertices, (N, 3) float32; else None")
+      .def_property_readonly(
+          "mesh_faces",
+          [](pyb::object s) { return mesh_faces(s.cast<ProcessRun&>().r.mesh.get(), s); },
+          "The mesh upsampler's surface: its triangles, (M, 3) uint32; else None")
       .def_property_readonly(
           "stage_clouds",
           [](pyb::object s) {

@@ -214,22 +214,14 @@ void bind_result(pyb::module_& m) {
           "MLS upsampler: per output point, the input point whose fit made it (uint32 view)")
       .def_property_readonly(
           "mesh_vertices",
-          [](pyb::object self) -> pyb::object {
-            const auto& m = self.cast<const PyStageResult&>().r.mesh;
-            if (!m) return pyb::none();
-            const auto& v = m->vertices.positions;
-            return read_only(view(v.empty() ? nullptr : v.front().data(), v.size(), 3,
-                                  sizeof(Eigen::Vector3f), self));
+          [](pyb::object self) {
+            return mesh_vertices(self.cast<const PyStageResult&>().r.mesh.get(), self);
           },
           "Upsampler that made a surface (mesh): its vertices, (N, 3) float32 view; else None")
       .def_property_readonly(
           "mesh_faces",
-          [](pyb::object self) -> pyb::object {
-            const auto& m = self.cast<const PyStageResult&>().r.mesh;
-            if (!m) return pyb::none();
-            const auto& f = m->triangles;
-            return read_only(
-                view(f.empty() ? nullptr : f.front().data(), f.size(), 3, sizeof(f.front()), self));
+          [](pyb::object self) {
+            return mesh_faces(self.cast<const PyStageResult&>().r.mesh.get(), self);
           },
           "Upsampler that made a surface (mesh): its triangles, (M, 3) uint32 vertex indices, "
           "oriented out of the solid side; else None")

@@ -291,6 +291,20 @@ pyb::array read_only(pyb::array a) {
   return a;
 }
 
+pyb::object mesh_vertices(const TriangleMesh* mesh, const pyb::handle& base) {
+  if (!mesh) return pyb::none();
+  const auto& v = mesh->vertices.positions;
+  return read_only(
+      view(v.empty() ? nullptr : v.front().data(), v.size(), 3, sizeof(Eigen::Vector3f), base));
+}
+
+pyb::object mesh_faces(const TriangleMesh* mesh, const pyb::handle& base) {
+  if (!mesh) return pyb::none();
+  const auto& f = mesh->triangles;
+  return read_only(
+      view(f.empty() ? nullptr : f.front().data(), f.size(), 3, sizeof(f.front()), base));
+}
+
 TriangleMesh reference_arg(const pyb::handle& obj) {
   if (is_path(obj)) {
     const auto p = path_arg(obj);

@@ -69,6 +69,11 @@ pyb::array_t<T> vec_view(const std::vector<T>& v, const pyb::handle& base) {
   return pyb::array_t<T>({static_cast<pyb::ssize_t>(v.size())}, {sizeof(T)}, v.data(), base);
 }
 
+/// A mesh's vertices ((N, 3) float32) or triangles ((M, 3) uint32), a read-only view owned by
+/// `base`; None for no mesh.
+pyb::object mesh_vertices(const TriangleMesh* mesh, const pyb::handle& base);
+pyb::object mesh_faces(const TriangleMesh* mesh, const pyb::handle& base);
+
 /// A reference argument (evaluate, process): a path (a mesh or a cloud file, read with the
 /// file readers), a slampost.Cloud or an (N, 3) array.
 TriangleMesh reference_arg(const pyb::handle& obj);

@@ -486,6 +486,24 @@ class PipelineTest(unittest.TestCase):
         self.assertEqual(c["final"]["per_tau"], summary["final"]["per_tau"])
         np.testing.assert_array_equal(back.points, r.map.points)
 
+    def test_process_with_the_mesh_stage_writes_and_returns_its_surface(self):
+        s = self.sim
+        cfg = {"octomap": {"enabled": False}, "chain": [{"statistical": {"k": 50, "std": 1.8}},
+                                                         {"mesh": {}}]}
+        with tempfile.TemporaryDirectory() as d:
+            r = slampost.process(s.map, s.keyframes, s.groundtruth, s.reference, config=cfg,
+                                 out=os.path.join(d, "out"))
+            with open(os.path.join(d, "out", "mesh.ply"), "rb") as f:
+                header = f.read(600).split(b"end_header")[0].decode()
+        self.assertIn("element face %d\n" % len(r.mesh_faces), header)
+        self.assertIn("element vertex %d\n" % len(r.mesh_vertices), header)
+        self.assertGreater(len(r.mesh_faces), 1000)
+        self.assertEqual(r.mesh_vertices.shape[1], 3)
+        stage = [x for x in r.summary["stages"] if x["stage"] == "upsample:mesh"][0]
+        self.assertEqual(stage["statistics"]["mesh_faces"], len(r.mesh_faces))
+        plain = slampost.process(s.map, s.keyframes, config={"octomap": {"enabled": False}})
+        self.assertIsNone(plain.mesh_faces)
+
     def test_the_studys_deviation_through_the_keyframes_images(self):
         s = self.sim
         cam = s.scenario["camera"]
