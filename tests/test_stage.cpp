@@ -145,7 +145,8 @@ chain:
   - statistical: {k: 30, std: 2}
   - radius: {radius: 5x, min_neighbors: 1}
   - sample-local-plane: {search_radius: 4x, step: 0.25x, smooth_radius: 4x, min_neighbors: 5,
-                         trim_edges: true, free_space: true, free_space_tolerance: 1.5x,
+                         trim_edges: true, edge_offset: 0.4, free_space: true,
+                         free_space_tolerance: 1.5x,
                          skip_without_keyframes: true, keep_input: true, refine_radius: 6x,
                          refine_iterations: 2, max_distance: 3x}
 )",

@@ -475,13 +475,14 @@ TEST(SweepChain, ShippedDefaultChainEqualsProcessOnAPreset) {
   - trajectory-clearance: {clearance: 50x, skip_without_keyframes: true}
   - one-of: [none, {voxel-grid-dilation: {smooth_radius: 4x, search_radius: 10x, voxel_size: 3x,
                                            iterations: 5, min_neighbors: 5, trim_edges: true,
-                                           free_space: true, free_space_tolerance: 1.5x,
+                                           edge_offset: 0.4, free_space: true,
+                                           free_space_tolerance: 1.5x,
                                            skip_without_keyframes: true, keep_input: true,
                                            refine_radius: 6x, refine_iterations: 2,
                                            max_distance: 3x}},
              {voxel-grid-dilation: {smooth_radius: 4x, search_radius: 10x, voxel_size: 3x,
                                     iterations: 5, min_neighbors: 5, trim_edges: true,
-                                    keep_input: true, refine_radius: 6x, refine_iterations: 2,
+                                    edge_offset: 0.4, keep_input: true, refine_radius: 6x, refine_iterations: 2,
                                     max_distance: 3x}}]
 evaluate: {tau: [0.05]}
 )",
@@ -489,7 +490,7 @@ evaluate: {tau: [0.05]}
   EXPECT_EQ(cfg.chain[2].choices[0].label(), "clearance=50x;skip_without_keyframes=true");
   EXPECT_EQ(cfg.chain[3].choices[1].label(),
             "R=10x;s_vs=3x;d_i=5;min_neighbors=5;refine_radius=6x;refine_iterations=2;"
-            "max_distance=3x;smooth_radius=4x;keep_input=true;trim_edges=true;"
+            "max_distance=3x;smooth_radius=4x;keep_input=true;trim_edges=true;edge_offset=0.4;"
             "free_space=true;free_space_tolerance=1.5x;skip_without_keyframes=true");
   const SweepPlan plan = make_plan(cfg);
   const std::vector<Row> rows = run_all(plan, 2);

@@ -43,11 +43,11 @@ Config default_config() {
   // match grows no blob), in voxels of 0.75 spacings of the smoothed map, 5 passes at R 10x; every
   // output then moved twice onto the surface fitted at it over 6 spacings (refine_radius: a hole
   // is interpolated from all its sides) and dropped beyond 3 spacings of every map point
-  // (max_distance); kept only where it lies inside the mapped surface (trim_edges) and outside
-  // 1.5 spacings of the keyframe rays (free_space), with every map point the filters kept
-  // (keep_input). Chosen by the rule of docs/PIPELINE.md ("Choosing the default chain": every
-  // metric against every anchor, the fewest losses, and the planner's check) on 66 maps
-  // (scripts/quality-benchmark, scripts/planning-benchmark).
+  // (max_distance); kept only where it lies inside the mapped surface (trim_edges, a centroid
+  // offset of at most 0.4 edge radii) and outside 1.5 spacings of the keyframe rays (free_space),
+  // with every map point the filters kept (keep_input). Chosen by the rule of docs/PIPELINE.md
+  // ("Choosing the default chain": every metric against every anchor, the fewest losses, and the
+  // planner's check) on 66 maps (scripts/quality-benchmark, scripts/planning-benchmark).
   Stage vgd = make_stage("voxel-grid-dilation");
   vgd.set("smooth_radius", search::Length{4.0, true});
   vgd.set("search_radius", search::Length{10.0, true});
@@ -55,6 +55,7 @@ Config default_config() {
   vgd.set("iterations", 5.0);
   vgd.set("min_neighbors", 5.0);
   vgd.set("trim_edges", true);
+  vgd.set("edge_offset", 0.4);
   vgd.set("free_space", true);
   vgd.set("free_space_tolerance", search::Length{1.5, true});
   vgd.set("skip_without_keyframes", true);
