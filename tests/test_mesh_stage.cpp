@@ -122,7 +122,7 @@ TEST(MeshStage, TheProcessFolderHoldsMeshPlyAndARerunWithoutItRemovesIt) {
   EXPECT_FALSE(d.mesh);
   const auto k = report::write_process_folder(dir / "out", in, d, plain, fp);
   EXPECT_FALSE(std::filesystem::exists(dir / "out" / "mesh.ply"));
-  EXPECT_EQ(k["replaced"]["removed"], nlohmann::json::array({"mesh.ply"}));
+  EXPECT_EQ(k["replaced"]["removed"], nlohmann::ordered_json::array({"mesh.ply"}));
 }
 
 TEST(MeshStage, TheSweepRunsItAsProcessDoes) {
