@@ -247,7 +247,14 @@ if (D.slice) {
 document.getElementById('footer').textContent = 'slampost report; three.js (MIT licence, the three.js authors) and Chart.js (MIT licence, Chart.js contributors) embedded from Debian (' + D.assets + ').';
 
 // The 3D viewer (three.js).
-function decode(b64) { var s = atob(b64); var u = new Uint8Array(s.length); for (var i = 0; i < s.length; ++i) u[i] = s.charCodeAt(i); return new Uint16Array(u.buffer); }
+function bytes(b64) { var s = atob(b64); var u = new Uint8Array(s.length); for (var i = 0; i < s.length; ++i) u[i] = s.charCodeAt(i); return u; }
+function decode(b64) { return new Uint16Array(bytes(b64).buffer); }
+// A viewer cloud's (or mesh's) positions: its 16-bit values over its box.
+function positions(c) {
+  var q = decode(c.q), pos = new Float32Array(q.length);
+  for (var i = 0; i < q.length; ++i) pos[i] = c.min[i % 3] + (c.max[i % 3] - c.min[i % 3]) * q[i] / 65535;
+  return pos;
+}
 function ramp(t) {  // blue - green - yellow, as the renders' colour map
   var stops = [[0.267, 0.005, 0.329], [0.229, 0.322, 0.546], [0.128, 0.567, 0.551], [0.369, 0.789, 0.383], [0.993, 0.906, 0.144]];
   t = Math.min(1, Math.max(0, t)) * (stops.length - 1); var i = Math.min(stops.length - 2, Math.floor(t)), f = t - i;
@@ -266,12 +273,11 @@ renderer.setSize(w, h, false);
 var scene = new THREE.Scene();
 var lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
 var clouds = D.clouds.map(function (c) {
-  var q = decode(c.q), n = q.length / 3, pos = new Float32Array(q.length);
-  for (var i = 0; i < n; ++i) for (var k = 0; k < 3; ++k) pos[3 * i + k] = c.min[k] + (c.max[k] - c.min[k]) * q[3 * i + k] / 65535;
+  var pos = positions(c), n = pos.length / 3;
   if (n && c.name !== 'removed') for (var k2 = 0; k2 < 3; ++k2) { lo[k2] = Math.min(lo[k2], c.min[k2]); hi[k2] = Math.max(hi[k2], c.max[k2]); }
   var g = new THREE.BufferGeometry();
   g.setAttribute('position', new THREE.BufferAttribute(pos, 3));
-  g.setAttribute('color', new THREE.BufferAttribute(new Float32Array(q.length), 3));
+  g.setAttribute('color', new THREE.BufferAttribute(new Float32Array(pos.length), 3));
   var m = new THREE.PointsMaterial({size: 2, sizeAttenuation: false, vertexColors: THREE.VertexColors});
   var p = new THREE.Points(g, m); scene.add(p);
   return {c: c, n: n, pos: pos, values: c.values ? decode(c.values) : null, points: p};
@@ -305,13 +311,9 @@ if (D.trajectory.length > 1) {
 // A mesh stage's surface: shaded by its normals (no lights needed), both sides.
 var mesh = null;
 if (D.mesh) {
-  var mq = decode(D.mesh.q), mpos = new Float32Array(mq.length);
-  for (var mi = 0; mi < mq.length; ++mi) mpos[mi] = D.mesh.min[mi % 3] + (D.mesh.max[mi % 3] - D.mesh.min[mi % 3]) * mq[mi] / 65535;
-  var fs = atob(D.mesh.f), fu = new Uint8Array(fs.length);
-  for (var fi = 0; fi < fs.length; ++fi) fu[fi] = fs.charCodeAt(fi);
   var mg = new THREE.BufferGeometry();
-  mg.setAttribute('position', new THREE.BufferAttribute(mpos, 3));
-  mg.setIndex(new THREE.BufferAttribute(new Uint32Array(fu.buffer), 1));
+  mg.setAttribute('position', new THREE.BufferAttribute(positions(D.mesh), 3));
+  mg.setIndex(new THREE.BufferAttribute(new Uint32Array(bytes(D.mesh.f).buffer), 1));
   mg.computeVertexNormals();
   __st.mesh_triangles = mg.index.count / 3;
   mesh = new THREE.Mesh(mg, new THREE.MeshNormalMaterial({side: THREE.DoubleSide}));

@@ -25,10 +25,10 @@ void run(const Stage& s, const PointCloud& cloud, const StageContext& ctx, Lengt
   p.unseen_weight = s.number("unseen_weight");
   p.max_memory_bytes = static_cast<std::size_t>(s.number("max_memory_mb")) << 20;
   p.parallel = ctx.parallel;
-  const mesh::RayMeshResult m = mesh::ray_cut_mesh(cloud, {}, kf, p);
+  mesh::RayMeshResult m = mesh::ray_cut_mesh(cloud, {}, kf, p);
   auto tm = std::make_shared<TriangleMesh>();
-  tm->vertices.positions = m.vertices;
-  tm->triangles = m.faces;
+  tm->vertices.positions = std::move(m.vertices);
+  tm->triangles = std::move(m.faces);
   const double spacing = resolved(s, "sample_spacing", base);
   r.mls.cloud.positions =
       sample_mesh_surface(*tm, spacing, static_cast<std::size_t>(s.number("max_points")));
@@ -54,16 +54,16 @@ void run(const Stage& s, const PointCloud& cloud, const StageContext& ctx, Lengt
                   {"faces_cut", static_cast<double>(c.faces_cut)},
                   {"removed_long", static_cast<double>(c.removed_long)},
                   {"removed_small", static_cast<double>(c.removed_small)},
-                  {"mesh_vertices", static_cast<double>(m.vertices.size())},
-                  {"mesh_faces", static_cast<double>(m.faces.size())},
+                  {"mesh_vertices", static_cast<double>(r.mesh->vertices.size())},
+                  {"mesh_faces", static_cast<double>(r.mesh->triangles.size())},
                   {"components", static_cast<double>(c.components)},
                   {"seconds_delaunay", m.seconds.delaunay},
                   {"seconds_rays", m.seconds.rays},
                   {"seconds_cut", m.seconds.cut}};
-  if (m.faces.empty())
-    r.warnings.push_back("stage 'mesh': the cut left no triangles, so the map is empty (every " +
-                         std::to_string(c.faces_cut) + " cut face removed by max_edge or " +
-                         "min_component_faces)");
+  if (r.mesh->triangles.empty())
+    r.warnings.push_back("stage 'mesh': no triangle is left, so the map is empty (the cut made " +
+                         std::to_string(c.faces_cut) +
+                         "; max_edge and min_component_faces removed the rest)");
 }
 
 /// Cost of one setting in the sweep plan: the Delaunay and the max-flow over every point.
