@@ -65,7 +65,7 @@ slampost_area(align SOURCES align/align.cpp DEPENDS core PUBLIC_LIBS nlohmann_js
 slampost_area(metrics SOURCES metrics/metrics.cpp metrics/projective.cpp metrics/projective_names.cpp DEPENDS search PUBLIC_LIBS nlohmann_json::nlohmann_json)
 slampost_area(upsample
   SOURCES upsample/mls.cpp upsample/voxel_grid.cpp upsample/dilation_bound.cpp upsample/fit.cpp upsample/mls_names.cpp upsample/surface.cpp
-          upsample/edge_trim.cpp upsample/refine.cpp
+          upsample/edge_trim.cpp upsample/refine.cpp upsample/density.cpp
   DEPENDS search PUBLIC_LIBS nlohmann_json::nlohmann_json)
 # The surface upsampler's Poisson solver: Open3D's, in a plugin loaded on first use (Open3D's
 # ~110 shared libraries cost every process ~70 ms to load, and only this stage needs them), or an

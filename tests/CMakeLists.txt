@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 set(SLAMPOST_TESTS test_core test_io_ply test_io_pcd test_io_text test_io_writers test_lzf_stream test_io_trajectory test_search
-    test_filters test_edge_trim test_refine test_clearance test_visibility test_scan_scenes test_surface test_render test_report test_cli test_align test_metrics test_projective test_study_deviation test_upsample test_dilation_bound test_octomap test_grid test_planning test_sim test_sparse_model test_pipeline test_stage test_front_ends test_sweep test_hostile test_hostile2 test_hostile_readers test_output_guard test_robot_stack test_mesh test_mesh_stage)
+    test_filters test_edge_trim test_refine test_clearance test_visibility test_scan_scenes test_surface test_render test_report test_cli test_align test_metrics test_projective test_study_deviation test_upsample test_dilation_bound test_octomap test_grid test_planning test_sim test_sparse_model test_pipeline test_stage test_front_ends test_sweep test_hostile test_hostile2 test_hostile_readers test_output_guard test_robot_stack test_mesh test_mesh_stage test_density)
 # One executable keeps link time low on 2 cores; tests are registered one by one for ctest.
 list(TRANSFORM SLAMPOST_TESTS APPEND .cpp)
 add_executable(slampost_tests ${SLAMPOST_TESTS})

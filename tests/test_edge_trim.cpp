@@ -142,6 +142,7 @@ TEST(EdgeTrim, TheStageEqualsTheFunctionAndSkipsWithoutKeyframes) {
   Stage v = make_stage("voxel-grid-dilation", "here");
   v.set("search_radius", search::Length{4.0, true});
   v.set("iterations", 4.0);
+  v.set("target_spacing", std::string("off"));  // the trim alone, against the function
   const StageResult plain = run_stage(v, c, {nullptr, par});
   v.set("trim_edges", true);
   v.set("edge_radius", search::Length{6.0, true});

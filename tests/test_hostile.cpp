@@ -390,7 +390,7 @@ TEST(Hostile, OutOfMemorySaysWhatAndHowMuch) {
   const std::string cmd = "ulimit -v 1000000; " + std::string(SLAMPOST_CLI) + " upsample " + a +
                           " " + u +
                           " --search-radius 4x --method voxel-grid-dilation --voxel-size 0.01x "
-                          "--iterations 5 --max-points 1000000000 2>&1";
+                          "--iterations 5 --max-points 1000000000 --target-spacing off 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   ASSERT_TRUE(p);
   std::string text;

@@ -270,6 +270,21 @@ class FilterTest(unittest.TestCase):
         self.assertEqual(d["mls"]["output_points"], len(r.cloud))
         self.assertEqual(len(r.source), len(r.cloud))
 
+    def test_an_upsamplers_density_target(self):
+        # A dense plane (1 mm grid): with a 5 mm target and keep_input it gains under 2 % (no
+        # added point within 5 mm of an input point); with the target off, many times its size.
+        g = np.arange(0.0, 0.2, 0.001)
+        u, v = [a.ravel() for a in np.meshgrid(g, g)]
+        dense = slampost.Cloud(np.column_stack([u, v, 0.01 * np.sin(u)]))
+        kw = dict(search_radius="4x", upsampling_radius="1.5x", step="0.5x", keep_input=True)
+        on = slampost.upsample(dense, "sample-local-plane", target_spacing="0.005", **kw)
+        off = slampost.upsample(dense, "sample-local-plane", target_spacing="off", **kw)
+        self.assertLess(len(on.cloud) - len(dense), 0.02 * len(dense))
+        self.assertGreater(len(off.cloud), 5 * len(dense))
+        self.assertEqual(on.to_dict()["parameters"]["target_spacing"], 0.005)
+        with self.assertRaises(slampost.ParameterError):
+            slampost.upsample(dense, "sample-local-plane", target_spacing="0")
+
     def test_the_mesh_stage_returns_its_surface_and_its_samples(self):
         # Points on the six faces of the unit cube, seen from its centre (the nearest keyframe).
         g = np.linspace(0.0, 1.0, 15)

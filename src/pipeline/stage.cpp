@@ -119,10 +119,11 @@ std::string check_value(const ParamSpec& p, const ParamValue& v) {
     case ParamType::Text: {
       const std::string* s = std::get_if<std::string>(&v);
       if (!s) return "expected a text";
-      if (p.name == "margin" || p.name == "max_height") {
+      if (p.name == "margin" || p.name == "max_height" || p.name == "target_spacing") {
         if (*s == "auto" || *s == "off") return "";
         try {
           const search::Length l = search::parse_length(*s, p.name.c_str());
+          if (p.name == "target_spacing" && !(l.value > 0)) return "must be > 0, got " + *s;
           if (!(l.value >= 0)) return "must be >= 0, got " + *s;
         } catch (const ParameterError&) {
           return "expected auto, off, a length or Nx, got '" + *s + "'";
@@ -251,10 +252,14 @@ std::string chain_yaml(const std::vector<Stage>& chain) {
   return y;
 }
 
+double LengthBase::spacing() {
+  if (std::isnan(sp_)) sp_ = cloud_ ? search::compute_spacing(*cloud_, par_).median : 0.0;
+  return sp_ > 0 ? sp_ : 0.0;
+}
+
 double LengthBase::resolve(const search::Length& l, std::string_view what) {
   if (!l.relative) return l.value;
-  if (std::isnan(sp_)) sp_ = cloud_ ? search::compute_spacing(*cloud_, par_).median : 0.0;
-  if (!(sp_ > 0))
+  if (!(spacing() > 0))
     throw InputError(std::string(what) +
                      ": the median spacing of the input is 0 (too few or coincident points): "
                      "give the length in map units instead of Nx");

@@ -13,6 +13,7 @@
 #include "slampost/filters/visibility.hpp"
 #include "slampost/filters/vslam.hpp"
 #include "slampost/pipeline/stage.hpp"
+#include "slampost/upsample/density.hpp"
 #include "slampost/upsample/edge_trim.hpp"
 #include "stages/stage_defs.hpp"
 
@@ -122,6 +123,45 @@ std::size_t smooth_input(PointCloud& cloud, double radius, const Parallel& par) 
   return m.source.size();
 }
 
+/// An upsampler's target spacing (units; 0: off): target_spacing as given, or auto: the larger
+/// of 0.25x and target_angle x the median distance from the input points to the nearest
+/// keyframe position (0.25x alone without keyframes; 0, so off, when both are 0, as for
+/// coincident points seen by no keyframe).
+double target_spacing(const Stage& s, const PointCloud& input, const StageContext& ctx,
+                      LengthBase& base, double& viewing_distance) {
+  const std::string& text = s.text("target_spacing");
+  if (text == "off") return 0.0;
+  if (text != "auto")
+    return base.resolve(search::parse_length(text, "target_spacing"), s.type + ".target_spacing");
+  double t = 0.25 * base.spacing();
+  const double angle = s.number("target_angle");
+  if (angle > 0 && ctx.keyframes && !ctx.keyframes->empty()) {
+    std::vector<Eigen::Vector3f> views;
+    views.reserve(ctx.keyframes->size());
+    for (const auto& v : ctx.keyframes->positions) views.push_back(v.cast<float>());
+    const double d = upsample::median_viewing_distance(input.positions, views, ctx.parallel);
+    viewing_distance = d;
+    t = std::max(t, angle * d);
+  }
+  return t;
+}
+
+/// An upsampler's density by target: its outputs closer than t to an input point it keeps
+/// (keep_input), or over the cap of their cell, dropped (upsample::thin_to_spacing).
+void thin_outputs(const Stage& s, const PointCloud& input, double t, double viewing_distance,
+                  const Parallel& par, StageResult& r) {
+  upsample::DensityParams dp;
+  dp.spacing = t;
+  dp.existing = s.flag("keep_input") ? &input : nullptr;
+  dp.parallel = par;
+  const upsample::DensityResult d = upsample::thin_to_spacing(r.mls.cloud, dp);
+  r.parameters.push_back({"target_spacing", t});
+  if (viewing_distance > 0) r.parameters.push_back({"median_viewing_distance", viewing_distance});
+  r.statistics.push_back({"target_near_input", static_cast<double>(d.near_existing)});
+  r.statistics.push_back({"target_over_cap", static_cast<double>(d.over_cap)});
+  if (d.kept.size() != r.mls.cloud.size()) keep_outputs(r.mls, d.kept);
+}
+
 StageResult run_checked_stage(const Stage& s, const PointCloud& raw_input,
                               const StageContext& ctx) {
   const auto t0 = Clock::now();
@@ -145,7 +185,11 @@ StageResult run_checked_stage(const Stage& s, const PointCloud& raw_input,
   // The stage's own work (its file in src/pipeline/stages/), then an upsampler's common steps.
   r.name = s.type;
   if (!s.spec().run) throw ParameterError(s.where + ": " + s.type + " has no runner");
-  s.spec().run(s, cloud, ctx, base, r);
+  StageContext own = ctx;
+  double viewing = 0;
+  if (r.role == StageRole::Upsampler)
+    own.target_spacing = target_spacing(s, cloud, ctx, base, viewing);
+  s.spec().run(s, cloud, own, base, r);
   if (smooth) {
     r.parameters.push_back({"smooth_radius", smooth_radius});
     r.statistics.push_back({"smoothed", static_cast<double>(moved)});
@@ -154,6 +198,7 @@ StageResult run_checked_stage(const Stage& s, const PointCloud& raw_input,
     drop_edges(s, cloud, base, ctx.parallel, r);
   if (r.role == StageRole::Upsampler && s.flag("free_space"))
     drop_free_space(s, cloud, ctx, base, r);
+  if (own.target_spacing > 0) thin_outputs(s, cloud, own.target_spacing, viewing, ctx.parallel, r);
   if (r.role == StageRole::Upsampler && s.flag("keep_input")) append_input(cloud, r);
   r.median_spacing = base.used();
   r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();

@@ -406,7 +406,8 @@ struct SweepRunner::UnitRun {
     const double known = subset ? S.nodes[st.node].spacing : 0.0;
     PointCloud out;
     const bool mls = stage.spec().mls;
-    if (!mls || stage.flag("free_space") || stage.flag("trim_edges") || stage.flag("keep_input")) {
+    if (!mls || stage.flag("free_space") || stage.flag("trim_edges") || stage.flag("keep_input") ||
+        stage.text("target_spacing") != "off") {
       // Not a plain MLS run: the stage runner, as pipeline::run (its own spacing base).
       Stage capped = stage;
       if (mls) capped.set("cap", true);  // a sweep thins instead of failing

@@ -178,6 +178,8 @@ class LengthBase {
   /// The length in map units. A relative length over a base that is not > 0 (coincident
   /// points) is an InputError naming `what`.
   double resolve(const search::Length& length, std::string_view what);
+  /// The base (computed on first need; 0 for coincident points), without an error.
+  double spacing();
   /// The base when a relative length needed it, else 0.
   double used() const { return std::isnan(sp_) ? 0.0 : sp_; }
 
@@ -204,6 +206,9 @@ struct StageContext {
   const Trajectory* keyframes = nullptr;  ///< in the map's frame; null or empty: none
   Parallel parallel;
   const RobotContext* robot = nullptr;  ///< the pipeline's robot (process); null elsewhere
+  /// An upsampler's target spacing (units; 0: none), resolved by run_stage from the stage's
+  /// target_spacing before its runner: a runner makes no candidates finer than it.
+  double target_spacing = 0.0;
 };
 
 /// The clearance that keeps every occupied cell of a `resolution` octree off the robot's body,

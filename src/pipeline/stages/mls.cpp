@@ -2,6 +2,7 @@
 // mls-smoothing (NONE), sample-local-plane, random-uniform-density and voxel-grid-dilation. They
 // share the fit's parameters, the guard rails and the runner; each adds its method's own.
 #include <algorithm>
+#include <cmath>
 
 #include "slampost/core/error.hpp"
 #include "slampost/upsample/mls.hpp"
@@ -92,9 +93,25 @@ void refine_outputs(const Stage& s, const PointCloud& input, LengthBase& base,
   }
 }
 
+/// Density by target: no candidates finer than the target spacing t, which would be thinned
+/// away. The dilation's voxels are at least t, with the passes cut so that they reach no farther
+/// than the ones asked for (at least 1); sample-local-plane's step is at least t.
+void no_finer_than(double t, upsample::MlsParams& p) {
+  if (!(t > 0)) return;
+  if (p.method == upsample::Method::VoxelGridDilation && p.voxel_size < t) {
+    const double reach = p.voxel_size * p.dilation_iterations;
+    p.voxel_size = t;
+    if (p.dilation_iterations > 0)
+      p.dilation_iterations = std::max(1, static_cast<int>(std::ceil(reach / t - 1e-9)));
+  }
+  if (p.method == upsample::Method::SampleLocalPlane)
+    p.upsampling_step = std::max(p.upsampling_step, t);
+}
+
 void run(const Stage& s, const PointCloud& cloud, const StageContext& ctx, LengthBase& base,
          StageResult& r) {
-  const upsample::MlsParams p = mls_params(s, base, ctx.parallel);
+  upsample::MlsParams p = mls_params(s, base, ctx.parallel);
+  no_finer_than(ctx.target_spacing, p);
   r.name = "upsample:" + std::string(upsample::to_string(p.method));
   r.mls = upsample::mls(cloud, p);
   const upsample::MlsResult& m = r.mls;
@@ -190,6 +207,9 @@ StageType mls_smoothing() {
   StageType t = mls_stage(
       "mls-smoothing",
       "MLS smoothing: every fitted point projected onto its surface (PCL method NONE)", {});
+  // It moves points and adds none: no density target by default.
+  for (auto& p : t.params)
+    if (p.name == "target_spacing") p.fallback = std::string("off");
   t.example = "map.ply smooth.ply --search-radius 3x --normals";
   return t;
 }

@@ -1,6 +1,7 @@
 // The ray-cut mesh as an upsampler (mesh/mesh.hpp, docs/MESH.md): the surface cut from the
 // input's Delaunay tetrahedra by the keyframes' rays, sampled uniformly; the whole definition of
 // the stage. The mesh itself goes on in StageResult::mesh (process writes it as mesh.ply).
+#include <algorithm>
 #include <memory>
 
 #include "slampost/core/mesh_sampling.hpp"
@@ -29,7 +30,7 @@ void run(const Stage& s, const PointCloud& cloud, const StageContext& ctx, Lengt
   auto tm = std::make_shared<TriangleMesh>();
   tm->vertices.positions = std::move(m.vertices);
   tm->triangles = std::move(m.faces);
-  const double spacing = resolved(s, "sample_spacing", base);
+  const double spacing = std::max(resolved(s, "sample_spacing", base), ctx.target_spacing);
   r.mls.cloud.positions =
       sample_mesh_surface(*tm, spacing, static_cast<std::size_t>(s.number("max_points")));
   r.mls.input_points = cloud.size();

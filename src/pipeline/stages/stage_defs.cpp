@@ -134,7 +134,16 @@ std::vector<ParamSpec> free_space_params() {
                  "each ray stops this far before the input point it observed"),
           integer("free_space_min_rays", 1, 1, 1000000, "rays through an output that drop it"),
           flag("skip_without_keyframes", false,
-               "without keyframes: no free_space (reported) instead of failing")};
+               "without keyframes: no free_space (reported) instead of failing"),
+          text("target_spacing", "auto",
+               "density by target t (docs/UPSAMPLING.md): no candidates finer than t, no added "
+               "point closer than t to a kept input point, at most 64 per t x t: auto (the "
+               "default, off for mls-smoothing: the larger of 0.25x and target_angle x the "
+               "median viewing distance), off, a length or Nx"),
+          number("target_angle", 0.002, 0, 1,
+                 "auto's share of the median distance from the input points to the nearest "
+                 "keyframe (radians: about a pixel of a 640-pixel, 70-degree camera); 0: "
+                 "0.25x only")};
 }
 
 }  // namespace slampost::pipeline::stages

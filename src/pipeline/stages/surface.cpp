@@ -1,5 +1,6 @@
 // The surface upsampler (upsample/surface.hpp, Open3D's screened Poisson in a plugin): the
 // whole definition of the stage.
+#include <algorithm>
 #include <cmath>
 
 #include "slampost/search/kdtree.hpp"
@@ -44,7 +45,7 @@ void run(const Stage& s, const PointCloud& cloud, const StageContext& ctx, Lengt
   p.normal_neighbors = s.integer("normal_neighbors");
   p.density_quantile = s.number("density_quantile");
   p.max_distance = resolved(s, "max_distance", base);
-  p.spacing = resolved(s, "spacing", base);
+  p.spacing = std::max(resolved(s, "spacing", base), ctx.target_spacing);
   p.max_output_points = static_cast<std::size_t>(s.number("max_points"));
   p.parallel = ctx.parallel;
   std::vector<Eigen::Vector3d> views;
