@@ -280,6 +280,14 @@ TEST(Hostile2, MessagesNameTheFileAndTheProblem) {
   r = cli("process --map " + a + " --resolution 0x --out " + (dir / "p").string());
   EXPECT_EQ(r.code, 2) << r.text;
   EXPECT_TRUE(contains(r.text, "--resolution 0x: octomap.resolution must be > 0")) << r.text;
+  // A density target of 0 or below: refused before any work, no output folder.
+  for (const char* bad : {"0", "-0.5", "0x"}) {
+    r = cli("process --map " + a + " --target-spacing " + bad + " --out " + (dir / "q").string());
+    EXPECT_EQ(r.code, 2) << r.text;
+    EXPECT_TRUE(contains(r.text, std::string("--target-spacing ") + bad + ":")) << r.text;
+    EXPECT_TRUE(contains(r.text, "target_spacing")) << r.text;
+    EXPECT_FALSE(std::filesystem::exists(dir / "q")) << bad;
+  }
 
   // A bad camera file is bad input (exit 1), not a usage error.
   spit(dir / "cam.yaml", "width: 640\nheight: 480\nfx: -5\nfy: 500\ncx: 320\ncy: 240\n");

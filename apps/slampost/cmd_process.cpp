@@ -19,7 +19,7 @@ struct ProcessArgs {
   std::string map, keyframes, gt, reference, camera, out, config, format = "auto";
   std::string keyframes_format, gt_format, keyframes_times, gt_times;
   std::string upsample_method, resolution, robot_radius, robot_type, robot_height, camera_height,
-      step, up, units, inflation_radius;
+      step, up, units, inflation_radius, target_spacing;
   double cost_scaling = -1;
   bool inflate_grid = false, no_grid = false, no_costmap = false, no_esdf = false,
        no_report = false;
@@ -55,6 +55,15 @@ std::vector<Flag> config_flags(const ProcessArgs& a) {
       [](Config& c) { pipeline::remove_stages(c, pipeline::StageRole::Upsampler); });
   add(!a.upsample_method.empty(), "--upsample " + a.upsample_method,
       [&a](Config& c) { pipeline::replace_upsampler(c, a.upsample_method); });
+  add(!a.target_spacing.empty(), "--target-spacing " + a.target_spacing, [&a](Config& c) {
+    const std::string v = a.target_spacing;
+    for (const auto& p : pipeline::stage_type("voxel-grid-dilation").params)
+      if (p.name == "target_spacing")
+        if (const std::string e = pipeline::check_value(p, v); !e.empty())
+          throw ParameterError("--target-spacing " + v + ": target_spacing: " + e);
+    for (auto& st : c.chain)
+      if (st.role() == pipeline::StageRole::Upsampler) st.set("target_spacing", v);
+  });
   add(a.no_octomap, "--no-octomap", [](Config& c) { c.octomap.enabled = false; });
   add(a.no_rays, "--no-rays", [](Config& c) { c.octomap.rays = false; });
   const auto len = [&](const char* name, const std::string& v, search::Length& (*field)(Config&)) {
@@ -399,6 +408,9 @@ Command add_process_command(CLI::App& app, Globals& g) {
                 "parameters both have): " +
                     upsampler_list)
       ->check(CLI::IsMember(upsamplers));
+  c->add_option("--target-spacing", a->target_spacing,
+                "Every upsampler's density target (docs/UPSAMPLING.md): auto (the stages' "
+                "default), off, a length > 0 (map units) or Nx");
   c->add_flag("--no-upsample", a->no_upsample, "Skip upsampling");
   c->add_flag("--no-octomap", a->no_octomap, "Skip the OctoMap");
   c->add_flag("--no-rays", a->no_rays,

@@ -46,7 +46,7 @@ Config default_config() {
   // (max_distance); kept only where it lies inside the mapped surface (trim_edges, a centroid
   // offset of at most 0.4 edge radii) and outside 1.5 spacings of the keyframe rays (free_space),
   // with every map point the filters kept (keep_input); outputs closer than the target spacing
-  // (auto: 0.25x, or 0.002 x the viewing distance when larger) to a kept map point are not added
+  // (auto: 0.25x, or 0.001 x the viewing distance when larger) to a kept map point are not added
   // (docs/UPSAMPLING.md, density by target). Chosen by the rule of docs/PIPELINE.md
   // ("Choosing the default chain": every metric against every anchor, the fewest losses, and the
   // planner's check) on 66 maps (scripts/quality-benchmark, scripts/planning-benchmark).

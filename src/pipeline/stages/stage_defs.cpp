@@ -140,9 +140,9 @@ std::vector<ParamSpec> free_space_params() {
                "point closer than t to a kept input point, at most 64 per t x t: auto (the "
                "default, off for mls-smoothing: the larger of 0.25x and target_angle x the "
                "median viewing distance), off, a length or Nx"),
-          number("target_angle", 0.002, 0, 1,
+          number("target_angle", 0.001, 0, 1,
                  "auto's share of the median distance from the input points to the nearest "
-                 "keyframe (radians: about a pixel of a 640-pixel, 70-degree camera); 0: "
+                 "keyframe (radians: about half a pixel of a 640-pixel, 70-degree camera); 0: "
                  "0.25x only")};
 }
 
