@@ -164,7 +164,11 @@ void compare(const PointCloud& c, const std::string& name, bool with_dilation) {
         d_pcl = std::max(d_pcl,
                          mean_distance_to(pcl_mls(c, p, degenerate).points, surface, ours.cloud));
     const double tol = m == Method::RandomUniformDensity ? 1.05 : 1.01;
-    EXPECT_LE(d_ours, d_pcl * tol + 1e-9)
+    // Within a thousandth of the spacing of the smoothed surface both lie on it: on office1
+    // ours are 1.5e-7 (sample-local-plane) and 1.0e-6 (random-uniform-density) of a 7.8e-3
+    // spacing, PCL's from 2.6e-7 to 3.6e-3 from one call to the next (measured 2026-12-25), so a
+    // ratio alone failed one CI run in three.
+    EXPECT_LE(d_ours, d_pcl * tol + 1e-3 * sp)
         << name << " " << upsample::to_string(m) << ": " << d_ours << " vs PCL " << d_pcl;
   }
 }
